@@ -1,0 +1,33 @@
+"""Marine vehicle control blocks: FMI-free maths (plants, controllers, observers, sources).
+
+Subpackages: ``core`` (block contract, integrators), ``generic`` (saturation, lag, gain/sum,
+sources), ``auv`` (seed 000), ``helideck`` (seed 001), ``mpc`` (seed 002), ``fmu`` (the thin
+PythonFMU faces; the only place that imports pythonfmu).
+"""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+__version__ = "0.1.0"
+
+_ROOT = Path(__file__).resolve().parent
+
+
+def source_hash(root: Path | None = None) -> str:
+    """SHA-256 (first 16 hex digits) over the package's .py files, paths and contents.
+
+    Embedded into every FMU at build time and compared at instantiation, so FMUs built from
+    different versions of this package are refused instead of silently sharing one copy of it
+    in ``sys.modules`` (PythonFMU defect B).
+    """
+    root = Path(root) if root is not None else _ROOT
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        if "__pycache__" in path.parts:
+            continue
+        h.update(path.relative_to(root).as_posix().encode())
+        h.update(b"\0")
+        h.update(path.read_bytes())
+        h.update(b"\0")
+    return h.hexdigest()[:16]

@@ -1,0 +1,256 @@
+"""The FMI-free block contract shared by every plant, controller, observer and source.
+
+A block is a discrete-time system between communication points ``t_k``:
+
+* ``outputs(t, u) -> y`` gives the outputs at ``t`` from the state at ``t`` and, for outputs
+  with direct feedthrough, the inputs ``u`` at ``t``. It must not change the state (the master,
+  or an FMU importer, may call it several times per communication point).
+* ``advance(t, dt, u)`` moves the state from ``t`` to ``t + dt`` with the inputs held (zero-order
+  hold) at ``u``. A block integrates its own continuous states internally (RK4 sub-steps, matrix
+  exponential, Lie-group step...).
+* ``step(t, dt, u)`` is the convenience verb ``y = outputs(t, u); advance(t, dt, u); return y``.
+* ``reset()`` puts the state back to its initial value (from the parameters).
+
+``u`` and ``y`` are flat float64 arrays laid out as the port tables ``INPUTS`` and ``OUTPUTS``
+say (a port of size n occupies n consecutive slots; in FMI it is the scalars ``name[1]`` ...
+``name[n]``). ``slices`` gives each port's slice. Parameters are a frozen dataclass ``Params``
+whose fields are declared with :func:`param` (unit and description are mandatory, they become the
+FMU's parameter variables). All mutable state lives in the attributes listed in ``STATE`` so that
+:meth:`get_state` / :meth:`set_state` are complete (FMI get/set FMU state, PythonFMU defect E).
+
+A block that cannot go on (a singular transformation, an infeasible QP) raises
+:class:`BlockError` with a message saying why; the FMU face turns it into an FMI error status with
+that message, the no-FMI master into a ``SimulationError`` naming component and time.
+
+Nothing here imports FMI libraries: the maths is testable in plain Python.
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Sequence
+
+import numpy as np
+
+__all__ = ["Port", "param", "Block", "BlockError", "ParameterError", "param_specs", "ParamSpec"]
+
+CAUSALITIES = ("input", "output")
+
+
+class BlockError(RuntimeError):
+    """A block cannot continue (numerical breakdown, singularity, infeasible problem)."""
+
+
+class ParameterError(ValueError):
+    """A parameter value is out of its valid range; the message says which and why."""
+
+
+@dataclass(frozen=True)
+class Port:
+    """One input or output port of a block.
+
+    Parameters
+    ----------
+    name : str
+        Port name (PEP 8 style, e.g. ``"tau_c"``). In FMI a vector port of size n is the scalars
+        ``name[1]`` ... ``name[n]`` (structured naming, 1-based as FMI prescribes).
+    causality : {"input", "output"}
+    unit : str or tuple of str
+        SI unit symbol as FMI writes it ("m", "rad", "N", "N.m", "m/s", "rad/s", "1"); one string
+        for every element, or one per element. "" means dimensionless/unspecified.
+    description : str
+        What the signal is, its frame and, for vectors, the element layout.
+    start : float or tuple of float
+        Initial value (inputs: the value used until the master sets one).
+    size : int
+        Number of scalar elements.
+    depends_on : tuple of str or None
+        Outputs only: names of the input ports with direct feedthrough to this output. ``()`` means
+        the output depends on the state only. ``None`` is not allowed for outputs (declare it).
+    """
+
+    name: str
+    causality: str
+    unit: Any = ""
+    description: str = ""
+    start: Any = 0.0
+    size: int = 1
+    depends_on: tuple[str, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.causality not in CAUSALITIES:
+            raise ValueError(f"port {self.name!r}: causality expected one of {CAUSALITIES}, got {self.causality!r}")
+        if not isinstance(self.size, int) or self.size < 1:
+            raise ValueError(f"port {self.name!r}: size expected a positive int, got {self.size!r}")
+        if not self.description:
+            raise ValueError(f"port {self.name!r}: a description is required")
+        if self.causality == "output" and self.depends_on is None:
+            raise ValueError(f"output port {self.name!r}: declare depends_on (() if state only)")
+        for what, value in (("unit", self.unit), ("start", self.start)):
+            if isinstance(value, (tuple, list)) and len(value) != self.size:
+                raise ValueError(f"port {self.name!r}: {what} has {len(value)} elements, size is {self.size}")
+
+    def units(self) -> tuple[str, ...]:
+        if isinstance(self.unit, (tuple, list)):
+            return tuple(self.unit)
+        return (self.unit,) * self.size
+
+    def starts(self) -> tuple[float, ...]:
+        if isinstance(self.start, (tuple, list)):
+            return tuple(float(v) for v in self.start)
+        return (float(self.start),) * self.size
+
+    def scalar_names(self) -> list[str]:
+        if self.size == 1:
+            return [self.name]
+        return [f"{self.name}[{i + 1}]" for i in range(self.size)]
+
+
+def param(default: Any, unit: str, description: str, *, tunable: bool = False):
+    """Declare a ``Params`` dataclass field with its unit and description.
+
+    ``default`` may be a float, an int, a bool or a tuple of floats (a vector parameter, FMI
+    scalars ``name[1]``...). ``tunable`` parameters may be changed by the master between steps;
+    all others are fixed after initialisation.
+    """
+    meta = {"unit": unit, "description": description, "tunable": tunable}
+    if isinstance(default, (list, tuple)):
+        return field(default=tuple(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    name: str
+    kind: str  # "real", "integer", "boolean"
+    size: int  # 0 for a scalar, n for a vector of n reals
+    default: Any
+    unit: str
+    description: str
+    tunable: bool
+
+    def scalar_names(self) -> list[str]:
+        if self.size == 0:
+            return [self.name]
+        return [f"{self.name}[{i + 1}]" for i in range(self.size)]
+
+
+def param_specs(params_cls: type) -> list[ParamSpec]:
+    """The parameter table of a ``Params`` dataclass (fields declared with :func:`param`)."""
+    specs = []
+    for f in dataclasses.fields(params_cls):
+        if "unit" not in f.metadata:
+            raise TypeError(f"{params_cls.__name__}.{f.name}: declare the field with param(default, unit, description)")
+        d = f.default
+        if isinstance(d, bool):
+            kind, size = "boolean", 0
+        elif isinstance(d, int):
+            kind, size = "integer", 0
+        elif isinstance(d, float):
+            kind, size = "real", 0
+        elif isinstance(d, tuple):
+            kind, size = "real", len(d)
+        else:
+            raise TypeError(f"{params_cls.__name__}.{f.name}: unsupported parameter type {type(d).__name__}")
+        specs.append(ParamSpec(f.name, kind, size, d, f.metadata["unit"], f.metadata["description"],
+                               bool(f.metadata.get("tunable", False))))
+    return specs
+
+
+@dataclass(frozen=True)
+class _NoParams:
+    pass
+
+
+class Block:
+    """Base class of every FMI-free block (see the module docstring for the contract).
+
+    Subclasses set ``INPUTS``, ``OUTPUTS``, ``Params``, ``STATE`` and implement ``reset``,
+    ``outputs`` and ``advance``. ``__init__`` stores ``self.p`` (the Params instance) and calls
+    ``reset()``.
+    """
+
+    INPUTS: ClassVar[tuple[Port, ...]] = ()
+    OUTPUTS: ClassVar[tuple[Port, ...]] = ()
+    Params: ClassVar[type] = _NoParams
+    STATE: ClassVar[tuple[str, ...]] = ()
+    #: Short text for the FMU's modelDescription description attribute.
+    DESCRIPTION: ClassVar[str] = ""
+
+    def __init__(self, params: Any = None, **overrides: Any) -> None:
+        if params is None:
+            params = self.Params(**overrides)
+        elif overrides:
+            params = dataclasses.replace(params, **overrides)
+        if not isinstance(params, self.Params):
+            raise TypeError(f"{type(self).__name__}: params expected {self.Params.__name__}, got {type(params).__name__}")
+        self.p = params
+        self.reset()
+
+    # ---- port layout -------------------------------------------------------------------------
+    @classmethod
+    def n_inputs(cls) -> int:
+        return sum(p.size for p in cls.INPUTS)
+
+    @classmethod
+    def n_outputs(cls) -> int:
+        return sum(p.size for p in cls.OUTPUTS)
+
+    @classmethod
+    def slices(cls, which: str = "input") -> dict[str, slice]:
+        """Slice of each port in the flat ``u`` (``which="input"``) or ``y`` (``"output"``)."""
+        ports = cls.INPUTS if which == "input" else cls.OUTPUTS
+        out, i = {}, 0
+        for p in ports:
+            out[p.name] = slice(i, i + p.size)
+            i += p.size
+        return out
+
+    @classmethod
+    def default_inputs(cls) -> np.ndarray:
+        return np.array([v for p in cls.INPUTS for v in p.starts()], dtype=float)
+
+    # ---- the verbs -----------------------------------------------------------------------------
+    def reset(self) -> None:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def outputs(self, t: float, u: np.ndarray) -> np.ndarray:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def advance(self, t: float, dt: float, u: np.ndarray) -> None:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def step(self, t: float, dt: float, u: np.ndarray) -> np.ndarray:
+        y = self.outputs(t, u)
+        self.advance(t, dt, u)
+        return y
+
+    # ---- state save/restore --------------------------------------------------------------------
+    def get_state(self) -> dict[str, Any]:
+        """A deep copy of every attribute in ``STATE`` (arrays, floats, RNG generators...)."""
+        return {name: copy.deepcopy(getattr(self, name)) for name in self.STATE}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        missing = [n for n in self.STATE if n not in state]
+        if missing:
+            raise KeyError(f"{type(self).__name__}.set_state: missing {missing}")
+        for name in self.STATE:
+            setattr(self, name, copy.deepcopy(state[name]))
+
+
+def check_finite(name: str, value: Any) -> None:
+    """Raise ParameterError unless every element of ``value`` is finite."""
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name}: expected finite values, got {value!r}")
+
+
+def check_positive(name: str, value: Any, *, allow_zero: bool = False) -> None:
+    """Raise ParameterError unless every element of ``value`` is > 0 (or >= 0)."""
+    arr = np.asarray(value, dtype=float)
+    ok = np.all(arr >= 0) if allow_zero else np.all(arr > 0)
+    if not ok or not np.all(np.isfinite(arr)):
+        rel = ">= 0" if allow_zero else "> 0"
+        raise ParameterError(f"{name}: expected finite values {rel}, got {value!r}")
