@@ -1,6 +1,16 @@
-"""Blocks of the generic package (FMI-free maths).
+"""Generic blocks: vector saturation, first-order lag, gain, sum, signal sources.
 
-``BLOCKS`` maps each block's registry name (also its FMU file stem, unique across the
-project) to "module:Class". The registry in components/registry.py merges every package's map.
+``BLOCKS`` maps registry names (FMU file stems) to "module:Class".
 """
-BLOCKS: dict[str, str] = {}
+BLOCKS: dict[str, str] = {
+    "saturation_1": "components.generic.saturation:Saturation1",
+    "saturation_3": "components.generic.saturation:Saturation3",
+    "saturation_6": "components.generic.saturation:Saturation6",
+    "lag": "components.generic.linear:Lag",
+    "gain": "components.generic.linear:Gain",
+    "sum": "components.generic.linear:Sum",
+    "constant": "components.generic.sources:Constant",
+    "step": "components.generic.sources:Step",
+    "sine": "components.generic.sources:Sine",
+    "table": "components.generic.sources:Table",
+}

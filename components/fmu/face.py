@@ -1,0 +1,286 @@
+"""One PythonFMU base class for every block (the FMU face).
+
+A generated face module is three lines::
+
+    class auv_plant(BlockSlave):
+        BLOCK = AuvPlant            # the FMI-free maths
+        BUILD_HASH = "..."          # components.source_hash() when the FMU was built
+
+What this class does, and which PythonFMU defect (../shared/FMI_NOTES.md) each part handles:
+
+* registers every port and parameter of the block as FMI scalars (vector ``x`` -> ``x[1]``...),
+  with descriptions, causality and variability (fixed / tunable parameters);
+* **D**: ``to_xml`` writes ``UnitDefinitions``, a ``unit`` on every Real that has one, output
+  ``dependencies`` from the ports' ``depends_on`` and ``InitialUnknowns``;
+* builds the maths object lazily, from the parameter values the importer set, at the latest in
+  ``exit_initialization_mode`` (so parameters set by the master take effect);
+* **A**: never lets a Python exception escape into PythonFMU (that returns fmi2Fatal and makes
+  later calls crash the process): every method catches, logs through the FMI logger with status
+  Error, remembers the failure, and ``do_step`` returns False (fmi2Discard). The master treats an
+  Error-status log message or a Discard as a failure of this component;
+* **B**: checks at instantiation that the ``components`` package loaded in this process is the
+  one the FMU was built from (source hash), and refuses otherwise with a message saying so;
+* **E**: ``_get_fmu_state`` / ``_set_fmu_state`` save the whole block state (``Block.STATE``),
+  the held inputs and the parameters, not only registered variables.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import traceback
+from pathlib import Path
+from typing import Any, ClassVar
+from xml.etree.ElementTree import Element, SubElement
+
+import numpy as np
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+import components
+from components.core.block import Block, param_specs
+from components.fmu.units import unit_definition
+
+__all__ = ["BlockSlave"]
+
+
+class BlockSlave(Fmi2Slave):
+    """FMI 2.0 co-simulation face of a :class:`Block` (set ``BLOCK`` and ``BUILD_HASH``)."""
+
+    BLOCK: ClassVar[type[Block]]
+    BUILD_HASH: ClassVar[str] = ""
+    author = "marine-fmu contributors"
+    license = "MIT"
+    version = components.__version__
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        cls = self.BLOCK
+        self.description = (cls.DESCRIPTION or cls.__doc__ or cls.__name__).strip().splitlines()[0]
+        self._failure: str | None = None
+        self._model: Block | None = None
+        self._params_dirty = True
+        self._t = 0.0
+        self._u = cls.default_inputs()
+        self._y = np.array([v for p in cls.OUTPUTS for v in p.starts()], dtype=float)
+        self._y_valid = False
+        self._specs = param_specs(cls.Params)
+        self._pvals: dict[str, Any] = {s.name: (list(s.default) if s.size else s.default) for s in self._specs}
+        self._units: dict[str, str] = {}
+        self._deps: dict[str, tuple[str, ...]] = {}
+        self._register()
+        self._check_build_hash()
+
+    # ---- registration ----------------------------------------------------------------------
+    def _register(self) -> None:
+        cls = self.BLOCK
+        for s in self._specs:
+            variability = Fmi2Variability.tunable if s.tunable else Fmi2Variability.fixed
+            if s.kind == "real" and s.size:
+                for i, name in enumerate(s.scalar_names()):
+                    self._add(Real, name, Fmi2Causality.parameter, variability, f"{s.description} (element {i + 1})",
+                              getter=(lambda n=s.name, i=i: self._pvals[n][i]),
+                              setter=(lambda v, n=s.name, i=i: self._set_param(n, float(v), i)), unit=s.unit)
+            else:
+                kind = {"real": Real, "integer": Integer, "boolean": Boolean}[s.kind]
+                conv = {"real": float, "integer": int, "boolean": bool}[s.kind]
+                self._add(kind, s.name, Fmi2Causality.parameter, variability, s.description,
+                          getter=(lambda n=s.name: self._pvals[n]),
+                          setter=(lambda v, n=s.name, c=conv: self._set_param(n, c(v))), unit=s.unit)
+        k = 0
+        for port in cls.INPUTS:
+            for i, (name, unit) in enumerate(zip(port.scalar_names(), port.units())):
+                desc = port.description if port.size == 1 else f"{port.description} (element {i + 1})"
+                self._add(Real, name, Fmi2Causality.input, Fmi2Variability.continuous, desc,
+                          getter=(lambda k=k: float(self._u[k])), setter=(lambda v, k=k: self._set_input(k, v)),
+                          unit=unit)
+                k += 1
+        k = 0
+        for port in cls.OUTPUTS:
+            for i, (name, unit) in enumerate(zip(port.scalar_names(), port.units())):
+                desc = port.description if port.size == 1 else f"{port.description} (element {i + 1})"
+                self._add(Real, name, Fmi2Causality.output, Fmi2Variability.continuous, desc,
+                          getter=(lambda k=k: self._get_output(k)), setter=None, unit=unit,
+                          initial=Fmi2Initial.calculated)
+                self._deps[name] = port.depends_on or ()
+                k += 1
+
+    def _add(self, kind, name, causality, variability, description, getter, setter, unit="", initial=None):
+        var = kind(name, causality=causality, variability=variability, description=description,
+                   getter=getter, setter=setter, initial=initial)
+        self.register_variable(var, nested=False)
+        if unit and kind is Real:
+            self._units[name] = unit
+
+    def _check_build_hash(self) -> None:
+        if not self.BUILD_HASH:
+            return
+        loaded = components.source_hash(Path(components.__file__).resolve().parent)
+        if loaded != self.BUILD_HASH:
+            self._fail(
+                f"{type(self).__name__}: this FMU was built from components version {self.BUILD_HASH}, but the "
+                f"components package already loaded in this process ({Path(components.__file__).parent}) is "
+                f"version {loaded}. FMUs built from different versions of the project cannot share one process "
+                f"(PythonFMU loads the bundled package once by name): rebuild them together (make fmus) or run "
+                f"them in separate processes.")
+
+    # ---- failure handling (defect A) --------------------------------------------------------
+    def _fail(self, message: str) -> None:
+        if self._failure is None:
+            self._failure = message
+        self.log(message, Fmi2Status.error)
+
+    def _guard(self, what: str, exc: BaseException) -> None:
+        detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+        self._fail(f"{what} at t = {self._t:.9g} s: {detail}")
+
+    # ---- parameters, inputs, outputs --------------------------------------------------------
+    def _set_param(self, name: str, value: Any, index: int | None = None) -> None:
+        if index is None:
+            self._pvals[name] = value
+        else:
+            self._pvals[name][index] = value
+        self._params_dirty = True
+        self._y_valid = False
+
+    def _params(self):
+        values = {n: (tuple(v) if isinstance(v, list) else v) for n, v in self._pvals.items()}
+        return self.BLOCK.Params(**values)
+
+    def _ensure_model(self) -> bool:
+        if self._failure is not None:
+            return False
+        try:
+            if self._model is None:
+                self._model = self.BLOCK(self._params())
+            elif self._params_dirty:
+                # Tunable parameters changed between steps: new Params, state kept.
+                self._model.p = self._params()
+                if hasattr(self._model, "on_params_changed"):
+                    self._model.on_params_changed()
+            self._params_dirty = False
+            return True
+        except Exception as exc:  # noqa: BLE001 - defect A: never let it reach PythonFMU
+            self._guard("invalid parameters", exc)
+            return False
+
+    def _set_input(self, k: int, value: float) -> None:
+        self._u[k] = value
+        self._y_valid = False
+
+    def _get_output(self, k: int) -> float:
+        if not self._y_valid:
+            if not self._ensure_model():
+                return math.nan
+            try:
+                self._y[:] = self._model.outputs(self._t, self._u)
+                self._y_valid = True
+            except Exception as exc:  # noqa: BLE001
+                self._guard("outputs failed", exc)
+                return math.nan
+        return float(self._y[k])
+
+    # Batch access: one outputs() evaluation per getReal call however many refs it names.
+    def get_real(self, vrs):
+        try:
+            return super().get_real(vrs)
+        except Exception as exc:  # noqa: BLE001
+            self._guard("getReal failed", exc)
+            return [math.nan] * len(vrs)
+
+    def set_real(self, vrs, values):
+        try:
+            super().set_real(vrs, values)
+        except Exception as exc:  # noqa: BLE001
+            self._guard("setReal failed", exc)
+
+    def set_integer(self, vrs, values):
+        try:
+            super().set_integer(vrs, values)
+        except Exception as exc:  # noqa: BLE001
+            self._guard("setInteger failed", exc)
+
+    def set_boolean(self, vrs, values):
+        try:
+            super().set_boolean(vrs, values)
+        except Exception as exc:  # noqa: BLE001
+            self._guard("setBoolean failed", exc)
+
+    # ---- FMI life cycle ---------------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._t = float(start_time)
+
+    def exit_initialization_mode(self):
+        self._ensure_model()
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._failure is not None or not self._ensure_model():
+            return False
+        try:
+            self._model.advance(current_time, step_size, self._u)
+        except Exception as exc:  # noqa: BLE001
+            self._t = current_time
+            self._guard("doStep failed", exc)
+            return False
+        self._t = current_time + step_size
+        self._y_valid = False
+        return True
+
+    def terminate(self):
+        pass
+
+    # ---- state (defect E) ------------------------------------------------------------------
+    def _get_fmu_state(self) -> dict[str, Any]:
+        self._ensure_model()
+        return {
+            "model": self._model.get_state() if self._model is not None else None,
+            "u": self._u.copy(),
+            "t": self._t,
+            "params": {n: (list(v) if isinstance(v, list) else v) for n, v in self._pvals.items()},
+        }
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        try:
+            self._pvals = {n: (list(v) if isinstance(v, list) else v) for n, v in state["params"].items()}
+            self._params_dirty = True
+            self._ensure_model()
+            if state["model"] is not None:
+                self._model.set_state(state["model"])
+            self._u[:] = state["u"]
+            self._t = state["t"]
+            self._y_valid = False
+        except Exception as exc:  # noqa: BLE001
+            self._guard("setFMUstate failed", exc)
+
+    # ---- modelDescription.xml (defect D) -------------------------------------------------------
+    def to_xml(self, model_options: dict[str, str] = dict()) -> Element:
+        root = super().to_xml(model_options)
+        names = [v.name for v in self.vars.values()]
+        index = {n: i + 1 for i, n in enumerate(names)}
+        # Units: one <Unit> per distinct unit, placed where the schema wants it (before LogCategories).
+        used = sorted(set(self._units.values()))
+        if used:
+            unit_defs = Element("UnitDefinitions")
+            for u in used:
+                unit_defs.append(unit_definition(u))
+            pos = list(root).index(root.find("CoSimulation")) + 1
+            root.insert(pos, unit_defs)
+        for sv in root.find("ModelVariables"):
+            unit = self._units.get(sv.get("name"))
+            if unit:
+                sv.find("Real").set("unit", unit)
+        # Output dependencies and InitialUnknowns, from the ports' depends_on.
+        structure = root.find("ModelStructure")
+        for child in list(structure):
+            structure.remove(child)
+        inputs_of_port: dict[str, list[str]] = {p.name: p.scalar_names() for p in self.BLOCK.INPUTS}
+        outs = [n for n in names if n in self._deps]
+        if outs:
+            outputs = SubElement(structure, "Outputs")
+            for name in outs:
+                dep_idx = sorted(index[s] for port in self._deps[name] for s in inputs_of_port[port])
+                SubElement(outputs, "Unknown", index=str(index[name]), dependencies=" ".join(map(str, dep_idx)))
+            initial = SubElement(structure, "InitialUnknowns")
+            for name in outs:
+                # Omitted dependencies = may depend on every known at initialisation (parameters too).
+                SubElement(initial, "Unknown", index=str(index[name]))
+        return root

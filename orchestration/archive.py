@@ -1,0 +1,46 @@
+"""Safe extraction of FMU and SSP archives.
+
+An entry that would land outside the extraction folder (``../`` in its name, an absolute path, a
+drive letter) or that is a symbolic link is refused with :class:`ArchiveError` before anything is
+written ("zip slip").
+"""
+from __future__ import annotations
+
+import stat
+import zipfile
+from pathlib import Path, PurePosixPath, PureWindowsPath
+
+
+class ArchiveError(ValueError):
+    """An archive is broken or unsafe to extract."""
+
+
+def check_members(z: zipfile.ZipFile, name: str) -> None:
+    for info in z.infolist():
+        member = info.filename
+        p = PurePosixPath(member.replace("\\", "/"))
+        if p.is_absolute() or PureWindowsPath(member).drive or member.startswith(("/", "\\")):
+            raise ArchiveError(f"{name}: refused: entry {member!r} has an absolute path")
+        if ".." in p.parts:
+            raise ArchiveError(f"{name}: refused: entry {member!r} escapes the extraction folder")
+        mode = info.external_attr >> 16
+        if stat.S_ISLNK(mode):
+            raise ArchiveError(f"{name}: refused: entry {member!r} is a symbolic link")
+
+
+def safe_extract(path: str | Path, into: str | Path) -> Path:
+    """Extract ``path`` into the folder ``into`` after checking every entry; returns ``into``."""
+    path, into = Path(path), Path(into)
+    try:
+        with zipfile.ZipFile(path) as z:
+            check_members(z, path.name)
+            into.mkdir(parents=True, exist_ok=True)
+            root = into.resolve()
+            for info in z.infolist():
+                target = (root / info.filename).resolve()
+                if target != root and root not in target.parents:
+                    raise ArchiveError(f"{path.name}: refused: entry {info.filename!r} escapes the extraction folder")
+            z.extractall(root)
+    except zipfile.BadZipFile as exc:
+        raise ArchiveError(f"{path.name}: not a valid zip archive ({exc})") from None
+    return into

@@ -1,0 +1,308 @@
+"""What the master knows about a component before any of its code runs: its :class:`Interface`.
+
+Read from the FMU's ``modelDescription.xml`` (FMI 2.0 or 3.0, parsed from the raw XML so that an
+*absent* ``dependencies`` attribute, "depends on every input", and an *empty* one, "depends on no
+input", stay different; FMPy's parser confused the two until 2026, FMPy #839), or built from a
+Python block class for the no-FMI mode. The same :class:`Interface` drives ``check`` and both
+execution modes, so they cannot disagree about names, units or feedthrough.
+"""
+from __future__ import annotations
+
+import platform
+import re
+import sys
+import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+_INDEXED = re.compile(r"^(.*)\[([0-9]+)\]$")
+
+
+@dataclass
+class Variable:
+    name: str
+    vr: int
+    causality: str          # parameter, calculatedParameter, input, output, local, independent, structuralParameter
+    variability: str        # constant, fixed, tunable, discrete, continuous
+    type: str               # Real, Integer, Boolean, String, Enumeration (FMI 3: Float64 -> Real, ...)
+    unit: str = ""
+    start: Any = None
+    description: str = ""
+    initial: str = ""
+    array: bool = False     # FMI 3 variable with <Dimension>: not supported by this master
+
+
+@dataclass
+class Interface:
+    """The interface of one model (FMU or Python block)."""
+
+    model_name: str
+    fmi_version: str                     # "2.0", "3.0", "1.0" or "python"
+    source: str                          # FMU path or "module:Class"
+    variables: dict[str, Variable] = field(default_factory=dict)
+    output_deps: dict[str, tuple[str, ...] | None] = field(default_factory=dict)
+    model_identifier: str = ""
+    guid: str = ""
+    co_simulation: bool = True
+    model_exchange: bool = False
+    can_get_set_state: bool = False
+    can_handle_variable_step: bool = True
+    binaries: tuple[str, ...] = ()
+    description: str = ""
+    generation_tool: str = ""
+    unsupported: list[str] = field(default_factory=list)   # reasons the master cannot run it
+
+    # -- names ---------------------------------------------------------------------------------
+    def of(self, causality: str) -> list[Variable]:
+        return [v for v in self.variables.values() if v.causality == causality]
+
+    def port(self, name: str) -> list[Variable] | None:
+        """Scalars of ``name``: the scalar itself, one element ``x[3]``, or a vector ``x`` ->
+        ``x[1]..x[n]`` in index order. None if there is no such variable."""
+        if name in self.variables:
+            return [self.variables[name]]
+        elems = []
+        for v in self.variables.values():
+            m = _INDEXED.match(v.name)
+            if m and m.group(1) == name:
+                elems.append((int(m.group(2)), v))
+        if not elems:
+            return None
+        elems.sort(key=lambda e: e[0])
+        return [v for _, v in elems]
+
+    def port_names(self, causality: str) -> list[str]:
+        """Port-level names (vectors collapsed to ``x``) of one causality, in declaration order."""
+        out: list[str] = []
+        for v in self.variables.values():
+            if v.causality != causality:
+                continue
+            m = _INDEXED.match(v.name)
+            n = m.group(1) if m else v.name
+            if n not in out:
+                out.append(n)
+        return out
+
+
+def current_platform() -> str:
+    """The FMI 2.0 platform folder name of this machine (binaries/<platform>)."""
+    bits = "64" if sys.maxsize > 2**32 else "32"
+    system = platform.system()
+    return {"Linux": f"linux{bits}", "Windows": f"win{bits}", "Darwin": f"darwin{bits}"}.get(system, system.lower())
+
+
+def current_platform_fmi3() -> str:
+    arch = {"x86_64": "x86_64", "AMD64": "x86_64", "aarch64": "aarch64", "arm64": "aarch64"}.get(platform.machine(), platform.machine())
+    system = {"Linux": "linux", "Windows": "windows", "Darwin": "darwin"}.get(platform.system(), platform.system().lower())
+    return f"{arch}-{system}"
+
+
+class DescribeError(ValueError):
+    """The FMU cannot be read (not a zip, no modelDescription.xml, broken XML)."""
+
+
+def read_fmu(path: str | Path) -> Interface:
+    """Interface of an FMU file, from its modelDescription.xml only (no code is loaded)."""
+    path = Path(path)
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = z.namelist()
+            try:
+                xml = z.read("modelDescription.xml")
+            except KeyError:
+                raise DescribeError(f"{path.name}: not an FMU (no modelDescription.xml in the archive)") from None
+    except zipfile.BadZipFile:
+        raise DescribeError(f"{path.name}: not an FMU (not a zip archive)") from None
+    except OSError as exc:
+        raise DescribeError(f"{path.name}: cannot be read ({exc.strerror or exc})") from None
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError as exc:
+        raise DescribeError(f"{path.name}: broken modelDescription.xml ({exc})") from None
+    binaries = tuple(sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2 and n.split("/")[1]}))
+    version = root.get("fmiVersion", "")
+    if version.startswith("3"):
+        itf = _parse_fmi3(root, str(path))
+    elif version.startswith("2"):
+        itf = _parse_fmi2(root, str(path))
+    else:
+        itf = Interface(root.get("modelName", path.stem), version or "?", str(path))
+        itf.unsupported.append(f"FMI {version or '(no fmiVersion)'} is not supported: this master runs FMI 2.0 and 3.0 co-simulation FMUs")
+        return itf
+    itf.binaries = binaries
+    _check_runnable(itf)
+    return itf
+
+
+def _check_runnable(itf: Interface) -> None:
+    if not itf.co_simulation:
+        kind = "model exchange only" if itf.model_exchange else "no co-simulation interface"
+        itf.unsupported.append(f"{kind}: this master runs co-simulation FMUs (wrap it with a solver, e.g. export as co-simulation)")
+    plat = current_platform() if itf.fmi_version.startswith("2") else current_platform_fmi3()
+    if itf.co_simulation and plat not in itf.binaries:
+        have = ", ".join(itf.binaries) or "none"
+        itf.unsupported.append(f"no binary for this platform ({plat}); binaries in the FMU: {have}")
+    for v in itf.variables.values():
+        if v.array:
+            itf.unsupported.append(f"variable {v.name!r} is an array (FMI 3 <Dimension>): this master exchanges scalar variables only")
+        elif v.causality in ("input", "output") and v.type not in ("Real",):
+            itf.unsupported.append(f"{v.causality} {v.name!r} is of type {v.type}: this master connects Real (Float64) inputs and outputs only")
+        elif v.causality == "structuralParameter":
+            itf.unsupported.append(f"structural parameter {v.name!r}: not supported by this master")
+
+
+def _units(root: ET.Element) -> dict[str, str]:
+    """Type name -> unit from TypeDefinitions (FMI 2 SimpleType/Real, FMI 3 Float64Type)."""
+    out = {}
+    td = root.find("TypeDefinitions")
+    if td is not None:
+        for st in td:
+            unit = None
+            real = st.find("Real")
+            if real is not None:
+                unit = real.get("unit")
+            elif st.tag.startswith("Float"):
+                unit = st.get("unit")
+            if unit:
+                out[st.get("name")] = unit
+    return out
+
+
+def _parse_fmi2(root: ET.Element, source: str) -> Interface:
+    cs = root.find("CoSimulation")
+    me = root.find("ModelExchange")
+    itf = Interface(root.get("modelName", ""), root.get("fmiVersion", "2.0"), source,
+                    guid=root.get("guid", ""), description=root.get("description", ""),
+                    generation_tool=root.get("generationTool", ""))
+    itf.co_simulation = cs is not None
+    itf.model_exchange = me is not None
+    if cs is not None:
+        itf.model_identifier = cs.get("modelIdentifier", "")
+        itf.can_get_set_state = cs.get("canGetAndSetFMUstate", "false") == "true"
+        itf.can_handle_variable_step = cs.get("canHandleVariableCommunicationStepSize", "false") == "true"
+    types = _units(root)
+    ordered: list[Variable] = []
+    mv = root.find("ModelVariables")
+    for sv in (mv if mv is not None else []):
+        child = next(iter(sv), None)
+        tname = child.tag if child is not None else "Real"
+        unit = (child.get("unit") if child is not None else None) or types.get(child.get("declaredType", "") if child is not None else "", "")
+        start = child.get("start") if child is not None else None
+        v = Variable(sv.get("name"), int(sv.get("valueReference", "0")), sv.get("causality", "local"),
+                     sv.get("variability", "continuous"), tname, unit or "", _num(start, tname),
+                     sv.get("description", ""), sv.get("initial", ""))
+        ordered.append(v)
+        itf.variables[v.name] = v
+    inputs_by_index = {i + 1: v.name for i, v in enumerate(ordered)}
+    outs = root.find("ModelStructure/Outputs")
+    listed = set()
+    if outs is not None:
+        for u in outs:
+            idx = int(u.get("index"))
+            name = inputs_by_index.get(idx)
+            if name is None:
+                continue
+            listed.add(name)
+            deps = u.get("dependencies")
+            if deps is None:
+                itf.output_deps[name] = None
+            else:
+                names = [inputs_by_index.get(int(d)) for d in deps.split()]
+                itf.output_deps[name] = tuple(n for n in names if n is not None and itf.variables[n].causality == "input")
+    for v in ordered:
+        if v.causality == "output" and v.name not in listed:
+            itf.output_deps[v.name] = None
+    return itf
+
+
+_FMI3_TYPES = {"Float64": "Real", "Float32": "Real", "Int32": "Integer", "Int64": "Integer", "Int8": "Integer",
+               "Int16": "Integer", "UInt8": "Integer", "UInt16": "Integer", "UInt32": "Integer", "UInt64": "Integer",
+               "Boolean": "Boolean", "String": "String", "Binary": "Binary", "Enumeration": "Enumeration",
+               "Clock": "Clock"}
+
+
+def _parse_fmi3(root: ET.Element, source: str) -> Interface:
+    cs = root.find("CoSimulation")
+    me = root.find("ModelExchange")
+    itf = Interface(root.get("modelName", ""), root.get("fmiVersion", "3.0"), source,
+                    guid=root.get("instantiationToken", ""), description=root.get("description", ""),
+                    generation_tool=root.get("generationTool", ""))
+    itf.co_simulation = cs is not None
+    itf.model_exchange = me is not None
+    if cs is not None:
+        itf.model_identifier = cs.get("modelIdentifier", "")
+        itf.can_get_set_state = cs.get("canGetAndSetFMUState", "false") == "true"
+        itf.can_handle_variable_step = cs.get("canHandleVariableCommunicationStepSize", "false") == "true"
+    types = _units(root)
+    by_vr: dict[int, str] = {}
+    mv = root.find("ModelVariables")
+    for el in (mv if mv is not None else []):
+        tname = _FMI3_TYPES.get(el.tag, el.tag)
+        unit = el.get("unit") or types.get(el.get("declaredType", ""), "")
+        v = Variable(el.get("name"), int(el.get("valueReference", "0")), el.get("causality", "local"),
+                     el.get("variability", "continuous" if tname == "Real" else "discrete"), tname, unit or "",
+                     _num(el.get("start"), tname), el.get("description", ""), el.get("initial", ""),
+                     array=el.find("Dimension") is not None)
+        itf.variables[v.name] = v
+        by_vr[v.vr] = v.name
+    listed = set()
+    for out in root.findall("ModelStructure/Output"):
+        name = by_vr.get(int(out.get("valueReference")))
+        if name is None:
+            continue
+        listed.add(name)
+        deps = out.get("dependencies")
+        if deps is None:
+            itf.output_deps[name] = None
+        else:
+            names = [by_vr.get(int(d)) for d in deps.split()]
+            itf.output_deps[name] = tuple(n for n in names if n is not None and itf.variables[n].causality == "input")
+    for v in itf.variables.values():
+        if v.causality == "output" and v.name not in listed:
+            itf.output_deps[v.name] = None
+    return itf
+
+
+def _num(text: str | None, tname: str) -> Any:
+    if text is None:
+        return None
+    try:
+        if tname == "Real":
+            return float(text.split()[0])
+        if tname == "Integer" or tname == "Enumeration":
+            return int(text.split()[0])
+        if tname == "Boolean":
+            return text.strip() in ("true", "1")
+    except (ValueError, IndexError):
+        return None
+    return text
+
+
+def from_block(block_cls: type, source: str = "") -> Interface:
+    """Interface of a Python block class, laid out exactly as its generated FMU would be."""
+    from components.core.block import param_specs
+
+    itf = Interface(source.split(":")[-1] or block_cls.__name__, "python", source or block_cls.__name__,
+                    can_get_set_state=True, description=getattr(block_cls, "DESCRIPTION", ""))
+    vr = 0
+    for s in param_specs(block_cls.Params):
+        tname = {"real": "Real", "integer": "Integer", "boolean": "Boolean"}[s.kind]
+        defaults = list(s.default) if s.size else [s.default]
+        for name, d in zip(s.scalar_names(), defaults):
+            itf.variables[name] = Variable(name, vr, "parameter", "tunable" if s.tunable else "fixed", tname,
+                                           s.unit if tname == "Real" else "", d, s.description)
+            vr += 1
+    for causality, ports in (("input", block_cls.INPUTS), ("output", block_cls.OUTPUTS)):
+        for p in ports:
+            for name, unit, start in zip(p.scalar_names(), p.units(), p.starts()):
+                itf.variables[name] = Variable(name, vr, causality, "continuous", "Real", unit,
+                                               start if causality == "input" else None, p.description)
+                vr += 1
+    in_scalars = {p.name: p.scalar_names() for p in block_cls.INPUTS}
+    for p in block_cls.OUTPUTS:
+        deps = tuple(s for port in (p.depends_on or ()) for s in in_scalars[port])
+        for name in p.scalar_names():
+            itf.output_deps[name] = deps
+    return itf

@@ -1,0 +1,677 @@
+"""Execution: the only code that calls FMI (or, with ``--no-fmi``, the blocks' Python classes).
+
+One loop for both modes. Per base tick k (t = t0 + k*h, never accumulated):
+
+1. phase A: the SystemStructure's set/get operations in dependency order (batched per component);
+2. a NaN/Inf check of every value got, and the recorder row;
+3. phase B: late (non-feedthrough) input sets and ``doStep`` of every component that is due
+   (component with step multiple m: every m-th tick, step m*h; inputs held in between).
+
+Every value lives in one float array ``ext``: the outputs got this tick, their copies from the
+previous tick (delayed edges) and the fixed input values, so an input set is one ``np.take`` into a
+preallocated buffer plus one FMI call on cached ctypes arrays. Every FMI status is checked (a
+Discard is a failure: ``FMU2Slave.doStep`` would hide it, FMPy #534), every Error-status log
+message of an FMU fails the run, and every instance is released in ``finally`` except one that
+returned Fatal (PythonFMU defect A: calling into it again can crash the process).
+"""
+from __future__ import annotations
+
+import ctypes
+import math
+import shutil
+import sys
+import tempfile
+import time as _time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from .errors import SimulationError
+from .recorder import Recorder, write_json
+from .structure import CompStructure, SystemStructure
+
+STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+
+
+# ============================================================================================
+# results
+# ============================================================================================
+@dataclass
+class RunResult:
+    """What a run produced: the recorded table (also on disk when an out_dir was given)."""
+
+    columns: list[str]                       # "time", "comp.var" ... (units in ``units``)
+    table: np.ndarray                        # (rows, columns)
+    units: dict[str, str]
+    ok: bool
+    error: SimulationError | None
+    scenario: str
+    csv_path: Path | None = None
+    npz_path: Path | None = None
+    wall_time: float = 0.0
+    steps: int = 0
+    sim_time: float = 0.0
+    profile: dict[str, dict[str, float]] | None = None
+
+    @property
+    def time(self) -> np.ndarray:
+        return self.table[:, 0]
+
+    @property
+    def data(self) -> np.ndarray:
+        """The table as a NumPy structured array, ``time`` first."""
+        dt = np.dtype([(c, "f8") for c in self.columns])
+        out = np.empty(self.table.shape[0], dtype=dt)
+        for i, c in enumerate(self.columns):
+            out[c] = self.table[:, i]
+        return out
+
+    def signal(self, name: str) -> np.ndarray:
+        """(N,) for a scalar ``comp.var``, (N, n) for a vector port ``comp.x`` (x[1]..x[n])."""
+        if name in self.columns:
+            return self.table[:, self.columns.index(name)]
+        idx = []
+        k = 1
+        while f"{name}[{k}]" in self.columns:
+            idx.append(self.columns.index(f"{name}[{k}]"))
+            k += 1
+        if not idx:
+            raise KeyError(f"no recorded signal {name!r}; recorded: {', '.join(self.columns[1:])}")
+        return self.table[:, idx]
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.sim_time / self.wall_time if self.wall_time > 0 else math.inf
+
+
+# ============================================================================================
+# component adapters: Python block (no FMI) and FMI 2.0 / 3.0 FMU
+# ============================================================================================
+class _PyComponent:
+    """A block's Python class driven directly (the no-FMI mode)."""
+
+    def __init__(self, cs: CompStructure, t0: float, stop: float):
+        from components.core.block import param_specs
+        from components.registry import block_class
+
+        self.name = cs.name
+        self.cs = cs
+        cls = block_class(cs.registry_name)
+        values = {}
+        for s in param_specs(cls.Params):
+            values[s.name] = list(s.default) if s.size else s.default
+        by_scalar = {}
+        for s in param_specs(cls.Params):
+            for k, n in enumerate(s.scalar_names()):
+                by_scalar[n] = (s, k)
+        for var, v in cs.params:
+            s, k = by_scalar[var.name]
+            conv = {"real": float, "integer": int, "boolean": bool}[s.kind]
+            if s.size:
+                values[s.name][k] = float(v)
+            else:
+                values[s.name] = conv(v)
+        values = {k: (tuple(v) if isinstance(v, list) else v) for k, v in values.items()}
+        self.t = t0
+        try:
+            self.block = cls(cls.Params(**values))
+        except Exception as exc:  # noqa: BLE001
+            raise SimulationError(cs.name, t0, f"invalid parameters: {type(exc).__name__}: {exc}") from exc
+        in_pos = {n: i for i, n in enumerate(v.name for v in cs.itf.of("input"))}
+        out_pos = {n: i for i, n in enumerate(v.name for v in cs.itf.of("output"))}
+        self.u = cls.default_inputs()
+        self._in_pos, self._out_pos = in_pos, out_pos
+        self._y = None
+
+    def make_set(self, names: list[str], ext: np.ndarray, src: np.ndarray) -> Callable[[float], None]:
+        pos = np.array([self._in_pos[n] for n in names], dtype=np.intp)
+        u = self.u
+
+        def op(t: float) -> None:
+            u[pos] = ext[src]
+            self._y = None
+        return op
+
+    def make_get(self, names: list[str], ext: np.ndarray, lo: int, hi: int) -> Callable[[float], None]:
+        pos = np.array([self._out_pos[n] for n in names], dtype=np.intp)
+        contiguous = bool(len(pos) and np.all(np.diff(pos) == 1))
+        a, b = (int(pos[0]), int(pos[-1]) + 1) if contiguous else (0, 0)
+        name = self.name
+
+        def op(t: float) -> None:
+            y = self._y
+            if y is None:
+                try:
+                    y = self.block.outputs(t, self.u)
+                except Exception as exc:  # noqa: BLE001
+                    raise SimulationError(name, t, f"{type(exc).__name__}: {exc}") from exc
+                self._y = y
+            ext[lo:hi] = y[a:b] if contiguous else y[pos]
+        return op
+
+    def make_step(self) -> Callable[[float, float], None]:
+        name, block, u = self.name, self.block, self.u
+
+        def op(t: float, dt: float) -> None:
+            try:
+                block.advance(t, dt, u)
+            except Exception as exc:  # noqa: BLE001
+                raise SimulationError(name, t, f"{type(exc).__name__}: {exc}") from exc
+            self._y = None
+        return op
+
+    def close(self, failed: bool) -> None:
+        pass
+
+
+class _LogSink:
+    """FMI logger callback target for one instance: keeps messages, remembers errors."""
+
+    def __init__(self, name: str):
+        self.name = name
+        self.messages: list[tuple[int, str, str]] = []
+        self.error_count = 0
+
+    def add(self, status: int, category: bytes | None, message: bytes | None) -> None:
+        msg = (message or b"").decode("utf-8", "replace")
+        cat = (category or b"").decode("utf-8", "replace")
+        self.messages.append((int(status), cat, msg))
+        if status >= 2:
+            self.error_count += 1
+
+    def last_error(self) -> str:
+        for status, _cat, msg in reversed(self.messages):
+            if status >= 2:
+                return msg
+        return ""
+
+
+class _Fmu2Component:
+    """An FMI 2.0 co-simulation FMU through FMPy's low-level API (raw function pointers)."""
+
+    def __init__(self, cs: CompStructure, unzipdir: str, t0: float, stop: float):
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+        self.name = cs.name
+        self.cs = cs
+        self.fatal = False
+        self.instantiated = False
+        self.initialized = False
+        self.log = _LogSink(cs.name)
+        itf = cs.itf
+        self.fmu = FMU2Slave(guid=itf.guid, unzipDirectory=unzipdir, modelIdentifier=itf.model_identifier,
+                             instanceName=cs.name)
+        sink = self.log
+
+        def logger(env, instance, status, category, message):
+            sink.add(status, category, message)
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(ctypes.byref(cb))  # formats the C varargs message before Python sees it
+        except Exception:  # noqa: BLE001 - older FMPy: messages arrive unformatted
+            pass
+        self._cb = cb  # keep the callbacks alive as long as the instance
+        f = getattr(self.fmu, "_functions", None)
+        if not f:  # pragma: no cover - FMPy without raw function table
+            raise SimulationError(cs.name, t0, "this FMPy version exposes no raw FMI function table (need fmpy>=0.3.20)")
+        self._set, self._get, self._do = f["fmi2SetReal"], f["fmi2GetReal"], f["fmi2DoStep"]
+        self._f = f
+        try:
+            self.fmu.instantiate(callbacks=cb, loggingOn=False)
+        except Exception as exc:  # noqa: BLE001
+            raise SimulationError(cs.name, t0, f"instantiation failed: {sink.last_error() or exc}") from None
+        self.instantiated = True
+        self.c = self.fmu.component
+        self._check(f["fmi2SetupExperiment"](self.c, 0, 0.0, t0, 1, stop), "fmi2SetupExperiment", t0)
+        self._set_params(t0)
+        self._check(f["fmi2EnterInitializationMode"](self.c), "fmi2EnterInitializationMode", t0)
+        self._check(f["fmi2ExitInitializationMode"](self.c), "fmi2ExitInitializationMode", t0)
+        self.initialized = True
+        self.vr = {v.name: v.vr for v in itf.variables.values()}
+
+    def _check(self, status: int, call: str, t: float, variable: str | None = None) -> None:
+        if status >= 2 or self.log.error_count:
+            if status == 4:
+                self.fatal = True
+            msg = self.log.last_error() or f"{call} returned {STATUS[status] if 0 <= status < 6 else status}"
+            if status < 2:
+                msg = f"{msg} ({call} returned {STATUS[status]}, but the FMU logged an error)"
+            raise SimulationError(self.name, t, msg, variable)
+
+    def _set_params(self, t0: float) -> None:
+        from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
+
+        groups: dict[str, list] = {"Real": [], "Integer": [], "Boolean": []}
+        for var, v in self.cs.params:
+            groups[var.type].append((var.vr, v))
+        for tname, ctype, fname in (("Real", fmi2Real, "fmi2SetReal"), ("Integer", fmi2Integer, "fmi2SetInteger"),
+                                    ("Boolean", fmi2Boolean, "fmi2SetBoolean")):
+            items = groups[tname]
+            if not items:
+                continue
+            vrs = (fmi2ValueReference * len(items))(*[i[0] for i in items])
+            vals = (ctype * len(items))(*[(int(bool(i[1])) if tname == "Boolean" else i[1]) for i in items])
+            self._check(self._f[fname](self.c, vrs, len(items), vals), f"{fname} (parameters)", t0)
+
+    def make_set(self, names: list[str], ext: np.ndarray, src: np.ndarray) -> Callable[[float], None]:
+        n = len(names)
+        vrs = (ctypes.c_uint * n)(*[self.vr[x] for x in names])
+        buf = np.zeros(n)
+        p = buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        setreal, c, log = self._set, self.c, self.log
+
+        def op(t: float) -> None:
+            np.take(ext, src, out=buf)
+            st = setreal(c, vrs, n, p)
+            if st > 1 or log.error_count:
+                self._check(st, "fmi2SetReal", t)
+        return op
+
+    def make_get(self, names: list[str], ext: np.ndarray, lo: int, hi: int) -> Callable[[float], None]:
+        n = len(names)
+        vrs = (ctypes.c_uint * n)(*[self.vr[x] for x in names])
+        view = ext[lo:hi]
+        p = view.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # FMU writes straight into ext
+        getreal, c, log = self._get, self.c, self.log
+
+        def op(t: float) -> None:
+            st = getreal(c, vrs, n, p)
+            if st > 1 or log.error_count:
+                self._check(st, "fmi2GetReal", t)
+        return op
+
+    def make_step(self) -> Callable[[float, float], None]:
+        do, c, log = self._do, self.c, self.log
+
+        def op(t: float, dt: float) -> None:
+            st = do(c, ctypes.c_double(t), ctypes.c_double(dt), 1)
+            if st > 1 or log.error_count:
+                self._check(st, "fmi2DoStep", t)
+        return op
+
+    def close(self, failed: bool) -> None:
+        if not self.instantiated or self.fatal:
+            return  # never call into an instance that returned Fatal (PythonFMU defect A)
+        try:
+            if self.initialized:
+                self._f["fmi2Terminate"](self.c)
+            self._f["fmi2FreeInstance"](self.c)
+        finally:
+            try:
+                self.fmu.freeLibrary()
+            except Exception:  # noqa: BLE001
+                pass
+
+
+class _Fmu3Component:
+    """An FMI 3.0 co-simulation FMU through FMPy's FMU3Slave (Float64 scalars)."""
+
+    def __init__(self, cs: CompStructure, unzipdir: str, t0: float, stop: float):
+        from fmpy.fmi3 import FMU3Slave
+
+        self.name = cs.name
+        self.cs = cs
+        self.fatal = False
+        self.instantiated = False
+        self.initialized = False
+        self.log = _LogSink(cs.name)
+        itf = cs.itf
+        self.fmu = FMU3Slave(guid=itf.guid, unzipDirectory=unzipdir, modelIdentifier=itf.model_identifier,
+                             instanceName=cs.name)
+        sink = self.log
+
+        def logger(env, status, category, message):
+            sink.add(status, category, message)
+
+        f = self.fmu._functions
+        self._f = f
+        try:
+            self.fmu.instantiate(loggingOn=False, logMessage=logger)
+        except Exception as exc:  # noqa: BLE001
+            raise SimulationError(cs.name, t0, f"instantiation failed: {sink.last_error() or exc}") from None
+        self.instantiated = True
+        self.c = self.fmu.component
+        self._set_params(t0)
+        self._call(lambda: self.fmu.enterInitializationMode(startTime=t0, stopTime=stop), "fmi3EnterInitializationMode", t0)
+        self._call(self.fmu.exitInitializationMode, "fmi3ExitInitializationMode", t0)
+        self.initialized = True
+        self.vr = {v.name: v.vr for v in itf.variables.values()}
+        self._set, self._get, self._do = f["fmi3SetFloat64"], f["fmi3GetFloat64"], f["fmi3DoStep"]
+        self._flags = [ctypes.c_bool(False), ctypes.c_bool(False), ctypes.c_bool(False), ctypes.c_double(0.0)]
+
+    def _call(self, fn, call, t):
+        from fmpy.fmi1 import FMICallException
+        try:
+            fn()
+        except FMICallException as exc:
+            self._check(exc.status, call, t)
+        self._check(0, call, t)
+
+    def _check(self, status: int, call: str, t: float, variable: str | None = None) -> None:
+        if status >= 2 or self.log.error_count:
+            if status == 4:
+                self.fatal = True
+            msg = self.log.last_error() or f"{call} returned {STATUS[status] if 0 <= status < 6 else status}"
+            raise SimulationError(self.name, t, msg, variable)
+
+    def _set_params(self, t0: float) -> None:
+        for var, v in self.cs.params:
+            if var.type == "Real":
+                self._call(lambda var=var, v=v: self.fmu.setFloat64([var.vr], [float(v)]), "fmi3SetFloat64", t0)
+            elif var.type == "Integer":
+                self._call(lambda var=var, v=v: self.fmu.setInt32([var.vr], [int(v)]), "fmi3SetInt32", t0)
+            elif var.type == "Boolean":
+                self._call(lambda var=var, v=v: self.fmu.setBoolean([var.vr], [bool(v)]), "fmi3SetBoolean", t0)
+
+    def make_set(self, names, ext, src):
+        n = len(names)
+        vrs = (ctypes.c_uint * n)(*[self.vr[x] for x in names])
+        buf = np.zeros(n)
+        p = buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        setf, c, log = self._set, self.c, self.log
+
+        def op(t):
+            np.take(ext, src, out=buf)
+            st = setf(c, vrs, n, p, n)
+            if st > 1 or log.error_count:
+                self._check(st, "fmi3SetFloat64", t)
+        return op
+
+    def make_get(self, names, ext, lo, hi):
+        n = len(names)
+        vrs = (ctypes.c_uint * n)(*[self.vr[x] for x in names])
+        p = ext[lo:hi].ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        getf, c, log = self._get, self.c, self.log
+
+        def op(t):
+            st = getf(c, vrs, n, p, n)
+            if st > 1 or log.error_count:
+                self._check(st, "fmi3GetFloat64", t)
+        return op
+
+    def make_step(self):
+        do, c, log = self._do, self.c, self.log
+        e, term, early, last = self._flags
+        refs = [ctypes.byref(x) for x in self._flags]
+
+        def op(t, dt):
+            st = do(c, ctypes.c_double(t), ctypes.c_double(dt), True, *refs)
+            if st > 1 or log.error_count:
+                self._check(st, "fmi3DoStep", t)
+            if term.value:
+                raise SimulationError(self.name, t, "the FMU asked to terminate the simulation (terminateSimulation)")
+        return op
+
+    def close(self, failed: bool) -> None:
+        if not self.instantiated or self.fatal:
+            return
+        try:
+            if self.initialized:
+                self._f["fmi3Terminate"](self.c)
+            self._f["fmi3FreeInstance"](self.c)
+        finally:
+            try:
+                self.fmu.freeLibrary()
+            except Exception:  # noqa: BLE001
+                pass
+
+
+# ============================================================================================
+# the loop
+# ============================================================================================
+def _extract(path: Path, into: Path) -> str:
+    from .archive import safe_extract
+    return str(safe_extract(path, into))
+
+
+def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | None = None,
+            stop: float | None = None, profile: bool = False) -> RunResult:
+    """Run the structure; never raises for a simulation failure (see ``RunResult.ok``)."""
+    scen = st.scenario
+    t0, h = scen.start, scen.step
+    t_stop = scen.stop if stop is None else min(float(stop), scen.stop)
+    n_steps = int(round((t_stop - t0) / h))
+    comps = st.components
+    n = len(comps)
+
+    # -- value layout: outputs got (contiguous per get op), previous copies, fixed values ------
+    pos: dict[tuple[int, str], int] = {}
+    get_ranges = []
+    k = 0
+    for ci, kind, names in st.phase_a:
+        if kind == "get":
+            get_ranges.append((k, k + len(names)))
+            for nm in names:
+                pos[(ci, nm)] = k
+                k += 1
+    n_out = k
+    delayed_srcs = sorted({pos[(s.comp, s.var)] for cs in comps for s in cs.inputs.values() if s.kind == "delayed"})
+    prev_pos = {p: n_out + i for i, p in enumerate(delayed_srcs)}
+    consts: list[float] = []
+    src_index: dict[tuple[int, str], int] = {}
+    base_const = n_out + len(delayed_srcs)
+    ext_init_delayed: dict[int, float] = {}
+    for ci, cs in enumerate(comps):
+        for iname, s in cs.inputs.items():
+            if s.kind == "output":
+                src_index[(ci, iname)] = pos[(s.comp, s.var)]
+            elif s.kind == "fixed":
+                src_index[(ci, iname)] = base_const + len(consts)
+                consts.append(float(s.value))
+            else:
+                # A delayed edge reads the previous tick's copy; before the first tick, its initial value.
+                # Two edges from one source with different initial values need their own slots.
+                slot = base_const + len(consts)
+                consts.append(float(s.value))
+                src_index[(ci, iname)] = ("delayed", slot, prev_pos[pos[(s.comp, s.var)]])  # type: ignore[assignment]
+    # Delayed edges: at tick 0 read their initial slot; from tick 1 on the shared previous copy.
+    ext = np.zeros(base_const + len(consts))
+    ext[base_const:] = consts
+    prev_src = np.array(delayed_srcs, dtype=np.intp)
+    prev_dst = np.array([prev_pos[p] for p in delayed_srcs], dtype=np.intp)
+
+    def source_positions(ci: int, names: list[str], first_tick: bool) -> np.ndarray:
+        out = []
+        for nm in names:
+            s = src_index[(ci, nm)]
+            if isinstance(s, tuple):
+                out.append(s[1] if first_tick else s[2])
+            else:
+                out.append(s)
+        return np.array(out, dtype=np.intp)
+
+    rec_pos = np.array([pos[r] for r in st.recorded], dtype=np.intp)
+    columns = ["time"] + [f"{comps[ci].name}.{v}" for ci, v in st.recorded]
+    units = {f"{comps[ci].name}.{v}": comps[ci].itf.variables[v].unit for ci, v in st.recorded}
+    interval = scen.output_interval
+    n_rows = n_steps // interval + 2
+    csv_path = npz_path = None
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        csv_path = out_dir / f"{scen.source.stem}.csv"
+        npz_path = out_dir / f"{scen.source.stem}.npz"
+    rec = Recorder(st.column_names(), n_rows, csv_path)
+
+    adapters: list[Any] = []
+    tmp = None
+    error: SimulationError | None = None
+    wall0 = _time.perf_counter()
+    k = 0
+    prof = None
+    try:
+        if st.no_fmi:
+            for cs in comps:
+                adapters.append(_PyComponent(cs, t0, t_stop))
+        else:
+            tmp = Path(tempfile.mkdtemp(prefix="marine-fmu-"))
+            unzipped: dict[Path, str] = {}
+            for cs in comps:
+                key = cs.fmu_path.resolve()
+                if key not in unzipped:
+                    unzipped[key] = _extract(key, tmp / f"{len(unzipped)}_{key.stem}")
+                cls = _Fmu3Component if cs.itf.fmi_version.startswith("3") else _Fmu2Component
+                adapters.append(cls(cs, unzipped[key], t0, t_stop))
+
+        def build_ops(first_tick: bool):
+            ops_a = []
+            gi = 0
+            for ci, kind, names in st.phase_a:
+                m = comps[ci].step_multiple
+                if kind == "set":
+                    ops_a.append((ci, m, adapters[ci].make_set(names, ext, source_positions(ci, names, first_tick))))
+                else:
+                    lo, hi = get_ranges[gi]
+                    gi += 1
+                    ops_a.append((ci, m, adapters[ci].make_get(names, ext, lo, hi)))
+            ops_b = []
+            for ci, names in st.phase_b:
+                setter = adapters[ci].make_set(names, ext, source_positions(ci, names, first_tick)) if names else None
+                ops_b.append((ci, comps[ci].step_multiple, setter, adapters[ci].make_step()))
+            return ops_a, ops_b
+
+        first_a, first_b = build_ops(True)
+        ops_a, ops_b = build_ops(False) if len(prev_src) else (first_a, first_b)
+        multirate = any(c.step_multiple > 1 for c in comps)
+        if profile:
+            prof = {c.name: {"set": 0.0, "get": 0.0, "step": 0.0} for c in comps}
+            prof["(master)"] = {"total": 0.0}
+            ops_a, ops_b, first_a, first_b = (_profiled_a(ops_a, comps, prof), _profiled_b(ops_b, comps, prof),
+                                              _profiled_a(first_a, comps, prof), _profiled_b(first_b, comps, prof))
+        bar = _progress(progress, n_steps, t_stop - t0)
+        update_every = max(1, n_steps // 200)
+        pa, pb = first_a, first_b
+        for k in range(n_steps + 1):
+            t = t0 + k * h
+            if k == 1:
+                pa, pb = ops_a, ops_b
+            if multirate:
+                for ci, m, op in pa:
+                    if k % m == 0:
+                        op(t)
+            else:
+                for _, _, op in pa:
+                    op(t)
+            if n_out:
+                s = ext[:n_out].sum()
+                if not math.isfinite(s):
+                    _raise_nonfinite(ext[:n_out], pos, comps, t)
+            if k % interval == 0 or k == n_steps:
+                rec.append(t, ext[rec_pos])
+            if k == n_steps:
+                break
+            if multirate:
+                for ci, m, setter, step in pb:
+                    if k % m == 0:
+                        if setter is not None:
+                            setter(t)
+                        step(t, min(m, n_steps - k) * h)
+            else:
+                for _, _, setter, step in pb:
+                    if setter is not None:
+                        setter(t)
+                    step(t, h)
+            if len(prev_src):
+                ext[prev_dst] = ext[prev_src]
+            if bar is not None and k % update_every == 0:
+                bar.update(update_every)
+        if bar is not None:
+            bar.close()
+    except SimulationError as exc:
+        error = exc
+    except KeyboardInterrupt:
+        error = SimulationError("(master)", t0 + k * h, "interrupted by the user")
+    finally:
+        wall = _time.perf_counter() - wall0
+        for a in adapters:
+            try:
+                a.close(error is not None)
+            except Exception:  # noqa: BLE001 - releasing must not hide the run's own error
+                pass
+        rec.close()
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+    res = RunResult(columns, rec.table.copy(), units, error is None, error, str(scen.source), csv_path, None,
+                    wall, k, (k * h), None)
+    if prof is not None:
+        total = sum(v for c in comps for v in prof[c.name].values())
+        prof["(master)"]["total"] = max(0.0, wall - total)
+        res.profile = {name: {kk: vv / max(1, k) for kk, vv in d.items()} for name, d in prof.items()}
+    if out_dir is not None:
+        rec.write_npz(npz_path)
+        res.npz_path = npz_path
+        info = {"scenario": str(scen.source), "mode": "no-fmi" if st.no_fmi else "fmu", "ok": res.ok,
+                "error": None if error is None else {"component": error.component, "time": error.time,
+                                                     "variable": error.variable, "message": error.message},
+                "start": t0, "stop": t_stop, "step": h, "steps_done": k, "wall_time_s": wall,
+                "real_time_factor": res.real_time_factor, "csv": csv_path.name, "npz": npz_path.name,
+                "algorithm": st.algorithm}
+        if res.profile:
+            info["profile_s_per_step"] = res.profile
+        write_json(out_dir / "run.json", info)
+    return res
+
+
+def _raise_nonfinite(vals: np.ndarray, pos: dict, comps, t: float) -> None:
+    bad = np.flatnonzero(~np.isfinite(vals))
+    if len(bad) == 0:
+        return  # a finite overflow of the sum, not a NaN
+    inv = {p: key for key, p in pos.items()}
+    ci, var = inv[int(bad[0])]
+    raise SimulationError(comps[ci].name, t, f"output is {vals[bad[0]]} (NaN/Inf)", var)
+
+
+def _profiled_a(ops, comps, prof):
+    pc = _time.perf_counter
+    out = []
+    for ci, m, op in ops:
+        d = prof[comps[ci].name]
+        key = "get" if "make_get" in op.__qualname__ else "set"
+
+        def wrapped(t, op=op, d=d, key=key):
+            a = pc()
+            op(t)
+            d[key] += pc() - a
+        out.append((ci, m, wrapped))
+    return out
+
+
+def _profiled_b(ops, comps, prof):
+    pc = _time.perf_counter
+    out = []
+    for ci, m, setter, step in ops:
+        d = prof[comps[ci].name]
+
+        def wset(t, setter=setter, d=d):
+            a = pc()
+            setter(t)
+            d["set"] += pc() - a
+
+        def wstep(t, dt, step=step, d=d):
+            a = pc()
+            step(t, dt)
+            d["step"] += pc() - a
+        out.append((ci, m, wset if setter is not None else None, wstep))
+    return out
+
+
+def _progress(progress: bool | None, n_steps: int, horizon: float):
+    if progress is None:
+        progress = sys.stderr.isatty() and n_steps >= 20000
+    if not progress:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover
+        return None
+    return tqdm(total=n_steps, unit="step", unit_scale=True, desc=f"simulating {horizon:g} s", leave=False,
+                file=sys.stderr)

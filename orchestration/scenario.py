@@ -1,0 +1,323 @@
+"""Scenario files: TOML -> :class:`Scenario` (plain data), every problem collected.
+
+A scenario is one closed loop, declared (never programmed)::
+
+    [simulation]  start, stop, step, algorithm ("gauss-seidel" | "jacobi")
+    [components.NAME]  fmu = "registry_name" | "path/to/file.fmu", step_multiple = 1
+    [components.NAME.parameters]  name = value | [values]
+    [components.NAME.inputs]      name = value | [values]   (fixed values of unconnected inputs)
+    [[connections]]  from = "comp.var", to = "comp.var", delay = 0 | 1, initial = value | [values]
+    [output]  variables = ["comp.var", ...], interval = 1
+
+Loading checks what can be checked without any model description: TOML syntax, known keys (with
+the names that were available), types, finite positive times, integer step multiples, paths that
+stay inside the project or the scenario's folder. ``structure.resolve`` checks the rest against the
+FMUs' modelDescription.xml (or the Python blocks in no-FMI mode).
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+try:  # Python 3.11+
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
+
+from .errors import ScenarioError
+
+PROJECT = Path(__file__).resolve().parent.parent
+FMU_DIR = PROJECT / "fmus"
+ALGORITHMS = ("gauss-seidel", "jacobi")
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_REF = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z_][A-Za-z0-9_.]*(\[[0-9]+\])?)$")
+
+TOP_KEYS = ("simulation", "components", "connections", "output", "title", "description")
+SIM_KEYS = ("start", "stop", "step", "algorithm")
+COMP_KEYS = ("fmu", "step_multiple", "parameters", "inputs", "description")
+CONN_KEYS = ("from", "to", "delay", "initial")
+OUT_KEYS = ("variables", "interval")
+
+
+@dataclass
+class Component:
+    name: str
+    fmu: str                      # as written in the file
+    path: Path | None             # resolved .fmu path (None when unresolvable)
+    registry_name: str | None     # set when `fmu` names a registered block
+    step_multiple: int = 1
+    parameters: dict[str, Any] = field(default_factory=dict)
+    inputs: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class Connection:
+    src: str                      # "comp.var" or "comp.var[i]"
+    dst: str
+    delay: int = 0
+    initial: Any = None
+
+
+@dataclass
+class Scenario:
+    source: Path
+    start: float
+    stop: float
+    step: float
+    algorithm: str
+    components: dict[str, Component]
+    connections: list[Connection]
+    output_variables: list[str] | None
+    output_interval: int
+    title: str = ""
+
+    @property
+    def n_steps(self) -> int:
+        """Number of base steps from start to stop (stop is rounded to the step grid)."""
+        return int(round((self.stop - self.start) / self.step))
+
+
+def split_ref(ref: str) -> tuple[str, str] | None:
+    """"comp.var[3]" -> ("comp", "var[3]"), or None if it is not of that form."""
+    m = _REF.match(ref.strip()) if isinstance(ref, str) else None
+    return (m.group(1), m.group(2)) if m else None
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _value_ok(v: Any) -> bool:
+    if isinstance(v, bool) or _is_number(v):
+        return True
+    return isinstance(v, list) and len(v) > 0 and all(_is_number(x) or isinstance(x, bool) for x in v)
+
+
+def _inside(path: Path, roots: list[Path]) -> bool:
+    rp = path.resolve()
+    return any(rp == r or r in rp.parents for r in roots)
+
+
+def resolve_fmu(spec: str, scenario_dir: Path, fmu_dir: Path = FMU_DIR) -> tuple[Path | None, str | None, str | None]:
+    """Resolve a component's ``fmu`` entry -> (path, registry name, problem)."""
+    from components.registry import block_paths  # registry names only; no block code is imported
+
+    if not isinstance(spec, str) or not spec:
+        return None, None, f"expected a registry name or a .fmu path, got {spec!r}"
+    names = block_paths()
+    if not spec.endswith(".fmu") and "/" not in spec:
+        if spec in names:
+            return fmu_dir / f"{spec}.fmu", spec, None
+        close = _closest(spec, names)
+        hint = f" (did you mean {', '.join(close)}?)" if close else ""
+        return None, None, (f"unknown block {spec!r}{hint}; available blocks: {', '.join(sorted(names))}; "
+                            f"or give a path ending in .fmu")
+    path = Path(spec)
+    if not path.is_absolute():
+        path = (scenario_dir / path)
+    if not _inside(path, [PROJECT.resolve(), scenario_dir.resolve()]):
+        return None, None, f"path {spec!r} resolves to {path.resolve()}, outside the project and the scenario's folder"
+    stem = path.stem
+    reg = stem if (stem in names and path.resolve().parent == fmu_dir.resolve()) else None
+    return path, reg, None
+
+
+def _closest(name: str, choices) -> list[str]:
+    import difflib
+    return difflib.get_close_matches(name, list(choices), n=3, cutoff=0.6)
+
+
+def _check_keys(where: str, table: dict, allowed: tuple[str, ...], problems: list[str]) -> None:
+    for k in table:
+        if k not in allowed:
+            close = _closest(k, allowed)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            problems.append(f"{where}: unknown key {k!r}{hint}; allowed: {', '.join(allowed)}")
+
+
+def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR) -> Scenario | None:
+    """Build a Scenario from parsed TOML data, appending every problem to ``problems``."""
+    scen_dir = source.parent
+    if not isinstance(data, dict):
+        problems.append("expected a TOML table at top level")
+        return None
+    _check_keys("top level", data, TOP_KEYS, problems)
+
+    sim = data.get("simulation")
+    start, stop, step, algorithm = 0.0, None, None, "gauss-seidel"
+    if not isinstance(sim, dict):
+        problems.append("missing [simulation] table (start, stop, step)")
+        sim = {}
+    _check_keys("[simulation]", sim, SIM_KEYS, problems)
+    for key in ("start", "stop", "step"):
+        if key not in sim:
+            if key != "start":
+                problems.append(f"[simulation]: missing {key!r}")
+            continue
+        v = sim[key]
+        if not _is_number(v) or not math.isfinite(float(v)):
+            problems.append(f"[simulation].{key}: expected a finite number of seconds, got {v!r}")
+            continue
+        v = float(v)
+        if key == "start":
+            start = v
+        elif key == "stop":
+            stop = v
+        else:
+            step = v
+            if v <= 0:
+                problems.append(f"[simulation].step: expected a step > 0 s, got {v!r}")
+                step = None
+    if stop is not None and stop <= start:
+        problems.append(f"[simulation].stop: expected stop > start ({start}), got {stop!r}")
+    if step is not None and stop is not None and stop > start:
+        n = (stop - start) / step
+        if abs(n - round(n)) > 1e-6 * max(1.0, n):
+            problems.append(f"[simulation]: stop - start = {stop - start} s is not a whole number of steps of {step} s")
+    if "algorithm" in sim:
+        algorithm = sim["algorithm"]
+        if algorithm not in ALGORITHMS:
+            problems.append(f"[simulation].algorithm: expected one of {ALGORITHMS}, got {algorithm!r}")
+
+    comps: dict[str, Component] = {}
+    raw_comps = data.get("components")
+    if not isinstance(raw_comps, dict) or not raw_comps:
+        problems.append("missing [components.NAME] tables: a scenario needs at least one component")
+        raw_comps = {}
+    for name, c in raw_comps.items():
+        where = f"[components.{name}]"
+        if not _NAME.match(name):
+            problems.append(f"{where}: component name {name!r} must be an identifier (letters, digits, _)")
+        if not isinstance(c, dict):
+            problems.append(f"{where}: expected a table, got {type(c).__name__}")
+            continue
+        _check_keys(where, c, COMP_KEYS, problems)
+        path, reg = None, None
+        if "fmu" not in c:
+            problems.append(f"{where}: missing 'fmu' (a registry name such as 'lag', or a path to a .fmu)")
+        else:
+            path, reg, problem = resolve_fmu(c["fmu"], scen_dir, fmu_dir)
+            if problem:
+                problems.append(f"{where}.fmu: {problem}")
+        m = c.get("step_multiple", 1)
+        if not isinstance(m, int) or isinstance(m, bool) or m < 1:
+            problems.append(f"{where}.step_multiple: expected a positive integer, got {m!r}")
+            m = 1
+        params = c.get("parameters", {})
+        if not isinstance(params, dict):
+            problems.append(f"{where}.parameters: expected a table, got {type(params).__name__}")
+            params = {}
+        for k, v in params.items():
+            if not _value_ok(v):
+                problems.append(f"{where}.parameters.{k}: expected a number, a boolean or a list of numbers, got {v!r}")
+        inputs = c.get("inputs", {})
+        if not isinstance(inputs, dict):
+            problems.append(f"{where}.inputs: expected a table, got {type(inputs).__name__}")
+            inputs = {}
+        for k, v in inputs.items():
+            if not _value_ok(v) or isinstance(v, bool):
+                problems.append(f"{where}.inputs.{k}: expected a number or a list of numbers, got {v!r}")
+        comps[name] = Component(name, c.get("fmu", ""), path, reg, m, dict(params), dict(inputs))
+
+    conns: list[Connection] = []
+    raw_conns = data.get("connections", [])
+    if not isinstance(raw_conns, list):
+        problems.append("connections: expected an array of tables [[connections]]")
+        raw_conns = []
+    for i, c in enumerate(raw_conns):
+        where = f"connection #{i + 1}"
+        if not isinstance(c, dict):
+            problems.append(f"{where}: expected a table with 'from' and 'to'")
+            continue
+        _check_keys(where, c, CONN_KEYS, problems)
+        src, dst = c.get("from"), c.get("to")
+        where = f"{where} ({src} -> {dst})"
+        ok = True
+        for key, ref in (("from", src), ("to", dst)):
+            if ref is None:
+                problems.append(f"{where}: missing {key!r}")
+                ok = False
+            elif split_ref(ref) is None:
+                problems.append(f"{where}: {key} = {ref!r} is not of the form 'component.variable'")
+                ok = False
+        delay = c.get("delay", 0)
+        if delay not in (0, 1) or isinstance(delay, bool):
+            problems.append(f"{where}: delay expected 0 or 1 (base steps), got {delay!r}")
+            delay = 0
+        initial = c.get("initial")
+        if initial is not None and not _value_ok(initial):
+            problems.append(f"{where}: initial expected a number or a list of numbers, got {initial!r}")
+        if initial is not None and delay == 0:
+            problems.append(f"{where}: 'initial' only applies to a delayed connection (delay = 1)")
+        if ok:
+            conns.append(Connection(src.strip(), dst.strip(), delay, initial))
+
+    out = data.get("output", {})
+    variables, interval = None, 1
+    if not isinstance(out, dict):
+        problems.append("[output]: expected a table")
+        out = {}
+    _check_keys("[output]", out, OUT_KEYS, problems)
+    if "variables" in out:
+        variables = out["variables"]
+        if not isinstance(variables, list) or not all(isinstance(v, str) for v in variables):
+            problems.append(f"[output].variables: expected a list of 'component.variable' strings, got {variables!r}")
+            variables = None
+        else:
+            for v in variables:
+                if split_ref(v) is None:
+                    problems.append(f"[output].variables: {v!r} is not of the form 'component.variable'")
+    if "interval" in out:
+        interval = out["interval"]
+        if not isinstance(interval, int) or isinstance(interval, bool) or interval < 1:
+            problems.append(f"[output].interval: expected a positive integer (base steps), got {interval!r}")
+            interval = 1
+
+    if stop is None or step is None:
+        return None
+    return Scenario(source, start, stop, step, algorithm, comps, conns, variables, interval,
+                    str(data.get("title", "")))
+
+
+def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
+             swaps: dict[str, str] | None = None) -> Scenario | None:
+    """Read a scenario file, appending every problem found to ``problems``.
+
+    ``swaps`` (component -> FMU path or registry name) replaces components' ``fmu`` entries, as
+    ``--swap`` does, without editing the file.
+    """
+    path = Path(path)
+    if not path.is_file():
+        problems.append(f"no such scenario file: {path}")
+        return None
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        problems.append(f"broken TOML: {exc}")
+        return None
+    except UnicodeDecodeError as exc:
+        problems.append(f"not a UTF-8 text file: {exc}")
+        return None
+    for comp, fmu in (swaps or {}).items():
+        comps = data.get("components") if isinstance(data, dict) else None
+        if not isinstance(comps, dict) or comp not in comps:
+            avail = ", ".join(comps) if isinstance(comps, dict) else "(none)"
+            problems.append(f"--swap {comp}=...: no component {comp!r}; components: {avail}")
+            continue
+        if isinstance(comps[comp], dict):
+            # A swapped-in path is given relative to the working directory, not the scenario.
+            p = Path(fmu)
+            comps[comp]["fmu"] = str(p.resolve()) if (p.suffix == ".fmu" or "/" in fmu) else fmu
+    return parse(data, path, problems, fmu_dir)
+
+
+def load(path: str | Path, fmu_dir: Path = FMU_DIR) -> Scenario:
+    """Read and check a scenario file; raises :class:`ScenarioError` listing every problem."""
+    problems: list[str] = []
+    scen = load_raw(path, problems, fmu_dir)
+    if problems or scen is None:
+        raise ScenarioError(problems or ["incomplete scenario"], str(path))
+    return scen

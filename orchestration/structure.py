@@ -1,0 +1,446 @@
+"""Scenario + interfaces -> :class:`SystemStructure`: everything resolved and checked, no FMU loaded.
+
+Checks (all collected into one :class:`ScenarioError`): unknown components, variables and
+parameters (with the names that were available), causality (an input used as a source, an output
+driven twice), vector sizes, types and units of connections (an empty unit is "unspecified" and
+matches anything), inputs left unconnected without a fixed value, FMUs the master cannot run, and
+algebraic loops on the *variable*-level dependency graph (a plant-controller pair whose plant output
+is state-only is not a loop; naming the components and variables of every real one).
+
+The stepping schedule (Gauss-Seidel) is derived from the same graph: per base tick, phase A visits
+the components in dependency order, setting the inputs its needed outputs feed through from and
+getting its outputs (one batched set and one batched get per component in the usual case); phase
+B sets the remaining (non-feedthrough) inputs and steps every component that is due.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .describe import DescribeError, Interface, Variable, from_block, read_fmu
+from .errors import ScenarioError
+from .scenario import Connection, Scenario, _closest, split_ref
+
+
+@dataclass
+class Source:
+    kind: str                 # "output" (same tick), "delayed" (previous tick), "fixed"
+    comp: int = -1            # source component index (output / delayed)
+    var: str = ""             # source variable name
+    value: float = 0.0        # fixed value, or the initial value of a delayed edge
+
+
+@dataclass
+class CompStructure:
+    name: str
+    itf: Interface
+    step_multiple: int
+    fmu_path: Path | None
+    registry_name: str | None
+    params: list[tuple[Variable, Any]] = field(default_factory=list)
+    inputs: dict[str, Source] = field(default_factory=dict)      # input var name -> source
+    outputs: list[str] = field(default_factory=list)             # outputs the master gets each tick
+    feedthrough_inputs: set[str] = field(default_factory=set)    # inputs set in phase A
+
+
+@dataclass
+class SystemStructure:
+    scenario: Scenario
+    components: list[CompStructure]
+    recorded: list[tuple[int, str]]                    # (component index, output variable)
+    phase_a: list[tuple[int, str, list[str]]]          # (comp, "set"|"get", variable names)
+    phase_b: list[tuple[int, list[str]]]               # (comp, inputs set before stepping)
+    algorithm: str
+    no_fmi: bool
+
+    def index(self, name: str) -> int:
+        return [c.name for c in self.components].index(name)
+
+    def column_names(self) -> list[str]:
+        out = []
+        for ci, var in self.recorded:
+            c = self.components[ci]
+            unit = c.itf.variables[var].unit
+            out.append(f"{c.name}.{var}" + (f" [{unit}]" if unit else ""))
+        return out
+
+
+def load_interfaces(scen: Scenario, no_fmi: bool, problems: list[str]) -> dict[str, Interface]:
+    """The Interface of every component, from its FMU file or (no-FMI) its Python block."""
+    from components.registry import block_class, block_paths
+
+    out: dict[str, Interface] = {}
+    paths = block_paths()
+    for name, c in scen.components.items():
+        where = f"[components.{name}]"
+        if no_fmi:
+            if c.registry_name is None:
+                if c.path is not None:
+                    problems.append(f"{where}: {c.fmu!r} is not one of this project's blocks, so it cannot run with "
+                                    f"--no-fmi (no Python class); run it as an FMU")
+                continue
+            try:
+                out[name] = from_block(block_class(c.registry_name), paths[c.registry_name])
+            except Exception as exc:  # noqa: BLE001 - a broken block class is reported, not raised
+                problems.append(f"{where}: block {c.registry_name!r} cannot be loaded: {exc}")
+            continue
+        if c.path is None:
+            continue
+        if not c.path.is_file():
+            hint = " (run `make fmus` to build the project's FMUs)" if c.registry_name else ""
+            problems.append(f"{where}: FMU file {c.path} does not exist{hint}")
+            continue
+        try:
+            itf = read_fmu(c.path)
+        except DescribeError as exc:
+            problems.append(f"{where}: {exc}")
+            continue
+        for reason in itf.unsupported:
+            problems.append(f"{where}: {c.path.name} cannot be run: {reason}")
+        out[name] = itf
+    return out
+
+
+def _values(v: Any) -> list[float]:
+    return [float(x) for x in v] if isinstance(v, list) else [float(v)]
+
+
+def _avail(names: list[str], limit: int = 40) -> str:
+    if not names:
+        return "(none)"
+    s = ", ".join(names[:limit])
+    return s + (f", ... ({len(names)} in all)" if len(names) > limit else "")
+
+
+def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: list[str],
+            overrides: dict[str, Any] | None = None) -> SystemStructure | None:
+    """Check the scenario against the interfaces and build the structure (or add problems)."""
+    names = list(scen.components)
+    comps: list[CompStructure] = []
+    idx: dict[str, int] = {}
+    for name in names:
+        c = scen.components[name]
+        if name not in itfs:
+            continue
+        idx[name] = len(comps)
+        comps.append(CompStructure(name, itfs[name], c.step_multiple, c.path, c.registry_name))
+
+    # -- parameters (file, then overrides) ----------------------------------------------------
+    settings: dict[str, dict[str, Any]] = {n: dict(scen.components[n].parameters) for n in names}
+    for key, value in (overrides or {}).items():
+        ref = split_ref(key)
+        if ref is None or ref[0] not in scen.components:
+            problems.append(f"--set {key}: expected 'component.parameter' with a component of this scenario "
+                            f"({_avail(names)})")
+            continue
+        settings[ref[0]][ref[1]] = value
+    for cs in comps:
+        where = f"[components.{cs.name}.parameters]"
+        params = cs.itf.port_names("parameter")
+        for pname, value in settings[cs.name].items():
+            scal = cs.itf.port(pname)
+            if scal is None or any(v.causality not in ("parameter",) for v in scal):
+                kind = "" if scal is None else f" ({scal[0].causality}, not a parameter)"
+                close = _closest(pname, params)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                problems.append(f"{where}: {cs.name} has no parameter {pname!r}{kind}{hint}; available: {_avail(params)}")
+                continue
+            vals = value if isinstance(value, list) else [value]
+            if len(vals) != len(scal):
+                problems.append(f"{where}: {pname} expected {len(scal)} value{'s' if len(scal) > 1 else ''}, got {len(vals)}")
+                continue
+            for var, v in zip(scal, vals):
+                if var.type == "Real" and isinstance(v, bool):
+                    problems.append(f"{where}: {var.name} is Real, got the boolean {v!r}")
+                elif var.type == "Integer" and (not isinstance(v, int) or isinstance(v, bool)):
+                    problems.append(f"{where}: {var.name} is Integer, got {v!r}")
+                elif var.type == "Boolean" and not isinstance(v, bool):
+                    problems.append(f"{where}: {var.name} is Boolean (true/false), got {v!r}")
+                elif var.type == "Real" and not math.isfinite(float(v)):
+                    problems.append(f"{where}: {var.name} expected a finite number, got {v!r}")
+                elif var.type in ("String", "Enumeration"):
+                    problems.append(f"{where}: {var.name} is of type {var.type}, which this master does not set")
+                elif var.variability == "constant":
+                    problems.append(f"{where}: {var.name} is a constant and cannot be set")
+                else:
+                    cs.params.append((var, v))
+
+    # -- connections ----------------------------------------------------------------------------
+    driven: dict[tuple[int, str], str] = {}
+    for conn in scen.connections:
+        where = f"connection {conn.src} -> {conn.dst}"
+        ends = []
+        for role, ref, want in (("from", conn.src, "output"), ("to", conn.dst, "input")):
+            cname, vname = split_ref(ref)
+            if cname not in scen.components:
+                close = _closest(cname, names)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                problems.append(f"{where}: unknown component {cname!r}{hint}; components: {_avail(names)}")
+                ends.append(None)
+                continue
+            if cname not in idx:
+                ends.append(None)   # its FMU failed to load: already reported
+                continue
+            cs = comps[idx[cname]]
+            scal = cs.itf.port(vname)
+            avail = cs.itf.port_names(want)
+            if scal is None:
+                close = _closest(vname, cs.itf.port_names("output") + cs.itf.port_names("input"))
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                problems.append(f"{where}: {cname} has no variable {vname!r}{hint}; its {want}s: {_avail(avail)}")
+                ends.append(None)
+                continue
+            bad = [v for v in scal if v.causality != want]
+            if bad:
+                v = bad[0]
+                what = "source" if role == "from" else "destination"
+                problems.append(f"{where}: {cname}.{v.name} is {'an' if v.causality[0] in 'aeiou' else 'a'} "
+                                f"{v.causality} and cannot be a connection {what} (expected an {want}); "
+                                f"its {want}s: {_avail(avail)}")
+                ends.append(None)
+                continue
+            ends.append((idx[cname], scal))
+        if None in ends:
+            continue
+        (si, svars), (di, dvars) = ends
+        if len(svars) != len(dvars):
+            problems.append(f"{where}: sizes differ ({len(svars)} elements -> {len(dvars)} elements)")
+            continue
+        initial = None
+        if conn.delay:
+            initial = _values(conn.initial) if conn.initial is not None else [v.start if v.start is not None else 0.0 for v in dvars]
+            if len(initial) == 1 and len(dvars) > 1:
+                initial = initial * len(dvars)
+            if len(initial) != len(dvars):
+                problems.append(f"{where}: initial has {len(initial)} values, the connection has {len(dvars)} elements")
+                continue
+        for k, (sv, dv) in enumerate(zip(svars, dvars)):
+            if sv.type != dv.type:
+                problems.append(f"{where}: type mismatch {sv.name} ({sv.type}) -> {dv.name} ({dv.type})")
+                continue
+            if sv.unit and dv.unit and sv.unit != dv.unit:
+                problems.append(f"{where}: unit mismatch {comps[si].name}.{sv.name} [{sv.unit}] -> "
+                                f"{comps[di].name}.{dv.name} [{dv.unit}]")
+                continue
+            key = (di, dv.name)
+            if key in driven:
+                problems.append(f"{comps[di].name}.{dv.name} is driven twice: by {driven[key]} and by {comps[si].name}.{sv.name}")
+                continue
+            driven[key] = f"{comps[si].name}.{sv.name}"
+            src = (Source("delayed", si, sv.name, initial[k]) if conn.delay else Source("output", si, sv.name))
+            comps[di].inputs[dv.name] = src
+
+    # -- fixed inputs and unconnected inputs ------------------------------------------------------
+    for cs in comps:
+        where = f"[components.{cs.name}.inputs]"
+        for iname, value in scen.components[cs.name].inputs.items():
+            scal = cs.itf.port(iname)
+            if scal is None or any(v.causality != "input" for v in scal):
+                problems.append(f"{where}: {cs.name} has no input {iname!r}; its inputs: {_avail(cs.itf.port_names('input'))}")
+                continue
+            vals = _values(value)
+            if len(vals) == 1 and len(scal) > 1:
+                vals = vals * len(scal)
+            if len(vals) != len(scal):
+                problems.append(f"{where}: {iname} expected {len(scal)} values, got {len(vals)}")
+                continue
+            for var, v in zip(scal, vals):
+                if (comps.index(cs), var.name) in driven:
+                    problems.append(f"{cs.name}.{var.name} is driven twice: by {driven[(comps.index(cs), var.name)]} "
+                                    f"and by a fixed value in {where}")
+                    continue
+                cs.inputs[var.name] = Source("fixed", value=v)
+        missing = [v.name for v in cs.itf.of("input") if v.name not in cs.inputs]
+        if missing:
+            problems.append(f"{cs.name}: input{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
+                            f"{'are' if len(missing) > 1 else 'is'} not connected; connect "
+                            f"{'them' if len(missing) > 1 else 'it'} or set a value in [components.{cs.name}.inputs]")
+
+    # -- recorded outputs ---------------------------------------------------------------------------
+    recorded: list[tuple[int, str]] = []
+    if scen.output_variables is None:
+        for i, cs in enumerate(comps):
+            recorded += [(i, v.name) for v in cs.itf.of("output") if v.type == "Real"]
+    else:
+        for ref in scen.output_variables:
+            cname, vname = split_ref(ref)
+            if cname not in scen.components:
+                problems.append(f"[output].variables: unknown component {cname!r}; components: {_avail(names)}")
+                continue
+            if cname not in idx:
+                continue
+            cs = comps[idx[cname]]
+            scal = cs.itf.port(vname)
+            if scal is None or any(v.causality != "output" for v in scal):
+                problems.append(f"[output].variables: {cname} has no output {vname!r}; its outputs: "
+                                f"{_avail(cs.itf.port_names('output'))}")
+                continue
+            recorded += [(idx[cname], v.name) for v in scal if (idx[cname], v.name) not in recorded]
+
+    if problems:
+        return None
+
+    # -- which outputs are needed each tick; feedthrough; loops; schedule -------------------------
+    needed: list[set[str]] = [set() for _ in comps]
+    for ci, var in recorded:
+        needed[ci].add(var)
+    for cs in comps:
+        for src in cs.inputs.values():
+            if src.kind in ("output", "delayed"):
+                needed[src.comp].add(src.var)
+    for i, cs in enumerate(comps):
+        order = [v.name for v in cs.itf.of("output")]
+        cs.outputs = [n for n in order if n in needed[i]]
+
+    def deps(ci: int, out: str) -> tuple[str, ...]:
+        d = comps[ci].itf.output_deps.get(out)
+        return tuple(v.name for v in comps[ci].itf.of("input")) if d is None else d
+
+    for i, cs in enumerate(comps):
+        for out in cs.outputs:
+            cs.feedthrough_inputs.update(deps(i, out))
+
+    loops = find_algebraic_loops(comps, deps)
+    for cycle in loops:
+        comps_in = sorted({c for c, _ in cycle}, key=lambda c: c)
+        path = " -> ".join(f"{comps[c].name}.{v}" for c, v in cycle)
+        problems.append(f"algebraic loop through {', '.join(comps[c].name for c in comps_in)}: {path}; break it with "
+                        f"`delay = 1` on one of its connections, or use an FMU whose output there is state-only")
+    if problems:
+        return None
+
+    algorithm = scen.algorithm
+    phase_a, phase_b = schedule(comps, deps, algorithm)
+    return SystemStructure(scen, comps, recorded, phase_a, phase_b, algorithm, no_fmi)
+
+
+def find_algebraic_loops(comps: list[CompStructure], deps) -> list[list[tuple[int, str]]]:
+    """Cycles of same-tick dependencies (output -> input -> output ...), one per strongly
+    connected component of the variable-level graph, as lists of (component, variable)."""
+    graph: dict[tuple[int, str], list[tuple[int, str]]] = {}
+    for di, cs in enumerate(comps):
+        for iname, src in cs.inputs.items():
+            if src.kind == "output":
+                graph.setdefault((src.comp, src.var), []).append((di, iname))
+        for out in cs.outputs:
+            for iname in deps(di, out):
+                graph.setdefault((di, iname), []).append((di, out))
+    # Tarjan's SCC, iterative.
+    index: dict = {}
+    low: dict = {}
+    on: set = set()
+    stack: list = []
+    sccs: list = []
+    counter = [0]
+    for root in list(graph):
+        if root in index:
+            continue
+        work = [(root, iter(graph.get(root, ())))]
+        index[root] = low[root] = counter[0]; counter[0] += 1
+        stack.append(root); on.add(root)
+        while work:
+            node, it = work[-1]
+            nxt = next(it, None)
+            if nxt is not None:
+                if nxt not in index:
+                    index[nxt] = low[nxt] = counter[0]; counter[0] += 1
+                    stack.append(nxt); on.add(nxt)
+                    work.append((nxt, iter(graph.get(nxt, ()))))
+                elif nxt in on:
+                    low[node] = min(low[node], index[nxt])
+                continue
+            work.pop()
+            if work:
+                low[work[-1][0]] = min(low[work[-1][0]], low[node])
+            if low[node] == index[node]:
+                comp = []
+                while True:
+                    w = stack.pop(); on.discard(w); comp.append(w)
+                    if w == node:
+                        break
+                if len(comp) > 1 or node in graph.get(node, ()):
+                    sccs.append(_cycle_path(comp, graph))
+    return sccs
+
+
+def _cycle_path(nodes: list, graph: dict) -> list:
+    """One simple cycle inside a strongly connected set, for the message."""
+    members = set(nodes)
+    start = min(nodes)
+    path, seen, cur = [start], {start}, start
+    while True:
+        nxt = next((n for n in graph.get(cur, ()) if n in members), None)
+        if nxt is None or nxt == start:
+            break
+        if nxt in seen:
+            path = path[path.index(nxt):]
+            break
+        path.append(nxt); seen.add(nxt); cur = nxt
+    return path + [path[0]]
+
+
+def schedule(comps: list[CompStructure], deps, algorithm: str):
+    """Phase A (set/get ops in dependency order) and phase B (late sets) of one base tick."""
+    n = len(comps)
+    if algorithm == "jacobi":
+        # Every component reads what the others output at this tick before any input changes;
+        # then every input is set from those values and everybody steps.
+        phase_a = [(i, "get", list(comps[i].outputs)) for i in range(n) if comps[i].outputs]
+        phase_b = [(i, [v for v in comps[i].inputs]) for i in range(n)]
+        return phase_a, phase_b
+    # Component order: Kahn on "A feeds a feedthrough input of B" (declaration order breaks ties);
+    # a component-level cycle that is not a variable-level loop is resolved by the greedy rounds.
+    succ = {i: set() for i in range(n)}
+    indeg = [0] * n
+    for di, cs in enumerate(comps):
+        for iname, src in cs.inputs.items():
+            if src.kind == "output" and iname in cs.feedthrough_inputs and src.comp != di and di not in succ[src.comp]:
+                succ[src.comp].add(di)
+                indeg[di] += 1
+    order, ready = [], [i for i in range(n) if indeg[i] == 0]
+    while ready:
+        i = ready.pop(0)
+        order.append(i)
+        for j in sorted(succ[i]):
+            indeg[j] -= 1
+            if indeg[j] == 0:
+                ready.append(j)
+                ready.sort()
+    order += [i for i in range(n) if i not in order]
+
+    got: set[tuple[int, str]] = set()
+    is_set: set[tuple[int, str]] = set()
+    phase_a: list[tuple[int, str, list[str]]] = []
+
+    def available(src: Source) -> bool:
+        return src.kind != "output" or (src.comp, src.var) in got
+
+    remaining = sum(len(c.outputs) for c in comps)
+    while remaining:
+        progress = False
+        for i in order:
+            cs = comps[i]
+            todo = [o for o in cs.outputs if (i, o) not in got]
+            if not todo:
+                continue
+            want = [v for v in cs.inputs if v in cs.feedthrough_inputs and (i, v) not in is_set and available(cs.inputs[v])]
+            # Delayed and fixed inputs are always set in phase A (their values are known at the start).
+            want += [v for v, s in cs.inputs.items() if s.kind != "output" and (i, v) not in is_set and v not in want]
+            if want:
+                phase_a.append((i, "set", want))
+                is_set.update((i, v) for v in want)
+            ready_out = [o for o in todo if all((i, d) in is_set for d in deps(i, o))]
+            if ready_out:
+                phase_a.append((i, "get", ready_out))
+                got.update((i, o) for o in ready_out)
+                remaining -= len(ready_out)
+                progress = True
+        if not progress:  # pragma: no cover - excluded by find_algebraic_loops
+            raise ScenarioError(["internal: no schedule found although no algebraic loop was detected"])
+    phase_b = []
+    for i, cs in enumerate(comps):
+        late = [v for v in cs.inputs if (i, v) not in is_set]
+        phase_b.append((i, late))
+    return phase_a, phase_b
