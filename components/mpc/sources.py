@@ -1,0 +1,96 @@
+"""Scenario sources of the Squid MPC runs (spec §5): rectangular pulse and step (time only).
+
+* pitch set-point: pulse of 0.1 rad from t = 10 s for 100 s (MATLAB scenario "pulse");
+* unmeasured input disturbance: step of d_u (N) on dT1 at t = 150 s;
+* unmeasured output disturbance: pulse of d_y (rad) on the measured theta for 1 s at t = 250 s.
+
+Switching instants compare with a relative tolerance of 1e-12 so that an edge at t = k*h lands on
+its tick despite the rounding of t = t0 + k*h. Outputs have no inputs (``depends_on = ()``).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from components.core.block import Block, ParameterError, Port, param
+
+_OUT = (Port("y", "output", "", "source value at the communication point (unit of the connected input)",
+             0.0, 1, ()),)
+
+
+def _tol(t: float) -> float:
+    return 1e-12 * max(1.0, abs(t))
+
+
+def _finite(p, names):
+    for name in names:
+        v = getattr(p, name)
+        if not math.isfinite(v):
+            raise ParameterError(f"{name}: expected a finite number, got {v!r}")
+
+
+@dataclass(frozen=True)
+class PulseParams:
+    amplitude: float = param(0.1, "", "pulse height added to the offset")
+    t_start: float = param(10.0, "s", "pulse start (inclusive)")
+    duration: float = param(100.0, "s", "pulse length; the pulse is on for t_start <= t < t_start + duration")
+    offset: float = param(0.0, "", "value outside the pulse")
+
+    def __post_init__(self):
+        _finite(self, ("amplitude", "t_start", "duration", "offset"))
+        if self.duration <= 0:
+            raise ParameterError(f"duration: expected a value > 0, got {self.duration!r}")
+
+
+class PulseSource(Block):
+    """y = offset + amplitude for t_start <= t < t_start + duration, offset otherwise."""
+
+    DESCRIPTION = "Rectangular pulse source (Squid MPC set-point and output-disturbance pulses)"
+    INPUTS = ()
+    OUTPUTS = _OUT
+    Params = PulseParams
+    STATE = ()
+
+    def reset(self):
+        self._t1 = self.p.t_start + self.p.duration
+        self._on = np.array([self.p.offset + self.p.amplitude])
+        self._off = np.array([self.p.offset])
+
+    def outputs(self, t, u):
+        tol = _tol(t)
+        on = self.p.t_start - tol <= t < self._t1 - tol
+        return (self._on if on else self._off).copy()
+
+    def advance(self, t, dt, u):
+        pass
+
+
+@dataclass(frozen=True)
+class StepParams:
+    t_step: float = param(150.0, "s", "time of the step (inclusive)")
+    y0: float = param(0.0, "", "value before t_step")
+    y1: float = param(0.25, "", "value from t_step on")
+
+    def __post_init__(self):
+        _finite(self, ("t_step", "y0", "y1"))
+
+
+class StepSource(Block):
+    """y = y0 for t < t_step, y1 from t_step on."""
+
+    DESCRIPTION = "Step source (Squid MPC unmeasured input disturbance)"
+    INPUTS = ()
+    OUTPUTS = _OUT
+    Params = StepParams
+    STATE = ()
+
+    def reset(self):
+        pass
+
+    def outputs(self, t, u):
+        return np.array([self.p.y1 if t >= self.p.t_step - _tol(t) else self.p.y0])
+
+    def advance(self, t, dt, u):
+        pass
