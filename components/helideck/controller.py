@@ -1,0 +1,536 @@
+"""Prescribed-performance backstepping controllers of the active helideck (paper §3, spec §§3-8, 12).
+
+:class:`HelideckStbPpc` - the paper's controller: saturation-triggered performance boundaries
+(spec §3, paper 6-9), error transformation (§4, paper 10-13), backstepping with the robust term
+eta_r (§5, paper 14-15, 30-33), auxiliary dynamic system kappa (§6, paper 18-21), projection
+(§7) and a second-order command filter for chi' (§8). The disturbance estimate f_hat comes from the
+separate estimator block (:mod:`components.helideck.ade`).
+
+:class:`HelideckConventionalPpc` - the comparison controller of the paper's introduction: fixed
+symmetric boundaries rho(t) = (rho_0 - rho_inf) e^{-mu t} + rho_inf, no boundary relaxation, no
+ADS, no funnel guard. When input saturation drives the error onto a boundary the transformation
+(5) is singular: the block raises BlockError saying so and the run stops.
+
+Per channel i (heave z, roll phi, pitch theta; e = q - q_d):
+
+    rho_l = -(rho_l0 - rho_linf) e^{-mu_l t} - rho_linf - k_xi xi_1a        (6)
+    rho_u =  (rho_u0 - rho_uinf) e^{-mu_u t} + rho_uinf + k_xi xi_1b        (7)
+    xi_1' = w xi_2,  xi_2' = -2 zeta w xi_2 - w xi_1 + w iota min(|dtau|, dtau_cap),
+            iota = alpha = [dtau < 0] for xi_a,  beta = [dtau > 0] for xi_b     (8-9)
+    z_1 = 1/2 ln(rho_u (e - rho_l) / (-rho_l (rho_u - e)))    (zero-preserving; or paper (10))
+    P = (rho_u - rho_l) / (2 (e - rho_l)(rho_u - e)),  Q = ... (spec §4)
+    chi = P^-1 (-K_1 z_1 + Q),  z_2 = q' - chi                                 (14-15)
+    tau_c = -P z_1 - K_2 z_2 + K_3 kappa + C(q,q') chi + G + M(q) chi_f' - f_hat - eta_r    (30)
+    eta_r = g_r^2 z_2 / (g_r ||z_2|| + max(delta_r, delta_min)),
+    g_r' = lambda_r1 Proj(||z_2||, g_r),  delta_r' = -lambda_r2 delta_r              (31-33)
+    kappa' = -K_k kappa - h(||kappa||) (|z_2^T dtau| + dtau^T dtau / 2)/||kappa||^2 kappa + dtau - eta_s
+    eta_s = g_s^2 kappa / (g_s ||kappa|| + max(delta_s, delta_s_min)), g_s' = lambda_s1 Proj(||kappa||, g_s)
+    chi filter: x_1' = w_f x_2,  x_2' = -2 zeta_f w_f x_2 - w_f (x_1 - chi),  chi_f' = w_f x_2
+
+Defaults are the spec's validated ``reconstructed`` configuration (§5.1, §12a): K_1 = diag(1, 1, 1),
+K_2 = diag(3000, 1000, 1500), k_xi = [1e-4, 1e-3, 1e-3], dtau_cap = [1800, 40, 40], zero-preserving
+transform, funnel guard, delta_min = 1, delta_s_min = 4, gamma_max = 100, w_f = 50, zeta_f = 0.9
+[all reconstructed; the paper's printed K_1 = diag(2e4, 1e4, 1e4), K_2 = diag(6, 5, 5) are either
+numerically stiff or heave-unstable, spec §5.1]. Table 5 values are kept where they work.
+
+Co-simulation decomposition (documented deviation from the spec's monolithic RK4): the block
+integrates its own 25 states over each communication step with RK4, with q, q', f_hat and the
+saturation excess dtau held (zero-order hold). The spec's reference evaluates the saturation inside
+every RK4 stage; here dtau is the value the saturation block produced at the start of the step
+(read only in ``advance``, so tau_c does not depend on it and the loop controller -> saturation
+-> controller has no algebraic part).
+
+Initialisation from the first measurement [reconstructed, spec §12]: the block does not know q(0)
+before the master delivers it, so at the first communication point it (a) relaxes the violated side
+of each funnel ("admissibility = relax": rho(0) = e(0)/(1 - margin), margin 0.1, i.e.
+rho_u,2/3(0) = 0.556 rad for e(0) = 0.5 rad) and (b) sets the chi filter to x_1(0) = chi(0). Both
+are a function of the state and that first input only, so ``outputs`` computes them without
+committing and ``advance`` commits them.
+
+Funnel guard [reconstructed, spec §12]: when a new measurement places e outside
+[guard_lo, guard_hi] of the funnel width, the corresponding xi_1 is increased so that e sits at
+guard_target of the width from the relaxed bound. The reference applies it after each RK4 step;
+here it is applied when the new q arrives (same instant, the next communication point), again
+computed identically in ``outputs`` and committed in ``advance``. ``n_guard`` counts the
+communication points at which it acted.
+
+State ``x`` (25 floats): [xi_1a, xi_2a, xi_1b, xi_2b] x 3 channels, kappa (3), g_s, delta_s, g_r,
+delta_r, chi-filter x_1 (3), x_2 (3); plus ``pending`` (first-sample initialisation due) and
+``n_guard``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from components.core.block import Block, BlockError, ParameterError, Port, param
+from components.helideck.dynamics import coriolis, inertia
+
+_FORCE = ("N", "N.m", "N.m")
+_POS = ("m", "rad", "rad")
+_VEL = ("m/s", "rad/s", "rad/s")
+_CH = ("heave", "roll", "pitch")
+NX = 25
+I_KAPPA, I_GS, I_DS, I_GR, I_DR, I_X1, I_X2 = 12, 15, 16, 17, 18, 19, 22
+
+
+def _vec3(name, v, positive=False, nonneg=False):
+    if len(v) != 3 or not all(math.isfinite(float(x)) for x in v):
+        raise ParameterError(f"{name}: expected 3 finite values, got {v!r}")
+    if positive and not all(float(x) > 0 for x in v):
+        raise ParameterError(f"{name}: expected 3 values > 0, got {v!r}")
+    if nonneg and not all(float(x) >= 0 for x in v):
+        raise ParameterError(f"{name}: expected 3 values >= 0, got {v!r}")
+
+
+def _pos(name, v, allow_zero=False):
+    ok = (v >= 0) if allow_zero else (v > 0)
+    if not (ok and math.isfinite(v)):
+        raise ParameterError(f"{name}: expected a finite value {'>= 0' if allow_zero else '> 0'}, got {v!r}")
+
+
+@dataclass(frozen=True)
+class _PpcCommonParams:
+    """Parameters shared by the saturation-triggered and the conventional PPC controllers."""
+
+    q_d: tuple = param((0.0, 0.0, 0.0), "", "desired [z (m), phi (rad), theta (rad)] (paper: 0)")
+    m_p: float = param(300.0, "kg", "nominal platform mass m_p (Table 1)")
+    I_x: float = param(10.59, "kg.m2", "nominal I_x (Table 1)")
+    I_y: float = param(10.59, "kg.m2", "nominal I_y (Table 1)")
+    I_z: float = param(19.85, "kg.m2", "nominal I_z (Table 1)")
+    g: float = param(9.8, "m/s2", "gravity g")
+    gravity_sign: float = param(-1.0, "1", "G_1 = gravity_sign * m_p g (-1: z down, spec §1.2)")
+    rigid_body_inertia: bool = param(False, "", "nominal model: rigid-body roll/pitch inertia instead of the printed M")
+    paper_coriolis: bool = param(False, "", "nominal model: the paper's printed C instead of Christoffel")
+    mu_l: tuple = param((0.5, 0.5, 0.5), "1/s", "decay rates mu_l,i of the lower boundaries (Table 5)")
+    mu_u: tuple = param((0.5, 0.5, 0.5), "1/s", "decay rates mu_u,i of the upper boundaries (Table 5)")
+    rho_l0: tuple = param((2.01, 0.05, 0.05), "", "|rho_l,i(0)| before relaxation [m, rad, rad] (Table 5)")
+    rho_u0: tuple = param((2.01, 0.05, 0.05), "", "rho_u,i(0) before relaxation [m, rad, rad] (Table 5)")
+    rho_linf: tuple = param((0.01, 0.005, 0.005), "", "|rho_l,i(inf)| [m, rad, rad] (Table 5)")
+    rho_uinf: tuple = param((0.01, 0.005, 0.005), "", "rho_u,i(inf) [m, rad, rad] (Table 5)")
+    k1: tuple = param((1.0, 1.0, 1.0), "1/s", "K_1 diagonal (spec §5.1 reconstructed; paper prints 2e4, 1e4, 1e4)")
+    k2: tuple = param((3000.0, 1000.0, 1500.0), "", "K_2 diagonal [N.s/m, N.m.s/rad, N.m.s/rad] "
+                      "(spec §5.1 reconstructed; paper prints 6, 5, 5)")
+    lambda_r1: float = param(10.0, "1/s", "adaptation gain lambda_r,1 of gamma_r (Table 5)")
+    lambda_r2: float = param(2.0, "1/s", "decay rate lambda_r,2 of delta_r (Table 5)")
+    gamma_r0: float = param(0.0, "", "gamma_r(0) [reconstructed]")
+    delta_r0: float = param(1.0, "", "delta_r(0) > 0 [reconstructed]")
+    gamma_r_max: float = param(100.0, "", "projection bound of gamma_r [reconstructed]")
+    delta_min: float = param(1.0, "", "floor of delta_r inside eta_r (31) [reconstructed]")
+    proj_eps: float = param(0.1, "1", "projection band epsilon (spec §7)")
+    omega_f: float = param(50.0, "rad/s", "natural frequency w_f of the chi command filter (spec §8)")
+    zeta_f: float = param(0.9, "1", "damping zeta_f of the chi command filter")
+    n_sub: int = param(1, "1", "RK4 sub-steps per communication step")
+
+    def __post_init__(self):
+        for name in ("q_d", "mu_l", "mu_u", "k1", "k2"):
+            _vec3(name, getattr(self, name), nonneg=name not in ("q_d",))
+        for name in ("rho_l0", "rho_u0", "rho_linf", "rho_uinf", "k1"):
+            _vec3(name, getattr(self, name), positive=True)
+        for i in range(3):
+            if self.rho_l0[i] < self.rho_linf[i] or self.rho_u0[i] < self.rho_uinf[i]:
+                raise ParameterError(f"rho_l0/rho_u0: expected rho_0 >= rho_inf in every channel, got rho_l0 = "
+                                     f"{self.rho_l0}, rho_linf = {self.rho_linf}, rho_u0 = {self.rho_u0}, "
+                                     f"rho_uinf = {self.rho_uinf}")
+        for name in ("m_p", "I_x", "I_y", "I_z", "delta_r0", "gamma_r_max", "omega_f", "zeta_f"):
+            _pos(name, getattr(self, name))
+        for name in ("g", "lambda_r1", "lambda_r2", "gamma_r0", "delta_min"):
+            _pos(name, getattr(self, name), allow_zero=True)
+        if not (0.0 < self.proj_eps < 1.0):
+            raise ParameterError(f"proj_eps: expected a value in (0, 1), got {self.proj_eps!r}")
+        if self.gamma_r0 > self.gamma_r_max:
+            raise ParameterError(f"gamma_r0: expected <= gamma_r_max = {self.gamma_r_max}, got {self.gamma_r0!r}")
+        if self.gravity_sign not in (-1.0, 1.0):
+            raise ParameterError(f"gravity_sign: expected -1 or +1, got {self.gravity_sign!r}")
+        if not (isinstance(self.n_sub, int) and self.n_sub >= 1):
+            raise ParameterError(f"n_sub: expected an integer >= 1, got {self.n_sub!r}")
+
+
+@dataclass(frozen=True)
+class HelideckStbPpcParams(_PpcCommonParams):
+    k3: tuple = param((8.0, 5.0, 5.0), "1", "K_3 diagonal: anti-windup gain on kappa (Table 5)")
+    omega_xi: tuple = param((1.0, 1.0, 1.0), "rad/s", "natural frequency w_i of the xi filters (Table 5)")
+    zeta_xi: tuple = param((1.1, 1.1, 1.1), "1", "damping zeta_i of the xi filters (Table 5)")
+    k_xi: tuple = param((1e-4, 1e-3, 1e-3), "", "boundary relaxation per unit xi [m/N, rad/(N.m), rad/(N.m)] "
+                        "[reconstructed; paper: 1]")
+    dtau_cap: tuple = param((1800.0, 40.0, 40.0), "", "cap of |dtau_i| at the xi filter input [N, N.m, N.m] "
+                            "[reconstructed]")
+    literal_filter: bool = param(False, "", "xi filter xi_2' = -zeta w xi_2 - w(xi_1 - u) (the printed form) "
+                                 "instead of the unit-DC-gain 2 zeta w form")
+    zero_preserving: bool = param(True, "", "zero-preserving transformation (z_1 = 0 <=> e = 0) instead of (10)")
+    k_kappa: tuple = param((7.0, 5.0, 5.0), "1/s", "K_kappa diagonal of the ADS (Table 5)")
+    lambda_s1: float = param(10.0, "1/s", "adaptation gain lambda_s,1 of gamma_s (Table 5)")
+    lambda_s2: float = param(2.0, "1/s", "decay rate lambda_s,2 of delta_s (Table 5)")
+    kappa_a: float = param(0.01, "", "inner radius kappa_a of the ADS switching band (Table 5)")
+    kappa_b: float = param(0.1, "", "outer radius kappa_b of the ADS switching band (Table 5)")
+    gamma_s0: float = param(0.0, "", "gamma_s(0) [reconstructed]")
+    delta_s0: float = param(1.0, "", "delta_s(0) > 0 [reconstructed]")
+    gamma_s_max: float = param(100.0, "", "projection bound of gamma_s [reconstructed]; RK4 needs "
+                               "dt (max K_kappa + gamma_s_max^2/delta_s_min) < 2.785 (spec §6)")
+    delta_s_min: float = param(4.0, "", "floor of delta_s inside eta_s (19) [reconstructed, spec §6]")
+    funnel_guard: bool = param(True, "", "relax the funnel when e comes within guard_lo/guard_hi of a bound")
+    guard_lo: float = param(0.005, "1", "guard threshold: lowest admitted (e - rho_l)/(rho_u - rho_l)")
+    guard_hi: float = param(0.995, "1", "guard threshold: highest admitted (e - rho_l)/(rho_u - rho_l)")
+    guard_target: float = param(0.02, "1", "after a guard action e sits this fraction of the width from the bound")
+    admissibility_relax: bool = param(True, "", "relax the violated side at the first sample so that e(0) is "
+                                      "admissible (spec §12)")
+    admissibility_margin: float = param(0.1, "1", "e(0) = (1 - margin) rho(0) on a relaxed side")
+
+    def __post_init__(self):
+        super().__post_init__()
+        for name in ("k3", "omega_xi", "zeta_xi", "k_xi", "dtau_cap", "k_kappa"):
+            _vec3(name, getattr(self, name), nonneg=True)
+        _vec3("omega_xi", self.omega_xi, positive=True)
+        for name in ("lambda_s1", "lambda_s2", "gamma_s0", "delta_s_min"):
+            _pos(name, getattr(self, name), allow_zero=True)
+        for name in ("delta_s0", "gamma_s_max"):
+            _pos(name, getattr(self, name))
+        if not (0.0 <= self.kappa_a < self.kappa_b):
+            raise ParameterError(f"kappa_a, kappa_b: expected 0 <= kappa_a < kappa_b, got {self.kappa_a}, {self.kappa_b}")
+        if self.gamma_s0 > self.gamma_s_max:
+            raise ParameterError(f"gamma_s0: expected <= gamma_s_max = {self.gamma_s_max}, got {self.gamma_s0!r}")
+        if not (0.0 < self.guard_lo < self.guard_target < 0.5 < self.guard_hi < 1.0
+                and self.guard_target > 1.0 - self.guard_hi):
+            raise ParameterError(f"guard_lo, guard_target, guard_hi: expected 0 < guard_lo < guard_target < 0.5 < "
+                                 f"guard_hi < 1 and guard_target > 1 - guard_hi, got {self.guard_lo}, "
+                                 f"{self.guard_target}, {self.guard_hi}")
+        if not (0.0 < self.admissibility_margin < 1.0):
+            raise ParameterError(f"admissibility_margin: expected a value in (0, 1), got {self.admissibility_margin!r}")
+        if (self.funnel_guard or self.admissibility_relax) and not all(k > 0 for k in self.k_xi):
+            raise ParameterError(f"k_xi: expected 3 values > 0 with funnel_guard or admissibility_relax on "
+                                 f"(the relaxation acts through k_xi xi_1), got {self.k_xi!r}")
+
+
+@dataclass(frozen=True)
+class HelideckConventionalPpcParams(_PpcCommonParams):
+    # The roll/pitch funnels start wide enough for e(0) = 0.5 rad (spec §12 "widen_rho0"): the
+    # conventional PPC has no relaxation mechanism, so with the Table 5 value 0.05 rad it would be
+    # singular at t = 0 - a trivial failure that says nothing about saturation.
+    rho_l0: tuple = param((2.01, 0.6, 0.6), "", "rho_l,i(0) magnitude [m, rad, rad] (spec §12 widen_rho0)")
+    rho_u0: tuple = param((2.01, 0.6, 0.6), "", "rho_u,i(0) [m, rad, rad] (spec §12 widen_rho0)")
+
+
+_OUTPUTS = (
+    Port("tau_c", "output", _FORCE, "commanded input [F_z (N, +down), M_phi (N.m), M_theta (N.m)] (30)", 0.0, 3,
+         ("q", "qdot", "f_hat")),
+    Port("z2", "output", _VEL, "backstepping error z_2 = q' - chi [m/s, rad/s, rad/s] (15)", 0.0, 3, ("q", "qdot")),
+    Port("e", "output", _POS, "stabilisation error e = q - q_d [m, rad, rad]", 0.0, 3, ("q",)),
+    Port("rho_l", "output", _POS, "lower performance boundary rho_l (negative) [m, rad, rad] (6)", 0.0, 3, ("q",)),
+    Port("rho_u", "output", _POS, "upper performance boundary rho_u (positive) [m, rad, rad] (7)", 0.0, 3, ("q",)),
+    Port("z1", "output", "1", "transformed error z_1 [heave, roll, pitch] (10)", 0.0, 3, ("q",)),
+    Port("chi", "output", _VEL, "intermediate control (virtual velocity) chi [m/s, rad/s, rad/s] (14)", 0.0, 3,
+         ("q",)),
+    Port("kappa", "output", _FORCE, "ADS state kappa [N, N.m, N.m] (18); zero for the conventional PPC", 0.0, 3, ()),
+    Port("gamma_hat", "output", "", "adaptive bounds [gamma_s (ADS), gamma_r (robust term)]", 0.0, 2, ()),
+    Port("relax_l", "output", _POS, "saturation-triggered relaxation k_xi xi_1a of rho_l [m, rad, rad]", 0.0, 3,
+         ("q",)),
+    Port("relax_u", "output", _POS, "saturation-triggered relaxation k_xi xi_1b of rho_u [m, rad, rad]", 0.0, 3,
+         ("q",)),
+    Port("n_guard", "output", "1", "number of communication points at which the funnel guard acted", 0.0, 1,
+         ("q",)),
+)
+
+_INPUTS = (
+    Port("q", "input", _POS, "measured platform pose, NED [z (m, +down), phi (rad), theta (rad)]", 0.0, 3),
+    Port("qdot", "input", _VEL, "measured pose rate [z' (m/s), phi' (rad/s), theta' (rad/s)]", 0.0, 3),
+    Port("f_hat", "input", _FORCE, "disturbance estimate f_hat = Theta_hat^T x_hat [N, N.m, N.m] (ADE)", 0.0, 3),
+    Port("delta_tau", "input", _FORCE, "saturation excess dtau = tau - tau_c [N, N.m, N.m] from the saturation "
+         "block; read only in advance (drives the boundaries and the ADS)", 0.0, 3),
+)
+
+
+class HelideckStbPpc(Block):
+    """Adaptive antidisturbance PPC with saturation-triggered boundaries (paper §3; spec §§3-8)."""
+
+    DESCRIPTION = ("Helideck PPC controller with saturation-triggered boundaries, auxiliary dynamic system "
+                   "and backstepping (Li, Hu, Du 2025)")
+    Params = HelideckStbPpcParams
+    INPUTS = _INPUTS
+    OUTPUTS = _OUTPUTS
+    STATE = ("x", "pending", "n_guard")
+    # Structural switches (the conventional PPC turns them all off).
+    TRIGGERED = True
+
+    # ---- set-up -------------------------------------------------------------------------------
+    def reset(self):
+        p = self.p
+        self._configure()
+        x = [0.0] * NX
+        if self._ads:
+            x[I_GS] = float(p.gamma_s0)
+            x[I_DS] = float(p.delta_s0)
+        x[I_GR] = float(p.gamma_r0)
+        x[I_DR] = float(p.delta_r0)
+        self.x = x
+        self.pending = True
+        self.n_guard = 0
+
+    def _configure(self):
+        p = self.p
+        self._al = [float(a - b) for a, b in zip(p.rho_l0, p.rho_linf)]
+        self._au = [float(a - b) for a, b in zip(p.rho_u0, p.rho_uinf)]
+        self._rli = [float(v) for v in p.rho_linf]
+        self._rui = [float(v) for v in p.rho_uinf]
+        self._mul = [float(v) for v in p.mu_l]
+        self._muu = [float(v) for v in p.mu_u]
+        self._qd = [float(v) for v in p.q_d]
+        self._k1 = [float(v) for v in p.k1]
+        self._k2 = [float(v) for v in p.k2]
+        self._G1 = p.gravity_sign * p.m_p * p.g
+        if self.TRIGGERED:
+            self._ads = True
+            self._kx = [float(v) for v in p.k_xi]
+            self._w = [float(v) for v in p.omega_xi]
+            self._kxw = [k * w for k, w in zip(self._kx, self._w)]
+            self._dz = [(1.0 if p.literal_filter else 2.0) * z * w for z, w in zip(p.zeta_xi, p.omega_xi)]
+            self._cap = [float(v) for v in p.dtau_cap]
+            self._k3 = [float(v) for v in p.k3]
+            self._kk = [float(v) for v in p.k_kappa]
+            self._zp = bool(p.zero_preserving)
+            self._guard_on = bool(p.funnel_guard)
+            self._relax0 = bool(p.admissibility_relax)
+        else:
+            self._ads = False
+            self._kx = [0.0, 0.0, 0.0]
+            self._kxw = [0.0, 0.0, 0.0]
+            self._k3 = [0.0, 0.0, 0.0]
+            self._zp = True     # symmetric fixed funnels: identical to (5)/(10)
+            self._guard_on = False
+            self._relax0 = False
+
+    # ---- the funnel and the intermediate control ------------------------------------------------
+    def _exps(self, t):
+        return ([math.exp(-m * t) for m in self._mul], [math.exp(-m * t) for m in self._muu])
+
+    def _funnel(self, t, x, q, qdot, el, eu, full):
+        """Per channel: rho_l, rho_u, z_1, P, chi, z_2 (lists of 3). Raises BlockError when singular."""
+        rl_, ru_, z1_, P_, chi_, z2_ = [0.0] * 3, [0.0] * 3, [0.0] * 3, [0.0] * 3, [0.0] * 3, [0.0] * 3
+        al, au, rli, rui, kx, kxw = self._al, self._au, self._rli, self._rui, self._kx, self._kxw
+        zp = self._zp
+        for i in range(3):
+            j = 4 * i
+            ali = al[i] * el[i]
+            aui = au[i] * eu[i]
+            rl = -ali - rli[i] - kx[i] * x[j]
+            ru = aui + rui[i] + kx[i] * x[j + 2]
+            drl = self._mul[i] * ali - kxw[i] * x[j + 1]
+            dru = -self._muu[i] * aui + kxw[i] * x[j + 3]
+            e = q[i] - self._qd[i]
+            a = e - rl
+            b = ru - e
+            if not (a > 0.0 and b > 0.0):
+                raise BlockError(self._singular_message(t, i, e, rl, ru))
+            z1 = 0.5 * math.log(a / b)
+            P = (ru - rl) / (2.0 * a * b)
+            Q = 0.5 * (drl / a + dru / b)
+            if zp:
+                z1 += 0.5 * math.log(ru / -rl)
+                Q -= 0.5 * (dru / ru - drl / rl)
+            chi = (Q - self._k1[i] * z1) / P
+            chi_[i] = chi
+            z2_[i] = qdot[i] - chi
+            if full:
+                rl_[i], ru_[i], z1_[i], P_[i] = rl, ru, z1, P
+        return rl_, ru_, z1_, P_, chi_, z2_
+
+    def _singular_message(self, t, i, e, rl, ru):
+        what = "conventional PPC" if not self.TRIGGERED else "PPC transformation"
+        return (f"{what} singular at t = {t:.6g} s: the {_CH[i]} error e_{i + 1} = {e:.6g} left the prescribed "
+                f"performance funnel (rho_l, rho_u) = ({rl:.6g}, {ru:.6g}); ln((e - rho_l)/(rho_u - e)) is "
+                f"undefined (input saturation drove the error onto the boundary)")
+
+    # ---- first-sample initialisation and funnel guard (computed, not committed, in outputs) -----
+    def _effective_state(self, t, q, qdot):
+        """State at the communication point t given the new measurement: (x, guard_fired)."""
+        x = self.x
+        if self.pending:
+            x = self._initial_state(t, q, qdot)
+        if self._guard_on:
+            return self._guarded(t, x, q)
+        return x, False
+
+    def _initial_state(self, t, q, qdot):
+        p = self.p
+        x = list(self.x)
+        el, eu = self._exps(t)
+        if self._relax0:
+            m = 1.0 - p.admissibility_margin
+            for i in range(3):
+                e = q[i] - self._qd[i]
+                rl = -self._al[i] * el[i] - self._rli[i]
+                ru = self._au[i] * eu[i] + self._rui[i]
+                if e >= m * ru:
+                    x[4 * i + 2] = (e / m - ru) / self._kx[i]
+                elif e <= m * rl:
+                    x[4 * i] = (rl - e / m) / self._kx[i]
+        if self._guard_on:
+            x, _ = self._guarded(t, x, q)
+        chi = self._funnel(t, x, q, qdot, el, eu, False)[4]
+        for i in range(3):
+            x[I_X1 + i] = chi[i]
+            x[I_X2 + i] = 0.0
+        return x
+
+    def _guarded(self, t, x, q):
+        p = self.p
+        el, eu = self._exps(t)
+        lo, hi, tg = p.guard_lo, p.guard_hi, p.guard_target
+        fired = False
+        for i in range(3):
+            j = 4 * i
+            rl = -self._al[i] * el[i] - self._rli[i] - self._kx[i] * x[j]
+            ru = self._au[i] * eu[i] + self._rui[i] + self._kx[i] * x[j + 2]
+            e = q[i] - self._qd[i]
+            s = (e - rl) / (ru - rl)
+            if s > hi:
+                if not fired:
+                    x, fired = list(x), True
+                ru_new = rl + (e - rl) / (1.0 - tg)
+                x[j + 2] += (ru_new - ru) / self._kx[i]
+            elif s < lo:
+                if not fired:
+                    x, fired = list(x), True
+                rl_new = (e - tg * ru) / (1.0 - tg)
+                x[j] += (rl - rl_new) / self._kx[i]
+        return x, fired
+
+    # ---- outputs --------------------------------------------------------------------------------
+    def outputs(self, t, u):
+        uu = u.tolist()
+        q, qdot, fh = uu[0:3], uu[3:6], uu[6:9]
+        x, fired = self._effective_state(t, q, qdot)
+        el, eu = self._exps(t)
+        rl, ru, z1, P, chi, z2 = self._funnel(t, x, q, qdot, el, eu, True)
+        p = self.p
+        # eta_r (31) with the delta floor.
+        nz2 = math.sqrt(z2[0] * z2[0] + z2[1] * z2[1] + z2[2] * z2[2])
+        gr = x[I_GR]
+        cr = gr * gr / (gr * nz2 + max(x[I_DR], p.delta_min))
+        # Nominal model terms C chi + G + M chi_f'.
+        ph, th = q[1], q[2]
+        m22, m23, m33 = inertia(ph, th, p.I_x, p.I_y, p.I_z, p.rigid_body_inertia)
+        c22, c23, c32, c33 = coriolis(ph, th, qdot[1], qdot[2], p.I_x, p.I_y, p.I_z, p.rigid_body_inertia,
+                                      p.paper_coriolis)
+        wf = p.omega_f
+        cf1, cf2, cf3 = wf * x[I_X2], wf * x[I_X2 + 1], wf * x[I_X2 + 2]
+        model = (self._G1 + p.m_p * cf1,
+                 c22 * chi[1] + c23 * chi[2] + m22 * cf2 + m23 * cf3,
+                 c32 * chi[1] + c33 * chi[2] + m23 * cf2 + m33 * cf3)
+        k2, k3 = self._k2, self._k3
+        tau_c = [-P[i] * z1[i] - k2[i] * z2[i] + k3[i] * x[I_KAPPA + i] + model[i] - fh[i] - cr * z2[i]
+                 for i in range(3)]
+        if not all(math.isfinite(v) for v in tau_c):
+            raise BlockError(f"commanded input not finite at t = {t:.6g} s: tau_c = {tau_c}")
+        kx = self._kx
+        e = [q[i] - self._qd[i] for i in range(3)]
+        return np.array(tau_c + z2 + e + rl + ru + z1 + chi
+                        + x[I_KAPPA:I_KAPPA + 3] + [x[I_GS], x[I_GR]]
+                        + [kx[0] * x[0], kx[1] * x[4], kx[2] * x[8]]
+                        + [kx[0] * x[2], kx[1] * x[6], kx[2] * x[10]]
+                        + [float(self.n_guard + (1 if fired else 0))])
+
+    # ---- dynamics -------------------------------------------------------------------------------
+    def _deriv(self, t, x, q, qdot, dtau, el, eu):
+        p = self.p
+        chi, z2 = self._funnel(t, x, q, qdot, el, eu, False)[4:]
+        d = [0.0] * NX
+        if self._ads:
+            w, dz, cap = self._w, self._dz, self._cap
+            for i in range(3):
+                j = 4 * i
+                dti = dtau[i]
+                ua = ub = 0.0
+                if dti < 0.0:
+                    ua = min(-dti, cap[i])
+                elif dti > 0.0:
+                    ub = min(dti, cap[i])
+                wi = w[i]
+                d[j] = wi * x[j + 1]
+                d[j + 1] = -dz[i] * x[j + 1] - wi * x[j] + wi * ua
+                d[j + 2] = wi * x[j + 3]
+                d[j + 3] = -dz[i] * x[j + 3] - wi * x[j + 2] + wi * ub
+            # Auxiliary dynamic system (18)-(21).
+            k0, k1_, k2_ = x[I_KAPPA], x[I_KAPPA + 1], x[I_KAPPA + 2]
+            nk = math.sqrt(k0 * k0 + k1_ * k1_ + k2_ * k2_)
+            gs = x[I_GS]
+            cs = gs * gs / (gs * nk + max(x[I_DS], p.delta_s_min))
+            ka, kb = p.kappa_a, p.kappa_b
+            if nk <= ka:
+                extra = 0.0
+            else:
+                ztd = (abs(z2[0] * dtau[0] + z2[1] * dtau[1] + z2[2] * dtau[2])
+                       + 0.5 * (dtau[0] * dtau[0] + dtau[1] * dtau[1] + dtau[2] * dtau[2]))
+                if nk < kb:
+                    s = (nk - ka) / (kb - ka)
+                    extra = s * s * (3.0 - 2.0 * s) * ztd / (nk * nk)
+                else:
+                    extra = ztd / (nk * nk)
+            kk = self._kk
+            d[I_KAPPA] = -(kk[0] + extra + cs) * k0 + dtau[0]
+            d[I_KAPPA + 1] = -(kk[1] + extra + cs) * k1_ + dtau[1]
+            d[I_KAPPA + 2] = -(kk[2] + extra + cs) * k2_ + dtau[2]
+            d[I_GS] = p.lambda_s1 * _proj1(nk, gs, p.gamma_s_max, p.proj_eps)
+            d[I_DS] = -p.lambda_s2 * x[I_DS]
+        nz2 = math.sqrt(z2[0] * z2[0] + z2[1] * z2[1] + z2[2] * z2[2])
+        d[I_GR] = p.lambda_r1 * _proj1(nz2, x[I_GR], p.gamma_r_max, p.proj_eps)
+        d[I_DR] = -p.lambda_r2 * x[I_DR]
+        wf = p.omega_f
+        c = 2.0 * p.zeta_f * wf
+        for i in range(3):
+            d[I_X1 + i] = wf * x[I_X2 + i]
+            d[I_X2 + i] = -c * x[I_X2 + i] - wf * (x[I_X1 + i] - chi[i])
+        return d
+
+    def advance(self, t, dt, u):
+        uu = u.tolist()
+        q, qdot, dtau = uu[0:3], uu[3:6], uu[9:12]
+        x, fired = self._effective_state(t, q, qdot)
+        self.pending = False
+        if fired:
+            self.n_guard += 1
+        n = self.p.n_sub
+        h = dt / n
+        deriv = self._deriv
+        for k in range(n):
+            ts = t + k * h
+            e0 = self._exps(ts)
+            em = self._exps(ts + 0.5 * h)
+            e1 = self._exps(ts + h)
+            h2 = 0.5 * h
+            k1 = deriv(ts, x, q, qdot, dtau, *e0)
+            k2 = deriv(ts + h2, [a + h2 * b for a, b in zip(x, k1)], q, qdot, dtau, *em)
+            k3 = deriv(ts + h2, [a + h2 * b for a, b in zip(x, k2)], q, qdot, dtau, *em)
+            k4 = deriv(ts + h, [a + h * b for a, b in zip(x, k3)], q, qdot, dtau, *e1)
+            h6 = h / 6.0
+            x = [a + h6 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+        p = self.p
+        # Numerical guard of the projection (spec §7): a large step can overshoot the epsilon band.
+        x[I_GR] = min(max(x[I_GR], 0.0), p.gamma_r_max)
+        if self._ads:
+            x[I_GS] = min(max(x[I_GS], 0.0), p.gamma_s_max)
+        if not all(math.isfinite(v) for v in x):
+            raise BlockError(f"controller state became non-finite at t = {t + dt:.6g} s")
+        self.x = x
+
+
+def _proj1(y, theta, theta_max, eps):
+    """Scalar smooth projection (spec §7), inlined from :func:`components.helideck.funnel.proj_scalar`."""
+    tm2 = theta_max * theta_max
+    f = ((1.0 + eps) * theta * theta - tm2) / (eps * tm2)
+    if f > 0.0 and y * theta > 0.0:
+        return y * (1.0 - f)
+    return y
+
+
+class HelideckConventionalPpc(HelideckStbPpc):
+    """Conventional PPC (fixed symmetric boundaries, no ADS): the paper's comparison controller.
+
+    Same ports as :class:`HelideckStbPpc` so a scenario can swap it in; ``delta_tau`` is accepted
+    and ignored, ``kappa`` stays 0. Raises BlockError when the error reaches a boundary.
+    """
+
+    DESCRIPTION = "Helideck conventional PPC (fixed boundaries, no saturation handling): comparison controller"
+    Params = HelideckConventionalPpcParams
+    TRIGGERED = False

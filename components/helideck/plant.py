@@ -1,0 +1,148 @@
+"""3-DOF active helideck platform (heave, roll, pitch) with a model perturbation.
+
+Paper eq. (1), Appendix A, Table 1; spec §1 (see :mod:`components.helideck.dynamics`):
+
+    (1+p) M(q) q'' + (1+p) C(q, q') q' + (1+p) G = tau + f,    f = tau_s + [d_L, 0, 0]
+
+q = [z, phi, theta] of the supporting surface in the NED frame (z positive down). ``p`` is the
+spec's §1.3 model perturbation (``p = 0.10`` in the sea-state-4 runs, "dM = 10 % M, dC = 10 % C,
+dG = 10 % G"); the controller and the disturbance estimator keep the nominal matrices, so the
+mismatch becomes part of the lumped disturbance they see.
+
+| port | dir | size | unit | meaning |
+|---|---|---|---|---|
+| tau | in | 3 | N, N.m, N.m | applied (saturated) input [F_z, M_phi, M_theta] |
+| tau_s | in | 3 | N, N.m, N.m | ship-induced disturbance |
+| d_l | in | 1 | N | helicopter landing load on the heave axis (+ down) |
+| q | out | 3 | m, rad, rad | [z, phi, theta] (state only) |
+| qdot | out | 3 | m/s, rad/s, rad/s | q' (state only) |
+| f | out | 3 | N, N.m, N.m | total disturbance tau_s + [d_L, 0, 0] (feedthrough, for logging) |
+
+State: ``x`` = [z, phi, theta, z', phi', theta'] (float list). ``advance`` integrates one
+classical RK4 step per call (the inputs are held over the step), ``n_sub`` sub-steps if set.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from components.core.block import Block, BlockError, ParameterError, Port, param
+from components.helideck.dynamics import coriolis, inertia, solve_acc
+
+_FORCE = ("N", "N.m", "N.m")
+_POS = ("m", "rad", "rad")
+_VEL = ("m/s", "rad/s", "rad/s")
+
+
+@dataclass(frozen=True)
+class HelideckPlantParams:
+    m_p: float = param(300.0, "kg", "mass of the supporting surface m_p (paper Table 1)")
+    I_x: float = param(10.59, "kg.m2", "moment of inertia about the body x axis I_x (Table 1)")
+    I_y: float = param(10.59, "kg.m2", "moment of inertia about the body y axis I_y (Table 1)")
+    I_z: float = param(19.85, "kg.m2", "moment of inertia about the body z axis I_z (Table 1)")
+    g: float = param(9.8, "m/s2", "gravity acceleration g (Table 1)")
+    gravity_sign: float = param(-1.0, "1", "sign of G_1 = gravity_sign * m_p * g on the left-hand side "
+                                "(-1: z positive down, spec §1.2 [reconstructed])")
+    perturbation: float = param(0.0, "1", "model perturbation p: the plant uses (1+p)M, (1+p)C, (1+p)G "
+                                "(spec §1.3; 0.10 for the sea-state-4 runs)")
+    rigid_body_inertia: bool = param(False, "", "false: the paper's printed inertia block (default); "
+                                     "true: J = [[I_x,0],[0,I_y cos^2 phi + I_z sin^2 phi]] (spec §1)")
+    paper_coriolis: bool = param(False, "", "false: Christoffel C of the printed M (default, M'-2C skew); "
+                                 "true: the paper's printed C entries (spec §1.1)")
+    q0: tuple = param((1.0, 0.5, 0.5), "", "initial [z (m), phi (rad), theta (rad)] (paper §4)")
+    qdot0: tuple = param((0.0, 0.0, 0.0), "", "initial [z' (m/s), phi' (rad/s), theta' (rad/s)]")
+    n_sub: int = param(1, "1", "RK4 sub-steps per communication step")
+
+    def __post_init__(self):
+        for name in ("m_p", "I_x", "I_y", "I_z"):
+            v = getattr(self, name)
+            if not (v > 0 and math.isfinite(v)):
+                raise ParameterError(f"{name}: expected a finite value > 0, got {v!r}")
+        if not (self.g >= 0 and math.isfinite(self.g)):
+            raise ParameterError(f"g: expected a finite value >= 0, got {self.g!r}")
+        if self.gravity_sign not in (-1.0, 1.0):
+            raise ParameterError(f"gravity_sign: expected -1 or +1, got {self.gravity_sign!r}")
+        if not (self.perturbation > -1.0 and math.isfinite(self.perturbation)):
+            raise ParameterError(f"perturbation: expected a finite value > -1, got {self.perturbation!r}")
+        for name in ("q0", "qdot0"):
+            v = getattr(self, name)
+            if len(v) != 3 or not all(math.isfinite(float(x)) for x in v):
+                raise ParameterError(f"{name}: expected 3 finite values, got {v!r}")
+        if not (isinstance(self.n_sub, int) and self.n_sub >= 1):
+            raise ParameterError(f"n_sub: expected an integer >= 1, got {self.n_sub!r}")
+
+
+class HelideckPlant(Block):
+    """3-DOF active helideck platform, paper eq. (1) with the §1.3 perturbation (state ``x``)."""
+
+    DESCRIPTION = "3-DOF active helideck platform (heave z, roll phi, pitch theta; NED, z down), RK4"
+    Params = HelideckPlantParams
+    INPUTS = (
+        Port("tau", "input", _FORCE, "applied (saturated) generalized input [F_z (N, +down), M_phi (N.m), "
+             "M_theta (N.m)]", 0.0, 3),
+        Port("tau_s", "input", _FORCE, "ship-motion-induced disturbance [force z (N), roll moment (N.m), "
+             "pitch moment (N.m)]", 0.0, 3),
+        Port("d_l", "input", "N", "helicopter landing load on the heave axis (N, positive down)", 0.0, 1),
+    )
+    OUTPUTS = (
+        Port("q", "output", _POS, "platform pose in NED [z (m, +down), phi (rad), theta (rad)]", 0.0, 3, ()),
+        Port("qdot", "output", _VEL, "pose rate [z' (m/s), phi' (rad/s), theta' (rad/s)]", 0.0, 3, ()),
+        Port("f", "output", _FORCE, "total disturbance f = tau_s + [d_L, 0, 0] [N, N.m, N.m]", 0.0, 3,
+             ("tau_s", "d_l")),
+    )
+    STATE = ("x",)
+
+    def reset(self):
+        p = self.p
+        self.x = [float(v) for v in p.q0] + [float(v) for v in p.qdot0]
+        s = 1.0 + p.perturbation
+        self._inv_s = 1.0 / s
+        self._G1 = p.gravity_sign * p.m_p * p.g
+
+    def outputs(self, t, u):
+        x = self.x
+        return np.array((x[0], x[1], x[2], x[3], x[4], x[5],
+                         u[3] + u[6], u[4], u[5]))
+
+    def _acc(self, ph, th, dz, dph, dth, r1, r2, r3):
+        """q'' = M^-1 (r - C q' - G) with r = (tau + f)/(1+p) (common factor (1+p) divided out)."""
+        p = self.p
+        m22, m23, m33 = inertia(ph, th, p.I_x, p.I_y, p.I_z, p.rigid_body_inertia)
+        c22, c23, c32, c33 = coriolis(ph, th, dph, dth, p.I_x, p.I_y, p.I_z, p.rigid_body_inertia,
+                                      p.paper_coriolis)
+        a2, a3 = solve_acc(m22, m23, m33, r2 - c22 * dph - c23 * dth, r3 - c32 * dph - c33 * dth)
+        return (r1 - self._G1) / p.m_p, a2, a3
+
+    def advance(self, t, dt, u):
+        k = self._inv_s
+        r1 = (float(u[0]) + float(u[3]) + float(u[6])) * k
+        r2 = (float(u[1]) + float(u[4])) * k
+        r3 = (float(u[2]) + float(u[5])) * k
+        z, ph, th, dz, dph, dth = self.x
+        acc = self._acc
+        n = self.p.n_sub
+        h = dt / n
+        h2 = 0.5 * h
+        for _ in range(n):
+            # Classical RK4 on (q, q'); heave acceleration does not depend on the state.
+            a1 = acc(ph, th, dz, dph, dth, r1, r2, r3)
+            b1 = (dz, dph, dth)
+            v2 = (dz + h2 * a1[0], dph + h2 * a1[1], dth + h2 * a1[2])
+            a2 = acc(ph + h2 * b1[1], th + h2 * b1[2], *v2, r1, r2, r3)
+            v3 = (dz + h2 * a2[0], dph + h2 * a2[1], dth + h2 * a2[2])
+            a3 = acc(ph + h2 * v2[1], th + h2 * v2[2], *v3, r1, r2, r3)
+            v4 = (dz + h * a3[0], dph + h * a3[1], dth + h * a3[2])
+            a4 = acc(ph + h * v3[1], th + h * v3[2], *v4, r1, r2, r3)
+            h6 = h / 6.0
+            z += h6 * (b1[0] + 2.0 * v2[0] + 2.0 * v3[0] + v4[0])
+            ph += h6 * (b1[1] + 2.0 * v2[1] + 2.0 * v3[1] + v4[1])
+            th += h6 * (b1[2] + 2.0 * v2[2] + 2.0 * v3[2] + v4[2])
+            dz += h6 * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0])
+            dph += h6 * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1])
+            dth += h6 * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2])
+        if not all(math.isfinite(v) for v in (z, ph, th, dz, dph, dth)):
+            raise BlockError(f"helideck plant state became non-finite at t = {t + dt:.6g} s "
+                             f"(q = [{z}, {ph}, {th}])")
+        self.x = [z, ph, th, dz, dph, dth]
