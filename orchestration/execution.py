@@ -188,13 +188,47 @@ class _LogSink:
         return ""
 
 
+_SINKS: dict[str, _LogSink] = {}
+_CALLBACKS: list = []
+
+
+def _fmi2_callbacks():
+    """One process-wide FMI 2 callback struct, dispatching log messages by instance name.
+
+    FMPy's native logger proxy (which formats the C varargs message) keeps a single global
+    target, so per-instance Python callbacks would be misattributed and, once garbage collected,
+    dangle; one callback that lives as long as the process avoids both.
+    """
+    if _CALLBACKS:
+        return _CALLBACKS[0]
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                           fmi2CallbackLoggerTYPE)
+
+    def logger(env, instance, status, category, message):
+        name = (instance or b"").decode("utf-8", "replace")
+        sink = _SINKS.get(name)
+        if sink is not None:
+            sink.add(status, category, message)
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    try:
+        from fmpy.logging import addLoggerProxy
+        addLoggerProxy(ctypes.byref(cb))
+    except Exception:  # noqa: BLE001 - older FMPy: messages arrive unformatted
+        pass
+    _CALLBACKS.append(cb)
+    return cb
+
+
 class _Fmu2Component:
     """An FMI 2.0 co-simulation FMU through FMPy's low-level API (raw function pointers)."""
 
     def __init__(self, cs: CompStructure, unzipdir: str, t0: float, stop: float):
-        from fmpy import calloc, free
-        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+        from fmpy.fmi2 import FMU2Slave
 
         self.name = cs.name
         self.cs = cs
@@ -206,19 +240,8 @@ class _Fmu2Component:
         self.fmu = FMU2Slave(guid=itf.guid, unzipDirectory=unzipdir, modelIdentifier=itf.model_identifier,
                              instanceName=cs.name)
         sink = self.log
-
-        def logger(env, instance, status, category, message):
-            sink.add(status, category, message)
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(ctypes.byref(cb))  # formats the C varargs message before Python sees it
-        except Exception:  # noqa: BLE001 - older FMPy: messages arrive unformatted
-            pass
+        cb = _fmi2_callbacks()
+        _SINKS[cs.name] = sink
         self._cb = cb  # keep the callbacks alive as long as the instance
         f = getattr(self.fmu, "_functions", None)
         if not f:  # pragma: no cover - FMPy without raw function table
@@ -226,11 +249,13 @@ class _Fmu2Component:
         self._set, self._get, self._do = f["fmi2SetReal"], f["fmi2GetReal"], f["fmi2DoStep"]
         self._f = f
         try:
-            self.fmu.instantiate(callbacks=cb, loggingOn=False)
+            self.fmu.instantiate(callbacks=cb, loggingOn=True)
         except Exception as exc:  # noqa: BLE001
             raise SimulationError(cs.name, t0, f"instantiation failed: {sink.last_error() or exc}") from None
         self.instantiated = True
         self.c = self.fmu.component
+        if sink.error_count:
+            raise SimulationError(cs.name, t0, f"instantiation failed: {sink.last_error()}")
         self._check(f["fmi2SetupExperiment"](self.c, 0, 0.0, t0, 1, stop), "fmi2SetupExperiment", t0)
         self._set_params(t0)
         self._check(f["fmi2EnterInitializationMode"](self.c), "fmi2EnterInitializationMode", t0)
@@ -299,6 +324,8 @@ class _Fmu2Component:
         return op
 
     def close(self, failed: bool) -> None:
+        if _SINKS.get(self.name) is self.log:
+            del _SINKS[self.name]
         if not self.instantiated or self.fatal:
             return  # never call into an instance that returned Fatal (PythonFMU defect A)
         try:
@@ -306,10 +333,7 @@ class _Fmu2Component:
                 self._f["fmi2Terminate"](self.c)
             self._f["fmi2FreeInstance"](self.c)
         finally:
-            try:
-                self.fmu.freeLibrary()
-            except Exception:  # noqa: BLE001
-                pass
+            pass  # the library stays loaded (see _extract)
 
 
 class _Fmu3Component:
@@ -419,18 +443,34 @@ class _Fmu3Component:
                 self._f["fmi3Terminate"](self.c)
             self._f["fmi3FreeInstance"](self.c)
         finally:
-            try:
-                self.fmu.freeLibrary()
-            except Exception:  # noqa: BLE001
-                pass
+            pass  # the library stays loaded (see _extract)
 
 
 # ============================================================================================
 # the loop
 # ============================================================================================
-def _extract(path: Path, into: Path) -> str:
+_UNZIPPED: dict[tuple, str] = {}
+_UNZIP_ROOT: list[Path] = []
+
+
+def _extract(path: Path) -> str:
+    """Extract an FMU once per process (keyed by path, size and mtime) and reuse the folder.
+
+    The FMU's shared library is never unloaded: unloading PythonFMU's library and loading it
+    again in the same process crashes it, and dlopen of the same path just reuses the handle.
+    """
+    import atexit
     from .archive import safe_extract
-    return str(safe_extract(path, into))
+
+    st = path.stat()
+    key = (str(path), st.st_size, st.st_mtime_ns)
+    if key not in _UNZIPPED:
+        if not _UNZIP_ROOT:
+            root = Path(tempfile.mkdtemp(prefix="marine-fmu-"))
+            _UNZIP_ROOT.append(root)
+            atexit.register(shutil.rmtree, root, True)
+        _UNZIPPED[key] = str(safe_extract(path, _UNZIP_ROOT[0] / f"{len(_UNZIPPED)}_{path.stem}"))
+    return _UNZIPPED[key]
 
 
 def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | None = None,
@@ -513,14 +553,9 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
             for cs in comps:
                 adapters.append(_PyComponent(cs, t0, t_stop))
         else:
-            tmp = Path(tempfile.mkdtemp(prefix="marine-fmu-"))
-            unzipped: dict[Path, str] = {}
             for cs in comps:
-                key = cs.fmu_path.resolve()
-                if key not in unzipped:
-                    unzipped[key] = _extract(key, tmp / f"{len(unzipped)}_{key.stem}")
                 cls = _Fmu3Component if cs.itf.fmi_version.startswith("3") else _Fmu2Component
-                adapters.append(cls(cs, unzipped[key], t0, t_stop))
+                adapters.append(cls(cs, _extract(cs.fmu_path.resolve()), t0, t_stop))
 
         def build_ops(first_tick: bool):
             ops_a = []

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import traceback
 from pathlib import Path
 from typing import Any, ClassVar
@@ -43,6 +44,27 @@ from components.fmu.units import unit_definition
 __all__ = ["BlockSlave"]
 
 
+def _compensate_findclass_decref(cls: type) -> None:
+    """Work around a reference-count bug of PythonFMU 0.7's binary.
+
+    Its ``findClass`` (run at every ``fmi2Instantiate``, before this constructor) re-executes the
+    face module and then ``Py_DECREF``s the module's ``__dict__``, a *borrowed* reference. Each
+    instantiation so removes one reference the module owns; once the dict is freed, the next
+    instantiation segfaults (a face module without functions of its own crashed on the second
+    instantiation). Taking back one reference per binary-created instance keeps the count
+    balanced. Only instances created by the binary pass ``logger``, so the builder's own
+    in-process instantiation does not take part.
+    """
+    import ctypes
+    import pythonfmu
+
+    if not str(getattr(pythonfmu, "__version__", "")).startswith("0.7"):
+        return
+    mod = sys.modules.get(cls.__module__)
+    if mod is not None:
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(mod.__dict__))
+
+
 class BlockSlave(Fmi2Slave):
     """FMI 2.0 co-simulation face of a :class:`Block` (set ``BLOCK`` and ``BUILD_HASH``)."""
 
@@ -54,6 +76,8 @@ class BlockSlave(Fmi2Slave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
+        if "logger" in kwargs:
+            _compensate_findclass_decref(type(self))
         cls = self.BLOCK
         self.description = (cls.DESCRIPTION or cls.__doc__ or cls.__name__).strip().splitlines()[0]
         self._failure: str | None = None

@@ -13,4 +13,5 @@ BLOCKS: dict[str, str] = {
     "step": "components.generic.sources:Step",
     "sine": "components.generic.sources:Sine",
     "table": "components.generic.sources:Table",
+    "fault": "components.generic.testing:Fault",
 }

@@ -1,0 +1,221 @@
+"""Command line: ``python -m orchestration {run,check,info,list,build}``.
+
+Exit codes: 0 success, 1 simulation failure, 2 bad input or usage. Never a traceback for a user
+error: every problem is printed, with the names that were available.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from .errors import ScenarioError, UsageError
+from .scenario import FMU_DIR, PROJECT
+
+EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+
+
+def _parse_value(text: str) -> Any:
+    t = text.strip()
+    if t.lower() in ("true", "false"):
+        return t.lower() == "true"
+    if t.startswith("[") and t.endswith("]"):
+        return [_parse_value(x) for x in t[1:-1].split(",") if x.strip()]
+    try:
+        return int(t)
+    except ValueError:
+        pass
+    try:
+        return float(t)
+    except ValueError:
+        raise UsageError(f"--set: expected a number, true/false or [list], got {text!r}") from None
+
+
+def _parse_sets(items: list[str] | None) -> dict[str, Any]:
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise UsageError(f"--set: expected comp.param=value, got {item!r}")
+        k, v = item.split("=", 1)
+        out[k.strip()] = _parse_value(v)
+    return out
+
+
+def _parse_swaps(items: list[str] | None) -> dict[str, str]:
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise UsageError(f"--swap: expected COMP=PATH.fmu, got {item!r}")
+        k, v = item.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+def cmd_check(args) -> int:
+    from .api import check_scenario
+
+    st = check_scenario(args.scenario, no_fmi=args.no_fmi, overrides=_parse_sets(args.set),
+                        swaps=_parse_swaps(getattr(args, "swap", None)))
+    scen = st.scenario
+    print(f"{args.scenario}: OK ({len(st.components)} components, {len(scen.connections)} connections, "
+          f"{scen.n_steps} steps of {scen.step:g} s, {st.algorithm})")
+    order = []
+    for ci, kind, _names in st.phase_a:
+        nm = st.components[ci].name
+        if kind == "get" and nm not in order:
+            order.append(nm)
+    print("  evaluation order: " + " -> ".join(order))
+    return EXIT_OK
+
+
+def cmd_run(args) -> int:
+    from .api import run_scenario
+
+    scen_path = Path(args.scenario)
+    out = Path(args.out) if args.out else PROJECT / "results" / scen_path.stem
+    res = run_scenario(scen_path, no_fmi=args.no_fmi, stop=args.stop, out_dir=out,
+                       overrides=_parse_sets(args.set), progress=None if not args.quiet else False,
+                       profile=args.profile, swaps=_parse_swaps(getattr(args, "swap", None)))
+    mode = "no-FMI" if args.no_fmi else "FMU"
+    if res.profile:
+        from .profiling import format_profile, write_profile
+        print(format_profile(res.profile))
+        write_profile(res.profile, out / "profile.csv")
+    plot = None
+    if not args.no_plot and res.table.shape[0] > 1:
+        try:
+            from .plots import plot_result
+            plot = plot_result(res, out / f"{scen_path.stem}.png")
+        except Exception as exc:  # noqa: BLE001 - a plot failure must not turn a good run into a failure
+            print(f"warning: plot not written: {exc}", file=sys.stderr)
+    print(f"{scen_path}: {'OK' if res.ok else 'FAILED'} ({mode}) simulated {res.sim_time:g} s in "
+          f"{res.wall_time:.2f} s wall (real-time factor {res.real_time_factor:.0f})")
+    print(f"  results: {res.csv_path}")
+    print(f"           {res.npz_path}")
+    if plot:
+        print(f"  plot:    {plot}")
+    if not res.ok:
+        print(f"error: {res.error}", file=sys.stderr)
+        if len(res.time):
+            print(f"  results up to t = {res.time[-1]:g} s are on disk", file=sys.stderr)
+        else:
+            print("  it failed before the first result row", file=sys.stderr)
+        return EXIT_FAIL
+    return EXIT_OK
+
+
+def cmd_info(args) -> int:
+    from .describe import DescribeError, read_fmu
+
+    path = Path(args.fmu)
+    if not path.suffix and not path.exists():
+        path = FMU_DIR / f"{args.fmu}.fmu"
+    if not path.is_file():
+        raise UsageError(f"no such FMU: {args.fmu} (built FMUs are in {FMU_DIR}; run `make fmus`)")
+    try:
+        itf = read_fmu(path)
+    except DescribeError as exc:
+        raise UsageError(str(exc)) from None
+    print(f"{path.name}: {itf.model_name} (FMI {itf.fmi_version}, {itf.generation_tool or 'unknown tool'})")
+    if itf.description:
+        print(f"  {itf.description}")
+    print(f"  co-simulation: {itf.co_simulation}, state save/restore: {itf.can_get_set_state}, "
+          f"binaries: {', '.join(itf.binaries) or 'none'}")
+    for reason in itf.unsupported:
+        print(f"  NOT RUNNABLE HERE: {reason}")
+    print(f"  {'variable':<22} {'causality':<11} {'type':<8} {'unit':<7} {'start':<12} description")
+    for v in itf.variables.values():
+        start = "" if v.start is None else f"{v.start:g}" if isinstance(v.start, float) else str(v.start)
+        extra = ""
+        if v.causality == "output":
+            d = itf.output_deps.get(v.name)
+            extra = "  [depends on: all inputs]" if d is None else (f"  [depends on: {', '.join(d)}]" if d else "  [state only]")
+        print(f"  {v.name:<22} {v.causality:<11} {v.type:<8} {v.unit:<7} {start:<12} {v.description}{extra}")
+    return EXIT_OK
+
+
+def cmd_list(args) -> int:
+    scen_dir = PROJECT / "scenarios"
+    print("scenarios:")
+    for p in sorted(scen_dir.rglob("*.toml")):
+        title = ""
+        try:
+            import tomllib
+            title = tomllib.loads(p.read_text()).get("title", "")
+        except Exception:  # noqa: BLE001
+            pass
+        print(f"  {p.relative_to(PROJECT)}" + (f"  - {title}" if title else ""))
+    fmus = sorted(FMU_DIR.glob("*.fmu"))
+    print(f"FMUs in {FMU_DIR}:" if fmus else f"FMUs: none built in {FMU_DIR} (run `make fmus`)")
+    for p in fmus:
+        print(f"  {p.name}")
+    return EXIT_OK
+
+
+def cmd_build(args) -> int:
+    from .build import main as build_main
+    return build_main(["--force"] if args.force else [])
+
+
+def make_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m orchestration",
+                                 description="Co-simulate marine control blocks (FMI 2.0/3.0) from scenario files.")
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("run", help="check, then run a scenario; write results (CSV, NPZ, run.json) and a plot")
+    p.add_argument("scenario")
+    p.add_argument("--out", help="output folder (default results/<scenario name>/)")
+    p.add_argument("--no-fmi", action="store_true", help="run the blocks' Python classes in-process, same loop")
+    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
+    p.add_argument("--stop", type=float, help="stop earlier than the scenario's stop time [s]")
+    p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu", help="replace a component's FMU for this run")
+    p.add_argument("--profile", action="store_true", help="time doStep/get/set per component and print a table")
+    p.add_argument("--no-plot", action="store_true", help="do not write the overview plot")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("check", help="validate a scenario against the FMUs' model descriptions (nothing is run)")
+    p.add_argument("scenario")
+    p.add_argument("--no-fmi", action="store_true", help="check against the Python blocks instead of the FMUs")
+    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE")
+    p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu", help="check a replacement FMU for COMP")
+    p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("info", help="an FMU's variables with causality, unit, start and description")
+    p.add_argument("fmu", help="path to a .fmu, or the name of a built block")
+    p.set_defaults(func=cmd_info)
+
+    p = sub.add_parser("list", help="shipped scenarios and built FMUs")
+    p.set_defaults(func=cmd_list)
+
+    p = sub.add_parser("build", help="build the project's FMUs into fmus/ (as `make fmus`)")
+    p.add_argument("--force", action="store_true")
+    p.set_defaults(func=cmd_build)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = make_parser()
+    try:
+        args = ap.parse_args(argv)
+    except SystemExit as exc:  # argparse: usage errors exit 2, --help exits 0
+        return int(exc.code or 0)
+    if not getattr(args, "func", None):
+        ap.print_help()
+        return EXIT_USAGE
+    try:
+        return args.func(args)
+    except ScenarioError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except UsageError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return EXIT_FAIL
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,44 @@
+"""The overview plot ``run`` writes next to the results: one panel per recorded port."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+
+def plot_result(res, path: Path, max_panels: int = 12) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups: dict[str, list[int]] = {}
+    for i, c in enumerate(res.columns[1:], start=1):
+        base = re.sub(r"\[[0-9]+\]$", "", c)
+        groups.setdefault(base, []).append(i)
+    names = list(groups)[:max_panels]
+    n = len(names)
+    cols = 2 if n > 3 else 1
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(7 * cols, 2.2 * rows + 0.8), sharex=True, squeeze=False)
+    t = res.time
+    for ax, name in zip(axes.flat, names):
+        idx = groups[name]
+        for j, i in enumerate(idx):
+            label = res.columns[i].split(".", 1)[1] if len(idx) > 1 else None
+            ax.plot(t, res.table[:, i], lw=1.0, label=label)
+        unit = res.units.get(res.columns[idx[0]], "")
+        ax.set_ylabel(f"{name}" + (f" [{unit}]" if unit else ""), fontsize=8)
+        ax.grid(True, alpha=0.3)
+        if len(idx) > 1 and len(idx) <= 9:
+            ax.legend(fontsize=6, ncol=min(len(idx), 3), loc="best")
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    status = "OK" if res.ok else f"FAILED: {res.error}"
+    fig.suptitle(f"{Path(res.scenario).name} - {status}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

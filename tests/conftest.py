@@ -1,0 +1,25 @@
+"""Shared fixtures: the built FMUs (built once, under a lock so pytest-xdist workers share them)."""
+from __future__ import annotations
+
+import fcntl
+from pathlib import Path
+
+import pytest
+
+PROJECT = Path(__file__).resolve().parent.parent
+FMU_DIR = PROJECT / "fmus"
+
+
+@pytest.fixture(scope="session")
+def fmus_built() -> Path:
+    """fmus/ with every registered block built from the current source (rebuilt when stale)."""
+    from orchestration.build import build
+
+    FMU_DIR.mkdir(exist_ok=True)
+    with open(FMU_DIR / ".build.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            build(FMU_DIR, quiet=True)
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+    return FMU_DIR

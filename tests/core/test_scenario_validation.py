@@ -1,0 +1,209 @@
+"""`check`: every validation rule, each with its message; all problems reported at once."""
+from __future__ import annotations
+
+import pytest
+
+from orchestration import ScenarioError, check_scenario
+from orchestration.cli import main
+
+from .helpers import write
+
+GOOD = """
+[simulation]
+start = 0.0
+stop = 1.0
+step = 0.01
+
+[components.src]
+fmu = "constant"
+[components.src.parameters]
+value = 1.0
+
+[components.plant]
+fmu = "lag"
+
+[[connections]]
+from = "src.y"
+to = "plant.u"
+"""
+
+
+def check(tmp_path, text):
+    return check_scenario(write(tmp_path, text), no_fmi=True)
+
+
+def problems(tmp_path, text) -> str:
+    with pytest.raises(ScenarioError) as info:
+        check(tmp_path, text)
+    return str(info.value)
+
+
+def test_good_scenario_passes(tmp_path):
+    st = check(tmp_path, GOOD)
+    assert [c.name for c in st.components] == ["src", "plant"]
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ScenarioError, match="no such scenario file"):
+        check_scenario(tmp_path / "nope.toml")
+
+
+def test_broken_toml(tmp_path):
+    assert "broken TOML" in problems(tmp_path, "[simulation\nstop = 1")
+
+
+def test_unknown_block_lists_available(tmp_path):
+    msg = problems(tmp_path, GOOD.replace('fmu = "lag"', 'fmu = "lagg"'))
+    assert "unknown block 'lagg' (did you mean lag?)" in msg and "available blocks:" in msg and "saturation_3" in msg
+
+
+def test_unknown_component_in_connection_lists_components(tmp_path):
+    msg = problems(tmp_path, GOOD.replace('from = "src.y"', 'from = "srx.y"'))
+    assert "unknown component 'srx' (did you mean 'src'?); components: src, plant" in msg
+
+
+def test_unknown_variable_lists_the_components_ports(tmp_path):
+    msg = problems(tmp_path, GOOD.replace('to = "plant.u"', 'to = "plant.v"'))
+    assert "plant has no variable 'v'" in msg and "its inputs: u" in msg
+
+
+def test_input_used_as_source(tmp_path):
+    text = GOOD + '\n[[connections]]\nfrom = "plant.u"\nto = "plant.u"\n'
+    msg = problems(tmp_path, text)
+    assert "plant.u is an input and cannot be a connection source (expected an output); its outputs: y" in msg
+
+
+def test_input_driven_twice(tmp_path):
+    text = GOOD.replace('[components.plant]', '[components.src2]\nfmu = "constant"\n\n[components.plant]')
+    text += '\n[[connections]]\nfrom = "src2.y"\nto = "plant.u"\n'
+    assert "plant.u is driven twice: by src.y and by src2.y" in problems(tmp_path, text)
+
+
+def test_unit_mismatch(tmp_path):
+    # The generic blocks leave units unspecified, so the rule is checked on two declared units.
+    from orchestration.describe import Interface, Variable
+    from orchestration.scenario import Component, Connection, Scenario
+    from orchestration.structure import resolve
+    from pathlib import Path
+
+    a = Interface("a", "python", "a")
+    a.variables["y"] = Variable("y", 0, "output", "continuous", "Real", "m")
+    a.output_deps["y"] = ()
+    b = Interface("b", "python", "b")
+    b.variables["u"] = Variable("u", 0, "input", "continuous", "Real", "rad")
+    scen = Scenario(Path("x.toml"), 0.0, 1.0, 0.1, "gauss-seidel",
+                    {"a": Component("a", "a", None, None), "b": Component("b", "b", None, None)},
+                    [Connection("a.y", "b.u")], None, 1)
+    probs: list[str] = []
+    resolve(scen, {"a": a, "b": b}, True, probs)
+    assert probs[0] == "connection a.y -> b.u: unit mismatch a.y [m] -> b.u [rad]"
+    # An empty unit is "unspecified" and matches anything (OMSimulator #1428 reported a false mismatch).
+    b.variables["u"].unit = ""
+    probs = []
+    resolve(scen, {"a": a, "b": b}, True, probs)
+    assert probs == []
+
+
+def test_unconnected_input_is_an_error_unless_set(tmp_path):
+    text = GOOD.split("[[connections]]")[0]
+    assert "plant: input u is not connected; connect it or set a value in [components.plant.inputs]" in problems(tmp_path, text)
+    check(tmp_path, text + "[components.plant.inputs]\nu = 2.0\n")
+
+
+@pytest.mark.parametrize("key,value,expected", [
+    ("stop", "-1.0", "expected stop > start"),
+    ("stop", "nan", "expected a finite number of seconds"),
+    ("step", "0.0", "expected a step > 0 s"),
+    ("step", "inf", "expected a finite number of seconds"),
+    ("step", "0.3", "not a whole number of steps"),
+])
+def test_bad_times(tmp_path, key, value, expected):
+    old = {"stop": "stop = 1.0", "step": "step = 0.01"}[key]
+    assert expected in problems(tmp_path, GOOD.replace(old, f"{key} = {value}"))
+
+
+@pytest.mark.parametrize("value", ["0", "1.5", "-2", '"two"'])
+def test_step_multiple_must_be_a_positive_integer(tmp_path, value):
+    text = GOOD.replace('fmu = "lag"', f'fmu = "lag"\nstep_multiple = {value}')
+    assert "step_multiple: expected a positive integer" in problems(tmp_path, text)
+
+
+def test_duplicate_component_names_are_refused(tmp_path):
+    text = GOOD + '\n[components.plant]\nfmu = "lag"\n'
+    assert "broken TOML" in problems(tmp_path, text)
+
+
+def test_path_outside_project_and_scenario_folder(tmp_path):
+    msg = problems(tmp_path, GOOD.replace('fmu = "lag"', 'fmu = "/etc/passwd.fmu"'))
+    assert "outside the project and the scenario's folder" in msg
+
+
+def test_unknown_keys_and_parameters_with_suggestions(tmp_path):
+    text = GOOD.replace("step = 0.01", "step = 0.01\nstpo = 3").replace(
+        '[components.plant]\nfmu = "lag"', '[components.plant]\nfmu = "lag"\n[components.plant.parameters]\nTT = 1.0')
+    msg = problems(tmp_path, text)
+    assert "[simulation]: unknown key 'stpo' (did you mean 'stop'?)" in msg
+    assert "plant has no parameter 'TT' (did you mean 'T'?); available: T, K, x0" in msg
+
+
+def test_all_problems_are_reported_at_once(tmp_path):
+    text = GOOD.replace("step = 0.01", "step = -1").replace('to = "plant.u"', 'to = "plant.w"') + \
+        '\n[components.extra]\nfmu = "nosuch"\n'
+    msg = problems(tmp_path, text)
+    assert "expected a step > 0 s" in msg and "unknown block 'nosuch'" in msg
+
+
+def test_algebraic_loop_is_named_and_a_delay_breaks_it(tmp_path):
+    loop = """
+[simulation]
+stop = 1.0
+step = 0.1
+[components.a]
+fmu = "gain"
+[components.b]
+fmu = "sum"
+[components.b.inputs]
+u2 = 1.0
+[[connections]]
+from = "a.y"
+to = "b.u1"
+[[connections]]
+from = "b.y"
+to = "a.u"
+{delay}
+"""
+    msg = problems(tmp_path, loop.format(delay=""))
+    assert "algebraic loop through a, b" in msg and "delay = 1" in msg
+    check(tmp_path, loop.format(delay="delay = 1\ninitial = 0.0"))
+
+
+def test_plant_controller_pair_is_not_a_false_loop(tmp_path):
+    # lag (state-only output) <-> gain (feedthrough): a per-FMU graph would call this a loop.
+    text = """
+[simulation]
+stop = 1.0
+step = 0.1
+[components.plant]
+fmu = "lag"
+[components.ctrl]
+fmu = "gain"
+[[connections]]
+from = "plant.y"
+to = "ctrl.u"
+[[connections]]
+from = "ctrl.y"
+to = "plant.u"
+"""
+    st = check(tmp_path, text)
+    assert st.phase_a[0][0] == 0  # the plant's output is got first
+
+
+def test_cli_check_exit_codes(tmp_path, capsys):
+    good = write(tmp_path, GOOD, "good.toml")
+    bad = write(tmp_path, GOOD.replace('to = "plant.u"', 'to = "plant.v"'), "bad.toml")
+    assert main(["check", str(good), "--no-fmi"]) == 0
+    assert main(["check", str(bad), "--no-fmi"]) == 2
+    err = capsys.readouterr().err
+    assert "plant has no variable 'v'" in err and "Traceback" not in err
+    assert main(["check", str(tmp_path / "missing.toml")]) == 2
+    assert main(["frobnicate"]) == 2
