@@ -147,3 +147,15 @@ def test_fmu_case_A_agrees_with_no_fmi(fmus_built):
     e = fmu.signal("plant.theta") - fmu.signal("ref.y")
     from components.mpc.metrics import settling_time
     assert T_SP_A[0] <= settling_time(fmu.time, e, 10.0, 60.0) <= T_SP_A[1]
+
+
+@pytest.mark.fmu
+def test_fmu_infeasible_qp_stops_cleanly(fmus_built):
+    """The same infeasible hard-constrained QP through the FMUs: the MPC FMU reports the
+    BlockError message, the master stops at that tick and names the component."""
+    res = run_scenario(CASE_A, no_fmi=False, stop=260.0,
+                       overrides={"mpc.hard_output_constraints": True, "dist_y.amplitude": 0.5})
+    assert not res.ok
+    assert res.error.component == "mpc"
+    assert res.error.time == 250.0
+    assert "QP failed" in res.error.message and "infeasible" in res.error.message

@@ -211,10 +211,14 @@ def test_prediction_stacking_matches_simulation():
     assert Theta.shape == (p.Hp * 4, p.Hu) and np.all(Theta[:4 * 1, 1:] == 0)
 
 
-def test_unconstrained_equivalence():
+@pytest.mark.parametrize("T_ref, w_u, u_target", [(0.0, 0.0, 0.0), (5.0, 0.0, 0.0), (0.0, 0.2, 0.4)],
+                         ids=["default", "T_ref", "w_u"])
+def test_unconstrained_equivalence(T_ref, w_u, u_target):
     """Spec §6 test 8 (single step): with every bound removed the QP gives DeltaU* = H^-1 G,
-    and H^-1 G is the least-squares optimum of the cost built by explicit simulation."""
-    free = dict(u_min=-INF, u_max=INF, y_min=(-INF,) * 4, y_max=(INF,) * 4)
+    and H^-1 G is the least-squares optimum of the cost built by explicit simulation (with the
+    seed's reference trajectory, eq. 11, and the MV weight as options)."""
+    free = dict(u_min=-INF, u_max=INF, y_min=(-INF,) * 4, y_max=(INF,) * 4, T_ref=T_ref, w_u=w_u,
+                u_target=u_target)
     ctrl = MpcController(**free)
     d = ctrl.design
     assert d.A.shape[0] == 0
@@ -223,23 +227,36 @@ def test_unconstrained_equivalence():
     A8, B8, C8 = augment_output_disturbance(Ad, Bd, np.eye(4), range(4))
     rng = np.random.default_rng(11)
     wy = np.asarray(ctrl.p.w_y)
+    Hp, Hu = ctrl.p.Hp, ctrl.p.Hu
     for k in range(10):
         x = rng.normal(size=8) * 0.05
         r = 0.1 * rng.normal()
         ctrl.u_prev = float(rng.normal())
         y = ctrl.outputs(float(k), np.concatenate([x, [r]]))
-        du_closed = d.unconstrained(x, np.array([0, 0, 0, r]), ctrl.u_prev)
+        w = np.array([0, 0, 0, r])
+        du_closed = d.unconstrained(x, w, ctrl.u_prev)
         assert y[1] == pytest.approx(du_closed[0], abs=1e-9)
-        # least squares on the simulated prediction: min |W(R - Y0 - S DU)|^2 + |w_du DU|^2
-        Y0 = _simulate_prediction(A8, B8, C8, x, ctrl.u_prev, np.zeros(4), 10).reshape(-1)
-        S = np.column_stack([(_simulate_prediction(A8, B8, C8, x, ctrl.u_prev, np.eye(4)[j], 10).reshape(-1) - Y0)
-                             for j in range(4)])
-        W = np.tile(wy, 10)
-        Rv = np.tile([0, 0, 0, r], 10)
-        lhs = np.vstack([W[:, None] * S, ctrl.p.w_du * np.eye(4)])
-        rhs_ = np.concatenate([W * (Rv - Y0), np.zeros(4)])
+        # least squares on the simulated prediction:
+        #   min |W(R - Y0 - S DU)|^2 + |w_du DU|^2 + |w_u (u(k-1) + Lam DU - u_target)|^2
+        Y0 = _simulate_prediction(A8, B8, C8, x, ctrl.u_prev, np.zeros(Hu), Hp).reshape(-1)
+        S = np.column_stack([(_simulate_prediction(A8, B8, C8, x, ctrl.u_prev, np.eye(Hu)[j], Hp).reshape(-1) - Y0)
+                             for j in range(Hu)])
+        W = np.tile(wy, Hp)
+        y0 = C8 @ x
+        a = np.exp(-np.arange(1, Hp + 1) / T_ref) if T_ref > 0 else np.zeros(Hp)
+        Rv = np.concatenate([w - a[i] * (w - y0) for i in range(Hp)])
+        Lam = np.tril(np.ones((Hp, Hu)))
+        lhs = np.vstack([W[:, None] * S, ctrl.p.w_du * np.eye(Hu), w_u * Lam])
+        rhs_ = np.concatenate([W * (Rv - Y0), np.zeros(Hu), w_u * (u_target - ctrl.u_prev) * np.ones(Hp)])
         du_ls = np.linalg.lstsq(lhs, rhs_, rcond=None)[0]
         np.testing.assert_allclose(du_closed, du_ls, atol=1e-9)
+
+
+def test_rate_bound_is_hard():
+    ctrl = MpcController(du_min=-0.1, du_max=0.1)
+    y = ctrl.outputs(0.0, np.concatenate([np.zeros(8), [0.1]]))
+    assert y[1] == pytest.approx(0.1, abs=1e-12) and y[1] <= 0.1
+    assert ctrl.last.z[:4].max() <= 0.1 + 1e-12
 
 
 @pytest.mark.parametrize("N", [200])
