@@ -17,6 +17,7 @@ returned Fatal (PythonFMU defect A: calling into it again can crash the process)
 from __future__ import annotations
 
 import ctypes
+import gc
 import math
 import shutil
 import sys
@@ -293,9 +294,16 @@ class _Fmu2Component:
         buf = np.zeros(n)
         p = buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         setreal, c, log = self._set, self.c, self.log
+        last = [None]
 
         def op(t: float) -> None:
             np.take(ext, src, out=buf)
+            # Setting an input to the value it already holds changes nothing (FMI 2.0 3.2.3), so
+            # piecewise-constant inputs (set-points, fixed values) cost one bytes comparison.
+            key = buf.tobytes()
+            if key == last[0]:
+                return
+            last[0] = key
             st = setreal(c, vrs, n, p)
             if st > 1 or log.error_count:
                 self._check(st, "fmi2SetReal", t)
@@ -583,6 +591,10 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
             ops_a, ops_b, first_a, first_b = (_profiled_a(ops_a, comps, prof), _profiled_b(ops_b, comps, prof),
                                               _profiled_a(first_a, comps, prof), _profiled_b(first_b, comps, prof))
         bar = _progress(progress, n_steps, t_stop - t0)
+        # The loop makes no reference cycles; the FMI calls make many short-lived lists, which
+        # trigger collections that cost more than the blocks themselves on light models.
+        gc_was_enabled = gc.isenabled()
+        gc.disable()
         update_every = max(1, n_steps // 200)
         pa, pb = first_a, first_b
         for k in range(n_steps + 1):
@@ -626,6 +638,8 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     except KeyboardInterrupt:
         error = SimulationError("(master)", t0 + k * h, "interrupted by the user")
     finally:
+        if "gc_was_enabled" in locals() and gc_was_enabled:
+            gc.enable()
         wall = _time.perf_counter() - wall0
         for a in adapters:
             try:

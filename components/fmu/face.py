@@ -92,6 +92,7 @@ class BlockSlave(Fmi2Slave):
         self._units: dict[str, str] = {}
         self._deps: dict[str, tuple[str, ...]] = {}
         self._register()
+        self._index_tables()
         self._check_build_hash()
 
     # ---- registration ----------------------------------------------------------------------
@@ -203,17 +204,47 @@ class BlockSlave(Fmi2Slave):
                 return math.nan
         return float(self._y[k])
 
-    # Batch access: one outputs() evaluation per getReal call however many refs it names.
+    # Fast paths: one outputs() evaluation per getReal however many refs it names, and inputs
+    # written straight into the held-input array; parameters take the registered setters.
+    def _index_tables(self) -> None:
+        n = len(self.vars)
+        self._in_k = [-1] * n
+        self._out_k = [-1] * n
+        ki = ko = 0
+        for vr, var in self.vars.items():
+            if var.causality == Fmi2Causality.input:
+                self._in_k[vr] = ki
+                ki += 1
+            elif var.causality == Fmi2Causality.output:
+                self._out_k[vr] = ko
+                ko += 1
+
     def get_real(self, vrs):
         try:
-            return super().get_real(vrs)
+            out_k = self._out_k
+            if not self._y_valid:
+                self._get_output(0) if len(self._y) else None
+            if self._failure is not None and not self._y_valid:
+                return [math.nan] * len(vrs)
+            y = self._y
+            return [float(y[out_k[vr]]) if out_k[vr] >= 0 else float(self.vars[vr].getter()) for vr in vrs]
         except Exception as exc:  # noqa: BLE001
             self._guard("getReal failed", exc)
             return [math.nan] * len(vrs)
 
     def set_real(self, vrs, values):
         try:
-            super().set_real(vrs, values)
+            in_k, u = self._in_k, self._u
+            for vr, v in zip(vrs, values):
+                k = in_k[vr]
+                if k >= 0:
+                    u[k] = v
+                else:
+                    var = self.vars[vr]
+                    if var.setter is None:
+                        raise TypeError(f"variable {var.name!r} ({var.causality.name}) cannot be set")
+                    var.setter(v)
+            self._y_valid = False
         except Exception as exc:  # noqa: BLE001
             self._guard("setReal failed", exc)
 

@@ -1,0 +1,106 @@
+"""Benchmarks (``make bench``): speed reported as ratios measured side by side in one process.
+
+Never a timed assertion in a test: machines differ and are noisy. Each case alternates the runs it
+compares (FMU, no-FMI, FMU, ...) and reports medians, so a load burst hits both sides alike.
+
+Cases:
+* ``core``: the demo closed loop of five generic FMUs (source, sum, gain, saturation, lag);
+  steps/s through the FMUs and in-process, their ratio, the real-time factor, and the cost of
+  ``--profile`` (off is the same code path as a build without it; on wraps every call).
+* seed cases (AUV Case 1, helideck SS4, MPC step time, sweep speed-up) register themselves in
+  ``CASES`` when their scenarios exist.
+
+Usage: ``python -m orchestration.bench [--repeat N] [--only NAME ...] [--out results/bench]``
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import importlib
+import os
+import platform
+import statistics
+import sys
+from pathlib import Path
+from typing import Callable
+
+from .scenario import PROJECT
+
+Row = dict[str, object]
+
+
+def _median_runs(scenario: Path, repeat: int, stop: float | None = None, **kw) -> dict[str, float]:
+    from .api import run_scenario
+
+    fmu, py, prof = [], [], []
+    steps = sim = 0
+    for _ in range(repeat):
+        a = run_scenario(scenario, no_fmi=False, stop=stop, **kw)
+        b = run_scenario(scenario, no_fmi=True, stop=stop, **kw)
+        if not (a.ok and b.ok):
+            raise RuntimeError(f"benchmark run failed: {a.error or b.error}")
+        fmu.append(a.wall_time)
+        py.append(b.wall_time)
+        steps, sim = a.steps, a.sim_time
+    for _ in range(max(1, repeat // 2)):
+        prof.append(run_scenario(scenario, no_fmi=False, stop=stop, profile=True, **kw).wall_time)
+    f, p = statistics.median(fmu), statistics.median(py)
+    return {"steps": steps, "sim_time_s": sim, "fmu_wall_s": f, "nofmi_wall_s": p, "fmu_steps_per_s": steps / f,
+            "nofmi_steps_per_s": steps / p, "fmu_over_nofmi": f / p, "rtf_fmu": sim / f, "rtf_nofmi": sim / p,
+            "profile_on_over_off": statistics.median(prof) / f}
+
+
+def case_core(repeat: int) -> Row:
+    r = _median_runs(PROJECT / "scenarios/demo/lag_loop.toml", repeat)
+    return {"case": "core: demo loop, 5 generic FMUs, h = 1 ms, 5 s", **r}
+
+
+CASES: dict[str, Callable[[int], Row]] = {"core": case_core}
+# Seed systems add their cases in orchestration/bench_<seed>.py with a CASE_<NAME> function.
+for _mod in ("bench_auv", "bench_helideck", "bench_mpc", "bench_sweep"):
+    try:
+        m = importlib.import_module(f"orchestration.{_mod}")
+    except ModuleNotFoundError:
+        continue
+    CASES.update(getattr(m, "CASES", {}))
+
+
+def _fmt(v: object) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m orchestration.bench", description="co-simulation benchmarks")
+    ap.add_argument("--repeat", type=int, default=3, help="alternating repeats per side (median)")
+    ap.add_argument("--only", nargs="*", help=f"cases to run: {', '.join(CASES)}")
+    ap.add_argument("--out", type=Path, default=PROJECT / "results" / "bench")
+    args = ap.parse_args(argv)
+    names = args.only or list(CASES)
+    unknown = [n for n in names if n not in CASES]
+    if unknown:
+        print(f"error: unknown case(s) {unknown}; available: {', '.join(CASES)}", file=sys.stderr)
+        return 2
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
+    rows = []
+    for name in names:
+        row = CASES[name](args.repeat)
+        rows.append(row)
+        print(f"\n[{name}] {row.get('case', '')}")
+        for k, v in row.items():
+            if k != "case":
+                print(f"  {k:<28} {_fmt(v)}")
+    args.out.mkdir(parents=True, exist_ok=True)
+    keys = sorted({k for r in rows for k in r})
+    with open(args.out / "bench.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=["case"] + [k for k in keys if k != "case"])
+        w.writeheader()
+        for r in rows:
+            w.writerow(r)
+    print(f"\nwritten {args.out / 'bench.csv'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
