@@ -14,5 +14,4 @@ BLOCKS: dict[str, str] = {
     "mpc_estimator": "components.mpc.estimator:KalmanEstimator",
     "mpc_controller": "components.mpc.controller:MpcController",
     "mpc_pulse": "components.mpc.sources:PulseSource",
-    "mpc_step": "components.mpc.sources:StepSource",
 }

@@ -1,10 +1,11 @@
-"""Scenario sources of the Squid MPC runs (spec §5): rectangular pulse and step (time only).
+"""Scenario source of the Squid MPC runs (spec §5): a rectangular pulse (time only).
 
 * pitch set-point: pulse of 0.1 rad from t = 10 s for 100 s (MATLAB scenario "pulse");
-* unmeasured input disturbance: step of d_u (N) on dT1 at t = 150 s;
+* (the unmeasured input disturbance, a step of d_u on dT1 at t = 150 s, uses the generic
+  ``step`` source);
 * unmeasured output disturbance: pulse of d_y (rad) on the measured theta for 1 s at t = 250 s.
 
-Switching instants compare with a relative tolerance of 1e-12 so that an edge at t = k*h lands on
+The switching instants compare with a relative tolerance of 1e-12 so that an edge at t = k*h lands on
 its tick despite the rounding of t = t0 + k*h. Outputs have no inputs (``depends_on = ()``).
 """
 from __future__ import annotations
@@ -62,35 +63,6 @@ class PulseSource(Block):
         tol = _tol(t)
         on = self.p.t_start - tol <= t < self._t1 - tol
         return (self._on if on else self._off).copy()
-
-    def advance(self, t, dt, u):
-        pass
-
-
-@dataclass(frozen=True)
-class StepParams:
-    t_step: float = param(150.0, "s", "time of the step (inclusive)")
-    y0: float = param(0.0, "", "value before t_step")
-    y1: float = param(0.25, "", "value from t_step on")
-
-    def __post_init__(self):
-        _finite(self, ("t_step", "y0", "y1"))
-
-
-class StepSource(Block):
-    """y = y0 for t < t_step, y1 from t_step on."""
-
-    DESCRIPTION = "Step source (Squid MPC unmeasured input disturbance)"
-    INPUTS = ()
-    OUTPUTS = _OUT
-    Params = StepParams
-    STATE = ()
-
-    def reset(self):
-        pass
-
-    def outputs(self, t, u):
-        return np.array([self.p.y1 if t >= self.p.t_step - _tol(t) else self.p.y0])
 
     def advance(self, t, dt, u):
         pass

@@ -149,6 +149,16 @@ def _figures(runs, out: Path):
     return paths
 
 
+def bench(no_fmi: bool = True, repeats: int = 5, solver: int = 0) -> dict[str, float]:
+    """Median / 99th-percentile time [s] of one MPC step (QP included) over Case A (for ``make bench``).
+
+    Runs Case A once, then replays its recorded estimates and set-points through a fresh
+    controller ``repeats`` times (:func:`components.mpc.bench.time_controller_steps`).
+    """
+    res = _run(CASES["A"], no_fmi)
+    return time_controller_steps(res.signal("est.x_hat"), res.signal("ref.y"), repeats=repeats, solver=solver)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m orchestration.reports.mpc", description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=PROJECT / "results" / "mpc", help="output folder")
@@ -195,11 +205,11 @@ def main(argv: list[str] | None = None) -> int:
     _print_table("Sweeps (one parameter changed from the case file)", sheader, srows)
 
     ra = runs["A"]
-    bench = time_controller_steps(ra.signal("est.x_hat"), ra.signal("ref.y"), repeats=5)
-    bench_osqp = time_controller_steps(ra.signal("est.x_hat"), ra.signal("ref.y"), repeats=5, solver=1)
+    b_daqp = time_controller_steps(ra.signal("est.x_hat"), ra.signal("ref.y"), repeats=5)
+    b_osqp = time_controller_steps(ra.signal("est.x_hat"), ra.signal("ref.y"), repeats=5, solver=1)
     bheader = ["solver", "steps timed", "median [ms]", "p99 [ms]", "target median [ms]"]
     brows = [[name, b["n"], f"{1e3 * b['median']:.4f}", f"{1e3 * b['p99']:.4f}", "1.0"]
-             for name, b in (("daqp (default)", bench), ("osqp", bench_osqp))]
+             for name, b in (("daqp (default)", b_daqp), ("osqp", b_osqp))]
     _write_csv(out / "bench.csv", bheader, brows)
     _print_table("One controller step (QP included), Case A replayed", bheader, brows)
 

@@ -17,7 +17,7 @@ from components.mpc.model import (STATE_ORDER, SquidModelParams, augment_output_
                                   select_output_integrators, zoh)
 from components.mpc.plant import SquidPlant
 from components.mpc.qp import INF, DaqpQp, OsqpQp, solve_qp
-from components.mpc.sources import PulseSource, StepSource
+from components.mpc.sources import PulseSource
 
 TH = STATE_ORDER.index("theta")
 
@@ -390,8 +390,6 @@ def test_sources_edges():
     assert vals == [0.0, 0.1, 0.1, 0.0]
     one = PulseSource(amplitude=0.05, t_start=250.0, duration=1.0)
     assert [one.outputs(t, None)[0] for t in (249.0, 250.0, 251.0)] == [0.0, 0.05, 0.0]
-    step = StepSource(t_step=150.0, y1=0.25)
-    assert [step.outputs(t, None)[0] for t in (149.0, 150.0, 300.0)] == [0.0, 0.25, 0.25]
     # rounding of t = t0 + k h must not move an edge by a tick
     assert pulse.outputs(0.1 * 100, None)[0] == 0.1
 
@@ -412,7 +410,7 @@ def test_sources_edges():
     (SquidPlant, {"Z_wdot": 60.0}, r"mass matrix: expected positive diagonal"),
     (SquidPlant, {"U0": float("nan")}, r"U0: expected a finite number"),
     (PulseSource, {"duration": 0.0}, r"duration: expected a value > 0, got 0.0"),
-    (StepSource, {"t_step": float("inf")}, r"t_step: expected a finite number"),
+    (PulseSource, {"amplitude": float("nan")}, r"amplitude: expected a finite number"),
 ])
 def test_parameter_validation(cls, kw, msg):
     with pytest.raises(ParameterError, match=msg):
