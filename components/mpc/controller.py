@@ -37,7 +37,9 @@ Timing: the MPC has no computational delay (MATLAB's default): ``u`` at tick k i
 ``theta_ref``) and applied by the plant over [t_k, t_k + Ts). The loop stays free of algebraic
 cycles because the plant's measured outputs do not depend on dT1 and the estimator receives the
 MV through a ``delay = 1`` edge. u(k-1) is this block's own state (MATLAB's "last MV"). The
-communication step must equal ``Ts``.
+communication step must equal ``Ts``: with a finer base step h (plant stepped finer) run the
+estimator and the MPC on ``step_multiple = Ts / h``; the master holds their outputs between their
+steps, and the delayed edge then still carries u(k-1) (tests/mpc: multirate run = single-rate run).
 
 =========  =========  =====  ==================================================================
 port       causality  unit   meaning

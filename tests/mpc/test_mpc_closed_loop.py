@@ -159,3 +159,26 @@ def test_fmu_infeasible_qp_stops_cleanly(fmus_built):
     assert res.error.component == "mpc"
     assert res.error.time == 250.0
     assert "QP failed" in res.error.message and "infeasible" in res.error.message
+
+
+TOL_MULTIRATE = 1e-12  # ZOH over 4 x 0.25 s vs 1 x 1 s differs by rounding only
+
+
+def test_multirate_plant_stepped_finer(tmp_path, run_a):
+    """Base step 0.25 s with the estimator and the MPC on step_multiple = 4 (Ts = 1 s): the
+    master holds their outputs between their steps and the delayed edge still delivers u(k-1), so
+    the samples at whole seconds equal the single-rate run (the plant is exact for any step)."""
+    text = CASE_A.read_text().replace("step = 1.0\n", "step = 0.25\n", 1)
+    for comp in ("est", "mpc"):
+        text = text.replace(f'[components.{comp}]\nfmu = "mpc_', f'[components.{comp}]\nstep_multiple = 4\nfmu = "mpc_')
+    assert text.count("step_multiple = 4") == 2
+    path = tmp_path / "case_a_multirate.toml"
+    path.write_text(text)
+    fine = _run(path)
+    idx = np.nonzero(np.isclose(fine.time % 1.0, 0.0))[0]
+    assert len(idx) == len(run_a.time)
+    for sig in ("plant.x", "mpc.u", "est.x_hat"):
+        np.testing.assert_allclose(fine.signal(sig)[idx], run_a.signal(sig), atol=TOL_MULTIRATE, rtol=0)
+    # dT1 is held over each 1 s interval
+    u = fine.signal("mpc.u")
+    assert np.all(u[1:4] == u[0]) and np.all(u[41:44] == u[40])
