@@ -21,7 +21,7 @@ help:
 $(STAMP): pyproject.toml
 	@test -x $(VPY) || $(PY) -m venv $(VENV)
 	$(VPY) -m pip install -q --upgrade pip
-	$(VPY) -m pip install -q -e '.[test]'
+	$(VPY) -m pip install -q -e '.[test,sweep,exchange]'
 	@touch $(STAMP)
 
 venv: $(STAMP)
