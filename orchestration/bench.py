@@ -82,6 +82,8 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         print(f"error: unknown case(s) {unknown}; available: {', '.join(CASES)}", file=sys.stderr)
         return 2
+    from .build import build
+    build(quiet=True)  # the FMUs must match the source this process imports
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
     rows = []
     for name in names:

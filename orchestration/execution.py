@@ -268,9 +268,9 @@ class _Fmu2Component:
         if status >= 2 or self.log.error_count:
             if status == 4:
                 self.fatal = True
+            # PythonFMU delivers a message logged while instantiating with the next call, so the
+            # message, not the call it arrived with, is what the user needs.
             msg = self.log.last_error() or f"{call} returned {STATUS[status] if 0 <= status < 6 else status}"
-            if status < 2:
-                msg = f"{msg} ({call} returned {STATUS[status]}, but the FMU logged an error)"
             raise SimulationError(self.name, t, msg, variable)
 
     def _set_params(self, t0: float) -> None:
