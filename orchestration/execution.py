@@ -590,7 +590,9 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
             prof["(master)"] = {"total": 0.0}
             ops_a, ops_b, first_a, first_b = (_profiled_a(ops_a, comps, prof), _profiled_b(ops_b, comps, prof),
                                               _profiled_a(first_a, comps, prof), _profiled_b(first_b, comps, prof))
-        bar = _progress(progress, n_steps, t_stop - t0)
+        # A bar appears once a run has taken PROGRESS_AFTER_S of wall time, on a terminal only.
+        show_progress = sys.stderr.isatty() if progress is None else bool(progress)
+        bar = None
         # The loop makes no reference cycles; the FMI calls make many short-lived lists, which
         # trigger collections that cost more than the blocks themselves on light models.
         gc_was_enabled = gc.isenabled()
@@ -629,8 +631,11 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
                     step(t, h)
             if len(prev_src):
                 ext[prev_dst] = ext[prev_src]
-            if bar is not None and k % update_every == 0:
-                bar.update(update_every)
+            if k % update_every == 0 and show_progress:
+                if bar is None and _time.perf_counter() - wall0 > PROGRESS_AFTER_S:
+                    bar = _progress(n_steps, t_stop - t0, k)
+                elif bar is not None:
+                    bar.update(update_every)
         if bar is not None:
             bar.close()
     except SimulationError as exc:
@@ -713,14 +718,13 @@ def _profiled_b(ops, comps, prof):
     return out
 
 
-def _progress(progress: bool | None, n_steps: int, horizon: float):
-    if progress is None:
-        progress = sys.stderr.isatty() and n_steps >= 20000
-    if not progress:
-        return None
+PROGRESS_AFTER_S = 2.0
+
+
+def _progress(n_steps: int, horizon: float, done: int):
     try:
         from tqdm import tqdm
     except ImportError:  # pragma: no cover
         return None
-    return tqdm(total=n_steps, unit="step", unit_scale=True, desc=f"simulating {horizon:g} s", leave=False,
-                file=sys.stderr)
+    return tqdm(total=n_steps, initial=done, unit="step", unit_scale=True, desc=f"simulating {horizon:g} s",
+                leave=False, file=sys.stderr)
