@@ -1,0 +1,201 @@
+"""ODIN AUV plant: 6-DOF rigid body on SE(3) (spec auv_gnppc.md §1, paper Section 2 / Table 2).
+
+    R_dot = R Omega^x,   b_dot = R nu,   M xi_dot = F(g, xi) + tau + tau_d        (spec §1.1-1.2)
+
+with F = -C(xi) xi - D(xi) xi - G(g) from :mod:`components.auv.model` (true parameters, no
+nominal factor). NED inertial frame (z down); R maps body to NED; xi = [Omega; nu] body angular
+then linear velocity; wrenches [torque; force] in body axes.
+
+Integration (spec §1.6 [reconstructed]): ``n_sub`` (default 10) sub-steps per ``advance`` with the
+inputs held. Each sub-step is a second-order Lie-group Heun step (RKMK2): predictor with
+R (I + h Omega^x), corrector xi += h/2 (a1 + a2), b += h/2 (R nu + R_p nu_p) and the attitude update
+R <- R exp(h Omega_bar^x) with Omega_bar = (Omega + Omega_p)/2, so R stays on SO(3); one
+Newton-Schulz step per sample keeps |R^T R - I| at round-off (1e-15). Plain floats throughout:
+this is the hot path of every AUV run.
+
+| port      | dir | size | unit          | meaning                                                   |
+|-----------|-----|------|---------------|-----------------------------------------------------------|
+| tau       | in  | 6    | N.m x3, N x3  | applied (saturated) control wrench, body axes             |
+| tau_d     | in  | 6    | N.m x3, N x3  | external disturbance wrench, body axes                    |
+| xi_noise  | in  | 6    | rad/s, m/s    | additive velocity-measurement noise (only into xi_meas)   |
+| R         | out | 9    | 1             | rotation body->NED, row-major R11..R33 (state)            |
+| b         | out | 3    | m             | NED position (state)                                      |
+| xi        | out | 6    | rad/s, m/s    | true body velocity [p q r u v w] (state)                  |
+| xi_meas   | out | 6    | rad/s, m/s    | measured body velocity xi + xi_noise (feedthrough)        |
+| euler     | out | 3    | rad           | Z-Y-X Euler angles (roll, pitch, yaw) of R (state)        |
+
+State: ``_R`` (9 floats row-major), ``_b`` (3), ``_xi`` (6).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from components.core.block import Block, BlockError, ParameterError, Port, check_finite, param
+
+from .model import ModelParams, RigidBody, euler_to_R
+
+__all__ = ["AuvPlant"]
+
+WRENCH_UNITS = ("N.m",) * 3 + ("N",) * 3
+VEL_UNITS = ("rad/s",) * 3 + ("m/s",) * 3
+_WRENCH_LAYOUT = "[torque Mx, My, Mz (N.m); force Fx, Fy, Fz (N)] in body axes (x fwd, y stbd, z down)"
+_VEL_LAYOUT = "[p, q, r (rad/s); u, v, w (m/s)] body angular then linear velocity"
+
+
+class AuvPlant(Block):
+    """ODIN 6-DOF AUV on SE(3) with the true parameters (spec §1)."""
+
+    DESCRIPTION = ("ODIN AUV 6-DOF rigid body on SE(3) (An et al., JMSE 2026, Sec. 2; "
+                   "M xi_dot + C xi + D xi + G = tau + tau_d), Lie-group integration")
+
+    @dataclass(frozen=True)
+    class Params(ModelParams):
+        b0: tuple = param((1.0, -1.0, 0.5), "m", "initial NED position b(0) (north, east, down)")
+        rpy0: tuple = param((0.17453292519943295, -0.17453292519943295, 0.3490658503988659), "rad",
+                            "initial attitude as Z-Y-X Euler angles (roll, pitch, yaw), R = Rz Ry Rx "
+                            "(default IC1 = (10, -10, 20) deg)")
+        xi0: tuple = param((0.0,) * 6, "",
+                           "initial body velocity [p, q, r (rad/s); u, v, w (m/s)] (paper: at rest)")
+        n_sub: int = param(10, "1", "integration sub-steps per communication step (spec: >= 10 per 0.01 s)")
+
+        def __post_init__(self) -> None:
+            super().__post_init__()
+            for name, n in (("b0", 3), ("rpy0", 3), ("xi0", 6)):
+                v = getattr(self, name)
+                if len(v) != n:
+                    raise ParameterError(f"{name}: expected {n} values, got {len(v)}")
+                check_finite(name, v)
+            if not isinstance(self.n_sub, int) or isinstance(self.n_sub, bool) or self.n_sub < 1:
+                raise ParameterError(f"n_sub: expected an int >= 1, got {self.n_sub!r}")
+
+    INPUTS = (
+        Port("tau", "input", WRENCH_UNITS, "applied control wrench tau_a (after saturation) " + _WRENCH_LAYOUT,
+             size=6),
+        Port("tau_d", "input", WRENCH_UNITS, "external disturbance wrench tau_d " + _WRENCH_LAYOUT, size=6),
+        Port("xi_noise", "input", VEL_UNITS,
+             "additive measurement noise on the velocity output xi_meas " + _VEL_LAYOUT
+             + "; 0 for noise-free measurements", size=6),
+    )
+    OUTPUTS = (
+        Port("R", "output", "1", "attitude: rotation matrix body->NED, row-major R11,R12,R13,R21,...,R33",
+             size=9, start=(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), depends_on=()),
+        Port("b", "output", "m", "position of the body origin (CG) in NED: north, east, down", size=3,
+             depends_on=()),
+        Port("xi", "output", VEL_UNITS, "true body velocity xi = [Omega; nu] " + _VEL_LAYOUT, size=6,
+             depends_on=()),
+        Port("xi_meas", "output", VEL_UNITS,
+             "measured body velocity xi + xi_noise " + _VEL_LAYOUT, size=6, depends_on=("xi_noise",)),
+        Port("euler", "output", "rad", "Z-Y-X Euler angles of R (roll, pitch, yaw), for display", size=3,
+             depends_on=()),
+    )
+    STATE = ("_R", "_b", "_xi")
+
+    def reset(self) -> None:
+        p = self.p
+        self._model = RigidBody(p, 1.0)
+        self._R = [float(v) for v in euler_to_R(*p.rpy0).ravel()]
+        self._b = [float(v) for v in p.b0]
+        self._xi = [float(v) for v in p.xi0]
+        self._y = np.empty(self.n_outputs())
+
+    def outputs(self, t: float, u: np.ndarray) -> np.ndarray:
+        y = self._y
+        R = self._R
+        y[0:9] = R
+        y[9:12] = self._b
+        y[12:18] = self._xi
+        y[18:24] = self._xi
+        y[18:24] += u[12:18]
+        y[24] = math.atan2(R[7], R[8])
+        y[25] = math.asin(max(-1.0, min(1.0, -R[6])))
+        y[26] = math.atan2(R[3], R[0])
+        return y.copy()
+
+    def advance(self, t: float, dt: float, u: np.ndarray) -> None:
+        uu = u.tolist()
+        T0, T1, T2, T3, T4, T5 = (uu[i] + uu[i + 6] for i in range(6))
+        mod = self._model
+        forces = mod.forces
+        i0, i1, i2, i3, i4, i5 = mod.Minv
+        n = self.p.n_sub
+        h = dt / n
+        hh = 0.5 * h
+        r0, r1, r2, r3, r4, r5, r6, r7, r8 = self._R
+        bx, by, bz = self._b
+        wx, wy, wz, vx, vy, vz = self._xi
+        for _ in range(n):
+            F = forces((r6, r7, r8), (wx, wy, wz, vx, vy, vz))
+            a0 = i0 * (F[0] + T0); a1 = i1 * (F[1] + T1); a2 = i2 * (F[2] + T2)
+            a3 = i3 * (F[3] + T3); a4 = i4 * (F[4] + T4); a5 = i5 * (F[5] + T5)
+            pwx, pwy, pwz = wx + h * a0, wy + h * a1, wz + h * a2
+            pvx, pvy, pvz = vx + h * a3, vy + h * a4, vz + h * a5
+            # predictor attitude R (I + h w^x): its third row is g3 + h g3 x w
+            gx = r6 + h * (r7 * wz - r8 * wy)
+            gy = r7 + h * (r8 * wx - r6 * wz)
+            gz = r8 + h * (r6 * wy - r7 * wx)
+            F = forces((gx, gy, gz), (pwx, pwy, pwz, pvx, pvy, pvz))
+            c0 = i0 * (F[0] + T0); c1 = i1 * (F[1] + T1); c2 = i2 * (F[2] + T2)
+            c3 = i3 * (F[3] + T3); c4 = i4 * (F[4] + T4); c5 = i5 * (F[5] + T5)
+            # b += h/2 R (nu + (I + h w^x) nu_p)
+            sx = vx + pvx + h * (wy * pvz - wz * pvy)
+            sy = vy + pvy + h * (wz * pvx - wx * pvz)
+            sz = vz + pvz + h * (wx * pvy - wy * pvx)
+            bx += hh * (r0 * sx + r1 * sy + r2 * sz)
+            by += hh * (r3 * sx + r4 * sy + r5 * sz)
+            bz += hh * (r6 * sx + r7 * sy + r8 * sz)
+            # R <- R exp(h (w + w_p)/2 ^x)
+            ox, oy, oz = hh * (wx + pwx), hh * (wy + pwy), hh * (wz + pwz)
+            th2 = ox * ox + oy * oy + oz * oz
+            if th2 < 1e-12:
+                sa = 1.0 - th2 / 6.0
+                sb = 0.5 - th2 / 24.0
+            else:
+                th = math.sqrt(th2)
+                sa = math.sin(th) / th
+                sb = (1.0 - math.cos(th)) / th2
+            xx, yy, zz, xy, xz, yz = ox * ox, oy * oy, oz * oz, ox * oy, ox * oz, oy * oz
+            e0 = 1.0 - sb * (yy + zz); e1 = -sa * oz + sb * xy; e2 = sa * oy + sb * xz
+            e3 = sa * oz + sb * xy; e4 = 1.0 - sb * (xx + zz); e5 = -sa * ox + sb * yz
+            e6 = -sa * oy + sb * xz; e7 = sa * ox + sb * yz; e8 = 1.0 - sb * (xx + yy)
+            r0, r1, r2 = r0 * e0 + r1 * e3 + r2 * e6, r0 * e1 + r1 * e4 + r2 * e7, r0 * e2 + r1 * e5 + r2 * e8
+            r3, r4, r5 = r3 * e0 + r4 * e3 + r5 * e6, r3 * e1 + r4 * e4 + r5 * e7, r3 * e2 + r4 * e5 + r5 * e8
+            r6, r7, r8 = r6 * e0 + r7 * e3 + r8 * e6, r6 * e1 + r7 * e4 + r8 * e7, r6 * e2 + r7 * e5 + r8 * e8
+            wx += hh * (a0 + c0); wy += hh * (a1 + c1); wz += hh * (a2 + c2)
+            vx += hh * (a3 + c3); vy += hh * (a4 + c4); vz += hh * (a5 + c5)
+        R = [r0, r1, r2, r3, r4, r5, r6, r7, r8]
+        self._R = _orthonormalize(R)
+        self._b = [bx, by, bz]
+        self._xi = [wx, wy, wz, vx, vy, vz]
+        if not all(math.isfinite(v) for v in self._xi):
+            raise BlockError(f"AUV plant state not finite at t = {t + dt:.6g} s (xi = {self._xi})")
+
+    # ---- convenience for tests -------------------------------------------------------------
+    @property
+    def R(self) -> np.ndarray:
+        return np.array(self._R).reshape(3, 3)
+
+    @property
+    def xi(self) -> np.ndarray:
+        return np.array(self._xi)
+
+
+def _orthonormalize(R: list) -> list:
+    """One Newton-Schulz step R <- R (3 I - R^T R)/2 (quadratic convergence to SO(3))."""
+    r0, r1, r2, r3, r4, r5, r6, r7, r8 = R
+    # S = R^T R (symmetric)
+    s00 = r0 * r0 + r3 * r3 + r6 * r6
+    s11 = r1 * r1 + r4 * r4 + r7 * r7
+    s22 = r2 * r2 + r5 * r5 + r8 * r8
+    s01 = r0 * r1 + r3 * r4 + r6 * r7
+    s02 = r0 * r2 + r3 * r5 + r6 * r8
+    s12 = r1 * r2 + r4 * r5 + r7 * r8
+    m00, m11, m22 = 1.5 - 0.5 * s00, 1.5 - 0.5 * s11, 1.5 - 0.5 * s22
+    m01, m02, m12 = -0.5 * s01, -0.5 * s02, -0.5 * s12
+    return [
+        r0 * m00 + r1 * m01 + r2 * m02, r0 * m01 + r1 * m11 + r2 * m12, r0 * m02 + r1 * m12 + r2 * m22,
+        r3 * m00 + r4 * m01 + r5 * m02, r3 * m01 + r4 * m11 + r5 * m12, r3 * m02 + r4 * m12 + r5 * m22,
+        r6 * m00 + r7 * m01 + r8 * m02, r6 * m01 + r7 * m11 + r8 * m12, r6 * m02 + r7 * m12 + r8 * m22,
+    ]
