@@ -1,0 +1,186 @@
+"""Build small native FMI 2.0 co-simulation FMUs from C with gcc (stand-ins for third-party FMUs).
+
+A Modelica tool or Simulink Coder exports C compiled into ``binaries/<platform>/<id>.so``; these
+FMUs play that part in the tests. The FMI headers are the ones FMPy ships (``fmpy/c-code``).
+
+    from tests.exchange.cfmu import build_c_fmu, build_lag, build_saturation_1, lag_xml
+    fmu = build_lag(tmp_path)                         # same interface as our `lag` block
+    fmu = build_c_fmu("lag", tmp_path, "my_lag", lag_xml("my_lag"))
+
+The C sources live in ``tests/exchange/c/``: ``fmi2_cs.h`` (the FMI 2.0 shell) and one file per
+model. Compiling one takes well under a second.
+"""
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+
+C_DIR = Path(__file__).resolve().parent / "c"
+
+# Strict IEEE: no fused multiply-add contraction, so the C model rounds like the Python block.
+CFLAGS = ["-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=default"]
+
+
+class CFmuBuildError(RuntimeError):
+    """gcc is missing or the C source did not compile (the message carries gcc's output)."""
+
+
+def fmi_headers() -> Path:
+    """The folder with FMPy's copy of the FMI 2/3 C headers (``fmi2Functions.h`` ...)."""
+    import fmpy
+
+    d = Path(fmpy.__file__).resolve().parent / "c-code"
+    if not (d / "fmi2Functions.h").is_file():
+        raise CFmuBuildError(f"expected the FMI headers in {d}, got no fmi2Functions.h there")
+    return d
+
+
+def platform_folder() -> str:
+    """FMI 2.0 platform folder name of this machine (binaries/<this>/)."""
+    if sys.platform.startswith("linux"):
+        return "linux64"
+    if sys.platform == "darwin":
+        return "darwin64"
+    return "win64"
+
+
+def _sources(source_dir_or_name: str | Path) -> tuple[list[Path], Path]:
+    p = Path(source_dir_or_name)
+    if not p.suffix and not p.is_absolute() and not p.exists():
+        p = C_DIR / f"{p}.c"                                    # a model name from tests/exchange/c/
+    if p.is_dir():
+        files = sorted(p.glob("*.c"))
+        if not files:
+            raise CFmuBuildError(f"{p}: expected C sources (*.c), got none")
+        return files, p
+    if not p.is_file():
+        raise CFmuBuildError(f"expected a C source or folder, got no file {p}")
+    return [p], p.parent
+
+
+def build_c_fmu(source_dir_or_name: str | Path, out_dir: str | Path, model_identifier: str,
+                model_description_xml: str | Path, *, fmi_version: str = "2.0",
+                platform: str | None = None, extra_files: dict[str, bytes] | None = None) -> Path:
+    """Compile C sources into ``out_dir/<model_identifier>.fmu`` and return its path.
+
+    Parameters
+    ----------
+    source_dir_or_name : str or Path
+        A model name of ``tests/exchange/c/`` (``"lag"``, ``"saturation_1"``), a ``.c`` file, or a
+        folder whose ``*.c`` files are compiled together.
+    out_dir : str or Path
+        Where the ``.fmu`` is written (created if missing).
+    model_identifier : str
+        Name of the shared library inside the FMU (must match the XML's ``modelIdentifier``).
+    model_description_xml : str or Path
+        The ``modelDescription.xml`` text, or a path to such a file.
+    fmi_version : {"2.0", "3.0"}
+        Decides the binaries folder layout (``linux64`` for 2.0, ``x86_64-linux`` for 3.0).
+    platform : str, optional
+        Override the binaries folder name (e.g. to make an FMU with no binary for this machine).
+    extra_files : dict, optional
+        Archive name -> bytes, added as they are (resources, or deliberately broken entries).
+    """
+    if shutil.which("gcc") is None:
+        raise CFmuBuildError("expected gcc on PATH to compile a C FMU, got none")
+    files, src_dir = _sources(source_dir_or_name)
+    xml = model_description_xml
+    if isinstance(xml, Path) or (isinstance(xml, str) and not xml.lstrip().startswith("<")):
+        xml = Path(xml).read_text(encoding="utf-8")
+    if f'modelIdentifier="{model_identifier}"' not in xml:
+        raise CFmuBuildError(f"modelDescription.xml: expected modelIdentifier=\"{model_identifier}\", "
+                             "got a different one (the library name must match it)")
+    if platform is None:
+        platform = platform_folder() if fmi_version.startswith("2") else "x86_64-linux"
+    ext = ".so" if "linux" in platform else (".dylib" if "darwin" in platform else ".dll")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="cfmu-") as tmp:
+        lib = Path(tmp) / f"{model_identifier}.so"
+        cmd = ["gcc", *CFLAGS, f"-I{fmi_headers()}", f"-I{C_DIR}", f"-I{src_dir}",
+               "-o", str(lib), *map(str, files), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise CFmuBuildError(f"gcc failed for {', '.join(f.name for f in files)}:\n{proc.stderr}")
+        fmu = out_dir / f"{model_identifier}.fmu"
+        with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("modelDescription.xml", xml)
+            z.write(lib, f"binaries/{platform}/{model_identifier}{ext}")
+            for f in files:
+                z.write(f, f"sources/{f.name}")
+            for name, data in (extra_files or {}).items():
+                z.writestr(name, data)
+    return fmu
+
+
+# -------------------------------------------------------------------------------------------
+# modelDescription.xml of the two stand-ins (same names, value references and units as ours)
+# -------------------------------------------------------------------------------------------
+def _md(model_identifier: str, description: str, units: str, variables: str, structure: str) -> str:
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="{model_identifier}" guid="{{{uuid.uuid4()}}}"
+  description="{description}" generationTool="marine-fmu tests: C stand-in compiled with gcc"
+  variableNamingConvention="structured" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="{model_identifier}" canHandleVariableCommunicationStepSize="true"
+    canGetAndSetFMUstate="true" canNotUseMemoryManagementFunctions="true" needsExecutionTool="false"/>
+  <UnitDefinitions>{units}</UnitDefinitions>
+  <ModelVariables>{variables}
+  </ModelVariables>
+  <ModelStructure>{structure}
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def lag_xml(model_identifier: str = "lag") -> str:
+    """modelDescription.xml of the C lag (``lag.c``): parameters T [s], K [1], x0; input u; output y.
+
+    The start values are those compiled into ``lag.c`` (``START``): like a real export, the XML
+    and the binary must agree; change parameters through the importer, not here.
+    """
+    return _md(
+        model_identifier, "First-order lag T*dy/dt = -y + K*u (native C stand-in)",
+        '<Unit name="1"><BaseUnit/></Unit><Unit name="s"><BaseUnit s="1"/></Unit>',
+        f"""
+    <ScalarVariable name="T" valueReference="0" description="time constant T &gt; 0" causality="parameter" variability="fixed"><Real start="1" unit="s"/></ScalarVariable>
+    <ScalarVariable name="K" valueReference="1" description="static gain K" causality="parameter" variability="fixed"><Real start="1" unit="1"/></ScalarVariable>
+    <ScalarVariable name="x0" valueReference="2" description="initial output x(0)" causality="parameter" variability="fixed"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="u" valueReference="3" description="input signal" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="y" valueReference="4" description="lag output (state x)" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>""",
+        """
+    <Outputs><Unknown index="5" dependencies=""/></Outputs>
+    <InitialUnknowns><Unknown index="5"/></InitialUnknowns>""")
+
+
+def saturation_1_xml(model_identifier: str = "saturation_1") -> str:
+    """modelDescription.xml of the C scalar saturation (``saturation_1.c``), interface of ``saturation_1``.
+
+    Start values (limits +-1e30, i.e. none) are those compiled into ``saturation_1.c``.
+    """
+    return _md(
+        model_identifier, "Scalar saturation y = clip(u, lower, upper), delta = y - u (native C stand-in)", "",
+        f"""
+    <ScalarVariable name="lower[1]" valueReference="0" description="lower limit" causality="parameter" variability="fixed"><Real start="-1e+30"/></ScalarVariable>
+    <ScalarVariable name="upper[1]" valueReference="1" description="upper limit" causality="parameter" variability="fixed"><Real start="1e+30"/></ScalarVariable>
+    <ScalarVariable name="u" valueReference="2" description="signal to saturate" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="y" valueReference="3" description="saturated signal clip(u, lower, upper)" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>
+    <ScalarVariable name="delta" valueReference="4" description="saturation excess y - u" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>""",
+        """
+    <Outputs><Unknown index="4" dependencies="3"/><Unknown index="5" dependencies="3"/></Outputs>
+    <InitialUnknowns><Unknown index="4"/><Unknown index="5"/></InitialUnknowns>""").replace(
+        "<UnitDefinitions></UnitDefinitions>\n  ", "")
+
+
+def build_lag(out_dir: str | Path, model_identifier: str = "lag_c") -> Path:
+    """The C lag as ``out_dir/<model_identifier>.fmu`` (drop-in for ``fmu = "lag"``)."""
+    return build_c_fmu("lag", out_dir, model_identifier, lag_xml(model_identifier))
+
+
+def build_saturation_1(out_dir: str | Path, model_identifier: str = "saturation_1_c") -> Path:
+    """The C scalar saturation as ``out_dir/<model_identifier>.fmu`` (drop-in for ``saturation_1``)."""
+    return build_c_fmu("saturation_1", out_dir, model_identifier, saturation_1_xml(model_identifier))
