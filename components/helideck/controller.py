@@ -40,6 +40,16 @@ every RK4 stage; here dtau is the value the saturation block produced at the sta
 (read only in ``advance``, so tau_c does not depend on it and the loop controller -> saturation
 -> controller has no algebraic part).
 
+Hold-lead compensation [co-simulation deviation, ``hold_lead``]: tau_c is held by the plant over
+the next step, which acts like a delay of half a step. Near a boundary the barrier term P z_1 is a
+very stiff, lightly damped spring (at 98 % of the heave funnel ~7.8e6 N/m with damping ratio
+~0.03, omega*h ~ 0.15), and a held spring loses damping ~omega*h/2: the co-simulated loop then
+oscillated and diverged at the second SS4 landing, where the monolithic RK4 reference (saturation
+and feedback inside every stage) stays inside the funnel. Evaluating the feedback that goes into
+tau_c at the predicted error e + (h/2) e' restores exactly the lost damping of a held spring (the
+discrete loop is then neutral for an undamped spring and stable with any damping). The logged
+z_1, chi, z_2 and the internal dynamics use the measured e. ``hold_lead = 0`` is the literal law.
+
 Initialisation from the first measurement [reconstructed, spec §12]: the block does not know q(0)
 before the master delivers it, so at the first communication point it (a) relaxes the violated side
 of each funnel ("admissibility = relax": rho(0) = e(0)/(1 - margin), margin 0.1, i.e.
@@ -73,6 +83,7 @@ _POS = ("m", "rad", "rad")
 _VEL = ("m/s", "rad/s", "rad/s")
 _CH = ("heave", "roll", "pitch")
 NX = 25
+LEAD_CLAMP = 1e-3   # the predicted error of the hold-lead compensation stays this far inside the funnel
 I_KAPPA, I_GS, I_DS, I_GR, I_DR, I_X1, I_X2 = 12, 15, 16, 17, 18, 19, 22
 
 
@@ -123,6 +134,9 @@ class _PpcCommonParams:
     omega_f: float = param(50.0, "rad/s", "natural frequency w_f of the chi command filter (spec §8)")
     zeta_f: float = param(0.9, "1", "damping zeta_f of the chi command filter")
     n_sub: int = param(1, "1", "RK4 sub-steps per communication step")
+    hold_lead: float = param(5e-4, "s", "hold-lead compensation: tau_c is evaluated at the predicted error "
+                             "e + hold_lead*e' (half the communication step compensates the zero-order hold "
+                             "of tau_c; 0 = the literal law) [co-simulation deviation, see docstring]")
 
     def __post_init__(self):
         for name in ("q_d", "mu_l", "mu_u", "k1", "k2"):
@@ -136,7 +150,7 @@ class _PpcCommonParams:
                                      f"rho_uinf = {self.rho_uinf}")
         for name in ("m_p", "I_x", "I_y", "I_z", "delta_r0", "gamma_r_max", "omega_f", "zeta_f"):
             _pos(name, getattr(self, name))
-        for name in ("g", "lambda_r1", "lambda_r2", "gamma_r0", "delta_min"):
+        for name in ("g", "lambda_r1", "lambda_r2", "gamma_r0", "delta_min", "hold_lead"):
             _pos(name, getattr(self, name), allow_zero=True)
         if not (0.0 < self.proj_eps < 1.0):
             raise ParameterError(f"proj_eps: expected a value in (0, 1), got {self.proj_eps!r}")
@@ -266,6 +280,7 @@ class HelideckStbPpc(Block):
         self.x = x
         self.pending = True
         self.n_guard = 0
+        self._last_dtau = [0.0, 0.0, 0.0]   # for the singularity message only (not dynamic state)
 
     def _configure(self):
         p = self.p
@@ -304,8 +319,13 @@ class HelideckStbPpc(Block):
     def _exps(self, t):
         return ([math.exp(-m * t) for m in self._mul], [math.exp(-m * t) for m in self._muu])
 
-    def _funnel(self, t, x, q, qdot, el, eu, full):
-        """Per channel: rho_l, rho_u, z_1, P, chi, z_2 (lists of 3). Raises BlockError when singular."""
+    def _funnel(self, t, x, q, qdot, el, eu, full, lead=0.0):
+        """Per channel: rho_l, rho_u, z_1, P, chi, z_2 (lists of 3). Raises BlockError when singular.
+
+        ``lead`` > 0 evaluates the transformation at the predicted error e + lead e' (hold-lead
+        compensation of the tau_c output, see the module docstring), its normalised position in
+        the funnel clamped to [LEAD_CLAMP, 1 - LEAD_CLAMP].
+        """
         rl_, ru_, z1_, P_, chi_, z2_ = [0.0] * 3, [0.0] * 3, [0.0] * 3, [0.0] * 3, [0.0] * 3, [0.0] * 3
         al, au, rli, rui, kx, kxw = self._al, self._au, self._rli, self._rui, self._kx, self._kxw
         zp = self._zp
@@ -321,7 +341,12 @@ class HelideckStbPpc(Block):
             a = e - rl
             b = ru - e
             if not (a > 0.0 and b > 0.0):
-                raise BlockError(self._singular_message(t, i, e, rl, ru))
+                raise BlockError(self._singular_message(t, i, e, rl, ru, self._last_dtau[i]))
+            if lead:
+                w = ru - rl
+                s = min(max((a + lead * qdot[i]) / w, LEAD_CLAMP), 1.0 - LEAD_CLAMP)
+                a = s * w
+                b = w - a
             z1 = 0.5 * math.log(a / b)
             P = (ru - rl) / (2.0 * a * b)
             Q = 0.5 * (drl / a + dru / b)
@@ -335,11 +360,13 @@ class HelideckStbPpc(Block):
                 rl_[i], ru_[i], z1_[i], P_[i] = rl, ru, z1, P
         return rl_, ru_, z1_, P_, chi_, z2_
 
-    def _singular_message(self, t, i, e, rl, ru):
+    def _singular_message(self, t, i, e, rl, ru, dtau):
         what = "conventional PPC" if not self.TRIGGERED else "PPC transformation"
+        why = (f"the {_CH[i]} input was saturated at the last step (tau - tau_c = {dtau:.6g})" if dtau
+               else f"the {_CH[i]} input was not saturated at the last step")
         return (f"{what} singular at t = {t:.6g} s: the {_CH[i]} error e_{i + 1} = {e:.6g} left the prescribed "
-                f"performance funnel (rho_l, rho_u) = ({rl:.6g}, {ru:.6g}); ln((e - rho_l)/(rho_u - e)) is "
-                f"undefined (input saturation drove the error onto the boundary)")
+                f"performance funnel (rho_l, rho_u) = ({rl:.6g}, {ru:.6g}), where ln((e - rho_l)/(rho_u - e)) is "
+                f"undefined; {why}")
 
     # ---- first-sample initialisation and funnel guard (computed, not committed, in outputs) -----
     def _effective_state(self, t, q, qdot):
@@ -404,8 +431,14 @@ class HelideckStbPpc(Block):
         el, eu = self._exps(t)
         rl, ru, z1, P, chi, z2 = self._funnel(t, x, q, qdot, el, eu, True)
         p = self.p
+        lead = p.hold_lead
+        if lead:
+            # The feedback that the plant holds over the next step, from the predicted error.
+            _, _, z1f, Pf, chif, z2f = self._funnel(t, x, q, qdot, el, eu, True, lead)
+        else:
+            z1f, Pf, chif, z2f = z1, P, chi, z2
         # eta_r (31) with the delta floor.
-        nz2 = math.sqrt(z2[0] * z2[0] + z2[1] * z2[1] + z2[2] * z2[2])
+        nz2 = math.sqrt(z2f[0] * z2f[0] + z2f[1] * z2f[1] + z2f[2] * z2f[2])
         gr = x[I_GR]
         cr = gr * gr / (gr * nz2 + max(x[I_DR], p.delta_min))
         # Nominal model terms C chi + G + M chi_f'.
@@ -416,10 +449,10 @@ class HelideckStbPpc(Block):
         wf = p.omega_f
         cf1, cf2, cf3 = wf * x[I_X2], wf * x[I_X2 + 1], wf * x[I_X2 + 2]
         model = (self._G1 + p.m_p * cf1,
-                 c22 * chi[1] + c23 * chi[2] + m22 * cf2 + m23 * cf3,
-                 c32 * chi[1] + c33 * chi[2] + m23 * cf2 + m33 * cf3)
+                 c22 * chif[1] + c23 * chif[2] + m22 * cf2 + m23 * cf3,
+                 c32 * chif[1] + c33 * chif[2] + m23 * cf2 + m33 * cf3)
         k2, k3 = self._k2, self._k3
-        tau_c = [-P[i] * z1[i] - k2[i] * z2[i] + k3[i] * x[I_KAPPA + i] + model[i] - fh[i] - cr * z2[i]
+        tau_c = [-Pf[i] * z1f[i] - k2[i] * z2f[i] + k3[i] * x[I_KAPPA + i] + model[i] - fh[i] - cr * z2f[i]
                  for i in range(3)]
         if not all(math.isfinite(v) for v in tau_c):
             raise BlockError(f"commanded input not finite at t = {t:.6g} s: tau_c = {tau_c}")
@@ -487,6 +520,7 @@ class HelideckStbPpc(Block):
         uu = u.tolist()
         q, qdot, dtau = uu[0:3], uu[3:6], uu[9:12]
         x, fired = self._effective_state(t, q, qdot)
+        self._last_dtau = dtau
         self.pending = False
         if fired:
             self.n_guard += 1

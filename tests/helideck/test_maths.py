@@ -352,7 +352,7 @@ def test_conventional_ppc_is_singular_outside_its_funnel():
     ctrl = HelideckConventionalPpc()
     y = ctrl.outputs(0.0, _ctrl_u((1.0, 0.5, 0.5)))           # widened roll/pitch funnels admit e(0)
     assert np.all(np.isfinite(y))
-    with pytest.raises(BlockError, match="conventional PPC singular at t = 0 s: the heave error e_1 = 2.5"):
+    with pytest.raises(BlockError, match="conventional PPC singular at t = 0 s: the heave error e_1 = 2.5 left"):
         ctrl.outputs(0.0, _ctrl_u((2.5, 0.0, 0.0)))
     assert np.all(y[HelideckConventionalPpc.slices("output")["kappa"]] == 0.0)
 
