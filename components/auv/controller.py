@@ -41,7 +41,7 @@ import numpy as np
 
 from components.core.block import Block, BlockError, ParameterError, Port, check_finite, check_positive, param
 
-from .model import ModelParams, RigidBody, check_nominal_factor, nominal_factor_param
+from .model import ModelParams, RigidBody, check_nominal_factor, grid_time, nominal_factor_param
 from .ppc import (CothBound, ExpBound, GlobalBoundTransform, PhiP, ProposedTransform, ShiftedTransform,
                   ShiftFunction)
 from .se3 import A_coeff, Jr_coeff, apply_At, apply_Jr, tracking_errors
@@ -189,6 +189,7 @@ class AuvController(Block):
 
     # ---- the law -----------------------------------------------------------------------------
     def _law(self, t: float, u: np.ndarray):
+        t = grid_time(t)
         key = (t, u.tobytes())
         if key == self._key:
             return self._cached

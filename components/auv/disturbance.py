@@ -25,6 +25,8 @@ import numpy as np
 
 from components.core.block import Block, ParameterError, Port, check_finite, check_positive, param
 
+from .model import grid_time
+
 __all__ = ["AuvDisturbance"]
 
 _W = "[torque Mx, My, Mz (N.m); force Fx, Fy, Fz (N)] in body axes"
@@ -94,13 +96,14 @@ class AuvDisturbance(Block):
         return self._std * self._rng.standard_normal(6)
 
     def outputs(self, t: float, u: np.ndarray) -> np.ndarray:
+        t = grid_time(t)
         p = self.p
         y = self._y
         a, w, ph, off = p.amplitude, p.frequency, p.phase, p.offset
         for i in range(6):
             y[i] = a[i] * math.sin(w[i] * t + ph[i]) + off[i]
-        # 1 ns tolerance: t = k h is not exact in binary, the pulse must cover [start, stop) samples
-        if p.pulse_start - 1e-9 <= t < p.pulse_stop - 1e-9:
+        # half-ns tolerance: k h is not exact in binary, the pulse must cover the [start, stop) samples
+        if p.pulse_start - 5e-10 <= t < p.pulse_stop - 5e-10:
             y[0:6] += p.pulse
         if p.noise_target == 0:
             y[0:6] += self._w

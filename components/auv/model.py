@@ -32,8 +32,19 @@ from components.core.block import ParameterError, check_finite, check_positive, 
 
 __all__ = [
     "InertiaParams", "ModelParams", "RigidBody", "euler_to_R", "R_to_euler",
-    "lumped_uncertainty", "scaled_params",
+    "lumped_uncertainty", "scaled_params", "grid_time",
 ]
+
+
+def grid_time(t: float) -> float:
+    """``t`` rounded to whole nanoseconds, for the blocks whose outputs depend on time.
+
+    A master computes communication points as t0 + k h, an FMU only knows its previous point plus
+    the step size; the two differ by an ulp at about a third of the points (0.01 s steps), and
+    the closed loop amplifies that to 1e-11 within a second. Evaluating time functions at the
+    nanosecond grid makes the results independent of how an importer forms t.
+    """
+    return round(t * 1e9) / 1e9
 
 
 # --------------------------------------------------------------------------------------------

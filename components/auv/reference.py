@@ -32,6 +32,8 @@ import numpy as np
 
 from components.core.block import Block, ParameterError, Port, check_finite, param
 
+from .model import grid_time
+
 __all__ = ["AuvReference"]
 
 _VEL = "[p, q, r (rad/s); u, v, w (m/s)] in the desired body frame"
@@ -88,6 +90,7 @@ class AuvReference(Block):
         self._y = np.zeros(self.n_outputs())
 
     def outputs(self, t: float, u: np.ndarray) -> np.ndarray:
+        t = grid_time(t)
         p = self.p
         r, w, c = p.radius, p.turn_rate, p.climb_rate
         y = self._y
