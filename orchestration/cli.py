@@ -52,11 +52,28 @@ def _parse_swaps(items: list[str] | None) -> dict[str, str]:
     return out
 
 
+def _swap_first(args) -> tuple[int, Any]:
+    """``--swap``: print the interface diff; (exit code, structure) - EXIT_USAGE when unsafe."""
+    from .swap import swap_report
+
+    rep = swap_report(args.scenario, _parse_swaps(args.swap), no_fmi=args.no_fmi, overrides=_parse_sets(args.set))
+    print(rep.format())
+    if not rep.ok:
+        n = len(rep.all_problems)
+        print(f"error: the swap is not safe: {n} problem{'s' if n != 1 else ''} (listed above)", file=sys.stderr)
+        return EXIT_USAGE, None
+    return EXIT_OK, rep.structure
+
+
 def cmd_check(args) -> int:
     from .api import check_scenario
 
-    st = check_scenario(args.scenario, no_fmi=args.no_fmi, overrides=_parse_sets(args.set),
-                        swaps=_parse_swaps(getattr(args, "swap", None)))
+    if getattr(args, "swap", None):
+        code, st = _swap_first(args)
+        if code != EXIT_OK:
+            return code
+    else:
+        st = check_scenario(args.scenario, no_fmi=args.no_fmi, overrides=_parse_sets(args.set))
     scen = st.scenario
     print(f"{args.scenario}: OK ({len(st.components)} components, {len(scen.connections)} connections, "
           f"{scen.n_steps} steps of {scen.step:g} s, {st.algorithm})")
@@ -74,14 +91,31 @@ def cmd_run(args) -> int:
 
     scen_path = Path(args.scenario)
     out = Path(args.out) if args.out else PROJECT / "results" / scen_path.stem
+    swaps = _parse_swaps(getattr(args, "swap", None))
+    if swaps:
+        code, _st = _swap_first(args)   # the same diff as `check --swap`; an unsafe swap never runs
+        if code != EXIT_OK:
+            return code
     res = run_scenario(scen_path, no_fmi=args.no_fmi, stop=args.stop, out_dir=out,
                        overrides=_parse_sets(args.set), progress=None if not args.quiet else False,
-                       profile=args.profile, swaps=_parse_swaps(getattr(args, "swap", None)))
+                       profile=args.profile, swaps=swaps)
     mode = "no-FMI" if args.no_fmi else "FMU"
     if res.profile:
-        from .profiling import format_profile, write_profile
-        print(format_profile(res.profile))
-        write_profile(res.profile, out / "profile.csv")
+        from .profiling import format_comparison, format_profile, write_profile
+        if args.no_fmi and res.ok:
+            # --profile --no-fmi: time the FMU run too (results are the no-FMI run's) and show,
+            # per block, what the FMI boundary costs: FMU time minus no-FMI time.
+            fmu = run_scenario(scen_path, no_fmi=False, stop=args.stop, out_dir=None, overrides=_parse_sets(args.set),
+                               progress=False, profile=True, swaps=swaps)
+            if not fmu.ok:
+                print(format_profile(res.profile, "no-FMI run, microseconds per base step"))
+                print(f"error: the FMU run for the comparison failed: {fmu.error}", file=sys.stderr)
+                return EXIT_FAIL
+            print(format_comparison(fmu.profile, res.profile))
+            print(f"  profile: {write_profile(fmu.profile, out / 'profile.csv', nofmi=res.profile)}")
+        else:
+            print(format_profile(res.profile, f"{mode} run, microseconds per base step"))
+            print(f"  profile: {write_profile(res.profile, out / 'profile.csv')}")
     plot = None
     if not args.no_plot and res.table.shape[0] > 1:
         try:
@@ -169,8 +203,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-fmi", action="store_true", help="run the blocks' Python classes in-process, same loop")
     p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
     p.add_argument("--stop", type=float, help="stop earlier than the scenario's stop time [s]")
-    p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu", help="replace a component's FMU for this run")
-    p.add_argument("--profile", action="store_true", help="time doStep/get/set per component and print a table")
+    p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu",
+                   help="replace a component's FMU for this run (after the same diff as check --swap)")
+    p.add_argument("--profile", action="store_true",
+                   help="time doStep/get/set per component, print a table, write profile.csv; with --no-fmi, "
+                        "run both ways and show the FMI boundary's cost per block (the difference)")
     p.add_argument("--no-plot", action="store_true", help="do not write the overview plot")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
@@ -179,7 +216,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario")
     p.add_argument("--no-fmi", action="store_true", help="check against the Python blocks instead of the FMUs")
     p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE")
-    p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu", help="check a replacement FMU for COMP")
+    p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu",
+                   help="diff a replacement FMU's interface against COMP's for this scenario (exit 2 if unsafe)")
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("info", help="an FMU's variables with causality, unit, start and description")

@@ -599,6 +599,7 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
         gc.disable()
         update_every = max(1, n_steps // 200)
         pa, pb = first_a, first_b
+        loop0 = _time.perf_counter()   # the profile's master share is the loop's, not the set-up's
         for k in range(n_steps + 1):
             t = t0 + k * h
             if k == 1:
@@ -646,6 +647,7 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
         if "gc_was_enabled" in locals() and gc_was_enabled:
             gc.enable()
         wall = _time.perf_counter() - wall0
+        loop_wall = _time.perf_counter() - loop0 if "loop0" in locals() else 0.0
         for a in adapters:
             try:
                 a.close(error is not None)
@@ -657,8 +659,10 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     res = RunResult(columns, rec.table.copy(), units, error is None, error, str(scen.source), csv_path, None,
                     wall, k, (k * h), None)
     if prof is not None:
+        # Per base step: each component's set/get/doStep time, and the master's own share (the
+        # loop's wall time minus all of those: scheduling, NaN check, recording, delayed copies).
         total = sum(v for c in comps for v in prof[c.name].values())
-        prof["(master)"]["total"] = max(0.0, wall - total)
+        prof["(master)"]["total"] = max(0.0, loop_wall - total)
         res.profile = {name: {kk: vv / max(1, k) for kk, vv in d.items()} for name, d in prof.items()}
     if out_dir is not None:
         rec.write_npz(npz_path)

@@ -2,8 +2,8 @@
 
 A scenario is one closed loop, declared (never programmed)::
 
-    [simulation]  start, stop, step, algorithm ("gauss-seidel" | "jacobi")
-    [components.NAME]  fmu = "registry_name" | "path/to/file.fmu", step_multiple = 1
+    [simulation]  start, stop, step, algorithm ("gauss-seidel" | "jacobi"), needs_state = false
+    [components.NAME]  fmu = "registry_name" | "path/to/file.fmu", step_multiple = 1, needs_state = false
     [components.NAME.parameters]  name = value | [values]
     [components.NAME.inputs]      name = value | [values]   (fixed values of unconnected inputs)
     [[connections]]  from = "comp.var", to = "comp.var", delay = 0 | 1, initial = value | [values]
@@ -36,8 +36,8 @@ _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _REF = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z_][A-Za-z0-9_.]*(\[[0-9]+\])?)$")
 
 TOP_KEYS = ("simulation", "components", "connections", "output", "title", "description")
-SIM_KEYS = ("start", "stop", "step", "algorithm")
-COMP_KEYS = ("fmu", "step_multiple", "parameters", "inputs", "description")
+SIM_KEYS = ("start", "stop", "step", "algorithm", "needs_state")
+COMP_KEYS = ("fmu", "step_multiple", "parameters", "inputs", "description", "needs_state")
 CONN_KEYS = ("from", "to", "delay", "initial")
 OUT_KEYS = ("variables", "interval")
 
@@ -51,6 +51,7 @@ class Component:
     step_multiple: int = 1
     parameters: dict[str, Any] = field(default_factory=dict)
     inputs: dict[str, Any] = field(default_factory=dict)
+    needs_state: bool = False     # this component's FMU state is saved/restored (sweeps, rollback)
 
 
 @dataclass
@@ -73,6 +74,14 @@ class Scenario:
     output_variables: list[str] | None
     output_interval: int
     title: str = ""
+    needs_state: bool = False     # every component must support FMU state save/restore
+
+    def state_needed(self, name: str) -> str | None:
+        """Where the scenario declares that component ``name`` needs state save/restore, or None."""
+        if self.needs_state:
+            return "[simulation].needs_state"
+        c = self.components.get(name)
+        return f"[components.{name}].needs_state" if c is not None and c.needs_state else None
 
     @property
     def n_steps(self) -> int:
@@ -101,8 +110,12 @@ def _inside(path: Path, roots: list[Path]) -> bool:
     return any(rp == r or r in rp.parents for r in roots)
 
 
-def resolve_fmu(spec: str, scenario_dir: Path, fmu_dir: Path = FMU_DIR) -> tuple[Path | None, str | None, str | None]:
-    """Resolve a component's ``fmu`` entry -> (path, registry name, problem)."""
+def resolve_fmu(spec: str, scenario_dir: Path, fmu_dir: Path = FMU_DIR,
+                trusted: frozenset[str] = frozenset()) -> tuple[Path | None, str | None, str | None]:
+    """Resolve a component's ``fmu`` entry -> (path, registry name, problem).
+
+    ``trusted`` absolute paths (given on the command line with ``--swap``, not written in a file)
+    may lie outside the project and the scenario's folder."""
     from components.registry import block_paths  # registry names only; no block code is imported
 
     if not isinstance(spec, str) or not spec:
@@ -118,7 +131,7 @@ def resolve_fmu(spec: str, scenario_dir: Path, fmu_dir: Path = FMU_DIR) -> tuple
     path = Path(spec)
     if not path.is_absolute():
         path = (scenario_dir / path)
-    if not _inside(path, [PROJECT.resolve(), scenario_dir.resolve()]):
+    if spec not in trusted and not _inside(path, [PROJECT.resolve(), scenario_dir.resolve()]):
         return None, None, f"path {spec!r} resolves to {path.resolve()}, outside the project and the scenario's folder"
     stem = path.stem
     reg = stem if (stem in names and path.resolve().parent == fmu_dir.resolve()) else None
@@ -138,7 +151,8 @@ def _check_keys(where: str, table: dict, allowed: tuple[str, ...], problems: lis
             problems.append(f"{where}: unknown key {k!r}{hint}; allowed: {', '.join(allowed)}")
 
 
-def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR) -> Scenario | None:
+def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR,
+          trusted: frozenset[str] = frozenset()) -> Scenario | None:
     """Build a Scenario from parsed TOML data, appending every problem to ``problems``."""
     scen_dir = source.parent
     if not isinstance(data, dict):
@@ -181,6 +195,10 @@ def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR
         algorithm = sim["algorithm"]
         if algorithm not in ALGORITHMS:
             problems.append(f"[simulation].algorithm: expected one of {ALGORITHMS}, got {algorithm!r}")
+    needs_state = sim.get("needs_state", False)
+    if not isinstance(needs_state, bool):
+        problems.append(f"[simulation].needs_state: expected true or false, got {needs_state!r}")
+        needs_state = False
 
     comps: dict[str, Component] = {}
     raw_comps = data.get("components")
@@ -199,7 +217,7 @@ def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR
         if "fmu" not in c:
             problems.append(f"{where}: missing 'fmu' (a registry name such as 'lag', or a path to a .fmu)")
         else:
-            path, reg, problem = resolve_fmu(c["fmu"], scen_dir, fmu_dir)
+            path, reg, problem = resolve_fmu(c["fmu"], scen_dir, fmu_dir, trusted)
             if problem:
                 problems.append(f"{where}.fmu: {problem}")
         m = c.get("step_multiple", 1)
@@ -220,7 +238,11 @@ def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR
         for k, v in inputs.items():
             if not _value_ok(v) or isinstance(v, bool):
                 problems.append(f"{where}.inputs.{k}: expected a number or a list of numbers, got {v!r}")
-        comps[name] = Component(name, c.get("fmu", ""), path, reg, m, dict(params), dict(inputs))
+        c_needs = c.get("needs_state", False)
+        if not isinstance(c_needs, bool):
+            problems.append(f"{where}.needs_state: expected true or false, got {c_needs!r}")
+            c_needs = False
+        comps[name] = Component(name, c.get("fmu", ""), path, reg, m, dict(params), dict(inputs), c_needs)
 
     conns: list[Connection] = []
     raw_conns = data.get("connections", [])
@@ -279,7 +301,7 @@ def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR
     if stop is None or step is None:
         return None
     return Scenario(source, start, stop, step, algorithm, comps, conns, variables, interval,
-                    str(data.get("title", "")))
+                    str(data.get("title", "")), needs_state)
 
 
 def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
@@ -301,6 +323,7 @@ def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
     except UnicodeDecodeError as exc:
         problems.append(f"not a UTF-8 text file: {exc}")
         return None
+    trusted: set[str] = set()
     for comp, fmu in (swaps or {}).items():
         comps = data.get("components") if isinstance(data, dict) else None
         if not isinstance(comps, dict) or comp not in comps:
@@ -310,8 +333,10 @@ def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
         if isinstance(comps[comp], dict):
             # A swapped-in path is given relative to the working directory, not the scenario.
             p = Path(fmu)
+            # A swapped-in path comes from the command line, not from a file: it may be anywhere.
             comps[comp]["fmu"] = str(p.resolve()) if (p.suffix == ".fmu" or "/" in fmu) else fmu
-    return parse(data, path, problems, fmu_dir)
+            trusted.add(comps[comp]["fmu"])
+    return parse(data, path, problems, fmu_dir, frozenset(trusted))
 
 
 def load(path: str | Path, fmu_dir: Path = FMU_DIR) -> Scenario:

@@ -3,7 +3,8 @@
 Checks (all collected into one :class:`ScenarioError`): unknown components, variables and
 parameters (with the names that were available), causality (an input used as a source, an output
 driven twice), vector sizes, types and units of connections (an empty unit is "unspecified" and
-matches anything), inputs left unconnected without a fixed value, FMUs the master cannot run, and
+matches anything), inputs left unconnected without a fixed value, FMUs the master cannot run, FMUs
+without state save/restore where the scenario declares ``needs_state = true``, and
 algebraic loops on the *variable*-level dependency graph (a plant-controller pair whose plant output
 is state-only is not a loop; naming the components and variables of every real one).
 
@@ -257,6 +258,13 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
             problems.append(f"{cs.name}: input{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
                             f"{'are' if len(missing) > 1 else 'is'} not connected; connect "
                             f"{'them' if len(missing) > 1 else 'it'} or set a value in [components.{cs.name}.inputs]")
+
+    # -- state save/restore where the scenario needs it (sweeps from a snapshot, rollback) --------
+    for cs in comps:
+        where = scen.state_needed(cs.name)
+        if where and not cs.itf.can_get_set_state:
+            problems.append(f"{cs.name}: {where} = true needs FMU state save/restore, but "
+                            f"{Path(cs.itf.source).name} declares canGetAndSetFMUstate=\"false\"")
 
     # -- recorded outputs ---------------------------------------------------------------------------
     recorded: list[tuple[int, str]] = []

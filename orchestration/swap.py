@@ -1,0 +1,512 @@
+"""``check --swap``: what replacing a component's FMU changes, from modelDescription.xml only.
+
+OMSimulator's ``replaceComponent(dryRun=True)`` lists the connections a swap would drop. This diff
+compares the component's current interface (its FMU, or its Python block when the FMU is not
+built) with the replacement's, for everything the scenario uses of it:
+
+* every connection end, fixed input, recorded output and parameter that names the component:
+  variable missing (with the closest names the new FMU has), causality, type, vector size, unit;
+* inputs the new FMU adds (left unconnected), parameters and outputs added or gone, defaults that
+  change for parameters the scenario does not set;
+* feedthrough (output ``dependencies``) added or removed, and what that does to the whole loop:
+  a new algebraic loop (the cycle is named) or a different stepping order;
+* step-size compatibility: the communication step ``step_multiple * h``, a shorter last step that
+  needs ``canHandleVariableCommunicationStepSize``, an FMI 3 ``fixedInternalStepSize`` that must
+  divide the communication step, an FMI 2 ``DefaultExperiment`` step as a hint;
+* state save/restore where the scenario declares ``needs_state = true``;
+* FMI version, generating tool and platform binaries.
+
+Unsafe changes are *problems* (``check --swap`` exits 2 and lists all of them), safe ones *notes*.
+The normal check of the swapped scenario runs as well; its problems are listed after the diff.
+Nothing here loads FMU code.
+"""
+from __future__ import annotations
+
+import difflib
+import math
+import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from .describe import DescribeError, Interface, Variable, current_platform, current_platform_fmi3, from_block, read_fmu
+from .errors import ScenarioError
+from .scenario import FMU_DIR, Component, Scenario, load_raw, split_ref
+from .structure import SystemStructure, find_algebraic_loops, schedule
+
+# A communication step is "a whole number" of internal steps when the ratio is this close to an
+# integer: ratios of decimal steps (0.001 / 0.0001) carry float rounding of a few ulps.
+STEP_RATIO_TOL = 1e-9
+
+
+@dataclass
+class ComponentDiff:
+    """What swapping one component changes; ``problems`` are unsafe, ``notes`` safe."""
+
+    component: str
+    old_source: str
+    new_source: str
+    problems: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass
+class SwapReport:
+    """The whole answer of ``check --swap``."""
+
+    scenario: str
+    diffs: list[ComponentDiff] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)         # not tied to one component (loops, bad --swap)
+    notes: list[str] = field(default_factory=list)            # stepping order and the like
+    check_problems: list[str] = field(default_factory=list)   # the master's check of the swapped scenario
+    structure: SystemStructure | None = None                  # the swapped scenario, when it checks out
+
+    @property
+    def diff_problems(self) -> list[str]:
+        out = list(self.problems)
+        for d in self.diffs:
+            out += d.problems
+        return out
+
+    @property
+    def other_problems(self) -> list[str]:
+        """The check's problems the diff does not already explain (same culprit prefix, or a loop)."""
+        mine = self.diff_problems
+        prefixes = {p.split(": ", 1)[0] for p in mine}
+        loop = any("algebraic loop" in p for p in mine)
+        return [p for p in self.check_problems
+                if p not in mine and p.split(": ", 1)[0] not in prefixes
+                and not (loop and p.startswith("algebraic loop"))]
+
+    @property
+    def all_problems(self) -> list[str]:
+        return self.diff_problems + self.other_problems
+
+    @property
+    def ok(self) -> bool:
+        return not self.all_problems
+
+    def format(self) -> str:
+        lines = []
+        for d in self.diffs:
+            lines.append(f"swap {d.component}: {d.old_source} -> {d.new_source}")
+            if d.problems:
+                lines.append(f"  problems ({len(d.problems)}):")
+                lines += [f"    - {p}" for p in d.problems]
+            if d.notes:
+                lines.append(f"  notes ({len(d.notes)}):")
+                lines += [f"    - {n}" for n in d.notes]
+            if not d.problems and not d.notes:
+                lines.append("  no interface change")
+        if self.problems:
+            lines.append(f"problems of the scenario with the swap ({len(self.problems)}):")
+            lines += [f"  - {p}" for p in self.problems]
+        if self.notes:
+            lines += [f"note: {n}" for n in self.notes]
+        extra = self.other_problems
+        if extra:
+            lines.append(f"the scenario check with the swap also reports ({len(extra)}):")
+            lines += [f"  - {p}" for p in extra]
+        n = len(self.all_problems)
+        lines.append(f"{self.scenario}: swap is safe" if n == 0 else
+                     f"{self.scenario}: swap is NOT safe ({n} problem{'s' if n != 1 else ''})")
+        return "\n".join(lines)
+
+
+@dataclass
+class _Ref:
+    """One use of the swapped component by the scenario."""
+
+    where: str                  # prefix of a message, as structure.resolve words it
+    causality: str              # "input", "output", "parameter"
+    var: str                    # port-level name: "u", "x", "x[3]"
+    peer: tuple[str, str] | None = None   # (component, variable) at the other end of a connection
+
+
+def _closest(name: str, choices: list[str], n: int = 3) -> list[str]:
+    # cutoff 0: always name the nearest few, "u" -> "u_in" scores only 0.4 but is the useful hint.
+    return difflib.get_close_matches(name, choices, n=n, cutoff=0.0)
+
+
+def _short(names: list[str], limit: int = 12) -> str:
+    s = ", ".join(names[:limit])
+    return s + (f", ... ({len(names)} in all)" if len(names) > limit else "")
+
+
+def _fmt_value(v: Any) -> str:
+    return f"{v:g}" if isinstance(v, float) else repr(v)
+
+
+def _step_attributes(path: Path | None) -> dict[str, float]:
+    """``fixedInternalStepSize`` (FMI 3) and ``DefaultExperiment@stepSize`` from the raw XML."""
+    out: dict[str, float] = {}
+    if path is None or not path.is_file():
+        return out
+    try:
+        with zipfile.ZipFile(path) as z:
+            root = ET.fromstring(z.read("modelDescription.xml"))
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError):
+        return out
+    cs = root.find("CoSimulation")
+    de = root.find("DefaultExperiment")
+    for key, el, attr in (("fixed", cs, "fixedInternalStepSize"), ("default", de, "stepSize")):
+        try:
+            if el is not None and el.get(attr) is not None:
+                out[key] = float(el.get(attr))
+        except ValueError:
+            pass
+    return out
+
+
+def _interface(c: Component, no_fmi: bool) -> tuple[Interface | None, str, str | None]:
+    """(interface, source label, problem) of a component as the scenario names it."""
+    from components.registry import block_class, block_paths
+
+    if c.path is not None and c.path.is_file() and not no_fmi:
+        try:
+            return read_fmu(c.path), _label(c.path), None
+        except DescribeError as exc:
+            return None, _label(c.path), str(exc)
+    if c.registry_name is not None:
+        try:
+            src = block_paths()[c.registry_name]
+            return from_block(block_class(c.registry_name), src), f"{c.registry_name} (Python block {src})", None
+        except Exception as exc:  # noqa: BLE001 - a broken block is reported, not raised
+            return None, c.registry_name, f"block {c.registry_name!r} cannot be loaded: {exc}"
+    if c.path is not None:
+        return None, _label(c.path), f"FMU file {c.path} does not exist"
+    return None, str(c.fmu), f"{c.fmu!r} cannot be resolved"
+
+
+def _label(path: Path) -> str:
+    from .scenario import PROJECT
+
+    try:
+        return str(path.resolve().relative_to(PROJECT))
+    except ValueError:
+        return str(path)
+
+
+def _references(scen: Scenario, name: str, overrides: dict[str, Any]) -> list[_Ref]:
+    refs: list[_Ref] = []
+    for conn in scen.connections:
+        where = f"connection {conn.src} -> {conn.dst}"
+        s, d = split_ref(conn.src), split_ref(conn.dst)
+        if s and s[0] == name:
+            refs.append(_Ref(where, "output", s[1], d))
+        if d and d[0] == name:
+            refs.append(_Ref(where, "input", d[1], s))
+    comp = scen.components[name]
+    for iname in comp.inputs:
+        refs.append(_Ref(f"[components.{name}.inputs]", "input", iname))
+    for ref in scen.output_variables or []:
+        r = split_ref(ref)
+        if r and r[0] == name:
+            refs.append(_Ref("[output].variables", "output", r[1]))
+    for pname in comp.parameters:
+        refs.append(_Ref(f"[components.{name}.parameters]", "parameter", pname))
+    for key in overrides:
+        r = split_ref(key)
+        if r and r[0] == name and r[1] not in comp.parameters:
+            refs.append(_Ref(f"--set {key}", "parameter", r[1]))
+    return refs
+
+
+def _all_inputs(itf: Interface) -> set[str]:
+    return {v.name for v in itf.of("input")}
+
+
+def _deps(itf: Interface, out: str) -> set[str] | None:
+    """Inputs ``out`` depends on directly; None when the FMU does not say (= every input)."""
+    d = itf.output_deps.get(out)
+    return None if d is None else set(d)
+
+
+def diff_component(name: str, scen: Scenario, old: Interface | None, new: Interface, new_path: Path | None,
+                   overrides: dict[str, Any], st_old: SystemStructure | None,
+                   peers: dict[str, Interface]) -> ComponentDiff:
+    """Compare the component's current interface with the replacement's, for this scenario."""
+    comp = scen.components[name]
+    old_src = _label(Path(old.source)) if old is not None and old.fmi_version != "python" else (old.source if old else "?")
+    d = ComponentDiff(name, old_src, _label(new_path) if new_path else new.source)
+    new_file = Path(new.source).name if new.fmi_version != "python" else new.source
+    prob, note = d.problems.append, d.notes.append
+
+    # -- what the FMU is --------------------------------------------------------------------------
+    for reason in new.unsupported:
+        prob(f"{name}: {new_file} cannot be run: {reason}")
+    if old is not None and old.fmi_version != new.fmi_version:
+        note(f"{name}: FMI {old.fmi_version} -> FMI {new.fmi_version}")
+    tool = new.generation_tool or "unknown tool"
+    note(f"{name}: new model {new.model_name!r}, FMI {new.fmi_version}, from {tool}, "
+         f"binaries: {', '.join(new.binaries) or 'none'}")
+    if old is not None and old.binaries:
+        lost = sorted(set(old.binaries) - set(new.binaries))
+        if lost:
+            note(f"{name}: {new_file} has no binaries for {', '.join(lost)} (the current FMU has): "
+                 f"the scenario no longer runs there")
+
+    # -- every use of the component by the scenario --------------------------------------------
+    refs = _references(scen, name, overrides)
+    referenced: dict[str, set[str]] = {"input": set(), "output": set(), "parameter": set()}
+    for r in refs:
+        new_scal = new.port(r.var)
+        old_scal = old.port(r.var) if old is not None else None
+        what = f"{r.where}: {name}.{r.var}"
+        if new_scal is None:
+            close = _closest(r.var, new.port_names(r.causality))
+            hint = f"; closest {r.causality}s it has: {', '.join(close)}" if close else f"; it has no {r.causality}s"
+            prob(f"{r.where}: {new_file} has no {r.causality} {r.var!r} (used as {name}.{r.var}){hint}")
+            continue
+        referenced[r.causality].update(v.name for v in new_scal)
+        bad = [v for v in new_scal if v.causality != r.causality]
+        if bad:
+            was = f" (it was {old_scal[0].causality})" if old_scal else ""
+            prob(f"{what} is {'an' if bad[0].causality[0] in 'aeiou' else 'a'} {bad[0].causality} in "
+                 f"{new_file}, expected {'an' if r.causality[0] in 'aeiou' else 'a'} {r.causality}{was}")
+            continue
+        if old_scal is not None and len(old_scal) != len(new_scal):
+            prob(f"{what} has {len(new_scal)} element{'s' if len(new_scal) != 1 else ''} in {new_file}, "
+                 f"expected {len(old_scal)} as in the current FMU")
+            continue
+        peer_scal = None
+        if r.peer is not None and r.peer[0] in peers:
+            peer_scal = peers[r.peer[0]].port(r.peer[1])
+            if peer_scal is not None and len(peer_scal) != len(new_scal):
+                peer_scal = None   # a size mismatch with the peer is the normal check's to report
+        for k, nv in enumerate(new_scal):
+            ov = old_scal[k] if old_scal is not None else None
+            pv = peer_scal[k] if peer_scal is not None else None
+            at = f"{r.where}: {name}.{nv.name}"
+            if ov is not None and ov.type != nv.type:
+                prob(f"{at} changes type: expected {ov.type}, got {nv.type} in {new_file}")
+                continue
+            peer_txt = f" (connected to {r.peer[0]}.{pv.name} [{pv.unit}])" if pv is not None and pv.unit else ""
+            if ov is not None and ov.unit and nv.unit and ov.unit != nv.unit:
+                prob(f"{at} changes unit: expected [{ov.unit}], got [{nv.unit}] in {new_file}{peer_txt}")
+                continue
+            if pv is not None and pv.unit and nv.unit and pv.unit != nv.unit:
+                prob(f"{at} has unit [{nv.unit}] in {new_file}, but {r.peer[0]}.{pv.name} is [{pv.unit}]")
+                continue
+            if ov is not None and ov.unit != nv.unit:
+                note(f"{at}: unit " + (f"[{ov.unit}] becomes unspecified" if ov.unit else
+                                        f"now declared [{nv.unit}] (was unspecified)"))
+            if r.causality == "parameter" and nv.variability == "constant":
+                prob(f"{at} is a constant in {new_file} and cannot be set")
+            if r.causality == "output" and ov is not None and ov.variability != nv.variability:
+                note(f"{at}: variability {ov.variability} -> {nv.variability}")
+
+    # -- what the new FMU adds or drops that the scenario does not use ------------------------
+    old_vars = old.variables if old is not None else {}
+    unconnected = [v.name for v in new.of("input") if v.name not in referenced["input"]]
+    if unconnected:
+        added = [n for n in unconnected if n not in old_vars]
+        label = "new input" if added == unconnected and old is not None else "input"
+        prob(f"{name}: {label}{'s' if len(unconnected) > 1 else ''} {', '.join(unconnected)} of {new_file} "
+             f"{'are' if len(unconnected) > 1 else 'is'} not connected; connect "
+             f"{'them' if len(unconnected) > 1 else 'it'} or set a value in [components.{name}.inputs]")
+    if old is not None:
+        new_outs = [v.name for v in new.of("output") if v.name not in old_vars]
+        gone_outs = [v.name for v in old.of("output") if v.name not in new.variables]
+        if new_outs:
+            note(f"{name}: new output{'s' if len(new_outs) > 1 else ''} {_short(new_outs)} (not used by the scenario)")
+        if gone_outs:
+            note(f"{name}: output{'s' if len(gone_outs) > 1 else ''} {_short(gone_outs)} gone (not used by the scenario)")
+        for v in new.of("parameter"):
+            if v.name in referenced["parameter"]:
+                continue
+            ov = old_vars.get(v.name)
+            if ov is None:
+                note(f"{name}: new parameter {v.name} (not set by the scenario: its default "
+                     f"{_fmt_value(v.start) if v.start is not None else '(none)'} is used)")
+            elif ov.start != v.start:
+                note(f"{name}: default of parameter {v.name} changes from {_fmt_value(ov.start)} to "
+                     f"{_fmt_value(v.start)} (the scenario does not set it)")
+            elif ov.unit and v.unit and ov.unit != v.unit:
+                note(f"{name}: unit of parameter {v.name} changes from [{ov.unit}] to [{v.unit}] "
+                     f"(the scenario does not set it)")
+        gone = [v.name for v in old.of("parameter") if v.name not in new.variables]
+        if gone:
+            note(f"{name}: parameter{'s' if len(gone) > 1 else ''} {_short(gone)} gone (not set by the scenario)")
+
+    # -- feedthrough of the outputs the loop reads ----------------------------------------------
+    if old is not None:
+        if st_old is not None:
+            outs = list(st_old.components[st_old.index(name)].outputs)
+        else:
+            outs = [v.name for v in old.of("output")]
+        for out in outs:
+            if out not in new.variables or new.variables[out].causality != "output":
+                continue
+            od, nd = _deps(old, out), _deps(new, out)
+            o_all, n_all = (_all_inputs(old) if od is None else od), (_all_inputs(new) if nd is None else nd)
+            added, removed = sorted(n_all - o_all), sorted(o_all - n_all)
+            undeclared = " (dependencies not declared by the new FMU: every input counts)" if nd is None and od is not None else ""
+            if added:
+                note(f"{name}.{out} now depends directly on {', '.join(added)} (feedthrough added){undeclared}")
+            if removed:
+                note(f"{name}.{out} no longer depends directly on {', '.join(removed)} (feedthrough removed)")
+
+    # -- step size ----------------------------------------------------------------------------------
+    m, h = comp.step_multiple, scen.step
+    comm = m * h
+    n = scen.n_steps
+    short = n % m if m > 1 else 0
+    if short and not new.can_handle_variable_step:
+        prob(f"{name}: steps every {m} base steps ({comm:g} s), and the run ({n} base steps) ends with a "
+             f"shorter step of {short * h:g} s, but {new_file} declares "
+             f"canHandleVariableCommunicationStepSize=\"false\"; make stop - start a multiple of {comm:g} s")
+    elif old is not None and old.can_handle_variable_step and not new.can_handle_variable_step:
+        note(f"{name}: {new_file} cannot handle variable communication steps; the scenario uses a constant "
+             f"step of {comm:g} s for it, so that is fine")
+    else:
+        note(f"{name}: communication step {comm:g} s (step_multiple {m} x {h:g} s)")
+    st_attr = _step_attributes(new_path)
+    fixed = st_attr.get("fixed")
+    if fixed is not None and fixed > 0:
+        for label, step in (("communication step", comm), ("last step", short * h)):
+            if step <= 0:
+                continue
+            ratio = step / fixed
+            if abs(ratio - round(ratio)) > STEP_RATIO_TOL * max(1.0, ratio) or round(ratio) < 1:
+                prob(f"{name}: {new_file} has a fixed internal step of {fixed:g} s, which does not divide its "
+                     f"{label} of {step:g} s; choose step_multiple (or the base step) so it does")
+    default = st_attr.get("default")
+    if default is not None and default > 0 and fixed is None:
+        ratio = comm / default
+        if abs(ratio - round(ratio)) > STEP_RATIO_TOL * max(1.0, ratio) or round(ratio) < 1:
+            note(f"{name}: warning: {new_file} suggests a step of {default:g} s (DefaultExperiment), and the "
+                 f"scenario communicates every {comm:g} s, not a whole multiple of it; an FMU with a fixed-step "
+                 f"solver inside may reject or misintegrate that step")
+
+    # -- state save/restore --------------------------------------------------------------------------
+    where = scen.state_needed(name)
+    if where and not new.can_get_set_state:
+        prob(f"{name}: {where} = true needs FMU state save/restore, but {new_file} declares "
+             f"canGetAndSetFMUstate=\"false\"")
+    elif old is not None and old.can_get_set_state and not new.can_get_set_state:
+        note(f"{name}: {new_file} cannot save and restore its state (the scenario does not declare "
+             f"needs_state; sweeps from a snapshot and rollback would need it)")
+    return d
+
+
+def _order(comps, phase_a) -> list[str]:
+    out: list[str] = []
+    for ci, kind, _names in phase_a:
+        nm = comps[ci].name
+        if kind == "get" and nm not in out:
+            out.append(nm)
+    return out
+
+
+def _loop_effect(st_old: SystemStructure, new_itfs: dict[str, Interface], report: SwapReport) -> None:
+    """Re-derive algebraic loops and the stepping order with the new FMUs' feedthrough."""
+    comps = st_old.components
+    swapped = {i for i, c in enumerate(comps) if c.name in new_itfs}
+
+    def deps(ci: int, out: str) -> tuple[str, ...]:
+        cs = comps2[ci]
+        itf = new_itfs[cs.name] if ci in swapped else cs.itf
+        if ci in swapped and (out not in itf.variables or itf.variables[out].causality != "output"):
+            itf = cs.itf   # the output is missing in the new FMU: reported per component already
+        d = itf.output_deps.get(out)
+        names = [v.name for v in itf.of("input")] if d is None else list(d)
+        # Only inputs the scenario resolved can order anything; new unconnected inputs are problems.
+        return tuple(n for n in names if n in cs.inputs)
+
+    comps2 = [replace(cs, feedthrough_inputs=set()) for cs in comps]
+    for i, cs in enumerate(comps2):
+        for out in cs.outputs:
+            cs.feedthrough_inputs.update(deps(i, out))
+    loops = find_algebraic_loops(comps2, deps)
+    for cycle in loops:
+        names = sorted({comps2[c].name for c, _ in cycle})
+        path = " -> ".join(f"{comps2[c].name}.{v}" for c, v in cycle)
+        culprit = sorted({comps2[c].name for c, _ in cycle if c in swapped})
+        report.problems.append(
+            f"the feedthrough of the new {', '.join(culprit) or 'FMU'} closes an algebraic loop through "
+            f"{', '.join(names)}: {path}; break it with `delay = 1` on one of its connections, or use an FMU "
+            f"whose output there is state-only")
+    if loops:
+        return
+    try:
+        phase_a, _ = schedule(comps2, deps, st_old.algorithm)
+    except ScenarioError:  # pragma: no cover - excluded by find_algebraic_loops
+        return
+    before, after = _order(comps, st_old.phase_a), _order(comps2, phase_a)
+    if before != after:
+        report.notes.append(f"stepping order changes: {' -> '.join(before)}  becomes  {' -> '.join(after)}")
+    else:
+        report.notes.append(f"stepping order unchanged: {' -> '.join(before)}")
+
+
+def swap_report(path: str | Path, swaps: dict[str, str], no_fmi: bool = False,
+                overrides: dict[str, Any] | None = None, fmu_dir: Path = FMU_DIR) -> SwapReport:
+    """Diff every swapped component against its current interface, then check the swapped scenario.
+
+    Raises :class:`ScenarioError` only when the scenario file itself cannot be read; everything
+    the swap changes is in the returned report (``report.ok`` is False when it is unsafe).
+    """
+    from .api import check_scenario
+
+    overrides = dict(overrides or {})
+    report = SwapReport(str(path))
+    problems: list[str] = []
+    scen = load_raw(path, problems, fmu_dir)
+    if scen is None:
+        raise ScenarioError(problems or ["incomplete scenario"], str(path))
+    new_problems: list[str] = []
+    scen_new = load_raw(path, new_problems, fmu_dir, swaps=swaps)
+    for comp in swaps:
+        if comp not in scen.components:
+            report.problems.append(f"--swap {comp}=...: no component {comp!r}; components: {', '.join(scen.components)}")
+
+    try:
+        st_old = check_scenario(path, no_fmi=no_fmi, overrides=overrides, fmu_dir=fmu_dir)
+    except ScenarioError as exc:
+        st_old = None
+        report.notes.append(f"the scenario does not pass check without the swap either ({len(exc.problems)} "
+                            f"problem{'s' if len(exc.problems) != 1 else ''}); the stepping order is not compared")
+    peers: dict[str, Interface] = {}
+    if st_old is not None:
+        peers = {c.name: c.itf for c in st_old.components}
+    else:
+        for nm, c in scen.components.items():
+            itf, _src, _p = _interface(c, no_fmi)
+            if itf is not None:
+                peers[nm] = itf
+
+    new_itfs: dict[str, Interface] = {}
+    for comp in swaps:
+        if comp not in scen.components or scen_new is None or comp not in scen_new.components:
+            continue
+        c_new = scen_new.components[comp]
+        new_itf, new_src, problem = _interface(c_new, no_fmi=False) if c_new.path is not None else (None, str(swaps[comp]), None)
+        if c_new.path is None:
+            problem = next((p.split(": ", 1)[1] for p in new_problems if p.startswith(f"[components.{comp}].fmu")),
+                           f"{swaps[comp]!r} cannot be resolved")
+        if new_itf is None:
+            d = ComponentDiff(comp, "", new_src)
+            d.problems.append(f"--swap {comp}={swaps[comp]}: {problem}")
+            report.diffs.append(d)
+            continue
+        new_itfs[comp] = new_itf
+    for comp, new_itf in new_itfs.items():
+        peers[comp] = new_itf
+    for comp, new_itf in new_itfs.items():
+        old_itf, old_src, problem = _interface(scen.components[comp], no_fmi)
+        d = diff_component(comp, scen, old_itf, new_itf, scen_new.components[comp].path, overrides, st_old, peers)
+        if old_itf is None:
+            d.old_source = old_src
+            d.notes.insert(0, f"{comp}: the current {old_src} cannot be read ({problem}); the new FMU is compared "
+                              f"with the scenario only")
+        report.diffs.append(d)
+    if st_old is not None and new_itfs:
+        _loop_effect(st_old, new_itfs, report)
+
+    try:
+        report.structure = check_scenario(path, no_fmi=no_fmi, overrides=overrides, swaps=swaps, fmu_dir=fmu_dir)
+    except ScenarioError as exc:
+        report.check_problems = list(exc.problems)
+    return report
