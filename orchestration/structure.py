@@ -170,6 +170,8 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
 
     # -- connections ----------------------------------------------------------------------------
     driven: dict[tuple[int, str], str] = {}
+    # Inputs whose connection was refused (size, type, unit): already reported, not "unconnected".
+    attempted: set[tuple[int, str]] = set()
     for conn in scen.connections:
         where = f"connection {conn.src} -> {conn.dst}"
         ends = []
@@ -208,6 +210,7 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
         (si, svars), (di, dvars) = ends
         if len(svars) != len(dvars):
             problems.append(f"{where}: sizes differ ({len(svars)} elements -> {len(dvars)} elements)")
+            attempted.update((di, v.name) for v in dvars)
             continue
         initial = None
         if conn.delay:
@@ -220,10 +223,12 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
         for k, (sv, dv) in enumerate(zip(svars, dvars)):
             if sv.type != dv.type:
                 problems.append(f"{where}: type mismatch {sv.name} ({sv.type}) -> {dv.name} ({dv.type})")
+                attempted.add((di, dv.name))
                 continue
             if sv.unit and dv.unit and sv.unit != dv.unit:
                 problems.append(f"{where}: unit mismatch {comps[si].name}.{sv.name} [{sv.unit}] -> "
                                 f"{comps[di].name}.{dv.name} [{dv.unit}]")
+                attempted.add((di, dv.name))
                 continue
             key = (di, dv.name)
             if key in driven:
@@ -253,7 +258,8 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
                                     f"and by a fixed value in {where}")
                     continue
                 cs.inputs[var.name] = Source("fixed", value=v)
-        missing = [v.name for v in cs.itf.of("input") if v.name not in cs.inputs]
+        ci = comps.index(cs)
+        missing = [v.name for v in cs.itf.of("input") if v.name not in cs.inputs and (ci, v.name) not in attempted]
         if missing:
             problems.append(f"{cs.name}: input{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
                             f"{'are' if len(missing) > 1 else 'is'} not connected; connect "

@@ -307,8 +307,11 @@ def diff_component(name: str, scen: Scenario, old: Interface | None, new: Interf
              f"{'are' if len(unconnected) > 1 else 'is'} not connected; connect "
              f"{'them' if len(unconnected) > 1 else 'it'} or set a value in [components.{name}.inputs]")
     if old is not None:
-        new_outs = [v.name for v in new.of("output") if v.name not in old_vars]
-        gone_outs = [v.name for v in old.of("output") if v.name not in new.variables]
+        # Port level (x, not x[1]..x[n]), so a vector that changes size is not also "new" and "gone".
+        used = {r.var for r in refs if r.causality == "output"}
+        old_ports, new_ports = old.port_names("output"), new.port_names("output")
+        new_outs = [p for p in new_ports if p not in old_ports and p not in used]
+        gone_outs = [p for p in old_ports if p not in new_ports and p not in used]
         if new_outs:
             note(f"{name}: new output{'s' if len(new_outs) > 1 else ''} {_short(new_outs)} (not used by the scenario)")
         if gone_outs:
@@ -326,7 +329,8 @@ def diff_component(name: str, scen: Scenario, old: Interface | None, new: Interf
             elif ov.unit and v.unit and ov.unit != v.unit:
                 note(f"{name}: unit of parameter {v.name} changes from [{ov.unit}] to [{v.unit}] "
                      f"(the scenario does not set it)")
-        gone = [v.name for v in old.of("parameter") if v.name not in new.variables]
+        set_ports = {r.var for r in refs if r.causality == "parameter"}
+        gone = [p for p in old.port_names("parameter") if new.port(p) is None and p not in set_ports]
         if gone:
             note(f"{name}: parameter{'s' if len(gone) > 1 else ''} {_short(gone)} gone (not set by the scenario)")
 
