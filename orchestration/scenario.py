@@ -152,9 +152,12 @@ def _check_keys(where: str, table: dict, allowed: tuple[str, ...], problems: lis
 
 
 def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR,
-          trusted: frozenset[str] = frozenset()) -> Scenario | None:
-    """Build a Scenario from parsed TOML data, appending every problem to ``problems``."""
-    scen_dir = source.parent
+          trusted: frozenset[str] = frozenset(), base_dir: Path | None = None) -> Scenario | None:
+    """Build a Scenario from parsed TOML data, appending every problem to ``problems``.
+
+    FMU paths are relative to ``base_dir`` (default: the scenario file's folder; for an SSP, the
+    folder it was extracted to)."""
+    scen_dir = base_dir if base_dir is not None else source.parent
     if not isinstance(data, dict):
         problems.append("expected a TOML table at top level")
         return None
@@ -315,14 +318,21 @@ def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
     if not path.is_file():
         problems.append(f"no such scenario file: {path}")
         return None
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        problems.append(f"broken TOML: {exc}")
-        return None
-    except UnicodeDecodeError as exc:
-        problems.append(f"not a UTF-8 text file: {exc}")
-        return None
+    base_dir = None
+    if path.suffix.lower() == ".ssp":
+        from .ssp import load_data   # an SSP archive: translated into the same scenario data
+        data, base_dir = load_data(path, problems)
+        if data is None:
+            return None
+    else:
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except tomllib.TOMLDecodeError as exc:
+            problems.append(f"broken TOML: {exc}")
+            return None
+        except UnicodeDecodeError as exc:
+            problems.append(f"not a UTF-8 text file: {exc}")
+            return None
     trusted: set[str] = set()
     for comp, fmu in (swaps or {}).items():
         comps = data.get("components") if isinstance(data, dict) else None
@@ -336,7 +346,7 @@ def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
             # A swapped-in path comes from the command line, not from a file: it may be anywhere.
             comps[comp]["fmu"] = str(p.resolve()) if (p.suffix == ".fmu" or "/" in fmu) else fmu
             trusted.add(comps[comp]["fmu"])
-    return parse(data, path, problems, fmu_dir, frozenset(trusted))
+    return parse(data, path, problems, fmu_dir, frozenset(trusted), base_dir)
 
 
 def load(path: str | Path, fmu_dir: Path = FMU_DIR) -> Scenario:
