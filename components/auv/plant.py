@@ -116,10 +116,20 @@ class AuvPlant(Block):
 
     def advance(self, t: float, dt: float, u: np.ndarray) -> None:
         uu = u.tolist()
-        T0, T1, T2, T3, T4, T5 = (uu[i] + uu[i + 6] for i in range(6))
         mod = self._model
-        forces = mod.forces
         i0, i1, i2, i3, i4, i5 = mod.Minv
+        # the wrench held over the step, pre-scaled by M^-1
+        T0, T1, T2 = i0 * (uu[0] + uu[6]), i1 * (uu[1] + uu[7]), i2 * (uu[2] + uu[8])
+        T3, T4, T5 = i3 * (uu[3] + uu[9]), i4 * (uu[4] + uu[10]), i5 * (uu[5] + uu[11])
+        # F(g, xi) of model.RigidBody.forces, inlined (this loop is the hot path of every run)
+        J0, J1, J2 = mod.J
+        N0, N1, N2 = mod.MM
+        a10, a11, a12 = mod.dO1
+        a20, a21, a22 = mod.dO2
+        c10, c11, c12 = mod.dn1
+        c20, c21, c22 = mod.dn2
+        net, Bf = mod.W - mod.B, mod.B
+        rx, ry, rz = mod.rB
         n = self.p.n_sub
         h = dt / n
         hh = 0.5 * h
@@ -127,18 +137,36 @@ class AuvPlant(Block):
         bx, by, bz = self._b
         wx, wy, wz, vx, vy, vz = self._xi
         for _ in range(n):
-            F = forces((r6, r7, r8), (wx, wy, wz, vx, vy, vz))
-            a0 = i0 * (F[0] + T0); a1 = i1 * (F[1] + T1); a2 = i2 * (F[2] + T2)
-            a3 = i3 * (F[3] + T3); a4 = i4 * (F[4] + T4); a5 = i5 * (F[5] + T5)
+            # stage 1 at (R, xi)
+            hx, hy, hz = J0 * wx, J1 * wy, J2 * wz
+            px, py, pz = N0 * vx, N1 * vy, N2 * vz
+            a0 = i0 * (hy * wz - hz * wy + py * vz - pz * vy - (a10 + a20 * abs(wx)) * wx
+                       - Bf * (ry * r8 - rz * r7)) + T0
+            a1 = i1 * (hz * wx - hx * wz + pz * vx - px * vz - (a11 + a21 * abs(wy)) * wy
+                       - Bf * (rz * r6 - rx * r8)) + T1
+            a2 = i2 * (hx * wy - hy * wx + px * vy - py * vx - (a12 + a22 * abs(wz)) * wz
+                       - Bf * (rx * r7 - ry * r6)) + T2
+            a3 = i3 * (py * wz - pz * wy - (c10 + c20 * abs(vx)) * vx + net * r6) + T3
+            a4 = i4 * (pz * wx - px * wz - (c11 + c21 * abs(vy)) * vy + net * r7) + T4
+            a5 = i5 * (px * wy - py * wx - (c12 + c22 * abs(vz)) * vz + net * r8) + T5
             pwx, pwy, pwz = wx + h * a0, wy + h * a1, wz + h * a2
             pvx, pvy, pvz = vx + h * a3, vy + h * a4, vz + h * a5
             # predictor attitude R (I + h w^x): its third row is g3 + h g3 x w
             gx = r6 + h * (r7 * wz - r8 * wy)
             gy = r7 + h * (r8 * wx - r6 * wz)
             gz = r8 + h * (r6 * wy - r7 * wx)
-            F = forces((gx, gy, gz), (pwx, pwy, pwz, pvx, pvy, pvz))
-            c0 = i0 * (F[0] + T0); c1 = i1 * (F[1] + T1); c2 = i2 * (F[2] + T2)
-            c3 = i3 * (F[3] + T3); c4 = i4 * (F[4] + T4); c5 = i5 * (F[5] + T5)
+            # stage 2 at the predictor
+            hx, hy, hz = J0 * pwx, J1 * pwy, J2 * pwz
+            px, py, pz = N0 * pvx, N1 * pvy, N2 * pvz
+            c0 = i0 * (hy * pwz - hz * pwy + py * pvz - pz * pvy - (a10 + a20 * abs(pwx)) * pwx
+                       - Bf * (ry * gz - rz * gy)) + T0
+            c1 = i1 * (hz * pwx - hx * pwz + pz * pvx - px * pvz - (a11 + a21 * abs(pwy)) * pwy
+                       - Bf * (rz * gx - rx * gz)) + T1
+            c2 = i2 * (hx * pwy - hy * pwx + px * pvy - py * pvx - (a12 + a22 * abs(pwz)) * pwz
+                       - Bf * (rx * gy - ry * gx)) + T2
+            c3 = i3 * (py * pwz - pz * pwy - (c10 + c20 * abs(pvx)) * pvx + net * gx) + T3
+            c4 = i4 * (pz * pwx - px * pwz - (c11 + c21 * abs(pvy)) * pvy + net * gy) + T4
+            c5 = i5 * (px * pwy - py * pwx - (c12 + c22 * abs(pvz)) * pvz + net * gz) + T5
             # b += h/2 R (nu + (I + h w^x) nu_p)
             sx = vx + pvx + h * (wy * pvz - wz * pvy)
             sy = vy + pvy + h * (wz * pvx - wx * pvz)
@@ -165,11 +193,10 @@ class AuvPlant(Block):
             r6, r7, r8 = r6 * e0 + r7 * e3 + r8 * e6, r6 * e1 + r7 * e4 + r8 * e7, r6 * e2 + r7 * e5 + r8 * e8
             wx += hh * (a0 + c0); wy += hh * (a1 + c1); wz += hh * (a2 + c2)
             vx += hh * (a3 + c3); vy += hh * (a4 + c4); vz += hh * (a5 + c5)
-        R = [r0, r1, r2, r3, r4, r5, r6, r7, r8]
-        self._R = _orthonormalize(R)
+        self._R = _orthonormalize([r0, r1, r2, r3, r4, r5, r6, r7, r8])
         self._b = [bx, by, bz]
         self._xi = [wx, wy, wz, vx, vy, vz]
-        if not all(math.isfinite(v) for v in self._xi):
+        if not (math.isfinite(wx + wy + wz + vx + vy + vz) and math.isfinite(bx + by + bz)):
             raise BlockError(f"AUV plant state not finite at t = {t + dt:.6g} s (xi = {self._xi})")
 
     # ---- convenience for tests -------------------------------------------------------------
