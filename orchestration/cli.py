@@ -1,4 +1,4 @@
-"""Command line: ``python -m orchestration {run,check,info,list,build}``.
+"""Command line: ``python -m orchestration {run,check,info,list,build,sweep}``.
 
 Exit codes: 0 success, 1 simulation failure, 2 bad input or usage. Never a traceback for a user
 error: every problem is printed, with the names that were available.
@@ -192,6 +192,11 @@ def cmd_build(args) -> int:
     return build_main(["--force"] if args.force else [])
 
 
+def cmd_sweep(args) -> int:
+    from .sweep import cmd_sweep as sweep_main
+    return sweep_main(args)
+
+
 def make_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m orchestration",
                                  description="Co-simulate marine control blocks (FMI 2.0/3.0) from scenario files.")
@@ -226,6 +231,17 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("list", help="shipped scenarios and built FMUs")
     p.set_defaults(func=cmd_list)
+
+    p = sub.add_parser("sweep", help="run a parameter sweep / Monte Carlo of a scenario (serially or on Dask); resumes")
+    p.add_argument("sweep", help="a sweep file (scenarios/sweeps/*.toml)")
+    p.add_argument("--workers", type=int, help="local processes (default: one per core; 1 = serially, no Dask)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:port)")
+    p.add_argument("--out", help="output folder (default results/sweeps/<sweep name>/)")
+    p.add_argument("--limit", type=int, help="run at most N of the pending runs (start again to continue)")
+    p.add_argument("--retry-failed", action="store_true", help="run again the runs recorded as failed")
+    p.add_argument("--no-plot", action="store_true", help="do not write the metric plots")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("build", help="build the project's FMUs into fmus/ (as `make fmus`)")
     p.add_argument("--force", action="store_true")
