@@ -36,4 +36,10 @@ def run_scenario(path: str | Path, no_fmi: bool = False, stop: float | None = No
     st = check_scenario(path, no_fmi, overrides, swaps, fmu_dir)
     if stop is not None and not (stop > st.scenario.start):
         raise ScenarioError([f"--stop: expected a time after start ({st.scenario.start} s), got {stop}"], str(path))
+    if stop is not None and stop < st.scenario.stop:
+        from .structure import variable_step_problems
+        n = int(round((stop - st.scenario.start) / st.scenario.step))
+        problems = variable_step_problems(st.components, n, st.scenario.step, where="--stop - start")
+        if problems:
+            raise ScenarioError(problems, str(path))
     return execute(st, Path(out_dir) if out_dir is not None else None, progress, stop, profile)

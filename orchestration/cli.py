@@ -1,4 +1,4 @@
-"""Command line: ``python -m orchestration {run,check,info,list,build,sweep}``.
+"""Command line: ``python -m orchestration {run,check,info,list,build,export-ssp,sweep}``.
 
 Exit codes: 0 success, 1 simulation failure, 2 bad input or usage. Never a traceback for a user
 error: every problem is printed, with the names that were available.
@@ -192,6 +192,16 @@ def cmd_build(args) -> int:
     return build_main(["--force"] if args.force else [])
 
 
+def cmd_export_ssp(args) -> int:
+    from .ssp import SspError, main_export
+
+    try:
+        main_export(args.scenario, args.out, swaps=_parse_swaps(args.swap), overrides=_parse_sets(args.set))
+    except SspError as exc:
+        raise UsageError(str(exc)) from None
+    return EXIT_OK
+
+
 def cmd_sweep(args) -> int:
     from .sweep import cmd_sweep as sweep_main
     return sweep_main(args)
@@ -231,6 +241,13 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("list", help="shipped scenarios and built FMUs")
     p.set_defaults(func=cmd_list)
+
+    p = sub.add_parser("export-ssp", help="write a scenario as an SSP 1.0 archive (SystemStructure.ssd + the FMUs)")
+    p.add_argument("scenario")
+    p.add_argument("out", help="the .ssp file to write")
+    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
+    p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu", help="replace a component's FMU in the export")
+    p.set_defaults(func=cmd_export_ssp)
 
     p = sub.add_parser("sweep", help="run a parameter sweep / Monte Carlo of a scenario (serially or on Dask); resumes")
     p.add_argument("sweep", help="a sweep file (scenarios/sweeps/*.toml)")

@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .archive import ArchiveError, check_members
+
 _INDEXED = re.compile(r"^(.*)\[([0-9]+)\]$")
 
 
@@ -32,6 +34,7 @@ class Variable:
     description: str = ""
     initial: str = ""
     array: bool = False     # FMI 3 variable with <Dimension>: not supported by this master
+    fmi_type: str = ""      # FMI 3 element name (Float64, Float32, Int32, ...); "" for FMI 2
 
 
 @dataclass
@@ -110,6 +113,12 @@ def read_fmu(path: str | Path) -> Interface:
         with zipfile.ZipFile(path) as z:
             names = z.namelist()
             try:
+                # Refuse an archive that would write outside its extraction folder before anything
+                # else, so `check` reports it and the run never starts (zip slip).
+                check_members(z, path.name)
+            except ArchiveError as exc:
+                raise DescribeError(str(exc)) from None
+            try:
                 xml = z.read("modelDescription.xml")
             except KeyError:
                 raise DescribeError(f"{path.name}: not an FMU (no modelDescription.xml in the archive)") from None
@@ -132,11 +141,15 @@ def read_fmu(path: str | Path) -> Interface:
         itf.unsupported.append(f"FMI {version or '(no fmiVersion)'} is not supported: this master runs FMI 2.0 and 3.0 co-simulation FMUs")
         return itf
     itf.binaries = binaries
-    _check_runnable(itf)
+    _check_runnable(itf, names)
     return itf
 
 
-def _check_runnable(itf: Interface) -> None:
+def _library_suffix() -> str:
+    return {"Windows": ".dll", "Darwin": ".dylib"}.get(platform.system(), ".so")
+
+
+def _check_runnable(itf: Interface, names: list[str] | None = None) -> None:
     if not itf.co_simulation:
         kind = "model exchange only" if itf.model_exchange else "no co-simulation interface"
         itf.unsupported.append(f"{kind}: this master runs co-simulation FMUs (wrap it with a solver, e.g. export as co-simulation)")
@@ -144,9 +157,18 @@ def _check_runnable(itf: Interface) -> None:
     if itf.co_simulation and plat not in itf.binaries:
         have = ", ".join(itf.binaries) or "none"
         itf.unsupported.append(f"no binary for this platform ({plat}); binaries in the FMU: {have}")
+    elif itf.co_simulation and names is not None and itf.model_identifier:
+        lib = f"binaries/{plat}/{itf.model_identifier}{_library_suffix()}"
+        if lib not in names:
+            found = ", ".join(n for n in names if n.startswith(f"binaries/{plat}/") and not n.endswith("/")) or "nothing"
+            itf.unsupported.append(f"no {lib} for modelIdentifier {itf.model_identifier!r} (found: {found})")
     for v in itf.variables.values():
+        if v.array and v.causality == "local":
+            continue   # internal arrays are never exchanged
         if v.array:
             itf.unsupported.append(f"variable {v.name!r} is an array (FMI 3 <Dimension>): this master exchanges scalar variables only")
+        elif v.causality in ("input", "output") and v.fmi_type == "Float32":
+            itf.unsupported.append(f"{v.causality} {v.name!r} is Float32: this master exchanges Float64 (Real) inputs and outputs only")
         elif v.causality in ("input", "output") and v.type not in ("Real",):
             itf.unsupported.append(f"{v.causality} {v.name!r} is of type {v.type}: this master connects Real (Float64) inputs and outputs only")
         elif v.causality == "structuralParameter":
@@ -244,7 +266,7 @@ def _parse_fmi3(root: ET.Element, source: str) -> Interface:
         v = Variable(el.get("name"), int(el.get("valueReference", "0")), el.get("causality", "local"),
                      el.get("variability", "continuous" if tname == "Real" else "discrete"), tname, unit or "",
                      _num(el.get("start"), tname), el.get("description", ""), el.get("initial", ""),
-                     array=el.find("Dimension") is not None)
+                     array=el.find("Dimension") is not None, fmi_type=el.tag)
         itf.variables[v.name] = v
         by_vr[v.vr] = v.name
     listed = set()

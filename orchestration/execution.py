@@ -367,7 +367,9 @@ class _Fmu3Component:
         f = self.fmu._functions
         self._f = f
         try:
-            self.fmu.instantiate(loggingOn=False, logMessage=logger)
+            # loggingOn: an FMU may drop even its Error-status messages when logging is off, and the
+            # message is what the user needs (FMI 3 messages arrive formatted: one callback each).
+            self.fmu.instantiate(loggingOn=True, logMessage=logger)
         except Exception as exc:  # noqa: BLE001
             raise SimulationError(cs.name, t0, f"instantiation failed: {sink.last_error() or exc}") from None
         self.instantiated = True
@@ -396,13 +398,17 @@ class _Fmu3Component:
             raise SimulationError(self.name, t, msg, variable)
 
     def _set_params(self, t0: float) -> None:
+        # FMI 3 has one setter per machine type: a Float32 or Int64 parameter set through
+        # setFloat64 / setInt32 would be misread by the FMU.
         for var, v in self.cs.params:
-            if var.type == "Real":
-                self._call(lambda var=var, v=v: self.fmu.setFloat64([var.vr], [float(v)]), "fmi3SetFloat64", t0)
-            elif var.type == "Integer":
-                self._call(lambda var=var, v=v: self.fmu.setInt32([var.vr], [int(v)]), "fmi3SetInt32", t0)
-            elif var.type == "Boolean":
-                self._call(lambda var=var, v=v: self.fmu.setBoolean([var.vr], [bool(v)]), "fmi3SetBoolean", t0)
+            ftype = var.fmi_type or {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}.get(var.type, "")
+            if ftype == "Enumeration":
+                ftype = "Int64"
+            setter = getattr(self.fmu, f"set{ftype}", None)
+            if setter is None:
+                raise SimulationError(self.name, t0, f"parameter {var.name!r} of type {ftype} cannot be set by this master")
+            value = float(v) if ftype.startswith("Float") else bool(v) if ftype == "Boolean" else int(v)
+            self._call(lambda setter=setter, var=var, value=value: setter([var.vr], [value]), f"fmi3Set{ftype}", t0)
 
     def make_set(self, names, ext, src):
         n = len(names)

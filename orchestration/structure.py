@@ -272,6 +272,9 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
             problems.append(f"{cs.name}: {where} = true needs FMU state save/restore, but "
                             f"{Path(cs.itf.source).name} declares canGetAndSetFMUstate=\"false\"")
 
+    # -- variable communication steps an FMU cannot take ---------------------------------------------
+    problems += variable_step_problems(comps, scen.n_steps, scen.step)
+
     # -- recorded outputs ---------------------------------------------------------------------------
     recorded: list[tuple[int, str]] = []
     if scen.output_variables is None:
@@ -328,6 +331,25 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     algorithm = scen.algorithm
     phase_a, phase_b = schedule(comps, deps, algorithm)
     return SystemStructure(scen, comps, recorded, phase_a, phase_b, algorithm, no_fmi)
+
+
+def variable_step_problems(comps: list[CompStructure], n_steps: int, h: float,
+                           where: str = "stop - start") -> list[str]:
+    """Components whose FMU cannot take the step sizes this run would give it.
+
+    The master's steps are constant (m*h for a component with step multiple m) except the last
+    one of a component whose m does not divide the number of base steps; an FMU that declares
+    ``canHandleVariableCommunicationStepSize="false"`` cannot take that shorter step.
+    """
+    out = []
+    for cs in comps:
+        m = cs.step_multiple
+        if m > 1 and n_steps % m and not cs.itf.can_handle_variable_step:
+            out.append(f"{cs.name}: {Path(cs.itf.source).name} declares canHandleVariableCommunicationStepSize="
+                       f"\"false\", but with step_multiple = {m} its last step would be {(n_steps % m) * h:g} s "
+                       f"instead of {m * h:g} s ({where} = {n_steps} base steps, not a multiple of {m}); "
+                       f"expected {where} to be a multiple of {m * h:g} s")
+    return out
 
 
 def find_algebraic_loops(comps: list[CompStructure], deps) -> list[list[tuple[int, str]]]:
