@@ -6,7 +6,8 @@ compares (FMU, no-FMI, FMU, ...) and reports medians, so a load burst hits both 
 Cases:
 * ``core``: the demo closed loop of five generic FMUs (source, sum, gain, saturation, lag);
   steps/s through the FMUs and in-process, their ratio, the real-time factor, and the cost of
-  ``--profile`` (off is the same code path as a build without it; on wraps every call).
+  ``--profile``: on (every call wrapped in a timer) over off, and off over a copy of ``execute``
+  with the profile branches stripped (``profile_off_over_baseline_*``, target <= 1.02).
 * seed cases (AUV Case 1, helideck SS4, MPC step time, sweep speed-up) register themselves in
   ``CASES`` when their scenarios exist.
 
@@ -50,9 +51,64 @@ def _median_runs(scenario: Path, repeat: int, stop: float | None = None, **kw) -
             "profile_on_over_off": statistics.median(prof) / f}
 
 
+def _execute_without_profile():
+    """``execution.execute`` with every profile branch removed, compiled from its own source.
+
+    The baseline for "profiling compiled in but off": the same function, the same loop, minus the
+    ``if profile:`` / ``if prof is not None:`` statements (derived at run time, so it cannot drift
+    from the real one). ``execute(profile=False)`` runs exactly the unwrapped operations, so the
+    ratio is expected to be 1 within the machine's noise; this measures it instead of assuming it.
+    """
+    import ast
+    import inspect
+    import textwrap
+
+    from . import execution
+
+    tree = ast.parse(textwrap.dedent(inspect.getsource(execution.execute)))
+
+    def mentions_profile(node: ast.AST) -> bool:
+        return any(isinstance(n, ast.Name) and n.id in ("profile", "prof") for n in ast.walk(node))
+
+    class Strip(ast.NodeTransformer):
+        def visit_If(self, node: ast.If):
+            self.generic_visit(node)
+            return None if mentions_profile(node.test) else node
+
+    def branches(t: ast.AST) -> int:
+        return sum(isinstance(n, ast.If) and mentions_profile(n.test) for n in ast.walk(t))
+
+    before = branches(tree)
+    stripped = ast.fix_missing_locations(Strip().visit(tree))
+    if before == 0 or branches(stripped):  # pragma: no cover - execute() changed shape
+        raise RuntimeError(f"expected profile branches to strip from execution.execute, found {before}")
+    ns: dict = {}
+    exec(compile(stripped, execution.__file__, "exec"), execution.__dict__, ns)
+    return ns["execute"]
+
+
+def _profile_off_overhead(scenario: Path, repeat: int) -> Row:
+    """Wall time of execute(profile=False) over the profile-free copy, FMU and no-FMI, alternating."""
+    from .api import check_scenario
+    from .execution import execute
+
+    baseline = _execute_without_profile()
+    out: Row = {}
+    for mode, no_fmi in (("fmu", False), ("nofmi", True)):
+        st = check_scenario(scenario, no_fmi=no_fmi)
+        off, base = [], []
+        execute(st)   # warm-up: FMU extraction, imports
+        for _ in range(max(3, 2 * repeat)):
+            off.append(execute(st).wall_time)
+            base.append(baseline(st).wall_time)
+        out[f"profile_off_over_baseline_{mode}"] = statistics.median(off) / statistics.median(base)
+    return out
+
+
 def case_core(repeat: int) -> Row:
-    r = _median_runs(PROJECT / "scenarios/demo/lag_loop.toml", repeat)
-    return {"case": "core: demo loop, 5 generic FMUs, h = 1 ms, 5 s", **r}
+    scen = PROJECT / "scenarios/demo/lag_loop.toml"
+    r = _median_runs(scen, repeat)
+    return {"case": "core: demo loop, 5 generic FMUs, h = 1 ms, 5 s", **r, **_profile_off_overhead(scen, repeat)}
 
 
 CASES: dict[str, Callable[[int], Row]] = {"core": case_core}
