@@ -146,12 +146,13 @@ class AuvController(Block):
              start=(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)),
         Port("b", "input", "m", "measured NED position (north, east, down)", size=3),
         Port("xi", "input", VEL_UNITS, "measured body velocity xi = [Omega; nu] " + _V, size=6),
-        Port("R_d", "input", "1", "desired attitude R_d (body->NED), row-major", size=9,
+        Port("R_d", "input", "1", "desired attitude R_d (desired body->NED), row-major R11,R12,...,R33", size=9,
              start=(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)),
-        Port("b_d", "input", "m", "desired NED position", size=3),
-        Port("xi_d", "input", VEL_UNITS, "desired body velocity [Omega_d; nu_d] in the desired body frame", size=6),
+        Port("b_d", "input", "m", "desired NED position (north, east, down)", size=3),
+        Port("xi_d", "input", VEL_UNITS, "desired body velocity xi_d = [Omega_d; nu_d] (xi_d^ = g_d^-1 g_d_dot), "
+             "[p, q, r (rad/s); u, v, w (m/s)] in the desired body frame", size=6),
         Port("xi_d_dot", "input", ("rad/s2",) * 3 + ("m/s2",) * 3,
-             "time derivative of xi_d in the desired body frame", size=6),
+             "time derivative of xi_d [Omega_d_dot; nu_d_dot] in the desired body frame", size=6),
         Port("delta_hat", "input", WRENCH_UNITS, "observer estimate of the lumped uncertainty Delta, " + _W,
              size=6),
         Port("lambda", "input", VEL_UNITS, "anti-saturation compensator state lambda (units of xi), " + _V,
@@ -166,11 +167,13 @@ class AuvController(Block):
              depends_on=_ALL),
         Port("e", "output", ERR_UNITS, "configuration error e = [Theta; b_e] = [log(R_d^T R)^v; R_d^T (b - b_d)] "
              + _E, size=6, depends_on=_POSE),
-        Port("rho", "output", ERR_UNITS, "effective performance envelope on e (|e_i| < rho_i <=> |z_i| < 1), "
-             "order of e", size=6, depends_on=()),
-        Port("z", "output", "1", "normalised error z (|z_i| > 1: outside the envelope), order of e", size=6,
+        Port("rho", "output", ERR_UNITS, "performance envelope on e, order of e: |e_i| < rho_i <=> |z_i| < 1 "
+             "(method 1: rho_g(t); method 2: rho(t)/phi(t))", size=6, depends_on=()),
+        Port("z", "output", "1", "normalised error z = e/rho (method 2: phi e/rho); |z_i| > 1: outside the "
+             "envelope, order of e", size=6,
              depends_on=_POSE),
-        Port("eps", "output", "1", "transformed (unconstrained) error eps, order of e", size=6, depends_on=_POSE),
+        Port("eps", "output", "1", "transformed (unconstrained) error eps = T(z) (methods 1/2: T0(z)), order of e",
+             size=6, depends_on=_POSE),
         Port("xi_e", "output", VEL_UNITS, "velocity error xi_e = xi - Ad_{h^-1} xi_d, " + _V, size=6,
              depends_on=("R", "b", "xi", "R_d", "b_d", "xi_d")),
     )
