@@ -405,12 +405,15 @@ def main(argv: list[str] | None = None) -> int:
     _write_csv(out / "acceptance.csv", aheader, arows)
     _print_table("Spec §8 acceptance checks", aheader, arows)
 
-    perf = bench(repeat=1)
+    figs = figures(runs, out)
+
+    try:
+        perf = bench(repeat=1)
+    except Exception as exc:  # noqa: BLE001 - e.g. stale FMUs: report it, keep the rest of the report
+        perf = {"case": "auv: Case 1 IC1", "error": f"{type(exc).__name__}: {exc}"}
     prow = [[k, f"{v:.4g}" if isinstance(v, float) else v] for k, v in perf.items()]
     _write_csv(out / "perf.csv", ["quantity", "value"], prow)
     _print_table("Performance (Case 1 IC1, one core, noisy shared machine)", ["quantity", "value"], prow)
-
-    figs = figures(runs, out)
     print(f"\nresults in {out}:")
     for p in [out / "runs.csv", out / "table5.csv", out / "acceptance.csv", out / "perf.csv", *figs]:
         print(f"  {p}")
