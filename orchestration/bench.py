@@ -88,7 +88,10 @@ def _execute_without_profile():
 
 
 def _profile_off_overhead(scenario: Path, repeat: int) -> Row:
-    """Wall time of execute(profile=False) over the profile-free copy, FMU and no-FMI, alternating."""
+    """Wall time of execute(profile=False) over the profile-free copy, FMU and no-FMI.
+
+    Runs alternate and the reported ratio is the median of the ratios of adjacent pairs: a load
+    burst from another job hits both runs of a pair alike (the machine is shared)."""
     from .api import check_scenario
     from .execution import execute
 
@@ -96,12 +99,17 @@ def _profile_off_overhead(scenario: Path, repeat: int) -> Row:
     out: Row = {}
     for mode, no_fmi in (("fmu", False), ("nofmi", True)):
         st = check_scenario(scenario, no_fmi=no_fmi)
-        off, base = [], []
+        off_base, on_off = [], []
         execute(st)   # warm-up: FMU extraction, imports
-        for _ in range(max(3, 2 * repeat)):
-            off.append(execute(st).wall_time)
-            base.append(baseline(st).wall_time)
-        out[f"profile_off_over_baseline_{mode}"] = statistics.median(off) / statistics.median(base)
+        for i in range(max(11, 4 * repeat + 1)):
+            # Rotate the order so no side always runs first or last (caches, CPU frequency).
+            runs = {"off": lambda: execute(st), "base": lambda: baseline(st), "on": lambda: execute(st, profile=True)}
+            keys = list(runs)[i % 3:] + list(runs)[:i % 3]
+            t = {k: runs[k]().wall_time for k in keys}
+            off_base.append(t["off"] / t["base"])
+            on_off.append(t["on"] / t["off"])
+        out[f"profile_off_over_baseline_{mode}"] = statistics.median(off_base)
+        out[f"profile_on_over_off_{mode}"] = statistics.median(on_off)
     return out
 
 
