@@ -20,8 +20,9 @@ scenario data a TOML file gives, so every ``check`` rule applies unchanged. Read
 (``application/x-fmu-sharedlibrary`` inside the archive), connections, parameter bindings on
 components and on the system (inline or ``source=`` ``.ssv`` files, with ``prefix``), connector
 units (which must equal the FMU's: the master converts no units), ``DefaultExperiment`` and our
-annotations. When the step size is not annotated (an SSP written by another tool) the smallest
-``DefaultExperiment stepSize`` of the FMUs is used. Refused with a message each: nested systems,
+annotations. When the step size is not in our annotation (an SSP written by another tool), it is
+taken from another tool's annotation with a ``stepSize`` attribute (OMSimulator's
+``FixedStepMaster``), else the smallest ``DefaultExperiment stepSize`` of the FMUs. Refused with a message each: nested systems,
 connections to the system's own connectors, non-identity transformations on connections,
 parameter mappings (``.ssm``), and components that are not FMUs. An input that is neither
 connected nor given a value keeps its FMU start value (SSP's meaning of an unconnected input).
@@ -431,11 +432,15 @@ def load_data(path: str | Path, problems: list[str]) -> tuple[dict | None, Path 
             continue
         _bind(comps[cname], itfs.get(cname), var, value)
     if "step" not in sim:
-        if fmu_steps:
+        other = _foreign_step(system, de)
+        if other is not None:
+            sim["step"] = other
+        elif fmu_steps:
             sim["step"] = min(fmu_steps)
         else:
             problems.append(f"{path.name}: no step size: expected the annotation <ssc:Annotation type=\"{ANNOTATION}\">"
-                            f"<mf:Simulation step=\"...\"/> on the system, or a DefaultExperiment stepSize in an FMU")
+                            f"<mf:Simulation step=\"...\"/> on the system, an annotation element with a stepSize "
+                            f"attribute (OMSimulator's FixedStepMaster), or a DefaultExperiment stepSize in an FMU")
     data["components"] = comps
 
     # -- connections ----------------------------------------------------------------------------
@@ -479,6 +484,23 @@ def load_data(path: str | Path, problems: list[str]) -> tuple[dict | None, Path 
             if (name, v.name) not in connected and v.name not in given and v.type == "Real":
                 entry.setdefault("inputs", {})[v.name] = float(v.start) if v.start is not None else 0.0
     return data, base
+
+
+def _foreign_step(system: ET.Element, de: ET.Element | None) -> float | None:
+    """A fixed step another tool annotated, e.g. OMSimulator's
+    ``<oms:SimulationInformation><oms:FixedStepMaster stepSize="..."/>`` (any annotation element
+    with a ``stepSize`` attribute, on the system or the DefaultExperiment)."""
+    for owner in (system, de):
+        if owner is None:
+            continue
+        for a in owner.findall("ssd:Annotations/ssc:Annotation", NS):
+            for el in a.iter():
+                if el.get("stepSize"):
+                    try:
+                        return float(el.get("stepSize"))
+                    except ValueError:
+                        return None
+    return None
 
 
 def _bind(entry: dict[str, Any], itf, name: str, value: Any) -> None:
