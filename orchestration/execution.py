@@ -145,7 +145,9 @@ class _PyComponent:
             y = self._y
             if y is None:
                 try:
-                    y = self.block.outputs(t, self.u)
+                    # The block's own clock, as an FMU keeps it (previous point + step size): it
+                    # can differ from t0 + k*h by an ulp, and FMU and no-FMI runs must agree.
+                    y = self.block.outputs(self.t, self.u)
                 except Exception as exc:  # noqa: BLE001
                     raise SimulationError(name, t, f"{type(exc).__name__}: {exc}") from exc
                 self._y = y
@@ -160,6 +162,7 @@ class _PyComponent:
                 block.advance(t, dt, u)
             except Exception as exc:  # noqa: BLE001
                 raise SimulationError(name, t, f"{type(exc).__name__}: {exc}") from exc
+            self.t = t + dt
             self._y = None
         return op
 

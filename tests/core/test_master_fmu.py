@@ -264,3 +264,28 @@ def test_jacobi_is_a_one_step_exchange_delay(fmus_built, tmp_path):
     gs = run_scenario(PROJECT / "scenarios/demo/lag_loop.toml", stop=2.0)
     assert not np.allclose(res.signal("plant.y"), gs.signal("plant.y"))
     assert abs(res.signal("plant.y")[-1] - gs.signal("plant.y")[-1]) < 1e-3
+
+
+def test_time_dependent_blocks_agree_bit_for_bit_between_fmu_and_no_fmi(fmus_built, tmp_path):
+    """The FMU evaluates outputs at its own clock (previous point + step), which differs from
+    t0 + k*h by an ulp at some ticks; the no-FMI mode keeps the same clock so the runs agree."""
+    text = """
+[simulation]
+stop = 30.0
+step = 0.01
+[components.src]
+fmu = "sine"
+[components.src.parameters]
+frequency = 3.7
+[components.plant]
+fmu = "lag"
+[components.plant.parameters]
+T = 0.05
+[[connections]]
+from = "src.y"
+to = "plant.u"
+"""
+    scen = write(tmp_path, text)
+    a = run_scenario(scen, no_fmi=True)
+    b = run_scenario(scen, no_fmi=False)
+    assert np.array_equal(a.table, b.table)
