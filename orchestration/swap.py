@@ -23,14 +23,13 @@ Nothing here loads FMU code.
 from __future__ import annotations
 
 import difflib
-import math
 import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from .describe import DescribeError, Interface, Variable, current_platform, current_platform_fmi3, from_block, read_fmu
+from .describe import DescribeError, Interface, from_block, read_fmu
 from .errors import ScenarioError
 from .scenario import FMU_DIR, Component, Scenario, load_raw, split_ref
 from .structure import SystemStructure, find_algebraic_loops, schedule
