@@ -701,7 +701,7 @@ def load_sweep(path: str | Path, fmu_dir: Path = FMU_DIR) -> Sweep:
                 for p in new:
                     seen_problems.add(p)
                     if shown < 5:
-                        problems.append(f"[parameters] {a.name} = {v}: {p.replace('--set ', '')}")
+                        problems.append(f"[parameters] {a.name} = {v}: {p.replace(f'--set {a.name}: ', '')}")
                     shown += 1
             if shown > 5:
                 problems.append(f"[parameters] {a.name}: ... and {shown - 5} more problems of this kind")
@@ -709,7 +709,7 @@ def load_sweep(path: str | Path, fmu_dir: Path = FMU_DIR) -> Sweep:
     # -- metrics ----------------------------------------------------------------------------------
     raw_metrics = data.get("metrics", {})
     metrics: list[MetricSpec] = []
-    axis_stops = [s for a in grid_axes if a.name == "stop" for s in a.values if _num(s)]
+    axis_stops = [s for a in grid_axes if a.name == "stop" for s in a.values if _num(s) and start < s <= scen_stop]
     stop_min = min(axis_stops) if axis_stops else (stop if stop is not None else scen_stop)
     if not isinstance(raw_metrics, dict):
         problems.append(f"[metrics]: expected a table of 'name = {{ fn = ..., signal = ... }}', got {raw_metrics!r}")
@@ -1143,6 +1143,11 @@ def _table(head: list[str], body: list[list[str]]) -> list[str]:
         "  ".join(c.ljust(w[i]) for i, c in enumerate(r)) for r in body]
 
 
+def _nanmean(a: np.ndarray) -> float:
+    a = a[np.isfinite(a)]
+    return float(a.mean()) if a.size else math.nan
+
+
 def plot_sweep(sw: Sweep, records: list[dict], plot_dir: Path) -> list[Path]:
     """One figure per metric: the metric against every varied scalar parameter (ok runs; the mean
     per parameter value joined by a line when a value was run several times)."""
@@ -1172,7 +1177,7 @@ def plot_sweep(sw: Sweep, records: list[dict], plot_dir: Path) -> list[Path]:
                 ax.plot(x, y, "o", ms=4, alpha=0.7)
                 ux = np.unique(x)
                 if len(ux) < len(x):
-                    ax.plot(ux, [np.nanmean(y[x == u]) for u in ux], "-", lw=1.2, label="mean")
+                    ax.plot(ux, [_nanmean(y[x == u]) for u in ux], "-", lw=1.2, label="mean")
                     ax.legend(fontsize=7)
                 elif not a.random and len(ux) > 1:
                     order = np.argsort(x)
@@ -1183,7 +1188,7 @@ def plot_sweep(sw: Sweep, records: list[dict], plot_dir: Path) -> list[Path]:
                     sel = z == zv
                     ax.plot(x[sel], y[sel], "o", ms=3, alpha=0.5)
                     ux = np.unique(x[sel])
-                    ax.plot(ux, [np.nanmean(y[sel & (x == u)]) for u in ux], "-", lw=1.2,
+                    ax.plot(ux, [_nanmean(y[sel & (x == u)]) for u in ux], "-", lw=1.2,
                             color=ax.lines[-1].get_color(), label=f"{other.name} = {zv:g}")
                 ax.legend(fontsize=7)
             ax.set_xlabel(a.name)
