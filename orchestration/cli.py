@@ -120,7 +120,9 @@ def cmd_run(args) -> int:
     if not args.no_plot and res.table.shape[0] > 1:
         try:
             from .plots import plot_result
-            plot = plot_result(res, out / f"{scen_path.stem}.png")
+            from .scenario import load
+            ports = load(scen_path).plot if scen_path.suffix == ".toml" else None
+            plot = plot_result(res, out / f"{scen_path.stem}.png", ports=ports)
         except Exception as exc:  # noqa: BLE001 - a plot failure must not turn a good run into a failure
             print(f"warning: plot not written: {exc}", file=sys.stderr)
     print(f"{scen_path}: {'OK' if res.ok else 'FAILED'} ({mode}) simulated {res.sim_time:g} s in "

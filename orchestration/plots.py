@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 
-def plot_result(res, path: Path, max_panels: int = 12) -> Path:
+def plot_result(res, path: Path, max_panels: int = 12, ports: list[str] | None = None) -> Path:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -16,7 +16,13 @@ def plot_result(res, path: Path, max_panels: int = 12) -> Path:
     for i, c in enumerate(res.columns[1:], start=1):
         base = re.sub(r"\[[0-9]+\]$", "", c)
         groups.setdefault(base, []).append(i)
-    names = list(groups)[:max_panels]
+    if ports:
+        missing = [p for p in ports if p not in groups]
+        if missing:
+            raise ValueError(f"[output].plot names {missing}, which are not recorded; recorded: {', '.join(groups)}")
+        names = list(ports)[:max_panels]
+    else:
+        names = list(groups)[:max_panels]
     n = len(names)
     cols = 2 if n > 3 else 1
     rows = (n + cols - 1) // cols
@@ -27,7 +33,8 @@ def plot_result(res, path: Path, max_panels: int = 12) -> Path:
         for j, i in enumerate(idx):
             label = res.columns[i].split(".", 1)[1] if len(idx) > 1 else None
             ax.plot(t, res.table[:, i], lw=1.0, label=label)
-        unit = res.units.get(res.columns[idx[0]], "")
+        units = sorted({res.units.get(res.columns[i], "") for i in idx} - {""})
+        unit = ", ".join(units)
         ax.set_ylabel(f"{name}" + (f" [{unit}]" if unit else ""), fontsize=8)
         ax.grid(True, alpha=0.3)
         if len(idx) > 1 and len(idx) <= 9:

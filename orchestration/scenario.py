@@ -39,7 +39,7 @@ TOP_KEYS = ("simulation", "components", "connections", "output", "title", "descr
 SIM_KEYS = ("start", "stop", "step", "algorithm", "needs_state")
 COMP_KEYS = ("fmu", "step_multiple", "parameters", "inputs", "description", "needs_state")
 CONN_KEYS = ("from", "to", "delay", "initial")
-OUT_KEYS = ("variables", "interval")
+OUT_KEYS = ("variables", "interval", "plot")
 
 
 @dataclass
@@ -74,6 +74,7 @@ class Scenario:
     output_variables: list[str] | None
     output_interval: int
     title: str = ""
+    plot: list[str] | None = None   # ports drawn by `run`'s overview plot (default: the first recorded)
     needs_state: bool = False     # every component must support FMU state save/restore
 
     def state_needed(self, name: str) -> str | None:
@@ -301,10 +302,14 @@ def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR
             problems.append(f"[output].interval: expected a positive integer (base steps), got {interval!r}")
             interval = 1
 
+    plot = out.get("plot")
+    if plot is not None and (not isinstance(plot, list) or not all(isinstance(v, str) and split_ref(v) for v in plot)):
+        problems.append(f"[output].plot: expected a list of 'component.port' strings, got {plot!r}")
+        plot = None
     if stop is None or step is None:
         return None
     return Scenario(source, start, stop, step, algorithm, comps, conns, variables, interval,
-                    str(data.get("title", "")), needs_state)
+                    str(data.get("title", "")), needs_state=needs_state, plot=plot)
 
 
 def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,

@@ -16,6 +16,7 @@ B sets the remaining (non-feedthrough) inputs and steps every component that is 
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,6 +24,9 @@ from typing import Any
 from .describe import DescribeError, Interface, Variable, from_block, read_fmu
 from .errors import ScenarioError
 from .scenario import Connection, Scenario, _closest, split_ref
+
+
+_INDEX = re.compile(r"\[[0-9]+\]$")
 
 
 @dataclass
@@ -296,6 +300,11 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
                 continue
             recorded += [(idx[cname], v.name) for v in scal if (idx[cname], v.name) not in recorded]
 
+    rec_ports = {f"{comps[ci].name}.{_INDEX.sub('', v)}" for ci, v in recorded} | {f"{comps[ci].name}.{v}" for ci, v in recorded}
+    for ref in scen.plot or []:
+        if ref not in rec_ports:
+            problems.append(f"[output].plot: {ref!r} is not a recorded output; recorded: "
+                            f"{_avail(sorted({f'{comps[ci].name}.{_INDEX.sub(chr(0)[:0], v)}' for ci, v in recorded}))}")
     if problems:
         return None
 

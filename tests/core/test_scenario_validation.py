@@ -207,3 +207,9 @@ def test_cli_check_exit_codes(tmp_path, capsys):
     assert "plant has no variable 'v'" in err and "Traceback" not in err
     assert main(["check", str(tmp_path / "missing.toml")]) == 2
     assert main(["frobnicate"]) == 2
+
+
+def test_plot_entries_must_be_recorded_outputs(tmp_path):
+    text = GOOD + '\n[output]\nvariables = ["plant.y"]\nplot = ["plant.y", "src.y"]\n'
+    assert "[output].plot: 'src.y' is not a recorded output; recorded: plant.y" in problems(tmp_path, text)
+    check(tmp_path, GOOD + '\n[output]\nplot = ["plant.y", "src.y"]\n')
