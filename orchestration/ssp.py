@@ -149,7 +149,7 @@ def build_ssd(st, fmu_names: dict[str, str], name: str) -> bytes:
     if scen.title:
         system.set("description", scen.title)
     elements = ET.SubElement(system, _q("ssd", "Elements"))
-    units_used: dict[str, dict | None] = {}
+    units_used: dict[str, dict] = {}
     for cs in comps:
         c = ET.SubElement(elements, _q("ssd", "Component"), {"name": cs.name, "type": FMU_MIME,
                                                                "source": f"resources/{fmu_names[cs.name]}",
@@ -160,11 +160,12 @@ def build_ssd(st, fmu_names: dict[str, str], name: str) -> bytes:
         for v in connected + [v for v in cs.itf.of("output") if v.type == "Real"]:
             con = ET.SubElement(connectors, _q("ssd", "Connector"), name=v.name, kind=v.causality)
             real = ET.SubElement(con, _q("ssc", "Real"))
-            if v.unit:
-                base = fmu_units.get(v.unit, _BASE.get(v.unit, "?"))
-                if base != "?":
-                    real.set("unit", v.unit)
-                    units_used.setdefault(v.unit, base)
+            # A unit goes into the SSD only with its SI base exponents (ssc:Unit requires a
+            # BaseUnit; writing an empty one would declare it dimensionless).
+            base = (fmu_units.get(v.unit) or _BASE.get(v.unit)) if v.unit else None
+            if base is not None:
+                real.set("unit", v.unit)
+                units_used.setdefault(v.unit, base)
         fixed = [(v, cs.inputs[v.name].value) for v in cs.itf.of("input") if cs.inputs[v.name].kind == "fixed"]
         if cs.params or fixed:
             pbs = ET.SubElement(c, _q("ssd", "ParameterBindings"))
@@ -195,7 +196,7 @@ def build_ssd(st, fmu_names: dict[str, str], name: str) -> bytes:
         units = ET.SubElement(root, _q("ssd", "Units"))
         for uname, base in sorted(units_used.items()):
             u = ET.SubElement(units, _q("ssc", "Unit"), name=uname)
-            attrs = {k: (repr(float(v)) if k in ("factor", "offset") else str(v)) for k, v in (base or {}).items()}
+            attrs = {k: (repr(float(v)) if k in ("factor", "offset") else str(v)) for k, v in base.items()}
             ET.SubElement(u, _q("ssc", "BaseUnit"), attrs)
     ET.SubElement(root, _q("ssd", "DefaultExperiment"), startTime=repr(scen.start), stopTime=repr(scen.stop))
     ET.indent(root)
