@@ -22,6 +22,7 @@ import os
 import platform
 import statistics
 import sys
+import time
 from pathlib import Path
 from typing import Callable
 
@@ -90,8 +91,8 @@ def _execute_without_profile():
 def _profile_off_overhead(scenario: Path, repeat: int) -> Row:
     """Wall time of execute(profile=False) over the profile-free copy, FMU and no-FMI.
 
-    Runs alternate and the reported ratio is the median of the ratios of adjacent pairs: a load
-    burst from another job hits both runs of a pair alike (the machine is shared)."""
+    The three variants (off, stripped baseline, on) run in rotated order, many times; the ratios
+    are of median process CPU times (the machine is shared with other jobs)."""
     from .api import check_scenario
     from .execution import execute
 
@@ -99,17 +100,22 @@ def _profile_off_overhead(scenario: Path, repeat: int) -> Row:
     out: Row = {}
     for mode, no_fmi in (("fmu", False), ("nofmi", True)):
         st = check_scenario(scenario, no_fmi=no_fmi)
-        off_base, on_off = [], []
+        times: dict[str, list[float]] = {"off": [], "base": [], "on": []}
+        runs = {"off": lambda: execute(st), "base": lambda: baseline(st), "on": lambda: execute(st, profile=True)}
         execute(st)   # warm-up: FMU extraction, imports
         for i in range(max(11, 4 * repeat + 1)):
             # Rotate the order so no side always runs first or last (caches, CPU frequency).
-            runs = {"off": lambda: execute(st), "base": lambda: baseline(st), "on": lambda: execute(st, profile=True)}
-            keys = list(runs)[i % 3:] + list(runs)[:i % 3]
-            t = {k: runs[k]().wall_time for k in keys}
-            off_base.append(t["off"] / t["base"])
-            on_off.append(t["on"] / t["off"])
-        out[f"profile_off_over_baseline_{mode}"] = statistics.median(off_base)
-        out[f"profile_on_over_off_{mode}"] = statistics.median(on_off)
+            for key in list(runs)[i % 3:] + list(runs)[:i % 3]:
+                c0 = time.process_time()
+                res = runs[key]()
+                times[key].append(time.process_time() - c0)
+                if not res.ok:
+                    raise RuntimeError(f"benchmark run failed: {res.error}")
+        # CPU time of this process, median of many runs: on a machine shared with other jobs the
+        # wall-time ratios of runs this short swing by +-5 % (a preemption lands on one side).
+        med = {k: statistics.median(v) for k, v in times.items()}
+        out[f"profile_off_over_baseline_{mode}"] = med["off"] / med["base"]
+        out[f"profile_on_over_off_{mode}"] = med["on"] / med["off"]
     return out
 
 
