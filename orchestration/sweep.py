@@ -1236,8 +1236,10 @@ def _distributed(payloads: list[dict], on_result: Callable[[dict], None], schedu
             from .errors import UsageError
             raise UsageError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
     else:
+        # CRITICAL: a worker losing its scheduler while the sweep is interrupted logs tracebacks
+        # that say nothing the sweep's own report does not.
         cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1, dashboard_address=None,
-                               silence_logs=logging.ERROR)
+                               silence_logs=logging.CRITICAL)
         client = Client(cluster)
     try:
         on_start(sum(client.nthreads().values()))
