@@ -40,7 +40,6 @@ from typing import Any
 
 from .archive import ArchiveError, safe_extract
 from .describe import DescribeError, read_fmu
-from .errors import ScenarioError
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -207,7 +206,7 @@ def export_ssp(scenario: str | Path, out: str | Path, *, swaps: dict[str, str] |
                overrides: dict[str, Any] | None = None, fmu_dir: Path | None = None) -> Path:
     """Write scenario ``scenario`` (TOML or SSP) as the SSP archive ``out``; returns ``out``.
 
-    Raises :class:`ScenarioError` when the scenario does not check, :class:`SspError` when the
+    Raises ``ScenarioError`` when the scenario does not check, :class:`SspError` when the
     archive cannot be written.
     """
     from .api import check_scenario
@@ -533,4 +532,4 @@ def main_export(scenario: str, out: str, swaps=None, overrides=None) -> Path:
     return p
 
 
-__all__ = ["export_ssp", "load_data", "validate_ssd", "build_ssd", "SspError", "ScenarioError"]
+__all__ = ["export_ssp", "load_data", "validate_ssd", "build_ssd", "SspError"]

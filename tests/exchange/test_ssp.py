@@ -11,7 +11,6 @@ in one process crashes (the master here keeps libraries loaded for that reason).
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 import sys
 import textwrap
@@ -25,10 +24,10 @@ from orchestration import run_scenario
 from orchestration.api import check_scenario
 from orchestration.cli import main
 from orchestration.errors import ScenarioError
-from orchestration.ssp import NS, SspError, export_ssp, validate_ssd
+from orchestration.ssp import NS, export_ssp, validate_ssd
 
 from .cfmu import build_c_fmu, lag_xml
-from .conftest import DEMO, PROJECT
+from .conftest import DEMO
 
 pytestmark = pytest.mark.fmu
 
@@ -304,8 +303,7 @@ def test_unconnected_input_of_an_ssp_keeps_its_fmu_start_value(fmus_built, tmp_p
     ssp = write_ssp(tmp_path / "one.ssp", ssd, fmus_built, fmus={"lag": "lag"})
     with pytest.raises(ScenarioError, match="no step size: expected the annotation"):
         check_scenario(ssp)
-    ssd2 = ssd.replace('<ssd:DefaultExperiment stopTime="1"/>', '<ssd:DefaultExperiment stopTime="1"/>'
-                       ).replace("</ssd:Elements></ssd:System>", """</ssd:Elements><ssd:Annotations>
+    ssd2 = ssd.replace("</ssd:Elements></ssd:System>", """</ssd:Elements><ssd:Annotations>
       <ssc:Annotation type="org.marine-fmu.scenario"><mf:Simulation xmlns:mf="urn:marine-fmu:scenario" step="0.1"/>
       </ssc:Annotation></ssd:Annotations></ssd:System>""")
     st = check_scenario(write_ssp(tmp_path / "two.ssp", ssd2, fmus_built, fmus={"lag": "lag"}))
@@ -343,7 +341,6 @@ def test_ssp_features_the_master_does_not_have_are_refused_by_name(fmus_built, t
 def test_connector_unit_that_differs_from_the_fmus_is_refused(fmus_built, tmp_path):
     ssd = OMS_SSD.replace('<ssd:Connector name="y" kind="output"><ssc:Real/><ssd:ConnectorGeometry',
                           '<ssd:Connector name="y" kind="output"><ssc:Real unit="m"/><ssd:ConnectorGeometry')
-    shutil.copy(fmus_built / "step.fmu", tmp_path / "step.fmu")
     # the step source's y has no unit: "" is unspecified and matches anything, so this is accepted
     ok = write_ssp(tmp_path / "ok.ssp", ssd, fmus_built, {"resources/root.ssv": ROOT_SSV})
     check_scenario(ok)

@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 from orchestration import run_scenario
-from orchestration.errors import ScenarioError
 
 from .conftest import DEMO, swap_line
 
