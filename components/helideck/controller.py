@@ -50,6 +50,18 @@ tau_c at the predicted error e + (h/2) e' restores exactly the lost damping of a
 discrete loop is then neutral for an undamped spring and stable with any damping). The logged
 z_1, chi, z_2 and the internal dynamics use the measured e. ``hold_lead = 0`` is the literal law.
 
+ADS integration [spec deviation, ``ads_integrator``]: at the onset of a saturation the radial
+term (|z_2^T dtau| + dtau^T dtau/2)/||kappa||^2 of (18) makes the kappa equation extremely stiff
+(~1e6-1e9 1/s for ||kappa|| between kappa_a and kappa_b). Its exact solution from kappa = 0 settles
+within a few ms on ||kappa|| just above kappa_a (where h(||kappa||) takes over) and stays there
+while the saturation lasts; explicit RK4 at 1 ms instead throws kappa out to ||kappa|| ~ dtau/2
+(the spec's reference shows max ||kappa|| ~ 71 there) and, under a long heave saturation, into
+sign-flipping spikes whose K_3 kappa drives tau_c the wrong way (the SS4 +-9 kN run diverged that
+way). The default ``ads_integrator = 1`` integrates kappa exactly for its coefficients evaluated
+implicitly at the end-of-step radius (see :meth:`HelideckStbPpc._kappa_exponential`); the other
+states keep RK4, using kappa at the stage times from the same solution. ``ads_integrator = 0``
+reproduces the spec's RK4 reference.
+
 Initialisation from the first measurement [reconstructed, spec §12]: the block does not know q(0)
 before the master delivers it, so at the first communication point it (a) relaxes the violated side
 of each funnel ("admissibility = relax": rho(0) = e(0)/(1 - margin), margin 0.1, i.e.
@@ -191,6 +203,9 @@ class HelideckStbPpcParams(_PpcCommonParams):
     admissibility_relax: bool = param(True, "", "relax the violated side at the first sample so that e(0) is "
                                       "admissible (spec §12)")
     admissibility_margin: float = param(0.1, "1", "e(0) = (1 - margin) rho(0) on a relaxed side")
+    ads_integrator: int = param(1, "1", "integration of the ADS state kappa: 0 = RK4 with the other states (as "
+                                "the spec's reference; unstable at the onset of saturation), 1 = exponential, implicit in ||kappa|| "
+                                "(stable for any stiffness)")
 
     def __post_init__(self):
         super().__post_init__()
@@ -210,6 +225,9 @@ class HelideckStbPpcParams(_PpcCommonParams):
             raise ParameterError(f"guard_lo, guard_target, guard_hi: expected 0 < guard_lo < guard_target < 0.5 < "
                                  f"guard_hi < 1 and guard_target > 1 - guard_hi, got {self.guard_lo}, "
                                  f"{self.guard_target}, {self.guard_hi}")
+        if self.ads_integrator not in (0, 1):
+            raise ParameterError(f"ads_integrator: expected 0 (RK4) or 1 (implicit exponential), got "
+                                 f"{self.ads_integrator!r}")
         if not (0.0 < self.admissibility_margin < 1.0):
             raise ParameterError(f"admissibility_margin: expected a value in (0, 1), got {self.admissibility_margin!r}")
         if (self.funnel_guard or self.admissibility_relax) and not all(k > 0 for k in self.k_xi):
@@ -516,6 +534,88 @@ class HelideckStbPpc(Block):
             d[I_X2 + i] = -c * x[I_X2 + i] - wf * (x[I_X1 + i] - chi[i])
         return d
 
+    def _kappa_exponential(self, t, x, q, qdot, dtau, ex, h):
+        """ADS step of ``ads_integrator = 1``: exponential integration, implicit in ||kappa||.
+
+        Every term of (18)-(19) except dtau is a radial damping, so kappa' = -A(||kappa||) kappa + dtau
+        with A_i = K_kappa,i + h(r)(|z_2^T dtau| + dtau^T dtau/2)/r^2 + g_s^2/(g_s r + delta_s) > 0
+        (r = ||kappa||; z_2, dtau, g_s, delta_s held over the step). The step solves
+        kappa(t+tau) = e^{-A tau} kappa(t) + (1 - e^{-A tau}) A^-1 dtau with A taken at the *end*
+        radius, a scalar equation in r solved by bracketing and bisection (the root next to the
+        current radius, so the solution stays on its branch). Exact for constant A and stable for
+        any A tau: at the onset of a large saturation A reaches ~1e9 1/s near kappa_b, where RK4 at
+        1 ms turns kappa into sign-flipping spikes of size ~dtau/2 (the "max ||kappa|| ~ 71" of the
+        spec's reference is that artefact; the exact solution stays in (kappa_a, kappa_b)).
+        Returns (kappa(t + h/2), kappa(t + h)).
+        """
+        k0 = x[I_KAPPA:I_KAPPA + 3]
+        if not (k0[0] or k0[1] or k0[2] or dtau[0] or dtau[1] or dtau[2]):
+            return [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+        z2 = self._funnel(t, x, q, qdot, ex[0], ex[1], False)[5]
+        p = self.p
+        gs, ds = x[I_GS], max(x[I_DS], p.delta_s_min)
+        ka, kb = p.kappa_a, p.kappa_b
+        ztd = (abs(z2[0] * dtau[0] + z2[1] * dtau[1] + z2[2] * dtau[2])
+               + 0.5 * (dtau[0] * dtau[0] + dtau[1] * dtau[1] + dtau[2] * dtau[2]))
+        kk = self._kk
+
+        def kappa_at(r, tau):
+            if r <= ka:
+                extra = 0.0
+            elif r < kb:
+                sx = (r - ka) / (kb - ka)
+                extra = sx * sx * (3.0 - 2.0 * sx) * ztd / (r * r)
+            else:
+                extra = ztd / (r * r)
+            c = extra + gs * gs / (gs * r + ds)
+            out = [0.0, 0.0, 0.0]
+            for i in range(3):
+                a = (kk[i] + c) * tau
+                ea = math.exp(-a)
+                out[i] = ea * k0[i] + ((1.0 - ea) / (kk[i] + c) if a > 1e-12 else tau) * dtau[i]
+            return out
+
+        def norm(v):
+            return math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+
+        r0 = norm(k0)
+        ndt = norm(dtau)
+
+        def solve(tau):
+            if ndt == 0.0 and r0 <= ka:
+                return kappa_at(r0, tau)   # pure decay, A varies slowly with r here
+            g0 = norm(kappa_at(r0, tau)) - r0
+            if g0 == 0.0:
+                return kappa_at(r0, tau)
+            if g0 > 0.0:   # the root lies above r0 (at most r0 + tau ||dtau||): the first one above
+                lo, top = r0, r0 + tau * ndt * (1.0 + 1e-12) + 1e-300
+                hi = top
+                for j in range(-12, 1):
+                    cand = r0 + (top - r0) * 10.0 ** j
+                    if norm(kappa_at(cand, tau)) - cand <= 0.0:
+                        hi = cand
+                        break
+                    lo = cand
+            else:          # the root lies in [0, r0): the largest one below
+                hi, lo = r0, 0.0
+                for j in range(-12, 1):
+                    cand = r0 * (1.0 - 10.0 ** j)
+                    if norm(kappa_at(cand, tau)) - cand >= 0.0:
+                        lo = cand
+                        break
+                    hi = cand
+            for _ in range(200):
+                mid = 0.5 * (lo + hi)
+                if mid <= lo or mid >= hi:
+                    break
+                if norm(kappa_at(mid, tau)) - mid > 0.0:
+                    lo = mid
+                else:
+                    hi = mid
+            return kappa_at(0.5 * (lo + hi), tau)
+
+        return solve(0.5 * h), solve(h)
+
     def advance(self, t, dt, u):
         uu = u.tolist()
         q, qdot, dtau = uu[0:3], uu[3:6], uu[9:12]
@@ -527,18 +627,32 @@ class HelideckStbPpc(Block):
         n = self.p.n_sub
         h = dt / n
         deriv = self._deriv
+        expo = self._ads and self.p.ads_integrator == 1
         for k in range(n):
             ts = t + k * h
             e0 = self._exps(ts)
             em = self._exps(ts + 0.5 * h)
             e1 = self._exps(ts + h)
             h2 = 0.5 * h
+            if expo:
+                km, k_end = self._kappa_exponential(ts, x, q, qdot, dtau, e0, h)
             k1 = deriv(ts, x, q, qdot, dtau, *e0)
-            k2 = deriv(ts + h2, [a + h2 * b for a, b in zip(x, k1)], q, qdot, dtau, *em)
-            k3 = deriv(ts + h2, [a + h2 * b for a, b in zip(x, k2)], q, qdot, dtau, *em)
-            k4 = deriv(ts + h, [a + h * b for a, b in zip(x, k3)], q, qdot, dtau, *e1)
+            s2 = [a + h2 * b for a, b in zip(x, k1)]
+            if expo:
+                s2[I_KAPPA:I_KAPPA + 3] = km
+            k2 = deriv(ts + h2, s2, q, qdot, dtau, *em)
+            s3 = [a + h2 * b for a, b in zip(x, k2)]
+            if expo:
+                s3[I_KAPPA:I_KAPPA + 3] = km
+            k3 = deriv(ts + h2, s3, q, qdot, dtau, *em)
+            s4 = [a + h * b for a, b in zip(x, k3)]
+            if expo:
+                s4[I_KAPPA:I_KAPPA + 3] = k_end
+            k4 = deriv(ts + h, s4, q, qdot, dtau, *e1)
             h6 = h / 6.0
             x = [a + h6 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+            if expo:
+                x[I_KAPPA:I_KAPPA + 3] = k_end
         p = self.p
         # Numerical guard of the projection (spec §7): a large step can overshoot the epsilon band.
         x[I_GR] = min(max(x[I_GR], 0.0), p.gamma_r_max)

@@ -28,6 +28,7 @@ ADE_SS2_REL = 0.05                      # rms(f1 - f1_hat) < 5 % rms(f1) after 2
 ADE_TWO_TONE_REL = np.array([0.10, 0.60, 0.60])   # rms(f - f_hat)/rms(tau_s) over 60-120 s (4b)
 TWO_TONE_WINDOW = (60.0, 120.0)         # s (4b)
 DIVERGED_E1 = 1.0                       # m: a stress run with |e_1| beyond this after 10 s diverged
+                                        # (the spec's reference describes its divergence as |e_1| > 1 m)
 
 DEFAULT_RUNS = ("ss2", "nowave")
 SLOW_RUNS = ("ss4", "two_tone")
@@ -180,9 +181,11 @@ def test_check5_stress_variant_if_stable_meets_checks_1_to_3(name):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="spec §14 check 5: with a +-9 kN heave limit the landing transient "
-                   "(~9.1 kN, 8.6 kN static with +10 %) leaves almost no margin; the reference diverges in SS4 "
-                   "and survives SS2 only marginally. Making both survive is open work.")
+@pytest.mark.xfail(strict=False, reason="spec §14 check 5: a +-9 kN heave limit leaves almost no margin over the "
+                   "landing transient (~9.1 kN; 8.1 kN static with +10 %). The reference diverges in SS4 and survives "
+                   "SS2 marginally. Here SS4 survives the 6-s landing, but at the 100-s landing the estimator (no "
+                   "load in x_hat for 50 s) lags, heave saturates ~2 s, the guard relaxes the funnel and e_1 "
+                   "reaches ~1 m before recovering: checks 1b/2 fail. Open work (estimator speed/tuning).")
 @pytest.mark.parametrize("name", STRESS)
 def test_check5_stress_variant_stays_stable(name):
     res = _run(name)

@@ -324,15 +324,16 @@ def test_saturation_relaxes_only_the_driven_side():
     ctrl = HelideckStbPpc(funnel_guard=False, admissibility_relax=False)
     sl = HelideckStbPpc.slices("output")
     u = _ctrl_u((0.0, 0.0, 0.0), dtau=(500.0, -10.0, 0.0))
-    for k in range(40000):
-        ctrl.advance(k * 1e-3, 1e-3, u)
+    h = 1e-2   # the filter's slow pole is 0.64 1/s: 40 s to settle; RK4 is accurate at this step
+    for k in range(4000):
+        ctrl.advance(k * h, h, u)
     y = ctrl.outputs(40.0, u)
     np.testing.assert_allclose(y[sl["relax_u"]], [1e-4 * 500.0, 0.0, 0.0], rtol=1e-6, atol=1e-15)
     np.testing.assert_allclose(y[sl["relax_l"]], [0.0, 1e-3 * 10.0, 0.0], rtol=1e-6, atol=1e-15)
     u = _ctrl_u((0.0, 0.0, 0.0), dtau=(5000.0, 0.0, 0.0))   # capped at 1800 N
     ctrl.reset()
-    for k in range(40000):
-        ctrl.advance(k * 1e-3, 1e-3, u)
+    for k in range(4000):
+        ctrl.advance(k * h, h, u)
     assert ctrl.outputs(40.0, u)[sl["relax_u"]][0] == pytest.approx(1e-4 * 1800.0, rel=1e-6)
 
 
@@ -375,3 +376,46 @@ def test_ade_parameter_messages():
         HelideckAde(omega=(1.0, 1.0, 1.0, 1.0))
     with pytest.raises(ParameterError, match="L: expected 12 finite values"):
         HelideckAde(L=(1.0, 0.0, 0.0))
+
+
+# ---- auxiliary dynamic system integration (spec §6) ---------------------------------------------
+ADS_REL_TOL = 1e-3
+
+
+def test_ads_exponential_step_follows_the_stiff_ode_and_rk4_does_not():
+    """Under a constant saturation excess the exact ADS keeps ||kappa|| inside (kappa_a, kappa_b)
+    (the radial term (|z2^T dtau| + dtau^T dtau/2)/||kappa||^2 is ~1e9 1/s near kappa_b); the
+    implicit exponential step follows a stiff reference solution, RK4 at 1 ms does not."""
+    from scipy.integrate import solve_ivp
+
+    dtau = np.array([0.0, 300.0, -120.0])
+    u = _ctrl_u((0.0, 0.0, 0.0), dtau=dtau)
+    h, n = 1e-3, 60
+    runs = {}
+    for integ in (0, 1):
+        c = HelideckStbPpc(ads_integrator=integ, funnel_guard=False, admissibility_relax=False)
+        ks = []
+        for k in range(n):
+            c.advance(k * h, h, u)
+            ks.append(c.x[12:15])
+        runs[integ] = np.array(ks)
+    c = HelideckStbPpc(funnel_guard=False, admissibility_relax=False)
+    p = c.p
+    z2 = c.outputs(0.0, u)[HelideckStbPpc.slices("output")["z2"]]
+
+    def rhs(t, y):
+        kap, gs, ds = y[:3], y[3], y[4]
+        nk = np.linalg.norm(kap)
+        ztd = abs(z2 @ dtau) + 0.5 * dtau @ dtau
+        extra = 0.0 if nk <= p.kappa_a else funnel.smoothstep(nk, p.kappa_a, p.kappa_b) * ztd / nk ** 2
+        cs = gs * gs / (gs * nk + max(ds, p.delta_s_min))
+        dk = -(np.array(p.k_kappa) + extra + cs) * kap + dtau
+        return np.concatenate([dk, [p.lambda_s1 * funnel.proj_scalar(nk, gs, p.gamma_s_max), -p.lambda_s2 * ds]])
+
+    ref = solve_ivp(rhs, (0.0, n * h), np.array([0, 0, 0, p.gamma_s0, p.delta_s0], float), method="Radau",
+                    t_eval=h * np.arange(1, n + 1), rtol=1e-10, atol=1e-14)
+    kref = ref.y[:3].T
+    nref = np.linalg.norm(kref, axis=1)
+    assert np.all(nref[5:] > p.kappa_a) and np.all(nref < p.kappa_b)
+    np.testing.assert_allclose(runs[1][10:], kref[10:], rtol=ADS_REL_TOL, atol=ADS_REL_TOL * p.kappa_a)
+    assert np.max(np.linalg.norm(runs[0], axis=1)) > 10 * p.kappa_b      # the RK4 artefact of spec §14
