@@ -144,9 +144,12 @@ def build_fmi3(names: list[str], out_dir: Path | None = None, quiet: bool = Fals
     unknown = [n for n in names if n not in paths]
     if unknown:
         raise SystemExit(f"unknown block(s) {unknown}; available: {', '.join(sorted(paths))}")
-    build_dir = PROJECT / "build"
-    stage = stage_components(build_dir / "fmi3")
-    faces = build_dir / "fmi3" / "faces"
+    import tempfile
+
+    # A private staging folder: several processes (pytest-xdist workers) may build at once.
+    build_dir = Path(tempfile.mkdtemp(prefix="fmi3-", dir=PROJECT / "build" if (PROJECT / "build").is_dir() else None))
+    stage = stage_components(build_dir)
+    faces = build_dir / "faces"
     faces.mkdir(parents=True, exist_ok=True)
     src_hash = components.source_hash()
     written = []
@@ -166,6 +169,7 @@ def build_fmi3(names: list[str], out_dir: Path | None = None, quiet: bool = Fals
                 print(f"  built {fmu} (FMI 3.0)")
     finally:
         sys.path.remove(str(stage))
+        shutil.rmtree(build_dir, ignore_errors=True)
     return written
 
 
