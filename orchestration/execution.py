@@ -470,7 +470,7 @@ _UNZIPPED: dict[tuple, str] = {}
 _UNZIP_ROOT: list[Path] = []
 
 
-def _extract(path: Path) -> str:
+def _extract(path: Path, component: str = "", python_fmu: bool = False) -> str:
     """Extract an FMU once per process (keyed by path, size and mtime) and reuse the folder.
 
     The FMU's shared library is never unloaded: unloading PythonFMU's library and loading it
@@ -481,6 +481,14 @@ def _extract(path: Path) -> str:
 
     st = path.stat()
     key = (str(path), st.st_size, st.st_mtime_ns)
+    if key not in _UNZIPPED and python_fmu:
+        earlier = [k for k in _UNZIPPED if k[0] == str(path)]
+        if earlier:
+            # A second version of a PythonFMU library in one process would share the first one's
+            # Python modules by name (defect B) and has been seen to corrupt the heap at exit.
+            raise SimulationError(component, 0.0, f"{path.name} changed on disk after this process loaded it "
+                                  f"(rebuilt?); a PythonFMU FMU cannot be loaded again in the same process: "
+                                  f"start a new process")
     if key not in _UNZIPPED:
         if not _UNZIP_ROOT:
             root = Path(tempfile.mkdtemp(prefix="marine-fmu-"))
@@ -572,7 +580,8 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
         else:
             for cs in comps:
                 cls = _Fmu3Component if cs.itf.fmi_version.startswith("3") else _Fmu2Component
-                adapters.append(cls(cs, _extract(cs.fmu_path.resolve()), t0, t_stop))
+                unzipped = _extract(cs.fmu_path.resolve(), cs.name, cs.itf.generation_tool.startswith("PythonFMU"))
+                adapters.append(cls(cs, unzipped, t0, t_stop))
 
         def build_ops(first_tick: bool):
             ops_a = []
