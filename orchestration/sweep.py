@@ -839,7 +839,8 @@ class RunnerDied(RuntimeError):
 
 
 class _Runner:
-    """The parent's handle on one runner subprocess."""
+    """The parent's handle on one runner subprocess (used by one thread at a time; ``kill`` may
+    come from another thread, so every method works on a local reference to the process)."""
 
     def __init__(self) -> None:
         self.proc: subprocess.Popen | None = None
@@ -854,66 +855,78 @@ class _Runner:
         self.proc = subprocess.Popen([sys.executable, "-m", "orchestration.sweep", "--runner"], cwd=PROJECT,
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._err, env=env)
         self.count = 0
-        line = self._readline(RUNNER_START_TIMEOUT, "starting")
-        self.hello = json.loads(line)
+        self.hello = json.loads(self._readline(self.proc, RUNNER_START_TIMEOUT, "starting"))
 
     def alive(self) -> bool:
-        return self.proc is not None and self.proc.poll() is None
+        proc = self.proc
+        return proc is not None and proc.poll() is None
 
     def _stderr_tail(self, n: int = 12) -> str:
         try:
             self._err.seek(0)
             lines = self._err.read().decode(errors="replace").strip().splitlines()
             return "\n".join(lines[-n:])
-        except Exception:  # noqa: BLE001
+        except Exception:  # noqa: BLE001 - the tail only decorates the message
             return ""
 
-    def _readline(self, timeout: float | None, doing: str) -> bytes:
-        fd = self.proc.stdout
-        ready, _, _ = select.select([fd], [], [], timeout)
+    def _died(self, proc: subprocess.Popen, doing: str) -> RunnerDied:
+        code = proc.wait()
+        sig = f" ({signal.Signals(-code).name})" if code < 0 and -code in signal.Signals._value2member_map_ else ""
+        tail = self._stderr_tail()
+        self.proc = None
+        return RunnerDied("crashed", f"the runner process exited with code {code}{sig} while {doing}"
+                                     + (f"; its last output:\n{tail}" if tail else ""))
+
+    def _readline(self, proc: subprocess.Popen, timeout: float | None, doing: str) -> bytes:
+        ready, _, _ = select.select([proc.stdout], [], [], timeout)
         if not ready:
             self.kill()
             raise RunnerDied("timeout", f"no answer from the runner process after {timeout:g} s ({doing}); "
                                         f"it was killed")
-        line = fd.readline()
+        line = proc.stdout.readline()
         if not line:
-            code = self.proc.wait()
-            sig = f" ({signal.Signals(-code).name})" if code < 0 and -code in signal.Signals._value2member_map_ else ""
-            tail = self._stderr_tail()
-            self.proc = None
-            raise RunnerDied("crashed", f"the runner process exited with code {code}{sig} while {doing}"
-                                        + (f"; its last output:\n{tail}" if tail else ""))
+            raise self._died(proc, doing)
         return line
 
     def run(self, req: dict, timeout: float | None) -> tuple[dict, np.ndarray | None, list[str]]:
         if not self.alive():
             self.start()
+        proc = self.proc
         self.count += 1
-        self.proc.stdin.write((json.dumps(req) + "\n").encode())
-        self.proc.stdin.flush()
-        reply = json.loads(self._readline(timeout, "running"))
+        try:
+            proc.stdin.write((json.dumps(req) + "\n").encode())
+            proc.stdin.flush()
+        except (BrokenPipeError, OSError):
+            raise self._died(proc, "receiving the run") from None
+        reply = json.loads(self._readline(proc, timeout, "running"))
         n = reply.pop("nbytes")
         table, labels = None, []
         if n:
-            buf = self.proc.stdout.read(n)
+            buf = proc.stdout.read(n)
+            if len(buf) < n:
+                raise self._died(proc, "sending the results")
             with np.load(io.BytesIO(buf)) as z:
                 table, labels = z["data"], [str(c) for c in z["columns"]]
         return reply, table, labels
 
     def kill(self) -> None:
-        if self.proc is not None:
-            self.proc.kill()
-            self.proc.wait()
-            self.proc = None
+        proc, self.proc = self.proc, None
+        if proc is not None:
+            proc.kill()
+            proc.wait()
 
-    def close(self) -> None:
-        if self.alive():
+    def close(self, kill: bool = False) -> None:
+        proc = self.proc
+        if kill:
+            self.kill()
+        elif proc is not None and proc.poll() is None:
             try:
-                self.proc.stdin.write(b'{"quit": true}\n')
-                self.proc.stdin.close()
-                self.proc.wait(timeout=10)
+                proc.stdin.write(b'{"quit": true}\n')
+                proc.stdin.close()
+                proc.wait(timeout=10)
             except Exception:  # noqa: BLE001 - a runner that does not quit is killed
-                self.kill()
+                proc.kill()
+                proc.wait()
         self.proc = None
         if self._err is not None:
             self._err.close()
@@ -924,13 +937,14 @@ _RUNNERS: dict[int, _Runner] = {}
 _RUNNERS_LOCK = threading.Lock()
 
 
-def close_runners() -> int:
-    """Stop every runner of this process (the driver calls it on every Dask worker at the end)."""
+def close_runners(kill: bool = False) -> int:
+    """Stop every runner of this process (the driver calls it on every Dask worker at the end;
+    ``kill`` when interrupted, so a long run does not delay the exit)."""
     with _RUNNERS_LOCK:
         runners = list(_RUNNERS.values())
         _RUNNERS.clear()
     for r in runners:
-        r.close()
+        r.close(kill)
     return len(runners)
 
 
@@ -958,6 +972,9 @@ def execute_run(payload: dict) -> dict:
         rec["table"], rec["columns"] = table, labels
     except RunnerDied as exc:
         rec["status"], rec["error"] = exc.status, str(exc)
+    except (OSError, ValueError) as exc:  # a garbled reply: the runner is not trusted with more runs
+        runner.kill()
+        rec["status"], rec["error"] = "crashed", f"the runner's reply could not be read: {type(exc).__name__}: {exc}"
     finally:
         if runner.count >= payload["runs_per_process"] or not runner.alive():
             runner.close()
@@ -1212,11 +1229,28 @@ def _lost(payload: dict, exc: BaseException) -> dict:
 
 
 def _serial(payloads: list[dict], on_result: Callable[[dict], None]) -> None:
+    done = False
     try:
         for p in payloads:
             on_result(execute_run(p))
+        done = True
     finally:
-        close_runners()
+        close_runners(kill=not done)
+
+
+def _probe(address: str) -> None:
+    """Fail at once on a scheduler that is not listening (Dask would retry until its timeout)."""
+    from .errors import UsageError
+
+    m = re.match(r"^(?:tcp://)?\[?([^\]]+?)\]?:(\d+)$", address)
+    if m is None:
+        if address.startswith("tcp://") or "://" not in address:
+            raise UsageError(f"--scheduler: expected tcp://host:port, got {address!r}")
+        return  # another transport (tls://, ucx://, inproc://): Dask checks it
+    try:
+        socket.create_connection((m.group(1), int(m.group(2))), timeout=10).close()
+    except OSError as exc:
+        raise UsageError(f"--scheduler {address}: cannot connect: {exc}") from None
 
 
 def _distributed(payloads: list[dict], on_result: Callable[[dict], None], scheduler: str | None,
@@ -1230,6 +1264,7 @@ def _distributed(payloads: list[dict], on_result: Callable[[dict], None], schedu
         raise UsageError(f"a distributed sweep needs dask[distributed] (pip install '.[sweep]'): {exc}") from None
     cluster = None
     if scheduler:
+        _probe(scheduler)
         try:
             client = Client(scheduler, timeout="20s")
         except (OSError, TimeoutError) as exc:
@@ -1241,6 +1276,7 @@ def _distributed(payloads: list[dict], on_result: Callable[[dict], None], schedu
         cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1, dashboard_address=None,
                                silence_logs=logging.CRITICAL)
         client = Client(cluster)
+    done = False
     try:
         on_start(sum(client.nthreads().values()))
         ac = as_completed()
@@ -1257,9 +1293,10 @@ def _distributed(payloads: list[dict], on_result: Callable[[dict], None], schedu
                 rec = _lost(by_key[fut.key], exc)
             fut.release()
             on_result(rec)
+        done = True
     finally:
         try:
-            client.run(close_runners)
+            client.run(close_runners, not done)
         except Exception:  # noqa: BLE001 - workers gone already
             pass
         client.close()

@@ -349,7 +349,7 @@ def test_a_runner_that_dies_is_reported_as_crashed_with_its_signal():
     try:
         os.kill(r.hello["pid"], signal.SIGKILL)
         with pytest.raises(RunnerDied, match=r"exited with code -9 \(SIGKILL\) while running") as ei:
-            r._readline(30.0, "running")
+            r._readline(r.proc, 30.0, "running")
         assert ei.value.status == "crashed"
     finally:
         r.close()
@@ -360,3 +360,32 @@ def test_runners_are_recycled_after_runs_per_process(fmus_built, tmp_path):
     res = run_sweep(_write(tmp_path, sweep), workers=1, out_dir=tmp_path / "out", progress=False)
     workers = [r["worker"] for r in res.records]
     assert workers[0] == workers[1] != workers[2] == workers[3]
+
+
+def test_usage_errors_are_reported_before_anything_runs(fmus_built, tmp_path, capsys):
+    from orchestration.errors import UsageError
+
+    path = _write(tmp_path, SMALL.format(extra=""))
+    with pytest.raises(UsageError, match=r"--workers: expected a positive integer, got 0"):
+        run_sweep(path, workers=0, out_dir=tmp_path / "a")
+    with pytest.raises(UsageError, match=r"give one or the other"):
+        run_sweep(path, workers=2, scheduler="tcp://127.0.0.1:1", out_dir=tmp_path / "b")
+    assert main(["sweep", str(path), "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "c"), "-q"]) == 2
+    assert "--scheduler tcp://127.0.0.1:9: cannot connect" in capsys.readouterr().err
+
+
+# No-FMI and FMU runs agree to rounding (the master's own test bounds them by 1e-12) but are
+# different runs: a sweep switched to no_fmi must not reuse the FMU results stored in its folder.
+NO_FMI_AGREE = 1e-12
+
+
+def test_no_fmi_sweep_runs_again_and_agrees_with_the_fmu_sweep(fmus_built, tmp_path):
+    path = _write(tmp_path, SMALL.replace("samples = 2", "samples = 1").format(extra=""))
+    out = tmp_path / "out"
+    fmu = run_sweep(path, workers=1, out_dir=out, progress=False, plots=False)
+    path.write_text(path.read_text().replace("stop = 0.3", "stop = 0.3\nno_fmi = true"), encoding="utf-8")
+    py = run_sweep(path, workers=1, out_dir=out, progress=False, plots=False)
+    assert fmu.ok and py.ok and py.executed == [0, 1] and not py.skipped
+    for a, b in zip(fmu.records, py.records):
+        assert a["key"] != b["key"]
+        np.testing.assert_allclose(load_run_table(out, b)[1], load_run_table(out, a)[1], rtol=0, atol=NO_FMI_AGREE)
