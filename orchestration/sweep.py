@@ -125,6 +125,8 @@ RUNS_PER_PROCESS = 50
 #: Seconds a runner may take to start (import numpy, scipy, fmpy, the project) before it counts
 #: as broken; generous because the machine may be loaded.
 RUNNER_START_TIMEOUT = 120.0
+#: Seconds a runner waits for its next run before it exits by itself.
+RUNNER_IDLE_S = 600.0
 #: Relative tolerance on window ends: a window edge on a sample time must include that sample
 #: although t = t0 + k*h carries rounding (k*h is exact to a few ulp of t).
 WINDOW_RTOL = 1e-9
@@ -813,7 +815,16 @@ def _runner_main() -> int:
              "project": str(PROJECT)}
     proto.write((json.dumps(hello) + "\n").encode())
     proto.flush()
-    for line in sys.stdin:
+    while True:
+        # One request is in flight at a time (the parent waits for each reply), so Python's stdin
+        # buffer is empty whenever select() runs. An idle runner exits: if the driver died without closing it (kill -9, a lost network),
+        # it must not hold its FMUs on a shared cluster's worker for ever. A later run starts a new one.
+        ready, _, _ = select.select([sys.stdin], [], [], RUNNER_IDLE_S)
+        if not ready:
+            break
+        line = sys.stdin.readline()
+        if not line:
+            break
         if not line.strip():
             continue
         req = json.loads(line)
@@ -889,16 +900,25 @@ class _Runner:
         return line
 
     def run(self, req: dict, timeout: float | None) -> tuple[dict, np.ndarray | None, list[str]]:
-        if not self.alive():
-            self.start()
-        proc = self.proc
+        for attempt in (1, 2):
+            if not self.alive():
+                self.start()
+            proc = self.proc
+            try:
+                proc.stdin.write((json.dumps(req) + "\n").encode())
+                proc.stdin.flush()
+                line = self._readline(proc, timeout, "running")
+                break
+            except (BrokenPipeError, OSError):
+                exc = self._died(proc, "receiving the run")
+            except RunnerDied as died:
+                exc = died
+            # Exit code 0 before an answer: the runner had just exited idle (RUNNER_IDLE_S), it
+            # never saw the run; a new runner takes it once.
+            if attempt == 2 or proc.returncode != 0:
+                raise exc
         self.count += 1
-        try:
-            proc.stdin.write((json.dumps(req) + "\n").encode())
-            proc.stdin.flush()
-        except (BrokenPipeError, OSError):
-            raise self._died(proc, "receiving the run") from None
-        reply = json.loads(self._readline(proc, timeout, "running"))
+        reply = json.loads(line)
         n = reply.pop("nbytes")
         table, labels = None, []
         if n:

@@ -389,3 +389,22 @@ def test_no_fmi_sweep_runs_again_and_agrees_with_the_fmu_sweep(fmus_built, tmp_p
     for a, b in zip(fmu.records, py.records):
         assert a["key"] != b["key"]
         np.testing.assert_allclose(load_run_table(out, b)[1], load_run_table(out, a)[1], rtol=0, atol=NO_FMI_AGREE)
+
+
+def test_a_runner_that_exited_idle_is_replaced_without_losing_the_run(monkeypatch):
+    r = _Runner()
+    r.start()
+    try:
+        first = r.hello["pid"]
+        r.proc.stdin.write(b'{"quit": true}\n')      # as after RUNNER_IDLE_S without a run
+        r.proc.stdin.flush()
+        r.proc.wait()
+        # The race: the runner exits just after the parent found it alive.
+        seen = iter([True])
+        monkeypatch.setattr(r, "alive", lambda: next(seen, False))
+        reply, table, _ = r.run({"scenario": "scenarios/demo/lag_loop.toml", "no_fmi": True, "stop": 0.01,
+                                 "overrides": {}, "metrics": []}, timeout=60)
+        assert reply["status"] == "ok" and table.shape[0] > 1
+        assert r.hello["pid"] != first and r.count == 1
+    finally:
+        r.close()
