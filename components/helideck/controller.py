@@ -95,6 +95,7 @@ _POS = ("m", "rad", "rad")
 _VEL = ("m/s", "rad/s", "rad/s")
 _CH = ("heave", "roll", "pitch")
 NX = 25
+KAPPA_FLUSH = 1e-30  # ||kappa|| below this (unsaturated) is set to exactly 0 [N, N m]
 LEAD_CLAMP = 1e-3   # the predicted error of the hold-lead compensation stays this far inside the funnel
 I_KAPPA, I_GS, I_DS, I_GR, I_DR, I_X1, I_X2 = 12, 15, 16, 17, 18, 19, 22
 
@@ -549,10 +550,14 @@ class HelideckStbPpc(Block):
         Returns (kappa(t + h/2), kappa(t + h)).
         """
         k0 = x[I_KAPPA:I_KAPPA + 3]
-        if not (k0[0] or k0[1] or k0[2] or dtau[0] or dtau[1] or dtau[2]):
+        unsaturated = not (dtau[0] or dtau[1] or dtau[2])
+        if unsaturated and k0[0] * k0[0] + k0[1] * k0[1] + k0[2] * k0[2] < KAPPA_FLUSH ** 2:
+            # Flushed to exactly zero once negligible (the decay from kappa_a takes ~1e5 steps
+            # to underflow otherwise).
             return [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
-        z2 = self._funnel(t, x, q, qdot, ex[0], ex[1], False)[5]
         p = self.p
+        z2 = ([0.0, 0.0, 0.0] if unsaturated
+              else self._funnel(t, x, q, qdot, ex[0], ex[1], False)[5])
         gs, ds = x[I_GS], max(x[I_DS], p.delta_s_min)
         ka, kb = p.kappa_a, p.kappa_b
         ztd = (abs(z2[0] * dtau[0] + z2[1] * dtau[1] + z2[2] * dtau[2])

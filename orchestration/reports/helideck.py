@@ -387,18 +387,23 @@ def main(argv: list[str] | None = None) -> int:
     for name, res in runs.items():
         if "conventional" in name:
             e = res.error
-            chk_rows.append([name, "comparison: run stops (singular)",
-                             f"{'stopped at %.4g s' % e.time if e else 'did not stop'}", "stops after the landing",
-                             "yes" if (not res.ok and e.component == "ctrl") else "NO", "-"])
+            singular = (not res.ok and e.component == "ctrl" and "conventional PPC singular" in e.message)
+            what = (f"singular at {e.time:.4g} s (landing at 6 s)" if singular
+                    else (f"run failed otherwise: {e}" if e else "did not stop"))
+            chk_rows.append([name, "comparison: the conventional PPC becomes singular", what,
+                             "stops after the landing", "yes" if singular else "NO", "-"])
             continue
         if not res.ok and name in ("ss2_9kN", "ss4_9kN"):
-            chk_rows.append([name, "5 stress variant", f"diverged: {res.error.message[:60]}",
+            chk_rows.append([name, "5 stress variant", f"stopped: {res.error.message[:70]}",
                              "xfail allowed", "xfail", REFERENCE.get(name, {}).get("max_e_after20", "-")])
             continue
-        diverged = bool(np.any(np.abs(res.signal("ctrl.e")[res.time >= 10.0, 0]) > 1.0))
-        if diverged:
-            chk_rows.append([name, "5 stress variant", "diverged (|e1| > 1 m)", "xfail allowed", "xfail",
-                             REFERENCE.get(name, {}).get("max_e_after20", "-")])
+        e1 = res.signal("ctrl.e")[:, 0]
+        late = res.time >= 10.0
+        if np.any(np.abs(e1[late]) > 1.0):
+            k = int(np.argmax(np.abs(e1) * late))
+            chk_rows.append([name, "5 stress variant: diverged (|e1| > 1 m after 10 s)",
+                             f"max|e1| {abs(e1[k]):.3g} m at {res.time[k]:.4g} s; |e1| {abs(e1[-1]):.2g} m at the end",
+                             "xfail allowed", "xfail", REFERENCE.get(name, {}).get("max_e_after20", "-")])
             continue
         ref = REFERENCE.get(name, {})
         for label, measured, thr, ok in _checks(name, res):
@@ -413,6 +418,8 @@ def main(argv: list[str] | None = None) -> int:
                 refv = ref.get("ade", "-")
             elif "max e_1 after 5" in label:
                 refv = ref.get("max_e1_after5", "-")
+            elif label.startswith("3c"):
+                refv = "0.34 s; ~71 (RK4 artefact, see ctrl docstring)" if name in STB_RUNS else "-"
             chk_rows.append([name, label, measured, thr, "yes" if ok else "NO", refv])
     header = ["run", "check", "measured", "threshold", "pass", "spec reference"]
     _write_csv(out / "checks.csv", header, chk_rows)
