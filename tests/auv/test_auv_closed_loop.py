@@ -8,6 +8,7 @@ Thresholds are the spec's (auv_gnppc.md §8) as named constants; where the spec 
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -158,12 +159,61 @@ def test_item6_pulse_pushes_the_attitude_outside(case2):
         assert np.abs(z[during, 3:]).max() < 1.0, ic        # position essentially unaffected
 
 
-@pytest.mark.xfail(strict=True, reason="measured 2.06-2.07 s after the pulse (bang-bang torque recovery "
-                                       "of the reconstructed law at 0.01 s); spec: within ~2 s")
+# Item 6 misses "within ~2 s" by one sampling period's worth of lag, not by a deviation from the spec.
+# Audit (2026-12): an independent monolithic re-implementation of the spec (numpy matrices, written
+# from §1-§5 alone) agrees with these blocks to 4e-11 N.m over the first 2 s of case2_ic1 and gives
+# the same 2.07 s; every gain, bound, IC, limit and the pulse match the spec's defaults. The number
+# sits on a steep slope: during the pulse the pitch channel's disturbance -100 + 2 cos(0.2 t) =
+# -102 N.m exceeds the 100 N.m limit, so the return time moves 0.33 s per N.m of pulse (99 N.m:
+# 1.75 s, 101 N.m: 2.40 s), and it is set by the 0.01 s sampling of the saturated, wound-up loop
+# (5 ms: 1.53 s, 2 ms: 1.26 s, with the plant at 1 ms sub-steps in all). The spec leaves the
+# discretisation of the alpha_dot filter, the observer and the compensator open; the faithful ones
+# (forward Euler at the sample, exact on ramps; exact first-order hold; the observer integrated in
+# continuous time over each interval) give 2.07-2.12 s. Only two biased ones return within 2 s, and
+# each breaks another check: the exact-ZOH alpha_dot filter (+18 % on ramps): 1.79 s, but Case 1
+# IC3 reaches |b_e| < 1e-3 m at 3.21 s (item 1) and the (78) bounds no longer lower RMSE_b (item 9);
+# observer sub-steps with xi held: 1.85 s, but RMSE_R of the proposed method is 5.4 % above the best
+# (item 8). The spec's §5.4 caveat (rho_inf,R = 0.01 rad with >= 80 N.m pulses: saturated limit
+# cycle) is reproduced exactly (test below), so the loop behaves like the spec's reference there.
+@pytest.mark.xfail(strict=True, reason="measured: outside until 17.56 s, inside for good from 17.57 s, i.e. "
+                                       "2.06-2.07 s after the pulse (spec: within ~2 s); set by the 0.01 s "
+                                       "sampling, see the comment above")
 def test_item6_attitude_back_inside_within_2_s_after_the_pulse(case2):
     for ic, r in case2.items():
         t_out = M.last_time_outside(r.time, r.signal("ctrl.z"), t_from=PULSE[0])
         assert t_out is not None and t_out - PULSE[1] <= RETURN_WITHIN, (ic, t_out)
+
+
+FINE_STEP = 0.005                  # s, a finer controller sample for the diagnosis of item 6
+PLANT_SUB = 0.001                  # s, the plant's sub-step in both runs (0.01 s / 10)
+
+
+def test_item6_the_laws_return_within_2_s_when_sampled_at_5_ms(tmp_path):
+    """Diagnosis of the item-6 xfail: the same blocks and gains sampled at 5 ms are back inside within 2 s."""
+    text = (SCEN / "case2_ic1.toml").read_text()
+    text, n_step = re.subn(r"(?m)^step = 0\.01\b", f"step = {FINE_STEP}", text)
+    text, n_sub = re.subn(r"(?m)^n_sub = 10\b", f"n_sub = {round(FINE_STEP / PLANT_SUB)}", text)
+    assert n_step == 1 and n_sub == 1
+    path = tmp_path / "case2_ic1_5ms.toml"
+    path.write_text(text)
+    r = run_scenario(path, no_fmi=True, stop=PULSE[1] + 4.0)
+    assert r.ok, r.error
+    t_out = M.last_time_outside(r.time, r.signal("ctrl.z"), t_from=PULSE[0])
+    assert t_out is not None and t_out + FINE_STEP - PULSE[1] <= RETURN_WITHIN, t_out
+
+
+CAVEAT_RHOINF, CAVEAT_PULSE = 0.01, 80.0     # rad, N.m: spec §5.4 caveat
+
+
+def test_spec_5_4_caveat_small_attitude_bound_and_80_N_m_pulse_give_a_saturated_limit_cycle():
+    """Spec §5.4: with rho_inf,R = 0.01 rad and pulses >= 80 N.m the reference fell into a saturated
+    limit cycle; ours does too (the torque stays saturated and the attitude outside to the end)."""
+    r = _run("case2_ic1", overrides={"ctrl.rhoinf_att": CAVEAT_RHOINF,
+                                     "dist.pulse": [CAVEAT_PULSE, -CAVEAT_PULSE, CAVEAT_PULSE, 0.0, 0.0, 0.0]})
+    assert r.ok, r.error
+    late = r.time >= r.time[-1] - 5.0
+    assert M.saturated(r.signal("sat.y"), LIMITS)[late, :3].any(axis=1).all()
+    assert np.abs(r.signal("ctrl.z")[late, :3]).max() > Z_PUSHED
 
 
 def test_item6_attitude_returns_and_stays_inside_without_failure(case2):
