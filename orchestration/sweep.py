@@ -1258,6 +1258,10 @@ def _serial(payloads: list[dict], on_result: Callable[[dict], None]) -> None:
         close_runners(kill=not done)
 
 
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
 def _probe(address: str) -> None:
     """Fail at once on a scheduler that is not listening (Dask would retry until its timeout)."""
     from .errors import UsageError
@@ -1293,8 +1297,15 @@ def _distributed(payloads: list[dict], on_result: Callable[[dict], None], schedu
     else:
         # CRITICAL: a worker losing its scheduler while the sweep is interrupted logs tracebacks
         # that say nothing the sweep's own report does not.
-        cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1, dashboard_address=None,
-                               silence_logs=logging.CRITICAL)
+        # The worker processes are started ignoring SIGINT (inherited): Ctrl-C in a terminal goes to
+        # the whole process group, and the driver alone should handle it (stop, keep what is done).
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+        try:
+            cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1, dashboard_address=None,
+                                   silence_logs=logging.CRITICAL)
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
         client = Client(cluster)
     done = False
     try:
@@ -1421,11 +1432,14 @@ def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | Non
     result = SweepResult(sw, out, records, executed, reevaluated, skipped, _time.perf_counter() - t0, index_path,
                          interrupted=interrupted, workers=1 if not (scheduler or n_workers > 1) else n_workers)
     if not interrupted and sw.metrics:
-        rows = summarize(sw, records)
-        result.summary_path = out / "summary.csv"
-        write_summary(result.summary_path, rows)
-        if plots and any(r["status"] == "ok" for r in records):
-            result.plots = plot_sweep(sw, records, out / "plots")
+        try:
+            rows = summarize(sw, records)
+            result.summary_path = out / "summary.csv"
+            write_summary(result.summary_path, rows)
+            if plots and any(r["status"] == "ok" for r in records):
+                result.plots = plot_sweep(sw, records, out / "plots")
+        except KeyboardInterrupt:  # every run is stored; starting again writes the summary and plots
+            result.interrupted = True
     return result
 
 
