@@ -22,13 +22,36 @@ def test_c_fmus_pass_fmpy_validate(c_fmus):
         assert validate_fmu(str(fmu)) == [], fmu.name
 
 
-def test_c_lag_step_response_is_the_analytic_one(c_fmus):
-    from fmpy import simulate_fmu
+def test_c_lag_step_response_is_the_analytic_one(c_fmus, tmp_path, fmus_built):
+    # Through our master, not fmpy.simulate_fmu: simulate_fmu re-points FMPy's process-wide logger
+    # proxy at callbacks that die with the call, which later FMU log messages would then use.
+    import shutil
 
-    r = simulate_fmu(str(c_fmus[0]), stop_time=2.0, step_size=0.01, output_interval=0.01,
-                     start_values={"T": 0.5, "K": 2.0, "u": 1.0})
+    from orchestration import run_scenario
+
+    shutil.copy(c_fmus[0], tmp_path)
+    scen = tmp_path / "step.toml"
+    scen.write_text("""
+[simulation]
+stop = 2.0
+step = 0.01
+[components.src]
+fmu = "step"
+[components.src.parameters]
+t_step = 0.0
+[components.plant]
+fmu = "lag_c.fmu"
+[components.plant.parameters]
+T = 0.5
+K = 2.0
+[[connections]]
+from = "src.y"
+to = "plant.u"
+""")
+    r = run_scenario(scen)
+    assert r.ok, r.error
     # Exact ZOH discretisation of a constant input: the samples are the continuous response.
-    np.testing.assert_allclose(r["y"], 2.0 * (1 - np.exp(-r["time"] / 0.5)), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(r.signal("plant.y"), 2.0 * (1 - np.exp(-r.time / 0.5)), rtol=0, atol=1e-13)
 
 
 def test_c_saturation_clips_and_reports_the_excess(c_fmus):
