@@ -2,8 +2,8 @@
 
 * ``sweep``: a sweep of the demo loop (24 FMU runs of 5 s) serially (``--workers 1``, no Dask)
   and on a LocalCluster with one process per core, alternating, medians; its speed-up beside the
-  speed-up of a pure CPU-bound control task (an RK4 closed loop in plain floats) on the same
-  cluster. The ratio of the two speed-ups (median of the per-repeat ratios) says how much of the machine's parallelism the sweep
+  speed-up of a pure CPU-bound control task (an RK4 closed loop in plain floats, as many tasks as
+  runs, each sized like one run) in as many plain processes. The ratio of the two speed-ups (median of the per-repeat ratios) says how much of the machine's parallelism the sweep
   machinery (Dask, runner processes, FMU loading, result transfer and writing) keeps (target
   >= 0.9). The cluster's start-up is reported apart: on an existing cluster it is not paid.
 * ``sweep_leak``: PythonFMU's leak per instantiation (FMI notes item C), measured in a fresh
@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import multiprocessing
 import os
 import statistics
 import subprocess
@@ -68,31 +69,60 @@ def case_sweep(repeat: int) -> dict:
     path.write_text(SWEEP.format(scenario=PROJECT / "scenarios/demo/lag_loop.toml", n=N_RUNS), encoding="utf-8")
     t0 = time.perf_counter()
     cluster = LocalCluster(n_workers=cores, processes=True, threads_per_worker=1, dashboard_address=None,
-                           silence_logs=logging.ERROR)
+                           silence_logs=logging.CRITICAL)
     client = Client(cluster)
     start_s = time.perf_counter() - t0
     ser, par, cpu_ser, cpu_par, ratios = [], [], [], [], []
-    try:
-        client.gather(client.map(control_task, [1000] * cores, pure=False))   # workers import the task
-        for i in range(repeat):
-            a = run_sweep(path, workers=1, out_dir=tmp / f"s{i}", progress=False, plots=False)
-            b = run_sweep(path, scheduler=cluster.scheduler_address, out_dir=tmp / f"p{i}", progress=False,
-                          plots=False)
-            if not (a.ok and b.ok and len(a.executed) == len(b.executed) == N_RUNS):
-                raise RuntimeError("benchmark sweep failed: "
-                                   + "; ".join(str(r["error"]) for r in a.records + b.records if r["error"]))
-            ser.append(a.wall_s)
-            par.append(b.wall_s)
-            t = time.perf_counter()
+    steps = 150_000
+
+    def sweep(distributed: bool, i: int) -> float:
+        r = run_sweep(path, scheduler=cluster.scheduler_address if distributed else None,
+                      workers=None if distributed else 1, out_dir=tmp / f"{'p' if distributed else 's'}{i}",
+                      progress=False, plots=False)
+        if not (r.ok and len(r.executed) == N_RUNS):
+            raise RuntimeError("benchmark sweep failed: " + "; ".join(str(x["error"]) for x in r.records if x["error"]))
+        return r.wall_s
+
+    def cpu(distributed: bool) -> float:
+        t = time.perf_counter()
+        if distributed:
+            pool.map(control_task, [steps] * N_RUNS, chunksize=1)
+        else:
             for _ in range(N_RUNS):
-                control_task()
-            cpu_ser.append(time.perf_counter() - t)
-            t = time.perf_counter()
-            client.gather(client.map(control_task, [150_000] * N_RUNS, pure=False))
-            cpu_par.append(time.perf_counter() - t)
+                control_task(steps)
+        return time.perf_counter() - t
+
+    # The baseline runs in plain processes, not in Dask workers: Dask's sampling profiler thread
+    # slows pure-Python tasks (measured 5-15 % here), and the sweep's runs execute in runner
+    # processes that do not carry it. The bound is what the cores give a CPU-bound task.
+    pool = multiprocessing.get_context("spawn").Pool(cores)
+    try:
+        pool.map(control_task, [1000] * cores)   # the processes start and import the task
+        for i in range(repeat):
+            # Each mode's sweep and control task run back to back, so that the two are compared under
+            # the same load of the (shared) machine: the ratio is (sweep/task serially) over
+            # (sweep/task distributed). The modes alternate in order between repeats.
+            walls, cpus = {}, {}
+            for d in ((False, True) if i % 2 == 0 else (True, False)):
+                if i % 2 == 0:
+                    walls[d] = sweep(d, i)
+                    if i == 0 and not d:
+                        # Size the control task like one run of the sweep: same task count and length.
+                        t = time.perf_counter()
+                        control_task(20_000)
+                        steps = max(10_000, int(20_000 * (walls[False] / N_RUNS) / (time.perf_counter() - t)))
+                    cpus[d] = cpu(d)
+                else:
+                    cpus[d] = cpu(d)
+                    walls[d] = sweep(d, i)
+            ser.append(walls[False])
+            par.append(walls[True])
+            cpu_ser.append(cpus[False])
+            cpu_par.append(cpus[True])
             # The machine is shared: a ratio from one repeat compares measurements taken seconds apart.
             ratios.append((ser[-1] / par[-1]) / (cpu_ser[-1] / cpu_par[-1]))
     finally:
+        pool.close()
         client.close()
         cluster.close()
     s, p, cs, cp = (statistics.median(x) for x in (ser, par, cpu_ser, cpu_par))
@@ -100,7 +130,7 @@ def case_sweep(repeat: int) -> dict:
             "cores": cores, "runs": N_RUNS, "serial_s": s, "distributed_s": p, "sweep_speedup": s / p,
             "cpu_task_serial_s": cs, "cpu_task_distributed_s": cp, "cpu_task_speedup": cs / cp,
             "speedup_ratio": statistics.median(ratios), "cluster_start_s": start_s,
-            "serial_s_per_run": s / N_RUNS}
+            "serial_s_per_run": s / N_RUNS, "cpu_task_steps": steps}
 
 
 LEAK_PROBE = r"""
