@@ -54,8 +54,9 @@ ADS integration [spec deviation, ``ads_integrator``]: at the onset of a saturati
 term (|z_2^T dtau| + dtau^T dtau/2)/||kappa||^2 of (18) makes the kappa equation extremely stiff
 (~1e6-1e9 1/s for ||kappa|| between kappa_a and kappa_b). Its exact solution from kappa = 0 settles
 within a few ms on ||kappa|| just above kappa_a (where h(||kappa||) takes over) and stays there
-while the saturation lasts; explicit RK4 at 1 ms instead throws kappa out to ||kappa|| ~ dtau/2
-(the spec's reference shows max ||kappa|| ~ 71 there) and, under a long heave saturation, into
+while the saturation lasts; explicit RK4 at 1 ms instead throws kappa out of the band, towards the
+outer branch ||kappa|| ~ |dtau|/2 (tens of N m at t = 0; the spec's reference shows max ||kappa|| ~ 71
+there, this block with ``ads_integrator = 0`` 67) and, under a long heave saturation, into
 sign-flipping spikes whose K_3 kappa drives tau_c the wrong way (the SS4 +-9 kN run diverged that
 way). The default ``ads_integrator = 1`` integrates kappa exactly for its coefficients evaluated
 implicitly at the end-of-step radius (see :meth:`HelideckStbPpc._kappa_exponential`); the other

@@ -384,7 +384,12 @@ def main(argv: list[str] | None = None) -> int:
             print(format_profile(prof))
 
     chk_rows = []
-    for name, res in runs.items():
+    for name, res in list(runs.items()):
+        expected_stop = "conventional" in name or name.endswith("9kN")
+        if res.table.shape[0] < 2 or (not res.ok and not expected_stop):
+            chk_rows.append([name, "run", f"failed: {res.error}", "runs", "NO", "-"])
+            del runs[name]   # nothing to check or plot
+            continue
         if "conventional" in name:
             e = res.error
             singular = (not res.ok and e.component == "ctrl" and "conventional PPC singular" in e.message)
