@@ -28,6 +28,7 @@ A sweep file names a scenario, the parameters to vary and the metrics to collect
     e_rms = { fn = "rms", signal = "plant.y", reference = "ref.y", window = [1.0, 3.0] }
     t_s = { fn = "settling_time", signal = "plant.y", reference = 0.8, band = 0.02, window = [1.0, 3.0] }
     mpc = { fn = "components.mpc.metrics:timing_metrics", signals = ["plant.theta", "ref.y"] }
+    teci = { fn = "components.auv.metrics:teci", signals = ["sat.y"], time = false }
 
 The deterministic axes (values, linspace, range) give the grid points; every grid point is run
 ``samples`` times with the random parameters drawn anew. The draw of parameter ``p`` in sample
@@ -41,8 +42,9 @@ recorded signal or a number, default 0) over the samples with ``window[0] <= t <
 ``iae`` (trapezoidal integral of ``|e|``), ``settling_time`` (time from the window start after which
 ``|e| <= band`` holds to the window's end; 0 if never out of the band, NaN if out at the end). A
 seed package's metric function is named by dotted path ``"components.<module>:<function>"``; it is
-called as ``fn(t, *signals, **args)`` on the window's samples and returns a number, a 1-D array
-(-> ``name[1]``, ``name[2]``...) or a dict of numbers (-> ``name.key``). Only ``components.*`` is
+called as ``fn(t, *signals, **args)`` on the window's samples (``fn(*signals, **args)`` with
+``time = false``; a signal may be a whole vector port, ``"sat.y"`` -> an (N, n) array) and returns
+a number, a 1-D array or tuple (-> ``name[1]``, ``name[2]``...) or a dict of numbers (-> ``name.key``). Only ``components.*`` is
 importable from a sweep file: a sweep file is data, like a scenario, and names no other code.
 
 Execution. Each run executes in a *runner*: a fresh Python subprocess started from this checkout
@@ -117,7 +119,7 @@ GRID_KINDS = ("values", "linspace", "range")
 RANDOM_KINDS = ("uniform", "normal", "integers")
 AXIS_KINDS = GRID_KINDS + RANDOM_KINDS
 BUILTIN_KEYS = ("fn", "signal", "reference", "window", "band")
-DOTTED_KEYS = ("fn", "signals", "window", "args")
+DOTTED_KEYS = ("fn", "signals", "window", "args", "time")
 STATUSES = ("ok", "failed", "crashed", "timeout")
 #: Runs served by one runner process before it is replaced (FMI notes item C: every PythonFMU
 #: instantiation leaks; measured here about 0.3 MB per 100 instantiations, see `make bench`).
@@ -169,6 +171,7 @@ class MetricSpec:
     window: tuple[float, float] | None = None
     band: float | None = None
     args: dict = field(default_factory=dict)
+    time: bool = True              # dotted: pass the sample times first
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -179,7 +182,8 @@ class MetricSpec:
     @classmethod
     def from_dict(cls, d: dict) -> "MetricSpec":
         return cls(d["name"], d["fn"], tuple(d["signals"]), d.get("reference"),
-                   tuple(d["window"]) if d.get("window") else None, d.get("band"), dict(d.get("args") or {}))
+                   tuple(d["window"]) if d.get("window") else None, d.get("band"), dict(d.get("args") or {}),
+                   bool(d.get("time", True)))
 
 
 @dataclass(frozen=True)
@@ -321,10 +325,29 @@ def _resolve_dotted(path: str) -> Callable:
     return fn
 
 
+def _vector_names(columns: list[str]) -> list[str]:
+    """Vector ports among recorded columns: "comp.x" for "comp.x[1]", "comp.x[2]", ..."""
+    return list(dict.fromkeys(m.group(1) for c in columns if (m := re.match(r"^(.*)\[1\]$", c))))
+
+
+def _column_index(columns: list[str], name: str) -> int | list[int]:
+    """A scalar column's index, or a vector port's element indices ("comp.x" -> x[1], x[2], ...)."""
+    if name in columns:
+        return columns.index(name)
+    idx, k = [], 1
+    while f"{name}[{k}]" in columns:
+        idx.append(columns.index(f"{name}[{k}]"))
+        k += 1
+    if not idx:
+        raise KeyError(f"no recorded signal {name!r}")
+    return idx
+
+
 def compute_metrics(columns: list[str], table: np.ndarray, specs: list[MetricSpec]) -> dict[str, float]:
     """Every metric of one run. ``columns`` are "time", "comp.var", ... (no units).
 
-    Raises ValueError naming the metric when one cannot be computed.
+    A signal is a recorded scalar column (N,) or, for a package function, a whole vector port
+    "comp.x" (N, n). Raises ValueError naming the metric when one cannot be computed.
     """
     pos = {c: i for i, c in enumerate(columns)}
     t_all = table[:, 0]
@@ -336,16 +359,17 @@ def compute_metrics(columns: list[str], table: np.ndarray, specs: list[MetricSpe
                 raise ValueError(f"window {list(m.window)} holds no sample of this run "
                                  f"(t from {t_all[0]:g} to {t_all[-1]:g} s)")
             t = t_all[mask]
-            sigs = [table[mask, pos[s]] for s in m.signals]
+            sub = table[mask]
+            sigs = [sub[:, pos[s] if s in pos else _column_index(columns, s)] for s in m.signals]
             if m.fn in METRICS:
                 e = sigs[0]
                 if isinstance(m.reference, str):
-                    e = e - table[mask, pos[m.reference]]
+                    e = e - sub[:, pos[m.reference]]
                 elif m.reference is not None:
                     e = e - float(m.reference)
                 out[m.name] = METRICS[m.fn](t, e, m.band)
             else:
-                val = _resolve_dotted(m.fn)(t, *sigs, **m.args)
+                val = _resolve_dotted(m.fn)(*([t] if m.time else []), *sigs, **m.args)
                 out.update(_flatten_metric(m.name, val))
         except Exception as exc:  # noqa: BLE001 - reported as this run's failure, naming the metric
             raise ValueError(f"metric {m.name!r} ({m.fn}): {type(exc).__name__}: {exc}") from exc
@@ -473,12 +497,19 @@ def _parse_metric(name: str, spec: Any, available: list[str], start: float, stop
         return None
     _check_keys(where, spec, DOTTED_KEYS if dotted else BUILTIN_KEYS, problems)
 
-    def check_signal(s: Any, what: str) -> bool:
-        if not isinstance(s, str) or s not in available:
-            close = _closest(s, available) if isinstance(s, str) else []
+    vectors = _vector_names(available)
+
+    def check_signal(s: Any, what: str, vector_ok: bool = False) -> bool:
+        if isinstance(s, str) and s in vectors and not vector_ok:
+            problems.append(f"{where}: {what} {s!r} is a vector port; built-in metrics take one element, "
+                            f"e.g. '{s}[1]'")
+            return False
+        if not isinstance(s, str) or not (s in available or (vector_ok and s in vectors)):
+            close = _closest(s, available + (vectors if vector_ok else [])) if isinstance(s, str) else []
             hint = f" (did you mean {', '.join(close)}?)" if close else ""
             problems.append(f"{where}: {what} {s!r} is not recorded by the scenario{hint}; recorded: "
-                            f"{', '.join(available)}")
+                            f"{', '.join(available)}" + (f"; vector ports: {', '.join(vectors)}"
+                                                        if vector_ok and vectors else ""))
             return False
         return True
 
@@ -488,7 +519,12 @@ def _parse_metric(name: str, spec: Any, available: list[str], start: float, stop
             problems.append(f"{where}: signals expected a non-empty list of recorded signals, got {signals!r}")
             signals, ok = [], False
         for s in signals:
-            ok &= check_signal(s, "signal")
+            ok &= check_signal(s, "signal", vector_ok=True)
+        use_time = spec.get("time", True)
+        if not isinstance(use_time, bool):
+            problems.append(f"{where}: time expected true (call fn(t, *signals)) or false (fn(*signals)), "
+                            f"got {use_time!r}")
+            use_time, ok = True, False
         args = spec.get("args", {})
         if not isinstance(args, dict):
             problems.append(f"{where}: args expected a table of keyword arguments, got {args!r}")
@@ -499,15 +535,16 @@ def _parse_metric(name: str, spec: Any, available: list[str], start: float, stop
             problems.append(f"{where}: fn: {exc}")
             return None
         try:
-            inspect.signature(f).bind(np.zeros(1), *[np.zeros(1)] * len(signals), **args)
+            inspect.signature(f).bind(*[np.zeros(1)] * (len(signals) + use_time), **args)
         except TypeError as exc:
-            problems.append(f"{where}: {fn} cannot be called as fn(t, {', '.join(signals) or '...'}"
-                            f"{', ' if args else ''}{', '.join(f'{k}=...' for k in args)}): {exc}")
+            names = (["t"] if use_time else []) + [str(x) for x in signals] + [f"{k}=..." for k in args]
+            problems.append(f"{where}: {fn} cannot be called as fn({', '.join(names)}): {exc}")
             ok = False
         except ValueError:  # builtins without a signature: found out at run time
             pass
         reference, band = None, None
     else:
+        use_time = True
         signal_ = spec.get("signal")
         if signal_ is None:
             problems.append(f"{where}: missing 'signal' (a recorded 'comp.var')")
@@ -545,7 +582,7 @@ def _parse_metric(name: str, spec: Any, available: list[str], start: float, stop
     if not ok:
         return None
     return MetricSpec(name, fn, tuple(signals), reference, tuple(window) if window else None,
-                      float(band) if band is not None else None, dict(args))
+                      float(band) if band is not None else None, dict(args), use_time)
 
 
 def _digest(obj: Any) -> str:
@@ -1180,6 +1217,21 @@ def _table(head: list[str], body: list[list[str]]) -> list[str]:
         "  ".join(c.ljust(w[i]) for i, c in enumerate(r)) for r in body]
 
 
+def _scalar_of(v: Any) -> float | None:
+    """A parameter value as one number for a plot axis: a number, or a vector whose elements are
+    all equal (a gain set alike on every axis, k2 = [2, 2, 2, 2, 2, 2]); otherwise None."""
+    if isinstance(v, (int, float)):
+        return float(v)
+    if isinstance(v, list) and v and all(isinstance(x, (int, float)) and x == v[0] for x in v):
+        return float(v[0])
+    return None
+
+
+def _file_stem(metric: str) -> str:
+    """"teci[1]" -> "teci_1", "timing.t_sp" stays: a metric name as a file name."""
+    return re.sub(r"[^A-Za-z0-9_.-]", "_", re.sub(r"\[([0-9]+)\]", r"_\1", metric))
+
+
 def _nanmean(a: np.ndarray) -> float:
     a = a[np.isfinite(a)]
     return float(a.mean()) if a.size else math.nan
@@ -1194,19 +1246,19 @@ def plot_sweep(sw: Sweep, records: list[dict], plot_dir: Path) -> list[Path]:
 
     ok = [(run, r) for run, r in zip(sw.runs, records) if r["status"] == "ok"]
     mnames = list(dict.fromkeys(k for _, r in ok for k in r["metrics"]))
-    axes_p = [a for a in sw.axes if all(isinstance(run.params[a.name], (int, float)) for run, _ in ok)]
+    axes_p = [a for a in sw.axes if all(_scalar_of(run.params[a.name]) is not None for run, _ in ok)]
     plot_dir.mkdir(parents=True, exist_ok=True)
     paths = []
     for m in mnames:
         n = max(1, len(axes_p))
-        fig, axs = plt.subplots(1, n, figsize=(4.2 * n, 3.4), squeeze=False)
+        fig, axs = plt.subplots(1, n, figsize=(max(6.0, 4.2 * n), 3.4), squeeze=False)
         if not axes_p:  # nothing varies (one run, or vector parameters only): the metric per run
             ax = axs[0, 0]
             ax.plot([run.index for run, _ in ok], [r["metrics"].get(m, math.nan) for _, r in ok], "o")
             ax.set_xlabel("run")
         y = np.array([r["metrics"].get(m, math.nan) for _, r in ok], dtype=float)
         for ax, a in zip(axs[0], axes_p):
-            x = np.array([float(run.params[a.name]) for run, _ in ok])
+            x = np.array([_scalar_of(run.params[a.name]) for run, _ in ok])
             # One line per value of another grid axis with few values (mean over the rest), so a
             # 2-D grid reads as a family of curves; otherwise the points and their mean per x.
             other = next((b for b in axes_p if b is not a and not b.random and 1 < len(b.values) <= 8), None)
@@ -1220,7 +1272,7 @@ def plot_sweep(sw: Sweep, records: list[dict], plot_dir: Path) -> list[Path]:
                     order = np.argsort(x)
                     ax.plot(x[order], y[order], "-", lw=0.8, alpha=0.6)
             else:
-                z = np.array([float(run.params[other.name]) for run, _ in ok])
+                z = np.array([_scalar_of(run.params[other.name]) for run, _ in ok])
                 for zv in np.unique(z):
                     sel = z == zv
                     ax.plot(x[sel], y[sel], "o", ms=3, alpha=0.5)
@@ -1235,7 +1287,7 @@ def plot_sweep(sw: Sweep, records: list[dict], plot_dir: Path) -> list[Path]:
         fig.suptitle(f"{sw.title or sw.source.stem}: {m}" + (f"  ({failed} runs not ok)" if failed else ""),
                      fontsize=9)
         fig.tight_layout()
-        p = plot_dir / f"{re.sub(r'[^A-Za-z0-9_.-]', '_', m)}.png"
+        p = plot_dir / (_file_stem(m) + ".png")
         fig.savefig(p, dpi=110)
         plt.close(fig)
         paths.append(p)

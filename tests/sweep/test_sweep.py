@@ -408,3 +408,37 @@ def test_a_runner_that_exited_idle_is_replaced_without_losing_the_run(monkeypatc
         assert r.hello["pid"] != first and r.count == 1
     finally:
         r.close()
+
+
+def test_package_metrics_take_whole_vector_ports_and_may_omit_time():
+    t = np.linspace(0.0, 1.0, 5)
+    cols = ["time", "sat.y[1]", "sat.y[2]", "sat.y[3]", "sat.y[4]", "sat.y[5]", "sat.y[6]"]
+    tau = np.column_stack([np.full_like(t, v) for v in (1.0, 2.0, 2.0, 3.0, 0.0, 4.0)])
+    m = compute_metrics(cols, np.column_stack([t, tau]),
+                        [MetricSpec("teci", "components.auv.metrics:teci", ("sat.y",), time=False)])
+    assert m == {"teci[1]": 9.0, "teci[2]": 25.0}          # |(1, 2, 2)|^2, |(3, 0, 4)|^2
+
+
+def test_vector_ports_are_refused_by_builtin_metrics_and_time_is_checked(fmus_built, tmp_path):
+    sweep = f"""
+[sweep]
+scenario = "{PROJECT / 'scenarios/auv/case1_ic1.toml'}"
+[metrics]
+ok = {{ fn = "components.auv.metrics:teci", signals = ["sat.y"], time = false }}
+v = {{ fn = "max", signal = "sat.y" }}
+w = {{ fn = "components.auv.metrics:teci", signals = ["sat.y"], time = "no" }}
+x = {{ fn = "components.mpc.metrics:settling_time", signals = ["sat.y[1]"], time = false }}
+y = {{ fn = "components.auv.metrics:teci", signals = ["sat.yy"], time = false }}
+"""
+    p = tmp_path / "sweep.toml"
+    p.write_text(sweep, encoding="utf-8")
+    with pytest.raises(SweepError) as ei:
+        load_sweep(p)
+    text = str(ei.value)
+    assert "[metrics] v: signal 'sat.y' is a vector port; built-in metrics take one element, e.g. 'sat.y[1]'" in text
+    assert "[metrics] w: time expected true (call fn(t, *signals)) or false (fn(*signals)), got 'no'" in text
+    assert ("[metrics] x: components.mpc.metrics:settling_time cannot be called as fn(sat.y[1]): "
+            "missing a required argument") in text
+    assert "[metrics] y: signal 'sat.yy' is not recorded by the scenario (did you mean sat.y" in text
+    assert "; vector ports: " in text and "[metrics] ok" not in text
+    assert len(ei.value.problems) == 4
