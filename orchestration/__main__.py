@@ -1,3 +1,6 @@
 from .cli import main
+from .execution import exit_process
 
-raise SystemExit(main())
+code = main()
+exit_process(code)  # returns when no FMU was loaded
+raise SystemExit(code)

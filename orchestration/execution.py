@@ -750,3 +750,33 @@ def _progress(n_steps: int, horizon: float, done: int):
         return None
     return tqdm(total=n_steps, initial=done, unit="step", unit_scale=True, desc=f"simulating {horizon:g} s",
                 leave=False, file=sys.stderr)
+
+
+def fmu_libraries_loaded() -> bool:
+    """True once this process has loaded an FMU's shared library (they are never unloaded)."""
+    return bool(_UNZIPPED)
+
+
+def exit_process(code: int) -> None:
+    """End the process with ``code`` without running native library destructors.
+
+    PythonFMU's binary (and FMUs importing numpy) can corrupt the heap while the process exits
+    (seen as "corrupted double-linked list" and SIGABRT after a successful run, in our master, in
+    pytest and in a C host), which would turn a success into exit code 134. Once an FMU library is
+    loaded, this runs the atexit handlers, flushes the standard streams and leaves with
+    ``os._exit``; otherwise it returns and the interpreter exits normally.
+    """
+    if not fmu_libraries_loaded():
+        return
+    import atexit
+    import os
+
+    try:
+        atexit._run_exitfuncs()
+    finally:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except Exception:  # noqa: BLE001
+                pass
+        os._exit(code)

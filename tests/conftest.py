@@ -23,3 +23,22 @@ def fmus_built() -> Path:
         finally:
             fcntl.flock(lock, fcntl.LOCK_UN)
     return FMU_DIR
+
+
+_EXIT_STATUS = {"code": 0}
+
+
+def pytest_sessionfinish(session, exitstatus):
+    _EXIT_STATUS["code"] = int(exitstatus)
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config):
+    """Leave without native destructors once FMU libraries are loaded (see
+    orchestration.execution.exit_process): an abort at exit must not fail a green run. Only in
+    the process that ran the tests (a single process or an xdist worker), after all reporting."""
+    from orchestration.execution import exit_process
+
+    if hasattr(config, "workerinput"):
+        return  # an xdist worker: let it end normally, the controller has its results already
+    exit_process(_EXIT_STATUS["code"])
