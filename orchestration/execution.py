@@ -335,9 +335,9 @@ class _Fmu2Component:
         return op
 
     def close(self, failed: bool) -> None:
-        if _SINKS.get(self.name) is self.log:
+        if getattr(self, "log", None) is not None and _SINKS.get(self.name) is self.log:
             del _SINKS[self.name]
-        if not self.instantiated or self.fatal:
+        if not getattr(self, "instantiated", False) or self.fatal:
             return  # never call into an instance that returned Fatal (PythonFMU defect A)
         try:
             if self.initialized:
@@ -453,7 +453,7 @@ class _Fmu3Component:
         return op
 
     def close(self, failed: bool) -> None:
-        if not self.instantiated or self.fatal:
+        if not getattr(self, "instantiated", False) or self.fatal:
             return
         try:
             if self.initialized:
@@ -581,7 +581,11 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
             for cs in comps:
                 cls = _Fmu3Component if cs.itf.fmi_version.startswith("3") else _Fmu2Component
                 unzipped = _extract(cs.fmu_path.resolve(), cs.name, cs.itf.generation_tool.startswith("PythonFMU"))
-                adapters.append(cls(cs, unzipped, t0, t_stop))
+                # Registered before its constructor runs, so an instance whose initialisation
+                # fails is still released in `finally`.
+                adapter = cls.__new__(cls)
+                adapters.append(adapter)
+                adapter.__init__(cs, unzipped, t0, t_stop)
 
         def build_ops(first_tick: bool):
             ops_a = []
