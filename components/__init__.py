@@ -12,16 +12,21 @@ from pathlib import Path
 __version__ = "0.1.0"
 
 _ROOT = Path(__file__).resolve().parent
+_HASHES: dict[Path, str] = {}
 
 
-def source_hash(root: Path | None = None) -> str:
+def source_hash(root: Path | None = None, fresh: bool = False) -> str:
     """SHA-256 (first 16 hex digits) over the package's .py files, paths and contents.
 
     Embedded into every FMU at build time and compared at instantiation, so FMUs built from
     different versions of this package are refused instead of silently sharing one copy of it
     in ``sys.modules`` (PythonFMU defect B).
     """
-    root = Path(root) if root is not None else _ROOT
+    root = (Path(root) if root is not None else _ROOT).resolve()
+    # Memoised per process: the hash stands for the code this process loaded, so an edit on disk
+    # during a run (a sweep, a test session) does not make later instantiations refuse.
+    if root in _HASHES and not fresh:
+        return _HASHES[root]
     h = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):
         if "__pycache__" in path.parts:
@@ -30,4 +35,5 @@ def source_hash(root: Path | None = None) -> str:
         h.update(b"\0")
         h.update(path.read_bytes())
         h.update(b"\0")
-    return h.hexdigest()[:16]
+    _HASHES[root] = h.hexdigest()[:16]
+    return _HASHES[root]

@@ -81,7 +81,7 @@ def build(out_dir: Path | None = None, only: list[str] | None = None, force: boo
         if unknown:
             raise SystemExit(f"unknown block(s) {unknown}; available: {', '.join(sorted(paths))}")
         paths = {n: paths[n] for n in only}
-    src_hash = components.source_hash()
+    src_hash = components.source_hash(fresh=True)
     todo = {n: p for n, p in paths.items()
             if force or _built_face(out_dir / f"{n}.fmu", n) != face_source(n, p, src_hash)}
     if not todo:
@@ -89,6 +89,11 @@ def build(out_dir: Path | None = None, only: list[str] | None = None, force: boo
             print(f"fmus: {len(paths)} FMUs up to date in {out_dir}")
         return []
     stage = stage_components(build_dir)
+    # The hash of exactly what is bundled; if the source changed since the check above, every
+    # FMU is rebuilt so that none carries a hash of code it does not contain.
+    staged_hash = components.source_hash(stage / "components", fresh=True)
+    if staged_hash != src_hash:
+        src_hash, todo = staged_hash, dict(paths)
     faces = build_dir / "faces"
     faces.mkdir(parents=True, exist_ok=True)
     sys.path.insert(0, str(stage))
@@ -151,7 +156,7 @@ def build_fmi3(names: list[str], out_dir: Path | None = None, quiet: bool = Fals
     stage = stage_components(build_dir)
     faces = build_dir / "faces"
     faces.mkdir(parents=True, exist_ok=True)
-    src_hash = components.source_hash()
+    src_hash = components.source_hash(stage / "components", fresh=True)
     written = []
     sys.path.insert(0, str(stage))
     try:
