@@ -68,7 +68,7 @@ def case_sweep(repeat: int) -> dict:
     path = tmp / "sweep.toml"
     path.write_text(SWEEP.format(scenario=PROJECT / "scenarios/demo/lag_loop.toml", n=N_RUNS), encoding="utf-8")
     t0 = time.perf_counter()
-    cluster = LocalCluster(n_workers=cores, processes=True, threads_per_worker=1, dashboard_address=None,
+    cluster = LocalCluster(n_workers=cores, processes=True, threads_per_worker=1, dashboard_address=":0",
                            silence_logs=logging.CRITICAL)
     client = Client(cluster)
     start_s = time.perf_counter() - t0

@@ -1349,11 +1349,13 @@ def _distributed(payloads: list[dict], on_result: Callable[[dict], None], schedu
     else:
         # CRITICAL: a worker losing its scheduler while the sweep is interrupted logs tracebacks
         # that say nothing the sweep's own report does not.
+        # dashboard_address ":0": the scheduler's HTTP server (always started) on a free port, not on
+        # 8787, which another cluster of this machine may hold.
         # The worker processes are started ignoring SIGINT (inherited): Ctrl-C in a terminal goes to
         # the whole process group, and the driver alone should handle it (stop, keep what is done).
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
         try:
-            cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1, dashboard_address=None,
+            cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1, dashboard_address=":0",
                                    silence_logs=logging.CRITICAL)
         finally:
             if previous is not None:

@@ -91,7 +91,7 @@ def dask_scheduler():
     """One 2-process LocalCluster for the module (its start-up costs seconds); sweeps reach it by
     address, as they would an existing cluster (--scheduler)."""
     distributed = pytest.importorskip("dask.distributed")
-    cluster = distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None,
+    cluster = distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=":0",
                                        silence_logs=logging.ERROR)
     try:
         yield cluster.scheduler_address
