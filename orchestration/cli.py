@@ -67,7 +67,10 @@ def _swap_first(args) -> tuple[int, Any]:
 
 def cmd_check(args) -> int:
     from .api import check_scenario
+    from .sweep import check_sweep_file, is_sweep_file
 
+    if is_sweep_file(args.scenario):  # a sweep file (scenarios/sweeps/): its own checks, `make check` too
+        return check_sweep_file(args.scenario)
     if getattr(args, "swap", None):
         code, st = _swap_first(args)
         if code != EXIT_OK:

@@ -1497,6 +1497,29 @@ def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | Non
     return result
 
 
+def is_sweep_file(path: str | Path) -> bool:
+    """A TOML file with a top-level [sweep] table (``check`` then checks it as a sweep)."""
+    p = Path(path)
+    if p.suffix != ".toml" or not p.is_file():
+        return False
+    try:
+        return isinstance(tomllib.loads(p.read_text(encoding="utf-8")).get("sweep"), dict)
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError):
+        return False
+
+
+def check_sweep_file(path: str | Path) -> int:
+    """``check SWEEP.toml``: load and plan (nothing runs); a bad file raises SweepError (exit 2)."""
+    sw = load_sweep(path)
+    grid = [a.name for a in sw.axes if not a.random]
+    drawn = [a.name for a in sw.axes if a.random]
+    print(f"{path}: OK (sweep of {sw.scenario.name}: {len(sw.runs)} runs"
+          + (f", grid over {', '.join(grid)}" if grid else "")
+          + (f", {sw.samples} draws of {', '.join(drawn)}" if drawn else "")
+          + f"; metrics: {', '.join(m.name for m in sw.metrics) or 'none'})")
+    return 0
+
+
 def cmd_sweep(args) -> int:
     """``python -m orchestration sweep``: exit 0 when every run is ok, 1 when a run failed or the sweep was
     interrupted (the runs done are kept: start again to resume), 2 for a bad sweep file or usage."""

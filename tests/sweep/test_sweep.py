@@ -184,6 +184,12 @@ def test_bad_sweep_file_exits_2_through_the_cli_before_anything_runs(tmp_path, c
     assert main(["sweep", str(_write(tmp_path, BAD)), "--workers", "1", "--out", str(out), "-q"]) == 2
     assert "unknown metric function 'rmss'" in capsys.readouterr().err
     assert not out.exists()
+    # `check` (and so `make check`, which checks every TOML under scenarios/) knows sweep files.
+    assert main(["check", str(_write(tmp_path, BAD))]) == 2
+    assert "14 problems" in capsys.readouterr().err
+    assert main(["check", str(_write(tmp_path, SMALL.format(extra="")))]) == 0
+    assert "OK (sweep of loop.toml: 4 runs, grid over plant.K, 2 draws of plant.T; metrics: y_final, e_rms)" \
+        in capsys.readouterr().out
 
 
 def test_scenario_outside_the_project_and_sweep_folder_is_refused(tmp_path):
