@@ -13,7 +13,6 @@
 from __future__ import annotations
 
 import json
-import logging
 import math
 import multiprocessing
 import os
@@ -59,17 +58,16 @@ def control_task(n_steps: int = 150_000) -> float:
 
 
 def case_sweep(repeat: int) -> dict:
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
 
-    from .sweep import run_sweep
+    from .sweep import local_cluster, run_sweep
 
     cores = os.cpu_count() or 1
     tmp = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
     path = tmp / "sweep.toml"
     path.write_text(SWEEP.format(scenario=PROJECT / "scenarios/demo/lag_loop.toml", n=N_RUNS), encoding="utf-8")
     t0 = time.perf_counter()
-    cluster = LocalCluster(n_workers=cores, processes=True, threads_per_worker=1, dashboard_address=":0",
-                           silence_logs=logging.CRITICAL)
+    cluster = local_cluster(cores)          # the cluster `sweep` itself would start
     client = Client(cluster)
     start_s = time.perf_counter() - t0
     ser, par, cpu_ser, cpu_par, ratios = [], [], [], [], []

@@ -1310,6 +1310,39 @@ def _serial(payloads: list[dict], on_result: Callable[[dict], None]) -> None:
         close_runners(kill=not done)
 
 
+#: Dask settings of the LocalCluster a sweep starts. Every core runs a runner, so Dask's own
+#: periodic work (event-loop tick monitor every 20 ms, system monitor every 0.5 s, memory monitor
+#: every 0.1 s, the profiler sampling every 10 ms, work stealing every 0.1 s) takes CPU from the
+#: runs: measured on an idle 2-worker cluster, about 0.33 CPU-s per 3.6 s with the defaults,
+#: 0.07 with these. Runs last a fraction of a second or more, so nothing needs finer intervals.
+QUIET_LOCAL_DASK = {"distributed.worker.profile.enabled": False, "distributed.admin.system-monitor.interval": "5s",
+                    "distributed.admin.tick.interval": "1s", "distributed.worker.memory.monitor-interval": "2s",
+                    "distributed.scheduler.work-stealing-interval": "1s"}
+
+
+def local_cluster(workers: int):
+    """The LocalCluster of a sweep: ``workers`` processes of one thread, quiet Dask settings."""
+    import logging
+
+    import dask
+    from dask.distributed import LocalCluster
+
+    # dashboard_address ":0": the scheduler's HTTP server (always started) on a free port, not on
+    # 8787, which another cluster of this machine may hold. The worker processes are started
+    # ignoring SIGINT (inherited): Ctrl-C in a terminal goes to the whole process group, and the
+    # driver alone should handle it (stop, keep what is done). CRITICAL: a worker losing its
+    # scheduler while the sweep is interrupted logs tracebacks that say nothing the sweep's report
+    # does not.
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+    try:
+        with dask.config.set(QUIET_LOCAL_DASK):
+            return LocalCluster(n_workers=workers, processes=True, threads_per_worker=1, dashboard_address=":0",
+                                silence_logs=logging.CRITICAL)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+
+
 def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
@@ -1331,10 +1364,8 @@ def _probe(address: str) -> None:
 
 def _distributed(payloads: list[dict], on_result: Callable[[dict], None], scheduler: str | None,
                  workers: int, on_start: Callable[[int], None]) -> None:
-    import logging
-
     try:
-        from dask.distributed import Client, LocalCluster, as_completed
+        from dask.distributed import Client, as_completed
     except ImportError as exc:  # pragma: no cover - the sweep extra is installed by `make`
         from .errors import UsageError
         raise UsageError(f"a distributed sweep needs dask[distributed] (pip install '.[sweep]'): {exc}") from None
@@ -1347,19 +1378,7 @@ def _distributed(payloads: list[dict], on_result: Callable[[dict], None], schedu
             from .errors import UsageError
             raise UsageError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
     else:
-        # CRITICAL: a worker losing its scheduler while the sweep is interrupted logs tracebacks
-        # that say nothing the sweep's own report does not.
-        # dashboard_address ":0": the scheduler's HTTP server (always started) on a free port, not on
-        # 8787, which another cluster of this machine may hold.
-        # The worker processes are started ignoring SIGINT (inherited): Ctrl-C in a terminal goes to
-        # the whole process group, and the driver alone should handle it (stop, keep what is done).
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
-        try:
-            cluster = LocalCluster(n_workers=workers, processes=True, threads_per_worker=1, dashboard_address=":0",
-                                   silence_logs=logging.CRITICAL)
-        finally:
-            if previous is not None:
-                signal.signal(signal.SIGINT, previous)
+        cluster = local_cluster(workers)
         client = Client(cluster)
     done = False
     try:

@@ -3,7 +3,6 @@ a fault-injection loop through real FMUs, serially and on one shared Dask LocalC
 from __future__ import annotations
 
 import json
-import logging
 import math
 import os
 import signal
@@ -90,9 +89,10 @@ def _write(tmp_path: Path, sweep: str, name: str = "sweep.toml") -> Path:
 def dask_scheduler():
     """One 2-process LocalCluster for the module (its start-up costs seconds); sweeps reach it by
     address, as they would an existing cluster (--scheduler)."""
-    distributed = pytest.importorskip("dask.distributed")
-    cluster = distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=":0",
-                                       silence_logs=logging.ERROR)
+    pytest.importorskip("dask.distributed")
+    from orchestration.sweep import local_cluster
+
+    cluster = local_cluster(2)
     try:
         yield cluster.scheduler_address
     finally:
