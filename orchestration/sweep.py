@@ -88,6 +88,7 @@ import math
 import os
 import re
 import select
+import shutil
 import signal
 import socket
 import subprocess
@@ -895,10 +896,19 @@ class _Runner:
         self.count = 0
         self.hello: dict = {}
         self._err = None
+        self._tmp: str | None = None
 
     def start(self) -> None:
+        self._remove_tmp()         # a runner that exited idle left its (empty) folder
+        if self._err is not None:
+            self._err.close()
         self._err = tempfile.TemporaryFile()
+        # The runner's temporary files (FMU extractions, several MB per FMU) go to a folder the
+        # parent owns and removes once the runner is gone: a killed runner (timeout, crash,
+        # interrupt) cannot clean up after itself.
+        self._tmp = tempfile.mkdtemp(prefix="marine-sweep-runner-")
         env = dict(os.environ)
+        env["TMPDIR"] = self._tmp
         env["PYTHONPATH"] = os.pathsep.join([str(PROJECT)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
         self.proc = subprocess.Popen([sys.executable, "-m", "orchestration.sweep", "--runner"], cwd=PROJECT,
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._err, env=env)
@@ -922,6 +932,7 @@ class _Runner:
         sig = f" ({signal.Signals(-code).name})" if code < 0 and -code in signal.Signals._value2member_map_ else ""
         tail = self._stderr_tail()
         self.proc = None
+        self._remove_tmp()
         return RunnerDied("crashed", f"the runner process exited with code {code}{sig} while {doing}"
                                      + (f"; its last output:\n{tail}" if tail else ""))
 
@@ -971,6 +982,12 @@ class _Runner:
         if proc is not None:
             proc.kill()
             proc.wait()
+        self._remove_tmp()
+
+    def _remove_tmp(self) -> None:
+        tmp, self._tmp = self._tmp, None
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
 
     def close(self, kill: bool = False) -> None:
         proc = self.proc
@@ -985,6 +1002,7 @@ class _Runner:
                 proc.kill()
                 proc.wait()
         self.proc = None
+        self._remove_tmp()
         if self._err is not None:
             self._err.close()
             self._err = None

@@ -448,3 +448,14 @@ y = {{ fn = "components.auv.metrics:teci", signals = ["sat.yy"], time = false }}
     assert "[metrics] y: signal 'sat.yy' is not recorded by the scenario (did you mean sat.y" in text
     assert "; vector ports: " in text and "[metrics] ok" not in text
     assert len(ei.value.problems) == 4
+
+
+def test_a_killed_runner_leaves_no_temporary_files(fmus_built):
+    r = _Runner()
+    r.start()
+    tmp = Path(r._tmp)
+    r.run({"scenario": "scenarios/demo/lag_loop.toml", "no_fmi": False, "stop": 0.01, "overrides": {},
+           "metrics": []}, timeout=60)
+    assert any(tmp.rglob("*.so")), "the runner extracts its FMUs below its own TMPDIR"
+    r.kill()                                         # as on a timeout: no chance to clean up itself
+    assert not tmp.exists()
