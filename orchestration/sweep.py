@@ -63,8 +63,9 @@ checkout (same ``components`` source hash, FMUs built; a mismatch fails the runs
 Results (``--out``, default ``results/sweeps/<sweep name>/``): ``runs/<key>.npz`` (the run's table,
 the same format as ``run`` writes) and ``runs/<key>.json`` (parameters, status, error, metrics),
 ``index.csv`` (one row per planned run: parameters, status, metrics, error, file), ``summary.csv``
-(statistics of every metric, over all runs and per grid point) and ``plots/<metric>.png`` (each
-metric against each varied parameter). ``key`` is a fingerprint of what determines the run (the
+(n, mean, std, min, max of every metric over the ok runs where it is finite, over all runs and per
+grid point) and ``plots/<metric>.png`` (each metric against each varied parameter). ``check
+SWEEP.toml`` runs the checks of :func:`load_sweep` alone. ``key`` is a fingerprint of what determines the run (the
 scenario file's contents, the overrides, stop, no_fmi, the ``components`` source hash), so a sweep
 started again skips every run already done (resume), also after the grid was extended; runs whose
 metrics changed in the sweep file are re-evaluated from their stored tables without simulating.
