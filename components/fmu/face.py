@@ -25,20 +25,17 @@ What this class does, and which PythonFMU defect (../shared/FMI_NOTES.md) each p
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 import sys
-import traceback
-from pathlib import Path
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
 
-import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 import components
-from components.core.block import Block, param_specs
+from components.core.block import Block
+from components.fmu.core import FaceCore
 from components.fmu.units import unit_definition
 
 __all__ = ["BlockSlave"]
@@ -65,11 +62,12 @@ def _compensate_findclass_decref(cls: type) -> None:
         ctypes.pythonapi.Py_IncRef(ctypes.py_object(mod.__dict__))
 
 
-class BlockSlave(Fmi2Slave):
+class BlockSlave(FaceCore, Fmi2Slave):
     """FMI 2.0 co-simulation face of a :class:`Block` (set ``BLOCK`` and ``BUILD_HASH``)."""
 
     BLOCK: ClassVar[type[Block]]
     BUILD_HASH: ClassVar[str] = ""
+    _STATUS_ERROR = Fmi2Status.error
     author = "marine-fmu contributors"
     license = "MIT"
     version = components.__version__
@@ -78,19 +76,8 @@ class BlockSlave(Fmi2Slave):
         super().__init__(**kwargs)
         if "logger" in kwargs:
             _compensate_findclass_decref(type(self))
-        cls = self.BLOCK
-        self.description = (cls.DESCRIPTION or cls.__doc__ or cls.__name__).strip().splitlines()[0]
-        self._failure: str | None = None
-        self._model: Block | None = None
-        self._params_dirty = True
-        self._t = 0.0
-        self._u = cls.default_inputs()
-        self._y = np.array([v for p in cls.OUTPUTS for v in p.starts()], dtype=float)
-        self._y_valid = False
-        self._specs = param_specs(cls.Params)
-        self._pvals: dict[str, Any] = {s.name: (list(s.default) if s.size else s.default) for s in self._specs}
+        self._init_core()
         self._units: dict[str, str] = {}
-        self._deps: dict[str, tuple[str, ...]] = {}
         self._register()
         self._index_tables()
         self._check_build_hash()
@@ -135,74 +122,6 @@ class BlockSlave(Fmi2Slave):
         self.register_variable(var, nested=False)
         if unit and kind is Real:
             self._units[name] = unit
-
-    def _check_build_hash(self) -> None:
-        if not self.BUILD_HASH:
-            return
-        loaded = components.source_hash(Path(components.__file__).resolve().parent)
-        if loaded != self.BUILD_HASH:
-            self._fail(
-                f"{type(self).__name__}: this FMU was built from components version {self.BUILD_HASH}, but the "
-                f"components package already loaded in this process ({Path(components.__file__).parent}) is "
-                f"version {loaded}. FMUs built from different versions of the project cannot share one process "
-                f"(PythonFMU loads the bundled package once by name): rebuild them together (make fmus) or run "
-                f"them in separate processes.")
-
-    # ---- failure handling (defect A) --------------------------------------------------------
-    def _fail(self, message: str) -> None:
-        if self._failure is None:
-            self._failure = message
-        self.log(message, Fmi2Status.error)
-
-    def _guard(self, what: str, exc: BaseException) -> None:
-        detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
-        self._fail(f"{what} at t = {self._t:.9g} s: {detail}")
-
-    # ---- parameters, inputs, outputs --------------------------------------------------------
-    def _set_param(self, name: str, value: Any, index: int | None = None) -> None:
-        if index is None:
-            self._pvals[name] = value
-        else:
-            self._pvals[name][index] = value
-        self._params_dirty = True
-        self._y_valid = False
-
-    def _params(self):
-        values = {n: (tuple(v) if isinstance(v, list) else v) for n, v in self._pvals.items()}
-        return self.BLOCK.Params(**values)
-
-    def _ensure_model(self) -> bool:
-        if self._failure is not None:
-            return False
-        try:
-            if self._model is None:
-                self._model = self.BLOCK(self._params())
-            elif self._params_dirty:
-                # Tunable parameters changed between steps: new Params, state kept.
-                self._model.p = self._params()
-                if hasattr(self._model, "on_params_changed"):
-                    self._model.on_params_changed()
-            self._params_dirty = False
-            return True
-        except Exception as exc:  # noqa: BLE001 - defect A: never let it reach PythonFMU
-            self._guard("invalid parameters", exc)
-            return False
-
-    def _set_input(self, k: int, value: float) -> None:
-        self._u[k] = value
-        self._y_valid = False
-
-    def _get_output(self, k: int) -> float:
-        if not self._y_valid:
-            if not self._ensure_model():
-                return math.nan
-            try:
-                self._y[:] = self._model.outputs(self._t, self._u)
-                self._y_valid = True
-            except Exception as exc:  # noqa: BLE001
-                self._guard("outputs failed", exc)
-                return math.nan
-        return float(self._y[k])
 
     # Fast paths: one outputs() evaluation per getReal however many refs it names, and inputs
     # written straight into the held-input array; parameters take the registered setters.
@@ -264,47 +183,11 @@ class BlockSlave(Fmi2Slave):
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self._t = float(start_time)
 
-    def exit_initialization_mode(self):
-        self._ensure_model()
-
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if self._failure is not None or not self._ensure_model():
-            return False
-        try:
-            self._model.advance(current_time, step_size, self._u)
-        except Exception as exc:  # noqa: BLE001
-            self._t = current_time
-            self._guard("doStep failed", exc)
-            return False
-        self._t = current_time + step_size
-        self._y_valid = False
-        return True
+        return self._advance(current_time, step_size)
 
     def terminate(self):
         pass
-
-    # ---- state (defect E) ------------------------------------------------------------------
-    def _get_fmu_state(self) -> dict[str, Any]:
-        self._ensure_model()
-        return {
-            "model": self._model.get_state() if self._model is not None else None,
-            "u": self._u.copy(),
-            "t": self._t,
-            "params": {n: (list(v) if isinstance(v, list) else v) for n, v in self._pvals.items()},
-        }
-
-    def _set_fmu_state(self, state: dict[str, Any]) -> None:
-        try:
-            self._pvals = {n: (list(v) if isinstance(v, list) else v) for n, v in state["params"].items()}
-            self._params_dirty = True
-            self._ensure_model()
-            if state["model"] is not None:
-                self._model.set_state(state["model"])
-            self._u[:] = state["u"]
-            self._t = state["t"]
-            self._y_valid = False
-        except Exception as exc:  # noqa: BLE001
-            self._guard("setFMUstate failed", exc)
 
     # ---- modelDescription.xml (defect D) -------------------------------------------------------
     def to_xml(self, model_options: dict[str, str] = dict()) -> Element:

@@ -13,8 +13,9 @@ means "depends on every input" and would turn a state-only plant into a false al
 exceptions caught and logged with status Error (``do_step`` returns False: fmi3Discard), the
 source-hash check, and the whole block state in get/set FMU state.
 
-It does not import ``face`` (that imports pythonfmu, which an FMI 3 FMU does not bundle), so the
-small FMI-agnostic part (parameters -> maths object, output cache) is repeated here in short.
+It does not import ``face`` (that imports pythonfmu, which an FMI 3 FMU does not bundle); the
+FMI-agnostic part (parameters -> maths object, output cache, failures, state) is ``core.FaceCore``,
+shared with the FMI 2.0 face.
 pythonfmu3 0.3.4 never passes the start time to Python (``fmi3EnterInitializationMode`` drops
 it), so outputs read before the first step are evaluated at t = 0; the blocks built as FMI 3
 (lag, saturation) do not depend on t.
@@ -22,50 +23,33 @@ it), so outputs read before the first step are evaluated at t = 0; the blocks bu
 from __future__ import annotations
 
 import math
-import traceback
-from pathlib import Path
 from typing import Any, ClassVar
 
-import numpy as np
 from pythonfmu3 import Boolean, Fmi3Causality, Fmi3Slave, Fmi3Variability, Float64, Int32
 from pythonfmu3.enums import Fmi3Initial, Fmi3Status
 from pythonfmu3.unit import Unit
 
 import components
-from components.core.block import Block, param_specs
+from components.core.block import Block
+from components.fmu.core import FaceCore
 from components.fmu.units import _BASE
 
 __all__ = ["BlockSlave3"]
 
 
-class BlockSlave3(Fmi3Slave):
+class BlockSlave3(FaceCore, Fmi3Slave):
     """FMI 3.0 co-simulation face of a :class:`Block` (set ``BLOCK`` and ``BUILD_HASH``)."""
 
     BLOCK: ClassVar[type[Block]]
     BUILD_HASH: ClassVar[str] = ""
+    _STATUS_ERROR = Fmi3Status.error
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        cls = self.BLOCK
         self.author, self.license, self.version = "marine-fmu contributors", "MIT", components.__version__
-        self.description = (cls.DESCRIPTION or cls.__doc__ or cls.__name__).strip().splitlines()[0]
-        self._failure: str | None = None
-        self._model: Block | None = None
-        self._dirty = True                    # parameters changed since the maths object was built
-        self._t = 0.0
-        self._u = cls.default_inputs()
-        self._y = np.zeros(sum(p.size for p in cls.OUTPUTS))
-        self._y_valid = False
-        self._specs = param_specs(cls.Params)
-        self._pvals = {s.name: (list(s.default) if s.size else s.default) for s in self._specs}
-        self._deps: dict[str, tuple[str, ...]] = {}
+        self._init_core()
         self._register()
-        if self.BUILD_HASH:
-            loaded = components.source_hash(Path(components.__file__).resolve().parent)
-            if loaded != self.BUILD_HASH:
-                self._fail(f"{type(self).__name__}: built from components version {self.BUILD_HASH}, but the "
-                           f"components package loaded in this process is version {loaded}: rebuild the FMUs "
-                           f"together (make fmus) or run them in separate processes")
+        self._check_build_hash()
 
     # ---- registration ----------------------------------------------------------------------
     def _unit(self, symbol: str) -> str | None:
@@ -116,57 +100,7 @@ class BlockSlave3(Fmi3Slave):
                                        variability=Fmi3Variability.continuous, unit=self._unit("s"),
                                        description="simulation time", getter=lambda: self._t), nested=False)
 
-    # ---- failures: logged with status Error, never raised into pythonfmu3 ----------------------
-    def _fail(self, message: str) -> None:
-        if self._failure is None:
-            self._failure = message
-        self.log(message, Fmi3Status.error)
-
-    def _guard(self, what: str, exc: BaseException) -> None:
-        self._fail(f"{what} at t = {self._t:.9g} s: {''.join(traceback.format_exception_only(type(exc), exc)).strip()}")
-
-    # ---- parameters, inputs, outputs --------------------------------------------------------
-    def _set_param(self, name: str, value: Any, index: int | None = None) -> None:
-        if index is None:
-            self._pvals[name] = value
-        else:
-            self._pvals[name][index] = value
-        self._dirty = True
-        self._y_valid = False
-
-    def _ensure_model(self) -> bool:
-        if self._failure is not None:
-            return False
-        try:
-            params = self.BLOCK.Params(**{n: (tuple(v) if isinstance(v, list) else v) for n, v in self._pvals.items()})
-            if self._model is None:
-                self._model = self.BLOCK(params)
-            elif self._dirty:
-                self._model.p = params          # tunable parameters changed between steps: state kept
-                if hasattr(self._model, "on_params_changed"):
-                    self._model.on_params_changed()
-            self._dirty = False
-            return True
-        except Exception as exc:  # noqa: BLE001 - never let it reach pythonfmu3
-            self._guard("invalid parameters", exc)
-            return False
-
-    def _set_input(self, k: int, value: float) -> None:
-        self._u[k] = value
-        self._y_valid = False
-
-    def _get_output(self, k: int) -> float:
-        if not self._y_valid:
-            if (self._model is None or self._dirty) and not self._ensure_model():
-                return math.nan
-            try:
-                self._y[:] = self._model.outputs(self._t, self._u)
-                self._y_valid = True
-            except Exception as exc:  # noqa: BLE001
-                self._guard("outputs failed", exc)
-                return math.nan
-        return float(self._y[k])
-
+    # ---- batch access: failures logged, never raised into pythonfmu3 --------------------------
     def get_float64(self, vrs):
         try:
             return super().get_float64(vrs)
@@ -180,41 +114,8 @@ class BlockSlave3(Fmi3Slave):
         except Exception as exc:  # noqa: BLE001
             self._guard("setFloat64 failed", exc)
 
-    # ---- life cycle ---------------------------------------------------------------------------
-    def exit_initialization_mode(self):
-        self._ensure_model()
-
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if self._failure is not None or not self._ensure_model():
-            return False
-        try:
-            self._model.advance(current_time, step_size, self._u)
-        except Exception as exc:  # noqa: BLE001
-            self._t = current_time
-            self._guard("doStep failed", exc)
-            return False
-        self._t = current_time + step_size
-        self._y_valid = False
-        return True
-
-    # ---- state: the whole block, not only the registered variables ------------------------------
-    def _get_fmu_state(self) -> dict[str, Any]:
-        self._ensure_model()
-        return {"model": self._model.get_state() if self._model is not None else None, "u": self._u.tolist(),
-                "t": self._t, "params": {n: (list(v) if isinstance(v, list) else v) for n, v in self._pvals.items()}}
-
-    def _set_fmu_state(self, state: dict[str, Any]) -> None:
-        try:
-            self._pvals = {n: (list(v) if isinstance(v, list) else v) for n, v in state["params"].items()}
-            self._dirty = True
-            self._ensure_model()
-            if state["model"] is not None:
-                self._model.set_state(state["model"])
-            self._u[:] = state["u"]
-            self._t = state["t"]
-            self._y_valid = False
-        except Exception as exc:  # noqa: BLE001
-            self._guard("setFMUState failed", exc)
+        return self._advance(current_time, step_size)
 
     # ---- modelDescription.xml: exact output dependencies ----------------------------------------
     def to_xml(self, model_options: dict[str, str] = dict()):

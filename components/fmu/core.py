@@ -1,0 +1,152 @@
+"""The FMI-version-independent part of an FMU face: parameters -> maths object, inputs held,
+outputs cached, failures logged instead of raised, the whole state saved.
+
+Shared by the FMI 2.0 face (``face.BlockSlave``, pythonfmu) and the FMI 3.0 face
+(``face3.BlockSlave3``, pythonfmu3). It imports neither library, because an FMU bundles only the
+one it is built with; a face supplies ``log`` (its library's logger) and ``_STATUS_ERROR``.
+"""
+from __future__ import annotations
+
+import math
+import traceback
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+import components
+from components.core.block import Block, param_specs
+
+
+class FaceCore:
+    """Mixin placed before the library's slave class: ``class BlockSlave(FaceCore, Fmi2Slave)``."""
+
+    BLOCK: ClassVar[type[Block]]
+    BUILD_HASH: ClassVar[str] = ""
+    _STATUS_ERROR: ClassVar[Any] = None
+
+    def _init_core(self) -> None:
+        cls = self.BLOCK
+        self.description = (cls.DESCRIPTION or cls.__doc__ or cls.__name__).strip().splitlines()[0]
+        self._failure: str | None = None
+        self._model: Block | None = None
+        self._params_dirty = True
+        self._t = 0.0
+        self._u = cls.default_inputs()
+        self._y = np.array([v for p in cls.OUTPUTS for v in p.starts()], dtype=float)
+        self._y_valid = False
+        self._specs = param_specs(cls.Params)
+        self._pvals: dict[str, Any] = {s.name: (list(s.default) if s.size else s.default) for s in self._specs}
+        self._deps: dict[str, tuple[str, ...]] = {}
+
+    def _check_build_hash(self) -> None:
+        """PythonFMU defect B: refuse to run next to a different version of ``components``."""
+        if not self.BUILD_HASH:
+            return
+        loaded = components.source_hash(Path(components.__file__).resolve().parent)
+        if loaded != self.BUILD_HASH:
+            self._fail(
+                f"{type(self).__name__}: this FMU was built from components version {self.BUILD_HASH}, but the "
+                f"components package already loaded in this process ({Path(components.__file__).parent}) is "
+                f"version {loaded}. FMUs built from different versions of the project cannot share one process "
+                f"(the bundled package is loaded once by name): rebuild them together (make fmus) or run "
+                f"them in separate processes.")
+
+    # ---- failures (defect A): logged with status Error, never raised into the library ---------
+    def _fail(self, message: str) -> None:
+        if self._failure is None:
+            self._failure = message
+        self.log(message, self._STATUS_ERROR)
+
+    def _guard(self, what: str, exc: BaseException) -> None:
+        detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+        self._fail(f"{what} at t = {self._t:.9g} s: {detail}")
+
+    # ---- parameters, inputs, outputs ----------------------------------------------------------
+    def _set_param(self, name: str, value: Any, index: int | None = None) -> None:
+        if index is None:
+            self._pvals[name] = value
+        else:
+            self._pvals[name][index] = value
+        self._params_dirty = True
+        self._y_valid = False
+
+    def _params(self):
+        return self.BLOCK.Params(**{n: (tuple(v) if isinstance(v, list) else v) for n, v in self._pvals.items()})
+
+    def _ensure_model(self) -> bool:
+        """Build the maths object from the parameters set so far (or update tunable ones)."""
+        if self._failure is not None:
+            return False
+        if self._model is not None and not self._params_dirty:
+            return True
+        try:
+            if self._model is None:
+                self._model = self.BLOCK(self._params())
+            else:
+                # Tunable parameters changed between steps: new Params, state kept.
+                self._model.p = self._params()
+                if hasattr(self._model, "on_params_changed"):
+                    self._model.on_params_changed()
+            self._params_dirty = False
+            return True
+        except Exception as exc:  # noqa: BLE001 - defect A: never let it reach the library
+            self._guard("invalid parameters", exc)
+            return False
+
+    def _set_input(self, k: int, value: float) -> None:
+        self._u[k] = value
+        self._y_valid = False
+
+    def _get_output(self, k: int) -> float:
+        if not self._y_valid:
+            if not self._ensure_model():
+                return math.nan
+            try:
+                self._y[:] = self._model.outputs(self._t, self._u)
+                self._y_valid = True
+            except Exception as exc:  # noqa: BLE001
+                self._guard("outputs failed", exc)
+                return math.nan
+        return float(self._y[k])
+
+    # ---- life cycle -----------------------------------------------------------------------------
+    def exit_initialization_mode(self):
+        self._ensure_model()
+
+    def _advance(self, current_time: float, step_size: float) -> bool:
+        """The body of ``do_step``: False (Discard) with the reason logged when the block fails."""
+        if self._failure is not None or not self._ensure_model():
+            return False
+        try:
+            self._model.advance(current_time, step_size, self._u)
+        except Exception as exc:  # noqa: BLE001
+            self._t = current_time
+            self._guard("doStep failed", exc)
+            return False
+        self._t = current_time + step_size
+        self._y_valid = False
+        return True
+
+    # ---- state (defect E): the whole block, the held inputs and the parameters ----------------
+    def _get_fmu_state(self) -> dict[str, Any]:
+        self._ensure_model()
+        return {
+            "model": self._model.get_state() if self._model is not None else None,
+            "u": self._u.tolist(),
+            "t": self._t,
+            "params": {n: (list(v) if isinstance(v, list) else v) for n, v in self._pvals.items()},
+        }
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        try:
+            self._pvals = {n: (list(v) if isinstance(v, list) else v) for n, v in state["params"].items()}
+            self._params_dirty = True
+            self._ensure_model()
+            if state["model"] is not None:
+                self._model.set_state(state["model"])
+            self._u[:] = state["u"]
+            self._t = state["t"]
+            self._y_valid = False
+        except Exception as exc:  # noqa: BLE001
+            self._guard("setFMUstate failed", exc)
