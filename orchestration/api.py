@@ -9,7 +9,7 @@ from typing import Any
 
 from .errors import ScenarioError
 from .execution import RunResult, execute
-from .scenario import FMU_DIR, Scenario, load_raw
+from .scenario import FMU_DIR, load_raw
 from .structure import SystemStructure, load_interfaces, resolve
 
 

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from .describe import read_fmu
-from .scenario import FMU_DIR, PROJECT
+from .scenario import FMU_DIR
 
 HEADER = """# FMU interface catalogue
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-import numpy as np
 
 
 def plot_result(res, path: Path, max_panels: int = 12, ports: list[str] | None = None) -> Path:

@@ -23,7 +23,7 @@ from typing import Any
 
 from .describe import DescribeError, Interface, Variable, from_block, read_fmu
 from .errors import ScenarioError
-from .scenario import Connection, Scenario, _closest, split_ref
+from .scenario import Scenario, _closest, split_ref
 
 
 _INDEX = re.compile(r"\[[0-9]+\]$")

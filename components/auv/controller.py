@@ -39,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from components.core.block import Block, BlockError, ParameterError, Port, check_finite, check_positive, param
+from components.core.block import Block, BlockError, ParameterError, Port, check_positive, param
 
 from .model import ModelParams, RigidBody, check_nominal_factor, grid_time, nominal_factor_param
 from .ppc import (CothBound, ExpBound, GlobalBoundTransform, PhiP, ProposedTransform, ShiftedTransform,

@@ -11,7 +11,6 @@ The controller inlines the same formulas on plain floats for speed; the tests ch
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 

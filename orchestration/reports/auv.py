@@ -21,7 +21,6 @@ Usage: ``python -m orchestration.reports.auv [--out DIR] [--no-fmi]``
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 from pathlib import Path
 
@@ -29,6 +28,7 @@ import numpy as np
 
 from components.auv import metrics as M
 from components.auv.model import ModelParams, lumped_uncertainty
+from orchestration.reports.tables import print_table, write_csv
 from orchestration import run_scenario
 
 PROJECT = Path(__file__).resolve().parents[2]
@@ -54,22 +54,6 @@ def status(res) -> str:
         return "ok"
     e = res.error
     return f"failed at t = {e.time:.2f} s ({e.component}: {e.message})"
-
-
-def _write_csv(path: Path, header, rows) -> None:
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(header)
-        w.writerows(rows)
-
-
-def _print_table(title, header, rows) -> None:
-    rows = [[str(c) for c in r] for r in rows]
-    widths = [max(len(str(h)), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
-    print(f"\n{title}")
-    print("  ".join(str(h).ljust(w) for h, w in zip(header, widths)))
-    for r in rows:
-        print("  ".join(c.ljust(w) for c, w in zip(r, widths)))
 
 
 def _delta(res) -> np.ndarray:
@@ -387,8 +371,8 @@ def main(argv: list[str] | None = None) -> int:
     runs[NOISE_OFF] = run_scenario(SCEN / "case1_ic1.toml", no_fmi=no_fmi, out_dir=out / NOISE_OFF,
                                    overrides={"dist.noise_std": [0.0] * 6})
     rrows = [[n, f"{r.time[-1]:.2f}", status(r)] for n, r in runs.items()]
-    _write_csv(out / "runs.csv", ["run", "last sample [s]", "status"], rrows)
-    _print_table("Runs (" + ("no-FMI" if no_fmi else "FMUs") + ")", ["run", "last sample [s]", "status"], rrows)
+    write_csv(out / "runs.csv", ["run", "last sample [s]", "status"], rrows)
+    print_table("Runs (" + ("no-FMI" if no_fmi else "FMUs") + ")", ["run", "last sample [s]", "status"], rrows)
 
     header = ["method", "RMSE E_R [rad]", "RMSE E_b [m]", "TECI torque [N2.m2]", "TECI thrust [N2]", "status"]
     trows = []
@@ -397,13 +381,13 @@ def main(argv: list[str] | None = None) -> int:
         (rr, rb), (tt, tf) = M.rmse(r.signal("ctrl.e")), M.teci(r.signal("sat.y"))
         trows.append([LABEL[n], f"{rr:.5f}", f"{rb:.5f}", f"{tt:.3f}", f"{tf:.1f}",
                       status(r).split(" (")[0] + (" (up to the failure)" if not r.ok else "")])
-    _write_csv(out / "table5.csv", header, trows)
-    _print_table("Table 5: RMSE and TECI (mean over the samples, spec §7), Case 3, IC1", header, trows)
+    write_csv(out / "table5.csv", header, trows)
+    print_table("Table 5: RMSE and TECI (mean over the samples, spec §7), Case 3, IC1", header, trows)
 
     arows = acceptance(runs)
     aheader = ["item", "check", "measured", "threshold", "verdict"]
-    _write_csv(out / "acceptance.csv", aheader, arows)
-    _print_table("Spec §8 acceptance checks", aheader, arows)
+    write_csv(out / "acceptance.csv", aheader, arows)
+    print_table("Spec §8 acceptance checks", aheader, arows)
 
     figs = figures(runs, out)
 
@@ -412,8 +396,8 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # noqa: BLE001 - e.g. stale FMUs: report it, keep the rest of the report
         perf = {"case": "auv: Case 1 IC1", "error": f"{type(exc).__name__}: {exc}"}
     prow = [[k, f"{v:.4g}" if isinstance(v, float) else v] for k, v in perf.items()]
-    _write_csv(out / "perf.csv", ["quantity", "value"], prow)
-    _print_table("Performance (Case 1 IC1, one core, noisy shared machine)", ["quantity", "value"], prow)
+    write_csv(out / "perf.csv", ["quantity", "value"], prow)
+    print_table("Performance (Case 1 IC1, one core, noisy shared machine)", ["quantity", "value"], prow)
     print(f"\nresults in {out}:")
     for p in [out / "runs.csv", out / "table5.csv", out / "acceptance.csv", out / "perf.csv", *figs]:
         print(f"  {p}")

@@ -19,7 +19,6 @@ scenario of ``scenarios/helideck/`` through :func:`orchestration.run_scenario` (
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 import time
 from pathlib import Path
@@ -28,6 +27,7 @@ import numpy as np
 
 from components.helideck import metrics as hm
 from components.helideck.waves import HelideckShipMotion
+from orchestration.reports.tables import print_table, write_csv
 from orchestration import load_scenario, run_scenario
 from orchestration.profiling import format_profile
 
@@ -79,21 +79,6 @@ def _g(v, nd=3):
     if isinstance(v, (bool, np.bool_)):
         return "yes" if v else "NO"
     return f"{float(v):.{nd}g}"
-
-
-def _write_csv(path: Path, header, rows):
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(header)
-        w.writerows(rows)
-
-
-def _print_table(title, header, rows):
-    widths = [max(len(str(h)), *(len(str(r[i])) for r in rows)) for i, h in enumerate(header)]
-    print(f"\n{title}")
-    print("  ".join(str(h).ljust(w) for h, w in zip(header, widths)))
-    for r in rows:
-        print("  ".join(str(c).ljust(w) for c, w in zip(r, widths)))
 
 
 # ---- checks -------------------------------------------------------------------------------------
@@ -427,18 +412,18 @@ def main(argv: list[str] | None = None) -> int:
                 refv = "0.34 s; ~71 (RK4 artefact, see ctrl docstring)" if name in STB_RUNS else "-"
             chk_rows.append([name, label, measured, thr, "yes" if ok else "NO", refv])
     header = ["run", "check", "measured", "threshold", "pass", "spec reference"]
-    _write_csv(out / "checks.csv", header, chk_rows)
-    _print_table("Spec §14 acceptance checks", header, chk_rows)
+    write_csv(out / "checks.csv", header, chk_rows)
+    print_table("Spec §14 acceptance checks", header, chk_rows)
 
     cheader = ["run", "mode", "wall s", "steps", "us/step", "ship us", "landing us", "plant us", "ade us",
                "ctrl us", "sat us", "master us"]
-    _write_csv(out / "cost.csv", cheader, cost_rows)
-    _print_table("Cost per base step (set + get + doStep per block; master loop)", cheader, cost_rows)
+    write_csv(out / "cost.csv", cheader, cost_rows)
+    print_table("Cost per base step (set + get + doStep per block; master loop)", cheader, cost_rows)
 
     srows = _ship_table()
     sheader = ["sea", "RAOs", "signal", "spec §11.3", "measured (seed 1, 600 s)", "deviation", "within 25 %"]
-    _write_csv(out / "ship_motion.csv", sheader, srows)
-    _print_table("Check 6: ship-motion statistics", sheader, srows)
+    write_csv(out / "ship_motion.csv", sheader, srows)
+    print_table("Check 6: ship-motion statistics", sheader, srows)
 
     figs = []
     if "ss2" in runs:

@@ -29,14 +29,13 @@ Usage: ``python -m orchestration.reports.mpc [--out DIR] [--no-fmi]``
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 from pathlib import Path
 
-import numpy as np
 
 from components.mpc.bench import time_controller_steps
 from components.mpc.metrics import constraint_audit, timing_metrics
+from orchestration.reports.tables import print_table, write_csv
 from orchestration import run_scenario
 
 PROJECT = Path(__file__).resolve().parents[2]
@@ -74,21 +73,6 @@ def _fmt(v, nd=3):
     if isinstance(v, float) and math.isnan(v):
         return "not settled"
     return f"{v:.{nd}g}" if isinstance(v, float) else str(v)
-
-
-def _write_csv(path: Path, header, rows):
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(header)
-        w.writerows(rows)
-
-
-def _print_table(title, header, rows):
-    widths = [max(len(str(h)), *(len(str(r[i])) for r in rows)) for i, h in enumerate(header)]
-    print(f"\n{title}")
-    print("  ".join(str(h).ljust(w) for h, w in zip(header, widths)))
-    for r in rows:
-        print("  ".join(str(c).ljust(w) for c, w in zip(r, widths)))
 
 
 def _figures(runs, out: Path):
@@ -176,16 +160,16 @@ def main(argv: list[str] | None = None) -> int:
     for k, unit in (("t_sp", "s"), ("t_du", "s"), ("t_dy", "s"), ("max_abs_dT1", "N")):
         rows.append([f"{k} [{unit}]", _fmt(PAPER["A"][k]), _fmt(RECON["A"][k], 4), _fmt(met["A"][k], 4),
                      _fmt(PAPER["B"][k]), _fmt(RECON["B"][k], 4), _fmt(met["B"][k], 4)])
-    _write_csv(out / "metrics.csv", header, rows)
-    _print_table("Timing metrics (band 0.005 rad; d_u = 0.25 N, d_y = 0.05 rad)", header, rows)
+    write_csv(out / "metrics.csv", header, rows)
+    print_table("Timing metrics (band 0.005 rad; d_u = 0.25 N, d_y = 0.05 rad)", header, rows)
 
     cheader = ["case", "max|dT1| [N]", "dT1 bound margin [N]", "max|theta| [rad]", "theta margin [rad]",
                "max|u| [m/s]", "u margin [m/s]", "max eps"]
     crows = [[c, _fmt(m["max_abs_dT1"], 6), _fmt(-m["dT1_violation"], 6), _fmt(m["max_abs_theta"], 4),
               _fmt(-m["theta_violation"], 4), _fmt(m["max_abs_u"], 3), _fmt(-m["u_violation"], 4),
               _fmt(m["max_epsilon"])] for c, m in met.items()]
-    _write_csv(out / "constraints.csv", cheader, crows)
-    _print_table("Constraint audit (hard |dT1| <= 2 N; soft |theta| <= 0.2 rad, |u| <= 5 m/s)", cheader, crows)
+    write_csv(out / "constraints.csv", cheader, crows)
+    print_table("Constraint audit (hard |dT1| <= 2 N; soft |theta| <= 0.2 rad, |u| <= 5 m/s)", cheader, crows)
 
     srows = []
     for c in ("A", "B"):
@@ -201,8 +185,8 @@ def main(argv: list[str] | None = None) -> int:
         srows.append(["B", "gain_scale s", s, "t_du", _fmt(m["t_du"]), _fmt(RECON_SWEEP.get(("B", "s", s))),
                       _fmt(m["max_abs_dT1"], 4)])
     sheader = ["case", "swept", "value", "metric", "measured [s]", "spec recon. [s]", "max|dT1| [N]"]
-    _write_csv(out / "sweep.csv", sheader, srows)
-    _print_table("Sweeps (one parameter changed from the case file)", sheader, srows)
+    write_csv(out / "sweep.csv", sheader, srows)
+    print_table("Sweeps (one parameter changed from the case file)", sheader, srows)
 
     ra = runs["A"]
     b_daqp = time_controller_steps(ra.signal("est.x_hat"), ra.signal("ref.y"), repeats=5)
@@ -210,8 +194,8 @@ def main(argv: list[str] | None = None) -> int:
     bheader = ["solver", "steps timed", "median [ms]", "p99 [ms]", "target median [ms]"]
     brows = [[name, b["n"], f"{1e3 * b['median']:.4f}", f"{1e3 * b['p99']:.4f}", "1.0"]
              for name, b in (("daqp (default)", b_daqp), ("osqp", b_osqp))]
-    _write_csv(out / "bench.csv", bheader, brows)
-    _print_table("One controller step (QP included), Case A replayed", bheader, brows)
+    write_csv(out / "bench.csv", bheader, brows)
+    print_table("One controller step (QP included), Case A replayed", bheader, brows)
 
     figs = _figures(runs, out)
     print(f"\nresults in {out}:")

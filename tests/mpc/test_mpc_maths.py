@@ -13,7 +13,7 @@ from scipy.linalg import solve_discrete_are
 from components.core.block import BlockError, ParameterError
 from components.mpc.controller import MpcController, MpcDesign, MpcParams, mpc_design, prediction_matrices
 from components.mpc.estimator import EstimatorParams, KalmanEstimator, estimator_design, kalman_gains
-from components.mpc.model import (STATE_ORDER, SquidModelParams, augment_output_disturbance, auv_model, rhs,
+from components.mpc.model import (STATE_ORDER, augment_output_disturbance, auv_model, rhs,
                                   select_output_integrators, zoh)
 from components.mpc.plant import SquidPlant
 from components.mpc.qp import INF, DaqpQp, OsqpQp, solve_qp
