@@ -228,18 +228,86 @@ def _fmi2_callbacks():
     return cb
 
 
-class _Fmu2Component:
-    """An FMI 2.0 co-simulation FMU through FMPy's low-level API (raw function pointers)."""
+class _FmuBase:
+    """What the FMI 2.0 and 3.0 adapters share: status checks, batched set/get on cached ctypes
+    arrays, release. A subclass sets ``_set``/``_get`` (raw function pointers), ``_prefix``
+    ("fmi2"/"fmi3") and ``_n_values`` (FMI 3 passes the number of values as a last argument)."""
 
-    def __init__(self, cs: CompStructure, unzipdir: str, t0: float, stop: float):
-        from fmpy.fmi2 import FMU2Slave
+    _prefix = "fmi2"
+    _n_values = False
 
+    def _start(self, cs: CompStructure) -> None:
         self.name = cs.name
         self.cs = cs
         self.fatal = False
         self.instantiated = False
         self.initialized = False
         self.log = _LogSink(cs.name)
+
+    def _check(self, status: int, call: str, t: float, variable: str | None = None) -> None:
+        if status >= 2 or self.log.error_count:
+            if status == 4:
+                self.fatal = True
+            # PythonFMU delivers a message logged while instantiating with the next call, so the
+            # message, not the call it arrived with, is what the user needs.
+            msg = self.log.last_error() or f"{call} returned {STATUS[status] if 0 <= status < 6 else status}"
+            raise SimulationError(self.name, t, msg, variable)
+
+    def _args(self, vrs, n, p) -> tuple:
+        return (self.c, vrs, n, p, n) if self._n_values else (self.c, vrs, n, p)
+
+    def make_set(self, names: list[str], ext: np.ndarray, src: np.ndarray) -> Callable[[float], None]:
+        n = len(names)
+        vrs = (ctypes.c_uint * n)(*[self.vr[x] for x in names])
+        buf = np.zeros(n)
+        args = self._args(vrs, n, buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+        setf, log, call = self._set, self.log, f"{self._prefix}Set{'Float64' if self._n_values else 'Real'}"
+        last = [None]
+
+        def op(t: float) -> None:
+            np.take(ext, src, out=buf)
+            # Setting an input to the value it already holds changes nothing (FMI 2.0 3.2.3), so
+            # piecewise-constant inputs (set-points, fixed values) cost one bytes comparison.
+            key = buf.tobytes()
+            if key == last[0]:
+                return
+            last[0] = key
+            st = setf(*args)
+            if st > 1 or log.error_count:
+                self._check(st, call, t)
+        return op
+
+    def make_get(self, names: list[str], ext: np.ndarray, lo: int, hi: int) -> Callable[[float], None]:
+        n = len(names)
+        vrs = (ctypes.c_uint * n)(*[self.vr[x] for x in names])
+        # The FMU writes straight into ext.
+        args = self._args(vrs, n, ext[lo:hi].ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+        getf, log, call = self._get, self.log, f"{self._prefix}Get{'Float64' if self._n_values else 'Real'}"
+
+        def op(t: float) -> None:
+            st = getf(*args)
+            if st > 1 or log.error_count:
+                self._check(st, call, t)
+        return op
+
+    def close(self, failed: bool) -> None:
+        if getattr(self, "log", None) is not None and _SINKS.get(self.name) is self.log:
+            del _SINKS[self.name]
+        if not getattr(self, "instantiated", False) or self.fatal:
+            return  # never call into an instance that returned Fatal (PythonFMU defect A)
+        # The library stays loaded (see _extract).
+        if self.initialized:
+            self._f[f"{self._prefix}Terminate"](self.c)
+        self._f[f"{self._prefix}FreeInstance"](self.c)
+
+
+class _Fmu2Component(_FmuBase):
+    """An FMI 2.0 co-simulation FMU through FMPy's low-level API (raw function pointers)."""
+
+    def __init__(self, cs: CompStructure, unzipdir: str, t0: float, stop: float):
+        from fmpy.fmi2 import FMU2Slave
+
+        self._start(cs)
         itf = cs.itf
         self.fmu = FMU2Slave(guid=itf.guid, unzipDirectory=unzipdir, modelIdentifier=itf.model_identifier,
                              instanceName=cs.name)
@@ -267,15 +335,6 @@ class _Fmu2Component:
         self.initialized = True
         self.vr = {v.name: v.vr for v in itf.variables.values()}
 
-    def _check(self, status: int, call: str, t: float, variable: str | None = None) -> None:
-        if status >= 2 or self.log.error_count:
-            if status == 4:
-                self.fatal = True
-            # PythonFMU delivers a message logged while instantiating with the next call, so the
-            # message, not the call it arrived with, is what the user needs.
-            msg = self.log.last_error() or f"{call} returned {STATUS[status] if 0 <= status < 6 else status}"
-            raise SimulationError(self.name, t, msg, variable)
-
     def _set_params(self, t0: float) -> None:
         from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
 
@@ -291,40 +350,6 @@ class _Fmu2Component:
             vals = (ctype * len(items))(*[(int(bool(i[1])) if tname == "Boolean" else i[1]) for i in items])
             self._check(self._f[fname](self.c, vrs, len(items), vals), f"{fname} (parameters)", t0)
 
-    def make_set(self, names: list[str], ext: np.ndarray, src: np.ndarray) -> Callable[[float], None]:
-        n = len(names)
-        vrs = (ctypes.c_uint * n)(*[self.vr[x] for x in names])
-        buf = np.zeros(n)
-        p = buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-        setreal, c, log = self._set, self.c, self.log
-        last = [None]
-
-        def op(t: float) -> None:
-            np.take(ext, src, out=buf)
-            # Setting an input to the value it already holds changes nothing (FMI 2.0 3.2.3), so
-            # piecewise-constant inputs (set-points, fixed values) cost one bytes comparison.
-            key = buf.tobytes()
-            if key == last[0]:
-                return
-            last[0] = key
-            st = setreal(c, vrs, n, p)
-            if st > 1 or log.error_count:
-                self._check(st, "fmi2SetReal", t)
-        return op
-
-    def make_get(self, names: list[str], ext: np.ndarray, lo: int, hi: int) -> Callable[[float], None]:
-        n = len(names)
-        vrs = (ctypes.c_uint * n)(*[self.vr[x] for x in names])
-        view = ext[lo:hi]
-        p = view.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # FMU writes straight into ext
-        getreal, c, log = self._get, self.c, self.log
-
-        def op(t: float) -> None:
-            st = getreal(c, vrs, n, p)
-            if st > 1 or log.error_count:
-                self._check(st, "fmi2GetReal", t)
-        return op
-
     def make_step(self) -> Callable[[float, float], None]:
         do, c, log = self._do, self.c, self.log
 
@@ -334,31 +359,17 @@ class _Fmu2Component:
                 self._check(st, "fmi2DoStep", t)
         return op
 
-    def close(self, failed: bool) -> None:
-        if getattr(self, "log", None) is not None and _SINKS.get(self.name) is self.log:
-            del _SINKS[self.name]
-        if not getattr(self, "instantiated", False) or self.fatal:
-            return  # never call into an instance that returned Fatal (PythonFMU defect A)
-        try:
-            if self.initialized:
-                self._f["fmi2Terminate"](self.c)
-            self._f["fmi2FreeInstance"](self.c)
-        finally:
-            pass  # the library stays loaded (see _extract)
 
-
-class _Fmu3Component:
+class _Fmu3Component(_FmuBase):
     """An FMI 3.0 co-simulation FMU through FMPy's FMU3Slave (Float64 scalars)."""
+
+    _prefix = "fmi3"
+    _n_values = True
 
     def __init__(self, cs: CompStructure, unzipdir: str, t0: float, stop: float):
         from fmpy.fmi3 import FMU3Slave
 
-        self.name = cs.name
-        self.cs = cs
-        self.fatal = False
-        self.instantiated = False
-        self.initialized = False
-        self.log = _LogSink(cs.name)
+        self._start(cs)
         itf = cs.itf
         self.fmu = FMU3Slave(guid=itf.guid, unzipDirectory=unzipdir, modelIdentifier=itf.model_identifier,
                              instanceName=cs.name)
@@ -393,13 +404,6 @@ class _Fmu3Component:
             self._check(exc.status, call, t)
         self._check(0, call, t)
 
-    def _check(self, status: int, call: str, t: float, variable: str | None = None) -> None:
-        if status >= 2 or self.log.error_count:
-            if status == 4:
-                self.fatal = True
-            msg = self.log.last_error() or f"{call} returned {STATUS[status] if 0 <= status < 6 else status}"
-            raise SimulationError(self.name, t, msg, variable)
-
     def _set_params(self, t0: float) -> None:
         # FMI 3 has one setter per machine type: a Float32 or Int64 parameter set through
         # setFloat64 / setInt32 would be misread by the FMU.
@@ -413,32 +417,6 @@ class _Fmu3Component:
             value = float(v) if ftype.startswith("Float") else bool(v) if ftype == "Boolean" else int(v)
             self._call(lambda setter=setter, var=var, value=value: setter([var.vr], [value]), f"fmi3Set{ftype}", t0)
 
-    def make_set(self, names, ext, src):
-        n = len(names)
-        vrs = (ctypes.c_uint * n)(*[self.vr[x] for x in names])
-        buf = np.zeros(n)
-        p = buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-        setf, c, log = self._set, self.c, self.log
-
-        def op(t):
-            np.take(ext, src, out=buf)
-            st = setf(c, vrs, n, p, n)
-            if st > 1 or log.error_count:
-                self._check(st, "fmi3SetFloat64", t)
-        return op
-
-    def make_get(self, names, ext, lo, hi):
-        n = len(names)
-        vrs = (ctypes.c_uint * n)(*[self.vr[x] for x in names])
-        p = ext[lo:hi].ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-        getf, c, log = self._get, self.c, self.log
-
-        def op(t):
-            st = getf(c, vrs, n, p, n)
-            if st > 1 or log.error_count:
-                self._check(st, "fmi3GetFloat64", t)
-        return op
-
     def make_step(self):
         do, c, log = self._do, self.c, self.log
         e, term, early, last = self._flags
@@ -451,16 +429,6 @@ class _Fmu3Component:
             if term.value:
                 raise SimulationError(self.name, t, "the FMU asked to terminate the simulation (terminateSimulation)")
         return op
-
-    def close(self, failed: bool) -> None:
-        if not getattr(self, "instantiated", False) or self.fatal:
-            return
-        try:
-            if self.initialized:
-                self._f["fmi3Terminate"](self.c)
-            self._f["fmi3FreeInstance"](self.c)
-        finally:
-            pass  # the library stays loaded (see _extract)
 
 
 # ============================================================================================
