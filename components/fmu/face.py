@@ -145,8 +145,8 @@ class BlockSlave(FaceCore, Fmi2Slave):
                 self._get_output(0) if len(self._y) else None
             if self._failure is not None and not self._y_valid:
                 return [math.nan] * len(vrs)
-            y = self._y
-            return [float(y[out_k[vr]]) if out_k[vr] >= 0 else float(self.vars[vr].getter()) for vr in vrs]
+            y = self._y.tolist()  # one conversion, then plain list indexing per value
+            return [y[out_k[vr]] if out_k[vr] >= 0 else float(self.vars[vr].getter()) for vr in vrs]
         except Exception as exc:  # noqa: BLE001
             self._guard("getReal failed", exc)
             return [math.nan] * len(vrs)
