@@ -228,6 +228,14 @@ def _fmi2_callbacks():
     return cb
 
 
+def _dedupe_sys_path() -> None:
+    """PythonFMU inserts its resources folder at the front of ``sys.path`` at every instantiation
+    (defect C); with extractions reused per process, the copies are exact duplicates: keep the
+    first of each, so a long sweep's ``sys.path`` stays one entry per FMU file."""
+    seen: set[str] = set()
+    sys.path[:] = [p for p in sys.path if not (p in seen or seen.add(p))]
+
+
 class _FmuBase:
     """What the FMI 2.0 and 3.0 adapters share: status checks, batched set/get on cached ctypes
     arrays, release. A subclass sets ``_set``/``_get`` (raw function pointers), ``_prefix``
@@ -326,6 +334,7 @@ class _Fmu2Component(_FmuBase):
             raise SimulationError(cs.name, t0, f"instantiation failed: {sink.last_error() or exc}") from None
         self.instantiated = True
         self.c = self.fmu.component
+        _dedupe_sys_path()
         if sink.error_count:
             raise SimulationError(cs.name, t0, f"instantiation failed: {sink.last_error()}")
         self._check(f["fmi2SetupExperiment"](self.c, 0, 0.0, t0, 1, stop), "fmi2SetupExperiment", t0)

@@ -289,3 +289,14 @@ to = "plant.u"
     a = run_scenario(scen, no_fmi=True)
     b = run_scenario(scen, no_fmi=False)
     assert np.array_equal(a.table, b.table)
+
+
+def test_sys_path_grows_by_one_entry_per_fmu_file_not_per_instantiation(fmus_built):
+    """PythonFMU defect C: every instantiation prepends its resources folder to sys.path."""
+    import sys as _sys
+
+    run_scenario(PROJECT / "scenarios/demo/lag_loop.toml", stop=0.01)
+    n0 = len(_sys.path)
+    for _ in range(10):
+        assert run_scenario(PROJECT / "scenarios/demo/lag_loop.toml", stop=0.01).ok
+    assert len(_sys.path) == n0
