@@ -12,6 +12,8 @@ BLOCKS: dict[str, str] = {
     "constant": "components.generic.sources:Constant",
     "step": "components.generic.sources:Step",
     "sine": "components.generic.sources:Sine",
-    "table": "components.generic.sources:Table",
+    "table_4": "components.generic.sources:Table4",
+    "table_8": "components.generic.sources:Table8",
+    "table_16": "components.generic.sources:Table16",
     "fault": "components.generic.testing:Fault",
 }

@@ -1,6 +1,7 @@
 """Scalar signal sources (time-only outputs, no inputs): constant, step, sine, table.
 
-Table: piecewise-linear interpolation through (t_i, y_i), held constant outside the table.
+Table: piecewise-linear interpolation through (t_i, y_i), held constant outside the table; with
+4, 8 or 16 breakpoints (``table_4`` ...), shorter tables padded by repeating the last point.
 """
 from __future__ import annotations
 
@@ -77,25 +78,38 @@ class Sine(_Source):
         return np.array([p.offset + p.amplitude * math.sin(2.0 * math.pi * p.frequency * t + p.phase)])
 
 
-@dataclass(frozen=True)
-class TableParams:
-    times: tuple = param((0.0, 1.0), "s", "breakpoint times t_i, strictly increasing")
-    values: tuple = param((0.0, 1.0), "", "values y_i at the breakpoints")
+def _make_table(n: int):
+    """A piecewise-linear table source with ``n`` breakpoints (an FMU's parameter vectors have a
+    fixed size, so the size is part of the block, as for the saturation)."""
 
-    def __post_init__(self):
-        if len(self.times) != len(self.values) or len(self.times) < 1:
-            raise ParameterError(f"times/values: expected equal non-zero lengths, got {len(self.times)} and {len(self.values)}")
-        if any(b <= a for a, b in zip(self.times, self.times[1:])):
-            raise ParameterError(f"times: expected strictly increasing breakpoints, got {self.times}")
+    @dataclass(frozen=True)
+    class Params:
+        times: tuple = param(tuple(float(i) for i in range(n)), "s",
+                             f"{n} breakpoint times t_i, non-decreasing (pad by repeating the last breakpoint)")
+        values: tuple = param((0.0,) * n, "", f"{n} values y_i at the breakpoints")
+
+        def __post_init__(self):
+            if len(self.times) != n or len(self.values) != n:
+                raise ParameterError(f"times/values: expected {n} values each, got {len(self.times)} and {len(self.values)}")
+            if any(b < a for a, b in zip(self.times, self.times[1:])):
+                raise ParameterError(f"times: expected non-decreasing breakpoints, got {self.times}")
+
+    class Table(_Source):
+        DESCRIPTION = f"Piecewise-linear table source through {n} points (times, values), held outside"
+
+        def reset(self):
+            self._t = np.asarray(self.p.times, float)
+            self._v = np.asarray(self.p.values, float)
+
+        def outputs(self, t, u):
+            return np.array([float(np.interp(t, self._t, self._v))])
+
+    Table.Params = Params
+    Table.__name__ = Table.__qualname__ = f"Table{n}"
+    Params.__qualname__ = f"Table{n}.Params"
+    return Table
 
 
-class Table(_Source):
-    DESCRIPTION = "Piecewise-linear table source through (times, values), held outside"
-    Params = TableParams
-
-    def reset(self):
-        self._t = np.asarray(self.p.times, float)
-        self._v = np.asarray(self.p.values, float)
-
-    def outputs(self, t, u):
-        return np.array([float(np.interp(t, self._t, self._v))])
+Table4 = _make_table(4)
+Table8 = _make_table(8)
+Table16 = _make_table(16)

@@ -9,7 +9,7 @@ import pytest
 from components.core.block import ParameterError
 from components.generic.linear import Gain, Lag, Sum
 from components.generic.saturation import Saturation3, Saturation6
-from components.generic.sources import Constant, Sine, Step, Table
+from components.generic.sources import Constant, Sine, Step, Table4
 
 EXACT = 1e-14
 
@@ -52,15 +52,17 @@ def test_gain_sum_and_sources():
     assert st.outputs(0.999, np.array([]))[0] == 0.0 and st.outputs(1.0, np.array([]))[0] == 2.0
     s = Sine(amplitude=2.0, frequency=0.5, phase=0.1, offset=1.0)
     assert abs(s.outputs(0.3, np.array([]))[0] - (1 + 2 * math.sin(math.pi * 0.3 + 0.1))) < EXACT
-    tb = Table(times=(0.0, 1.0, 3.0), values=(0.0, 2.0, -2.0))
+    tb = Table4(times=(0.0, 1.0, 3.0, 3.0), values=(0.0, 2.0, -2.0, -2.0))
     assert tb.outputs(0.5, np.array([]))[0] == 1.0
     assert tb.outputs(2.0, np.array([]))[0] == 0.0
     assert tb.outputs(9.0, np.array([]))[0] == -2.0
 
 
-def test_table_rejects_unsorted_breakpoints():
-    with pytest.raises(ParameterError, match="strictly increasing"):
-        Table(times=(0.0, 2.0, 1.0), values=(0.0, 1.0, 2.0))
+def test_table_rejects_unsorted_breakpoints_and_wrong_sizes():
+    with pytest.raises(ParameterError, match="non-decreasing"):
+        Table4(times=(0.0, 2.0, 1.0, 3.0), values=(0.0, 1.0, 2.0, 3.0))
+    with pytest.raises(ParameterError, match="expected 4 values each, got 3 and 3"):
+        Table4(times=(0.0, 1.0, 2.0), values=(0.0, 1.0, 2.0))
 
 
 def test_state_save_restore_is_complete():

@@ -300,3 +300,75 @@ def test_sys_path_grows_by_one_entry_per_fmu_file_not_per_instantiation(fmus_bui
     for _ in range(10):
         assert run_scenario(PROJECT / "scenarios/demo/lag_loop.toml", stop=0.01).ok
     assert len(_sys.path) == n0
+
+
+def test_generic_blocks_through_their_fmus_against_closed_forms(fmus_built, tmp_path):
+    """Constant, sine, table, gain, sum and saturation_3 through their FMUs, each against its formula."""
+    text = """
+[simulation]
+stop = 3.0
+step = 0.01
+[components.c]
+fmu = "constant"
+[components.c.parameters]
+value = 2.5
+[components.s]
+fmu = "sine"
+[components.s.parameters]
+amplitude = 2.0
+frequency = 0.5
+phase = 0.3
+offset = -1.0
+[components.tb]
+fmu = "table_4"
+[components.tb.parameters]
+times = [0.0, 1.0, 2.0, 2.0]
+values = [0.0, 4.0, -4.0, -4.0]
+[components.g]
+fmu = "gain"
+[components.g.parameters]
+k = -3.0
+[components.add]
+fmu = "sum"
+[components.add.parameters]
+k1 = 1.0
+k2 = 0.5
+[components.sat]
+fmu = "saturation_3"
+[components.sat.parameters]
+lower = [-1.0, -2.0, 0.0]
+upper = [1.0, 2.0, 0.5]
+[[connections]]
+from = "s.y"
+to = "g.u"
+[[connections]]
+from = "c.y"
+to = "add.u1"
+[[connections]]
+from = "tb.y"
+to = "add.u2"
+[[connections]]
+from = "s.y"
+to = "sat.u[1]"
+[[connections]]
+from = "tb.y"
+to = "sat.u[2]"
+[[connections]]
+from = "g.y"
+to = "sat.u[3]"
+"""
+    res = run_scenario(write(tmp_path, text))
+    assert res.ok, res.error
+    t = res.time
+    sine = -1.0 + 2.0 * np.sin(2 * np.pi * 0.5 * t + 0.3)
+    table = np.interp(t, [0.0, 1.0, 2.0], [0.0, 4.0, -4.0])
+    tol = 1e-12  # sin/interp evaluated at the FMU's clock, which may differ from t0 + k*h by an ulp
+    np.testing.assert_array_equal(res.signal("c.y"), 2.5)
+    np.testing.assert_allclose(res.signal("s.y"), sine, atol=tol, rtol=0)
+    np.testing.assert_allclose(res.signal("tb.y"), table, atol=tol, rtol=0)
+    np.testing.assert_allclose(res.signal("g.y"), -3.0 * sine, atol=3 * tol, rtol=0)
+    np.testing.assert_allclose(res.signal("add.y"), 2.5 + 0.5 * table, atol=tol, rtol=0)
+    expect = np.clip(np.column_stack([sine, table, -3.0 * sine]), [-1.0, -2.0, 0.0], [1.0, 2.0, 0.5])
+    np.testing.assert_allclose(res.signal("sat.y"), expect, atol=3 * tol, rtol=0)
+    np.testing.assert_allclose(res.signal("sat.delta"), expect - np.column_stack([sine, table, -3.0 * sine]),
+                               atol=3 * tol, rtol=0)
