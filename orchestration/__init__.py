@@ -6,8 +6,8 @@
 """
 from .api import check_scenario, run_scenario
 from .errors import ScenarioError, SimulationError, UsageError
-from .execution import RunResult
+from .execution import RunResult, exit_process
 from .scenario import load as load_scenario
 
 __all__ = ["check_scenario", "run_scenario", "load_scenario", "RunResult", "ScenarioError",
-           "SimulationError", "UsageError"]
+           "SimulationError", "UsageError", "exit_process"]

@@ -1,6 +1,4 @@
 from .cli import main
-from .execution import exit_process
+from .execution import exit_main
 
-code = main()
-exit_process(code)  # returns when no FMU was loaded
-raise SystemExit(code)
+raise SystemExit(exit_main(main()))

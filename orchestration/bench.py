@@ -175,4 +175,5 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from .execution import exit_main
+    raise SystemExit(exit_main(main()))

@@ -177,4 +177,5 @@ CASES = {"sweep": case_sweep, "sweep_leak": case_leak}
 
 if __name__ == "__main__":
     from .bench import main
-    raise SystemExit(main(["--only", *CASES, *sys.argv[1:]]))
+    from .execution import exit_main
+    raise SystemExit(exit_main(main(["--only", *CASES, *sys.argv[1:]])))

@@ -761,3 +761,10 @@ def exit_process(code: int) -> None:
             except Exception:  # noqa: BLE001
                 pass
         os._exit(code)
+
+
+def exit_main(code: int):
+    """``raise SystemExit(exit_main(main()))`` for a command's ``__main__``: see exit_process."""
+    exit_process(code)
+    return code
+

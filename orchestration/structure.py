@@ -429,11 +429,17 @@ def _cycle_path(nodes: list, graph: dict) -> list:
 def schedule(comps: list[CompStructure], deps, algorithm: str):
     """Phase A (set/get ops in dependency order) and phase B (late sets) of one base tick."""
     n = len(comps)
+
+    def by_vr(ci: int, names) -> list[str]:
+        # Value-reference order: the batches are then mostly runs of consecutive references,
+        # which a face can copy as one slice instead of element by element.
+        return sorted(names, key=lambda nm: comps[ci].itf.variables[nm].vr)
+
     if algorithm == "jacobi":
         # Every component reads what the others output at this tick before any input changes;
         # then every input is set from those values and everybody steps.
-        phase_a = [(i, "get", list(comps[i].outputs)) for i in range(n) if comps[i].outputs]
-        phase_b = [(i, [v for v in comps[i].inputs]) for i in range(n)]
+        phase_a = [(i, "get", by_vr(i, comps[i].outputs)) for i in range(n) if comps[i].outputs]
+        phase_b = [(i, by_vr(i, comps[i].inputs)) for i in range(n)]
         return phase_a, phase_b
     # Component order: Kahn on "A feeds a feedthrough input of B" (declaration order breaks ties);
     # a component-level cycle that is not a variable-level loop is resolved by the greedy rounds.
@@ -474,11 +480,11 @@ def schedule(comps: list[CompStructure], deps, algorithm: str):
             # Delayed and fixed inputs are always set in phase A (their values are known at the start).
             want += [v for v, s in cs.inputs.items() if s.kind != "output" and (i, v) not in is_set and v not in want]
             if want:
-                phase_a.append((i, "set", want))
+                phase_a.append((i, "set", by_vr(i, want)))
                 is_set.update((i, v) for v in want)
             ready_out = [o for o in todo if all((i, d) in is_set for d in deps(i, o))]
             if ready_out:
-                phase_a.append((i, "get", ready_out))
+                phase_a.append((i, "get", by_vr(i, ready_out)))
                 got.update((i, o) for o in ready_out)
                 remaining -= len(ready_out)
                 progress = True
@@ -487,5 +493,5 @@ def schedule(comps: list[CompStructure], deps, algorithm: str):
     phase_b = []
     for i, cs in enumerate(comps):
         late = [v for v in cs.inputs if (i, v) not in is_set]
-        phase_b.append((i, late))
+        phase_b.append((i, by_vr(i, late)))
     return phase_a, phase_b

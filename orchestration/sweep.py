@@ -1597,7 +1597,8 @@ def cmd_sweep(args) -> int:
 
 if __name__ == "__main__":
     if sys.argv[1:] == ["--runner"]:
-        raise SystemExit(_runner_main())
+        from orchestration.execution import exit_main
+        raise SystemExit(exit_main(_runner_main()))
     print("usage: python -m orchestration sweep SWEEP.toml (this module's own entry is the runner: --runner)",
           file=sys.stderr)
     raise SystemExit(2)

@@ -146,6 +146,11 @@ class BlockSlave(FaceCore, Fmi2Slave):
             if self._failure is not None and not self._y_valid:
                 return [math.nan] * len(vrs)
             y = self._y.tolist()  # one conversion, then plain list indexing per value
+            n = len(vrs)
+            if n:
+                a, b = out_k[vrs[0]], out_k[vrs[-1]]
+                if a >= 0 and vrs[-1] - vrs[0] == n - 1 and b - a == n - 1:
+                    return y[a:b + 1]  # consecutive outputs (the master sends them so): one slice
             return [y[out_k[vr]] if out_k[vr] >= 0 else float(self.vars[vr].getter()) for vr in vrs]
         except Exception as exc:  # noqa: BLE001
             self._guard("getReal failed", exc)
@@ -154,6 +159,13 @@ class BlockSlave(FaceCore, Fmi2Slave):
     def set_real(self, vrs, values):
         try:
             in_k, u = self._in_k, self._u
+            n = len(vrs)
+            if n:
+                a, b = in_k[vrs[0]], in_k[vrs[-1]]
+                if a >= 0 and vrs[-1] - vrs[0] == n - 1 and b - a == n - 1:
+                    u[a:b + 1] = values  # consecutive inputs: one slice assignment
+                    self._y_valid = False
+                    return
             for vr, v in zip(vrs, values):
                 k = in_k[vr]
                 if k >= 0:
