@@ -29,6 +29,22 @@ from .scenario import Scenario, _closest, split_ref
 _INDEX = re.compile(r"\[[0-9]+\]$")
 
 
+def _collapse_vectors(itf: Interface, names: list[str]) -> list[str]:
+    """["x[1]", "x[2]", "y"] -> ["x", "y"] when every element of vector x is listed."""
+    out: list[str] = []
+    listed = set(names)
+    for n in names:
+        base = _INDEX.sub("", n)
+        if base != n:
+            elems = itf.port(base) or []
+            if elems and all(e.name in listed for e in elems):
+                if base not in out:
+                    out.append(base)
+                continue
+        out.append(n)
+    return out
+
+
 @dataclass
 class Source:
     kind: str                 # "output" (same tick), "delayed" (previous tick), "fixed"
@@ -265,6 +281,7 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
         ci = comps.index(cs)
         missing = [v.name for v in cs.itf.of("input") if v.name not in cs.inputs and (ci, v.name) not in attempted]
         if missing:
+            missing = _collapse_vectors(cs.itf, missing)
             problems.append(f"{cs.name}: input{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
                             f"{'are' if len(missing) > 1 else 'is'} not connected; connect "
                             f"{'them' if len(missing) > 1 else 'it'} or set a value in [components.{cs.name}.inputs]")

@@ -213,3 +213,22 @@ def test_plot_entries_must_be_recorded_outputs(tmp_path):
     text = GOOD + '\n[output]\nvariables = ["plant.y"]\nplot = ["plant.y", "src.y"]\n'
     assert "[output].plot: 'src.y' is not a recorded output; recorded: plant.y" in problems(tmp_path, text)
     check(tmp_path, GOOD + '\n[output]\nplot = ["plant.y", "src.y"]\n')
+
+
+def test_unconnected_vector_input_is_named_by_its_port(tmp_path):
+    text = """
+[simulation]
+stop = 1.0
+step = 0.1
+[components.sat]
+fmu = "saturation_3"
+[components.src]
+fmu = "constant"
+[[connections]]
+from = "src.y"
+to = "sat.u[2]"
+"""
+    msg = problems(tmp_path, text)
+    assert "sat: inputs u[1], u[3] are not connected" in msg
+    msg = problems(tmp_path, text.split("[[connections]]")[0])
+    assert "sat: input u is not connected" in msg
