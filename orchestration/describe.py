@@ -192,18 +192,23 @@ def _units(root: ET.Element) -> dict[str, str]:
     return out
 
 
-def _parse_fmi2(root: ET.Element, source: str) -> Interface:
+def _header(root: ET.Element, source: str, version: str, guid_attr: str, state_attr: str) -> Interface:
+    """The model-level attributes both FMI versions share (they differ only in two names)."""
     cs = root.find("CoSimulation")
-    me = root.find("ModelExchange")
-    itf = Interface(root.get("modelName", ""), root.get("fmiVersion", "2.0"), source,
-                    guid=root.get("guid", ""), description=root.get("description", ""),
+    itf = Interface(root.get("modelName", ""), root.get("fmiVersion", version), source,
+                    guid=root.get(guid_attr, ""), description=root.get("description", ""),
                     generation_tool=root.get("generationTool", ""))
     itf.co_simulation = cs is not None
-    itf.model_exchange = me is not None
+    itf.model_exchange = root.find("ModelExchange") is not None
     if cs is not None:
         itf.model_identifier = cs.get("modelIdentifier", "")
-        itf.can_get_set_state = cs.get("canGetAndSetFMUstate", "false") == "true"
+        itf.can_get_set_state = cs.get(state_attr, "false") == "true"
         itf.can_handle_variable_step = cs.get("canHandleVariableCommunicationStepSize", "false") == "true"
+    return itf
+
+
+def _parse_fmi2(root: ET.Element, source: str) -> Interface:
+    itf = _header(root, source, "2.0", "guid", "canGetAndSetFMUstate")
     types = _units(root)
     ordered: list[Variable] = []
     mv = root.find("ModelVariables")
@@ -246,17 +251,7 @@ _FMI3_TYPES = {"Float64": "Real", "Float32": "Real", "Int32": "Integer", "Int64"
 
 
 def _parse_fmi3(root: ET.Element, source: str) -> Interface:
-    cs = root.find("CoSimulation")
-    me = root.find("ModelExchange")
-    itf = Interface(root.get("modelName", ""), root.get("fmiVersion", "3.0"), source,
-                    guid=root.get("instantiationToken", ""), description=root.get("description", ""),
-                    generation_tool=root.get("generationTool", ""))
-    itf.co_simulation = cs is not None
-    itf.model_exchange = me is not None
-    if cs is not None:
-        itf.model_identifier = cs.get("modelIdentifier", "")
-        itf.can_get_set_state = cs.get("canGetAndSetFMUState", "false") == "true"
-        itf.can_handle_variable_step = cs.get("canHandleVariableCommunicationStepSize", "false") == "true"
+    itf = _header(root, source, "3.0", "instantiationToken", "canGetAndSetFMUState")
     types = _units(root)
     by_vr: dict[int, str] = {}
     mv = root.find("ModelVariables")
