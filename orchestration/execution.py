@@ -261,8 +261,41 @@ class _FmuBase:
             msg = self.log.last_error() or f"{call} returned {STATUS[status] if 0 <= status < 6 else status}"
             raise SimulationError(self.name, t, msg, variable)
 
+    _raw = False   # True: _set/_get/_do are bare PyDLL pointers (see _hold_gil_for_python_fmus)
+
+    def _hold_gil_for_python_fmus(self, lib_path: str) -> None:
+        """Call a PythonFMU library's three per-step functions with the GIL held.
+
+        FMPy loads every library with ``ctypes.CDLL``, which releases the GIL around each call;
+        PythonFMU's binary takes it straight back (``PyGILState_Ensure``) to run the face, so each
+        call pays a release and a re-acquire for nothing. The same library opened as
+        ``ctypes.PyDLL`` (dlopen returns the loaded handle) keeps the GIL, and without argtypes
+        ctypes skips the per-argument conversions: the master passes ready ctypes objects.
+        Measured on AUV Case 1 (19 calls per step): 0.98 -> 0.94 s. Only for PythonFMU FMUs,
+        which hold the GIL for the whole call anyway; any other FMU keeps FMPy's functions.
+        """
+        if not self.cs.itf.generation_tool.startswith("PythonFMU"):
+            return
+        lib = ctypes.PyDLL(lib_path)
+        fns = []
+        for name in (f"{self._prefix}Set{'Float64' if self._n_values else 'Real'}",
+                     f"{self._prefix}Get{'Float64' if self._n_values else 'Real'}", f"{self._prefix}DoStep"):
+            fn = getattr(lib, name)
+            fn.restype = ctypes.c_int
+            fns.append(fn)
+        self._set, self._get, self._do = fns
+        self._raw = True
+
     def _args(self, vrs, n, p) -> tuple:
+        if self._raw:
+            c, nn = ctypes.c_void_p(self.c), ctypes.c_size_t(n)
+            return (c, vrs, nn, p, nn) if self._n_values else (c, vrs, nn, p)
         return (self.c, vrs, n, p, n) if self._n_values else (self.c, vrs, n, p)
+
+    def _call_failed(self, exc: BaseException, call: str, t: float):
+        """A PyDLL call returns with a Python error pending only if the library left one set."""
+        self.fatal = True
+        return SimulationError(self.name, t, f"{call} raised {type(exc).__name__}: {exc}")
 
     def make_set(self, names: list[str], ext: np.ndarray, src: np.ndarray) -> Callable[[float], None]:
         n = len(names)
@@ -280,7 +313,10 @@ class _FmuBase:
             if key == last[0]:
                 return
             last[0] = key
-            st = setf(*args)
+            try:
+                st = setf(*args)
+            except Exception as exc:  # noqa: BLE001 - see _call_failed
+                raise self._call_failed(exc, call, t) from None
             if st > 1 or log.error_count:
                 self._check(st, call, t)
         return op
@@ -293,7 +329,10 @@ class _FmuBase:
         getf, log, call = self._get, self.log, f"{self._prefix}Get{'Float64' if self._n_values else 'Real'}"
 
         def op(t: float) -> None:
-            st = getf(*args)
+            try:
+                st = getf(*args)
+            except Exception as exc:  # noqa: BLE001 - see _call_failed
+                raise self._call_failed(exc, call, t) from None
             if st > 1 or log.error_count:
                 self._check(st, call, t)
         return op
@@ -343,6 +382,7 @@ class _Fmu2Component(_FmuBase):
         self._check(f["fmi2ExitInitializationMode"](self.c), "fmi2ExitInitializationMode", t0)
         self.initialized = True
         self.vr = {v.name: v.vr for v in itf.variables.values()}
+        self._hold_gil_for_python_fmus(self.fmu.dll._name)
 
     def _set_params(self, t0: float) -> None:
         from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
@@ -360,10 +400,21 @@ class _Fmu2Component(_FmuBase):
             self._check(self._f[fname](self.c, vrs, len(items), vals), f"{fname} (parameters)", t0)
 
     def make_step(self) -> Callable[[float, float], None]:
-        do, c, log = self._do, self.c, self.log
+        do, c, log, cd = self._do, self.c, self.log, ctypes.c_double
+        if self._raw:
+            c, one = ctypes.c_void_p(c), ctypes.c_int(1)
+
+            def op(t: float, dt: float) -> None:
+                try:
+                    st = do(c, cd(t), cd(dt), one)
+                except Exception as exc:  # noqa: BLE001 - see _call_failed
+                    raise self._call_failed(exc, "fmi2DoStep", t) from None
+                if st > 1 or log.error_count:
+                    self._check(st, "fmi2DoStep", t)
+            return op
 
         def op(t: float, dt: float) -> None:
-            st = do(c, ctypes.c_double(t), ctypes.c_double(dt), 1)
+            st = do(c, cd(t), cd(dt), 1)
             if st > 1 or log.error_count:
                 self._check(st, "fmi2DoStep", t)
         return op
@@ -403,6 +454,7 @@ class _Fmu3Component(_FmuBase):
         self.initialized = True
         self.vr = {v.name: v.vr for v in itf.variables.values()}
         self._set, self._get, self._do = f["fmi3SetFloat64"], f["fmi3GetFloat64"], f["fmi3DoStep"]
+        self._hold_gil_for_python_fmus(self.fmu.dll._name)
         self._flags = [ctypes.c_bool(False), ctypes.c_bool(False), ctypes.c_bool(False), ctypes.c_double(0.0)]
 
     def _call(self, fn, call, t):
@@ -431,8 +483,15 @@ class _Fmu3Component(_FmuBase):
         e, term, early, last = self._flags
         refs = [ctypes.byref(x) for x in self._flags]
 
+        cd, yes = ctypes.c_double, True
+        if self._raw:
+            c, yes = ctypes.c_void_p(c), ctypes.c_bool(True)
+
         def op(t, dt):
-            st = do(c, ctypes.c_double(t), ctypes.c_double(dt), True, *refs)
+            try:
+                st = do(c, cd(t), cd(dt), yes, *refs)
+            except Exception as exc:  # noqa: BLE001 - see _call_failed
+                raise self._call_failed(exc, "fmi3DoStep", t) from None
             if st > 1 or log.error_count:
                 self._check(st, "fmi3DoStep", t)
             if term.value:
