@@ -19,6 +19,7 @@ from __future__ import annotations
 import ctypes
 import gc
 import math
+import os
 import shutil
 import sys
 import tempfile
@@ -304,9 +305,10 @@ class _FmuBase:
         args = self._args(vrs, n, buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
         setf, log, call = self._set, self.log, f"{self._prefix}Set{'Float64' if self._n_values else 'Real'}"
         last = [None]
+        take = ext.take   # the bound method: np.take's Python wrapper costs 1 us more per call
 
         def op(t: float) -> None:
-            np.take(ext, src, out=buf)
+            take(src, None, buf)
             # Setting an input to the value it already holds changes nothing (FMI 2.0 3.2.3), so
             # piecewise-constant inputs (set-points, fixed values) cost one bytes comparison.
             key = buf.tobytes()
@@ -530,8 +532,43 @@ def _extract(path: Path, component: str = "", python_fmu: bool = False) -> str:
             root = Path(tempfile.mkdtemp(prefix="marine-fmu-"))
             _UNZIP_ROOT.append(root)
             atexit.register(shutil.rmtree, root, True)
-        _UNZIPPED[key] = str(safe_extract(path, _UNZIP_ROOT[0] / f"{len(_UNZIPPED)}_{path.stem}"))
+        folder = safe_extract(path, _UNZIP_ROOT[0] / f"{len(_UNZIPPED)}_{path.stem}")
+        if python_fmu:
+            _share_binaries(folder)
+        _UNZIPPED[key] = str(folder)
     return _UNZIPPED[key]
+
+
+_BINARIES: dict[tuple[int, str], Path] = {}
+
+
+def _share_binaries(folder: Path) -> None:
+    """Make a PythonFMU FMU's library a hard link to an identical one extracted before.
+
+    Every PythonFMU FMU carries the same export binary under its own name; loaded from seven
+    files it is seven copies of the same code competing for the instruction cache on every FMI
+    call. dlopen recognises a file it has loaded by device and inode, so hard links give one
+    loaded copy (the binary keeps no per-library state: each instance names its own resources
+    folder and Python module). Measured on AUV Case 1, seven FMUs: 0.88 -> 0.84 s. Only
+    byte-identical files are linked; where the file system refuses a link the copy stays.
+    """
+    import hashlib
+
+    for lib in (folder / "binaries").glob("*/*"):
+        if not lib.is_file() or lib.suffix not in (".so", ".dll", ".dylib"):
+            continue
+        data = lib.read_bytes()
+        key = (len(data), hashlib.sha256(data).hexdigest())
+        first = _BINARIES.get(key)
+        if first is None:
+            _BINARIES[key] = lib
+            continue
+        tmp = lib.with_name(lib.name + ".link")
+        try:
+            os.link(first, tmp)
+            os.replace(tmp, lib)
+        except OSError:
+            tmp.unlink(missing_ok=True)
 
 
 def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | None = None,

@@ -302,6 +302,28 @@ def test_sys_path_grows_by_one_entry_per_fmu_file_not_per_instantiation(fmus_bui
     assert len(_sys.path) == n0
 
 
+def test_python_fmus_share_one_loaded_copy_of_the_export_binary(fmus_built, tmp_path):
+    """Identical PythonFMU binaries are hard links to one file (one loaded copy), and a
+    different binary is left alone."""
+    import os
+    import shutil
+
+    from orchestration import execution as E
+
+    dirs = [Path(E._extract((fmus_built / f"{n}.fmu").resolve(), n, True)) for n in ("gain", "lag", "sum")]
+    libs = [next((d / "binaries").glob("*/*.so")) for d in dirs]
+    assert os.path.samefile(libs[0], libs[1]) and os.path.samefile(libs[0], libs[2])
+    assert run_scenario(PROJECT / "scenarios/demo/lag_loop.toml", stop=0.1).ok   # still runs
+
+    other = tmp_path / "x" / "binaries" / "linux64"
+    other.mkdir(parents=True)
+    shutil.copy(libs[0], other / "x.so")
+    with open(other / "x.so", "ab") as fh:
+        fh.write(b"\0")                                      # no longer byte-identical
+    E._share_binaries(tmp_path / "x")
+    assert not os.path.samefile(libs[0], other / "x.so")
+
+
 def test_generic_blocks_through_their_fmus_against_closed_forms(fmus_built, tmp_path):
     """Constant, sine, table, gain, sum and saturation_3 through their FMUs, each against its formula."""
     text = """
