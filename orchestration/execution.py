@@ -348,6 +348,30 @@ class _FmuBase:
         if self.initialized:
             self._f[f"{self._prefix}Terminate"](self.c)
         self._f[f"{self._prefix}FreeInstance"](self.c)
+        _SLAVES.setdefault(self._slave_key, []).append(self.fmu)
+
+
+_SLAVES: dict[tuple, list] = {}
+
+
+def _slave(cls, itf, unzipdir: str, name: str):
+    """FMPy's wrapper object for one instance of an FMU, reused once an earlier instance of the
+    same extracted FMU has been freed.
+
+    Constructing an ``FMU2Slave``/``FMU3Slave`` loads and wraps every FMI function of the library
+    (``inspect.signature`` for each): 3-4 ms per FMU, 25 ms of an AUV run's 0.85 s and most of
+    a short sweep run's set-up. The wrapper holds no instance state but ``component`` and the
+    callbacks, which ``instantiate`` sets again. Only wrappers whose instance was freed normally
+    return to the pool (never one that reported Fatal).
+    """
+    key = (cls, unzipdir, itf.model_identifier, itf.guid)
+    pool = _SLAVES.get(key)
+    if pool:
+        fmu = pool.pop()
+        fmu.instanceName, fmu.component = name, None
+    else:
+        fmu = cls(guid=itf.guid, unzipDirectory=unzipdir, modelIdentifier=itf.model_identifier, instanceName=name)
+    return fmu, key
 
 
 class _Fmu2Component(_FmuBase):
@@ -358,8 +382,7 @@ class _Fmu2Component(_FmuBase):
 
         self._start(cs)
         itf = cs.itf
-        self.fmu = FMU2Slave(guid=itf.guid, unzipDirectory=unzipdir, modelIdentifier=itf.model_identifier,
-                             instanceName=cs.name)
+        self.fmu, self._slave_key = _slave(FMU2Slave, itf, unzipdir, cs.name)
         sink = self.log
         cb = _fmi2_callbacks()
         _SINKS[cs.name] = sink
@@ -433,8 +456,7 @@ class _Fmu3Component(_FmuBase):
 
         self._start(cs)
         itf = cs.itf
-        self.fmu = FMU3Slave(guid=itf.guid, unzipDirectory=unzipdir, modelIdentifier=itf.model_identifier,
-                             instanceName=cs.name)
+        self.fmu, self._slave_key = _slave(FMU3Slave, itf, unzipdir, cs.name)
         sink = self.log
 
         def logger(env, status, category, message):

@@ -33,7 +33,8 @@ class FaceCore:
         self._params_dirty = True
         self._t = 0.0
         self._u = cls.default_inputs()
-        self._y = np.array([v for p in cls.OUTPUTS for v in p.starts()], dtype=float)
+        self._ylist: list[float] = [float(v) for p in cls.OUTPUTS for v in p.starts()]
+        self._ny = len(self._ylist)
         self._y_valid = False
         self._specs = param_specs(cls.Params)
         self._pvals: dict[str, Any] = {s.name: (list(s.default) if s.size else s.default) for s in self._specs}
@@ -98,17 +99,28 @@ class FaceCore:
         self._u[k] = value
         self._y_valid = False
 
+    def _output_list(self) -> list[float] | None:
+        """Every output as a Python float, computed once until an input, a parameter or a step
+        invalidates them (None if the block failed). A list, because PythonFMU hands the
+        values over as one: the getters then slice it without touching numpy again."""
+        if self._y_valid:
+            return self._ylist
+        if not self._ensure_model():
+            return None
+        try:
+            yl = np.asarray(self._model.outputs(self._t, self._u), dtype=float).ravel().tolist()
+            if len(yl) != self._ny:
+                raise ValueError(f"outputs() returned {len(yl)} values, expected {self._ny}")
+        except Exception as exc:  # noqa: BLE001
+            self._guard("outputs failed", exc)
+            return None
+        self._ylist = yl
+        self._y_valid = True
+        return yl
+
     def _get_output(self, k: int) -> float:
-        if not self._y_valid:
-            if not self._ensure_model():
-                return math.nan
-            try:
-                self._y[:] = self._model.outputs(self._t, self._u)
-                self._y_valid = True
-            except Exception as exc:  # noqa: BLE001
-                self._guard("outputs failed", exc)
-                return math.nan
-        return float(self._y[k])
+        yl = self._output_list()
+        return math.nan if yl is None else yl[k]
 
     # ---- life cycle -----------------------------------------------------------------------------
     def exit_initialization_mode(self):

@@ -141,16 +141,15 @@ class BlockSlave(FaceCore, Fmi2Slave):
     def get_real(self, vrs):
         try:
             out_k = self._out_k
-            if not self._y_valid:
-                self._get_output(0) if len(self._y) else None
-            if self._failure is not None and not self._y_valid:
+            y = self._output_list() if self._ny else self._ylist
+            if y is None:
                 return [math.nan] * len(vrs)
-            y = self._y.tolist()  # one conversion, then plain list indexing per value
             n = len(vrs)
             if n:
                 a, b = out_k[vrs[0]], out_k[vrs[-1]]
                 if a >= 0 and vrs[-1] - vrs[0] == n - 1 and b - a == n - 1:
-                    return y[a:b + 1]  # consecutive outputs (the master sends them so): one slice
+                    # consecutive outputs (the master sends them so): the cached list or one slice
+                    return y if n == len(y) else y[a:b + 1]
             return [y[out_k[vr]] if out_k[vr] >= 0 else float(self.vars[vr].getter()) for vr in vrs]
         except Exception as exc:  # noqa: BLE001
             self._guard("getReal failed", exc)

@@ -324,6 +324,19 @@ def test_python_fmus_share_one_loaded_copy_of_the_export_binary(fmus_built, tmp_
     assert not os.path.samefile(libs[0], other / "x.so")
 
 
+def test_fmpy_wrappers_are_reused_once_their_instance_is_freed(fmus_built):
+    """Constructing FMPy's slave wrapper costs 3-4 ms per FMU: a later run takes the freed ones."""
+    from orchestration import execution as E
+
+    scen = PROJECT / "scenarios/demo/lag_loop.toml"
+    assert run_scenario(scen, stop=0.01).ok
+    pooled = {id(f) for pool in E._SLAVES.values() for f in pool}
+    n = sum(len(pool) for pool in E._SLAVES.values())
+    assert run_scenario(scen, stop=0.01).ok
+    assert {id(f) for pool in E._SLAVES.values() for f in pool} == pooled     # the same objects again
+    assert sum(len(pool) for pool in E._SLAVES.values()) == n                   # none lost, none added
+
+
 def test_generic_blocks_through_their_fmus_against_closed_forms(fmus_built, tmp_path):
     """Constant, sine, table, gain, sum and saturation_3 through their FMUs, each against its formula."""
     text = """
