@@ -427,11 +427,13 @@ class _Fmu2Component(_FmuBase):
     def make_step(self) -> Callable[[float, float], None]:
         do, c, log, cd = self._do, self.c, self.log, ctypes.c_double
         if self._raw:
-            c, one = ctypes.c_void_p(c), ctypes.c_int(1)
+            c, one, h = ctypes.c_void_p(c), ctypes.c_int(1), [0.0, cd(0.0)]
 
             def op(t: float, dt: float) -> None:
+                if dt != h[0]:
+                    h[0], h[1] = dt, cd(dt)   # the step size rarely changes: keep its ctypes double
                 try:
-                    st = do(c, cd(t), cd(dt), one)
+                    st = do(c, cd(t), h[1], one)
                 except Exception as exc:  # noqa: BLE001 - see _call_failed
                     raise self._call_failed(exc, "fmi2DoStep", t) from None
                 if st > 1 or log.error_count:

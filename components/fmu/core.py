@@ -18,6 +18,9 @@ import components
 from components.core.block import Block, param_specs
 
 
+_F64 = np.dtype(float)
+
+
 class FaceCore:
     """Mixin placed before the library's slave class: ``class BlockSlave(FaceCore, Fmi2Slave)``."""
 
@@ -108,7 +111,10 @@ class FaceCore:
         if not self._ensure_model():
             return None
         try:
-            yl = np.asarray(self._model.outputs(self._t, self._u), dtype=float).ravel().tolist()
+            y = self._model.outputs(self._t, self._u)
+            if type(y) is not np.ndarray or y.dtype != _F64 or y.ndim != 1:
+                y = np.asarray(y, dtype=float).ravel()
+            yl = y.tolist()
             if len(yl) != self._ny:
                 raise ValueError(f"outputs() returned {len(yl)} values, expected {self._ny}")
         except Exception as exc:  # noqa: BLE001
