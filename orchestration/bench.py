@@ -1,7 +1,8 @@
 """Benchmarks (``make bench``): speed reported as ratios measured side by side in one process.
 
 Never a timed assertion in a test: machines differ and are noisy. Each case alternates the runs it
-compares (FMU, no-FMI, FMU, ...) and reports medians, so a load burst hits both sides alike.
+compares (FMU, no-FMI, FMU, ...) and reports medians, so a load burst hits both sides alike;
+``*_fastest`` is the ratio of the two fastest runs, the other end of the machine's noise band.
 
 Cases:
 * ``core``: the demo closed loop of five generic FMUs (source, sum, gain, saturation, lag);
@@ -48,7 +49,8 @@ def _median_runs(scenario: Path, repeat: int, stop: float | None = None, **kw) -
         prof.append(run_scenario(scenario, no_fmi=False, stop=stop, profile=True, **kw).wall_time)
     f, p = statistics.median(fmu), statistics.median(py)
     return {"steps": steps, "sim_time_s": sim, "fmu_wall_s": f, "nofmi_wall_s": p, "fmu_steps_per_s": steps / f,
-            "nofmi_steps_per_s": steps / p, "fmu_over_nofmi": f / p, "rtf_fmu": sim / f, "rtf_nofmi": sim / p,
+            "nofmi_steps_per_s": steps / p, "fmu_over_nofmi": f / p, "fmu_over_nofmi_fastest": min(fmu) / min(py),
+            "rtf_fmu": sim / f, "rtf_nofmi": sim / p,
             "profile_on_over_off": statistics.median(prof) / f}
 
 

@@ -348,7 +348,7 @@ def bench(repeat: int = 3) -> dict:
         py.append(b.wall_time)
     f, p = statistics.median(fmu), statistics.median(py)
     row = {"case": "auv: Case 1 IC1, 30 s at 0.01 s, 7 blocks", "rtf_fmu": 30.0 / f, "rtf_nofmi": 30.0 / p,
-           "fmu_over_nofmi": f / p}
+           "fmu_over_nofmi": f / p, "fmu_over_nofmi_fastest": min(fmu) / min(py)}
     for mode, nf in (("fmu", False), ("nofmi", True)):
         prof = run_scenario(path, no_fmi=nf, profile=True).profile or {}
         for comp, d in prof.items():
