@@ -173,7 +173,11 @@ def test_item6_pulse_pushes_the_attitude_outside(case2):
 # each breaks another check: the exact-ZOH alpha_dot filter (+18 % on ramps): 1.79 s, but Case 1
 # IC3 reaches |b_e| < 1e-3 m at 3.21 s (item 1) and the (78) bounds no longer lower RMSE_b (item 9);
 # observer sub-steps with xi held: 1.85 s, but RMSE_R of the proposed method is 5.4 % above the best
-# (item 8). The spec's §5.4 caveat (rho_inf,R = 0.01 rad with >= 80 N.m pulses: saturated limit
+# (item 8); a trapezoidal alpha_f update with alpha held (2026-12-18): 1.78 s, but Case 1 IC3 at
+# 3.18 s (item 1). Items 1, 6 and 8 sit within a few per cent of their thresholds and trade
+# against each other through this one choice, which suggests the spec's thresholds were read off
+# a reference close to this one.
+# The spec's §5.4 caveat (rho_inf,R = 0.01 rad with >= 80 N.m pulses: saturated limit
 # cycle) is reproduced exactly (test below), so the loop behaves like the spec's reference there.
 @pytest.mark.xfail(strict=True, reason="measured: outside until 17.56 s, inside for good from 17.57 s, i.e. "
                                        "2.06-2.07 s after the pulse (spec: within ~2 s); set by the 0.01 s "
