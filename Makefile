@@ -18,7 +18,7 @@ help:
 	@echo "make check     validate every shipped scenario"
 	@echo "make auv | helideck | mpc   run a seed system's full cases, metrics and figures"
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml setup.py orchestration/_fmicall.c
 	@test -x $(VPY) || $(PY) -m venv $(VENV)
 	$(VPY) -m pip install -q --upgrade pip
 	$(VPY) -m pip install -q -e '.[test,sweep,exchange]'

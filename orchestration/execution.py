@@ -262,20 +262,31 @@ class _FmuBase:
             msg = self.log.last_error() or f"{call} returned {STATUS[status] if 0 <= status < 6 else status}"
             raise SimulationError(self.name, t, msg, variable)
 
-    _raw = False   # True: _set/_get/_do are bare PyDLL pointers (see _hold_gil_for_python_fmus)
+    # How the per-step calls are made: "ffi" FMPy's ctypes functions (argtypes, GIL released),
+    # "raw" bare ctypes.PyDLL pointers, "c" the optional C module orchestration._fmicall (see
+    # _hold_gil_for_python_fmus).
+    _mode = "ffi"
 
     def _hold_gil_for_python_fmus(self, lib_path: str) -> None:
-        """Call a PythonFMU library's three per-step functions with the GIL held.
+        """Call a PythonFMU library's three per-step functions with the GIL held, as directly as
+        this installation allows.
 
         FMPy loads every library with ``ctypes.CDLL``, which releases the GIL around each call;
         PythonFMU's binary takes it straight back (``PyGILState_Ensure``) to run the face, so each
         call pays a release and a re-acquire for nothing. The same library opened as
         ``ctypes.PyDLL`` (dlopen returns the loaded handle) keeps the GIL, and without argtypes
-        ctypes skips the per-argument conversions: the master passes ready ctypes objects.
-        Measured on AUV Case 1 (19 calls per step): 0.98 -> 0.94 s. Only for PythonFMU FMUs,
-        which hold the GIL for the whole call anyway; any other FMU keeps FMPy's functions.
+        ctypes skips the per-argument conversions ("raw"). Where the C module
+        ``orchestration._fmicall`` was compiled at install time (FMI 2.0 only), it calls the
+        function pointers itself ("c"): ctypes costs about 1 us per call in the loop, the module
+        well under 0.1 us. Measured on AUV Case 1 (19 calls per step): 0.98 s (ffi) -> 0.94 s (raw);
+        see the README's benchmarks for "c". Only for PythonFMU FMUs, which hold the GIL for the
+        whole call anyway; any other FMU keeps FMPy's functions. ``MARINE_FMU_CALLS=raw`` (or
+        ``ffi``) in the environment forces a slower path, for comparisons.
         """
         if not self.cs.itf.generation_tool.startswith("PythonFMU"):
+            return
+        want = os.environ.get("MARINE_FMU_CALLS", "c")
+        if want == "ffi":
             return
         lib = ctypes.PyDLL(lib_path)
         fns = []
@@ -284,17 +295,32 @@ class _FmuBase:
             fn = getattr(lib, name)
             fn.restype = ctypes.c_int
             fns.append(fn)
-        self._set, self._get, self._do = fns
-        self._raw = True
+        fast = _fmicall() if want == "c" and not self._n_values else None
+        if fast is not None:
+            self._addr = [ctypes.cast(fn, ctypes.c_void_p).value for fn in fns]
+            self._set = self._get = fast.vr_values
+            self._do = fast.do_step
+            self._mode = "c"
+        else:
+            self._set, self._get, self._do = fns
+            self._mode = "raw"
 
-    def _args(self, vrs, n, p) -> tuple:
-        if self._raw:
+    def _args(self, vrs, n: int, values: np.ndarray, which: int) -> tuple:
+        """Arguments of the set (which = 0) or get (1) call on ``values`` (an array the FMU reads
+        or writes in place, alive as long as the operation)."""
+        if self._mode == "c":
+            # plain addresses: the objects behind them must outlive the operation
+            self.__dict__.setdefault("_keep", []).extend((vrs, values))
+            return (self._addr[which], self.c, ctypes.addressof(vrs), n, values.ctypes.data)
+        p = values.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        if self._mode == "raw":
             c, nn = ctypes.c_void_p(self.c), ctypes.c_size_t(n)
             return (c, vrs, nn, p, nn) if self._n_values else (c, vrs, nn, p)
         return (self.c, vrs, n, p, n) if self._n_values else (self.c, vrs, n, p)
 
     def _call_failed(self, exc: BaseException, call: str, t: float):
-        """A PyDLL call returns with a Python error pending only if the library left one set."""
+        """A GIL-holding call (PyDLL or the C module) raises only if the library left a Python
+        error set: the instance is then not called again."""
         self.fatal = True
         return SimulationError(self.name, t, f"{call} raised {type(exc).__name__}: {exc}")
 
@@ -302,7 +328,7 @@ class _FmuBase:
         n = len(names)
         vrs = (ctypes.c_uint * n)(*[self.vr[x] for x in names])
         buf = np.zeros(n)
-        args = self._args(vrs, n, buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+        args = self._args(vrs, n, buf, 0)
         setf, log, call = self._set, self.log, f"{self._prefix}Set{'Float64' if self._n_values else 'Real'}"
         last = [None]
         take = ext.take   # the bound method: np.take's Python wrapper costs 1 us more per call
@@ -327,7 +353,8 @@ class _FmuBase:
         n = len(names)
         vrs = (ctypes.c_uint * n)(*[self.vr[x] for x in names])
         # The FMU writes straight into ext.
-        args = self._args(vrs, n, ext[lo:hi].ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+        view = ext[lo:hi]
+        args = self._args(vrs, n, view, 1)
         getf, log, call = self._get, self.log, f"{self._prefix}Get{'Float64' if self._n_values else 'Real'}"
 
         def op(t: float) -> None:
@@ -352,6 +379,18 @@ class _FmuBase:
 
 
 _SLAVES: dict[tuple, list] = {}
+_FMICALL: list = []
+
+
+def _fmicall():
+    """The optional C module of direct FMI calls, or None where it was not compiled."""
+    if not _FMICALL:
+        try:
+            from . import _fmicall as mod
+        except ImportError:
+            mod = None
+        _FMICALL.append(mod)
+    return _FMICALL[0]
 
 
 def _slave(cls, itf, unzipdir: str, name: str):
@@ -426,7 +465,18 @@ class _Fmu2Component(_FmuBase):
 
     def make_step(self) -> Callable[[float, float], None]:
         do, c, log, cd = self._do, self.c, self.log, ctypes.c_double
-        if self._raw:
+        if self._mode == "c":
+            fn = self._addr[2]
+
+            def op(t: float, dt: float) -> None:
+                try:
+                    st = do(fn, c, t, dt)
+                except Exception as exc:  # noqa: BLE001 - see _call_failed
+                    raise self._call_failed(exc, "fmi2DoStep", t) from None
+                if st > 1 or log.error_count:
+                    self._check(st, "fmi2DoStep", t)
+            return op
+        if self._mode == "raw":
             c, one, h = ctypes.c_void_p(c), ctypes.c_int(1), [0.0, cd(0.0)]
 
             def op(t: float, dt: float) -> None:
@@ -510,7 +560,7 @@ class _Fmu3Component(_FmuBase):
         refs = [ctypes.byref(x) for x in self._flags]
 
         cd, yes = ctypes.c_double, True
-        if self._raw:
+        if self._mode == "raw":
             c, yes = ctypes.c_void_p(c), ctypes.c_bool(True)
 
         def op(t, dt):

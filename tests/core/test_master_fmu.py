@@ -337,6 +337,45 @@ def test_fmpy_wrappers_are_reused_once_their_instance_is_freed(fmus_built):
     assert sum(len(pool) for pool in E._SLAVES.values()) == n                   # none lost, none added
 
 
+@pytest.mark.parametrize("mode", ["raw", "ffi"])
+def test_every_fmi_call_path_gives_bit_identical_results(fmus_built, monkeypatch, mode):
+    """The C module, bare PyDLL pointers and FMPy's ctypes functions are three ways of making the
+    same calls (orchestration.execution._FmuBase._hold_gil_for_python_fmus)."""
+    from orchestration import execution as E
+
+    scen = PROJECT / "scenarios/auv/case2_ic1.toml"
+    ref = run_scenario(scen, stop=1.0)
+    monkeypatch.setenv("MARINE_FMU_CALLS", mode)
+    seen = []
+    orig = E._FmuBase._hold_gil_for_python_fmus
+
+    def spy(self, lib_path):
+        orig(self, lib_path)
+        seen.append(self._mode)
+    monkeypatch.setattr(E._FmuBase, "_hold_gil_for_python_fmus", spy)
+    other = run_scenario(scen, stop=1.0)
+    assert ref.ok and other.ok
+    assert set(seen) == {mode}
+    assert np.array_equal(ref.table, other.table)
+
+
+def test_the_c_call_module_is_built_where_ci_requires_it():
+    """``orchestration._fmicall`` is optional (setup.py, optional=True); CI sets
+    MARINE_FMU_REQUIRE_C=1 so that a build that silently fell back to ctypes is noticed."""
+    import os
+
+    from orchestration import execution as E
+
+    if os.environ.get("MARINE_FMU_REQUIRE_C") != "1":
+        pytest.skip("MARINE_FMU_REQUIRE_C is not set (only CI requires the C module)")
+    mod = E._fmicall()
+    assert mod is not None, "orchestration._fmicall was not compiled: is a C compiler installed?"
+    with pytest.raises(TypeError):
+        mod.vr_values(0, 0, 0)                 # wrong arity is refused, not called
+    with pytest.raises(ValueError):
+        mod.do_step(0, 0, 0.0, 0.01)           # a null function pointer is refused
+
+
 def test_generic_blocks_through_their_fmus_against_closed_forms(fmus_built, tmp_path):
     """Constant, sine, table, gain, sum and saturation_3 through their FMUs, each against its formula."""
     text = """
