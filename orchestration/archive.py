@@ -6,6 +6,7 @@ written ("zip slip").
 """
 from __future__ import annotations
 
+import os
 import stat
 import zipfile
 from pathlib import Path, PurePosixPath, PureWindowsPath
@@ -35,10 +36,13 @@ def safe_extract(path: str | Path, into: str | Path) -> Path:
         with zipfile.ZipFile(path) as z:
             check_members(z, path.name)
             into.mkdir(parents=True, exist_ok=True)
-            root = into.resolve()
+            root = str(into.resolve())
+            # A second, purely lexical check (no file-system call per entry: resolving each one
+            # cost 0.1 s for the AUV's seven FMUs of ~65 files each): check_members has already
+            # refused absolute names, ".." and links.
             for info in z.infolist():
-                target = (root / info.filename).resolve()
-                if target != root and root not in target.parents:
+                target = os.path.normpath(os.path.join(root, info.filename))
+                if target != root and not target.startswith(root + os.sep):
                     raise ArchiveError(f"{path.name}: refused: entry {info.filename!r} escapes the extraction folder")
             z.extractall(root)
     except zipfile.BadZipFile as exc:
