@@ -252,6 +252,7 @@ class _FmuBase:
         self.instantiated = False
         self.initialized = False
         self.log = _LogSink(cs.name)
+        self._keep: list = []   # objects whose addresses the "c" calls pass (see _args)
 
     def _check(self, status: int, call: str, t: float, variable: str | None = None) -> None:
         if status >= 2 or self.log.error_count:
@@ -310,7 +311,7 @@ class _FmuBase:
         or writes in place, alive as long as the operation)."""
         if self._mode == "c":
             # plain addresses: the objects behind them must outlive the operation
-            self.__dict__.setdefault("_keep", []).extend((vrs, values))
+            self._keep.extend((vrs, values))
             return (self._addr[which], self.c, ctypes.addressof(vrs), n, values.ctypes.data)
         p = values.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         if self._mode == "raw":
