@@ -129,7 +129,8 @@ def cmd_run(args) -> int:
         except Exception as exc:  # noqa: BLE001 - a plot failure must not turn a good run into a failure
             print(f"warning: plot not written: {exc}", file=sys.stderr)
     print(f"{scen_path}: {'OK' if res.ok else 'FAILED'} ({mode}) simulated {res.sim_time:g} s in "
-          f"{res.wall_time:.2f} s wall (real-time factor {res.real_time_factor:.0f})")
+          f"{res.wall_time:.2f} s wall (real-time factor {res.real_time_factor:.0f}; "
+          f"{res.setup_time:.2f} s of it loading and instantiating)")
     print(f"  results: {res.csv_path}")
     print(f"           {res.npz_path}")
     if plot:

@@ -56,6 +56,7 @@ class RunResult:
     steps: int = 0
     sim_time: float = 0.0
     profile: dict[str, dict[str, float]] | None = None
+    setup_time: float = 0.0                  # s of wall_time spent before the first tick (loading, instantiation)
 
     @property
     def time(self) -> np.ndarray:
@@ -827,7 +828,7 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
     res = RunResult(columns, rec.table.copy(), units, error is None, error, str(scen.source), csv_path, None,
-                    wall, k, (k * h), None)
+                    wall, k, (k * h), None, (loop0 - wall0) if "loop0" in locals() else wall)
     if prof is not None:
         # Per base step: each component's set/get/doStep time, and the master's own share (the
         # loop's wall time minus all of those: scheduling, NaN check, recording, delayed copies).
@@ -840,7 +841,7 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
         info = {"scenario": str(scen.source), "mode": "no-fmi" if st.no_fmi else "fmu", "ok": res.ok,
                 "error": None if error is None else {"component": error.component, "time": error.time,
                                                      "variable": error.variable, "message": error.message},
-                "start": t0, "stop": t_stop, "step": h, "steps_done": k, "wall_time_s": wall,
+                "start": t0, "stop": t_stop, "step": h, "steps_done": k, "wall_time_s": wall, "setup_time_s": res.setup_time,
                 "real_time_factor": res.real_time_factor, "csv": csv_path.name, "npz": npz_path.name,
                 "algorithm": st.algorithm}
         if res.profile:
