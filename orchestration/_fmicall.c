@@ -20,12 +20,23 @@
 typedef int (*vr_values_fn)(void *, const unsigned int *, size_t, double *);
 typedef int (*do_step_fn)(void *, double, double, int);
 
-static int parse_ptrs(PyObject *const *args, Py_ssize_t n, void **out)
+/* The common head of every call: the argument count, then the leading pointer arguments (the
+ * function first, which must not be null). Returns -1 with a Python error set. */
+static int parse_head(const char *signature, PyObject *const *args, Py_ssize_t nargs, Py_ssize_t want,
+                      Py_ssize_t nptr, void **out)
 {
-    for (Py_ssize_t i = 0; i < n; i++) {
+    if (nargs != want) {
+        PyErr_Format(PyExc_TypeError, "%s takes %zd arguments, got %zd", signature, want, nargs);
+        return -1;
+    }
+    for (Py_ssize_t i = 0; i < nptr; i++) {
         out[i] = PyLong_AsVoidPtr(args[i]);
         if (out[i] == NULL && PyErr_Occurred())
             return -1;
+    }
+    if (out[0] == NULL) {
+        PyErr_Format(PyExc_ValueError, "%s: null function pointer", signature);
+        return -1;
     }
     return 0;
 }
@@ -41,27 +52,18 @@ static PyObject *status_or_error(int status)
 /* vr_values(fn, component, vrs, nvr, values) -> status: fmi2SetReal / fmi2GetReal */
 static PyObject *vr_values(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
-    void *p[3];
+    void *p[4];
     size_t nvr;
-    void *values;
     (void)self;
-    if (nargs != 5) {
-        PyErr_SetString(PyExc_TypeError, "vr_values(fn, component, vrs, nvr, values) takes 5 arguments");
-        return NULL;
-    }
-    if (parse_ptrs(args, 3, p) < 0)
+    if (parse_head("vr_values(fn, component, vrs, nvr, values)", args, nargs, 5, 3, p) < 0)
         return NULL;
     nvr = PyLong_AsSize_t(args[3]);
     if (nvr == (size_t)-1 && PyErr_Occurred())
         return NULL;
-    values = PyLong_AsVoidPtr(args[4]);
-    if (values == NULL && PyErr_Occurred())
+    p[3] = PyLong_AsVoidPtr(args[4]);
+    if (p[3] == NULL && PyErr_Occurred())
         return NULL;
-    if (p[0] == NULL) {
-        PyErr_SetString(PyExc_ValueError, "vr_values: null function pointer");
-        return NULL;
-    }
-    return status_or_error(((vr_values_fn)p[0])(p[1], (const unsigned int *)p[2], nvr, (double *)values));
+    return status_or_error(((vr_values_fn)p[0])(p[1], (const unsigned int *)p[2], nvr, (double *)p[3]));
 }
 
 /* do_step(fn, component, t, h) -> status: fmi2DoStep with noSetFMUStatePriorToCurrentPoint true */
@@ -70,11 +72,7 @@ static PyObject *do_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs
     void *p[2];
     double t, h;
     (void)self;
-    if (nargs != 4) {
-        PyErr_SetString(PyExc_TypeError, "do_step(fn, component, t, h) takes 4 arguments");
-        return NULL;
-    }
-    if (parse_ptrs(args, 2, p) < 0)
+    if (parse_head("do_step(fn, component, t, h)", args, nargs, 4, 2, p) < 0)
         return NULL;
     t = PyFloat_AsDouble(args[2]);
     if (t == -1.0 && PyErr_Occurred())
@@ -82,10 +80,6 @@ static PyObject *do_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs
     h = PyFloat_AsDouble(args[3]);
     if (h == -1.0 && PyErr_Occurred())
         return NULL;
-    if (p[0] == NULL) {
-        PyErr_SetString(PyExc_ValueError, "do_step: null function pointer");
-        return NULL;
-    }
     return status_or_error(((do_step_fn)p[0])(p[1], t, h, 1));
 }
 
