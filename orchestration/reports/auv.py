@@ -336,19 +336,12 @@ def figures(runs, out: Path) -> list[Path]:
 def bench(repeat: int = 3) -> dict:
     """Case 1 IC1 (30 s, 0.01 s, seven blocks): RTF through the FMUs and without, and the per-block
     cost per step of a profiled run of each (for ``make bench`` and ``perf.csv``)."""
-    import statistics
+    from orchestration.bench import _median_runs
+
     path = SCEN / "case1_ic1.toml"
-    fmu, py = [], []
-    for _ in range(max(1, repeat)):
-        a = run_scenario(path, no_fmi=False)
-        b = run_scenario(path, no_fmi=True)
-        if not (a.ok and b.ok):
-            raise RuntimeError(f"benchmark run failed: {a.error or b.error}")
-        fmu.append(a.wall_time)
-        py.append(b.wall_time)
-    f, p = statistics.median(fmu), statistics.median(py)
-    row = {"case": "auv: Case 1 IC1, 30 s at 0.01 s, 7 blocks", "rtf_fmu": 30.0 / f, "rtf_nofmi": 30.0 / p,
-           "fmu_over_nofmi": f / p, "fmu_over_nofmi_fastest": min(fmu) / min(py)}
+    m = _median_runs(path, max(1, repeat))     # alternating FMU / no-FMI runs, medians
+    row = {"case": "auv: Case 1 IC1, 30 s at 0.01 s, 7 blocks",
+           **{k: m[k] for k in ("rtf_fmu", "rtf_nofmi", "fmu_over_nofmi", "fmu_over_nofmi_fastest")}}
     for mode, nf in (("fmu", False), ("nofmi", True)):
         prof = run_scenario(path, no_fmi=nf, profile=True).profile or {}
         for comp, d in prof.items():
