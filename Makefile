@@ -18,7 +18,7 @@ help:
 	@echo "make check     validate every shipped scenario"
 	@echo "make auv | helideck | mpc   run a seed system's full cases, metrics and figures"
 
-$(STAMP): pyproject.toml setup.py orchestration/_fmicall.c
+$(STAMP): pyproject.toml setup.py orchestration/fmi/_fmicall.c
 	@test -x $(VPY) || $(PY) -m venv $(VENV)
 	$(VPY) -m pip install -q --upgrade pip
 	$(VPY) -m pip install -q -e '.[test,sweep,exchange]'
@@ -57,7 +57,7 @@ mpc: fmus
 	$(VPY) -m orchestration.reports.mpc
 
 catalogue: fmus
-	$(VPY) -m orchestration.catalogue --write fmus/README.md
+	$(VPY) -m orchestration.exchange.catalogue --write fmus/README.md
 
 clean:
 	rm -rf build results fmus/*.fmu fmus/.built .pytest_cache

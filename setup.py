@@ -5,4 +5,4 @@ through ctypes instead (same results, about 1 us more per FMI call).
 """
 from setuptools import Extension, setup
 
-setup(ext_modules=[Extension("orchestration._fmicall", ["orchestration/_fmicall.c"], optional=True)])
+setup(ext_modules=[Extension("orchestration.fmi._fmicall", ["orchestration/fmi/_fmicall.c"], optional=True)])

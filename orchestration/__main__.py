@@ -1,4 +1,4 @@
-from .cli import main
-from .execution import exit_main
+from orchestration.cli import main
+from orchestration.master.execution import exit_main
 
 raise SystemExit(exit_main(main()))

@@ -10,10 +10,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .errors import ScenarioError, UsageError
-from .scenario import FMU_DIR, PROJECT
+from orchestration.errors import EXIT_FAIL, EXIT_OK, EXIT_USAGE, ScenarioError, UsageError
+from orchestration.master.scenario import FMU_DIR, PROJECT
 
-EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 
 
 def _parse_value(text: str) -> Any:
@@ -54,7 +53,7 @@ def _parse_swaps(items: list[str] | None) -> dict[str, str]:
 
 def _swap_first(args) -> tuple[int, Any]:
     """``--swap``: print the interface diff; (exit code, structure) - EXIT_USAGE when unsafe."""
-    from .swap import swap_report
+    from orchestration.exchange.swap import swap_report
 
     rep = swap_report(args.scenario, _parse_swaps(args.swap), no_fmi=args.no_fmi, overrides=_parse_sets(args.set))
     print(rep.format())
@@ -66,8 +65,8 @@ def _swap_first(args) -> tuple[int, Any]:
 
 
 def cmd_check(args) -> int:
-    from .api import check_scenario
-    from .sweep import check_sweep_file, is_sweep_file
+    from orchestration.master.api import check_scenario
+    from orchestration.sweep import check_sweep_file, is_sweep_file
 
     if is_sweep_file(args.scenario):  # a sweep file (scenarios/sweeps/): its own checks, `make check` too
         return check_sweep_file(args.scenario)
@@ -90,7 +89,7 @@ def cmd_check(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .api import run_scenario
+    from orchestration.master.api import run_scenario
 
     scen_path = Path(args.scenario)
     out = Path(args.out) if args.out else PROJECT / "results" / scen_path.stem
@@ -104,7 +103,7 @@ def cmd_run(args) -> int:
                        profile=args.profile, swaps=swaps)
     mode = "no-FMI" if args.no_fmi else "FMU"
     if res.profile:
-        from .profiling import format_comparison, format_profile, write_profile
+        from orchestration.master.profiling import format_comparison, format_profile, write_profile
         if args.no_fmi and res.ok:
             # --profile --no-fmi: time the FMU run too (results are the no-FMI run's) and show,
             # per block, what the FMI boundary costs: FMU time minus no-FMI time.
@@ -122,8 +121,8 @@ def cmd_run(args) -> int:
     plot = None
     if not args.no_plot and res.table.shape[0] > 1:
         try:
-            from .plots import plot_result
-            from .scenario import load
+            from orchestration.reports.plots import plot_result
+            from orchestration.master.scenario import load
             ports = load(scen_path).plot if scen_path.suffix == ".toml" else None
             plot = plot_result(res, out / f"{scen_path.stem}.png", ports=ports)
         except Exception as exc:  # noqa: BLE001 - a plot failure must not turn a good run into a failure
@@ -146,7 +145,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from .describe import DescribeError, read_fmu
+    from orchestration.fmi.describe import DescribeError, read_fmu
 
     path = Path(args.fmu)
     if not path.suffix and not path.exists():
@@ -194,12 +193,13 @@ def cmd_list(args) -> int:
 
 
 def cmd_build(args) -> int:
-    from .build import main as build_main
+    from orchestration.build import main as build_main
     return build_main(["--force"] if args.force else [])
 
 
 def cmd_export_ssp(args) -> int:
-    from .ssp import SspError, main_export
+    from orchestration.exchange.ssp_schema import SspError
+    from orchestration.exchange.ssp_write import main_export
 
     try:
         main_export(args.scenario, args.out, swaps=_parse_swaps(args.swap), overrides=_parse_sets(args.set))
@@ -209,7 +209,7 @@ def cmd_export_ssp(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from .sweep import cmd_sweep as sweep_main
+    from orchestration.sweep import cmd_sweep as sweep_main
     return sweep_main(args)
 
 
@@ -295,5 +295,5 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from .execution import exit_main
+    from orchestration.master.execution import exit_main
     raise SystemExit(exit_main(main()))

@@ -6,6 +6,9 @@ where it applies, the simulation time and the FMU's own log message.
 """
 from __future__ import annotations
 
+# Exit codes of every command (CLI, reports, bench, sweep runners).
+EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+
 
 class ScenarioError(ValueError):
     """A scenario (or the FMUs it names) is wrong; ``problems`` lists every problem found."""

@@ -35,9 +35,9 @@ def pytest_sessionfinish(session, exitstatus):
 @pytest.hookimpl(trylast=True)
 def pytest_unconfigure(config):
     """Leave without native destructors once FMU libraries are loaded (see
-    orchestration.execution.exit_process): an abort at exit must not fail a green run. Only in
+    orchestration.master.execution.exit_process): an abort at exit must not fail a green run. Only in
     the process that ran the tests (a single process or an xdist worker), after all reporting."""
-    from orchestration.execution import exit_process
+    from orchestration.master.execution import exit_process
 
     if hasattr(config, "workerinput"):
         return  # an xdist worker: let it end normally, the controller has its results already

@@ -336,10 +336,10 @@ def figures(runs, out: Path) -> list[Path]:
 def bench(repeat: int = 3) -> dict:
     """Case 1 IC1 (30 s, 0.01 s, seven blocks): RTF through the FMUs and without, and the per-block
     cost per step of a profiled run of each (for ``make bench`` and ``perf.csv``)."""
-    from orchestration.bench import _median_runs
+    from orchestration.bench.common import median_runs
 
     path = SCEN / "case1_ic1.toml"
-    m = _median_runs(path, max(1, repeat))     # alternating FMU / no-FMI runs, medians
+    m = median_runs(path, max(1, repeat))     # alternating FMU / no-FMI runs, medians
     row = {"case": "auv: Case 1 IC1, 30 s at 0.01 s, 7 blocks",
            **{k: m[k] for k in ("rtf_fmu", "rtf_nofmi", "fmu_over_nofmi", "fmu_over_nofmi_fastest")}}
     for mode, nf in (("fmu", False), ("nofmi", True)):
@@ -398,5 +398,5 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from orchestration.execution import exit_main
+    from orchestration.master.execution import exit_main
     raise SystemExit(exit_main(main()))

@@ -29,7 +29,7 @@ from components.helideck import metrics as hm
 from components.helideck.waves import HelideckShipMotion
 from orchestration.reports.tables import print_table, write_csv
 from orchestration import load_scenario, run_scenario
-from orchestration.profiling import format_profile
+from orchestration.master.profiling import format_profile
 
 PROJECT = Path(__file__).resolve().parents[2]
 SCEN = PROJECT / "scenarios" / "helideck"
@@ -460,5 +460,5 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from orchestration.execution import exit_main
+    from orchestration.master.execution import exit_main
     raise SystemExit(exit_main(main()))

@@ -206,5 +206,5 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from orchestration.execution import exit_main
+    from orchestration.master.execution import exit_main
     raise SystemExit(exit_main(main()))

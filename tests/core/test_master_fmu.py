@@ -12,7 +12,7 @@ import pytest
 
 from orchestration import run_scenario
 from orchestration.cli import main
-from orchestration.recorder import read_csv
+from orchestration.master.recorder import read_csv
 
 from .helpers import LAG_STEP, write
 
@@ -308,7 +308,7 @@ def test_python_fmus_share_one_loaded_copy_of_the_export_binary(fmus_built, tmp_
     import os
     import shutil
 
-    from orchestration import execution as E
+    from orchestration.master import execution as E
 
     dirs = [Path(E._extract((fmus_built / f"{n}.fmu").resolve(), n, True)) for n in ("gain", "lag", "sum")]
     libs = [next((d / "binaries").glob("*/*.so")) for d in dirs]
@@ -326,7 +326,7 @@ def test_python_fmus_share_one_loaded_copy_of_the_export_binary(fmus_built, tmp_
 
 def test_fmpy_wrappers_are_reused_once_their_instance_is_freed(fmus_built):
     """Constructing FMPy's slave wrapper costs 3-4 ms per FMU: a later run takes the freed ones."""
-    from orchestration import execution as E
+    from orchestration.master import execution as E
 
     scen = PROJECT / "scenarios/demo/lag_loop.toml"
     assert run_scenario(scen, stop=0.01).ok
@@ -340,8 +340,8 @@ def test_fmpy_wrappers_are_reused_once_their_instance_is_freed(fmus_built):
 @pytest.mark.parametrize("mode", ["raw", "ffi"])
 def test_every_fmi_call_path_gives_bit_identical_results(fmus_built, monkeypatch, mode):
     """The C module, bare PyDLL pointers and FMPy's ctypes functions are three ways of making the
-    same calls (orchestration.execution._FmuBase._hold_gil_for_python_fmus)."""
-    from orchestration import execution as E
+    same calls (orchestration.master.execution._FmuBase._hold_gil_for_python_fmus)."""
+    from orchestration.master import execution as E
 
     scen = PROJECT / "scenarios/auv/case2_ic1.toml"
     ref = run_scenario(scen, stop=1.0)
@@ -360,16 +360,16 @@ def test_every_fmi_call_path_gives_bit_identical_results(fmus_built, monkeypatch
 
 
 def test_the_c_call_module_is_built_where_ci_requires_it():
-    """``orchestration._fmicall`` is optional (setup.py, optional=True); CI sets
+    """``orchestration.fmi._fmicall`` is optional (setup.py, optional=True); CI sets
     MARINE_FMU_REQUIRE_C=1 so that a build that silently fell back to ctypes is noticed."""
     import os
 
-    from orchestration import execution as E
+    from orchestration.master import execution as E
 
     if os.environ.get("MARINE_FMU_REQUIRE_C") != "1":
         pytest.skip("MARINE_FMU_REQUIRE_C is not set (only CI requires the C module)")
     mod = E._fmicall()
-    assert mod is not None, "orchestration._fmicall was not compiled: is a C compiler installed?"
+    assert mod is not None, "orchestration.fmi._fmicall was not compiled: is a C compiler installed?"
     with pytest.raises(TypeError):
         mod.vr_values(0, 0, 0)                 # wrong arity is refused, not called
     with pytest.raises(ValueError):

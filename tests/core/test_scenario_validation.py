@@ -81,9 +81,9 @@ def test_input_driven_twice(tmp_path):
 
 def test_unit_mismatch(tmp_path):
     # The generic blocks leave units unspecified, so the rule is checked on two declared units.
-    from orchestration.describe import Interface, Variable
-    from orchestration.scenario import Component, Connection, Scenario
-    from orchestration.structure import resolve
+    from orchestration.fmi.describe import Interface, Variable
+    from orchestration.master.scenario import Component, Connection, Scenario
+    from orchestration.master.structure import resolve
     from pathlib import Path
 
     a = Interface("a", "python", "a")

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestration.archive import safe_extract
+from orchestration.fmi.archive import safe_extract
 
 from .cfmu import C_DIR, fmi_headers
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from orchestration.catalogue import main, render
+from orchestration.exchange.catalogue import main, render
 
 from .conftest import PROJECT
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from orchestration import run_scenario
-from orchestration.api import check_scenario
+from orchestration.master.api import check_scenario
 from orchestration.cli import main
 from orchestration.errors import ScenarioError
 
@@ -189,7 +189,7 @@ def test_unsafe_fmu_archive_is_refused_by_check_and_nothing_is_written(tmp_path,
 
 
 def test_safe_extract_refuses_before_writing_anything(tmp_path):
-    from orchestration.archive import ArchiveError, safe_extract
+    from orchestration.fmi.archive import ArchiveError, safe_extract
 
     bad = tmp_path / "bad.zip"
     with zipfile.ZipFile(bad, "w") as z:

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from orchestration import run_scenario
-from orchestration.ssp import export_ssp
+from orchestration.exchange.ssp_write import export_ssp
 
 from .conftest import DEMO
 

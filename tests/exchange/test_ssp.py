@@ -21,10 +21,11 @@ import numpy as np
 import pytest
 
 from orchestration import run_scenario
-from orchestration.api import check_scenario
+from orchestration.master.api import check_scenario
 from orchestration.cli import main
 from orchestration.errors import ScenarioError
-from orchestration.ssp import NS, export_ssp, validate_ssd
+from orchestration.exchange.ssp_schema import NS, validate_ssd
+from orchestration.exchange.ssp_write import export_ssp
 
 from .cfmu import build_c_fmu, lag_xml
 from .conftest import DEMO

@@ -71,7 +71,7 @@ def test_c_fmu_failure_is_reported_with_its_own_message(c_fmu_dir, tmp_path):
 
 def test_fmi3_blocks_run_mixed_with_fmi2_ones(reference, fmi3_dir, tmp_path):
     scen = _demo_with(tmp_path, fmi3_dir, lag="lag_fmi3.fmu", saturation_1="saturation_1_fmi3.fmu")
-    from orchestration.api import check_scenario
+    from orchestration.master.api import check_scenario
 
     st = check_scenario(scen)
     versions = {c.name: c.itf.fmi_version for c in st.components}
@@ -138,7 +138,7 @@ def test_fmi3_failure_names_component_and_reason(fmi3_dir, tmp_path, fmus_built)
 def test_fmi3_build_writes_exact_dependencies_and_passes_fmpy_validate(fmi3_dir):
     from fmpy.validation import validate_fmu
 
-    from orchestration.describe import read_fmu
+    from orchestration.fmi.describe import read_fmu
 
     for name in ("lag_fmi3", "saturation_1_fmi3"):
         assert validate_fmu(str(fmi3_dir / f"{name}.fmu")) == [], name

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from orchestration import check_scenario, run_scenario
-from orchestration import execution
+from orchestration.master import execution
 from orchestration.cli import main
-from orchestration.profiling import MASTER, boundary_cost, format_comparison
+from orchestration.master.profiling import MASTER, boundary_cost, format_comparison
 
 pytestmark = pytest.mark.fmu
 PROJECT = Path(__file__).resolve().parents[2]
@@ -100,7 +100,7 @@ def test_boundary_cost_is_fmu_minus_nofmi_per_operation():
 
 
 def test_bench_baseline_is_execute_without_its_profile_branches(fmus_built):
-    from orchestration.bench import _execute_without_profile
+    from orchestration.bench.core import _execute_without_profile
 
     baseline = _execute_without_profile()
     assert "_profiled_a" not in baseline.__code__.co_names

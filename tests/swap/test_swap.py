@@ -17,7 +17,7 @@ import pytest
 
 from orchestration import ScenarioError, check_scenario, run_scenario
 from orchestration.cli import main
-from orchestration.swap import swap_report
+from orchestration.exchange.swap import swap_report
 
 from .helpers import derive_fmu, set_output_dependencies, variable
 
@@ -262,7 +262,7 @@ FMI3_LAG = """<?xml version="1.0" encoding="UTF-8"?>
 
 
 def _fmi3_fmu(tmp_path: Path, fixed: str) -> Path:
-    from orchestration.describe import current_platform_fmi3
+    from orchestration.fmi.describe import current_platform_fmi3
 
     p = tmp_path / "lag3.fmu"
     with zipfile.ZipFile(p, "w") as z:

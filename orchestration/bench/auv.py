@@ -18,8 +18,8 @@ def case_auv(repeat: int) -> dict:
 
 
 def case_auv_calls(repeat: int) -> dict:
-    from orchestration.api import run_scenario
-    from orchestration.execution import _fmicall
+    from orchestration.master.api import run_scenario
+    from orchestration.master.execution import _fmicall
     from orchestration.reports.auv import SCEN
 
     path = SCEN / "case1_ic1.toml"

@@ -27,9 +27,9 @@ try:  # Python 3.11+
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
-from .errors import ScenarioError
+from orchestration.errors import ScenarioError
 
-PROJECT = Path(__file__).resolve().parent.parent
+PROJECT = Path(__file__).resolve().parents[2]
 FMU_DIR = PROJECT / "fmus"
 ALGORITHMS = ("gauss-seidel", "jacobi")
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -325,7 +325,7 @@ def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
         return None
     base_dir = None
     if path.suffix.lower() == ".ssp":
-        from .ssp import load_data   # an SSP archive: translated into the same scenario data
+        from orchestration.exchange.ssp_read import load_data   # an SSP archive: translated into the same scenario data
         data, base_dir = load_data(path, problems)
         if data is None:
             return None

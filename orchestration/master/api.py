@@ -7,10 +7,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from .errors import ScenarioError
-from .execution import RunResult, execute
-from .scenario import FMU_DIR, load_raw
-from .structure import SystemStructure, load_interfaces, resolve
+from orchestration.errors import ScenarioError
+from orchestration.master.execution import RunResult, execute
+from orchestration.master.scenario import FMU_DIR, load_raw
+from orchestration.master.structure import SystemStructure, load_interfaces, resolve
 
 
 def check_scenario(path: str | Path, no_fmi: bool = False, overrides: dict[str, Any] | None = None,
@@ -37,7 +37,7 @@ def run_scenario(path: str | Path, no_fmi: bool = False, stop: float | None = No
     if stop is not None and not (stop > st.scenario.start):
         raise ScenarioError([f"--stop: expected a time after start ({st.scenario.start} s), got {stop}"], str(path))
     if stop is not None and stop < st.scenario.stop:
-        from .structure import variable_step_problems
+        from orchestration.master.structure import variable_step_problems
         n = int(round((stop - st.scenario.start) / st.scenario.step))
         problems = variable_step_problems(st.components, n, st.scenario.step, where="--stop - start")
         if problems:

@@ -26,7 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from .scenario import PROJECT
+from orchestration.master.scenario import PROJECT
 
 #: 48 runs of the demo loop, about 15 s of serial work: each runner's start and first FMU load
 #: (about 0.4 s, paid once serially and once per worker in parallel) then costs a few per cent.
@@ -66,7 +66,7 @@ def control_task(n_steps: int = 150_000) -> float:
 def case_sweep(repeat: int) -> dict:
     from dask.distributed import Client
 
-    from .sweep import local_cluster, run_sweep
+    from orchestration.sweep import local_cluster, run_sweep
 
     cores = os.cpu_count() or 1
     tmp = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
@@ -140,7 +140,7 @@ def case_sweep(repeat: int) -> dict:
 
 LEAK_PROBE = r"""
 import json, statistics, sys, time
-from orchestration.api import run_scenario
+from orchestration.master.api import run_scenario
 def rss_mb():
     for line in open("/proc/self/status"):
         if line.startswith("VmRSS"):
@@ -176,6 +176,6 @@ CASES = {"sweep": case_sweep, "sweep_leak": case_leak}
 
 
 if __name__ == "__main__":
-    from .bench import main
-    from .execution import exit_main
+    from orchestration.bench.runner import main
+    from orchestration.master.execution import exit_main
     raise SystemExit(exit_main(main(["--only", *CASES, *sys.argv[1:]])))

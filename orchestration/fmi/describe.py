@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .archive import ArchiveError, check_members
+from orchestration.fmi.archive import ArchiveError, check_members
 
 _INDEXED = re.compile(r"^(.*)\[([0-9]+)\]$")
 

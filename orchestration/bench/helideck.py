@@ -6,11 +6,11 @@ capped at 1 here: one SS4 pair already takes over a minute.
 """
 from __future__ import annotations
 
-from .scenario import PROJECT
+from orchestration.master.scenario import PROJECT
 
 
 def case_helideck(repeat: int) -> dict:
-    from .api import run_scenario
+    from orchestration.master.api import run_scenario
 
     path = PROJECT / "scenarios/helideck/ss4.toml"
     a = run_scenario(path, no_fmi=False)

@@ -29,10 +29,10 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from .describe import DescribeError, Interface, from_block, read_fmu
-from .errors import ScenarioError
-from .scenario import FMU_DIR, Component, Scenario, load_raw, split_ref
-from .structure import SystemStructure, find_algebraic_loops, schedule
+from orchestration.fmi.describe import DescribeError, Interface, from_block, read_fmu
+from orchestration.errors import ScenarioError
+from orchestration.master.scenario import FMU_DIR, Component, Scenario, load_raw, split_ref
+from orchestration.master.structure import SystemStructure, find_algebraic_loops, schedule
 
 # A communication step is "a whole number" of internal steps when the ratio is this close to an
 # integer: ratios of decimal steps (0.001 / 0.0001) carry float rounding of a few ulps.
@@ -179,7 +179,7 @@ def _interface(c: Component, no_fmi: bool) -> tuple[Interface | None, str, str |
 
 
 def _label(path: Path) -> str:
-    from .scenario import PROJECT
+    from orchestration.master.scenario import PROJECT
 
     try:
         return str(path.resolve().relative_to(PROJECT))
@@ -451,7 +451,7 @@ def swap_report(path: str | Path, swaps: dict[str, str], no_fmi: bool = False,
     Raises :class:`ScenarioError` only when the scenario file itself cannot be read; everything
     the swap changes is in the returned report (``report.ok`` is False when it is unsafe).
     """
-    from .api import check_scenario
+    from orchestration.master.api import check_scenario
 
     overrides = dict(overrides or {})
     report = SwapReport(str(path))

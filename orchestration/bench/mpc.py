@@ -6,7 +6,7 @@ Target (issue 5): median <= 1 ms.
 """
 from __future__ import annotations
 
-from .scenario import PROJECT
+from orchestration.master.scenario import PROJECT
 
 
 def case_mpc(repeat: int) -> dict:
@@ -24,9 +24,9 @@ def case_mpc(repeat: int) -> dict:
 
 
 def _case_a_ratio(repeat: int) -> dict:
-    from orchestration.bench import _median_runs
+    from orchestration.bench.common import median_runs
 
-    r = _median_runs(PROJECT / "scenarios/mpc/case_a.toml", max(1, repeat))
+    r = median_runs(PROJECT / "scenarios/mpc/case_a.toml", max(1, repeat))
     return {"case_a_fmu_over_nofmi": r["fmu_over_nofmi"], "case_a_rtf_fmu": r["rtf_fmu"]}
 
 

@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .describe import DescribeError, Interface, Variable, from_block, read_fmu
-from .errors import ScenarioError
-from .scenario import Scenario, _closest, split_ref
+from orchestration.fmi.describe import DescribeError, Interface, Variable, from_block, read_fmu
+from orchestration.errors import ScenarioError
+from orchestration.master.scenario import Scenario, _closest, split_ref
 
 
 _INDEX = re.compile(r"\[[0-9]+\]$")

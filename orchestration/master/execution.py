@@ -30,9 +30,9 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .errors import SimulationError
-from .recorder import Recorder, write_json
-from .structure import CompStructure, SystemStructure
+from orchestration.errors import SimulationError
+from orchestration.master.recorder import Recorder, write_json
+from orchestration.master.structure import CompStructure, SystemStructure
 
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 
@@ -265,7 +265,7 @@ class _FmuBase:
             raise SimulationError(self.name, t, msg, variable)
 
     # How the per-step calls are made: "ffi" FMPy's ctypes functions (argtypes, GIL released),
-    # "raw" bare ctypes.PyDLL pointers, "c" the optional C module orchestration._fmicall (see
+    # "raw" bare ctypes.PyDLL pointers, "c" the optional C module orchestration.fmi._fmicall (see
     # _hold_gil_for_python_fmus).
     _mode = "ffi"
 
@@ -278,7 +278,7 @@ class _FmuBase:
         call pays a release and a re-acquire for nothing. The same library opened as
         ``ctypes.PyDLL`` (dlopen returns the loaded handle) keeps the GIL, and without argtypes
         ctypes skips the per-argument conversions ("raw"). Where the C module
-        ``orchestration._fmicall`` was compiled at install time (FMI 2.0 only), it calls the
+        ``orchestration.fmi._fmicall`` was compiled at install time (FMI 2.0 only), it calls the
         function pointers itself ("c"): ctypes costs about 1 us per call in the loop, the module
         well under 0.1 us. Measured on AUV Case 1 (19 calls per step): 0.98 s (ffi) -> 0.94 s (raw);
         see the README's benchmarks for "c". Only for PythonFMU FMUs, which hold the GIL for the
@@ -388,7 +388,7 @@ def _fmicall():
     """The optional C module of direct FMI calls, or None where it was not compiled."""
     if not _FMICALL:
         try:
-            from . import _fmicall as mod
+            from orchestration.fmi import _fmicall as mod
         except ImportError:
             mod = None
         _FMICALL.append(mod)
@@ -591,7 +591,7 @@ def _extract(path: Path, component: str = "", python_fmu: bool = False) -> str:
     again in the same process crashes it, and dlopen of the same path just reuses the handle.
     """
     import atexit
-    from .archive import safe_extract
+    from orchestration.fmi.archive import safe_extract
 
     st = path.stat()
     key = (str(path), st.st_size, st.st_mtime_ns)

@@ -109,8 +109,8 @@ try:  # Python 3.11+
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
-from .errors import ScenarioError
-from .scenario import FMU_DIR, PROJECT, _closest, _inside, split_ref
+from orchestration.errors import ScenarioError
+from orchestration.master.scenario import FMU_DIR, PROJECT, _closest, _inside, split_ref
 
 # ============================================================================================
 # errors and plain data
@@ -605,8 +605,8 @@ def load_sweep(path: str | Path, fmu_dir: Path = FMU_DIR) -> Sweep:
     problem (of the sweep file, of the scenario, and of each varied value against the scenario)."""
     from components import source_hash
 
-    from .scenario import load_raw
-    from .structure import load_interfaces, resolve
+    from orchestration.master.scenario import load_raw
+    from orchestration.master.structure import load_interfaces, resolve
 
     path = Path(path)
     problems: list[str] = []
@@ -810,7 +810,7 @@ def _column_labels(columns: list[str], units: dict[str, str]) -> list[str]:
 
 def _run_one(req: dict) -> tuple[dict, np.ndarray | None, list[str]]:
     """Execute one run (inside the runner): (reply, table, column labels)."""
-    from .api import run_scenario
+    from orchestration.master.api import run_scenario
 
     ref = Path(req["scenario"])
     path = ref if ref.is_absolute() else PROJECT / ref
@@ -1368,7 +1368,7 @@ def _main_thread() -> bool:
 
 def _probe(address: str) -> None:
     """Fail at once on a scheduler that is not listening (Dask would retry until its timeout)."""
-    from .errors import UsageError
+    from orchestration.errors import UsageError
 
     m = re.match(r"^(?:tcp://)?\[?([^\]]+?)\]?:(\d+)$", address)
     if m is None:
@@ -1386,7 +1386,7 @@ def _distributed(payloads: list[dict], on_result: Callable[[dict], None], schedu
     try:
         from dask.distributed import Client, as_completed
     except ImportError as exc:  # pragma: no cover - the sweep extra is installed by `make`
-        from .errors import UsageError
+        from orchestration.errors import UsageError
         raise UsageError(f"a distributed sweep needs dask[distributed] (pip install '.[sweep]'): {exc}") from None
     cluster = None
     if scheduler:
@@ -1394,7 +1394,7 @@ def _distributed(payloads: list[dict], on_result: Callable[[dict], None], schedu
         try:
             client = Client(scheduler, timeout="20s")
         except (OSError, TimeoutError) as exc:
-            from .errors import UsageError
+            from orchestration.errors import UsageError
             raise UsageError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
     else:
         cluster = local_cluster(workers)
@@ -1440,7 +1440,7 @@ def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | Non
     limit : run at most this many of the pending runs (start again later to continue).
     retry_failed : run again the runs recorded as failed, crashed or timed out.
     """
-    from .errors import UsageError
+    from orchestration.errors import UsageError
 
     sw = sweep if sweep is not None else load_sweep(path, fmu_dir)
     if workers is not None and (not isinstance(workers, int) or workers < 1):
@@ -1561,7 +1561,7 @@ def check_sweep_file(path: str | Path) -> int:
 def cmd_sweep(args) -> int:
     """``python -m orchestration sweep``: exit 0 when every run is ok, 1 when a run failed or the sweep was
     interrupted (the runs done are kept: start again to resume), 2 for a bad sweep file or usage."""
-    from .cli import EXIT_FAIL, EXIT_OK
+    from orchestration.errors import EXIT_FAIL, EXIT_OK
 
     sw = load_sweep(args.sweep)
     res = run_sweep(sw.source, workers=args.workers, scheduler=args.scheduler, out_dir=args.out,
@@ -1593,12 +1593,3 @@ def cmd_sweep(args) -> int:
     if pending:
         print(f"  {pending} runs pending (--limit): start the same command again to continue")
     return EXIT_OK
-
-
-if __name__ == "__main__":
-    if sys.argv[1:] == ["--runner"]:
-        from orchestration.execution import exit_main
-        raise SystemExit(exit_main(_runner_main()))
-    print("usage: python -m orchestration sweep SWEEP.toml (this module's own entry is the runner: --runner)",
-          file=sys.stderr)
-    raise SystemExit(2)

@@ -1,0 +1,32 @@
+"""What every benchmark case shares: the row type and the alternating FMU/no-FMI runs."""
+from __future__ import annotations
+
+import statistics
+from pathlib import Path
+
+
+Row = dict[str, object]
+
+
+def median_runs(scenario: Path, repeat: int, stop: float | None = None, **kw) -> dict[str, float]:
+    from orchestration.master.api import run_scenario
+
+    fmu, py, prof = [], [], []
+    steps = sim = 0
+    for _ in range(repeat):
+        a = run_scenario(scenario, no_fmi=False, stop=stop, **kw)
+        b = run_scenario(scenario, no_fmi=True, stop=stop, **kw)
+        if not (a.ok and b.ok):
+            raise RuntimeError(f"benchmark run failed: {a.error or b.error}")
+        fmu.append(a.wall_time)
+        py.append(b.wall_time)
+        steps, sim = a.steps, a.sim_time
+    for _ in range(max(1, repeat // 2)):
+        prof.append(run_scenario(scenario, no_fmi=False, stop=stop, profile=True, **kw).wall_time)
+    f, p = statistics.median(fmu), statistics.median(py)
+    return {"steps": steps, "sim_time_s": sim, "fmu_wall_s": f, "nofmi_wall_s": p, "fmu_steps_per_s": steps / f,
+            "nofmi_steps_per_s": steps / p, "fmu_over_nofmi": f / p, "fmu_over_nofmi_fastest": min(fmu) / min(py),
+            "rtf_fmu": sim / f, "rtf_nofmi": sim / p,
+            "profile_on_over_off": statistics.median(prof) / f}
+
+

@@ -1,0 +1,56 @@
+"""SSP 1.0 names shared by the reader and the writer: namespaces, the error, schema validation."""
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
+    "mf": "urn:marine-fmu:scenario",
+}
+ANNOTATION = "org.marine-fmu.scenario"
+FMU_MIME = "application/x-fmu-sharedlibrary"
+SSD_NAME = "SystemStructure.ssd"
+
+for _p, _u in NS.items():
+    ET.register_namespace(_p, _u)
+
+
+class SspError(ValueError):
+    """An SSP archive cannot be written or read (the message names the file and the reason)."""
+
+
+def _q(prefix: str, tag: str) -> str:
+    return f"{{{NS[prefix]}}}{tag}"
+
+
+# ============================================================================================
+# schema
+# ============================================================================================
+def schema_dir() -> Path:
+    """The folder with the SSP 1.0 XSDs (FMPy ships them in ``fmpy/ssp/schema``)."""
+    import fmpy
+
+    d = Path(fmpy.__file__).resolve().parent / "ssp" / "schema"
+    if not (d / "SystemStructureDescription.xsd").is_file():  # pragma: no cover - FMPy always has them
+        raise SspError(f"expected the SSP 1.0 schema in {d}, got no SystemStructureDescription.xsd")
+    return d
+
+
+def validate_ssd(xml: bytes, schema: Path | None = None) -> list[str]:
+    """Problems found validating SSD text against the SSP 1.0 XSD ([] when valid)."""
+    from lxml import etree
+
+    xsd = etree.XMLSchema(file=str(schema or schema_dir() / "SystemStructureDescription.xsd"))
+    try:
+        doc = etree.fromstring(xml)
+    except etree.XMLSyntaxError as exc:
+        return [f"broken XML: {exc}"]
+    if xsd.validate(doc):
+        return []
+    return [f"line {e.line}: {e.message}" for e in xsd.error_log]
+
+
