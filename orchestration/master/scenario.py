@@ -156,6 +156,7 @@ def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR
           trusted: frozenset[str] = frozenset(), base_dir: Path | None = None) -> Scenario | None:
     """Build a Scenario from parsed TOML data, appending every problem to ``problems``.
 
+    One parser per TOML table, in the file's order, so the problems are listed top to bottom.
     FMU paths are relative to ``base_dir`` (default: the scenario file's folder; for an SSP, the
     folder it was extracted to)."""
     scen_dir = base_dir if base_dir is not None else source.parent
@@ -163,9 +164,29 @@ def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR
         problems.append("expected a TOML table at top level")
         return None
     _check_keys("top level", data, TOP_KEYS, problems)
+    sim = _parse_simulation(data.get("simulation"), problems)
+    comps = _parse_components(data.get("components"), scen_dir, fmu_dir, trusted, problems)
+    conns = _parse_connections(data.get("connections", []), problems)
+    out = _parse_output(data.get("output", {}), problems)
+    if sim.stop is None or sim.step is None:
+        return None
+    return Scenario(source, sim.start, sim.stop, sim.step, sim.algorithm, comps, conns, out.variables,
+                    out.interval, str(data.get("title", "")), needs_state=sim.needs_state, plot=out.plot)
 
-    sim = data.get("simulation")
-    start, stop, step, algorithm = 0.0, None, None, "gauss-seidel"
+
+@dataclass
+class _Simulation:
+    """What [simulation] gave; ``stop``/``step`` are None where they were missing or unusable."""
+    start: float = 0.0
+    stop: float | None = None
+    step: float | None = None
+    algorithm: str = "gauss-seidel"
+    needs_state: bool = False
+
+
+def _parse_simulation(sim: Any, problems: list[str]) -> _Simulation:
+    """[simulation]: finite times, a positive step, stop on the step grid, the algorithm."""
+    out = _Simulation()
     if not isinstance(sim, dict):
         problems.append("missing [simulation] table (start, stop, step)")
         sim = {}
@@ -180,15 +201,11 @@ def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR
             problems.append(f"[simulation].{key}: expected a finite number of seconds, got {v!r}")
             continue
         v = float(v)
-        if key == "start":
-            start = v
-        elif key == "stop":
-            stop = v
-        else:
-            step = v
-            if v <= 0:
-                problems.append(f"[simulation].step: expected a step > 0 s, got {v!r}")
-                step = None
+        if key == "step" and v <= 0:
+            problems.append(f"[simulation].step: expected a step > 0 s, got {v!r}")
+            continue
+        setattr(out, key, v)
+    start, stop, step = out.start, out.stop, out.step
     if stop is not None and stop <= start:
         problems.append(f"[simulation].stop: expected stop > start ({start}), got {stop!r}")
     if step is not None and stop is not None and stop > start:
@@ -196,93 +213,125 @@ def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR
         if abs(n - round(n)) > 1e-6 * max(1.0, n):
             problems.append(f"[simulation]: stop - start = {stop - start} s is not a whole number of steps of {step} s")
     if "algorithm" in sim:
-        algorithm = sim["algorithm"]
-        if algorithm not in ALGORITHMS:
-            problems.append(f"[simulation].algorithm: expected one of {ALGORITHMS}, got {algorithm!r}")
-    needs_state = sim.get("needs_state", False)
-    if not isinstance(needs_state, bool):
-        problems.append(f"[simulation].needs_state: expected true or false, got {needs_state!r}")
-        needs_state = False
+        out.algorithm = sim["algorithm"]
+        if out.algorithm not in ALGORITHMS:
+            problems.append(f"[simulation].algorithm: expected one of {ALGORITHMS}, got {out.algorithm!r}")
+    out.needs_state = _flag(sim, "[simulation]", problems)
+    return out
 
+
+def _flag(table: dict, where: str, problems: list[str]) -> bool:
+    """``needs_state`` of a table: a boolean, default false."""
+    v = table.get("needs_state", False)
+    if not isinstance(v, bool):
+        problems.append(f"{where}.needs_state: expected true or false, got {v!r}")
+        return False
+    return v
+
+
+def _parse_components(raw: Any, scen_dir: Path, fmu_dir: Path, trusted: frozenset[str],
+                      problems: list[str]) -> dict[str, Component]:
+    """Every [components.NAME] table; a table that is not a table is reported and skipped."""
     comps: dict[str, Component] = {}
-    raw_comps = data.get("components")
-    if not isinstance(raw_comps, dict) or not raw_comps:
+    if not isinstance(raw, dict) or not raw:
         problems.append("missing [components.NAME] tables: a scenario needs at least one component")
-        raw_comps = {}
-    for name, c in raw_comps.items():
-        where = f"[components.{name}]"
-        if not _NAME.match(name):
-            problems.append(f"{where}: component name {name!r} must be an identifier (letters, digits, _)")
-        if not isinstance(c, dict):
-            problems.append(f"{where}: expected a table, got {type(c).__name__}")
-            continue
-        _check_keys(where, c, COMP_KEYS, problems)
-        path, reg = None, None
-        if "fmu" not in c:
-            problems.append(f"{where}: missing 'fmu' (a registry name such as 'lag', or a path to a .fmu)")
-        else:
-            path, reg, problem = resolve_fmu(c["fmu"], scen_dir, fmu_dir, trusted)
-            if problem:
-                problems.append(f"{where}.fmu: {problem}")
-        m = c.get("step_multiple", 1)
-        if not isinstance(m, int) or isinstance(m, bool) or m < 1:
-            problems.append(f"{where}.step_multiple: expected a positive integer, got {m!r}")
-            m = 1
-        params = c.get("parameters", {})
-        if not isinstance(params, dict):
-            problems.append(f"{where}.parameters: expected a table, got {type(params).__name__}")
-            params = {}
-        for k, v in params.items():
-            if not _value_ok(v):
-                problems.append(f"{where}.parameters.{k}: expected a number, a boolean or a list of numbers, got {v!r}")
-        inputs = c.get("inputs", {})
-        if not isinstance(inputs, dict):
-            problems.append(f"{where}.inputs: expected a table, got {type(inputs).__name__}")
-            inputs = {}
-        for k, v in inputs.items():
-            if not _value_ok(v) or isinstance(v, bool):
-                problems.append(f"{where}.inputs.{k}: expected a number or a list of numbers, got {v!r}")
-        c_needs = c.get("needs_state", False)
-        if not isinstance(c_needs, bool):
-            problems.append(f"{where}.needs_state: expected true or false, got {c_needs!r}")
-            c_needs = False
-        comps[name] = Component(name, c.get("fmu", ""), path, reg, m, dict(params), dict(inputs), c_needs)
+        raw = {}
+    for name, c in raw.items():
+        comp = _parse_component(name, c, scen_dir, fmu_dir, trusted, problems)
+        if comp is not None:
+            comps[name] = comp
+    return comps
 
-    conns: list[Connection] = []
-    raw_conns = data.get("connections", [])
-    if not isinstance(raw_conns, list):
+
+def _parse_component(name: str, c: Any, scen_dir: Path, fmu_dir: Path, trusted: frozenset[str],
+                     problems: list[str]) -> Component | None:
+    """[components.NAME]: its FMU, step multiple, parameters, fixed inputs and state flag."""
+    where = f"[components.{name}]"
+    if not _NAME.match(name):
+        problems.append(f"{where}: component name {name!r} must be an identifier (letters, digits, _)")
+    if not isinstance(c, dict):
+        problems.append(f"{where}: expected a table, got {type(c).__name__}")
+        return None
+    _check_keys(where, c, COMP_KEYS, problems)
+    path, reg = None, None
+    if "fmu" not in c:
+        problems.append(f"{where}: missing 'fmu' (a registry name such as 'lag', or a path to a .fmu)")
+    else:
+        path, reg, problem = resolve_fmu(c["fmu"], scen_dir, fmu_dir, trusted)
+        if problem:
+            problems.append(f"{where}.fmu: {problem}")
+    m = c.get("step_multiple", 1)
+    if not isinstance(m, int) or isinstance(m, bool) or m < 1:
+        problems.append(f"{where}.step_multiple: expected a positive integer, got {m!r}")
+        m = 1
+    params = _subtable(c, "parameters", where, problems)
+    for k, v in params.items():
+        if not _value_ok(v):
+            problems.append(f"{where}.parameters.{k}: expected a number, a boolean or a list of numbers, got {v!r}")
+    inputs = _subtable(c, "inputs", where, problems)
+    for k, v in inputs.items():
+        if not _value_ok(v) or isinstance(v, bool):
+            problems.append(f"{where}.inputs.{k}: expected a number or a list of numbers, got {v!r}")
+    needs = _flag(c, where, problems)
+    return Component(name, c.get("fmu", ""), path, reg, m, dict(params), dict(inputs), needs)
+
+
+def _subtable(c: dict, key: str, where: str, problems: list[str]) -> dict:
+    v = c.get(key, {})
+    if not isinstance(v, dict):
+        problems.append(f"{where}.{key}: expected a table, got {type(v).__name__}")
+        return {}
+    return v
+
+
+def _parse_connections(raw: Any, problems: list[str]) -> list[Connection]:
+    """Every [[connections]] entry; entries whose ends are unusable are reported and dropped."""
+    if not isinstance(raw, list):
         problems.append("connections: expected an array of tables [[connections]]")
-        raw_conns = []
-    for i, c in enumerate(raw_conns):
-        where = f"connection #{i + 1}"
-        if not isinstance(c, dict):
-            problems.append(f"{where}: expected a table with 'from' and 'to'")
-            continue
-        _check_keys(where, c, CONN_KEYS, problems)
-        src, dst = c.get("from"), c.get("to")
-        where = f"{where} ({src} -> {dst})"
-        ok = True
-        for key, ref in (("from", src), ("to", dst)):
-            if ref is None:
-                problems.append(f"{where}: missing {key!r}")
-                ok = False
-            elif split_ref(ref) is None:
-                problems.append(f"{where}: {key} = {ref!r} is not of the form 'component.variable'")
-                ok = False
-        delay = c.get("delay", 0)
-        if delay not in (0, 1) or isinstance(delay, bool):
-            problems.append(f"{where}: delay expected 0 or 1 (base steps), got {delay!r}")
-            delay = 0
-        initial = c.get("initial")
-        if initial is not None and not _value_ok(initial):
-            problems.append(f"{where}: initial expected a number or a list of numbers, got {initial!r}")
-        if initial is not None and delay == 0:
-            problems.append(f"{where}: 'initial' only applies to a delayed connection (delay = 1)")
-        if ok:
-            conns.append(Connection(src.strip(), dst.strip(), delay, initial))
+        raw = []
+    conns = [_parse_connection(i, c, problems) for i, c in enumerate(raw)]
+    return [c for c in conns if c is not None]
 
-    out = data.get("output", {})
-    variables, interval = None, 1
+
+def _parse_connection(i: int, c: Any, problems: list[str]) -> Connection | None:
+    """One [[connections]] entry: 'from' and 'to' references, delay 0 or 1, its initial value."""
+    where = f"connection #{i + 1}"
+    if not isinstance(c, dict):
+        problems.append(f"{where}: expected a table with 'from' and 'to'")
+        return None
+    _check_keys(where, c, CONN_KEYS, problems)
+    src, dst = c.get("from"), c.get("to")
+    where = f"{where} ({src} -> {dst})"
+    ok = True
+    for key, ref in (("from", src), ("to", dst)):
+        if ref is None:
+            problems.append(f"{where}: missing {key!r}")
+            ok = False
+        elif split_ref(ref) is None:
+            problems.append(f"{where}: {key} = {ref!r} is not of the form 'component.variable'")
+            ok = False
+    delay = c.get("delay", 0)
+    if delay not in (0, 1) or isinstance(delay, bool):
+        problems.append(f"{where}: delay expected 0 or 1 (base steps), got {delay!r}")
+        delay = 0
+    initial = c.get("initial")
+    if initial is not None and not _value_ok(initial):
+        problems.append(f"{where}: initial expected a number or a list of numbers, got {initial!r}")
+    if initial is not None and delay == 0:
+        problems.append(f"{where}: 'initial' only applies to a delayed connection (delay = 1)")
+    return Connection(src.strip(), dst.strip(), delay, initial) if ok else None
+
+
+@dataclass
+class _Output:
+    variables: list[str] | None = None
+    interval: int = 1
+    plot: list[str] | None = None
+
+
+def _parse_output(out: Any, problems: list[str]) -> _Output:
+    """[output]: the recorded variables, the recording interval, the plotted ports."""
+    res = _Output()
     if not isinstance(out, dict):
         problems.append("[output]: expected a table")
         out = {}
@@ -291,8 +340,8 @@ def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR
         variables = out["variables"]
         if not isinstance(variables, list) or not all(isinstance(v, str) for v in variables):
             problems.append(f"[output].variables: expected a list of 'component.variable' strings, got {variables!r}")
-            variables = None
         else:
+            res.variables = variables
             for v in variables:
                 if split_ref(v) is None:
                     problems.append(f"[output].variables: {v!r} is not of the form 'component.variable'")
@@ -300,16 +349,14 @@ def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR
         interval = out["interval"]
         if not isinstance(interval, int) or isinstance(interval, bool) or interval < 1:
             problems.append(f"[output].interval: expected a positive integer (base steps), got {interval!r}")
-            interval = 1
-
+        else:
+            res.interval = interval
     plot = out.get("plot")
     if plot is not None and (not isinstance(plot, list) or not all(isinstance(v, str) and split_ref(v) for v in plot)):
         problems.append(f"[output].plot: expected a list of 'component.port' strings, got {plot!r}")
         plot = None
-    if stop is None or step is None:
-        return None
-    return Scenario(source, start, stop, step, algorithm, comps, conns, variables, interval,
-                    str(data.get("title", "")), needs_state=needs_state, plot=plot)
+    res.plot = plot
+    return res
 
 
 def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,

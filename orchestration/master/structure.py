@@ -137,20 +137,37 @@ def _avail(names: list[str], limit: int = 40) -> str:
 
 def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: list[str],
             overrides: dict[str, Any] | None = None) -> SystemStructure | None:
-    """Check the scenario against the interfaces and build the structure (or add problems)."""
-    names = list(scen.components)
-    comps: list[CompStructure] = []
-    idx: dict[str, int] = {}
-    for name in names:
-        c = scen.components[name]
-        if name not in itfs:
-            continue
-        idx[name] = len(comps)
-        comps.append(CompStructure(name, itfs[name], c.step_multiple, c.path, c.registry_name))
+    """Check the scenario against the interfaces and build the structure (or add problems).
 
-    # -- parameters (file, then overrides) ----------------------------------------------------
+    The steps run in a fixed order (parameters, connections, fixed inputs, state, step sizes,
+    recorded outputs, plot), each appending its problems; the schedule is built only when none
+    was found."""
+    comps = [CompStructure(n, itfs[n], c.step_multiple, c.path, c.registry_name)
+             for n, c in scen.components.items() if n in itfs]
+    idx = {cs.name: i for i, cs in enumerate(comps)}
+    _resolve_parameters(scen, comps, overrides or {}, problems)
+    driven, attempted = _resolve_connections(scen, comps, idx, problems)
+    _resolve_fixed_inputs(scen, comps, driven, attempted, problems)
+    problems += _state_problems(scen, comps)
+    problems += variable_step_problems(comps, scen.n_steps, scen.step)
+    recorded = _resolve_recorded(scen, comps, idx, problems)
+    problems += _plot_problems(scen, comps, recorded)
+    if problems:
+        return None
+    deps = _feedthrough(comps, recorded)
+    problems += _loop_problems(comps, deps)
+    if problems:
+        return None
+    phase_a, phase_b = schedule(comps, deps, scen.algorithm)
+    return SystemStructure(scen, comps, recorded, phase_a, phase_b, scen.algorithm, no_fmi)
+
+
+def _resolve_parameters(scen: Scenario, comps: list[CompStructure], overrides: dict[str, Any],
+                        problems: list[str]) -> None:
+    """The file's parameters, then the ``--set`` overrides, checked and stored on each component."""
+    names = list(scen.components)
     settings: dict[str, dict[str, Any]] = {n: dict(scen.components[n].parameters) for n in names}
-    for key, value in (overrides or {}).items():
+    for key, value in overrides.items():
         ref = split_ref(key)
         if ref is None or ref[0] not in scen.components:
             problems.append(f"--set {key}: expected 'component.parameter' with a component of this scenario "
@@ -173,58 +190,42 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
                 problems.append(f"{where}: {pname} expected {len(scal)} value{'s' if len(scal) > 1 else ''}, got {len(vals)}")
                 continue
             for var, v in zip(scal, vals):
-                if var.type == "Real" and isinstance(v, bool):
-                    problems.append(f"{where}: {var.name} is Real, got the boolean {v!r}")
-                elif var.type == "Integer" and (not isinstance(v, int) or isinstance(v, bool)):
-                    problems.append(f"{where}: {var.name} is Integer, got {v!r}")
-                elif var.type == "Boolean" and not isinstance(v, bool):
-                    problems.append(f"{where}: {var.name} is Boolean (true/false), got {v!r}")
-                elif var.type == "Real" and not math.isfinite(float(v)):
-                    problems.append(f"{where}: {var.name} expected a finite number, got {v!r}")
-                elif var.type in ("String", "Enumeration"):
-                    problems.append(f"{where}: {var.name} is of type {var.type}, which this master does not set")
-                elif var.variability == "constant":
-                    problems.append(f"{where}: {var.name} is a constant and cannot be set")
+                problem = _parameter_problem(var, v)
+                if problem:
+                    problems.append(f"{where}: {problem}")
                 else:
                     cs.params.append((var, v))
 
-    # -- connections ----------------------------------------------------------------------------
+
+def _parameter_problem(var: Variable, v: Any) -> str | None:
+    """Why value ``v`` cannot be given to parameter ``var``, or None."""
+    if var.type == "Real" and isinstance(v, bool):
+        return f"{var.name} is Real, got the boolean {v!r}"
+    if var.type == "Integer" and (not isinstance(v, int) or isinstance(v, bool)):
+        return f"{var.name} is Integer, got {v!r}"
+    if var.type == "Boolean" and not isinstance(v, bool):
+        return f"{var.name} is Boolean (true/false), got {v!r}"
+    if var.type == "Real" and not math.isfinite(float(v)):
+        return f"{var.name} expected a finite number, got {v!r}"
+    if var.type in ("String", "Enumeration"):
+        return f"{var.name} is of type {var.type}, which this master does not set"
+    if var.variability == "constant":
+        return f"{var.name} is a constant and cannot be set"
+    return None
+
+
+def _resolve_connections(scen: Scenario, comps: list[CompStructure], idx: dict[str, int],
+                         problems: list[str]) -> tuple[dict[tuple[int, str], str], set[tuple[int, str]]]:
+    """Every connection's ends, sizes, types and units; each accepted element becomes an input's Source.
+
+    Returns which inputs are driven (-> by what) and the inputs whose connection was refused (size,
+    type, unit): those are already reported and must not also be called "not connected"."""
     driven: dict[tuple[int, str], str] = {}
-    # Inputs whose connection was refused (size, type, unit): already reported, not "unconnected".
     attempted: set[tuple[int, str]] = set()
     for conn in scen.connections:
         where = f"connection {conn.src} -> {conn.dst}"
-        ends = []
-        for role, ref, want in (("from", conn.src, "output"), ("to", conn.dst, "input")):
-            cname, vname = split_ref(ref)
-            if cname not in scen.components:
-                close = _closest(cname, names)
-                hint = f" (did you mean {close[0]!r}?)" if close else ""
-                problems.append(f"{where}: unknown component {cname!r}{hint}; components: {_avail(names)}")
-                ends.append(None)
-                continue
-            if cname not in idx:
-                ends.append(None)   # its FMU failed to load: already reported
-                continue
-            cs = comps[idx[cname]]
-            scal = cs.itf.port(vname)
-            avail = cs.itf.port_names(want)
-            if scal is None:
-                close = _closest(vname, cs.itf.port_names("output") + cs.itf.port_names("input"))
-                hint = f" (did you mean {close[0]!r}?)" if close else ""
-                problems.append(f"{where}: {cname} has no variable {vname!r}{hint}; its {want}s: {_avail(avail)}")
-                ends.append(None)
-                continue
-            bad = [v for v in scal if v.causality != want]
-            if bad:
-                v = bad[0]
-                what = "source" if role == "from" else "destination"
-                problems.append(f"{where}: {cname}.{v.name} is {'an' if v.causality[0] in 'aeiou' else 'a'} "
-                                f"{v.causality} and cannot be a connection {what} (expected an {want}); "
-                                f"its {want}s: {_avail(avail)}")
-                ends.append(None)
-                continue
-            ends.append((idx[cname], scal))
+        ends = [_connection_end(scen, comps, idx, where, role, ref, want, problems)
+                for role, ref, want in (("from", conn.src, "output"), ("to", conn.dst, "input"))]
         if None in ends:
             continue
         (si, svars), (di, dvars) = ends
@@ -257,9 +258,45 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
             driven[key] = f"{comps[si].name}.{sv.name}"
             src = (Source("delayed", si, sv.name, initial[k]) if conn.delay else Source("output", si, sv.name))
             comps[di].inputs[dv.name] = src
+    return driven, attempted
 
-    # -- fixed inputs and unconnected inputs ------------------------------------------------------
-    for cs in comps:
+
+def _connection_end(scen: Scenario, comps: list[CompStructure], idx: dict[str, int], where: str,
+                    role: str, ref: str, want: str, problems: list[str]) -> tuple[int, list[Variable]] | None:
+    """One end of a connection -> (component index, its scalar variables), or None (reported,
+    or its component's FMU failed to load and was reported already)."""
+    names = list(scen.components)
+    cname, vname = split_ref(ref)
+    if cname not in scen.components:
+        close = _closest(cname, names)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        problems.append(f"{where}: unknown component {cname!r}{hint}; components: {_avail(names)}")
+        return None
+    if cname not in idx:
+        return None
+    cs = comps[idx[cname]]
+    scal = cs.itf.port(vname)
+    avail = cs.itf.port_names(want)
+    if scal is None:
+        close = _closest(vname, cs.itf.port_names("output") + cs.itf.port_names("input"))
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        problems.append(f"{where}: {cname} has no variable {vname!r}{hint}; its {want}s: {_avail(avail)}")
+        return None
+    bad = [v for v in scal if v.causality != want]
+    if bad:
+        v = bad[0]
+        what = "source" if role == "from" else "destination"
+        problems.append(f"{where}: {cname}.{v.name} is {'an' if v.causality[0] in 'aeiou' else 'a'} "
+                        f"{v.causality} and cannot be a connection {what} (expected an {want}); "
+                        f"its {want}s: {_avail(avail)}")
+        return None
+    return idx[cname], scal
+
+
+def _resolve_fixed_inputs(scen: Scenario, comps: list[CompStructure], driven: dict[tuple[int, str], str],
+                          attempted: set[tuple[int, str]], problems: list[str]) -> None:
+    """[components.NAME.inputs] values, then every input still without a source."""
+    for ci, cs in enumerate(comps):
         where = f"[components.{cs.name}.inputs]"
         for iname, value in scen.components[cs.name].inputs.items():
             scal = cs.itf.port(iname)
@@ -273,12 +310,11 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
                 problems.append(f"{where}: {iname} expected {len(scal)} values, got {len(vals)}")
                 continue
             for var, v in zip(scal, vals):
-                if (comps.index(cs), var.name) in driven:
-                    problems.append(f"{cs.name}.{var.name} is driven twice: by {driven[(comps.index(cs), var.name)]} "
+                if (ci, var.name) in driven:
+                    problems.append(f"{cs.name}.{var.name} is driven twice: by {driven[(ci, var.name)]} "
                                     f"and by a fixed value in {where}")
                     continue
                 cs.inputs[var.name] = Source("fixed", value=v)
-        ci = comps.index(cs)
         missing = [v.name for v in cs.itf.of("input") if v.name not in cs.inputs and (ci, v.name) not in attempted]
         if missing:
             missing = _collapse_vectors(cs.itf, missing)
@@ -286,46 +322,55 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
                             f"{'are' if len(missing) > 1 else 'is'} not connected; connect "
                             f"{'them' if len(missing) > 1 else 'it'} or set a value in [components.{cs.name}.inputs]")
 
-    # -- state save/restore where the scenario needs it (sweeps from a snapshot, rollback) --------
+
+def _state_problems(scen: Scenario, comps: list[CompStructure]) -> list[str]:
+    """State save/restore where the scenario needs it (sweeps from a snapshot, rollback)."""
+    out = []
     for cs in comps:
         where = scen.state_needed(cs.name)
         if where and not cs.itf.can_get_set_state:
-            problems.append(f"{cs.name}: {where} = true needs FMU state save/restore, but "
-                            f"{Path(cs.itf.source).name} declares canGetAndSetFMUstate=\"false\"")
+            out.append(f"{cs.name}: {where} = true needs FMU state save/restore, but "
+                       f"{Path(cs.itf.source).name} declares canGetAndSetFMUstate=\"false\"")
+    return out
 
-    # -- variable communication steps an FMU cannot take ---------------------------------------------
-    problems += variable_step_problems(comps, scen.n_steps, scen.step)
 
-    # -- recorded outputs ---------------------------------------------------------------------------
+def _resolve_recorded(scen: Scenario, comps: list[CompStructure], idx: dict[str, int],
+                      problems: list[str]) -> list[tuple[int, str]]:
+    """[output].variables -> (component index, output variable); default: every Real output."""
+    names = list(scen.components)
     recorded: list[tuple[int, str]] = []
     if scen.output_variables is None:
         for i, cs in enumerate(comps):
             recorded += [(i, v.name) for v in cs.itf.of("output") if v.type == "Real"]
-    else:
-        for ref in scen.output_variables:
-            cname, vname = split_ref(ref)
-            if cname not in scen.components:
-                problems.append(f"[output].variables: unknown component {cname!r}; components: {_avail(names)}")
-                continue
-            if cname not in idx:
-                continue
-            cs = comps[idx[cname]]
-            scal = cs.itf.port(vname)
-            if scal is None or any(v.causality != "output" for v in scal):
-                problems.append(f"[output].variables: {cname} has no output {vname!r}; its outputs: "
-                                f"{_avail(cs.itf.port_names('output'))}")
-                continue
-            recorded += [(idx[cname], v.name) for v in scal if (idx[cname], v.name) not in recorded]
+        return recorded
+    for ref in scen.output_variables:
+        cname, vname = split_ref(ref)
+        if cname not in scen.components:
+            problems.append(f"[output].variables: unknown component {cname!r}; components: {_avail(names)}")
+            continue
+        if cname not in idx:
+            continue
+        cs = comps[idx[cname]]
+        scal = cs.itf.port(vname)
+        if scal is None or any(v.causality != "output" for v in scal):
+            problems.append(f"[output].variables: {cname} has no output {vname!r}; its outputs: "
+                            f"{_avail(cs.itf.port_names('output'))}")
+            continue
+        recorded += [(idx[cname], v.name) for v in scal if (idx[cname], v.name) not in recorded]
+    return recorded
 
-    rec_ports = {f"{comps[ci].name}.{_INDEX.sub('', v)}" for ci, v in recorded} | {f"{comps[ci].name}.{v}" for ci, v in recorded}
-    for ref in scen.plot or []:
-        if ref not in rec_ports:
-            problems.append(f"[output].plot: {ref!r} is not a recorded output; recorded: "
-                            f"{_avail(sorted({f'{comps[ci].name}.{_INDEX.sub(chr(0)[:0], v)}' for ci, v in recorded}))}")
-    if problems:
-        return None
 
-    # -- which outputs are needed each tick; feedthrough; loops; schedule -------------------------
+def _plot_problems(scen: Scenario, comps: list[CompStructure], recorded: list[tuple[int, str]]) -> list[str]:
+    """[output].plot may name recorded outputs only (a whole vector or one element)."""
+    ports = {f"{comps[ci].name}.{_INDEX.sub('', v)}" for ci, v in recorded}
+    rec_ports = ports | {f"{comps[ci].name}.{v}" for ci, v in recorded}
+    return [f"[output].plot: {ref!r} is not a recorded output; recorded: {_avail(sorted(ports))}"
+            for ref in scen.plot or [] if ref not in rec_ports]
+
+
+def _feedthrough(comps: list[CompStructure], recorded: list[tuple[int, str]]):
+    """Which outputs are got each tick and which inputs they feed through from; returns ``deps``,
+    (component, output) -> the inputs that output depends on at the same tick."""
     needed: list[set[str]] = [set() for _ in comps]
     for ci, var in recorded:
         needed[ci].add(var)
@@ -344,19 +389,18 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     for i, cs in enumerate(comps):
         for out in cs.outputs:
             cs.feedthrough_inputs.update(deps(i, out))
+    return deps
 
-    loops = find_algebraic_loops(comps, deps)
-    for cycle in loops:
+
+def _loop_problems(comps: list[CompStructure], deps) -> list[str]:
+    """One message per algebraic loop, naming its components and the variables along it."""
+    out = []
+    for cycle in find_algebraic_loops(comps, deps):
         comps_in = sorted({c for c, _ in cycle}, key=lambda c: c)
         path = " -> ".join(f"{comps[c].name}.{v}" for c, v in cycle)
-        problems.append(f"algebraic loop through {', '.join(comps[c].name for c in comps_in)}: {path}; break it with "
-                        f"`delay = 1` on one of its connections, or use an FMU whose output there is state-only")
-    if problems:
-        return None
-
-    algorithm = scen.algorithm
-    phase_a, phase_b = schedule(comps, deps, algorithm)
-    return SystemStructure(scen, comps, recorded, phase_a, phase_b, algorithm, no_fmi)
+        out.append(f"algebraic loop through {', '.join(comps[c].name for c in comps_in)}: {path}; break it with "
+                   f"`delay = 1` on one of its connections, or use an FMU whose output there is state-only")
+    return out
 
 
 def variable_step_problems(comps: list[CompStructure], n_steps: int, h: float,
