@@ -14,7 +14,7 @@ from orchestration import run_scenario
 from orchestration.cli import main
 from orchestration.master.recorder import read_csv
 
-from .helpers import LAG_STEP, write
+from .helpers import lag_step, scenario, write
 
 pytestmark = pytest.mark.fmu
 PROJECT = Path(__file__).resolve().parents[2]
@@ -50,7 +50,7 @@ def test_model_description_has_units_dependencies_initial_unknowns(fmus_built):
 
 
 def test_lag_step_response_through_the_fmu_is_exact(fmus_built, tmp_path):
-    scen = write(tmp_path, LAG_STEP.format(start=0.0, stop=2.0, step=0.01, multiple=""))
+    scen = write(tmp_path, lag_step(stop=2.0, step=0.01, start=0.0))
     res = run_scenario(scen)
     assert res.ok, res.error
     t = res.time
@@ -58,19 +58,8 @@ def test_lag_step_response_through_the_fmu_is_exact(fmus_built, tmp_path):
 
 
 def test_communication_points_are_t0_plus_k_h_never_accumulated(fmus_built, tmp_path):
-    text = """
-[simulation]
-start = 0.1
-stop = 10.1
-step = 0.1
-[components.f]
-fmu = "fault"
-[components.f.parameters]
-mode = 0
-[components.f.inputs]
-u = 0.0
-"""
-    res = run_scenario(write(tmp_path, text))
+    d = scenario({"f": {"fmu": "fault", "parameters": {"mode": 0}, "inputs": {"u": 0.0}}}, start=0.1, stop=10.1, step=0.1)
+    res = run_scenario(write(tmp_path, d))
     k = np.arange(len(res.time))
     assert np.array_equal(res.time, 0.1 + k * 0.1)
     # t_seen at row k is the start of the previous step: t0 + (k-1) h exactly (t += h would drift).
@@ -78,8 +67,7 @@ u = 0.0
 
 
 def test_multirate_component_steps_every_m_ticks_with_held_inputs(fmus_built, tmp_path):
-    text = LAG_STEP.format(start=0.0, stop=1.0, step=0.01, multiple="step_multiple = 10")
-    res = run_scenario(write(tmp_path, text))
+    res = run_scenario(write(tmp_path, lag_step(stop=1.0, step=0.01, start=0.0, step_multiple=10)))
     assert res.ok
     y = res.signal("plant.y")
     # The lag steps 0.1 s at a time: constant over each 10-tick block, exact at the block starts.
@@ -129,24 +117,9 @@ def test_no_fmi_equals_fmu_on_every_shipped_scenario(fmus_built):
 
 
 def test_failure_mid_run_stops_with_component_time_message_and_keeps_results(fmus_built, tmp_path):
-    text = """
-[simulation]
-stop = 2.0
-step = 0.01
-[components.src]
-fmu = "sine"
-[components.bad]
-fmu = "fault"
-[components.bad.parameters]
-t_fail = 1.0
-mode = 1
-[[connections]]
-from = "src.y"
-to = "bad.u"
-[output]
-interval = 1
-"""
-    scen = write(tmp_path, text)
+    d = scenario({"src": "sine", "bad": {"fmu": "fault", "parameters": {"t_fail": 1.0, "mode": 1}}},
+                 [("src.y", "bad.u")], stop=2.0, step=0.01, output={"interval": 1})
+    scen = write(tmp_path, d)
     res = run_scenario(scen, out_dir=tmp_path / "out")
     assert not res.ok
     assert res.error.component == "bad"
@@ -160,26 +133,16 @@ interval = 1
 
 
 def test_nan_output_stops_the_run_naming_the_variable(fmus_built, tmp_path):
-    text = """
-[simulation]
-stop = 1.0
-step = 0.1
-[components.bad]
-fmu = "fault"
-[components.bad.parameters]
-t_fail = 0.5
-mode = 2
-[components.bad.inputs]
-u = 1.0
-"""
-    res = run_scenario(write(tmp_path, text))
+    d = scenario({"bad": {"fmu": "fault", "parameters": {"t_fail": 0.5, "mode": 2}, "inputs": {"u": 1.0}}},
+                 stop=1.0, step=0.1)
+    res = run_scenario(write(tmp_path, d))
     assert not res.ok and res.error.component == "bad" and res.error.variable == "y"
     assert res.error.time == pytest.approx(0.6)
     assert "NaN" in res.error.message
 
 
 def test_invalid_parameter_is_reported_by_the_fmu(fmus_built, tmp_path):
-    text = LAG_STEP.format(start=0.0, stop=1.0, step=0.1, multiple="").replace("T = 0.5", "T = -0.5")
+    text = lag_step(stop=1.0, step=0.1, start=0.0, T=-0.5)
     res = run_scenario(write(tmp_path, text))
     assert not res.ok and res.error.component == "plant"
     assert "T: expected a finite time constant > 0 s, got -0.5" in res.error.message
@@ -233,8 +196,7 @@ def test_fmus_from_another_build_are_refused_with_a_clear_message(fmus_built, tm
             if item.filename == "resources/mfmu_lag.py":
                 data = data.replace(b'BUILD_HASH = "', b'BUILD_HASH = "0000')
             zout.writestr(item, data)
-    scen = write(tmp_path, LAG_STEP.format(start=0.0, stop=1.0, step=0.1, multiple="").replace(
-        'fmu = "lag"', 'fmu = "lag.fmu"'))
+    scen = write(tmp_path, lag_step(stop=1.0, step=0.1, start=0.0, fmu="lag.fmu"))
     # A fresh process: in this one, mfmu_lag is already imported (which is exactly defect B).
     code = ("import sys; from orchestration import run_scenario; r = run_scenario(sys.argv[1]); "
             "print(r.error); sys.exit(0 if not r.ok else 3)")
@@ -269,23 +231,9 @@ def test_jacobi_is_a_one_step_exchange_delay(fmus_built, tmp_path):
 def test_time_dependent_blocks_agree_bit_for_bit_between_fmu_and_no_fmi(fmus_built, tmp_path):
     """The FMU evaluates outputs at its own clock (previous point + step), which differs from
     t0 + k*h by an ulp at some ticks; the no-FMI mode keeps the same clock so the runs agree."""
-    text = """
-[simulation]
-stop = 30.0
-step = 0.01
-[components.src]
-fmu = "sine"
-[components.src.parameters]
-frequency = 3.7
-[components.plant]
-fmu = "lag"
-[components.plant.parameters]
-T = 0.05
-[[connections]]
-from = "src.y"
-to = "plant.u"
-"""
-    scen = write(tmp_path, text)
+    d = scenario({"src": {"fmu": "sine", "parameters": {"frequency": 3.7}},
+                  "plant": {"fmu": "lag", "parameters": {"T": 0.05}}}, [("src.y", "plant.u")], stop=30.0, step=0.01)
+    scen = write(tmp_path, d)
     a = run_scenario(scen, no_fmi=True)
     b = run_scenario(scen, no_fmi=False)
     assert np.array_equal(a.table, b.table)
@@ -378,59 +326,16 @@ def test_the_c_call_module_is_built_where_ci_requires_it():
 
 def test_generic_blocks_through_their_fmus_against_closed_forms(fmus_built, tmp_path):
     """Constant, sine, table, gain, sum and saturation_3 through their FMUs, each against its formula."""
-    text = """
-[simulation]
-stop = 3.0
-step = 0.01
-[components.c]
-fmu = "constant"
-[components.c.parameters]
-value = 2.5
-[components.s]
-fmu = "sine"
-[components.s.parameters]
-amplitude = 2.0
-frequency = 0.5
-phase = 0.3
-offset = -1.0
-[components.tb]
-fmu = "table_4"
-[components.tb.parameters]
-times = [0.0, 1.0, 2.0, 2.0]
-values = [0.0, 4.0, -4.0, -4.0]
-[components.g]
-fmu = "gain"
-[components.g.parameters]
-k = -3.0
-[components.add]
-fmu = "sum"
-[components.add.parameters]
-k1 = 1.0
-k2 = 0.5
-[components.sat]
-fmu = "saturation_3"
-[components.sat.parameters]
-lower = [-1.0, -2.0, 0.0]
-upper = [1.0, 2.0, 0.5]
-[[connections]]
-from = "s.y"
-to = "g.u"
-[[connections]]
-from = "c.y"
-to = "add.u1"
-[[connections]]
-from = "tb.y"
-to = "add.u2"
-[[connections]]
-from = "s.y"
-to = "sat.u[1]"
-[[connections]]
-from = "tb.y"
-to = "sat.u[2]"
-[[connections]]
-from = "g.y"
-to = "sat.u[3]"
-"""
+    comps = {
+        "c": {"fmu": "constant", "parameters": {"value": 2.5}},
+        "s": {"fmu": "sine", "parameters": {"amplitude": 2.0, "frequency": 0.5, "phase": 0.3, "offset": -1.0}},
+        "tb": {"fmu": "table_4", "parameters": {"times": [0.0, 1.0, 2.0, 2.0], "values": [0.0, 4.0, -4.0, -4.0]}},
+        "g": {"fmu": "gain", "parameters": {"k": -3.0}},
+        "add": {"fmu": "sum", "parameters": {"k1": 1.0, "k2": 0.5}},
+        "sat": {"fmu": "saturation_3", "parameters": {"lower": [-1.0, -2.0, 0.0], "upper": [1.0, 2.0, 0.5]}},
+    }
+    text = scenario(comps, [("s.y", "g.u"), ("c.y", "add.u1"), ("tb.y", "add.u2"), ("s.y", "sat.u[1]"),
+                            ("tb.y", "sat.u[2]"), ("g.y", "sat.u[3]")], stop=3.0, step=0.01)
     res = run_scenario(write(tmp_path, text))
     assert res.ok, res.error
     t = res.time

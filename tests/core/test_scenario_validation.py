@@ -6,40 +6,27 @@ import pytest
 from orchestration import ScenarioError, check_scenario
 from orchestration.cli import main
 
-from .helpers import write
-
-GOOD = """
-[simulation]
-start = 0.0
-stop = 1.0
-step = 0.01
-
-[components.src]
-fmu = "constant"
-[components.src.parameters]
-value = 1.0
-
-[components.plant]
-fmu = "lag"
-
-[[connections]]
-from = "src.y"
-to = "plant.u"
-"""
+from .helpers import scenario, toml_text, write
 
 
-def check(tmp_path, text):
-    return check_scenario(write(tmp_path, text), no_fmi=True)
+def good() -> dict:
+    """A constant into a lag: the valid scenario every case below edits."""
+    return scenario({"src": {"fmu": "constant", "parameters": {"value": 1.0}}, "plant": "lag"},
+                    [("src.y", "plant.u")], stop=1.0, step=0.01, start=0.0)
 
 
-def problems(tmp_path, text) -> str:
+def check(tmp_path, content):
+    return check_scenario(write(tmp_path, content), no_fmi=True)
+
+
+def problems(tmp_path, content) -> str:
     with pytest.raises(ScenarioError) as info:
-        check(tmp_path, text)
+        check(tmp_path, content)
     return str(info.value)
 
 
 def test_good_scenario_passes(tmp_path):
-    st = check(tmp_path, GOOD)
+    st = check(tmp_path, good())
     assert [c.name for c in st.components] == ["src", "plant"]
 
 
@@ -53,30 +40,36 @@ def test_broken_toml(tmp_path):
 
 
 def test_unknown_block_lists_available(tmp_path):
-    msg = problems(tmp_path, GOOD.replace('fmu = "lag"', 'fmu = "lagg"'))
+    d = good()
+    d["components"]["plant"]["fmu"] = "lagg"
+    msg = problems(tmp_path, d)
     assert "unknown block 'lagg' (did you mean lag?)" in msg and "available blocks:" in msg and "saturation_3" in msg
 
 
 def test_unknown_component_in_connection_lists_components(tmp_path):
-    msg = problems(tmp_path, GOOD.replace('from = "src.y"', 'from = "srx.y"'))
-    assert "unknown component 'srx' (did you mean 'src'?); components: src, plant" in msg
+    d = good()
+    d["connections"][0]["from"] = "srx.y"
+    assert "unknown component 'srx' (did you mean 'src'?); components: src, plant" in problems(tmp_path, d)
 
 
 def test_unknown_variable_lists_the_components_ports(tmp_path):
-    msg = problems(tmp_path, GOOD.replace('to = "plant.u"', 'to = "plant.v"'))
+    d = good()
+    d["connections"][0]["to"] = "plant.v"
+    msg = problems(tmp_path, d)
     assert "plant has no variable 'v'" in msg and "its inputs: u" in msg
 
 
 def test_input_used_as_source(tmp_path):
-    text = GOOD + '\n[[connections]]\nfrom = "plant.u"\nto = "plant.u"\n'
-    msg = problems(tmp_path, text)
+    d = good()
+    d["connections"].append({"from": "plant.u", "to": "plant.u"})
+    msg = problems(tmp_path, d)
     assert "plant.u is an input and cannot be a connection source (expected an output); its outputs: y" in msg
 
 
 def test_input_driven_twice(tmp_path):
-    text = GOOD.replace('[components.plant]', '[components.src2]\nfmu = "constant"\n\n[components.plant]')
-    text += '\n[[connections]]\nfrom = "src2.y"\nto = "plant.u"\n'
-    assert "plant.u is driven twice: by src.y and by src2.y" in problems(tmp_path, text)
+    d = scenario({"src": {"fmu": "constant", "parameters": {"value": 1.0}}, "src2": "constant", "plant": "lag"},
+                 [("src.y", "plant.u"), ("src2.y", "plant.u")])
+    assert "plant.u is driven twice: by src.y and by src2.y" in problems(tmp_path, d)
 
 
 def test_unit_mismatch(tmp_path):
@@ -105,103 +98,84 @@ def test_unit_mismatch(tmp_path):
 
 
 def test_unconnected_input_is_an_error_unless_set(tmp_path):
-    text = GOOD.split("[[connections]]")[0]
-    assert "plant: input u is not connected; connect it or set a value in [components.plant.inputs]" in problems(tmp_path, text)
-    check(tmp_path, text + "[components.plant.inputs]\nu = 2.0\n")
+    d = good()
+    del d["connections"]
+    assert "plant: input u is not connected; connect it or set a value in [components.plant.inputs]" in problems(tmp_path, d)
+    d["components"]["plant"]["inputs"] = {"u": 2.0}
+    check(tmp_path, d)
 
 
 @pytest.mark.parametrize("key,value,expected", [
-    ("stop", "-1.0", "expected stop > start"),
-    ("stop", "nan", "expected a finite number of seconds"),
-    ("step", "0.0", "expected a step > 0 s"),
-    ("step", "inf", "expected a finite number of seconds"),
-    ("step", "0.3", "not a whole number of steps"),
+    ("stop", -1.0, "expected stop > start"),
+    ("stop", float("nan"), "expected a finite number of seconds"),
+    ("step", 0.0, "expected a step > 0 s"),
+    ("step", float("inf"), "expected a finite number of seconds"),
+    ("step", 0.3, "not a whole number of steps"),
 ])
 def test_bad_times(tmp_path, key, value, expected):
-    old = {"stop": "stop = 1.0", "step": "step = 0.01"}[key]
-    assert expected in problems(tmp_path, GOOD.replace(old, f"{key} = {value}"))
+    d = good()
+    d["simulation"][key] = value
+    assert expected in problems(tmp_path, d)
 
 
-@pytest.mark.parametrize("value", ["0", "1.5", "-2", '"two"'])
+@pytest.mark.parametrize("value", [0, 1.5, -2, "two"])
 def test_step_multiple_must_be_a_positive_integer(tmp_path, value):
-    text = GOOD.replace('fmu = "lag"', f'fmu = "lag"\nstep_multiple = {value}')
-    assert "step_multiple: expected a positive integer" in problems(tmp_path, text)
+    d = good()
+    d["components"]["plant"]["step_multiple"] = value
+    assert "step_multiple: expected a positive integer" in problems(tmp_path, d)
 
 
 def test_duplicate_component_names_are_refused(tmp_path):
-    text = GOOD + '\n[components.plant]\nfmu = "lag"\n'
+    text = toml_text(good()) + '\n[components.plant]\nfmu = "lag"\n'
     assert "broken TOML" in problems(tmp_path, text)
 
 
 def test_path_outside_project_and_scenario_folder(tmp_path):
-    msg = problems(tmp_path, GOOD.replace('fmu = "lag"', 'fmu = "/etc/passwd.fmu"'))
-    assert "outside the project and the scenario's folder" in msg
+    d = good()
+    d["components"]["plant"]["fmu"] = "/etc/passwd.fmu"
+    assert "outside the project and the scenario's folder" in problems(tmp_path, d)
 
 
 def test_unknown_keys_and_parameters_with_suggestions(tmp_path):
-    text = GOOD.replace("step = 0.01", "step = 0.01\nstpo = 3").replace(
-        '[components.plant]\nfmu = "lag"', '[components.plant]\nfmu = "lag"\n[components.plant.parameters]\nTT = 1.0')
-    msg = problems(tmp_path, text)
+    d = good()
+    d["simulation"]["stpo"] = 3
+    d["components"]["plant"]["parameters"] = {"TT": 1.0}
+    msg = problems(tmp_path, d)
     assert "[simulation]: unknown key 'stpo' (did you mean 'stop'?)" in msg
     assert "plant has no parameter 'TT' (did you mean 'T'?); available: T, K, x0" in msg
 
 
 def test_all_problems_are_reported_at_once(tmp_path):
-    text = GOOD.replace("step = 0.01", "step = -1").replace('to = "plant.u"', 'to = "plant.w"') + \
-        '\n[components.extra]\nfmu = "nosuch"\n'
-    msg = problems(tmp_path, text)
+    d = good()
+    d["simulation"]["step"] = -1
+    d["connections"][0]["to"] = "plant.w"
+    d["components"]["extra"] = {"fmu": "nosuch"}
+    msg = problems(tmp_path, d)
     assert "expected a step > 0 s" in msg and "unknown block 'nosuch'" in msg
 
 
 def test_algebraic_loop_is_named_and_a_delay_breaks_it(tmp_path):
-    loop = """
-[simulation]
-stop = 1.0
-step = 0.1
-[components.a]
-fmu = "gain"
-[components.b]
-fmu = "sum"
-[components.b.inputs]
-u2 = 1.0
-[[connections]]
-from = "a.y"
-to = "b.u1"
-[[connections]]
-from = "b.y"
-to = "a.u"
-{delay}
-"""
-    msg = problems(tmp_path, loop.format(delay=""))
+    d = scenario({"a": "gain", "b": {"fmu": "sum", "inputs": {"u2": 1.0}}},
+                 [("a.y", "b.u1"), ("b.y", "a.u")], stop=1.0, step=0.1)
+    msg = problems(tmp_path, d)
     assert "algebraic loop through a, b" in msg and "delay = 1" in msg
-    check(tmp_path, loop.format(delay="delay = 1\ninitial = 0.0"))
+    d["connections"][1].update(delay=1, initial=0.0)
+    check(tmp_path, d)
 
 
 def test_plant_controller_pair_is_not_a_false_loop(tmp_path):
     # lag (state-only output) <-> gain (feedthrough): a per-FMU graph would call this a loop.
-    text = """
-[simulation]
-stop = 1.0
-step = 0.1
-[components.plant]
-fmu = "lag"
-[components.ctrl]
-fmu = "gain"
-[[connections]]
-from = "plant.y"
-to = "ctrl.u"
-[[connections]]
-from = "ctrl.y"
-to = "plant.u"
-"""
-    st = check(tmp_path, text)
+    d = scenario({"plant": "lag", "ctrl": "gain"}, [("plant.y", "ctrl.u"), ("ctrl.y", "plant.u")], stop=1.0, step=0.1)
+    st = check(tmp_path, d)
     assert st.phase_a[0][0] == 0  # the plant's output is got first
 
 
 def test_cli_check_exit_codes(tmp_path, capsys):
-    good = write(tmp_path, GOOD, "good.toml")
-    bad = write(tmp_path, GOOD.replace('to = "plant.u"', 'to = "plant.v"'), "bad.toml")
-    assert main(["check", str(good), "--no-fmi"]) == 0
+    good_path = write(tmp_path, good(), "good.toml")
+    d = good()
+    d["connections"][0]["to"] = "plant.v"
+    bad = write(tmp_path, d, "bad.toml")
+    assert main(["check", str(good_path), "--no-fmi"]) == 0
     assert main(["check", str(bad), "--no-fmi"]) == 2
     err = capsys.readouterr().err
     assert "plant has no variable 'v'" in err and "Traceback" not in err
@@ -210,25 +184,15 @@ def test_cli_check_exit_codes(tmp_path, capsys):
 
 
 def test_plot_entries_must_be_recorded_outputs(tmp_path):
-    text = GOOD + '\n[output]\nvariables = ["plant.y"]\nplot = ["plant.y", "src.y"]\n'
-    assert "[output].plot: 'src.y' is not a recorded output; recorded: plant.y" in problems(tmp_path, text)
-    check(tmp_path, GOOD + '\n[output]\nplot = ["plant.y", "src.y"]\n')
+    d = good()
+    d["output"] = {"variables": ["plant.y"], "plot": ["plant.y", "src.y"]}
+    assert "[output].plot: 'src.y' is not a recorded output; recorded: plant.y" in problems(tmp_path, d)
+    d["output"] = {"plot": ["plant.y", "src.y"]}
+    check(tmp_path, d)
 
 
 def test_unconnected_vector_input_is_named_by_its_port(tmp_path):
-    text = """
-[simulation]
-stop = 1.0
-step = 0.1
-[components.sat]
-fmu = "saturation_3"
-[components.src]
-fmu = "constant"
-[[connections]]
-from = "src.y"
-to = "sat.u[2]"
-"""
-    msg = problems(tmp_path, text)
-    assert "sat: inputs u[1], u[3] are not connected" in msg
-    msg = problems(tmp_path, text.split("[[connections]]")[0])
-    assert "sat: input u is not connected" in msg
+    d = scenario({"sat": "saturation_3", "src": "constant"}, [("src.y", "sat.u[2]")], stop=1.0, step=0.1)
+    assert "sat: inputs u[1], u[3] are not connected" in problems(tmp_path, d)
+    del d["connections"]
+    assert "sat: input u is not connected" in problems(tmp_path, d)

@@ -4,6 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.core.helpers import scenario, write
+
 from .cfmu import build_lag, build_saturation_1
 
 pytestmark = pytest.mark.fmu
@@ -30,24 +32,10 @@ def test_c_lag_step_response_is_the_analytic_one(c_fmus, tmp_path, fmus_built):
     from orchestration import run_scenario
 
     shutil.copy(c_fmus[0], tmp_path)
-    scen = tmp_path / "step.toml"
-    scen.write_text("""
-[simulation]
-stop = 2.0
-step = 0.01
-[components.src]
-fmu = "step"
-[components.src.parameters]
-t_step = 0.0
-[components.plant]
-fmu = "lag_c.fmu"
-[components.plant.parameters]
-T = 0.5
-K = 2.0
-[[connections]]
-from = "src.y"
-to = "plant.u"
-""")
+    scen = write(tmp_path, scenario({"src": {"fmu": "step", "parameters": {"t_step": 0.0}},
+                                     "plant": {"fmu": "lag_c.fmu", "parameters": {"T": 0.5, "K": 2.0}}},
+                                    [("src.y", "plant.u")], stop=2.0, step=0.01), "step.toml")
+
     r = run_scenario(scen)
     assert r.ok, r.error
     # Exact ZOH discretisation of a constant input: the samples are the continuous response.

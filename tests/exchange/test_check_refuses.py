@@ -16,6 +16,8 @@ from orchestration.master.api import check_scenario
 from orchestration.cli import main
 from orchestration.errors import ScenarioError
 
+from tests.core.helpers import scenario, write
+
 from .cfmu import build_c_fmu, lag_xml
 
 pytestmark = pytest.mark.fmu
@@ -50,20 +52,11 @@ def fake_fmu(path: Path, xml: str, libs: tuple[str, ...] = ("binaries/linux64/m.
     return path
 
 
-def scenario(tmp_path: Path, fmu_name: str, inputs: str = "u = 0.0", extra: str = "",
-             stop: str = "1.0", step: str = "0.1") -> Path:
-    p = tmp_path / "s.toml"
-    p.write_text(f"""
-[simulation]
-stop = {stop}
-step = {step}
-[components.x]
-fmu = "{fmu_name}"
-{extra}
-[components.x.inputs]
-{inputs}
-""")
-    return p
+def one_fmu(tmp_path: Path, fmu_name: str, u: float = 0.0, stop: float = 1.0, step: float = 0.1,
+            **component: object) -> Path:
+    """A scenario of one component ``x`` running ``fmu_name`` with its input ``u`` fixed."""
+    return write(tmp_path, scenario({"x": {"fmu": fmu_name, **component, "inputs": {"u": u}}}, stop=stop, step=step),
+                 "s.toml")
 
 
 def refused(path: Path, match: str) -> ScenarioError:
@@ -77,23 +70,23 @@ def refused(path: Path, match: str) -> ScenarioError:
 
 def test_model_exchange_only_fmu_is_refused(tmp_path):
     fake_fmu(tmp_path / "me.fmu", fmi2_xml('<ModelExchange modelIdentifier="m"/>'))
-    refused(scenario(tmp_path, "me.fmu"), r"\[components\.x\]: me\.fmu cannot be run: model exchange only")
+    refused(one_fmu(tmp_path, "me.fmu"), r"\[components\.x\]: me\.fmu cannot be run: model exchange only")
 
 
 def test_fmi1_fmu_is_refused(tmp_path):
     fake_fmu(tmp_path / "old.fmu", '<?xml version="1.0"?><fmiModelDescription fmiVersion="1.0" modelName="m"/>')
-    refused(scenario(tmp_path, "old.fmu"), r"old\.fmu cannot be run: FMI 1\.0 is not supported")
+    refused(one_fmu(tmp_path, "old.fmu"), r"old\.fmu cannot be run: FMI 1\.0 is not supported")
 
 
 def test_fmu_without_a_binary_for_this_platform_is_refused(tmp_path):
     build_c_fmu("lag", tmp_path, "winlag", lag_xml("winlag"), platform="win64")
-    refused(scenario(tmp_path, "winlag.fmu"),
+    refused(one_fmu(tmp_path, "winlag.fmu"),
             r"winlag\.fmu cannot be run: no binary for this platform \(linux64\); binaries in the FMU: win64")
 
 
 def test_fmu_whose_library_is_not_named_after_its_model_identifier_is_refused(tmp_path):
     fake_fmu(tmp_path / "wrong.fmu", fmi2_xml(), libs=("binaries/linux64/other.so",))
-    refused(scenario(tmp_path, "wrong.fmu"),
+    refused(one_fmu(tmp_path, "wrong.fmu"),
             r"wrong\.fmu cannot be run: no binaries/linux64/m\.so for modelIdentifier 'm' "
             r"\(found: binaries/linux64/other\.so\)")
 
@@ -102,35 +95,34 @@ def test_non_real_output_is_refused(tmp_path):
     variables = FMI2_VARS.replace('<Real/></ScalarVariable>\n</ModelVariables>', '<Integer/></ScalarVariable>\n</ModelVariables>')
     assert "<Integer/>" in variables
     fake_fmu(tmp_path / "int.fmu", fmi2_xml(variables=variables))
-    refused(scenario(tmp_path, "int.fmu"), r"int\.fmu cannot be run: output 'y' is of type Integer")
+    refused(one_fmu(tmp_path, "int.fmu"), r"int\.fmu cannot be run: output 'y' is of type Integer")
 
 
 def test_fmi3_array_variable_is_refused(tmp_path):
     v = ('<Float64 name="u" valueReference="0" causality="input" start="0 0 0"><Dimension start="3"/></Float64>'
          '<Float64 name="y" valueReference="1" causality="output"/>')
     fake_fmu(tmp_path / "arr.fmu", fmi3_xml(v), libs=("binaries/x86_64-linux/m.so",))
-    refused(scenario(tmp_path, "arr.fmu"), r"arr\.fmu cannot be run: variable 'u' is an array")
+    refused(one_fmu(tmp_path, "arr.fmu"), r"arr\.fmu cannot be run: variable 'u' is an array")
 
 
 def test_fmi3_float32_output_is_refused(tmp_path):
     v = ('<Float64 name="u" valueReference="0" causality="input" start="0"/>'
          '<Float32 name="y" valueReference="1" causality="output"/>')
     fake_fmu(tmp_path / "f32.fmu", fmi3_xml(v), libs=("binaries/x86_64-linux/m.so",))
-    refused(scenario(tmp_path, "f32.fmu"), r"f32\.fmu cannot be run: output 'y' is Float32")
+    refused(one_fmu(tmp_path, "f32.fmu"), r"f32\.fmu cannot be run: output 'y' is Float32")
 
 
 def test_every_reason_is_listed_at_once(tmp_path):
     fake_fmu(tmp_path / "me.fmu", fmi2_xml('<ModelExchange modelIdentifier="m"/>'))
     fake_fmu(tmp_path / "old.fmu", '<?xml version="1.0"?><fmiModelDescription fmiVersion="1.0" modelName="m"/>')
-    p = tmp_path / "two.toml"
-    p.write_text('[simulation]\nstop = 1.0\nstep = 0.1\n[components.a]\nfmu = "me.fmu"\n[components.b]\nfmu = "old.fmu"\n')
+    p = write(tmp_path, scenario({"a": "me.fmu", "b": "old.fmu"}, stop=1.0, step=0.1), "two.toml")
     err = refused(p, "me.fmu")
     assert any("old.fmu" in q for q in err.problems) and any("me.fmu" in q for q in err.problems)
 
 
 def test_check_command_exits_2_and_prints_the_reason(tmp_path, capsys):
     fake_fmu(tmp_path / "me.fmu", fmi2_xml('<ModelExchange modelIdentifier="m"/>'))
-    assert main(["check", str(scenario(tmp_path, "me.fmu"))]) == 2
+    assert main(["check", str(one_fmu(tmp_path, "me.fmu"))]) == 2
     assert "me.fmu cannot be run: model exchange only" in capsys.readouterr().err
 
 
@@ -144,13 +136,13 @@ def fixed_step_lag(tmp_path) -> Path:
 
 def test_fixed_step_fmu_refused_when_its_last_step_would_be_shorter(tmp_path, fixed_step_lag):
     # 10 base steps, step_multiple 3: the last macro step would be 1 base step long
-    p = scenario(tmp_path, "fixlag.fmu", extra="step_multiple = 3")
+    p = one_fmu(tmp_path, "fixlag.fmu", step_multiple=3)
     refused(p, r"x: fixlag\.fmu declares canHandleVariableCommunicationStepSize=\"false\", but with "
                r"step_multiple = 3 its last step would be 0\.1 s instead of 0\.3 s")
 
 
 def test_fixed_step_fmu_accepted_when_the_horizon_fits_and_refused_for_a_stop_that_does_not(tmp_path, fixed_step_lag):
-    p = scenario(tmp_path, "fixlag.fmu", extra="step_multiple = 3", stop="1.2")
+    p = one_fmu(tmp_path, "fixlag.fmu", step_multiple=3, stop=1.2)
     res = run_scenario(p)
     assert res.ok, res.error
     with pytest.raises(ScenarioError, match=r"--stop - start = 10 base steps, not a multiple of 3"):
@@ -181,7 +173,7 @@ def test_unsafe_fmu_archive_is_refused_by_check_and_nothing_is_written(tmp_path,
         for info in src.infolist():
             dst.writestr(info, src.read(info))
         dst.writestr(*entry)
-    p = scenario(inner, "bad.fmu", inputs="u = 1.0")
+    p = one_fmu(inner, "bad.fmu", u=1.0)
     before = set(tmp_path.rglob("*"))
     refused(p, r"\[components\.x\]: bad\.fmu: refused: " + match)
     assert set(tmp_path.rglob("*")) == before

@@ -27,6 +27,8 @@ from orchestration.errors import ScenarioError
 from orchestration.exchange.ssp_schema import NS, validate_ssd
 from orchestration.exchange.ssp_write import export_ssp
 
+from tests.core.helpers import scenario, write
+
 from .cfmu import build_c_fmu, lag_xml
 from .conftest import DEMO
 
@@ -86,46 +88,16 @@ def test_units_delays_and_step_multiples_survive_the_round_trip(fmus_built, tmp_
     xml = xml.replace('initial="calculated"><Real/>', 'initial="calculated"><Real unit="m"/>')
     xml = xml.replace('<Unit name="s">', '<Unit name="m"><BaseUnit m="1"/></Unit><Unit name="s">')
     build_c_fmu("lag", tmp_path, "mlag", xml)
-    scen = tmp_path / "units.toml"
-    scen.write_text("""
-title = "two lags in a delayed loop, one at half rate"
-[simulation]
-stop = 2.0
-step = 0.01
-[components.a]
-fmu = "mlag.fmu"
-[components.a.parameters]
-T = 0.3
-[components.b]
-fmu = "mlag.fmu"
-step_multiple = 2
-[components.b.parameters]
-T = 0.1
-K = -0.5
-[components.src]
-fmu = "step"
-[components.src.parameters]
-t_step = 0.5
-[components.s]
-fmu = "sum"
-[[connections]]
-from = "src.y"
-to = "s.u1"
-[[connections]]
-from = "b.y"
-to = "s.u2"
-delay = 1
-initial = 0.25
-[[connections]]
-from = "s.y"
-to = "a.u"
-[[connections]]
-from = "a.y"
-to = "b.u"
-[output]
-variables = ["a.y", "b.y"]
-interval = 5
-""")
+    units = scenario(
+        {"a": {"fmu": "mlag.fmu", "parameters": {"T": 0.3}},
+         "b": {"fmu": "mlag.fmu", "step_multiple": 2, "parameters": {"T": 0.1, "K": -0.5}},
+         "src": {"fmu": "step", "parameters": {"t_step": 0.5}},
+         "s": "sum"},
+        [("src.y", "s.u1"), ("b.y", "s.u2", {"delay": 1, "initial": 0.25}), ("s.y", "a.u"), ("a.y", "b.u")],
+        stop=2.0, step=0.01, output={"variables": ["a.y", "b.y"], "interval": 5})
+    units["title"] = "two lags in a delayed loop, one at half rate"
+    scen = write(tmp_path, units, "units.toml")
+
     out = export_ssp(scen, tmp_path / "units.ssp")
     ssd = zipfile.ZipFile(out).read("SystemStructure.ssd").decode()
     assert validate_ssd(ssd.encode()) == []

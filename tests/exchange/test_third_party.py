@@ -13,6 +13,8 @@ import pytest
 
 from orchestration import run_scenario
 
+from tests.core.helpers import scenario, write
+
 from .conftest import DEMO, swap_line
 
 pytestmark = pytest.mark.fmu
@@ -87,38 +89,15 @@ def test_fmi3_jacobi_and_two_instances_of_one_fmi3_fmu(fmi3_dir, tmp_path, fmus_
     import shutil
 
     shutil.copy(fmi3_dir / "lag_fmi3.fmu", tmp_path)
-    text = """
-[simulation]
-stop = 1.0
-step = 0.01
-algorithm = "jacobi"
-[components.src]
-fmu = "step"
-[components.src.parameters]
-t_step = 0.0
-y1 = 1.0
-[components.a]
-fmu = "lag_fmi3.fmu"
-[components.a.parameters]
-T = 0.2
-K = 2.0
-[components.b]
-fmu = "lag_fmi3.fmu"
-[components.b.parameters]
-T = 0.5
-[[connections]]
-from = "src.y"
-to = "a.u"
-[[connections]]
-from = "a.y"
-to = "b.u"
-"""
-    p = tmp_path / "chain.toml"
-    p.write_text(text)
-    res = run_scenario(p)
+    def chain(fmu: str) -> dict:
+        return scenario({"src": {"fmu": "step", "parameters": {"t_step": 0.0, "y1": 1.0}},
+                         "a": {"fmu": fmu, "parameters": {"T": 0.2, "K": 2.0}},
+                         "b": {"fmu": fmu, "parameters": {"T": 0.5}}},
+                        [("src.y", "a.u"), ("a.y", "b.u")], stop=1.0, step=0.01, algorithm="jacobi")
+
+    res = run_scenario(write(tmp_path, chain("lag_fmi3.fmu"), "chain.toml"))
     assert res.ok, res.error
-    py = tmp_path / "chain_py.toml"
-    py.write_text(text.replace('fmu = "lag_fmi3.fmu"', 'fmu = "lag"'))
+    py = write(tmp_path, chain("lag"), "chain_py.toml")
     ref = run_scenario(py, no_fmi=True)
     # a: exact ZOH step response (its input is a source, so Jacobi gives it the same-tick value)
     np.testing.assert_allclose(res.signal("a.y"), 2.0 * (1 - np.exp(-res.time / 0.2)), rtol=0, atol=1e-12)

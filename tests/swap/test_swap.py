@@ -19,6 +19,8 @@ from orchestration import ScenarioError, check_scenario, run_scenario
 from orchestration.cli import main
 from orchestration.exchange.swap import swap_report
 
+from tests.core.helpers import scenario, write
+
 from .helpers import derive_fmu, set_output_dependencies, variable
 
 pytestmark = pytest.mark.fmu
@@ -145,35 +147,13 @@ def test_feedthrough_that_closes_a_loop_names_the_cycle(fmus_built, tmp_path, ca
     assert out.count("algebraic loop") == 1       # the master's own loop message is not repeated
 
 
-CHAIN = """
 # src --> plant (lag) --> out (gain); components declared downstream first
-[simulation]
-start = 0.0
-stop = 1.0
-step = 0.01
-
-[components.out]
-fmu = "gain"
-
-[components.plant]
-fmu = "lag"
-
-[components.src]
-fmu = "step"
-
-[[connections]]
-from = "src.y"
-to = "plant.u"
-
-[[connections]]
-from = "plant.y"
-to = "out.u"
-"""
+CHAIN = scenario({"out": "gain", "plant": "lag", "src": "step"}, [("src.y", "plant.u"), ("plant.y", "out.u")],
+                 start=0.0, stop=1.0, step=0.01)
 
 
 def test_feedthrough_without_a_loop_reports_the_new_stepping_order(fmus_built, tmp_path):
-    scen = tmp_path / "chain.toml"
-    scen.write_text(CHAIN, encoding="utf-8")
+    scen = write(tmp_path, CHAIN, "chain.toml")
     fmu = _derive(fmus_built, tmp_path, "lag", "lag_ft", lambda r: set_output_dependencies(r, "y", ["u"]))
     rep = swap_report(scen, {"plant": str(fmu)})
     assert rep.ok, rep.format()

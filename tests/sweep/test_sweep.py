@@ -16,49 +16,20 @@ from orchestration.cli import main
 from orchestration.sweep import (MetricSpec, RunnerDied, SweepError, _Runner, compute_metrics, load_run_table,
                                  load_sweep, read_index, run_sweep)
 
+from tests.core.helpers import scenario, toml_text
+
 PROJECT = Path(__file__).resolve().parents[2]
 #: The lag block is discretised exactly (zero-order hold); what is left is rounding over 300 steps.
 LAG_EXACT = 1e-12
 
 # step source -> fault (y = u until t_fail; mode 1 raises there) -> lag plant. Stop 1000 s so one
 # test can make a run long enough to be killed by the sweep's timeout; the others stop at 0.3 s.
-LOOP = """
-[simulation]
-start = 0.0
-stop = 1000.0
-step = 0.001
-
-[components.src]
-fmu = "step"
-[components.src.parameters]
-t_step = 0.1
-y0 = 0.0
-y1 = 1.0
-
-[components.fault]
-fmu = "fault"
-[components.fault.parameters]
-t_fail = 100.0
-mode = 0
-
-[components.plant]
-fmu = "lag"
-[components.plant.parameters]
-T = 0.5
-K = 1.0
-
-[[connections]]
-from = "src.y"
-to = "fault.u"
-
-[[connections]]
-from = "fault.y"
-to = "plant.u"
-
-[output]
-variables = ["src.y", "plant.y"]
-interval = 10
-"""
+LOOP = toml_text(scenario(
+    {"src": {"fmu": "step", "parameters": {"t_step": 0.1, "y0": 0.0, "y1": 1.0}},
+     "fault": {"fmu": "fault", "parameters": {"t_fail": 100.0, "mode": 0}},
+     "plant": {"fmu": "lag", "parameters": {"T": 0.5, "K": 1.0}}},
+    [("src.y", "fault.u"), ("fault.y", "plant.u")], start=0.0, stop=1000.0, step=0.001,
+    output={"variables": ["src.y", "plant.y"], "interval": 10}))
 
 # 2 gains x 2 random draws of T: 4 runs, each ~300 steps.
 SMALL = """
