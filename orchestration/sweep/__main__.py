@@ -2,10 +2,10 @@
 import sys
 
 from orchestration.master.execution import exit_main
-from orchestration.sweep import _runner_main
+from orchestration.sweep.runner import runner_main
 
 if sys.argv[1:] == ["--runner"]:
-    raise SystemExit(exit_main(_runner_main()))
+    raise SystemExit(exit_main(runner_main()))
 print("usage: python -m orchestration sweep SWEEP.toml (this module's own entry is the runner: --runner)",
       file=sys.stderr)
 raise SystemExit(2)
