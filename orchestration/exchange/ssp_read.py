@@ -1,4 +1,20 @@
-"""SSP 1.0 import: an .ssp archive translated into the scenario data a TOML file gives (see ssp_write for the format)."""
+"""SSP 1.0 import: ``run`` and ``check`` accept an ``.ssp`` in place of a TOML file.
+
+:func:`load_data` extracts the archive once per process with the zip-slip checks of an FMU,
+validates the SSD against the SSP 1.0 XSD and translates it into the scenario data a TOML file
+gives, so every ``check`` rule applies unchanged (the format is in
+:mod:`orchestration.exchange.ssp_schema`). Besides what the writer puts in, it reads what other
+tools write: parameter bindings on the system as well as on components, inline or in ``.ssv``
+files named by ``source`` (with ``prefix``); and when our step annotation is missing, the step of
+another tool's annotation element with a ``stepSize`` attribute (OMSimulator's
+``FixedStepMaster``), else the smallest ``DefaultExperiment stepSize`` of the FMUs. Connector units
+must equal the FMU's (the master converts no units). An input that is neither connected nor given
+a value keeps its FMU start value (SSP's meaning of an unconnected input).
+
+Refused, each with its own message: nested systems, signal dictionaries, connections to the
+system's own connectors, non-identity transformations on connections, parameter mappings
+(``.ssm``), components that are not co-simulation FMUs, and sources outside the archive.
+"""
 from __future__ import annotations
 
 import atexit
@@ -11,10 +27,8 @@ from typing import Any
 
 from orchestration.exchange.ssp_schema import ANNOTATION, FMU_MIME, NS, SSD_NAME, validate_ssd
 from orchestration.fmi.archive import ArchiveError, safe_extract
-from orchestration.fmi.describe import DescribeError, read_fmu
-# ============================================================================================
-# import
-# ============================================================================================
+from orchestration.fmi.describe import DescribeError, Interface, read_fmu
+
 _EXTRACTED: dict[tuple, Path] = {}
 _ROOT: list[Path] = []
 
@@ -101,6 +115,37 @@ def load_data(path: str | Path, problems: list[str]) -> tuple[dict | None, Path 
     """Scenario data (the dict a TOML file gives) of an SSP archive, and the folder its FMU paths
     are relative to. Appends every problem found to ``problems``."""
     path = Path(path)
+    base, root = _open_ssd(path, problems)
+    if root is None:
+        return None, None
+    system = root.find("ssd:System", NS)
+    sname = system.get("name", path.stem)
+    data: dict[str, Any] = {"title": system.get("description", "") or f"SSP {path.name} (system {sname})"}
+    _refuse_structure(system, path, sname, problems)
+    de = root.find("ssd:DefaultExperiment", NS)
+    ann = _ann(system, "Simulation")
+    data["simulation"] = sim = _simulation(de, ann, path, problems)
+    out = _output(ann)
+    if out:
+        data["output"] = out
+    comps, itfs, fmu_steps = _components(system, base, path, problems)
+    _system_parameters(system, base, path, sname, comps, itfs, problems)
+    if "step" not in sim:
+        step = _step_elsewhere(system, de, fmu_steps)
+        if step is not None:
+            sim["step"] = step
+        else:
+            problems.append(f"{path.name}: no step size: expected the annotation <ssc:Annotation type=\"{ANNOTATION}\">"
+                            f"<mf:Simulation step=\"...\"/> on the system, an annotation element with a stepSize "
+                            f"attribute (OMSimulator's FixedStepMaster), or a DefaultExperiment stepSize in an FMU")
+    data["components"] = comps
+    data["connections"], connected = _connections(system, path, problems)
+    _unconnected_inputs(comps, itfs, connected)
+    return data, base
+
+
+def _open_ssd(path: Path, problems: list[str]) -> tuple[Path | None, ET.Element | None]:
+    """(extraction folder, SSD root) of an archive whose SystemStructure.ssd validates."""
     try:
         base = _extract(path)
     except ArchiveError as exc:
@@ -117,10 +162,11 @@ def load_data(path: str | Path, problems: list[str]) -> tuple[dict | None, Path 
         problems.append(f"{path.name}: {SSD_NAME} does not validate against the SSP 1.0 schema: "
                         + "; ".join(invalid[:5]) + more)
         return None, None
-    root = ET.fromstring(xml)
-    system = root.find("ssd:System", NS)
-    sname = system.get("name", path.stem)
-    data: dict[str, Any] = {"title": system.get("description", "") or f"SSP {path.name} (system {sname})"}
+    return base, ET.fromstring(xml)
+
+
+def _refuse_structure(system: ET.Element, path: Path, sname: str, problems: list[str]) -> None:
+    """One flat system of FMU components: nested systems and signal dictionaries are refused."""
     if system.find("ssd:Elements/ssd:System", NS) is not None:
         problems.append(f"{path.name}: system {sname!r} contains nested systems: expected one flat system "
                         f"of FMU components (flatten it in the authoring tool)")
@@ -128,47 +174,45 @@ def load_data(path: str | Path, problems: list[str]) -> tuple[dict | None, Path 
         if system.find(f"ssd:Elements/ssd:{kind}", NS) is not None:
             problems.append(f"{path.name}: ssd:{kind} elements are not supported")
 
-    # -- simulation settings ----------------------------------------------------------------
+
+def _simulation(de: ET.Element | None, ann: dict[str, str], path: Path, problems: list[str]) -> dict[str, Any]:
+    """[simulation]: start and stop from DefaultExperiment, step and algorithm from our annotation."""
     sim: dict[str, Any] = {}
-    de = root.find("ssd:DefaultExperiment", NS)
     if de is not None and de.get("startTime") is not None:
         sim["start"] = float(de.get("startTime"))
     if de is not None and de.get("stopTime") is not None:
         sim["stop"] = float(de.get("stopTime"))
     else:
         problems.append(f"{path.name}: no stop time: expected <ssd:DefaultExperiment stopTime=...>")
-    ann = _ann(system, "Simulation")
     if "step" in ann:
         sim["step"] = float(ann["step"])
     if "algorithm" in ann:
         sim["algorithm"] = ann["algorithm"]
-    data["simulation"] = sim
+    return sim
+
+
+def _output(ann: dict[str, str]) -> dict[str, Any]:
+    """[output] from our annotation on the system ({} when it says nothing)."""
     out: dict[str, Any] = {}
     if ann.get("outputVariables"):
         out["variables"] = ann["outputVariables"].split()
     if "outputInterval" in ann:
         out["interval"] = int(ann["outputInterval"])
-    if out:
-        data["output"] = out
+    return out
 
-    # -- components ---------------------------------------------------------------------------
+
+def _components(system: ET.Element, base: Path, path: Path,
+                problems: list[str]) -> tuple[dict[str, dict[str, Any]], dict[str, Interface], list[float]]:
+    """[components.*] entries, the interfaces of the FMUs that could be read, and their
+    DefaultExperiment steps (the step of last resort)."""
     comps: dict[str, dict[str, Any]] = {}
-    itfs = {}
+    itfs: dict[str, Interface] = {}
     fmu_steps = []
     for c in system.findall("ssd:Elements/ssd:Component", NS):
         name = c.get("name")
         where = f"{path.name}: component {name!r}"
-        ctype = c.get("type", FMU_MIME)
-        if ctype != FMU_MIME:
-            problems.append(f"{where}: type {ctype!r}: expected an FMU ({FMU_MIME})")
-            continue
-        if c.get("implementation", "any") == "ModelExchange":
-            problems.append(f"{where}: implementation=\"ModelExchange\": this master runs co-simulation FMUs only")
-            continue
-        src = c.get("source", "")
-        fmu = _inside(base, src)
+        fmu = _component_fmu(c, base, where, problems)
         if fmu is None:
-            problems.append(f"{where}: source {src!r}: expected a path inside the archive (no absolute path, no '..')")
             continue
         entry: dict[str, Any] = {"fmu": str(fmu.relative_to(base))}
         m = _ann(c, "Component").get("stepMultiple")
@@ -183,15 +227,41 @@ def load_data(path: str | Path, problems: list[str]) -> tuple[dict | None, Path 
             step = _fmu_default_step(fmu)
             if step:
                 fmu_steps.append(step)
-            # Connector units must be the FMU's: SSP would convert, this master does not.
-            for con in c.findall("ssd:Connectors/ssd:Connector", NS):
-                real = con.find("ssc:Real", NS)
-                v = itf.variables.get(con.get("name"))
-                if real is not None and v is not None and real.get("unit") and v.unit and real.get("unit") != v.unit:
-                    problems.append(f"{where}: connector {con.get('name')!r} declares unit {real.get('unit')!r}, "
-                                    f"the FMU's variable has {v.unit!r}: unit conversion is not supported")
+            _check_connector_units(c, itf, where, problems)
         for pname, _t, value in _parameter_sets(c, base, where, problems):
             _bind(entry, itfs.get(name), pname, value)
+    return comps, itfs, fmu_steps
+
+
+def _component_fmu(c: ET.Element, base: Path, where: str, problems: list[str]) -> Path | None:
+    """The FMU file a component names: a co-simulation FMU inside the archive."""
+    ctype = c.get("type", FMU_MIME)
+    if ctype != FMU_MIME:
+        problems.append(f"{where}: type {ctype!r}: expected an FMU ({FMU_MIME})")
+        return None
+    if c.get("implementation", "any") == "ModelExchange":
+        problems.append(f"{where}: implementation=\"ModelExchange\": this master runs co-simulation FMUs only")
+        return None
+    src = c.get("source", "")
+    fmu = _inside(base, src)
+    if fmu is None:
+        problems.append(f"{where}: source {src!r}: expected a path inside the archive (no absolute path, no '..')")
+    return fmu
+
+
+def _check_connector_units(c: ET.Element, itf: Interface, where: str, problems: list[str]) -> None:
+    """Connector units must be the FMU's: SSP would convert, this master does not."""
+    for con in c.findall("ssd:Connectors/ssd:Connector", NS):
+        real = con.find("ssc:Real", NS)
+        v = itf.variables.get(con.get("name"))
+        if real is not None and v is not None and real.get("unit") and v.unit and real.get("unit") != v.unit:
+            problems.append(f"{where}: connector {con.get('name')!r} declares unit {real.get('unit')!r}, "
+                            f"the FMU's variable has {v.unit!r}: unit conversion is not supported")
+
+
+def _system_parameters(system: ET.Element, base: Path, path: Path, sname: str, comps: dict[str, dict[str, Any]],
+                       itfs: dict[str, Interface], problems: list[str]) -> None:
+    """Values bound on the system itself, named "component.variable"."""
     for pname, _t, value in _parameter_sets(system, base, f"{path.name}: system {sname!r}", problems):
         cname, _, var = pname.partition(".")
         if cname not in comps or not var:
@@ -199,50 +269,59 @@ def load_data(path: str | Path, problems: list[str]) -> tuple[dict | None, Path 
                             f"the components ({', '.join(comps) or 'none'})")
             continue
         _bind(comps[cname], itfs.get(cname), var, value)
-    if "step" not in sim:
-        other = _foreign_step(system, de)
-        if other is not None:
-            sim["step"] = other
-        elif fmu_steps:
-            sim["step"] = min(fmu_steps)
-        else:
-            problems.append(f"{path.name}: no step size: expected the annotation <ssc:Annotation type=\"{ANNOTATION}\">"
-                            f"<mf:Simulation step=\"...\"/> on the system, an annotation element with a stepSize "
-                            f"attribute (OMSimulator's FixedStepMaster), or a DefaultExperiment stepSize in an FMU")
-    data["components"] = comps
 
-    # -- connections ----------------------------------------------------------------------------
+
+def _step_elsewhere(system: ET.Element, de: ET.Element | None, fmu_steps: list[float]) -> float | None:
+    """The base step of an SSP another tool wrote: its own annotation's, else the FMUs' smallest."""
+    other = _foreign_step(system, de)
+    if other is not None:
+        return other
+    return min(fmu_steps) if fmu_steps else None
+
+
+def _connections(system: ET.Element, path: Path, problems: list[str]) -> tuple[list[dict], set[tuple[str, str]]]:
+    """[[connections]], and the (component, input) ends they connect."""
     conns = []
     connected: set[tuple[str, str]] = set()
-    for k, con in enumerate(system.findall("ssd:Connections/ssd:Connection", NS)):
-        se, sc, ee, ec = (con.get("startElement"), con.get("startConnector"), con.get("endElement"),
-                          con.get("endConnector"))
-        where = f"{path.name}: connection {se or '(system)'}.{sc} -> {ee or '(system)'}.{ec}"
-        if se is None or ee is None:
-            problems.append(f"{where}: connections to the system's own connectors are not supported "
-                            f"(connect component to component)")
-            continue
-        lt = con.find("ssc:LinearTransformation", NS)
-        if lt is None:
-            lt = con.find("ssd:LinearTransformation", NS)
-        if lt is not None and (float(lt.get("factor", 1.0)) != 1.0 or float(lt.get("offset", 0.0)) != 0.0):
-            problems.append(f"{where}: LinearTransformation (factor {lt.get('factor', 1.0)}, offset "
-                            f"{lt.get('offset', 0.0)}) is not supported: insert a gain component instead")
-            continue
-        for t in ("BooleanMappingTransformation", "IntegerMappingTransformation", "EnumerationMappingTransformation"):
-            if con.find(f"ssc:{t}", NS) is not None:
-                problems.append(f"{where}: {t} is not supported (Real connections only)")
-        entry = {"from": f"{se}.{sc}", "to": f"{ee}.{ec}"}
-        a = _ann(con, "Connection")
-        if a.get("delay"):
-            entry["delay"] = int(a["delay"])
-            if "initial" in a:
-                entry["initial"] = float(a["initial"])
-        conns.append(entry)
-        connected.add((ee, ec))
-    data["connections"] = conns
+    for con in system.findall("ssd:Connections/ssd:Connection", NS):
+        entry = _connection(con, path, problems)
+        if entry is not None:
+            conns.append(entry)
+            connected.add((con.get("endElement"), con.get("endConnector")))
+    return conns, connected
 
-    # -- inputs neither connected nor given: their FMU start value (SSP's unconnected input) -----
+
+def _connection(con: ET.Element, path: Path, problems: list[str]) -> dict | None:
+    """One component-to-component connection without transformation, or None (refused)."""
+    se, sc, ee, ec = (con.get("startElement"), con.get("startConnector"), con.get("endElement"),
+                      con.get("endConnector"))
+    where = f"{path.name}: connection {se or '(system)'}.{sc} -> {ee or '(system)'}.{ec}"
+    if se is None or ee is None:
+        problems.append(f"{where}: connections to the system's own connectors are not supported "
+                        f"(connect component to component)")
+        return None
+    lt = con.find("ssc:LinearTransformation", NS)
+    if lt is None:
+        lt = con.find("ssd:LinearTransformation", NS)
+    if lt is not None and (float(lt.get("factor", 1.0)) != 1.0 or float(lt.get("offset", 0.0)) != 0.0):
+        problems.append(f"{where}: LinearTransformation (factor {lt.get('factor', 1.0)}, offset "
+                        f"{lt.get('offset', 0.0)}) is not supported: insert a gain component instead")
+        return None
+    for t in ("BooleanMappingTransformation", "IntegerMappingTransformation", "EnumerationMappingTransformation"):
+        if con.find(f"ssc:{t}", NS) is not None:
+            problems.append(f"{where}: {t} is not supported (Real connections only)")
+    entry = {"from": f"{se}.{sc}", "to": f"{ee}.{ec}"}
+    a = _ann(con, "Connection")
+    if a.get("delay"):
+        entry["delay"] = int(a["delay"])
+        if "initial" in a:
+            entry["initial"] = float(a["initial"])
+    return entry
+
+
+def _unconnected_inputs(comps: dict[str, dict[str, Any]], itfs: dict[str, Interface],
+                        connected: set[tuple[str, str]]) -> None:
+    """Inputs neither connected nor given keep their FMU start value (SSP's unconnected input)."""
     for name, itf in itfs.items():
         entry = comps.get(name)
         if entry is None:
@@ -251,7 +330,6 @@ def load_data(path: str | Path, problems: list[str]) -> tuple[dict | None, Path 
         for v in itf.of("input"):
             if (name, v.name) not in connected and v.name not in given and v.type == "Real":
                 entry.setdefault("inputs", {})[v.name] = float(v.start) if v.start is not None else 0.0
-    return data, base
 
 
 def _foreign_step(system: ET.Element, de: ET.Element | None) -> float | None:
@@ -288,7 +366,6 @@ def _fmu_default_step(path: Path) -> float | None:
         return float(de.get("stepSize")) if de is not None and de.get("stepSize") else None
     except ValueError:
         return None
-
 
 
 __all__ = ["load_data"]

@@ -1,4 +1,29 @@
-"""SSP 1.0 names shared by the reader and the writer: namespaces, the error, schema validation."""
+"""SSP 1.0 (System Structure and Parameterization) as this project writes and reads it: the format,
+the names the writer (``ssp_write``) and the reader (``ssp_read``) share, and schema validation.
+
+An ``.ssp`` is a zip archive holding ``SystemStructure.ssd`` and the FMUs under ``resources/``.
+The SSD maps a scenario like this:
+
+===================================  ==============================================================
+scenario                             SSD
+===================================  ==============================================================
+a component                          ``ssd:Component`` (type ``application/x-fmu-sharedlibrary``,
+                                     ``source="resources/<file>.fmu"``) with its ``ssd:Connectors``
+                                     (connected inputs and every Real output, with units)
+its parameters and fixed inputs      an inline ``ssv:ParameterSet`` binding on the component (SSP
+                                     parameter values set the start values of inputs too)
+a connection                         ``ssd:Connection`` from component to component
+units                                ``ssd:Units``, each with its SI base exponents
+start, stop                          ``ssd:DefaultExperiment``
+base step, algorithm, outputs,       annotations of type ``org.marine-fmu.scenario``
+``step_multiple``, ``delay`` and     (:data:`ANNOTATION`), which other tools ignore: on the system
+``initial``                          (``mf:Simulation``), a component (``mf:Component``) or a
+                                     connection (``mf:Connection``); SSP 1.0 cannot say these
+===================================  ==============================================================
+
+Both directions validate the SSD against the normative SSP 1.0 XSD (the schema files FMPy ships in
+``fmpy/ssp/schema``, identical to pyssp-standard's). docs/exchange.md is the user's description.
+"""
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
@@ -27,9 +52,6 @@ def _q(prefix: str, tag: str) -> str:
     return f"{{{NS[prefix]}}}{tag}"
 
 
-# ============================================================================================
-# schema
-# ============================================================================================
 def schema_dir() -> Path:
     """The folder with the SSP 1.0 XSDs (FMPy ships them in ``fmpy/ssp/schema``)."""
     import fmpy

@@ -1,31 +1,9 @@
-"""SSP 1.0 (System Structure and Parameterization) export and import.
+"""SSP 1.0 export: ``python -m orchestration export-ssp SCENARIO OUT.ssp``.
 
-Export (``python -m orchestration export-ssp SCENARIO OUT.ssp``): a ``.ssp`` zip archive with
-``SystemStructure.ssd`` and every FMU under ``resources/``. The SSD holds the components (one
-``ssd:Component`` per scenario component, ``source="resources/<file>.fmu"``), their connectors
-(connected inputs and every Real output, scalar by scalar, with units), the connections, the
-parameter values of the scenario as inline ``ssv:ParameterSet`` bindings (also the fixed values of
-unconnected inputs: SSP parameter values set start values of inputs too), the units used
-(``ssd:Units`` with SI base exponents) and ``DefaultExperiment`` start/stop. It is validated
-against the normative SSP 1.0 XSD before it is written (the schema files FMPy ships in
-``fmpy/ssp/schema``, identical to the ones of pyssp-standard).
-
-What SSP 1.0 cannot say is kept in annotations of type ``org.marine-fmu.scenario`` that other
-tools ignore: the base step, the algorithm and the recorded outputs (system), a component's
-``step_multiple``, a connection's ``delay``/``initial``.
-
-Import (``run``/``check`` accept an ``.ssp`` directly): the archive is extracted with the same
-zip-slip checks as an FMU, the SSD validated against the schema, and translated into the same
-scenario data a TOML file gives, so every ``check`` rule applies unchanged. Read: components
-(``application/x-fmu-sharedlibrary`` inside the archive), connections, parameter bindings on
-components and on the system (inline or ``source=`` ``.ssv`` files, with ``prefix``), connector
-units (which must equal the FMU's: the master converts no units), ``DefaultExperiment`` and our
-annotations. When the step size is not in our annotation (an SSP written by another tool), it is
-taken from another tool's annotation with a ``stepSize`` attribute (OMSimulator's
-``FixedStepMaster``), else the smallest ``DefaultExperiment stepSize`` of the FMUs. Refused with a message each: nested systems,
-connections to the system's own connectors, non-identity transformations on connections,
-parameter mappings (``.ssm``), and components that are not FMUs. An input that is neither
-connected nor given a value keeps its FMU start value (SSP's meaning of an unconnected input).
+:func:`export_ssp` checks the scenario (TOML or SSP), builds its ``SystemStructure.ssd`` from the
+resolved :class:`SystemStructure` (the format is in :mod:`orchestration.exchange.ssp_schema`),
+validates it against the SSP 1.0 XSD and writes the archive with every FMU under ``resources/``
+(one file per distinct FMU, renamed when two FMUs share a name).
 """
 from __future__ import annotations
 
@@ -36,9 +14,8 @@ from pathlib import Path
 from typing import Any
 
 from orchestration.exchange.ssp_schema import ANNOTATION, FMU_MIME, SSD_NAME, SspError, _q, validate_ssd
-# ============================================================================================
-# export
-# ============================================================================================
+
+
 def _fmu_units(path: Path) -> dict[str, dict[str, str]]:
     """Unit name -> BaseUnit attributes from an FMU's UnitDefinitions (FMI 2 and 3 alike)."""
     try:
@@ -187,7 +164,6 @@ def export_ssp(scenario: str | Path, out: str | Path, *, swaps: dict[str, str] |
             z.write(path, f"resources/{fname}")
     tmp.replace(out)
     return out
-
 
 
 def main_export(scenario: str, out: str, swaps=None, overrides=None) -> Path:

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from orchestration.fmi.describe import DescribeError, Interface, from_block, read_fmu
+from orchestration.fmi.describe import DescribeError, Interface, Variable, from_block, read_fmu
 from orchestration.errors import ScenarioError
 from orchestration.master.scenario import FMU_DIR, Component, Scenario, load_raw, split_ref
 from orchestration.master.structure import SystemStructure, find_algebraic_loops, schedule
@@ -222,176 +222,252 @@ def _deps(itf: Interface, out: str) -> set[str] | None:
     return None if d is None else set(d)
 
 
+@dataclass
+class _Swap:
+    """One component's swap as the checks see it; each check appends to ``diff``."""
+
+    name: str
+    scen: Scenario
+    old: Interface | None          # None when the current FMU or block cannot be read
+    new: Interface
+    new_path: Path | None
+    new_file: str                  # the replacement as messages name it
+    diff: ComponentDiff
+
+    def prob(self, text: str) -> None:
+        self.diff.problems.append(text)
+
+    def note(self, text: str) -> None:
+        self.diff.notes.append(text)
+
+
 def diff_component(name: str, scen: Scenario, old: Interface | None, new: Interface, new_path: Path | None,
                    overrides: dict[str, Any], st_old: SystemStructure | None,
                    peers: dict[str, Interface]) -> ComponentDiff:
-    """Compare the component's current interface with the replacement's, for this scenario."""
-    comp = scen.components[name]
-    old_src = _label(Path(old.source)) if old is not None and old.fmi_version != "python" else (old.source if old else "?")
+    """Compare the component's current interface with the replacement's, for this scenario.
+
+    One check per concern, in the order the report lists them: what the FMU is, every use of
+    the component by the scenario, what the new FMU adds or drops beyond those, feedthrough, step
+    size, state save/restore."""
+    if old is not None and old.fmi_version != "python":
+        old_src = _label(Path(old.source))
+    else:
+        old_src = old.source if old else "?"
     d = ComponentDiff(name, old_src, _label(new_path) if new_path else new.source)
     new_file = Path(new.source).name if new.fmi_version != "python" else new.source
-    prob, note = d.problems.append, d.notes.append
-
-    # -- what the FMU is --------------------------------------------------------------------------
-    for reason in new.unsupported:
-        prob(f"{name}: {new_file} cannot be run: {reason}")
-    if old is not None and old.fmi_version != new.fmi_version:
-        note(f"{name}: FMI {old.fmi_version} -> FMI {new.fmi_version}")
-    tool = new.generation_tool or "unknown tool"
-    note(f"{name}: new model {new.model_name!r}, FMI {new.fmi_version}, from {tool}, "
-         f"binaries: {', '.join(new.binaries) or 'none'}")
-    if old is not None and old.binaries:
-        lost = sorted(set(old.binaries) - set(new.binaries))
-        if lost:
-            note(f"{name}: {new_file} has no binaries for {', '.join(lost)} (the current FMU has): "
-                 f"the scenario no longer runs there")
-
-    # -- every use of the component by the scenario --------------------------------------------
+    sw = _Swap(name, scen, old, new, new_path, new_file, d)
+    _check_model(sw)
     refs = _references(scen, name, overrides)
     referenced: dict[str, set[str]] = {"input": set(), "output": set(), "parameter": set()}
     for r in refs:
-        new_scal = new.port(r.var)
-        old_scal = old.port(r.var) if old is not None else None
-        what = f"{r.where}: {name}.{r.var}"
-        if new_scal is None:
-            close = _closest(r.var, new.port_names(r.causality))
-            hint = f"; closest {r.causality}s it has: {', '.join(close)}" if close else f"; it has no {r.causality}s"
-            prob(f"{r.where}: {new_file} has no {r.causality} {r.var!r} (used as {name}.{r.var}){hint}")
-            continue
-        referenced[r.causality].update(v.name for v in new_scal)
-        bad = [v for v in new_scal if v.causality != r.causality]
-        if bad:
-            was = f" (it was {old_scal[0].causality})" if old_scal else ""
-            prob(f"{what} is {'an' if bad[0].causality[0] in 'aeiou' else 'a'} {bad[0].causality} in "
-                 f"{new_file}, expected {'an' if r.causality[0] in 'aeiou' else 'a'} {r.causality}{was}")
-            continue
-        if old_scal is not None and len(old_scal) != len(new_scal):
-            prob(f"{what} has {len(new_scal)} element{'s' if len(new_scal) != 1 else ''} in {new_file}, "
-                 f"expected {len(old_scal)} as in the current FMU")
-            continue
-        peer_scal = None
-        if r.peer is not None and r.peer[0] in peers:
-            peer_scal = peers[r.peer[0]].port(r.peer[1])
-            if peer_scal is not None and len(peer_scal) != len(new_scal):
-                peer_scal = None   # a size mismatch with the peer is the normal check's to report
-        for k, nv in enumerate(new_scal):
-            ov = old_scal[k] if old_scal is not None else None
-            pv = peer_scal[k] if peer_scal is not None else None
-            at = f"{r.where}: {name}.{nv.name}"
-            if ov is not None and ov.type != nv.type:
-                prob(f"{at} changes type: expected {ov.type}, got {nv.type} in {new_file}")
-                continue
-            peer_txt = f" (connected to {r.peer[0]}.{pv.name} [{pv.unit}])" if pv is not None and pv.unit else ""
-            if ov is not None and ov.unit and nv.unit and ov.unit != nv.unit:
-                prob(f"{at} changes unit: expected [{ov.unit}], got [{nv.unit}] in {new_file}{peer_txt}")
-                continue
-            if pv is not None and pv.unit and nv.unit and pv.unit != nv.unit:
-                prob(f"{at} has unit [{nv.unit}] in {new_file}, but {r.peer[0]}.{pv.name} is [{pv.unit}]")
-                continue
-            if ov is not None and ov.unit != nv.unit:
-                note(f"{at}: unit " + (f"[{ov.unit}] becomes unspecified" if ov.unit else
-                                        f"now declared [{nv.unit}] (was unspecified)"))
-            if r.causality == "parameter" and nv.variability == "constant":
-                prob(f"{at} is a constant in {new_file} and cannot be set")
-            if r.causality == "output" and ov is not None and ov.variability != nv.variability:
-                note(f"{at}: variability {ov.variability} -> {nv.variability}")
+        _check_use(sw, r, peers, referenced)
+    _check_unconnected_inputs(sw, referenced)
+    if old is not None:
+        _check_unused_ports(sw, refs, referenced)
+        _check_feedthrough(sw, st_old)
+    _check_step(sw)
+    _check_state(sw)
+    return d
 
-    # -- what the new FMU adds or drops that the scenario does not use ------------------------
+
+def _check_model(sw: _Swap) -> None:
+    """What the new FMU is: runnable here, FMI version, tool, platform binaries."""
+    name, old, new = sw.name, sw.old, sw.new
+    for reason in new.unsupported:
+        sw.prob(f"{name}: {sw.new_file} cannot be run: {reason}")
+    if old is not None and old.fmi_version != new.fmi_version:
+        sw.note(f"{name}: FMI {old.fmi_version} -> FMI {new.fmi_version}")
+    tool = new.generation_tool or "unknown tool"
+    sw.note(f"{name}: new model {new.model_name!r}, FMI {new.fmi_version}, from {tool}, "
+            f"binaries: {', '.join(new.binaries) or 'none'}")
+    if old is not None and old.binaries:
+        lost = sorted(set(old.binaries) - set(new.binaries))
+        if lost:
+            sw.note(f"{name}: {sw.new_file} has no binaries for {', '.join(lost)} (the current FMU has): "
+                    f"the scenario no longer runs there")
+
+
+def _check_use(sw: _Swap, r: _Ref, peers: dict[str, Interface], referenced: dict[str, set[str]]) -> None:
+    """One use of the component: the port exists, has the causality and the size it had; then
+    each element (type, unit, variability). Adds the port's elements to ``referenced``."""
+    name, new_file = sw.name, sw.new_file
+    new_scal = sw.new.port(r.var)
+    old_scal = sw.old.port(r.var) if sw.old is not None else None
+    what = f"{r.where}: {name}.{r.var}"
+    if new_scal is None:
+        close = _closest(r.var, sw.new.port_names(r.causality))
+        hint = f"; closest {r.causality}s it has: {', '.join(close)}" if close else f"; it has no {r.causality}s"
+        sw.prob(f"{r.where}: {new_file} has no {r.causality} {r.var!r} (used as {name}.{r.var}){hint}")
+        return
+    referenced[r.causality].update(v.name for v in new_scal)
+    bad = [v for v in new_scal if v.causality != r.causality]
+    if bad:
+        was = f" (it was {old_scal[0].causality})" if old_scal else ""
+        sw.prob(f"{what} is {'an' if bad[0].causality[0] in 'aeiou' else 'a'} {bad[0].causality} in "
+                f"{new_file}, expected {'an' if r.causality[0] in 'aeiou' else 'a'} {r.causality}{was}")
+        return
+    if old_scal is not None and len(old_scal) != len(new_scal):
+        sw.prob(f"{what} has {len(new_scal)} element{'s' if len(new_scal) != 1 else ''} in {new_file}, "
+                f"expected {len(old_scal)} as in the current FMU")
+        return
+    peer_scal = None
+    if r.peer is not None and r.peer[0] in peers:
+        peer_scal = peers[r.peer[0]].port(r.peer[1])
+        if peer_scal is not None and len(peer_scal) != len(new_scal):
+            peer_scal = None   # a size mismatch with the peer is the normal check's to report
+    for k, nv in enumerate(new_scal):
+        _check_element(sw, r, nv, old_scal[k] if old_scal is not None else None,
+                       peer_scal[k] if peer_scal is not None else None)
+
+
+def _check_element(sw: _Swap, r: _Ref, nv: Variable, ov: Variable | None, pv: Variable | None) -> None:
+    """One scalar of a used port, new ``nv`` against the current ``ov`` and the connected ``pv``
+    (either may be None): type, unit, and whether it can still be set or how it varies."""
+    at, new_file = f"{r.where}: {sw.name}.{nv.name}", sw.new_file
+    if ov is not None and ov.type != nv.type:
+        sw.prob(f"{at} changes type: expected {ov.type}, got {nv.type} in {new_file}")
+        return
+    if not _check_unit(sw, r, at, nv, ov, pv):
+        return
+    if r.causality == "parameter" and nv.variability == "constant":
+        sw.prob(f"{at} is a constant in {new_file} and cannot be set")
+    if r.causality == "output" and ov is not None and ov.variability != nv.variability:
+        sw.note(f"{at}: variability {ov.variability} -> {nv.variability}")
+
+
+def _check_unit(sw: _Swap, r: _Ref, at: str, nv: Variable, ov: Variable | None, pv: Variable | None) -> bool:
+    """Units: a changed unit or one that differs from the connected peer's is a problem (the
+    master converts none); False then. A unit declared or dropped is a note."""
+    new_file = sw.new_file
+    peer_txt = f" (connected to {r.peer[0]}.{pv.name} [{pv.unit}])" if pv is not None and pv.unit else ""
+    if ov is not None and ov.unit and nv.unit and ov.unit != nv.unit:
+        sw.prob(f"{at} changes unit: expected [{ov.unit}], got [{nv.unit}] in {new_file}{peer_txt}")
+        return False
+    if pv is not None and pv.unit and nv.unit and pv.unit != nv.unit:
+        sw.prob(f"{at} has unit [{nv.unit}] in {new_file}, but {r.peer[0]}.{pv.name} is [{pv.unit}]")
+        return False
+    if ov is not None and ov.unit != nv.unit:
+        sw.note(f"{at}: unit " + (f"[{ov.unit}] becomes unspecified" if ov.unit else
+                                   f"now declared [{nv.unit}] (was unspecified)"))
+    return True
+
+
+def _check_unconnected_inputs(sw: _Swap, referenced: dict[str, set[str]]) -> None:
+    """Inputs of the new FMU the scenario neither connects nor sets: a problem."""
+    name, old = sw.name, sw.old
     old_vars = old.variables if old is not None else {}
-    unconnected = [v.name for v in new.of("input") if v.name not in referenced["input"]]
+    unconnected = [v.name for v in sw.new.of("input") if v.name not in referenced["input"]]
     if unconnected:
         added = [n for n in unconnected if n not in old_vars]
         label = "new input" if added == unconnected and old is not None else "input"
-        prob(f"{name}: {label}{'s' if len(unconnected) > 1 else ''} {', '.join(unconnected)} of {new_file} "
-             f"{'are' if len(unconnected) > 1 else 'is'} not connected; connect "
-             f"{'them' if len(unconnected) > 1 else 'it'} or set a value in [components.{name}.inputs]")
-    if old is not None:
-        # Port level (x, not x[1]..x[n]), so a vector that changes size is not also "new" and "gone".
-        used = {r.var for r in refs if r.causality == "output"}
-        old_ports, new_ports = old.port_names("output"), new.port_names("output")
-        new_outs = [p for p in new_ports if p not in old_ports and p not in used]
-        gone_outs = [p for p in old_ports if p not in new_ports and p not in used]
-        if new_outs:
-            note(f"{name}: new output{'s' if len(new_outs) > 1 else ''} {_short(new_outs)} (not used by the scenario)")
-        if gone_outs:
-            note(f"{name}: output{'s' if len(gone_outs) > 1 else ''} {_short(gone_outs)} gone (not used by the scenario)")
-        for v in new.of("parameter"):
-            if v.name in referenced["parameter"]:
-                continue
-            ov = old_vars.get(v.name)
-            if ov is None:
-                note(f"{name}: new parameter {v.name} (not set by the scenario: its default "
-                     f"{_fmt_value(v.start) if v.start is not None else '(none)'} is used)")
-            elif ov.start != v.start:
-                note(f"{name}: default of parameter {v.name} changes from {_fmt_value(ov.start)} to "
-                     f"{_fmt_value(v.start)} (the scenario does not set it)")
-            elif ov.unit and v.unit and ov.unit != v.unit:
-                note(f"{name}: unit of parameter {v.name} changes from [{ov.unit}] to [{v.unit}] "
-                     f"(the scenario does not set it)")
-        set_ports = {r.var for r in refs if r.causality == "parameter"}
-        gone = [p for p in old.port_names("parameter") if new.port(p) is None and p not in set_ports]
-        if gone:
-            note(f"{name}: parameter{'s' if len(gone) > 1 else ''} {_short(gone)} gone (not set by the scenario)")
+        many = len(unconnected) > 1
+        sw.prob(f"{name}: {label}{'s' if many else ''} {', '.join(unconnected)} of {sw.new_file} "
+                f"{'are' if many else 'is'} not connected; connect "
+                f"{'them' if many else 'it'} or set a value in [components.{name}.inputs]")
 
-    # -- feedthrough of the outputs the loop reads ----------------------------------------------
-    if old is not None:
-        if st_old is not None:
-            outs = list(st_old.components[st_old.index(name)].outputs)
-        else:
-            outs = [v.name for v in old.of("output")]
-        for out in outs:
-            if out not in new.variables or new.variables[out].causality != "output":
-                continue
-            od, nd = _deps(old, out), _deps(new, out)
-            o_all, n_all = (_all_inputs(old) if od is None else od), (_all_inputs(new) if nd is None else nd)
-            added, removed = sorted(n_all - o_all), sorted(o_all - n_all)
-            undeclared = " (dependencies not declared by the new FMU: every input counts)" if nd is None and od is not None else ""
-            if added:
-                note(f"{name}.{out} now depends directly on {', '.join(added)} (feedthrough added){undeclared}")
-            if removed:
-                note(f"{name}.{out} no longer depends directly on {', '.join(removed)} (feedthrough removed)")
 
-    # -- step size ----------------------------------------------------------------------------------
-    m, h = comp.step_multiple, scen.step
+def _check_unused_ports(sw: _Swap, refs: list[_Ref], referenced: dict[str, set[str]]) -> None:
+    """Outputs and parameters added or gone that the scenario does not use, and changed defaults
+    of the parameters it does not set: notes."""
+    name, old, new = sw.name, sw.old, sw.new
+    # Port level (x, not x[1]..x[n]), so a vector that changes size is not also "new" and "gone".
+    used = {r.var for r in refs if r.causality == "output"}
+    old_ports, new_ports = old.port_names("output"), new.port_names("output")
+    new_outs = [p for p in new_ports if p not in old_ports and p not in used]
+    gone_outs = [p for p in old_ports if p not in new_ports and p not in used]
+    if new_outs:
+        sw.note(f"{name}: new output{'s' if len(new_outs) > 1 else ''} {_short(new_outs)} (not used by the scenario)")
+    if gone_outs:
+        sw.note(f"{name}: output{'s' if len(gone_outs) > 1 else ''} {_short(gone_outs)} gone "
+                f"(not used by the scenario)")
+    for v in new.of("parameter"):
+        if v.name in referenced["parameter"]:
+            continue
+        ov = old.variables.get(v.name)
+        if ov is None:
+            sw.note(f"{name}: new parameter {v.name} (not set by the scenario: its default "
+                    f"{_fmt_value(v.start) if v.start is not None else '(none)'} is used)")
+        elif ov.start != v.start:
+            sw.note(f"{name}: default of parameter {v.name} changes from {_fmt_value(ov.start)} to "
+                    f"{_fmt_value(v.start)} (the scenario does not set it)")
+        elif ov.unit and v.unit and ov.unit != v.unit:
+            sw.note(f"{name}: unit of parameter {v.name} changes from [{ov.unit}] to [{v.unit}] "
+                    f"(the scenario does not set it)")
+    set_ports = {r.var for r in refs if r.causality == "parameter"}
+    gone = [p for p in old.port_names("parameter") if new.port(p) is None and p not in set_ports]
+    if gone:
+        sw.note(f"{name}: parameter{'s' if len(gone) > 1 else ''} {_short(gone)} gone (not set by the scenario)")
+
+
+def _check_feedthrough(sw: _Swap, st_old: SystemStructure | None) -> None:
+    """Direct dependencies of the outputs the loop reads, added or removed (their effect on the
+    whole loop is :func:`_loop_effect`'s)."""
+    name, old, new = sw.name, sw.old, sw.new
+    if st_old is not None:
+        outs = list(st_old.components[st_old.index(name)].outputs)
+    else:
+        outs = [v.name for v in old.of("output")]
+    for out in outs:
+        if out not in new.variables or new.variables[out].causality != "output":
+            continue
+        od, nd = _deps(old, out), _deps(new, out)
+        o_all, n_all = (_all_inputs(old) if od is None else od), (_all_inputs(new) if nd is None else nd)
+        added, removed = sorted(n_all - o_all), sorted(o_all - n_all)
+        undeclared = (" (dependencies not declared by the new FMU: every input counts)"
+                      if nd is None and od is not None else "")
+        if added:
+            sw.note(f"{name}.{out} now depends directly on {', '.join(added)} (feedthrough added){undeclared}")
+        if removed:
+            sw.note(f"{name}.{out} no longer depends directly on {', '.join(removed)} (feedthrough removed)")
+
+
+def _whole_steps(step: float, of: float) -> bool:
+    """``step`` is a whole number (>= 1) of steps ``of``, up to the rounding of decimal steps."""
+    ratio = step / of
+    return not (abs(ratio - round(ratio)) > STEP_RATIO_TOL * max(1.0, ratio) or round(ratio) < 1)
+
+
+def _check_step(sw: _Swap) -> None:
+    """The communication step against what the new FMU can take: a shorter last step, a fixed
+    internal step that must divide the steps, a DefaultExperiment step as a hint."""
+    name, new_file, scen = sw.name, sw.new_file, sw.scen
+    m, h = scen.components[name].step_multiple, scen.step
     comm = m * h
     n = scen.n_steps
     short = n % m if m > 1 else 0
-    if short and not new.can_handle_variable_step:
-        prob(f"{name}: steps every {m} base steps ({comm:g} s), and the run ({n} base steps) ends with a "
-             f"shorter step of {short * h:g} s, but {new_file} declares "
-             f"canHandleVariableCommunicationStepSize=\"false\"; make stop - start a multiple of {comm:g} s")
-    elif old is not None and old.can_handle_variable_step and not new.can_handle_variable_step:
-        note(f"{name}: {new_file} cannot handle variable communication steps; the scenario uses a constant "
-             f"step of {comm:g} s for it, so that is fine")
+    if short and not sw.new.can_handle_variable_step:
+        sw.prob(f"{name}: steps every {m} base steps ({comm:g} s), and the run ({n} base steps) ends with a "
+                f"shorter step of {short * h:g} s, but {new_file} declares "
+                f"canHandleVariableCommunicationStepSize=\"false\"; make stop - start a multiple of {comm:g} s")
+    elif sw.old is not None and sw.old.can_handle_variable_step and not sw.new.can_handle_variable_step:
+        sw.note(f"{name}: {new_file} cannot handle variable communication steps; the scenario uses a constant "
+                f"step of {comm:g} s for it, so that is fine")
     else:
-        note(f"{name}: communication step {comm:g} s (step_multiple {m} x {h:g} s)")
-    st_attr = _step_attributes(new_path)
+        sw.note(f"{name}: communication step {comm:g} s (step_multiple {m} x {h:g} s)")
+    st_attr = _step_attributes(sw.new_path)
     fixed = st_attr.get("fixed")
     if fixed is not None and fixed > 0:
         for label, step in (("communication step", comm), ("last step", short * h)):
-            if step <= 0:
-                continue
-            ratio = step / fixed
-            if abs(ratio - round(ratio)) > STEP_RATIO_TOL * max(1.0, ratio) or round(ratio) < 1:
-                prob(f"{name}: {new_file} has a fixed internal step of {fixed:g} s, which does not divide its "
-                     f"{label} of {step:g} s; choose step_multiple (or the base step) so it does")
+            if step > 0 and not _whole_steps(step, fixed):
+                sw.prob(f"{name}: {new_file} has a fixed internal step of {fixed:g} s, which does not divide its "
+                        f"{label} of {step:g} s; choose step_multiple (or the base step) so it does")
     default = st_attr.get("default")
-    if default is not None and default > 0 and fixed is None:
-        ratio = comm / default
-        if abs(ratio - round(ratio)) > STEP_RATIO_TOL * max(1.0, ratio) or round(ratio) < 1:
-            note(f"{name}: warning: {new_file} suggests a step of {default:g} s (DefaultExperiment), and the "
-                 f"scenario communicates every {comm:g} s, not a whole multiple of it; an FMU with a fixed-step "
-                 f"solver inside may reject or misintegrate that step")
+    if default is not None and default > 0 and fixed is None and not _whole_steps(comm, default):
+        sw.note(f"{name}: warning: {new_file} suggests a step of {default:g} s (DefaultExperiment), and the "
+                f"scenario communicates every {comm:g} s, not a whole multiple of it; an FMU with a fixed-step "
+                f"solver inside may reject or misintegrate that step")
 
-    # -- state save/restore --------------------------------------------------------------------------
-    where = scen.state_needed(name)
-    if where and not new.can_get_set_state:
-        prob(f"{name}: {where} = true needs FMU state save/restore, but {new_file} declares "
-             f"canGetAndSetFMUstate=\"false\"")
-    elif old is not None and old.can_get_set_state and not new.can_get_set_state:
-        note(f"{name}: {new_file} cannot save and restore its state (the scenario does not declare "
-             f"needs_state; sweeps from a snapshot and rollback would need it)")
-    return d
+
+def _check_state(sw: _Swap) -> None:
+    """State save/restore, needed where the scenario declares ``needs_state = true``."""
+    name, new_file = sw.name, sw.new_file
+    where = sw.scen.state_needed(name)
+    if where and not sw.new.can_get_set_state:
+        sw.prob(f"{name}: {where} = true needs FMU state save/restore, but {new_file} declares "
+                f"canGetAndSetFMUstate=\"false\"")
+    elif sw.old is not None and sw.old.can_get_set_state and not sw.new.can_get_set_state:
+        sw.note(f"{name}: {new_file} cannot save and restore its state (the scenario does not declare "
+                f"needs_state; sweeps from a snapshot and rollback would need it)")
 
 
 def _order(comps, phase_a) -> list[str]:
