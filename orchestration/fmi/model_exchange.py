@@ -1,0 +1,444 @@
+"""A Model Exchange FMU stepped like a co-simulation slave: ``do_step(t, h)`` integrates it from
+t to t + h with a solver of the master's own.
+
+FMI 2.0 and 3.0 Model Exchange hand the integration to the importer: the FMU gives derivatives,
+event indicators and the time of its next time event; the importer integrates the continuous
+states and, at every event, stops, lets the FMU update its discrete states (event iteration) and
+restarts the solver from the new states. Between two communication points :class:`ModelExchangeFmu`
+does that with one of two solvers (:data:`SOLVERS`):
+
+``"cvode"``
+    SUNDIALS CVode (BDF, variable step and order) through FMPy's bindings ``fmpy.sundials``;
+    ``tolerance`` is its relative tolerance (the absolute one is ``tolerance`` times each state's
+    nominal value) and ``max_step`` caps its internal step. CVode's root finding locates the
+    state events (zero crossings of the event indicators) to its own accuracy.
+``"euler"``
+    explicit (forward) Euler with a fixed step: the largest step not above ``max_step`` that
+    divides the communication step evenly (one step per communication step without
+    ``max_step``). A state event is detected by a change of sign of an event indicator over
+    one Euler step and handled at the end of that step.
+
+Events, as the FMI standard orders them (FMI 2.0 section 3.1, FMI 3.0 section 3.1):
+
+* *time events*: the integration stops at the FMU's ``nextEventTime`` (an event within
+  :data:`TIME_RESOLUTION` of the communication point is handled at the communication point);
+* *state events*: a zero crossing of an event indicator, found by the solver;
+* *step events*: ``completedIntegratorStep`` asks for event mode (only where the model
+  description says the FMU needs that call);
+* *input events*: inputs are held constant over a communication step; a changed discrete input,
+  or any changed input of an FMU with event indicators, is set in event mode followed by an
+  event iteration, because a relation on an input must not miss its jump. The solver restarts
+  after every changed input (the right-hand side is discontinuous there).
+
+After each event the FMU's event iteration runs until it asks for no further discrete update,
+and the solver is re-initialised at the event time with the (possibly re-initialised) states.
+
+Every FMI failure (an Error/Discard/Fatal status, a solver failure, a model that asks to end the
+simulation) raises :class:`~orchestration.errors.SimulationError` naming the instance and the
+simulation time; an instance that returned Fatal is never called again.
+"""
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Iterator, Sequence
+
+import numpy as np
+
+from orchestration.errors import SimulationError
+
+#: Solver names a scenario may give (``solver = ...`` of a component).
+SOLVERS = ("cvode", "euler")
+DEFAULT_SOLVER = "cvode"
+#: Relative tolerance of CVode when the scenario names none.
+DEFAULT_TOLERANCE = 1e-6
+#: Two times closer than this (relative to max(1 s, |t|)) are the same instant: a time event
+#: that falls this close to a communication point is handled at the communication point.
+TIME_RESOLUTION = 1e-12
+#: Event iterations (newDiscreteStates/updateDiscreteStates calls) allowed at one instant.
+MAX_EVENT_ITERATIONS = 1000
+#: Events allowed within one communication step before the FMU is declared chattering.
+MAX_EVENTS_PER_STEP = 10000
+#: CVode's limit on internal steps per communication step (its own default is 500).
+CVODE_MAX_NUM_STEPS = 100_000
+
+_STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+
+
+class ModelTerminated(SimulationError):
+    """The FMU asked to end the simulation (``terminateSimulation``): not a solver failure, so a
+    master may stop the run there instead of reporting an error."""
+
+
+class SolverSettingsError(ValueError):
+    """A solver setting of a Model Exchange component is wrong."""
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """How a Model Exchange FMU is integrated between communication points.
+
+    solver : "cvode" or "euler" (see the module docstring)
+    tolerance : relative tolerance of CVode [-]; not used by Euler
+    max_step : largest internal step [s]; None = CVode's choice, or one Euler step per
+        communication step
+    """
+
+    solver: str = DEFAULT_SOLVER
+    tolerance: float = DEFAULT_TOLERANCE
+    max_step: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise SolverSettingsError(f"solver: expected one of {', '.join(map(repr, SOLVERS))}, got {self.solver!r}")
+        tol = self.tolerance
+        if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not math.isfinite(tol) or not 0 < tol < 1:
+            raise SolverSettingsError(f"tolerance: expected a relative tolerance in (0, 1), got {tol!r}")
+        ms = self.max_step
+        if ms is not None and (isinstance(ms, bool) or not isinstance(ms, (int, float))
+                               or not math.isfinite(ms) or ms <= 0):
+            raise SolverSettingsError(f"max_step: expected a finite step > 0 s, got {ms!r}")
+
+
+def _same_instant(a: float, b: float) -> bool:
+    return abs(a - b) <= TIME_RESOLUTION * max(1.0, abs(a), abs(b))
+
+
+class _HeldInputs:
+    """What FMPy's CVode wrapper calls to refresh the inputs at every root-function evaluation:
+    here nothing, because the master holds each input constant over the communication step."""
+
+    def apply(self, time: float, continuous: bool = True, discrete: bool = True, after_event: bool = False) -> None:
+        return None
+
+
+def _cvode_class():
+    from fmpy.sundials import CVodeSolver
+
+    class _CVode(CVodeSolver):
+        """FMPy's CVode wrapper, with a failing FMI call inside a callback reported to CVode
+        (FMPy's callbacks return 0 whatever happens, and ctypes swallows the exception) and kept
+        for the error message."""
+
+        failure: BaseException | None = None
+
+        def f(self, t, y, ydot, user_data):
+            try:
+                return super().f(t, y, ydot, user_data)
+            except Exception as exc:  # noqa: BLE001 - re-raised by ModelExchangeFmu after CVode returns
+                self.failure = exc
+                return -1
+
+        def g(self, t, y, gout, user_data):
+            try:
+                return super().g(t, y, gout, user_data)
+            except Exception as exc:  # noqa: BLE001 - as in f
+                self.failure = exc
+                return -1
+
+    return _CVode
+
+
+class _Euler:
+    """Forward Euler over one interval per ``step`` call, with state events detected by a change
+    of an event indicator's domain (z > 0 against z <= 0, as FMI defines a crossing)."""
+
+    def __init__(self, nx: int, nz: int, get_x, set_x, get_dx, get_z, set_time):
+        self.nx, self.nz = nx, nz
+        self.get_x, self.set_x, self.get_dx, self.get_z, self.set_time = get_x, set_x, get_dx, get_z, set_time
+        self.x, self.dx = np.zeros(nx), np.zeros(nx)
+        self.z, self.z_before = np.zeros(nz), np.zeros(nz)
+        ptr = ctypes.POINTER(ctypes.c_double)
+        self._px, self._pdx = self.x.ctypes.data_as(ptr), self.dx.ctypes.data_as(ptr)
+        self._pz = self.z.ctypes.data_as(ptr)
+        self.reset(0.0)
+
+    def reset(self, time: float) -> None:
+        if self.nz:
+            self.get_z(self._pz, self.nz)
+
+    def step(self, t: float, t_next: float) -> tuple[bool, float]:
+        if self.nx:
+            self.get_x(self._px, self.nx)
+            self.get_dx(self._pdx, self.nx)
+            self.x += (t_next - t) * self.dx
+        self.set_time(t_next)
+        if self.nx:
+            self.set_x(self._px, self.nx)
+        if not self.nz:
+            return False, t_next
+        self.z_before[:] = self.z
+        self.get_z(self._pz, self.nz)
+        return bool(np.any((self.z_before > 0) != (self.z > 0))), t_next
+
+
+class ModelExchangeFmu:
+    """One instance of a Model Exchange FMU (FMI 2.0 or 3.0) behind a co-simulation face.
+
+    Parameters
+    ----------
+    model_description : FMPy's ``ModelDescription`` of the FMU (``fmpy.read_model_description``)
+    unzipdir : folder the FMU was extracted into
+    name : instance name, used in every error message
+    settings : the solver (see :class:`SolverSettings`)
+    fmi2_callbacks : FMI 2 callback struct to instantiate with (default: FMPy's, which prints)
+    fmi3_logger : FMI 3 log-message callback ``(env, status, category, message)`` (default FMPy's)
+    last_error : returns the FMU's last Error-status log message, for failure messages
+
+    Use: ``initialize(start, stop, start_values)``, then per communication step ``set_real`` /
+    ``get_real`` and ``do_step(t, h)``; ``close()`` in ``finally``.
+    """
+
+    def __init__(self, model_description, unzipdir: str, name: str, settings: SolverSettings = SolverSettings(),
+                 fmi2_callbacks=None, fmi3_logger: Callable | None = None,
+                 last_error: Callable[[], str] | None = None) -> None:
+        md = model_description
+        if md.modelExchange is None:
+            raise SimulationError(name, 0.0, "this FMU does not offer Model Exchange")
+        self.name = name
+        self.md = md
+        self.settings = settings
+        self.fmi3 = md.fmiVersion.startswith("3")
+        self.nx = int(md.numberOfContinuousStates)
+        self.nz = int(md.numberOfEventIndicators)
+        self.needs_completed_step = bool(md.modelExchange.needsCompletedIntegratorStep)
+        self.variables = {v.name: v for v in md.modelVariables}
+        self._discrete_inputs = {v.valueReference for v in md.modelVariables
+                                 if v.causality == "input" and v.variability == "discrete"}
+        self._last_error = last_error or (lambda: "")
+        self.time = math.nan
+        self.fatal = self.failed = self.instantiated = self.initialized = False
+        self._solver: Any = None
+        self._next_event: float | None = None
+        self._restart = False
+        if self.fmi3:
+            from fmpy.fmi3 import FMU3Model as cls
+        else:
+            from fmpy.fmi2 import FMU2Model as cls
+        self.fmu = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.modelExchange.modelIdentifier,
+                       instanceName=name)
+        self._real = "Float64" if self.fmi3 else "Real"
+        with self._calls("instantiate", 0.0):
+            if self.fmi3:
+                self.fmu.instantiate(loggingOn=True, logMessage=fmi3_logger)
+            else:
+                self.fmu.instantiate(callbacks=fmi2_callbacks, loggingOn=True)
+        self.instantiated = True
+
+    # -- failures --------------------------------------------------------------------------------
+    @contextlib.contextmanager
+    def _calls(self, what: str, t: float, variable: str | None = None) -> Iterator[None]:
+        """Every FMI failure inside the block becomes one SimulationError at time t."""
+        from fmpy.fmi1 import FMICallException
+
+        try:
+            yield
+        except FMICallException as exc:
+            if exc.status == 4:
+                self.fatal = True
+            elif exc.status >= 2:
+                self.failed = True
+            status = _STATUS[exc.status] if 0 <= exc.status < len(_STATUS) else str(exc.status)
+            msg = self._last_error() or f"{exc.function} returned {status}"
+            raise SimulationError(self.name, t, f"{what}: {msg}", variable) from None
+        except SimulationError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - FMPy raises bare Exception (instantiate, CVode set-up)
+            raise SimulationError(self.name, t, f"{what}: {self._last_error() or exc}", variable) from None
+
+    # -- values ----------------------------------------------------------------------------------
+    def _typed(self, kind: str, type_name: str) -> Callable:
+        # FMPy's typed accessors; enumerations travel as Integer (FMI 2) or Int64 (FMI 3).
+        if type_name == "Enumeration":
+            type_name = "Int64" if self.fmi3 else "Integer"
+        return getattr(self.fmu, f"{kind}{type_name}")
+
+    def set_values(self, values: dict[str, Any], t: float) -> None:
+        """Set variables by name (any scalar type FMPy offers), grouped into one call per type."""
+        groups: dict[str, tuple[list[int], list[Any]]] = {}
+        for name, value in values.items():
+            v = self.variables.get(name)
+            if v is None:
+                raise SimulationError(self.name, t, f"no variable {name!r} in this FMU")
+            vrs, vals = groups.setdefault(v.type, ([], []))
+            vrs.append(v.valueReference)
+            vals.append(value)
+        for type_name, (vrs, vals) in groups.items():
+            with self._calls(f"setting {', '.join(values)}", t):
+                self._typed("set", type_name)(vrs, vals)
+
+    def get_values(self, names: Sequence[str], t: float) -> list[Any]:
+        """Current values of variables by name, in the order given."""
+        out = []
+        for name in names:
+            v = self.variables.get(name)
+            if v is None:
+                raise SimulationError(self.name, t, f"no variable {name!r} in this FMU")
+            with self._calls("getting values", t, name):
+                out.append(self._typed("get", v.type)([v.valueReference])[0])
+        return out
+
+    def set_real(self, vrs: Sequence[int], values: Sequence[float]) -> None:
+        """Set Real (Float64) inputs now; they are held until the next call. A change restarts the
+        solver, and is an input event where an event iteration must see it (module docstring)."""
+        t = self.time
+        vrs, values = list(vrs), [float(x) for x in values]
+        if not self.initialized:
+            with self._calls("setting start values", t):
+                getattr(self.fmu, f"set{self._real}")(vrs, values)
+            return
+        with self._calls("setting inputs", t):
+            if self.nz or self._discrete_inputs.intersection(vrs):
+                self.fmu.enterEventMode()
+                getattr(self.fmu, f"set{self._real}")(vrs, values)
+                self._event_iteration(t)
+                self.fmu.enterContinuousTimeMode()
+            else:
+                getattr(self.fmu, f"set{self._real}")(vrs, values)
+        self._restart = True
+
+    def get_real(self, vrs: Sequence[int]) -> np.ndarray:
+        with self._calls("getting outputs", self.time):
+            return np.array(getattr(self.fmu, f"get{self._real}")(list(vrs)), dtype=float)
+
+    # -- initialisation --------------------------------------------------------------------------
+    def initialize(self, start: float, stop: float | None = None, start_values: dict[str, Any] | None = None) -> None:
+        """Set up the experiment, apply ``start_values`` (parameters, start values of inputs and
+        states), run initialisation mode and the initial event iteration, then build the solver."""
+        fmu = self.fmu
+        tol = self.settings.tolerance if self.settings.solver == "cvode" else None
+        if start_values:
+            self.set_values(start_values, start)
+        with self._calls("initialisation", start):
+            if self.fmi3:
+                fmu.enterInitializationMode(tolerance=tol, startTime=start, stopTime=stop)
+            else:
+                fmu.setupExperiment(tolerance=tol, startTime=start, stopTime=stop)
+                fmu.enterInitializationMode()
+            fmu.exitInitializationMode()
+            self.initialized = True
+            self.time = float(start)
+            self._event_iteration(start)
+            fmu.enterContinuousTimeMode()
+            self._solver = self._make_solver(start)
+
+    def _make_solver(self, start: float):
+        fmu = self.fmu
+        get_dx = fmu.getContinuousStateDerivatives if self.fmi3 else fmu.getDerivatives
+        if self.settings.solver == "euler":
+            return _Euler(self.nx, self.nz, fmu.getContinuousStates, fmu.setContinuousStates, get_dx,
+                          fmu.getEventIndicators, fmu.setTime)
+        max_step = self.settings.max_step if self.settings.max_step is not None else math.inf
+        return _cvode_class()(nx=self.nx, nz=self.nz, get_x=fmu.getContinuousStates, set_x=fmu.setContinuousStates,
+                              get_dx=get_dx, get_z=fmu.getEventIndicators,
+                              get_nominals=fmu.getNominalsOfContinuousStates, set_time=fmu.setTime,
+                              input=_HeldInputs(), startTime=start, maxStep=max_step,
+                              relativeTolerance=self.settings.tolerance, maxNumSteps=CVODE_MAX_NUM_STEPS)
+
+    def _event_iteration(self, t: float) -> None:
+        """Event mode (or the end of initialisation mode) until the FMU needs no further discrete
+        update; remembers the next time event. Raises if the FMU asks to end the simulation."""
+        update = self.fmu.updateDiscreteStates if self.fmi3 else self.fmu.newDiscreteStates
+        for _ in range(MAX_EVENT_ITERATIONS):
+            more, terminate, _nominals, _values, time_defined, next_time = update()
+            if terminate:
+                raise ModelTerminated(self.name, t, "the model asked to end the simulation (terminateSimulation)")
+            self._next_event = float(next_time) if time_defined else None
+            if not more:
+                return
+        raise SimulationError(self.name, t, f"the event iteration did not settle in {MAX_EVENT_ITERATIONS} updates")
+
+    # -- stepping --------------------------------------------------------------------------------
+    def do_step(self, t: float, h: float) -> None:
+        """Integrate from the communication point t to t + h, handling every event on the way."""
+        if not self.initialized or self.fatal or self.failed:
+            raise SimulationError(self.name, t, "do_step on an instance that is not initialised (or failed)")
+        if not _same_instant(t, self.time):
+            raise SimulationError(self.name, t, f"do_step: expected the FMU's current time {self.time!r} s, got {t!r} s")
+        if not (h > 0 and math.isfinite(h)):
+            raise SimulationError(self.name, t, f"do_step: expected a finite step > 0 s, got {h!r}")
+        t_end = t + h
+        # Euler's grid in this step: t + i*h/n, computed, never accumulated.
+        n_euler = 1
+        if self.settings.solver == "euler" and self.settings.max_step is not None:
+            n_euler = max(1, math.ceil(h / self.settings.max_step * (1 - TIME_RESOLUTION)))
+        solver, time = self._solver, self.time
+        if self._restart:
+            with self._calls("restarting the solver after an input change", time):
+                solver.reset(time)
+            self._restart = False
+        for _ in range(MAX_EVENTS_PER_STEP):
+            if _same_instant(time, t_end):
+                break
+            target = t_end
+            if n_euler > 1:
+                i = math.floor((time - t) / h * n_euler) + 1
+                if _same_instant(t + i * h / n_euler, time):
+                    i += 1
+                if i < n_euler:
+                    target = t + i * h / n_euler
+            ev = self._next_event
+            time_event = ev is not None and (ev <= target or _same_instant(ev, target))
+            if time_event and not _same_instant(ev, target):
+                target = max(ev, time)
+            state_event = step_event = False
+            if not _same_instant(target, time):   # else: a time event due now, nothing to integrate
+                state_event, time = self._integrate(solver, time, target)
+                if state_event and not _same_instant(time, target):
+                    time_event = False         # the solver stopped at a root before the time event
+                if self.needs_completed_step:
+                    with self._calls("completedIntegratorStep", time):
+                        step_event, terminate = self.fmu.completedIntegratorStep()
+                    if terminate:
+                        raise ModelTerminated(self.name, time,
+                                              "the model asked to end the simulation (terminateSimulation)")
+            if time_event or state_event or step_event:
+                with self._calls("event update", time):
+                    self.fmu.enterEventMode()
+                    self._event_iteration(time)
+                    self.fmu.enterContinuousTimeMode()
+                    solver.reset(time)
+        else:
+            raise SimulationError(self.name, time, f"more than {MAX_EVENTS_PER_STEP} events in one communication step "
+                                  f"(chattering?)")
+        self.time = t_end
+
+    def _integrate(self, solver, time: float, target: float) -> tuple[bool, float]:
+        """One solver call from time towards target: (a root was found, where it stopped)."""
+        with self._calls(f"{self.settings.solver} integration", time):
+            try:
+                if self.settings.solver == "euler":
+                    root, reached = solver.step(time, target)
+                else:
+                    root, _roots, reached = solver.step(time, target)
+            except (RuntimeError, TypeError) as exc:
+                # FMPy formats CVode's failure from its error handler's record, which a failing
+                # callback leaves empty (TypeError): the callback's own exception says more.
+                raise (getattr(solver, "failure", None) or exc) from None
+            failure = getattr(solver, "failure", None)
+            if failure is not None:
+                raise failure
+            self.fmu.setTime(reached)
+        return bool(root), float(reached)
+
+    # -- release ---------------------------------------------------------------------------------
+    def close(self) -> None:
+        """Terminate and free the instance (never one that returned Fatal); safe to call twice."""
+        solver, self._solver = self._solver, None
+        del solver   # CVode's memory goes with FMPy's wrapper object
+        if not self.instantiated or self.fatal:
+            return
+        self.instantiated = False
+        from fmpy.fmi1 import FMICallException
+
+        try:
+            # after an Error status FMI allows only freeing the instance (FMI 2.0 2.1.3)
+            if self.initialized and not self.failed:
+                self.fmu.terminate()
+        except FMICallException:
+            pass   # releasing must go on, and must not hide the failure that brought us here
+        finally:
+            self.initialized = False
+            self.fmu.freeInstance()
