@@ -28,7 +28,13 @@ def _parse_value(text: str) -> Any:
     try:
         return float(t)
     except ValueError:
-        raise UsageError(f"--set: expected a number, true/false or [list], got {text!r}") from None
+        pass
+    if len(t) >= 2 and t[0] == t[-1] and t[0] in "\"'":
+        return t[1:-1]            # a String parameter's text
+    if t.isidentifier():
+        return t                  # an enumeration item by name (checked against the FMU's items)
+    raise UsageError(f"--set: expected a number, true/false, an enumeration item, a \"quoted text\" or [list], "
+                     f"got {text!r}")
 
 
 def _parse_sets(items: list[str] | None) -> dict[str, Any]:
@@ -85,6 +91,8 @@ def cmd_check(args) -> int:
         if kind == "get" and nm not in order:
             order.append(nm)
     print("  evaluation order: " + " -> ".join(order))
+    for note in st.notes:
+        print(f"  note: {note}")
     return EXIT_OK
 
 
@@ -163,14 +171,21 @@ def cmd_info(args) -> int:
           f"binaries: {', '.join(itf.binaries) or 'none'}")
     for reason in itf.unsupported:
         print(f"  NOT RUNNABLE HERE: {reason}")
-    print(f"  {'variable':<22} {'causality':<11} {'type':<8} {'unit':<7} {'start':<12} description")
+    print(f"  {'variable':<22} {'causality':<11} {'type':<11} {'unit':<7} {'start':<12} description")
     for v in itf.variables.values():
         start = "" if v.start is None else f"{v.start:g}" if isinstance(v.start, float) else str(v.start)
+        if isinstance(v.start, bool):
+            start = "true" if v.start else "false"
+        # The type as the FMU declares it (FMI 3: Float32, Int16, ...), with its array dimensions.
+        tname = (v.fmi_type or v.type) + (f"[{','.join(v.dims)}]" if v.dims else "")
         extra = ""
         if v.causality == "output":
             d = itf.output_deps.get(v.name)
             extra = "  [depends on: all inputs]" if d is None else (f"  [depends on: {', '.join(d)}]" if d else "  [state only]")
-        print(f"  {v.name:<22} {v.causality:<11} {v.type:<8} {v.unit:<7} {start:<12} {v.description}{extra}")
+        items = itf.items(v)
+        if items:
+            extra += "  [items: " + ", ".join(f"{k} = {n}" for k, n in items.items()) + "]"
+        print(f"  {v.name:<22} {v.causality:<11} {tname:<11} {v.unit:<7} {start:<12} {v.description}{extra}")
     return EXIT_OK
 
 
@@ -282,7 +297,9 @@ def main(argv: list[str] | None = None) -> int:
         ap.print_help()
         return EXIT_USAGE
     try:
-        return args.func(args)
+        code = args.func(args)
+        sys.stdout.flush()   # inside the try: a closed pipe shows here, not at the interpreter's exit
+        return code
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
@@ -292,6 +309,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return EXIT_FAIL
+    except BrokenPipeError:
+        # The reader went away (`info FMU | head`): what it read is all it wanted. Point stdout
+        # at /dev/null so the interpreter's final flush does not raise a second time.
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
 
 
 if __name__ == "__main__":

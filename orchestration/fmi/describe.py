@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestration.fmi.archive import ArchiveError, check_members
+from orchestration.fmi.vartypes import NOT_EXCHANGED, machine_type
 
 _INDEXED = re.compile(r"^(.*)\[([0-9]+)\]$")
 
@@ -34,7 +35,16 @@ class Variable:
     description: str = ""
     initial: str = ""
     array: bool = False     # FMI 3 variable with <Dimension>: not supported by this master
-    fmi_type: str = ""      # FMI 3 element name (Float64, Float32, Int32, ...); "" for FMI 2
+    fmi_type: str = ""      # the type as the FMU names it: FMI 2 Real, Integer, ...; FMI 3 Float64, Int16, ...
+    declared_type: str = "" # the TypeDefinitions entry it refers to (an Enumeration's items are there)
+    min: Any = None         # declared min/max (numbers), None where not declared
+    max: Any = None
+    dims: tuple[str, ...] = ()   # FMI 3 <Dimension>s: a size ("3") or the structural parameter giving it
+
+    @property
+    def machine_type(self) -> str:
+        """What the variable holds, by its FMI 3 name (FMI 2 Real -> Float64, Integer -> Int32)."""
+        return machine_type(self.fmi_type or self.type)
 
 
 @dataclass
@@ -56,6 +66,11 @@ class Interface:
     description: str = ""
     generation_tool: str = ""
     unsupported: list[str] = field(default_factory=list)   # reasons the master cannot run it
+    enumerations: dict[str, dict[str, int]] = field(default_factory=dict)   # type name -> item -> value
+
+    def items(self, v: Variable) -> dict[str, int] | None:
+        """An Enumeration variable's items (name -> value), None for any other type."""
+        return self.enumerations.get(v.declared_type, {}) if v.machine_type == "Enumeration" else None
 
     # -- names ---------------------------------------------------------------------------------
     def of(self, causality: str) -> list[Variable]:
@@ -167,10 +182,8 @@ def _check_runnable(itf: Interface, names: list[str] | None = None) -> None:
             continue   # internal arrays are never exchanged
         if v.array:
             itf.unsupported.append(f"variable {v.name!r} is an array (FMI 3 <Dimension>): this master exchanges scalar variables only")
-        elif v.causality in ("input", "output") and v.fmi_type == "Float32":
-            itf.unsupported.append(f"{v.causality} {v.name!r} is Float32: this master exchanges Float64 (Real) inputs and outputs only")
-        elif v.causality in ("input", "output") and v.type not in ("Real",):
-            itf.unsupported.append(f"{v.causality} {v.name!r} is of type {v.type}: this master connects Real (Float64) inputs and outputs only")
+        elif v.machine_type == "Clock":
+            itf.unsupported.append(f"variable {v.name!r} is a Clock: {NOT_EXCHANGED['Clock']}")
         elif v.causality == "structuralParameter":
             itf.unsupported.append(f"structural parameter {v.name!r}: not supported by this master")
 
@@ -192,6 +205,31 @@ def _units(root: ET.Element) -> dict[str, str]:
     return out
 
 
+def _enumerations(root: ET.Element) -> dict[str, dict[str, int]]:
+    """Enumeration type name -> item name -> value (FMI 2 SimpleType/Enumeration, FMI 3 EnumerationType)."""
+    out: dict[str, dict[str, int]] = {}
+    td = root.find("TypeDefinitions")
+    for st in (td if td is not None else []):
+        body = st.find("Enumeration") if st.tag == "SimpleType" else st if st.tag == "EnumerationType" else None
+        if body is None:
+            continue
+        items = {}
+        for it in body.findall("Item"):
+            try:
+                items[it.get("name", "")] = int(it.get("value", ""))
+            except ValueError:
+                continue   # a broken item is left out; a value given for it is then refused by name
+        out[st.get("name", "")] = items
+    return out
+
+
+def _bound(text: str | None, tname: str) -> Any:
+    """A declared min or max as a number (None where absent, unreadable or not numeric)."""
+    if text is None or tname not in ("Real", "Integer"):
+        return None
+    return _num(text, tname)
+
+
 def _header(root: ET.Element, source: str, version: str, guid_attr: str, state_attr: str) -> Interface:
     """The model-level attributes both FMI versions share (they differ only in two names)."""
     cs = root.find("CoSimulation")
@@ -210,6 +248,7 @@ def _header(root: ET.Element, source: str, version: str, guid_attr: str, state_a
 def _parse_fmi2(root: ET.Element, source: str) -> Interface:
     itf = _header(root, source, "2.0", "guid", "canGetAndSetFMUstate")
     types = _units(root)
+    itf.enumerations = _enumerations(root)
     ordered: list[Variable] = []
     mv = root.find("ModelVariables")
     for sv in (mv if mv is not None else []):
@@ -217,9 +256,11 @@ def _parse_fmi2(root: ET.Element, source: str) -> Interface:
         tname = child.tag if child is not None else "Real"
         unit = (child.get("unit") if child is not None else None) or types.get(child.get("declaredType", "") if child is not None else "", "")
         start = child.get("start") if child is not None else None
+        attr = child.get if child is not None else (lambda key, default=None: default)
         v = Variable(sv.get("name"), int(sv.get("valueReference", "0")), sv.get("causality", "local"),
                      sv.get("variability", "continuous"), tname, unit or "", _num(start, tname),
-                     sv.get("description", ""), sv.get("initial", ""))
+                     sv.get("description", ""), sv.get("initial", ""), fmi_type=tname,
+                     declared_type=attr("declaredType", ""), min=_bound(attr("min"), tname), max=_bound(attr("max"), tname))
         ordered.append(v)
         itf.variables[v.name] = v
     inputs_by_index = {i + 1: v.name for i, v in enumerate(ordered)}
@@ -253,15 +294,21 @@ _FMI3_TYPES = {"Float64": "Real", "Float32": "Real", "Int32": "Integer", "Int64"
 def _parse_fmi3(root: ET.Element, source: str) -> Interface:
     itf = _header(root, source, "3.0", "instantiationToken", "canGetAndSetFMUState")
     types = _units(root)
+    itf.enumerations = _enumerations(root)
     by_vr: dict[int, str] = {}
     mv = root.find("ModelVariables")
     for el in (mv if mv is not None else []):
         tname = _FMI3_TYPES.get(el.tag, el.tag)
         unit = el.get("unit") or types.get(el.get("declaredType", ""), "")
+        start = el.get("start")
+        if start is None and el.find("Start") is not None:   # FMI 3 String and Binary: <Start value=".."/>
+            start = el.find("Start").get("value")
+        dims = tuple(d.get("start") or _name_of_vr(mv, d.get("valueReference")) for d in el.findall("Dimension"))
         v = Variable(el.get("name"), int(el.get("valueReference", "0")), el.get("causality", "local"),
                      el.get("variability", "continuous" if tname == "Real" else "discrete"), tname, unit or "",
-                     _num(el.get("start"), tname), el.get("description", ""), el.get("initial", ""),
-                     array=el.find("Dimension") is not None, fmi_type=el.tag)
+                     _num(start, tname), el.get("description", ""), el.get("initial", ""),
+                     array=bool(dims), fmi_type=el.tag, declared_type=el.get("declaredType", ""),
+                     min=_bound(el.get("min"), tname), max=_bound(el.get("max"), tname), dims=dims)
         itf.variables[v.name] = v
         by_vr[v.vr] = v.name
     listed = set()
@@ -280,6 +327,14 @@ def _parse_fmi3(root: ET.Element, source: str) -> Interface:
         if v.causality == "output" and v.name not in listed:
             itf.output_deps[v.name] = None
     return itf
+
+
+def _name_of_vr(mv: ET.Element, vr: str | None) -> str:
+    """The name of the variable with value reference ``vr`` (a Dimension's structural parameter)."""
+    for el in mv:
+        if el.get("valueReference") == vr:
+            return el.get("name", "?")
+    return f"vr {vr}"
 
 
 def _num(text: str | None, tname: str) -> Any:

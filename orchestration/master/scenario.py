@@ -101,7 +101,9 @@ def _is_number(v: Any) -> bool:
 
 
 def _value_ok(v: Any) -> bool:
-    if isinstance(v, bool) or _is_number(v):
+    """A number, a boolean, a text (String variables, enumeration items by name) or a list of
+    numbers and booleans; whether it suits the variable's type is checked against the FMU."""
+    if isinstance(v, (bool, str)) or _is_number(v):
         return True
     return isinstance(v, list) and len(v) > 0 and all(_is_number(x) or isinstance(x, bool) for x in v)
 
@@ -267,11 +269,11 @@ def _parse_component(name: str, c: Any, scen_dir: Path, fmu_dir: Path, trusted: 
     params = _subtable(c, "parameters", where, problems)
     for k, v in params.items():
         if not _value_ok(v):
-            problems.append(f"{where}.parameters.{k}: expected a number, a boolean or a list of numbers, got {v!r}")
+            problems.append(f"{where}.parameters.{k}: expected a number, a boolean, a text or a list of numbers, got {v!r}")
     inputs = _subtable(c, "inputs", where, problems)
     for k, v in inputs.items():
-        if not _value_ok(v) or isinstance(v, bool):
-            problems.append(f"{where}.inputs.{k}: expected a number or a list of numbers, got {v!r}")
+        if not _value_ok(v):
+            problems.append(f"{where}.inputs.{k}: expected a number, a boolean, a text or a list of numbers, got {v!r}")
     needs = _flag(c, where, problems)
     return Component(name, c.get("fmu", ""), path, reg, m, dict(params), dict(inputs), needs)
 

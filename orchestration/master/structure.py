@@ -15,18 +15,23 @@ B sets the remaining (non-feedthrough) inputs and steps every component that is 
 """
 from __future__ import annotations
 
-import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from orchestration.fmi.describe import DescribeError, Interface, Variable, from_block, read_fmu
+from orchestration.fmi.vartypes import FLOATS, INT_RANGES, NOT_EXCHANGED, convert, is_numeric, widening_problem
 from orchestration.errors import ScenarioError
 from orchestration.master.scenario import Scenario, _closest, split_ref
 
 
 _INDEX = re.compile(r"\[[0-9]+\]$")
+
+#: Machine types whose values the execution sets and gets at every tick (connections, fixed
+#: inputs, recorded outputs), and those it sets as parameters before initialisation.
+EXCHANGED = frozenset({"Float64"})
+PARAMETER_TYPES = frozenset(FLOATS) | frozenset(INT_RANGES) | {"Boolean"}
 
 
 def _collapse_vectors(itf: Interface, names: list[str]) -> list[str]:
@@ -50,7 +55,7 @@ class Source:
     kind: str                 # "output" (same tick), "delayed" (previous tick), "fixed"
     comp: int = -1            # source component index (output / delayed)
     var: str = ""             # source variable name
-    value: float = 0.0        # fixed value, or the initial value of a delayed edge
+    value: Any = 0.0          # fixed value, or the initial value of a delayed edge (of the input's type)
 
 
 @dataclass
@@ -75,6 +80,7 @@ class SystemStructure:
     phase_b: list[tuple[int, list[str]]]               # (comp, inputs set before stepping)
     algorithm: str
     no_fmi: bool
+    notes: list[str] = field(default_factory=list)     # what `check` reports without refusing
 
     def index(self, name: str) -> int:
         return [c.name for c in self.components].index(name)
@@ -145,12 +151,13 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     comps = [CompStructure(n, itfs[n], c.step_multiple, c.path, c.registry_name)
              for n, c in scen.components.items() if n in itfs]
     idx = {cs.name: i for i, cs in enumerate(comps)}
+    notes: list[str] = []
     _resolve_parameters(scen, comps, overrides or {}, problems)
     driven, attempted = _resolve_connections(scen, comps, idx, problems)
-    _resolve_fixed_inputs(scen, comps, driven, attempted, problems)
+    _resolve_fixed_inputs(scen, comps, driven, attempted, problems, notes)
     problems += _state_problems(scen, comps)
     problems += variable_step_problems(comps, scen.n_steps, scen.step)
-    recorded = _resolve_recorded(scen, comps, idx, problems)
+    recorded = _resolve_recorded(scen, comps, idx, problems, notes)
     problems += _plot_problems(scen, comps, recorded)
     if problems:
         return None
@@ -159,7 +166,7 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     if problems:
         return None
     phase_a, phase_b = schedule(comps, deps, scen.algorithm)
-    return SystemStructure(scen, comps, recorded, phase_a, phase_b, scen.algorithm, no_fmi)
+    return SystemStructure(scen, comps, recorded, phase_a, phase_b, scen.algorithm, no_fmi, notes)
 
 
 def _resolve_parameters(scen: Scenario, comps: list[CompStructure], overrides: dict[str, Any],
@@ -190,28 +197,23 @@ def _resolve_parameters(scen: Scenario, comps: list[CompStructure], overrides: d
                 problems.append(f"{where}: {pname} expected {len(scal)} value{'s' if len(scal) > 1 else ''}, got {len(vals)}")
                 continue
             for var, v in zip(scal, vals):
-                problem = _parameter_problem(var, v)
+                value, problem = _parameter_value(cs.itf, var, v)
                 if problem:
                     problems.append(f"{where}: {problem}")
                 else:
-                    cs.params.append((var, v))
+                    cs.params.append((var, value))
 
 
-def _parameter_problem(var: Variable, v: Any) -> str | None:
-    """Why value ``v`` cannot be given to parameter ``var``, or None."""
-    if var.type == "Real" and isinstance(v, bool):
-        return f"{var.name} is Real, got the boolean {v!r}"
-    if var.type == "Integer" and (not isinstance(v, int) or isinstance(v, bool)):
-        return f"{var.name} is Integer, got {v!r}"
-    if var.type == "Boolean" and not isinstance(v, bool):
-        return f"{var.name} is Boolean (true/false), got {v!r}"
-    if var.type == "Real" and not math.isfinite(float(v)):
-        return f"{var.name} expected a finite number, got {v!r}"
-    if var.type in ("String", "Enumeration"):
-        return f"{var.name} is of type {var.type}, which this master does not set"
+def _parameter_value(itf: Interface, var: Variable, v: Any) -> tuple[Any, str | None]:
+    """Value ``v`` as parameter ``var`` takes it (an enumeration item's value), or why it cannot."""
+    value, problem = convert(var.name, var.fmi_type or var.type, var.machine_type, v, itf.items(var), var.min, var.max)
+    if problem:
+        return None, problem
+    if var.machine_type not in PARAMETER_TYPES:
+        return None, f"{var.name} is of type {var.fmi_type or var.type}, which this master does not set"
     if var.variability == "constant":
-        return f"{var.name} is a constant and cannot be set"
-    return None
+        return None, f"{var.name} is a constant and cannot be set"
+    return value, None
 
 
 def _resolve_connections(scen: Scenario, comps: list[CompStructure], idx: dict[str, int],
@@ -242,8 +244,9 @@ def _resolve_connections(scen: Scenario, comps: list[CompStructure], idx: dict[s
                 problems.append(f"{where}: initial has {len(initial)} values, the connection has {len(dvars)} elements")
                 continue
         for k, (sv, dv) in enumerate(zip(svars, dvars)):
-            if sv.type != dv.type:
-                problems.append(f"{where}: type mismatch {sv.name} ({sv.type}) -> {dv.name} ({dv.type})")
+            problem = _connection_type_problem(comps[si].itf, sv, comps[di].itf, dv)
+            if problem:
+                problems.append(f"{where}: {problem}")
                 attempted.add((di, dv.name))
                 continue
             if sv.unit and dv.unit and sv.unit != dv.unit:
@@ -259,6 +262,27 @@ def _resolve_connections(scen: Scenario, comps: list[CompStructure], idx: dict[s
             src = (Source("delayed", si, sv.name, initial[k]) if conn.delay else Source("output", si, sv.name))
             comps[di].inputs[dv.name] = src
     return driven, attempted
+
+
+def _type_name(v: Variable) -> str:
+    return v.fmi_type or v.type
+
+
+def _connection_type_problem(src: Interface, sv: Variable, dst: Interface, dv: Variable) -> str | None:
+    """Refuses a connection that would change values (narrowing, float -> integer, String ->
+    number) and one between types the execution does not move, naming both types."""
+    why = widening_problem(sv.machine_type, src.items(sv), dv.machine_type, dst.items(dv))
+    if why:
+        return f"type mismatch {sv.name} ({_type_name(sv)}) -> {dv.name} ({_type_name(dv)}): {why}"
+    for v in (sv, dv):
+        if v.machine_type not in EXCHANGED:
+            return f"{v.name} is {_type_name(v)}: {_not_exchanged(v)}"
+    return None
+
+
+def _not_exchanged(v: Variable) -> str:
+    """Why the execution cannot move values of ``v``'s type at each tick."""
+    return NOT_EXCHANGED.get(v.machine_type, "this master exchanges Float64 (Real) values only")
 
 
 def _connection_end(scen: Scenario, comps: list[CompStructure], idx: dict[str, int], where: str,
@@ -294,8 +318,9 @@ def _connection_end(scen: Scenario, comps: list[CompStructure], idx: dict[str, i
 
 
 def _resolve_fixed_inputs(scen: Scenario, comps: list[CompStructure], driven: dict[tuple[int, str], str],
-                          attempted: set[tuple[int, str]], problems: list[str]) -> None:
-    """[components.NAME.inputs] values, then every input still without a source."""
+                          attempted: set[tuple[int, str]], problems: list[str], notes: list[str]) -> None:
+    """[components.NAME.inputs] values, then every input still without a source: a problem for
+    this project's blocks, a note for any other FMU (it keeps its start value, as FMI and SSP mean)."""
     for ci, cs in enumerate(comps):
         where = f"[components.{cs.name}.inputs]"
         for iname, value in scen.components[cs.name].inputs.items():
@@ -303,7 +328,7 @@ def _resolve_fixed_inputs(scen: Scenario, comps: list[CompStructure], driven: di
             if scal is None or any(v.causality != "input" for v in scal):
                 problems.append(f"{where}: {cs.name} has no input {iname!r}; its inputs: {_avail(cs.itf.port_names('input'))}")
                 continue
-            vals = _values(value)
+            vals = value if isinstance(value, list) else [value]
             if len(vals) == 1 and len(scal) > 1:
                 vals = vals * len(scal)
             if len(vals) != len(scal):
@@ -314,13 +339,48 @@ def _resolve_fixed_inputs(scen: Scenario, comps: list[CompStructure], driven: di
                     problems.append(f"{cs.name}.{var.name} is driven twice: by {driven[(ci, var.name)]} "
                                     f"and by a fixed value in {where}")
                     continue
-                cs.inputs[var.name] = Source("fixed", value=v)
+                x, problem = convert(var.name, _type_name(var), var.machine_type, v, cs.itf.items(var), var.min, var.max)
+                if problem is None and var.machine_type not in EXCHANGED:
+                    problem = f"{var.name} is {_type_name(var)}: {_not_exchanged(var)}"
+                if problem:
+                    problems.append(f"{where}: {problem}")
+                    attempted.add((ci, var.name))
+                    continue
+                cs.inputs[var.name] = Source("fixed", value=float(x) if var.machine_type in FLOATS else x)
         missing = [v.name for v in cs.itf.of("input") if v.name not in cs.inputs and (ci, v.name) not in attempted]
-        if missing:
+        if missing and cs.registry_name is None:
+            _keep_start_values(cs, missing, problems, notes)
+        elif missing:
             missing = _collapse_vectors(cs.itf, missing)
             problems.append(f"{cs.name}: input{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
                             f"{'are' if len(missing) > 1 else 'is'} not connected; connect "
                             f"{'them' if len(missing) > 1 else 'it'} or set a value in [components.{cs.name}.inputs]")
+
+
+def _keep_start_values(cs: CompStructure, missing: list[str], problems: list[str], notes: list[str]) -> None:
+    """Unconnected inputs of an FMU that is not one of this project's blocks keep their start
+    values (FMI: an input not set holds its start; SSP: an unconnected connector is not set).
+    An input without a start value would hold nothing defined: that one is a problem."""
+    fmu = Path(cs.itf.source).name
+    without = [n for n in missing if cs.itf.variables[n].start is None]
+    if without:
+        problems.append(f"{cs.name}: input{'s' if len(without) > 1 else ''} {', '.join(without)} of {fmu} "
+                        f"{'have' if len(without) > 1 else 'has'} no start value; connect "
+                        f"{'them' if len(without) > 1 else 'it'} or set a value in [components.{cs.name}.inputs]")
+    kept = [n for n in missing if n not in without]
+    if kept:
+        shown = [f"{n} = {_show(cs.itf.variables[n].start)}" for n in kept]
+        notes.append(f"{cs.name}: input{'s' if len(kept) > 1 else ''} of {fmu} not connected, "
+                     f"{'they keep their' if len(kept) > 1 else 'it keeps its'} start value: {_avail(shown)}")
+
+
+def _show(value: Any) -> str:
+    """A start value as a scenario would write it."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return repr(value)
+    return f"{value:g}" if isinstance(value, float) else str(value)
 
 
 def _state_problems(scen: Scenario, comps: list[CompStructure]) -> list[str]:
@@ -335,13 +395,19 @@ def _state_problems(scen: Scenario, comps: list[CompStructure]) -> list[str]:
 
 
 def _resolve_recorded(scen: Scenario, comps: list[CompStructure], idx: dict[str, int],
-                      problems: list[str]) -> list[tuple[int, str]]:
-    """[output].variables -> (component index, output variable); default: every Real output."""
+                      problems: list[str], notes: list[str]) -> list[tuple[int, str]]:
+    """[output].variables -> (component index, output variable); default: every output the
+    execution can record (the others are named in a note)."""
     names = list(scen.components)
     recorded: list[tuple[int, str]] = []
     if scen.output_variables is None:
         for i, cs in enumerate(comps):
-            recorded += [(i, v.name) for v in cs.itf.of("output") if v.type == "Real"]
+            outs = cs.itf.of("output")
+            recorded += [(i, v.name) for v in outs if v.machine_type in EXCHANGED]
+            left = [f"{v.name} ({_type_name(v)})" for v in outs if v.machine_type not in EXCHANGED]
+            if left:
+                notes.append(f"{cs.name}: output{'s' if len(left) > 1 else ''} not recorded: {_avail(left, 12)} "
+                             f"({'they are' if len(left) > 1 else 'it is'} not of a type this master records)")
         return recorded
     for ref in scen.output_variables:
         cname, vname = split_ref(ref)
@@ -355,6 +421,10 @@ def _resolve_recorded(scen: Scenario, comps: list[CompStructure], idx: dict[str,
         if scal is None or any(v.causality != "output" for v in scal):
             problems.append(f"[output].variables: {cname} has no output {vname!r}; its outputs: "
                             f"{_avail(cs.itf.port_names('output'))}")
+            continue
+        bad = [v for v in scal if v.machine_type not in EXCHANGED]
+        if bad:
+            problems.append(f"[output].variables: {cname}.{bad[0].name} is {_type_name(bad[0])}: {_not_exchanged(bad[0])}")
             continue
         recorded += [(idx[cname], v.name) for v in scal if (idx[cname], v.name) not in recorded]
     return recorded
@@ -383,8 +453,11 @@ def _feedthrough(comps: list[CompStructure], recorded: list[tuple[int, str]]):
         cs.outputs = [n for n in order if n in needed[i]]
 
     def deps(ci: int, out: str) -> tuple[str, ...]:
+        # Only inputs the master sets: an unconnected input of a third-party FMU keeps its start
+        # value, so nothing has to be set before this output is read.
         d = comps[ci].itf.output_deps.get(out)
-        return tuple(v.name for v in comps[ci].itf.of("input")) if d is None else d
+        d = tuple(v.name for v in comps[ci].itf.of("input")) if d is None else d
+        return tuple(n for n in d if n in comps[ci].inputs)
 
     for i, cs in enumerate(comps):
         for out in cs.outputs:

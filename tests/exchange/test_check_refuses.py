@@ -91,11 +91,20 @@ def test_fmu_whose_library_is_not_named_after_its_model_identifier_is_refused(tm
             r"\(found: binaries/linux64/other\.so\)")
 
 
-def test_non_real_output_is_refused(tmp_path):
-    variables = FMI2_VARS.replace('<Real/></ScalarVariable>\n</ModelVariables>', '<Integer/></ScalarVariable>\n</ModelVariables>')
-    assert "<Integer/>" in variables
-    fake_fmu(tmp_path / "int.fmu", fmi2_xml(variables=variables))
-    refused(one_fmu(tmp_path, "int.fmu"), r"int\.fmu cannot be run: output 'y' is of type Integer")
+def test_binary_output_is_refused_where_the_scenario_records_it(tmp_path):
+    v = ('<Float64 name="u" valueReference="0" causality="input" start="0"/>'
+         '<Binary name="y" valueReference="1" causality="output"/>')
+    fake_fmu(tmp_path / "bin.fmu", fmi3_xml(v), libs=("binaries/x86_64-linux/m.so",))
+    p = write(tmp_path, scenario({"x": {"fmu": "bin.fmu", "inputs": {"u": 0.0}}}, output={"variables": ["x.y"]}),
+              "s.toml")
+    refused(p, r"\[output\]\.variables: x\.y is Binary: Binary values \(byte strings\) are not exchanged")
+
+
+def test_fmi3_clock_is_refused_by_name(tmp_path):
+    v = ('<Float64 name="u" valueReference="0" causality="input" start="0"/>'
+         '<Clock name="tick" valueReference="1" causality="input" intervalVariability="constant"/>')
+    fake_fmu(tmp_path / "clk.fmu", fmi3_xml(v), libs=("binaries/x86_64-linux/m.so",))
+    refused(one_fmu(tmp_path, "clk.fmu"), r"clk\.fmu cannot be run: variable 'tick' is a Clock: FMI 3 Clocks need")
 
 
 def test_fmi3_array_variable_is_refused(tmp_path):
@@ -103,13 +112,6 @@ def test_fmi3_array_variable_is_refused(tmp_path):
          '<Float64 name="y" valueReference="1" causality="output"/>')
     fake_fmu(tmp_path / "arr.fmu", fmi3_xml(v), libs=("binaries/x86_64-linux/m.so",))
     refused(one_fmu(tmp_path, "arr.fmu"), r"arr\.fmu cannot be run: variable 'u' is an array")
-
-
-def test_fmi3_float32_output_is_refused(tmp_path):
-    v = ('<Float64 name="u" valueReference="0" causality="input" start="0"/>'
-         '<Float32 name="y" valueReference="1" causality="output"/>')
-    fake_fmu(tmp_path / "f32.fmu", fmi3_xml(v), libs=("binaries/x86_64-linux/m.so",))
-    refused(one_fmu(tmp_path, "f32.fmu"), r"f32\.fmu cannot be run: output 'y' is Float32")
 
 
 def test_every_reason_is_listed_at_once(tmp_path):
