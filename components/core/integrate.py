@@ -1,70 +1,43 @@
-"""Fixed-step integrators and SO(3) helpers used by the blocks' ``advance``.
+"""The blocks' fixed-step Runge-Kutta stepper (STYLE guideline 2: one stepper, separate from the maths).
 
-Dynamics follow the python-control signature ``rhs(t, x, u, p) -> xdot``; the integrators never
-mutate the caller's arrays.
+Dynamics have the python-control signature ``rhs(t, x, u, p) -> xdot``. The state is a list of
+floats: the blocks' states have 3 to 25 elements, where numpy's per-call overhead would dominate
+the hot loops. The stepper builds new lists and never mutates the caller's.
+
+Who uses it, and who does not (each for a reason that changes the floating-point result):
+
+* :class:`components.helideck.plant.HelideckPlant` integrates with :func:`rk4`.
+* :class:`components.helideck.controller.HelideckStbPpc` replaces the ADS state kappa at every
+  stage by its exponential solution (``ads_integrator = 1``) and sums the stages as
+  k1 + 2 (k2 + k3) + k4, which rounds differently from the k1 + 2 k2 + 2 k3 + k4 here.
+* :class:`components.helideck.ade.HelideckAde` integrates Theta_hat along an exactly integrated
+  x_hat(s), with the same grouping as the controller.
+* The AUV plant takes a second-order Lie-group step on SO(3) (its docstring), inlined for speed.
 """
 from __future__ import annotations
 
-import math
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
-import numpy as np
+Rhs = Callable[[float, Sequence[float], Any, Any], Sequence[float]]
 
-Rhs = Callable[[float, np.ndarray, Any, Any], np.ndarray]
+__all__ = ["rk4", "rk4_step"]
 
 
-def rk4_step(rhs: Rhs, t: float, x: np.ndarray, u: Any, p: Any, h: float) -> np.ndarray:
-    """One classical Runge-Kutta step of size ``h`` with ``u`` held; returns the new state."""
+def rk4_step(rhs: Rhs, t: float, x: Sequence[float], u: Any, p: Any, h: float) -> list[float]:
+    """One classical Runge-Kutta step of size ``h`` [s] with ``u`` held; returns the new state."""
+    h2 = 0.5 * h
     k1 = rhs(t, x, u, p)
-    k2 = rhs(t + 0.5 * h, x + (0.5 * h) * k1, u, p)
-    k3 = rhs(t + 0.5 * h, x + (0.5 * h) * k2, u, p)
-    k4 = rhs(t + h, x + h * k3, u, p)
-    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    k2 = rhs(t + h2, [a + h2 * b for a, b in zip(x, k1)], u, p)
+    k3 = rhs(t + h2, [a + h2 * b for a, b in zip(x, k2)], u, p)
+    k4 = rhs(t + h, [a + h * b for a, b in zip(x, k3)], u, p)
+    h6 = h / 6.0
+    return [a + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
 
 
-def rk4(rhs: Rhs, t: float, x: np.ndarray, u: Any, p: Any, dt: float, n_sub: int = 1) -> np.ndarray:
-    """Integrate over ``dt`` with ``n_sub`` equal RK4 sub-steps (sub-step times t + i*h)."""
+def rk4(rhs: Rhs, t: float, x: Sequence[float], u: Any, p: Any, dt: float, n_sub: int = 1) -> list[float]:
+    """Integrate over ``dt`` [s] with ``n_sub`` equal RK4 sub-steps (sub-step times t + i dt/n_sub)."""
     h = dt / n_sub
+    x = list(x)
     for i in range(n_sub):
         x = rk4_step(rhs, t + i * h, x, u, p, h)
     return x
-
-
-def euler(rhs: Rhs, t: float, x: np.ndarray, u: Any, p: Any, dt: float, n_sub: int = 1) -> np.ndarray:
-    """Explicit Euler, kept for convergence-order tests and cheap filters."""
-    h = dt / n_sub
-    for i in range(n_sub):
-        x = x + h * rhs(t + i * h, x, u, p)
-    return x
-
-
-def skew(v: np.ndarray) -> np.ndarray:
-    """The 3x3 skew matrix v^x with v^x w = v x w."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-def vee(S: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`skew` (takes the skew part of S)."""
-    return 0.5 * np.array([S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]])
-
-
-def so3_exp(w: np.ndarray) -> np.ndarray:
-    """Rodrigues' formula: exp(w^x) for a rotation vector w (rad)."""
-    th = math.sqrt(float(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]))
-    K = skew(w)
-    if th < 1e-8:
-        # Taylor series to second order keeps the result orthonormal to ~1e-16 here.
-        return np.eye(3) + K + 0.5 * (K @ K)
-    a = math.sin(th) / th
-    b = (1.0 - math.cos(th)) / (th * th)
-    return np.eye(3) + a * K + b * (K @ K)
-
-
-def reorthonormalize(R: np.ndarray) -> np.ndarray:
-    """Nearest rotation matrix (polar decomposition via SVD)."""
-    U, _, Vt = np.linalg.svd(R)
-    Rn = U @ Vt
-    if np.linalg.det(Rn) < 0:
-        U[:, -1] = -U[:, -1]
-        Rn = U @ Vt
-    return Rn

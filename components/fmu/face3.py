@@ -32,7 +32,7 @@ from pythonfmu3.unit import Unit
 import components
 from components.core.block import Block
 from components.fmu.core import FaceCore
-from components.fmu.units import _BASE
+from components.fmu.units import si_exponents
 
 __all__ = ["BlockSlave3"]
 
@@ -56,7 +56,7 @@ class BlockSlave3(FaceCore, Fmi3Slave):
         if not symbol:
             return None
         if symbol not in self.units:
-            base = dict(_BASE.get(symbol, {}))
+            base = si_exponents(symbol) or {}
             self.register_units([Unit(symbol, **base)])
         return symbol
 

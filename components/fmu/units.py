@@ -23,14 +23,16 @@ _BASE = {
 }
 
 
-def known_units() -> tuple[str, ...]:
-    return tuple(_BASE)
+def si_exponents(symbol: str) -> dict[str, float] | None:
+    """The SI base exponents (and ``factor``) of ``symbol``; None for a unit known by name only."""
+    base = _BASE.get(symbol)
+    return None if base is None else dict(base)
 
 
 def unit_definition(symbol: str) -> Element:
     """The ``<Unit name=...><BaseUnit .../></Unit>`` element for ``symbol``."""
     unit = Element("Unit", name=symbol)
-    base = _BASE.get(symbol)
+    base = si_exponents(symbol)
     if base is not None:
         attrs = {k: (repr(float(v)) if k == "factor" else str(v)) for k, v in base.items()}
         SubElement(unit, "BaseUnit", attrs)

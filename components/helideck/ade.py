@@ -46,14 +46,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from components.core.block import Block, BlockError, ParameterError, Port, param
-from components.helideck.dynamics import coriolis, inertia, inertia_partials
+from components.helideck.dynamics import NominalModelParams, coriolis, inertia, inertia_partials
 
 _FORCE = ("N", "N.m", "N.m")
 NK = 4
 
 
 @dataclass(frozen=True)
-class HelideckAdeParams:
+class HelideckAdeParams(NominalModelParams):
     omega: tuple = param((-1.0, -1.5, -2.0, -2.5), "1/s", "diagonal of the Hurwitz matrix Omega (4 x 4) "
                          "[reconstructed; printed diag(1,1,1,1)]")
     L: tuple = param((1e-2, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1e-2, 0.0, 0.0), "",
@@ -63,16 +63,9 @@ class HelideckAdeParams:
     theta_max: float = param(500.0, "", "projection bound of each column ||Theta_hat_i|| [reconstructed]")
     proj_eps: float = param(0.1, "1", "projection band epsilon (spec §7)")
     freeze_on_sat: bool = param(True, "", "hold Theta_hat_i while |dtau_i| > 0 [reconstructed]")
-    m_p: float = param(300.0, "kg", "nominal platform mass m_p (Table 1)")
-    I_x: float = param(10.59, "kg.m2", "nominal I_x (Table 1)")
-    I_y: float = param(10.59, "kg.m2", "nominal I_y (Table 1)")
-    I_z: float = param(19.85, "kg.m2", "nominal I_z (Table 1)")
-    g: float = param(9.8, "m/s2", "gravity g")
-    gravity_sign: float = param(-1.0, "1", "G_1 = gravity_sign * m_p g (-1: z down, spec §1.2)")
-    rigid_body_inertia: bool = param(False, "", "nominal model: rigid-body roll/pitch inertia instead of the printed M")
-    paper_coriolis: bool = param(False, "", "nominal model: the paper's printed C instead of Christoffel")
 
     def __post_init__(self):
+        super().__post_init__()
         if len(self.omega) != NK or not all(float(v) < 0 and math.isfinite(float(v)) for v in self.omega):
             raise ParameterError(f"omega: expected {NK} finite negative values (Omega Hurwitz), got {self.omega!r}")
         if len(self.L) != 3 * NK or not all(math.isfinite(float(v)) for v in self.L):
@@ -83,12 +76,6 @@ class HelideckAdeParams:
             raise ParameterError(f"theta_max: expected a finite value > 0, got {self.theta_max!r}")
         if not (0.0 < self.proj_eps < 1.0):
             raise ParameterError(f"proj_eps: expected a value in (0, 1), got {self.proj_eps!r}")
-        for name in ("m_p", "I_x", "I_y", "I_z"):
-            v = getattr(self, name)
-            if not (v > 0 and math.isfinite(v)):
-                raise ParameterError(f"{name}: expected a finite value > 0, got {v!r}")
-        if self.gravity_sign not in (-1.0, 1.0):
-            raise ParameterError(f"gravity_sign: expected -1 or +1, got {self.gravity_sign!r}")
 
 
 def observer_forcing(q, qdot, tau, p, omega, L):

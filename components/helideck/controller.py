@@ -89,7 +89,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from components.core.block import Block, BlockError, ParameterError, Port, param
-from components.helideck.dynamics import coriolis, inertia
+from components.helideck.dynamics import NominalModelParams, coriolis, inertia
 
 _FORCE = ("N", "N.m", "N.m")
 _POS = ("m", "rad", "rad")
@@ -117,18 +117,10 @@ def _pos(name, v, allow_zero=False):
 
 
 @dataclass(frozen=True)
-class _PpcCommonParams:
+class _PpcCommonParams(NominalModelParams):
     """Parameters shared by the saturation-triggered and the conventional PPC controllers."""
 
     q_d: tuple = param((0.0, 0.0, 0.0), "", "desired [z (m), phi (rad), theta (rad)] (paper: 0)")
-    m_p: float = param(300.0, "kg", "nominal platform mass m_p (Table 1)")
-    I_x: float = param(10.59, "kg.m2", "nominal I_x (Table 1)")
-    I_y: float = param(10.59, "kg.m2", "nominal I_y (Table 1)")
-    I_z: float = param(19.85, "kg.m2", "nominal I_z (Table 1)")
-    g: float = param(9.8, "m/s2", "gravity g")
-    gravity_sign: float = param(-1.0, "1", "G_1 = gravity_sign * m_p g (-1: z down, spec §1.2)")
-    rigid_body_inertia: bool = param(False, "", "nominal model: rigid-body roll/pitch inertia instead of the printed M")
-    paper_coriolis: bool = param(False, "", "nominal model: the paper's printed C instead of Christoffel")
     mu_l: tuple = param((0.5, 0.5, 0.5), "1/s", "decay rates mu_l,i of the lower boundaries (Table 5)")
     mu_u: tuple = param((0.5, 0.5, 0.5), "1/s", "decay rates mu_u,i of the upper boundaries (Table 5)")
     rho_l0: tuple = param((2.01, 0.05, 0.05), "", "|rho_l,i(0)| before relaxation [m, rad, rad] (Table 5)")
@@ -153,6 +145,7 @@ class _PpcCommonParams:
                              "of tau_c; 0 = the literal law) [co-simulation deviation, see docstring]")
 
     def __post_init__(self):
+        super().__post_init__()
         for name in ("q_d", "mu_l", "mu_u", "k1", "k2"):
             _vec3(name, getattr(self, name), nonneg=name not in ("q_d",))
         for name in ("rho_l0", "rho_u0", "rho_linf", "rho_uinf", "k1"):
@@ -162,16 +155,14 @@ class _PpcCommonParams:
                 raise ParameterError(f"rho_l0/rho_u0: expected rho_0 >= rho_inf in every channel, got rho_l0 = "
                                      f"{self.rho_l0}, rho_linf = {self.rho_linf}, rho_u0 = {self.rho_u0}, "
                                      f"rho_uinf = {self.rho_uinf}")
-        for name in ("m_p", "I_x", "I_y", "I_z", "delta_r0", "gamma_r_max", "omega_f", "zeta_f"):
+        for name in ("delta_r0", "gamma_r_max", "omega_f", "zeta_f"):
             _pos(name, getattr(self, name))
-        for name in ("g", "lambda_r1", "lambda_r2", "gamma_r0", "delta_min", "hold_lead"):
+        for name in ("lambda_r1", "lambda_r2", "gamma_r0", "delta_min", "hold_lead"):
             _pos(name, getattr(self, name), allow_zero=True)
         if not (0.0 < self.proj_eps < 1.0):
             raise ParameterError(f"proj_eps: expected a value in (0, 1), got {self.proj_eps!r}")
         if self.gamma_r0 > self.gamma_r_max:
             raise ParameterError(f"gamma_r0: expected <= gamma_r_max = {self.gamma_r_max}, got {self.gamma_r0!r}")
-        if self.gravity_sign not in (-1.0, 1.0):
-            raise ParameterError(f"gravity_sign: expected -1 or +1, got {self.gravity_sign!r}")
         if not (isinstance(self.n_sub, int) and self.n_sub >= 1):
             raise ParameterError(f"n_sub: expected an integer >= 1, got {self.n_sub!r}")
 

@@ -24,13 +24,41 @@ Gravity [reconstructed, spec §1.2]: G = [gravity_sign * m_p g, 0, 0] with gravi
 z down (the weight acts in +z, so it is -m_p g on the left-hand side).
 
 Everything works on plain floats (hot path of three blocks); only the heave row/column is trivial,
-so the functions return the rotational 2x2 entries.
+so the functions return the rotational 2x2 entries. :class:`NominalModelParams` is the model the
+controllers and the disturbance estimator assume (the plant has its own, perturbed, parameters).
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
-__all__ = ["inertia", "inertia_partials", "coriolis", "solve_acc"]
+from components.core.block import ParameterError, param
+
+__all__ = ["NominalModelParams", "inertia", "inertia_partials", "coriolis", "solve_acc"]
+
+
+@dataclass(frozen=True)
+class NominalModelParams:
+    """The nominal platform model of the controllers and the estimator (paper Table 1), one definition."""
+
+    m_p: float = param(300.0, "kg", "nominal platform mass m_p (Table 1)")
+    I_x: float = param(10.59, "kg.m2", "nominal I_x (Table 1)")
+    I_y: float = param(10.59, "kg.m2", "nominal I_y (Table 1)")
+    I_z: float = param(19.85, "kg.m2", "nominal I_z (Table 1)")
+    g: float = param(9.8, "m/s2", "gravity g")
+    gravity_sign: float = param(-1.0, "1", "G_1 = gravity_sign * m_p g (-1: z down, spec §1.2)")
+    rigid_body_inertia: bool = param(False, "", "nominal model: rigid-body roll/pitch inertia instead of the printed M")
+    paper_coriolis: bool = param(False, "", "nominal model: the paper's printed C instead of Christoffel")
+
+    def __post_init__(self):
+        for name in ("m_p", "I_x", "I_y", "I_z"):
+            v = getattr(self, name)
+            if not (v > 0 and math.isfinite(v)):
+                raise ParameterError(f"{name}: expected a finite value > 0, got {v!r}")
+        if not (self.g >= 0 and math.isfinite(self.g)):
+            raise ParameterError(f"g: expected a finite value >= 0, got {self.g!r}")
+        if self.gravity_sign not in (-1.0, 1.0):
+            raise ParameterError(f"gravity_sign: expected -1 or +1, got {self.gravity_sign!r}")
 
 
 def inertia(phi: float, theta: float, Ix: float, Iy: float, Iz: float, rigid: bool = False):

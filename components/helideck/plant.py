@@ -19,7 +19,8 @@ mismatch becomes part of the lumped disturbance they see.
 | f | out | 3 | N, N.m, N.m | total disturbance tau_s + [d_L, 0, 0] (feedthrough, for logging) |
 
 State: ``x`` = [z, phi, theta, z', phi', theta'] (float list). ``advance`` integrates one
-classical RK4 step per call (the inputs are held over the step), ``n_sub`` sub-steps if set.
+classical RK4 step per call (:func:`components.core.integrate.rk4`, the inputs held over the step),
+``n_sub`` sub-steps if set.
 """
 from __future__ import annotations
 
@@ -29,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from components.core.block import Block, BlockError, ParameterError, Port, param
+from components.core.integrate import rk4
 from components.helideck.dynamics import coriolis, inertia, solve_acc
 
 _FORCE = ("N", "N.m", "N.m")
@@ -106,42 +108,21 @@ class HelideckPlant(Block):
         return np.array((x[0], x[1], x[2], x[3], x[4], x[5],
                          u[3] + u[6], u[4], u[5]))
 
-    def _acc(self, ph, th, dz, dph, dth, r1, r2, r3):
-        """q'' = M^-1 (r - C q' - G) with r = (tau + f)/(1+p) (common factor (1+p) divided out)."""
-        p = self.p
+    def _rhs(self, t, x, r, p):
+        """(q', q'') with q'' = M^-1 (r - C q' - G), r = (tau + f)/(1+p) held (the factor (1+p) divided out)."""
+        _, ph, th, dz, dph, dth = x
         m22, m23, m33 = inertia(ph, th, p.I_x, p.I_y, p.I_z, p.rigid_body_inertia)
         c22, c23, c32, c33 = coriolis(ph, th, dph, dth, p.I_x, p.I_y, p.I_z, p.rigid_body_inertia,
                                       p.paper_coriolis)
-        a2, a3 = solve_acc(m22, m23, m33, r2 - c22 * dph - c23 * dth, r3 - c32 * dph - c33 * dth)
-        return (r1 - self._G1) / p.m_p, a2, a3
+        a2, a3 = solve_acc(m22, m23, m33, r[1] - c22 * dph - c23 * dth, r[2] - c32 * dph - c33 * dth)
+        return (dz, dph, dth, (r[0] - self._G1) / p.m_p, a2, a3)
 
     def advance(self, t, dt, u):
         k = self._inv_s
-        r1 = (float(u[0]) + float(u[3]) + float(u[6])) * k
-        r2 = (float(u[1]) + float(u[4])) * k
-        r3 = (float(u[2]) + float(u[5])) * k
-        z, ph, th, dz, dph, dth = self.x
-        acc = self._acc
-        n = self.p.n_sub
-        h = dt / n
-        h2 = 0.5 * h
-        for _ in range(n):
-            # Classical RK4 on (q, q'); heave acceleration does not depend on the state.
-            a1 = acc(ph, th, dz, dph, dth, r1, r2, r3)
-            b1 = (dz, dph, dth)
-            v2 = (dz + h2 * a1[0], dph + h2 * a1[1], dth + h2 * a1[2])
-            a2 = acc(ph + h2 * b1[1], th + h2 * b1[2], *v2, r1, r2, r3)
-            v3 = (dz + h2 * a2[0], dph + h2 * a2[1], dth + h2 * a2[2])
-            a3 = acc(ph + h2 * v2[1], th + h2 * v2[2], *v3, r1, r2, r3)
-            v4 = (dz + h * a3[0], dph + h * a3[1], dth + h * a3[2])
-            a4 = acc(ph + h * v3[1], th + h * v3[2], *v4, r1, r2, r3)
-            h6 = h / 6.0
-            z += h6 * (b1[0] + 2.0 * v2[0] + 2.0 * v3[0] + v4[0])
-            ph += h6 * (b1[1] + 2.0 * v2[1] + 2.0 * v3[1] + v4[1])
-            th += h6 * (b1[2] + 2.0 * v2[2] + 2.0 * v3[2] + v4[2])
-            dz += h6 * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0])
-            dph += h6 * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1])
-            dth += h6 * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2])
+        r = ((float(u[0]) + float(u[3]) + float(u[6])) * k,
+             (float(u[1]) + float(u[4])) * k,
+             (float(u[2]) + float(u[5])) * k)
+        z, ph, th, dz, dph, dth = rk4(self._rhs, t, self.x, r, self.p, dt, self.p.n_sub)
         if not all(math.isfinite(v) for v in (z, ph, th, dz, dph, dth)):
             raise BlockError(f"helideck plant state became non-finite at t = {t + dt:.6g} s "
                              f"(q = [{z}, {ph}, {th}])")

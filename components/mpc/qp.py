@@ -46,11 +46,6 @@ class QpResult:
     n_active: int        # number of active inequality constraints (bounds and rows)
 
 
-def _inf_to(b: np.ndarray, big: float) -> np.ndarray:
-    b = np.asarray(b, dtype=float)
-    return np.clip(b, -big, big)
-
-
 class DaqpQp:
     """DAQP back-end: workspace set up once, vectors updated each solve (cold start)."""
 
