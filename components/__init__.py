@@ -2,7 +2,8 @@
 
 Subpackages: ``core`` (block contract, integrators), ``generic`` (saturation, lag, gain/sum,
 sources), ``auv`` (seed 000), ``helideck`` (seed 001), ``mpc`` (seed 002), ``fmu`` (the thin
-PythonFMU faces; the only place that imports pythonfmu).
+PythonFMU faces; the only place that imports pythonfmu). ``provenance`` finds the files a block
+runs and hashes them (the build hash of its FMU).
 """
 from __future__ import annotations
 
@@ -16,11 +17,12 @@ _HASHES: dict[Path, str] = {}
 
 
 def source_hash(root: Path | None = None, fresh: bool = False) -> str:
-    """SHA-256 (first 16 hex digits) over the package's .py files, paths and contents.
+    """SHA-256 (first 16 hex digits) over the whole package's .py files, paths and contents.
 
-    Embedded into every FMU at build time and compared at instantiation, so FMUs built from
-    different versions of this package are refused instead of silently sharing one copy of it
-    in ``sys.modules`` (PythonFMU defect B).
+    The version of the package as a whole (sweep workers compare theirs with the driver's). An
+    FMU carries the hash of its own block's files instead (:mod:`components.provenance`), compared
+    at instantiation so that FMUs built from different versions of that code are refused rather
+    than silently sharing one copy of it in ``sys.modules`` (PythonFMU defect B).
     """
     root = (Path(root) if root is not None else _ROOT).resolve()
     # Memoised per process: the hash stands for the code this process loaded, so an edit on disk

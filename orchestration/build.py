@@ -2,10 +2,10 @@
 
 For each block in :mod:`components.registry` this writes a three-line face module
 ``mfmu_<name>.py`` (unique module name, PythonFMU defect B) and packs it with a clean copy of the
-``components`` package into ``fmus/<name>.fmu``. The face carries the package's source hash; an FMU
-whose face already matches (same block, same hash) is not rebuilt, so ``make fmus`` after a change
-to one docstring rebuilds everything (every FMU bundles the whole package) and after no change
-rebuilds nothing.
+``components`` package into ``fmus/<name>.fmu``. The face carries the block's source hash (the
+files its module and the face import from ``components``, :mod:`components.provenance`); an FMU
+whose face already matches (same block, same hash) is not rebuilt, so after an edit to one
+block's code ``make fmus`` rebuilds the FMUs that run that code, and after no change nothing.
 
 Usage: ``python -m orchestration.build [--out fmus] [--only NAME ...] [--force]``;
 ``--fmi3 NAME ...`` builds those blocks as FMI 3.0 FMUs instead (pythonfmu3, ``components/fmu/face3.py``).
@@ -69,7 +69,7 @@ def build(out_dir: Path | None = None, only: list[str] | None = None, force: boo
     """Build (or skip when up to date) the FMUs; returns the paths of the FMUs that were written."""
     from pythonfmu.builder import FmuBuilder
 
-    import components
+    from components.provenance import FMI2_FACE, block_source_hash
     from components.registry import block_paths
 
     out_dir = Path(out_dir) if out_dir else PROJECT / "fmus"
@@ -81,19 +81,20 @@ def build(out_dir: Path | None = None, only: list[str] | None = None, force: boo
         if unknown:
             raise SystemExit(f"unknown block(s) {unknown}; available: {', '.join(sorted(paths))}")
         paths = {n: paths[n] for n in only}
-    src_hash = components.source_hash(fresh=True)
+    hashes = {n: block_source_hash(p.split(":")[0], FMI2_FACE, fresh=True) for n, p in paths.items()}
     todo = {n: p for n, p in paths.items()
-            if force or _built_face(out_dir / f"{n}.fmu", n) != face_source(n, p, src_hash)}
+            if force or _built_face(out_dir / f"{n}.fmu", n) != face_source(n, p, hashes[n])}
     if not todo:
         if not quiet:
             print(f"fmus: {len(paths)} FMUs up to date in {out_dir}")
         return []
     stage = stage_components(build_dir)
-    # The hash of exactly what is bundled; if the source changed since the check above, every
-    # FMU is rebuilt so that none carries a hash of code it does not contain.
-    staged_hash = components.source_hash(stage / "components", fresh=True)
-    if staged_hash != src_hash:
-        src_hash, todo = staged_hash, dict(paths)
+    # The hashes of exactly what is bundled: a block whose code changed since the check above is
+    # rebuilt too, so that no FMU carries a hash of code it does not contain.
+    for n, p in paths.items():
+        staged = block_source_hash(p.split(":")[0], FMI2_FACE, stage / "components", fresh=True)
+        if staged != hashes[n]:
+            hashes[n], todo[n] = staged, p
     faces = build_dir / "faces"
     faces.mkdir(parents=True, exist_ok=True)
     sys.path.insert(0, str(stage))
@@ -102,7 +103,7 @@ def build(out_dir: Path | None = None, only: list[str] | None = None, force: boo
     try:
         for name, path in sorted(todo.items()):
             face = faces / f"mfmu_{name}.py"
-            face.write_text(face_source(name, path, src_hash))
+            face.write_text(face_source(name, path, hashes[name]))
             fmu = FmuBuilder.build_FMU(face, dest=out_dir / f"{name}.fmu",
                                        project_files=[stage / "components"],
                                        canGetAndSetFMUstate=True, needsExecutionTool=True)
@@ -112,8 +113,7 @@ def build(out_dir: Path | None = None, only: list[str] | None = None, force: boo
     finally:
         sys.path.remove(str(stage))
     if not quiet:
-        print(f"fmus: built {len(written)} of {len(paths)} FMUs in {time.perf_counter() - t0:.1f} s "
-              f"(components {src_hash})")
+        print(f"fmus: built {len(written)} of {len(paths)} FMUs in {time.perf_counter() - t0:.1f} s")
     return written
 
 
@@ -140,7 +140,7 @@ def build_fmi3(names: list[str], out_dir: Path | None = None, quiet: bool = Fals
         from pythonfmu3.builder import FmuBuilder
     except ImportError:
         raise SystemExit("--fmi3 needs pythonfmu3: pip install .[exchange]") from None
-    import components
+    from components.provenance import FMI3_FACE, block_source_hash
     from components.registry import block_paths
 
     out_dir = Path(out_dir) if out_dir else PROJECT / "fmus"
@@ -156,13 +156,13 @@ def build_fmi3(names: list[str], out_dir: Path | None = None, quiet: bool = Fals
     stage = stage_components(build_dir)
     faces = build_dir / "faces"
     faces.mkdir(parents=True, exist_ok=True)
-    src_hash = components.source_hash(stage / "components", fresh=True)
     written = []
     sys.path.insert(0, str(stage))
     try:
         for name in names:
             module, cls = paths[name].split(":")
             face = faces / f"mfmu3_{name}.py"     # unique module name (PythonFMU defect B)
+            src_hash = block_source_hash(module, FMI3_FACE, stage / "components", fresh=True)
             face.write_text(FACE3_TEMPLATE.format(name=name, module=module, cls=cls, hash=src_hash))
             fmu = FmuBuilder.build_FMU(face, dest=out_dir, project_files=[stage / "components"],
                                        canGetAndSetFMUState=True, needsExecutionTool=True,

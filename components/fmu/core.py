@@ -16,6 +16,7 @@ import numpy as np
 
 import components
 from components.core.block import Block, param_specs
+from components.provenance import block_source_hash
 
 
 _F64 = np.dtype(float)
@@ -26,6 +27,8 @@ class FaceCore:
 
     BLOCK: ClassVar[type[Block]]
     BUILD_HASH: ClassVar[str] = ""
+    #: The face module whose files the build hash covers beside the block's (set by each face).
+    FACE_MODULE: ClassVar[str] = ""
     _STATUS_ERROR: ClassVar[Any] = None
 
     def _init_core(self) -> None:
@@ -44,17 +47,23 @@ class FaceCore:
         self._deps: dict[str, tuple[str, ...]] = {}
 
     def _check_build_hash(self) -> None:
-        """PythonFMU defect B: refuse to run next to a different version of ``components``."""
+        """PythonFMU defect B: refuse to run next to a different version of this block's code.
+
+        ``BUILD_HASH`` covers the files the block's module and the face import from ``components``
+        (:mod:`components.provenance`), so FMUs built at different times share a process as long
+        as the code each of them runs is the same.
+        """
         if not self.BUILD_HASH:
             return
-        loaded = components.source_hash(Path(components.__file__).resolve().parent)
+        root = Path(components.__file__).resolve().parent
+        loaded = block_source_hash(self.BLOCK.__module__, self.FACE_MODULE, root)
         if loaded != self.BUILD_HASH:
             self._fail(
-                f"{type(self).__name__}: this FMU was built from components version {self.BUILD_HASH}, but the "
-                f"components package already loaded in this process ({Path(components.__file__).parent}) is "
-                f"version {loaded}. FMUs built from different versions of the project cannot share one process "
-                f"(the bundled package is loaded once by name): rebuild them together (make fmus) or run "
-                f"them in separate processes.")
+                f"{type(self).__name__}: this FMU was built from components version {self.BUILD_HASH} of the "
+                f"files its block {self.BLOCK.__name__} runs, but the components package already loaded in "
+                f"this process ({root}) has version {loaded} of them. FMUs built from different versions of "
+                f"a block's code cannot share one process (the bundled package is loaded once by name): "
+                f"rebuild them (make fmus) or run them in separate processes.")
 
     # ---- failures (defect A): logged with status Error, never raised into the library ---------
     def _fail(self, message: str) -> None:

@@ -4,7 +4,7 @@ A generated face module is three lines::
 
     class auv_plant(BlockSlave):
         BLOCK = AuvPlant            # the FMI-free maths
-        BUILD_HASH = "..."          # components.source_hash() when the FMU was built
+        BUILD_HASH = "..."          # the block's source hash (components.provenance) at build time
 
 What this class does, and which PythonFMU defect (../shared/FMI_NOTES.md) each part handles:
 
@@ -18,8 +18,9 @@ What this class does, and which PythonFMU defect (../shared/FMI_NOTES.md) each p
   later calls crash the process): every method catches, logs through the FMI logger with status
   Error, remembers the failure, and ``do_step`` returns False (fmi2Discard). The master treats an
   Error-status log message or a Discard as a failure of this component;
-* **B**: checks at instantiation that the ``components`` package loaded in this process is the
-  one the FMU was built from (source hash), and refuses otherwise with a message saying so;
+* **B**: checks at instantiation that the files of ``components`` this block runs, as loaded in
+  this process, are the ones the FMU was built from (their hash), and refuses otherwise with a
+  message saying so;
 * **E**: ``_get_fmu_state`` / ``_set_fmu_state`` save the whole block state (``Block.STATE``),
   the held inputs and the parameters, not only registered variables.
 """
@@ -34,6 +35,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 import components
+from components import provenance
 from components.core.block import Block
 from components.fmu.core import FaceCore
 from components.fmu.units import unit_definition
@@ -67,6 +69,7 @@ class BlockSlave(FaceCore, Fmi2Slave):
 
     BLOCK: ClassVar[type[Block]]
     BUILD_HASH: ClassVar[str] = ""
+    FACE_MODULE = provenance.FMI2_FACE
     _STATUS_ERROR = Fmi2Status.error
     author = "marine-fmu contributors"
     license = "MIT"

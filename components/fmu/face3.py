@@ -30,6 +30,7 @@ from pythonfmu3.enums import Fmi3Initial, Fmi3Status
 from pythonfmu3.unit import Unit
 
 import components
+from components import provenance
 from components.core.block import Block
 from components.fmu.core import FaceCore
 from components.fmu.units import si_exponents
@@ -42,6 +43,7 @@ class BlockSlave3(FaceCore, Fmi3Slave):
 
     BLOCK: ClassVar[type[Block]]
     BUILD_HASH: ClassVar[str] = ""
+    FACE_MODULE = provenance.FMI3_FACE
     _STATUS_ERROR = Fmi3Status.error
 
     def __init__(self, **kwargs: Any) -> None:

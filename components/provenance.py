@@ -1,0 +1,118 @@
+"""Which files of ``components/`` a block runs, and their hash (one per block, not one per package).
+
+An FMU bundles the whole package but runs only what its block's module imports, so that is what
+its build hash covers: the block's module, the FMU face module, everything either imports from
+``components`` (transitively, ``import`` and ``from`` statements anywhere in a file, relative ones
+included), every package ``__init__.py`` on the way (Python runs them on import), and the data
+files of those packages (non-Python files outside their subpackages, e.g. ``helideck/data``).
+The imports are found statically with :mod:`ast`, so nothing is imported to hash it. An edit to
+the helideck then changes the hash of the helideck blocks only, and the AUV's FMUs stay valid.
+"""
+from __future__ import annotations
+
+import ast
+import hashlib
+from pathlib import Path
+
+__all__ = ["block_files", "block_source_hash", "FMI2_FACE", "FMI3_FACE"]
+
+PACKAGE = "components"
+FMI2_FACE = "components.fmu.face"
+FMI3_FACE = "components.fmu.face3"
+_ROOT = Path(__file__).resolve().parent
+_HASHES: dict[tuple, str] = {}
+
+
+def _module_file(name: str, root: Path) -> Path | None:
+    """The file of module ``name`` under ``root`` (the ``components`` folder); None if not ours."""
+    parts = name.split(".")
+    if parts[0] != PACKAGE:
+        return None
+    base = root.joinpath(*parts[1:])
+    for path in (base / "__init__.py", base.with_suffix(".py")):
+        if path.is_file():
+            return path
+    return None
+
+
+def _imported_names(path: Path, name: str) -> set[str]:
+    """Every module name the file of module ``name`` may import (some are attributes, not modules)."""
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    out: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_bytes(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            out.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                anchor = package.split(".")[: len(package.split(".")) - (node.level - 1)]
+                base = ".".join(anchor + ([node.module] if node.module else []))
+            else:
+                base = node.module or ""
+            out.add(base)
+            out.update(f"{base}.{alias.name}" for alias in node.names)
+    return out
+
+
+def _data_files(package_dir: Path) -> list[Path]:
+    """Non-Python files of a package that lie outside its subpackages (caches excluded)."""
+    out = []
+    for path in package_dir.rglob("*"):
+        if not path.is_file() or path.suffix in (".py", ".pyc", ".pyo") or "__pycache__" in path.parts:
+            continue
+        rel_dirs = path.relative_to(package_dir).parents
+        if any((package_dir / d / "__init__.py").is_file() for d in rel_dirs if str(d) != "."):
+            continue   # belongs to a subpackage, which is counted only if it is imported
+        out.append(path)
+    return out
+
+
+def block_files(module: str, face: str | None = FMI2_FACE, root: Path | None = None) -> list[Path]:
+    """The files that importing ``module`` (and the face module ``face``) executes or reads, sorted.
+
+    ``module`` is a dotted name such as ``"components.auv.plant"``; ``root`` is the ``components``
+    folder to look in (default: this package's). Raises ValueError when ``module`` is not in it.
+    """
+    root = Path(root).resolve() if root is not None else _ROOT
+    if _module_file(module, root) is None:
+        raise ValueError(f"expected a module of the components package under {root}, got {module!r}")
+    files: dict[str, Path] = {}
+    todo = [module] + ([face] if face else [])
+    while todo:
+        name = todo.pop()
+        parts = name.split(".")
+        for i in range(1, len(parts) + 1):    # the packages on the way run too
+            prefix = ".".join(parts[:i])
+            if prefix in files:
+                continue
+            path = _module_file(prefix, root)
+            if path is None:
+                continue
+            files[prefix] = path
+            todo.extend(_imported_names(path, prefix))
+    out = set(files.values())
+    for path in list(out):
+        if path.name == "__init__.py":
+            out.update(_data_files(path.parent))
+    return sorted(out)
+
+
+def block_source_hash(module: str, face: str | None = FMI2_FACE, root: Path | None = None,
+                      fresh: bool = False) -> str:
+    """SHA-256 (first 16 hex digits) over :func:`block_files`: their paths and contents.
+
+    Memoised per process (``fresh=True`` reads the files again): the hash stands for the code this
+    process loaded, so an edit on disk during a run (a sweep, a test session) does not make later
+    instantiations refuse.
+    """
+    root = Path(root).resolve() if root is not None else _ROOT
+    key = (root, module, face)
+    if key in _HASHES and not fresh:
+        return _HASHES[key]
+    h = hashlib.sha256()
+    for path in block_files(module, face, root):
+        h.update(path.relative_to(root).as_posix().encode())
+        h.update(b"\0")
+        h.update(path.read_bytes())
+        h.update(b"\0")
+    _HASHES[key] = h.hexdigest()[:16]
+    return _HASHES[key]
