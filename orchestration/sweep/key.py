@@ -1,8 +1,9 @@
 """What identifies a run's results: the run key (resume, skip, re-evaluate) and the code fingerprint.
 
 A run's key is a fingerprint of everything that determines its table: the scenario file's contents,
-the overrides, the stop time, no_fmi and the fingerprint of the block sources. A sweep started
-again finds a run already done by its key (``runs/<key>.json``), also after the grid was extended.
+the overrides, the stop time, no_fmi and the fingerprint of the sources of the blocks it runs. A
+sweep started again finds a run already done by its key (``runs/<key>.json``), also after the grid
+was extended.
 """
 from __future__ import annotations
 
@@ -14,14 +15,30 @@ from typing import Any
 from orchestration.master.scenario import PROJECT
 
 
-def code_hash() -> str:
-    """The fingerprint of the block sources a run's results depend on.
+def code_hash(scenario: Path | None = None) -> str:
+    """The fingerprint of the code a run's results depend on.
 
-    Part of every run key, and what a runner process must match before it is given a run (a
-    worker on another checkout would compute other numbers)."""
+    With ``scenario``: the source hash of each block it runs (:mod:`components.provenance`; a
+    component given as a path to another FMU counts with that file's digest), part of every run
+    key, so an edit to one seed's blocks leaves the other seeds' runs done. Without: the whole
+    components package, what a runner process must match before it is given a run (a worker on
+    another checkout would compute other numbers)."""
     from components import source_hash
 
-    return source_hash()
+    if scenario is None:
+        return source_hash()
+    from components.provenance import block_source_hash
+    from components.registry import block_paths
+    from orchestration.master.scenario import load_raw
+
+    paths, scen = block_paths(), load_raw(scenario, [])
+
+    def one(c) -> str:
+        if c.registry_name:
+            return block_source_hash(paths[c.registry_name].split(":")[0])
+        return file_digest(c.path) if c.path is not None and c.path.is_file() else c.fmu
+
+    return digest({c.name: one(c) for c in (scen.components.values() if scen is not None else ())})
 
 
 def digest(obj: Any) -> str:

@@ -63,13 +63,13 @@ def load_sweep(path: str | Path, fmu_dir: Path = FMU_DIR) -> Sweep:
                              problems)
     if problems or opts.scenario is None:
         raise SweepError(problems, str(path))
-    runs, code = _plan(opts, axes, problems)
+    runs, _ = _plan(opts, axes, problems)
     if problems:
         raise SweepError(problems, str(path))
     return Sweep(path, str(data.get("title", "")), opts.scenario, target.start, target.stop, opts.stop, opts.no_fmi,
                  opts.combine, opts.samples, opts.seed, opts.runs_per_process,
                  float(opts.timeout) if opts.timeout is not None else None, axes, metrics, runs,
-                 digest([m.to_dict() for m in metrics]), code)
+                 digest([m.to_dict() for m in metrics]), code_hash())
 
 
 def _read_toml(path: Path) -> dict:
@@ -515,7 +515,7 @@ def _parse_window(where: str, window: Any, start: float, stop_min: float,
 def _plan(opts: _Options, axes: list[Axis], problems: list[str]) -> tuple[list[Run], str]:
     """Every run in plan order (grid points, then the samples of each), and the code hash in
     their keys. Two runs with one key (the same parameters) are a problem."""
-    code = code_hash()
+    code = code_hash(opts.scenario)
     scen_sha = file_digest(opts.scenario)
     grid_axes = [a for a in axes if not a.random]
     rand_axes = [a for a in axes if a.random]
