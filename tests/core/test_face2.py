@@ -1,0 +1,141 @@
+"""The FMI 2.0 face in-process (no build): registration, units and exact dependencies in the XML,
+parameters at initialisation, failures logged instead of raised, the whole state, the build hash."""
+from __future__ import annotations
+
+import math
+
+import pytest
+from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
+
+from components.auv.plant import AuvPlant
+from components.fmu.face import BlockSlave
+from components.generic.linear import Gain, Lag
+from components.generic.saturation import Saturation3
+from components.provenance import FMI2_FACE, block_source_hash
+
+LAG_TOL = 1e-15      # the lag's step response is exact up to round-off
+
+
+class _Lag(BlockSlave):
+    BLOCK = Lag
+
+
+class _Sat(BlockSlave):
+    BLOCK = Saturation3
+
+
+class _Gain(BlockSlave):
+    BLOCK = Gain
+
+
+class _Plant(BlockSlave):
+    BLOCK = AuvPlant
+
+
+def _vr(slave, name):
+    return next(vr for vr, v in slave.vars.items() if v.name == name)
+
+
+def _errors(slave):
+    return [m.msg for m in slave.log_queue if m.status == Fmi2Status.error]
+
+
+def test_ports_and_parameters_are_registered_as_scalars_with_causality_and_variability():
+    s = _Sat(instance_name="sat")
+    names = [v.name for v in s.vars.values()]
+    assert names == ([f"lower[{i}]" for i in (1, 2, 3)] + [f"upper[{i}]" for i in (1, 2, 3)]
+                     + [f"u[{i}]" for i in (1, 2, 3)] + [f"y[{i}]" for i in (1, 2, 3)]
+                     + [f"delta[{i}]" for i in (1, 2, 3)])
+    causality = {v.name: v.causality for v in s.vars.values()}
+    assert causality["lower[2]"] == Fmi2Causality.parameter and causality["u[3]"] == Fmi2Causality.input
+    assert causality["delta[1]"] == Fmi2Causality.output
+    assert s.vars[_vr(s, "upper[1]")].variability == Fmi2Variability.fixed
+    g = _Gain(instance_name="gain")
+    assert g.vars[_vr(g, "k")].variability == Fmi2Variability.tunable
+
+
+def test_xml_declares_units_with_si_base_exponents_and_exact_output_dependencies():
+    s = _Plant(instance_name="plant")
+    root = s.to_xml()
+    units = {u.get("name"): u.find("BaseUnit") for u in root.find("UnitDefinitions")}
+    assert units["N.m"].attrib == {"kg": "1", "m": "2", "s": "-2"}
+    assert units["rad/s"].attrib == {"rad": "1", "s": "-1"}
+    reals = {sv.get("name"): sv.find("Real") for sv in root.find("ModelVariables")}
+    assert reals["tau[1]"].get("unit") == "N.m" and reals["tau[4]"].get("unit") == "N"
+    index = {sv.get("name"): str(i + 1) for i, sv in enumerate(root.find("ModelVariables"))}
+    deps = {u.get("index"): u.get("dependencies") for u in root.find("ModelStructure/Outputs")}
+    noise = " ".join(index[f"xi_noise[{i}]"] for i in range(1, 7))
+    assert deps[index["xi_meas[3]"]] == noise          # feedthrough from xi_noise only
+    assert deps[index["R[1]"]] == deps[index["b[2]"]] == ""   # state only: no false loop
+    initial = [u.get("index") for u in root.find("ModelStructure/InitialUnknowns")]
+    assert initial == [index[n] for n in index if n in s._deps]
+
+
+def test_parameters_set_before_initialisation_take_effect_and_the_step_is_the_blocks():
+    s = _Lag(instance_name="lag")
+    s.setup_experiment(0.0)
+    s.set_real([_vr(s, "T"), _vr(s, "K"), _vr(s, "u")], [0.5, 2.0, 1.0])
+    s.exit_initialization_mode()
+    assert s.do_step(0.0, 0.1) is True and s.do_step(0.1, 0.1) is True
+    assert s.get_real([_vr(s, "y")]) == [pytest.approx(2.0 * (1.0 - math.exp(-0.4)), abs=LAG_TOL)]
+    assert _errors(s) == []
+
+
+def test_batched_and_single_gets_and_sets_agree():
+    s = _Sat(instance_name="sat")
+    s.set_real([_vr(s, f"upper[{i}]") for i in (1, 2, 3)], [1.0, 1.0, 1.0])
+    s.exit_initialization_mode()
+    u = [_vr(s, f"u[{i}]") for i in (1, 2, 3)]
+    s.set_real(u, [0.5, 2.0, -3.0])                      # consecutive: one slice
+    y = [_vr(s, f"y[{i}]") for i in (1, 2, 3)] + [_vr(s, f"delta[{i}]") for i in (1, 2, 3)]
+    batched = s.get_real(y)
+    assert batched == [0.5, 1.0, -3.0, 0.0, -1.0, 0.0]
+    assert [s.get_real([vr])[0] for vr in reversed(y)] == batched[::-1]
+    s.set_real([u[2], u[0]], [0.25, 4.0])                # out of order: one by one
+    assert s.get_real(y[:3]) == [1.0, 1.0, 0.25]
+
+
+def test_a_block_error_is_logged_and_do_step_returns_false_never_raises():
+    s = _Lag(instance_name="lag")
+    s.set_real([_vr(s, "T")], [-1.0])
+    s.exit_initialization_mode()
+    assert s.do_step(0.0, 0.1) is False
+    assert any("T: expected a finite time constant > 0 s, got -1.0" in m for m in _errors(s))
+    assert math.isnan(s.get_real([_vr(s, "y")])[0])
+
+
+def test_setting_an_output_is_logged_not_raised():
+    s = _Lag(instance_name="lag")
+    s.exit_initialization_mode()
+    s.set_real([_vr(s, "y"), _vr(s, "T")], [1.0, 2.0])
+    assert any("setReal failed" in m and "'y' (output) cannot be set" in m for m in _errors(s))
+
+
+def test_state_save_restore_is_the_whole_block_inputs_and_parameters():
+    s = _Lag(instance_name="lag")
+    s.set_real([_vr(s, "u")], [1.0])
+    s.exit_initialization_mode()
+    s.do_step(0.0, 0.1)
+    snap = s._get_fmu_state()
+    s.set_real([_vr(s, "u")], [-5.0])
+    s.do_step(0.1, 0.1)
+    s._set_fmu_state(snap)
+    s.do_step(0.1, 0.1)
+    again = s.get_real([_vr(s, "y")])
+    assert again == [pytest.approx(1.0 - math.exp(-0.2), abs=LAG_TOL)]
+
+
+def test_the_build_hash_is_the_blocks_and_another_one_is_refused_at_instantiation():
+    class Built(BlockSlave):
+        BLOCK = Lag
+        BUILD_HASH = block_source_hash(Lag.__module__, FMI2_FACE)
+
+    class Other(BlockSlave):
+        BLOCK = Lag
+        BUILD_HASH = "0000" + block_source_hash(Lag.__module__, FMI2_FACE)[4:]
+
+    assert _errors(Built(instance_name="a")) == []
+    other = Other(instance_name="b")
+    assert any("was built from components version 0000" in m and "rebuild them" in m for m in _errors(other))
+    other.exit_initialization_mode()
+    assert other.do_step(0.0, 0.1) is False
