@@ -33,7 +33,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-__all__ = ["Port", "param", "Block", "BlockError", "ParameterError", "param_specs", "ParamSpec"]
+__all__ = ["Port", "param", "Block", "BlockError", "ParameterError", "param_specs", "ParamSpec", "ParamValues"]
 
 CAUSALITIES = ("input", "output")
 
@@ -156,6 +156,47 @@ def param_specs(params_cls: type) -> list[ParamSpec]:
         specs.append(ParamSpec(f.name, kind, size, d, f.metadata["unit"], f.metadata["description"],
                                bool(f.metadata.get("tunable", False))))
     return specs
+
+
+_CONVERT = {"real": float, "integer": int, "boolean": bool}
+
+
+class ParamValues:
+    """A block's parameter values as an importer sets them, one scalar at a time, then its ``Params``.
+
+    The one place that turns scalar settings (``"T"``, ``"upper[2]"``, the FMI variable names)
+    into a ``Params`` instance: the FMU faces and the master's no-FMI mode both use it, so the
+    two paths build the same parameters from the same settings. ``values`` maps each field name
+    to its value (a list for a vector, so that one element can be set).
+    """
+
+    def __init__(self, params_cls: type) -> None:
+        self.params_cls = params_cls
+        self.specs = param_specs(params_cls)
+        self.values: dict[str, Any] = {s.name: (list(s.default) if s.size else s.default) for s in self.specs}
+        self._scalar = {n: (s, k) for s in self.specs for k, n in enumerate(s.scalar_names())}
+
+    def set(self, scalar_name: str, value: Any) -> None:
+        """Set one scalar (a vector element as ``"name[i]"``, 1-based), converted to its kind."""
+        if scalar_name not in self._scalar:
+            raise KeyError(f"no parameter {scalar_name!r}; available: {', '.join(self._scalar)}")
+        spec, k = self._scalar[scalar_name]
+        if spec.size:
+            self.values[spec.name][k] = float(value)
+        else:
+            self.values[spec.name] = _CONVERT[spec.kind](value)
+
+    def params(self) -> Any:
+        """The ``Params`` instance of the current values (validated by its ``__post_init__``)."""
+        return self.params_cls(**{n: (tuple(v) if isinstance(v, list) else v) for n, v in self.values.items()})
+
+    def snapshot(self) -> dict[str, Any]:
+        """A copy of the values (for a saved state)."""
+        return {n: (list(v) if isinstance(v, list) else v) for n, v in self.values.items()}
+
+    def restore(self, snapshot: dict[str, Any]) -> None:
+        """Put back the values of :meth:`snapshot`."""
+        self.values = {n: (list(v) if isinstance(v, list) else v) for n, v in snapshot.items()}
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 import components
-from components.core.block import Block, param_specs
+from components.core.block import Block, ParamValues
 from components.provenance import block_source_hash
 
 
@@ -42,8 +42,8 @@ class FaceCore:
         self._ylist: list[float] = [float(v) for p in cls.OUTPUTS for v in p.starts()]
         self._ny = len(self._ylist)
         self._y_valid = False
-        self._specs = param_specs(cls.Params)
-        self._pvals: dict[str, Any] = {s.name: (list(s.default) if s.size else s.default) for s in self._specs}
+        self._param_values = ParamValues(cls.Params)
+        self._specs = self._param_values.specs
         self._deps: dict[str, tuple[str, ...]] = {}
 
     def _check_build_hash(self) -> None:
@@ -76,16 +76,17 @@ class FaceCore:
         self._fail(f"{what} at t = {self._t:.9g} s: {detail}")
 
     # ---- parameters, inputs, outputs ----------------------------------------------------------
-    def _set_param(self, name: str, value: Any, index: int | None = None) -> None:
-        if index is None:
-            self._pvals[name] = value
-        else:
-            self._pvals[name][index] = value
+    def _get_param(self, name: str, index: int | None = None) -> Any:
+        value = self._param_values.values[name]
+        return value if index is None else value[index]
+
+    def _set_param(self, scalar_name: str, value: Any) -> None:
+        self._param_values.set(scalar_name, value)
         self._params_dirty = True
         self._y_valid = False
 
     def _params(self):
-        return self.BLOCK.Params(**{n: (tuple(v) if isinstance(v, list) else v) for n, v in self._pvals.items()})
+        return self._param_values.params()
 
     def _ensure_model(self) -> bool:
         """Build the maths object from the parameters set so far (or update tunable ones)."""
@@ -162,12 +163,12 @@ class FaceCore:
             "model": self._model.get_state() if self._model is not None else None,
             "u": self._u.tolist(),
             "t": self._t,
-            "params": {n: (list(v) if isinstance(v, list) else v) for n, v in self._pvals.items()},
+            "params": self._param_values.snapshot(),
         }
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
         try:
-            self._pvals = {n: (list(v) if isinstance(v, list) else v) for n, v in state["params"].items()}
+            self._param_values.restore(state["params"])
             self._params_dirty = True
             self._ensure_model()
             if state["model"] is not None:

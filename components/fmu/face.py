@@ -4,7 +4,7 @@ A generated face module is three lines::
 
     class auv_plant(BlockSlave):
         BLOCK = AuvPlant            # the FMI-free maths
-        BUILD_HASH = "..."          # the block's source hash (components.provenance) at build time
+        BUILD_HASH = "..."          # components.source_hash() when the FMU was built
 
 What this class does, and which PythonFMU defect (../shared/FMI_NOTES.md) each part handles:
 
@@ -18,9 +18,8 @@ What this class does, and which PythonFMU defect (../shared/FMI_NOTES.md) each p
   later calls crash the process): every method catches, logs through the FMI logger with status
   Error, remembers the failure, and ``do_step`` returns False (fmi2Discard). The master treats an
   Error-status log message or a Discard as a failure of this component;
-* **B**: checks at instantiation that the files of ``components`` this block runs, as loaded in
-  this process, are the ones the FMU was built from (their hash), and refuses otherwise with a
-  message saying so;
+* **B**: checks at instantiation that the ``components`` package loaded in this process is the
+  one the FMU was built from (source hash), and refuses otherwise with a message saying so;
 * **E**: ``_get_fmu_state`` / ``_set_fmu_state`` save the whole block state (``Block.STATE``),
   the held inputs and the parameters, not only registered variables.
 """
@@ -93,14 +92,13 @@ class BlockSlave(FaceCore, Fmi2Slave):
             if s.kind == "real" and s.size:
                 for i, name in enumerate(s.scalar_names()):
                     self._add(Real, name, Fmi2Causality.parameter, variability, f"{s.description} (element {i + 1})",
-                              getter=(lambda n=s.name, i=i: self._pvals[n][i]),
-                              setter=(lambda v, n=s.name, i=i: self._set_param(n, float(v), i)), unit=s.unit)
+                              getter=(lambda n=s.name, i=i: self._get_param(n, i)),
+                              setter=(lambda v, sn=name: self._set_param(sn, v)), unit=s.unit)
             else:
                 kind = {"real": Real, "integer": Integer, "boolean": Boolean}[s.kind]
-                conv = {"real": float, "integer": int, "boolean": bool}[s.kind]
                 self._add(kind, s.name, Fmi2Causality.parameter, variability, s.description,
-                          getter=(lambda n=s.name: self._pvals[n]),
-                          setter=(lambda v, n=s.name, c=conv: self._set_param(n, c(v))), unit=s.unit)
+                          getter=(lambda n=s.name: self._get_param(n)),
+                          setter=(lambda v, sn=s.name: self._set_param(sn, v)), unit=s.unit)
         k = 0
         for port in cls.INPUTS:
             for i, (name, unit) in enumerate(zip(port.scalar_names(), port.units())):

@@ -67,17 +67,17 @@ class BlockSlave3(FaceCore, Fmi3Slave):
             var = Fmi3Variability.tunable if s.tunable else Fmi3Variability.fixed
             if s.kind == "real":
                 for i, name in enumerate(s.scalar_names()):
-                    get = (lambda n=s.name, i=i: float(self._pvals[n][i])) if s.size else (lambda n=s.name: float(self._pvals[n]))
+                    get = lambda n=s.name, i=(i if s.size else None): float(self._get_param(n, i))
                     self.register_variable(Float64(
                         name, causality=Fmi3Causality.parameter, variability=var, unit=self._unit(s.unit),
                         description=s.description + (f" (element {i + 1})" if s.size else ""), getter=get,
-                        setter=lambda v, n=s.name, i=(i if s.size else None): self._set_param(n, float(v), i)), nested=False)
+                        setter=lambda v, sn=name: self._set_param(sn, v)), nested=False)
             else:
                 kind, conv = (Int32, int) if s.kind == "integer" else (Boolean, bool)
                 self.register_variable(kind(
                     s.name, causality=Fmi3Causality.parameter, variability=var, description=s.description,
-                    getter=lambda n=s.name, c=conv: c(self._pvals[n]),
-                    setter=lambda v, n=s.name, c=conv: self._set_param(n, c(v))), nested=False)
+                    getter=lambda n=s.name, c=conv: c(self._get_param(n)),
+                    setter=lambda v, sn=s.name: self._set_param(sn, v)), nested=False)
         k = 0
         for port in self.BLOCK.INPUTS:
             for i, (name, unit) in enumerate(zip(port.scalar_names(), port.units())):

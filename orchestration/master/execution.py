@@ -96,30 +96,18 @@ class _PyComponent:
     """A block's Python class driven directly (the no-FMI mode)."""
 
     def __init__(self, cs: CompStructure, t0: float, stop: float):
-        from components.core.block import param_specs
+        from components.core.block import ParamValues
         from components.registry import block_class
 
         self.name = cs.name
         self.cs = cs
         cls = block_class(cs.registry_name)
-        values = {}
-        for s in param_specs(cls.Params):
-            values[s.name] = list(s.default) if s.size else s.default
-        by_scalar = {}
-        for s in param_specs(cls.Params):
-            for k, n in enumerate(s.scalar_names()):
-                by_scalar[n] = (s, k)
+        values = ParamValues(cls.Params)   # the same assembly as the FMU face's
         for var, v in cs.params:
-            s, k = by_scalar[var.name]
-            conv = {"real": float, "integer": int, "boolean": bool}[s.kind]
-            if s.size:
-                values[s.name][k] = float(v)
-            else:
-                values[s.name] = conv(v)
-        values = {k: (tuple(v) if isinstance(v, list) else v) for k, v in values.items()}
+            values.set(var.name, v)
         self.t = t0
         try:
-            self.block = cls(cls.Params(**values))
+            self.block = cls(values.params())
         except Exception as exc:  # noqa: BLE001
             raise SimulationError(cs.name, t0, f"invalid parameters: {type(exc).__name__}: {exc}") from exc
         in_pos = {n: i for i, n in enumerate(v.name for v in cs.itf.of("input"))}

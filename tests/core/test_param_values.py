@@ -1,0 +1,39 @@
+"""ParamValues: scalar settings (FMI variable names) -> a block's Params, as the faces and no-FMI use it."""
+from __future__ import annotations
+
+import pytest
+
+from components.core.block import ParamValues, ParameterError
+from components.generic.linear import Lag
+from components.generic.saturation import Saturation3
+from components.helideck.controller import HelideckStbPpc
+
+
+def test_scalars_and_vector_elements_are_converted_to_their_kind():
+    pv = ParamValues(HelideckStbPpc.Params)
+    pv.set("k2[2]", 7)                 # a vector element: float
+    pv.set("n_sub", 2.0)               # an integer
+    pv.set("funnel_guard", 0.0)        # a boolean
+    p = pv.params()
+    assert p.k2 == (3000.0, 7.0, 1500.0) and type(p.k2[1]) is float
+    assert p.n_sub == 2 and type(p.n_sub) is int and p.funnel_guard is False
+    assert pv.params() == HelideckStbPpc.Params(k2=(3000.0, 7.0, 1500.0), n_sub=2, funnel_guard=False)
+
+
+def test_defaults_give_the_default_params_and_a_snapshot_restores():
+    pv = ParamValues(Saturation3.Params)
+    assert pv.params() == Saturation3.Params()
+    snap = pv.snapshot()
+    pv.set("upper[3]", 1.0)
+    assert pv.params().upper[2] == 1.0
+    pv.restore(snap)
+    assert pv.params() == Saturation3.Params()
+
+
+def test_an_unknown_name_lists_the_available_ones_and_bad_values_fail_in_params():
+    pv = ParamValues(Lag.Params)
+    with pytest.raises(KeyError, match=r"no parameter 'tau'; available: T, K, x0"):
+        pv.set("tau", 1.0)
+    pv.set("T", -1.0)
+    with pytest.raises(ParameterError, match=r"T: expected a finite time constant > 0 s, got -1.0"):
+        pv.params()
