@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import os
 from pathlib import Path
 
 __all__ = ["block_files", "block_source_hash", "FMI2_FACE", "FMI3_FACE"]
@@ -35,11 +36,31 @@ def _module_file(name: str, root: Path) -> Path | None:
     return None
 
 
+_PARSED: dict[tuple[str, str], tuple[bytes, set[str]]] = {}
+
+
+def _statements(body):
+    """Every statement in ``body`` and in the blocks nested in it (expressions are not visited:
+    an import is a statement, at module level or inside a def, class, if, try or with)."""
+    for node in body:
+        yield node
+        for field in ("body", "orelse", "finalbody", "handlers", "cases"):
+            inner = getattr(node, field, None)
+            if inner:
+                yield from _statements(inner)
+
+
 def _imported_names(path: Path, name: str) -> set[str]:
-    """Every module name the file of module ``name`` may import (some are attributes, not modules)."""
+    """Every module name the file of module ``name`` may import (some are attributes, not modules).
+
+    Remembered per file content, so the files every block shares are parsed once per process."""
+    source = path.read_bytes()
+    cached = _PARSED.get((str(path), name))
+    if cached is not None and cached[0] == source:
+        return cached[1]
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     out: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_bytes(), filename=str(path))):
+    for node in _statements(ast.parse(source, filename=str(path)).body):
         if isinstance(node, ast.Import):
             out.update(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
@@ -50,19 +71,18 @@ def _imported_names(path: Path, name: str) -> set[str]:
                 base = node.module or ""
             out.add(base)
             out.update(f"{base}.{alias.name}" for alias in node.names)
+    _PARSED[(str(path), name)] = (source, out)
     return out
 
 
 def _data_files(package_dir: Path) -> list[Path]:
     """Non-Python files of a package that lie outside its subpackages (caches excluded)."""
     out = []
-    for path in package_dir.rglob("*"):
-        if not path.is_file() or path.suffix in (".py", ".pyc", ".pyo") or "__pycache__" in path.parts:
-            continue
-        rel_dirs = path.relative_to(package_dir).parents
-        if any((package_dir / d / "__init__.py").is_file() for d in rel_dirs if str(d) != "."):
-            continue   # belongs to a subpackage, which is counted only if it is imported
-        out.append(path)
+    for folder, dirs, names in os.walk(package_dir):
+        # a subpackage counts only if it is imported; caches never
+        dirs[:] = sorted(d for d in dirs
+                         if d != "__pycache__" and not os.path.isfile(os.path.join(folder, d, "__init__.py")))
+        out.extend(Path(folder) / n for n in names if not n.endswith((".py", ".pyc", ".pyo")))
     return out
 
 
