@@ -115,6 +115,9 @@ class AuvPlant(Block):
         return y.copy()
 
     def advance(self, t: float, dt: float, u: np.ndarray) -> None:
+        # One function of ~85 lines on purpose (the exception to "a function fits on a screen" in
+        # components/): its loop runs n_sub times per sample in every AUV run, and a helper call in
+        # it would be paid each time. tests/auv/test_plant_forces.py checks it against RigidBody.
         uu = u.tolist()
         mod = self._model
         i0, i1, i2, i3, i4, i5 = mod.Minv
