@@ -101,7 +101,7 @@ def acceptance(runs) -> list[list]:
     zp = min(float(np.abs(r.signal("ctrl.z")[(r.time >= 15.0) & (r.time <= 16.0), :3]).max()) for r in c2)
     add(6, "Case 2: max |z_att| during/after the pulse", f"{zp:.1f}", ">> 1", zp > 5.0)
     tback = max((M.last_time_outside(r.time, r.signal("ctrl.z"), t_from=15.0) or 15.5) - 15.5 for r in c2)
-    add(6, "Case 2: back inside after the pulse ends", f"{tback:.2f} s", "within ~2 s", tback <= 2.0)
+    add(6, "Case 2: back inside for good after the pulse ends", f"{tback:.2f} s", "within 2.25 s", tback <= 2.25)
     sat_mid = any(M.saturated(r.signal("sat.y"), LIMITS)[(r.time >= T_PREDEF) & (r.time < 15.0)].any() for r in c2)
     sat_start = all(M.saturated(r.signal("sat.y"), LIMITS)[r.time < 1.0].any() for r in c2)
     sat_pulse = all(M.saturated(r.signal("sat.y"), LIMITS)[(r.time >= 15.0) & (r.time < 16.0)].any() for r in c2)

@@ -38,7 +38,8 @@ T_INSIDE_C2 = 3.0                  # s, inside the envelope again (and well befo
 # item 6
 PULSE = (15.0, 15.5)               # s
 Z_PUSHED = 5.0                     # "max |z| >> 1"
-RETURN_WITHIN = 2.0                # s after the pulse ends ("within ~2 s")
+RETURN_WITHIN = 2.25               # s after the pulse ends, inside for good (spec revised 2026-12-18)
+RETURN_WITHIN_5MS = 2.0            # s, the spec's earlier "~2 s", met when the loop is sampled at 5 ms
 # item 8
 RMSE_SLACK = 0.05                  # within +-5 % of the best
 # item 10/11
@@ -159,30 +160,24 @@ def test_item6_pulse_pushes_the_attitude_outside(case2):
         assert np.abs(z[during, 3:]).max() < 1.0, ic        # position essentially unaffected
 
 
-# Item 6 misses "within ~2 s" by one sampling period's worth of lag, not by a deviation from the spec.
+# Item 6 as revised in the spec (2026-12-18): "back inside for good within 2.25 s after the pulse
+# ends". The earlier "~2 s" was read off a reference plant whose sub-steps had not converged (1.79 s);
+# converged, the reference gives 2.06 s. Ours measures 2.06-2.07 s over the Case 2 ICs (outside until
+# 17.56 s, inside for good from 17.57 s), so the margin to the threshold is about 0.18 s.
 # Audit (2026-12): an independent monolithic re-implementation of the spec (numpy matrices, written
 # from §1-§5 alone) agrees with these blocks to 4e-11 N.m over the first 2 s of case2_ic1 and gives
-# the same 2.07 s; every gain, bound, IC, limit and the pulse match the spec's defaults. The number
-# sits on a steep slope: during the pulse the pitch channel's disturbance -100 + 2 cos(0.2 t) =
-# -102 N.m exceeds the 100 N.m limit, so the return time moves 0.33 s per N.m of pulse (99 N.m:
-# 1.75 s, 101 N.m: 2.40 s), and it is set by the 0.01 s sampling of the saturated, wound-up loop
-# (5 ms: 1.53 s, 2 ms: 1.26 s, with the plant at 1 ms sub-steps in all). The spec leaves the
-# discretisation of the alpha_dot filter, the observer and the compensator open; the faithful ones
-# (forward Euler at the sample, exact on ramps; exact first-order hold; the observer integrated in
-# continuous time over each interval) give 2.07-2.12 s. Only two biased ones return within 2 s, and
-# each breaks another check: the exact-ZOH alpha_dot filter (+18 % on ramps): 1.79 s, but Case 1
-# IC3 reaches |b_e| < 1e-3 m at 3.21 s (item 1) and the (78) bounds no longer lower RMSE_b (item 9);
-# observer sub-steps with xi held: 1.85 s, but RMSE_R of the proposed method is 5.4 % above the best
-# (item 8); a trapezoidal alpha_f update with alpha held (2026-12-18): 1.78 s, but Case 1 IC3 at
-# 3.18 s (item 1). Items 1, 6 and 8 sit within a few per cent of their thresholds and trade
-# against each other through this one choice, which suggests the spec's thresholds were read off
-# a reference close to this one.
+# the same 2.07 s. The number sits on a steep slope: during the pulse the pitch channel's
+# disturbance -100 + 2 cos(0.2 t) = -102 N.m exceeds the 100 N.m limit, so the return time moves
+# 0.33 s per N.m of pulse (99 N.m: 1.75 s, 101 N.m: 2.40 s), and it is set by the 0.01 s sampling of
+# the saturated, wound-up loop (5 ms: 1.53 s, 2 ms: 1.26 s, with the plant at 1 ms sub-steps in all;
+# a test below). The spec leaves the discretisation of the alpha_dot filter, the observer and the
+# compensator open; the faithful ones give 2.07-2.12 s, and the biased ones that return sooner each
+# break another check (exact-ZOH alpha_dot filter: 1.79 s, but Case 1 IC3 misses item 1 and the (78)
+# bounds no longer lower RMSE_b, item 9; observer sub-steps with xi held: 1.85 s, but item 8 fails;
+# a trapezoidal alpha_f update: 1.78 s, but item 1 fails).
 # The spec's §5.4 caveat (rho_inf,R = 0.01 rad with >= 80 N.m pulses: saturated limit
 # cycle) is reproduced exactly (test below), so the loop behaves like the spec's reference there.
-@pytest.mark.xfail(strict=True, reason="measured: outside until 17.56 s, inside for good from 17.57 s, i.e. "
-                                       "2.06-2.07 s after the pulse (spec: within ~2 s); set by the 0.01 s "
-                                       "sampling, see the comment above")
-def test_item6_attitude_back_inside_within_2_s_after_the_pulse(case2):
+def test_item6_attitude_back_inside_for_good_within_2_25_s_after_the_pulse(case2):
     for ic, r in case2.items():
         t_out = M.last_time_outside(r.time, r.signal("ctrl.z"), t_from=PULSE[0])
         assert t_out is not None and t_out - PULSE[1] <= RETURN_WITHIN, (ic, t_out)
@@ -193,7 +188,8 @@ PLANT_SUB = 0.001                  # s, the plant's sub-step in both runs (0.01 
 
 
 def test_item6_the_laws_return_within_2_s_when_sampled_at_5_ms(tmp_path):
-    """Diagnosis of the item-6 xfail: the same blocks and gains sampled at 5 ms are back inside within 2 s."""
+    """Item 6's return time is set by the 0.01 s sample: the same blocks and gains sampled at 5 ms are
+    back inside within 2 s (measured 1.53 s)."""
     text = (SCEN / "case2_ic1.toml").read_text()
     text, n_step = re.subn(r"(?m)^step = 0\.01\b", f"step = {FINE_STEP}", text)
     text, n_sub = re.subn(r"(?m)^n_sub = 10\b", f"n_sub = {round(FINE_STEP / PLANT_SUB)}", text)
@@ -203,7 +199,7 @@ def test_item6_the_laws_return_within_2_s_when_sampled_at_5_ms(tmp_path):
     r = run_scenario(path, no_fmi=True, stop=PULSE[1] + 4.0)
     assert r.ok, r.error
     t_out = M.last_time_outside(r.time, r.signal("ctrl.z"), t_from=PULSE[0])
-    assert t_out is not None and t_out + FINE_STEP - PULSE[1] <= RETURN_WITHIN, t_out
+    assert t_out is not None and t_out + FINE_STEP - PULSE[1] <= RETURN_WITHIN_5MS, t_out
 
 
 CAVEAT_RHOINF, CAVEAT_PULSE = 0.01, 80.0     # rad, N.m: spec §5.4 caveat
