@@ -28,9 +28,13 @@ on every output with a finite bound, with one slack eps >= 0 penalised by rho_ep
 Hessian are built once in :class:`MpcDesign`; each step only the vectors change.
 
 QP in z = [DeltaU; eps]: P = 2 blkdiag(H, rho_eps), q = [-2 G; 0], solved by DAQP (default) or
-OSQP (:mod:`components.mpc.qp`). Receding horizon: u(k) = u(k-1) + Delta u*(k), clipped to the MV
-bounds only as a last safety net (the ``clip`` output reports the amount; it is 0 when the QP is
-solved to its tolerance).
+OSQP (:mod:`components.mpc.qp`). Receding horizon: u(k) = u(k-1) + Delta u*(k). The hard MV
+bounds hold exactly, whatever the solver's last bit: after the solve Delta u*(k) is clipped to
+[du_min, du_max] and u(k) to [u_min, u_max], and where the rounding of u(k-1) + Delta u would
+still put the increment u(k) - u(k-1) one ulp past a rate bound, u(k) is moved that ulp back (an
+active-set solver returns a bound to within an ulp or two, e.g. 0.10000000000000013 for 0.1). The
+``clip`` output reports u(k) minus the unclipped u(k-1) + Delta u*(k): 0 when the QP met the
+bounds exactly, a few ulps at an active bound, more only if the solver missed its tolerance.
 
 Timing: the MPC has no computational delay (MATLAB's default): ``u`` at tick k is computed in
 :meth:`outputs` from the estimate x^(k|k) at the same tick (direct feedthrough from ``x_hat`` and
@@ -51,7 +55,7 @@ du         output     N      Delta u(k) = u(k) - u(k-1)
 epsilon    output     1      slack of the soft output constraints (0 when none is violated)
 qp_status  output     1      1 = optimal (a failed QP raises BlockError instead)
 n_active   output     1      number of active inequality constraints at the optimum
-clip       output     N      safety clipping applied to u (0 when the QP bounds were met)
+clip       output     N      clipping applied to u after the QP (0 when its bounds were met exactly)
 =========  =========  =====  ==================================================================
 """
 from __future__ import annotations
@@ -263,6 +267,20 @@ def mpc_design(p: MpcParams) -> MpcDesign:
     return MpcDesign(A8, B8, C8, p)
 
 
+def hard_bounded_move(u_prev: float, du: float, p: MpcParams) -> float:
+    """u(k) = u(k-1) + du with the hard bounds made exact: u_min <= u(k) <= u_max and
+    du_min <= u(k) - u(k-1) <= du_max, both as computed in floating point (the solver's du may be
+    an ulp or two past a bound, and the sum may round past it). The MV bounds win over the rate
+    bounds where u(k-1) itself lies outside [u_min, u_max] (only possible through ``u_init``)."""
+    du = min(max(du, p.du_min), p.du_max)
+    u = min(max(u_prev + du, p.u_min), p.u_max)
+    while u - u_prev > p.du_max and u > p.u_min:
+        u = math.nextafter(u, -math.inf)
+    while u - u_prev < p.du_min and u < p.u_max:
+        u = math.nextafter(u, math.inf)
+    return u
+
+
 class MpcController(Block):
     """Constrained MPC for the Squid pitch loop (see module docstring). STATE: ``u_prev``."""
 
@@ -279,7 +297,8 @@ class MpcController(Block):
         Port("epsilon", "output", "1", "slack of the soft output bounds (0: no bound relaxed)", 0.0, 1, _FT),
         Port("qp_status", "output", "1", "QP status: 1 = optimal (a failed QP raises an error)", 0.0, 1, _FT),
         Port("n_active", "output", "1", "number of active inequality constraints at the optimum", 0.0, 1, _FT),
-        Port("clip", "output", "N", "safety clipping of u to [u_min, u_max] after the QP (0 normally)", 0.0, 1, _FT),
+        Port("clip", "output", "N", "clipping of u to its hard MV and rate bounds after the QP (0 or a "
+             "few ulps)", 0.0, 1, _FT),
     )
     Params = MpcParams
     STATE = ("u_prev",)
@@ -312,9 +331,8 @@ class MpcController(Block):
         if not res.ok:
             raise BlockError(f"QP failed at t = {t} s ({self.qp.name}: {res.status}); no input is applied"
                              + ("; the hard output constraints cannot be met" if self.p.hard_output_constraints else ""))
-        du = float(res.z[0])
-        u_new = self.u_prev + du
-        u_cl = min(max(u_new, self.p.u_min), self.p.u_max)
+        u_new = self.u_prev + float(res.z[0])
+        u_cl = hard_bounded_move(self.u_prev, float(res.z[0]), self.p)
         y = np.array([u_cl, u_cl - self.u_prev, max(float(res.z[d.Hu]), 0.0), 1.0, float(res.n_active),
                       u_cl - u_new])
         self._memo_key, self._memo_y = key, y
@@ -329,4 +347,4 @@ class MpcController(Block):
         self.u_prev = float(self._compute(t, u)[0])
 
 
-__all__ = ["prediction_matrices", "MpcParams", "MpcDesign", "mpc_design", "MpcController"]
+__all__ = ["prediction_matrices", "MpcParams", "MpcDesign", "mpc_design", "hard_bounded_move", "MpcController"]

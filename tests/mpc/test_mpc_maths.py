@@ -11,12 +11,13 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import solve_discrete_are
 
 from components.core.block import BlockError, ParameterError
-from components.mpc.controller import MpcController, MpcDesign, MpcParams, mpc_design, prediction_matrices
+from components.mpc.controller import (MpcController, MpcDesign, MpcParams, hard_bounded_move, mpc_design,
+                                      prediction_matrices)
 from components.mpc.estimator import EstimatorParams, KalmanEstimator, estimator_design, kalman_gains
 from components.mpc.model import (STATE_ORDER, augment_output_disturbance, auv_model, rhs,
                                   select_output_integrators, zoh)
 from components.mpc.plant import SquidPlant
-from components.mpc.qp import INF, DaqpQp, OsqpQp, solve_qp
+from components.mpc.qp import INF, DaqpQp, OsqpQp, QpResult, solve_qp
 from components.mpc.sources import PulseSource
 
 TH = STATE_ORDER.index("theta")
@@ -257,6 +258,71 @@ def test_rate_bound_is_hard():
     y = ctrl.outputs(0.0, np.concatenate([np.zeros(8), [0.1]]))
     assert y[1] == pytest.approx(0.1, abs=1e-12) and y[1] <= 0.1
     assert ctrl.last.z[:4].max() <= 0.1 + 1e-12
+
+
+class _OvershootingQp:
+    """A QP back-end whose answer for the first move is a fixed value (a solver's last bits)."""
+
+    name = "overshooting"
+
+    def __init__(self, du0: float):
+        self.du0 = du0
+
+    def solve(self, q, xl, xu, bl, bu) -> QpResult:
+        z = np.zeros(len(q))
+        z[0] = self.du0
+        return QpResult(z=z, ok=True, status="optimal", iterations=1, n_active=1)
+
+
+def _ulps(x: float, n: int) -> float:
+    """x moved n ulps away from zero."""
+    for _ in range(n):
+        x = math.nextafter(x, math.copysign(math.inf, x))
+    return x
+
+
+# u(k-1) values for which u(k-1) + 0.1 - u(k-1) rounds above 0.1 (0.3) or exactly (0, -0.7, 1.9)
+U_PREVS = (0.0, 0.3, -0.7, 1.9)
+
+
+@pytest.mark.parametrize("u_prev", U_PREVS)
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_rate_bound_holds_exactly_when_the_solver_overshoots_by_ulps(u_prev, sign):
+    """The 0.10000000000000013 of a solver for a bound of 0.1 (9 ulps) must not reach the MV."""
+    ctrl = MpcController(du_min=-0.1, du_max=0.1)
+    ctrl.u_prev = sign * u_prev
+    ctrl.qp = _OvershootingQp(_ulps(sign * 0.1, 9))
+    y = ctrl.outputs(0.0, np.zeros(9))
+    du = y[0] - ctrl.u_prev
+    assert y[1] == du                                 # the reported move is the applied one
+    assert -0.1 <= du <= 0.1                          # exactly, in floating point
+    assert abs(du - sign * 0.1) <= 4 * math.ulp(1.0 + abs(u_prev))   # moved back, not beyond
+    assert y[5] == y[0] - (ctrl.u_prev + ctrl.qp.du0) and y[5] != 0.0
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_mv_bound_holds_exactly_when_the_solver_overshoots_by_ulps(sign):
+    ctrl = MpcController()
+    ctrl.u_prev = sign * 1.5
+    ctrl.qp = _OvershootingQp(_ulps(sign * 0.5, 9))   # u(k-1) + du is 2 ulps past the bound
+    y = ctrl.outputs(0.0, np.zeros(9))
+    assert y[0] == sign * 2.0 and y[5] != 0.0
+
+
+def test_hard_bounded_move_on_random_moves_near_the_bounds():
+    p = MpcParams(du_min=-0.07, du_max=0.11)
+    gen = np.random.default_rng(15)
+    for _ in range(2000):
+        u_prev = float(gen.uniform(-2.0, 2.0))
+        du = _ulps(float(gen.choice([p.du_min, p.du_max, p.u_max - u_prev, p.u_min - u_prev])),
+                   int(gen.integers(0, 20)))
+        u = hard_bounded_move(u_prev, du, p)
+        assert p.u_min <= u <= p.u_max and p.du_min <= u - u_prev <= p.du_max, (u_prev, du, u)
+
+
+def test_hard_bounded_move_leaves_a_move_inside_the_bounds_unchanged():
+    p = MpcParams(du_min=-0.1, du_max=0.1)
+    assert hard_bounded_move(0.5, 0.0625, p) == 0.5625 and hard_bounded_move(0.5, -0.0625, MpcParams()) == 0.4375
 
 
 @pytest.mark.parametrize("N", [200])
