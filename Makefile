@@ -2,26 +2,36 @@
 PY       ?= python3
 VENV     ?= .venv
 VPY      := $(VENV)/bin/python
-STAMP    := $(VENV)/.installed-stamp
+# Versions tested together (constraints.txt); `make venv CONSTRAINTS=` takes the newest releases.
+CONSTRAINTS ?= constraints.txt
+STAMP    := $(VENV)/.installed-$(if $(CONSTRAINTS),pinned,newest)
 SCENARIO ?= scenarios/auv/case1_ic1.toml
 # Two pytest workers on a 2-core machine (pytest-xdist); override with JOBS=1.
 JOBS     ?= 2
 COMPONENT_SOURCES := $(shell find components -type f -not -path '*/__pycache__/*' 2>/dev/null)
 
-.PHONY: help venv fmus run test test-all bench check auv helideck mpc catalogue clean
+# Supported Pythons, each found as pythonX.Y on PATH (if it runs) or as pyenv's newest X.Y.*.
+PYTHONS  ?= 3.10 3.11 3.12 3.13
+find_python = { python$(1) -c '' 2>/dev/null && command -v python$(1); } || \
+	ls -d $$(pyenv root 2>/dev/null)/versions/$(1).*/bin/python 2>/dev/null | sort -V | tail -1
+
+.PHONY: help venv fmus run test test-all test-matrix bench check auv helideck mpc catalogue clean
 
 help:
 	@echo "make run       build what is needed and run the default scenario ($(SCENARIO))"
 	@echo "make test      run the test suite (what CI runs)"
+	@echo "make test-matrix   the suite on every supported Python found ($(PYTHONS)), one .venv-X.Y each"
 	@echo "make fmus      build every block as an FMU into fmus/ (only what changed)"
 	@echo "make bench     benchmarks: FMU vs no-FMI, real-time factors"
 	@echo "make check     validate every shipped scenario"
 	@echo "make auv | helideck | mpc   run a seed system's full cases, metrics and figures"
 
-$(STAMP): pyproject.toml setup.py orchestration/fmi/_fmicall.c
+$(STAMP): pyproject.toml setup.py orchestration/fmi/_fmicall.c $(CONSTRAINTS)
 	@test -x $(VPY) || $(PY) -m venv $(VENV)
+	@rm -f $(VENV)/.installed-*
 	$(VPY) -m pip install -q --upgrade pip
-	$(VPY) -m pip install -q -e '.[test,sweep,exchange]'
+	$(VPY) -m pip install -q $(if $(CONSTRAINTS),-c $(CONSTRAINTS),--upgrade --upgrade-strategy eager) \
+	    -e '.[test,sweep,exchange]'
 	@touch $(STAMP)
 
 venv: $(STAMP)
@@ -40,6 +50,19 @@ test: fmus
 
 test-all: fmus
 	$(VPY) -m pytest -q -n $(JOBS)
+
+# Not part of CI. Each Python gets its own venv (.venv-X.Y) and log (.venv-X.Y.log); the summary
+# gives pytest's closing line per Python. The FMUs in fmus/ are shared: they hold no compiled
+# Python, and the embedded interpreter is the host's.
+test-matrix:
+	@fail=0; summary=; for v in $(PYTHONS); do \
+	  py=$$($(call find_python,$$v)); \
+	  if [ -z "$$py" ]; then summary="$$summary\n  $$v: not found, skipped"; continue; fi; \
+	  echo "test-matrix: Python $$v ($$py) in $(VENV)-$$v, log $(VENV)-$$v.log"; \
+	  if $(MAKE) --no-print-directory test PY=$$py VENV=$(VENV)-$$v CONSTRAINTS=$(CONSTRAINTS) \
+	      > $(VENV)-$$v.log 2>&1; then r=ok; else r=FAILED; fail=1; fi; \
+	  summary="$$summary\n  $$v: $$r: $$(tail -n 1 $(VENV)-$$v.log)"; \
+	done; printf "%b\n" "test-matrix:$$summary"; exit $$fail
 
 bench: fmus
 	$(VPY) -m orchestration.bench

@@ -21,6 +21,9 @@ from orchestration.exchange.ssp_write import export_ssp
 
 from .conftest import DEMO
 
+if sys.version_info < (3, 11):
+    pytest.skip(f"libcosimpy >= 0.0.6 needs Python >= 3.11, this is {sys.version.split()[0]} (the exchange "
+                "extra installs without it here)", allow_module_level=True)
 pytest.importorskip("libcosimpy", reason="libcosimpy is an optional extra: pip install .[exchange]")
 pytestmark = pytest.mark.fmu
 
