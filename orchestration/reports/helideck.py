@@ -38,6 +38,7 @@ RUNS = ("nowave", "ss2", "ss4", "two_tone", "ss2_9kN", "ss4_9kN", "ss2_conventio
 STB_RUNS = ("nowave", "ss2", "ss4", "two_tone")
 E_BOUND = np.array([0.01, 0.005, 0.005])
 T_CONV, WINDOW = 20.0, 3.0
+STRESS_E1_MAX = 1.5   # m, the bound tests/helideck puts on SS4 +-9 kN's excursion (measured 1.21 m)
 #: spec §14 reference numbers (independent monolithic RK4 simulation)
 REFERENCE = {
     "nowave": {"max_e_after20": "7.0e-6 m, 2.7e-17, 8.7e-15 rad", "guard_steps": "87", "max_tau1": "9002 N",
@@ -385,15 +386,17 @@ def main(argv: list[str] | None = None) -> int:
             continue
         if not res.ok and name in ("ss2_9kN", "ss4_9kN"):
             chk_rows.append([name, "5 stress variant", f"stopped: {res.error.message[:70]}",
-                             "xfail allowed", "xfail", REFERENCE.get(name, {}).get("max_e_after20", "-")])
+                             "runs to the end", "NO", REFERENCE.get(name, {}).get("max_e_after20", "-")])
             continue
         e1 = res.signal("ctrl.e")[:, 0]
         late = res.time >= 10.0
         if np.any(np.abs(e1[late]) > 1.0):
+            # SS4 at +-9 kN: the tests bound its excursion at the 100 s landing instead of checks 1-3
             k = int(np.argmax(np.abs(e1) * late))
-            chk_rows.append([name, "5 stress variant: diverged (|e1| > 1 m after 10 s)",
+            chk_rows.append([name, "5 stress variant: max |e1| after 10 s (checks 1b, 2, 3c do not hold)",
                              f"max|e1| {abs(e1[k]):.3g} m at {res.time[k]:.4g} s; |e1| {abs(e1[-1]):.2g} m at the end",
-                             "xfail allowed", "xfail", REFERENCE.get(name, {}).get("max_e_after20", "-")])
+                             f"< {STRESS_E1_MAX} m", "yes" if abs(e1[k]) < STRESS_E1_MAX else "NO",
+                             REFERENCE.get(name, {}).get("max_e_after20", "-")])
             continue
         ref = REFERENCE.get(name, {})
         for label, measured, thr, ok in _checks(name, res):
