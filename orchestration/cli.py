@@ -215,7 +215,14 @@ def cmd_build(args) -> int:
 def cmd_export_ssp(args) -> int:
     from orchestration.exchange.ssp_schema import SspError
     from orchestration.exchange.ssp_write import main_export
+    from orchestration.master.api import output_dir_problems
 
+    out = Path(args.out)
+    if out.is_dir():
+        raise UsageError(f"export-ssp {out}: expected the name of the .ssp file to write, but it is a folder")
+    problems = output_dir_problems(out.parent, f"export-ssp {out}: its folder")
+    if problems:
+        raise UsageError(problems[0])
     try:
         main_export(args.scenario, args.out, swaps=_parse_swaps(args.swap), overrides=_parse_sets(args.set))
     except SspError as exc:

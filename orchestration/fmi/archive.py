@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import stat
 import zipfile
+import zlib
 from pathlib import Path, PurePosixPath, PureWindowsPath
 
 
@@ -44,7 +45,11 @@ def safe_extract(path: str | Path, into: str | Path) -> Path:
                 target = os.path.normpath(os.path.join(root, info.filename))
                 if target != root and not target.startswith(root + os.sep):
                     raise ArchiveError(f"{path.name}: refused: entry {info.filename!r} escapes the extraction folder")
-            z.extractall(root)
+            for info in z.infolist():
+                try:
+                    z.extract(info, root)
+                except (zipfile.BadZipFile, zlib.error, EOFError) as exc:   # the archive opens, this member does not
+                    raise ArchiveError(f"{path.name}: the archive's member {info.filename!r} is corrupt ({exc})") from None
     except zipfile.BadZipFile as exc:
         raise ArchiveError(f"{path.name}: not a valid zip archive ({exc})") from None
     return into

@@ -13,6 +13,7 @@ import re
 import sys
 import xml.etree.ElementTree as ET
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -137,6 +138,8 @@ def read_fmu(path: str | Path) -> Interface:
                 xml = z.read("modelDescription.xml")
             except KeyError:
                 raise DescribeError(f"{path.name}: not an FMU (no modelDescription.xml in the archive)") from None
+            except (zipfile.BadZipFile, zlib.error, EOFError) as exc:   # the archive opens, this member does not
+                raise DescribeError(f"{path.name}: the archive's member 'modelDescription.xml' is corrupt ({exc})") from None
     except zipfile.BadZipFile:
         raise DescribeError(f"{path.name}: not an FMU (not a zip archive)") from None
     except OSError as exc:

@@ -4,13 +4,14 @@
 """
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 from typing import Any
 
 from orchestration.errors import ScenarioError
 from orchestration.master.execution import RunResult, execute
-from orchestration.master.scenario import FMU_DIR, load_raw
-from orchestration.master.structure import SystemStructure, load_interfaces, resolve
+from orchestration.master.scenario import FMU_DIR, grid_problems, load_raw
+from orchestration.master.structure import SystemStructure, load_interfaces, resolve, variable_step_problems
 
 
 def check_scenario(path: str | Path, no_fmi: bool = False, overrides: dict[str, Any] | None = None,
@@ -34,12 +35,39 @@ def run_scenario(path: str | Path, no_fmi: bool = False, stop: float | None = No
     """Check, then run a scenario. Raises ScenarioError on bad input; a simulation failure is
     returned as ``RunResult.ok == False`` with ``RunResult.error`` (results up to it are kept)."""
     st = check_scenario(path, no_fmi, overrides, swaps, fmu_dir)
-    if stop is not None and not (stop > st.scenario.start):
-        raise ScenarioError([f"--stop: expected a time after start ({st.scenario.start} s), got {stop}"], str(path))
-    if stop is not None and stop < st.scenario.stop:
-        from orchestration.master.structure import variable_step_problems
-        n = int(round((stop - st.scenario.start) / st.scenario.step))
-        problems = variable_step_problems(st.components, n, st.scenario.step, where="--stop - start")
-        if problems:
-            raise ScenarioError(problems, str(path))
+    problems = stop_problems(st, stop) if stop is not None else []
+    if out_dir is not None:
+        problems += output_dir_problems(Path(out_dir), "--out")
+    if problems:
+        raise ScenarioError(problems, str(path))
     return execute(st, Path(out_dir) if out_dir is not None else None, progress, stop, profile)
+
+
+def stop_problems(st: SystemStructure, stop: float) -> list[str]:
+    """An earlier stop time (``--stop``) is checked as the file's: after start, on the step grid,
+    and the last step of every component one its FMU can take."""
+    scen = st.scenario
+    if not (stop > scen.start):
+        return [f"--stop: expected a time after start ({scen.start} s), got {stop}"]
+    if not stop < scen.stop:
+        return []   # the run ends at the file's stop time
+    grid = grid_problems(scen.start, stop, scen.step, "--stop")
+    if grid:
+        return grid
+    n = int(round((stop - scen.start) / scen.step))
+    return variable_step_problems(st.components, n, scen.step, where="--stop - start")
+
+
+def output_dir_problems(out: Path, what: str) -> list[str]:
+    """Whether results can be written into folder ``out`` (created if missing), checked by
+    creating it and a scratch file in it, before any FMU is loaded: permission bits say little
+    to root, and a read-only file system or a path through a file says nothing until written."""
+    if out.exists() and not out.is_dir():
+        return [f"{what} {out}: expected a folder to write into, but it is an existing file"]
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as exc:
+        return [f"{what} {out}: the results cannot be written there ({exc.strerror or exc})"]
+    return []

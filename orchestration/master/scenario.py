@@ -32,6 +32,9 @@ from orchestration.errors import ScenarioError
 PROJECT = Path(__file__).resolve().parents[2]
 FMU_DIR = PROJECT / "fmus"
 ALGORITHMS = ("gauss-seidel", "jacobi")
+#: The most base steps one run may take: 10^9 steps is hours of wall time even for the no-FMI
+#: path, and keeps k*h exact in a double (t = t0 + k*h is computed from the integer k).
+MAX_STEPS = 10**9
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _REF = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z_][A-Za-z0-9_.]*(\[[0-9]+\])?)$")
 
@@ -52,6 +55,7 @@ class Component:
     parameters: dict[str, Any] = field(default_factory=dict)
     inputs: dict[str, Any] = field(default_factory=dict)
     needs_state: bool = False     # this component's FMU state is saved/restored (sweeps, rollback)
+    refused_inputs: tuple[str, ...] = ()   # fixed inputs whose value was refused (reported already)
 
 
 @dataclass
@@ -97,7 +101,14 @@ def split_ref(ref: str) -> tuple[str, str] | None:
 
 
 def _is_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
+    """An int or float that converts to a float (TOML integers have no size limit here)."""
+    if not isinstance(v, (int, float)) or isinstance(v, bool):
+        return False
+    try:
+        float(v)
+    except OverflowError:
+        return False
+    return True
 
 
 def _value_ok(v: Any) -> bool:
@@ -131,13 +142,18 @@ def resolve_fmu(spec: str, scenario_dir: Path, fmu_dir: Path = FMU_DIR,
         hint = f" (did you mean {', '.join(close)}?)" if close else ""
         return None, None, (f"unknown block {spec!r}{hint}; available blocks: {', '.join(sorted(names))}; "
                             f"or give a path ending in .fmu")
+    if "\0" in spec:
+        return None, None, f"expected a path without NUL characters, got {spec!r}"
     path = Path(spec)
     if not path.is_absolute():
         path = (scenario_dir / path)
-    if spec not in trusted and not _inside(path, [PROJECT.resolve(), scenario_dir.resolve()]):
-        return None, None, f"path {spec!r} resolves to {path.resolve()}, outside the project and the scenario's folder"
-    stem = path.stem
-    reg = stem if (stem in names and path.resolve().parent == fmu_dir.resolve()) else None
+    try:
+        if spec not in trusted and not _inside(path, [PROJECT.resolve(), scenario_dir.resolve()]):
+            return None, None, f"path {spec!r} resolves to {path.resolve()}, outside the project and the scenario's folder"
+        stem = path.stem
+        reg = stem if (stem in names and path.resolve().parent == fmu_dir.resolve()) else None
+    except OSError as exc:   # a name too long, a loop of links
+        return None, None, f"path {spec!r} cannot be resolved: {exc.strerror or exc}"
     return path, reg, None
 
 
@@ -211,15 +227,28 @@ def _parse_simulation(sim: Any, problems: list[str]) -> _Simulation:
     if stop is not None and stop <= start:
         problems.append(f"[simulation].stop: expected stop > start ({start}), got {stop!r}")
     if step is not None and stop is not None and stop > start:
-        n = (stop - start) / step
-        if abs(n - round(n)) > 1e-6 * max(1.0, n):
-            problems.append(f"[simulation]: stop - start = {stop - start} s is not a whole number of steps of {step} s")
+        grid = grid_problems(start, stop, step, "[simulation]")
+        problems += grid
+        if grid and not (stop - start) / step <= MAX_STEPS:
+            out.stop = None   # nothing later may count the steps (n_steps would not fit)
     if "algorithm" in sim:
         out.algorithm = sim["algorithm"]
         if out.algorithm not in ALGORITHMS:
             problems.append(f"[simulation].algorithm: expected one of {ALGORITHMS}, got {out.algorithm!r}")
     out.needs_state = _flag(sim, "[simulation]", problems)
     return out
+
+
+def grid_problems(start: float, stop: float, step: float, where: str) -> list[str]:
+    """Refuses a stop time that is not on the step grid t0 + k*h, or more than ``MAX_STEPS``
+    base steps away (``where`` names the setting)."""
+    n = (stop - start) / step
+    if not n <= MAX_STEPS:
+        return [f"{where}: stop - start = {stop - start:g} s is {n:.3g} steps of {step:g} s, more than the limit "
+                f"of {MAX_STEPS:.0e} base steps; expected a shorter run or a larger step"]
+    if abs(n - round(n)) > 1e-6 * max(1.0, n):
+        return [f"{where}: stop - start = {stop - start} s is not a whole number of steps of {step} s"]
+    return []
 
 
 def _flag(table: dict, where: str, problems: list[str]) -> bool:
@@ -266,16 +295,22 @@ def _parse_component(name: str, c: Any, scen_dir: Path, fmu_dir: Path, trusted: 
     if not isinstance(m, int) or isinstance(m, bool) or m < 1:
         problems.append(f"{where}.step_multiple: expected a positive integer, got {m!r}")
         m = 1
-    params = _subtable(c, "parameters", where, problems)
-    for k, v in params.items():
-        if not _value_ok(v):
+    # A refused value is reported here and left out, so that resolving never meets it.
+    params = {}
+    for k, v in _subtable(c, "parameters", where, problems).items():
+        if _value_ok(v):
+            params[k] = v
+        else:
             problems.append(f"{where}.parameters.{k}: expected a number, a boolean, a text or a list of numbers, got {v!r}")
-    inputs = _subtable(c, "inputs", where, problems)
-    for k, v in inputs.items():
-        if not _value_ok(v):
+    inputs, refused = {}, []
+    for k, v in _subtable(c, "inputs", where, problems).items():
+        if _value_ok(v):
+            inputs[k] = v
+        else:
             problems.append(f"{where}.inputs.{k}: expected a number, a boolean, a text or a list of numbers, got {v!r}")
+            refused.append(k)
     needs = _flag(c, where, problems)
-    return Component(name, c.get("fmu", ""), path, reg, m, dict(params), dict(inputs), needs)
+    return Component(name, c.get("fmu", ""), path, reg, m, params, inputs, needs, tuple(refused))
 
 
 def _subtable(c: dict, key: str, where: str, problems: list[str]) -> dict:
@@ -317,9 +352,10 @@ def _parse_connection(i: int, c: Any, problems: list[str]) -> Connection | None:
         problems.append(f"{where}: delay expected 0 or 1 (base steps), got {delay!r}")
         delay = 0
     initial = c.get("initial")
-    if initial is not None and not _value_ok(initial):
+    if initial is not None and (not _value_ok(initial) or isinstance(initial, str)):   # a delayed edge moves numbers
         problems.append(f"{where}: initial expected a number or a list of numbers, got {initial!r}")
-    if initial is not None and delay == 0:
+        initial = None   # reported; resolving goes on with the default so no follow-on problem appears
+    if c.get("initial") is not None and delay == 0:
         problems.append(f"{where}: 'initial' only applies to a delayed connection (delay = 1)")
     return Connection(src.strip(), dst.strip(), delay, initial) if ok else None
 
@@ -361,6 +397,60 @@ def _parse_output(out: Any, problems: list[str]) -> _Output:
     return res
 
 
+def read_toml(path: Path, problems: list[str]) -> dict | None:
+    """A TOML file's data, or None with the reason appended to ``problems``."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        problems.append(f"not a UTF-8 text file: {exc}")
+        return None
+    except OSError as exc:
+        problems.append(f"{path}: cannot be read ({exc.strerror or exc})")
+        return None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        dup = _duplicate_key(text) if "overwrite a value" in str(exc) else None
+        problems.append(f"broken TOML: {exc}" + (f": {dup}" if dup else ""))
+        return None
+
+
+_HEADER = re.compile(r"^\s*(\[\[?)\s*([^\]]+?)\s*\]\]?\s*(#.*)?$")
+_ASSIGN = re.compile(r"^\s*([A-Za-z0-9_\-.\s\"']+?)\s*=")
+
+
+def _duplicate_key(text: str) -> str | None:
+    """Which key a TOML text defines twice, for the message (tomllib only gives a position).
+
+    A line-by-line reading of headers and ``key =`` lines: enough for the files people write;
+    None when it finds nothing (the parser's own message then stands alone)."""
+    def norm(key: str) -> str:
+        return ".".join(part.strip().strip("\"'") for part in key.split("."))
+
+    seen: dict[str, int] = {}
+    table = ""
+    in_string = False
+    for lineno, line in enumerate(text.splitlines(), 1):
+        was_in_string = in_string
+        if (line.count('"""') + line.count("'''")) % 2:
+            in_string = not in_string
+        if was_in_string:
+            continue
+        m = _HEADER.match(line)
+        if m:
+            table = norm(m.group(2))
+            if m.group(1) == "[[":   # a new element of an array of tables: its keys start afresh
+                seen = {k: v for k, v in seen.items() if not k.startswith(table + ".")}
+            continue
+        m = _ASSIGN.match(line)
+        if m:
+            key = f"{table}.{norm(m.group(1))}" if table else norm(m.group(1))
+            if key in seen:
+                return f"key {key!r} is set twice (lines {seen[key]} and {lineno})"
+            seen[key] = lineno
+    return None
+
+
 def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
              swaps: dict[str, str] | None = None) -> Scenario | None:
     """Read a scenario file, appending every problem found to ``problems``.
@@ -369,6 +459,9 @@ def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
     ``--swap`` does, without editing the file.
     """
     path = Path(path)
+    if path.is_dir():
+        problems.append(f"{path} is a folder, not a scenario file (expected a .toml or .ssp file)")
+        return None
     if not path.is_file():
         problems.append(f"no such scenario file: {path}")
         return None
@@ -379,13 +472,8 @@ def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
         if data is None:
             return None
     else:
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except tomllib.TOMLDecodeError as exc:
-            problems.append(f"broken TOML: {exc}")
-            return None
-        except UnicodeDecodeError as exc:
-            problems.append(f"not a UTF-8 text file: {exc}")
+        data = read_toml(path, problems)
+        if data is None:
             return None
     trusted: set[str] = set()
     for comp, fmu in (swaps or {}).items():

@@ -23,6 +23,7 @@ from typing import Any
 from orchestration.fmi.describe import DescribeError, Interface, Variable, from_block, read_fmu
 from orchestration.fmi.vartypes import FLOATS, INT_RANGES, NOT_EXCHANGED, convert, is_numeric, widening_problem
 from orchestration.errors import ScenarioError
+from orchestration.master.checks import block_parameter_problems, record_size_problems
 from orchestration.master.scenario import Scenario, _closest, split_ref
 
 
@@ -153,12 +154,14 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     idx = {cs.name: i for i, cs in enumerate(comps)}
     notes: list[str] = []
     _resolve_parameters(scen, comps, overrides or {}, problems)
-    driven, attempted = _resolve_connections(scen, comps, idx, problems)
-    _resolve_fixed_inputs(scen, comps, driven, attempted, problems, notes)
+    problems += block_parameter_problems(comps)
+    driven, attempted, skipped = _resolve_connections(scen, comps, idx, problems)
+    _resolve_fixed_inputs(scen, comps, driven, attempted, skipped, problems, notes)
     problems += _state_problems(scen, comps)
     problems += variable_step_problems(comps, scen.n_steps, scen.step)
     recorded = _resolve_recorded(scen, comps, idx, problems, notes)
     problems += _plot_problems(scen, comps, recorded)
+    problems += record_size_problems(len(recorded), scen.n_steps, scen.output_interval)
     if problems:
         return None
     deps = _feedthrough(comps, recorded)
@@ -216,19 +219,23 @@ def _parameter_value(itf: Interface, var: Variable, v: Any) -> tuple[Any, str | 
     return value, None
 
 
-def _resolve_connections(scen: Scenario, comps: list[CompStructure], idx: dict[str, int],
-                         problems: list[str]) -> tuple[dict[tuple[int, str], str], set[tuple[int, str]]]:
+def _resolve_connections(scen: Scenario, comps: list[CompStructure], idx: dict[str, int], problems: list[str]
+                         ) -> tuple[dict[tuple[int, str], str], set[tuple[int, str]], dict[tuple[int, str], str]]:
     """Every connection's ends, sizes, types and units; each accepted element becomes an input's Source.
 
-    Returns which inputs are driven (-> by what) and the inputs whose connection was refused (size,
-    type, unit): those are already reported and must not also be called "not connected"."""
+    Returns which inputs are driven (-> by what), the inputs whose connection was refused (size,
+    type, unit): those are already reported and must not also be called "not connected", and the
+    inputs fed by a component whose FMU could not be read (-> that component): not checked."""
     driven: dict[tuple[int, str], str] = {}
     attempted: set[tuple[int, str]] = set()
+    skipped: dict[tuple[int, str], str] = {}
     for conn in scen.connections:
         where = f"connection {conn.src} -> {conn.dst}"
         ends = [_connection_end(scen, comps, idx, where, role, ref, want, problems)
                 for role, ref, want in (("from", conn.src, "output"), ("to", conn.dst, "input"))]
-        if None in ends:
+        if ends[0] is _UNREAD and isinstance(ends[1], tuple):
+            skipped.update(((ends[1][0], v.name), split_ref(conn.src)[0]) for v in ends[1][1])
+        if not all(isinstance(e, tuple) for e in ends):
             continue
         (si, svars), (di, dvars) = ends
         if len(svars) != len(dvars):
@@ -261,7 +268,11 @@ def _resolve_connections(scen: Scenario, comps: list[CompStructure], idx: dict[s
             driven[key] = f"{comps[si].name}.{sv.name}"
             src = (Source("delayed", si, sv.name, initial[k]) if conn.delay else Source("output", si, sv.name))
             comps[di].inputs[dv.name] = src
-    return driven, attempted
+    return driven, attempted, skipped
+
+
+#: A connection end whose component's FMU could not be read (that problem is reported already).
+_UNREAD = object()
 
 
 def _type_name(v: Variable) -> str:
@@ -286,9 +297,9 @@ def _not_exchanged(v: Variable) -> str:
 
 
 def _connection_end(scen: Scenario, comps: list[CompStructure], idx: dict[str, int], where: str,
-                    role: str, ref: str, want: str, problems: list[str]) -> tuple[int, list[Variable]] | None:
-    """One end of a connection -> (component index, its scalar variables), or None (reported,
-    or its component's FMU failed to load and was reported already)."""
+                    role: str, ref: str, want: str, problems: list[str]):
+    """One end of a connection -> (component index, its scalar variables), None (a problem,
+    reported), or ``_UNREAD`` (its component's FMU could not be read: reported already)."""
     names = list(scen.components)
     cname, vname = split_ref(ref)
     if cname not in scen.components:
@@ -297,7 +308,7 @@ def _connection_end(scen: Scenario, comps: list[CompStructure], idx: dict[str, i
         problems.append(f"{where}: unknown component {cname!r}{hint}; components: {_avail(names)}")
         return None
     if cname not in idx:
-        return None
+        return _UNREAD
     cs = comps[idx[cname]]
     scal = cs.itf.port(vname)
     avail = cs.itf.port_names(want)
@@ -318,10 +329,13 @@ def _connection_end(scen: Scenario, comps: list[CompStructure], idx: dict[str, i
 
 
 def _resolve_fixed_inputs(scen: Scenario, comps: list[CompStructure], driven: dict[tuple[int, str], str],
-                          attempted: set[tuple[int, str]], problems: list[str], notes: list[str]) -> None:
+                          attempted: set[tuple[int, str]], skipped: dict[tuple[int, str], str],
+                          problems: list[str], notes: list[str]) -> None:
     """[components.NAME.inputs] values, then every input still without a source: a problem for
-    this project's blocks, a note for any other FMU (it keeps its start value, as FMI and SSP mean)."""
+    this project's blocks, a note for any other FMU (it keeps its start value, as FMI and SSP mean);
+    inputs fed by an FMU that could not be read are named as not checked."""
     for ci, cs in enumerate(comps):
+        refused = set(scen.components[cs.name].refused_inputs)   # a bad value, reported by the parser
         where = f"[components.{cs.name}.inputs]"
         for iname, value in scen.components[cs.name].inputs.items():
             scal = cs.itf.port(iname)
@@ -347,7 +361,13 @@ def _resolve_fixed_inputs(scen: Scenario, comps: list[CompStructure], driven: di
                     attempted.add((ci, var.name))
                     continue
                 cs.inputs[var.name] = Source("fixed", value=float(x) if var.machine_type in FLOATS else x)
-        missing = [v.name for v in cs.itf.of("input") if v.name not in cs.inputs and (ci, v.name) not in attempted]
+        unset = [v.name for v in cs.itf.of("input") if v.name not in cs.inputs and (ci, v.name) not in attempted
+                 and _INDEX.sub("", v.name) not in refused and v.name not in refused]
+        missing = [n for n in unset if (ci, n) not in skipped]
+        for src in sorted({skipped[(ci, n)] for n in unset if (ci, n) in skipped}):
+            names = _collapse_vectors(cs.itf, [n for n in unset if skipped.get((ci, n)) == src])
+            problems.append(f"{cs.name}: input{'s' if len(names) > 1 else ''} {', '.join(names)} not checked: "
+                            f"{'their' if len(names) > 1 else 'its'} source {src} could not be read (see above)")
         if missing and cs.registry_name is None:
             _keep_start_values(cs, missing, problems, notes)
         elif missing:

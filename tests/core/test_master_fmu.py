@@ -141,13 +141,25 @@ def test_nan_output_stops_the_run_naming_the_variable(fmus_built, tmp_path):
     assert "NaN" in res.error.message
 
 
+def test_invalid_parameter_is_refused_by_check_with_the_blocks_message(fmus_built, tmp_path):
+    from orchestration import ScenarioError
+
+    scen = write(tmp_path, lag_step(stop=1.0, step=0.1, start=0.0, T=-0.5))
+    for no_fmi in (False, True):
+        with pytest.raises(ScenarioError, match=r"plant \(lag\): invalid parameters: T: expected a finite time "
+                                                r"constant > 0 s, got -0\.5"):
+            run_scenario(scen, no_fmi=no_fmi)
+
+
 def test_invalid_parameter_is_reported_by_the_fmu(fmus_built, tmp_path):
-    text = lag_step(stop=1.0, step=0.1, start=0.0, T=-0.5)
-    res = run_scenario(write(tmp_path, text))
+    """An FMU that check does not know as one of ours (here a copy under another name) is not
+    checked in-process; the face then reports the parameter at initialisation."""
+    import shutil
+
+    shutil.copy(fmus_built / "lag.fmu", tmp_path / "other_lag.fmu")
+    res = run_scenario(write(tmp_path, lag_step(stop=1.0, step=0.1, start=0.0, fmu="other_lag.fmu", T=-0.5)))
     assert not res.ok and res.error.component == "plant"
     assert "T: expected a finite time constant > 0 s, got -0.5" in res.error.message
-    res2 = run_scenario(write(tmp_path, text), no_fmi=True)
-    assert not res2.ok and "T: expected a finite time constant > 0 s" in res2.error.message
 
 
 def test_fmu_state_rollback_repeats_bit_identically(fmus_built, tmp_path):

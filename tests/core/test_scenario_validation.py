@@ -1,6 +1,8 @@
 """`check`: every validation rule, each with its message; all problems reported at once."""
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from orchestration import ScenarioError, check_scenario
@@ -196,3 +198,190 @@ def test_unconnected_vector_input_is_named_by_its_port(tmp_path):
     assert "sat: inputs u[1], u[3] are not connected" in problems(tmp_path, d)
     del d["connections"]
     assert "sat: input u is not connected" in problems(tmp_path, d)
+
+
+# -- bad input never gives a traceback (issue 15) ---------------------------------------------------
+def cli(argv: list[str], capsys) -> tuple[int, str]:
+    """The CLI in-process: (exit code, stderr); a traceback would fail the test by itself."""
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    return code, err
+
+
+@pytest.mark.parametrize("table,key,value,expected", [
+    ("parameters", "T", "fast", r"\[components\.plant\]\.parameters\.T: expected a number, a boolean or a list of "
+                                r"numbers, got 'fast'"),
+    ("parameters", "T", {"a": 1}, r"parameters\.T: expected a number, a boolean or a list of numbers, got \{'a': 1\}"),
+    ("parameters", "T", 10**400, r"parameters\.T: expected a number, a boolean or a list of numbers, got 1000"),
+    ("inputs", "u", "x", r"\[components\.plant\]\.inputs\.u: expected a number or a list of numbers, got 'x'"),
+])
+def test_a_string_or_table_for_a_number_is_one_problem(tmp_path, table, key, value, expected):
+    d = good()
+    d["components"]["plant"][table] = {key: value}
+    if table == "inputs":
+        del d["connections"]
+    with pytest.raises(ScenarioError, match=expected) as info:
+        check(tmp_path, d)
+    assert len(info.value.problems) == 1, info.value.problems   # no follow-on "u is not connected"
+
+
+def test_a_list_of_strings_for_a_vector_parameter_is_one_problem(tmp_path):
+    d = good()
+    d["components"]["sat"] = {"fmu": "saturation_3", "parameters": {"lower": ["a"]}, "inputs": {"u": 0.0}}
+    with pytest.raises(ScenarioError, match=r"\[components\.sat\]\.parameters\.lower: expected a number, a boolean "
+                                            r"or a list of numbers, got \['a'\]") as info:
+        check(tmp_path, d)
+    assert len(info.value.problems) == 1
+
+
+def test_a_string_for_a_delayed_connections_initial_value_is_one_problem(tmp_path):
+    d = good()
+    d["connections"][0].update(delay=1, initial="a")
+    with pytest.raises(ScenarioError, match=r"connection #1 \(src\.y -> plant\.u\): initial expected a number or a "
+                                            r"list of numbers, got 'a'") as info:
+        check(tmp_path, d)
+    assert len(info.value.problems) == 1
+
+
+def test_a_non_number_given_through_the_api_is_a_problem(tmp_path):
+    with pytest.raises(ScenarioError, match=r"\[components\.plant\.parameters\]: T expected a number, got 'fast'"):
+        check_scenario(write(tmp_path, good()), no_fmi=True, overrides={"plant.T": "fast"})
+
+
+@pytest.mark.parametrize("stop,step,expected", [
+    (1e12, 0.001, "stop - start = 1e+12 s is 1e+15 steps of 0.001 s"),
+    (1e300, 1e-300, "stop - start = 1e+300 s is inf steps of 1e-300 s"),   # the ratio overflows
+])
+def test_more_steps_than_the_limit_are_refused(tmp_path, capsys, stop, step, expected):
+    d = good()
+    d["simulation"].update(stop=stop, step=step)
+    code, err = cli(["check", str(write(tmp_path, d)), "--no-fmi"], capsys)
+    assert code == 2
+    assert f"[simulation]: {expected}, more than the limit of 1e+09 base steps; expected a shorter run" in err, err
+
+
+def test_a_record_larger_than_the_memory_available_is_refused(tmp_path, monkeypatch):
+    from orchestration.master import checks
+
+    monkeypatch.setattr(checks, "available_memory", lambda: 10_000)
+    # time + src.y + plant.y = 3 columns x 101 rows x 8 bytes = 2424 bytes: fits
+    check(tmp_path, good())
+    d = good()
+    d["simulation"]["stop"] = 10.0    # 3 x 1001 x 8 = 24024 bytes: does not
+    with pytest.raises(ScenarioError, match=r"\[output\]: the record needs 3 columns x 1001 rows x 8 bytes = "
+                                            r"2\.4e-05 GB, more than the 1e-05 GB of memory available"):
+        check(tmp_path, d)
+    d["output"] = {"interval": 10}
+    check(tmp_path, d)
+
+
+def test_memory_available_is_known_on_this_machine():
+    from orchestration.master.checks import available_memory
+
+    assert available_memory() > 1e6
+
+
+@pytest.mark.parametrize("out,expected", [
+    ("file", r"--out \S+: expected a folder to write into, but it is an existing file"),
+    ("file/sub", r"--out \S+/sub: the results cannot be written there \(Not a directory\)"),
+    ("/proc/marine-fmu", r"--out /proc/marine-fmu: the results cannot be written there"),
+])
+def test_run_out_that_cannot_be_written_is_refused_before_running(tmp_path, capsys, out, expected):
+    (tmp_path / "file").write_text("x")
+    target = out if out.startswith("/") else str(tmp_path / out)
+    code, err = cli(["run", str(write(tmp_path, good())), "--no-fmi", "-q", "--no-plot", "--out", target], capsys)
+    assert code == 2 and re.search(expected, err), err
+
+
+@pytest.mark.parametrize("out,expected", [
+    ("file/x.ssp", r"export-ssp \S+/file/x\.ssp: its folder \S+/file: expected a folder to write into, but it is "
+                   r"an existing file"),
+    ("folder.ssp", r"export-ssp \S+/folder\.ssp: expected the name of the \.ssp file to write, but it is a folder"),
+    ("/proc/marine-fmu/x.ssp", r"export-ssp /proc/marine-fmu/x\.ssp: its folder /proc/marine-fmu: the results "
+                               r"cannot be written there"),
+])
+def test_export_ssp_to_a_path_that_cannot_be_written_is_refused(tmp_path, capsys, out, expected):
+    (tmp_path / "file").write_text("x")
+    (tmp_path / "folder.ssp").mkdir()
+    target = out if out.startswith("/") else str(tmp_path / out)
+    code, err = cli(["export-ssp", str(write(tmp_path, good())), target], capsys)
+    assert code == 2 and re.search(expected, err), err
+
+
+def test_run_stop_off_the_step_grid_is_refused_as_in_the_file(tmp_path, capsys):
+    scen = str(write(tmp_path, good()))
+    code, err = cli(["run", scen, "--no-fmi", "-q", "--no-plot", "--out", str(tmp_path / "o"), "--stop", "0.5005"],
+                    capsys)
+    assert code == 2 and "--stop: stop - start = 0.5005 s is not a whole number of steps of 0.01 s" in err, err
+    d = good()
+    d["simulation"]["stop"] = 0.5005
+    with pytest.raises(ScenarioError, match=r"\[simulation\]: stop - start = 0\.5005 s is not a whole number of steps"):
+        check_scenario(write(tmp_path, d, "off_grid.toml"))
+    code, _ = cli(["run", scen, "--no-fmi", "-q", "--no-plot", "--out", str(tmp_path / "o"), "--stop", "0.5"], capsys)
+    assert code == 0
+
+
+def test_a_duplicate_key_is_named(tmp_path):
+    text = toml_text(good()).replace("step = 0.01\n", "step = 0.01\nstop = 2.0\n")
+    with pytest.raises(ScenarioError, match=r"broken TOML: Cannot overwrite a value .*: key 'simulation\.stop' is "
+                                            r"set twice \(lines 3 and 5\)"):
+        check(tmp_path, text)
+
+
+def test_a_folder_given_as_the_scenario_is_called_a_folder(tmp_path):
+    with pytest.raises(ScenarioError, match=r"is a folder, not a scenario file \(expected a \.toml or \.ssp file\)"):
+        check_scenario(tmp_path)
+
+
+def _zip_with_a_corrupt_member(path, member: str) -> None:
+    import zipfile
+
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("modelDescription.xml", "<?xml version='1.0'?>\n<fmiModelDescription/>" + " " * 2000)
+        z.writestr("resources/data.txt", "x" * 2000)
+    with zipfile.ZipFile(path) as z:
+        info = z.getinfo(member)
+        start = info.header_offset + 30 + len(info.filename.encode()) + len(info.extra)
+    raw = bytearray(path.read_bytes())
+    raw[start + info.compress_size // 2] ^= 0xFF      # inside the member's compressed data
+    path.write_bytes(bytes(raw))
+
+
+def test_a_corrupt_member_of_an_fmu_is_named(tmp_path):
+    from orchestration.fmi.archive import ArchiveError, safe_extract
+
+    _zip_with_a_corrupt_member(tmp_path / "bad.fmu", "modelDescription.xml")
+    d = scenario({"x": {"fmu": "bad.fmu", "inputs": {"u": 0.0}}})
+    with pytest.raises(ScenarioError, match=r"\[components\.x\]: bad\.fmu: the archive's member 'modelDescription\.xml'"
+                                            r" is corrupt \(Bad CRC-32"):
+        check_scenario(write(tmp_path, d))
+    _zip_with_a_corrupt_member(tmp_path / "bad2.fmu", "resources/data.txt")
+    with pytest.raises(ArchiveError, match=r"bad2\.fmu: the archive's member 'resources/data\.txt' is corrupt"):
+        safe_extract(tmp_path / "bad2.fmu", tmp_path / "out")
+
+
+def test_the_neighbour_of_an_unreadable_fmu_is_not_called_unconnected(tmp_path, fmus_built):
+    (tmp_path / "junk.fmu").write_bytes(b"not a zip")
+    d = scenario({"src": "junk.fmu", "sat": "saturation_3"}, [("src.y", "sat.u[1]"), ("src.y", "sat.u[2]")])
+    with pytest.raises(ScenarioError) as info:
+        check_scenario(write(tmp_path, d))
+    assert info.value.problems == [
+        "[components.src]: junk.fmu: not an FMU (not a zip archive)",
+        "sat: inputs u[1], u[2] not checked: their source src could not be read (see above)",
+        "sat: input u[3] is not connected; connect it or set a value in [components.sat.inputs]",
+    ]
+
+
+def test_our_blocks_parameters_are_checked_by_check(tmp_path, capsys, fmus_built):
+    scen = str(write(tmp_path, good()))
+    expected = ("[components.plant.parameters]: plant (lag): invalid parameters: T: expected a finite time constant "
+                "> 0 s, got -1.0")
+    for mode in ([], ["--no-fmi"]):
+        code, err = cli(["check", scen, "--set", "plant.T=-1", *mode], capsys)
+        assert code == 2 and expected in err, err
+    d = good()
+    d["components"]["plant"]["parameters"] = {"T": -0.5}
+    with pytest.raises(ScenarioError, match=r"plant \(lag\): invalid parameters: T: expected a finite time constant "
+                                            r"> 0 s, got -0\.5"):
+        check_scenario(write(tmp_path, d))
