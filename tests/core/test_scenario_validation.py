@@ -210,27 +210,29 @@ def cli(argv: list[str], capsys) -> tuple[int, str]:
 
 
 @pytest.mark.parametrize("table,key,value,expected", [
-    ("parameters", "T", "fast", r"\[components\.plant\]\.parameters\.T: expected a number, a boolean or a list of "
-                                r"numbers, got 'fast'"),
-    ("parameters", "T", {"a": 1}, r"parameters\.T: expected a number, a boolean or a list of numbers, got \{'a': 1\}"),
-    ("parameters", "T", 10**400, r"parameters\.T: expected a number, a boolean or a list of numbers, got 1000"),
-    ("inputs", "u", "x", r"\[components\.plant\]\.inputs\.u: expected a number or a list of numbers, got 'x'"),
+    ("parameters", "T", "fast", r"^\[components\.plant\.parameters\]: T is Real, got 'fast'; expected a number$"),
+    ("parameters", "T", {"a": 1}, r"^\[components\.plant\]\.parameters\.T: expected a number, a boolean, a text or a "
+                                  r"list of numbers, got \{'a': 1\}$"),
+    ("parameters", "T", 10**400, r"^\[components\.plant\]\.parameters\.T: expected a number, a boolean, a text or a "
+                                 r"list of numbers, got 1000"),
+    ("inputs", "u", "x", r"^\[components\.plant\.inputs\]: u is Real, got 'x'; expected a number$"),
 ])
 def test_a_string_or_table_for_a_number_is_one_problem(tmp_path, table, key, value, expected):
     d = good()
     d["components"]["plant"][table] = {key: value}
     if table == "inputs":
         del d["connections"]
-    with pytest.raises(ScenarioError, match=expected) as info:
+    with pytest.raises(ScenarioError) as info:
         check(tmp_path, d)
     assert len(info.value.problems) == 1, info.value.problems   # no follow-on "u is not connected"
+    assert re.search(expected, info.value.problems[0]), info.value.problems[0]
 
 
 def test_a_list_of_strings_for_a_vector_parameter_is_one_problem(tmp_path):
     d = good()
     d["components"]["sat"] = {"fmu": "saturation_3", "parameters": {"lower": ["a"]}, "inputs": {"u": 0.0}}
-    with pytest.raises(ScenarioError, match=r"\[components\.sat\]\.parameters\.lower: expected a number, a boolean "
-                                            r"or a list of numbers, got \['a'\]") as info:
+    with pytest.raises(ScenarioError, match=r"\[components\.sat\]\.parameters\.lower: expected a number, a boolean, "
+                                            r"a text or a list of numbers, got \['a'\]") as info:
         check(tmp_path, d)
     assert len(info.value.problems) == 1
 
@@ -245,7 +247,7 @@ def test_a_string_for_a_delayed_connections_initial_value_is_one_problem(tmp_pat
 
 
 def test_a_non_number_given_through_the_api_is_a_problem(tmp_path):
-    with pytest.raises(ScenarioError, match=r"\[components\.plant\.parameters\]: T expected a number, got 'fast'"):
+    with pytest.raises(ScenarioError, match=r"\[components\.plant\.parameters\]: T is Real, got 'fast'; expected a number"):
         check_scenario(write(tmp_path, good()), no_fmi=True, overrides={"plant.T": "fast"})
 
 
