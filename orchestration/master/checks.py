@@ -9,30 +9,6 @@
 from __future__ import annotations
 
 import os
-from typing import Any
-
-from orchestration.fmi.describe import Variable
-
-
-def block_params(cls: type, values: list[tuple[Variable, Any]]):
-    """A block's ``Params`` from its defaults and the scenario's scalar values.
-
-    ``values`` are (variable, value) pairs as resolved (vector elements named ``p[i]``); the
-    dataclass's ``__post_init__`` then checks them, with the same message the FMU gives."""
-    from components.core.block import param_specs
-
-    specs = param_specs(cls.Params)
-    fields: dict[str, Any] = {s.name: list(s.default) if s.size else s.default for s in specs}
-    by_scalar = {n: (s, k) for s in specs for k, n in enumerate(s.scalar_names())}
-    for var, v in values:
-        if var.name not in by_scalar:
-            continue   # not one of this block's parameters (a stale FMU): its interface was checked
-        s, k = by_scalar[var.name]
-        if s.size:
-            fields[s.name][k] = float(v)
-        else:
-            fields[s.name] = {"real": float, "integer": int, "boolean": bool}[s.kind](v)
-    return cls.Params(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in fields.items()})
 
 
 def block_parameter_problems(comps: list) -> list[str]:
@@ -41,14 +17,21 @@ def block_parameter_problems(comps: list) -> list[str]:
 
     ``comps`` is the structure's CompStructure list (the type is not imported: structure imports
     this module). Third-party FMUs are not checked this way: their maths is not ours to import."""
+    from components.core.block import ParamValues
     from components.registry import block_class
 
     out = []
     for cs in comps:
         if cs.registry_name is None:
             continue
+        values = ParamValues(block_class(cs.registry_name).Params)   # the assembly the FMU face and no-FMI use
+        for var, v in cs.params:
+            try:
+                values.set(var.name, v)
+            except KeyError:   # not a field of the block (a stale FMU): its interface was checked already
+                pass
         try:
-            block_params(block_class(cs.registry_name), cs.params)
+            values.params()
         except (ValueError, TypeError) as exc:   # the dataclasses' own "expected X, got Y"
             out.append(f"[components.{cs.name}.parameters]: {cs.name} ({cs.registry_name}): invalid parameters: {exc}")
     return out
