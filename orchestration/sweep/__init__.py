@@ -27,12 +27,13 @@ from orchestration.sweep.load import check_sweep_file, is_sweep_file, load_sweep
 from orchestration.sweep.metrics import METRICS, compute_metrics
 from orchestration.sweep.run import SweepResult, cmd_sweep, run_sweep
 from orchestration.sweep.runner import RUNNER_IDLE_S, RunnerDied, _Runner, close_runners, execute_run
-from orchestration.sweep.spec import RUNS_PER_PROCESS, STATUSES, Axis, MetricSpec, Run, Sweep, SweepError
+from orchestration.sweep.spec import (RUNS_PER_PROCESS, STATUSES, Axis, MetricSpec, Run, Sweep, SweepError,
+                                      SweepOptions)
 from orchestration.sweep.store import load_run_table, read_index, write_index
 from orchestration.sweep.summary import format_summary, summarize, write_summary
 
 __all__ = ["QUIET_LOCAL_DASK", "local_cluster", "code_hash", "run_key", "check_sweep_file", "is_sweep_file",
            "load_sweep", "METRICS", "compute_metrics", "SweepResult", "cmd_sweep", "run_sweep", "RUNNER_IDLE_S",
            "RunnerDied", "close_runners", "execute_run", "RUNS_PER_PROCESS", "STATUSES", "Axis", "MetricSpec",
-           "Run", "Sweep", "SweepError", "load_run_table", "read_index", "write_index", "format_summary",
+           "Run", "Sweep", "SweepError", "SweepOptions", "load_run_table", "read_index", "write_index", "format_summary",
            "summarize", "write_summary"]

@@ -12,7 +12,7 @@ import itertools
 import json
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -27,7 +27,7 @@ from orchestration.master.scenario import FMU_DIR, PROJECT, _check_keys, _closes
 from orchestration.sweep.key import code_hash, digest, file_digest, run_key
 from orchestration.sweep.metrics import METRICS, resolve_dotted, vector_names
 from orchestration.sweep.spec import (AXIS_KINDS, RANDOM_KINDS, RUNS_PER_PROCESS, Axis, MetricSpec, Run, Sweep,
-                                      SweepError)
+                                      SweepError, SweepOptions)
 
 TOP_KEYS = ("title", "description", "sweep", "parameters", "metrics")
 SWEEP_KEYS = ("scenario", "stop", "no_fmi", "combine", "samples", "seed", "runs_per_process", "timeout")
@@ -66,10 +66,10 @@ def load_sweep(path: str | Path, fmu_dir: Path = FMU_DIR) -> Sweep:
     runs, _ = _plan(opts, axes, problems)
     if problems:
         raise SweepError(problems, str(path))
-    return Sweep(path, str(data.get("title", "")), opts.scenario, target.start, target.stop, opts.stop, opts.no_fmi,
-                 opts.combine, opts.samples, opts.seed, opts.runs_per_process,
-                 float(opts.timeout) if opts.timeout is not None else None, axes, metrics, runs,
-                 digest([m.to_dict() for m in metrics]), code_hash())
+    return Sweep(**{f.name: getattr(opts, f.name) for f in fields(SweepOptions)}, source=path,
+                 title=str(data.get("title", "")), scenario_start=target.start, scenario_stop=target.stop, axes=axes,
+                 metrics=metrics, runs=runs, metrics_key=digest([m.to_dict() for m in metrics]),
+                 source_hash=code_hash())
 
 
 def _read_toml(path: Path) -> dict:
@@ -84,22 +84,9 @@ def _read_toml(path: Path) -> dict:
 
 
 # -- [sweep] ----------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class _Options:
-    """The ``[sweep]`` table after its checks: a wrong value is replaced by its default (the
-    problem is recorded), so the later checks still run."""
-
-    scenario: Path | None          # resolved; None when missing or wrong
-    stop: float | None             # as written (an int stays an int: it is part of the run keys)
-    no_fmi: bool
-    combine: str
-    samples: int
-    seed: int
-    runs_per_process: int
-    timeout: float | None
-
-
-def _parse_options(data: dict, path: Path, problems: list[str]) -> _Options:
+def _parse_options(data: dict, path: Path, problems: list[str]) -> SweepOptions:
+    """The ``[sweep]`` table checked; a wrong value is replaced by its default (the problem is
+    recorded), so the later checks still run."""
     sw = data.get("sweep")
     if not isinstance(sw, dict):
         problems.append("missing [sweep] table (scenario = 'path/to/scenario.toml', ...)")
@@ -134,7 +121,8 @@ def _parse_options(data: dict, path: Path, problems: list[str]) -> _Options:
     if timeout is not None and not (_num(timeout) and timeout > 0):
         problems.append(f"[sweep].timeout: expected a number of seconds > 0, got {timeout!r}")
         timeout = None
-    return _Options(scenario, stop, no_fmi, combine, samples, seed, rpp, timeout)
+    return SweepOptions(scenario=scenario, stop=stop, no_fmi=no_fmi, combine=combine, samples=samples, seed=seed,
+                        runs_per_process=rpp, timeout=float(timeout) if timeout is not None else None)
 
 
 def _scenario_path(sw: dict, path: Path, problems: list[str]) -> Path | None:
@@ -158,7 +146,7 @@ def _scenario_path(sw: dict, path: Path, problems: list[str]) -> Path | None:
 
 
 # -- [parameters] -----------------------------------------------------------------------------------
-def _parse_parameters(raw: Any, opts: _Options, problems: list[str]) -> list[Axis]:
+def _parse_parameters(raw: Any, opts: SweepOptions, problems: list[str]) -> list[Axis]:
     """The axes in file order; checks that zipped axes have one length, that samples > 1 has
     something to draw, and that no grid value is listed twice."""
     flat: list[tuple[str, Any]] = []
@@ -308,7 +296,7 @@ def _check_stops(axes: list[Axis], stop: float | None, target: _Target, problems
                             f"and not after its stop ({target.stop:g} s)")
 
 
-def _check_values(target: _Target, opts: _Options, axes: list[Axis], problems: list[str]) -> None:
+def _check_values(target: _Target, opts: SweepOptions, axes: list[Axis], problems: list[str]) -> None:
     """Resolve the scenario with each distinct value of each varied parameter (random ones as
     drawn); report the problems the base scenario does not have, a few per parameter."""
     from orchestration.master.structure import resolve
@@ -512,7 +500,7 @@ def _parse_window(where: str, window: Any, start: float, stop_min: float,
 
 
 # -- the plan ---------------------------------------------------------------------------------------
-def _plan(opts: _Options, axes: list[Axis], problems: list[str]) -> tuple[list[Run], str]:
+def _plan(opts: SweepOptions, axes: list[Axis], problems: list[str]) -> tuple[list[Run], str]:
     """Every run in plan order (grid points, then the samples of each), and the code hash in
     their keys. Two runs with one key (the same parameters) are a problem."""
     code = code_hash(opts.scenario)

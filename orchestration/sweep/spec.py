@@ -89,20 +89,29 @@ class Run:
         return {k: v for k, v in self.params.items() if k != "stop"}
 
 
-@dataclass
-class Sweep:
+@dataclass(kw_only=True)
+class SweepOptions:
+    """The ``[sweep]`` table: how every run of the sweep is made (defaults as in docs/sweeps.md)."""
+
+    scenario: Path | None = None   # resolved; None only while a file is being checked
+    stop: float | None = None      # s, as written (an int stays an int: it is part of the run keys)
+    no_fmi: bool = False
+    combine: str = "grid"          # "grid" or "zip"
+    samples: int = 1
+    seed: int = 0
+    runs_per_process: int = RUNS_PER_PROCESS
+    timeout: float | None = None   # s
+
+
+@dataclass(kw_only=True)
+class Sweep(SweepOptions):
+    """A checked sweep file: its options, the scenario's time span, the axes and metrics, and the
+    planned runs with their keys."""
+
     source: Path
     title: str
-    scenario: Path
     scenario_start: float
     scenario_stop: float
-    stop: float | None
-    no_fmi: bool
-    combine: str
-    samples: int
-    seed: int
-    runs_per_process: int
-    timeout: float | None
     axes: list[Axis]
     metrics: list[MetricSpec]
     runs: list[Run]
