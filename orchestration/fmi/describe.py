@@ -266,26 +266,32 @@ def _parse_fmi2(root: ET.Element, source: str) -> Interface:
                      declared_type=attr("declaredType", ""), min=_bound(attr("min"), tname), max=_bound(attr("max"), tname))
         ordered.append(v)
         itf.variables[v.name] = v
-    inputs_by_index = {i + 1: v.name for i, v in enumerate(ordered)}
     outs = root.find("ModelStructure/Outputs")
+    _output_deps(itf, outs if outs is not None else [], "index", {i + 1: v.name for i, v in enumerate(ordered)})
+    return itf
+
+
+def _output_deps(itf: Interface, outputs, key: str, names: dict[int, str]) -> None:
+    """``itf.output_deps`` from the ModelStructure's output elements: the inputs each output
+    depends on directly, None when the FMU does not say (an output not listed, or listed without
+    ``dependencies``). ``key`` is the attribute naming an output and its dependencies (FMI 2: the
+    1-based ``index`` into ModelVariables; FMI 3: the ``valueReference``), ``names`` maps it to
+    the variable's name."""
     listed = set()
-    if outs is not None:
-        for u in outs:
-            idx = int(u.get("index"))
-            name = inputs_by_index.get(idx)
-            if name is None:
-                continue
-            listed.add(name)
-            deps = u.get("dependencies")
-            if deps is None:
-                itf.output_deps[name] = None
-            else:
-                names = [inputs_by_index.get(int(d)) for d in deps.split()]
-                itf.output_deps[name] = tuple(n for n in names if n is not None and itf.variables[n].causality == "input")
-    for v in ordered:
+    for u in outputs:
+        name = names.get(int(u.get(key)))
+        if name is None:
+            continue
+        listed.add(name)
+        deps = u.get("dependencies")
+        if deps is None:
+            itf.output_deps[name] = None
+        else:
+            found = [names.get(int(d)) for d in deps.split()]
+            itf.output_deps[name] = tuple(n for n in found if n is not None and itf.variables[n].causality == "input")
+    for v in itf.variables.values():
         if v.causality == "output" and v.name not in listed:
             itf.output_deps[v.name] = None
-    return itf
 
 
 _FMI3_TYPES = {"Float64": "Real", "Float32": "Real", "Int32": "Integer", "Int64": "Integer", "Int8": "Integer",
@@ -314,21 +320,7 @@ def _parse_fmi3(root: ET.Element, source: str) -> Interface:
                      min=_bound(el.get("min"), tname), max=_bound(el.get("max"), tname), dims=dims)
         itf.variables[v.name] = v
         by_vr[v.vr] = v.name
-    listed = set()
-    for out in root.findall("ModelStructure/Output"):
-        name = by_vr.get(int(out.get("valueReference")))
-        if name is None:
-            continue
-        listed.add(name)
-        deps = out.get("dependencies")
-        if deps is None:
-            itf.output_deps[name] = None
-        else:
-            names = [by_vr.get(int(d)) for d in deps.split()]
-            itf.output_deps[name] = tuple(n for n in names if n is not None and itf.variables[n].causality == "input")
-    for v in itf.variables.values():
-        if v.causality == "output" and v.name not in listed:
-            itf.output_deps[v.name] = None
+    _output_deps(itf, root.findall("ModelStructure/Output"), "valueReference", by_vr)
     return itf
 
 
