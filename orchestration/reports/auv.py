@@ -20,7 +20,6 @@ Usage: ``python -m orchestration.reports.auv [--out DIR] [--no-fmi]``
 """
 from __future__ import annotations
 
-import argparse
 import math
 from pathlib import Path
 
@@ -28,10 +27,10 @@ import numpy as np
 
 from components.auv import metrics as M
 from components.auv.model import ModelParams, lumped_uncertainty
+from orchestration.reports.common import PROJECT, pyplot, report_parser, save
 from orchestration.reports.tables import print_table, write_csv
 from orchestration import run_scenario
 
-PROJECT = Path(__file__).resolve().parents[2]
 SCEN = PROJECT / "scenarios" / "auv"
 LIMITS = (100.0, 100.0, 100.0, 600.0, 600.0, 600.0)
 T_PREDEF = math.sqrt(2.0) * 4.0
@@ -133,13 +132,6 @@ def acceptance(runs) -> list[list]:
 # --------------------------------------------------------------------------------------------
 # figures (paper Figs 5-24)
 # --------------------------------------------------------------------------------------------
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
 def _errors_figure(plt, runs, names, comps, ylabels, title, path, labels=None, tmax=None, zoom=None):
     """Error components e_i with +-rho_i(t), one row per component, one line per run.
 
@@ -182,10 +174,7 @@ def _errors_figure(plt, runs, names, comps, ylabels, title, path, labels=None, t
         axes[0, 1].set_title(f"zoom {zoom[0]:g}-{zoom[1]:g} s", fontsize=8)
         axes[-1, 1].set_xlabel("time [s]")
     fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, path)
 
 
 def _wrench_figure(plt, runs, names, idx, ylabels, limit, title, path, labels=None, tmax=None):
@@ -207,20 +196,51 @@ def _wrench_figure(plt, runs, names, idx, ylabels, limit, title, path, labels=No
         axes[-1].set_xlim(0.0, tmax)
     axes[-1].set_xlabel(f"time [s]   (dotted: +-{limit:g} limit)")
     fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, path)
+
+
+ATT = [r"$\Theta_1$ [rad]", r"$\Theta_2$ [rad]", r"$\Theta_3$ [rad]"]
+POS = [r"$b_{e,1}$ [m]", r"$b_{e,2}$ [m]", r"$b_{e,3}$ [m]"]
+TORQUE = ["Mx [N.m]", "My [N.m]", "Mz [N.m]"]
+THRUST = ["Fx [N]", "Fy [N]", "Fz [N]"]
+IC_LABELS = ["IC1", "IC2", "IC3"]
 
 
 def figures(runs, out: Path) -> list[Path]:
-    plt = _plt()
-    paths = []
-    # Fig 5: configuration and trajectory
+    """The paper's Figs 5-24 from the runs of :func:`main`; returns the files written."""
+    plt = pyplot()
+    paths = [_fig_configuration(plt, runs, out / "fig05_configuration.png")]
+    paths.append(_errors_figure(plt, runs, CASE1, (0, 1, 2), ATT, "Fig 6: attitude errors with +-rho(t), Case 1",
+                                out / "fig06_attitude_errors.png", IC_LABELS, tmax=10.0, zoom=(3.0, 30.0)))
+    paths.append(_errors_figure(plt, runs, CASE1, (3, 4, 5), POS, "Fig 7: position errors with +-rho(t), Case 1",
+                                out / "fig07_position_errors.png", IC_LABELS, tmax=10.0, zoom=(3.0, 30.0)))
+    paths += _figs_velocity(plt, runs, out)
+    paths.append(_fig_observer(plt, runs[CASE1[0]], out / "fig10_observer.png"))
+    paths.append(_wrench_figure(plt, runs, CASE1, (0, 1, 2), TORQUE, 100.0, "Fig 11: control torque tau_a, Case 1",
+                                out / "fig11_torque.png", IC_LABELS, tmax=10.0))
+    paths.append(_wrench_figure(plt, runs, CASE1, (3, 4, 5), THRUST, 600.0, "Fig 12: control thrust tau_a, Case 1",
+                                out / "fig12_thrust.png", IC_LABELS, tmax=10.0))
+    # Case 2
+    paths.append(_errors_figure(plt, runs, CASE2, (0, 1, 2), ATT,
+                                "Fig 13: attitude errors, Case 2 (reduced initial bounds, pulse 15-15.5 s)",
+                                out / "fig13_attitude_errors.png", IC_LABELS, zoom=(14.5, 19.0)))
+    paths.append(_errors_figure(plt, runs, CASE2, (3, 4, 5), POS, "Fig 14: position errors, Case 2",
+                                out / "fig14_position_errors.png", IC_LABELS, zoom=(14.5, 19.0)))
+    paths.append(_wrench_figure(plt, runs, CASE2, (0, 1, 2), TORQUE, 100.0, "Fig 15: control torque, Case 2",
+                                out / "fig15_torque.png", IC_LABELS))
+    paths.append(_wrench_figure(plt, runs, CASE2, (3, 4, 5), THRUST, 600.0, "Fig 16: control thrust, Case 2",
+                                out / "fig16_thrust.png", IC_LABELS))
+    # Case 3
+    paths += _figs_error_functions(plt, runs, out)
+    paths += _figs_failed_methods(plt, runs, out)
+    return paths
+
+
+def _fig_configuration(plt, runs, path: Path) -> Path:
+    """Fig 5: the trajectories of Case 1 in 3-D, the body x-axis every 5 s."""
     fig = plt.figure(figsize=(7.5, 6.5))
     ax = fig.add_subplot(111, projection="3d")
-    r0 = runs[CASE1[0]]
-    bd = r0.signal("ref.b_d")
+    bd = runs[CASE1[0]].signal("ref.b_d")
     ax.plot(bd[:, 0], bd[:, 1], bd[:, 2], "k--", lw=1.2, label="desired")
     for j, n in enumerate(CASE1):
         r = runs[n]
@@ -235,17 +255,13 @@ def figures(runs, out: Path) -> list[Path]:
     ax.set_zlabel("down [m]")
     ax.legend(fontsize=8)
     ax.set_title("Fig 5: configuration of the AUV (arrows: body x-axis every 5 s), Case 1", fontsize=9)
-    fig.tight_layout()
-    paths.append(out / "fig05_configuration.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
-    att = [r"$\Theta_1$ [rad]", r"$\Theta_2$ [rad]", r"$\Theta_3$ [rad]"]
-    pos = [r"$b_{e,1}$ [m]", r"$b_{e,2}$ [m]", r"$b_{e,3}$ [m]"]
-    labs1 = ["IC1", "IC2", "IC3"]
-    paths.append(_errors_figure(plt, runs, CASE1, (0, 1, 2), att, "Fig 6: attitude errors with +-rho(t), Case 1",
-                                out / "fig06_attitude_errors.png", labs1, tmax=10.0, zoom=(3.0, 30.0)))
-    paths.append(_errors_figure(plt, runs, CASE1, (3, 4, 5), pos, "Fig 7: position errors with +-rho(t), Case 1",
-                                out / "fig07_position_errors.png", labs1, tmax=10.0, zoom=(3.0, 30.0)))
+    return save(fig, path)
+
+
+def _figs_velocity(plt, runs, out: Path) -> list[Path]:
+    """Figs 8 and 9: angular and linear velocities of Case 1 against the desired ones."""
+    r0 = runs[CASE1[0]]
+    paths = []
     for fig_no, sl, unit, title in ((8, slice(0, 3), "rad/s", "angular"), (9, slice(3, 6), "m/s", "linear")):
         fig, axes = plt.subplots(3, 1, figsize=(8.5, 6.6), sharex=True)
         names = ("p", "q", "r") if fig_no == 8 else ("u", "v", "w")
@@ -260,18 +276,18 @@ def figures(runs, out: Path) -> list[Path]:
         axes[-1].set_xlim(0, 10)
         axes[-1].set_xlabel("time [s]")
         fig.suptitle(f"Fig {fig_no}: {title} velocities against the desired ones, Case 1", fontsize=9)
-        fig.tight_layout()
-        paths.append(out / f"fig{fig_no:02d}_{title}_velocity.png")
-        fig.savefig(paths[-1], dpi=110)
-        plt.close(fig)
-    # Fig 10: observer, IC1
+        paths.append(save(fig, out / f"fig{fig_no:02d}_{title}_velocity.png"))
+    return paths
+
+
+def _fig_observer(plt, r0, path: Path) -> Path:
+    """Fig 10: the observer's estimate against the lumped uncertainty, Case 1 IC1."""
     D, Dh = _delta(r0), r0.signal("obs.delta_hat")
     fig, axes = plt.subplots(6, 1, figsize=(8.5, 10), sharex=True)
-    ylab = ["Mx [N.m]", "My [N.m]", "Mz [N.m]", "Fx [N]", "Fy [N]", "Fz [N]"]
     for k, ax in enumerate(axes):
         ax.plot(r0.time, D[:, k], color="0.55", lw=0.6, label=r"true $\Delta$ (incl. noise)")
         ax.plot(r0.time, Dh[:, k], color="tab:red", lw=1.0, label=r"$\hat\Delta$")
-        ax.set_ylabel(ylab[k])
+        ax.set_ylabel((TORQUE + THRUST)[k])
         ax.grid(True, alpha=0.3)
         lo, hi = np.percentile(D[r0.time > 0.5, k], [0.5, 99.5])
         pad = 0.3 * (hi - lo) + 1.0
@@ -279,27 +295,12 @@ def figures(runs, out: Path) -> list[Path]:
     axes[0].legend(fontsize=7, ncol=2)
     axes[-1].set_xlabel("time [s]")
     fig.suptitle("Fig 10: disturbance-observer estimate against the lumped uncertainty, Case 1 IC1", fontsize=9)
-    fig.tight_layout()
-    paths.append(out / "fig10_observer.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
-    tq = ["Mx [N.m]", "My [N.m]", "Mz [N.m]"]
-    fr = ["Fx [N]", "Fy [N]", "Fz [N]"]
-    paths.append(_wrench_figure(plt, runs, CASE1, (0, 1, 2), tq, 100.0, "Fig 11: control torque tau_a, Case 1",
-                                out / "fig11_torque.png", labs1, tmax=10.0))
-    paths.append(_wrench_figure(plt, runs, CASE1, (3, 4, 5), fr, 600.0, "Fig 12: control thrust tau_a, Case 1",
-                                out / "fig12_thrust.png", labs1, tmax=10.0))
-    # Case 2
-    paths.append(_errors_figure(plt, runs, CASE2, (0, 1, 2), att,
-                                "Fig 13: attitude errors, Case 2 (reduced initial bounds, pulse 15-15.5 s)",
-                                out / "fig13_attitude_errors.png", labs1, zoom=(14.5, 19.0)))
-    paths.append(_errors_figure(plt, runs, CASE2, (3, 4, 5), pos, "Fig 14: position errors, Case 2",
-                                out / "fig14_position_errors.png", labs1, zoom=(14.5, 19.0)))
-    paths.append(_wrench_figure(plt, runs, CASE2, (0, 1, 2), tq, 100.0, "Fig 15: control torque, Case 2",
-                                out / "fig15_torque.png", labs1))
-    paths.append(_wrench_figure(plt, runs, CASE2, (3, 4, 5), fr, 600.0, "Fig 16: control thrust, Case 2",
-                                out / "fig16_thrust.png", labs1))
-    # Case 3: E_R, E_b
+    return save(fig, path)
+
+
+def _figs_error_functions(plt, runs, out: Path) -> list[Path]:
+    """Figs 17-20: E_R and E_b of the three methods, and of the proposed one under both bounds."""
+    paths = []
     for fig_no, names, tag in ((17, CASE3, "three methods"), (19, ("case3_proposed", "case3_proposed_b78"),
                                                               "proposed, original vs tightened (78) bounds")):
         for k, (lab, unit) in enumerate(((r"$E_R = |\Theta|$", "rad"), (r"$E_b = |b_e|$", "m"))):
@@ -314,17 +315,22 @@ def figures(runs, out: Path) -> list[Path]:
             ax.legend(fontsize=7)
             what = "attitude" if k == 0 else "position"
             ax.set_title(f"Fig {fig_no + k}: {what} error function, Case 3 ({tag})", fontsize=9)
-            fig.tight_layout()
-            paths.append(out / f"fig{fig_no + k:02d}_{what}_error_{'methods' if fig_no == 17 else 'bounds'}.png")
-            fig.savefig(paths[-1], dpi=110)
-            plt.close(fig)
+            kind = "methods" if fig_no == 17 else "bounds"
+            paths.append(save(fig, out / f"fig{fig_no + k:02d}_{what}_error_{kind}.png"))
+    return paths
+
+
+def _figs_failed_methods(plt, runs, out: Path) -> list[Path]:
+    """Figs 21-24: position errors and thrust of the comparison methods under tightened bounds,
+    up to their failure."""
+    paths = []
     for fig_no, n in ((21, "case3_method1_b77"), (23, "case3_method2_b78")):
         r = runs[n]
         tmax = max(1.0, float(r.time[-1]) + 0.2)
-        paths.append(_errors_figure(plt, runs, (n,), (3, 4, 5), pos,
+        paths.append(_errors_figure(plt, runs, (n,), (3, 4, 5), POS,
                                     f"Fig {fig_no}: position errors, {LABEL[n]}: {status(r).split(' (')[0]}",
                                     out / f"fig{fig_no}_{n.split('_', 1)[1]}_position.png", [LABEL[n]], tmax=tmax))
-        paths.append(_wrench_figure(plt, runs, (n,), (3, 4, 5), fr, 600.0,
+        paths.append(_wrench_figure(plt, runs, (n,), (3, 4, 5), THRUST, 600.0,
                                     f"Fig {fig_no + 1}: thrust, {LABEL[n]} (saturated up to the failure)",
                                     out / f"fig{fig_no + 1}_{n.split('_', 1)[1]}_thrust.png", [LABEL[n]], tmax=tmax))
     return paths
@@ -350,10 +356,7 @@ def bench(repeat: int = 3) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m orchestration.reports.auv", description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=PROJECT / "results" / "auv", help="output folder")
-    ap.add_argument("--no-fmi", action="store_true", help="run the Python blocks instead of the FMUs")
-    args = ap.parse_args(argv)
+    args = report_parser("auv", __doc__).parse_args(argv)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     no_fmi = args.no_fmi

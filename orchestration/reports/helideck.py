@@ -18,7 +18,6 @@ scenario of ``scenarios/helideck/`` through :func:`orchestration.run_scenario` (
 """
 from __future__ import annotations
 
-import argparse
 import math
 import time
 from pathlib import Path
@@ -27,11 +26,11 @@ import numpy as np
 
 from components.helideck import metrics as hm
 from components.helideck.waves import HelideckShipMotion
+from orchestration.reports.common import PROJECT, pyplot, report_parser, save
 from orchestration.reports.tables import print_table, write_csv
 from orchestration import load_scenario, run_scenario
 from orchestration.master.profiling import format_profile
 
-PROJECT = Path(__file__).resolve().parents[2]
 SCEN = PROJECT / "scenarios" / "helideck"
 RUNS = ("nowave", "ss2", "ss4", "two_tone", "ss2_9kN", "ss4_9kN", "ss2_conventional", "ss2_9kN_conventional",
         "ss4_conventional")
@@ -133,20 +132,13 @@ def _checks(name, res):
 
 
 # ---- figures ------------------------------------------------------------------------------------
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
 def _events_lines(ax, name):
     for te in _events(name)[1:]:
         ax.axvline(te, color="0.6", lw=0.6, ls=":")
 
 
 def _fig_states(res, name, path, title):
-    plt = _plt()
+    plt = pyplot()
     t = res.time
     q, rl, ru = res.signal("plant.q"), res.signal("ctrl.rho_l"), res.signal("ctrl.rho_u")
     fig, axes = plt.subplots(3, 2, figsize=(12, 8), gridspec_kw={"width_ratios": [1, 1.4]})
@@ -168,13 +160,11 @@ def _fig_states(res, name, path, title):
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def _fig_tau(res, name, path, title):
-    plt = _plt()
+    plt = pyplot()
     t = res.time
     tau, tc = res.signal("sat.y"), res.signal("ctrl.tau_c")
     lo, hi = _limits(name)
@@ -196,13 +186,11 @@ def _fig_tau(res, name, path, title):
             ax.set_title("(symmetric log scale, linear within +-1 N m)", fontsize=7)
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def _fig_fhat(res, name, path, title, f_name="plant.f"):
-    plt = _plt()
+    plt = pyplot()
     t = res.time
     f, fh = res.signal(f_name), res.signal("ade.f_hat")
     fig, axes = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True)
@@ -221,13 +209,11 @@ def _fig_fhat(res, name, path, title, f_name="plant.f"):
         ax.legend(fontsize=7, loc="upper right")
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(title + " (y-range from the t >= 2 s part of f)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def _fig_kappa(res, name, path, title):
-    plt = _plt()
+    plt = pyplot()
     t = res.time
     k = res.signal("ctrl.kappa")
     d = res.signal("sat.delta")
@@ -257,13 +243,11 @@ def _fig_kappa(res, name, path, title):
     for ax in axes:
         ax.set_xlabel("t [s]")
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def _fig_conventional(runs, path):
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(12, 6.5))
     for col, (stb, conv, label) in enumerate((("ss2", "ss2_conventional", "SS2, +-10 kN"),
                                               ("ss2_9kN", "ss2_9kN_conventional", "SS2, +-9 kN"))):
@@ -288,13 +272,11 @@ def _fig_conventional(runs, path):
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
     fig.suptitle("Landing at 6 s: saturation-triggered boundaries vs the conventional PPC", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def _fig_stress(runs, path):
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(12, 6.5))
     for col, nm in enumerate(("ss2_9kN", "ss4_9kN")):
         res = runs.get(nm)
@@ -319,9 +301,7 @@ def _fig_stress(runs, path):
         ax.grid(True, alpha=0.3)
         ax.set_xlabel("t [s]")
     fig.suptitle("Stress variants, heave limit +-9 kN (spec check 5)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 # ---- ship motion (check 6) -------------------------------------------------------------------------
@@ -341,93 +321,92 @@ def _ship_table():
     return rows
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m orchestration.reports.helideck", description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=PROJECT / "results" / "helideck", help="output folder")
-    ap.add_argument("--no-fmi", action="store_true", help="run the Python blocks instead of the FMUs")
-    ap.add_argument("--only", nargs="*", choices=RUNS, help="run only these scenarios")
-    args = ap.parse_args(argv)
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    names = args.only or RUNS
-
+def _run_all(names, no_fmi: bool, out: Path) -> tuple[dict, list[list]]:
+    """Every scenario of ``names``, profiled: (name -> RunResult, cost.csv rows)."""
     runs, cost_rows = {}, []
+    mode = "FMU" if not no_fmi else "no-FMI"
     for name in names:
         t0 = time.perf_counter()
-        res = run_scenario(SCEN / f"{name}.toml", no_fmi=args.no_fmi, out_dir=out / name, profile=True)
+        res = run_scenario(SCEN / f"{name}.toml", no_fmi=no_fmi, out_dir=out / name, profile=True)
         wall = time.perf_counter() - t0
         runs[name] = res
         status = "ok" if res.ok else f"stopped: {res.error}"
         print(f"{name:<22} {wall:7.1f} s wall, {res.steps} steps  {status}")
         prof = res.profile or {}
         per_block = {k: sum(v.values()) for k, v in prof.items()}
-        cost_rows.append([name, "FMU" if not args.no_fmi else "no-FMI", f"{wall:.1f}", res.steps,
-                          f"{1e6 * wall / max(1, res.steps):.1f}"]
+        cost_rows.append([name, mode, f"{wall:.1f}", res.steps, f"{1e6 * wall / max(1, res.steps):.1f}"]
                          + [f"{1e6 * per_block.get(c, 0.0):.1f}" for c in
                             ("ship", "landing", "plant", "ade", "ctrl", "sat", "(master)")])
         if name == "ss4" and prof:
-            print(f"\nPer-block cost per base step, {name} ({'FMU' if not args.no_fmi else 'no-FMI'}):")
+            print(f"\nPer-block cost per base step, {name} ({mode}):")
             print(format_profile(prof))
+    return runs, cost_rows
 
-    chk_rows = []
+
+def _check_rows(runs: dict) -> list[list]:
+    """checks.csv rows of every run; a run that failed unexpectedly is dropped from ``runs``
+    (nothing to check or plot)."""
+    rows = []
     for name, res in list(runs.items()):
         expected_stop = "conventional" in name or name.endswith("9kN")
         if res.table.shape[0] < 2 or (not res.ok and not expected_stop):
-            chk_rows.append([name, "run", f"failed: {res.error}", "runs", "NO", "-"])
-            del runs[name]   # nothing to check or plot
+            rows.append([name, "run", f"failed: {res.error}", "runs", "NO", "-"])
+            del runs[name]
             continue
-        if "conventional" in name:
-            e = res.error
-            singular = (not res.ok and e.component == "ctrl" and "conventional PPC singular" in e.message)
-            what = (f"singular at {e.time:.4g} s (landing at 6 s)" if singular
-                    else (f"run failed otherwise: {e}" if e else "did not stop"))
-            chk_rows.append([name, "comparison: the conventional PPC becomes singular", what,
-                             "stops after the landing", "yes" if singular else "NO", "-"])
+        outcome = _outcome_row(name, res)
+        if outcome is not None:
+            rows.append(outcome)
             continue
-        if not res.ok and name in ("ss2_9kN", "ss4_9kN"):
-            chk_rows.append([name, "5 stress variant", f"stopped: {res.error.message[:70]}",
-                             "runs to the end", "NO", REFERENCE.get(name, {}).get("max_e_after20", "-")])
-            continue
-        e1 = res.signal("ctrl.e")[:, 0]
-        late = res.time >= 10.0
-        if np.any(np.abs(e1[late]) > 1.0):
-            # SS4 at +-9 kN: the tests bound its excursion at the 100 s landing instead of checks 1-3
-            k = int(np.argmax(np.abs(e1) * late))
-            chk_rows.append([name, "5 stress variant: max |e1| after 10 s (checks 1b, 2, 3c do not hold)",
-                             f"max|e1| {abs(e1[k]):.3g} m at {res.time[k]:.4g} s; |e1| {abs(e1[-1]):.2g} m at the end",
-                             f"< {STRESS_E1_MAX} m", "yes" if abs(e1[k]) < STRESS_E1_MAX else "NO",
-                             REFERENCE.get(name, {}).get("max_e_after20", "-")])
-            continue
-        ref = REFERENCE.get(name, {})
         for label, measured, thr, ok in _checks(name, res):
-            refv = "-"
-            if label.startswith("1b"):
-                refv = ref.get("guard_steps", "-") + " steps"
-            elif label.startswith("2 "):
-                refv = ref.get("max_e_after20", "-")
-            elif label.startswith("3a"):
-                refv = ref.get("max_tau1", "-")
-            elif label.startswith("4"):
-                refv = ref.get("ade", "-")
-            elif "max e_1 after 5" in label:
-                refv = ref.get("max_e1_after5", "-")
-            elif label.startswith("3c"):
-                refv = "0.34 s; ~71 (RK4 artefact, see ctrl docstring)" if name in STB_RUNS else "-"
-            chk_rows.append([name, label, measured, thr, "yes" if ok else "NO", refv])
-    header = ["run", "check", "measured", "threshold", "pass", "spec reference"]
-    write_csv(out / "checks.csv", header, chk_rows)
-    print_table("Spec §14 acceptance checks", header, chk_rows)
+            rows.append([name, label, measured, thr, "yes" if ok else "NO", _reference(name, label)])
+    return rows
 
-    cheader = ["run", "mode", "wall s", "steps", "us/step", "ship us", "landing us", "plant us", "ade us",
-               "ctrl us", "sat us", "master us"]
-    write_csv(out / "cost.csv", cheader, cost_rows)
-    print_table("Cost per base step (set + get + doStep per block; master loop)", cheader, cost_rows)
 
-    srows = _ship_table()
-    sheader = ["sea", "RAOs", "signal", "spec §11.3", "measured (seed 1, 600 s)", "deviation", "within 25 %"]
-    write_csv(out / "ship_motion.csv", sheader, srows)
-    print_table("Check 6: ship-motion statistics", sheader, srows)
+def _outcome_row(name: str, res) -> list | None:
+    """The one row of a run judged by how it ends (the conventional PPC's singularity, a stress
+    variant that stops or leaves the checks' bounds); None for a run that gets the §14 checks."""
+    if "conventional" in name:
+        e = res.error
+        singular = (not res.ok and e.component == "ctrl" and "conventional PPC singular" in e.message)
+        what = (f"singular at {e.time:.4g} s (landing at 6 s)" if singular
+                else (f"run failed otherwise: {e}" if e else "did not stop"))
+        return [name, "comparison: the conventional PPC becomes singular", what,
+                "stops after the landing", "yes" if singular else "NO", "-"]
+    if not res.ok and name in ("ss2_9kN", "ss4_9kN"):
+        return [name, "5 stress variant", f"stopped: {res.error.message[:70]}",
+                "runs to the end", "NO", REFERENCE.get(name, {}).get("max_e_after20", "-")]
+    e1 = res.signal("ctrl.e")[:, 0]
+    late = res.time >= 10.0
+    if np.any(np.abs(e1[late]) > 1.0):
+        # SS4 at +-9 kN: the tests bound its excursion at the 100 s landing instead of checks 1-3
+        k = int(np.argmax(np.abs(e1) * late))
+        return [name, "5 stress variant: max |e1| after 10 s (checks 1b, 2, 3c do not hold)",
+                f"max|e1| {abs(e1[k]):.3g} m at {res.time[k]:.4g} s; |e1| {abs(e1[-1]):.2g} m at the end",
+                f"< {STRESS_E1_MAX} m", "yes" if abs(e1[k]) < STRESS_E1_MAX else "NO",
+                REFERENCE.get(name, {}).get("max_e_after20", "-")]
+    return None
 
+
+def _reference(name: str, label: str) -> str:
+    """The spec's reference value beside a check of :func:`_checks`."""
+    ref = REFERENCE.get(name, {})
+    if label.startswith("1b"):
+        return ref.get("guard_steps", "-") + " steps"
+    if label.startswith("2 "):
+        return ref.get("max_e_after20", "-")
+    if label.startswith("3a"):
+        return ref.get("max_tau1", "-")
+    if label.startswith("4"):
+        return ref.get("ade", "-")
+    if "max e_1 after 5" in label:
+        return ref.get("max_e1_after5", "-")
+    if label.startswith("3c"):
+        return "0.34 s; ~71 (RK4 artefact, see ctrl docstring)" if name in STB_RUNS else "-"
+    return "-"
+
+
+def _figures(runs: dict, out: Path) -> list[str]:
+    """The paper's figures and the extra ones, for the runs there are; returns the file names."""
     figs = []
     if "ss2" in runs:
         r = runs["ss2"]
@@ -457,6 +436,33 @@ def main(argv: list[str] | None = None) -> int:
     if any(n.endswith("9kN") for n in runs):
         _fig_stress(runs, out / "stress_9kN.png")
         figs.append("stress_9kN.png")
+    return figs
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = report_parser("helideck", __doc__)
+    ap.add_argument("--only", nargs="*", choices=RUNS, help="run only these scenarios")
+    args = ap.parse_args(argv)
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+
+    runs, cost_rows = _run_all(args.only or RUNS, args.no_fmi, out)
+    chk_rows = _check_rows(runs)
+    header = ["run", "check", "measured", "threshold", "pass", "spec reference"]
+    write_csv(out / "checks.csv", header, chk_rows)
+    print_table("Spec §14 acceptance checks", header, chk_rows)
+
+    cheader = ["run", "mode", "wall s", "steps", "us/step", "ship us", "landing us", "plant us", "ade us",
+               "ctrl us", "sat us", "master us"]
+    write_csv(out / "cost.csv", cheader, cost_rows)
+    print_table("Cost per base step (set + get + doStep per block; master loop)", cheader, cost_rows)
+
+    srows = _ship_table()
+    sheader = ["sea", "RAOs", "signal", "spec §11.3", "measured (seed 1, 600 s)", "deviation", "within 25 %"]
+    write_csv(out / "ship_motion.csv", sheader, srows)
+    print_table("Check 6: ship-motion statistics", sheader, srows)
+
+    figs = _figures(runs, out)
     print(f"\nresults in {out}: checks.csv, cost.csv, ship_motion.csv, per-run CSV folders, "
           f"figures {', '.join(figs)}")
     return 0

@@ -28,17 +28,16 @@ Usage: ``python -m orchestration.reports.mpc [--out DIR] [--no-fmi]``
 """
 from __future__ import annotations
 
-import argparse
 import math
 from pathlib import Path
 
 
 from components.mpc.bench import time_controller_steps
 from components.mpc.metrics import constraint_audit, timing_metrics
+from orchestration.reports.common import PROJECT, pyplot, report_parser, save
 from orchestration.reports.tables import print_table, write_csv
 from orchestration import run_scenario
 
-PROJECT = Path(__file__).resolve().parents[2]
 SCEN = PROJECT / "scenarios" / "mpc"
 CASES = {"A": SCEN / "case_a.toml", "B": SCEN / "case_b.toml"}
 #: paper values [s] (seed, Results) and the spec's reference reconstruction (§6 table)
@@ -76,10 +75,7 @@ def _fmt(v, nd=3):
 
 
 def _figures(runs, out: Path):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     colors = {"A": "tab:blue", "B": "tab:red"}
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
     ra = runs["A"]
@@ -103,10 +99,7 @@ def _figures(runs, out: Path):
         ax.legend(fontsize=8, loc=loc)
     fig.suptitle("AUV Squid pitch MPC (Budiyono 2011): Case A (w_du = 0.3) vs Case B (w_du = 0.75, slow estimator)",
                  fontsize=9)
-    fig.tight_layout()
-    paths = [out / "theta_dT1.png"]
-    fig.savefig(paths[0], dpi=120)
-    plt.close(fig)
+    paths = [save(fig, out / "theta_dT1.png", dpi=120)]
     for c, res in runs.items():
         x = res.signal("plant.x")
         fig, axes = plt.subplots(5, 1, figsize=(8, 9), sharex=True)
@@ -125,11 +118,7 @@ def _figures(runs, out: Path):
         for ax in axes:
             ax.grid(True, alpha=0.3)
         fig.suptitle(f"Case {c}: pitch, thrust and the other states (cf. seed Figs. 2-5)", fontsize=9)
-        fig.tight_layout()
-        p = out / f"case_{c.lower()}_states.png"
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        paths.append(p)
+        paths.append(save(fig, out / f"case_{c.lower()}_states.png"))
     return paths
 
 
@@ -144,10 +133,7 @@ def bench(no_fmi: bool = True, repeats: int = 5, solver: int = 0) -> dict[str, f
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m orchestration.reports.mpc", description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=PROJECT / "results" / "mpc", help="output folder")
-    ap.add_argument("--no-fmi", action="store_true", help="run the Python blocks instead of the FMUs")
-    args = ap.parse_args(argv)
+    args = report_parser("mpc", __doc__).parse_args(argv)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     no_fmi = args.no_fmi
