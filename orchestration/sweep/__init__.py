@@ -35,5 +35,5 @@ from orchestration.sweep.summary import format_summary, summarize, write_summary
 __all__ = ["QUIET_LOCAL_DASK", "local_cluster", "code_hash", "run_key", "check_sweep_file", "is_sweep_file",
            "load_sweep", "METRICS", "compute_metrics", "SweepResult", "cmd_sweep", "run_sweep", "RUNNER_IDLE_S",
            "RunnerDied", "close_runners", "execute_run", "RUNS_PER_PROCESS", "STATUSES", "Axis", "MetricSpec",
-           "Run", "Sweep", "SweepError", "SweepOptions", "load_run_table", "read_index", "write_index", "format_summary",
-           "summarize", "write_summary"]
+           "Run", "Sweep", "SweepError", "SweepOptions", "load_run_table", "read_index", "write_index",
+           "format_summary", "summarize", "write_summary"]
