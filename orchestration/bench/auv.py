@@ -19,11 +19,11 @@ def case_auv(repeat: int) -> dict:
 
 def case_auv_calls(repeat: int) -> dict:
     from orchestration.master.api import run_scenario
-    from orchestration.master.execution import _fmicall
+    from orchestration.fmi.calls import c_module
     from orchestration.reports.auv import SCEN
 
     path = SCEN / "case1_ic1.toml"
-    modes = ("c", "raw", "ffi") if _fmicall() is not None else ("raw", "ffi")
+    modes = ("c", "raw", "ffi") if c_module() is not None else ("raw", "ffi")
     walls: dict[str, list[float]] = {m: [] for m in modes}
     old = os.environ.get("MARINE_FMU_CALLS")
     try:

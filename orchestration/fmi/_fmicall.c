@@ -1,7 +1,7 @@
 /* Direct calls of an FMU's per-step FMI 2.0 functions for the master's hot loop.
  *
- * The master (orchestration/execution.py) calls fmi2SetReal, fmi2GetReal and fmi2DoStep of every
- * FMU once per communication step. Through ctypes each call costs about 1 us in the loop (argument
+ * The master (Fmi2CModule in orchestration/fmi/calls.py) calls fmi2SetReal, fmi2GetReal and
+ * fmi2DoStep of every FMU once per communication step. Through ctypes each call costs about 1 us in the loop (argument
  * conversion, a libffi call interface built per call); this module calls the function pointer
  * directly, which costs well under 0.1 us. It is optional: without it (no compiler at install
  * time) the master uses ctypes and gives the same results.

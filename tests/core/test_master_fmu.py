@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestration import run_scenario
+from orchestration import check_scenario, run_scenario
 from orchestration.cli import main
 from orchestration.master.recorder import read_csv
 
@@ -268,11 +268,13 @@ def test_python_fmus_share_one_loaded_copy_of_the_export_binary(fmus_built, tmp_
     import os
     import shutil
 
-    from orchestration.master import execution as E
+    from orchestration.fmi.loader import FmuLoader
 
-    dirs = [Path(E._extract((fmus_built / f"{n}.fmu").resolve(), n, True)) for n in ("gain", "lag", "sum")]
+    loader = FmuLoader()                                     # fresh state: nothing extracted yet
+    dirs = [Path(loader.extract((fmus_built / f"{n}.fmu").resolve(), n, True)) for n in ("gain", "lag", "sum")]
     libs = [next((d / "binaries").glob("*/*.so")) for d in dirs]
     assert os.path.samefile(libs[0], libs[1]) and os.path.samefile(libs[0], libs[2])
+    assert loader.extract((fmus_built / "lag.fmu").resolve(), "lag", True) == str(dirs[1])   # once per file
     assert run_scenario(PROJECT / "scenarios/demo/lag_loop.toml", stop=0.1).ok   # still runs
 
     other = tmp_path / "x" / "binaries" / "linux64"
@@ -280,43 +282,57 @@ def test_python_fmus_share_one_loaded_copy_of_the_export_binary(fmus_built, tmp_
     shutil.copy(libs[0], other / "x.so")
     with open(other / "x.so", "ab") as fh:
         fh.write(b"\0")                                      # no longer byte-identical
-    E._share_binaries(tmp_path / "x")
+    loader.share_binaries(tmp_path / "x")
     assert not os.path.samefile(libs[0], other / "x.so")
 
 
 def test_fmpy_wrappers_are_reused_once_their_instance_is_freed(fmus_built):
     """Constructing FMPy's slave wrapper costs 3-4 ms per FMU: a later run takes the freed ones."""
-    from orchestration.master import execution as E
+    from orchestration.fmi.loader import FmuLoader
+    from orchestration.master.execution import execute
 
-    scen = PROJECT / "scenarios/demo/lag_loop.toml"
-    assert run_scenario(scen, stop=0.01).ok
-    pooled = {id(f) for pool in E._SLAVES.values() for f in pool}
-    n = sum(len(pool) for pool in E._SLAVES.values())
-    assert run_scenario(scen, stop=0.01).ok
-    assert {id(f) for pool in E._SLAVES.values() for f in pool} == pooled     # the same objects again
-    assert sum(len(pool) for pool in E._SLAVES.values()) == n                   # none lost, none added
+    st = check_scenario(PROJECT / "scenarios/demo/lag_loop.toml")
+    loader = FmuLoader()
+    assert loader.pooled_wrappers() == []
+    assert execute(st, stop=0.01, loader=loader).ok
+    pooled = {id(f) for f in loader.pooled_wrappers()}
+    assert len(pooled) == len(st.components)                                  # one per freed instance
+    assert execute(st, stop=0.01, loader=loader).ok
+    assert {id(f) for f in loader.pooled_wrappers()} == pooled                # the same objects again
+    assert len(loader.pooled_wrappers()) == len(pooled)                       # none lost, none added
 
 
 @pytest.mark.parametrize("mode", ["raw", "ffi"])
 def test_every_fmi_call_path_gives_bit_identical_results(fmus_built, monkeypatch, mode):
     """The C module, bare PyDLL pointers and FMPy's ctypes functions are three ways of making the
-    same calls (orchestration.master.execution._FmuBase._hold_gil_for_python_fmus)."""
-    from orchestration.master import execution as E
+    same calls (orchestration.fmi.calls: one CallPath class each, picked by calls.choose)."""
+    from orchestration.fmi import calls
 
+    seen = []
+    orig = calls.choose
+
+    def spy(*args, **kw):
+        path = orig(*args, **kw)
+        seen.append(path.name)
+        return path
+    monkeypatch.setattr(calls, "choose", spy)
     scen = PROJECT / "scenarios/auv/case2_ic1.toml"
     ref = run_scenario(scen, stop=1.0)
+    assert set(seen) == {"c" if calls.c_module() is not None else "raw"}
+    seen.clear()
     monkeypatch.setenv("MARINE_FMU_CALLS", mode)
-    seen = []
-    orig = E._FmuBase._hold_gil_for_python_fmus
-
-    def spy(self, lib_path):
-        orig(self, lib_path)
-        seen.append(self._mode)
-    monkeypatch.setattr(E._FmuBase, "_hold_gil_for_python_fmus", spy)
     other = run_scenario(scen, stop=1.0)
     assert ref.ok and other.ok
     assert set(seen) == {mode}
     assert np.array_equal(ref.table, other.table)
+
+
+def test_an_unknown_call_path_is_refused_by_name(fmus_built, monkeypatch):
+    from orchestration.errors import UsageError
+
+    monkeypatch.setenv("MARINE_FMU_CALLS", "fast")
+    with pytest.raises(UsageError, match="MARINE_FMU_CALLS: expected one of c, raw, ffi, got 'fast'"):
+        run_scenario(PROJECT / "scenarios/demo/lag_loop.toml", stop=0.01)
 
 
 def test_the_c_call_module_is_built_where_ci_requires_it():
@@ -324,11 +340,11 @@ def test_the_c_call_module_is_built_where_ci_requires_it():
     MARINE_FMU_REQUIRE_C=1 so that a build that silently fell back to ctypes is noticed."""
     import os
 
-    from orchestration.master import execution as E
+    from orchestration.fmi.calls import c_module
 
     if os.environ.get("MARINE_FMU_REQUIRE_C") != "1":
         pytest.skip("MARINE_FMU_REQUIRE_C is not set (only CI requires the C module)")
-    mod = E._fmicall()
+    mod = c_module()
     assert mod is not None, "orchestration.fmi._fmicall was not compiled: is a C compiler installed?"
     with pytest.raises(TypeError):
         mod.vr_values(0, 0, 0)                 # wrong arity is refused, not called

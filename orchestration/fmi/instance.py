@@ -1,0 +1,194 @@
+"""One FMU instance for the loop: instantiate, set parameters, initialise, per-step operations, release.
+
+:class:`Fmu2Instance` (FMI 2.0) and :class:`Fmu3Instance` (FMI 3.0) share :class:`FmuInstance`:
+status checks, the batched set/get on cached ctypes arrays that their :class:`~orchestration.fmi.calls.CallPath`
+builds, and release. Every FMI status is checked (a Discard is a failure: ``FMU2Slave.doStep``
+would hide it, FMPy #534), every Error-status log message of an FMU fails the run, and an
+instance that returned Fatal is never called again (PythonFMU defect A: calling into it again can
+crash the process).
+"""
+from __future__ import annotations
+
+import ctypes
+from typing import Callable
+
+import numpy as np
+
+from orchestration.errors import SimulationError
+from orchestration.fmi import calls
+from orchestration.fmi.loader import FmuLoader, LogSink
+
+STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+
+
+class FmuInstance:
+    """What the FMI 2.0 and 3.0 instances share. A subclass instantiates and initialises in
+    ``_open`` and sets ``calls`` (the per-step call path), ``vr`` (name -> value reference) and
+    ``prefix`` ("fmi2"/"fmi3")."""
+
+    prefix = "fmi2"
+    fmi3 = False
+
+    def __init__(self, cs, loader: FmuLoader):
+        self.name = cs.name
+        self.cs = cs
+        self.loader = loader
+        self.fatal = False
+        self.instantiated = False
+        self.initialized = False
+        self.log = LogSink(cs.name)
+        self.calls: calls.CallPath | None = None
+
+    def open(self, unzipdir: str, t0: float, stop: float) -> None:
+        self._open(unzipdir, t0, stop)
+        self.vr = {v.name: v.vr for v in self.cs.itf.variables.values()}
+        python_fmu = self.cs.itf.generation_tool.startswith("PythonFMU")
+        self.calls = calls.choose(self.fmi3, python_fmu, self._f, self.fmu.dll._name, self.c)
+
+    def _open(self, unzipdir: str, t0: float, stop: float) -> None:
+        raise NotImplementedError
+
+    def check(self, status: int, call: str, t: float, variable: str | None = None) -> None:
+        if status >= 2 or self.log.error_count:
+            if status == 4:
+                self.fatal = True
+            # PythonFMU delivers a message logged while instantiating with the next call, so the
+            # message, not the call it arrived with, is what the user needs.
+            msg = self.log.last_error() or f"{call} returned {STATUS[status] if 0 <= status < 6 else status}"
+            raise SimulationError(self.name, t, msg, variable)
+
+    def call_failed(self, exc: BaseException, call: str, t: float) -> SimulationError:
+        """A GIL-holding call (PyDLL or the C module) raises only if the library left a Python
+        error set: the instance is then not called again."""
+        self.fatal = True
+        return SimulationError(self.name, t, f"{call} raised {type(exc).__name__}: {exc}")
+
+    def _vrs(self, names: list[str]):
+        return (ctypes.c_uint * len(names))(*[self.vr[x] for x in names])
+
+    def make_set(self, names: list[str], ext: np.ndarray, src: np.ndarray) -> Callable[[float], None]:
+        return self.calls.make_set(self, self._vrs(names), len(names), ext, src)
+
+    def make_get(self, names: list[str], ext: np.ndarray, lo: int, hi: int) -> Callable[[float], None]:
+        return self.calls.make_get(self, self._vrs(names), len(names), ext[lo:hi])
+
+    def make_step(self) -> Callable[[float, float], None]:
+        return self.calls.make_step(self)
+
+    def close(self, failed: bool) -> None:
+        self.loader.logs.forget(self.log)
+        if not self.instantiated or self.fatal:
+            return  # never call into an instance that returned Fatal (PythonFMU defect A)
+        # The library stays loaded (see FmuLoader.extract).
+        if self.initialized:
+            self._f[f"{self.prefix}Terminate"](self.c)
+        self._f[f"{self.prefix}FreeInstance"](self.c)
+        self.loader.release_wrapper(self._wrapper_key, self.fmu)
+
+
+class Fmu2Instance(FmuInstance):
+    """An FMI 2.0 co-simulation FMU through FMPy's low-level API (raw function pointers)."""
+
+    def _open(self, unzipdir: str, t0: float, stop: float) -> None:
+        from fmpy.fmi2 import FMU2Slave
+
+        self.fmu, self._wrapper_key = self.loader.wrapper(FMU2Slave, self.cs.itf, unzipdir, self.name)
+        sink, logs = self.log, self.loader.logs
+        cb = logs.fmi2_callbacks()
+        logs.listen(sink)
+        self._cb = cb  # keep the callbacks alive as long as the instance
+        f = getattr(self.fmu, "_functions", None)
+        if not f:  # pragma: no cover - FMPy without raw function table
+            raise SimulationError(self.name, t0, "this FMPy version exposes no raw FMI function table (need fmpy>=0.3.20)")
+        self._f = f
+        try:
+            self.fmu.instantiate(callbacks=cb, loggingOn=True)
+        except Exception as exc:  # noqa: BLE001
+            raise SimulationError(self.name, t0, f"instantiation failed: {sink.last_error() or exc}") from None
+        self.instantiated = True
+        self.c = self.fmu.component
+        self.loader.dedupe_sys_path()
+        if sink.error_count:
+            raise SimulationError(self.name, t0, f"instantiation failed: {sink.last_error()}")
+        self.check(f["fmi2SetupExperiment"](self.c, 0, 0.0, t0, 1, stop), "fmi2SetupExperiment", t0)
+        self._set_params(t0)
+        self.check(f["fmi2EnterInitializationMode"](self.c), "fmi2EnterInitializationMode", t0)
+        self.check(f["fmi2ExitInitializationMode"](self.c), "fmi2ExitInitializationMode", t0)
+        self.initialized = True
+
+    def _set_params(self, t0: float) -> None:
+        from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
+
+        groups: dict[str, list] = {"Real": [], "Integer": [], "Boolean": []}
+        for var, v in self.cs.params:
+            groups[var.type].append((var.vr, v))
+        for tname, ctype, fname in (("Real", fmi2Real, "fmi2SetReal"), ("Integer", fmi2Integer, "fmi2SetInteger"),
+                                    ("Boolean", fmi2Boolean, "fmi2SetBoolean")):
+            items = groups[tname]
+            if not items:
+                continue
+            vrs = (fmi2ValueReference * len(items))(*[i[0] for i in items])
+            vals = (ctype * len(items))(*[(int(bool(i[1])) if tname == "Boolean" else i[1]) for i in items])
+            self.check(self._f[fname](self.c, vrs, len(items), vals), f"{fname} (parameters)", t0)
+
+
+class Fmu3Instance(FmuInstance):
+    """An FMI 3.0 co-simulation FMU through FMPy's FMU3Slave (Float64 scalars)."""
+
+    prefix = "fmi3"
+    fmi3 = True
+
+    def _open(self, unzipdir: str, t0: float, stop: float) -> None:
+        from fmpy.fmi3 import FMU3Slave
+
+        self.fmu, self._wrapper_key = self.loader.wrapper(FMU3Slave, self.cs.itf, unzipdir, self.name)
+        sink = self.log
+
+        def logger(env, status, category, message):
+            sink.add(status, category, message)
+
+        self._f = self.fmu._functions
+        try:
+            # loggingOn: an FMU may drop even its Error-status messages when logging is off, and the
+            # message is what the user needs (FMI 3 messages arrive formatted: one callback each).
+            self.fmu.instantiate(loggingOn=True, logMessage=logger)
+        except Exception as exc:  # noqa: BLE001
+            raise SimulationError(self.name, t0, f"instantiation failed: {sink.last_error() or exc}") from None
+        self.instantiated = True
+        self.c = self.fmu.component
+        self._set_params(t0)
+        self._call(lambda: self.fmu.enterInitializationMode(startTime=t0, stopTime=stop), "fmi3EnterInitializationMode", t0)
+        self._call(self.fmu.exitInitializationMode, "fmi3ExitInitializationMode", t0)
+        self.initialized = True
+
+    def _call(self, fn, call, t):
+        from fmpy.fmi1 import FMICallException
+        try:
+            fn()
+        except FMICallException as exc:
+            self.check(exc.status, call, t)
+        self.check(0, call, t)
+
+    def _set_params(self, t0: float) -> None:
+        # FMI 3 has one setter per machine type: a Float32 or Int64 parameter set through
+        # setFloat64 / setInt32 would be misread by the FMU.
+        for var, v in self.cs.params:
+            ftype = var.fmi_type or {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}.get(var.type, "")
+            if ftype == "Enumeration":
+                ftype = "Int64"
+            setter = getattr(self.fmu, f"set{ftype}", None)
+            if setter is None:
+                raise SimulationError(self.name, t0, f"parameter {var.name!r} of type {ftype} cannot be set by this master")
+            value = float(v) if ftype.startswith("Float") else bool(v) if ftype == "Boolean" else int(v)
+            self._call(lambda setter=setter, var=var, value=value: setter([var.vr], [value]), f"fmi3Set{ftype}", t0)
+
+
+def open_fmu(cs, loader: FmuLoader, t0: float, stop: float, opened: list) -> FmuInstance:
+    """Extract, instantiate and initialise one component's FMU. The instance is appended to
+    ``opened`` before it is instantiated, so one whose initialisation fails is still released."""
+    cls = Fmu3Instance if cs.itf.fmi_version.startswith("3") else Fmu2Instance
+    unzipped = loader.extract(cs.fmu_path.resolve(), cs.name, cs.itf.generation_tool.startswith("PythonFMU"))
+    inst = cls(cs, loader)
+    opened.append(inst)
+    inst.open(unzipped, t0, stop)
+    return inst

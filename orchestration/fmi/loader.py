@@ -1,0 +1,245 @@
+"""Loading FMUs into this process: extraction, one copy of PythonFMU's binary, FMPy's wrappers, logs.
+
+One :class:`FmuLoader` holds what a process keeps between runs (the default one, :func:`default_loader`,
+is shared by every run; a test can make a fresh one):
+
+* extracted folders, one per FMU file version (``safe_extract``), removed when the process ends;
+* hard links between byte-identical PythonFMU export binaries, so dlopen loads one copy;
+* FMPy's slave wrappers, reused once their instance is freed (building one costs 3-4 ms);
+* the log sinks that receive each instance's FMI log messages.
+
+Two things are process-wide by nature and kept once for every loader: the FMI 2 logger callback
+(FMPy's native logger proxy has a single target, :class:`LogRouter`) and which PythonFMU libraries
+dlopen holds (they are never unloaded, see :meth:`FmuLoader.extract`).
+"""
+from __future__ import annotations
+
+import atexit
+import ctypes
+import hashlib
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+from orchestration.errors import SimulationError
+from orchestration.fmi.archive import safe_extract
+
+
+class LogSink:
+    """FMI logger callback target for one instance: keeps messages, remembers errors."""
+
+    def __init__(self, name: str):
+        self.name = name
+        self.messages: list[tuple[int, str, str]] = []
+        self.error_count = 0
+
+    def add(self, status: int, category: bytes | None, message: bytes | None) -> None:
+        msg = (message or b"").decode("utf-8", "replace")
+        cat = (category or b"").decode("utf-8", "replace")
+        self.messages.append((int(status), cat, msg))
+        if status >= 2:
+            self.error_count += 1
+
+    def last_error(self) -> str:
+        for status, _cat, msg in reversed(self.messages):
+            if status >= 2:
+                return msg
+        return ""
+
+
+class LogRouter:
+    """One FMI 2 callback struct for the process, dispatching log messages by instance name.
+
+    FMPy's native logger proxy (which formats the C varargs message) keeps a single global
+    target, so per-instance Python callbacks would be misattributed and, once garbage collected,
+    dangle; one callback that lives as long as the process avoids both.
+    """
+
+    def __init__(self) -> None:
+        self.sinks: dict[str, LogSink] = {}
+        self._callbacks = None
+
+    def listen(self, sink: LogSink) -> None:
+        self.sinks[sink.name] = sink
+
+    def forget(self, sink: LogSink) -> None:
+        if self.sinks.get(sink.name) is sink:
+            del self.sinks[sink.name]
+
+    def fmi2_callbacks(self):
+        if self._callbacks is not None:
+            return self._callbacks
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                               fmi2CallbackLoggerTYPE)
+
+        sinks = self.sinks
+
+        def logger(env, instance, status, category, message):
+            sink = sinks.get((instance or b"").decode("utf-8", "replace"))
+            if sink is not None:
+                sink.add(status, category, message)
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(ctypes.byref(cb))
+        except Exception:  # noqa: BLE001 - older FMPy: messages arrive unformatted
+            pass
+        self._callbacks = cb
+        return cb
+
+
+LOGS = LogRouter()
+
+
+class FmuLoader:
+    """Extracts, links and wraps FMUs for the runs of one process (see the module docstring)."""
+
+    # What dlopen holds is process state, whichever loader extracted it: path -> (path, size, mtime)
+    # of every PythonFMU library loaded, and whether any FMU library was loaded at all.
+    _python_libraries: dict[str, tuple] = {}
+    _any_loaded = False
+
+    def __init__(self, logs: LogRouter = LOGS) -> None:
+        self.logs = logs
+        self._root: Path | None = None
+        self._extracted: dict[tuple, str] = {}
+        self._binaries: dict[tuple[int, str], Path] = {}
+        self._wrappers: dict[tuple, list] = {}
+
+    # -- extraction -----------------------------------------------------------------------------
+    def extract(self, path: Path, component: str = "", python_fmu: bool = False) -> str:
+        """Extract an FMU once (keyed by path, size and mtime) and reuse the folder.
+
+        The FMU's shared library is never unloaded: unloading PythonFMU's library and loading it
+        again in the same process crashes it, and dlopen of the same path just reuses the handle.
+        """
+        st = path.stat()
+        key = (str(path), st.st_size, st.st_mtime_ns)
+        if key in self._extracted:
+            return self._extracted[key]
+        earlier = FmuLoader._python_libraries.get(str(path))
+        if python_fmu and earlier is not None and earlier != key:
+            # A second version of a PythonFMU library in one process would share the first one's
+            # Python modules by name (defect B) and has been seen to corrupt the heap at exit.
+            raise SimulationError(component, 0.0, f"{path.name} changed on disk after this process loaded it "
+                                  f"(rebuilt?); a PythonFMU FMU cannot be loaded again in the same process: "
+                                  f"start a new process")
+        if self._root is None:
+            self._root = Path(tempfile.mkdtemp(prefix="marine-fmu-"))
+            atexit.register(shutil.rmtree, self._root, True)
+        folder = safe_extract(path, self._root / f"{len(self._extracted)}_{path.stem}")
+        if python_fmu:
+            self.share_binaries(folder)
+            FmuLoader._python_libraries[str(path)] = key
+        self._extracted[key] = str(folder)
+        FmuLoader._any_loaded = True
+        return self._extracted[key]
+
+    def share_binaries(self, folder: Path) -> None:
+        """Make a PythonFMU FMU's library a hard link to an identical one extracted before.
+
+        Every PythonFMU FMU carries the same export binary under its own name; loaded from seven
+        files it is seven copies of the same code competing for the instruction cache on every FMI
+        call. dlopen recognises a file it has loaded by device and inode, so hard links give one
+        loaded copy (the binary keeps no per-library state: each instance names its own resources
+        folder and Python module). Measured on AUV Case 1, seven FMUs: 0.88 -> 0.84 s. Only
+        byte-identical files are linked; where the file system refuses a link the copy stays.
+        """
+        for lib in (Path(folder) / "binaries").glob("*/*"):
+            if not lib.is_file() or lib.suffix not in (".so", ".dll", ".dylib"):
+                continue
+            data = lib.read_bytes()
+            key = (len(data), hashlib.sha256(data).hexdigest())
+            first = self._binaries.get(key)
+            if first is None:
+                self._binaries[key] = lib
+                continue
+            tmp = lib.with_name(lib.name + ".link")
+            try:
+                os.link(first, tmp)
+                os.replace(tmp, lib)
+            except OSError:
+                tmp.unlink(missing_ok=True)
+
+    # -- FMPy's wrappers ------------------------------------------------------------------------
+    def wrapper(self, cls, itf, unzipdir: str, name: str):
+        """(FMPy's wrapper object for one instance, its pool key), reused once an earlier instance
+        of the same extracted FMU has been freed.
+
+        Constructing an ``FMU2Slave``/``FMU3Slave`` loads and wraps every FMI function of the library
+        (``inspect.signature`` for each): 3-4 ms per FMU, 25 ms of an AUV run's 0.85 s and most of
+        a short sweep run's set-up. The wrapper holds no instance state but ``component`` and the
+        callbacks, which ``instantiate`` sets again.
+        """
+        key = (cls, unzipdir, itf.model_identifier, itf.guid)
+        pool = self._wrappers.get(key)
+        if pool:
+            fmu = pool.pop()
+            fmu.instanceName, fmu.component = name, None
+        else:
+            fmu = cls(guid=itf.guid, unzipDirectory=unzipdir, modelIdentifier=itf.model_identifier, instanceName=name)
+        return fmu, key
+
+    def release_wrapper(self, key: tuple, fmu) -> None:
+        """Return a wrapper whose instance was freed normally (never one that reported Fatal)."""
+        self._wrappers.setdefault(key, []).append(fmu)
+
+    def pooled_wrappers(self) -> list:
+        return [f for pool in self._wrappers.values() for f in pool]
+
+    # -- what PythonFMU leaves behind -----------------------------------------------------------
+    @staticmethod
+    def dedupe_sys_path() -> None:
+        """PythonFMU inserts its resources folder at the front of ``sys.path`` at every instantiation
+        (defect C); with extractions reused per process, the copies are exact duplicates: keep the
+        first of each, so a long sweep's ``sys.path`` stays one entry per FMU file."""
+        seen: set[str] = set()
+        sys.path[:] = [p for p in sys.path if not (p in seen or seen.add(p))]
+
+
+_DEFAULT = FmuLoader()
+
+
+def default_loader() -> FmuLoader:
+    """The loader every run of this process uses unless it is given another."""
+    return _DEFAULT
+
+
+def fmu_libraries_loaded() -> bool:
+    """True once this process has loaded an FMU's shared library (they are never unloaded)."""
+    return FmuLoader._any_loaded
+
+
+def exit_process(code: int, force: bool = False) -> None:
+    """End the process with ``code`` without running native library destructors.
+
+    PythonFMU's binary (and FMUs importing numpy) can corrupt the heap while the process exits
+    (seen as "corrupted double-linked list" and SIGABRT after a successful run, in our master, in
+    pytest and in a C host), which would turn a success into exit code 134. Once an FMU library is
+    loaded, this runs the atexit handlers, flushes the standard streams and leaves with
+    ``os._exit``; otherwise (unless ``force``) it returns and the interpreter exits normally.
+    """
+    if not (force or fmu_libraries_loaded()):
+        return
+    try:
+        atexit._run_exitfuncs()
+    finally:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except Exception:  # noqa: BLE001
+                pass
+        os._exit(code)
+
+
+def exit_main(code: int):
+    """``raise SystemExit(exit_main(main()))`` for a command's ``__main__``: see exit_process."""
+    exit_process(code)
+    return code

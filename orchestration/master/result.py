@@ -1,0 +1,64 @@
+"""What a run produced: :class:`RunResult` (the recorded table, how the run ended, what ran)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from orchestration.errors import SimulationError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from orchestration.master.structure import SystemStructure
+
+
+@dataclass
+class RunResult:
+    """What a run produced: the recorded table (also on disk when an out_dir was given)."""
+
+    columns: list[str]                       # "time", "comp.var" ... (units in ``units``)
+    table: np.ndarray                        # (rows, columns)
+    units: dict[str, str]
+    ok: bool
+    error: SimulationError | None
+    scenario: str
+    csv_path: Path | None = None
+    npz_path: Path | None = None
+    wall_time: float = 0.0
+    steps: int = 0
+    sim_time: float = 0.0
+    profile: dict[str, dict[str, float]] | None = None
+    setup_time: float = 0.0                  # s of wall_time spent before the first tick (loading, instantiation)
+    structure: SystemStructure | None = None  # what ran (its scenario: ``structure.scenario``)
+
+    @property
+    def time(self) -> np.ndarray:
+        return self.table[:, 0]
+
+    @property
+    def data(self) -> np.ndarray:
+        """The table as a NumPy structured array, ``time`` first."""
+        dt = np.dtype([(c, "f8") for c in self.columns])
+        out = np.empty(self.table.shape[0], dtype=dt)
+        for i, c in enumerate(self.columns):
+            out[c] = self.table[:, i]
+        return out
+
+    def signal(self, name: str) -> np.ndarray:
+        """(N,) for a scalar ``comp.var``, (N, n) for a vector port ``comp.x`` (x[1]..x[n])."""
+        if name in self.columns:
+            return self.table[:, self.columns.index(name)]
+        idx = []
+        k = 1
+        while f"{name}[{k}]" in self.columns:
+            idx.append(self.columns.index(f"{name}[{k}]"))
+            k += 1
+        if not idx:
+            raise KeyError(f"no recorded signal {name!r}; recorded: {', '.join(self.columns[1:])}")
+        return self.table[:, idx]
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.sim_time / self.wall_time if self.wall_time > 0 else math.inf
