@@ -97,18 +97,20 @@ def cmd_check(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from orchestration.master.api import run_scenario
+    from orchestration.master.api import run_scenario, run_structure
 
     scen_path = Path(args.scenario)
     out = Path(args.out) if args.out else PROJECT / "results" / scen_path.stem
     swaps = _parse_swaps(getattr(args, "swap", None))
+    progress = None if not args.quiet else False
     if swaps:
-        code, _st = _swap_first(args)   # the same diff as `check --swap`; an unsafe swap never runs
+        code, st = _swap_first(args)   # the same diff as `check --swap`; an unsafe swap never runs
         if code != EXIT_OK:
             return code
-    res = run_scenario(scen_path, no_fmi=args.no_fmi, stop=args.stop, out_dir=out,
-                       overrides=_parse_sets(args.set), progress=None if not args.quiet else False,
-                       profile=args.profile, swaps=swaps)
+        res = run_structure(st, stop=args.stop, out_dir=out, progress=progress, profile=args.profile)
+    else:
+        res = run_scenario(scen_path, no_fmi=args.no_fmi, stop=args.stop, out_dir=out,
+                           overrides=_parse_sets(args.set), progress=progress, profile=args.profile)
     mode = "no-FMI" if args.no_fmi else "FMU"
     if res.profile:
         from orchestration.master.profiling import format_comparison, format_profile, write_profile
@@ -130,8 +132,7 @@ def cmd_run(args) -> int:
     if not args.no_plot and res.table.shape[0] > 1:
         try:
             from orchestration.reports.plots import plot_result
-            from orchestration.master.scenario import load
-            ports = load(scen_path).plot if scen_path.suffix == ".toml" else None
+            ports = res.structure.scenario.plot if scen_path.suffix == ".toml" else None
             plot = plot_result(res, out / f"{scen_path.stem}.png", ports=ports)
         except Exception as exc:  # noqa: BLE001 - a plot failure must not turn a good run into a failure
             print(f"warning: plot not written: {exc}", file=sys.stderr)

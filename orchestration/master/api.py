@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestration.errors import ScenarioError
-from orchestration.master.execution import RunResult, execute
+from orchestration.master.execution import RunResult, execute, horizon
 from orchestration.master.scenario import FMU_DIR, grid_problems, load_raw
 from orchestration.master.structure import SystemStructure, load_interfaces, resolve, variable_step_problems
 
@@ -35,12 +35,20 @@ def run_scenario(path: str | Path, no_fmi: bool = False, stop: float | None = No
     """Check, then run a scenario. Raises ScenarioError on bad input; a simulation failure is
     returned as ``RunResult.ok == False`` with ``RunResult.error`` (results up to it are kept)."""
     st = check_scenario(path, no_fmi, overrides, swaps, fmu_dir)
+    return run_structure(st, stop, out_dir, progress, profile)
+
+
+def run_structure(st: SystemStructure, stop: float | None = None, out_dir: str | Path | None = None,
+                  progress: bool | None = False, profile: bool = False) -> RunResult:
+    """Run a checked structure (from :func:`check_scenario`, or a swap report's), so a caller that
+    has one does not read the scenario again."""
     problems = stop_problems(st, stop) if stop is not None else []
     if out_dir is not None:
         problems += output_dir_problems(Path(out_dir), "--out")
     if problems:
-        raise ScenarioError(problems, str(path))
-    return execute(st, Path(out_dir) if out_dir is not None else None, progress, stop, profile)
+        raise ScenarioError(problems, str(st.scenario.source))
+    _t_stop, n = horizon(st, stop)
+    return execute(st, Path(out_dir) if out_dir is not None else None, progress, stop, profile, ticks=n)
 
 
 def stop_problems(st: SystemStructure, stop: float) -> list[str]:
@@ -54,7 +62,7 @@ def stop_problems(st: SystemStructure, stop: float) -> list[str]:
     grid = grid_problems(scen.start, stop, scen.step, "--stop")
     if grid:
         return grid
-    n = int(round((stop - scen.start) / scen.step))
+    _t_stop, n = horizon(st, stop)
     return variable_step_problems(st.components, n, scen.step, where="--stop - start")
 
 
