@@ -1,4 +1,4 @@
-"""Bench case `core`: the demo loop of five generic FMUs, and what the profile switch costs."""
+"""Bench case `core`: the demo loop of five generic FMUs, what --profile costs, what recording costs."""
 from __future__ import annotations
 
 import statistics
@@ -11,56 +11,31 @@ from orchestration.master.scenario import PROJECT
 from orchestration.bench.common import Row, median_runs
 
 
-def _execute_without_profile():
-    """``execution.execute`` with every profile branch removed, compiled from its own source.
+def _observer_costs(scenario: Path, repeat: int) -> Row:
+    """Process CPU time of three runs of the same structure, FMU and no-FMI:
 
-    The baseline for "profiling compiled in but off": the same function, the same loop, minus the
-    ``if profile:`` / ``if prof is not None:`` statements (derived at run time, so it cannot drift
-    from the real one). ``execute(profile=False)`` runs exactly the unwrapped operations, so the
-    ratio is expected to be 1 within the machine's noise; this measures it instead of assuming it.
+    * ``bare``: the loop with no observer at all (nothing recorded);
+    * ``off``: a normal run, ``execute(profile=False)``: the recorder is the only observer;
+    * ``on``: ``execute(profile=True)``: the profiler observer times every operation.
+
+    ``profile_on_over_off`` is what ``--profile`` costs; with it off the profiler is not attached,
+    so nothing of it is in the loop (tests/swap/test_profile.py proves it is not even built).
+    ``recorder_over_bare`` is what the recorder and the observer calls cost. The three variants run
+    in rotated order, many times; the ratios are of median process CPU times (the machine is
+    shared with other jobs).
     """
-    import ast
-    import inspect
-    import textwrap
-
-    from orchestration.master import execution
-
-    tree = ast.parse(textwrap.dedent(inspect.getsource(execution.execute)))
-
-    def mentions_profile(node: ast.AST) -> bool:
-        return any(isinstance(n, ast.Name) and n.id in ("profile", "prof") for n in ast.walk(node))
-
-    class Strip(ast.NodeTransformer):
-        def visit_If(self, node: ast.If):
-            self.generic_visit(node)
-            return None if mentions_profile(node.test) else node
-
-    def branches(t: ast.AST) -> int:
-        return sum(isinstance(n, ast.If) and mentions_profile(n.test) for n in ast.walk(t))
-
-    before = branches(tree)
-    stripped = ast.fix_missing_locations(Strip().visit(tree))
-    if before == 0 or branches(stripped):  # pragma: no cover - execute() changed shape
-        raise RuntimeError(f"expected profile branches to strip from execution.execute, found {before}")
-    ns: dict = {}
-    exec(compile(stripped, execution.__file__, "exec"), execution.__dict__, ns)
-    return ns["execute"]
-
-
-def _profile_off_overhead(scenario: Path, repeat: int) -> Row:
-    """Wall time of execute(profile=False) over the profile-free copy, FMU and no-FMI.
-
-    The three variants (off, stripped baseline, on) run in rotated order, many times; the ratios
-    are of median process CPU times (the machine is shared with other jobs)."""
     from orchestration.master.api import check_scenario
-    from orchestration.master.execution import execute
+    from orchestration.master.execution import Execution, execute, horizon
 
-    baseline = _execute_without_profile()
     out: Row = {}
     for mode, no_fmi in (("fmu", False), ("nofmi", True)):
         st = check_scenario(scenario, no_fmi=no_fmi)
-        times: dict[str, list[float]] = {"off": [], "base": [], "on": []}
-        runs = {"off": lambda: execute(st), "base": lambda: baseline(st), "on": lambda: execute(st, profile=True)}
+        t_stop, n = horizon(st)
+        runs: dict[str, Callable[[], object]] = {
+            "bare": lambda: Execution(st, n, t_stop).run(),
+            "off": lambda: execute(st, ticks=n),
+            "on": lambda: execute(st, profile=True, ticks=n)}
+        times: dict[str, list[float]] = {k: [] for k in runs}
         execute(st)   # warm-up: FMU extraction, imports
         for i in range(max(11, 4 * repeat + 1)):
             # Rotate the order so no side always runs first or last (caches, CPU frequency).
@@ -68,12 +43,12 @@ def _profile_off_overhead(scenario: Path, repeat: int) -> Row:
                 c0 = time.process_time()
                 res = runs[key]()
                 times[key].append(time.process_time() - c0)
-                if not res.ok:
+                if res.error is not None:
                     raise RuntimeError(f"benchmark run failed: {res.error}")
         # CPU time of this process, median of many runs: on a machine shared with other jobs the
         # wall-time ratios of runs this short swing by +-5 % (a preemption lands on one side).
         med = {k: statistics.median(v) for k, v in times.items()}
-        out[f"profile_off_over_baseline_{mode}"] = med["off"] / med["base"]
+        out[f"recorder_over_bare_{mode}"] = med["off"] / med["bare"]
         out[f"profile_on_over_off_{mode}"] = med["on"] / med["off"]
     return out
 
@@ -81,7 +56,7 @@ def _profile_off_overhead(scenario: Path, repeat: int) -> Row:
 def case_core(repeat: int) -> Row:
     scen = PROJECT / "scenarios/demo/lag_loop.toml"
     r = median_runs(scen, repeat)
-    return {"case": "core: demo loop, 5 generic FMUs, h = 1 ms, 5 s", **r, **_profile_off_overhead(scen, repeat)}
+    return {"case": "core: demo loop, 5 generic FMUs, h = 1 ms, 5 s", **r, **_observer_costs(scen, repeat)}
 
 
 CASES: dict[str, Callable[[int], Row]] = {"core": case_core}

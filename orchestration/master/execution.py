@@ -3,16 +3,15 @@
 One loop for both modes. Per base tick k (t = t0 + k*h, never accumulated):
 
 1. phase A: the SystemStructure's set/get operations in dependency order (batched per component);
-2. a NaN/Inf check of every value got, and the recorder row;
+2. a NaN/Inf check of every value got, and the recorded row (every ``interval`` ticks);
 3. phase B: late (non-feedthrough) input sets and ``doStep`` of every component that is due
    (component with step multiple m: every m-th tick, step m*h; inputs held in between).
 
-Every value lives in one float array ``ext``: the outputs got this tick, their copies from the
-previous tick (delayed edges) and the fixed input values, so an input set is one ``np.take`` into a
-preallocated buffer plus one FMI call on cached ctypes arrays. Every FMI status is checked (a
-Discard is a failure: ``FMU2Slave.doStep`` would hide it, FMPy #534), every Error-status log
-message of an FMU fails the run, and every instance is released in ``finally`` except one that
-returned Fatal (PythonFMU defect A: calling into it again can crash the process).
+Every value lives in one float array (:class:`~orchestration.master.layout.ValueLayout`), so an
+input set is one ``np.take`` into a preallocated buffer plus one FMI call on cached ctypes arrays
+(:mod:`orchestration.fmi.calls`). The ticks run in chunks of a few milliseconds of wall time; the
+observers (:mod:`orchestration.master.observers`: recorder, profiler, progress bar) are called at their record interval and at chunk boundaries, never in between. Every
+instance is released in ``finally``.
 """
 from __future__ import annotations
 
@@ -20,20 +19,28 @@ import gc
 import math
 import sys
 import time as _time
+from math import gcd
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, NamedTuple, Sequence
 
 import numpy as np
 
 from orchestration.errors import SimulationError
 from orchestration.fmi.instance import open_fmu
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
+from orchestration.master.layout import ValueLayout
+from orchestration.master.observers import Observer, Operations, Progress, RunEnd, RunInfo, overrides
+from orchestration.master.profiling import Profiler
 from orchestration.master.recorder import Recorder, write_json
 from orchestration.master.result import RunResult
 from orchestration.master.structure import CompStructure, SystemStructure
 
 # Imported from here by the commands and scripts (``from orchestration.master.execution import exit_main``).
-__all__ = ["RunResult", "execute", "horizon", "exit_main", "exit_process", "fmu_libraries_loaded"]
+__all__ = ["Execution", "RunResult", "execute", "horizon", "exit_main", "exit_process", "fmu_libraries_loaded"]
+
+# A chunk of ticks between two observer calls lasts about CHUNK_S of wall time.
+CHUNK_S = 0.02
+MAX_CHUNK = 1 << 16
 
 
 # ============================================================================================
@@ -107,6 +114,260 @@ class _PyComponent:
         pass
 
 
+# ============================================================================================
+# the loop
+# ============================================================================================
+class Execution:
+    """One run of a SystemStructure over ``n_ticks`` base steps, watched by ``observers``.
+
+    ``run()`` loads and instantiates every component (FMUs through ``loader``), builds the
+    operations of a tick, runs the ticks and releases every instance; it never raises for a
+    simulation failure (see :class:`~orchestration.master.observers.RunEnd`)."""
+
+    def __init__(self, st: SystemStructure, n_ticks: int, t_stop: float, observers: Sequence[Observer] = (),
+                 loader: FmuLoader | None = None):
+        self.st, self.n_ticks, self.t_stop = st, int(n_ticks), float(t_stop)
+        self.t0, self.h = st.scenario.start, st.scenario.step
+        self.observers = list(observers)
+        self.loader = loader if loader is not None else default_loader()
+        self.layout = ValueLayout(st)
+        self.adapters: list[Any] = []
+        self.at = [0]                     # the tick being run (set at chunk ends and on an exception)
+
+    def run(self) -> RunEnd:
+        error: SimulationError | None = None
+        wall0 = _time.perf_counter()
+        loop0 = None
+        gc_was_enabled = gc.isenabled()
+        try:
+            info = RunInfo(self.st, self.n_ticks, self.t0, self.h, self.t_stop, self.layout.columns)
+            for o in self.observers:
+                o.on_start(info)
+            self._open()
+            first, rest = self._operations()
+            # The loop makes no reference cycles; the FMI calls make many short-lived lists, which
+            # trigger collections that cost more than the blocks themselves on light models.
+            gc.disable()
+            loop0 = _time.perf_counter()   # the profile's master share is the loop's, not the set-up's
+            self._ticks(first, rest)
+        except SimulationError as exc:
+            error = exc
+        except KeyboardInterrupt:
+            error = SimulationError("(master)", self.t0 + self.at[0] * self.h, "interrupted by the user")
+        finally:
+            # Also when something other than a simulation failure propagates (a bug, a bad
+            # MARINE_FMU_CALLS): instances are released and observers close their files.
+            if gc_was_enabled:
+                gc.enable()
+            t_end = _time.perf_counter()
+            self._close(error is not None)
+            end = RunEnd(self.at[0], error, t_end - wall0, (loop0 if loop0 is not None else t_end) - wall0,
+                         t_end - loop0 if loop0 is not None else 0.0)
+            self._finish(end)
+        return end
+
+    def _open(self) -> None:
+        t0, stop = self.t0, self.t_stop
+        for cs in self.st.components:
+            if self.st.no_fmi:
+                self.adapters.append(_PyComponent(cs, t0, stop))
+            else:
+                open_fmu(cs, self.loader, t0, stop, self.adapters)
+
+    def _close(self, failed: bool) -> None:
+        for a in self.adapters:
+            try:
+                a.close(failed)
+            except Exception:  # noqa: BLE001 - releasing must not hide the run's own error
+                pass
+
+    def _finish(self, end: RunEnd) -> None:
+        if end.error is not None:
+            for o in self.observers:
+                if overrides(o, "on_failure"):
+                    o.on_failure(end.error)
+        for o in self.observers:
+            o.on_finish(end)
+
+    def _operations(self) -> tuple[Operations, Operations]:
+        """The operations of tick 0 and of every later tick (they differ only where a delayed
+        edge reads its initial value at tick 0), as the observers instrument them."""
+        first = self._build(True)
+        rest = self._build(False) if self.layout.has_delayed else first
+        for o in self.observers:
+            if overrides(o, "instrument"):
+                same = rest is first
+                first = o.instrument(first)
+                rest = first if same else o.instrument(rest)
+        return first, rest
+
+    def _build(self, first_tick: bool) -> Operations:
+        lay, ad, ops = self.layout, self.adapters, Operations()
+        gets = iter(lay.get_ranges)
+        for ci, kind, names in self.st.phase_a:
+            if kind == "set":
+                ops.a.append((ci, kind, ad[ci].make_set(names, lay.ext, lay.sources(ci, names, first_tick))))
+            else:
+                lo, hi = next(gets)
+                ops.a.append((ci, kind, ad[ci].make_get(names, lay.ext, lo, hi)))
+        for ci, names in self.st.phase_b:
+            setter = ad[ci].make_set(names, lay.ext, lay.sources(ci, names, first_tick)) if names else None
+            ops.b.append((ci, setter, ad[ci].make_step()))
+        return ops
+
+    def _recording(self) -> tuple[Callable, int, list[Observer]]:
+        """(the call of a recorded tick, every how many ticks, the recording observers)."""
+        recs = [o for o in self.observers if o.interval > 0 and overrides(o, "on_record")]
+        if not recs:
+            return (lambda k, t, v: None), self.n_ticks + 1, recs
+        if len(recs) == 1:
+            return recs[0].on_record, recs[0].interval, recs
+        every = 0
+        for o in recs:
+            every = gcd(every, o.interval)
+
+        def fan_out(k, t, values):
+            for o in recs:
+                if k % o.interval == 0:
+                    o.on_record(k, t, values)
+        return fan_out, every, recs
+
+    def _ticks(self, first: Operations, rest: Operations) -> None:
+        """Tick 0, then chunks of ticks with the observers called between them, then the last tick
+        (phase A and its row only: nothing steps beyond the stop time)."""
+        n, t0, h, lay, at = self.n_ticks, self.t0, self.h, self.layout, self.at
+        rec, every, recs = self._recording()
+        hooks = [o.on_step_done for o in self.observers if overrides(o, "on_step_done")]
+        comps = self.st.components
+        multirate = any(c.step_multiple > 1 for c in comps)
+        span = _span_multirate if multirate else _span
+        ctx = _Context(t0, h, n, lay.ext, lay.ext[:lay.n_out], lay.nonfinite_error, rec, every, lay.rec_pos,
+                       lay.prev_dst if lay.has_delayed else None, lay.prev_src, at)
+        first_ops, rest_ops = (_unpacked(o, comps, multirate) for o in (first, rest))
+        if n > 0:
+            span(0, 1, *first_ops, ctx)
+            k, chunk = 1, 16
+            pc = _time.perf_counter
+            while k < n:
+                k_end = min(n, k + chunk)
+                c0 = pc()
+                span(k, k_end, *rest_ops, ctx)
+                k = at[0] = k_end
+                # Chunks of about CHUNK_S: observers are called often enough for a bar and a Ctrl-C
+                # to answer at once, and rarely enough to cost nothing per tick.
+                dt = pc() - c0
+                if dt < CHUNK_S and chunk < MAX_CHUNK:
+                    chunk *= 2
+                elif dt > 4 * CHUNK_S and chunk > 1:
+                    chunk //= 2
+                t = t0 + k * h
+                for hook in hooks:
+                    stop = hook(k, t)
+                    if stop is not None:
+                        raise stop
+        at[0] = n
+        _last_tick(t0 + n * h, (first_ops if n == 0 else rest_ops)[0], ctx, recs, multirate)
+
+
+def _unpacked(ops: Operations, comps: list[CompStructure], multirate: bool) -> tuple[list, list]:
+    """Phase A and B as the span functions iterate them: bare calls at a single rate, with each
+    component's step multiple when some component steps less often."""
+    if not multirate:
+        return [op for _ci, _kind, op in ops.a], [(setter, step) for _ci, setter, step in ops.b]
+    return ([(comps[ci].step_multiple, op) for ci, _kind, op in ops.a],
+            [(comps[ci].step_multiple, setter, step) for ci, setter, step in ops.b])
+
+
+class _Context(NamedTuple):
+    """What the span functions read, unpacked into local variables once per chunk."""
+
+    t0: float
+    h: float
+    n: int                          # ticks of the run (the last one is _last_tick's)
+    ext: np.ndarray                 # every value (ValueLayout)
+    outs: np.ndarray                # the outputs got this tick: a view of ext
+    nonfinite: Callable             # t -> the NaN/Inf error, or None
+    rec: Callable                   # (k, t, values) of a recorded tick
+    every: int                      # record every `every` ticks
+    rec_pos: np.ndarray
+    prev_dst: np.ndarray | None     # delayed copies (None: no delayed edge)
+    prev_src: np.ndarray
+    at: list                        # at[0]: the tick an exception left
+
+
+def _span(k, k_end, pa, pb, ctx):
+    """Ticks k .. k_end - 1 of a single-rate loop (every component steps every tick)."""
+    t0, h, _n, ext, outs, nonfinite, rec, every, rec_pos, prev_dst, prev_src, at = ctx
+    isfinite = math.isfinite
+    try:
+        for k in range(k, k_end):
+            t = t0 + k * h
+            for op in pa:
+                op(t)
+            if not isfinite(outs.sum()):
+                err = nonfinite(t)
+                if err is not None:
+                    raise err
+            if k % every == 0:
+                rec(k, t, ext[rec_pos])
+            for setter, step in pb:
+                if setter is not None:
+                    setter(t)
+                step(t, h)
+            if prev_dst is not None:
+                ext[prev_dst] = ext[prev_src]
+    except BaseException:
+        at[0] = k
+        raise
+
+
+def _span_multirate(k, k_end, pa, pb, ctx):
+    """Ticks k .. k_end - 1 where a component with step multiple m steps every m-th tick (its last
+    step is shorter when the stop time is not a multiple of m*h)."""
+    t0, h, n, ext, outs, nonfinite, rec, every, rec_pos, prev_dst, prev_src, at = ctx
+    isfinite = math.isfinite
+    try:
+        for k in range(k, k_end):
+            t = t0 + k * h
+            for m, op in pa:
+                if k % m == 0:
+                    op(t)
+            if not isfinite(outs.sum()):
+                err = nonfinite(t)
+                if err is not None:
+                    raise err
+            if k % every == 0:
+                rec(k, t, ext[rec_pos])
+            for m, setter, step in pb:
+                if k % m == 0:
+                    if setter is not None:
+                        setter(t)
+                    step(t, min(m, n - k) * h)
+            if prev_dst is not None:
+                ext[prev_dst] = ext[prev_src]
+    except BaseException:
+        at[0] = k
+        raise
+
+
+def _last_tick(t, pa, ctx, recs, multirate) -> None:
+    """Phase A and the row of the last tick, recorded by every recording observer."""
+    for item in pa:
+        m, op = item if multirate else (1, item)
+        if ctx.n % m == 0:
+            op(t)
+    if not math.isfinite(ctx.outs.sum()):
+        err = ctx.nonfinite(t)
+        if err is not None:
+            raise err
+    values = ctx.ext[ctx.rec_pos]
+    for o in recs:
+        o.on_record(ctx.n, t, values)
+
+
+# ============================================================================================
+# a run with its usual observers
+# ============================================================================================
 def horizon(st: SystemStructure, stop: float | None = None) -> tuple[float, int]:
     """(stop time, number of base ticks) of a run of ``st`` to ``stop`` (default and upper bound:
     the scenario's stop): where a run's tick count comes from, computed once and passed on."""
@@ -118,253 +379,49 @@ def horizon(st: SystemStructure, stop: float | None = None) -> tuple[float, int]
 
 def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | None = None,
             stop: float | None = None, profile: bool = False, *, ticks: int | None = None,
-            loader: FmuLoader | None = None) -> RunResult:
-    """Run the structure; never raises for a simulation failure (see ``RunResult.ok``).
+            observers: Sequence[Observer] = (), loader: FmuLoader | None = None) -> RunResult:
+    """Run the structure with a recorder (and, as asked, a profiler, a progress bar and more
+    ``observers``); never raises for a simulation failure (see ``RunResult.ok``).
 
-    ``ticks``: the number of base ticks when the caller has derived it already (:func:`horizon`);
-    ``loader``: where FMUs are extracted and wrapped (default: the process's loader)."""
+    ``ticks``: the number of base ticks when the caller has derived it already (from ``stop`` with
+    :func:`horizon`); ``loader``: where FMUs are extracted and wrapped (default: the process's).
+    """
     scen = st.scenario
-    t0, h = scen.start, scen.step
-    t_stop, n_steps = horizon(st, stop)
-    n_steps = n_steps if ticks is None else int(ticks)
-    loader = loader if loader is not None else default_loader()
-    comps = st.components
-    n = len(comps)
-
-    # -- value layout: outputs got (contiguous per get op), previous copies, fixed values ------
-    pos: dict[tuple[int, str], int] = {}
-    get_ranges = []
-    k = 0
-    for ci, kind, names in st.phase_a:
-        if kind == "get":
-            get_ranges.append((k, k + len(names)))
-            for nm in names:
-                pos[(ci, nm)] = k
-                k += 1
-    n_out = k
-    delayed_srcs = sorted({pos[(s.comp, s.var)] for cs in comps for s in cs.inputs.values() if s.kind == "delayed"})
-    prev_pos = {p: n_out + i for i, p in enumerate(delayed_srcs)}
-    consts: list[float] = []
-    src_index: dict[tuple[int, str], int] = {}
-    base_const = n_out + len(delayed_srcs)
-    ext_init_delayed: dict[int, float] = {}
-    for ci, cs in enumerate(comps):
-        for iname, s in cs.inputs.items():
-            if s.kind == "output":
-                src_index[(ci, iname)] = pos[(s.comp, s.var)]
-            elif s.kind == "fixed":
-                src_index[(ci, iname)] = base_const + len(consts)
-                consts.append(float(s.value))
-            else:
-                # A delayed edge reads the previous tick's copy; before the first tick, its initial value.
-                # Two edges from one source with different initial values need their own slots.
-                slot = base_const + len(consts)
-                consts.append(float(s.value))
-                src_index[(ci, iname)] = ("delayed", slot, prev_pos[pos[(s.comp, s.var)]])  # type: ignore[assignment]
-    # Delayed edges: at tick 0 read their initial slot; from tick 1 on the shared previous copy.
-    ext = np.zeros(base_const + len(consts))
-    ext[base_const:] = consts
-    prev_src = np.array(delayed_srcs, dtype=np.intp)
-    prev_dst = np.array([prev_pos[p] for p in delayed_srcs], dtype=np.intp)
-
-    def source_positions(ci: int, names: list[str], first_tick: bool) -> np.ndarray:
-        out = []
-        for nm in names:
-            s = src_index[(ci, nm)]
-            if isinstance(s, tuple):
-                out.append(s[1] if first_tick else s[2])
-            else:
-                out.append(s)
-        return np.array(out, dtype=np.intp)
-
-    rec_pos = np.array([pos[r] for r in st.recorded], dtype=np.intp)
-    columns = ["time"] + [f"{comps[ci].name}.{v}" for ci, v in st.recorded]
-    units = {f"{comps[ci].name}.{v}": comps[ci].itf.variables[v].unit for ci, v in st.recorded}
-    interval = scen.output_interval
-    n_rows = n_steps // interval + 2
+    t_stop, n_ticks = horizon(st, stop)
+    n_ticks = n_ticks if ticks is None else int(ticks)
     csv_path = npz_path = None
     if out_dir is not None:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
-        csv_path = out_dir / f"{scen.source.stem}.csv"
-        npz_path = out_dir / f"{scen.source.stem}.npz"
-    rec = Recorder(st.column_names(), n_rows, csv_path)
-
-    adapters: list[Any] = []
-    error: SimulationError | None = None
-    wall0 = _time.perf_counter()
-    k = 0
-    prof = None
-    try:
-        if st.no_fmi:
-            for cs in comps:
-                adapters.append(_PyComponent(cs, t0, t_stop))
-        else:
-            for cs in comps:
-                open_fmu(cs, loader, t0, t_stop, adapters)   # registered in adapters before it initialises
-
-        def build_ops(first_tick: bool):
-            ops_a = []
-            gi = 0
-            for ci, kind, names in st.phase_a:
-                m = comps[ci].step_multiple
-                if kind == "set":
-                    ops_a.append((ci, m, adapters[ci].make_set(names, ext, source_positions(ci, names, first_tick))))
-                else:
-                    lo, hi = get_ranges[gi]
-                    gi += 1
-                    ops_a.append((ci, m, adapters[ci].make_get(names, ext, lo, hi)))
-            ops_b = []
-            for ci, names in st.phase_b:
-                setter = adapters[ci].make_set(names, ext, source_positions(ci, names, first_tick)) if names else None
-                ops_b.append((ci, comps[ci].step_multiple, setter, adapters[ci].make_step()))
-            return ops_a, ops_b
-
-        first_a, first_b = build_ops(True)
-        ops_a, ops_b = build_ops(False) if len(prev_src) else (first_a, first_b)
-        multirate = any(c.step_multiple > 1 for c in comps)
-        if profile:
-            prof = {c.name: {"set": 0.0, "get": 0.0, "step": 0.0} for c in comps}
-            prof["(master)"] = {"total": 0.0}
-            ops_a, ops_b, first_a, first_b = (_profiled_a(ops_a, comps, prof), _profiled_b(ops_b, comps, prof),
-                                              _profiled_a(first_a, comps, prof), _profiled_b(first_b, comps, prof))
-        # A bar appears once a run has taken PROGRESS_AFTER_S of wall time, on a terminal only.
-        show_progress = sys.stderr.isatty() if progress is None else bool(progress)
-        bar = None
-        # The loop makes no reference cycles; the FMI calls make many short-lived lists, which
-        # trigger collections that cost more than the blocks themselves on light models.
-        gc_was_enabled = gc.isenabled()
-        gc.disable()
-        update_every = max(1, n_steps // 200)
-        pa, pb = first_a, first_b
-        loop0 = _time.perf_counter()   # the profile's master share is the loop's, not the set-up's
-        for k in range(n_steps + 1):
-            t = t0 + k * h
-            if k == 1:
-                pa, pb = ops_a, ops_b
-            if multirate:
-                for ci, m, op in pa:
-                    if k % m == 0:
-                        op(t)
-            else:
-                for _, _, op in pa:
-                    op(t)
-            if n_out:
-                s = ext[:n_out].sum()
-                if not math.isfinite(s):
-                    _raise_nonfinite(ext[:n_out], pos, comps, t)
-            if k % interval == 0 or k == n_steps:
-                rec.append(t, ext[rec_pos])
-            if k == n_steps:
-                break
-            if multirate:
-                for ci, m, setter, step in pb:
-                    if k % m == 0:
-                        if setter is not None:
-                            setter(t)
-                        step(t, min(m, n_steps - k) * h)
-            else:
-                for _, _, setter, step in pb:
-                    if setter is not None:
-                        setter(t)
-                    step(t, h)
-            if len(prev_src):
-                ext[prev_dst] = ext[prev_src]
-            if k % update_every == 0 and show_progress:
-                if bar is None and _time.perf_counter() - wall0 > PROGRESS_AFTER_S:
-                    bar = _progress(n_steps, t_stop - t0, k)
-                elif bar is not None:
-                    bar.update(update_every)
-        if bar is not None:
-            bar.close()
-    except SimulationError as exc:
-        error = exc
-    except KeyboardInterrupt:
-        error = SimulationError("(master)", t0 + k * h, "interrupted by the user")
-    finally:
-        if "gc_was_enabled" in locals() and gc_was_enabled:
-            gc.enable()
-        wall = _time.perf_counter() - wall0
-        loop_wall = _time.perf_counter() - loop0 if "loop0" in locals() else 0.0
-        for a in adapters:
-            try:
-                a.close(error is not None)
-            except Exception:  # noqa: BLE001 - releasing must not hide the run's own error
-                pass
-        rec.close()
-    res = RunResult(columns, rec.table.copy(), units, error is None, error, str(scen.source), csv_path, None,
-                    wall, k, (k * h), None, (loop0 - wall0) if "loop0" in locals() else wall, st)
+        csv_path, npz_path = out_dir / f"{scen.source.stem}.csv", out_dir / f"{scen.source.stem}.npz"
+    rec = Recorder(st.column_names(), csv_path, scen.output_interval)
+    prof = Profiler() if profile else None
+    watch: list[Observer] = [rec]
     if prof is not None:
-        # Per base step: each component's set/get/doStep time, and the master's own share (the
-        # loop's wall time minus all of those: scheduling, NaN check, recording, delayed copies).
-        total = sum(v for c in comps for v in prof[c.name].values())
-        prof["(master)"]["total"] = max(0.0, loop_wall - total)
-        res.profile = {name: {kk: vv / max(1, k) for kk, vv in d.items()} for name, d in prof.items()}
+        watch.append(prof)
+    if (sys.stderr.isatty() if progress is None else bool(progress)):
+        watch.append(Progress())
+    run = Execution(st, n_ticks, t_stop, watch + list(observers), loader)
+    end = run.run()
+    res = RunResult(run.layout.columns, rec.table.copy(), run.layout.units, end.error is None, end.error, str(scen.source), csv_path,
+                    None, end.wall, end.ticks, end.ticks * scen.step, prof.profile if prof else None, end.setup, st)
     if out_dir is not None:
         rec.write_npz(npz_path)
         res.npz_path = npz_path
-        info = {"scenario": str(scen.source), "mode": "no-fmi" if st.no_fmi else "fmu", "ok": res.ok,
-                "error": None if error is None else {"component": error.component, "time": error.time,
-                                                     "variable": error.variable, "message": error.message},
-                "start": t0, "stop": t_stop, "step": h, "steps_done": k, "wall_time_s": wall, "setup_time_s": res.setup_time,
-                "real_time_factor": res.real_time_factor, "csv": csv_path.name, "npz": npz_path.name,
-                "algorithm": st.algorithm}
-        if res.profile:
-            info["profile_s_per_step"] = res.profile
-        write_json(out_dir / "run.json", info)
+        write_json(out_dir / "run.json", _run_info(res, st, t_stop))
     return res
 
 
-def _raise_nonfinite(vals: np.ndarray, pos: dict, comps, t: float) -> None:
-    bad = np.flatnonzero(~np.isfinite(vals))
-    if len(bad) == 0:
-        return  # a finite overflow of the sum, not a NaN
-    inv = {p: key for key, p in pos.items()}
-    ci, var = inv[int(bad[0])]
-    raise SimulationError(comps[ci].name, t, f"output is {vals[bad[0]]} (NaN/Inf)", var)
-
-
-def _profiled_a(ops, comps, prof):
-    pc = _time.perf_counter
-    out = []
-    for ci, m, op in ops:
-        d = prof[comps[ci].name]
-        key = "get" if "make_get" in op.__qualname__ else "set"
-
-        def wrapped(t, op=op, d=d, key=key):
-            a = pc()
-            op(t)
-            d[key] += pc() - a
-        out.append((ci, m, wrapped))
-    return out
-
-
-def _profiled_b(ops, comps, prof):
-    pc = _time.perf_counter
-    out = []
-    for ci, m, setter, step in ops:
-        d = prof[comps[ci].name]
-
-        def wset(t, setter=setter, d=d):
-            a = pc()
-            setter(t)
-            d["set"] += pc() - a
-
-        def wstep(t, dt, step=step, d=d):
-            a = pc()
-            step(t, dt)
-            d["step"] += pc() - a
-        out.append((ci, m, wset if setter is not None else None, wstep))
-    return out
-
-
-PROGRESS_AFTER_S = 2.0
-
-
-def _progress(n_steps: int, horizon: float, done: int):
-    try:
-        from tqdm import tqdm
-    except ImportError:  # pragma: no cover
-        return None
-    return tqdm(total=n_steps, initial=done, unit="step", unit_scale=True, desc=f"simulating {horizon:g} s",
-                leave=False, file=sys.stderr)
+def _run_info(res: RunResult, st: SystemStructure, t_stop: float) -> dict:
+    """What run.json says about a run."""
+    scen, error = st.scenario, res.error
+    info = {"scenario": str(scen.source), "mode": "no-fmi" if st.no_fmi else "fmu", "ok": res.ok,
+            "error": None if error is None else {"component": error.component, "time": error.time,
+                                                 "variable": error.variable, "message": error.message},
+            "start": scen.start, "stop": t_stop, "step": scen.step, "steps_done": res.steps,
+            "wall_time_s": res.wall_time, "setup_time_s": res.setup_time,
+            "real_time_factor": res.real_time_factor, "csv": res.csv_path.name, "npz": res.npz_path.name,
+            "algorithm": st.algorithm}
+    if res.profile:
+        info["profile_s_per_step"] = res.profile
+    return info

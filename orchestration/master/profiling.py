@@ -1,10 +1,11 @@
 """Per-component cost table for ``run --profile``: wall time per base step in set, get, doStep.
 
-``execute(..., profile=True)`` wraps every set/get/doStep operation of the loop in a timer and
-returns ``{component: {"set", "get", "step"}, "(master)": {"total"}}`` in seconds per base step;
-the master's share is the loop's wall time minus every component's (scheduling, the NaN check,
-recording, delayed-edge copies, and the timers' own call overhead). With profiling off the loop
-runs the unwrapped operations: there is no profile branch inside the loop at all.
+:class:`Profiler` is an observer: attached to a run (``execute(..., profile=True)``), it wraps
+every set/get/doStep operation of the loop in a timer and leaves
+``{component: {"set", "get", "step"}, "(master)": {"total"}}`` in seconds per base step in
+``profile``; the master's share is the loop's wall time minus every component's (scheduling, the
+NaN check, recording, delayed-edge copies, and the timers' own call overhead). A run without it
+runs the unwrapped operations: nothing of the profiler is in the loop.
 
 ``run --profile --no-fmi`` runs the scenario both ways (the no-FMI run writes the results, the FMU
 run is only timed) and :func:`format_comparison` shows, per block, the FMU cost, the no-FMI cost
@@ -14,11 +15,59 @@ that block per step.
 from __future__ import annotations
 
 import csv
+import time as _time
 from pathlib import Path
+
+from orchestration.master.observers import Observer, Operations, RunEnd, RunInfo
 
 Profile = dict[str, dict[str, float]]
 MASTER = "(master)"
 _OPS = ("set", "get", "step")
+
+
+class Profiler(Observer):
+    """Times every operation of the loop per component; ``profile`` is set at the end of the run."""
+
+    def __init__(self) -> None:
+        self.profile: Profile | None = None
+
+    def on_start(self, info: RunInfo) -> None:
+        self.names = [c.name for c in info.structure.components]
+        self._acc = {name: {"set": 0.0, "get": 0.0, "step": 0.0} for name in self.names}
+
+    def instrument(self, ops: Operations) -> Operations:
+        pc = _time.perf_counter
+        out = Operations()
+        for ci, kind, op in ops.a:
+            d = self._acc[self.names[ci]]
+
+            def wrapped(t, op=op, d=d, key=kind):
+                a = pc()
+                op(t)
+                d[key] += pc() - a
+            out.a.append((ci, kind, wrapped))
+        for ci, setter, step in ops.b:
+            d = self._acc[self.names[ci]]
+
+            def wset(t, setter=setter, d=d):
+                a = pc()
+                setter(t)
+                d["set"] += pc() - a
+
+            def wstep(t, dt, step=step, d=d):
+                a = pc()
+                step(t, dt)
+                d["step"] += pc() - a
+            out.b.append((ci, wset if setter is not None else None, wstep))
+        return out
+
+    def on_finish(self, end: RunEnd) -> None:
+        # Per base step: each component's set/get/doStep time, and the master's own share (the
+        # loop's wall time minus all of those: scheduling, NaN check, recording, delayed copies).
+        prof: Profile = dict(self._acc)
+        total = sum(v for d in self._acc.values() for v in d.values())
+        prof[MASTER] = {"total": max(0.0, end.loop_wall - total)}
+        self.profile = {name: {k: v / max(1, end.ticks) for k, v in d.items()} for name, d in prof.items()}
 
 
 def _total(d: dict[str, float]) -> float:

@@ -9,28 +9,43 @@ read than the CSV) and ``run.json`` describes the run.
 from __future__ import annotations
 
 import json
+import threading
 from pathlib import Path
 
 import numpy as np
 
+from orchestration.master.observers import Observer, RunEnd
 
-class Recorder:
-    def __init__(self, columns: list[str], n_rows_hint: int, csv_path: Path | None = None, chunk: int = 2000):
+FIRST_ROWS = 1024   # rows allocated at first; the table doubles when full (never sized for the whole run)
+
+
+class Recorder(Observer):
+    """The observer that records every ``interval``-th tick (and the last) to memory and the CSV.
+
+    The in-memory table starts at FIRST_ROWS rows and doubles when full, so a run's length never
+    decides an allocation up front (``stop = 1e12`` costs nothing until rows are recorded). The
+    CSV gets the rows in chunks of ``chunk``; a failure flushes the rest at once. ``flush`` may be
+    called from the timeout watchdog while the loop thread is stuck in an FMU call, hence the lock.
+    """
+
+    def __init__(self, columns: list[str], csv_path: Path | None = None, interval: int = 1, chunk: int = 2000):
         self.columns = ["time [s]"] + list(columns)
         self.width = len(self.columns)
-        self._rows = np.empty((max(1, n_rows_hint), self.width))
+        self.interval = int(interval)
+        self._rows = np.empty((FIRST_ROWS, self.width))
         self.n = 0
         self._flushed = 0
         self.csv_path = csv_path
         self._chunk = chunk
         self._fh = None
+        self._lock = threading.Lock()
         if csv_path is not None:
             csv_path.parent.mkdir(parents=True, exist_ok=True)
             self._fh = open(csv_path, "w", encoding="utf-8", newline="\n")
             self._fh.write(",".join(_quote(c) for c in self.columns) + "\n")
             self._fh.flush()
 
-    def append(self, t: float, values: np.ndarray) -> None:
+    def on_record(self, tick: int, t: float, values: np.ndarray) -> None:
         if self.n == self._rows.shape[0]:
             self._rows = np.concatenate([self._rows, np.empty_like(self._rows)])
         row = self._rows[self.n]
@@ -40,22 +55,39 @@ class Recorder:
         if self._fh is not None and self.n - self._flushed >= self._chunk:
             self.flush()
 
+    def append(self, t: float, values: np.ndarray) -> None:
+        """One row outside a run (the loop calls ``on_record``)."""
+        self.on_record(-1, t, values)
+
     def flush(self) -> None:
-        if self._fh is None or self.n == self._flushed:
-            return
-        np.savetxt(self._fh, self._rows[self._flushed:self.n], delimiter=",", fmt="%.17g")
-        self._fh.flush()
-        self._flushed = self.n
+        with self._lock:
+            n = self.n   # rows below n are complete: on_record counts a row after writing it
+            if self._fh is None or n == self._flushed:
+                return
+            np.savetxt(self._fh, self._rows[self._flushed:n], delimiter=",", fmt="%.17g")
+            self._fh.flush()
+            self._flushed = n
+
+    def on_failure(self, error) -> None:
+        self.flush()
+
+    def on_finish(self, end: RunEnd) -> None:
+        self.close()
 
     def close(self) -> None:
         self.flush()
-        if self._fh is not None:
-            self._fh.close()
-            self._fh = None
+        with self._lock:
+            if self._fh is not None:
+                self._fh.close()
+                self._fh = None
 
     @property
     def table(self) -> np.ndarray:
         return self._rows[: self.n]
+
+    @property
+    def last_time(self) -> float | None:
+        return float(self._rows[self.n - 1, 0]) if self.n else None
 
     def write_npz(self, path: Path) -> None:
         np.savez_compressed(path, columns=np.array(self.columns), data=self.table)

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from orchestration import check_scenario, run_scenario
-from orchestration.master import execution
+from orchestration.master import profiling
 from orchestration.cli import main
 from orchestration.master.profiling import MASTER, boundary_cost, format_comparison
 
@@ -25,10 +25,10 @@ STOP = 0.5   # s: 500 base steps are enough to exercise every operation
 
 
 def test_profile_off_runs_the_unwrapped_operations(fmus_built, monkeypatch):
+    """Without --profile no profiler is attached: its wrappers are never built."""
     def boom(*_a, **_k):
         raise AssertionError("profiling wrappers built although profile=False")
-    monkeypatch.setattr(execution, "_profiled_a", boom)
-    monkeypatch.setattr(execution, "_profiled_b", boom)
+    monkeypatch.setattr(profiling.Profiler, "instrument", boom)
     res = run_scenario(DEMO, stop=STOP)
     assert res.ok and res.profile is None
     with pytest.raises(AssertionError, match="profiling wrappers built"):
@@ -99,12 +99,17 @@ def test_boundary_cost_is_fmu_minus_nofmi_per_operation():
     assert "    6.00      3.0" in table.splitlines()[3]   # boundary us/step, FMU/no-FMI ratio of block a
 
 
-def test_bench_baseline_is_execute_without_its_profile_branches(fmus_built):
-    from orchestration.bench.core import _execute_without_profile
+def test_the_bench_variants_are_one_loop_with_and_without_observers(fmus_built):
+    """make bench's core case compares the loop with no observer, with the recorder (a normal
+    run) and with the profiler too: attached by hand, the recorder records what execute does."""
+    from orchestration.master.execution import Execution, execute, horizon
+    from orchestration.master.recorder import Recorder
 
-    baseline = _execute_without_profile()
-    assert "_profiled_a" not in baseline.__code__.co_names
-    assert "_profiled_a" in execution.execute.__code__.co_names
     st = check_scenario(DEMO)
-    a, b = execution.execute(st, stop=STOP), baseline(st, stop=STOP)
-    assert a.ok and b.ok and np.array_equal(a.table, b.table)
+    t_stop, n = horizon(st, STOP)
+    bare = Execution(st, n, t_stop).run()
+    assert bare.error is None and bare.ticks == n
+    rec = Recorder(st.column_names(), None, st.scenario.output_interval)
+    assert Execution(st, n, t_stop, [rec]).run().error is None
+    a, b = execute(st, stop=STOP), execute(st, stop=STOP, profile=True)
+    assert a.ok and b.ok and np.array_equal(a.table, rec.table) and np.array_equal(a.table, b.table)

@@ -1,0 +1,94 @@
+"""Where every value of the loop lives: one float array ``ext``, laid out once per run.
+
+``ext`` holds, in this order:
+
+1. the outputs got this tick, contiguous per get operation (``get_ranges``), in phase-A order;
+2. their copies from the previous tick, for delayed edges (``prev_dst`` <- ``prev_src`` after
+   every tick);
+3. the fixed input values, and each delayed edge's initial value (read at tick 0 only).
+
+So an input set is one ``np.take`` of its source positions into a preallocated buffer, and a get
+writes straight into its slice.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from orchestration.errors import SimulationError
+from orchestration.master.structure import SystemStructure
+
+
+class ValueLayout:
+    """Positions in ``ext`` of every output, delayed copy, fixed value and recorded column."""
+
+    def __init__(self, st: SystemStructure):
+        comps = st.components
+        self.comps = comps
+        pos: dict[tuple[int, str], int] = {}
+        self.get_ranges: list[tuple[int, int]] = []
+        k = 0
+        for ci, kind, names in st.phase_a:
+            if kind == "get":
+                self.get_ranges.append((k, k + len(names)))
+                for nm in names:
+                    pos[(ci, nm)] = k
+                    k += 1
+        self.n_out = k
+        self.pos = pos
+        delayed_srcs = sorted({pos[(s.comp, s.var)] for cs in comps for s in cs.inputs.values() if s.kind == "delayed"})
+        prev_pos = {p: self.n_out + i for i, p in enumerate(delayed_srcs)}
+        self._src_index, consts = self._sources(comps, pos, prev_pos, self.n_out + len(delayed_srcs))
+        self.ext = np.zeros(self.n_out + len(delayed_srcs) + len(consts))
+        self.ext[self.n_out + len(delayed_srcs):] = consts
+        self.prev_src = np.array(delayed_srcs, dtype=np.intp)
+        self.prev_dst = np.array([prev_pos[p] for p in delayed_srcs], dtype=np.intp)
+        self.rec_pos = np.array([pos[r] for r in st.recorded], dtype=np.intp)
+        self.columns = ["time"] + [f"{comps[ci].name}.{v}" for ci, v in st.recorded]
+        self.units = {f"{comps[ci].name}.{v}": comps[ci].itf.variables[v].unit for ci, v in st.recorded}
+
+    @staticmethod
+    def _sources(comps, pos, prev_pos, base_const):
+        """Each input's source position (an output, or a fixed value's slot; for a delayed edge,
+        (its initial slot, the previous copy)), and the fixed values to store."""
+        consts: list[float] = []
+        src_index: dict[tuple[int, str], int | tuple[int, int]] = {}
+        for ci, cs in enumerate(comps):
+            for iname, s in cs.inputs.items():
+                if s.kind == "output":
+                    src_index[(ci, iname)] = pos[(s.comp, s.var)]
+                elif s.kind == "fixed":
+                    src_index[(ci, iname)] = base_const + len(consts)
+                    consts.append(float(s.value))
+                else:
+                    # A delayed edge reads its initial value at tick 0, the shared previous copy from
+                    # tick 1 on. Two edges from one source with different initial values need their own slots.
+                    slot = base_const + len(consts)
+                    consts.append(float(s.value))
+                    src_index[(ci, iname)] = (slot, prev_pos[pos[(s.comp, s.var)]])
+        return src_index, consts
+
+    @property
+    def has_delayed(self) -> bool:
+        return len(self.prev_src) > 0
+
+    def sources(self, ci: int, names: list[str], first_tick: bool) -> np.ndarray:
+        """Positions in ``ext`` that component ``ci``'s inputs ``names`` are set from."""
+        out = []
+        for nm in names:
+            s = self._src_index[(ci, nm)]
+            if isinstance(s, tuple):
+                out.append(s[0] if first_tick else s[1])
+            else:
+                out.append(s)
+        return np.array(out, dtype=np.intp)
+
+    def nonfinite_error(self, t: float) -> SimulationError | None:
+        """The error naming the first output got this tick that is NaN or Inf, or None (a finite
+        overflow of the loop's sum check)."""
+        vals = self.ext[:self.n_out]
+        bad = np.flatnonzero(~np.isfinite(vals))
+        if len(bad) == 0:
+            return None
+        inv = {p: key for key, p in self.pos.items()}
+        ci, var = inv[int(bad[0])]
+        return SimulationError(self.comps[ci].name, t, f"output is {vals[bad[0]]} (NaN/Inf)", var)

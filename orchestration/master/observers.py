@@ -1,0 +1,130 @@
+"""Observers: what watches a run without being part of the loop (libcosim's ``observer`` is the model).
+
+The loop (:class:`~orchestration.master.execution.Execution`) knows nothing of CSV files, progress
+bars, profilers, signals or clocks; each of those is an :class:`Observer` it calls at fixed points:
+
+==================================  ===========================================================
+``on_start(info)``                  once, before any FMU is loaded (:class:`RunInfo`)
+``instrument(ops)``                 once, after instantiation: may wrap the tick's operations
+``on_record(tick, t, values)``      every ``interval`` ticks and at the last one (recorded values)
+``on_step_done(tick, t)``           at chunk boundaries (every few ms of wall time, never per
+                                    tick); may return a SimulationError to end the run there
+``on_failure(error)``               when the run fails or is interrupted
+``on_finish(end)``                  always, after every instance is released (:class:`RunEnd`)
+==================================  ===========================================================
+
+The loop calls only what an observer overrides, so an observer costs nothing where it does
+nothing; an observer with ``interval = 0`` is never called per tick.
+
+Here: :class:`Progress` (the bar). The recorder is :class:`orchestration.master.recorder.Recorder`,
+the profiler :class:`orchestration.master.profiling.Profiler`.
+"""
+from __future__ import annotations
+
+import sys
+import time as _time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Callable
+
+from orchestration.errors import SimulationError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from orchestration.master.structure import SystemStructure
+
+
+@dataclass
+class RunInfo:
+    """What an observer learns at the start of a run."""
+
+    structure: SystemStructure
+    n_ticks: int                     # base ticks to run (t = t0 + k*h, k = 0 .. n_ticks)
+    t0: float
+    h: float
+    t_stop: float
+    columns: list[str]               # "time", then "comp.var" of each recorded value
+
+
+@dataclass
+class RunEnd:
+    """How a run ended: ``ticks`` base steps completed, the error (None if it reached its stop)."""
+
+    ticks: int
+    error: SimulationError | None
+    wall: float                      # s, from the start of the run to the end of the loop
+    setup: float                     # s of ``wall`` before the first tick (loading, instantiation)
+    loop_wall: float                 # s in the tick loop
+
+
+@dataclass
+class Operations:
+    """One tick's calls, in order. Phase A: (component index, "set"|"get", op(t)) in dependency
+    order; phase B: (component index, late set op(t) or None, doStep op(t, dt)) per component."""
+
+    a: list[tuple[int, str, Callable[[float], None]]] = field(default_factory=list)
+    b: list[tuple[int, Callable[[float], None] | None, Callable[[float, float], None]]] = field(default_factory=list)
+
+
+class Observer:
+    """Base class: every hook does nothing (see the module docstring for when each is called)."""
+
+    interval = 0          # call on_record every `interval` ticks (and at the last tick); 0: never
+
+    def on_start(self, info: RunInfo) -> None:
+        pass
+
+    def instrument(self, ops: Operations) -> Operations:
+        return ops
+
+    def on_record(self, tick: int, t: float, values) -> None:
+        pass
+
+    def on_step_done(self, tick: int, t: float) -> SimulationError | None:
+        return None
+
+    def on_failure(self, error: SimulationError) -> None:
+        pass
+
+    def on_finish(self, end: RunEnd) -> None:
+        pass
+
+
+def overrides(obs: Observer, hook: str) -> bool:
+    """True if ``obs`` does something in ``hook`` (the loop skips the others)."""
+    return getattr(type(obs), hook) is not getattr(Observer, hook)
+
+
+PROGRESS_AFTER_S = 2.0
+
+
+class Progress(Observer):
+    """A tqdm bar on stderr, shown once a run has taken PROGRESS_AFTER_S of wall time."""
+
+    def __init__(self, after_s: float = PROGRESS_AFTER_S):
+        self.after_s = after_s
+        self.bar = None
+
+    def on_start(self, info: RunInfo) -> None:
+        self.n, self.horizon, self.start, self.done = info.n_ticks, info.t_stop - info.t0, _time.perf_counter(), 0
+
+    def on_step_done(self, tick: int, t: float) -> None:
+        if self.bar is None:
+            if _time.perf_counter() - self.start > self.after_s:
+                self.bar = _bar(self.n, self.horizon, tick)
+                self.done = tick
+        else:
+            self.bar.update(tick - self.done)
+            self.done = tick
+        return None
+
+    def on_finish(self, end: RunEnd) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _bar(n_ticks: int, horizon: float, done: int):
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover
+        return None
+    return tqdm(total=n_ticks, initial=done, unit="step", unit_scale=True, desc=f"simulating {horizon:g} s",
+                leave=False, file=sys.stderr)
