@@ -8,6 +8,8 @@ from __future__ import annotations
 
 # Exit codes of every command (CLI, reports, bench, sweep runners).
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+# A run interrupted by the user (Ctrl-C): 128 + SIGINT, as shells report it.
+EXIT_INTERRUPTED = 130
 
 
 class ScenarioError(ValueError):
@@ -32,6 +34,29 @@ class SimulationError(RuntimeError):
         self.variable = variable
         where = f"{component}.{variable}" if variable else component
         super().__init__(f"{where} failed at t = {time:.6g} s: {message}")
+
+
+class RunInterrupted(SimulationError):
+    """The user interrupted the run (Ctrl-C); rows up to ``time`` are kept (exit EXIT_INTERRUPTED)."""
+
+    def __init__(self, time: float) -> None:
+        super().__init__("(master)", time, "interrupted by the user")
+
+    def __str__(self) -> str:
+        return f"interrupted by the user at t = {self.time:.6g} s"
+
+
+class RunTimeout(SimulationError):
+    """The run exceeded its wall-clock budget (``run --timeout``); rows up to ``time`` are kept.
+    ``stuck``: an FMU call had not returned when the budget (and a grace period) ran out."""
+
+    def __init__(self, time: float, budget: float, stuck: bool = False) -> None:
+        why = "; an FMU call did not return" if stuck else ""
+        super().__init__("(master)", time, f"exceeded its wall-clock budget of {budget:g} s (--timeout){why}")
+        self.budget, self.stuck = budget, stuck
+
+    def __str__(self) -> str:
+        return f"timed out at t = {self.time:.6g} s: the run {self.message}"
 
 
 class UsageError(ValueError):

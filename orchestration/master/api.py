@@ -4,11 +4,12 @@
 """
 from __future__ import annotations
 
+import math
 import tempfile
 from pathlib import Path
 from typing import Any
 
-from orchestration.errors import ScenarioError
+from orchestration.errors import ScenarioError, UsageError
 from orchestration.master.execution import RunResult, execute, horizon
 from orchestration.master.scenario import FMU_DIR, grid_problems, load_raw
 from orchestration.master.structure import SystemStructure, load_interfaces, resolve, variable_step_problems
@@ -31,24 +32,30 @@ def check_scenario(path: str | Path, no_fmi: bool = False, overrides: dict[str, 
 def run_scenario(path: str | Path, no_fmi: bool = False, stop: float | None = None,
                  out_dir: str | Path | None = None, overrides: dict[str, Any] | None = None,
                  progress: bool | None = False, profile: bool = False,
-                 swaps: dict[str, str] | None = None, fmu_dir: Path = FMU_DIR) -> RunResult:
+                 swaps: dict[str, str] | None = None, fmu_dir: Path = FMU_DIR,
+                 timeout: float | None = None) -> RunResult:
     """Check, then run a scenario. Raises ScenarioError on bad input; a simulation failure is
     returned as ``RunResult.ok == False`` with ``RunResult.error`` (results up to it are kept)."""
     st = check_scenario(path, no_fmi, overrides, swaps, fmu_dir)
-    return run_structure(st, stop, out_dir, progress, profile)
+    return run_structure(st, stop, out_dir, progress, profile, timeout)
 
 
 def run_structure(st: SystemStructure, stop: float | None = None, out_dir: str | Path | None = None,
-                  progress: bool | None = False, profile: bool = False) -> RunResult:
+                  progress: bool | None = False, profile: bool = False,
+                  timeout: float | None = None) -> RunResult:
     """Run a checked structure (from :func:`check_scenario`, or a swap report's), so a caller that
-    has one does not read the scenario again."""
+    has one does not read the scenario again. ``timeout``: wall-clock budget in seconds (see
+    :func:`~orchestration.master.execution.execute`)."""
+    if timeout is not None and not (isinstance(timeout, (int, float)) and 0 < timeout < math.inf):
+        raise UsageError(f"--timeout: expected a positive number of seconds, got {timeout!r}")
     problems = stop_problems(st, stop) if stop is not None else []
     if out_dir is not None:
         problems += output_dir_problems(Path(out_dir), "--out")
     if problems:
         raise ScenarioError(problems, str(st.scenario.source))
     _t_stop, n = horizon(st, stop)
-    return execute(st, Path(out_dir) if out_dir is not None else None, progress, stop, profile, ticks=n)
+    return execute(st, Path(out_dir) if out_dir is not None else None, progress, stop, profile, ticks=n,
+                   timeout=timeout)
 
 
 def stop_problems(st: SystemStructure, stop: float) -> list[str]:

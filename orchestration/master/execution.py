@@ -10,7 +10,8 @@ One loop for both modes. Per base tick k (t = t0 + k*h, never accumulated):
 Every value lives in one float array (:class:`~orchestration.master.layout.ValueLayout`), so an
 input set is one ``np.take`` into a preallocated buffer plus one FMI call on cached ctypes arrays
 (:mod:`orchestration.fmi.calls`). The ticks run in chunks of a few milliseconds of wall time; the
-observers (:mod:`orchestration.master.observers`: recorder, profiler, progress bar) are called at their record interval and at chunk boundaries, never in between. Every
+observers (:mod:`orchestration.master.observers`: recorder, profiler, progress bar, Ctrl-C, time
+budget) are called at their record interval and at chunk boundaries, never in between. Every
 instance is released in ``finally``.
 """
 from __future__ import annotations
@@ -25,11 +26,12 @@ from typing import Any, Callable, NamedTuple, Sequence
 
 import numpy as np
 
-from orchestration.errors import SimulationError
+from orchestration.errors import EXIT_FAIL, RunInterrupted, SimulationError
 from orchestration.fmi.instance import open_fmu
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master.layout import ValueLayout
-from orchestration.master.observers import Observer, Operations, Progress, RunEnd, RunInfo, overrides
+from orchestration.master.observers import (InterruptGuard, Observer, Operations, Progress, RunEnd, RunInfo,
+                                            TimeBudget, overrides)
 from orchestration.master.profiling import Profiler
 from orchestration.master.recorder import Recorder, write_json
 from orchestration.master.result import RunResult
@@ -152,8 +154,8 @@ class Execution:
             self._ticks(first, rest)
         except SimulationError as exc:
             error = exc
-        except KeyboardInterrupt:
-            error = SimulationError("(master)", self.t0 + self.at[0] * self.h, "interrupted by the user")
+        except KeyboardInterrupt:   # a second Ctrl-C, or one where no InterruptGuard could be installed
+            error = RunInterrupted(self.t0 + self.at[0] * self.h)
         finally:
             # Also when something other than a simulation failure propagates (a bug, a bad
             # MARINE_FMU_CALLS): instances are released and observers close their files.
@@ -379,12 +381,16 @@ def horizon(st: SystemStructure, stop: float | None = None) -> tuple[float, int]
 
 def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | None = None,
             stop: float | None = None, profile: bool = False, *, ticks: int | None = None,
-            observers: Sequence[Observer] = (), loader: FmuLoader | None = None) -> RunResult:
-    """Run the structure with a recorder (and, as asked, a profiler, a progress bar and more
-    ``observers``); never raises for a simulation failure (see ``RunResult.ok``).
+            timeout: float | None = None, observers: Sequence[Observer] = (),
+            loader: FmuLoader | None = None) -> RunResult:
+    """Run the structure with a recorder and a Ctrl-C guard (and, as asked, a profiler, a progress
+    bar, a time budget and more ``observers``); never raises for a simulation failure (see
+    ``RunResult.ok``; Ctrl-C gives a RunInterrupted error, the budget a RunTimeout).
 
     ``ticks``: the number of base ticks when the caller has derived it already (from ``stop`` with
     :func:`horizon`); ``loader``: where FMUs are extracted and wrapped (default: the process's).
+    ``timeout``: wall-clock budget in seconds; a run stuck inside an FMU call past it (and a grace
+    period) ends the process with exit code 1 after flushing the recorded rows (see TimeBudget).
     """
     scen = st.scenario
     t_stop, n_ticks = horizon(st, stop)
@@ -396,11 +402,13 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
         csv_path, npz_path = out_dir / f"{scen.source.stem}.csv", out_dir / f"{scen.source.stem}.npz"
     rec = Recorder(st.column_names(), csv_path, scen.output_interval)
     prof = Profiler() if profile else None
-    watch: list[Observer] = [rec]
+    watch: list[Observer] = [rec, InterruptGuard()]
     if prof is not None:
         watch.append(prof)
     if (sys.stderr.isatty() if progress is None else bool(progress)):
         watch.append(Progress())
+    if timeout is not None:
+        watch.append(TimeBudget(timeout, lambda error: _abort(error, rec)))
     run = Execution(st, n_ticks, t_stop, watch + list(observers), loader)
     end = run.run()
     res = RunResult(run.layout.columns, rec.table.copy(), run.layout.units, end.error is None, end.error, str(scen.source), csv_path,
@@ -425,3 +433,12 @@ def _run_info(res: RunResult, st: SystemStructure, t_stop: float) -> dict:
     if res.profile:
         info["profile_s_per_step"] = res.profile
     return info
+
+
+def _abort(error: SimulationError, rec: Recorder) -> None:
+    """The timeout watchdog's end of a run stuck inside an FMU call: keep the rows, say why, exit 1."""
+    rec.on_failure(error)
+    print(f"error: {error}", file=sys.stderr)
+    if rec.csv_path is not None and rec.last_time is not None:
+        print(f"  results up to t = {rec.last_time:g} s are on disk: {rec.csv_path}", file=sys.stderr)
+    exit_process(EXIT_FAIL, force=True)

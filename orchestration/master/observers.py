@@ -9,24 +9,28 @@ bars, profilers, signals or clocks; each of those is an :class:`Observer` it cal
 ``on_record(tick, t, values)``      every ``interval`` ticks and at the last one (recorded values)
 ``on_step_done(tick, t)``           at chunk boundaries (every few ms of wall time, never per
                                     tick); may return a SimulationError to end the run there
-``on_failure(error)``               when the run fails or is interrupted
+``on_failure(error)``               when the run fails, is interrupted or times out
 ``on_finish(end)``                  always, after every instance is released (:class:`RunEnd`)
 ==================================  ===========================================================
 
 The loop calls only what an observer overrides, so an observer costs nothing where it does
 nothing; an observer with ``interval = 0`` is never called per tick.
 
-Here: :class:`Progress` (the bar). The recorder is :class:`orchestration.master.recorder.Recorder`,
-the profiler :class:`orchestration.master.profiling.Profiler`.
+Here: :class:`Progress` (the bar), :class:`InterruptGuard` (Ctrl-C stops at the next chunk
+boundary) and :class:`TimeBudget` (``--timeout``). The recorder is
+:class:`orchestration.master.recorder.Recorder`, the profiler
+:class:`orchestration.master.profiling.Profiler`.
 """
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 import time as _time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Callable
 
-from orchestration.errors import SimulationError
+from orchestration.errors import RunInterrupted, RunTimeout, SimulationError
 
 if TYPE_CHECKING:  # pragma: no cover
     from orchestration.master.structure import SystemStructure
@@ -128,3 +132,74 @@ def _bar(n_ticks: int, horizon: float, done: int):
         return None
     return tqdm(total=n_ticks, initial=done, unit="step", unit_scale=True, desc=f"simulating {horizon:g} s",
                 leave=False, file=sys.stderr)
+
+
+class InterruptGuard(Observer):
+    """Ctrl-C ends the run at the next chunk boundary, as "interrupted by the user at t = ...".
+
+    Python raises KeyboardInterrupt wherever the main thread is when SIGINT arrives, and in FMU
+    mode that is mostly inside a PythonFMU FMU's embedded Python: the FMU then reports it as its
+    own failure. While the run goes, SIGINT only sets a flag that the loop reads between chunks,
+    so the interrupt never lands inside an FMU. A second Ctrl-C raises KeyboardInterrupt at once
+    (for a run that no longer reaches a chunk boundary). Only installed in the main thread, and
+    only over Python's default handler (a process that ignores SIGINT keeps ignoring it).
+    """
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous = None
+
+    def on_start(self, info: RunInfo) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return
+        if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+            return
+        self._previous = signal.signal(signal.SIGINT, self._handler)
+
+    def _handler(self, signum, frame) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def on_step_done(self, tick: int, t: float) -> SimulationError | None:
+        return RunInterrupted(t) if self.requested else None
+
+    def on_finish(self, end: RunEnd) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+
+
+class TimeBudget(Observer):
+    """``--timeout S``: a run that exceeds S seconds of wall time stops with a clear message.
+
+    At a chunk boundary past the deadline the run ends like a failure (RunTimeout: every row so far
+    is kept, every instance released). A run stuck inside one FMU call (a doStep that never
+    returns) reaches no boundary, and no thread can interrupt a native call: a watchdog thread
+    waits ``grace`` seconds more, then calls ``abort`` (which flushes the recorder and ends the
+    process with exit code 1). The watchdog needs the GIL to run, which a stuck FMU called through
+    ``ctypes.CDLL`` releases (any non-PythonFMU FMU); a PythonFMU FMU stuck in Python code lets it
+    run too (the interpreter switches threads every few ms).
+    """
+
+    def __init__(self, seconds: float, abort: Callable[[RunTimeout], None], grace: float = 2.0):
+        self.seconds, self.abort, self.grace = float(seconds), abort, float(grace)
+        self._done = threading.Event()
+        self.last_t = None
+
+    def on_start(self, info: RunInfo) -> None:
+        self.last_t = info.t0
+        self.deadline = _time.perf_counter() + self.seconds
+        threading.Thread(target=self._watch, name="marine-fmu timeout", daemon=True).start()
+
+    def on_step_done(self, tick: int, t: float) -> SimulationError | None:
+        self.last_t = t
+        return RunTimeout(t, self.seconds) if _time.perf_counter() > self.deadline else None
+
+    def _watch(self) -> None:
+        if self._done.wait(self.seconds + self.grace):
+            return
+        self.abort(RunTimeout(self.last_t, self.seconds, stuck=True))
+
+    def on_finish(self, end: RunEnd) -> None:
+        self._done.set()
