@@ -1,7 +1,8 @@
 """Command line: ``python -m orchestration {run,check,info,list,build,export-ssp,sweep}``.
 
-Exit codes: 0 success, 1 simulation failure, 2 bad input or usage. Never a traceback for a user
-error: every problem is printed, with the names that were available.
+Exit codes: 0 success, 1 simulation failure (also a run over its ``--timeout``), 2 bad input or
+usage, 130 interrupted by the user (Ctrl-C; the rows so far are kept). Never a traceback for a
+user error: every problem is printed, with the names that were available.
 """
 from __future__ import annotations
 
@@ -10,7 +11,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from orchestration.errors import EXIT_FAIL, EXIT_OK, EXIT_USAGE, ScenarioError, UsageError
+from orchestration.errors import (EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, RunInterrupted, ScenarioError,
+                                  UsageError)
 from orchestration.master.scenario import FMU_DIR, PROJECT
 
 
@@ -107,10 +109,12 @@ def cmd_run(args) -> int:
         code, st = _swap_first(args)   # the same diff as `check --swap`; an unsafe swap never runs
         if code != EXIT_OK:
             return code
-        res = run_structure(st, stop=args.stop, out_dir=out, progress=progress, profile=args.profile)
+        res = run_structure(st, stop=args.stop, out_dir=out, progress=progress, profile=args.profile,
+                            timeout=args.timeout)
     else:
         res = run_scenario(scen_path, no_fmi=args.no_fmi, stop=args.stop, out_dir=out,
-                           overrides=_parse_sets(args.set), progress=progress, profile=args.profile)
+                           overrides=_parse_sets(args.set), progress=progress, profile=args.profile,
+                           timeout=args.timeout)
     mode = "no-FMI" if args.no_fmi else "FMU"
     if res.profile:
         from orchestration.master.profiling import format_comparison, format_profile, write_profile
@@ -149,7 +153,7 @@ def cmd_run(args) -> int:
             print(f"  results up to t = {res.time[-1]:g} s are on disk", file=sys.stderr)
         else:
             print("  it failed before the first result row", file=sys.stderr)
-        return EXIT_FAIL
+        return EXIT_INTERRUPTED if isinstance(res.error, RunInterrupted) else EXIT_FAIL
     return EXIT_OK
 
 
@@ -236,12 +240,19 @@ def cmd_sweep(args) -> int:
     return sweep_main(args)
 
 
+EXIT_CODES_HELP = (f"exit codes: {EXIT_OK} success, {EXIT_FAIL} simulation failure (also over --timeout), "
+                   f"{EXIT_USAGE} bad input or usage, {EXIT_INTERRUPTED} interrupted by the user (Ctrl-C; "
+                   f"the rows so far are kept)")
+
+
 def make_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m orchestration",
-                                 description="Co-simulate marine control blocks (FMI 2.0/3.0) from scenario files.")
+                                 description="Co-simulate marine control blocks (FMI 2.0/3.0) from scenario files.",
+                                 epilog=EXIT_CODES_HELP)
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
 
-    p = sub.add_parser("run", help="check, then run a scenario; write results (CSV, NPZ, run.json) and a plot")
+    p = sub.add_parser("run", help="check, then run a scenario; write results (CSV, NPZ, run.json) and a plot",
+                       epilog=EXIT_CODES_HELP)
     p.add_argument("scenario")
     p.add_argument("--out", help="output folder (default results/<scenario name>/)")
     p.add_argument("--no-fmi", action="store_true", help="run the blocks' Python classes in-process, same loop")
@@ -252,6 +263,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--profile", action="store_true",
                    help="time doStep/get/set per component, print a table, write profile.csv; with --no-fmi, "
                         "run both ways and show the FMI boundary's cost per block (the difference)")
+    p.add_argument("--timeout", type=float, metavar="S",
+                   help="wall-clock budget [s]: a run that takes longer stops (also one stuck inside an FMU "
+                        "call), exit 1, the rows so far kept")
     p.add_argument("--no-plot", action="store_true", help="do not write the overview plot")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
@@ -315,8 +329,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return EXIT_FAIL
+        print("interrupted by the user", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
         # The reader went away (`info FMU | head`): what it read is all it wanted. Point stdout
         # at /dev/null so the interpreter's final flush does not raise a second time.

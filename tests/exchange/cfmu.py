@@ -184,3 +184,15 @@ def build_lag(out_dir: str | Path, model_identifier: str = "lag_c") -> Path:
 def build_saturation_1(out_dir: str | Path, model_identifier: str = "saturation_1_c") -> Path:
     """The C scalar saturation as ``out_dir/<model_identifier>.fmu`` (drop-in for ``saturation_1``)."""
     return build_c_fmu("saturation_1", out_dir, model_identifier, saturation_1_xml(model_identifier))
+
+
+def build_hanging_lag(out_dir: str | Path, model_identifier: str = "lag_hang") -> Path:
+    """The C lag whose doStep never returns from ``t_hang`` on (``hang.c``; default t_hang = 1 s)."""
+    xml = lag_xml(model_identifier).replace(
+        "First-order lag T*dy/dt = -y + K*u (native C stand-in)",
+        "First-order lag whose doStep hangs from t_hang on (native C stand-in)").replace(
+        "\n  </ModelVariables>",
+        '\n    <ScalarVariable name="t_hang" valueReference="5" description="time from which doStep hangs" '
+        'causality="parameter" variability="fixed"><Real start="1" unit="s"/></ScalarVariable>\n  </ModelVariables>')
+    return build_c_fmu("hang", out_dir, model_identifier, xml)
+
