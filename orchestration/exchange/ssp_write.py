@@ -87,7 +87,9 @@ def build_ssd(st, fmu_names: dict[str, str], name: str) -> bytes:
             if base is not None:
                 real.set("unit", v.unit)
                 units_used.setdefault(v.unit, base)
-        fixed = [(v, cs.inputs[v.name].value) for v in cs.itf.of("input") if cs.inputs[v.name].kind == "fixed"]
+        # An input of a third-party FMU may be neither connected nor fixed: it keeps its start value.
+        fixed = [(v, cs.inputs[v.name].value) for v in cs.itf.of("input")
+                 if v.name in cs.inputs and cs.inputs[v.name].kind == "fixed"]
         if cs.params or fixed:
             pbs = ET.SubElement(c, _q("ssd", "ParameterBindings"))
             pb = ET.SubElement(pbs, _q("ssd", "ParameterBinding"))
