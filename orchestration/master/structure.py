@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestration.fmi.describe import DescribeError, Interface, Variable, from_block, read_fmu
-from orchestration.fmi.vartypes import FLOATS, INT_RANGES, NOT_EXCHANGED, convert, is_numeric, widening_problem
+from orchestration.fmi.vartypes import FLOATS, INT_RANGES, NOT_EXCHANGED, convert, widening_problem
 from orchestration.errors import ScenarioError
 from orchestration.master.checks import block_parameter_problems, record_size_problems
 from orchestration.master.scenario import Scenario, _closest, split_ref
@@ -30,9 +30,12 @@ from orchestration.master.scenario import Scenario, _closest, split_ref
 _INDEX = re.compile(r"\[[0-9]+\]$")
 
 #: Machine types whose values the execution sets and gets at every tick (connections, fixed
-#: inputs, recorded outputs), and those it sets as parameters before initialisation.
-EXCHANGED = frozenset({"Float64"})
-PARAMETER_TYPES = frozenset(FLOATS) | frozenset(INT_RANGES) | {"Boolean"}
+#: inputs, recorded outputs: every number, held exactly in the loop's float array; see
+#: fmi/typed.py), and those it sets once before initialisation (parameters; a String input's
+#: fixed value).
+EXCHANGED = frozenset(FLOATS) | frozenset(INT_RANGES) | {"Boolean", "Enumeration"}
+PARAMETER_TYPES = EXCHANGED | {"String"}
+_EXACT = 2 ** 53   # integers beyond it are not exact in the loop's float array
 
 
 def _collapse_vectors(itf: Interface, names: list[str]) -> list[str]:
@@ -70,6 +73,7 @@ class CompStructure:
     inputs: dict[str, Source] = field(default_factory=dict)      # input var name -> source
     outputs: list[str] = field(default_factory=list)             # outputs the master gets each tick
     feedthrough_inputs: set[str] = field(default_factory=set)    # inputs set in phase A
+    start_values: list[tuple[Variable, Any]] = field(default_factory=list)   # String inputs' fixed values, set before initialisation
 
 
 @dataclass
@@ -129,10 +133,6 @@ def load_interfaces(scen: Scenario, no_fmi: bool, problems: list[str]) -> dict[s
             problems.append(f"{where}: {c.path.name} cannot be run: {reason}")
         out[name] = itf
     return out
-
-
-def _values(v: Any) -> list[float]:
-    return [float(x) for x in v] if isinstance(v, list) else [float(v)]
 
 
 def _avail(names: list[str], limit: int = 40) -> str:
@@ -244,7 +244,8 @@ def _resolve_connections(scen: Scenario, comps: list[CompStructure], idx: dict[s
             continue
         initial = None
         if conn.delay:
-            initial = _values(conn.initial) if conn.initial is not None else [v.start if v.start is not None else 0.0 for v in dvars]
+            initial = (list(conn.initial) if isinstance(conn.initial, list) else [conn.initial]) if conn.initial is not None \
+                else [v.start if v.start is not None else 0.0 for v in dvars]
             if len(initial) == 1 and len(dvars) > 1:
                 initial = initial * len(dvars)
             if len(initial) != len(dvars):
@@ -261,6 +262,12 @@ def _resolve_connections(scen: Scenario, comps: list[CompStructure], idx: dict[s
                                 f"{comps[di].name}.{dv.name} [{dv.unit}]")
                 attempted.add((di, dv.name))
                 continue
+            if conn.delay and conn.initial is not None:
+                initial[k], problem = _loop_value(comps[di].itf, dv, initial[k])
+                if problem:
+                    problems.append(f"{where}: initial: {problem}")
+                    attempted.add((di, dv.name))
+                    continue
             key = (di, dv.name)
             if key in driven:
                 problems.append(f"{comps[di].name}.{dv.name} is driven twice: by {driven[key]} and by {comps[si].name}.{sv.name}")
@@ -293,7 +300,19 @@ def _connection_type_problem(src: Interface, sv: Variable, dst: Interface, dv: V
 
 def _not_exchanged(v: Variable) -> str:
     """Why the execution cannot move values of ``v``'s type at each tick."""
-    return NOT_EXCHANGED.get(v.machine_type, "this master exchanges Float64 (Real) values only")
+    if v.machine_type == "String":
+        return ("String values are not exchanged at each tick by this master: a String input keeps its start value "
+                "or takes a fixed value in [components.NAME.inputs], set before initialisation")
+    return NOT_EXCHANGED.get(v.machine_type, "this master exchanges numbers only")
+
+
+def _loop_value(itf: Interface, var: Variable, v: Any) -> tuple[Any, str | None]:
+    """A value the loop holds for ``var`` (a fixed input, a delayed edge's initial value): of its
+    type, and for a 64-bit integer type within 2^53, which the loop's float array holds exactly."""
+    x, problem = convert(var.name, _type_name(var), var.machine_type, v, itf.items(var), var.min, var.max)
+    if problem is None and var.machine_type in INT_RANGES and abs(x) > _EXACT:
+        problem = f"{var.name} is {_type_name(var)}, got {v!r}; expected a value within +-2^53 (exact in the master's value array)"
+    return (float(x) if problem is None and var.machine_type in FLOATS else x), problem
 
 
 def _connection_end(scen: Scenario, comps: list[CompStructure], idx: dict[str, int], where: str,
@@ -353,16 +372,19 @@ def _resolve_fixed_inputs(scen: Scenario, comps: list[CompStructure], driven: di
                     problems.append(f"{cs.name}.{var.name} is driven twice: by {driven[(ci, var.name)]} "
                                     f"and by a fixed value in {where}")
                     continue
-                x, problem = convert(var.name, _type_name(var), var.machine_type, v, cs.itf.items(var), var.min, var.max)
-                if problem is None and var.machine_type not in EXCHANGED:
+                x, problem = _loop_value(cs.itf, var, v)
+                if problem is None and var.machine_type not in EXCHANGED | {"String"}:
                     problem = f"{var.name} is {_type_name(var)}: {_not_exchanged(var)}"
                 if problem:
                     problems.append(f"{where}: {problem}")
                     attempted.add((ci, var.name))
-                    continue
-                cs.inputs[var.name] = Source("fixed", value=float(x) if var.machine_type in FLOATS else x)
+                elif var.machine_type == "String":
+                    cs.start_values.append((var, x))    # never changes: set once, before initialisation
+                else:
+                    cs.inputs[var.name] = Source("fixed", value=x)
+        given = {v.name for v, _ in cs.start_values}
         unset = [v.name for v in cs.itf.of("input") if v.name not in cs.inputs and (ci, v.name) not in attempted
-                 and _INDEX.sub("", v.name) not in refused and v.name not in refused]
+                 and v.name not in given and _INDEX.sub("", v.name) not in refused and v.name not in refused]
         missing = [n for n in unset if (ci, n) not in skipped]
         for src in sorted({skipped[(ci, n)] for n in unset if (ci, n) in skipped}):
             names = _collapse_vectors(cs.itf, [n for n in unset if skipped.get((ci, n)) == src])
@@ -427,7 +449,7 @@ def _resolve_recorded(scen: Scenario, comps: list[CompStructure], idx: dict[str,
             left = [f"{v.name} ({_type_name(v)})" for v in outs if v.machine_type not in EXCHANGED]
             if left:
                 notes.append(f"{cs.name}: output{'s' if len(left) > 1 else ''} not recorded: {_avail(left, 12)} "
-                             f"({'they are' if len(left) > 1 else 'it is'} not of a type this master records)")
+                             f"(only numbers are recorded)")
         return recorded
     for ref in scen.output_variables:
         cname, vname = split_ref(ref)

@@ -12,6 +12,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from orchestration import run_scenario
@@ -246,3 +247,116 @@ def test_feedthrough_runs_beside_our_blocks_with_its_other_inputs_at_start(tmp_p
     assert res.ok, res.error
     assert (res.signal("ft.Float64_continuous_output") == res.signal("src.y")).all()
     assert res.signal("plant.y")[-1] > 0.5
+
+
+# -- run: every numeric type through connections, fixed values and the record --------------------
+FMI2_TYPED = {"Int32": 7, "Boolean": True, "Enumeration": "Option 2"}
+FMI3_TYPED = {"Float32": 0.25, "Int8": -7, "UInt8": 200, "Int16": -30000, "UInt16": 60000, "Int32": -2**31,
+              "UInt32": 2**32 - 1, "Int64": -2**53, "UInt64": 2**53, "Boolean": True, "Enumeration": 2}
+
+
+def _expected(value) -> float:
+    return {"Option 2": 2.0, True: 1.0}.get(value, value) if isinstance(value, (str, bool)) else float(value)
+
+
+@pytest.mark.parametrize("version, typed", [("fmi2", FMI2_TYPED), ("fmi3", FMI3_TYPED)])
+def test_every_type_flows_from_one_feedthrough_into_another(tmp_path, fmus_built, version, typed):
+    """a's inputs take fixed values of every type; a's outputs drive b's inputs of the same type;
+    b's outputs are recorded, and a's Int32 output widens into our lag's Real input."""
+    beside(tmp_path, f"{version}/Feedthrough")
+    ft = f"Feedthrough{version[-1]}.fmu"
+    port = {t: ("Float32_discrete" if t == "Float32" else t) for t in typed}
+    inputs = {f"{port[t]}_input": v for t, v in typed.items()}
+    inputs["String_input"] = "set by the scenario"
+    conns = [(f"a.{port[t]}_output", f"b.{port[t]}_input") for t in typed]
+    conns.append(("a.Int32_output", "plant.u"))
+    p = write(tmp_path, scenario({"a": {"fmu": ft, "inputs": inputs}, "b": ft,
+                                  "plant": {"fmu": "lag", "parameters": {"T": 1.0, "K": 1.0}}}, conns,
+                                 stop=0.5, step=0.1,
+                                 output={"variables": [f"b.{port[t]}_output" for t in typed] + ["plant.y"]}))
+    res = run_scenario(p)
+    assert res.ok, res.error
+    for t, v in typed.items():
+        got = res.signal(f"b.{port[t]}_output")
+        assert (got == _expected(v)).all(), (t, got)
+    # the lag integrates the widened Int32 (-2^31 in FMI 3, 7 in FMI 2): it moved towards it
+    y = res.signal("plant.y")
+    assert y[0] == 0.0 and np.sign(y[-1]) == np.sign(_expected(typed["Int32"])) and y[-1] != 0.0
+
+
+def test_our_block_drives_a_third_party_real_and_receives_its_integer(tmp_path, fmus_built):
+    beside(tmp_path, "fmi3/Feedthrough")
+    p = write(tmp_path, scenario({"src": {"fmu": "step", "parameters": {"t_step": 0.25, "y0": 0.0, "y1": 3.0}},
+                                  "ft": {"fmu": "Feedthrough3.fmu", "inputs": {"UInt16_input": 9}},
+                                  "plant": {"fmu": "lag", "parameters": {"T": 0.5, "K": 1.0}}},
+                                 [("src.y", "ft.Float64_discrete_input"), ("ft.UInt16_output", "plant.u")],
+                                 stop=0.5, step=0.05,
+                                 output={"variables": ["ft.Float64_discrete_output", "ft.UInt16_output", "plant.y"]}))
+    res = run_scenario(p)
+    assert res.ok, res.error
+    assert res.signal("ft.Float64_discrete_output")[-1] == 3.0 and (res.signal("ft.UInt16_output") == 9.0).all()
+    assert 0.0 < res.signal("plant.y")[-1] < 9.0
+
+
+def test_a_real_output_of_our_block_into_an_integer_input_is_refused(tmp_path, fmus_built):
+    beside(tmp_path, "fmi2/Feedthrough")
+    p = write(tmp_path, scenario({"src": "step", "ft": "Feedthrough2.fmu"}, [("src.y", "ft.Int32_input")]))
+    assert ("connection src.y -> ft.Int32_input: type mismatch y (Real) -> Int32_input (Integer): a float does "
+            "not fit an integer without rounding") in problems(p)
+
+
+def test_string_connection_is_refused_with_the_reason(tmp_path):
+    beside(tmp_path, "fmi2/Feedthrough")
+    p = write(tmp_path, scenario({"a": "Feedthrough2.fmu", "b": "Feedthrough2.fmu"},
+                                 [("a.String_output", "b.String_input")]))
+    with pytest.raises(ScenarioError, match=r"String_output is String: String values are not exchanged at each tick"):
+        check_scenario(p)
+
+
+def test_a_64_bit_value_the_loop_cannot_hold_exactly_is_refused(tmp_path):
+    beside(tmp_path, "fmi3/Feedthrough")
+    p = write(tmp_path, scenario({"ft": {"fmu": "Feedthrough3.fmu", "inputs": {"Int64_input": 2**53 + 1}}}))
+    assert ("[components.ft.inputs]: Int64_input is Int64, got 9007199254740993; expected a value within +-2^53 "
+            "(exact in the master's value array)") in problems(p)
+
+
+def test_enumeration_input_by_an_unknown_name_is_refused_with_its_items(tmp_path):
+    beside(tmp_path, "fmi2/Feedthrough")
+    p = write(tmp_path, scenario({"ft": {"fmu": "Feedthrough2.fmu", "inputs": {"Enumeration_input": "Option 9"}}}))
+    assert ("[components.ft.inputs]: Enumeration_input is Enumeration, got 'Option 9'; expected one of its items "
+            "by name or by value: 'Option 1' = 1, 'Option 2' = 2") in problems(p)
+
+
+# -- alone, against FMPy's own co-simulation of the same FMU --------------------------------------
+@pytest.mark.parametrize("fmu, var, stop, step", [
+    ("fmi2/Stair", "counter", 8.0, 0.2), ("fmi3/Stair", "counter", 8.0, 0.2),   # it asks to stop at 9 s
+    ("fmi2/Resource", "y", 1.0, 0.1), ("fmi3/Resource", "y", 1.0, 0.1),
+])
+def test_integer_outputs_alone_equal_fmpy_simulate_fmu(tmp_path, fmu, var, stop, step):
+    import fmpy
+
+    beside(tmp_path, fmu)
+    name = f"{fmu.split('/')[1]}{fmu[3]}.fmu"
+    res = run_scenario(write(tmp_path, scenario({"m": name}, stop=stop, step=step)))
+    assert res.ok, res.error
+    assert res.columns == ["time", f"m.{var}"]
+    ref = fmpy.simulate_fmu(str(tmp_path / name), fmi_type="CoSimulation", stop_time=stop, output_interval=step,
+                            output=[var])
+    assert len(ref) == len(res.time)
+    np.testing.assert_allclose(res.time, ref["time"], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(res.signal(f"m.{var}"), ref[var].astype(float))
+    assert res.signal(f"m.{var}")[-1] != res.signal(f"m.{var}")[0] or var == "y"
+
+
+def test_a_scenario_with_inputs_left_at_start_exports_to_ssp_and_runs_back(tmp_path):
+    from orchestration.exchange.ssp_write import export_ssp
+
+    beside(tmp_path, "fmi2/Feedthrough")
+    p = write(tmp_path, scenario({"a": {"fmu": "Feedthrough2.fmu", "inputs": {"Float64_continuous_input": 2.0}},
+                                  "b": "Feedthrough2.fmu"},
+                                 [("a.Float64_continuous_output", "b.Float64_discrete_input")], stop=0.3, step=0.1,
+                                 output={"variables": ["b.Float64_discrete_output"]}))
+    ssp = export_ssp(p, tmp_path / "ft.ssp")
+    res = run_scenario(ssp)
+    assert res.ok, res.error
+    assert (res.signal("b.Float64_discrete_output") == 2.0).all()
