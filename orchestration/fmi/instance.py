@@ -15,7 +15,7 @@ from typing import Callable
 import numpy as np
 
 from orchestration.errors import SimulationError
-from orchestration.fmi import calls
+from orchestration.fmi import calls, typed
 from orchestration.fmi.loader import FmuLoader, LogSink
 
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
@@ -67,9 +67,13 @@ class FmuInstance:
         return (ctypes.c_uint * len(names))(*[self.vr[x] for x in names])
 
     def make_set(self, names: list[str], ext: np.ndarray, src: np.ndarray) -> Callable[[float], None]:
+        if typed.groups(self.cs.itf, names) is not None:   # not all Float64: one call per type
+            return typed.split_set(self, names, ext, src, lambda sub, s: self.make_set(sub, ext, s))
         return self.calls.make_set(self, self._vrs(names), len(names), ext, src)
 
     def make_get(self, names: list[str], ext: np.ndarray, lo: int, hi: int) -> Callable[[float], None]:
+        if typed.groups(self.cs.itf, names) is not None:
+            return typed.split_get(self, names, ext, lo)
         return self.calls.make_get(self, self._vrs(names), len(names), ext[lo:hi])
 
     def make_step(self) -> Callable[[float, float], None]:
@@ -120,8 +124,13 @@ class Fmu2Instance(FmuInstance):
         from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
 
         groups: dict[str, list] = {"Real": [], "Integer": [], "Boolean": []}
-        for var, v in self.cs.params:
-            groups[var.type].append((var.vr, v))
+        strings = []
+        for var, v in self.cs.params + self.cs.start_values:
+            if var.type == "String":
+                strings.append((var, v))
+            else:   # an FMI 2 Enumeration is set as an Integer
+                groups["Integer" if var.type == "Enumeration" else var.type].append((var.vr, v))
+        typed.set_strings(self, strings, t0)
         for tname, ctype, fname in (("Real", fmi2Real, "fmi2SetReal"), ("Integer", fmi2Integer, "fmi2SetInteger"),
                                     ("Boolean", fmi2Boolean, "fmi2SetBoolean")):
             items = groups[tname]
@@ -172,7 +181,11 @@ class Fmu3Instance(FmuInstance):
     def _set_params(self, t0: float) -> None:
         # FMI 3 has one setter per machine type: a Float32 or Int64 parameter set through
         # setFloat64 / setInt32 would be misread by the FMU.
+        typed.set_strings(self, [(var, v) for var, v in self.cs.params + self.cs.start_values
+                                 if var.fmi_type == "String"], t0)
         for var, v in self.cs.params:
+            if var.fmi_type == "String":
+                continue
             ftype = var.fmi_type or {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}.get(var.type, "")
             if ftype == "Enumeration":
                 ftype = "Int64"
