@@ -172,8 +172,11 @@ def cmd_info(args) -> int:
     print(f"{path.name}: {itf.model_name} (FMI {itf.fmi_version}, {itf.generation_tool or 'unknown tool'})")
     if itf.description:
         print(f"  {itf.description}")
-    print(f"  co-simulation: {itf.co_simulation}, state save/restore: {itf.can_get_set_state}, "
-          f"binaries: {', '.join(itf.binaries) or 'none'}")
+    print(f"  co-simulation: {itf.co_simulation}, model exchange: {itf.model_exchange}, "
+          f"state save/restore: {itf.can_get_set_state}, binaries: {', '.join(itf.binaries) or 'none'}")
+    for interface in itf.interfaces:
+        for reason in itf.problems(interface)[len(itf.unsupported):]:
+            print(f"  NOT RUNNABLE HERE as {interface}: {reason}")
     for reason in itf.unsupported:
         print(f"  NOT RUNNABLE HERE: {reason}")
     print(f"  {'variable':<22} {'causality':<11} {'type':<11} {'unit':<7} {'start':<12} description")

@@ -273,7 +273,7 @@ def diff_component(name: str, scen: Scenario, old: Interface | None, new: Interf
 def _check_model(sw: _Swap) -> None:
     """What the new FMU is: runnable here, FMI version, tool, platform binaries."""
     name, old, new = sw.name, sw.old, sw.new
-    for reason in new.unsupported:
+    for reason in new.problems():
         sw.prob(f"{name}: {sw.new_file} cannot be run: {reason}")
     if old is not None and old.fmi_version != new.fmi_version:
         sw.note(f"{name}: FMI {old.fmi_version} -> FMI {new.fmi_version}")

@@ -22,6 +22,8 @@ from orchestration.fmi.archive import ArchiveError, check_members
 from orchestration.fmi.vartypes import NOT_EXCHANGED, machine_type
 
 _INDEXED = re.compile(r"^(.*)\[([0-9]+)\]$")
+CO_SIMULATION, MODEL_EXCHANGE = "co-simulation", "model-exchange"
+INTERFACES = (CO_SIMULATION, MODEL_EXCHANGE)
 
 
 @dataclass
@@ -61,6 +63,7 @@ class Interface:
     guid: str = ""
     co_simulation: bool = True
     model_exchange: bool = False
+    me_model_identifier: str = ""        # the <ModelExchange> element's (model_identifier is <CoSimulation>'s)
     can_get_set_state: bool = False
     can_handle_variable_step: bool = True
     binaries: tuple[str, ...] = ()
@@ -72,6 +75,22 @@ class Interface:
     def items(self, v: Variable) -> dict[str, int] | None:
         """An Enumeration variable's items (name -> value), None for any other type."""
         return self.enumerations.get(v.declared_type, {}) if v.machine_type == "Enumeration" else None
+
+    # reasons one interface cannot run ("co-simulation" / "model-exchange" -> reasons)
+    interface_problems: dict[str, list[str]] = field(default_factory=dict)
+
+    @property
+    def interfaces(self) -> tuple[str, ...]:
+        """The FMI interfaces the FMU offers, co-simulation first (the default of a slot)."""
+        return tuple(name for name, offered in ((CO_SIMULATION, self.co_simulation),
+                                                (MODEL_EXCHANGE, self.model_exchange)) if offered)
+
+    def problems(self, interface: str | None = None) -> list[str]:
+        """Why the master cannot run this FMU through ``interface`` (default: the one a slot
+        uses when the scenario names none, co-simulation where offered)."""
+        if interface is None:
+            interface = self.interfaces[0] if self.interfaces else ""
+        return self.unsupported + self.interface_problems.get(interface, [])
 
     # -- names ---------------------------------------------------------------------------------
     def of(self, causality: str) -> list[Variable]:
@@ -156,7 +175,7 @@ def read_fmu(path: str | Path) -> Interface:
         itf = _parse_fmi2(root, str(path))
     else:
         itf = Interface(root.get("modelName", path.stem), version or "?", str(path))
-        itf.unsupported.append(f"FMI {version or '(no fmiVersion)'} is not supported: this master runs FMI 2.0 and 3.0 co-simulation FMUs")
+        itf.unsupported.append(f"FMI {version or '(no fmiVersion)'} is not supported: this master runs FMI 2.0 and 3.0 FMUs")
         return itf
     itf.binaries = binaries
     _check_runnable(itf, names)
@@ -168,18 +187,23 @@ def _library_suffix() -> str:
 
 
 def _check_runnable(itf: Interface, names: list[str] | None = None) -> None:
-    if not itf.co_simulation:
-        kind = "model exchange only" if itf.model_exchange else "no co-simulation interface"
-        itf.unsupported.append(f"{kind}: this master runs co-simulation FMUs (wrap it with a solver, e.g. export as co-simulation)")
+    if not itf.co_simulation and not itf.model_exchange:
+        itf.unsupported.append("neither co-simulation nor model exchange: the FMU offers no interface this master runs")
     plat = current_platform() if itf.fmi_version.startswith("2") else current_platform_fmi3()
-    if itf.co_simulation and plat not in itf.binaries:
-        have = ", ".join(itf.binaries) or "none"
-        itf.unsupported.append(f"no binary for this platform ({plat}); binaries in the FMU: {have}")
-    elif itf.co_simulation and names is not None and itf.model_identifier:
-        lib = f"binaries/{plat}/{itf.model_identifier}{_library_suffix()}"
-        if lib not in names:
-            found = ", ".join(n for n in names if n.startswith(f"binaries/{plat}/") and not n.endswith("/")) or "nothing"
-            itf.unsupported.append(f"no {lib} for modelIdentifier {itf.model_identifier!r} (found: {found})")
+    for interface, identifier in ((CO_SIMULATION, itf.model_identifier), (MODEL_EXCHANGE, itf.me_model_identifier)):
+        if interface not in itf.interfaces:
+            continue
+        # Both interfaces usually share one library; a problem is kept per interface, and the
+        # structure reports the one of the interface a slot uses.
+        reasons = itf.interface_problems.setdefault(interface, [])
+        if plat not in itf.binaries:
+            have = ", ".join(itf.binaries) or "none"
+            reasons.append(f"no binary for this platform ({plat}); binaries in the FMU: {have}")
+        elif names is not None and identifier:
+            lib = f"binaries/{plat}/{identifier}{_library_suffix()}"
+            if lib not in names:
+                found = ", ".join(n for n in names if n.startswith(f"binaries/{plat}/") and not n.endswith("/")) or "nothing"
+                reasons.append(f"no {lib} for modelIdentifier {identifier!r} (found: {found})")
     for v in itf.variables.values():
         if v.array and v.causality == "local":
             continue   # internal arrays are never exchanged
@@ -239,8 +263,11 @@ def _header(root: ET.Element, source: str, version: str, guid_attr: str, state_a
     itf = Interface(root.get("modelName", ""), root.get("fmiVersion", version), source,
                     guid=root.get(guid_attr, ""), description=root.get("description", ""),
                     generation_tool=root.get("generationTool", ""))
+    me = root.find("ModelExchange")
     itf.co_simulation = cs is not None
-    itf.model_exchange = root.find("ModelExchange") is not None
+    itf.model_exchange = me is not None
+    if me is not None:
+        itf.me_model_identifier = me.get("modelIdentifier", "")
     if cs is not None:
         itf.model_identifier = cs.get("modelIdentifier", "")
         itf.can_get_set_state = cs.get(state_attr, "false") == "true"

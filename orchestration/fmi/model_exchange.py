@@ -442,3 +442,91 @@ class ModelExchangeFmu:
         finally:
             self.initialized = False
             self.fmu.freeInstance()
+
+
+class ModelExchangeSlot:
+    """A model-exchange component behind the loop's per-step operations, as the co-simulation
+    instances offer them: ``make_set`` / ``make_get`` (``op(t)``) and ``make_step`` (``op(t, dt)``).
+
+    ``cs`` is the component's ``CompStructure`` (its ``solver`` settings, parameters and
+    interface); ``log`` the instance's log sink (``add``, ``error_count``, ``last_error``): as for
+    every FMU of the master, an Error-status log message fails the run even when the call
+    returned OK. ``fmi2_callbacks`` is the master's process-wide FMI 2 callback struct.
+    """
+
+    def __init__(self, cs, log, fmi2_callbacks=None) -> None:
+        self.name = cs.name
+        self.cs = cs
+        self.log = log
+        self._cb = fmi2_callbacks
+        self.me: ModelExchangeFmu | None = None
+        self.fatal = False
+
+    def open(self, unzipdir: str, t0: float, stop: float) -> None:
+        """Instantiate, set the scenario's parameters, initialise (ends in continuous-time mode)."""
+        from fmpy import read_model_description
+
+        log = self.log
+        try:
+            md = read_model_description(unzipdir, validate=False)
+        except Exception as exc:  # noqa: BLE001 - FMPy's parser raises bare exceptions
+            raise SimulationError(self.name, t0, f"modelDescription.xml cannot be read by FMPy: {exc}") from None
+
+        def fmi3_logger(env, status, category, message) -> None:
+            log.add(status, category, message)
+
+        self.me = ModelExchangeFmu(md, unzipdir, self.name, self.cs.solver or SolverSettings(),
+                                   fmi2_callbacks=self._cb, fmi3_logger=fmi3_logger, last_error=log.last_error)
+        self.vr = {v.name: v.vr for v in self.cs.itf.variables.values()}
+        try:
+            self.me.initialize(t0, stop, {var.name: value for var, value in self.cs.params})
+        finally:
+            self.fatal = self.me.fatal
+        self._check(t0)
+
+    def _check(self, t: float) -> None:
+        if self.log.error_count:
+            raise SimulationError(self.name, t, self.log.last_error())
+
+    def make_set(self, names: list[str], ext: np.ndarray, src: np.ndarray) -> Callable[[float], None]:
+        vrs = [self.vr[n] for n in names]
+        buf = np.zeros(len(names))
+        last = [b""]
+        me, take = self.me, ext.take
+
+        def op(t: float) -> None:
+            take(src, None, buf)
+            key = buf.tobytes()
+            if key == last[0]:
+                return    # unchanged inputs: no input event, no solver restart
+            last[0] = key
+            me.set_real(vrs, buf)
+            if self.log.error_count:
+                self._check(t)
+        return op
+
+    def make_get(self, names: list[str], ext: np.ndarray, lo: int, hi: int) -> Callable[[float], None]:
+        vrs = [self.vr[n] for n in names]
+        me = self.me
+
+        def op(t: float) -> None:
+            ext[lo:hi] = me.get_real(vrs)
+            if self.log.error_count:
+                self._check(t)
+        return op
+
+    def make_step(self) -> Callable[[float, float], None]:
+        me = self.me
+
+        def op(t: float, dt: float) -> None:
+            try:
+                me.do_step(t, dt)
+            finally:
+                self.fatal = me.fatal
+            if self.log.error_count:
+                self._check(t + dt)
+        return op
+
+    def close(self, failed: bool = False) -> None:
+        if self.me is not None:
+            self.me.close()

@@ -3,7 +3,9 @@
 A scenario is one closed loop, declared (never programmed)::
 
     [simulation]  start, stop, step, algorithm ("gauss-seidel" | "jacobi"), needs_state = false
-    [components.NAME]  fmu = "registry_name" | "path/to/file.fmu", step_multiple = 1, needs_state = false
+    [components.NAME]  fmu = "registry_name" | "path/to/file.fmu", step_multiple = 1, needs_state = false,
+                       interface = "co-simulation" | "model-exchange",
+                       solver = "cvode" | "euler", tolerance = 1e-6, max_step = (s)   (model exchange)
     [components.NAME.parameters]  name = value | [values]
     [components.NAME.inputs]      name = value | [values]   (fixed values of unconnected inputs)
     [[connections]]  from = "comp.var", to = "comp.var", delay = 0 | 1, initial = value | [values]
@@ -40,7 +42,9 @@ _REF = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z_][A-Za-z0-9_.]*(\[[0-9]+
 
 TOP_KEYS = ("simulation", "components", "connections", "output", "title", "description")
 SIM_KEYS = ("start", "stop", "step", "algorithm", "needs_state")
-COMP_KEYS = ("fmu", "step_multiple", "parameters", "inputs", "description", "needs_state")
+COMP_KEYS = ("fmu", "step_multiple", "parameters", "inputs", "description", "needs_state",
+             "interface", "solver", "tolerance", "max_step")
+SOLVER_KEYS = ("solver", "tolerance", "max_step")   # how a model-exchange component is integrated
 CONN_KEYS = ("from", "to", "delay", "initial")
 OUT_KEYS = ("variables", "interval", "plot")
 
@@ -56,6 +60,8 @@ class Component:
     inputs: dict[str, Any] = field(default_factory=dict)
     needs_state: bool = False     # this component's FMU state is saved/restored (sweeps, rollback)
     refused_inputs: tuple[str, ...] = ()   # fixed inputs whose value was refused (reported already)
+    interface: str | None = None  # "co-simulation" | "model-exchange"; None: co-simulation where offered
+    solver: dict[str, Any] = field(default_factory=dict)   # the SOLVER_KEYS given (model exchange)
 
 
 @dataclass
@@ -310,7 +316,31 @@ def _parse_component(name: str, c: Any, scen_dir: Path, fmu_dir: Path, trusted: 
             problems.append(f"{where}.inputs.{k}: expected a number, a boolean, a text or a list of numbers, got {v!r}")
             refused.append(k)
     needs = _flag(c, where, problems)
-    return Component(name, c.get("fmu", ""), path, reg, m, params, inputs, needs, tuple(refused))
+    interface, solver = _parse_integration(c, where, problems)
+    return Component(name, c.get("fmu", ""), path, reg, m, params, inputs, needs, tuple(refused), interface, solver)
+
+
+def _parse_integration(c: dict, where: str, problems: list[str]) -> tuple[str | None, dict[str, Any]]:
+    """``interface`` and the model-exchange solver keys; the ones that are wrong are reported and
+    left out (whether the FMU offers the interface is the structure's check)."""
+    from orchestration.fmi.describe import INTERFACES
+    from orchestration.fmi.model_exchange import SolverSettings, SolverSettingsError
+
+    interface = c.get("interface")
+    if interface is not None and interface not in INTERFACES:
+        problems.append(f"{where}.interface: expected one of {', '.join(map(repr, INTERFACES))}, got {interface!r}")
+        interface = None
+    solver: dict[str, Any] = {}
+    for key in SOLVER_KEYS:
+        if key not in c:
+            continue
+        try:
+            SolverSettings(**{key: c[key]})
+        except SolverSettingsError as exc:
+            problems.append(f"{where}.{exc}")
+            continue
+        solver[key] = c[key]
+    return interface, solver
 
 
 def _subtable(c: dict, key: str, where: str, problems: list[str]) -> dict:

@@ -20,11 +20,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from orchestration.fmi.describe import DescribeError, Interface, Variable, from_block, read_fmu
+from orchestration.fmi.describe import (CO_SIMULATION, MODEL_EXCHANGE, DescribeError, Interface, Variable, from_block,
+                                        read_fmu)
 from orchestration.fmi.vartypes import FLOATS, INT_RANGES, NOT_EXCHANGED, convert, widening_problem
 from orchestration.errors import ScenarioError
 from orchestration.master.checks import block_parameter_problems, record_size_problems
-from orchestration.master.scenario import Scenario, _closest, split_ref
+from orchestration.master.scenario import SOLVER_KEYS, Component, Scenario, _closest, split_ref
 
 
 _INDEX = re.compile(r"\[[0-9]+\]$")
@@ -74,6 +75,8 @@ class CompStructure:
     outputs: list[str] = field(default_factory=list)             # outputs the master gets each tick
     feedthrough_inputs: set[str] = field(default_factory=set)    # inputs set in phase A
     start_values: list[tuple[Variable, Any]] = field(default_factory=list)   # String inputs' fixed values, set before initialisation
+    interface: str = CO_SIMULATION                               # or MODEL_EXCHANGE
+    solver: Any = None       # model exchange: orchestration.fmi.model_exchange.SolverSettings
 
 
 @dataclass
@@ -117,6 +120,8 @@ def load_interfaces(scen: Scenario, no_fmi: bool, problems: list[str]) -> dict[s
                 out[name] = from_block(block_class(c.registry_name), paths[c.registry_name])
             except Exception as exc:  # noqa: BLE001 - a broken block class is reported, not raised
                 problems.append(f"{where}: block {c.registry_name!r} cannot be loaded: {exc}")
+                continue
+            problems += choose_interface(c, out[name])[1]
             continue
         if c.path is None:
             continue
@@ -129,10 +134,34 @@ def load_interfaces(scen: Scenario, no_fmi: bool, problems: list[str]) -> dict[s
         except DescribeError as exc:
             problems.append(f"{where}: {exc}")
             continue
-        for reason in itf.unsupported:
+        interface, interface_problems = choose_interface(c, itf)
+        problems += interface_problems
+        for reason in itf.problems(interface):
             problems.append(f"{where}: {c.path.name} cannot be run: {reason}")
         out[name] = itf
     return out
+
+
+def choose_interface(c: Component, itf: Interface) -> tuple[str, list[str]]:
+    """The interface a component runs through: the scenario's ``interface``, else co-simulation
+    where the FMU offers it, else model exchange; and the problems with that choice."""
+    where = f"[components.{c.name}]"
+    file = Path(itf.source).name if itf.fmi_version != "python" else f"block {c.registry_name!r}"
+    offered = itf.interfaces
+    problems = []
+    if c.interface is not None:
+        chosen = c.interface
+        if chosen not in offered:
+            problems.append(f"{where}.interface: {file} does not offer {chosen} (it offers "
+                            f"{', '.join(offered) or 'no FMI interface'})")
+    else:
+        chosen = offered[0] if offered else CO_SIMULATION
+    if chosen != MODEL_EXCHANGE and c.solver:
+        keys = [k for k in SOLVER_KEYS if k in c.solver]
+        problems.append(f"{where}: {', '.join(keys)} appl{'y' if len(keys) > 1 else 'ies'} to a model-exchange "
+                        f"component, and {file} runs as {chosen} here (set interface = \"model-exchange\" to "
+                        f"integrate it with the master's solver)")
+    return chosen, problems
 
 
 def _avail(names: list[str], limit: int = 40) -> str:
@@ -151,6 +180,7 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     was found."""
     comps = [CompStructure(n, itfs[n], c.step_multiple, c.path, c.registry_name)
              for n, c in scen.components.items() if n in itfs]
+    _resolve_interfaces(scen, comps)
     idx = {cs.name: i for i, cs in enumerate(comps)}
     notes: list[str] = []
     _resolve_parameters(scen, comps, overrides or {}, problems)
@@ -170,6 +200,18 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
         return None
     phase_a, phase_b = schedule(comps, deps, scen.algorithm)
     return SystemStructure(scen, comps, recorded, phase_a, phase_b, scen.algorithm, no_fmi, notes)
+
+
+def _resolve_interfaces(scen: Scenario, comps: list[CompStructure]) -> None:
+    """Each component's interface and, for model exchange, its solver settings (their problems
+    were reported with the interfaces, by load_interfaces)."""
+    from orchestration.fmi.model_exchange import SolverSettings
+
+    for cs in comps:
+        c = scen.components[cs.name]
+        cs.interface, _ = choose_interface(c, cs.itf)
+        if cs.interface == MODEL_EXCHANGE:
+            cs.solver = SolverSettings(**c.solver)
 
 
 def _resolve_parameters(scen: Scenario, comps: list[CompStructure], overrides: dict[str, Any],
@@ -430,7 +472,10 @@ def _state_problems(scen: Scenario, comps: list[CompStructure]) -> list[str]:
     out = []
     for cs in comps:
         where = scen.state_needed(cs.name)
-        if where and not cs.itf.can_get_set_state:
+        if where and cs.interface == MODEL_EXCHANGE:
+            out.append(f"{cs.name}: {where} = true needs FMU state save/restore, which this master does not "
+                       f"offer for a model-exchange component (its solver's state is not saved)")
+        elif where and not cs.itf.can_get_set_state:
             out.append(f"{cs.name}: {where} = true needs FMU state save/restore, but "
                        f"{Path(cs.itf.source).name} declares canGetAndSetFMUstate=\"false\"")
     return out
@@ -529,7 +574,7 @@ def variable_step_problems(comps: list[CompStructure], n_steps: int, h: float,
     out = []
     for cs in comps:
         m = cs.step_multiple
-        if m > 1 and n_steps % m and not cs.itf.can_handle_variable_step:
+        if m > 1 and n_steps % m and not cs.itf.can_handle_variable_step and cs.interface == CO_SIMULATION:
             out.append(f"{cs.name}: {Path(cs.itf.source).name} declares canHandleVariableCommunicationStepSize="
                        f"\"false\", but with step_multiple = {m} its last step would be {(n_steps % m) * h:g} s "
                        f"instead of {m * h:g} s ({where} = {n_steps} base steps, not a multiple of {m}); "

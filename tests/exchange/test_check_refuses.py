@@ -68,9 +68,18 @@ def refused(path: Path, match: str) -> ScenarioError:
     return ei.value
 
 
-def test_model_exchange_only_fmu_is_refused(tmp_path):
-    fake_fmu(tmp_path / "me.fmu", fmi2_xml('<ModelExchange modelIdentifier="m"/>'))
-    refused(one_fmu(tmp_path, "me.fmu"), r"\[components\.x\]: me\.fmu cannot be run: model exchange only")
+def test_fmu_without_either_interface_is_refused(tmp_path):
+    fake_fmu(tmp_path / "none.fmu", fmi2_xml(""))
+    refused(one_fmu(tmp_path, "none.fmu"), r"\[components\.x\]: none\.fmu cannot be run: neither co-simulation nor "
+                                           r"model exchange")
+
+
+def test_model_exchange_only_fmu_is_checked_for_its_own_library(tmp_path):
+    # a Model Exchange FMU runs (tests/exchange/test_model_exchange_slot.py); its binary is checked
+    # under the <ModelExchange> element's modelIdentifier
+    fake_fmu(tmp_path / "me.fmu", fmi2_xml('<ModelExchange modelIdentifier="mm"/>'))
+    refused(one_fmu(tmp_path, "me.fmu"), r"me\.fmu cannot be run: no binaries/linux64/mm\.so for modelIdentifier "
+                                         r"'mm' \(found: binaries/linux64/m\.so\)")
 
 
 def test_fmi1_fmu_is_refused(tmp_path):
@@ -115,17 +124,17 @@ def test_fmi3_array_variable_is_refused(tmp_path):
 
 
 def test_every_reason_is_listed_at_once(tmp_path):
-    fake_fmu(tmp_path / "me.fmu", fmi2_xml('<ModelExchange modelIdentifier="m"/>'))
+    fake_fmu(tmp_path / "none.fmu", fmi2_xml(""))
     fake_fmu(tmp_path / "old.fmu", '<?xml version="1.0"?><fmiModelDescription fmiVersion="1.0" modelName="m"/>')
-    p = write(tmp_path, scenario({"a": "me.fmu", "b": "old.fmu"}, stop=1.0, step=0.1), "two.toml")
-    err = refused(p, "me.fmu")
-    assert any("old.fmu" in q for q in err.problems) and any("me.fmu" in q for q in err.problems)
+    p = write(tmp_path, scenario({"a": "none.fmu", "b": "old.fmu"}, stop=1.0, step=0.1), "two.toml")
+    err = refused(p, "none.fmu")
+    assert any("old.fmu" in q for q in err.problems) and any("none.fmu" in q for q in err.problems)
 
 
 def test_check_command_exits_2_and_prints_the_reason(tmp_path, capsys):
-    fake_fmu(tmp_path / "me.fmu", fmi2_xml('<ModelExchange modelIdentifier="m"/>'))
-    assert main(["check", str(one_fmu(tmp_path, "me.fmu"))]) == 2
-    assert "me.fmu cannot be run: model exchange only" in capsys.readouterr().err
+    fake_fmu(tmp_path / "none.fmu", fmi2_xml(""))
+    assert main(["check", str(one_fmu(tmp_path, "none.fmu"))]) == 2
+    assert "none.fmu cannot be run: neither co-simulation nor model exchange" in capsys.readouterr().err
 
 
 # -- variable communication step sizes ----------------------------------------------------------
