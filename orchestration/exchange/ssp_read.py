@@ -201,6 +201,9 @@ def _output(ann: dict[str, str]) -> dict[str, Any]:
     return out
 
 
+_IMPLEMENTATIONS = {"CoSimulation": "co-simulation", "ModelExchange": "model-exchange"}
+
+
 def _components(system: ET.Element, base: Path, path: Path,
                 problems: list[str]) -> tuple[dict[str, dict[str, Any]], dict[str, Interface], list[float]]:
     """[components.*] entries, the interfaces of the FMUs that could be read, and their
@@ -215,6 +218,11 @@ def _components(system: ET.Element, base: Path, path: Path,
         if fmu is None:
             continue
         entry: dict[str, Any] = {"fmu": str(fmu.relative_to(base))}
+        # SSP's implementation attribute picks the FMU's interface as the scenario key does
+        # ("any", the default, leaves the choice to the master: co-simulation where offered).
+        interface = _IMPLEMENTATIONS.get(c.get("implementation", "any"))
+        if interface is not None:
+            entry["interface"] = interface
         m = _ann(c, "Component").get("stepMultiple")
         if m is not None:
             entry["step_multiple"] = int(m)
@@ -234,13 +242,10 @@ def _components(system: ET.Element, base: Path, path: Path,
 
 
 def _component_fmu(c: ET.Element, base: Path, where: str, problems: list[str]) -> Path | None:
-    """The FMU file a component names: a co-simulation FMU inside the archive."""
+    """The FMU file a component names: an FMU inside the archive."""
     ctype = c.get("type", FMU_MIME)
     if ctype != FMU_MIME:
         problems.append(f"{where}: type {ctype!r}: expected an FMU ({FMU_MIME})")
-        return None
-    if c.get("implementation", "any") == "ModelExchange":
-        problems.append(f"{where}: implementation=\"ModelExchange\": this master runs co-simulation FMUs only")
         return None
     src = c.get("source", "")
     fmu = _inside(base, src)

@@ -74,7 +74,8 @@ def build_ssd(st, fmu_names: dict[str, str], name: str) -> bytes:
     for cs in comps:
         c = ET.SubElement(elements, _q("ssd", "Component"), {"name": cs.name, "type": FMU_MIME,
                                                                "source": f"resources/{fmu_names[cs.name]}",
-                                                               "implementation": "CoSimulation"})
+                                                               "implementation": "ModelExchange" if
+                                                               cs.interface == "model-exchange" else "CoSimulation"})
         fmu_units = _fmu_units(cs.fmu_path)
         connectors = ET.SubElement(c, _q("ssd", "Connectors"))
         connected = [v for v in cs.itf.of("input") if cs.inputs.get(v.name) is not None and cs.inputs[v.name].kind != "fixed"]

@@ -7,6 +7,7 @@ in test_model_exchange.py (whose tolerances apply here: the slot runs the same s
 from __future__ import annotations
 
 import shutil
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -152,3 +153,14 @@ def test_check_refuses_state_save_restore_of_a_model_exchange_component(tmp_path
     p = _problems(tmp_path, {"fmu": fmu, "needs_state": True})
     assert p == ["x: [components.x].needs_state = true needs FMU state save/restore, which this master does not "
                  "offer for a model-exchange component (its solver's state is not saved)"]
+
+
+def test_an_ssp_export_keeps_the_model_exchange_interface(tmp_path):
+    from orchestration.exchange.ssp_write import export_ssp
+
+    shutil.copy(REFMUS / "fmi2" / "BouncingBall.fmu", tmp_path / "ball.fmu")
+    data = scenario({"ball": {"fmu": "ball.fmu", "interface": "model-exchange"}}, stop=1.0, step=0.01)
+    ssp = export_ssp(write(tmp_path, data), tmp_path / "ball.ssp")
+    with zipfile.ZipFile(ssp) as z:
+        assert 'implementation="ModelExchange"' in z.read("SystemStructure.ssd").decode()
+    assert check_scenario(ssp).components[0].interface == "model-exchange"

@@ -291,7 +291,7 @@ def test_unconnected_input_of_an_ssp_keeps_its_fmu_start_value(fmus_built, tmp_p
     (('<ssc:LinearTransformation factor="1" offset="0"/>', '<ssc:LinearTransformation factor="2" offset="0"/>'),
      r"connection plant\.y -> err\.u2: LinearTransformation \(factor 2, offset 0\) is not supported: insert a gain"),
     (('source="resources/0005_plant.fmu">', 'source="resources/0005_plant.fmu" implementation="ModelExchange">'),
-     r"component 'plant': implementation=\"ModelExchange\": this master runs co-simulation FMUs only"),
+     r"\[components\.plant\]\.interface: 0005_plant\.fmu does not offer model-exchange \(it offers co-simulation\)"),
     (('source="resources/0005_plant.fmu">', 'source="../plant.fmu">'),
      r"component 'plant': source '\.\./plant\.fmu': expected a path inside the archive"),
     (('<ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>\n          <ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector>\n        </ssd:Connectors>\n      </ssd:Component>\n    </ssd:Elements>',
