@@ -441,7 +441,10 @@ class ModelExchangeFmu:
             pass   # releasing must go on, and must not hide the failure that brought us here
         finally:
             self.initialized = False
-            self.fmu.freeInstance()
+            # The library stays loaded, as every FMU library of the master does (FMPy's
+            # freeInstance would also unload it).
+            free = self.fmu.fmi3FreeInstance if self.fmi3 else self.fmu.fmi2FreeInstance
+            free(self.fmu.component)
 
 
 class ModelExchangeSlot:
