@@ -16,7 +16,9 @@ import numpy as np
 
 from orchestration.errors import SimulationError
 from orchestration.fmi import calls, typed
+from orchestration.fmi.describe import MODEL_EXCHANGE
 from orchestration.fmi.loader import FmuLoader, LogSink
+from orchestration.fmi.model_exchange import ModelExchangeSlot
 
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 
@@ -196,10 +198,29 @@ class Fmu3Instance(FmuInstance):
             self._call(lambda setter=setter, var=var, value=value: setter([var.vr], [value]), f"fmi3Set{ftype}", t0)
 
 
-def open_fmu(cs, loader: FmuLoader, t0: float, stop: float, opened: list) -> FmuInstance:
+class ModelExchangeInstance(ModelExchangeSlot):
+    """A model-exchange component (FMI 2.0 or 3.0): the master's solver integrates it between
+    communication points (orchestration.fmi.model_exchange); its log sink is routed like any
+    FMI 2 instance's."""
+
+    def __init__(self, cs, loader: FmuLoader):
+        self.loader = loader
+        log = LogSink(cs.name)
+        loader.logs.listen(log)
+        super().__init__(cs, log, loader.logs.fmi2_callbacks())
+
+    def close(self, failed: bool) -> None:
+        self.loader.logs.forget(self.log)
+        super().close(failed)
+
+
+def open_fmu(cs, loader: FmuLoader, t0: float, stop: float, opened: list) -> FmuInstance | ModelExchangeInstance:
     """Extract, instantiate and initialise one component's FMU. The instance is appended to
     ``opened`` before it is instantiated, so one whose initialisation fails is still released."""
-    cls = Fmu3Instance if cs.itf.fmi_version.startswith("3") else Fmu2Instance
+    if cs.interface == MODEL_EXCHANGE:
+        cls = ModelExchangeInstance
+    else:
+        cls = Fmu3Instance if cs.itf.fmi_version.startswith("3") else Fmu2Instance
     unzipped = loader.extract(cs.fmu_path.resolve(), cs.name, cs.itf.generation_tool.startswith("PythonFMU"))
     inst = cls(cs, loader)
     opened.append(inst)
