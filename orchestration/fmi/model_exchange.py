@@ -481,8 +481,9 @@ class ModelExchangeSlot:
         self.me = ModelExchangeFmu(md, unzipdir, self.name, self.cs.solver or SolverSettings(),
                                    fmi2_callbacks=self._cb, fmi3_logger=fmi3_logger, last_error=log.last_error)
         self.vr = {v.name: v.vr for v in self.cs.itf.variables.values()}
+        start = {var.name: value for var, value in list(self.cs.params) + list(getattr(self.cs, "start_values", []))}
         try:
-            self.me.initialize(t0, stop, {var.name: value for var, value in self.cs.params})
+            self.me.initialize(t0, stop, start)
         finally:
             self.fatal = self.me.fatal
         self._check(t0)
@@ -491,7 +492,17 @@ class ModelExchangeSlot:
         if self.log.error_count:
             raise SimulationError(self.name, t, self.log.last_error())
 
+    def _float64_only(self, names: list[str]) -> None:
+        # The loop's values of a model-exchange component travel as Float64; other types of
+        # input and output are not exchanged through it yet.
+        other = [n for n in names if self.cs.itf.variables[n].machine_type not in ("Float64", "Real")]
+        if other:
+            v = self.cs.itf.variables[other[0]]
+            raise SimulationError(self.name, self.me.time, f"{v.name} is {v.machine_type}: a model-exchange component "
+                                  f"exchanges Float64 (Real) inputs and outputs only", v.name)
+
     def make_set(self, names: list[str], ext: np.ndarray, src: np.ndarray) -> Callable[[float], None]:
+        self._float64_only(names)
         vrs = [self.vr[n] for n in names]
         buf = np.zeros(len(names))
         last = [b""]
@@ -509,6 +520,7 @@ class ModelExchangeSlot:
         return op
 
     def make_get(self, names: list[str], ext: np.ndarray, lo: int, hi: int) -> Callable[[float], None]:
+        self._float64_only(names)
         vrs = [self.vr[n] for n in names]
         me = self.me
 
