@@ -151,7 +151,10 @@ class Execution:
             # trigger collections that cost more than the blocks themselves on light models.
             gc.disable()
             loop0 = _time.perf_counter()   # the profile's master share is the loop's, not the set-up's
-            self._ticks(first, rest)
+            # The non-finite check sums the outputs; huge finite values may overflow that sum
+            # (the values are then checked one by one), which must not print numpy warnings.
+            with np.errstate(over="ignore", invalid="ignore"):
+                self._ticks(first, rest)
         except SimulationError as exc:
             error = exc
         except KeyboardInterrupt:   # a second Ctrl-C, or one where no InterruptGuard could be installed
