@@ -22,7 +22,7 @@ def source_hash(root: Path | None = None, fresh: bool = False) -> str:
     The version of the package as a whole (sweep workers compare theirs with the driver's). An
     FMU carries the hash of its own block's files instead (:mod:`components.provenance`), compared
     at instantiation so that FMUs built from different versions of that code are refused rather
-    than silently sharing one copy of it in ``sys.modules`` (PythonFMU defect B).
+    than silently sharing one copy of it in ``sys.modules`` (PythonFMU defect B (docs/fmi-notes.md)).
     """
     root = (Path(root) if root is not None else _ROOT).resolve()
     # Memoised per process: the hash stands for the code this process loaded, so an edit on disk

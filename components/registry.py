@@ -1,7 +1,7 @@
 """Every block the project builds as an FMU: registry name -> block class.
 
 The name is the FMU file stem (``fmus/<name>.fmu``) and, prefixed, the unique Python module name
-of its FMU face (PythonFMU defect B). Each role package keeps its own ``BLOCKS`` map.
+of its FMU face (PythonFMU defect B (docs/fmi-notes.md)). Each role package keeps its own ``BLOCKS`` map.
 """
 from __future__ import annotations
 

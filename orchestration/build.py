@@ -1,7 +1,7 @@
 """Build every registered block as an FMI 2.0 co-simulation FMU with PythonFMU (``make fmus``).
 
 For each block in :mod:`components.registry` this writes a three-line face module
-``mfmu_<name>.py`` (unique module name, PythonFMU defect B) and packs it with a clean copy of the
+``mfmu_<name>.py`` (unique module name, PythonFMU defect B (docs/fmi-notes.md)) and packs it with a clean copy of the
 ``components`` package into ``fmus/<name>.fmu``. The face carries the block's source hash (the
 files its module and the face import from ``components``, :mod:`components.provenance`); an FMU
 whose face already matches (same block, same hash) is not rebuilt, so after an edit to one

@@ -1,7 +1,7 @@
 """Blocks of the auv package (seed 000): globally nonsingular PPC of the ODIN AUV on SE(3).
 
 An, Liao, Jia, Jiang, J. Mar. Sci. Eng. 2026, 14(5), 417; implementable spec
-``shared/specs/auv_gnppc.md``. FMI-free maths: ``model`` (M, C, D, G), ``se3`` (tracking errors),
+``docs/seeds/auv.md``. FMI-free maths: ``model`` (M, C, D, G), ``se3`` (tracking errors),
 ``ppc`` (bounds, Phi_p, error transformations), the blocks below, and ``metrics``.
 
 Closed loop (scenarios/auv): ref, dist -> plant -> observer/controller -> saturation_6 -> plant;

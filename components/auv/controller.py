@@ -1,11 +1,11 @@
-"""Predefined-time prescribed-performance backstepping controller on SE(3) (spec §2-§4, §6).
+"""Predefined-time prescribed-performance backstepping controller on SE(3) (docs/seeds/auv.md §2-§4, §6).
 
 Paper: An, Liao, Jia, Jiang, "Globally nonsingular prescribed performance control of an AUV on
 SE(3)...", J. Mar. Sci. Eng. 2026 (eqs. (46), (54), (64)). All formulas are the spec's
 [reconstructed] ones (the article's equations were lost), structure as the paper describes:
 
-1. tracking errors e = [Theta; b_e], xi_e, Psi_dot = d/dt Ad_{h^-1} xi_d            (spec §2)
-2. error transformation -> (z, eps, Xi, phi) with eps_dot = Xi (G(e) xi_e - phi)   (spec §3, §6)
+1. tracking errors e = [Theta; b_e], xi_e, Psi_dot = d/dt Ad_{h^-1} xi_d            (docs/seeds/auv.md §2)
+2. error transformation -> (z, eps, Xi, phi) with eps_dot = Xi (G(e) xi_e - phi)   (docs/seeds/auv.md §3, §6)
    ``method`` 0 = proposed skew-mapped T (never singular), 1 = global bound [29],
    2 = shifting function [33]; methods 1/2 raise BlockError when |z_i| >= 1 (singularity).
 3. virtual law    alpha = G^-1 [phi - Xi^-1 (K1 eps + Phi_p(eps; T_c))]                      (46)
@@ -18,7 +18,7 @@ Delta_hat comes from the predefined-time observer (auv_observer), lambda and
 Psi_lambda = K_lambda lambda + Phi_p(lambda; T_lambda) from the anti-saturation compensator
 (auv_compensator), which integrates lambda_dot = -Psi_lambda + M0^-1 (sat(tau_c) - tau_c).
 
-alpha_dot filter [reconstructed, spec §4.3]: alpha_f_dot = (alpha - alpha_f)/tau_f,
+alpha_dot filter [reconstructed, docs/seeds/auv.md §4.3]: alpha_f_dot = (alpha - alpha_f)/tau_f,
 alpha_dot = (alpha - alpha_f)/tau_f, alpha_f(0) = alpha(0), discretised at the controller's
 sample like the rest of the discrete controller side (paper: fixed-step discrete Simulink at
 0.01 s). ``alpha_filter = 0`` (default): forward Euler alpha_f += (dt/tau_f)(alpha - alpha_f),
@@ -30,7 +30,7 @@ Case 3 RMSE_R of the proposed method 4.9 % above the best (exact ZOH: 1 %).
 
 State: ``_alpha_f`` (6 floats), ``_started`` (bool: alpha_f initialised from the first sample).
 The transformation is the attribute ``transform`` (an object with ``__call__(t, e) -> (z, eps,
-Xi, phi, rho)``): swapping it is the only difference between the three methods (spec §8 item 12).
+Xi, phi, rho)``): swapping it is the only difference between the three methods (docs/seeds/auv.md §8 item 12).
 """
 from __future__ import annotations
 
@@ -79,11 +79,11 @@ class AuvController(Block):
     @dataclass(frozen=True)
     class Params(ModelParams):
         nominal_factor: float = nominal_factor_param()
-        method: int = param(0, "1", "error transformation: 0 proposed skew-mapped T (spec §3.3), "
-                                    "1 global-bound PPC [29], 2 shifting-function PPC [33] (spec §6)")
+        method: int = param(0, "1", "error transformation: 0 proposed skew-mapped T (docs/seeds/auv.md §3.3), "
+                                    "1 global-bound PPC [29], 2 shifting-function PPC [33] (docs/seeds/auv.md §6)")
         beta: float = param(0.17453292519943295, "rad", "skew angle beta of the proposed T (paper Remark 1: 10 deg)")
-        variant: int = param(0, "1", "proposed T: 0 horizontal shear (default), 1 rotation of the graph (spec §3.3)")
-        t0_half: bool = param(True, "1", "T0 = 1/2 ln((1+z)/(1-z)) if true, ln((1+z)/(1-z)) if false (spec §3.2)")
+        variant: int = param(0, "1", "proposed T: 0 horizontal shear (default), 1 rotation of the graph (docs/seeds/auv.md §3.3)")
+        t0_half: bool = param(True, "1", "T0 = 1/2 ln((1+z)/(1-z)) if true, ln((1+z)/(1-z)) if false (docs/seeds/auv.md §3.2)")
         rho0_att: float = param(1.5, "rad", "attitude bound rho_R(0) (Case 1) [reconstructed]")
         rhoinf_att: float = param(0.02, "rad", "attitude bound rho_R(inf) [reconstructed]")
         l_att: float = param(0.8, "1/s", "attitude bound decay rate l_R [reconstructed]")
@@ -100,7 +100,7 @@ class AuvController(Block):
         p: float = param(0.3, "1", "predefined-time exponent p in (0, 1) (keep <= 0.3 at 0.01 s)")
         k1: tuple = param((0.3,) * 6, "1/s", "virtual-law gains K1 (diagonal, order of e)")
         k2: tuple = param((2.0,) * 6, "1/s", "control-law gains K2 (diagonal, order of xi)")
-        gamma: float = param(0.01, "1", "weight gamma of V1 in the cross term (spec §4.3) [reconstructed]")
+        gamma: float = param(0.01, "1", "weight gamma of V1 in the cross term (docs/seeds/auv.md §4.3) [reconstructed]")
         tau_f: float = param(0.03, "s", "time constant of the alpha_dot dirty-derivative filter [reconstructed]")
         alpha_filter: int = param(0, "1", "alpha_dot filter discretisation: 0 forward Euler at the sample "
                                           "(default), 1 exact zero-order-hold solution")

@@ -1,13 +1,13 @@
-"""External disturbance wrench, boundary-violation pulse and seeded noise (spec §1.4, §1.5, §5.4).
+"""External disturbance wrench, boundary-violation pulse and seeded noise (docs/seeds/auv.md §1.4, §1.5, §5.4).
 
     tau_d(t) = a * sin(w t + phase) + offset  (element-wise)   + pulse * [t_on <= t < t_off]
                + w_k (noise, when noise_target = 0)
 
-[reconstructed] defaults (spec §1.4), N.m then N:
+[reconstructed] defaults (docs/seeds/auv.md §1.4), N.m then N:
 ``[2 sin 0.2t, 2 cos 0.2t, 2 sin 0.3t, 20 sin 0.1t + 10, 20 cos 0.1t, 15 sin 0.2t]``.
-Case 2's pulse is ``pulse = [100, -100, 100, 0, 0, 0]`` on ``[15, 15.5)`` s (spec §5.4).
+Case 2's pulse is ``pulse = [100, -100, 100, 0, 0, 0]`` on ``[15, 15.5)`` s (docs/seeds/auv.md §5.4).
 
-Noise (spec §1.5, Case 1 only): one sample w_k ~ N(0, diag(noise_std^2)) per communication
+Noise (docs/seeds/auv.md §1.5, Case 1 only): one sample w_k ~ N(0, diag(noise_std^2)) per communication
 interval, drawn from a PCG64 generator seeded by ``seed`` in ``reset`` (first interval) and in
 ``advance`` (the next interval), never in ``outputs``: the same seed gives bit-identical runs.
 ``noise_target = 0`` adds it to tau_d (N.m, N: the spec's default reading), ``1`` puts it on
@@ -35,7 +35,7 @@ _W = "[torque Mx, My, Mz (N.m); force Fx, Fy, Fz (N)] in body axes"
 class AuvDisturbance(Block):
     """Sinusoidal disturbance wrench plus optional pulse and seeded Gaussian noise."""
 
-    DESCRIPTION = "AUV external disturbance wrench (sinusoids + pulse) and seeded white noise (spec §1.4-1.5)"
+    DESCRIPTION = "AUV external disturbance wrench (sinusoids + pulse) and seeded white noise (docs/seeds/auv.md §1.4-1.5)"
 
     @dataclass(frozen=True)
     class Params:

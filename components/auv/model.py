@@ -2,10 +2,10 @@
 
 Frames: inertial NED (z down, e3 = [0, 0, 1]) and body-fixed; R maps body to NED, b is the NED
 position of the body origin (= centre of gravity, the paper's assumption). Velocities are body
-velocities xi = [Omega; nu] (angular first, as in the paper's SE(3) form; spec §1.1), wrenches
+velocities xi = [Omega; nu] (angular first, as in the paper's SE(3) form; docs/seeds/auv.md §1.1), wrenches
 tau = [torque; force] in the same order.
 
-    M xi_dot + C(xi) xi + D(xi) xi + G(g) = tau_a + tau_d                      (spec §1.2)
+    M xi_dot + C(xi) xi + D(xi) xi + G(g) = tau_a + tau_d                      (docs/seeds/auv.md §1.2)
 
     M     = blkdiag(J, MM),  J = J_b + J_f,  MM = m I + M_f        (all diagonal here)
     -C xi = [ J Omega x Omega + MM nu x nu ;  MM nu x Omega ]      (C skew-symmetric)
@@ -13,10 +13,10 @@ tau = [torque; force] in the same order.
     G(g)  = -[ r_B x (-B R^T e3) ; (W - B) R^T e3 ]
 
 ``F(g, xi) := -C xi - D xi - G`` so that ``M xi_dot = F + tau``. The controller and the observer
-use the nominal model ``factor x`` every parameter (spec §1.3: factor 1.2) and the lumped
+use the nominal model ``factor x`` every parameter (docs/seeds/auv.md §1.3: factor 1.2) and the lumped
 uncertainty ``Delta = M0 M^-1 (F + tau_a + tau_d) - F0 - tau_a`` (:func:`lumped_uncertainty`).
 
-Parameter provenance (spec §1.3): m, J_b, M_f, W, B are recalled ODIN values (memory-unverified);
+Parameter provenance (docs/seeds/auv.md §1.3): m, J_b, M_f, W, B are recalled ODIN values (memory-unverified);
 J_f = 0, r_B = 0 and the damping coefficients are reconstructed. All are parameters.
 
 Everything here is plain floats / small numpy arrays and knows nothing about FMI.
@@ -52,7 +52,7 @@ def grid_time(t: float) -> float:
 # --------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class InertiaParams:
-    """Mass and inertia of the ODIN AUV (spec §1.3, paper Table 2 lost; diagonal entries only)."""
+    """Mass and inertia of the ODIN AUV (docs/seeds/auv.md §1.3, paper Table 2 lost; diagonal entries only)."""
 
     m: float = param(123.8, "kg", "rigid-body mass m [memory-unverified ODIN value]")
     J_b: tuple = param((5.46, 5.29, 5.72), "kg.m2",
@@ -76,7 +76,7 @@ class InertiaParams:
 
 @dataclass(frozen=True)
 class ModelParams(InertiaParams):
-    """Full ODIN model: inertia plus restoring and damping terms (spec §1.2-1.3)."""
+    """Full ODIN model: inertia plus restoring and damping terms (docs/seeds/auv.md §1.2-1.3)."""
 
     W: float = param(1215.8, "N", "weight W = m g [memory-unverified]")
     B: float = param(1227.0, "N", "buoyancy B (ODIN slightly positively buoyant) [memory-unverified]")
@@ -105,7 +105,7 @@ class ModelParams(InertiaParams):
 
 
 def nominal_factor_param():
-    return param(1.2, "1", "nominal model = nominal_factor x every true parameter (spec §1.3, paper: 1.2)")
+    return param(1.2, "1", "nominal model = nominal_factor x every true parameter (docs/seeds/auv.md §1.3, paper: 1.2)")
 
 
 def check_nominal_factor(value: float) -> None:
@@ -235,7 +235,7 @@ def R_to_euler(R) -> tuple[float, float, float]:
 
 
 # --------------------------------------------------------------------------------------------
-# Lumped uncertainty (spec §1.3), for checking the observer against the truth
+# Lumped uncertainty (docs/seeds/auv.md §1.3), for checking the observer against the truth
 # --------------------------------------------------------------------------------------------
 def lumped_uncertainty(R, xi, tau_a, tau_d, true: ModelParams, factor: float = 1.2) -> np.ndarray:
     """Delta = M0 M^-1 (F + tau_a + tau_d) - F0 - tau_a, sample by sample.

@@ -6,7 +6,7 @@
     Delta_hat  = M0 [L e_o + Phi_po(e_o; T_o)],   e_o = xi - z_o                        (56)
 
 so e_o_dot = M0^-1 (Delta - Delta_hat): Delta_hat -> Delta once the fast e_o dynamics settle
-(practical predefined-time convergence, spec §4.4 note). No disturbance bound is needed.
+(practical predefined-time convergence, docs/seeds/auv.md §4.4 note). No disturbance bound is needed.
 z_o is initialised with the first measured xi (e_o(0) = 0, Delta_hat(0) = 0).
 
 Sampled use: ``advance`` holds g, xi and tau_a (ZOH) over the step, evaluates F0 once and

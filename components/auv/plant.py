@@ -1,12 +1,12 @@
 """ODIN AUV plant: 6-DOF rigid body on SE(3) (spec auv_gnppc.md §1, paper Section 2 / Table 2).
 
-    R_dot = R Omega^x,   b_dot = R nu,   M xi_dot = F(g, xi) + tau + tau_d        (spec §1.1-1.2)
+    R_dot = R Omega^x,   b_dot = R nu,   M xi_dot = F(g, xi) + tau + tau_d        (docs/seeds/auv.md §1.1-1.2)
 
 with F = -C(xi) xi - D(xi) xi - G(g) from :mod:`components.auv.model` (true parameters, no
 nominal factor). NED inertial frame (z down); R maps body to NED; xi = [Omega; nu] body angular
 then linear velocity; wrenches [torque; force] in body axes.
 
-Integration (spec §1.6 [reconstructed]): ``n_sub`` (default 10) sub-steps per ``advance`` with the
+Integration (docs/seeds/auv.md §1.6 [reconstructed]): ``n_sub`` (default 10) sub-steps per ``advance`` with the
 inputs held. Each sub-step is a second-order Lie-group Heun step (RKMK2): predictor with
 R (I + h Omega^x), corrector xi += h/2 (a1 + a2), b += h/2 (R nu + R_p nu_p) and the attitude update
 R <- R exp(h Omega_bar^x) with Omega_bar = (Omega + Omega_p)/2, so R stays on SO(3); one
@@ -46,7 +46,7 @@ _VEL_LAYOUT = "[p, q, r (rad/s); u, v, w (m/s)] body angular then linear velocit
 
 
 class AuvPlant(Block):
-    """ODIN 6-DOF AUV on SE(3) with the true parameters (spec §1)."""
+    """ODIN 6-DOF AUV on SE(3) with the true parameters (docs/seeds/auv.md §1)."""
 
     DESCRIPTION = ("ODIN AUV 6-DOF rigid body on SE(3) (An et al., JMSE 2026, Sec. 2; "
                    "M xi_dot + C xi + D xi + G = tau + tau_d), Lie-group integration")

@@ -2,10 +2,10 @@
 
 Spec auv_gnppc.md §3, §4.1 and §6. Every transformation produces the triple (eps, Xi, phi) with
 
-    eps_dot = Xi (e_dot - phi),     Xi = diag(Xi_i) > 0                      (spec §3.4, "(41)")
+    eps_dot = Xi (e_dot - phi),     Xi = diag(Xi_i) > 0                      (docs/seeds/auv.md §3.4, "(41)")
 
 so that the backstepping law (46)-(64) is the same for all of them; only this block differs
-between the proposed method and the comparison methods (spec §6, §8 item 12).
+between the proposed method and the comparison methods (docs/seeds/auv.md §6, §8 item 12).
 
 * :class:`ProposedTransform` (§3.3, [reconstructed]): horizontal shear of the graph of T0 by
   the skew angle beta. With kappa = tan(beta), intermediate variable chi = T0^-1(eps) and
@@ -52,7 +52,7 @@ class SingularTransformation(BlockError):
 # Performance functions
 # --------------------------------------------------------------------------------------------
 class ExpBound:
-    """rho(t) = (rho0 - rho_inf) exp(-l t) + rho_inf (spec §3.1)."""
+    """rho(t) = (rho0 - rho_inf) exp(-l t) + rho_inf (docs/seeds/auv.md §3.1)."""
 
     __slots__ = ("rho0", "rho_inf", "l")
 
@@ -66,7 +66,7 @@ class ExpBound:
 
 
 class CothBound:
-    """rho_g(t) = coth(kappa t + iota) - 1 + rho_inf (method 1, spec §6; huge at t = 0)."""
+    """rho_g(t) = coth(kappa t + iota) - 1 + rho_inf (method 1, docs/seeds/auv.md §6; huge at t = 0)."""
 
     __slots__ = ("kappa", "iota", "rho_inf")
 
@@ -139,7 +139,7 @@ def shear_inverse(eps: float, kappa: float, a: float = 1.0) -> float:
 def shear_solve(z: float, kappa: float, a: float = 1.0) -> tuple[float, float]:
     """eps = T(z): the real root of tanh(eps/a) + kappa eps - z = 0; returns (eps, chi).
 
-    Safeguarded Newton (spec §3.3): start at z/(1/a + kappa), keep the bracket
+    Safeguarded Newton (docs/seeds/auv.md §3.3): start at z/(1/a + kappa), keep the bracket
     [(z - 1)/kappa, (z + 1)/kappa] and bisect if a step leaves it. f is odd and strictly
     increasing with f' in [kappa, 1/a + kappa], so the root is unique.
     """
@@ -166,7 +166,7 @@ def shear_solve(z: float, kappa: float, a: float = 1.0) -> tuple[float, float]:
 
 
 def rotation_solve(z: float, beta: float, a: float = 1.0) -> tuple[float, float, float]:
-    """Rotation variant (spec §3.3 alternative): eps and its slope for the graph of T0 rotated.
+    """Rotation variant (docs/seeds/auv.md §3.3 alternative): eps and its slope for the graph of T0 rotated.
 
     Parametrised by u in (-1, 1), v = T0(u) = a artanh(u):
     z = u cos(beta) + v sin(beta), eps = -u sin(beta) + v cos(beta). Since u = tanh(v/a),
@@ -192,7 +192,7 @@ def _t0(z: float, a: float, what: str, i: int, t: float) -> tuple[float, float]:
 # The (eps, Xi, phi) blocks
 # --------------------------------------------------------------------------------------------
 class ProposedTransform:
-    """Proposed globally nonsingular transformation (spec §3.3-3.4): z = e/rho, eps = T(z).
+    """Proposed globally nonsingular transformation (docs/seeds/auv.md §3.3-3.4): z = e/rho, eps = T(z).
 
     Xi_i = r(chi_i)/rho_i, phi_i = rho_dot_i z_i. ``variant`` "shear" (default) or "rotation".
     """
@@ -235,7 +235,7 @@ class ProposedTransform:
 
 
 class GlobalBoundTransform:
-    """Method 1 (ref [29], spec §6): z = e/rho_g with a huge initial bound, eps = T0(z)."""
+    """Method 1 (ref [29], docs/seeds/auv.md §6): z = e/rho_g with a huge initial bound, eps = T0(z)."""
 
     name = "method 1 (global bound)"
 
@@ -261,7 +261,7 @@ class GlobalBoundTransform:
 
 
 class ShiftedTransform:
-    """Method 2 (ref [33], spec §6): z = phi(t) e / rho, eps = T0(z), phi(0) = phi0 small."""
+    """Method 2 (ref [33], docs/seeds/auv.md §6): z = phi(t) e / rho, eps = T0(z), phi(0) = phi0 small."""
 
     name = "method 2 (shifting function)"
 

@@ -40,9 +40,9 @@ _VEL = "[p, q, r (rad/s); u, v, w (m/s)] in the desired body frame"
 
 
 class AuvReference(Block):
-    """Helical reference with tangent-aligned attitude and analytic derivatives (spec §5.2)."""
+    """Helical reference with tangent-aligned attitude and analytic derivatives (docs/seeds/auv.md §5.2)."""
 
-    DESCRIPTION = "Helical SE(3) reference trajectory with tangent attitude and its body velocities (spec §5.2)"
+    DESCRIPTION = "Helical SE(3) reference trajectory with tangent attitude and its body velocities (docs/seeds/auv.md §5.2)"
 
     @dataclass(frozen=True)
     class Params:

@@ -137,7 +137,7 @@ def apply_Jr(T, ab, v) -> tuple[float, float, float]:
 
 
 def tracking_errors(R, b, xi, Rd, bd, xid, xiddot):
-    """Configuration and velocity errors on SE(3) (spec §2).
+    """Configuration and velocity errors on SE(3) (docs/seeds/auv.md §2).
 
     Parameters
     ----------

@@ -16,7 +16,7 @@ say (a port of size n occupies n consecutive slots; in FMI it is the scalars ``n
 ``name[n]``). ``slices`` gives each port's slice. Parameters are a frozen dataclass ``Params``
 whose fields are declared with :func:`param` (unit and description are mandatory, they become the
 FMU's parameter variables). All mutable state lives in the attributes listed in ``STATE`` so that
-:meth:`get_state` / :meth:`set_state` are complete (FMI get/set FMU state, PythonFMU defect E).
+:meth:`get_state` / :meth:`set_state` are complete (FMI get/set FMU state, PythonFMU defect E (docs/fmi-notes.md)).
 
 A block that cannot go on (a singular transformation, an infeasible QP) raises
 :class:`BlockError` with a message saying why; the FMU face turns it into an FMI error status with

@@ -47,7 +47,7 @@ class FaceCore:
         self._deps: dict[str, tuple[str, ...]] = {}
 
     def _check_build_hash(self) -> None:
-        """PythonFMU defect B: refuse to run next to a different version of this block's code.
+        """PythonFMU defect B (docs/fmi-notes.md): refuse to run next to a different version of this block's code.
 
         ``BUILD_HASH`` covers the files the block's module and the face import from ``components``
         (:mod:`components.provenance`), so FMUs built at different times share a process as long

@@ -6,7 +6,7 @@ A generated face module is three lines::
         BLOCK = AuvPlant            # the FMI-free maths
         BUILD_HASH = "..."          # components.source_hash() when the FMU was built
 
-What this class does, and which PythonFMU defect (../shared/FMI_NOTES.md) each part handles:
+What this class does, and which PythonFMU defect (docs/fmi-notes.md) each part handles:
 
 * registers every port and parameter of the block as FMI scalars (vector ``x`` -> ``x[1]``...),
   with descriptions, causality and variability (fixed / tunable parameters);

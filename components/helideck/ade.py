@@ -1,4 +1,4 @@
-"""Internal-model adaptive disturbance estimator (ADE) of the active helideck (paper 22-29, 34; spec §9).
+"""Internal-model adaptive disturbance estimator (ADE) of the active helideck (paper 22-29, 34; docs/seeds/helideck.md §9).
 
 The disturbance f (ship-induced tau_s + landing load + model mismatch) is modelled as the output of
 an unknown linear exosystem of dimension 2k = 4 (k = 2 sinusoids). With Omega Hurwitz and
@@ -8,7 +8,7 @@ constant Theta (4 x 3). The observer (27) and the adaptation (34):
     x_hat' = Omega x_hat + L (M(q) q'' + C(q, q') q' + G - tau)           (27, tau = applied input)
     f_hat = Theta_hat^T x_hat,   Theta_hat_i' = K_0,i Proj(z_2,i x_hat, Theta_hat_i)      (34)
 
-q'' is not measured; the block uses the standard filtered form [reconstructed, spec §9] with
+q'' is not measured; the block uses the standard filtered form [reconstructed, docs/seeds/helideck.md §9] with
 xi_o = x_hat - L M(q) q':
 
     xi_o' = Omega xi_o + Omega L M q' + L (C q' + G - tau - M' q'),    x_hat = xi_o + L M(q) q'
@@ -18,7 +18,7 @@ equation is linear with a constant input, so it is integrated exactly (Omega is 
 Theta_hat law is integrated with RK4 on that exact x_hat(s). The telescoping term L M q' is
 evaluated at the current measurement, so the discrete x_hat keeps the exact q'' contribution.
 
-Defaults [reconstructed, spec §9/§12a]: Omega = -diag(1, 1.5, 2, 2.5) (the printed diag(1,1,1,1) is
+Defaults [reconstructed, docs/seeds/helideck.md §9/§12a]: Omega = -diag(1, 1.5, 2, 2.5) (the printed diag(1,1,1,1) is
 not Hurwitz), L = [[1e-2,0,0],[0,1,0],[0,0,1],[1e-2,0,0]] (the printed 3x3 L cannot make (Omega, L)
 controllable), K_0,i = [30, 20, 20] I_4 (Table 5), theta_max = 500 per column, adaptation frozen
 in channel i while |dtau_i| > 0 (``freeze_on_sat``).
@@ -61,7 +61,7 @@ class HelideckAdeParams(NominalModelParams):
                      "columns act on [N, N.m, N.m]")
     k0: tuple = param((30.0, 20.0, 20.0), "", "adaptation gains: K_0,i = k0_i I_4 (Table 5)")
     theta_max: float = param(500.0, "", "projection bound of each column ||Theta_hat_i|| [reconstructed]")
-    proj_eps: float = param(0.1, "1", "projection band epsilon (spec §7)")
+    proj_eps: float = param(0.1, "1", "projection band epsilon (docs/seeds/helideck.md §7)")
     freeze_on_sat: bool = param(True, "", "hold Theta_hat_i while |dtau_i| > 0 [reconstructed]")
 
     def __post_init__(self):
@@ -116,7 +116,7 @@ def observer_rhs_qdd(xhat, q, qdot, qddot, tau, p, omega, L):
 
 
 class HelideckAde(Block):
-    """Internal-model adaptive disturbance estimator, filtered form (paper 27, 34; spec §9)."""
+    """Internal-model adaptive disturbance estimator, filtered form (paper 27, 34; docs/seeds/helideck.md §9)."""
 
     DESCRIPTION = "Helideck internal-model adaptive disturbance estimator f_hat = Theta_hat^T x_hat (Li, Hu, Du 2025)"
     Params = HelideckAdeParams
@@ -209,7 +209,7 @@ class HelideckAde(Block):
 
 
 def _proj4(y, th, tmax, eps):
-    """Smooth projection (spec §7) of a 4-vector y at theta (lists); see funnel.proj."""
+    """Smooth projection (docs/seeds/helideck.md §7) of a 4-vector y at theta (lists); see funnel.proj."""
     n2 = th[0] * th[0] + th[1] * th[1] + th[2] * th[2] + th[3] * th[3]
     tm2 = tmax * tmax
     f = ((1.0 + eps) * n2 - tm2) / (eps * tm2)

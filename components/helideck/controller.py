@@ -1,7 +1,7 @@
-"""Prescribed-performance backstepping controllers of the active helideck (paper §3, spec §§3-8, 12).
+"""Prescribed-performance backstepping controllers of the active helideck (paper §3, docs/seeds/helideck.md §§3-8, 12).
 
 :class:`HelideckStbPpc` - the paper's controller: saturation-triggered performance boundaries
-(spec §3, paper 6-9), error transformation (§4, paper 10-13), backstepping with the robust term
+(docs/seeds/helideck.md §3, paper 6-9), error transformation (§4, paper 10-13), backstepping with the robust term
 eta_r (§5, paper 14-15, 30-33), auxiliary dynamic system kappa (§6, paper 18-21), projection
 (§7) and a second-order command filter for chi' (§8). The disturbance estimate f_hat comes from the
 separate estimator block (:mod:`components.helideck.ade`).
@@ -18,7 +18,7 @@ Per channel i (heave z, roll phi, pitch theta; e = q - q_d):
     xi_1' = w xi_2,  xi_2' = -2 zeta w xi_2 - w xi_1 + w iota min(|dtau|, dtau_cap),
             iota = alpha = [dtau < 0] for xi_a,  beta = [dtau > 0] for xi_b     (8-9)
     z_1 = 1/2 ln(rho_u (e - rho_l) / (-rho_l (rho_u - e)))    (zero-preserving; or paper (10))
-    P = (rho_u - rho_l) / (2 (e - rho_l)(rho_u - e)),  Q = ... (spec §4)
+    P = (rho_u - rho_l) / (2 (e - rho_l)(rho_u - e)),  Q = ... (docs/seeds/helideck.md §4)
     chi = P^-1 (-K_1 z_1 + Q),  z_2 = q' - chi                                 (14-15)
     tau_c = -P z_1 - K_2 z_2 + K_3 kappa + C(q,q') chi + G + M(q) chi_f' - f_hat - eta_r    (30)
     eta_r = g_r^2 z_2 / (g_r ||z_2|| + max(delta_r, delta_min)),
@@ -31,7 +31,7 @@ Defaults are the spec's validated ``reconstructed`` configuration (§5.1, §12a)
 K_2 = diag(3000, 1000, 1500), k_xi = [1e-4, 1e-3, 1e-3], dtau_cap = [1800, 40, 40], zero-preserving
 transform, funnel guard, delta_min = 1, delta_s_min = 4, gamma_max = 100, w_f = 50, zeta_f = 0.9
 [all reconstructed; the paper's printed K_1 = diag(2e4, 1e4, 1e4), K_2 = diag(6, 5, 5) are either
-numerically stiff or heave-unstable, spec §5.1]. Table 5 values are kept where they work.
+numerically stiff or heave-unstable, docs/seeds/helideck.md §5.1]. Table 5 values are kept where they work.
 
 Co-simulation decomposition (documented deviation from the spec's monolithic RK4): the block
 integrates its own 25 states over each communication step with RK4, with q, q', f_hat and the
@@ -63,14 +63,14 @@ implicitly at the end-of-step radius (:mod:`components.helideck.ads`); the other
 states keep RK4, using kappa at the stage times from the same solution. ``ads_integrator = 0``
 reproduces the spec's RK4 reference.
 
-Initialisation from the first measurement [reconstructed, spec §12]: the block does not know q(0)
+Initialisation from the first measurement [reconstructed, docs/seeds/helideck.md §12]: the block does not know q(0)
 before the master delivers it, so at the first communication point it (a) relaxes the violated side
 of each funnel ("admissibility = relax": rho(0) = e(0)/(1 - margin), margin 0.1, i.e.
 rho_u,2/3(0) = 0.556 rad for e(0) = 0.5 rad) and (b) sets the chi filter to x_1(0) = chi(0). Both
 are a function of the state and that first input only, so ``outputs`` computes them without
 committing and ``advance`` commits them.
 
-Funnel guard [reconstructed, spec §12]: when a new measurement places e outside
+Funnel guard [reconstructed, docs/seeds/helideck.md §12]: when a new measurement places e outside
 [guard_lo, guard_hi] of the funnel width, the corresponding xi_1 is increased so that e sits at
 guard_target of the width from the relaxed bound. The reference applies it after each RK4 step;
 here it is applied when the new q arrives (same instant, the next communication point), again
@@ -134,7 +134,7 @@ _INPUTS = (
 
 
 class HelideckStbPpc(Block):
-    """Adaptive antidisturbance PPC with saturation-triggered boundaries (paper §3; spec §§3-8)."""
+    """Adaptive antidisturbance PPC with saturation-triggered boundaries (paper §3; docs/seeds/helideck.md §§3-8)."""
 
     DESCRIPTION = ("Helideck PPC controller with saturation-triggered boundaries, auxiliary dynamic system "
                    "and backstepping (Li, Hu, Du 2025)")
@@ -449,7 +449,7 @@ class HelideckStbPpc(Block):
             if expo:
                 x[I_KAPPA:I_KAPPA + 3] = k_end
         p = self.p
-        # Numerical guard of the projection (spec §7): a large step can overshoot the epsilon band.
+        # Numerical guard of the projection (docs/seeds/helideck.md §7): a large step can overshoot the epsilon band.
         x[I_GR] = min(max(x[I_GR], 0.0), p.gamma_r_max)
         if self._ads:
             x[I_GS] = min(max(x[I_GS], 0.0), p.gamma_s_max)
@@ -459,7 +459,7 @@ class HelideckStbPpc(Block):
 
 
 def _proj1(y, theta, theta_max, eps):
-    """Scalar smooth projection (spec §7), inlined from :func:`components.helideck.funnel.proj_scalar`."""
+    """Scalar smooth projection (docs/seeds/helideck.md §7), inlined from :func:`components.helideck.funnel.proj_scalar`."""
     tm2 = theta_max * theta_max
     f = ((1.0 + eps) * theta * theta - tm2) / (eps * tm2)
     if f > 0.0 and y * theta > 0.0:

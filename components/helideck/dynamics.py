@@ -11,16 +11,16 @@ Appendix A; spec ``helideck_stb_ppc.md`` §1.
     m23 = (I_y - I_z) cos phi cos theta sin phi
     m33 = I_z cos^2 phi cos^2 theta + I_y cos^2 theta sin^2 phi + I_x sin^2 theta
 
-The 2x2 rotational block is implemented exactly as printed (spec §1 note: it is the quadrotor
+The 2x2 rotational block is implemented exactly as printed (docs/seeds/helideck.md §1 note: it is the quadrotor
 (pitch, yaw) block relabelled, not the physical roll/pitch inertia); ``rigid=True`` selects
 J = [[I_x, 0], [0, I_y cos^2 phi + I_z sin^2 phi]] for sensitivity studies.
 
-Coriolis matrix [reconstructed, spec §1.1]: by default the Christoffel symbols of the printed M,
+Coriolis matrix [reconstructed, docs/seeds/helideck.md §1.1]: by default the Christoffel symbols of the printed M,
 C_kj = sum_i 1/2 (dM_kj/dq_i + dM_ki/dq_j - dM_ij/dq_k) q'_i, so that M' - 2C is skew-symmetric
 (the property the paper's proof uses; the printed C is symmetric with C22 = m22', C33 = m33' and
 does not have it). ``paper_c=True`` gives the printed entries.
 
-Gravity [reconstructed, spec §1.2]: G = [gravity_sign * m_p g, 0, 0] with gravity_sign = -1 for
+Gravity [reconstructed, docs/seeds/helideck.md §1.2]: G = [gravity_sign * m_p g, 0, 0] with gravity_sign = -1 for
 z down (the weight acts in +z, so it is -m_p g on the left-hand side).
 
 Everything works on plain floats (hot path of three blocks); only the heave row/column is trivial,
@@ -46,7 +46,7 @@ class NominalModelParams:
     I_y: float = param(10.59, "kg.m2", "nominal I_y (Table 1)")
     I_z: float = param(19.85, "kg.m2", "nominal I_z (Table 1)")
     g: float = param(9.8, "m/s2", "gravity g")
-    gravity_sign: float = param(-1.0, "1", "G_1 = gravity_sign * m_p g (-1: z down, spec §1.2)")
+    gravity_sign: float = param(-1.0, "1", "G_1 = gravity_sign * m_p g (-1: z down, docs/seeds/helideck.md §1.2)")
     rigid_body_inertia: bool = param(False, "", "nominal model: rigid-body roll/pitch inertia instead of the printed M")
     paper_coriolis: bool = param(False, "", "nominal model: the paper's printed C instead of Christoffel")
 
@@ -74,7 +74,7 @@ def inertia(phi: float, theta: float, Ix: float, Iy: float, Iz: float, rigid: bo
 
 
 def inertia_partials(phi: float, theta: float, Ix: float, Iy: float, Iz: float, rigid: bool = False):
-    """Partial derivatives of the rotational block (spec §1.1).
+    """Partial derivatives of the rotational block (docs/seeds/helideck.md §1.1).
 
     Returns (A11, A12, A22, B11, B12, B22) with A = dM/dphi, B = dM/dtheta (entries [1,1] <-> m22,
     [1,2] <-> m23, [2,2] <-> m33).

@@ -1,9 +1,9 @@
-"""Prescribed-performance pieces as pure functions (spec §§3, 4, 6, 7): the unit-test oracles.
+"""Prescribed-performance pieces as pure functions (docs/seeds/helideck.md §§3, 4, 6, 7): the unit-test oracles.
 
 * :func:`boundaries` - saturation-triggered boundaries rho_l, rho_u and their rates (paper 6-7),
 * :func:`transform` - error transformation z_1, P, Q (paper 10-13), optionally zero-preserving,
 * :func:`smoothstep` - h(s) of the auxiliary dynamic system (paper 18),
-* :func:`proj` / :func:`proj_scalar` - smooth projection operator (spec §7 [reconstructed:
+* :func:`proj` / :func:`proj_scalar` - smooth projection operator (docs/seeds/helideck.md §7 [reconstructed:
   Pomet-Praly / Lavretsky-Wise], property (theta - theta*)^T (Proj(y, theta) - y) <= 0),
 * :func:`xi_filter_rhs` - the saturation-triggered second-order filter (paper 8).
 
@@ -18,7 +18,7 @@ __all__ = ["boundaries", "transform", "smoothstep", "smoothstep_deriv", "proj", 
 
 
 def boundaries(t, rho_l0, rho_linf, mu_l, rho_u0, rho_uinf, mu_u, k_xi, omega, xi1a, xi2a, xi1b, xi2b):
-    """Saturation-triggered boundaries (spec §3).
+    """Saturation-triggered boundaries (docs/seeds/helideck.md §3).
 
     rho_l = -(rho_l0 - rho_linf) e^{-mu_l t} - rho_linf - k_xi xi_1a
     rho_u =  (rho_u0 - rho_uinf) e^{-mu_u t} + rho_uinf + k_xi xi_1b
@@ -34,7 +34,7 @@ def boundaries(t, rho_l0, rho_linf, mu_l, rho_u0, rho_uinf, mu_u, k_xi, omega, x
 
 
 def transform(e, rl, ru, drl, dru, zero_preserving=True):
-    """Error transformation (spec §4): returns (z_1, P, Q) with z_1' = P e' - Q.
+    """Error transformation (docs/seeds/helideck.md §4): returns (z_1, P, Q) with z_1' = P e' - Q.
 
     Paper (10): z_1 = 1/2 ln((e - rho_l)/(rho_u - e)); zero-preserving [reconstructed]:
     z_1 = 1/2 ln(rho_u (e - rho_l) / (-rho_l (rho_u - e))), so that z_1 = 0 <=> e = 0.
@@ -64,7 +64,7 @@ def smoothstep_deriv(s, ka, kb):
 
 
 def proj(y, theta, theta_max, eps=0.1):
-    """Smooth projection Proj(y, theta) keeping ||theta|| <= theta_max (spec §7); vectors."""
+    """Smooth projection Proj(y, theta) keeping ||theta|| <= theta_max (docs/seeds/helideck.md §7); vectors."""
     y = np.asarray(y, dtype=float)
     theta = np.asarray(theta, dtype=float)
     tm2 = theta_max * theta_max
@@ -86,7 +86,7 @@ def proj_scalar(y, theta, theta_max, eps=0.1):
 
 
 def xi_filter_rhs(xi1, xi2, u, omega, zeta, literal=False):
-    """Saturation-triggered filter (spec §3): xi1' = w xi2, xi2' = -2 zeta w xi2 - w xi1 + w u.
+    """Saturation-triggered filter (docs/seeds/helideck.md §3): xi1' = w xi2, xi2' = -2 zeta w xi2 - w xi1 + w u.
 
     Unit DC gain from u (= iota |dtau|) to xi1. ``literal``: xi2' = -zeta w xi2 - w (xi1 - u).
     """

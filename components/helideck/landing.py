@@ -1,4 +1,4 @@
-"""Helicopter landing load on the helideck (paper §4, spec §10).
+"""Helicopter landing load on the helideck (paper §4, docs/seeds/helideck.md §10).
 
     d_L = 1 / (a2 s^2 + a1 s + 1) * dbar_L                     (a2 = 0.4 s^2, a1 = 0.5 s)
     dbar_L(t) = sum_j s_j * W * tanh(r (t - t_j)) * 1[t >= t_j]     (W = 4900 N, r = 10 1/s)

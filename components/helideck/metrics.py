@@ -1,4 +1,4 @@
-"""Metrics of the helideck runs (spec §14 acceptance checks) as pure functions: arrays in, numbers out.
+"""Metrics of the helideck runs (docs/seeds/helideck.md §14 acceptance checks) as pure functions: arrays in, numbers out.
 
 Signals are the logged columns of a run (time ``t`` (N,), vectors (N, 3)); windows are in seconds.
 """
@@ -147,7 +147,7 @@ def relative_rms_error(t, f, f_hat, ref, t0, t1) -> np.ndarray:
 
 
 def sigma_table(q_s, qdot_s, qddot_s) -> dict[str, float]:
-    """Standard deviations of the ship motion in the units of spec §11.3 (m, m/s, m/s2, deg, deg/s)."""
+    """Standard deviations of the ship motion in the units of docs/seeds/helideck.md §11.3 (m, m/s, m/s2, deg, deg/s)."""
     q, v, a = (np.asarray(x, float) for x in (q_s, qdot_s, qddot_s))
     r2d = 180.0 / np.pi
     return {"heave": float(np.std(q[:, 0])), "heave_rate": float(np.std(v[:, 0])),

@@ -1,11 +1,11 @@
 """3-DOF active helideck platform (heave, roll, pitch) with a model perturbation.
 
-Paper eq. (1), Appendix A, Table 1; spec §1 (see :mod:`components.helideck.dynamics`):
+Paper eq. (1), Appendix A, Table 1; docs/seeds/helideck.md §1 (see :mod:`components.helideck.dynamics`):
 
     (1+p) M(q) q'' + (1+p) C(q, q') q' + (1+p) G = tau + f,    f = tau_s + [d_L, 0, 0]
 
 q = [z, phi, theta] of the supporting surface in the NED frame (z positive down). ``p`` is the
-spec's §1.3 model perturbation (``p = 0.10`` in the sea-state-4 runs, "dM = 10 % M, dC = 10 % C,
+docs/seeds/helideck.md §1.3 model perturbation (``p = 0.10`` in the sea-state-4 runs, "dM = 10 % M, dC = 10 % C,
 dG = 10 % G"); the controller and the disturbance estimator keep the nominal matrices, so the
 mismatch becomes part of the lumped disturbance they see.
 
@@ -46,13 +46,13 @@ class HelideckPlantParams:
     I_z: float = param(19.85, "kg.m2", "moment of inertia about the body z axis I_z (Table 1)")
     g: float = param(9.8, "m/s2", "gravity acceleration g (Table 1)")
     gravity_sign: float = param(-1.0, "1", "sign of G_1 = gravity_sign * m_p * g on the left-hand side "
-                                "(-1: z positive down, spec §1.2 [reconstructed])")
+                                "(-1: z positive down, docs/seeds/helideck.md §1.2 [reconstructed])")
     perturbation: float = param(0.0, "1", "model perturbation p: the plant uses (1+p)M, (1+p)C, (1+p)G "
-                                "(spec §1.3; 0.10 for the sea-state-4 runs)")
+                                "(docs/seeds/helideck.md §1.3; 0.10 for the sea-state-4 runs)")
     rigid_body_inertia: bool = param(False, "", "false: the paper's printed inertia block (default); "
-                                     "true: J = [[I_x,0],[0,I_y cos^2 phi + I_z sin^2 phi]] (spec §1)")
+                                     "true: J = [[I_x,0],[0,I_y cos^2 phi + I_z sin^2 phi]] (docs/seeds/helideck.md §1)")
     paper_coriolis: bool = param(False, "", "false: Christoffel C of the printed M (default, M'-2C skew); "
-                                 "true: the paper's printed C entries (spec §1.1)")
+                                 "true: the paper's printed C entries (docs/seeds/helideck.md §1.1)")
     q0: tuple = param((1.0, 0.5, 0.5), "", "initial [z (m), phi (rad), theta (rad)] (paper §4)")
     qdot0: tuple = param((0.0, 0.0, 0.0), "", "initial [z' (m/s), phi' (rad/s), theta' (rad/s)]")
     n_sub: int = param(1, "1", "RK4 sub-steps per communication step")

@@ -39,17 +39,17 @@ class _PpcCommonParams(NominalModelParams):
     rho_u0: tuple = param((2.01, 0.05, 0.05), "", "rho_u,i(0) before relaxation [m, rad, rad] (Table 5)")
     rho_linf: tuple = param((0.01, 0.005, 0.005), "", "|rho_l,i(inf)| [m, rad, rad] (Table 5)")
     rho_uinf: tuple = param((0.01, 0.005, 0.005), "", "rho_u,i(inf) [m, rad, rad] (Table 5)")
-    k1: tuple = param((1.0, 1.0, 1.0), "1/s", "K_1 diagonal (spec §5.1 reconstructed; paper prints 2e4, 1e4, 1e4)")
+    k1: tuple = param((1.0, 1.0, 1.0), "1/s", "K_1 diagonal (docs/seeds/helideck.md §5.1 reconstructed; paper prints 2e4, 1e4, 1e4)")
     k2: tuple = param((3000.0, 1000.0, 1500.0), "", "K_2 diagonal [N.s/m, N.m.s/rad, N.m.s/rad] "
-                      "(spec §5.1 reconstructed; paper prints 6, 5, 5)")
+                      "(docs/seeds/helideck.md §5.1 reconstructed; paper prints 6, 5, 5)")
     lambda_r1: float = param(10.0, "1/s", "adaptation gain lambda_r,1 of gamma_r (Table 5)")
     lambda_r2: float = param(2.0, "1/s", "decay rate lambda_r,2 of delta_r (Table 5)")
     gamma_r0: float = param(0.0, "", "gamma_r(0) [reconstructed]")
     delta_r0: float = param(1.0, "", "delta_r(0) > 0 [reconstructed]")
     gamma_r_max: float = param(100.0, "", "projection bound of gamma_r [reconstructed]")
     delta_min: float = param(1.0, "", "floor of delta_r inside eta_r (31) [reconstructed]")
-    proj_eps: float = param(0.1, "1", "projection band epsilon (spec §7)")
-    omega_f: float = param(50.0, "rad/s", "natural frequency w_f of the chi command filter (spec §8)")
+    proj_eps: float = param(0.1, "1", "projection band epsilon (docs/seeds/helideck.md §7)")
+    omega_f: float = param(50.0, "rad/s", "natural frequency w_f of the chi command filter (docs/seeds/helideck.md §8)")
     zeta_f: float = param(0.9, "1", "damping zeta_f of the chi command filter")
     n_sub: int = param(1, "1", "RK4 sub-steps per communication step")
     hold_lead: float = param(5e-4, "s", "hold-lead compensation: tau_c is evaluated at the predicted error "
@@ -99,14 +99,14 @@ class HelideckStbPpcParams(_PpcCommonParams):
     gamma_s0: float = param(0.0, "", "gamma_s(0) [reconstructed]")
     delta_s0: float = param(1.0, "", "delta_s(0) > 0 [reconstructed]")
     gamma_s_max: float = param(100.0, "", "projection bound of gamma_s [reconstructed]; RK4 needs "
-                               "dt (max K_kappa + gamma_s_max^2/delta_s_min) < 2.785 (spec §6)")
-    delta_s_min: float = param(4.0, "", "floor of delta_s inside eta_s (19) [reconstructed, spec §6]")
+                               "dt (max K_kappa + gamma_s_max^2/delta_s_min) < 2.785 (docs/seeds/helideck.md §6)")
+    delta_s_min: float = param(4.0, "", "floor of delta_s inside eta_s (19) [reconstructed, docs/seeds/helideck.md §6]")
     funnel_guard: bool = param(True, "", "relax the funnel when e comes within guard_lo/guard_hi of a bound")
     guard_lo: float = param(0.005, "1", "guard threshold: lowest admitted (e - rho_l)/(rho_u - rho_l)")
     guard_hi: float = param(0.995, "1", "guard threshold: highest admitted (e - rho_l)/(rho_u - rho_l)")
     guard_target: float = param(0.02, "1", "after a guard action e sits this fraction of the width from the bound")
     admissibility_relax: bool = param(True, "", "relax the violated side at the first sample so that e(0) is "
-                                      "admissible (spec §12)")
+                                      "admissible (docs/seeds/helideck.md §12)")
     admissibility_margin: float = param(0.1, "1", "e(0) = (1 - margin) rho(0) on a relaxed side")
     ads_integrator: int = param(1, "1", "integration of the ADS state kappa: 0 = RK4 with the other states (as "
                                 "the spec's reference; unstable at the onset of saturation), 1 = exponential, implicit in ||kappa|| "
@@ -142,8 +142,8 @@ class HelideckStbPpcParams(_PpcCommonParams):
 
 @dataclass(frozen=True)
 class HelideckConventionalPpcParams(_PpcCommonParams):
-    # The roll/pitch funnels start wide enough for e(0) = 0.5 rad (spec §12 "widen_rho0"): the
+    # The roll/pitch funnels start wide enough for e(0) = 0.5 rad (docs/seeds/helideck.md §12 "widen_rho0"): the
     # conventional PPC has no relaxation mechanism, so with the Table 5 value 0.05 rad it would be
     # singular at t = 0 - a trivial failure that says nothing about saturation.
-    rho_l0: tuple = param((2.01, 0.6, 0.6), "", "rho_l,i(0) magnitude [m, rad, rad] (spec §12 widen_rho0)")
-    rho_u0: tuple = param((2.01, 0.6, 0.6), "", "rho_u,i(0) [m, rad, rad] (spec §12 widen_rho0)")
+    rho_l0: tuple = param((2.01, 0.6, 0.6), "", "rho_l,i(0) magnitude [m, rad, rad] (docs/seeds/helideck.md §12 widen_rho0)")
+    rho_u0: tuple = param((2.01, 0.6, 0.6), "", "rho_u,i(0) [m, rad, rad] (docs/seeds/helideck.md §12 widen_rho0)")

@@ -1,6 +1,6 @@
 """Ship motion of the MSS supply vessel in irregular seas and the disturbance it induces.
 
-Spec §11 (paper §4, Tables 2-3; cited: MSS ``Wave_init.m``, ``waveMotionRAO.m``).
+docs/seeds/helideck.md §11 (paper §4, Tables 2-3; cited: MSS ``Wave_init.m``, ``waveMotionRAO.m``).
 
 Sea state (§11.2): ITTC spectrum S(w) = (5/16) H_s^2 w0^4 w^-5 exp(-(5/4)(w0/w)^4) [m^2 s];
 directional spreading D(psi) = K(s) cos^{2s}(psi - beta_mean) for |psi - beta_mean| <= pi/2,
@@ -34,7 +34,7 @@ acceleration and their damping on the base velocity, purely exogenous as the int
 assumption (§9) requires. (The -D_a q' - K_a q relative parts and the "moving_frame" model of
 §11.4 are not implemented: they would make tau_s depend on the platform state.)
 
-The wave sum (N_w * N_psi = 660 components) is the main cost of the whole simulation (spec §13); it
+The wave sum (N_w * N_psi = 660 components) is the main cost of the whole simulation (docs/seeds/helideck.md §13); it
 is one cos/sin evaluation of the 660 phases and one (12 x 1320) matrix-vector product per
 communication point, cached for repeated ``outputs`` calls at the same t.
 
@@ -102,7 +102,7 @@ def _so(wn: float, zeta: float, w):
 
 
 def rao_option_b(w, beta):
-    """Parametric heave/roll/pitch RAOs (spec §11.3 Option B); returns (H3 m/m, H4 rad/m, H5 rad/m)."""
+    """Parametric heave/roll/pitch RAOs (docs/seeds/helideck.md §11.3 Option B); returns (H3 m/m, H4 rad/m, H5 rad/m)."""
     w = np.asarray(w, dtype=float)
     beta = np.asarray(beta, dtype=float)
     k = w * w / G_WAVE
@@ -160,7 +160,7 @@ def rao_mss(w, beta, path: Path | None = None):
 
 def wave_components(hs: float, w0: float, beta_mean: float, s: float, n_freq: int, n_dir: int, seed: int,
                     w_max_factor: float = 3.0):
-    """Discretised directional sea (spec §11.2).
+    """Discretised directional sea (docs/seeds/helideck.md §11.2).
 
     Returns (w, psi, a, eps), each of shape (n_freq, n_dir): frequency (rad/s), direction (rad),
     amplitude (m) and phase (rad). The RNG draws the in-bin frequencies first, then the phases.
@@ -188,12 +188,12 @@ class HelideckShipMotionParams:
     w_max_factor: float = param(3.0, "1", "upper frequency of the discretisation / w0")
     seed: int = param(1, "1", "seed of the PCG64 generator (in-bin frequencies, then phases)")
     rao_model: int = param(0, "1", "0: MSS supply.mat if present else parametric; 1: MSS file; "
-                           "2: parametric Option B (spec §11.3)")
+                           "2: parametric Option B (docs/seeds/helideck.md §11.3)")
     x_h: float = param(0.0, "m", "deck point x (forward) from the motion reference point")
     y_h: float = param(0.0, "m", "deck point y (starboard) from the motion reference point")
-    m_a: tuple = param((50.0, 1.0, 1.0), "", "leg inertia M_a diagonal [kg, kg.m2, kg.m2] (spec §11.4)")
+    m_a: tuple = param((50.0, 1.0, 1.0), "", "leg inertia M_a diagonal [kg, kg.m2, kg.m2] (docs/seeds/helideck.md §11.4)")
     d_a: tuple = param((500.0, 50.0, 50.0), "", "leg damping D_a diagonal [N.s/m, N.m.s/rad, N.m.s/rad] "
-                       "(spec §11.4)")
+                       "(docs/seeds/helideck.md §11.4)")
     disturbance_scale: float = param(1.0, "1", "global factor on tau_s (ship_disturbance_scale)")
 
     def __post_init__(self):
@@ -301,7 +301,7 @@ N_TONES = 2
 
 @dataclass(frozen=True)
 class HelideckTwoToneParams:
-    omega: tuple = param((0.6, 0.8), "rad/s", "tone frequencies w_j (spec §11.4)")
+    omega: tuple = param((0.6, 0.8), "rad/s", "tone frequencies w_j (docs/seeds/helideck.md §11.4)")
     amplitude: tuple = param((150.0, 150.0, 1.0, 1.0, 1.0, 1.0), "",
                              "amplitudes A_ij, row-major (channel i = heave, roll, pitch; tone j): "
                              "N for heave, N.m for roll/pitch")
@@ -317,7 +317,7 @@ class HelideckTwoToneParams:
 
 
 class HelideckTwoTone(Block):
-    """Two-tone disturbance tau_s,i = sum_j A_ij sin(w_j t + phi_ij) (spec §11.4, ADE test)."""
+    """Two-tone disturbance tau_s,i = sum_j A_ij sin(w_j t + phi_ij) (docs/seeds/helideck.md §11.4, ADE test)."""
 
     DESCRIPTION = "Two-tone disturbance tau_s,i(t) = sum_j A_ij sin(w_j t + phi_ij) on heave/roll/pitch"
     Params = HelideckTwoToneParams

@@ -1,5 +1,5 @@
 """Linear MPC in increment (Delta u) form with hard MV bounds and soft output bounds, MATLAB
-MPC Toolbox conventions (seed eqs. 1-17; spec §3).
+MPC Toolbox conventions (seed eqs. 1-17; docs/seeds/mpc.md §3).
 
 Prediction model: the ZOH plant augmented with an output-disturbance integrator on every
 measured output (the estimator's public 8-state layout, see :mod:`components.mpc.estimator`),
@@ -20,7 +20,7 @@ with the reference held over the horizon (no preview), r(k+i) = w(k), or, if ``T
 seed's reference trajectory r(k+i) = w - exp(-i Ts / T_ref) (w - y^(k|k)) (eq. 11;
 [reconstructed] MATLAB has none, so T_ref = 0 by default).
 
-Constraints ``Omega DeltaU <= omega`` (seed eqs. 14-17; MATLAB defaults, spec §3.3): hard
+Constraints ``Omega DeltaU <= omega`` (seed eqs. 14-17; MATLAB defaults, docs/seeds/mpc.md §3.3): hard
 du_min <= Delta u <= du_max and u_min <= u(k+i) <= u_max (i < Hu suffices since u is constant
 after the control horizon); soft y_min - eps V_min <= y^(k+i) <= y_max + eps V_max (i = 1..Hp)
 on every output with a finite bound, with one slack eps >= 0 penalised by rho_eps eps^2

@@ -1,5 +1,5 @@
 """MATLAB-MPC-Toolbox-style steady-state Kalman estimator with output-disturbance integrators
-(spec §4), as its own block between the plant and the MPC so that it can be swapped.
+(docs/seeds/mpc.md §4), as its own block between the plant and the MPC so that it can be swapped.
 
 Model (MATLAB defaults, ``getoutdist`` / ``setEstimator``): the ZOH plant (Ad, Bd, C = I) plus
 integrated white noise on the measured outputs,
@@ -8,7 +8,7 @@ integrated white noise on the measured outputs,
 
 Integrators are added channel by channel in the order of ``output_integrators`` and kept only
 if the augmented model stays observable (all four here: Ad has no eigenvalue at 1). Noise
-covariances: unit variance (times ``gain_scale``^2, spec §4.6) on the integrator inputs, ``q_plant``
+covariances: unit variance (times ``gain_scale``^2, docs/seeds/mpc.md §4.6) on the integrator inputs, ``q_plant``
 (numerical regularisation, [reconstructed]) on the plant states, R = ``r_meas`` I on the
 measurements. Prior covariance P from the DARE, innovation gain ``M = P C_a' (C_a P C_a' + R)^-1``,
 predictor gain ``L = A_a M`` (``kalmd``).

@@ -1,4 +1,4 @@
-"""Metrics of the Squid MPC runs (spec §6; definitions [reconstructed], the paper gives none).
+"""Metrics of the Squid MPC runs (docs/seeds/mpc.md §6; definitions [reconstructed], the paper gives none).
 
 Pure functions: arrays in, numbers out.
 
@@ -50,7 +50,7 @@ def settling_time(t: np.ndarray, e: np.ndarray, t_start: float, t_end: float = n
 
 def timing_metrics(t, theta, theta_ref, band: float = BAND, t_sp=(10.0, 110.0), t_du=(150.0, 250.0),
                    t_dy=(250.0, np.inf)) -> dict[str, float]:
-    """``{"t_sp", "t_du", "t_dy"}`` [s] of one run (windows as in spec §6)."""
+    """``{"t_sp", "t_du", "t_dy"}`` [s] of one run (windows as in docs/seeds/mpc.md §6)."""
     e = np.asarray(theta, float) - np.asarray(theta_ref, float)
     return {"t_sp": settling_time(t, e, *t_sp, band=band),
             "t_du": settling_time(t, e, *t_du, band=band),
@@ -59,7 +59,7 @@ def timing_metrics(t, theta, theta_ref, band: float = BAND, t_sp=(10.0, 110.0), 
 
 def constraint_audit(dT1, theta, surge, epsilon, u_bounds=(-2.0, 2.0), theta_bounds=(-0.2, 0.2),
                      surge_bounds=(-5.0, 5.0)) -> dict[str, float]:
-    """Extremes against the bounds (spec §3.3, §6): hard MV bound, soft theta and u bounds.
+    """Extremes against the bounds (docs/seeds/mpc.md §3.3, §6): hard MV bound, soft theta and u bounds.
 
     Returns max|dT1|, the largest violation of each bound (<= 0 means respected, the margin),
     max|theta|, max|u| and the largest slack epsilon.

@@ -12,7 +12,7 @@ forward, z down, pitch positive nose up)::
 
 The physical model is written in the mass-matrix order ``[u, w, q, theta]`` of the seed and
 permuted to the public order ``STATE_ORDER = (u, q, w, theta)`` of the seed's text (the seed is
-internally inconsistent, spec §2.1):
+internally inconsistent, docs/seeds/mpc.md §2.1):
 
     M = [[ m - X_udot ,        0         ,      m z_G        , 0 ],
          [     0      ,    m - Z_wdot    , -(m x_G + Z_qdot) , 0 ],
@@ -68,7 +68,7 @@ G = 9.81  # m/s2
 
 @dataclass(frozen=True)
 class SquidModelParams:
-    """Physical parameters of the linear pitch model (all [reconstructed], spec §2.2)."""
+    """Physical parameters of the linear pitch model (all [reconstructed], docs/seeds/mpc.md §2.2)."""
 
     U0: float = param(2.0, "m/s", "trim forward speed U0 [paper]")
     m: float = param(50.0, "kg", "vehicle mass, neutrally buoyant (W = B = m g) [reconstructed]")
@@ -139,7 +139,7 @@ def model_from_params(p: SquidModelParams) -> tuple[np.ndarray, np.ndarray]:
 
 
 def auv_model(U0: float = 2.0, **overrides) -> tuple[np.ndarray, np.ndarray]:
-    """(A, B) of the reconstructed Squid pitch model at speed ``U0`` (spec §2.2).
+    """(A, B) of the reconstructed Squid pitch model at speed ``U0`` (docs/seeds/mpc.md §2.2).
 
     ``overrides`` replace fields of :class:`SquidModelParams` (e.g. ``z_G=0.02``).
     """

@@ -1,11 +1,11 @@
-"""Plant block: the linear Squid pitch model of spec §2, integrated exactly between samples.
+"""Plant block: the linear Squid pitch model of docs/seeds/mpc.md §2, integrated exactly between samples.
 
     x(t + dt) = Phi(dt) x(t) + Gamma(dt) (dT1 + d_u)       Phi, Gamma = ZOH of (A, B) over dt
 
 (matrix exponential, identical to MATLAB ``c2d(..., 'zoh')``; exact for a held input, so the
 plant gives the same samples for any communication step that divides the MPC sample time).
 The unmeasured input disturbance d_u is added to the controller's dT1 at the plant input, the
-unmeasured output disturbance d_theta is added to the measured pitch angle (spec §5).
+unmeasured output disturbance d_theta is added to the measured pitch angle (docs/seeds/mpc.md §5).
 
 ========  ===========  =====  ====================================================================
 port      causality    unit   meaning

@@ -1,4 +1,4 @@
-"""Scenario source of the Squid MPC runs (spec §5): a rectangular pulse (time only).
+"""Scenario source of the Squid MPC runs (docs/seeds/mpc.md §5): a rectangular pulse (time only).
 
 * pitch set-point: pulse of 0.1 rad from t = 10 s for 100 s (MATLAB scenario "pulse");
 * (the unmeasured input disturbance, a step of d_u on dT1 at t = 150 s, uses the generic

@@ -3,7 +3,7 @@
 * ``auv``: FMU / no-FMI <= 1.5 and a real-time factor >= 20 on one core (issue 3).
 * ``auv_calls``: the three ways the master can make the per-step FMI calls of PythonFMU FMUs
   (``MARINE_FMU_CALLS``: the C module, bare PyDLL pointers, FMPy's ctypes functions), run
-  alternately, as ratios to the C module. It reproduces the README's account of the FMI boundary.
+  alternately, as ratios to the C module. It reproduces the account of the FMI boundary in docs/benchmarks.md.
 """
 from __future__ import annotations
 

@@ -8,7 +8,7 @@
   machinery (Dask, runner processes, FMU loading, result transfer and writing) keeps (target
   >= 0.9). The cluster's start-up (with its workers importing the project) is reported apart: on
   an existing cluster it is paid once, not per sweep.
-* ``sweep_leak``: PythonFMU's leak per instantiation (FMI notes item C), measured in a fresh
+* ``sweep_leak``: PythonFMU's leak per instantiation (docs/fmi-notes.md, defect C), measured in a fresh
   process over many short runs: resident memory and ``sys.path`` growth, and the time per run
   at the start and at the end (does it slow down?). It sets the default ``runs_per_process``.
 """

@@ -26,7 +26,7 @@ All FMUs are FMI 2.0 co-simulation FMUs built with PythonFMU; they can save and 
 dependencies and InitialUnknowns. Vectors are FMI scalars `x[1]` ... `x[n]` (structured naming); a
 scenario may connect a whole vector by its base name. "Feedthrough" lists the inputs an output
 depends on at the same communication point ("-" = state only: a legal place to close a loop).
-Running these FMUs outside Python is described in the project README ("Our FMUs in other tools").
+Running these FMUs outside Python is described in docs/exchange.md ("What a host needs to run our FMUs").
 Drop third-party FMUs into `fmus/thirdparty/` (git-ignored) or anywhere inside the project.
 """
 

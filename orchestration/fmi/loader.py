@@ -127,7 +127,7 @@ class FmuLoader:
         earlier = FmuLoader._python_libraries.get(str(path))
         if python_fmu and earlier is not None and earlier != key:
             # A second version of a PythonFMU library in one process would share the first one's
-            # Python modules by name (defect B) and has been seen to corrupt the heap at exit.
+            # Python modules by name (defect B (docs/fmi-notes.md)) and has been seen to corrupt the heap at exit.
             raise SimulationError(component, 0.0, f"{path.name} changed on disk after this process loaded it "
                                   f"(rebuilt?); a PythonFMU FMU cannot be loaded again in the same process: "
                                   f"start a new process")

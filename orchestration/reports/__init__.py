@@ -1,0 +1,1 @@
+"""The seed systems' reports (make auv, make helideck, make mpc): cases, metrics tables and figures."""

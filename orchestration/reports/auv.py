@@ -10,8 +10,8 @@ IC1 with the noise switched off (the spec's noise-free observer check), and writ
   a run that fails (the comparison methods' singularity, an expected outcome of Case 3) keeps
   its samples up to the failure;
 * ``runs.csv``: every run, ``ok`` or ``failed at t = ... s`` with the component and the reason;
-* ``table5.csv``: RMSE and TECI per method (paper Table 5 layout; spec §7 definitions);
-* ``acceptance.csv``: the spec §8 checks 1-11 with measured value, threshold and verdict;
+* ``table5.csv``: RMSE and TECI per method (paper Table 5 layout; docs/seeds/auv.md §7 definitions);
+* ``acceptance.csv``: the docs/seeds/auv.md §8 checks 1-11 with measured value, threshold and verdict;
 * ``perf.csv``: real-time factor of Case 1 IC1 through the FMUs and without FMI, their ratio and
   each block's cost per step (profiled run);
 * ``fig05_configuration.png`` ... ``fig24_method2_b78_thrust.png``: the paper's Figs 5-24.
@@ -61,7 +61,7 @@ def _delta(res) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------------------------
-# acceptance checks (spec §8 items 1-11), measured on the runs
+# acceptance checks (docs/seeds/auv.md §8 items 1-11), measured on the runs
 # --------------------------------------------------------------------------------------------
 def acceptance(runs) -> list[list]:
     rows = []
@@ -378,12 +378,12 @@ def main(argv: list[str] | None = None) -> int:
         trows.append([LABEL[n], f"{rr:.5f}", f"{rb:.5f}", f"{tt:.3f}", f"{tf:.1f}",
                       status(r).split(" (")[0] + (" (up to the failure)" if not r.ok else "")])
     write_csv(out / "table5.csv", header, trows)
-    print_table("Table 5: RMSE and TECI (mean over the samples, spec §7), Case 3, IC1", header, trows)
+    print_table("Table 5: RMSE and TECI (mean over the samples, docs/seeds/auv.md §7), Case 3, IC1", header, trows)
 
     arows = acceptance(runs)
     aheader = ["item", "check", "measured", "threshold", "verdict"]
     write_csv(out / "acceptance.csv", aheader, arows)
-    print_table("Spec §8 acceptance checks", aheader, arows)
+    print_table("docs/seeds/auv.md §8 acceptance checks", aheader, arows)
 
     figs = figures(runs, out)
 

@@ -5,10 +5,10 @@ scenario of ``scenarios/helideck/`` through :func:`orchestration.run_scenario` (
 ``--no-fmi``) and writes into ``results/helideck/`` (or ``--out``):
 
 * ``<scenario>/``: the recorded run (CSV streamed by the master, every 10 ms);
-* ``checks.csv``: the spec §14 acceptance checks 1-5 per run, measured value beside the threshold
+* ``checks.csv``: the docs/seeds/helideck.md §14 acceptance checks 1-5 per run, measured value beside the threshold
   and the spec's reference simulation;
 * ``ship_motion.csv``: check 6, standard deviations of the supply-vessel motion (600 s) against the
-  spec §11.3 table, MSS RAO file and parametric Option B;
+  docs/seeds/helideck.md §11.3 table, MSS RAO file and parametric Option B;
 * ``cost.csv``: wall time and per-block cost per base step (set/get/doStep, from the master's
   profiler) of every run;
 * figures mirroring the paper: ``fig02-04_ss2_states.png`` (z, phi, theta with rho_l, rho_u),
@@ -38,7 +38,7 @@ STB_RUNS = ("nowave", "ss2", "ss4", "two_tone")
 E_BOUND = np.array([0.01, 0.005, 0.005])
 T_CONV, WINDOW = 20.0, 3.0
 STRESS_E1_MAX = 1.5   # m, the bound tests/helideck puts on SS4 +-9 kN's excursion (measured 1.21 m)
-#: spec §14 reference numbers (independent monolithic RK4 simulation)
+#: docs/seeds/helideck.md §14 reference numbers (independent monolithic RK4 simulation)
 REFERENCE = {
     "nowave": {"max_e_after20": "7.0e-6 m, 2.7e-17, 8.7e-15 rad", "guard_steps": "87", "max_tau1": "9002 N",
                "ade": "rms(f1-f1_hat) 0.012 N", "max_e1_after5": "0.43 m"},
@@ -83,7 +83,7 @@ def _g(v, nd=3):
 
 # ---- checks -------------------------------------------------------------------------------------
 def _checks(name, res):
-    """Spec §14 checks 1-4 on one run: list of (check, measured, threshold, pass)."""
+    """docs/seeds/helideck.md §14 checks 1-4 on one run: list of (check, measured, threshold, pass)."""
     t = res.time
     e, rl, ru = res.signal("ctrl.e"), res.signal("ctrl.rho_l"), res.signal("ctrl.rho_u")
     d, kappa, tau = res.signal("sat.delta"), res.signal("ctrl.kappa"), res.signal("sat.y")
@@ -450,7 +450,7 @@ def main(argv: list[str] | None = None) -> int:
     chk_rows = _check_rows(runs)
     header = ["run", "check", "measured", "threshold", "pass", "spec reference"]
     write_csv(out / "checks.csv", header, chk_rows)
-    print_table("Spec §14 acceptance checks", header, chk_rows)
+    print_table("docs/seeds/helideck.md §14 acceptance checks", header, chk_rows)
 
     cheader = ["run", "mode", "wall s", "steps", "us/step", "ship us", "landing us", "plant us", "ade us",
                "ctrl us", "sat us", "master us"]
@@ -458,7 +458,7 @@ def main(argv: list[str] | None = None) -> int:
     print_table("Cost per base step (set + get + doStep per block; master loop)", cheader, cost_rows)
 
     srows = _ship_table()
-    sheader = ["sea", "RAOs", "signal", "spec §11.3", "measured (seed 1, 600 s)", "deviation", "within 25 %"]
+    sheader = ["sea", "RAOs", "signal", "docs/seeds/helideck.md §11.3", "measured (seed 1, 600 s)", "deviation", "within 25 %"]
     write_csv(out / "ship_motion.csv", sheader, srows)
     print_table("Check 6: ship-motion statistics", sheader, srows)
 

@@ -1,7 +1,7 @@
 """Report of seed 002 (Budiyono 2011, constrained MPC of the AUV Squid pitch loop): ``make mpc``.
 
 Runs ``scenarios/mpc/case_a.toml`` and ``case_b.toml`` through :func:`orchestration.run_scenario`,
-plus the disturbance-size and estimator sweeps of spec §5-6 (as parameter overrides), and writes
+plus the disturbance-size and estimator sweeps of docs/seeds/mpc.md §5-6 (as parameter overrides), and writes
 into ``results/mpc/`` (or ``--out``):
 
 * ``case_a/``, ``case_b/``: the recorded runs (CSV streamed by the master);
@@ -14,7 +14,7 @@ into ``results/mpc/`` (or ``--out``):
 * ``theta_dT1.png`` (theta, theta_ref, dT1 and its bounds, both cases on shared axes) and
   ``case_a_states.png`` / ``case_b_states.png`` (theta & r, dT1, u, w, q; the seed's Figs. 2-5).
 
-QP solver choice (for the README): the MPC solves its QP with DAQP, a dual active-set solver
+QP solver choice (docs/dependencies.md): the MPC solves its QP with DAQP, a dual active-set solver
 written for MPC (Arnstrom, Bemporad, Axehill, IEEE TAC 2022) and maintained on PyPI. An active-set
 method is what MATLAB's MPC Toolbox uses by default (KWIK), it returns the exact optimum of this
 small dense problem (5 variables, 44 rows) with the active constraints met to machine precision,

@@ -5,9 +5,9 @@ The runner (``python -m orchestration.sweep --runner``) is started from this che
 FMUs (FMU objects do not pickle) and is replaced after ``runs_per_process`` runs. Why a subprocess
 rather than recycling Dask's own workers (worker lifetime, a restart plugin): it works unchanged on
 any existing cluster (nothing to configure on it); an FMU that crashes its process (PythonFMU
-defect A) kills only the runner (the run is recorded as ``crashed`` and a new runner takes the next
+defect A (docs/fmi-notes.md)) kills only the runner (the run is recorded as ``crashed`` and a new runner takes the next
 one, while the Dask worker and its other tasks carry on); a hung run can be killed (``timeout``);
-and the leak of PythonFMU's instantiations (FMI notes item C) is bounded by recycling. Every
+and the leak of PythonFMU's instantiations (docs/fmi-notes.md, defect C) is bounded by recycling. Every
 thread that calls :func:`execute_run` (the serial driver, or each Dask worker thread) keeps its own
 runner.
 

@@ -20,7 +20,7 @@ GRID_KINDS = ("values", "linspace", "range")
 RANDOM_KINDS = ("uniform", "normal", "integers")
 AXIS_KINDS = GRID_KINDS + RANDOM_KINDS
 STATUSES = ("ok", "failed", "crashed", "timeout")
-#: Runs served by one runner process before it is replaced (FMI notes item C: every PythonFMU
+#: Runs served by one runner process before it is replaced (docs/fmi-notes.md, defect C: every PythonFMU
 #: instantiation leaks; measured here about 0.3 MB per 100 instantiations, see `make bench`).
 RUNS_PER_PROCESS = 50
 

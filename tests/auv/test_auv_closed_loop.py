@@ -1,4 +1,4 @@
-"""Layers 2-3: the spec §8 acceptance checks 1-12 on the closed loops of scenarios/auv through
+"""Layers 2-3: the docs/seeds/auv.md §8 acceptance checks 1-12 on the closed loops of scenarios/auv through
 ``run_scenario`` (no-FMI; full 30 s horizons, about 0.5 s each), plus FMU runs and the
 no-FMI/FMU agreement (marked ``fmu``).
 
@@ -76,7 +76,7 @@ def case3():
 
 
 def _delta(res, factor=1.2):
-    """The true lumped uncertainty Delta from the recorded truth (spec §1.3)."""
+    """The true lumped uncertainty Delta from the recorded truth (docs/seeds/auv.md §1.3)."""
     return lumped_uncertainty(res.signal("plant.R"), res.signal("plant.xi"), res.signal("sat.y"),
                               res.signal("dist.tau_d"), ModelParams(), factor)
 
@@ -175,7 +175,7 @@ def test_item6_pulse_pushes_the_attitude_outside(case2):
 # break another check (exact-ZOH alpha_dot filter: 1.79 s, but Case 1 IC3 misses item 1 and the (78)
 # bounds no longer lower RMSE_b, item 9; observer sub-steps with xi held: 1.85 s, but item 8 fails;
 # a trapezoidal alpha_f update: 1.78 s, but item 1 fails).
-# The spec's §5.4 caveat (rho_inf,R = 0.01 rad with >= 80 N.m pulses: saturated limit
+# The docs/seeds/auv.md §5.4 caveat (rho_inf,R = 0.01 rad with >= 80 N.m pulses: saturated limit
 # cycle) is reproduced exactly (test below), so the loop behaves like the spec's reference there.
 def test_item6_attitude_back_inside_for_good_within_2_25_s_after_the_pulse(case2):
     for ic, r in case2.items():
@@ -202,11 +202,11 @@ def test_item6_the_laws_return_within_2_s_when_sampled_at_5_ms(tmp_path):
     assert t_out is not None and t_out + FINE_STEP - PULSE[1] <= RETURN_WITHIN_5MS, t_out
 
 
-CAVEAT_RHOINF, CAVEAT_PULSE = 0.01, 80.0     # rad, N.m: spec §5.4 caveat
+CAVEAT_RHOINF, CAVEAT_PULSE = 0.01, 80.0     # rad, N.m: docs/seeds/auv.md §5.4 caveat
 
 
 def test_spec_5_4_caveat_small_attitude_bound_and_80_N_m_pulse_give_a_saturated_limit_cycle():
-    """Spec §5.4: with rho_inf,R = 0.01 rad and pulses >= 80 N.m the reference fell into a saturated
+    """docs/seeds/auv.md §5.4: with rho_inf,R = 0.01 rad and pulses >= 80 N.m the reference fell into a saturated
     limit cycle; ours does too (the torque stays saturated and the attitude outside to the end)."""
     r = _run("case2_ic1", overrides={"ctrl.rhoinf_att": CAVEAT_RHOINF,
                                      "dist.pulse": [CAVEAT_PULSE, -CAVEAT_PULSE, CAVEAT_PULSE, 0.0, 0.0, 0.0]})

@@ -30,9 +30,9 @@ TOL_ROUNDTRIP = 1e-12          # T(T^-1(eps)) = eps, T^-1(T(z)) = z
 TOL_FD = 1e-5                  # derivative checks against central differences (spec: 1e-5)
 TOL_SKEW = 1e-12               # C + C^T = 0
 TOL_ENERGY = 1e-6              # relative kinetic-energy drift over 10 s with D = G = tau = 0
-TOL_ORTHO = 1e-12              # |R^T R - I| after a long run (spec §1.6)
+TOL_ORTHO = 1e-12              # |R^T R - I| after a long run (docs/seeds/auv.md §1.6)
 EPS_ZERO = 1e-6                # "eps reached 0" in the sampled closed loop (discrete chatter band)
-T_C = 4.0                      # s, controller predefined time (spec §4.7)
+T_C = 4.0                      # s, controller predefined time (docs/seeds/auv.md §4.7)
 
 rng = np.random.default_rng(20260417)
 
@@ -42,7 +42,7 @@ def _rot(w):
 
 
 # --------------------------------------------------------------------------------------------
-# transformation T (spec §3.3)
+# transformation T (docs/seeds/auv.md §3.3)
 # --------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("a", [1.0, 2.0])
 def test_T_and_its_inverse_are_inverse_on_minus_50_to_50(a):
@@ -75,7 +75,7 @@ def test_T_derivative_matches_finite_difference_and_stays_in_its_bounds():
         fd = (shear_solve(z + d, KAPPA)[0] - shear_solve(z - d, KAPPA)[0]) / (2 * d)
         assert abs(r - fd) <= TOL_FD
         assert lo - 1e-15 <= r <= hi + 1e-15
-    assert (lo, hi) == pytest.approx((0.850, 5.671), abs=1e-3)   # spec §3.3, beta = 10 deg
+    assert (lo, hi) == pytest.approx((0.850, 5.671), abs=1e-3)   # docs/seeds/auv.md §3.3, beta = 10 deg
 
 
 def test_rotation_variant_is_monotone_with_slope_at_most_cot_beta():
@@ -98,7 +98,7 @@ def test_rotation_variant_is_monotone_with_slope_at_most_cot_beta():
 
 
 # --------------------------------------------------------------------------------------------
-# (eps, Xi, phi) blocks: eps_dot = Xi (e_dot - phi) for all three methods (spec §3.4, §6)
+# (eps, Xi, phi) blocks: eps_dot = Xi (e_dot - phi) for all three methods (docs/seeds/auv.md §3.4, §6)
 # --------------------------------------------------------------------------------------------
 def _transforms():
     att, pos = ExpBound(1.0, 0.03, 0.5), ExpBound(3.0, 0.1, 0.4)
@@ -158,7 +158,7 @@ def test_bounds_and_shift_function_derivatives():
 
 
 # --------------------------------------------------------------------------------------------
-# predefined-time injection (spec §4.1)
+# predefined-time injection (docs/seeds/auv.md §4.1)
 # --------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("p,T", [(0.3, 4.0), (0.3, 1.0), (0.5, 2.0), (0.1, 10.0)])
 def test_phi_p_gives_the_predefined_time_lyapunov_inequality(p, T):
@@ -206,7 +206,7 @@ def test_closed_loop_eps_reaches_zero_before_Tc_without_saturation_and_exact_del
 
 
 # --------------------------------------------------------------------------------------------
-# SO(3) / SE(3) errors (spec §2)
+# SO(3) / SE(3) errors (docs/seeds/auv.md §2)
 # --------------------------------------------------------------------------------------------
 def test_so3_log_inverts_exp_including_small_and_near_pi_angles():
     for th in (0.0, 1e-9, 1e-5, 0.3, 1.5, 2.9, 3.0, 3.1, math.pi - 1e-7):
@@ -284,7 +284,7 @@ def test_euler_roundtrip_and_convention():
 
 
 # --------------------------------------------------------------------------------------------
-# the rigid-body model and plant (spec §1)
+# the rigid-body model and plant (docs/seeds/auv.md §1)
 # --------------------------------------------------------------------------------------------
 def test_coriolis_matrix_is_skew_symmetric_and_matches_the_force_expression():
     body = RigidBody(ModelParams(), 1.0)
@@ -378,7 +378,7 @@ def test_reference_velocities_are_the_left_trivialised_derivative():
         np.testing.assert_allclose(np.r_[W[2, 1], W[0, 2], W[1, 0], nu], y[s["xi_d"]], atol=1e-7)
     y = ref.outputs(10.0, None)
     np.testing.assert_allclose(y[s["b_d"]], [4 * math.sin(1.0), 4 - 4 * math.cos(1.0), 1.0])
-    assert y[s["xi_d"]][3] == pytest.approx(0.4123, abs=1e-4)                      # spec §5.2
+    assert y[s["xi_d"]][3] == pytest.approx(0.4123, abs=1e-4)                      # docs/seeds/auv.md §5.2
     assert y[s["euler_d"]][1] == pytest.approx(-math.atan(0.25))
 
 
@@ -461,7 +461,7 @@ def _controller_inputs(seed=0):
 
 @pytest.mark.parametrize("method", [1, 2])
 def test_swapping_only_the_transformation_block_turns_proposed_into_method(method):
-    """Spec §8 item 12: the (eps, Xi, phi) block is the only difference between the methods."""
+    """docs/seeds/auv.md §8 item 12: the (eps, Xi, phi) block is the only difference between the methods."""
     bounds = dict(rho0_att=1.0, rhoinf_att=0.03, l_att=0.5, rho0_pos=3.0, rhoinf_pos=0.1, l_pos=0.4)
     native = AuvController(method=method, **bounds)
     swapped = AuvController(method=0, **bounds)
@@ -477,7 +477,7 @@ def test_swapping_only_the_transformation_block_turns_proposed_into_method(metho
 
 
 def test_closed_loop_error_dynamics_match_the_design_identities():
-    """With the exact model and Delta_hat = Delta, lambda = 0 (spec §4.2-4.3):
+    """With the exact model and Delta_hat = Delta, lambda = 0 (docs/seeds/auv.md §4.2-4.3):
     eps_dot = -K1 eps - Phi(eps) + Xi G S  and  S_dot = -K2 S - Phi(S) - gamma G^T Xi eps."""
     h = 1e-4
     plant, ref = AuvPlant(n_sub=1), AuvReference()

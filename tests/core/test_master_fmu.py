@@ -163,7 +163,7 @@ def test_invalid_parameter_is_reported_by_the_fmu(fmus_built, tmp_path):
 
 
 def test_fmu_state_rollback_repeats_bit_identically(fmus_built, tmp_path):
-    """PythonFMU defect E: the lag's state x is not a registered variable; it must still roll back."""
+    """PythonFMU defect E (docs/fmi-notes.md): the lag's state x is not a registered variable; it must still roll back."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 

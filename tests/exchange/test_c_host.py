@@ -1,8 +1,8 @@
-"""What a non-Python host needs to run our FMUs (FMI_NOTES item F), measured with a C importer.
+"""What a non-Python host needs to run our FMUs (docs/fmi-notes.md, defect F), measured with a C importer.
 
 ``c/host.c`` is the smallest FMI 2.0 importer a C/C++ tool has: dlopen the FMU's
 ``binaries/linux64/<id>.so``, instantiate, initialise, step, read, free. These tests pin what the
-README section "Our FMUs in other tools" says:
+section "What a host needs to run our FMUs" of docs/exchange.md says:
 
 * the binary does not link libpython: without it, ``dlopen(RTLD_NOW)`` fails on an undefined
   ``_Py...`` symbol (a host that dlopens lazily dies at the first call instead);

@@ -13,7 +13,7 @@ from components.helideck.waves import (HelideckShipMotion, HelideckTwoTone, ittc
                                        rao_mss, rao_option_b, spreading, spreading_constant)
 from components.registry import block_class
 
-# spec §11.3 calibration targets (standard deviations; exact MSS RAOs)
+# docs/seeds/helideck.md §11.3 calibration targets (standard deviations; exact MSS RAOs)
 SIGMA = {
     "ss2": {"heave": 0.058, "heave_rate": 0.045, "heave_acc": 0.037, "roll_deg": 0.16, "roll_rate_deg": 0.13,
             "pitch_deg": 0.19, "pitch_rate_deg": 0.16},
@@ -25,7 +25,7 @@ SIGMA_DECK30 = {"ss2": {"heave": 0.129, "heave_rate": 0.105, "heave_acc": 0.090}
 SEA = {"ss2": dict(hs=0.5, omega0=0.8, beta_mean=math.radians(30.0), spreading=2.0),
        "ss4": dict(hs=2.5, omega0=0.6, beta_mean=math.radians(120.0), spreading=3.0)}
 SIGMA_REL_TOL = 0.25      # spec check 6: within 25 % (600 s realisations, seed-dependent)
-HS_REL_TOL = 0.02         # 4 sqrt(sum a^2 / 2) = H_s within 2 % (spec §11.2)
+HS_REL_TOL = 0.02         # 4 sqrt(sum a^2 / 2) = H_s within 2 % (docs/seeds/helideck.md §11.2)
 REALISATION = 600.0       # s
 SAMPLE = 0.05             # s
 

@@ -1,4 +1,4 @@
-"""Spec §14 acceptance checks 1-5 on the co-simulated closed loops (``run_scenario``).
+"""docs/seeds/helideck.md §14 acceptance checks 1-5 on the co-simulated closed loops (``run_scenario``).
 
 Every scenario runs once per session (no-FMI; the FMU layer has its own tests below). SS2 (60 s),
 no waves (60 s) and the conventional-PPC comparisons run by default; SS4 (150 s), the two-tone ADE
@@ -17,7 +17,7 @@ from orchestration import load_scenario, run_scenario
 
 SCEN = Path(__file__).resolve().parents[2] / "scenarios" / "helideck"
 
-# ---- spec §14 thresholds ----------------------------------------------------------------------
+# ---- docs/seeds/helideck.md §14 thresholds ----------------------------------------------------------------------
 T_CONVERGED = 20.0                      # s, check 2 / 4a: "after 20 s"
 E_BOUND = np.array([0.01, 0.005, 0.005])  # m, rad, rad: rho_inf (check 2)
 EVENT_WINDOW = 3.0                      # s, guard / convergence windows after t = 0 and events (1b, 2)

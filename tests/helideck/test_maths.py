@@ -1,4 +1,4 @@
-"""Helideck maths against analytic oracles and invariants (spec §14 item 7), no master needed."""
+"""Helideck maths against analytic oracles and invariants (docs/seeds/helideck.md §14 item 7), no master needed."""
 from __future__ import annotations
 
 import math
@@ -19,13 +19,13 @@ FD_REL_TOL = 1e-6          # finite-difference check of z1' = P e' - Q
 SKEW_TOL = 1e-13           # M' - 2C skew-symmetry (relative to max |M'|)
 DC_GAIN_TOL = 1e-9
 PROJ_STEP_TOL = 1e-4      # discrete-step overshoot of the projection bound
-OBSERVER_REL_TOL = 1e-8    # filtered observer vs q'' form (spec §14 item 7)
+OBSERVER_REL_TOL = 1e-8    # filtered observer vs q'' form (docs/seeds/helideck.md §14 item 7)
 LANDING_STEADY = 4900.0    # N
 LANDING_PEAK = 6170.0      # N, spec "peak ~ 6170" (reference 6162)
 LANDING_PEAK_TOL = 0.01    # relative
 
 
-# ---- error transformation (spec §4) -------------------------------------------------------------
+# ---- error transformation (docs/seeds/helideck.md §4) -------------------------------------------------------------
 def _trajectory(t):
     """A smooth error and saturation-filter trajectory with the filter relation xi1' = w xi2."""
     w = 1.0
@@ -81,7 +81,7 @@ def test_controller_funnel_matches_pure_functions():
         assert y[sl["chi"]][i] == pytest.approx((Q - p.k1[i] * z1) / P, rel=1e-12, abs=1e-14)
 
 
-# ---- plant model (spec §1) ----------------------------------------------------------------------
+# ---- plant model (docs/seeds/helideck.md §1) ----------------------------------------------------------------------
 def _M(phi, theta, rigid=False):
     m22, m23, m33 = dyn.inertia(phi, theta, IX, IY, IZ, rigid)
     return np.array([[m22, m23], [m23, m33]])
@@ -115,7 +115,7 @@ def test_mdot_minus_2c_is_skew_symmetric_with_christoffel(rigid):
 
 
 def test_printed_coriolis_is_not_skew_compatible():
-    """The paper's printed C (symmetric, diagonal = M') violates the property its proof uses (spec §1.1)."""
+    """The paper's printed C (symmetric, diagonal = M') violates the property its proof uses (docs/seeds/helideck.md §1.1)."""
     ph, th, dph, dth = 0.4, -0.3, 1.0, 0.5
     h = 1e-6
     mdot = (_M(ph + h * dph, th + h * dth) - _M(ph - h * dph, th - h * dth)) / (2 * h)
@@ -165,7 +165,7 @@ def test_plant_f_output_and_parameter_messages():
         HelideckPlant(q0=(0.0, 0.0))
 
 
-# ---- saturation-triggered filter, smoothstep, projection (spec §§3, 6, 7) ----------------------
+# ---- saturation-triggered filter, smoothstep, projection (docs/seeds/helideck.md §§3, 6, 7) ----------------------
 @pytest.mark.parametrize("literal", [False, True])
 def test_xi_filter_has_unit_dc_gain(literal):
     w, zeta, u = 1.0, 1.1, 7.5
@@ -224,7 +224,7 @@ def test_ade_projection_bounds_theta():
     assert np.all(np.linalg.norm(th, axis=1) <= 2.0 * (1 + 1e-6))
 
 
-# ---- observer forms (spec §9) -------------------------------------------------------------------
+# ---- observer forms (docs/seeds/helideck.md §9) -------------------------------------------------------------------
 def test_filtered_observer_equals_qddot_form():
     p = HelideckAde().p
     om = list(p.omega)
@@ -266,7 +266,7 @@ def test_filtered_observer_equals_qddot_form():
     assert np.max(np.abs(xh_filtered - xh)) <= OBSERVER_REL_TOL * np.max(np.abs(xh))
 
 
-# ---- landing load (spec §10) --------------------------------------------------------------------
+# ---- landing load (docs/seeds/helideck.md §10) --------------------------------------------------------------------
 def _landing_run(stop, **kw):
     b = HelideckLandingLoad(**kw)
     d = []
@@ -378,7 +378,7 @@ def test_ade_parameter_messages():
         HelideckAde(L=(1.0, 0.0, 0.0))
 
 
-# ---- auxiliary dynamic system integration (spec §6) ---------------------------------------------
+# ---- auxiliary dynamic system integration (docs/seeds/helideck.md §6) ---------------------------------------------
 ADS_REL_TOL = 1e-3
 
 
@@ -418,4 +418,4 @@ def test_ads_exponential_step_follows_the_stiff_ode_and_rk4_does_not():
     nref = np.linalg.norm(kref, axis=1)
     assert np.all(nref[5:] > p.kappa_a) and np.all(nref < p.kappa_b)
     np.testing.assert_allclose(runs[1][10:], kref[10:], rtol=ADS_REL_TOL, atol=ADS_REL_TOL * p.kappa_a)
-    assert np.max(np.linalg.norm(runs[0], axis=1)) > 10 * p.kappa_b      # the RK4 artefact of spec §14
+    assert np.max(np.linalg.norm(runs[0], axis=1)) > 10 * p.kappa_b      # the RK4 artefact of docs/seeds/helideck.md §14

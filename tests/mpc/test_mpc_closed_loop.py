@@ -1,4 +1,4 @@
-"""Layers 2-3: the spec §6 acceptance checks on the closed loop through ``run_scenario``
+"""Layers 2-3: the docs/seeds/mpc.md §6 acceptance checks on the closed loop through ``run_scenario``
 (no-FMI for most checks; one FMU run and a no-FMI/FMU agreement check, marked ``fmu``)."""
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from orchestration import run_scenario
 SCEN = Path(__file__).resolve().parents[2] / "scenarios" / "mpc"
 CASE_A, CASE_B = SCEN / "case_a.toml", SCEN / "case_b.toml"
 
-# spec §6 thresholds
+# docs/seeds/mpc.md §6 thresholds
 T_SP_A = (15.0, 25.0)         # s
 T_DU_A = (18.0, 32.0)         # s, d_u = 0.25 N
 T_SP_B = (40.0, 60.0)         # s

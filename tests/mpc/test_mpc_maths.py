@@ -22,7 +22,7 @@ from components.mpc.sources import PulseSource
 
 TH = STATE_ORDER.index("theta")
 
-# ---- spec §2.2 regression tables (public order [u, q, w, theta]) ---------------------------------
+# ---- docs/seeds/mpc.md §2.2 regression tables (public order [u, q, w, theta]) ---------------------------------
 A_TABLE = [[-3.810924e-01, 7.210234e-03, -4.515147e-03, 3.605292e-03],
            [1.470048e-02, -7.570746e-01, 4.740904e-01, -3.785557e-01],
            [-2.800091e-04, 9.191824e-01, -5.804589e-01, 7.210584e-03],
@@ -73,9 +73,9 @@ def test_model_regression():
     assert np.max(np.abs(eig - ref)) <= TOL_EIG
     dc = -np.linalg.solve(A, B)[TH]
     assert abs(dc - DC_GAIN) <= TOL_DC
-    # the +-2 N bound holds 0.1 rad with 82 % of the thrust (spec §2.2 a)
+    # the +-2 N bound holds 0.1 rad with 82 % of the thrust (docs/seeds/mpc.md §2.2 a)
     assert 0.1 / dc == pytest.approx(1.635, abs=1e-3)
-    # lightly damped pitch oscillation: zeta ~ 0.2, period ~ 15 s (spec §2.2 b)
+    # lightly damped pitch oscillation: zeta ~ 0.2, period ~ 15 s (docs/seeds/mpc.md §2.2 b)
     lam = ref[np.argmax(ref.imag)]
     assert -lam.real / abs(lam) == pytest.approx(0.2, abs=0.01)
     assert 2 * math.pi / lam.imag == pytest.approx(15.0, abs=0.2)
@@ -92,7 +92,7 @@ def test_model_overrides_and_state_order():
 
 
 def test_zoh_equals_rk45_continuous_plant():
-    """Spec §5: the continuous plant with a held input gives the ZOH samples to 1e-9."""
+    """docs/seeds/mpc.md §5: the continuous plant with a held input gives the ZOH samples to 1e-9."""
     A, B = auv_model()
     Ad, Bd = zoh(A, B, 1.0)
     rng = np.random.default_rng(2)
@@ -137,7 +137,7 @@ def test_kalman_random_walk_golden_ratio():
 def test_estimator_default_integrators_and_gains():
     d = estimator_design(EstimatorParams())
     assert d["channels"] == (0, 1, 2, 3)  # all four outputs (Ad has no eigenvalue at 1)
-    # each integrator estimate moves by ~0.62 of its own innovation (spec §4.4)
+    # each integrator estimate moves by ~0.62 of its own innovation (docs/seeds/mpc.md §4.4)
     np.testing.assert_allclose(np.diag(d["M8"][4:]), GOLDEN_M, atol=1e-3)
     dB = estimator_design(EstimatorParams(gain_scale=0.02))
     assert np.all(np.diag(dB["M8"][4:]) < 0.03)  # Case B: a much slower disturbance estimate
@@ -215,7 +215,7 @@ def test_prediction_stacking_matches_simulation():
 @pytest.mark.parametrize("T_ref, w_u, u_target", [(0.0, 0.0, 0.0), (5.0, 0.0, 0.0), (0.0, 0.2, 0.4)],
                          ids=["default", "T_ref", "w_u"])
 def test_unconstrained_equivalence(T_ref, w_u, u_target):
-    """Spec §6 test 8 (single step): with every bound removed the QP gives DeltaU* = H^-1 G,
+    """docs/seeds/mpc.md §6 test 8 (single step): with every bound removed the QP gives DeltaU* = H^-1 G,
     and H^-1 G is the least-squares optimum of the cost built by explicit simulation (with the
     seed's reference trajectory, eq. 11, and the MV weight as options)."""
     free = dict(u_min=-INF, u_max=INF, y_min=(-INF,) * 4, y_max=(INF,) * 4, T_ref=T_ref, w_u=w_u,
