@@ -32,7 +32,8 @@ from typing import Any
 from orchestration.fmi.describe import DescribeError, Interface, Variable, from_block, read_fmu
 from orchestration.errors import ScenarioError
 from orchestration.master.scenario import FMU_DIR, Component, Scenario, load_raw, split_ref
-from orchestration.master.structure import SystemStructure, find_algebraic_loops, schedule
+from orchestration.master.ordering import find_algebraic_loops, schedule
+from orchestration.master.structure import SystemStructure
 
 # A communication step is "a whole number" of internal steps when the ratio is this close to an
 # integer: ratios of decimal steps (0.001 / 0.0001) carry float rounding of a few ulps.

@@ -23,8 +23,8 @@ from typing import Any
 from orchestration.fmi.describe import (CO_SIMULATION, MODEL_EXCHANGE, DescribeError, Interface, Variable, from_block,
                                         read_fmu)
 from orchestration.fmi.vartypes import FLOATS, INT_RANGES, NOT_EXCHANGED, convert, widening_problem
-from orchestration.errors import ScenarioError
 from orchestration.master.checks import block_parameter_problems, record_size_problems
+from orchestration.master.ordering import feedthrough, loop_problems, schedule
 from orchestration.master.scenario import SOLVER_KEYS, Component, Scenario, _closest, split_ref
 
 
@@ -194,8 +194,8 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     problems += record_size_problems(len(recorded), scen.n_steps, scen.output_interval)
     if problems:
         return None
-    deps = _feedthrough(comps, recorded)
-    problems += _loop_problems(comps, deps)
+    deps = feedthrough(comps, recorded)
+    problems += loop_problems(comps, deps)
     if problems:
         return None
     phase_a, phase_b = schedule(comps, deps, scen.algorithm)
@@ -525,44 +525,6 @@ def _plot_problems(scen: Scenario, comps: list[CompStructure], recorded: list[tu
             for ref in scen.plot or [] if ref not in rec_ports]
 
 
-def _feedthrough(comps: list[CompStructure], recorded: list[tuple[int, str]]):
-    """Which outputs are got each tick and which inputs they feed through from; returns ``deps``,
-    (component, output) -> the inputs that output depends on at the same tick."""
-    needed: list[set[str]] = [set() for _ in comps]
-    for ci, var in recorded:
-        needed[ci].add(var)
-    for cs in comps:
-        for src in cs.inputs.values():
-            if src.kind in ("output", "delayed"):
-                needed[src.comp].add(src.var)
-    for i, cs in enumerate(comps):
-        order = [v.name for v in cs.itf.of("output")]
-        cs.outputs = [n for n in order if n in needed[i]]
-
-    def deps(ci: int, out: str) -> tuple[str, ...]:
-        # Only inputs the master sets: an unconnected input of a third-party FMU keeps its start
-        # value, so nothing has to be set before this output is read.
-        d = comps[ci].itf.output_deps.get(out)
-        d = tuple(v.name for v in comps[ci].itf.of("input")) if d is None else d
-        return tuple(n for n in d if n in comps[ci].inputs)
-
-    for i, cs in enumerate(comps):
-        for out in cs.outputs:
-            cs.feedthrough_inputs.update(deps(i, out))
-    return deps
-
-
-def _loop_problems(comps: list[CompStructure], deps) -> list[str]:
-    """One message per algebraic loop, naming its components and the variables along it."""
-    out = []
-    for cycle in find_algebraic_loops(comps, deps):
-        comps_in = sorted({c for c, _ in cycle}, key=lambda c: c)
-        path = " -> ".join(f"{comps[c].name}.{v}" for c, v in cycle)
-        out.append(f"algebraic loop through {', '.join(comps[c].name for c in comps_in)}: {path}; break it with "
-                   f"`delay = 1` on one of its connections, or use an FMU whose output there is state-only")
-    return out
-
-
 def variable_step_problems(comps: list[CompStructure], n_steps: int, h: float,
                            where: str = "stop - start") -> list[str]:
     """Components whose FMU cannot take the step sizes this run would give it.
@@ -580,139 +542,3 @@ def variable_step_problems(comps: list[CompStructure], n_steps: int, h: float,
                        f"instead of {m * h:g} s ({where} = {n_steps} base steps, not a multiple of {m}); "
                        f"expected {where} to be a multiple of {m * h:g} s")
     return out
-
-
-def find_algebraic_loops(comps: list[CompStructure], deps) -> list[list[tuple[int, str]]]:
-    """Cycles of same-tick dependencies (output -> input -> output ...), one per strongly
-    connected component of the variable-level graph, as lists of (component, variable)."""
-    graph: dict[tuple[int, str], list[tuple[int, str]]] = {}
-    for di, cs in enumerate(comps):
-        for iname, src in cs.inputs.items():
-            if src.kind == "output":
-                graph.setdefault((src.comp, src.var), []).append((di, iname))
-        for out in cs.outputs:
-            for iname in deps(di, out):
-                graph.setdefault((di, iname), []).append((di, out))
-    # Tarjan's SCC, iterative.
-    index: dict = {}
-    low: dict = {}
-    on: set = set()
-    stack: list = []
-    sccs: list = []
-    counter = [0]
-    for root in list(graph):
-        if root in index:
-            continue
-        work = [(root, iter(graph.get(root, ())))]
-        index[root] = low[root] = counter[0]; counter[0] += 1
-        stack.append(root); on.add(root)
-        while work:
-            node, it = work[-1]
-            nxt = next(it, None)
-            if nxt is not None:
-                if nxt not in index:
-                    index[nxt] = low[nxt] = counter[0]; counter[0] += 1
-                    stack.append(nxt); on.add(nxt)
-                    work.append((nxt, iter(graph.get(nxt, ()))))
-                elif nxt in on:
-                    low[node] = min(low[node], index[nxt])
-                continue
-            work.pop()
-            if work:
-                low[work[-1][0]] = min(low[work[-1][0]], low[node])
-            if low[node] == index[node]:
-                comp = []
-                while True:
-                    w = stack.pop(); on.discard(w); comp.append(w)
-                    if w == node:
-                        break
-                if len(comp) > 1 or node in graph.get(node, ()):
-                    sccs.append(_cycle_path(comp, graph))
-    return sccs
-
-
-def _cycle_path(nodes: list, graph: dict) -> list:
-    """One simple cycle inside a strongly connected set, for the message."""
-    members = set(nodes)
-    start = min(nodes)
-    path, seen, cur = [start], {start}, start
-    while True:
-        nxt = next((n for n in graph.get(cur, ()) if n in members), None)
-        if nxt is None or nxt == start:
-            break
-        if nxt in seen:
-            path = path[path.index(nxt):]
-            break
-        path.append(nxt); seen.add(nxt); cur = nxt
-    return path + [path[0]]
-
-
-def schedule(comps: list[CompStructure], deps, algorithm: str):
-    """Phase A (set/get ops in dependency order) and phase B (late sets) of one base tick."""
-    n = len(comps)
-
-    def by_vr(ci: int, names) -> list[str]:
-        # Value-reference order: the batches are then mostly runs of consecutive references,
-        # which a face can copy as one slice instead of element by element.
-        return sorted(names, key=lambda nm: comps[ci].itf.variables[nm].vr)
-
-    if algorithm == "jacobi":
-        # Every component reads what the others output at this tick before any input changes;
-        # then every input is set from those values and everybody steps.
-        phase_a = [(i, "get", by_vr(i, comps[i].outputs)) for i in range(n) if comps[i].outputs]
-        phase_b = [(i, by_vr(i, comps[i].inputs)) for i in range(n)]
-        return phase_a, phase_b
-    # Component order: Kahn on "A feeds a feedthrough input of B" (declaration order breaks ties);
-    # a component-level cycle that is not a variable-level loop is resolved by the greedy rounds.
-    succ = {i: set() for i in range(n)}
-    indeg = [0] * n
-    for di, cs in enumerate(comps):
-        for iname, src in cs.inputs.items():
-            if src.kind == "output" and iname in cs.feedthrough_inputs and src.comp != di and di not in succ[src.comp]:
-                succ[src.comp].add(di)
-                indeg[di] += 1
-    order, ready = [], [i for i in range(n) if indeg[i] == 0]
-    while ready:
-        i = ready.pop(0)
-        order.append(i)
-        for j in sorted(succ[i]):
-            indeg[j] -= 1
-            if indeg[j] == 0:
-                ready.append(j)
-                ready.sort()
-    order += [i for i in range(n) if i not in order]
-
-    got: set[tuple[int, str]] = set()
-    is_set: set[tuple[int, str]] = set()
-    phase_a: list[tuple[int, str, list[str]]] = []
-
-    def available(src: Source) -> bool:
-        return src.kind != "output" or (src.comp, src.var) in got
-
-    remaining = sum(len(c.outputs) for c in comps)
-    while remaining:
-        progress = False
-        for i in order:
-            cs = comps[i]
-            todo = [o for o in cs.outputs if (i, o) not in got]
-            if not todo:
-                continue
-            want = [v for v in cs.inputs if v in cs.feedthrough_inputs and (i, v) not in is_set and available(cs.inputs[v])]
-            # Delayed and fixed inputs are always set in phase A (their values are known at the start).
-            want += [v for v, s in cs.inputs.items() if s.kind != "output" and (i, v) not in is_set and v not in want]
-            if want:
-                phase_a.append((i, "set", by_vr(i, want)))
-                is_set.update((i, v) for v in want)
-            ready_out = [o for o in todo if all((i, d) in is_set for d in deps(i, o))]
-            if ready_out:
-                phase_a.append((i, "get", by_vr(i, ready_out)))
-                got.update((i, o) for o in ready_out)
-                remaining -= len(ready_out)
-                progress = True
-        if not progress:  # pragma: no cover - excluded by find_algebraic_loops
-            raise ScenarioError(["internal: no schedule found although no algebraic loop was detected"])
-    phase_b = []
-    for i, cs in enumerate(comps):
-        late = [v for v in cs.inputs if (i, v) not in is_set]
-        phase_b.append((i, by_vr(i, late)))
-    return phase_a, phase_b
