@@ -4,7 +4,7 @@
 status checks, the batched set/get on cached ctypes arrays that their :class:`~orchestration.fmi.calls.CallPath`
 builds, and release. Every FMI status is checked (a Discard is a failure: ``FMU2Slave.doStep``
 would hide it, FMPy #534), every Error-status log message of an FMU fails the run, and an
-instance that returned Fatal is never called again (PythonFMU defect A: calling into it again can
+instance that returned Fatal is never called again (PythonFMU defect A of docs/fmi-notes.md: calling into it again can
 crash the process).
 """
 from __future__ import annotations
