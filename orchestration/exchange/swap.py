@@ -528,7 +528,7 @@ def swap_report(path: str | Path, swaps: dict[str, str], no_fmi: bool = False,
     Raises :class:`ScenarioError` only when the scenario file itself cannot be read; everything
     the swap changes is in the returned report (``report.ok`` is False when it is unsafe).
     """
-    from orchestration.master.api import check_scenario
+    from orchestration.master.api import check_loaded
 
     overrides = dict(overrides or {})
     report = SwapReport(str(path))
@@ -543,7 +543,7 @@ def swap_report(path: str | Path, swaps: dict[str, str], no_fmi: bool = False,
             report.problems.append(f"--swap {comp}=...: no component {comp!r}; components: {', '.join(scen.components)}")
 
     try:
-        st_old = check_scenario(path, no_fmi=no_fmi, overrides=overrides, fmu_dir=fmu_dir)
+        st_old = check_loaded(scen, problems, path, no_fmi, overrides)
     except ScenarioError as exc:
         st_old = None
         report.notes.append(f"the scenario does not pass check without the swap either ({len(exc.problems)} "
@@ -586,7 +586,7 @@ def swap_report(path: str | Path, swaps: dict[str, str], no_fmi: bool = False,
         _loop_effect(st_old, new_itfs, report)
 
     try:
-        report.structure = check_scenario(path, no_fmi=no_fmi, overrides=overrides, swaps=swaps, fmu_dir=fmu_dir)
+        report.structure = check_loaded(scen_new, new_problems, path, no_fmi, overrides)
     except ScenarioError as exc:
         report.check_problems = list(exc.problems)
     return report

@@ -11,7 +11,7 @@ from typing import Any
 
 from orchestration.errors import ScenarioError, UsageError
 from orchestration.master.execution import RunResult, execute, horizon
-from orchestration.master.scenario import FMU_DIR, grid_problems, load_raw
+from orchestration.master.scenario import FMU_DIR, Scenario, grid_problems, load_raw
 from orchestration.master.structure import SystemStructure, load_interfaces, resolve, variable_step_problems
 
 
@@ -20,6 +20,14 @@ def check_scenario(path: str | Path, no_fmi: bool = False, overrides: dict[str, 
     """Load and resolve a scenario; raises :class:`ScenarioError` listing *every* problem."""
     problems: list[str] = []
     scen = load_raw(path, problems, fmu_dir, swaps=swaps)
+    return check_loaded(scen, problems, path, no_fmi, overrides)
+
+
+def check_loaded(scen: Scenario | None, problems: list[str], path: str | Path, no_fmi: bool = False,
+                 overrides: dict[str, Any] | None = None) -> SystemStructure:
+    """Resolve a scenario already read by ``load_raw`` (with the problems it found), so a caller
+    that needs the Scenario too (the swap report) reads the file once per variant."""
+    problems = list(problems)
     if scen is None:
         raise ScenarioError(problems or ["incomplete scenario"], str(path))
     itfs = load_interfaces(scen, no_fmi, problems)

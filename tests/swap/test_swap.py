@@ -290,3 +290,22 @@ def test_run_refuses_an_unsafe_swap_before_any_fmu_loads(fmus_built, tmp_path, c
     assert main(["run", str(DEMO), "--swap", f"plant={fmu}", "--out", str(out_dir), "--no-plot", "-q"]) == 2
     assert "plant.T changes unit" in capsys.readouterr().out
     assert not out_dir.exists()
+
+
+def test_swap_report_reads_the_scenario_once_per_variant(fmus_built, c_fmus, monkeypatch):
+    """The original and the swapped scenario are each read once; their checks and the run reuse them."""
+    import orchestration.exchange.swap as swap_mod
+    import orchestration.master.api as api_mod
+
+    reads: list[str] = []
+    real = swap_mod.load_raw
+
+    def counting(*args, **kwargs):
+        reads.append("swapped" if kwargs.get("swaps") else "original")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(swap_mod, "load_raw", counting)
+    monkeypatch.setattr(api_mod, "load_raw", counting)
+    rep = swap_report(DEMO, {"plant": str(c_fmus["lag"])})
+    assert rep.ok and rep.structure is not None
+    assert sorted(reads) == ["original", "swapped"]
