@@ -29,13 +29,18 @@ def source_hash(root: Path | None = None, fresh: bool = False) -> str:
     # during a run (a sweep, a test session) does not make later instantiations refuse.
     if root in _HASHES and not fresh:
         return _HASHES[root]
+    files = [p for p in sorted(root.rglob("*.py")) if "__pycache__" not in p.parts]
+    _HASHES[root] = files_digest(files, root)
+    return _HASHES[root]
+
+
+def files_digest(files, root: Path) -> str:
+    """16 hex digits of sha256 over each file's path (relative to ``root``) and bytes, in the
+    given order: the one digest of the package hash and of the per-block hashes (provenance)."""
     h = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        if "__pycache__" in path.parts:
-            continue
+    for path in files:
         h.update(path.relative_to(root).as_posix().encode())
         h.update(b"\0")
         h.update(path.read_bytes())
         h.update(b"\0")
-    _HASHES[root] = h.hexdigest()[:16]
-    return _HASHES[root]
+    return h.hexdigest()[:16]

@@ -11,7 +11,6 @@ the helideck then changes the hash of the helideck blocks only, and the AUV's FM
 from __future__ import annotations
 
 import ast
-import hashlib
 import os
 from pathlib import Path
 
@@ -128,11 +127,7 @@ def block_source_hash(module: str, face: str | None = FMI2_FACE, root: Path | No
     key = (root, module, face)
     if key in _HASHES and not fresh:
         return _HASHES[key]
-    h = hashlib.sha256()
-    for path in block_files(module, face, root):
-        h.update(path.relative_to(root).as_posix().encode())
-        h.update(b"\0")
-        h.update(path.read_bytes())
-        h.update(b"\0")
-    _HASHES[key] = h.hexdigest()[:16]
+    from components import files_digest
+
+    _HASHES[key] = files_digest(block_files(module, face, root), root)
     return _HASHES[key]
