@@ -5,14 +5,16 @@ compares the component's current interface (its FMU, or its Python block when th
 built) with the replacement's, for everything the scenario uses of it:
 
 * every connection end, fixed input, recorded output and parameter that names the component:
-  variable missing (with the closest names the new FMU has), causality, type, vector size, unit;
+  variable missing (with the closest names the new FMU has), causality, exact type (FMI 3 names:
+  FMI 2 Real is Float64, so an FMI 2 FMU and its FMI 3 export agree), vector size, unit;
 * inputs the new FMU adds (left unconnected), parameters and outputs added or gone, defaults that
   change for parameters the scenario does not set;
 * feedthrough (output ``dependencies``) added or removed, and what that does to the whole loop:
   a new algebraic loop (the cycle is named) or a different stepping order;
 * step-size compatibility: the communication step ``step_multiple * h``, a shorter last step that
-  needs ``canHandleVariableCommunicationStepSize``, an FMI 3 ``fixedInternalStepSize`` that must
-  divide the communication step, an FMI 2 ``DefaultExperiment`` step as a hint;
+  needs ``canHandleVariableCommunicationStepSize``, an FMI 3 ``fixedInternalStepSize`` that does
+  not divide the communication step (a warning, by the rule plain ``check`` applies:
+  ``master.checks.fixed_step_notes``), an FMI 2 ``DefaultExperiment`` step as a hint;
 * state save/restore where the scenario declares ``needs_state = true``;
 * FMI version, generating tool and platform binaries.
 
@@ -23,21 +25,18 @@ Nothing here loads FMU code.
 from __future__ import annotations
 
 import difflib
-import xml.etree.ElementTree as ET
-import zipfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 from orchestration.fmi.describe import DescribeError, Interface, Variable, from_block, read_fmu
 from orchestration.errors import ScenarioError
 from orchestration.master.scenario import FMU_DIR, Component, Scenario, load_raw, split_ref
 from orchestration.master.ordering import find_algebraic_loops, schedule
-from orchestration.master.structure import SystemStructure
+from orchestration.master.checks import fixed_step_notes, step_attributes, whole_steps
+from orchestration.master.structure import SystemStructure, choose_interface
 
-# A communication step is "a whole number" of internal steps when the ratio is this close to an
-# integer: ratios of decimal steps (0.001 / 0.0001) carry float rounding of a few ulps.
-STEP_RATIO_TOL = 1e-9
 
 
 @dataclass
@@ -136,27 +135,6 @@ def _short(names: list[str], limit: int = 12) -> str:
 
 def _fmt_value(v: Any) -> str:
     return f"{v:g}" if isinstance(v, float) else repr(v)
-
-
-def _step_attributes(path: Path | None) -> dict[str, float]:
-    """``fixedInternalStepSize`` (FMI 3) and ``DefaultExperiment@stepSize`` from the raw XML."""
-    out: dict[str, float] = {}
-    if path is None or not path.is_file():
-        return out
-    try:
-        with zipfile.ZipFile(path) as z:
-            root = ET.fromstring(z.read("modelDescription.xml"))
-    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError):
-        return out
-    cs = root.find("CoSimulation")
-    de = root.find("DefaultExperiment")
-    for key, el, attr in (("fixed", cs, "fixedInternalStepSize"), ("default", de, "stepSize")):
-        try:
-            if el is not None and el.get(attr) is not None:
-                out[key] = float(el.get(attr))
-        except ValueError:
-            pass
-    return out
 
 
 def _interface(c: Component, no_fmi: bool) -> tuple[Interface | None, str, str | None]:
@@ -271,6 +249,11 @@ def diff_component(name: str, scen: Scenario, old: Interface | None, new: Interf
     return d
 
 
+#: FMI 2.0 platform folder names -> the FMI 3.0 name of the same platform.
+_PLATFORMS = {"linux64": "x86_64-linux", "linux32": "x86-linux", "win64": "x86_64-windows",
+              "win32": "x86-windows", "darwin64": "x86_64-darwin"}
+
+
 def _check_model(sw: _Swap) -> None:
     """What the new FMU is: runnable here, FMI version, tool, platform binaries."""
     name, old, new = sw.name, sw.old, sw.new
@@ -282,7 +265,9 @@ def _check_model(sw: _Swap) -> None:
     sw.note(f"{name}: new model {new.model_name!r}, FMI {new.fmi_version}, from {tool}, "
             f"binaries: {', '.join(new.binaries) or 'none'}")
     if old is not None and old.binaries:
-        lost = sorted(set(old.binaries) - set(new.binaries))
+        # FMI 2.0 names a platform "linux64", FMI 3.0 "x86_64-linux": compare the platforms.
+        have = {_PLATFORMS.get(b, b) for b in new.binaries}
+        lost = sorted(b for b in old.binaries if _PLATFORMS.get(b, b) not in have)
         if lost:
             sw.note(f"{name}: {sw.new_file} has no binaries for {', '.join(lost)} (the current FMU has): "
                     f"the scenario no longer runs there")
@@ -325,8 +310,8 @@ def _check_element(sw: _Swap, r: _Ref, nv: Variable, ov: Variable | None, pv: Va
     """One scalar of a used port, new ``nv`` against the current ``ov`` and the connected ``pv``
     (either may be None): type, unit, and whether it can still be set or how it varies."""
     at, new_file = f"{r.where}: {sw.name}.{nv.name}", sw.new_file
-    if ov is not None and ov.type != nv.type:
-        sw.prob(f"{at} changes type: expected {ov.type}, got {nv.type} in {new_file}")
+    if ov is not None and _exact_type(sw.old, ov) != _exact_type(sw.new, nv):
+        sw.prob(f"{at} changes type: expected {_exact_type(sw.old, ov)}, got {_exact_type(sw.new, nv)} in {new_file}")
         return
     if not _check_unit(sw, r, at, nv, ov, pv):
         return
@@ -334,6 +319,15 @@ def _check_element(sw: _Swap, r: _Ref, nv: Variable, ov: Variable | None, pv: Va
         sw.prob(f"{at} is a constant in {new_file} and cannot be set")
     if r.causality == "output" and ov is not None and ov.variability != nv.variability:
         sw.note(f"{at}: variability {ov.variability} -> {nv.variability}")
+
+
+def _exact_type(itf: Interface, v: Variable) -> str:
+    """The type a variable holds, by its FMI 3 name (FMI 2 Real is Float64, Integer Int32, so an
+    FMI 2 FMU and its FMI 3 export compare equal), with an enumeration's items."""
+    if v.machine_type != "Enumeration":
+        return v.machine_type
+    items = itf.items(v) or {}
+    return f"Enumeration({', '.join(f'{k}={n}' for k, n in sorted(items.items(), key=lambda kv: kv[1]))})"
 
 
 def _check_unit(sw: _Swap, r: _Ref, at: str, nv: Variable, ov: Variable | None, pv: Variable | None) -> bool:
@@ -422,12 +416,6 @@ def _check_feedthrough(sw: _Swap, st_old: SystemStructure | None) -> None:
             sw.note(f"{name}.{out} no longer depends directly on {', '.join(removed)} (feedthrough removed)")
 
 
-def _whole_steps(step: float, of: float) -> bool:
-    """``step`` is a whole number (>= 1) of steps ``of``, up to the rounding of decimal steps."""
-    ratio = step / of
-    return not (abs(ratio - round(ratio)) > STEP_RATIO_TOL * max(1.0, ratio) or round(ratio) < 1)
-
-
 def _check_step(sw: _Swap) -> None:
     """The communication step against what the new FMU can take: a shorter last step, a fixed
     internal step that must divide the steps, a DefaultExperiment step as a hint."""
@@ -445,18 +433,24 @@ def _check_step(sw: _Swap) -> None:
                 f"step of {comm:g} s for it, so that is fine")
     else:
         sw.note(f"{name}: communication step {comm:g} s (step_multiple {m} x {h:g} s)")
-    st_attr = _step_attributes(sw.new_path)
+    st_attr = step_attributes(sw.new_path)
     fixed = st_attr.get("fixed")
-    if fixed is not None and fixed > 0:
-        for label, step in (("communication step", comm), ("last step", short * h)):
-            if step > 0 and not _whole_steps(step, fixed):
-                sw.prob(f"{name}: {new_file} has a fixed internal step of {fixed:g} s, which does not divide its "
-                        f"{label} of {step:g} s; choose step_multiple (or the base step) so it does")
+    for note in _fixed_step_notes(sw, n, h):
+        sw.note(note)
     default = st_attr.get("default")
-    if default is not None and default > 0 and fixed is None and not _whole_steps(comm, default):
+    if default is not None and default > 0 and fixed is None and not whole_steps(comm, default):
         sw.note(f"{name}: warning: {new_file} suggests a step of {default:g} s (DefaultExperiment), and the "
                 f"scenario communicates every {comm:g} s, not a whole multiple of it; an FMU with a fixed-step "
                 f"solver inside may reject or misintegrate that step")
+
+
+def _fixed_step_notes(sw: _Swap, n_steps: int, h: float) -> list[str]:
+    """The fixed-internal-step rule of ``check`` (master/checks.py), applied to the replacement."""
+    c = sw.scen.components[sw.name]
+    interface, _ = choose_interface(c, sw.new)
+    slot = SimpleNamespace(name=sw.name, itf=sw.new, fmu_path=sw.new_path, step_multiple=c.step_multiple,
+                           interface=interface)
+    return fixed_step_notes(slot, n_steps, h)
 
 
 def _check_state(sw: _Swap) -> None:

@@ -5,10 +5,20 @@
   block would refuse at t = 0, with the block's own message.
 * The run keeps every recorded row in memory until it ends; a record larger than the memory
   available is refused before anything runs.
+* An FMI 3 FMU that declares a ``fixedInternalStepSize`` advances in whole internal steps: a
+  communication step that is not a multiple of it is named (``check`` and ``check --swap`` use
+  the one rule here, :func:`fixed_step_notes`).
 """
 from __future__ import annotations
 
 import os
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+# A communication step is "a whole number" of internal steps when the ratio is this close to an
+# integer: ratios of decimal steps (0.001 / 0.0001) carry float rounding of a few ulps.
+STEP_RATIO_TOL = 1e-9
 
 
 def block_parameter_problems(comps: list) -> list[str]:
@@ -63,3 +73,57 @@ def available_memory() -> int | None:
         return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     except (AttributeError, ValueError, OSError):
         return None
+
+
+def step_attributes(path: Path | None) -> dict[str, float]:
+    """``fixedInternalStepSize`` (FMI 3, key "fixed") and ``DefaultExperiment@stepSize`` (key
+    "default") from an FMU's raw modelDescription.xml ({} where absent or unreadable)."""
+    out: dict[str, float] = {}
+    if path is None or not Path(path).is_file():
+        return out
+    try:
+        with zipfile.ZipFile(path) as z:
+            root = ET.fromstring(z.read("modelDescription.xml"))
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError):
+        return out
+    cs = root.find("CoSimulation")
+    de = root.find("DefaultExperiment")
+    for key, el, attr in (("fixed", cs, "fixedInternalStepSize"), ("default", de, "stepSize")):
+        try:
+            if el is not None and el.get(attr) is not None:
+                out[key] = float(el.get(attr))
+        except ValueError:
+            pass
+    return out
+
+
+def whole_steps(step: float, of: float) -> bool:
+    """``step`` is a whole number (>= 1) of steps ``of``, up to the rounding of decimal steps."""
+    ratio = step / of
+    return not (abs(ratio - round(ratio)) > STEP_RATIO_TOL * max(1.0, ratio) or round(ratio) < 1)
+
+
+def fixed_step_notes(cs, n_steps: int, h: float) -> list[str]:
+    """Warnings for a co-simulation component whose FMU declares a fixed internal step that does
+    not divide its communication step (step_multiple x h) or its shorter last step.
+
+    A warning, not a refusal: the Modelica Reference FMUs (fixedInternalStepSize 0.1 s to 1 s)
+    then advance in whole internal steps only, so a stateful one reports at t the value of the
+    last whole internal step before t (Dahlquist at a 0.25 s step: its value of 0.2 s at 0.25 s),
+    while a stateless one (Feedthrough) is exact at any step. FMI 3.0 leaves the choice to the
+    importer; the master cannot tell the two kinds apart from the model description."""
+    if cs.interface != "co-simulation" or not cs.itf.fmi_version.startswith("3"):
+        return []
+    fixed = step_attributes(cs.fmu_path).get("fixed")
+    if fixed is None or fixed <= 0:
+        return []
+    m = cs.step_multiple
+    short = n_steps % m if m > 1 else 0
+    out = []
+    for label, step in (("communication step", m * h), ("last step", short * h)):
+        if step > 0 and not whole_steps(step, fixed):
+            out.append(f"{cs.name}: warning: {Path(cs.itf.source).name} has a fixed internal step of {fixed:g} s, "
+                       f"which does not divide its {label} of {step:g} s: it advances in whole internal steps, so "
+                       f"its outputs may lag the communication points; choose step_multiple (or the base step) so "
+                       f"it does")
+    return out

@@ -23,7 +23,7 @@ from typing import Any
 from orchestration.fmi.describe import (CO_SIMULATION, MODEL_EXCHANGE, DescribeError, Interface, Variable, from_block,
                                         read_fmu)
 from orchestration.fmi.vartypes import FLOATS, INT_RANGES, NOT_EXCHANGED, convert, widening_problem
-from orchestration.master.checks import block_parameter_problems, record_size_problems
+from orchestration.master.checks import block_parameter_problems, fixed_step_notes, record_size_problems
 from orchestration.master.ordering import feedthrough, loop_problems, schedule
 from orchestration.master.scenario import SOLVER_KEYS, Component, Scenario, _closest, split_ref
 
@@ -189,6 +189,8 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     _resolve_fixed_inputs(scen, comps, driven, attempted, skipped, problems, notes)
     problems += _state_problems(scen, comps)
     problems += variable_step_problems(comps, scen.n_steps, scen.step)
+    for cs in comps:
+        notes += fixed_step_notes(cs, scen.n_steps, scen.step)
     recorded = _resolve_recorded(scen, comps, idx, problems, notes)
     problems += _plot_problems(scen, comps, recorded)
     problems += record_size_problems(len(recorded), scen.n_steps, scen.output_interval)

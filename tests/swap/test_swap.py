@@ -241,23 +241,48 @@ FMI3_LAG = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
-def _fmi3_fmu(tmp_path: Path, fixed: str) -> Path:
+def _fmi3_fmu(tmp_path: Path, fixed: str, edit=lambda xml: xml) -> Path:
     from orchestration.fmi.describe import current_platform_fmi3
 
     p = tmp_path / "lag3.fmu"
     with zipfile.ZipFile(p, "w") as z:
-        z.writestr("modelDescription.xml", FMI3_LAG.format(fixed=fixed))
+        z.writestr("modelDescription.xml", edit(FMI3_LAG.format(fixed=fixed)))
         z.writestr(f"binaries/{current_platform_fmi3()}/lag3.so", b"never loaded: the check reads XML only")
     return p
 
 
-def test_fixed_internal_step_must_divide_the_communication_step(fmus_built, tmp_path):
-    rep = swap_report(DEMO, {"plant": str(_fmi3_fmu(tmp_path, 'fixedInternalStepSize="0.0003"'))})
-    assert any("plant: lag3.fmu has a fixed internal step of 0.0003 s, which does not divide its communication "
-               "step of 0.001 s" in p for p in rep.all_problems), rep.format()
-    assert any("plant: FMI 2.0 -> FMI 3.0" in n for n in rep.diffs[0].notes)
-    rep = swap_report(DEMO, {"plant": str(_fmi3_fmu(tmp_path, 'fixedInternalStepSize="0.0001"'))})
+def test_fixed_internal_step_that_does_not_divide_the_step_is_the_same_warning_in_check_and_swap(fmus_built, tmp_path):
+    fmu = _fmi3_fmu(tmp_path, 'fixedInternalStepSize="0.0003"')
+    rep = swap_report(DEMO, {"plant": str(fmu)})
+    warning = ("plant: warning: lag3.fmu has a fixed internal step of 0.0003 s, which does not divide its "
+               "communication step of 0.001 s")
     assert rep.ok, rep.format()
+    assert any(n.startswith(warning) for n in rep.diffs[0].notes), rep.format()
+    assert any("plant: FMI 2.0 -> FMI 3.0" in n for n in rep.diffs[0].notes)
+    # plain check of the same scenario says the same, through the same rule
+    st = check_scenario(DEMO, swaps={"plant": str(fmu)})
+    assert [n for n in st.notes if n.startswith(warning)] == [n for n in rep.diffs[0].notes if n.startswith(warning)]
+    fmu = _fmi3_fmu(tmp_path, 'fixedInternalStepSize="0.0001"')
+    rep = swap_report(DEMO, {"plant": str(fmu)})
+    assert rep.ok and not any("fixed internal step" in n for n in rep.diffs[0].notes), rep.format()
+    assert not any("fixed internal step" in n for n in check_scenario(DEMO, swaps={"plant": str(fmu)}).notes)
+
+
+def test_an_fmi3_fmu_with_x86_64_linux_binaries_is_not_said_to_lack_linux64(fmus_built, tmp_path):
+    rep = swap_report(DEMO, {"plant": str(_fmi3_fmu(tmp_path, ""))})
+    lost = [n for n in rep.diffs[0].notes if "has no binaries for" in n]
+    assert lost and all("linux64" not in n for n in lost), rep.format()
+    assert any("lag3.fmu has no binaries for win64" in n for n in lost)
+
+
+def test_the_swap_compares_exact_fmi_types(fmus_built, tmp_path):
+    # FMI 2 Real -> FMI 3 Float64 is the same type; Float64 -> Float32 is not
+    rep = swap_report(DEMO, {"plant": str(_fmi3_fmu(tmp_path, ""))})
+    assert not any("changes type" in p for p in rep.all_problems), rep.format()
+    f32 = _fmi3_fmu(tmp_path, "", lambda xml: xml.replace('<Float64 name="T"', '<Float32 name="T"'))
+    rep = swap_report(DEMO, {"plant": str(f32)})
+    assert any("plant.T changes type: expected Float64, got Float32 in lag3.fmu" in p for p in rep.all_problems), \
+        rep.format()
 
 
 def test_no_binary_for_this_platform_and_lost_binaries(fmus_built, tmp_path):
