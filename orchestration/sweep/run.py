@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from orchestration.errors import EXIT_FAIL, EXIT_OK, UsageError
+from orchestration.master.api import output_dir_problems
 from orchestration.master.scenario import FMU_DIR, PROJECT
 from orchestration.sweep.dispatch import run_on_dask, run_request, run_serially
 from orchestration.sweep.load import load_sweep
@@ -69,7 +70,9 @@ def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | Non
     _check_usage(workers, scheduler, limit)
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
     out = Path(out_dir) if out_dir is not None else PROJECT / "results" / "sweeps" / sw.source.stem
-    out.mkdir(parents=True, exist_ok=True)
+    problems = output_dir_problems(out, "--out")   # creates the folder; before any runner starts
+    if problems:
+        raise UsageError("; ".join(problems))
     t0 = _time.perf_counter()
 
     records, todo, skipped, reevaluated = _take_stock(out, sw, retry_failed)

@@ -307,7 +307,8 @@ def test_a_run_over_the_timeout_is_killed_and_the_next_runs_in_a_fresh_runner(fm
     sweep = """
 [sweep]
 scenario = "loop.toml"
-timeout = 2.0          # s; the long run needs about a minute
+timeout = 8.0          # s; the long run needs about a minute; the short one (FMU load + 0.3 s)
+                       # must fit with room on a loaded 2-core machine
 runs_per_process = 5
 [parameters]
 stop = { values = [1000.0, 0.3] }
@@ -316,7 +317,7 @@ y_final = { fn = "final", signal = "plant.y" }
 """
     res = run_sweep(_write(tmp_path, sweep), workers=1, out_dir=tmp_path / "out", progress=False)
     assert [r["status"] for r in res.records] == ["timeout", "ok"]
-    assert "no answer from the runner process after 2 s (running); it was killed" in res.records[0]["error"]
+    assert "no answer from the runner process after 8 s (running); it was killed" in res.records[0]["error"]
     assert res.records[0]["worker"] != res.records[1]["worker"]
 
 
@@ -349,6 +350,12 @@ def test_usage_errors_are_reported_before_anything_runs(fmus_built, tmp_path, ca
         run_sweep(path, workers=2, scheduler="tcp://127.0.0.1:1", out_dir=tmp_path / "b")
     assert main(["sweep", str(path), "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "c"), "-q"]) == 2
     assert "--scheduler tcp://127.0.0.1:9: cannot connect" in capsys.readouterr().err
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder", encoding="utf-8")
+    assert main(["sweep", str(path), "--out", str(blocker / "out"), "-q"]) == 2
+    assert f"--out {blocker / 'out'}: the results cannot be written there" in capsys.readouterr().err
+    assert main(["sweep", str(path), "--out", str(blocker), "-q"]) == 2
+    assert "expected a folder to write into, but it is an existing file" in capsys.readouterr().err
 
 
 # No-FMI and FMU runs agree to rounding (the master's own test bounds them by 1e-12) but are
