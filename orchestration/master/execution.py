@@ -211,12 +211,15 @@ class Execution:
         gets = iter(lay.get_ranges)
         for ci, kind, names in self.st.phase_a:
             if kind == "set":
-                ops.a.append((ci, kind, ad[ci].make_set(names, lay.ext, lay.sources(ci, names, first_tick))))
+                setter = ad[ci].make_set(names, lay.ext, lay.sources(ci, names, first_tick))
+                ops.a.append((ci, kind, lay.with_transforms(ci, names, first_tick, setter)))
             else:
                 lo, hi = next(gets)
                 ops.a.append((ci, kind, ad[ci].make_get(names, lay.ext, lo, hi)))
         for ci, names in self.st.phase_b:
             setter = ad[ci].make_set(names, lay.ext, lay.sources(ci, names, first_tick)) if names else None
+            if setter is not None:
+                setter = lay.with_transforms(ci, names, first_tick, setter)
             ops.b.append((ci, setter, ad[ci].make_step()))
         return ops
 

@@ -5,12 +5,17 @@
 1. the outputs got this tick, contiguous per get operation (``get_ranges``), in phase-A order;
 2. their copies from the previous tick, for delayed edges (``prev_dst`` <- ``prev_src`` after
    every tick);
-3. the fixed input values, and each delayed edge's initial value (read at tick 0 only).
+3. the fixed input values, and each delayed edge's initial value (read at tick 0 only);
+4. one slot per transformed connection element (``factor``/``offset`` or ``map``), written from
+   its source just before its input is set (:meth:`ValueLayout.with_transforms`); a run
+   without a transformation has none, and its sets are exactly the ones it always had.
 
 So an input set is one ``np.take`` of its source positions into a preallocated buffer, and a get
 writes straight into its slice.
 """
 from __future__ import annotations
+
+from typing import Callable
 
 import numpy as np
 
@@ -38,8 +43,12 @@ class ValueLayout:
         delayed_srcs = sorted({pos[(s.comp, s.var)] for cs in comps for s in cs.inputs.values() if s.kind == "delayed"})
         prev_pos = {p: self.n_out + i for i, p in enumerate(delayed_srcs)}
         self._src_index, consts = self._sources(comps, pos, prev_pos, self.n_out + len(delayed_srcs))
-        self.ext = np.zeros(self.n_out + len(delayed_srcs) + len(consts))
-        self.ext[self.n_out + len(delayed_srcs):] = consts
+        n_fixed = self.n_out + len(delayed_srcs) + len(consts)
+        # (component, input) -> (its slot, its Transform) for transformed connection elements
+        self._transformed = {(ci, iname): (n_fixed + i, s.transform) for i, (ci, iname, s) in enumerate(
+            (ci, iname, s) for ci, cs in enumerate(comps) for iname, s in cs.inputs.items() if s.transform is not None)}
+        self.ext = np.zeros(n_fixed + len(self._transformed))
+        self.ext[self.n_out + len(delayed_srcs):n_fixed] = consts
         self.prev_src = np.array(delayed_srcs, dtype=np.intp)
         self.prev_dst = np.array([prev_pos[p] for p in delayed_srcs], dtype=np.intp)
         self.rec_pos = np.array([pos[r] for r in st.recorded], dtype=np.intp)
@@ -71,16 +80,42 @@ class ValueLayout:
     def has_delayed(self) -> bool:
         return len(self.prev_src) > 0
 
+    def _raw(self, ci: int, nm: str, first_tick: bool) -> int:
+        s = self._src_index[(ci, nm)]
+        if isinstance(s, tuple):
+            return s[0] if first_tick else s[1]
+        return s
+
+    def _reads_transformed(self, ci: int, nm: str, first_tick: bool) -> bool:
+        """The input reads its transformed slot (a delayed edge's initial value is read as given)."""
+        return (ci, nm) in self._transformed and not (first_tick and isinstance(self._src_index[(ci, nm)], tuple))
+
     def sources(self, ci: int, names: list[str], first_tick: bool) -> np.ndarray:
         """Positions in ``ext`` that component ``ci``'s inputs ``names`` are set from."""
-        out = []
-        for nm in names:
-            s = self._src_index[(ci, nm)]
-            if isinstance(s, tuple):
-                out.append(s[0] if first_tick else s[1])
-            else:
-                out.append(s)
-        return np.array(out, dtype=np.intp)
+        return np.array([self._transformed[(ci, nm)][0] if self._reads_transformed(ci, nm, first_tick)
+                         else self._raw(ci, nm, first_tick) for nm in names], dtype=np.intp)
+
+    def with_transforms(self, ci: int, names: list[str], first_tick: bool, setter: Callable[[float], None]
+                        ) -> Callable[[float], None]:
+        """``setter`` (the set of component ``ci``'s inputs ``names``), preceded by the writing of
+        the transformed slots it reads; ``setter`` itself when it reads none."""
+        todo = [(self._raw(ci, nm, first_tick), *self._transformed[(ci, nm)]) for nm in names
+                if self._reads_transformed(ci, nm, first_tick)]
+        if not todo:
+            return setter
+        ext = self.ext
+        linear = [(r, d, tr) for r, d, tr in todo if tr.kind == "linear"]
+        mapped = [(r, d, tr) for r, d, tr in todo if tr.kind != "linear"]
+        raw, dst = (np.array([x[i] for x in linear], dtype=np.intp) for i in (0, 1))
+        factor, offset = np.array([tr.factor for *_, tr in linear]), np.array([tr.offset for *_, tr in linear])
+
+        def op(t: float) -> None:
+            if len(raw):
+                ext[dst] = ext[raw] * factor + offset
+            for r, d, tr in mapped:
+                ext[d] = tr.apply(ext[r:r + 1])[0]
+            setter(t)
+        return op
 
     def nonfinite_error(self, t: float) -> SimulationError | None:
         """The error naming the first output got this tick that is NaN or Inf, or None (a finite

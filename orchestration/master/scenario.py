@@ -8,7 +8,8 @@ A scenario is one closed loop, declared (never programmed)::
                        solver = "cvode" | "euler", tolerance = 1e-6, max_step = (s)   (model exchange)
     [components.NAME.parameters]  name = value | [values]
     [components.NAME.inputs]      name = value | [values]   (fixed values of unconnected inputs)
-    [[connections]]  from = "comp.var", to = "comp.var", delay = 0 | 1, initial = value | [values]
+    [[connections]]  from = "comp.var", to = "comp.var", delay = 0 | 1, initial = value | [values],
+                     factor = f, offset = o | map = { source = target, ... }   (master/transforms.py)
     [output]  variables = ["comp.var", ...], interval = 1
 
 Loading checks what can be checked without any model description: TOML syntax, known keys (with
@@ -30,6 +31,7 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
 from orchestration.errors import ScenarioError
+from orchestration.master.transforms import parse_spec
 
 PROJECT = Path(__file__).resolve().parents[2]
 FMU_DIR = PROJECT / "fmus"
@@ -45,7 +47,7 @@ SIM_KEYS = ("start", "stop", "step", "algorithm", "needs_state")
 COMP_KEYS = ("fmu", "step_multiple", "parameters", "inputs", "description", "needs_state",
              "interface", "solver", "tolerance", "max_step")
 SOLVER_KEYS = ("solver", "tolerance", "max_step")   # how a model-exchange component is integrated
-CONN_KEYS = ("from", "to", "delay", "initial")
+CONN_KEYS = ("from", "to", "delay", "initial", "factor", "offset", "map")
 OUT_KEYS = ("variables", "interval", "plot")
 
 
@@ -70,6 +72,7 @@ class Connection:
     dst: str
     delay: int = 0
     initial: Any = None
+    transform: dict[str, Any] | None = None   # {"factor", "offset"} or {"map"}: see master/transforms.py
 
 
 @dataclass
@@ -387,7 +390,8 @@ def _parse_connection(i: int, c: Any, problems: list[str]) -> Connection | None:
         initial = None   # reported; resolving goes on with the default so no follow-on problem appears
     if c.get("initial") is not None and delay == 0:
         problems.append(f"{where}: 'initial' only applies to a delayed connection (delay = 1)")
-    return Connection(src.strip(), dst.strip(), delay, initial) if ok else None
+    transform = parse_spec(c, where, problems)
+    return Connection(src.strip(), dst.strip(), delay, initial, transform) if ok else None
 
 
 @dataclass

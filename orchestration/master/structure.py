@@ -26,6 +26,7 @@ from orchestration.fmi.vartypes import FLOATS, INT_RANGES, NOT_EXCHANGED, conver
 from orchestration.master.checks import block_parameter_problems, fixed_step_notes, record_size_problems
 from orchestration.master.ordering import feedthrough, loop_problems, schedule
 from orchestration.master.scenario import SOLVER_KEYS, Component, Scenario, _closest, split_ref
+from orchestration.master.transforms import element_transform
 
 
 _INDEX = re.compile(r"\[[0-9]+\]$")
@@ -61,6 +62,7 @@ class Source:
     comp: int = -1            # source component index (output / delayed)
     var: str = ""             # source variable name
     value: Any = 0.0          # fixed value, or the initial value of a delayed edge (of the input's type)
+    transform: Any = None     # a connection's Transform (master/transforms.py), None for most
 
 
 @dataclass
@@ -296,12 +298,13 @@ def _resolve_connections(scen: Scenario, comps: list[CompStructure], idx: dict[s
                 problems.append(f"{where}: initial has {len(initial)} values, the connection has {len(dvars)} elements")
                 continue
         for k, (sv, dv) in enumerate(zip(svars, dvars)):
-            problem = _connection_type_problem(comps[si].itf, sv, comps[di].itf, dv)
+            transform, problem = _element_transform(conn, comps[si].itf, sv, comps[di].itf, dv)
             if problem:
                 problems.append(f"{where}: {problem}")
                 attempted.add((di, dv.name))
                 continue
-            if sv.unit and dv.unit and sv.unit != dv.unit:
+            # A linear transformation is the unit conversion its author declares.
+            if sv.unit and dv.unit and sv.unit != dv.unit and (transform is None or transform.kind != "linear"):
                 problems.append(f"{where}: unit mismatch {comps[si].name}.{sv.name} [{sv.unit}] -> "
                                 f"{comps[di].name}.{dv.name} [{dv.unit}]")
                 attempted.add((di, dv.name))
@@ -317,7 +320,8 @@ def _resolve_connections(scen: Scenario, comps: list[CompStructure], idx: dict[s
                 problems.append(f"{comps[di].name}.{dv.name} is driven twice: by {driven[key]} and by {comps[si].name}.{sv.name}")
                 continue
             driven[key] = f"{comps[si].name}.{sv.name}"
-            src = (Source("delayed", si, sv.name, initial[k]) if conn.delay else Source("output", si, sv.name))
+            src = (Source("delayed", si, sv.name, initial[k], transform) if conn.delay
+                   else Source("output", si, sv.name, transform=transform))
             comps[di].inputs[dv.name] = src
     return driven, attempted, skipped
 
@@ -328,6 +332,16 @@ _UNREAD = object()
 
 def _type_name(v: Variable) -> str:
     return v.fmi_type or v.type
+
+
+def _element_transform(conn, src: Interface, sv: Variable, dst: Interface, dv: Variable) -> tuple[Any, str | None]:
+    """(the Transform of one connection element or None, the problem that refuses the element)."""
+    if conn.transform is None:
+        return None, _connection_type_problem(src, sv, dst, dv)
+    for v in (sv, dv):
+        if v.machine_type not in EXCHANGED:
+            return None, f"{v.name} is {_type_name(v)}: {_not_exchanged(v)}"
+    return element_transform(conn.transform, src, sv, dst, dv)
 
 
 def _connection_type_problem(src: Interface, sv: Variable, dst: Interface, dv: Variable) -> str | None:
