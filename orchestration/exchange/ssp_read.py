@@ -11,9 +11,14 @@ another tool's annotation element with a ``stepSize`` attribute (OMSimulator's
 must equal the FMU's (the master converts no units). An input that is neither connected nor given
 a value keeps its FMU start value (SSP's meaning of an unconnected input).
 
+A connection's ``LinearTransformation`` becomes its ``factor``/``offset``, a Boolean, Integer or
+Enumeration ``MappingTransformation`` its ``map`` (master/transforms.py); a LinearTransformation
+between two different units is taken only with ``suppressUnitConversion="true"`` (SSP would
+otherwise convert the units first).
+
 Refused, each with its own message: nested systems, signal dictionaries, connections to the
-system's own connectors, non-identity transformations on connections, parameter mappings
-(``.ssm``), components that are not co-simulation FMUs, and sources outside the archive.
+system's own connectors, parameter mappings (``.ssm``), components that are not FMUs, and
+sources outside the archive.
 """
 from __future__ import annotations
 
@@ -25,7 +30,7 @@ import zipfile
 from pathlib import Path, PurePosixPath
 from typing import Any
 
-from orchestration.exchange.ssp_schema import ANNOTATION, FMU_MIME, NS, SSD_NAME, validate_ssd
+from orchestration.exchange.ssp_schema import ANNOTATION, FMU_MIME, NS, SSD_NAME, SSP_TYPES, ssp_type, validate_ssd
 from orchestration.fmi.archive import ArchiveError, safe_extract
 from orchestration.fmi.describe import DescribeError, Interface, read_fmu
 
@@ -139,7 +144,7 @@ def load_data(path: str | Path, problems: list[str]) -> tuple[dict | None, Path 
                             f"<mf:Simulation step=\"...\"/> on the system, an annotation element with a stepSize "
                             f"attribute (OMSimulator's FixedStepMaster), or a DefaultExperiment stepSize in an FMU")
     data["components"] = comps
-    data["connections"], connected = _connections(system, path, problems)
+    data["connections"], connected = _connections(system, path, itfs, problems)
     _unconnected_inputs(comps, itfs, connected)
     return data, base
 
@@ -255,11 +260,18 @@ def _component_fmu(c: ET.Element, base: Path, where: str, problems: list[str]) -
 
 
 def _check_connector_units(c: ET.Element, itf: Interface, where: str, problems: list[str]) -> None:
-    """Connector units must be the FMU's: SSP would convert, this master does not."""
+    """Connector types and units must be the FMU's: SSP would convert, this master does not."""
     for con in c.findall("ssd:Connectors/ssd:Connector", NS):
-        real = con.find("ssc:Real", NS)
         v = itf.variables.get(con.get("name"))
-        if real is not None and v is not None and real.get("unit") and v.unit and real.get("unit") != v.unit:
+        if v is None:
+            continue
+        declared = next((t for t in SSP_TYPES if con.find(f"ssc:{t}", NS) is not None), None)
+        if declared is not None and declared != ssp_type(v):
+            problems.append(f"{where}: connector {con.get('name')!r} declares type {declared}, the FMU's variable is "
+                            f"{v.fmi_type or v.type} (SSP {ssp_type(v)})")
+            continue
+        real = con.find("ssc:Real", NS)
+        if real is not None and real.get("unit") and v.unit and real.get("unit") != v.unit:
             problems.append(f"{where}: connector {con.get('name')!r} declares unit {real.get('unit')!r}, "
                             f"the FMU's variable has {v.unit!r}: unit conversion is not supported")
 
@@ -284,20 +296,21 @@ def _step_elsewhere(system: ET.Element, de: ET.Element | None, fmu_steps: list[f
     return min(fmu_steps) if fmu_steps else None
 
 
-def _connections(system: ET.Element, path: Path, problems: list[str]) -> tuple[list[dict], set[tuple[str, str]]]:
+def _connections(system: ET.Element, path: Path, itfs: dict[str, Interface],
+                 problems: list[str]) -> tuple[list[dict], set[tuple[str, str]]]:
     """[[connections]], and the (component, input) ends they connect."""
     conns = []
     connected: set[tuple[str, str]] = set()
     for con in system.findall("ssd:Connections/ssd:Connection", NS):
-        entry = _connection(con, path, problems)
+        entry = _connection(con, path, itfs, problems)
         if entry is not None:
             conns.append(entry)
             connected.add((con.get("endElement"), con.get("endConnector")))
     return conns, connected
 
 
-def _connection(con: ET.Element, path: Path, problems: list[str]) -> dict | None:
-    """One component-to-component connection without transformation, or None (refused)."""
+def _connection(con: ET.Element, path: Path, itfs: dict[str, Interface], problems: list[str]) -> dict | None:
+    """One component-to-component connection, with its transformation, or None (refused)."""
     se, sc, ee, ec = (con.get("startElement"), con.get("startConnector"), con.get("endElement"),
                       con.get("endConnector"))
     where = f"{path.name}: connection {se or '(system)'}.{sc} -> {ee or '(system)'}.{ec}"
@@ -305,23 +318,72 @@ def _connection(con: ET.Element, path: Path, problems: list[str]) -> dict | None
         problems.append(f"{where}: connections to the system's own connectors are not supported "
                         f"(connect component to component)")
         return None
-    lt = con.find("ssc:LinearTransformation", NS)
-    if lt is None:
-        lt = con.find("ssd:LinearTransformation", NS)
-    if lt is not None and (float(lt.get("factor", 1.0)) != 1.0 or float(lt.get("offset", 0.0)) != 0.0):
-        problems.append(f"{where}: LinearTransformation (factor {lt.get('factor', 1.0)}, offset "
-                        f"{lt.get('offset', 0.0)}) is not supported: insert a gain component instead")
+    entry: dict[str, Any] = {"from": f"{se}.{sc}", "to": f"{ee}.{ec}"}
+    transform = _transformation(con, where, problems)
+    if transform is False:
         return None
-    for t in ("BooleanMappingTransformation", "IntegerMappingTransformation", "EnumerationMappingTransformation"):
-        if con.find(f"ssc:{t}", NS) is not None:
-            problems.append(f"{where}: {t} is not supported (Real connections only)")
-    entry = {"from": f"{se}.{sc}", "to": f"{ee}.{ec}"}
+    if transform:
+        if "factor" in transform and not _units_agree(con, itfs, se, sc, ee, ec, where, problems):
+            return None
+        entry.update(transform)
     a = _ann(con, "Connection")
     if a.get("delay"):
         entry["delay"] = int(a["delay"])
         if "initial" in a:
             entry["initial"] = float(a["initial"])
     return entry
+
+
+_MAPPINGS = ("BooleanMappingTransformation", "IntegerMappingTransformation", "EnumerationMappingTransformation")
+
+
+def _transformation(con: ET.Element, where: str, problems: list[str]) -> dict[str, Any] | None | bool:
+    """A connection's transformation as scenario keys ({"factor", "offset"} or {"map"}), None
+    for none (an identity LinearTransformation is none), False when it is refused (reported)."""
+    lt = con.find("ssc:LinearTransformation", NS)
+    if lt is None:
+        lt = con.find("ssd:LinearTransformation", NS)    # an older draft's namespace
+    if lt is not None:
+        try:
+            factor, offset = float(lt.get("factor", 1.0)), float(lt.get("offset", 0.0))
+        except ValueError:
+            problems.append(f"{where}: LinearTransformation: expected numbers as factor and offset, got "
+                            f"{lt.get('factor')!r} and {lt.get('offset')!r}")
+            return False
+        return None if (factor, offset) == (1.0, 0.0) else {"factor": factor, "offset": offset}
+    for tag in _MAPPINGS:
+        m = con.find(f"ssc:{tag}", NS)
+        if m is None:
+            continue
+        entries = {}
+        for e in m.findall("ssc:MapEntry", NS):
+            target: Any = e.get("target", "")
+            if tag.startswith("Boolean"):
+                target = target.strip() in ("true", "1")
+            elif tag.startswith("Integer"):
+                target = int(target)
+            entries[e.get("source", "").strip()] = target
+        if tag.startswith("Boolean"):   # xs:boolean may write 1/0
+            entries = {("true" if k in ("true", "1") else "false"): v for k, v in entries.items()}
+        return {"map": entries}
+    return None
+
+
+def _units_agree(con: ET.Element, itfs: dict[str, Interface], se: str, sc: str, ee: str, ec: str, where: str,
+                 problems: list[str]) -> bool:
+    """SSP converts the units of a LinearTransformation's ends first unless the connection says
+    suppressUnitConversion="true"; this master converts none, so it takes only what it can mean
+    exactly: equal (or unspecified) units, or the conversion suppressed."""
+    if con.get("suppressUnitConversion", "false").strip() in ("true", "1"):
+        return True
+    sv = itfs[se].variables.get(sc) if se in itfs else None
+    dv = itfs[ee].variables.get(ec) if ee in itfs else None
+    if sv is None or dv is None or not (sv.unit and dv.unit) or sv.unit == dv.unit:
+        return True
+    problems.append(f"{where}: LinearTransformation between units {sv.unit!r} and {dv.unit!r} without "
+                    f"suppressUnitConversion=\"true\": SSP would convert the units first, which this master does "
+                    f"not do; set suppressUnitConversion=\"true\" with the whole conversion in factor and offset")
+    return False
 
 
 def _unconnected_inputs(comps: dict[str, dict[str, Any]], itfs: dict[str, Interface],

@@ -9,10 +9,15 @@ scenario                             SSD
 ===================================  ==============================================================
 a component                          ``ssd:Component`` (type ``application/x-fmu-sharedlibrary``,
                                      ``source="resources/<file>.fmu"``) with its ``ssd:Connectors``
-                                     (connected inputs and every Real output, with units)
+                                     (connected inputs and every output, each with its SSP
+                                     type: ssc:Real with its unit, ssc:Integer, ssc:Boolean,
+                                     ssc:String, ssc:Enumeration naming an ``ssd:Enumerations`` entry)
 its parameters and fixed inputs      an inline ``ssv:ParameterSet`` binding on the component (SSP
                                      parameter values set the start values of inputs too)
 a connection                         ``ssd:Connection`` from component to component
+its ``factor``/``offset``, ``map``   ``ssc:LinearTransformation`` (with ``suppressUnitConversion``
+                                     when the ends' units differ), ``ssc:Boolean-``, ``Integer-``
+                                     or ``EnumerationMappingTransformation``
 units                                ``ssd:Units``, each with its SI base exponents
 start, stop                          ``ssd:DefaultExperiment``
 base step, algorithm, outputs,       annotations of type ``org.marine-fmu.scenario``
@@ -50,6 +55,23 @@ class SspError(ValueError):
 
 def _q(prefix: str, tag: str) -> str:
     return f"{{{NS[prefix]}}}{tag}"
+
+
+#: SSP 1.0's connector and parameter types (ssc:Real ... ssc:Binary).
+SSP_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
+
+
+def ssp_type(v) -> str:
+    """The SSP 1.0 type of a variable (a describe.Variable): Real for every float type, Integer
+    for every integer type (SSP 1.0 has no Float32 or Int8), else the FMI type's own name."""
+    from orchestration.fmi.vartypes import FLOATS, INT_RANGES
+
+    mt = v.machine_type
+    if mt in FLOATS:
+        return "Real"
+    if mt in INT_RANGES:
+        return "Integer"
+    return mt
 
 
 def schema_dir() -> Path:

@@ -13,7 +13,7 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
-from orchestration.exchange.ssp_schema import ANNOTATION, FMU_MIME, SSD_NAME, SspError, _q, validate_ssd
+from orchestration.exchange.ssp_schema import ANNOTATION, FMU_MIME, SSD_NAME, SspError, _q, ssp_type as _ssp_type, validate_ssd
 
 
 def _fmu_units(path: Path) -> dict[str, dict[str, str]]:
@@ -38,12 +38,14 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def _param(parent: ET.Element, name: str, vtype: str, value: Any, unit: str = "") -> None:
-    p = ET.SubElement(parent, _q("ssv", "Parameter"), name=name)
-    attrs = {"value": _fmt(float(value) if vtype == "Real" else value)}
-    if vtype == "Real" and unit:
-        attrs["unit"] = unit
-    ET.SubElement(p, _q("ssv", vtype), attrs)
+def _param(parent: ET.Element, var, value: Any, itf) -> None:
+    """One ssv:Parameter of ``var``'s SSP type (an Enumeration by its item's name)."""
+    vtype = _ssp_type(var)
+    p = ET.SubElement(parent, _q("ssv", "Parameter"), name=var.name)
+    if vtype == "Enumeration":
+        names = [k for k, n in (itf.items(var) or {}).items() if n == value]
+        value = names[0] if names else value
+    ET.SubElement(p, _q("ssv", vtype), {"value": _fmt(float(value) if vtype == "Real" else value)})
 
 
 def _annotation(parent: ET.Element, tag: str, **attrs: str) -> None:
@@ -52,13 +54,107 @@ def _annotation(parent: ET.Element, tag: str, **attrs: str) -> None:
     ET.SubElement(ann, _q("mf", tag), {k: v for k, v in attrs.items() if v is not None})
 
 
+class _Tables:
+    """The units and enumerations the connectors use (written once each, at the SSD's root)."""
+
+    def __init__(self):
+        self.units: dict[str, dict] = {}
+        self.enumerations: dict[str, dict[str, int]] = {}
+
+    def write(self, root: ET.Element) -> None:
+        if self.enumerations:
+            enums = ET.SubElement(root, _q("ssd", "Enumerations"))
+            for ename, items in sorted(self.enumerations.items()):
+                e = ET.SubElement(enums, _q("ssc", "Enumeration"), name=ename)
+                for iname, value in items.items():
+                    ET.SubElement(e, _q("ssc", "Item"), name=iname, value=str(value))
+        if self.units:
+            units = ET.SubElement(root, _q("ssd", "Units"))
+            for uname, base in sorted(self.units.items()):
+                u = ET.SubElement(units, _q("ssc", "Unit"), name=uname)
+                attrs = {k: (repr(float(v)) if k in ("factor", "offset") else str(v)) for k, v in base.items()}
+                ET.SubElement(u, _q("ssc", "BaseUnit"), attrs)
+
+
+def _connectors(c: ET.Element, cs, tables: _Tables) -> None:
+    """ssd:Connectors of one component: its connected inputs and every output, each with its
+    SSP type (ssc:Real with its unit, ssc:Integer, ssc:Boolean, ssc:String, ssc:Enumeration)."""
+    from components.fmu.units import _BASE
+
+    fmu_units = _fmu_units(cs.fmu_path)
+    connectors = ET.SubElement(c, _q("ssd", "Connectors"))
+    connected = [v for v in cs.itf.of("input") if cs.inputs.get(v.name) is not None and cs.inputs[v.name].kind != "fixed"]
+    outputs = [v for v in cs.itf.of("output") if _ssp_type(v) in ("Real", "Integer", "Boolean", "String", "Enumeration")]
+    for v in connected + outputs:
+        con = ET.SubElement(connectors, _q("ssd", "Connector"), name=v.name, kind=v.causality)
+        vtype = _ssp_type(v)
+        el = ET.SubElement(con, _q("ssc", vtype))
+        if vtype == "Enumeration":
+            items = dict(cs.itf.items(v) or {})
+            ename = v.declared_type or f"{cs.name}.{v.name}"
+            if tables.enumerations.get(ename, items) != items:   # two FMUs, one type name, other items
+                ename = f"{cs.name}.{ename}"
+            el.set("name", ename)
+            tables.enumerations[ename] = items
+        # A unit goes into the SSD only with its SI base exponents (ssc:Unit requires a
+        # BaseUnit; writing an empty one would declare it dimensionless).
+        base = (fmu_units.get(v.unit) or _BASE.get(v.unit)) if v.unit and vtype == "Real" else None
+        if base is not None:
+            el.set("unit", v.unit)
+            tables.units.setdefault(v.unit, base)
+
+
+def _parameter_bindings(c: ET.Element, cs) -> None:
+    """An inline ssv:ParameterSet with the component's parameters and fixed input values (an
+    input of a third-party FMU may be neither connected nor fixed: it keeps its start value)."""
+    fixed = [(v, cs.inputs[v.name].value) for v in cs.itf.of("input")
+             if v.name in cs.inputs and cs.inputs[v.name].kind == "fixed"]
+    fixed += [(v, value) for v, value in cs.start_values]       # String inputs' fixed values
+    if not (cs.params or fixed):
+        return
+    pbs = ET.SubElement(c, _q("ssd", "ParameterBindings"))
+    pb = ET.SubElement(pbs, _q("ssd", "ParameterBinding"))
+    pv = ET.SubElement(pb, _q("ssd", "ParameterValues"))
+    ps = ET.SubElement(pv, _q("ssv", "ParameterSet"), version="1.0", name=f"{cs.name}")
+    params = ET.SubElement(ps, _q("ssv", "Parameters"))
+    for var, value in list(cs.params) + fixed:
+        _param(params, var, value, cs.itf)
+
+
+def _transformation(con: ET.Element, tr, src_var, dst_var) -> None:
+    """The ssc: transformation element of a transformed connection (SSP writes it first)."""
+    if tr.kind == "linear":
+        ET.SubElement(con, _q("ssc", "LinearTransformation"), factor=repr(tr.factor), offset=repr(tr.offset))
+        if src_var.unit and dst_var.unit and src_var.unit != dst_var.unit:
+            # The factor is the whole conversion, as the scenario means it: no unit conversion first.
+            con.set("suppressUnitConversion", "true")
+        return
+    m = ET.SubElement(con, _q("ssc", f"{tr.kind}MappingTransformation"))
+    for a, b in tr.labels:
+        ET.SubElement(m, _q("ssc", "MapEntry"), source=a, target=b)
+
+
+def _connections(system: ET.Element, comps) -> None:
+    conns = [(di, iname, src) for di, cs in enumerate(comps) for iname, src in cs.inputs.items() if src.kind != "fixed"]
+    if not conns:
+        return
+    connections = ET.SubElement(system, _q("ssd", "Connections"))
+    for di, iname, src in conns:
+        con = ET.SubElement(connections, _q("ssd", "Connection"), {
+            "startElement": comps[src.comp].name, "startConnector": src.var,
+            "endElement": comps[di].name, "endConnector": iname})
+        if src.transform is not None:
+            _transformation(con, src.transform, comps[src.comp].itf.variables[src.var],
+                            comps[di].itf.variables[iname])
+        if src.kind == "delayed":
+            _annotation(con, "Connection", delay="1", initial=repr(float(src.value)))
+
+
 def build_ssd(st, fmu_names: dict[str, str], name: str) -> bytes:
     """The SystemStructure.ssd text of a resolved :class:`SystemStructure`.
 
     ``fmu_names`` maps each component to its file name under ``resources/``.
     """
-    from components.fmu.units import _BASE
-
     scen = st.scenario
     comps = st.components
     root = ET.Element(_q("ssd", "SystemStructureDescription"), {
@@ -70,58 +166,22 @@ def build_ssd(st, fmu_names: dict[str, str], name: str) -> bytes:
     if scen.title:
         system.set("description", scen.title)
     elements = ET.SubElement(system, _q("ssd", "Elements"))
-    units_used: dict[str, dict] = {}
+    tables = _Tables()
     for cs in comps:
         c = ET.SubElement(elements, _q("ssd", "Component"), {"name": cs.name, "type": FMU_MIME,
                                                                "source": f"resources/{fmu_names[cs.name]}",
                                                                "implementation": "ModelExchange" if
                                                                cs.interface == "model-exchange" else "CoSimulation"})
-        fmu_units = _fmu_units(cs.fmu_path)
-        connectors = ET.SubElement(c, _q("ssd", "Connectors"))
-        connected = [v for v in cs.itf.of("input") if cs.inputs.get(v.name) is not None and cs.inputs[v.name].kind != "fixed"]
-        for v in connected + [v for v in cs.itf.of("output") if v.type == "Real"]:
-            con = ET.SubElement(connectors, _q("ssd", "Connector"), name=v.name, kind=v.causality)
-            real = ET.SubElement(con, _q("ssc", "Real"))
-            # A unit goes into the SSD only with its SI base exponents (ssc:Unit requires a
-            # BaseUnit; writing an empty one would declare it dimensionless).
-            base = (fmu_units.get(v.unit) or _BASE.get(v.unit)) if v.unit else None
-            if base is not None:
-                real.set("unit", v.unit)
-                units_used.setdefault(v.unit, base)
-        # An input of a third-party FMU may be neither connected nor fixed: it keeps its start value.
-        fixed = [(v, cs.inputs[v.name].value) for v in cs.itf.of("input")
-                 if v.name in cs.inputs and cs.inputs[v.name].kind == "fixed"]
-        if cs.params or fixed:
-            pbs = ET.SubElement(c, _q("ssd", "ParameterBindings"))
-            pb = ET.SubElement(pbs, _q("ssd", "ParameterBinding"))
-            pv = ET.SubElement(pb, _q("ssd", "ParameterValues"))
-            ps = ET.SubElement(pv, _q("ssv", "ParameterSet"), version="1.0", name=f"{cs.name}")
-            params = ET.SubElement(ps, _q("ssv", "Parameters"))
-            for var, value in cs.params:
-                _param(params, var.name, var.type, value)
-            for var, value in fixed:
-                _param(params, var.name, "Real", value)
+        _connectors(c, cs, tables)
+        _parameter_bindings(c, cs)
         if cs.step_multiple != 1:
             _annotation(c, "Component", stepMultiple=str(cs.step_multiple))
-    conns = [(di, iname, src) for di, cs in enumerate(comps) for iname, src in cs.inputs.items() if src.kind != "fixed"]
-    if conns:
-        connections = ET.SubElement(system, _q("ssd", "Connections"))
-        for di, iname, src in conns:
-            con = ET.SubElement(connections, _q("ssd", "Connection"), {
-                "startElement": comps[src.comp].name, "startConnector": src.var,
-                "endElement": comps[di].name, "endConnector": iname})
-            if src.kind == "delayed":
-                _annotation(con, "Connection", delay="1", initial=repr(float(src.value)))
+    _connections(system, comps)
     sim = {"step": repr(scen.step), "algorithm": scen.algorithm, "outputInterval": str(scen.output_interval)}
     if scen.output_variables is not None:
         sim["outputVariables"] = " ".join(scen.output_variables)
     _annotation(system, "Simulation", **sim)
-    if units_used:
-        units = ET.SubElement(root, _q("ssd", "Units"))
-        for uname, base in sorted(units_used.items()):
-            u = ET.SubElement(units, _q("ssc", "Unit"), name=uname)
-            attrs = {k: (repr(float(v)) if k in ("factor", "offset") else str(v)) for k, v in base.items()}
-            ET.SubElement(u, _q("ssc", "BaseUnit"), attrs)
+    tables.write(root)
     ET.SubElement(root, _q("ssd", "DefaultExperiment"), startTime=repr(scen.start), stopTime=repr(scen.stop))
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)

@@ -2,6 +2,7 @@
 carried through SSP export and import."""
 from __future__ import annotations
 
+import re
 import shutil
 from pathlib import Path
 
@@ -111,7 +112,8 @@ def _problems_of(tmp_path, ft, src, dst, extra) -> list[str]:
     return ei.value.problems
 
 
-def test_a_linear_transformation_allows_different_units(tmp_path):
+def _deg_rad(tmp_path: Path, extra: dict) -> Path:
+    """Two FMUs (XML only: check reads nothing else), a.y in deg into b.u in rad."""
     from .test_check_refuses import fake_fmu, fmi3_xml
 
     def fmu(name, unit):
@@ -120,9 +122,89 @@ def test_a_linear_transformation_allows_different_units(tmp_path):
         fake_fmu(tmp_path / name, fmi3_xml(v), libs=("binaries/x86_64-linux/m.so",))
         return name
     data = scenario({"a": {"fmu": fmu("deg.fmu", "deg"), "inputs": {"u": 0.0}}, "b": fmu("rad.fmu", "rad")},
-                    [("a.y", "b.u")])
+                    [("a.y", "b.u", extra)])
+    return write(tmp_path, data, "dr.toml")
+
+
+def test_a_linear_transformation_allows_different_units(tmp_path):
     with pytest.raises(ScenarioError, match=r"unit mismatch a\.y \[deg\] -> b\.u \[rad\]"):
-        check_scenario(write(tmp_path, data))
-    data["connections"][0]["factor"] = 0.017453292519943295
-    st = check_scenario(write(tmp_path, data))
+        check_scenario(_deg_rad(tmp_path, {}))
+    st = check_scenario(_deg_rad(tmp_path, {"factor": 0.017453292519943295}))
     assert st.components[1].inputs["u"].transform == Transform("linear", 0.017453292519943295, 0.0)
+
+
+# -- SSP: export, import, run both -----------------------------------------------------------------
+def _ssd(ssp: Path) -> str:
+    import zipfile
+    with zipfile.ZipFile(ssp) as z:
+        return z.read("SystemStructure.ssd").decode()
+
+
+def test_a_linear_transformation_round_trips_through_ssp(fmus_built, tmp_path):
+    from orchestration.exchange.ssp_write import export_ssp
+
+    p = write(tmp_path, _step_lag(0.25, 1.0, {"factor": 2.0, "offset": 0.5}), "lin.toml")
+    ssp = export_ssp(p, tmp_path / "lin.ssp")
+    assert '<ssc:LinearTransformation factor="2.0" offset="0.5"' in _ssd(ssp)
+    back = check_scenario(ssp)
+    assert back.components[1].inputs["u"].transform == Transform("linear", 2.0, 0.5)
+    a, b = run_scenario(p), run_scenario(ssp)
+    assert a.ok and b.ok, (a.error, b.error)
+    np.testing.assert_array_equal(a.table, b.table)
+    # exported again from the SSP, the same transformation
+    assert '<ssc:LinearTransformation factor="2.0" offset="0.5"' in _ssd(export_ssp(ssp, tmp_path / "again.ssp"))
+
+
+def test_maps_and_typed_connectors_round_trip_through_ssp(tmp_path):
+    from orchestration.exchange.ssp_write import export_ssp
+
+    ft = _feedthrough(tmp_path, "fmi3")
+    conns = [("a.Int8_output", "b.Int16_input", {"map": {"1": 5}}),
+             ("a.Boolean_output", "b.Boolean_input", {"map": {"true": False, "false": True}}),
+             ("a.Enumeration_output", "b.Enumeration_input", {"map": {"Option 1": "Option 2"}}),
+             ("a.Float32_continuous_output", "b.Float64_continuous_input", {"factor": -1.5}),
+             ("a.UInt8_output", "b.Float64_discrete_input")]
+    p = write(tmp_path, _ft_pair(ft, {"Int8_input": 1, "Boolean_input": True, "Enumeration_input": "Option 1",
+                                      "Float32_continuous_input": 2.0, "UInt8_input": 7}, conns), "ft.toml")
+    ssp = export_ssp(p, tmp_path / "ft.ssp")
+    ssd = re.sub(r">\s+<", "><", _ssd(ssp))
+    for text in ('<ssd:Connector name="Int8_output" kind="output"><ssc:Integer />',
+                 '<ssd:Connector name="Boolean_output" kind="output"><ssc:Boolean />',
+                 '<ssd:Connector name="Float32_continuous_output" kind="output"><ssc:Real />',
+                 '<ssd:Connector name="String_output" kind="output"><ssc:String />',
+                 '<ssc:Enumeration name="Option" />', '<ssc:Item name="Option 2" value="2" />',
+                 '<ssc:IntegerMappingTransformation><ssc:MapEntry source="1" target="5" />',
+                 '<ssc:BooleanMappingTransformation><ssc:MapEntry source="true" target="false" />',
+                 '<ssc:EnumerationMappingTransformation><ssc:MapEntry source="Option 1" target="Option 2" />',
+                 '<ssv:Parameter name="Enumeration_input"><ssv:Enumeration value="Option 1" />',
+                 '<ssv:Parameter name="Int8_input"><ssv:Integer value="1" />'):
+        assert text in ssd, text
+    a, b = run_scenario(p), run_scenario(ssp)
+    assert a.ok and b.ok, (a.error, b.error)
+    assert a.columns == b.columns
+    np.testing.assert_array_equal(a.table, b.table)
+    assert set(b.signal("b.Int16_output")) == {5.0} and set(b.signal("b.Boolean_output")) == {0.0}
+    assert set(b.signal("b.Enumeration_output")) == {2.0} and set(b.signal("b.Float64_continuous_output")) == {-3.0}
+    assert set(b.signal("b.Float64_discrete_output")) == {7.0}
+
+
+def test_ssp_linear_transformation_between_units_needs_suppress_unit_conversion(fmus_built, tmp_path):
+    import zipfile
+
+    from orchestration.exchange.ssp_write import export_ssp
+
+    p = _deg_rad(tmp_path, {"factor": 0.017453292519943295})
+    ssp = export_ssp(p, tmp_path / "dr.ssp")
+    ssd = _ssd(ssp)
+    assert 'suppressUnitConversion="true"' in ssd
+    assert check_scenario(ssp).components[1].inputs["u"].transform == Transform("linear", 0.017453292519943295, 0.0)
+    # without it SSP would convert deg -> rad first and then apply the factor: refused
+    with zipfile.ZipFile(ssp) as zin, zipfile.ZipFile(tmp_path / "conv.ssp", "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "SystemStructure.ssd":
+                data = data.replace(b' suppressUnitConversion="true"', b"")
+            zout.writestr(item, data)
+    with pytest.raises(ScenarioError, match=r"connection a\.y -> b\.u: LinearTransformation between units 'deg' and "
+                                            r"'rad' without suppressUnitConversion=\"true\""):
+        check_scenario(tmp_path / "conv.ssp")
