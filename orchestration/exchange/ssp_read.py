@@ -23,6 +23,7 @@ sources outside the archive.
 from __future__ import annotations
 
 import atexit
+import re
 import shutil
 import tempfile
 import xml.etree.ElementTree as ET
@@ -399,6 +400,45 @@ def _unconnected_inputs(comps: dict[str, dict[str, Any]], itfs: dict[str, Interf
                 entry.setdefault("inputs", {})[v.name] = float(v.start) if v.start is not None else 0.0
 
 
+_FACE = re.compile(r"^resources/mfmu_([A-Za-z_][A-Za-z0-9_]*)\.py$")
+
+
+def recognise_blocks(scen) -> None:
+    """Mark the components of an imported SSP whose FMU is one of this project's blocks, built
+    from this checkout's code, with their registry name: ``--no-fmi`` then runs their Python
+    classes, and ``check`` treats them as it treats ``fmus/`` (block parameters built in-process,
+    every input connected or given). An FMU of a block built from other code is left an FMU, and
+    the reason is kept for ``--no-fmi``'s message."""
+    for c in scen.components.values():
+        if c.registry_name is None and c.path is not None and c.path.is_file():
+            c.registry_name, c.block_hint = _own_block(c.path)
+
+
+def _own_block(path: Path) -> tuple[str | None, str]:
+    """(registry name, "") when the FMU's face is the one ``make fmus`` writes for a block from
+    the current code; (None, why not) when it is a block's face from other code; (None, "") else."""
+    from components.provenance import FMI2_FACE, block_source_hash
+    from components.registry import block_paths
+    from orchestration.build import face_source
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            faces = [(m.group(1), n) for n in z.namelist() if (m := _FACE.match(n))]
+            if len(faces) != 1:
+                return None, ""
+            name, member = faces[0]
+            text = z.read(member).decode("utf-8", "replace")
+    except (OSError, zipfile.BadZipFile, KeyError):
+        return None, ""
+    paths = block_paths()
+    if name not in paths:
+        return None, ""
+    if text != face_source(name, paths[name], block_source_hash(paths[name].split(":")[0], FMI2_FACE)):
+        return None, (f"its FMU is block {name!r} built from other code than this checkout's (another "
+                      f"BUILD_HASH); export the SSP again after `make fmus`")
+    return name, ""
+
+
 def _foreign_step(system: ET.Element, de: ET.Element | None) -> float | None:
     """A fixed step another tool annotated, e.g. OMSimulator's
     ``<oms:SimulationInformation><oms:FixedStepMaster stepSize="..."/>`` (any annotation element
@@ -435,4 +475,4 @@ def _fmu_default_step(path: Path) -> float | None:
         return None
 
 
-__all__ = ["load_data"]
+__all__ = ["load_data", "recognise_blocks"]

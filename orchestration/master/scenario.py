@@ -64,6 +64,7 @@ class Component:
     refused_inputs: tuple[str, ...] = ()   # fixed inputs whose value was refused (reported already)
     interface: str | None = None  # "co-simulation" | "model-exchange"; None: co-simulation where offered
     solver: dict[str, Any] = field(default_factory=dict)   # the SOLVER_KEYS given (model exchange)
+    block_hint: str = ""          # why an FMU that looks like one of this project's blocks is not taken as one
 
 
 @dataclass
@@ -522,7 +523,11 @@ def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
             # A swapped-in path comes from the command line, not from a file: it may be anywhere.
             comps[comp]["fmu"] = str(p.resolve()) if (p.suffix == ".fmu" or "/" in fmu) else fmu
             trusted.add(comps[comp]["fmu"])
-    return parse(data, path, problems, fmu_dir, frozenset(trusted), base_dir)
+    scen = parse(data, path, problems, fmu_dir, frozenset(trusted), base_dir)
+    if base_dir is not None and scen is not None:
+        from orchestration.exchange.ssp_read import recognise_blocks
+        recognise_blocks(scen)      # this project's blocks among the SSP's FMUs (--no-fmi, strict checks)
+    return scen
 
 
 def load(path: str | Path, fmu_dir: Path = FMU_DIR) -> Scenario:

@@ -115,8 +115,9 @@ def load_interfaces(scen: Scenario, no_fmi: bool, problems: list[str]) -> dict[s
         if no_fmi:
             if c.registry_name is None:
                 if c.path is not None:
-                    problems.append(f"{where}: {c.fmu!r} is not one of this project's blocks, so it cannot run with "
-                                    f"--no-fmi (no Python class); run it as an FMU")
+                    why = f" ({c.block_hint})" if c.block_hint else ""
+                    problems.append(f"{where}: {c.fmu!r} is not one of this project's blocks{why}, so it cannot run "
+                                    f"with --no-fmi (no Python class); run it as an FMU")
                 continue
             try:
                 out[name] = from_block(block_class(c.registry_name), paths[c.registry_name])
