@@ -147,6 +147,8 @@ def cmd_run(args) -> int:
     print(f"           {res.npz_path}")
     if plot:
         print(f"  plot:    {plot}")
+    if res.termination_note:
+        print(f"note: {res.termination_note}")
     if not res.ok:
         print(f"error: {res.error}", file=sys.stderr)
         if len(res.time):

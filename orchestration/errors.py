@@ -36,6 +36,13 @@ class SimulationError(RuntimeError):
         super().__init__(f"{where} failed at t = {time:.6g} s: {message}")
 
 
+class ModelTerminated(SimulationError):
+    """An FMU asked to end the simulation (FMI 3 ``terminateSimulation``, FMI 2 a Discard with
+    ``fmi2Terminated``, a model-exchange FMU's ``terminateSimulation``): not a failure. The master
+    ends the run there cleanly (exit EXIT_OK, every row kept, the note in ``RunResult.terminated``);
+    ``time`` is the start of the step that asked."""
+
+
 class RunInterrupted(SimulationError):
     """The user interrupted the run (Ctrl-C); rows up to ``time`` are kept (exit EXIT_INTERRUPTED)."""
 

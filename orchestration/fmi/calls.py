@@ -36,7 +36,7 @@ from typing import Callable
 
 import numpy as np
 
-from orchestration.errors import SimulationError, UsageError
+from orchestration.errors import ModelTerminated, SimulationError, UsageError
 
 try:
     from orchestration.fmi import _fmicall
@@ -218,7 +218,7 @@ class Fmi3Ctypes(CallPath):
             if st > 1 or log.error_count:
                 inst.check(st, "fmi3DoStep", t)
             if term.value:
-                raise SimulationError(name, t, "the FMU asked to terminate the simulation (terminateSimulation)")
+                raise ModelTerminated(name, t, "terminateSimulation from fmi3DoStep")
         return op
 
 

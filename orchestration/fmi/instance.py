@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from orchestration.errors import SimulationError
+from orchestration.errors import ModelTerminated, SimulationError
 from orchestration.fmi import calls, typed
 from orchestration.fmi.describe import MODEL_EXCHANGE
 from orchestration.fmi.loader import FmuLoader, LogSink
@@ -56,8 +56,23 @@ class FmuInstance:
                 self.fatal = True
             # PythonFMU delivers a message logged while instantiating with the next call, so the
             # message, not the call it arrived with, is what the user needs.
+            if status == 2 and call == "fmi2DoStep" and self._fmi2_terminated():
+                raise ModelTerminated(self.name, t, "fmi2DoStep returned Discard with fmi2Terminated")
             msg = self.log.last_error() or f"{call} returned {STATUS[status] if 0 <= status < 6 else status}"
             raise SimulationError(self.name, t, msg, variable)
+
+    def _fmi2_terminated(self) -> bool:
+        """After a Discard from fmi2DoStep: does the FMU ask to end the simulation (FMI 2.0 4.2.3,
+        ``fmi2GetBooleanStatus(fmi2Terminated)``)? False when it says no or cannot say."""
+        fn = self._f.get("fmi2GetBooleanStatus") if isinstance(getattr(self, "_f", None), dict) else None
+        if fn is None or self.log.error_count:
+            return False
+        value = ctypes.c_int(0)
+        try:
+            st = fn(self.c, 3, ctypes.byref(value))   # fmi2Terminated
+        except Exception:  # noqa: BLE001 - an FMU without the function: a plain Discard
+            return False
+        return st == 0 and bool(value.value)
 
     def call_failed(self, exc: BaseException, call: str, t: float) -> SimulationError:
         """A GIL-holding call (PyDLL or the C module) raises only if the library left a Python

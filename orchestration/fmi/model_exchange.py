@@ -47,7 +47,7 @@ from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
 
-from orchestration.errors import SimulationError
+from orchestration.errors import ModelTerminated, SimulationError
 
 #: Solver names a scenario may give (``solver = ...`` of a component).
 SOLVERS = ("cvode", "euler")
@@ -67,9 +67,8 @@ CVODE_MAX_NUM_STEPS = 100_000
 _STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 
 
-class ModelTerminated(SimulationError):
-    """The FMU asked to end the simulation (``terminateSimulation``): not a solver failure, so a
-    master may stop the run there instead of reporting an error."""
+# ModelTerminated (the FMU asked to end the simulation) lives in orchestration.errors, shared with
+# the co-simulation path; it is imported here for the callers that named it from this module.
 
 
 class SolverSettingsError(ValueError):

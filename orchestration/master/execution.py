@@ -26,7 +26,7 @@ from typing import Any, Callable, NamedTuple, Sequence
 
 import numpy as np
 
-from orchestration.errors import EXIT_FAIL, RunInterrupted, SimulationError
+from orchestration.errors import EXIT_FAIL, ModelTerminated, RunInterrupted, SimulationError
 from orchestration.fmi.instance import open_fmu
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master.layout import ValueLayout
@@ -138,6 +138,7 @@ class Execution:
 
     def run(self) -> RunEnd:
         error: SimulationError | None = None
+        terminated: ModelTerminated | None = None
         wall0 = _time.perf_counter()
         loop0 = None
         gc_was_enabled = gc.isenabled()
@@ -155,6 +156,12 @@ class Execution:
             # (the values are then checked one by one), which must not print numpy warnings.
             with np.errstate(over="ignore", invalid="ignore"):
                 self._ticks(first, rest)
+        except ModelTerminated as exc:
+            terminated = exc
+            try:
+                self._end_early(exc)
+            except SimulationError as exc2:   # the early end's own tick failed: that is the run's error
+                error = exc2
         except SimulationError as exc:
             error = exc
         except KeyboardInterrupt:   # a second Ctrl-C, or one where no InterruptGuard could be installed
@@ -167,7 +174,7 @@ class Execution:
             t_end = _time.perf_counter()
             self._close(error is not None)
             end = RunEnd(self.at[0], error, t_end - wall0, (loop0 if loop0 is not None else t_end) - wall0,
-                         t_end - loop0 if loop0 is not None else 0.0)
+                         t_end - loop0 if loop0 is not None else 0.0, terminated if error is None else None)
             self._finish(end)
         return end
 
@@ -252,6 +259,7 @@ class Execution:
         ctx = _Context(t0, h, n, lay.ext, lay.ext[:lay.n_out], lay.nonfinite_error, rec, every, lay.rec_pos,
                        lay.prev_dst if lay.has_delayed else None, lay.prev_src, at)
         first_ops, rest_ops = (_unpacked(o, comps, multirate) for o in (first, rest))
+        self._loop = (ctx, first, rest, recs)     # what an early end (an FMU's terminate request) needs
         if n > 0:
             span(0, 1, *first_ops, ctx)
             k, chunk = 1, 16
@@ -275,6 +283,45 @@ class Execution:
                         raise stop
         at[0] = n
         _last_tick(t0 + n * h, (first_ops if n == 0 else rest_ops)[0], ctx, recs, multirate)
+
+
+    def _end_early(self, exc: ModelTerminated) -> None:
+        """An FMU asked to end the simulation in phase B of tick k (the step from t to t + h):
+        the components after it in phase B still take that step, then phase A of tick k + 1
+        gets every output and its row is recorded (as FMPy records the state after the step
+        that asked), and the run ends there. Re-raises ``exc`` when it came before the loop."""
+        loop = getattr(self, "_loop", None)
+        names = [c.name for c in self.st.components]
+        if loop is None or exc.component not in names:
+            raise exc
+        ctx, first, rest = loop[:3]
+        recs = loop[3]
+        k, comps, h = self.at[0], self.st.components, self.h
+        ops, t = (first if k == 0 else rest), self.t0 + k * h
+        stopper = names.index(exc.component)
+        order = [ci for ci, _setter, _step in ops.b]
+        for ci, setter, step in ops.b[order.index(stopper) + 1:]:
+            m = comps[ci].step_multiple
+            if k % m == 0:
+                if setter is not None:
+                    setter(t)
+                step(t, min(m, ctx.n - k) * h)
+        if ctx.prev_dst is not None:
+            ctx.ext[ctx.prev_dst] = ctx.ext[ctx.prev_src]
+        k += 1
+        self.at[0] = k
+        t = self.t0 + k * h
+        for ci, kind, op in rest.a:
+            # The component that asked to stop takes no more inputs; its outputs are still read.
+            if k % comps[ci].step_multiple == 0 and not (ci == stopper and kind == "set"):
+                op(t)
+        if not math.isfinite(ctx.outs.sum()):
+            err = ctx.nonfinite(t)
+            if err is not None:
+                raise err
+        values = ctx.ext[ctx.rec_pos]
+        for o in recs:
+            o.on_record(k, t, values)
 
 
 def _unpacked(ops: Operations, comps: list[CompStructure], multirate: bool) -> tuple[list, list]:
@@ -418,7 +465,8 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     run = Execution(st, n_ticks, t_stop, watch + list(observers), loader)
     end = run.run()
     res = RunResult(run.layout.columns, rec.table.copy(), run.layout.units, end.error is None, end.error, str(scen.source), csv_path,
-                    None, end.wall, end.ticks, end.ticks * scen.step, prof.profile if prof else None, end.setup, st)
+                    None, end.wall, end.ticks, end.ticks * scen.step, prof.profile if prof else None, end.setup, st,
+                    end.terminated)
     if out_dir is not None:
         rec.write_npz(npz_path)
         res.npz_path = npz_path
@@ -436,6 +484,10 @@ def _run_info(res: RunResult, st: SystemStructure, t_stop: float) -> dict:
             "wall_time_s": res.wall_time, "setup_time_s": res.setup_time,
             "real_time_factor": res.real_time_factor, "csv": res.csv_path.name, "npz": res.npz_path.name,
             "algorithm": st.algorithm}
+    if res.terminated is not None:
+        t = res.terminated
+        info["terminated"] = {"component": t.component, "time": t.time, "message": t.message,
+                              "note": res.termination_note}
     if res.profile:
         info["profile_s_per_step"] = res.profile
     return info

@@ -57,6 +57,7 @@ class RunEnd:
     wall: float                      # s, from the start of the run to the end of the loop
     setup: float                     # s of ``wall`` before the first tick (loading, instantiation)
     loop_wall: float                 # s in the tick loop
+    terminated: SimulationError | None = None   # an FMU's request to end the run early (a clean end)
 
 
 @dataclass

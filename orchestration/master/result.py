@@ -32,6 +32,17 @@ class RunResult:
     profile: dict[str, dict[str, float]] | None = None
     setup_time: float = 0.0                  # s of wall_time spent before the first tick (loading, instantiation)
     structure: SystemStructure | None = None  # what ran (its scenario: ``structure.scenario``)
+    terminated: SimulationError | None = None  # an FMU asked to end the run early: a clean end, ``ok`` stays True
+
+    @property
+    def termination_note(self) -> str | None:
+        """The sentence that says an FMU ended the run early, or None."""
+        e = self.terminated
+        if e is None:
+            return None
+        end = self.time[-1] if len(self.table) else e.time
+        return (f"{e.component} asked to end the simulation in its step from t = {e.time:.6g} s ({e.message}): "
+                f"the run ended there cleanly at t = {end:.6g} s, every row kept")
 
     @property
     def time(self) -> np.ndarray:

@@ -100,8 +100,10 @@ class Scenario:
 
     @property
     def n_steps(self) -> int:
-        """Number of base steps from start to stop (stop is rounded to the step grid)."""
-        return int(round((self.stop - self.start) / self.step))
+        """Number of base steps from start to stop (stop is rounded to the step grid); 0 when
+        stop - start overflows (start = 1e308, stop = -1e308: reported by the parser already)."""
+        n = (self.stop - self.start) / self.step
+        return int(round(n)) if math.isfinite(n) else 0
 
 
 def split_ref(ref: str) -> tuple[str, str] | None:
