@@ -11,6 +11,7 @@ import datetime
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 from orchestration.exchange.ssp_schema import ANNOTATION, FMU_MIME, SSD_NAME, SspError, _q, ssp_type as _ssp_type, validate_ssd
@@ -83,7 +84,8 @@ def _connectors(c: ET.Element, cs, tables: _Tables) -> None:
 
     fmu_units = _fmu_units(cs.fmu_path)
     connectors = ET.SubElement(c, _q("ssd", "Connectors"))
-    connected = [v for v in cs.itf.of("input") if cs.inputs.get(v.name) is not None and cs.inputs[v.name].kind != "fixed"]
+    connected = [v for v in cs.itf.of("input") if (cs.inputs.get(v.name) is not None and cs.inputs[v.name].kind != "fixed")
+                 or v.name in cs.string_inputs]
     outputs = [v for v in cs.itf.of("output") if _ssp_type(v) in ("Real", "Integer", "Boolean", "String", "Enumeration")]
     for v in connected + outputs:
         con = ET.SubElement(connectors, _q("ssd", "Connector"), name=v.name, kind=v.causality)
@@ -136,6 +138,8 @@ def _transformation(con: ET.Element, tr, src_var, dst_var) -> None:
 
 def _connections(system: ET.Element, comps) -> None:
     conns = [(di, iname, src) for di, cs in enumerate(comps) for iname, src in cs.inputs.items() if src.kind != "fixed"]
+    conns += [(di, iname, SimpleNamespace(comp=si, var=sname, kind="output", transform=None))
+              for di, cs in enumerate(comps) for iname, (si, sname) in cs.string_inputs.items()]
     if not conns:
         return
     connections = ET.SubElement(system, _q("ssd", "Connections"))

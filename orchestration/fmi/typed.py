@@ -8,7 +8,9 @@ Enumeration (its item's value), which a double holds exactly. Int64 and UInt64 a
 An instance whose batch is all Float64 (every block of this project) never comes here: its call
 path's own set/get stays as fast as before. A batch that mixes types is split into one call per
 type (``fmi2SetInteger`` for all its Integer inputs, ``fmi3SetInt16`` for all its Int16 ones, ...)
-on cached ctypes arrays. Strings are set once, before initialisation, with the parameters.
+on cached ctypes arrays. String parameters and fixed String inputs are set once, before
+initialisation; a String-to-String connection gets and sets its texts once per tick
+(:func:`make_get_strings`, :func:`make_set_strings`), outside the float array.
 """
 from __future__ import annotations
 
@@ -125,6 +127,37 @@ def split_get(inst, names: list[str], ext: np.ndarray, lo: int) -> Callable[[flo
     def op(t: float) -> None:
         for o in ops:
             o(t)
+    return op
+
+
+def make_get_strings(inst, names: list[str]) -> Callable[[float], list[str]]:
+    """A batched get of the String variables ``names`` (one ``GetString`` call): t -> their texts."""
+    call = f"{inst.prefix}GetString"
+    fn, n = inst._f[call], len(names)
+    vrs = (ctypes.c_uint * n)(*[inst.vr[x] for x in names])
+    values = (ctypes.c_char_p * n)()
+    args = _args(inst, vrs, n, values)
+
+    def op(t: float) -> list[str]:
+        inst.check(fn(*args), call, t)
+        # The FMU owns the buffers only until its next call: copy them now.
+        return [(v or b"").decode("utf-8", "replace") for v in values]
+    return op
+
+
+def make_set_strings(inst, names: list[str]) -> Callable[[list[str], float], None]:
+    """A batched set of the String variables ``names`` (one ``SetString`` call per change)."""
+    call = f"{inst.prefix}SetString"
+    fn, n = inst._f[call], len(names)
+    vrs = (ctypes.c_uint * n)(*[inst.vr[x] for x in names])
+    last: list = [None]
+
+    def op(texts: list[str], t: float) -> None:
+        if texts == last[0]:      # unchanged inputs need no call
+            return
+        last[0] = list(texts)
+        values = (ctypes.c_char_p * n)(*[x.encode("utf-8") for x in texts])
+        inst.check(fn(*_args(inst, vrs, n, values)), call, t)
     return op
 
 

@@ -33,6 +33,7 @@ class RunResult:
     setup_time: float = 0.0                  # s of wall_time spent before the first tick (loading, instantiation)
     structure: SystemStructure | None = None  # what ran (its scenario: ``structure.scenario``)
     terminated: SimulationError | None = None  # an FMU asked to end the run early: a clean end, ``ok`` stays True
+    strings: dict[str, list[tuple[float, str]]] | None = None   # recorded String outputs: (t, text) at each change
 
     @property
     def termination_note(self) -> str | None:

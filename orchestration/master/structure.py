@@ -77,6 +77,7 @@ class CompStructure:
     outputs: list[str] = field(default_factory=list)             # outputs the master gets each tick
     feedthrough_inputs: set[str] = field(default_factory=set)    # inputs set in phase A
     start_values: list[tuple[Variable, Any]] = field(default_factory=list)   # String inputs' fixed values, set before initialisation
+    string_inputs: dict[str, tuple[int, str]] = field(default_factory=dict)  # String input -> (component, String output), set each tick
     interface: str = CO_SIMULATION                               # or MODEL_EXCHANGE
     solver: Any = None       # model exchange: orchestration.fmi.model_exchange.SolverSettings
 
@@ -91,6 +92,7 @@ class SystemStructure:
     algorithm: str
     no_fmi: bool
     notes: list[str] = field(default_factory=list)     # what `check` reports without refusing
+    strings: list[tuple[int, str]] = field(default_factory=list)   # String outputs recorded (in run.json)
 
     def index(self, name: str) -> int:
         return [c.name for c in self.components].index(name)
@@ -194,7 +196,8 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     problems += variable_step_problems(comps, scen.n_steps, scen.step)
     for cs in comps:
         notes += fixed_step_notes(cs, scen.n_steps, scen.step)
-    recorded = _resolve_recorded(scen, comps, idx, problems, notes)
+    strings: list[tuple[int, str]] = []
+    recorded = _resolve_recorded(scen, comps, idx, problems, notes, strings)
     problems += _plot_problems(scen, comps, recorded)
     problems += record_size_problems(len(recorded), scen.n_steps, scen.output_interval)
     if problems:
@@ -204,7 +207,7 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     if problems:
         return None
     phase_a, phase_b = schedule(comps, deps, scen.algorithm)
-    return SystemStructure(scen, comps, recorded, phase_a, phase_b, scen.algorithm, no_fmi, notes)
+    return SystemStructure(scen, comps, recorded, phase_a, phase_b, scen.algorithm, no_fmi, notes, strings)
 
 
 def _resolve_interfaces(scen: Scenario, comps: list[CompStructure]) -> None:
@@ -299,6 +302,12 @@ def _resolve_connections(scen: Scenario, comps: list[CompStructure], idx: dict[s
                 problems.append(f"{where}: initial has {len(initial)} values, the connection has {len(dvars)} elements")
                 continue
         for k, (sv, dv) in enumerate(zip(svars, dvars)):
+            if sv.machine_type == "String" and dv.machine_type == "String":
+                problem = _string_link(conn, comps, si, sv, di, dv, driven)
+                if problem:
+                    problems.append(f"{where}: {problem}")
+                    attempted.add((di, dv.name))
+                continue
             transform, problem = _element_transform(conn, comps[si].itf, sv, comps[di].itf, dv)
             if problem:
                 problems.append(f"{where}: {problem}")
@@ -335,6 +344,23 @@ def _type_name(v: Variable) -> str:
     return v.fmi_type or v.type
 
 
+def _string_link(conn, comps: list[CompStructure], si: int, sv: Variable, di: int, dv: Variable,
+                 driven: dict[tuple[int, str], str]) -> str | None:
+    """A String output into a String input: moved once per tick, after phase A (execution.py);
+    no delay, no transformation, co-simulation only. Returns the problem, or None (registered)."""
+    if conn.delay or conn.transform is not None:
+        return f"a String connection takes no delay and no transformation ({dv.name} is String)"
+    for c in (comps[si], comps[di]):
+        if c.interface == MODEL_EXCHANGE:
+            return f"{c.name} runs as model exchange, whose String values this master does not exchange"
+    key = (di, dv.name)
+    if key in driven:
+        return f"{comps[di].name}.{dv.name} is driven twice: by {driven[key]} and by {comps[si].name}.{sv.name}"
+    driven[key] = f"{comps[si].name}.{sv.name}"
+    comps[di].string_inputs[dv.name] = (si, sv.name)
+    return None
+
+
 def _element_transform(conn, src: Interface, sv: Variable, dst: Interface, dv: Variable) -> tuple[Any, str | None]:
     """(the Transform of one connection element or None, the problem that refuses the element)."""
     if conn.transform is None:
@@ -360,8 +386,8 @@ def _connection_type_problem(src: Interface, sv: Variable, dst: Interface, dv: V
 def _not_exchanged(v: Variable) -> str:
     """Why the execution cannot move values of ``v``'s type at each tick."""
     if v.machine_type == "String":
-        return ("String values are not exchanged at each tick by this master: a String input keeps its start value "
-                "or takes a fixed value in [components.NAME.inputs], set before initialisation")
+        return ("String values are moved only by a String-to-String connection (once per tick) or set once from "
+                "[components.NAME.inputs], before initialisation; they are not held in the numbers of the loop")
     return NOT_EXCHANGED.get(v.machine_type, "this master exchanges numbers only")
 
 
@@ -441,7 +467,7 @@ def _resolve_fixed_inputs(scen: Scenario, comps: list[CompStructure], driven: di
                     cs.start_values.append((var, x))    # never changes: set once, before initialisation
                 else:
                     cs.inputs[var.name] = Source("fixed", value=x)
-        given = {v.name for v, _ in cs.start_values}
+        given = {v.name for v, _ in cs.start_values} | set(cs.string_inputs)
         unset = [v.name for v in cs.itf.of("input") if v.name not in cs.inputs and (ci, v.name) not in attempted
                  and v.name not in given and _INDEX.sub("", v.name) not in refused and v.name not in refused]
         missing = [n for n in unset if (ci, n) not in skipped]
@@ -499,9 +525,10 @@ def _state_problems(scen: Scenario, comps: list[CompStructure]) -> list[str]:
 
 
 def _resolve_recorded(scen: Scenario, comps: list[CompStructure], idx: dict[str, int],
-                      problems: list[str], notes: list[str]) -> list[tuple[int, str]]:
+                      problems: list[str], notes: list[str], strings: list[tuple[int, str]]) -> list[tuple[int, str]]:
     """[output].variables -> (component index, output variable); default: every output the
-    execution can record (the others are named in a note)."""
+    execution can record (the others are named in a note). String outputs listed there go to
+    ``strings`` (recorded in run.json as the times their text changes)."""
     names = list(scen.components)
     recorded: list[tuple[int, str]] = []
     if scen.output_variables is None:
@@ -511,7 +538,8 @@ def _resolve_recorded(scen: Scenario, comps: list[CompStructure], idx: dict[str,
             left = [f"{v.name} ({_type_name(v)})" for v in outs if v.machine_type not in EXCHANGED]
             if left:
                 notes.append(f"{cs.name}: output{'s' if len(left) > 1 else ''} not recorded: {_avail(left, 12)} "
-                             f"(only numbers are recorded)")
+                             f"(only numbers are recorded by default; a String output listed in "
+                             f"[output].variables is recorded in run.json)")
         return recorded
     for ref in scen.output_variables:
         cname, vname = split_ref(ref)
@@ -525,6 +553,9 @@ def _resolve_recorded(scen: Scenario, comps: list[CompStructure], idx: dict[str,
         if scal is None or any(v.causality != "output" for v in scal):
             problems.append(f"[output].variables: {cname} has no output {vname!r}; its outputs: "
                             f"{_avail(cs.itf.port_names('output'))}")
+            continue
+        if all(v.machine_type == "String" for v in scal) and cs.interface != MODEL_EXCHANGE:
+            strings += [(idx[cname], v.name) for v in scal if (idx[cname], v.name) not in strings]
             continue
         bad = [v for v in scal if v.machine_type not in EXCHANGED]
         if bad:

@@ -305,11 +305,16 @@ def test_a_real_output_of_our_block_into_an_integer_input_is_refused(tmp_path, f
             "not fit an integer without rounding") in problems(p)
 
 
-def test_string_connection_is_refused_with_the_reason(tmp_path):
+def test_a_string_connects_only_to_a_string_without_delay(tmp_path):
     beside(tmp_path, "fmi2/Feedthrough")
     p = write(tmp_path, scenario({"a": "Feedthrough2.fmu", "b": "Feedthrough2.fmu"},
-                                 [("a.String_output", "b.String_input")]))
-    with pytest.raises(ScenarioError, match=r"String_output is String: String values are not exchanged at each tick"):
+                                 [("a.String_output", "b.Float64_continuous_input")]))
+    with pytest.raises(ScenarioError, match=r"type mismatch String_output \(String\) -> Float64_continuous_input "
+                                            r"\(Real\): only equal types"):
+        check_scenario(p)
+    p = write(tmp_path, scenario({"a": "Feedthrough2.fmu", "b": "Feedthrough2.fmu"},
+                                 [("a.String_output", "b.String_input", {"delay": 1})]))
+    with pytest.raises(ScenarioError, match=r"a String connection takes no delay and no transformation"):
         check_scenario(p)
 
 
