@@ -35,6 +35,7 @@ from orchestration.master.observers import (InterruptGuard, Observer, Operations
 from orchestration.master.profiling import Profiler
 from orchestration.master.recorder import Recorder, write_json
 from orchestration.master.result import RunResult
+from orchestration.master.strings import string_records, string_transfers
 from orchestration.master.structure import CompStructure, SystemStructure
 
 # Imported from here by the commands and scripts (``from orchestration.master.execution import exit_main``).
@@ -225,8 +226,7 @@ class Execution:
             else:
                 lo, hi = next(gets)
                 ops.a.append((ci, kind, ad[ci].make_get(names, lay.ext, lo, hi)))
-        ops.a += _string_transfers(self.st.components, ad)
-        ops.a += _string_records(self.st, ad, self.string_log)
+        ops.a += string_transfers(self.st.components, ad) + string_records(self.st, ad, self.string_log)
         for ci, names in self.st.phase_b:
             setter = ad[ci].make_set(names, lay.ext, lay.sources(ci, names, first_tick)) if names else None
             if setter is not None:
@@ -326,56 +326,6 @@ class Execution:
         values = ctx.ext[ctx.rec_pos]
         for o in recs:
             o.on_record(k, t, values)
-
-
-def _string_transfers(comps: list[CompStructure], adapters: list) -> list[tuple[int, str, Callable[[float], None]]]:
-    """String-to-String connections, moved once per tick at the end of phase A (every output of
-    the tick has been got, nothing has stepped): one batched get per source and one batched set
-    per destination. A String that feeds through to a String output reaches the next reader one
-    tick later (Strings take no part in the ordering of phase A). [] when the scenario has none."""
-    from orchestration.fmi.typed import make_get_strings, make_set_strings
-
-    out = []
-    for di, cs in enumerate(comps):
-        if not cs.string_inputs:
-            continue
-        by_src: dict[int, list[tuple[str, str]]] = {}
-        for dname, (si, sname) in cs.string_inputs.items():
-            by_src.setdefault(si, []).append((dname, sname))
-        gets = [(make_get_strings(adapters[si], [s for _d, s in pairs]), [d for d, _s in pairs])
-                for si, pairs in by_src.items()]
-        order = [d for _get, dnames in gets for d in dnames]
-        put = make_set_strings(adapters[di], order)
-
-        def op(t: float, gets=gets, put=put) -> None:
-            texts: list[str] = []
-            for get, _dnames in gets:
-                texts += get(t)
-            put(texts, t)
-        out.append((di, "set", op))
-    return out
-
-
-def _string_records(st: SystemStructure, adapters: list, log: dict[str, list[tuple[float, str]]]
-                    ) -> list[tuple[int, str, Callable[[float], None]]]:
-    """The recorded String outputs: one batched get per component at the end of phase A of every
-    tick it is due, keeping (t, text) whenever a text changes (a change log, not a row per tick)."""
-    from orchestration.fmi.typed import make_get_strings
-
-    by_comp: dict[int, list[str]] = {}
-    for ci, var in st.strings:
-        by_comp.setdefault(ci, []).append(var)
-    out = []
-    for ci, names in by_comp.items():
-        get = make_get_strings(adapters[ci], names)
-        logs = [log[f"{st.components[ci].name}.{n}"] for n in names]
-
-        def op(t: float, get=get, logs=logs) -> None:
-            for entries, text in zip(logs, get(t)):
-                if not entries or entries[-1][1] != text:
-                    entries.append((t, text))
-        out.append((ci, "get", op))
-    return out
 
 
 def _unpacked(ops: Operations, comps: list[CompStructure], multirate: bool) -> tuple[list, list]:
