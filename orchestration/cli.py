@@ -1,4 +1,4 @@
-"""Command line: ``python -m orchestration {run,check,info,list,build,export-ssp,sweep}``.
+"""Command line: ``python -m orchestration {run,check,info,list,build,export-ssp,export-fmu,sweep}``.
 
 Exit codes: 0 success, 1 simulation failure (also a run over its ``--timeout``), 2 bad input or
 usage, 130 interrupted by the user (Ctrl-C; the rows so far are kept). Never a traceback for a
@@ -240,6 +240,32 @@ def cmd_export_ssp(args) -> int:
     return EXIT_OK
 
 
+def _names(items: list[str] | None) -> list[str]:
+    """``--components a,b --components c`` -> [a, b, c]."""
+    return [n.strip() for item in items or [] for n in item.split(",") if n.strip()]
+
+
+def cmd_export_fmu(args) -> int:
+    from orchestration.exchange.export_fmu import export_fmu
+    from orchestration.exchange.subsystem_build import ExportBuildError
+
+    try:
+        done = export_fmu(args.scenario, args.out, _names(args.components), fmi=args.fmi,
+                          overrides=_parse_sets(args.set), outputs=_names(args.output),
+                          parameters=_names(args.parameters), write=args.write_scenario, allow_lag=args.allow_lag)
+    except ExportBuildError as exc:
+        raise UsageError(str(exc)) from None
+    sub = done.subsystem
+    print(f"{done.fmu}: FMI {args.fmi}.0 co-simulation FMU of {', '.join(sub.members)} "
+          f"({len(sub.inputs)} inputs, {len(sub.outputs)} outputs, {len(sub.parameters)} parameters, "
+          f"{len(sub.links)} inner connections, step {sub.step:g} s)")
+    for lag in sub.lagged:
+        print(f"  note (--allow-lag): {lag}")
+    if done.scenario is not None:
+        print(f"  scenario: {done.scenario}")
+    return EXIT_OK
+
+
 def cmd_sweep(args) -> int:
     from orchestration.sweep import cmd_sweep as sweep_main
     return sweep_main(args)
@@ -248,6 +274,27 @@ def cmd_sweep(args) -> int:
 EXIT_CODES_HELP = (f"exit codes: {EXIT_OK} success, {EXIT_FAIL} simulation failure (also over --timeout), "
                    f"{EXIT_USAGE} bad input or usage, {EXIT_INTERRUPTED} interrupted by the user (Ctrl-C; "
                    f"the rows so far are kept)")
+
+
+def _add_export_fmu(sub) -> None:
+    p = sub.add_parser("export-fmu", help="export some components of a scenario, and the connections among them, "
+                                          "as one co-simulation FMU (FMPy's Container FMU)")
+    p.add_argument("scenario")
+    p.add_argument("out", help="the .fmu file to write")
+    p.add_argument("--components", action="append", required=True, metavar="A,B,C",
+                   help="the members of the subsystem (comma-separated, repeatable)")
+    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
+    p.add_argument("--fmi", type=int, default=2, choices=(2, 3), help="FMI version of the new FMU (default 2)")
+    p.add_argument("--output", action="append", metavar="MEMBER.VAR",
+                   help="also expose this member output (comma-separated, repeatable)")
+    p.add_argument("--parameters", action="append", metavar="MEMBER.PAR",
+                   help="expose these member parameters as tunable parameters (the others are baked in)")
+    p.add_argument("--write-scenario", metavar="NEW.toml",
+                   help="write the scenario with the subsystem replaced by the new FMU, connections rewired")
+    p.add_argument("--allow-lag", action="store_true",
+                   help="export even where the container's timing differs from this master's tick (a "
+                        "feedthrough chain inside: one step late; see docs/exchange.md); each difference is printed")
+    p.set_defaults(func=cmd_export_fmu)
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -296,6 +343,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu", help="replace a component's FMU in the export")
     p.set_defaults(func=cmd_export_ssp)
+
+    _add_export_fmu(sub)
 
     p = sub.add_parser("sweep", help="run a parameter sweep / Monte Carlo of a scenario (serially or on Dask); resumes")
     p.add_argument("sweep", help="a sweep file (scenarios/sweeps/*.toml)")
