@@ -257,6 +257,13 @@ def test_a_native_c_member_fmu(fmus_built, c_fmu_dir, tmp_path):
     assert max(diffs.values()) <= ROUNDOFF, diffs
 
 
+def test_an_fmi3_member_fmu(fmus_built, fmi3_dir, tmp_path):
+    (tmp_path / "lag_fmi3.fmu").write_bytes((fmi3_dir / "lag_fmi3.fmu").read_bytes())
+    scen = _demo(tmp_path, replace={'fmu = "lag"': 'fmu = "lag_fmi3.fmu"'})
+    diffs = _same_run(scen, ["ref", "err", "plant"], tmp_path)      # an FMI 3.0 member in an FMI 2.0 container
+    assert max(diffs.values()) <= ROUNDOFF, diffs
+
+
 def test_auv_case1_with_its_vehicle_side_exported_equals_the_original(fmus_built, tmp_path):
     diffs = _same_run(AUV_CASE1, ["dist", "plant", "obs", "comp"], tmp_path)
     assert max(diffs.values()) <= ROUNDOFF, max(diffs.items(), key=lambda kv: kv[1])
