@@ -7,14 +7,15 @@ gives, so every ``check`` rule applies unchanged (the format is in
 tools write: parameter bindings on the system as well as on components, inline or in ``.ssv``
 files named by ``source`` (with ``prefix``); and when our step annotation is missing, the step of
 another tool's annotation element with a ``stepSize`` attribute (OMSimulator's
-``FixedStepMaster``), else the smallest ``DefaultExperiment stepSize`` of the FMUs. Connector units
-must equal the FMU's (the master converts no units). An input that is neither connected nor given
+``FixedStepMaster``), else the smallest ``DefaultExperiment stepSize`` of the FMUs. Connector types
+and units must equal the FMU's variables'. An input that is neither connected nor given
 a value keeps its FMU start value (SSP's meaning of an unconnected input).
 
 A connection's ``LinearTransformation`` becomes its ``factor``/``offset``, a Boolean, Integer or
 Enumeration ``MappingTransformation`` its ``map`` (master/transforms.py); a LinearTransformation
-between two different units is taken only with ``suppressUnitConversion="true"`` (SSP would
-otherwise convert the units first).
+between two different units, or a connection between them without one, gets SSP's unit
+conversion in front of it, as a linear transformation (:mod:`orchestration.exchange.ssp_units`),
+unless the connection says ``suppressUnitConversion="true"``.
 
 Refused, each with its own message: nested systems, signal dictionaries, connections to the
 system's own connectors, parameter mappings (``.ssm``), components that are not FMUs, and
@@ -32,6 +33,7 @@ from pathlib import Path, PurePosixPath
 from typing import Any
 
 from orchestration.exchange.ssp_schema import ANNOTATION, FMU_MIME, NS, SSD_NAME, SSP_TYPES, ssp_type, validate_ssd
+from orchestration.exchange.ssp_units import UnitTable, compose, conversion
 from orchestration.fmi.archive import ArchiveError, safe_extract
 from orchestration.fmi.describe import DescribeError, Interface, read_fmu
 
@@ -145,7 +147,8 @@ def load_data(path: str | Path, problems: list[str]) -> tuple[dict | None, Path 
                             f"<mf:Simulation step=\"...\"/> on the system, an annotation element with a stepSize "
                             f"attribute (OMSimulator's FixedStepMaster), or a DefaultExperiment stepSize in an FMU")
     data["components"] = comps
-    data["connections"], connected = _connections(system, path, itfs, problems)
+    fmu_paths = {n: base / c["fmu"] for n, c in comps.items()}
+    data["connections"], connected = _connections(system, path, itfs, UnitTable(root, fmu_paths), problems)
     _unconnected_inputs(comps, itfs, connected)
     return data, base
 
@@ -297,20 +300,21 @@ def _step_elsewhere(system: ET.Element, de: ET.Element | None, fmu_steps: list[f
     return min(fmu_steps) if fmu_steps else None
 
 
-def _connections(system: ET.Element, path: Path, itfs: dict[str, Interface],
+def _connections(system: ET.Element, path: Path, itfs: dict[str, Interface], units: UnitTable,
                  problems: list[str]) -> tuple[list[dict], set[tuple[str, str]]]:
     """[[connections]], and the (component, input) ends they connect."""
     conns = []
     connected: set[tuple[str, str]] = set()
     for con in system.findall("ssd:Connections/ssd:Connection", NS):
-        entry = _connection(con, path, itfs, problems)
+        entry = _connection(con, path, itfs, units, problems)
         if entry is not None:
             conns.append(entry)
             connected.add((con.get("endElement"), con.get("endConnector")))
     return conns, connected
 
 
-def _connection(con: ET.Element, path: Path, itfs: dict[str, Interface], problems: list[str]) -> dict | None:
+def _connection(con: ET.Element, path: Path, itfs: dict[str, Interface], units: UnitTable,
+                problems: list[str]) -> dict | None:
     """One component-to-component connection, with its transformation, or None (refused)."""
     se, sc, ee, ec = (con.get("startElement"), con.get("startConnector"), con.get("endElement"),
                       con.get("endConnector"))
@@ -323,9 +327,10 @@ def _connection(con: ET.Element, path: Path, itfs: dict[str, Interface], problem
     transform = _transformation(con, where, problems)
     if transform is False:
         return None
+    transform = _with_unit_conversion(con, transform, itfs, units, (se, sc, ee, ec), where, problems)
+    if transform is False:
+        return None
     if transform:
-        if "factor" in transform and not _units_agree(con, itfs, se, sc, ee, ec, where, problems):
-            return None
         entry.update(transform)
     a = _ann(con, "Connection")
     if a.get("delay"):
@@ -370,21 +375,26 @@ def _transformation(con: ET.Element, where: str, problems: list[str]) -> dict[st
     return None
 
 
-def _units_agree(con: ET.Element, itfs: dict[str, Interface], se: str, sc: str, ee: str, ec: str, where: str,
-                 problems: list[str]) -> bool:
-    """SSP converts the units of a LinearTransformation's ends first unless the connection says
-    suppressUnitConversion="true"; this master converts none, so it takes only what it can mean
-    exactly: equal (or unspecified) units, or the conversion suppressed."""
-    if con.get("suppressUnitConversion", "false").strip() in ("true", "1"):
-        return True
+def _with_unit_conversion(con: ET.Element, transform, itfs: dict[str, Interface], units: UnitTable,
+                          ends: tuple[str, str, str, str], where: str, problems: list[str]):
+    """The connection's transformation with SSP's unit conversion put in front of it (see
+    ssp_units): unchanged when the units agree, are unspecified, or the conversion is suppressed;
+    False (reported) when the units differ and cannot be converted."""
+    se, sc, ee, ec = ends
     sv = itfs[se].variables.get(sc) if se in itfs else None
     dv = itfs[ee].variables.get(ec) if ee in itfs else None
-    if sv is None or dv is None or not (sv.unit and dv.unit) or sv.unit == dv.unit:
-        return True
-    problems.append(f"{where}: LinearTransformation between units {sv.unit!r} and {dv.unit!r} without "
-                    f"suppressUnitConversion=\"true\": SSP would convert the units first, which this master does "
-                    f"not do; set suppressUnitConversion=\"true\" with the whole conversion in factor and offset")
-    return False
+    suppressed = con.get("suppressUnitConversion", "false").strip() in ("true", "1")
+    if suppressed or sv is None or dv is None or not (sv.unit and dv.unit) or sv.unit == dv.unit:
+        return transform
+    if transform and "map" in transform:
+        return transform           # a mapping of discrete values: the structure's unit check decides
+    conv = conversion(sv.unit, units.base(se, sv.unit), dv.unit, units.base(ee, dv.unit))
+    if isinstance(conv, str):
+        problems.append(f"{where}: SSP converts between the units of the two ends, and here it cannot: {conv}; "
+                        f"give the conversion as a LinearTransformation with suppressUnitConversion=\"true\"")
+        return False
+    factor, offset = compose(*conv, (transform or {}).get("factor", 1.0), (transform or {}).get("offset", 0.0))
+    return {"factor": factor, "offset": offset}
 
 
 def _unconnected_inputs(comps: dict[str, dict[str, Any]], itfs: dict[str, Interface],

@@ -74,6 +74,25 @@ def ssp_type(v) -> str:
     return mt
 
 
+def fmu_unit_bases(path: Path | None) -> dict[str, dict[str, str] | None]:
+    """Unit name -> its BaseUnit attributes (None for a unit known by name only) from an FMU's
+    UnitDefinitions (FMI 2 and 3 alike); {} when the FMU cannot be read."""
+    import zipfile
+
+    if path is None:
+        return {}
+    try:
+        with zipfile.ZipFile(path) as z:
+            root = ET.fromstring(z.read("modelDescription.xml"))
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError):
+        return {}
+    out: dict[str, dict[str, str] | None] = {}
+    for u in root.findall("UnitDefinitions/Unit"):
+        bu = u.find("BaseUnit")
+        out[u.get("name")] = dict(bu.attrib) if bu is not None else None
+    return out
+
+
 def schema_dir() -> Path:
     """The folder with the SSP 1.0 XSDs (FMPy ships them in ``fmpy/ssp/schema``)."""
     import fmpy

@@ -14,21 +14,8 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
-from orchestration.exchange.ssp_schema import ANNOTATION, FMU_MIME, SSD_NAME, SspError, _q, ssp_type as _ssp_type, validate_ssd
-
-
-def _fmu_units(path: Path) -> dict[str, dict[str, str]]:
-    """Unit name -> BaseUnit attributes from an FMU's UnitDefinitions (FMI 2 and 3 alike)."""
-    try:
-        with zipfile.ZipFile(path) as z:
-            root = ET.fromstring(z.read("modelDescription.xml"))
-    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError):
-        return {}
-    out = {}
-    for u in root.findall("UnitDefinitions/Unit"):
-        bu = u.find("BaseUnit")
-        out[u.get("name")] = dict(bu.attrib) if bu is not None else None
-    return out
+from orchestration.exchange.ssp_schema import (ANNOTATION, FMU_MIME, SSD_NAME, SspError, _q, fmu_unit_bases,
+                                              ssp_type as _ssp_type, validate_ssd)
 
 
 def _fmt(v: Any) -> str:
@@ -82,7 +69,7 @@ def _connectors(c: ET.Element, cs, tables: _Tables) -> None:
     SSP type (ssc:Real with its unit, ssc:Integer, ssc:Boolean, ssc:String, ssc:Enumeration)."""
     from components.fmu.units import _BASE
 
-    fmu_units = _fmu_units(cs.fmu_path)
+    fmu_units = fmu_unit_bases(cs.fmu_path)
     connectors = ET.SubElement(c, _q("ssd", "Connectors"))
     connected = [v for v in cs.itf.of("input") if (cs.inputs.get(v.name) is not None and cs.inputs[v.name].kind != "fixed")
                  or v.name in cs.string_inputs]

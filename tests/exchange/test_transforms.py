@@ -188,23 +188,39 @@ def test_maps_and_typed_connectors_round_trip_through_ssp(tmp_path):
     assert set(b.signal("b.Float64_discrete_output")) == {7.0}
 
 
-def test_ssp_linear_transformation_between_units_needs_suppress_unit_conversion(fmus_built, tmp_path):
+def _rewrite_ssd(ssp: Path, out: Path, edit) -> Path:
     import zipfile
-
-    from orchestration.exchange.ssp_write import export_ssp
-
-    p = _deg_rad(tmp_path, {"factor": 0.017453292519943295})
-    ssp = export_ssp(p, tmp_path / "dr.ssp")
-    ssd = _ssd(ssp)
-    assert 'suppressUnitConversion="true"' in ssd
-    assert check_scenario(ssp).components[1].inputs["u"].transform == Transform("linear", 0.017453292519943295, 0.0)
-    # without it SSP would convert deg -> rad first and then apply the factor: refused
-    with zipfile.ZipFile(ssp) as zin, zipfile.ZipFile(tmp_path / "conv.ssp", "w") as zout:
+    with zipfile.ZipFile(ssp) as zin, zipfile.ZipFile(out, "w") as zout:
         for item in zin.infolist():
             data = zin.read(item.filename)
-            if item.filename == "SystemStructure.ssd":
-                data = data.replace(b' suppressUnitConversion="true"', b"")
-            zout.writestr(item, data)
-    with pytest.raises(ScenarioError, match=r"connection a\.y -> b\.u: LinearTransformation between units 'deg' and "
-                                            r"'rad' without suppressUnitConversion=\"true\""):
-        check_scenario(tmp_path / "conv.ssp")
+            zout.writestr(item, edit(data) if item.filename == "SystemStructure.ssd" else data)
+    return out
+
+
+def test_ssp_converts_units_before_the_linear_transformation_unless_suppressed(fmus_built, tmp_path):
+    from orchestration.exchange.ssp_write import export_ssp
+
+    ssp = export_ssp(_deg_rad(tmp_path, {"factor": 0.017453292519943295}), tmp_path / "dr.ssp")
+    assert 'suppressUnitConversion="true"' in _ssd(ssp)
+    assert check_scenario(ssp).components[1].inputs["u"].transform == Transform("linear", 0.017453292519943295, 0.0)
+    # without it SSP converts deg -> rad first (ssc:Unit deg: rad^1, factor pi/180) and applies the factor after
+    conv = _rewrite_ssd(ssp, tmp_path / "conv.ssp", lambda d: d.replace(b' suppressUnitConversion="true"', b""))
+    tr = check_scenario(conv).components[1].inputs["u"].transform
+    assert tr.kind == "linear" and tr.factor == pytest.approx(0.017453292519943295 ** 2, rel=1e-15)
+    # and a connection between two units without any transformation gets the conversion alone
+    plain = _rewrite_ssd(conv, tmp_path / "plain.ssp",
+                         lambda d: re.sub(rb"<ssc:LinearTransformation[^>]*/>", b"", d))
+    tr = check_scenario(plain).components[1].inputs["u"].transform
+    assert tr == Transform("linear", 0.017453292519943295, 0.0)
+
+
+def test_ssp_units_of_different_dimensions_are_not_converted(fmus_built, tmp_path):
+    from orchestration.exchange.ssp_write import export_ssp
+
+    ssp = export_ssp(_deg_rad(tmp_path, {"factor": 2.0}), tmp_path / "dr.ssp")
+    bad = _rewrite_ssd(ssp, tmp_path / "bad.ssp", lambda d: d.replace(b' suppressUnitConversion="true"', b"")
+                       .replace(b'<ssc:Unit name="deg">\n      <ssc:BaseUnit rad="1"', b'<ssc:Unit name="deg">\n      <ssc:BaseUnit m="1"'))
+    with pytest.raises(ScenarioError, match=r"connection a\.y -> b\.u: SSP converts between the units of the two ends, "
+                                            r"and here it cannot: 'deg' \(m\^1\) and 'rad' \(rad\^1\) have different "
+                                            r"dimensions"):
+        check_scenario(bad)
