@@ -22,7 +22,7 @@ def _parse_value(text: str) -> Any:
     if t.lower() in ("true", "false"):
         return t.lower() == "true"
     if t.startswith("[") and t.endswith("]"):
-        return [_parse_value(x) for x in t[1:-1].split(",") if x.strip()]
+        return [_parse_value(x) for x in _list_items(t[1:-1]) if x.strip()]
     try:
         return int(t)
     except ValueError:
@@ -37,6 +37,22 @@ def _parse_value(text: str) -> Any:
         return t                  # an enumeration item by name (checked against the FMU's items)
     raise UsageError(f"--set: expected a number, true/false, an enumeration item, a \"quoted text\" or [list], "
                      f"got {text!r}")
+
+
+def _list_items(text: str) -> list[str]:
+    """The items of a list's inside, split at the commas outside nested brackets: "[1, 0], [0, 1]"
+    -> ["[1, 0]", " [0, 1]"] (an FMI 3 array of two dimensions: --set ss.A=[[1,0],[0,1]])."""
+    items, depth, cur = [], 0, ""
+    for ch in text:
+        depth += {"[": 1, "]": -1}.get(ch, 0)
+        if ch == "," and depth == 0:
+            items.append(cur)
+            cur = ""
+        else:
+            cur += ch
+    if depth != 0:
+        raise UsageError(f"--set: unbalanced brackets in [{text}]")
+    return items + [cur]
 
 
 def _parse_sets(items: list[str] | None) -> dict[str, Any]:
@@ -184,6 +200,8 @@ def cmd_info(args) -> int:
     print(f"  {'variable':<22} {'causality':<11} {'type':<11} {'unit':<7} {'start':<12} description")
     for v in itf.variables.values():
         start = "" if v.start is None else f"{v.start:g}" if isinstance(v.start, float) else str(v.start)
+        if isinstance(v.start, list):   # an FMI 3 array's start values, row-major
+            start = " ".join(f"{x:g}" if isinstance(x, float) else str(x) for x in v.start)
         if isinstance(v.start, bool):
             start = "true" if v.start else "false"
         # The type as the FMU declares it (FMI 3: Float32, Int16, ...), with its array dimensions.

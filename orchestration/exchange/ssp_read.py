@@ -406,7 +406,8 @@ def _unconnected_inputs(comps: dict[str, dict[str, Any]], itfs: dict[str, Interf
             continue
         given = set(entry.get("inputs", {}))
         for v in itf.of("input"):
-            if (name, v.name) not in connected and v.name not in given and v.type == "Real":
+            # an FMI 3 array (connected by element) keeps its start values in the structure (master/shapes.py)
+            if (name, v.name) not in connected and v.name not in given and v.type == "Real" and not v.dims:
                 entry.setdefault("inputs", {})[v.name] = float(v.start) if v.start is not None else 0.0
 
 

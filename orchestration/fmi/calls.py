@@ -187,7 +187,8 @@ class Fmi2CModule(CallPath):
 
 
 class Fmi3Ctypes(CallPath):
-    """FMPy's FMI 3.0 ctypes functions (Float64 values; the count of values is passed twice)."""
+    """FMPy's FMI 3.0 ctypes functions (Float64 values; the counts of value references and of
+    values differ where a batch holds an array)."""
 
     name = "ffi"
     set_call, get_call, step_call = "fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep"
@@ -198,7 +199,8 @@ class Fmi3Ctypes(CallPath):
         self.flags = [ctypes.c_bool(False), ctypes.c_bool(False), ctypes.c_bool(False), ctypes.c_double(0.0)]
 
     def values_args(self, vrs, n, values, which):
-        return (self.c, vrs, n, values.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), n)
+        # len(vrs) < n where the batch holds an array: one reference, all its elements
+        return (self.c, vrs, len(vrs), values.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), n)
 
     def _handle(self):
         """(instance handle, noSetFMUStatePriorToCurrentPoint) as this path passes them."""
@@ -228,8 +230,8 @@ class Fmi3PyDll(Fmi3Ctypes):
     name = "raw"
 
     def values_args(self, vrs, n, values, which):
-        c, nn = ctypes.c_void_p(self.c), ctypes.c_size_t(n)
-        return (c, vrs, nn, values.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), nn)
+        c, nvr, nn = ctypes.c_void_p(self.c), ctypes.c_size_t(len(vrs)), ctypes.c_size_t(n)
+        return (c, vrs, nvr, values.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), nn)
 
     def _handle(self):
         return ctypes.c_void_p(self.c), ctypes.c_bool(True)

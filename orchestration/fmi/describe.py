@@ -21,7 +21,7 @@ from typing import Any
 from orchestration.fmi.archive import ArchiveError, check_members
 from orchestration.fmi.vartypes import NOT_EXCHANGED, machine_type
 
-_INDEXED = re.compile(r"^(.*)\[([0-9]+)\]$")
+_INDEXED = re.compile(r"^(.*)\[([0-9]+)\]$")   # a vector element of FMI 2 / our blocks: x[3]
 CO_SIMULATION, MODEL_EXCHANGE = "co-simulation", "model-exchange"
 INTERFACES = (CO_SIMULATION, MODEL_EXCHANGE)
 
@@ -37,12 +37,16 @@ class Variable:
     start: Any = None
     description: str = ""
     initial: str = ""
-    array: bool = False     # FMI 3 variable with <Dimension>: not supported by this master
+    array: bool = False     # an FMI 3 array (<Dimension>) as the model description declares it (see fmi/arrays.py)
     fmi_type: str = ""      # the type as the FMU names it: FMI 2 Real, Integer, ...; FMI 3 Float64, Int16, ...
     declared_type: str = "" # the TypeDefinitions entry it refers to (an Enumeration's items are there)
     min: Any = None         # declared min/max (numbers), None where not declared
     max: Any = None
     dims: tuple[str, ...] = ()   # FMI 3 <Dimension>s: a size ("3") or the structural parameter giving it
+    # An element of a sized array (fmi/arrays.py): its array's name, its row-major index, the array's shape.
+    parent: str = ""
+    elem: int = -1
+    shape: tuple[int, ...] = ()
 
     @property
     def machine_type(self) -> str:
@@ -71,6 +75,7 @@ class Interface:
     generation_tool: str = ""
     unsupported: list[str] = field(default_factory=list)   # reasons the master cannot run it
     enumerations: dict[str, dict[str, int]] = field(default_factory=dict)   # type name -> item -> value
+    arrays: dict[str, list[str]] = field(default_factory=dict)   # sized array -> its element names (fmi/arrays.py)
 
     def items(self, v: Variable) -> dict[str, int] | None:
         """An Enumeration variable's items (name -> value), None for any other type."""
@@ -97,10 +102,12 @@ class Interface:
         return [v for v in self.variables.values() if v.causality == causality]
 
     def port(self, name: str) -> list[Variable] | None:
-        """Scalars of ``name``: the scalar itself, one element ``x[3]``, or a vector ``x`` ->
-        ``x[1]..x[n]`` in index order. None if there is no such variable."""
+        """Scalars of ``name``: the scalar itself, one element ``x[3]`` / ``A[1,2]``, or a vector
+        or array ``x`` -> ``x[1]..x[n]`` in index order (row-major). None if there is no such variable."""
         if name in self.variables:
             return [self.variables[name]]
+        if name in self.arrays:
+            return [self.variables[e] for e in self.arrays[name]]
         elems = []
         for v in self.variables.values():
             m = _INDEXED.match(v.name)
@@ -118,7 +125,7 @@ class Interface:
             if v.causality != causality:
                 continue
             m = _INDEXED.match(v.name)
-            n = m.group(1) if m else v.name
+            n = v.parent or (m.group(1) if m else v.name)
             if n not in out:
                 out.append(n)
         return out
@@ -205,14 +212,9 @@ def _check_runnable(itf: Interface, names: list[str] | None = None) -> None:
                 found = ", ".join(n for n in names if n.startswith(f"binaries/{plat}/") and not n.endswith("/")) or "nothing"
                 reasons.append(f"no {lib} for modelIdentifier {identifier!r} (found: {found})")
     for v in itf.variables.values():
-        if v.array and v.causality == "local":
-            continue   # internal arrays are never exchanged
-        if v.array:
-            itf.unsupported.append(f"variable {v.name!r} is an array (FMI 3 <Dimension>): this master exchanges scalar variables only")
-        elif v.machine_type == "Clock":
+        # Arrays and structural parameters are sized and set by the structure (fmi/arrays.py).
+        if v.machine_type == "Clock" and not (v.array and v.causality == "local"):
             itf.unsupported.append(f"variable {v.name!r} is a Clock: {NOT_EXCHANGED['Clock']}")
-        elif v.causality == "structuralParameter":
-            itf.unsupported.append(f"structural parameter {v.name!r}: not supported by this master")
 
 
 def _units(root: ET.Element) -> dict[str, str]:
@@ -342,7 +344,7 @@ def _parse_fmi3(root: ET.Element, source: str) -> Interface:
         dims = tuple(d.get("start") or _name_of_vr(mv, d.get("valueReference")) for d in el.findall("Dimension"))
         v = Variable(el.get("name"), int(el.get("valueReference", "0")), el.get("causality", "local"),
                      el.get("variability", "continuous" if tname == "Real" else "discrete"), tname, unit or "",
-                     _num(start, tname), el.get("description", ""), el.get("initial", ""),
+                     _nums(start, tname) if dims else _num(start, tname), el.get("description", ""), el.get("initial", ""),
                      array=bool(dims), fmi_type=el.tag, declared_type=el.get("declaredType", ""),
                      min=_bound(el.get("min"), tname), max=_bound(el.get("max"), tname), dims=dims)
         itf.variables[v.name] = v
@@ -357,6 +359,14 @@ def _name_of_vr(mv: ET.Element, vr: str | None) -> str:
         if el.get("valueReference") == vr:
             return el.get("name", "?")
     return f"vr {vr}"
+
+
+def _nums(text: str | None, tname: str) -> list[Any] | None:
+    """An array's start values (blank-separated, row-major), None where absent or unreadable."""
+    if text is None or tname in ("String", "Binary"):
+        return None
+    values = [_num(t, tname) for t in text.split()]
+    return None if not values or any(x is None for x in values) else values
 
 
 def _num(text: str | None, tname: str) -> Any:

@@ -16,6 +16,7 @@ import numpy as np
 
 from orchestration.errors import ModelTerminated, SimulationError
 from orchestration.fmi import calls, typed
+from orchestration.fmi.arrays import array_runs, batch_vrs
 from orchestration.fmi.describe import MODEL_EXCHANGE
 from orchestration.fmi.loader import FmuLoader, LogSink
 from orchestration.fmi.model_exchange import ModelExchangeSlot
@@ -81,7 +82,9 @@ class FmuInstance:
         return SimulationError(self.name, t, f"{call} raised {type(exc).__name__}: {exc}")
 
     def _vrs(self, names: list[str]):
-        return (ctypes.c_uint * len(names))(*[self.vr[x] for x in names])
+        # one reference per scalar, one per FMI 3 array (whose elements follow each other)
+        refs = batch_vrs(self.cs.itf, names) if self.cs.itf.arrays else [self.vr[x] for x in names]
+        return (ctypes.c_uint * len(refs))(*refs)
 
     def make_set(self, names: list[str], ext: np.ndarray, src: np.ndarray) -> Callable[[float], None]:
         if typed.groups(self.cs.itf, names) is not None:   # not all Float64: one call per type
@@ -196,21 +199,31 @@ class Fmu3Instance(FmuInstance):
         self.check(0, call, t)
 
     def _set_params(self, t0: float) -> None:
-        # FMI 3 has one setter per machine type: a Float32 or Int64 parameter set through
-        # setFloat64 / setInt32 would be misread by the FMU.
+        # Structural parameters first, in configuration mode (FMI 3.0 section 3.2.2): the sizes of
+        # the arrays set next depend on them. Left at their defaults, the FMU is never configured.
+        structural = [(var, v) for var, v in self.cs.params if var.causality == "structuralParameter"]
+        if structural:
+            self._call(self.fmu.enterConfigurationMode, "fmi3EnterConfigurationMode", t0)
+            self._set_values(structural, t0)
+            self._call(self.fmu.exitConfigurationMode, "fmi3ExitConfigurationMode", t0)
         typed.set_strings(self, [(var, v) for var, v in self.cs.params + self.cs.start_values
                                  if var.fmi_type == "String"], t0)
-        for var, v in self.cs.params:
-            if var.fmi_type == "String":
-                continue
+        self._set_values([(var, v) for var, v in self.cs.params
+                          if var.fmi_type != "String" and var.causality != "structuralParameter"], t0)
+
+    def _set_values(self, pairs: list, t0: float) -> None:
+        # FMI 3 has one setter per machine type: a Float32 or Int64 parameter set through
+        # setFloat64 / setInt32 would be misread by the FMU. An array is set whole, in one call.
+        for var, values in array_runs(pairs):
             ftype = var.fmi_type or {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}.get(var.type, "")
             if ftype == "Enumeration":
                 ftype = "Int64"
             setter = getattr(self.fmu, f"set{ftype}", None)
             if setter is None:
                 raise SimulationError(self.name, t0, f"parameter {var.name!r} of type {ftype} cannot be set by this master")
-            value = float(v) if ftype.startswith("Float") else bool(v) if ftype == "Boolean" else int(v)
-            self._call(lambda setter=setter, var=var, value=value: setter([var.vr], [value]), f"fmi3Set{ftype}", t0)
+            conv = float if ftype.startswith("Float") else bool if ftype == "Boolean" else int
+            vals = [conv(v) for v in values]
+            self._call(lambda setter=setter, var=var, vals=vals: setter([var.vr], vals), f"fmi3Set{ftype}", t0)
 
 
 class ModelExchangeInstance(ModelExchangeSlot):

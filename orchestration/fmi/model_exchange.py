@@ -48,6 +48,7 @@ from typing import Any, Callable, Iterator, Sequence
 import numpy as np
 
 from orchestration.errors import ModelTerminated, SimulationError
+from orchestration.fmi.arrays import array_runs, batch_vrs
 
 #: Solver names a scenario may give (``solver = ...`` of a component).
 SOLVERS = ("cvode", "euler")
@@ -255,7 +256,8 @@ class ModelExchangeFmu:
         return getattr(self.fmu, f"{kind}{type_name}")
 
     def set_values(self, values: dict[str, Any], t: float) -> None:
-        """Set variables by name (any scalar type FMPy offers), grouped into one call per type."""
+        """Set variables by name (any type FMPy offers; an FMI 3 array by a list of all its
+        elements, row-major), grouped into one call per type."""
         groups: dict[str, tuple[list[int], list[Any]]] = {}
         for name, value in values.items():
             v = self.variables.get(name)
@@ -263,7 +265,7 @@ class ModelExchangeFmu:
                 raise SimulationError(self.name, t, f"no variable {name!r} in this FMU")
             vrs, vals = groups.setdefault(v.type, ([], []))
             vrs.append(v.valueReference)
-            vals.append(value)
+            vals.extend(value if isinstance(value, list) else [value])
         for type_name, (vrs, vals) in groups.items():
             with self._calls(f"setting {', '.join(values)}", t):
                 self._typed("set", type_name)(vrs, vals)
@@ -298,16 +300,28 @@ class ModelExchangeFmu:
                 getattr(self.fmu, f"set{self._real}")(vrs, values)
         self._restart = True
 
-    def get_real(self, vrs: Sequence[int]) -> np.ndarray:
+    def get_real(self, vrs: Sequence[int], n: int | None = None) -> np.ndarray:
+        """Real (Float64) values of ``vrs``: ``n`` values where an FMI 3 array is among them."""
         with self._calls("getting outputs", self.time):
-            return np.array(getattr(self.fmu, f"get{self._real}")(list(vrs)), dtype=float)
+            get = getattr(self.fmu, f"get{self._real}")
+            return np.array(get(list(vrs), n) if self.fmi3 else get(list(vrs)), dtype=float)
 
     # -- initialisation --------------------------------------------------------------------------
-    def initialize(self, start: float, stop: float | None = None, start_values: dict[str, Any] | None = None) -> None:
-        """Set up the experiment, apply ``start_values`` (parameters, start values of inputs and
-        states), run initialisation mode and the initial event iteration, then build the solver."""
+    def initialize(self, start: float, stop: float | None = None, start_values: dict[str, Any] | None = None,
+                   structural: dict[str, Any] | None = None) -> None:
+        """Set up the experiment, apply ``structural`` parameters (FMI 3, in configuration mode)
+        and ``start_values`` (parameters, start values of inputs and states), run initialisation
+        mode and the initial event iteration, then build the solver."""
         fmu = self.fmu
         tol = self.settings.tolerance if self.settings.solver == "cvode" else None
+        if structural:
+            with self._calls("configuration mode", start):
+                fmu.enterConfigurationMode()
+                self.set_values(structural, start)
+                fmu.exitConfigurationMode()
+                # The model description counts states and indicators at the structural
+                # parameters' start values; the FMU knows them for the values just set.
+                self.nx, self.nz = fmu.getNumberOfContinuousStates(), fmu.getNumberOfEventIndicators()
         if start_values:
             self.set_values(start_values, start)
         with self._calls("initialisation", start):
@@ -480,9 +494,13 @@ class ModelExchangeSlot:
         self.me = ModelExchangeFmu(md, unzipdir, self.name, self.cs.solver or SolverSettings(),
                                    fmi2_callbacks=self._cb, fmi3_logger=fmi3_logger, last_error=log.last_error)
         self.vr = {v.name: v.vr for v in self.cs.itf.variables.values()}
-        start = {var.name: value for var, value in list(self.cs.params) + list(getattr(self.cs, "start_values", []))}
+        pairs = list(self.cs.params) + list(getattr(self.cs, "start_values", []))
+        # an FMI 3 array by its name, with all its elements (fmi/arrays.py)
+        start = {var.parent or var.name: values if var.parent else values[0] for var, values in array_runs(
+            [p for p in pairs if p[0].causality != "structuralParameter"])}
+        structural = {var.name: value for var, value in pairs if var.causality == "structuralParameter"}
         try:
-            self.me.initialize(t0, stop, start)
+            self.me.initialize(t0, stop, start, structural)
         finally:
             self.fatal = self.me.fatal
         self._check(t0)
@@ -502,7 +520,7 @@ class ModelExchangeSlot:
 
     def make_set(self, names: list[str], ext: np.ndarray, src: np.ndarray) -> Callable[[float], None]:
         self._float64_only(names)
-        vrs = [self.vr[n] for n in names]
+        vrs = batch_vrs(self.cs.itf, names)
         buf = np.zeros(len(names))
         last = [b""]
         me, take = self.me, ext.take
@@ -520,11 +538,11 @@ class ModelExchangeSlot:
 
     def make_get(self, names: list[str], ext: np.ndarray, lo: int, hi: int) -> Callable[[float], None]:
         self._float64_only(names)
-        vrs = [self.vr[n] for n in names]
-        me = self.me
+        vrs = batch_vrs(self.cs.itf, names)
+        me, n = self.me, len(names)
 
         def op(t: float) -> None:
-            ext[lo:hi] = me.get_real(vrs)
+            ext[lo:hi] = me.get_real(vrs, n)
             if self.log.error_count:
                 self._check(t)
         return op

@@ -20,6 +20,7 @@ from typing import Callable
 import numpy as np
 
 from orchestration.errors import SimulationError
+from orchestration.fmi.arrays import batch_vrs
 
 #: FMI 2 function suffix and C type per machine type (fmi2Boolean is a C int).
 _FMI2 = {"Float64": ("Real", ctypes.c_double), "Int32": ("Integer", ctypes.c_int),
@@ -57,14 +58,20 @@ def _function(inst, mtype: str, verb: str):
 
 
 def _args(inst, vrs, n: int, values) -> tuple:
-    return (inst.c, vrs, n, values, n) if inst.fmi3 else (inst.c, vrs, n, values)
+    # FMI 3: an array is one value reference and all its elements (fmi/arrays.py)
+    return (inst.c, vrs, len(vrs), values, n) if inst.fmi3 else (inst.c, vrs, n, values)
+
+
+def _vrs(inst, names: list[str]):
+    refs = batch_vrs(inst.cs.itf, names)
+    return (ctypes.c_uint * len(refs))(*refs)
 
 
 def make_set(inst, mtype: str, names: list[str], ext: np.ndarray, src: np.ndarray) -> Callable[[float], None]:
     """One batched set of ``names`` (all of machine type ``mtype``) from ``ext[src]``."""
     call, fn, ctype = _function(inst, mtype, "Set")
     n = len(names)
-    vrs = (ctypes.c_uint * n)(*[inst.vr[x] for x in names])
+    vrs = _vrs(inst, names)
     values = (ctype * n)()
     view = np.ctypeslib.as_array(values)
     buf = np.zeros(n)
@@ -88,7 +95,7 @@ def make_get(inst, mtype: str, names: list[str], ext: np.ndarray, pos: np.ndarra
     """One batched get of ``names`` (all of machine type ``mtype``) into ``ext[pos]``."""
     call, fn, ctype = _function(inst, mtype, "Get")
     n = len(names)
-    vrs = (ctypes.c_uint * n)(*[inst.vr[x] for x in names])
+    vrs = _vrs(inst, names)
     values = (ctype * n)()
     view = np.ctypeslib.as_array(values)
     args = _args(inst, vrs, n, values)

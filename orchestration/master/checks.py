@@ -8,6 +8,7 @@
 * An FMI 3 FMU that declares a ``fixedInternalStepSize`` advances in whole internal steps: a
   communication step that is not a multiple of it is named (``check`` and ``check --swap`` use
   the one rule here, :func:`fixed_step_notes`).
+* State save/restore where the scenario needs it, and step sizes an FMU declares it cannot take.
 """
 from __future__ import annotations
 
@@ -15,6 +16,8 @@ import os
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
+
+from orchestration.fmi.describe import CO_SIMULATION, MODEL_EXCHANGE
 
 # A communication step is "a whole number" of internal steps when the ratio is this close to an
 # integer: ratios of decimal steps (0.001 / 0.0001) carry float rounding of a few ulps.
@@ -126,4 +129,37 @@ def fixed_step_notes(cs, n_steps: int, h: float) -> list[str]:
                        f"which does not divide its {label} of {step:g} s: it advances in whole internal steps, so "
                        f"its outputs may lag the communication points; choose step_multiple (or the base step) so "
                        f"it does")
+    return out
+
+
+def state_problems(scen, comps: list) -> list[str]:
+    """State save/restore where the scenario needs it (sweeps from a snapshot, rollback)."""
+    out = []
+    for cs in comps:
+        where = scen.state_needed(cs.name)
+        if where and cs.interface == MODEL_EXCHANGE:
+            out.append(f"{cs.name}: {where} = true needs FMU state save/restore, which this master does not "
+                       f"offer for a model-exchange component (its solver's state is not saved)")
+        elif where and not cs.itf.can_get_set_state:
+            out.append(f"{cs.name}: {where} = true needs FMU state save/restore, but "
+                       f"{Path(cs.itf.source).name} declares canGetAndSetFMUstate=\"false\"")
+    return out
+
+
+def variable_step_problems(comps: list, n_steps: int, h: float,
+                           where: str = "stop - start") -> list[str]:
+    """Components whose FMU cannot take the step sizes this run would give it.
+
+    The master's steps are constant (m*h for a component with step multiple m) except the last
+    one of a component whose m does not divide the number of base steps; an FMU that declares
+    ``canHandleVariableCommunicationStepSize="false"`` cannot take that shorter step.
+    """
+    out = []
+    for cs in comps:
+        m = cs.step_multiple
+        if m > 1 and n_steps % m and not cs.itf.can_handle_variable_step and cs.interface == CO_SIMULATION:
+            out.append(f"{cs.name}: {Path(cs.itf.source).name} declares canHandleVariableCommunicationStepSize="
+                       f"\"false\", but with step_multiple = {m} its last step would be {(n_steps % m) * h:g} s "
+                       f"instead of {m * h:g} s ({where} = {n_steps} base steps, not a multiple of {m}); "
+                       f"expected {where} to be a multiple of {m * h:g} s")
     return out

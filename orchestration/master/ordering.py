@@ -23,6 +23,9 @@ def feedthrough(comps: list, recorded: list[tuple[int, str]]):
             if src.kind in ("output", "delayed"):
                 needed[src.comp].add(src.var)
     for i, cs in enumerate(comps):
+        if cs.itf.arrays:   # an FMI 3 array output is got whole: one call reads all its elements
+            needed[i].update(e for n in list(needed[i]) if cs.itf.variables[n].parent
+                             for e in cs.itf.arrays[cs.itf.variables[n].parent])
         order = [v.name for v in cs.itf.of("output")]
         cs.outputs = [n for n in order if n in needed[i]]
 
@@ -121,8 +124,10 @@ def schedule(comps: list, deps, algorithm: str):
 
     def by_vr(ci: int, names) -> list[str]:
         # Value-reference order: the batches are then mostly runs of consecutive references,
-        # which a face can copy as one slice instead of element by element.
-        return sorted(names, key=lambda nm: comps[ci].itf.variables[nm].vr)
+        # which a face can copy as one slice instead of element by element. An FMI 3 array's
+        # elements share its reference and follow each other in row-major order.
+        v = comps[ci].itf.variables
+        return sorted(names, key=lambda nm: (v[nm].vr, v[nm].elem))
 
     if algorithm == "jacobi":
         # Every component reads what the others output at this tick before any input changes;
@@ -168,6 +173,8 @@ def schedule(comps: list, deps, algorithm: str):
             want = [v for v in cs.inputs if v in cs.feedthrough_inputs and (i, v) not in is_set and available(cs.inputs[v])]
             # Delayed and fixed inputs are always set in phase A (their values are known at the start).
             want += [v for v, s in cs.inputs.items() if s.kind != "output" and (i, v) not in is_set and v not in want]
+            if cs.itf.arrays:
+                want = _whole_arrays(cs, want)
             if want:
                 phase_a.append((i, "set", by_vr(i, want)))
                 is_set.update((i, v) for v in want)
@@ -184,3 +191,11 @@ def schedule(comps: list, deps, algorithm: str):
         late = [v for v in cs.inputs if (i, v) not in is_set]
         phase_b.append((i, by_vr(i, late)))
     return phase_a, phase_b
+
+
+def _whole_arrays(cs, want: list[str]) -> list[str]:
+    """``want`` without the elements of an FMI 3 array input that cannot be set whole yet (an
+    array is set in one call, so its elements wait for the last of their sources)."""
+    have = set(want)
+    arrays = cs.itf.arrays
+    return [n for n in want if not cs.itf.variables[n].parent or all(e in have for e in arrays[cs.itf.variables[n].parent])]

@@ -40,7 +40,8 @@ ALGORITHMS = ("gauss-seidel", "jacobi")
 #: path, and keeps k*h exact in a double (t = t0 + k*h is computed from the integer k).
 MAX_STEPS = 10**9
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
-_REF = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z_][A-Za-z0-9_.]*(\[[0-9]+\])?)$")
+# "comp.var", a vector element "comp.x[3]", an FMI 3 array element "comp.A[1,2]" (1-based indices)
+_REF = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z_][A-Za-z0-9_.]*(\[\s*[0-9]+(\s*,\s*[0-9]+)*\s*\])?)$")
 
 TOP_KEYS = ("simulation", "components", "connections", "output", "title", "description")
 SIM_KEYS = ("start", "stop", "step", "algorithm", "needs_state")
@@ -107,9 +108,10 @@ class Scenario:
 
 
 def split_ref(ref: str) -> tuple[str, str] | None:
-    """"comp.var[3]" -> ("comp", "var[3]"), or None if it is not of that form."""
+    """"comp.var[3]" -> ("comp", "var[3]"), "comp.A[1, 2]" -> ("comp", "A[1,2]"), or None if it is
+    not of that form."""
     m = _REF.match(ref.strip()) if isinstance(ref, str) else None
-    return (m.group(1), m.group(2)) if m else None
+    return (m.group(1), re.sub(r"\s", "", m.group(2))) if m else None
 
 
 def _is_number(v: Any) -> bool:
@@ -124,11 +126,13 @@ def _is_number(v: Any) -> bool:
 
 
 def _value_ok(v: Any) -> bool:
-    """A number, a boolean, a text (String variables, enumeration items by name) or a list of
-    numbers and booleans; whether it suits the variable's type is checked against the FMU."""
+    """A number, a boolean, a text (String variables, enumeration items by name), a list of
+    numbers and booleans, or nested lists of them (an FMI 3 array of two or more dimensions);
+    whether it suits the variable's type and shape is checked against the FMU."""
     if isinstance(v, (bool, str)) or _is_number(v):
         return True
-    return isinstance(v, list) and len(v) > 0 and all(_is_number(x) or isinstance(x, bool) for x in v)
+    return isinstance(v, list) and len(v) > 0 and all(_is_number(x) or isinstance(x, bool) or
+                                                      (isinstance(x, list) and _value_ok(x)) for x in v)
 
 
 def _inside(path: Path, roots: list[Path]) -> bool:

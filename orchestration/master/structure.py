@@ -22,23 +22,23 @@ from typing import Any
 
 from orchestration.fmi.describe import (CO_SIMULATION, MODEL_EXCHANGE, DescribeError, Interface, Variable, from_block,
                                         read_fmu)
-from orchestration.fmi.vartypes import FLOATS, INT_RANGES, NOT_EXCHANGED, convert, widening_problem
-from orchestration.master.checks import block_parameter_problems, fixed_step_notes, record_size_problems
+from orchestration.fmi.arrays import index_problem, sized
+from orchestration.master import shapes
+from orchestration.master.checks import (block_parameter_problems, fixed_step_notes, record_size_problems, state_problems,
+                                         variable_step_problems)
 from orchestration.master.ordering import feedthrough, loop_problems, schedule
 from orchestration.master.scenario import SOLVER_KEYS, Component, Scenario, _closest, split_ref
 from orchestration.master.transforms import element_transform
+# the value rules (master/values.py), under the names this module has always used
+from orchestration.master.values import EXCHANGED
+from orchestration.master.values import connection_type_problem as _connection_type_problem
+from orchestration.master.values import loop_value as _loop_value
+from orchestration.master.values import not_exchanged as _not_exchanged
+from orchestration.master.values import parameter_value as _parameter_value
+from orchestration.master.values import type_name as _type_name
 
 
 _INDEX = re.compile(r"\[[0-9]+\]$")
-
-#: Machine types whose values the execution sets and gets at every tick (connections, fixed
-#: inputs, recorded outputs: every number, held exactly in the loop's float array; see
-#: fmi/typed.py), and those it sets once before initialisation (parameters; a String input's
-#: fixed value).
-EXCHANGED = frozenset(FLOATS) | frozenset(INT_RANGES) | {"Boolean", "Enumeration"}
-PARAMETER_TYPES = EXCHANGED | {"String"}
-_EXACT = 2 ** 53   # integers beyond it are not exact in the loop's float array
-
 
 def _collapse_vectors(itf: Interface, names: list[str]) -> list[str]:
     """["x[1]", "x[2]", "y"] -> ["x", "y"] when every element of vector x is listed."""
@@ -188,11 +188,13 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     _resolve_interfaces(scen, comps)
     idx = {cs.name: i for i, cs in enumerate(comps)}
     notes: list[str] = []
-    _resolve_parameters(scen, comps, overrides or {}, problems)
+    settings = _parameter_settings(scen, overrides or {}, problems)
+    _resolve_structural(comps, settings, problems)
+    _resolve_parameters(comps, settings, problems)
     problems += block_parameter_problems(comps)
     driven, attempted, skipped = _resolve_connections(scen, comps, idx, problems)
     _resolve_fixed_inputs(scen, comps, driven, attempted, skipped, problems, notes)
-    problems += _state_problems(scen, comps)
+    problems += state_problems(scen, comps)
     problems += variable_step_problems(comps, scen.n_steps, scen.step)
     for cs in comps:
         notes += fixed_step_notes(cs, scen.n_steps, scen.step)
@@ -222,9 +224,8 @@ def _resolve_interfaces(scen: Scenario, comps: list[CompStructure]) -> None:
             cs.solver = SolverSettings(**c.solver)
 
 
-def _resolve_parameters(scen: Scenario, comps: list[CompStructure], overrides: dict[str, Any],
-                        problems: list[str]) -> None:
-    """The file's parameters, then the ``--set`` overrides, checked and stored on each component."""
+def _parameter_settings(scen: Scenario, overrides: dict[str, Any], problems: list[str]) -> dict[str, dict[str, Any]]:
+    """Component -> parameter -> value: the file's parameters, then the ``--set`` overrides."""
     names = list(scen.components)
     settings: dict[str, dict[str, Any]] = {n: dict(scen.components[n].parameters) for n in names}
     for key, value in overrides.items():
@@ -234,18 +235,53 @@ def _resolve_parameters(scen: Scenario, comps: list[CompStructure], overrides: d
                             f"({_avail(names)})")
             continue
         settings[ref[0]][ref[1]] = value
+    return settings
+
+
+def _resolve_structural(comps: list[CompStructure], settings: dict[str, dict[str, Any]], problems: list[str]) -> None:
+    """Structural parameters first (set in configuration mode, before any other value), then each
+    component's interface sized by them: its arrays become elements (fmi/arrays.py), so every
+    later check sees the shapes this run will have."""
+    for cs in comps:
+        given = {}
+        for pname, value in settings[cs.name].items():
+            var = cs.itf.variables.get(pname)
+            if var is None or var.causality != "structuralParameter":
+                continue
+            x, problem = _parameter_value(cs.itf, var, value)
+            if problem:
+                problems.append(f"[components.{cs.name}.parameters]: {problem}")
+                continue
+            cs.params.append((var, x))
+            given[pname] = x
+        cs.itf, bad = sized(cs.itf, given)
+        problems += [f"[components.{cs.name}]: {Path(cs.itf.source).name}: {b}" for b in bad]
+
+
+def _resolve_parameters(comps: list[CompStructure], settings: dict[str, dict[str, Any]], problems: list[str]) -> None:
+    """The parameters' values, checked (type, range, an array's shape) and stored on each component."""
     for cs in comps:
         where = f"[components.{cs.name}.parameters]"
-        params = cs.itf.port_names("parameter")
+        params = cs.itf.port_names("parameter") + cs.itf.port_names("structuralParameter")
         for pname, value in settings[cs.name].items():
             scal = cs.itf.port(pname)
+            if scal is not None and all(v.causality == "structuralParameter" for v in scal):
+                continue   # set by _resolve_structural
             if scal is None or any(v.causality not in ("parameter",) for v in scal):
                 kind = "" if scal is None else f" ({scal[0].causality}, not a parameter)"
                 close = _closest(pname, params)
                 hint = f" (did you mean {close[0]!r}?)" if close else ""
-                problems.append(f"{where}: {cs.name} has no parameter {pname!r}{kind}{hint}; available: {_avail(params)}")
+                bad_index = index_problem(cs.itf, pname) if scal is None else None
+                problems.append(f"{where}: {cs.name}: {bad_index}" if bad_index else
+                                f"{where}: {cs.name} has no parameter {pname!r}{kind}{hint}; available: {_avail(params)}")
                 continue
-            vals = value if isinstance(value, list) else [value]
+            if pname in cs.itf.arrays:
+                vals, problem = shapes.value_problem(cs.itf, pname, value)
+                if problem:
+                    problems.append(f"{where}: {cs.name}.{problem}")
+                    continue
+            else:
+                vals = value if isinstance(value, list) else [value]
             if len(vals) != len(scal):
                 problems.append(f"{where}: {pname} expected {len(scal)} value{'s' if len(scal) > 1 else ''}, got {len(vals)}")
                 continue
@@ -255,18 +291,7 @@ def _resolve_parameters(scen: Scenario, comps: list[CompStructure], overrides: d
                     problems.append(f"{where}: {problem}")
                 else:
                     cs.params.append((var, value))
-
-
-def _parameter_value(itf: Interface, var: Variable, v: Any) -> tuple[Any, str | None]:
-    """Value ``v`` as parameter ``var`` takes it (an enumeration item's value), or why it cannot."""
-    value, problem = convert(var.name, var.fmi_type or var.type, var.machine_type, v, itf.items(var), var.min, var.max)
-    if problem:
-        return None, problem
-    if var.machine_type not in PARAMETER_TYPES:
-        return None, f"{var.name} is of type {var.fmi_type or var.type}, which this master does not set"
-    if var.variability == "constant":
-        return None, f"{var.name} is a constant and cannot be set"
-    return value, None
+        shapes.complete_parameters(cs, where, problems)
 
 
 def _resolve_connections(scen: Scenario, comps: list[CompStructure], idx: dict[str, int], problems: list[str]
@@ -288,13 +313,15 @@ def _resolve_connections(scen: Scenario, comps: list[CompStructure], idx: dict[s
         if not all(isinstance(e, tuple) for e in ends):
             continue
         (si, svars), (di, dvars) = ends
-        if len(svars) != len(dvars):
-            problems.append(f"{where}: sizes differ ({len(svars)} elements -> {len(dvars)} elements)")
+        shape = shapes.connection_shape_problem(comps[si].itf, split_ref(conn.src)[1], svars,
+                                                comps[di].itf, split_ref(conn.dst)[1], dvars)
+        if len(svars) != len(dvars) or shape:
+            problems.append(f"{where}: {shape or f'sizes differ ({len(svars)} elements -> {len(dvars)} elements)'}")
             attempted.update((di, v.name) for v in dvars)
             continue
         initial = None
         if conn.delay:
-            initial = (list(conn.initial) if isinstance(conn.initial, list) else [conn.initial]) if conn.initial is not None \
+            initial = (shapes.flatten(conn.initial) if isinstance(conn.initial, list) else [conn.initial]) if conn.initial is not None \
                 else [v.start if v.start is not None else 0.0 for v in dvars]
             if len(initial) == 1 and len(dvars) > 1:
                 initial = initial * len(dvars)
@@ -340,10 +367,6 @@ def _resolve_connections(scen: Scenario, comps: list[CompStructure], idx: dict[s
 _UNREAD = object()
 
 
-def _type_name(v: Variable) -> str:
-    return v.fmi_type or v.type
-
-
 def _string_link(conn, comps: list[CompStructure], si: int, sv: Variable, di: int, dv: Variable,
                  driven: dict[tuple[int, str], str]) -> str | None:
     """A String output into a String input: moved once per tick, after phase A (execution.py);
@@ -371,35 +394,6 @@ def _element_transform(conn, src: Interface, sv: Variable, dst: Interface, dv: V
     return element_transform(conn.transform, src, sv, dst, dv)
 
 
-def _connection_type_problem(src: Interface, sv: Variable, dst: Interface, dv: Variable) -> str | None:
-    """Refuses a connection that would change values (narrowing, float -> integer, String ->
-    number) and one between types the execution does not move, naming both types."""
-    why = widening_problem(sv.machine_type, src.items(sv), dv.machine_type, dst.items(dv))
-    if why:
-        return f"type mismatch {sv.name} ({_type_name(sv)}) -> {dv.name} ({_type_name(dv)}): {why}"
-    for v in (sv, dv):
-        if v.machine_type not in EXCHANGED:
-            return f"{v.name} is {_type_name(v)}: {_not_exchanged(v)}"
-    return None
-
-
-def _not_exchanged(v: Variable) -> str:
-    """Why the execution cannot move values of ``v``'s type at each tick."""
-    if v.machine_type == "String":
-        return ("String values are moved only by a String-to-String connection (once per tick) or set once from "
-                "[components.NAME.inputs], before initialisation; they are not held in the numbers of the loop")
-    return NOT_EXCHANGED.get(v.machine_type, "this master exchanges numbers only")
-
-
-def _loop_value(itf: Interface, var: Variable, v: Any) -> tuple[Any, str | None]:
-    """A value the loop holds for ``var`` (a fixed input, a delayed edge's initial value): of its
-    type, and for a 64-bit integer type within 2^53, which the loop's float array holds exactly."""
-    x, problem = convert(var.name, _type_name(var), var.machine_type, v, itf.items(var), var.min, var.max)
-    if problem is None and var.machine_type in INT_RANGES and abs(x) > _EXACT:
-        problem = f"{var.name} is {_type_name(var)}, got {v!r}; expected a value within +-2^53 (exact in the master's value array)"
-    return (float(x) if problem is None and var.machine_type in FLOATS else x), problem
-
-
 def _connection_end(scen: Scenario, comps: list[CompStructure], idx: dict[str, int], where: str,
                     role: str, ref: str, want: str, problems: list[str]):
     """One end of a connection -> (component index, its scalar variables), None (a problem,
@@ -417,6 +411,10 @@ def _connection_end(scen: Scenario, comps: list[CompStructure], idx: dict[str, i
     scal = cs.itf.port(vname)
     avail = cs.itf.port_names(want)
     if scal is None:
+        bad_index = index_problem(cs.itf, vname)
+        if bad_index:
+            problems.append(f"{where}: {cname}.{bad_index}")
+            return None
         close = _closest(vname, cs.itf.port_names("output") + cs.itf.port_names("input"))
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         problems.append(f"{where}: {cname} has no variable {vname!r}{hint}; its {want}s: {_avail(avail)}")
@@ -440,37 +438,15 @@ def _resolve_fixed_inputs(scen: Scenario, comps: list[CompStructure], driven: di
     inputs fed by an FMU that could not be read are named as not checked."""
     for ci, cs in enumerate(comps):
         refused = set(scen.components[cs.name].refused_inputs)   # a bad value, reported by the parser
-        where = f"[components.{cs.name}.inputs]"
         for iname, value in scen.components[cs.name].inputs.items():
-            scal = cs.itf.port(iname)
-            if scal is None or any(v.causality != "input" for v in scal):
-                problems.append(f"{where}: {cs.name} has no input {iname!r}; its inputs: {_avail(cs.itf.port_names('input'))}")
-                continue
-            vals = value if isinstance(value, list) else [value]
-            if len(vals) == 1 and len(scal) > 1:
-                vals = vals * len(scal)
-            if len(vals) != len(scal):
-                problems.append(f"{where}: {iname} expected {len(scal)} values, got {len(vals)}")
-                continue
-            for var, v in zip(scal, vals):
-                if (ci, var.name) in driven:
-                    problems.append(f"{cs.name}.{var.name} is driven twice: by {driven[(ci, var.name)]} "
-                                    f"and by a fixed value in {where}")
-                    continue
-                x, problem = _loop_value(cs.itf, var, v)
-                if problem is None and var.machine_type not in EXCHANGED | {"String"}:
-                    problem = f"{var.name} is {_type_name(var)}: {_not_exchanged(var)}"
-                if problem:
-                    problems.append(f"{where}: {problem}")
-                    attempted.add((ci, var.name))
-                elif var.machine_type == "String":
-                    cs.start_values.append((var, x))    # never changes: set once, before initialisation
-                else:
-                    cs.inputs[var.name] = Source("fixed", value=x)
+            _fixed_input(ci, cs, iname, value, driven, attempted, problems)
         given = {v.name for v, _ in cs.start_values} | set(cs.string_inputs)
         unset = [v.name for v in cs.itf.of("input") if v.name not in cs.inputs and (ci, v.name) not in attempted
-                 and v.name not in given and _INDEX.sub("", v.name) not in refused and v.name not in refused]
+                 and v.name not in given and _INDEX.sub("", v.name) not in refused and v.name not in refused
+                 and v.parent not in refused]
         missing = [n for n in unset if (ci, n) not in skipped]
+        if cs.itf.arrays:
+            missing = _hold_array_elements(cs, missing, problems)
         for src in sorted({skipped[(ci, n)] for n in unset if (ci, n) in skipped}):
             names = _collapse_vectors(cs.itf, [n for n in unset if skipped.get((ci, n)) == src])
             problems.append(f"{cs.name}: input{'s' if len(names) > 1 else ''} {', '.join(names)} not checked: "
@@ -482,6 +458,63 @@ def _resolve_fixed_inputs(scen: Scenario, comps: list[CompStructure], driven: di
             problems.append(f"{cs.name}: input{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
                             f"{'are' if len(missing) > 1 else 'is'} not connected; connect "
                             f"{'them' if len(missing) > 1 else 'it'} or set a value in [components.{cs.name}.inputs]")
+
+
+def _fixed_input(ci: int, cs: CompStructure, iname: str, value: Any, driven: dict[tuple[int, str], str],
+                 attempted: set[tuple[int, str]], problems: list[str]) -> None:
+    """One [components.NAME.inputs] entry: a value (one for every element of a vector or array,
+    a list, or nested lists of an array's shape) checked against the input's type."""
+    where = f"[components.{cs.name}.inputs]"
+    scal = cs.itf.port(iname)
+    if scal is None or any(v.causality != "input" for v in scal):
+        bad_index = index_problem(cs.itf, iname) if scal is None else None
+        problems.append(f"{where}: {cs.name}.{bad_index}" if bad_index else
+                        f"{where}: {cs.name} has no input {iname!r}; its inputs: {_avail(cs.itf.port_names('input'))}")
+        return
+    if iname in cs.itf.arrays:
+        vals, problem = shapes.value_problem(cs.itf, iname, value, broadcast=True)
+        if problem:
+            problems.append(f"{where}: {cs.name}.{problem}")
+            attempted.update((ci, v.name) for v in scal)
+            return
+    else:
+        vals = value if isinstance(value, list) else [value]
+    if len(vals) == 1 and len(scal) > 1:
+        vals = vals * len(scal)
+    if len(vals) != len(scal):
+        problems.append(f"{where}: {iname} expected {len(scal)} values, got {len(vals)}")
+        return
+    for var, v in zip(scal, vals):
+        if (ci, var.name) in driven:
+            problems.append(f"{cs.name}.{var.name} is driven twice: by {driven[(ci, var.name)]} "
+                            f"and by a fixed value in {where}")
+            continue
+        x, problem = _loop_value(cs.itf, var, v)
+        if problem is None and var.machine_type not in EXCHANGED | {"String"}:
+            problem = f"{var.name} is {_type_name(var)}: {_not_exchanged(var)}"
+        if problem is None and var.machine_type == "String" and var.parent:
+            problem = f"{var.parent} is an array of Strings, which this master does not set"
+        if problem:
+            problems.append(f"{where}: {problem}")
+            attempted.add((ci, var.name))
+        elif var.machine_type == "String":
+            cs.start_values.append((var, x))    # never changes: set once, before initialisation
+        else:
+            cs.inputs[var.name] = Source("fixed", value=x)
+
+
+def _hold_array_elements(cs: CompStructure, missing: list[str], problems: list[str]) -> list[str]:
+    """An array input is set whole: where some of its elements are connected (or given), the
+    others are set at their start values each time; the inputs still missing are returned."""
+    held, bad = shapes.held_elements(cs.itf, set(cs.inputs))
+    problems += [f"{cs.name}: input {b}" for b in bad]
+    for var, start in held:
+        x, problem = _loop_value(cs.itf, var, start)
+        if problem:
+            problems.append(f"{cs.name}: start value of {problem}")
+        else:
+            cs.inputs[var.name] = Source("fixed", value=x)
+    return [n for n in missing if n not in cs.inputs]
 
 
 def _keep_start_values(cs: CompStructure, missing: list[str], problems: list[str], notes: list[str]) -> None:
@@ -508,20 +541,6 @@ def _show(value: Any) -> str:
     if isinstance(value, str):
         return repr(value)
     return f"{value:g}" if isinstance(value, float) else str(value)
-
-
-def _state_problems(scen: Scenario, comps: list[CompStructure]) -> list[str]:
-    """State save/restore where the scenario needs it (sweeps from a snapshot, rollback)."""
-    out = []
-    for cs in comps:
-        where = scen.state_needed(cs.name)
-        if where and cs.interface == MODEL_EXCHANGE:
-            out.append(f"{cs.name}: {where} = true needs FMU state save/restore, which this master does not "
-                       f"offer for a model-exchange component (its solver's state is not saved)")
-        elif where and not cs.itf.can_get_set_state:
-            out.append(f"{cs.name}: {where} = true needs FMU state save/restore, but "
-                       f"{Path(cs.itf.source).name} declares canGetAndSetFMUstate=\"false\"")
-    return out
 
 
 def _resolve_recorded(scen: Scenario, comps: list[CompStructure], idx: dict[str, int],
@@ -571,22 +590,3 @@ def _plot_problems(scen: Scenario, comps: list[CompStructure], recorded: list[tu
     rec_ports = ports | {f"{comps[ci].name}.{v}" for ci, v in recorded}
     return [f"[output].plot: {ref!r} is not a recorded output; recorded: {_avail(sorted(ports))}"
             for ref in scen.plot or [] if ref not in rec_ports]
-
-
-def variable_step_problems(comps: list[CompStructure], n_steps: int, h: float,
-                           where: str = "stop - start") -> list[str]:
-    """Components whose FMU cannot take the step sizes this run would give it.
-
-    The master's steps are constant (m*h for a component with step multiple m) except the last
-    one of a component whose m does not divide the number of base steps; an FMU that declares
-    ``canHandleVariableCommunicationStepSize="false"`` cannot take that shorter step.
-    """
-    out = []
-    for cs in comps:
-        m = cs.step_multiple
-        if m > 1 and n_steps % m and not cs.itf.can_handle_variable_step and cs.interface == CO_SIMULATION:
-            out.append(f"{cs.name}: {Path(cs.itf.source).name} declares canHandleVariableCommunicationStepSize="
-                       f"\"false\", but with step_multiple = {m} its last step would be {(n_steps % m) * h:g} s "
-                       f"instead of {m * h:g} s ({where} = {n_steps} base steps, not a multiple of {m}); "
-                       f"expected {where} to be a multiple of {m * h:g} s")
-    return out

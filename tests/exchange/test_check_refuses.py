@@ -116,11 +116,13 @@ def test_fmi3_clock_is_refused_by_name(tmp_path):
     refused(one_fmu(tmp_path, "clk.fmu"), r"clk\.fmu cannot be run: variable 'tick' is a Clock: FMI 3 Clocks need")
 
 
-def test_fmi3_array_variable_is_refused(tmp_path):
+def test_fmi3_array_variable_is_exchanged_as_its_elements(tmp_path):
+    # no longer refused (issue 12): a fixed value is taken by every element; tests/exchange/test_arrays.py
     v = ('<Float64 name="u" valueReference="0" causality="input" start="0 0 0"><Dimension start="3"/></Float64>'
          '<Float64 name="y" valueReference="1" causality="output"/>')
     fake_fmu(tmp_path / "arr.fmu", fmi3_xml(v), libs=("binaries/x86_64-linux/m.so",))
-    refused(one_fmu(tmp_path, "arr.fmu"), r"arr\.fmu cannot be run: variable 'u' is an array")
+    st = check_scenario(one_fmu(tmp_path, "arr.fmu", u=2.0))
+    assert {n: s.value for n, s in st.components[0].inputs.items()} == {"u[1]": 2.0, "u[2]": 2.0, "u[3]": 2.0}
 
 
 def test_every_reason_is_listed_at_once(tmp_path):
