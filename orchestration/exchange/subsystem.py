@@ -179,9 +179,18 @@ def _inner_and_inputs(sub: Subsystem, problems: list[str], allow_lag: bool) -> N
                 problems.append(f"connection {sname}.{src.var} -> {name}.{iname}: a delayed connection between two "
                                 f"members; the container has no delay (leave one of the two out of the subsystem)")
                 continue
+            if src.transform is not None:
+                problems.append(f"connection {sname}.{src.var} -> {name}.{iname}: a transformation (factor/offset or "
+                                f"map) between two members; the container copies values unchanged (leave one of "
+                                f"the two out of the subsystem)")
+                continue
             problems += filter(None, [_crossing_problem(f"connection {sname}.{src.var} -> {name}.{iname}: output",
                                                         sname, svar)])
             sub.links.append(Link(sname, svar, name, var))
+        for iname, (si, svar) in cs.string_inputs.items():
+            problems.append(f"connection {st.components[si].name}.{svar} -> {name}.{iname}: a String connection; "
+                            f"only Float64 (FMI 2 Real) variables cross the container and its inner connections "
+                            f"in this version")
         sub.baked += [(name, var, value) for var, value in cs.start_values]
     _order_links(sub)
 

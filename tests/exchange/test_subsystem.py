@@ -320,3 +320,21 @@ def test_the_command_line_builds_or_says_why_not(fmus_built, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "expected the name of the .fmu file to write, ending in .fmu" in err
     assert "--write-scenario /elsewhere/new.toml: the FMU" in err
+
+
+def test_a_transformed_or_string_connection_between_members_is_refused(fmus_built, tmp_path):
+    from .test_model_exchange import REFMUS
+
+    data = tomllib.loads(_demo(tmp_path).read_text())
+    data["connections"][1]["factor"] = 2.0      # plant.y -> err.u2
+    with pytest.raises(ExportError) as exc:
+        plan(check_scenario(write(tmp_path, data, "tr.toml")), ["err", "ctrl", "sat", "plant"])
+    assert any(x.startswith("connection plant.y -> err.u2: a transformation (factor/offset or map) between two "
+                            "members; the container copies values unchanged") for x in exc.value.problems)
+    (tmp_path / "Feedthrough.fmu").write_bytes((REFMUS / "fmi2" / "Feedthrough.fmu").read_bytes())
+    st = check_scenario(write(tmp_path, scenario({"a": "Feedthrough.fmu", "b": "Feedthrough.fmu"},
+                                                 [("a.String_output", "b.String_input")]), "s.toml"))
+    with pytest.raises(ExportError) as exc:
+        plan(st, ["a", "b"])
+    assert "connection a.String_output -> b.String_input: a String connection; only Float64 (FMI 2 Real) variables " \
+           "cross the container and its inner connections in this version" in exc.value.problems
