@@ -30,6 +30,7 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
+from orchestration.fmi.arrays import sized
 from orchestration.fmi.describe import DescribeError, Interface, Variable, from_block, read_fmu
 from orchestration.errors import ScenarioError
 from orchestration.master.scenario import FMU_DIR, Component, Scenario, load_raw, split_ref
@@ -143,7 +144,7 @@ def _interface(c: Component, no_fmi: bool) -> tuple[Interface | None, str, str |
 
     if c.path is not None and c.path.is_file() and not no_fmi:
         try:
-            return read_fmu(c.path), _label(c.path), None
+            return _sized(read_fmu(c.path), c), _label(c.path), None
         except DescribeError as exc:
             return None, _label(c.path), str(exc)
     if c.registry_name is not None:
@@ -155,6 +156,14 @@ def _interface(c: Component, no_fmi: bool) -> tuple[Interface | None, str, str |
     if c.path is not None:
         return None, _label(c.path), f"FMU file {c.path} does not exist"
     return None, str(c.fmu), f"{c.fmu!r} cannot be resolved"
+
+
+def _sized(itf: Interface, c: Component) -> Interface:
+    """An FMI 3 FMU's arrays as their elements (as the structure sees them), sized by the
+    structural parameters the scenario sets (fmi/arrays.py); a size problem is check's to report."""
+    given = {k: v for k, v in c.parameters.items()
+             if k in itf.variables and itf.variables[k].causality == "structuralParameter"}
+    return sized(itf, given)[0]
 
 
 def _label(path: Path) -> str:

@@ -28,6 +28,8 @@ def parameter_value(itf: Interface, var: Variable, v: Any) -> tuple[Any, str | N
         return None, problem
     if var.machine_type not in PARAMETER_TYPES:
         return None, f"{var.name} is of type {var.fmi_type or var.type}, which this master does not set"
+    if var.parent and var.machine_type == "String":
+        return None, f"{var.parent} is an array of Strings, which this master does not set"
     if var.variability == "constant":
         return None, f"{var.name} is a constant and cannot be set"
     return value, None

@@ -331,3 +331,40 @@ def test_the_shipped_state_space_refuses_other_sizes_with_its_own_message(tmp_pa
                                                         "inputs": {"u": U2}}}, stop=STOP, step=H)))
     assert not res.ok and res.error.component == "ss"
     assert "Expected nValues >= 2 but was 1" in res.error.message
+
+
+def test_jacobi_and_a_delayed_array_connection(tmp_path, fmus_built):
+    """Jacobi reads every output before any input is set: our saturation sees the y of the tick
+    before; a delayed whole-array edge gives the same, with its initial value (nested lists
+    flattened row-major) at tick 0. StateSpace itself sees only our constant, so its y equals FMPy's."""
+    ss = copy(tmp_path, "StateSpace")
+    comps = {"src": {"fmu": "constant", "parameters": {"value": -4.0}}, "ss": {"fmu": ss, "parameters": {"A": A3}},
+             "sat": {"fmu": "saturation_3", "parameters": {"lower": [-2.0] * 3, "upper": [2.0] * 3}}}
+    out = {"variables": ["ss.y", "sat.y"]}
+    jacobi = run_scenario(write(tmp_path, scenario(comps, [("src.y", "ss.u[2]"), ("ss.y", "sat.u")], stop=STOP,
+                                                   step=H, algorithm="jacobi", output=out), "jacobi.toml"))
+    delayed = run_scenario(write(tmp_path, scenario(comps, [("src.y", "ss.u[2]"),
+                                                            ("ss.y", "sat.u", {"delay": 1, "initial": [0.5, 0.0, -9.0]})],
+                                                    stop=STOP, step=H, output=out), "delayed.toml"))
+    assert jacobi.ok and delayed.ok, (jacobi.error, delayed.error)
+    ref = reference(tmp_path / ss, "CoSimulation", ["y"], start_values={"A": sum(A3, []), "u": [1.0, -4.0, 3.0]})
+    y = columns(delayed, "ss.y", 3)
+    np.testing.assert_array_equal(y, ref)
+    np.testing.assert_array_equal(columns(delayed, "sat.y", 3)[1:], np.clip(y[:-1], -2.0, 2.0))
+    np.testing.assert_array_equal(columns(delayed, "sat.y", 3)[0], [0.5, 0.0, -2.0])
+    # Jacobi from tick 1 on (what tick 0 reads depends on how the initialisation moves values)
+    yj = columns(jacobi, "ss.y", 3)
+    np.testing.assert_array_equal(yj[1:], ref[1:])
+    np.testing.assert_array_equal(columns(jacobi, "sat.y", 3)[2:], np.clip(yj[1:-1], -2.0, 2.0))
+
+
+def test_the_swap_diff_sees_array_elements(tmp_path, fixed_state_space, fmus_built):
+    from orchestration.exchange.swap import swap_report
+
+    ss = copy(tmp_path, "StateSpace")
+    shutil.copy(fixed_state_space, tmp_path / "ss_fixed.fmu")
+    p = write(tmp_path, scenario({"src": "constant", "ss": {"fmu": ss, "inputs": {"u[1]": 0.0, "u[3]": 0.0}},
+                                  "amp": "gain"}, [("src.y", "ss.u[2]"), ("ss.y[3]", "amp.u")], stop=STOP, step=H))
+    rep = swap_report(p, {"ss": str(tmp_path / "ss_fixed.fmu")})
+    assert rep.ok, rep.all_problems   # the same interface: every element used is there
+    assert rep.structure is not None and rep.structure.components[1].itf.arrays["u"] == ["u[1]", "u[2]", "u[3]"]
