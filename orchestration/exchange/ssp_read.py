@@ -35,6 +35,7 @@ from typing import Any
 from orchestration.exchange.ssp_schema import ANNOTATION, FMU_MIME, NS, SSD_NAME, SSP_TYPES, ssp_type, validate_ssd
 from orchestration.exchange.ssp_units import UnitTable, compose, conversion
 from orchestration.fmi.archive import ArchiveError, safe_extract
+from orchestration.fmi.arrays import sized
 from orchestration.fmi.describe import DescribeError, Interface, read_fmu
 
 _EXTRACTED: dict[tuple, Path] = {}
@@ -238,7 +239,8 @@ def _components(system: ET.Element, base: Path, path: Path,
         comps[name] = entry
         if fmu.is_file():
             try:
-                itfs[name] = itf = read_fmu(fmu)
+                # an FMI 3 array's connectors and bindings are its elements, y[1], A[1,2] (fmi/arrays.py)
+                itfs[name] = itf = sized(read_fmu(fmu))[0]
             except DescribeError:
                 continue      # check reports it with the component's name
             step = _fmu_default_step(fmu)

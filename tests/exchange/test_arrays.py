@@ -368,3 +368,18 @@ def test_the_swap_diff_sees_array_elements(tmp_path, fixed_state_space, fmus_bui
     rep = swap_report(p, {"ss": str(tmp_path / "ss_fixed.fmu")})
     assert rep.ok, rep.all_problems   # the same interface: every element used is there
     assert rep.structure is not None and rep.structure.components[1].itf.arrays["u"] == ["u[1]", "u[2]", "u[3]"]
+
+
+def test_an_array_scenario_exports_to_ssp_and_runs_back_the_same(tmp_path, fmus_built):
+    from orchestration.exchange.ssp_write import export_ssp
+
+    ss = copy(tmp_path, "StateSpace")
+    p = write(tmp_path, scenario({"src": {"fmu": "constant", "parameters": {"value": -4.0}},
+                                  "ss": {"fmu": ss, "parameters": {"A": A3}},
+                                  "sat": {"fmu": "saturation_3", "parameters": {"lower": [-2.0] * 3, "upper": [2.0] * 3}}},
+                                 [("src.y", "ss.u[2]"), ("ss.y", "sat.u")], stop=STOP, step=H))
+    direct = run_scenario(p)
+    back = run_scenario(export_ssp(p, tmp_path / "arrays.ssp"))
+    assert direct.ok and back.ok, (direct.error, back.error)
+    assert back.columns == direct.columns and "ss.y[3]" in back.columns
+    np.testing.assert_array_equal(back.data, direct.data)
