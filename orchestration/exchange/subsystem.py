@@ -25,6 +25,7 @@ another member (read live, one tick early). ``allow_lag`` accepts those knowingl
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from orchestration.errors import ScenarioError
@@ -147,6 +148,9 @@ def _member_problems(st: SystemStructure, cs: CompStructure) -> list[str]:
     need = st.scenario.state_needed(cs.name)
     if need:
         out.append(f"{where}: {need} asks for FMU state save/restore, which the container does not offer")
+    if cs.itf.arrays:
+        out.append(f"{where}: {Path(cs.itf.source).name} has FMI 3 arrays ({', '.join(cs.itf.arrays)}); the container "
+                   f"sets and gets one value per value reference, which an array's elements share")
     return out
 
 

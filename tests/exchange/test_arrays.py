@@ -383,3 +383,14 @@ def test_an_array_scenario_exports_to_ssp_and_runs_back_the_same(tmp_path, fmus_
     assert direct.ok and back.ok, (direct.error, back.error)
     assert back.columns == direct.columns and "ss.y[3]" in back.columns
     np.testing.assert_array_equal(back.data, direct.data)
+
+
+def test_export_fmu_refuses_a_member_with_arrays(tmp_path, fmus_built):
+    from orchestration.exchange.subsystem import ExportError, plan
+
+    ss = copy(tmp_path, "StateSpace")
+    st = check_scenario(write(tmp_path, scenario({"ss": ss, "sat": "saturation_3"}, [("ss.y", "sat.u")],
+                                                 stop=STOP, step=H)))
+    with pytest.raises(ExportError, match=r"--components ss: StateSpace\.fmu has FMI 3 arrays \(A, B, C, D, x0, u, y\); "
+                                          r"the container sets and gets one value per value reference"):
+        plan(st, ["ss", "sat"])
