@@ -122,6 +122,7 @@ class _Ref:
     causality: str              # "input", "output", "parameter"
     var: str                    # port-level name: "u", "x", "x[3]"
     peer: tuple[str, str] | None = None   # (component, variable) at the other end of a connection
+    converts: bool = False      # the connection has factor/offset: its ends' units may differ
 
 
 def _closest(name: str, choices: list[str], n: int = 3) -> list[str]:
@@ -180,10 +181,11 @@ def _references(scen: Scenario, name: str, overrides: dict[str, Any]) -> list[_R
     for conn in scen.connections:
         where = f"connection {conn.src} -> {conn.dst}"
         s, d = split_ref(conn.src), split_ref(conn.dst)
+        converts = conn.transform is not None and "map" not in conn.transform
         if s and s[0] == name:
-            refs.append(_Ref(where, "output", s[1], d))
+            refs.append(_Ref(where, "output", s[1], d, converts))
         if d and d[0] == name:
-            refs.append(_Ref(where, "input", d[1], s))
+            refs.append(_Ref(where, "input", d[1], s, converts))
     comp = scen.components[name]
     for iname in comp.inputs:
         refs.append(_Ref(f"[components.{name}.inputs]", "input", iname))
@@ -341,13 +343,15 @@ def _exact_type(itf: Interface, v: Variable) -> str:
 
 def _check_unit(sw: _Swap, r: _Ref, at: str, nv: Variable, ov: Variable | None, pv: Variable | None) -> bool:
     """Units: a changed unit or one that differs from the connected peer's is a problem (the
-    master converts none); False then. A unit declared or dropped is a note."""
+    master converts none; a connection's factor/offset is the author's conversion, so there the
+    peer's unit may differ, but a changed unit still is a problem: the factor was written for
+    the old one); False then. A unit declared or dropped is a note."""
     new_file = sw.new_file
     peer_txt = f" (connected to {r.peer[0]}.{pv.name} [{pv.unit}])" if pv is not None and pv.unit else ""
     if ov is not None and ov.unit and nv.unit and ov.unit != nv.unit:
         sw.prob(f"{at} changes unit: expected [{ov.unit}], got [{nv.unit}] in {new_file}{peer_txt}")
         return False
-    if pv is not None and pv.unit and nv.unit and pv.unit != nv.unit:
+    if pv is not None and pv.unit and nv.unit and pv.unit != nv.unit and not r.converts:
         sw.prob(f"{at} has unit [{nv.unit}] in {new_file}, but {r.peer[0]}.{pv.name} is [{pv.unit}]")
         return False
     if ov is not None and ov.unit != nv.unit:

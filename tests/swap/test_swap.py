@@ -334,3 +334,18 @@ def test_swap_report_reads_the_scenario_once_per_variant(fmus_built, c_fmus, mon
     rep = swap_report(DEMO, {"plant": str(c_fmus["lag"])})
     assert rep.ok and rep.structure is not None
     assert sorted(reads) == ["original", "swapped"]
+
+
+def test_a_connection_with_a_factor_may_join_different_units_in_the_swap_too(fmus_built, tmp_path):
+    from tests.exchange.test_transforms import _deg_rad
+
+    p = _deg_rad(tmp_path, {"factor": 0.017453292519943295})
+    same = tmp_path / "rad2.fmu"
+    shutil.copy(tmp_path / "rad.fmu", same)
+    rep = swap_report(p, {"b": str(same)})
+    assert rep.ok, rep.format()
+    # the unit the factor was written for changes: still a problem
+    deg = tmp_path / "deg2.fmu"
+    shutil.copy(tmp_path / "deg.fmu", deg)
+    rep = swap_report(p, {"b": str(deg)})
+    assert any("b.u changes unit: expected [rad], got [deg]" in x for x in rep.all_problems), rep.format()
