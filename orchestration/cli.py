@@ -270,13 +270,17 @@ def cmd_export_fmu(args) -> int:
     try:
         done = export_fmu(args.scenario, args.out, _names(args.components), fmi=args.fmi,
                           overrides=_parse_sets(args.set), outputs=_names(args.output),
-                          parameters=_names(args.parameters), write=args.write_scenario, allow_lag=args.allow_lag)
+                          parameters=_names(args.parameters), write=args.write_scenario, allow_lag=args.allow_lag,
+                          container=args.container)
     except ExportBuildError as exc:
         raise UsageError(str(exc)) from None
     sub = done.subsystem
-    print(f"{done.fmu}: FMI {args.fmi}.0 co-simulation FMU of {', '.join(sub.members)} "
+    kind = "this project's master in a PythonFMU FMU" if sub.container == "master" else "FMPy's Container FMU"
+    print(f"{done.fmu}: FMI {args.fmi}.0 co-simulation FMU ({kind}) of {', '.join(sub.members)} "
           f"({len(sub.inputs)} inputs, {len(sub.outputs)} outputs, {len(sub.parameters)} parameters, "
           f"{len(sub.links)} inner connections, step {sub.step:g} s)")
+    if sub.chosen_because:
+        print(f"  --container auto chose the master: {sub.chosen_because}")
     for lag in sub.lagged:
         print(f"  note (--allow-lag): {lag}")
     if done.scenario is not None:
@@ -296,7 +300,7 @@ EXIT_CODES_HELP = (f"exit codes: {EXIT_OK} success, {EXIT_FAIL} simulation failu
 
 def _add_export_fmu(sub) -> None:
     p = sub.add_parser("export-fmu", help="export some components of a scenario, and the connections among them, "
-                                          "as one co-simulation FMU (FMPy's Container FMU)")
+                                          "as one co-simulation FMU (FMPy's Container FMU, or our master inside)")
     p.add_argument("scenario")
     p.add_argument("out", help="the .fmu file to write")
     p.add_argument("--components", action="append", required=True, metavar="A,B,C",
@@ -309,6 +313,10 @@ def _add_export_fmu(sub) -> None:
                    help="expose these member parameters as tunable parameters (the others are baked in)")
     p.add_argument("--write-scenario", metavar="NEW.toml",
                    help="write the scenario with the subsystem replaced by the new FMU, connections rewired")
+    p.add_argument("--container", choices=("auto", "fmpy", "master"), default="auto",
+                   help="fmpy: FMPy's Container FMU (native; exact only where docs/exchange.md says); master: this "
+                        "project's master in a PythonFMU FMU (exact for every subsystem; FMI 2.0); auto (default): "
+                        "fmpy where it is exact, else master")
     p.add_argument("--allow-lag", action="store_true",
                    help="export even where the container's timing differs from this master's tick (a "
                         "feedthrough chain inside: one step late; see docs/exchange.md); each difference is printed")

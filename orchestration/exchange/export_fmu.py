@@ -13,6 +13,7 @@ from typing import Any
 
 from orchestration.exchange.subsystem import ExportError, Subsystem, plan
 from orchestration.exchange.subsystem_build import build
+from orchestration.exchange.subsystem_master import build_master
 from orchestration.exchange.subsystem_scenario import fmu_reference, write_scenario
 from orchestration.master.api import check_scenario, output_dir_problems
 
@@ -56,8 +57,10 @@ def _target_problems(out: Path, write: Path | None, name: str, sub: Subsystem | 
 def export_fmu(scenario: str | Path, out: str | Path, members: list[str], *, fmi: int = 2,
                overrides: dict[str, Any] | None = None, outputs: list[str] | None = None,
                parameters: list[str] | None = None, write: str | Path | None = None,
-               allow_lag: bool = False) -> Exported:
-    """Export components ``members`` of ``scenario`` as one co-simulation FMU ``out``.
+               allow_lag: bool = False, container: str = "auto") -> Exported:
+    """Export components ``members`` of ``scenario`` as one co-simulation FMU ``out``, on FMPy's
+    Container FMU or this project's master (``container``: see
+    :data:`~orchestration.exchange.subsystem.CONTAINERS`; ``sub.container`` says which was built).
 
     Raises :class:`~orchestration.errors.ScenarioError` (an :class:`ExportError` for the
     subsystem) listing every problem; nothing is written then."""
@@ -68,15 +71,21 @@ def export_fmu(scenario: str | Path, out: str | Path, members: list[str], *, fmi
     problems: list[str] = []
     sub = None
     try:
-        sub = plan(st, members, outputs, parameters, allow_lag)
+        sub = plan(st, members, outputs, parameters, allow_lag, container)
     except ExportError as exc:
         problems += exc.problems
     if fmi not in (2, 3):
         problems.append(f"--fmi: expected 2 or 3, got {fmi}")
+    elif fmi != 2 and sub is not None and sub.container == "master":
+        why = f" (chosen by --container auto: {sub.chosen_because})" if sub.chosen_because else ""
+        problems.append(f"--fmi {fmi}: the master container{why} is a PythonFMU FMI 2.0 FMU; expected --fmi 2")
     problems += _target_problems(out, write_path, name, sub)
     if problems or sub is None:
         raise ExportError(problems, str(scenario))
-    build(sub, out, fmi=fmi)
+    if sub.container == "master":
+        build_master(sub, out, name, fmi)
+    else:
+        build(sub, out, fmi=fmi)
     done = Exported(out, sub)
     if write_path is not None:
         done.scenario = write_scenario(sub, out, write_path, name, overrides)

@@ -21,6 +21,12 @@ container would time differently from this master: in a Gauss-Seidel scenario an
 whose value depends on a subsystem input at the same tick (the container passes it on only after
 the step, one tick late), in a Jacobi one an output that feeds through from an input set by
 another member (read live, one tick early). ``allow_lag`` accepts those knowingly.
+
+The second kind, ``container="master"`` (:mod:`orchestration.exchange.subsystem_master`), runs
+this project's own master over the members inside a PythonFMU FMU, phase A on read and phase B on
+doStep, so it has no timing difference to refuse and carries delayed inner connections; its
+outputs then depend on the subsystem inputs they reach along the inner connections, not only on
+those of their own member. ``"auto"`` takes the FMPy container where it is exact, else the master.
 """
 from __future__ import annotations
 
@@ -32,6 +38,10 @@ from orchestration.errors import ScenarioError
 from orchestration.fmi.describe import CO_SIMULATION, Variable
 from orchestration.master.scenario import _closest, split_ref
 from orchestration.master.structure import _INDEX, CompStructure, SystemStructure, _collapse_vectors
+
+#: The kinds of subsystem FMU: FMPy's Container FMU, this project's master in a PythonFMU FMU, or
+#: the first where it reproduces the scenario's tick exactly and the second otherwise.
+CONTAINERS = ("auto", "fmpy", "master")
 
 #: The machine type of every variable that crosses the container or one of its inner connections.
 CROSSING_TYPE = "Float64"
@@ -75,6 +85,9 @@ class Subsystem:
     baked: list[tuple[str, Variable, Any]] = field(default_factory=list)   # (member, variable, value)
     links: list[Link] = field(default_factory=list)
     lagged: list[str] = field(default_factory=list)     # inner connections accepted with allow_lag
+    container: str = "fmpy"                             # "fmpy" or "master" (CONTAINERS without "auto")
+    delayed: list[Link] = field(default_factory=list)   # delayed inner connections (master only)
+    chosen_because: str = ""                            # container "auto": why the master was taken
 
     def component(self, name: str) -> CompStructure:
         return self.structure.components[self.structure.index(name)]
@@ -85,20 +98,39 @@ class Subsystem:
 
 
 def plan(st: SystemStructure, members: list[str], outputs: list[str] | None = None,
-         parameters: list[str] | None = None, allow_lag: bool = False) -> Subsystem:
-    """Check that ``members`` of ``st`` can become one container FMU and work out its interface.
+         parameters: list[str] | None = None, allow_lag: bool = False, container: str = "fmpy") -> Subsystem:
+    """Check that ``members`` of ``st`` can become one FMU of kind ``container`` (CONTAINERS) and
+    work out its interface. ``"auto"`` is FMPy's container unless its timing would differ from the
+    scenario's tick (and ``allow_lag`` was not given), then the master.
 
     Raises :class:`ExportError` listing every problem."""
+    if container not in CONTAINERS:
+        raise ExportError([f"--container: expected one of {', '.join(CONTAINERS)}, got {container!r}"],
+                          str(st.scenario.source))
+    if container == "auto":
+        try:
+            sub = plan(st, members, outputs, parameters, True, "fmpy")
+        except ExportError as exc:   # what the master cannot do either is raised by its own plan below
+            why = exc.problems
+        else:
+            if not sub.lagged or allow_lag:
+                return sub
+            why = sub.lagged
+        sub = plan(st, members, outputs, parameters, False, "master")
+        sub.chosen_because = f"FMPy's container cannot reproduce it ({len(why)} reasons; the first: {why[0]})"
+        return sub
     problems: list[str] = []
     names = [c.name for c in st.components]
     chosen = _members(members, names, problems)
-    sub = Subsystem(st, [n for n in _evaluation_order(st) if n in chosen])
+    sub = Subsystem(st, [n for n in _evaluation_order(st) if n in chosen], container=container)
     for name in sub.members:
         problems += _member_problems(st, sub.component(name))
     _inner_and_inputs(sub, problems, allow_lag)
     _outputs(sub, outputs or [], problems)
     _parameters(sub, parameters or [], problems)
-    if st.algorithm == "jacobi":
+    if container == "master":
+        _inner_dependencies(sub)
+    elif st.algorithm == "jacobi":
         _jacobi_lag_problems(sub, problems, allow_lag)
     else:
         _lag_problems(sub, problems, allow_lag)
@@ -179,6 +211,9 @@ def _inner_and_inputs(sub: Subsystem, problems: list[str], allow_lag: bool) -> N
                 sub.inputs.append(Exposed(f"{name}.{iname}", name, var, "input", start))
                 continue
             svar = st.components[src.comp].itf.variables[src.var]
+            if src.kind == "delayed" and sub.container == "master":
+                sub.delayed.append(Link(sname, svar, name, var))   # the inner master delays it
+                continue
             if src.kind == "delayed":
                 problems.append(f"connection {sname}.{src.var} -> {name}.{iname}: a delayed connection between two "
                                 f"members; the container has no delay (leave one of the two out of the subsystem)")
@@ -232,11 +267,9 @@ def _order_links(sub: Subsystem) -> None:
     sub.links.sort(key=lambda k: -depth(k.src) if jacobi else depth(k.src))
 
 
-def _lag_problems(sub: Subsystem, problems: list[str], allow_lag: bool) -> None:
-    """Gauss-Seidel: an inner connection whose value depends on a subsystem input at the same tick.
-
-    The container updates its inner connections only after a step, with the inputs of that step,
-    while this master's phase A gives the member the value computed from this tick's inputs."""
+def _reaching(sub: Subsystem):
+    """(member, output) -> the subsystem inputs (``member.var``) it depends on at the same tick,
+    through its own member's feedthrough and along the (undelayed) inner connections."""
     feeds = _feeds(sub)
     exposed = {(e.member, e.var.name) for e in sub.inputs}
     into = {(k.dst, k.dst_var.name): k for k in sub.links}
@@ -244,7 +277,7 @@ def _lag_problems(sub: Subsystem, problems: list[str], allow_lag: bool) -> None:
 
     def reaches(m: str, out: str) -> list[str]:
         if (m, out) not in memo:
-            memo[(m, out)] = []
+            memo[(m, out)] = []   # a feedthrough cycle is an algebraic loop, refused by check before this
             found: list[str] = []
             for i in feeds[(m, out)]:
                 if (m, i) in exposed:
@@ -254,7 +287,29 @@ def _lag_problems(sub: Subsystem, problems: list[str], allow_lag: bool) -> None:
                     found += [r for r in reaches(k.src, k.src_var.name) if r not in found]
             memo[(m, out)] = found
         return memo[(m, out)]
+    return reaches
 
+
+def _inner_dependencies(sub: Subsystem) -> None:
+    """The master container: each output depends on the subsystem inputs it reaches inside (phase
+    A evaluates the inner chain when it is read). In a Jacobi scenario the members take their
+    inputs only in phase B, so an output read at a tick depends on none of this tick's inputs."""
+    if sub.structure.algorithm == "jacobi":
+        for e in sub.outputs:
+            e.deps = ()
+        return
+    reaches = _reaching(sub)
+    order = [e.name for e in sub.inputs]
+    for e in sub.outputs:
+        e.deps = tuple(sorted(reaches(e.member, e.var.name), key=order.index))
+
+
+def _lag_problems(sub: Subsystem, problems: list[str], allow_lag: bool) -> None:
+    """Gauss-Seidel: an inner connection whose value depends on a subsystem input at the same tick.
+
+    The container updates its inner connections only after a step, with the inputs of that step,
+    while this master's phase A gives the member the value computed from this tick's inputs."""
+    reaches = _reaching(sub)
     grouped: dict[tuple[str, str, str, str], list[str]] = {}
     for k in sub.links:
         via = reaches(k.src, k.src_var.name)
@@ -270,8 +325,9 @@ def _lag_problems(sub: Subsystem, problems: list[str], allow_lag: bool) -> None:
         if allow_lag:
             sub.lagged.append(lag)
         else:
-            problems.append(lag + "; export members whose inner connections depend on no subsystem input, "
-                            "or accept the lag with --allow-lag")
+            problems.append(lag + "; export it with --container master (exact: this project's master inside "
+                            "the FMU), or members whose inner connections depend on no subsystem input, or "
+                            "accept the lag with --allow-lag")
 
 
 def _jacobi_lag_problems(sub: Subsystem, problems: list[str], allow_lag: bool) -> None:
@@ -294,8 +350,8 @@ def _jacobi_lag_problems(sub: Subsystem, problems: list[str], allow_lag: bool) -
         if allow_lag:
             sub.lagged.append(lag)
         else:
-            problems.append(lag + "; leave that member's source out of the subsystem, or accept the difference "
-                            "with --allow-lag")
+            problems.append(lag + "; export it with --container master (exact), or leave that member's source "
+                            "out of the subsystem, or accept the difference with --allow-lag")
 
 
 def _compact(sub: Subsystem, refs: list[str]) -> list[str]:

@@ -80,7 +80,7 @@ def _member_platforms(sub: Subsystem) -> list[tuple[str, str, str]]:
     return out
 
 
-class _Layout:
+class Layout:
     """Value references: 0 time (the container's), then inputs, outputs and parameters, then the
     hidden baked values."""
 
@@ -107,7 +107,7 @@ def _mapping(component: int, var: Variable) -> dict[str, Any]:
             "mappings": [[component, var.vr]]}
 
 
-def _configuration(sub: Subsystem, layout: _Layout, token: str) -> dict[str, Any]:
+def _configuration(sub: Subsystem, layout: Layout, token: str) -> dict[str, Any]:
     index = {m: i for i, m in enumerate(sub.members)}
     components = []
     for m in sub.members:
@@ -143,18 +143,20 @@ def _needs_execution_tool(sub: Subsystem) -> bool:
     return False
 
 
-def _header(sub: Subsystem, name: str, fmi: int, token: str) -> ET.Element:
+def _header(sub: Subsystem, name: str, fmi: int, token: str, identifier: str) -> ET.Element:
+    master = sub.container == "master"
     root = ET.Element("fmiModelDescription", {
         "fmiVersion": f"{fmi}.0", "modelName": name,
         ("guid" if fmi == 2 else "instantiationToken"): token,
         "description": f"Subsystem {', '.join(sub.members)} of {Path(sub.structure.scenario.source).name}, "
-                       f"in FMPy's Container FMU",
-        "generationTool": f"marine-fmu export-fmu (FMPy container_fmu {_container_version()})",
+                       + ("run by marine-fmu's master in a PythonFMU FMU" if master else "in FMPy's Container FMU"),
+        "generationTool": "marine-fmu export-fmu " + ("--container master (PythonFMU)" if master else
+                                                       f"(FMPy container_fmu {_container_version()})"),
         "generationDateAndTime": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "variableNamingConvention": "structured"})
-    cs = {"modelIdentifier": "container_fmu", "canHandleVariableCommunicationStepSize": "false",
+    cs = {"modelIdentifier": identifier, "canHandleVariableCommunicationStepSize": "false",
           "canGetAndSetFMUstate": "false", "canBeInstantiatedOnlyOncePerProcess": "false"}
-    if _needs_execution_tool(sub):
+    if master or _needs_execution_tool(sub):
         cs["needsExecutionTool"] = "true"
     if fmi == 3:
         cs["fixedInternalStepSize"] = repr(sub.step)
@@ -168,16 +170,18 @@ def _header(sub: Subsystem, name: str, fmi: int, token: str) -> ET.Element:
     return root
 
 
-def _variability(e: Exposed) -> str:
+def _variability(e: Exposed, master: bool) -> str:
+    if e.causality == "parameter" and master:
+        return "fixed"   # the inner master takes parameters when it starts, at exitInitializationMode
     if e.causality == "parameter":
         return e.var.variability if e.var.variability in ("fixed", "tunable") else "fixed"
     return e.var.variability if e.var.variability in ("continuous", "discrete") else "continuous"
 
 
-def model_description(sub: Subsystem, name: str, fmi: int, token: str) -> bytes:
-    """The container's modelDescription.xml (FMI 2.0 or 3.0)."""
-    layout = _Layout(sub)
-    root = _header(sub, name, fmi, token)
+def model_description(sub: Subsystem, name: str, fmi: int, token: str, identifier: str = "container_fmu") -> bytes:
+    """The subsystem FMU's modelDescription.xml (FMI 2.0 or 3.0), for either kind of container."""
+    layout = Layout(sub)
+    root = _header(sub, name, fmi, token, identifier)
     mv = ET.SubElement(root, "ModelVariables")
     if fmi == 3:
         # FMI 3 requires the independent variable; FMI 2 makes it optional, and FMI Library (libcosim)
@@ -186,7 +190,7 @@ def model_description(sub: Subsystem, name: str, fmi: int, token: str) -> bytes:
                       variability="continuous", description="simulation time", unit="s")
     for e in layout.declared:
         attrs = {"name": e.name, "valueReference": str(layout.vr[e.name]), "causality": e.causality,
-                 "variability": _variability(e)}
+                 "variability": _variability(e, sub.container == "master")}
         if e.var.description:
             attrs["description"] = e.var.description
         typed = {"unit": e.var.unit} if e.var.unit else {}
@@ -214,7 +218,7 @@ def _ensure_second_unit(root: ET.Element) -> None:
         ET.SubElement(ET.SubElement(units, "Unit", name="s"), "BaseUnit", s="1")
 
 
-def _model_structure(root: ET.Element, layout: _Layout, fmi: int) -> None:
+def _model_structure(root: ET.Element, layout: Layout, fmi: int) -> None:
     outputs = [e for e in layout.declared if e.causality == "output"]
     ms = ET.SubElement(root, "ModelStructure")
     if fmi == 2:
@@ -250,7 +254,7 @@ def build(sub: Subsystem, out: str | Path, fmi: int = 2, name: str | None = None
         for m in sub.members:
             safe_extract(sub.component(m).fmu_path, root / "resources" / m)
         (root / "modelDescription.xml").write_bytes(model_description(sub, name, fmi, token))
-        config = _configuration(sub, _Layout(sub), token)
+        config = _configuration(sub, Layout(sub), token)
         (root / "resources" / "container.json").write_text(json.dumps(config, indent=2), encoding="utf-8")
         for folder, fmi2_platform, library in platforms:
             dest = root / "binaries" / (fmi2_platform if fmi == 2 else folder)
@@ -258,11 +262,16 @@ def build(sub: Subsystem, out: str | Path, fmi: int = 2, name: str | None = None
                 continue   # FMI 2 has one darwin64 folder for both Mac processors: the first one's library
             dest.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(binaries / folder / library, dest / library)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        tmp_out = out.with_name(out.name + ".part")
-        with zipfile.ZipFile(tmp_out, "w", zipfile.ZIP_DEFLATED) as z:
-            for p in sorted(root.rglob("*")):
-                if p.is_file():
-                    z.write(p, p.relative_to(root).as_posix())
-        tmp_out.replace(out)
+        write_archive(root, out)
     return out
+
+
+def write_archive(root: Path, out: Path) -> None:
+    """Zip folder ``root`` into ``out``, replacing it only once the archive is complete."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp_out = out.with_name(out.name + ".part")
+    with zipfile.ZipFile(tmp_out, "w", zipfile.ZIP_DEFLATED) as z:
+        for p in sorted(root.rglob("*")):
+            if p.is_file():
+                z.write(p, p.relative_to(root).as_posix())
+    tmp_out.replace(out)

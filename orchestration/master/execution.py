@@ -181,10 +181,20 @@ class Execution:
             self._finish(end)
         return end
 
+    def open(self) -> tuple[Operations, Operations]:
+        """Instantiate every component and return the operations of tick 0 and of the later ticks,
+        for a caller that runs the ticks itself (the inner master of a subsystem FMU,
+        orchestration/exchange/subsystem_slave.py); release them with ``close``."""
+        self._open()
+        return self._operations()
+
+    def close(self, failed: bool) -> None:
+        self._close(failed)
+
     def _open(self) -> None:
         t0, stop = self.t0, self.t_stop
         for cs in self.st.components:
-            if self.st.no_fmi:
+            if self.st.no_fmi and cs.itf.fmi_version == "python":   # FMUs too: a subsystem FMU's inner master
                 self.adapters.append(_PyComponent(cs, t0, stop))
             else:
                 open_fmu(cs, self.loader, t0, stop, self.adapters)

@@ -106,15 +106,17 @@ class SystemStructure:
         return out
 
 
-def load_interfaces(scen: Scenario, no_fmi: bool, problems: list[str]) -> dict[str, Interface]:
-    """The Interface of every component, from its FMU file or (no-FMI) its Python block."""
+def load_interfaces(scen: Scenario, no_fmi: bool, problems: list[str], fmus_too: bool = False) -> dict[str, Interface]:
+    """The Interface of every component, from its FMU file or (no-FMI) its Python block;
+    ``fmus_too``: in no-FMI mode a component that is no block of ours is read from its FMU (a
+    subsystem FMU's inner master runs it so)."""
     from components.registry import block_class, block_paths
 
     out: dict[str, Interface] = {}
     paths = block_paths()
     for name, c in scen.components.items():
         where = f"[components.{name}]"
-        if no_fmi:
+        if no_fmi and not (fmus_too and c.registry_name is None):
             if c.registry_name is None:
                 if c.path is not None:
                     why = f" ({c.block_hint})" if c.block_hint else ""
