@@ -85,6 +85,17 @@ def _same_run(orig: Path, members: list[str], tmp_path: Path, stop: float | None
     return diffs
 
 
+def _in_fmpy_simulate_fmu(fmu: Path, ours: dict, inputs: dict[str, str], tmp_path: Path) -> dict:
+    """``fmu`` run in fmpy.simulate_fmu over the demo's 5 s, its inputs fed from our run's signals
+    (FMU input -> our column); its results, on our run's time grid."""
+    np.savez(tmp_path / "inputs.npz", time=ours["time"], **{k: ours[v] for k, v in inputs.items()})
+    out = tmp_path / "fmpy.npz"
+    _run("fmpy", str(fmu), str(out), str(tmp_path / "inputs.npz"), "5.0", "0.001")
+    res = dict(np.load(out))
+    assert np.array_equal(res["time"], ours["time"])
+    return res
+
+
 # ---- the plan: interface, refusals -------------------------------------------------------------
 
 def test_the_interface_has_member_names_units_descriptions_starts_and_inner_dependencies(fmus_built, tmp_path):
@@ -158,8 +169,8 @@ def test_a_gauss_seidel_inner_connection_that_would_lag_is_refused_unless_allowe
     assert exc.value.problems[0] == (
         "connection err.y -> ctrl.u: err.y depends at the same tick on the subsystem inputs err.u1, err.u2; the "
         "container updates its inner connections only after a step, so ctrl.u would lag one step behind this "
-        "scenario's Gauss-Seidel tick; export members whose inner connections depend on no subsystem input, or "
-        "accept the lag with --allow-lag")
+        "scenario's Gauss-Seidel tick; export it with --container master (exact: this project's master inside the "
+        "FMU), or members whose inner connections depend on no subsystem input, or accept the lag with --allow-lag")
     assert len(exc.value.problems) == 2          # ctrl.y -> sat.u too
     sub = plan(st, ["err", "ctrl", "sat"], allow_lag=True)
     assert len(sub.lagged) == 2
@@ -190,11 +201,7 @@ def test_the_demo_subsystem_runs_in_fmpy_simulate_fmu_with_inputs_like_our_run(f
     scen = _demo(tmp_path)
     done = export_fmu(scen, tmp_path / "vp.fmu", ["ref", "err", "plant"])
     ours = _ours(scen, tmp_path, "ours")
-    np.savez(tmp_path / "inputs.npz", time=ours["time"], **{"plant.u": ours["sat.y"]})
-    out = tmp_path / "fmpy.npz"
-    _run("fmpy", str(done.fmu), str(out), str(tmp_path / "inputs.npz"), "5.0", "0.001")
-    res = np.load(out)
-    assert np.array_equal(res["time"], ours["time"])
+    res = _in_fmpy_simulate_fmu(done.fmu, ours, {"plant.u": "sat.y"}, tmp_path)
     for name in ("plant.y", "ref.y"):
         np.testing.assert_allclose(res[name], ours[name], rtol=0, atol=ROUNDOFF, err_msg=name)
     np.testing.assert_allclose(4.0 * res["err.y"], ours["ctrl.y"], rtol=0, atol=ROUNDOFF)   # ctrl = 4 err
@@ -307,13 +314,16 @@ def test_write_scenario_rewires_the_outer_connections(fmus_built, tmp_path):
 
 def test_the_command_line_builds_or_says_why_not(fmus_built, tmp_path, capsys):
     scen = _demo(tmp_path)
-    assert main(["export-fmu", str(scen), str(tmp_path / "c.fmu"), "--components", "err,ctrl,sat"]) == 2
+    assert main(["export-fmu", str(scen), str(tmp_path / "c.fmu"), "--components", "err,ctrl,sat",
+                 "--container", "fmpy"]) == 2
     err = capsys.readouterr().err
-    assert "2 problems" in err and "--allow-lag" in err and not (tmp_path / "c.fmu").exists()
+    assert "2 problems" in err and "--allow-lag" in err and "--container master" in err
+    assert not (tmp_path / "c.fmu").exists()
     assert main(["export-fmu", str(scen), str(tmp_path / "c.fmu"), "--components", "err,ctrl", "--components",
                  "sat", "--allow-lag", "--write-scenario", str(tmp_path / "c.toml")]) == 0
     out = capsys.readouterr().out
-    assert "FMI 2.0 co-simulation FMU of err, ctrl, sat (2 inputs" in out and "note (--allow-lag)" in out
+    assert "FMI 2.0 co-simulation FMU (FMPy's Container FMU) of err, ctrl, sat (2 inputs" in out
+    assert "note (--allow-lag)" in out
     assert (tmp_path / "c.fmu").is_file() and (tmp_path / "c.toml").is_file()
     assert main(["export-fmu", str(scen), str(tmp_path / "c.zip"), "--components", "plant",
                  "--write-scenario", "/elsewhere/new.toml"]) == 2
