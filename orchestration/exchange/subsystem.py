@@ -218,10 +218,10 @@ def _inner_and_inputs(sub: Subsystem, problems: list[str], allow_lag: bool) -> N
                 problems.append(f"connection {sname}.{src.var} -> {name}.{iname}: a delayed connection between two "
                                 f"members; the container has no delay (leave one of the two out of the subsystem)")
                 continue
-            if src.transform is not None:
+            if src.transform is not None and sub.container != "master":   # the inner master applies it
                 problems.append(f"connection {sname}.{src.var} -> {name}.{iname}: a transformation (factor/offset or "
-                                f"map) between two members; the container copies values unchanged (leave one of "
-                                f"the two out of the subsystem)")
+                                f"map) between two members; FMPy's container copies values unchanged (use "
+                                f"--container master, or leave one of the two out of the subsystem)")
                 continue
             problems += filter(None, [_crossing_problem(f"connection {sname}.{src.var} -> {name}.{iname}: output",
                                                         sname, svar)])

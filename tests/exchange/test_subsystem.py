@@ -340,7 +340,12 @@ def test_a_transformed_or_string_connection_between_members_is_refused(fmus_buil
     with pytest.raises(ExportError) as exc:
         plan(check_scenario(write(tmp_path, data, "tr.toml")), ["err", "ctrl", "sat", "plant"])
     assert any(x.startswith("connection plant.y -> err.u2: a transformation (factor/offset or map) between two "
-                            "members; the container copies values unchanged") for x in exc.value.problems)
+                            "members; FMPy's container copies values unchanged (use --container master")
+               for x in exc.value.problems)
+    st = check_scenario(write(tmp_path, data, "tr.toml"))
+    assert plan(st, ["err", "ctrl", "sat", "plant"], container="master").container == "master"
+    auto = plan(st, ["err", "ctrl", "sat", "plant"], container="auto")
+    assert auto.container == "master" and "a transformation" in auto.chosen_because
     (tmp_path / "Feedthrough.fmu").write_bytes((REFMUS / "fmi2" / "Feedthrough.fmu").read_bytes())
     st = check_scenario(write(tmp_path, scenario({"a": "Feedthrough.fmu", "b": "Feedthrough.fmu"},
                                                  [("a.String_output", "b.String_input")]), "s.toml"))

@@ -165,3 +165,20 @@ def test_helideck_ss2_controller_and_estimator_exported_equal_the_original_bit_f
     diffs = _same_run(HELIDECK_SS2, ["ctrl", "ade"], tmp_path, stop=4.0)
     assert read_fmu(tmp_path / "sub.fmu").generation_tool.endswith("--container master (PythonFMU)")
     assert max(diffs.values()) == 0.0, max(diffs.items(), key=lambda kv: kv[1])
+
+
+def test_transformed_connections_inside_and_across_the_master_container_run_exactly(fmus_built, tmp_path):
+    import tomllib
+
+    from tests.core.helpers import write
+
+    data = tomllib.loads(_demo(tmp_path).read_text())
+    for c in data["connections"]:
+        if (c["from"], c["to"]) == ("plant.y", "err.u2"):
+            c.update(factor=0.5, offset=0.1)         # inside the subsystem: the inner master applies it
+        if (c["from"], c["to"]) == ("ref.y", "err.u1"):
+            c.update(factor=1.5)                     # across its boundary: the outer scenario keeps it
+    scen = write(tmp_path, data, "tr.toml")
+    diffs = _same_run(scen, ["err", "ctrl", "sat", "plant"], tmp_path)    # auto: FMPy's container refuses
+    assert max(diffs.values()) <= ROUNDOFF, diffs
+    assert "factor = 1.5" in (tmp_path / "new.toml").read_text()
