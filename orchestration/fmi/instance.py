@@ -1,5 +1,8 @@
 """One FMU instance for the loop: instantiate, set parameters, initialise, per-step operations, release.
 
+``open`` instantiates, sets the parameters and enters initialisation mode; the master then sets the
+connected inputs from their sources (``master/initialisation.py``) and calls ``exit_initialization``.
+
 :class:`Fmu2Instance` (FMI 2.0) and :class:`Fmu3Instance` (FMI 3.0) share :class:`FmuInstance`:
 status checks, the batched set/get on cached ctypes arrays that their :class:`~orchestration.fmi.calls.CallPath`
 builds, and release. Every FMI status is checked (a Discard is a failure: ``FMU2Slave.doStep``
@@ -25,9 +28,9 @@ STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 
 
 class FmuInstance:
-    """What the FMI 2.0 and 3.0 instances share. A subclass instantiates and initialises in
-    ``_open`` and sets ``calls`` (the per-step call path), ``vr`` (name -> value reference) and
-    ``prefix`` ("fmi2"/"fmi3")."""
+    """What the FMI 2.0 and 3.0 instances share. A subclass instantiates and enters
+    initialisation mode in ``_open``, leaves it in ``exit_initialization``, and sets ``calls``
+    (the per-step call path), ``vr`` (name -> value reference) and ``prefix`` ("fmi2"/"fmi3")."""
 
     prefix = "fmi2"
     fmi3 = False
@@ -49,6 +52,10 @@ class FmuInstance:
         self.calls = calls.choose(self.fmi3, python_fmu, self._f, self.fmu.dll._name, self.c)
 
     def _open(self, unzipdir: str, t0: float, stop: float) -> None:
+        raise NotImplementedError
+
+    def exit_initialization(self, t0: float) -> None:
+        """Leave initialisation mode, once every connected input holds its source's value."""
         raise NotImplementedError
 
     def check(self, status: int, call: str, t: float, variable: str | None = None) -> None:
@@ -137,7 +144,9 @@ class Fmu2Instance(FmuInstance):
         self.check(f["fmi2SetupExperiment"](self.c, 0, 0.0, t0, 1, stop), "fmi2SetupExperiment", t0)
         self._set_params(t0)
         self.check(f["fmi2EnterInitializationMode"](self.c), "fmi2EnterInitializationMode", t0)
-        self.check(f["fmi2ExitInitializationMode"](self.c), "fmi2ExitInitializationMode", t0)
+
+    def exit_initialization(self, t0: float) -> None:
+        self.check(self._f["fmi2ExitInitializationMode"](self.c), "fmi2ExitInitializationMode", t0)
         self.initialized = True
 
     def _set_params(self, t0: float) -> None:
@@ -187,6 +196,8 @@ class Fmu3Instance(FmuInstance):
         self.c = self.fmu.component
         self._set_params(t0)
         self._call(lambda: self.fmu.enterInitializationMode(startTime=t0, stopTime=stop), "fmi3EnterInitializationMode", t0)
+
+    def exit_initialization(self, t0: float) -> None:
         self._call(self.fmu.exitInitializationMode, "fmi3ExitInitializationMode", t0)
         self.initialized = True
 
@@ -243,8 +254,9 @@ class ModelExchangeInstance(ModelExchangeSlot):
 
 
 def open_fmu(cs, loader: FmuLoader, t0: float, stop: float, opened: list) -> FmuInstance | ModelExchangeInstance:
-    """Extract, instantiate and initialise one component's FMU. The instance is appended to
-    ``opened`` before it is instantiated, so one whose initialisation fails is still released."""
+    """Extract and instantiate one component's FMU and enter its initialisation mode (left by
+    ``exit_initialization``). The instance is appended to ``opened`` before it is instantiated, so
+    one whose initialisation fails is still released."""
     if cs.interface == MODEL_EXCHANGE:
         cls = ModelExchangeInstance
     else:

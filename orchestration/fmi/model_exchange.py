@@ -312,6 +312,14 @@ class ModelExchangeFmu:
         """Set up the experiment, apply ``structural`` parameters (FMI 3, in configuration mode)
         and ``start_values`` (parameters, start values of inputs and states), run initialisation
         mode and the initial event iteration, then build the solver."""
+        self.enter_initialization(start, stop, start_values, structural)
+        self.exit_initialization()
+
+    def enter_initialization(self, start: float, stop: float | None = None, start_values: dict[str, Any] | None = None,
+                             structural: dict[str, Any] | None = None) -> None:
+        """Set up the experiment, apply ``structural`` and ``start_values`` and enter
+        initialisation mode, where ``set_real`` sets inputs as they are to be at ``start`` (no
+        event, no solver yet)."""
         fmu = self.fmu
         tol = self.settings.tolerance if self.settings.solver == "cvode" else None
         if structural:
@@ -330,9 +338,15 @@ class ModelExchangeFmu:
             else:
                 fmu.setupExperiment(tolerance=tol, startTime=start, stopTime=stop)
                 fmu.enterInitializationMode()
+        self.time = float(start)
+
+    def exit_initialization(self) -> None:
+        """Leave initialisation mode, run the initial event iteration and build the solver on the
+        initial states (which may depend on the inputs set in initialisation mode)."""
+        fmu, start = self.fmu, self.time
+        with self._calls("initialisation", start):
             fmu.exitInitializationMode()
             self.initialized = True
-            self.time = float(start)
             self._event_iteration(start)
             fmu.enterContinuousTimeMode()
             self._solver = self._make_solver(start)
@@ -479,7 +493,8 @@ class ModelExchangeSlot:
         self.fatal = False
 
     def open(self, unzipdir: str, t0: float, stop: float) -> None:
-        """Instantiate, set the scenario's parameters, initialise (ends in continuous-time mode)."""
+        """Instantiate, set the scenario's parameters, enter initialisation mode (left by
+        :meth:`exit_initialization`, which ends in continuous-time mode)."""
         from fmpy import read_model_description
 
         log = self.log
@@ -500,7 +515,14 @@ class ModelExchangeSlot:
             [p for p in pairs if p[0].causality != "structuralParameter"])}
         structural = {var.name: value for var, value in pairs if var.causality == "structuralParameter"}
         try:
-            self.me.initialize(t0, stop, start, structural)
+            self.me.enter_initialization(t0, stop, start, structural)
+        finally:
+            self.fatal = self.me.fatal
+        self._check(t0)
+
+    def exit_initialization(self, t0: float) -> None:
+        try:
+            self.me.exit_initialization()
         finally:
             self.fatal = self.me.fatal
         self._check(t0)

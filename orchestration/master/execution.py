@@ -29,6 +29,7 @@ import numpy as np
 from orchestration.errors import EXIT_FAIL, ModelTerminated, RunInterrupted, SimulationError
 from orchestration.fmi.instance import open_fmu
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
+from orchestration.master.initialisation import initialise
 from orchestration.master.layout import ValueLayout
 from orchestration.master.observers import (InterruptGuard, Observer, Operations, Progress, RunEnd, RunInfo,
                                             TimeBudget, overrides)
@@ -112,6 +113,9 @@ class _PyComponent:
             self.t = t + dt
             self._y = None
         return op
+
+    def exit_initialization(self, t0: float) -> None:
+        pass   # the block was built from its parameters; its inputs were set like an FMU's
 
     def close(self, failed: bool) -> None:
         pass
@@ -198,6 +202,7 @@ class Execution:
                 self.adapters.append(_PyComponent(cs, t0, stop))
             else:
                 open_fmu(cs, self.loader, t0, stop, self.adapters)
+        initialise(self.st, self.layout, self.adapters, t0)
 
     def _close(self, failed: bool) -> None:
         for a in self.adapters:

@@ -1,5 +1,6 @@
-"""Ordering: the variable-level dependency graph of a resolved system, its algebraic loops and
-the stepping schedule of one base tick (phase A in dependency order, phase B the late sets).
+"""Ordering: the variable-level dependency graph of a resolved system, its algebraic loops, the
+stepping schedule of one base tick (phase A in dependency order, phase B the late sets) and the
+operations of initialisation mode (every connected value along the connections, in that order).
 
 The graph's nodes are (component, variable); an output depends on the inputs its FMU declares
 (``dependencies``, or every input when it declares none) and an input on the output that drives
@@ -199,3 +200,21 @@ def _whole_arrays(cs, want: list[str]) -> list[str]:
     have = set(want)
     arrays = cs.itf.arrays
     return [n for n in want if not cs.itf.variables[n].parent or all(e in have for e in arrays[cs.itf.variables[n].parent])]
+
+
+def initial_operations(comps: list, deps, algorithm: str, phase_a: list,
+                       phase_b: list) -> list[tuple[int, str, list[str]]]:
+    """The set/get operations of initialisation mode, run once between entering and exiting it.
+
+    Every connected input is set from the output that drives it, in dependency order: the
+    Gauss-Seidel phase A (each component's feedthrough inputs set before the outputs they feed
+    are read), then every remaining input, so every input at t0 agrees with its source and every
+    output read at t0 with its inputs. Jacobi starts from the same consistent values; its own
+    schedule reads every output before any input is set, so the Gauss-Seidel one is built for it.
+    There are no algebraic loops here (``check`` refuses them in both algorithms), so one pass
+    is exact; a delayed edge gives its ``initial`` value. ``phase_a`` / ``phase_b``: the
+    schedule of ``algorithm``, reused when it is Gauss-Seidel.
+    """
+    if algorithm == "jacobi":
+        phase_a, phase_b = schedule(comps, deps, "gauss-seidel")
+    return list(phase_a) + [(i, "set", names) for i, names in phase_b if names]

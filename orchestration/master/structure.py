@@ -11,7 +11,8 @@ is state-only is not a loop; naming the components and variables of every real o
 The stepping schedule (Gauss-Seidel) is derived from the same graph: per base tick, phase A visits
 the components in dependency order, setting the inputs its needed outputs feed through from and
 getting its outputs (one batched set and one batched get per component in the usual case); phase
-B sets the remaining (non-feedthrough) inputs and steps every component that is due.
+B sets the remaining (non-feedthrough) inputs and steps every component that is due. The
+operations of initialisation mode (``init_ops``) follow the same order in both algorithms.
 """
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ from orchestration.fmi.arrays import index_problem, sized
 from orchestration.master import shapes
 from orchestration.master.checks import (block_parameter_problems, fixed_step_notes, record_size_problems, state_problems,
                                          variable_step_problems)
-from orchestration.master.ordering import feedthrough, loop_problems, schedule
+from orchestration.master.ordering import feedthrough, initial_operations, loop_problems, schedule
 from orchestration.master.scenario import SOLVER_KEYS, Component, Scenario, _closest, split_ref
 from orchestration.master.transforms import element_transform
 # the value rules (master/values.py), under the names this module has always used
@@ -93,6 +94,7 @@ class SystemStructure:
     no_fmi: bool
     notes: list[str] = field(default_factory=list)     # what `check` reports without refusing
     strings: list[tuple[int, str]] = field(default_factory=list)   # String outputs recorded (in run.json)
+    init_ops: list[tuple[int, str, list[str]]] = field(default_factory=list)   # initialisation mode's set/get, in order
 
     def index(self, name: str) -> int:
         return [c.name for c in self.components].index(name)
@@ -211,7 +213,9 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     if problems:
         return None
     phase_a, phase_b = schedule(comps, deps, scen.algorithm)
-    return SystemStructure(scen, comps, recorded, phase_a, phase_b, scen.algorithm, no_fmi, notes, strings)
+    init_ops = initial_operations(comps, deps, scen.algorithm, phase_a, phase_b)
+    return SystemStructure(scen, comps, recorded, phase_a, phase_b, scen.algorithm, no_fmi, notes, strings,
+                           init_ops)
 
 
 def _resolve_interfaces(scen: Scenario, comps: list[CompStructure]) -> None:
