@@ -128,3 +128,12 @@ def test_a_non_finite_output_in_initialisation_mode_stops_the_run_there(fmus_bui
     assert not res.ok and res.error.component == "amp" and res.error.variable == "y"
     assert res.error.time == 0.0 and "inf (NaN/Inf) in initialisation mode" in res.error.message
     assert len(res.time) == 0
+
+
+@pytest.mark.parametrize("no_fmi", [False, True])
+def test_a_transformed_connection_gives_its_transformed_value_in_initialisation_mode(fmus_built, tmp_path, no_fmi):
+    d = _chain("jacobi")
+    d["connections"][0].update(factor=0.25, offset=0.125)    # amp.u reads 0.25 * 1 + 0.125
+    res = run_scenario(write(tmp_path, d), no_fmi=no_fmi)
+    assert res.ok, res.error
+    assert res.signal("amp.y")[0] == 1.5 and res.signal("sat.y")[0] == 1.5
