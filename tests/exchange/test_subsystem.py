@@ -228,7 +228,8 @@ def test_the_demo_subsystem_runs_in_libcosim_like_our_jacobi_run(fmus_built, tmp
     lc = np.load(out)
     ours = _ours(scen, tmp_path, "ours")
     for name in signals:
-        np.testing.assert_allclose(lc[name], ours[name.removeprefix("sp.")][1:], rtol=0, atol=LIBCOSIM_VS_JACOBI,
+        # libcosim_run.py gives the sample after initialisation (step 0) too: sample k is our row k
+        np.testing.assert_allclose(lc[name], ours[name.removeprefix("sp.")], rtol=0, atol=LIBCOSIM_VS_JACOBI,
                                    err_msg=name)
 
 
