@@ -318,8 +318,9 @@ def _add_export_fmu(sub) -> None:
                         "project's master in a PythonFMU FMU (exact for every subsystem; FMI 2.0); auto (default): "
                         "fmpy where it is exact, else master")
     p.add_argument("--allow-lag", action="store_true",
-                   help="export even where the container's timing differs from this master's tick (a "
-                        "feedthrough chain inside: one step late; see docs/exchange.md); each difference is printed")
+                   help="with --container fmpy (or auto, which then keeps fmpy): export even where FMPy's "
+                        "container's timing differs from this master's tick (a feedthrough chain inside: one step "
+                        "late; see docs/exchange.md); each difference is printed")
     p.set_defaults(func=cmd_export_fmu)
 
 

@@ -4,7 +4,8 @@ What the container reproduces exactly is in docs/exchange.md ("A subsystem as on
 subsystems exported here are of that kind, and their runs equal the original's to round-off
 (measured: 0.0, bit for bit, in every comparison below). The ones it cannot reproduce (the AUV's
 controller ctrl, obs, comp, sat; the helideck's ctrl and ade) are refused with the reason, and
-``--allow-lag`` exports them anyway.
+``--allow-lag`` exports them anyway; ``--container master`` (test_subsystem_master.py) exports
+them exactly.
 
 Runs that load a subsystem FMU go through ``subsystem_run.py`` in a subprocess: the container frees
 its members' libraries with its instance, and PythonFMU's library cannot be loaded again in the

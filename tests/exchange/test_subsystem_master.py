@@ -182,3 +182,13 @@ def test_transformed_connections_inside_and_across_the_master_container_run_exac
     diffs = _same_run(scen, ["err", "ctrl", "sat", "plant"], tmp_path)    # auto: FMPy's container refuses
     assert max(diffs.values()) <= ROUNDOFF, diffs
     assert "factor = 1.5" in (tmp_path / "new.toml").read_text()
+
+
+def test_the_command_line_says_which_container_auto_chose_and_why(fmus_built, tmp_path, capsys):
+    from orchestration.cli import main
+
+    assert main(["export-fmu", str(_demo(tmp_path)), str(tmp_path / "c.fmu"), "--components", "err,ctrl,sat"]) == 0
+    out = capsys.readouterr().out
+    assert "FMI 2.0 co-simulation FMU (this project's master in a PythonFMU FMU) of err, ctrl, sat" in out
+    assert "--container auto chose the master: FMPy's container cannot reproduce it (2 reasons" in out
+    assert read_fmu(tmp_path / "c.fmu").model_identifier == "c"
