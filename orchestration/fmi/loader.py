@@ -184,7 +184,8 @@ class FmuLoader:
             fmu = pool.pop()
             fmu.instanceName, fmu.component = name, None
         else:
-            fmu = cls(guid=itf.guid, unzipDirectory=unzipdir, modelIdentifier=itf.model_identifier, instanceName=name)
+            fmu = load_library(cls, name, guid=itf.guid, unzipDirectory=unzipdir, modelIdentifier=itf.model_identifier,
+                               instanceName=name)
         return fmu, key
 
     def release_wrapper(self, key: tuple, fmu) -> None:
@@ -202,6 +203,16 @@ class FmuLoader:
         first of each, so a long sweep's ``sys.path`` stays one entry per FMU file."""
         seen: set[str] = set()
         sys.path[:] = [p for p in sys.path if not (p in seen or seen.add(p))]
+
+
+def load_library(cls, component: str, **kwargs):
+    """FMPy's wrapper ``cls(**kwargs)``, which loads the FMU's library and looks up every FMI
+    function: a library that cannot be loaded or lacks a function (ctypes' OSError and
+    AttributeError) fails the run naming the component, not with a traceback."""
+    try:
+        return cls(**kwargs)
+    except (OSError, AttributeError) as exc:
+        raise SimulationError(component, 0.0, f"the FMU's library cannot be used: {exc}") from None
 
 
 _DEFAULT = FmuLoader()

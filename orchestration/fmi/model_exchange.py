@@ -49,6 +49,7 @@ import numpy as np
 
 from orchestration.errors import ModelTerminated, SimulationError
 from orchestration.fmi.arrays import array_runs, batch_vrs
+from orchestration.fmi.loader import load_library
 
 #: Solver names a scenario may give (``solver = ...`` of a component).
 SOLVERS = ("cvode", "euler")
@@ -217,8 +218,8 @@ class ModelExchangeFmu:
             from fmpy.fmi3 import FMU3Model as cls
         else:
             from fmpy.fmi2 import FMU2Model as cls
-        self.fmu = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.modelExchange.modelIdentifier,
-                       instanceName=name)
+        self.fmu = load_library(cls, name, guid=md.guid, unzipDirectory=unzipdir,
+                                modelIdentifier=md.modelExchange.modelIdentifier, instanceName=name)
         self._real = "Float64" if self.fmi3 else "Real"
         with self._calls("instantiate", 0.0):
             if self.fmi3:

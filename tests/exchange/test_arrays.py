@@ -394,3 +394,22 @@ def test_export_fmu_refuses_a_member_with_arrays(tmp_path, fmus_built):
     with pytest.raises(ExportError, match=r"--components ss: StateSpace\.fmu has FMI 3 arrays \(A, B, C, D, x0, u, y\); "
                                           r"the container sets and gets one value per value reference"):
         plan(st, ["ss", "sat"])
+
+
+@pytest.mark.parametrize("interface", ["co-simulation", "model-exchange"])
+def test_a_library_without_the_fmi_functions_fails_the_run_by_name(tmp_path, interface):
+    """A library FMPy cannot wrap (here: no FMI function at all) is a failure of the component,
+    not a traceback."""
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        pytest.skip("needs gcc")
+    (tmp_path / "empty.c").write_text("int not_fmi(void) { return 0; }\n")
+    lib = tmp_path / "StateSpace.so"
+    subprocess.run([gcc, "-shared", "-fPIC", str(tmp_path / "empty.c"), "-o", str(lib)], check=True, timeout=60)
+    with zipfile.ZipFile(REFMUS / "StateSpace.fmu") as src, zipfile.ZipFile(tmp_path / "hollow.fmu", "w") as dst:
+        for item in src.infolist():
+            data = lib.read_bytes() if item.filename.endswith("StateSpace.so") else src.read(item)
+            dst.writestr(item, data)
+    res = run_scenario(write(tmp_path, scenario({"ss": {"fmu": "hollow.fmu", "interface": interface}}, stop=STOP, step=H)))
+    assert not res.ok and res.error.component == "ss"
+    assert "the FMU's library cannot be used" in res.error.message and "undefined symbol" in res.error.message
