@@ -176,6 +176,23 @@ def saturation_1_xml(model_identifier: str = "saturation_1") -> str:
         "<UnitDefinitions></UnitDefinitions>\n  ", "")
 
 
+def pctrl_xml(model_identifier: str = "pctrl") -> str:
+    """modelDescription.xml of the C P controller with a sine reference (``pctrl.c``): parameters
+    kp, a, w [rad/s]; input y; output u = kp (a sin(w t) - y), which depends on y."""
+    return _md(
+        model_identifier, "P controller u = kp (a sin(w t) - y) (native C stand-in)",
+        '<Unit name="1"><BaseUnit/></Unit><Unit name="rad/s"><BaseUnit rad="1" s="-1"/></Unit>',
+        """
+    <ScalarVariable name="kp" valueReference="0" description="proportional gain" causality="parameter" variability="fixed"><Real start="1" unit="1"/></ScalarVariable>
+    <ScalarVariable name="a" valueReference="1" description="reference amplitude" causality="parameter" variability="fixed"><Real start="1" unit="1"/></ScalarVariable>
+    <ScalarVariable name="w" valueReference="2" description="reference angular frequency" causality="parameter" variability="fixed"><Real start="1" unit="rad/s"/></ScalarVariable>
+    <ScalarVariable name="y" valueReference="3" description="measured output" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="u" valueReference="4" description="control signal" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>""",
+        """
+    <Outputs><Unknown index="5" dependencies="4"/></Outputs>
+    <InitialUnknowns><Unknown index="5"/></InitialUnknowns>""")
+
+
 def build_lag(out_dir: str | Path, model_identifier: str = "lag_c") -> Path:
     """The C lag as ``out_dir/<model_identifier>.fmu`` (drop-in for ``fmu = "lag"``)."""
     return build_c_fmu("lag", out_dir, model_identifier, lag_xml(model_identifier))
@@ -184,6 +201,11 @@ def build_lag(out_dir: str | Path, model_identifier: str = "lag_c") -> Path:
 def build_saturation_1(out_dir: str | Path, model_identifier: str = "saturation_1_c") -> Path:
     """The C scalar saturation as ``out_dir/<model_identifier>.fmu`` (drop-in for ``saturation_1``)."""
     return build_c_fmu("saturation_1", out_dir, model_identifier, saturation_1_xml(model_identifier))
+
+
+def build_pctrl(out_dir: str | Path, model_identifier: str = "pctrl_c") -> Path:
+    """The C P controller with a sine reference as ``out_dir/<model_identifier>.fmu``."""
+    return build_c_fmu("pctrl", out_dir, model_identifier, pctrl_xml(model_identifier))
 
 
 def build_hanging_lag(out_dir: str | Path, model_identifier: str = "lag_hang") -> Path:
