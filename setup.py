@@ -1,8 +1,20 @@
-"""Only the optional C accelerator of the master's FMI calls; all metadata is in pyproject.toml.
+"""Only the optional C accelerators of the master; all metadata is in pyproject.toml.
 
 ``optional=True``: without a C compiler the install still succeeds and the master calls the FMUs
-through ctypes instead (same results, about 1 us more per FMI call).
+through ctypes from its Python loop instead (same results, slower):
+
+* ``orchestration.fmi._fmicall``: direct calls of the FMI 2.0 set/get/doStep function pointers;
+* ``orchestration.fmi._fmiplan``: the whole tick loop in C (orchestration/master/cloop.py).
 """
+import sys
+
 from setuptools import Extension, setup
 
-setup(ext_modules=[Extension("orchestration.fmi._fmicall", ["orchestration/fmi/_fmicall.c"], optional=True)])
+# The C loop computes t = t0 + k*h and must round exactly as Python does: no fused multiply-add.
+STRICT_FP = [] if sys.platform == "win32" else ["-ffp-contract=off"]
+
+setup(ext_modules=[
+    Extension("orchestration.fmi._fmicall", ["orchestration/fmi/_fmicall.c"], optional=True),
+    Extension("orchestration.fmi._fmiplan", ["orchestration/fmi/_fmiplan.c"], optional=True,
+              extra_compile_args=STRICT_FP),
+])

@@ -144,9 +144,11 @@ def cmd_run(args) -> int:
                 print(f"error: the FMU run for the comparison failed: {fmu.error}", file=sys.stderr)
                 return EXIT_FAIL
             print(format_comparison(fmu.profile, res.profile))
+            print(f"  FMU run's loop: {fmu.loop_text}")
             print(f"  profile: {write_profile(fmu.profile, out / 'profile.csv', nofmi=res.profile)}")
         else:
             print(format_profile(res.profile, f"{mode} run, microseconds per base step"))
+            print(f"  loop: {res.loop_text}")
             print(f"  profile: {write_profile(res.profile, out / 'profile.csv')}")
     plot = None
     if not args.no_plot and res.table.shape[0] > 1:

@@ -42,3 +42,10 @@ def pytest_unconfigure(config):
     if hasattr(config, "workerinput"):
         return  # an xdist worker: let it end normally, the controller has its results already
     exit_process(_EXIT_STATUS["code"])
+
+
+@pytest.fixture(params=["c", "python"])
+def loop(request, monkeypatch) -> str:
+    """Runs the test once with each tick loop (MARINE_FMU_LOOP): the C executor and the Python loop."""
+    monkeypatch.setenv("MARINE_FMU_LOOP", request.param)
+    return request.param

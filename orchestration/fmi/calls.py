@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import ctypes
 import os
-from typing import Callable
+from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
@@ -52,6 +52,50 @@ def c_module():
     return _fmicall
 
 
+SET, GET, STEP = 0, 1, 2
+#: Machine type -> the C executor's code for it (orchestration/fmi/_fmiplan.c numbers them alike).
+MTYPES = {"Float64": 0, "Float32": 1, "Int8": 2, "UInt8": 3, "Int16": 4, "UInt16": 5, "Int32": 6, "UInt32": 7,
+          "Int64": 8, "UInt64": 9, "Boolean8": 10}
+
+
+class PlanCall(NamedTuple):
+    """One FMI call of an operation, described for the C executor (orchestration/master/cloop.py).
+
+    An operation that carries ``plan`` (a list of these, in call order) promises that running
+    them reproduces the closure exactly: same functions, arguments and values, the same skipping
+    of unchanged inputs and the same checks. Anything a closure does beyond that (a transformation
+    of the values, say) needs its own kind of call here, or no ``plan`` (the run then uses the
+    Python loop)."""
+
+    kind: int                       # SET, GET or STEP
+    abi: int                        # 2: fmi2 signatures; 3: fmi3 (the count of values twice, fmi3DoStep)
+    mtype: str                      # machine type of the values (MTYPES); "Boolean8": a 1-byte bool
+    fn: int                         # function address
+    c: int                          # instance handle
+    vrs: Any = None                 # ctypes array of value references (None for a step)
+    n: int = 0
+    src: np.ndarray | None = None   # set: positions in ext the values come from
+    dst: np.ndarray | None = None   # get of a typed batch: positions in ext the values go to
+    buf: np.ndarray | None = None   # set: float64 gathering buffer; Float64 get: the view written
+    values: Any = None              # typed batch: the ctypes array the FMU reads or writes
+    hold_gil: bool = True
+    inst: Any = None                # check(), call_failed(), name, log of the instance
+    call: str = ""                  # the FMI function's name, for messages
+    names: tuple = ()               # the variables (a get's wide-value message names one)
+    wide: bool = False              # a get of 64-bit integers: values beyond 2^53 fail the run
+    vtype: str = ""                 # the variables' machine type, for that message
+
+
+def address(fn) -> int:
+    """The address of a ctypes function."""
+    return ctypes.cast(fn, ctypes.c_void_p).value
+
+
+def handle(c) -> int:
+    """An instance handle as an int (FMPy gives an int or a c_void_p)."""
+    return c if isinstance(c, int) else (c.value or 0)
+
+
 class CallPath:
     """The per-step operations of one instance (handle ``c``) through one way of calling it.
 
@@ -62,10 +106,19 @@ class CallPath:
 
     name = ""                    # the MARINE_FMU_CALLS value that selects it
     set_call, get_call, step_call = "fmi2SetReal", "fmi2GetReal", "fmi2DoStep"
+    abi = 2                      # FMI version of the signatures (PlanCall.abi)
+    holds_gil = True             # the calls keep the GIL (PyDLL, the C module); False: released
 
     def __init__(self, c: int, set_fn, get_fn, do_fn):
         self.c = c
         self.set_fn, self.get_fn, self.do_fn = set_fn, get_fn, do_fn
+        self.addr = [address(fn) for fn in (set_fn, get_fn, do_fn)]
+
+    def plan(self, kind: int, inst, **kw) -> list[PlanCall]:
+        """The operation's call for the C executor."""
+        call = (self.set_call, self.get_call, self.step_call)[kind]
+        return [PlanCall(kind, self.abi, "Float64", self.addr[kind], handle(self.c), hold_gil=self.holds_gil,
+                         inst=inst, call=call, **kw)]
 
     def values_args(self, vrs, n: int, values: np.ndarray, which: int) -> tuple:
         """Arguments of the set (which = 0) or get (1) call on ``values`` (an array the FMU reads
@@ -93,6 +146,7 @@ class CallPath:
                 raise inst.call_failed(exc, call, t) from None
             if st > 1 or log.error_count:
                 inst.check(st, call, t)
+        op.plan = self.plan(SET, inst, vrs=vrs, n=n, src=src, buf=buf)
         return op
 
     def make_get(self, inst, vrs, n: int, view: np.ndarray) -> Callable[[float], None]:
@@ -107,9 +161,15 @@ class CallPath:
                 raise inst.call_failed(exc, call, t) from None
             if st > 1 or log.error_count:
                 inst.check(st, call, t)
+        op.plan = self.plan(GET, inst, vrs=vrs, n=n, buf=view)
         return op
 
     def make_step(self, inst) -> Callable[[float, float], None]:
+        op = self._make_step(inst)
+        op.plan = self.plan(STEP, inst)
+        return op
+
+    def _make_step(self, inst) -> Callable[[float, float], None]:
         raise NotImplementedError
 
 
@@ -117,11 +177,12 @@ class Fmi2Ctypes(CallPath):
     """FMPy's ctypes functions (argtypes, GIL released): any FMI 2.0 FMU."""
 
     name = "ffi"
+    holds_gil = False
 
     def values_args(self, vrs, n, values, which):
         return (self.c, vrs, n, values.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
 
-    def make_step(self, inst):
+    def _make_step(self, inst):
         do, c, log, cd, check = self.do_fn, self.c, inst.log, ctypes.c_double, inst.check
 
         def op(t: float, dt: float) -> None:
@@ -140,7 +201,7 @@ class Fmi2PyDll(CallPath):
         c, nn = ctypes.c_void_p(self.c), ctypes.c_size_t(n)
         return (c, vrs, nn, values.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
 
-    def make_step(self, inst):
+    def _make_step(self, inst):
         cd = ctypes.c_double
         do, c, log, one, h = self.do_fn, ctypes.c_void_p(self.c), inst.log, ctypes.c_int(1), [0.0, cd(0.0)]
 
@@ -165,15 +226,15 @@ class Fmi2CModule(CallPath):
     name = "c"
 
     def __init__(self, c, set_fn, get_fn, do_fn):
-        super().__init__(c, _fmicall.vr_values, _fmicall.vr_values, _fmicall.do_step)
-        self.addr = [ctypes.cast(fn, ctypes.c_void_p).value for fn in (set_fn, get_fn, do_fn)]
+        super().__init__(c, set_fn, get_fn, do_fn)     # self.addr: the PyDLL functions' addresses
+        self.set_fn, self.get_fn, self.do_fn = _fmicall.vr_values, _fmicall.vr_values, _fmicall.do_step
         self.keep: list = []
 
     def values_args(self, vrs, n, values, which):
         self.keep.extend((vrs, values))
         return (self.addr[which], self.c, ctypes.addressof(vrs), n, values.ctypes.data)
 
-    def make_step(self, inst):
+    def _make_step(self, inst):
         do, c, log, fn = self.do_fn, self.c, inst.log, self.addr[2]
 
         def op(t: float, dt: float) -> None:
@@ -192,6 +253,8 @@ class Fmi3Ctypes(CallPath):
 
     name = "ffi"
     set_call, get_call, step_call = "fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep"
+    abi = 3
+    holds_gil = False
 
     def __init__(self, c, set_fn, get_fn, do_fn):
         super().__init__(c, set_fn, get_fn, do_fn)
@@ -206,7 +269,7 @@ class Fmi3Ctypes(CallPath):
         """(instance handle, noSetFMUStatePriorToCurrentPoint) as this path passes them."""
         return self.c, True
 
-    def make_step(self, inst):
+    def _make_step(self, inst):
         do, log, cd, name = self.do_fn, inst.log, ctypes.c_double, inst.name
         c, yes = self._handle()
         term = self.flags[1]
@@ -228,6 +291,7 @@ class Fmi3PyDll(Fmi3Ctypes):
     """FMI 3.0 symbols through ``ctypes.PyDLL`` without argtypes (GIL held): PythonFMU3 FMUs."""
 
     name = "raw"
+    holds_gil = True
 
     def values_args(self, vrs, n, values, which):
         c, nvr, nn = ctypes.c_void_p(self.c), ctypes.c_size_t(len(vrs)), ctypes.c_size_t(n)

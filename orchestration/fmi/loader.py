@@ -34,6 +34,9 @@ class LogSink:
         self.name = name
         self.messages: list[tuple[int, str, str]] = []
         self.error_count = 0
+        # The same count as a C long, which the C executor (master/cloop.py) reads after every
+        # call as the Python operations read error_count (an attribute: cheaper in their loop).
+        self.errors = ctypes.c_long(0)
 
     def add(self, status: int, category: bytes | None, message: bytes | None) -> None:
         msg = (message or b"").decode("utf-8", "replace")
@@ -41,6 +44,7 @@ class LogSink:
         self.messages.append((int(status), cat, msg))
         if status >= 2:
             self.error_count += 1
+            self.errors.value = self.error_count
 
     def last_error(self) -> str:
         for status, _cat, msg in reversed(self.messages):

@@ -21,6 +21,7 @@ import numpy as np
 
 from orchestration.errors import SimulationError
 from orchestration.fmi.arrays import batch_vrs
+from orchestration.fmi.calls import GET, SET, PlanCall, address, handle
 
 #: FMI 2 function suffix and C type per machine type (fmi2Boolean is a C int).
 _FMI2 = {"Float64": ("Real", ctypes.c_double), "Int32": ("Integer", ctypes.c_int),
@@ -67,6 +68,19 @@ def _vrs(inst, names: list[str]):
     return (ctypes.c_uint * len(refs))(*refs)
 
 
+def _plan_type(ctype) -> str:
+    """The C executor's name of the values a ``ctype`` array holds (calls.MTYPES): by their numpy
+    dtype, which is how the Python operations convert them (an FMI 2 Boolean is a C int)."""
+    name = np.dtype(ctype).name
+    return "Boolean8" if name == "bool" else name.replace("uint", "UInt").replace("int", "Int").replace("float", "Float")
+
+
+def _plan(kind: int, inst, mtype: str, fn, ctype, call: str, **kw) -> list[PlanCall]:
+    # FMPy's ctypes functions release the GIL around the call; so does the C executor.
+    return [PlanCall(kind, 3 if inst.fmi3 else 2, _plan_type(ctype), address(fn), handle(inst.c),
+                     hold_gil=False, inst=inst, call=call, **kw)]
+
+
 def make_set(inst, mtype: str, names: list[str], ext: np.ndarray, src: np.ndarray) -> Callable[[float], None]:
     """One batched set of ``names`` (all of machine type ``mtype``) from ``ext[src]``."""
     call, fn, ctype = _function(inst, mtype, "Set")
@@ -88,6 +102,8 @@ def make_set(inst, mtype: str, names: list[str], ext: np.ndarray, src: np.ndarra
         st = fn(*args)
         if st > 1 or log.error_count:
             inst.check(st, call, t)
+    op.plan = _plan(SET, inst, mtype, fn, ctype, call, vrs=vrs, n=n, src=src, buf=buf, values=values,
+                    names=tuple(names))
     return op
 
 
@@ -111,7 +127,16 @@ def make_get(inst, mtype: str, names: list[str], ext: np.ndarray, pos: np.ndarra
             k = int(np.flatnonzero(np.abs(ext[pos]) > _EXACT)[0])
             raise SimulationError(inst.name, t, f"{mtype} value {int(view[k])} is beyond 2^53, which the master's "
                                   f"value array cannot hold exactly", names[k])
+    op.plan = _plan(GET, inst, mtype, fn, ctype, call, vrs=vrs, n=n, dst=np.asarray(pos, dtype=np.intp),
+                    values=values, names=tuple(names), wide=wide, vtype=mtype)
     return op
+
+
+def wide_error(pc: PlanCall, t: float, k: int) -> SimulationError:
+    """The error of a typed get whose ``k``-th value is beyond 2^53 (the C executor's stop)."""
+    view = np.ctypeslib.as_array(pc.values)
+    return SimulationError(pc.inst.name, t, f"{pc.vtype} value {int(view[k])} is beyond 2^53, which the master's "
+                           f"value array cannot hold exactly", pc.names[k])
 
 
 def split_set(inst, names: list[str], ext: np.ndarray, src: np.ndarray, float64_set) -> Callable[[float], None]:
@@ -124,6 +149,7 @@ def split_set(inst, names: list[str], ext: np.ndarray, src: np.ndarray, float64_
     def op(t: float) -> None:
         for o in ops:
             o(t)
+    _joined_plan(op, ops)
     return op
 
 
@@ -134,6 +160,7 @@ def split_get(inst, names: list[str], ext: np.ndarray, lo: int) -> Callable[[flo
     def op(t: float) -> None:
         for o in ops:
             o(t)
+    _joined_plan(op, ops)
     return op
 
 
@@ -166,6 +193,12 @@ def make_set_strings(inst, names: list[str]) -> Callable[[list[str], float], Non
         values = (ctypes.c_char_p * n)(*[x.encode("utf-8") for x in texts])
         inst.check(fn(*_args(inst, vrs, n, values)), call, t)
     return op
+
+
+def _joined_plan(op, ops) -> None:
+    """``op`` runs ``ops`` in turn: its plan is theirs, if every one has one."""
+    if all(hasattr(o, "plan") for o in ops):
+        op.plan = [pc for o in ops for pc in o.plan]
 
 
 def set_strings(inst, pairs: list[tuple[object, str]], t: float) -> None:

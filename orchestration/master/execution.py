@@ -13,6 +13,9 @@ input set is one ``np.take`` into a preallocated buffer plus one FMI call on cac
 observers (:mod:`orchestration.master.observers`: recorder, profiler, progress bar, Ctrl-C, time
 budget) are called at their record interval and at chunk boundaries, never in between. Every
 instance is released in ``finally``.
+
+Where the operations allow it, the chunks run in C instead (:mod:`orchestration.master.cloop`):
+the same ticks, bit for bit; the span functions here are then the fallback and the reference.
 """
 from __future__ import annotations
 
@@ -29,6 +32,7 @@ import numpy as np
 from orchestration.errors import EXIT_FAIL, ModelTerminated, RunInterrupted, SimulationError
 from orchestration.fmi.instance import open_fmu
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
+from orchestration.master import cloop
 from orchestration.master.initialisation import initialise
 from orchestration.master.layout import ValueLayout
 from orchestration.master.observers import (InterruptGuard, Observer, Operations, Progress, RunEnd, RunInfo,
@@ -142,6 +146,8 @@ class Execution:
         self.at = [0]                     # the tick being run (set at chunk ends and on an exception)
         # recorded String outputs: "comp.var" -> [(t, text)] at t0 and at every change
         self.string_log: dict[str, list[tuple[float, str]]] = {f"{st.components[ci].name}.{v}": [] for ci, v in st.strings}
+        self.loop, self.loop_note = "", None    # "c" or "python", and why not C (master/cloop.py)
+        self.runner: cloop.CTicks | None = None
 
     def run(self) -> RunEnd:
         error: SimulationError | None = None
@@ -221,9 +227,12 @@ class Execution:
 
     def _operations(self) -> tuple[Operations, Operations]:
         """The operations of tick 0 and of every later tick (they differ only where a delayed
-        edge reads its initial value at tick 0), as the observers instrument them."""
+        edge reads its initial value at tick 0), as the call paths built them."""
         first = self._build(True)
-        rest = self._build(False) if self.layout.has_delayed else first
+        return first, (self._build(False) if self.layout.has_delayed else first)
+
+    def _instrumented(self, first: Operations, rest: Operations) -> tuple[Operations, Operations]:
+        """The operations as the observers that wrap them (the profiler) make them: the Python loop's."""
         for o in self.observers:
             if overrides(o, "instrument"):
                 same = rest is first
@@ -268,25 +277,42 @@ class Execution:
 
     def _ticks(self, first: Operations, rest: Operations) -> None:
         """Tick 0, then chunks of ticks with the observers called between them, then the last tick
-        (phase A and its row only: nothing steps beyond the stop time)."""
+        (phase A and its row only: nothing steps beyond the stop time). In C where the operations
+        allow it (master/cloop.py), else in Python."""
         n, t0, h, lay, at = self.n_ticks, self.t0, self.h, self.layout, self.at
         rec, every, recs = self._recording()
         hooks = [o.on_step_done for o in self.observers if overrides(o, "on_step_done")]
         comps = self.st.components
-        multirate = any(c.step_multiple > 1 for c in comps)
-        span = _span_multirate if multirate else _span
         ctx = _Context(t0, h, n, lay.ext, lay.ext[:lay.n_out], lay.nonfinite_error, rec, every, lay.rec_pos,
                        lay.prev_dst if lay.has_delayed else None, lay.prev_src, at)
-        first_ops, rest_ops = (_unpacked(o, comps, multirate) for o in (first, rest))
-        self._loop = (ctx, first, rest, recs)     # what an early end (an FMU's terminate request) needs
+        self.loop_note = cloop.unsupported(rest, [c.name for c in comps], self.observers)
+        if self.loop_note is None:
+            self.loop = "c"
+            self._loop = (ctx, first, rest, recs)     # what an early end (an FMU's terminate request) needs
+            timers = [o for o in self.observers if overrides(o, "on_plan_times")]
+            runner = self.runner = cloop.CTicks(first, rest, comps, ctx, recs, timers)
+            span0 = span = runner.span
+        else:
+            self.loop = "python"
+            first, rest = self._instrumented(first, rest)
+            self._loop = (ctx, first, rest, recs)
+            multirate = any(c.step_multiple > 1 for c in comps)
+            spans = _span_multirate if multirate else _span
+            first_ops, rest_ops = (_unpacked(o, comps, multirate) for o in (first, rest))
+
+            def span0(k, k_end):
+                spans(k, k_end, *first_ops, ctx)
+
+            def span(k, k_end):
+                spans(k, k_end, *rest_ops, ctx)
         if n > 0:
-            span(0, 1, *first_ops, ctx)
+            span0(0, 1)
             k, chunk = 1, 16
             pc = _time.perf_counter
             while k < n:
                 k_end = min(n, k + chunk)
                 c0 = pc()
-                span(k, k_end, *rest_ops, ctx)
+                span(k, k_end)
                 k = at[0] = k_end
                 # Chunks of about CHUNK_S: observers are called often enough for a bar and a Ctrl-C
                 # to answer at once, and rarely enough to cost nothing per tick.
@@ -301,7 +327,17 @@ class Execution:
                     if stop is not None:
                         raise stop
         at[0] = n
-        _last_tick(t0 + n * h, (first_ops if n == 0 else rest_ops)[0], ctx, recs, multirate)
+        if self.loop == "c":
+            self.runner.last(n)
+            _record(n, t0 + n * h, ctx, recs)
+        else:
+            _last_tick(t0 + n * h, (first_ops if n == 0 else rest_ops)[0], ctx, recs, multirate)
+
+    def deliver_pending(self) -> None:
+        """Hand the rows the C loop recorded in the current chunk to the recorders (the time
+        budget's watchdog calls it while the loop is stuck inside an FMU call)."""
+        if self.runner is not None:
+            self.runner.deliver()
 
 
     def _end_early(self, exc: ModelTerminated) -> None:
@@ -316,6 +352,11 @@ class Execution:
         ctx, first, rest = loop[:3]
         recs = loop[3]
         k, comps, h = self.at[0], self.st.components, self.h
+        if self.loop == "c":
+            self.runner.finish(k, names.index(exc.component))
+            self.at[0] = k + 1
+            _record(k + 1, self.t0 + (k + 1) * h, ctx, recs)
+            return
         ops, t = (first if k == 0 else rest), self.t0 + k * h
         stopper = names.index(exc.component)
         order = [ci for ci, _setter, _step in ops.b]
@@ -338,9 +379,7 @@ class Execution:
             err = ctx.nonfinite(t)
             if err is not None:
                 raise err
-        values = ctx.ext[ctx.rec_pos]
-        for o in recs:
-            o.on_record(k, t, values)
+        _record(k, t, ctx, recs)
 
 
 def _unpacked(ops: Operations, comps: list[CompStructure], multirate: bool) -> tuple[list, list]:
@@ -434,9 +473,14 @@ def _last_tick(t, pa, ctx, recs, multirate) -> None:
         err = ctx.nonfinite(t)
         if err is not None:
             raise err
+    _record(ctx.n, t, ctx, recs)
+
+
+def _record(k, t, ctx, recs) -> None:
+    """The row of tick ``k`` (the last, or an early end's), recorded by every recording observer."""
     values = ctx.ext[ctx.rec_pos]
     for o in recs:
-        o.on_record(ctx.n, t, values)
+        o.on_record(k, t, values)
 
 
 # ============================================================================================
@@ -479,13 +523,15 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
         watch.append(prof)
     if (sys.stderr.isatty() if progress is None else bool(progress)):
         watch.append(Progress())
+    runs: list[Execution] = []
     if timeout is not None:
-        watch.append(TimeBudget(timeout, lambda error: _abort(error, rec)))
+        watch.append(TimeBudget(timeout, lambda error: _abort(error, rec, runs)))
     run = Execution(st, n_ticks, t_stop, watch + list(observers), loader)
+    runs.append(run)
     end = run.run()
     res = RunResult(run.layout.columns, rec.table.copy(), run.layout.units, end.error is None, end.error, str(scen.source), csv_path,
                     None, end.wall, end.ticks, end.ticks * scen.step, prof.profile if prof else None, end.setup, st,
-                    end.terminated, run.string_log)
+                    end.terminated, run.string_log, run.loop, run.loop_note)
     if out_dir is not None:
         rec.write_npz(npz_path)
         res.npz_path = npz_path
@@ -502,7 +548,7 @@ def _run_info(res: RunResult, st: SystemStructure, t_stop: float) -> dict:
             "start": scen.start, "stop": t_stop, "step": scen.step, "steps_done": res.steps,
             "wall_time_s": res.wall_time, "setup_time_s": res.setup_time,
             "real_time_factor": res.real_time_factor, "csv": res.csv_path.name, "npz": res.npz_path.name,
-            "algorithm": st.algorithm}
+            "algorithm": st.algorithm, "loop": res.loop, "loop_note": res.loop_note}
     if res.strings:
         info["strings"] = {name: [{"time": t, "value": text} for t, text in entries]
                            for name, entries in res.strings.items()}
@@ -515,8 +561,10 @@ def _run_info(res: RunResult, st: SystemStructure, t_stop: float) -> dict:
     return info
 
 
-def _abort(error: SimulationError, rec: Recorder) -> None:
+def _abort(error: SimulationError, rec: Recorder, runs: list[Execution]) -> None:
     """The timeout watchdog's end of a run stuck inside an FMU call: keep the rows, say why, exit 1."""
+    for run in runs:
+        run.deliver_pending()     # the rows the C loop recorded in the chunk it is stuck in
     rec.on_failure(error)
     print(f"error: {error}", file=sys.stderr)
     if rec.csv_path is not None and rec.last_time is not None:

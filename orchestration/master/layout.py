@@ -115,6 +115,7 @@ class ValueLayout:
             for r, d, tr in mapped:
                 ext[d] = tr.apply(ext[r:r + 1])[0]
             setter(t)
+        op.no_plan = "a transformed connection (factor/offset or map) runs in Python"   # master/cloop.py
         return op
 
     def nonfinite_error(self, t: float) -> SimulationError | None:

@@ -7,10 +7,15 @@ bars, profilers, signals or clocks; each of those is an :class:`Observer` it cal
 ``on_start(info)``                  once, before any FMU is loaded (:class:`RunInfo`)
 ``instrument(ops)``                 once, after instantiation: may wrap the tick's operations
 ``on_record(tick, t, values)``      every ``interval`` ticks and at the last one (recorded values)
+``on_records(ticks, rows)``         the C loop's rows of one chunk at once (rows[:, 0] is t);
+                                    by default one ``on_record`` per row
 ``on_step_done(tick, t)``           at chunk boundaries (every few ms of wall time, never per
                                     tick); may return a SimulationError to end the run there
 ``on_failure(error)``               when the run fails, is interrupted or times out
 ``on_finish(end)``                  always, after every instance is released (:class:`RunEnd`)
+``on_plan_times(times)``            an observer that wraps the operations (``instrument``) and
+                                    can take the C loop's timings instead: at each chunk end,
+                                    {(component index, "set"|"get"|"step"): seconds}
 ==================================  ===========================================================
 
 The loop calls only what an observer overrides, so an observer costs nothing where it does
@@ -83,10 +88,17 @@ class Observer:
     def on_record(self, tick: int, t: float, values) -> None:
         pass
 
+    def on_records(self, ticks, rows) -> None:
+        for k, row in zip(ticks, rows):
+            self.on_record(int(k), float(row[0]), row[1:])
+
     def on_step_done(self, tick: int, t: float) -> SimulationError | None:
         return None
 
     def on_failure(self, error: SimulationError) -> None:
+        pass
+
+    def on_plan_times(self, times: dict) -> None:
         pass
 
     def on_finish(self, end: RunEnd) -> None:

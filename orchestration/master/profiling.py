@@ -61,6 +61,11 @@ class Profiler(Observer):
             out.b.append((ci, wset if setter is not None else None, wstep))
         return out
 
+    def on_plan_times(self, times: dict) -> None:
+        """The C loop's timings of a chunk (the operations then run unwrapped, timed in C)."""
+        for (ci, kind), s in times.items():
+            self._acc[self.names[ci]][kind] += s
+
     def on_finish(self, end: RunEnd) -> None:
         # Per base step: each component's set/get/doStep time, and the master's own share (the
         # loop's wall time minus all of those: scheduling, NaN check, recording, delayed copies).

@@ -55,6 +55,16 @@ class Recorder(Observer):
         if self._fh is not None and self.n - self._flushed >= self._chunk:
             self.flush()
 
+    def on_records(self, ticks: np.ndarray, rows: np.ndarray) -> None:
+        """A block of rows (time first), as the C loop hands them over at a chunk's end."""
+        m = rows.shape[0]
+        while self.n + m > self._rows.shape[0]:
+            self._rows = np.concatenate([self._rows, np.empty_like(self._rows)])
+        self._rows[self.n:self.n + m] = rows
+        self.n += m
+        if self._fh is not None and self.n - self._flushed >= self._chunk:
+            self.flush()
+
     def append(self, t: float, values: np.ndarray) -> None:
         """One row outside a run (the loop calls ``on_record``)."""
         self.on_record(-1, t, values)

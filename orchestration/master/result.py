@@ -34,6 +34,8 @@ class RunResult:
     structure: SystemStructure | None = None  # what ran (its scenario: ``structure.scenario``)
     terminated: SimulationError | None = None  # an FMU asked to end the run early: a clean end, ``ok`` stays True
     strings: dict[str, list[tuple[float, str]]] | None = None   # recorded String outputs: (t, text) at each change
+    loop: str = ""                           # the tick loop that ran: "c" or "python" (master/cloop.py)
+    loop_note: str | None = None             # why not the C loop (None when it ran)
 
     @property
     def termination_note(self) -> str | None:
@@ -44,6 +46,11 @@ class RunResult:
         end = self.time[-1] if len(self.table) else e.time
         return (f"{e.component} asked to end the simulation in its step from t = {e.time:.6g} s ({e.message}): "
                 f"the run ended there cleanly at t = {end:.6g} s, every row kept")
+
+    @property
+    def loop_text(self) -> str:
+        """The loop that ran, in words (``run --profile`` prints it)."""
+        return "C executor" if self.loop == "c" else f"Python ({self.loop_note})"
 
     @property
     def time(self) -> np.ndarray:

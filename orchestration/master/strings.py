@@ -36,6 +36,7 @@ def string_transfers(comps: list, adapters: list) -> list[tuple[int, str, Callab
             for get, _dnames in gets:
                 texts += get(t)
             put(texts, t)
+        op.no_plan = "String connections run in Python"   # master/cloop.py
         out.append((di, "set", op))
     return out
 
@@ -56,6 +57,7 @@ def string_records(st, adapters: list, log: dict[str, list[tuple[float, str]]]
             for entries, text in zip(logs, get(t)):
                 if not entries or entries[-1][1] != text:
                     entries.append((t, text))
+        op.no_plan = "recorded String outputs run in Python"
         out.append((ci, "get", op))
     return out
 

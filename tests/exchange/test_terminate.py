@@ -23,7 +23,7 @@ def _stair(tmp_path: Path, version: str) -> str:
 
 
 @pytest.mark.parametrize("version", ["fmi2", "fmi3"])
-def test_the_stair_fmus_request_to_stop_at_9_s_ends_the_run_cleanly_as_fmpy_does(tmp_path, version):
+def test_the_stair_fmus_request_to_stop_at_9_s_ends_the_run_cleanly_as_fmpy_does(tmp_path, version, loop):
     import fmpy
 
     name = _stair(tmp_path, version)
@@ -40,7 +40,7 @@ def test_the_stair_fmus_request_to_stop_at_9_s_ends_the_run_cleanly_as_fmpy_does
     np.testing.assert_array_equal(res.signal("s.counter"), ref["counter"].astype(float))
 
 
-def test_the_components_after_it_finish_the_step_and_the_last_row_is_recorded(fmus_built, tmp_path):
+def test_the_components_after_it_finish_the_step_and_the_last_row_is_recorded(fmus_built, tmp_path, loop):
     name = _stair(tmp_path, "fmi3")
     comps = {"s": name, "plant": {"fmu": "lag", "parameters": {"T": 0.5, "K": 1.0}}}
     early = run_scenario(write(tmp_path, scenario(comps, [("s.counter", "plant.u")], stop=10.0, step=0.2), "a.toml"))
@@ -52,7 +52,7 @@ def test_the_components_after_it_finish_the_step_and_the_last_row_is_recorded(fm
     assert early.signal("plant.y")[-1] != early.signal("plant.y")[-2]     # the lag took the last step
 
 
-def test_the_command_exits_0_with_the_note_and_run_json_says_so(tmp_path, capsys):
+def test_the_command_exits_0_with_the_note_and_run_json_says_so(tmp_path, capsys, loop):
     name = _stair(tmp_path, "fmi2")
     out = tmp_path / "out"
     code = main(["run", str(write(tmp_path, scenario({"s": name}, stop=10.0, step=0.2))), "--out", str(out),

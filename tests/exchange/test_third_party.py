@@ -56,7 +56,7 @@ def test_c_lag_in_the_plant_slot_equals_the_python_block(reference, c_fmu_dir, t
     assert res.signal("sat.delta").min() < -1.0          # the saturation was active
 
 
-def test_c_saturation_and_c_lag_together(reference, c_fmu_dir, tmp_path):
+def test_c_saturation_and_c_lag_together(reference, c_fmu_dir, tmp_path, loop):
     scen = _demo_with(tmp_path, c_fmu_dir, lag="lag_c.fmu", saturation_1="saturation_1_c.fmu")
     res = run_scenario(scen)
     assert res.ok, res.error
@@ -71,7 +71,7 @@ def test_c_fmu_failure_is_reported_with_its_own_message(c_fmu_dir, tmp_path):
     assert "T: expected a finite time constant > 0 s, got -1" in res.error.message
 
 
-def test_fmi3_blocks_run_mixed_with_fmi2_ones(reference, fmi3_dir, tmp_path):
+def test_fmi3_blocks_run_mixed_with_fmi2_ones(reference, fmi3_dir, tmp_path, loop):
     scen = _demo_with(tmp_path, fmi3_dir, lag="lag_fmi3.fmu", saturation_1="saturation_1_fmi3.fmu")
     from orchestration.master.api import check_scenario
 
@@ -85,7 +85,7 @@ def test_fmi3_blocks_run_mixed_with_fmi2_ones(reference, fmi3_dir, tmp_path):
     np.testing.assert_allclose(res.table, reference[0].table, rtol=0, atol=FMI3_VS_FMI2)
 
 
-def test_fmi3_jacobi_and_two_instances_of_one_fmi3_fmu(fmi3_dir, tmp_path, fmus_built):
+def test_fmi3_jacobi_and_two_instances_of_one_fmi3_fmu(fmi3_dir, tmp_path, fmus_built, loop):
     import shutil
 
     shutil.copy(fmi3_dir / "lag_fmi3.fmu", tmp_path)
@@ -106,7 +106,7 @@ def test_fmi3_jacobi_and_two_instances_of_one_fmi3_fmu(fmi3_dir, tmp_path, fmus_
     np.testing.assert_allclose(res.table, ref.table, rtol=0, atol=FMI3_VS_FMI2)
 
 
-def test_fmi3_failure_names_component_and_reason(fmi3_dir, tmp_path, fmus_built):
+def test_fmi3_failure_names_component_and_reason(fmi3_dir, tmp_path, fmus_built, loop):
     scen = _demo_with(tmp_path, fmi3_dir, lag="lag_fmi3.fmu")
     res = run_scenario(scen, overrides={"plant.T": -1.0})
     assert not res.ok

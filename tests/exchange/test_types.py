@@ -235,7 +235,7 @@ def test_set_on_the_command_line_is_checked_the_same_way(tmp_path):
 
 # -- run: a third-party FMU with inputs left at their start values --------------------------------
 @pytest.mark.parametrize("version", ["fmi2", "fmi3"])
-def test_feedthrough_runs_beside_our_blocks_with_its_other_inputs_at_start(tmp_path, fmus_built, version):
+def test_feedthrough_runs_beside_our_blocks_with_its_other_inputs_at_start(tmp_path, fmus_built, version, loop):
     beside(tmp_path, f"{version}/Feedthrough")
     ft = f"Feedthrough{version[-1]}.fmu"
     p = write(tmp_path, scenario({"src": {"fmu": "step", "parameters": {"t_step": 0.5, "y0": 0.0, "y1": 2.5}},
@@ -260,7 +260,7 @@ def _expected(value) -> float:
 
 
 @pytest.mark.parametrize("version, typed", [("fmi2", FMI2_TYPED), ("fmi3", FMI3_TYPED)])
-def test_every_type_flows_from_one_feedthrough_into_another(tmp_path, fmus_built, version, typed):
+def test_every_type_flows_from_one_feedthrough_into_another(tmp_path, fmus_built, version, typed, loop):
     """a's inputs take fixed values of every type; a's outputs drive b's inputs of the same type;
     b's outputs are recorded, and a's Int32 output widens into our lag's Real input."""
     beside(tmp_path, f"{version}/Feedthrough")
@@ -284,7 +284,7 @@ def test_every_type_flows_from_one_feedthrough_into_another(tmp_path, fmus_built
     assert y[0] == 0.0 and np.sign(y[-1]) == np.sign(_expected(typed["Int32"])) and y[-1] != 0.0
 
 
-def test_our_block_drives_a_third_party_real_and_receives_its_integer(tmp_path, fmus_built):
+def test_our_block_drives_a_third_party_real_and_receives_its_integer(tmp_path, fmus_built, loop):
     beside(tmp_path, "fmi3/Feedthrough")
     p = write(tmp_path, scenario({"src": {"fmu": "step", "parameters": {"t_step": 0.25, "y0": 0.0, "y1": 3.0}},
                                   "ft": {"fmu": "Feedthrough3.fmu", "inputs": {"UInt16_input": 9}},

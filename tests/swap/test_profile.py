@@ -25,14 +25,22 @@ STOP = 0.5   # s: 500 base steps are enough to exercise every operation
 
 
 def test_profile_off_runs_the_unwrapped_operations(fmus_built, monkeypatch):
-    """Without --profile no profiler is attached: its wrappers are never built."""
+    """Without --profile no profiler is attached: its wrappers are never built, nor does the C
+    loop time anything. With it, the Python loop wraps the operations and the C loop times its
+    calls itself (master/cloop.py)."""
     def boom(*_a, **_k):
         raise AssertionError("profiling wrappers built although profile=False")
     monkeypatch.setattr(profiling.Profiler, "instrument", boom)
-    res = run_scenario(DEMO, stop=STOP)
-    assert res.ok and res.profile is None
-    with pytest.raises(AssertionError, match="profiling wrappers built"):
-        run_scenario(DEMO, stop=STOP, profile=True)
+    monkeypatch.setattr(profiling.Profiler, "on_plan_times", boom)
+    for loop in ("c", "python"):
+        monkeypatch.setenv("MARINE_FMU_LOOP", loop)
+        res = run_scenario(DEMO, stop=STOP)
+        assert res.ok and res.profile is None
+    from orchestration.master import cloop
+    for loop in ("c", "python") if cloop.plan_module() is not None else ("python",):
+        monkeypatch.setenv("MARINE_FMU_LOOP", loop)
+        with pytest.raises(AssertionError, match="profiling wrappers built"):
+            run_scenario(DEMO, stop=STOP, profile=True)
 
 
 @pytest.mark.parametrize("no_fmi", [False, True])

@@ -1,0 +1,228 @@
+"""The master's ticks in C (issue 14): one run's operations compiled into a plan of FMI calls.
+
+:class:`CTicks` runs the same ticks as the Python span functions of
+:mod:`orchestration.master.execution`, in ``orchestration/fmi/_fmiplan.c``: every set, get and
+doStep of a chunk of ticks without a Python object in between, the recorded rows written into a
+preallocated array, back to Python at each chunk's end (for the CSV, the progress bar, Ctrl-C and
+the time budget) and at the first failure, which Python then reports exactly as its own loop
+would (the same SimulationError, every row before it delivered).
+
+It applies when every operation carries a ``plan`` (a list of
+:class:`~orchestration.fmi.calls.PlanCall`: what each closure calls, built by the call paths and
+``fmi/typed.py``) and every observer that wraps the operations can take the C loop's timings
+instead (the profiler). Otherwise, and where the C module was not compiled or
+``MARINE_FMU_LOOP=python`` asks for it, the run uses the Python loop, and :func:`unsupported`
+says why (``run.json``: ``loop``, ``loop_note``; ``--profile`` prints it). Today that is a
+model-exchange component, the no-FMI mode, or an observer that wraps the operations itself.
+"""
+from __future__ import annotations
+
+import ctypes
+import os
+from typing import Callable
+
+import numpy as np
+
+from orchestration.errors import ModelTerminated, SimulationError, UsageError
+from orchestration.fmi.calls import GET, MTYPES, SET, STEP, PlanCall
+from orchestration.fmi.typed import wide_error
+from orchestration.master.observers import Observer, Operations, overrides
+
+try:
+    from orchestration.fmi import _fmiplan
+except ImportError:  # no C compiler at install time: the Python loop gives the same results
+    _fmiplan = None
+
+LOOP_ENV = "MARINE_FMU_LOOP"
+LOOPS = ("c", "python")
+DONE, STATUS, NONFINITE, RAISED, TERMINATE, WIDE, ROWS = range(7)
+
+
+def plan_module():
+    """The optional C module of the tick loop, or None where it was not compiled."""
+    return _fmiplan
+
+
+def wanted() -> str:
+    """The loop asked for in the environment (``MARINE_FMU_LOOP``: ``c``, the default, where it
+    applies; ``python`` always the Python loop)."""
+    want = os.environ.get(LOOP_ENV, "c")
+    if want not in LOOPS:
+        raise UsageError(f"{LOOP_ENV}: expected one of {', '.join(LOOPS)}, got {want!r}")
+    return want
+
+
+def unsupported(ops: Operations, names: list[str], observers: list[Observer]) -> str | None:
+    """Why these operations cannot run in C (None: they can)."""
+    if wanted() == "python":
+        return f"{LOOP_ENV}=python"
+    if _fmiplan is None:
+        return "the C module orchestration.fmi._fmiplan was not compiled"
+    for ci, kind, op in ops.a:
+        if not hasattr(op, "plan"):
+            return f"{names[ci]}: its {kind} operation has no C plan ({_why(op)})"
+    for ci, setter, step in ops.b:
+        for kind, op in (("set", setter), ("doStep", step)):
+            if op is not None and not hasattr(op, "plan"):
+                return f"{names[ci]}: its {kind} operation has no C plan ({_why(op)})"
+    for o in observers:
+        if overrides(o, "instrument") and not overrides(o, "on_plan_times"):
+            return f"the observer {type(o).__name__} wraps the operations"
+    return None
+
+
+def _why(op) -> str:
+    return getattr(op, "no_plan", "model exchange or no-FMI")
+
+
+class CTicks:
+    """The plan of one run and its chunks: ``span(k, k_end)`` runs ticks k .. k_end - 1 (raising
+    the run's SimulationError at a failure), ``last(k)`` phase A of the last tick.
+
+    ``first`` and ``rest``: the operations of tick 0 and of later ticks (the same object when no
+    edge is delayed); ``ctx``: what the Python span functions read (execution._Context);
+    ``recs``: the recording observers; ``timers``: the observers that take per-call times."""
+
+    def __init__(self, first: Operations, rest: Operations, comps, ctx, recs: list[Observer],
+                 timers: list[Observer]):
+        self.ctx, self.recs, self.timers = ctx, recs, timers
+        self.calls: list[PlanCall] = []
+        self.owner: list[tuple[int, str]] = []        # (component index, "set"|"get"|"step") per call
+        ops = []
+        for (ci, kind, op), (_ci, _kind, op0) in zip(rest.a, first.a):
+            ops += self._add(ci, kind, op, op0, comps[ci].step_multiple)
+        n_a = len(ops)
+        for (ci, setter, step), (_ci, setter0, _step0) in zip(rest.b, first.b):
+            m = comps[ci].step_multiple
+            if setter is not None:
+                ops += self._add(ci, "set", setter, setter0, m)
+            ops += self._add(ci, "step", step, step, m)
+        self.progress = np.zeros(2, dtype=np.int64)
+        self.times = np.zeros(len(ops)) if timers else None
+        self.rows = np.zeros((0, 1 + len(ctx.rec_pos)))
+        release_all = not any(pc.hold_gil for pc in self.calls)
+        prev_dst = ctx.prev_dst if ctx.prev_dst is not None else np.zeros(0, dtype=np.intp)
+        self._arrays = [ctx.ext, ctx.rec_pos, ctx.prev_src, prev_dst, self.progress, self.times]
+        self.plan = _fmiplan.Plan(
+            tuple(ops), n_a, ctx.ext.ctypes.data, ctx.outs.shape[0], ctx.n, ctx.t0, ctx.h, ctx.every,
+            ctx.rec_pos.ctypes.data, len(ctx.rec_pos), ctx.prev_src.ctypes.data, prev_dst.ctypes.data,
+            len(prev_dst), release_all, rest is not first, self.progress.ctypes.data,
+            None if self.times is None else self.times.ctypes.data, (self._arrays, self.calls, first, rest))
+        self.k0 = self.delivered = 0
+        self.stopped_at = -1               # the call the plan stopped at
+
+    def _add(self, ci: int, kind: str, op: Callable, op0: Callable, m: int) -> list[tuple]:
+        """The plan's tuples of one operation (``op0``: the same operation at tick 0)."""
+        out = []
+        for pc, pc0 in zip(op.plan, op0.plan):
+            self.calls.append(pc)
+            self.owner.append((ci, kind))
+            out.append(_encode(pc, pc0, m) + (ci,))
+        return out
+
+    def span(self, k: int, k_end: int) -> None:
+        every = self.ctx.every
+        need = (k_end - k) // every + 1
+        if self.rows.shape[0] < need:
+            self.rows = np.zeros((max(need, 2 * self.rows.shape[0]), self.rows.shape[1]))
+        self.k0, self.delivered = k, 0
+        reason, k_stop, op, status, elem, exc = self.plan.run(k, k_end, self.rows, False)
+        self.deliver()
+        self._time()
+        if reason != DONE:
+            self.ctx.at[0] = k_stop
+            self._raise(reason, k_stop, op, status, elem, exc)
+
+    def last(self, k: int) -> None:
+        """Phase A of tick ``k`` (the last) and its non-finite check; the caller records it."""
+        self.k0, self.delivered = k, 0
+        reason, k_stop, op, status, elem, exc = self.plan.run(k, k + 1, self.rows, True)
+        self._time()
+        if reason != DONE:
+            self._raise(reason, k_stop, op, status, elem, exc)
+
+    def deliver(self) -> None:
+        """The rows written so far in this chunk to the recording observers (also called by the
+        time budget's watchdog while the loop is stuck inside an FMU call)."""
+        n_rows, done = int(self.progress[0]), self.delivered
+        if n_rows <= done:
+            return
+        self.delivered = n_rows
+        every = self.ctx.every
+        first = (-(-self.k0 // every) + done) * every
+        ticks = np.arange(first, first + (n_rows - done) * every, every)
+        rows = self.rows[done:n_rows]
+        for o in self.recs:
+            if o.interval == every:
+                o.on_records(ticks, rows)
+            else:
+                keep = ticks % o.interval == 0
+                o.on_records(ticks[keep], rows[keep])
+
+    def _time(self) -> None:
+        if self.times is None:
+            return
+        per: dict[tuple[int, str], float] = {}
+        for (ci, kind), s in zip(self.owner, self.times):
+            per[(ci, kind)] = per.get((ci, kind), 0.0) + float(s)
+        self.times[:] = 0.0
+        for o in self.timers:
+            o.on_plan_times(per)
+
+    def finish(self, k: int, stopper: int) -> None:
+        """An early end (component ``stopper``'s doStep at tick ``k`` asked to end the simulation,
+        see Execution._end_early): the rest of phase B of tick k, then phase A of tick k + 1
+        without the stopper's sets; the caller records its row."""
+        reason, k_stop, op, status, elem, exc = self.plan.finish(k, self.stopped_at, stopper)
+        self._time()
+        if reason != DONE:
+            self.ctx.at[0] = k_stop
+            self._raise(reason, k_stop, op, status, elem, exc)
+
+    def _raise(self, reason: int, k: int, op: int, status: int, elem: int, exc) -> None:
+        self.stopped_at = op
+        t = self.ctx.t0 + k * self.ctx.h
+        if reason == NONFINITE:
+            err = self.ctx.nonfinite(t)
+            if err is not None:
+                raise err
+            raise RuntimeError(f"the C loop found a non-finite output at t = {t:g} that the layout does not see")
+        if reason == ROWS:
+            raise RuntimeError(f"the C loop's row buffer was too small at tick {k} (a bug of cloop.CTicks)")
+        pc = self.calls[op]
+        if reason == STATUS:
+            pc.inst.check(status, pc.call, t)
+        elif reason == RAISED:
+            raise pc.inst.call_failed(exc, pc.call, t) from None
+        elif reason == TERMINATE:
+            raise ModelTerminated(pc.inst.name, t, "terminateSimulation from fmi3DoStep")
+        elif reason == WIDE:
+            raise wide_error(pc, t, elem)
+        raise RuntimeError(f"the C loop stopped at tick {k} with reason {reason}, status {status} of {pc.call}, "
+                           "which its instance does not count as a failure")
+
+
+def _encode(pc: PlanCall, pc0: PlanCall, m: int) -> tuple:
+    """The first 16 ints of one call as _fmiplan.Plan reads them (the 17th: its component)."""
+    def at(a) -> int:
+        return 0 if a is None else (a.ctypes.data if isinstance(a, np.ndarray) else ctypes.addressof(a))
+
+    for a in (pc.src, pc0.src, pc.dst):
+        if a is not None and (a.dtype != np.intp or not a.flags.c_contiguous):
+            raise ValueError(f"{pc.call}: expected contiguous intp positions, got {a.dtype}")
+    if pc.buf is not None and (pc.buf.dtype != np.float64 or not pc.buf.flags.c_contiguous):
+        raise ValueError(f"{pc.call}: expected a contiguous float64 buffer, got {pc.buf.dtype}")
+    if pc.kind == GET and pc.values is None and pc.buf is None:
+        raise ValueError(f"{pc.call}: expected a buffer or typed values to get into, got neither")
+    if pc.kind == SET:
+        pos0, pos1 = at(pc0.src), at(pc.src)
+    else:
+        pos0, pos1 = at(pc.dst), 0
+    buf = at(pc.buf)
+    if pc.kind == SET and pc.buf is None:
+        raise ValueError(f"{pc.call}: expected a gathering buffer, got none")
+    # FMI 3: an array is one value reference and all its elements, so a batch may pass fewer
+    # value references than values
+    nvr = len(pc.vrs) if pc.kind != STEP else 0
+    return (pc.kind, pc.abi, MTYPES[pc.mtype], pc.fn, pc.c, at(pc.vrs) if pc.kind != STEP else 0, pc.n, pos0, pos1,
+            buf, at(pc.values), m, int(pc.hold_gil), ctypes.addressof(pc.inst.log.errors), int(pc.wide), nvr)

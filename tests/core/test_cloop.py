@@ -1,0 +1,184 @@
+"""The tick loop in C (orchestration/master/cloop.py) against the Python loop it replaces.
+
+Every comparison is bit for bit: the C executor makes the same FMI calls with the same values in
+the same order, so tables, failures and rows on disk must be identical, not close. The Python
+loop stays as the fallback (no compiler, ``MARINE_FMU_LOOP=python``, model exchange, no-FMI, an
+observer that wraps the operations) and the run says which loop ran.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestration import run_scenario
+from orchestration.errors import UsageError
+from orchestration.master import cloop
+from orchestration.master.observers import Observer
+from orchestration.master.recorder import read_csv
+
+from .helpers import lag_step, scenario, write
+
+pytestmark = pytest.mark.fmu
+PROJECT = Path(__file__).resolve().parents[2]
+DEMO = PROJECT / "scenarios/demo/lag_loop.toml"
+needs_c = pytest.mark.skipif(cloop.plan_module() is None, reason="the C loop module was not compiled")
+
+
+def both(monkeypatch, path, **kw):
+    """(Python run, C run) of one scenario, each checked to have used its loop."""
+    out = []
+    for want in ("python", "c"):
+        monkeypatch.setenv("MARINE_FMU_LOOP", want)
+        kw_run = dict(kw)
+        if "out_dir" in kw:
+            kw_run["out_dir"] = Path(kw["out_dir"]) / want
+        res = run_scenario(path, **kw_run)
+        assert res.loop == want, (path, res.loop_note)
+        out.append(res)
+    return out
+
+
+def assert_same(a, b) -> None:
+    assert a.ok == b.ok and a.steps == b.steps, (a.error, b.error)
+    assert a.columns == b.columns and a.table.shape == b.table.shape
+    assert np.array_equal(a.table, b.table, equal_nan=True)
+    assert str(a.error) == str(b.error)
+    if a.error is not None:
+        assert (a.error.component, a.error.time, a.error.variable) == (b.error.component, b.error.time, b.error.variable)
+
+
+@needs_c
+def test_every_shipped_scenario_gives_the_same_table_in_c_and_in_python(fmus_built, monkeypatch):
+    scenarios = sorted(s for s in (PROJECT / "scenarios").rglob("*.toml") if "sweeps" not in s.parts)
+    assert scenarios
+    for scen in scenarios:
+        from orchestration import check_scenario
+        st = check_scenario(scen)
+        stop = st.scenario.start + min(st.scenario.n_steps, 300) * st.scenario.step
+        assert_same(*both(monkeypatch, scen, stop=stop))
+
+
+@needs_c
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_demo_loop_both_algorithms(fmus_built, monkeypatch, tmp_path, algorithm):
+    text = DEMO.read_text().replace("step = 0.001", f'step = 0.001\nalgorithm = "{algorithm}"')
+    assert_same(*both(monkeypatch, write(tmp_path, text, "demo.toml"), stop=1.5))
+
+
+@needs_c
+def test_multirate_with_a_shorter_last_step_and_a_delayed_edge(fmus_built, monkeypatch, tmp_path):
+    """Step multiple 7 over 100 ticks (the last step is 2 ticks long), a delayed feedback edge
+    with its initial value, and inputs held between steps (skipped sets)."""
+    d = scenario({"src": {"fmu": "step", "parameters": {"t_step": 0.3, "y0": 0.0, "y1": 1.0}},
+                  "plant": {"fmu": "lag", "step_multiple": 7, "parameters": {"T": 0.2, "K": 2.0}},
+                  "err": {"fmu": "sum", "parameters": {"k1": 1.0, "k2": -1.0}}},
+                 [("src.y", "err.u1"), ("plant.y", "err.u2", {"delay": 1, "initial": 0.5}), ("err.y", "plant.u")],
+                 stop=1.0, step=0.01, output={"interval": 3})
+    a, b = both(monkeypatch, write(tmp_path, d))
+    assert a.ok and a.table.shape[0] == 35
+    assert_same(a, b)
+
+
+@needs_c
+def test_a_failing_fmu_stops_both_loops_alike_with_every_row_on_disk(fmus_built, monkeypatch, tmp_path):
+    d = scenario({"src": "sine", "bad": {"fmu": "fault", "parameters": {"t_fail": 1.0, "mode": 1}}},
+                 [("src.y", "bad.u")], stop=2.0, step=0.01, output={"interval": 1})
+    a, b = both(monkeypatch, write(tmp_path, d), out_dir=tmp_path / "out")
+    assert not a.ok and a.error.component == "bad" and "injected failure" in a.error.message
+    assert_same(a, b)
+    rows = [read_csv(r.csv_path)[1] for r in (a, b)]
+    assert len(rows[0]) == 101 and np.array_equal(rows[0], rows[1])
+
+
+@needs_c
+def test_a_nan_output_stops_both_loops_alike(fmus_built, monkeypatch, tmp_path):
+    d = scenario({"bad": {"fmu": "fault", "parameters": {"t_fail": 0.5, "mode": 2}, "inputs": {"u": 1.0}}},
+                 stop=1.0, step=0.1)
+    a, b = both(monkeypatch, write(tmp_path, d))
+    assert not a.ok and a.error.variable == "y" and "NaN" in a.error.message
+    assert_same(a, b)
+
+
+@needs_c
+def test_a_profiled_run_is_timed_in_c_with_the_same_results(fmus_built, monkeypatch):
+    a, b = both(monkeypatch, DEMO, stop=0.5, profile=True)
+    assert_same(a, b)
+    for res in (a, b):
+        assert set(res.profile) == {"ref", "err", "ctrl", "sat", "plant", "(master)"}
+        assert res.profile["plant"]["step"] > 0 and res.profile["sat"]["get"] > 0 and res.profile["ref"]["set"] == 0
+
+
+def test_the_python_loop_runs_where_the_c_loop_cannot_and_says_why(fmus_built, monkeypatch, tmp_path):
+    monkeypatch.delenv("MARINE_FMU_LOOP", raising=False)
+    res = run_scenario(DEMO, stop=0.1, no_fmi=True)
+    assert res.ok and res.loop == "python" and "has no C plan (model exchange or no-FMI)" in res.loop_note
+
+    class Wrapper(Observer):
+        def instrument(self, ops):
+            return ops
+    from orchestration.master.api import check_scenario
+    from orchestration.master.execution import execute
+    res = execute(check_scenario(DEMO), stop=0.1, observers=[Wrapper()])
+    assert res.ok and res.loop == "python" and res.loop_note == "the observer Wrapper wraps the operations"
+    monkeypatch.setenv("MARINE_FMU_LOOP", "python")
+    res = run_scenario(DEMO, stop=0.1, out_dir=tmp_path)
+    assert res.loop == "python" and res.loop_note == "MARINE_FMU_LOOP=python"
+    import json
+    info = json.loads((tmp_path / "run.json").read_text())
+    assert info["loop"] == "python" and info["loop_note"] == "MARINE_FMU_LOOP=python"
+    if cloop.plan_module() is None:
+        monkeypatch.delenv("MARINE_FMU_LOOP")
+        res = run_scenario(DEMO, stop=0.1)
+        assert res.loop == "python" and "was not compiled" in res.loop_note
+
+
+def test_a_transformed_connection_runs_in_python_and_says_so(fmus_built, monkeypatch, tmp_path):
+    """The C plan has no factor/offset operation yet: such a run takes the Python loop, visibly."""
+    monkeypatch.delenv("MARINE_FMU_LOOP", raising=False)
+    d = lag_step(stop=0.1)
+    d["connections"][0].update(factor=2.0, offset=0.5)
+    res = run_scenario(write(tmp_path, d))
+    assert res.ok and res.loop == "python"
+    assert res.loop_note == ("plant: its set operation has no C plan (a transformed connection (factor/offset or map) "
+                             "runs in Python)")
+
+
+def test_an_unknown_loop_is_refused_by_name(fmus_built, monkeypatch):
+    monkeypatch.setenv("MARINE_FMU_LOOP", "fortran")
+    with pytest.raises(UsageError, match="MARINE_FMU_LOOP: expected one of c, python, got 'fortran'"):
+        run_scenario(DEMO, stop=0.01)
+
+
+def test_the_c_loop_module_is_built_where_ci_requires_it():
+    """``orchestration.fmi._fmiplan`` is optional like ``_fmicall``; CI (MARINE_FMU_REQUIRE_C=1)
+    notices a build that silently fell back to the Python loop."""
+    if os.environ.get("MARINE_FMU_REQUIRE_C") != "1":
+        pytest.skip("MARINE_FMU_REQUIRE_C is not set (only CI requires the C module)")
+    mod = cloop.plan_module()
+    assert mod is not None, "orchestration.fmi._fmiplan was not compiled: is a C compiler installed?"
+    with pytest.raises(TypeError, match="expected each operation as a tuple of 17 ints"):
+        mod.Plan((("not", "an", "op"),), 1, 1, 0, 1, 0.0, 0.1, 1, 0, 0, 0, 0, 0, False, False, 1, None, ())
+    with pytest.raises(ValueError, match="expected a function"):
+        mod.Plan(((0,) * 17,), 1, 1, 0, 1, 0.0, 0.1, 1, 0, 0, 0, 0, 0, False, False, 1, None, ())
+
+
+@needs_c
+def test_recorders_of_different_intervals_get_the_same_rows_from_both_loops(fmus_built, monkeypatch):
+    """The C loop records every gcd of the intervals and hands each recorder its own rows."""
+    from orchestration.master.api import check_scenario
+    from orchestration.master.execution import execute
+    from orchestration.master.recorder import Recorder
+
+    st = check_scenario(DEMO)
+    tables = []
+    for want in ("python", "c"):
+        monkeypatch.setenv("MARINE_FMU_LOOP", want)
+        extra = Recorder(st.column_names(), None, 4)
+        res = execute(st, stop=0.5, observers=[extra])
+        assert res.ok and res.loop == want
+        tables.append((res.table, extra.table.copy()))
+    assert tables[0][0].shape[0] == 51 and tables[0][1].shape[0] == 126      # every 10th and every 4th tick, + the last
+    assert np.array_equal(tables[0][0], tables[1][0]) and np.array_equal(tables[0][1], tables[1][1])

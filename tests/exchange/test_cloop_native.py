@@ -1,0 +1,84 @@
+"""The C tick loop on native FMUs (C stand-ins compiled with gcc): bit for bit the Python loop's
+results, the GIL released where every FMU is native, a stuck native doStep still ended by the
+time budget with every row before it on disk."""
+from __future__ import annotations
+
+import shutil
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestration.errors import EXIT_FAIL
+from orchestration.master import cloop
+from orchestration.master.recorder import read_csv
+from tests.core.helpers import scenario, write
+from tests.core.test_cloop import assert_same, both
+
+from .cfmu import build_hanging_lag, build_pctrl
+
+pytestmark = [pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc to build the C test FMUs"),
+              pytest.mark.skipif(cloop.plan_module() is None, reason="the C loop module was not compiled")]
+PROJECT = Path(__file__).resolve().parents[2]
+WAIT_S = 120.0
+
+
+def native_loop(d: Path, c_fmu_dir: Path, **sim) -> Path:
+    """The 3-FMU loop of `make bench` (case native; a larger reference here, so that the saturation
+    acts): C lag, C P controller + sine, C saturation."""
+    build_pctrl(d)
+    for f in ("lag_c.fmu", "saturation_1_c.fmu"):
+        shutil.copy(c_fmu_dir / f, d)
+    data = scenario({"plant": {"fmu": "lag_c.fmu", "parameters": {"T": 0.5, "K": 1.0}},
+                     "ctrl": {"fmu": "pctrl_c.fmu", "parameters": {"kp": 4.0, "a": 2.0, "w": 3.0}},
+                     "sat": {"fmu": "saturation_1_c.fmu", "parameters": {"lower[1]": -2.0, "upper[1]": 2.0}}},
+                    [("plant.y", "ctrl.y"), ("ctrl.u", "sat.u"), ("sat.y", "plant.u")],
+                    output={"variables": ["plant.y", "ctrl.u", "sat.y", "sat.delta"], "interval": 10}, **sim)
+    return write(d, data)
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_native_loop_is_bit_identical_in_c_and_in_python(c_fmu_dir, tmp_path, monkeypatch, algorithm):
+    a, b = both(monkeypatch, native_loop(tmp_path, c_fmu_dir, stop=3.0, step=0.001, algorithm=algorithm))
+    assert a.ok and a.table.shape == (301, 5)
+    assert np.abs(a.signal("sat.y")).max() == 2.0        # the saturation is reached: every branch runs
+    assert_same(a, b)
+
+
+def test_a_native_only_plan_releases_the_gil_for_its_chunks(c_fmu_dir, tmp_path, monkeypatch):
+    """Every FMU native: the plan releases the GIL once per chunk (PythonFMU FMUs would need it)."""
+    from orchestration.master.api import check_scenario
+    from orchestration.master.execution import Execution, horizon
+
+    monkeypatch.setenv("MARINE_FMU_LOOP", "c")
+    seen = []
+    orig = cloop.CTicks.__init__
+
+    def spy(self, *args, **kw):
+        orig(self, *args, **kw)
+        seen.append([pc.hold_gil for pc in self.calls])
+    monkeypatch.setattr(cloop.CTicks, "__init__", spy)
+    st = check_scenario(native_loop(tmp_path, c_fmu_dir, stop=0.1, step=0.001))
+    t_stop, n = horizon(st)
+    assert Execution(st, n, t_stop).run().error is None
+    assert seen and seen[0] and not any(seen[0])
+
+
+def test_a_stuck_native_do_step_in_a_native_only_plan_is_ended_with_every_row(tmp_path):
+    """The C loop holds no GIL while the doStep hangs: the watchdog runs, delivers the rows the
+    loop recorded in its current chunk, and ends the process."""
+    build_hanging_lag(tmp_path)
+    data = scenario({"plant": {"fmu": "lag_hang.fmu", "parameters": {"T": 0.5, "t_hang": 0.5005},
+                               "inputs": {"u": 1.0}}}, stop=10.0, step=0.001, output={"interval": 1})
+    scen, out = write(tmp_path, data), tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "orchestration", "run", str(scen), "--out", str(out), "--no-plot",
+                             "-q", "--timeout", "3"], cwd=PROJECT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    _stdout, err = proc.communicate(timeout=WAIT_S)
+    assert proc.returncode == EXIT_FAIL, err
+    assert "an FMU call did not return" in err and "results up to t = 0.501 s are on disk" in err, err
+    _cols, data = read_csv(out / "scen.csv")
+    assert data.shape[0] == 502 and data[-1, 0] == pytest.approx(0.501)
