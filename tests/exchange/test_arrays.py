@@ -156,7 +156,7 @@ A3 = [[-1.0, 0.5, 0.0], [0.0, -2.0, 1.0], [0.0, 0.0, -0.5]]
 
 
 @pytest.mark.parametrize("interface", ["co-simulation", "model-exchange"])
-def test_state_space_alone_equals_fmpy(tmp_path, interface):
+def test_state_space_alone_equals_fmpy(tmp_path, interface, loop):
     ss = copy(tmp_path, "StateSpace")
     comp = {"fmu": ss, "interface": interface, "parameters": {"A": A3}, "inputs": {"u": [1.0, -1.0, 0.5]}}
     if interface == "model-exchange":
@@ -199,7 +199,7 @@ def test_roberts_alone_equals_fmpy_with_its_structural_parameter(tmp_path, inter
 
 # -- wired to our blocks ---------------------------------------------------------------------------
 @pytest.mark.parametrize("interface", ["co-simulation", "model-exchange"])
-def test_state_space_wired_to_our_blocks(tmp_path, fmus_built, interface):
+def test_state_space_wired_to_our_blocks(tmp_path, fmus_built, interface, loop):
     """Our constant drives one element of u (the others keep their start values); the whole y
     drives our 3-element saturation, and y[2] our gain."""
     ss = copy(tmp_path, "StateSpace")
@@ -333,7 +333,7 @@ def test_the_shipped_state_space_refuses_other_sizes_with_its_own_message(tmp_pa
     assert "Expected nValues >= 2 but was 1" in res.error.message
 
 
-def test_jacobi_and_a_delayed_array_connection(tmp_path, fmus_built):
+def test_jacobi_and_a_delayed_array_connection(tmp_path, fmus_built, loop):
     """Jacobi reads every output before any input is set: our saturation sees the y of the tick
     before; a delayed whole-array edge gives the same, with its initial value (nested lists
     flattened row-major) at tick 0. StateSpace itself sees only our constant, so its y equals FMPy's."""
