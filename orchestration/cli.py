@@ -99,7 +99,8 @@ def cmd_check(args) -> int:
         if code != EXIT_OK:
             return code
     else:
-        st = check_scenario(args.scenario, no_fmi=args.no_fmi, overrides=_parse_sets(args.set))
+        st = check_scenario(args.scenario, no_fmi=args.no_fmi, overrides=_parse_sets(args.set), stop=args.stop,
+                            algorithm=args.algorithm)
     scen = st.scenario
     print(f"{args.scenario}: OK ({len(st.components)} components, {len(scen.connections)} connections, "
           f"{scen.n_steps} steps of {scen.step:g} s, {st.algorithm})")
@@ -130,7 +131,7 @@ def cmd_run(args) -> int:
     else:
         res = run_scenario(scen_path, no_fmi=args.no_fmi, stop=args.stop, out_dir=out,
                            overrides=_parse_sets(args.set), progress=progress, profile=args.profile,
-                           timeout=args.timeout)
+                           timeout=args.timeout, algorithm=args.algorithm)
     mode = "no-FMI" if args.no_fmi else "FMU"
     if res.profile:
         from orchestration.master.profiling import format_comparison, format_profile, write_profile
@@ -254,7 +255,8 @@ def cmd_export_ssp(args) -> int:
     if problems:
         raise UsageError(problems[0])
     try:
-        main_export(args.scenario, args.out, swaps=_parse_swaps(args.swap), overrides=_parse_sets(args.set))
+        main_export(args.scenario, args.out, swaps=_parse_swaps(args.swap), overrides=_parse_sets(args.set),
+                    stop=args.stop)
     except SspError as exc:
         raise UsageError(str(exc)) from None
     return EXIT_OK
@@ -326,6 +328,11 @@ def _add_export_fmu(sub) -> None:
     p.set_defaults(func=cmd_export_fmu)
 
 
+def _algorithm_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"),
+                   help="replace the scenario's algorithm (an OSP configuration runs as libcosim: jacobi)")
+
+
 def make_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m orchestration",
                                  description="Co-simulate marine control blocks (FMI 2.0/3.0) from scenario files.",
@@ -338,7 +345,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="output folder (default results/<scenario name>/)")
     p.add_argument("--no-fmi", action="store_true", help="run the blocks' Python classes in-process, same loop")
     p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
-    p.add_argument("--stop", type=float, help="stop earlier than the scenario's stop time [s]")
+    p.add_argument("--stop", type=float, help="stop earlier than the scenario's stop time [s] (an OSP configuration's stop time)")
+    _algorithm_option(p)
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu",
                    help="replace a component's FMU for this run (after the same diff as check --swap)")
     p.add_argument("--profile", action="store_true",
@@ -357,6 +365,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE")
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu",
                    help="diff a replacement FMU's interface against COMP's for this scenario (exit 2 if unsafe)")
+    p.add_argument("--stop", type=float, help="the stop time of an OSP configuration without <EndTime> [s]")
+    _algorithm_option(p)
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("info", help="an FMU's variables with causality, unit, start and description")
@@ -371,6 +381,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("out", help="the .ssp file to write")
     p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu", help="replace a component's FMU in the export")
+    p.add_argument("--stop", type=float, help="the stop time of an OSP configuration without <EndTime> [s]")
     p.set_defaults(func=cmd_export_ssp)
 
     _add_export_fmu(sub)

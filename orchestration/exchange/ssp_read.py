@@ -155,13 +155,17 @@ def load_data(path: str | Path, problems: list[str]) -> tuple[dict | None, Path 
 
 
 def _open_ssd(path: Path, problems: list[str]) -> tuple[Path | None, ET.Element | None]:
-    """(extraction folder, SSD root) of an archive whose SystemStructure.ssd validates."""
-    try:
-        base = _extract(path)
-    except ArchiveError as exc:
-        problems.append(str(exc))
-        return None, None
-    ssd_path = base / SSD_NAME
+    """(extraction folder, SSD root) of an archive whose SystemStructure.ssd validates; for an
+    SSD file beside its FMUs (libcosim's folder layout), its folder and its root."""
+    if not zipfile.is_zipfile(path) and path.suffix.lower() != ".ssp":
+        base, ssd_path = path.parent, path
+    else:
+        try:
+            base = _extract(path)
+        except ArchiveError as exc:
+            problems.append(str(exc))
+            return None, None
+        ssd_path = base / SSD_NAME
     if not ssd_path.is_file():
         problems.append(f"{path.name}: not an SSP (no {SSD_NAME} at the top of the archive)")
         return None, None

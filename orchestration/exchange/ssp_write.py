@@ -179,7 +179,8 @@ def build_ssd(st, fmu_names: dict[str, str], name: str) -> bytes:
 
 
 def export_ssp(scenario: str | Path, out: str | Path, *, swaps: dict[str, str] | None = None,
-               overrides: dict[str, Any] | None = None, fmu_dir: Path | None = None) -> Path:
+               overrides: dict[str, Any] | None = None, fmu_dir: Path | None = None,
+               stop: float | None = None) -> Path:
     """Write scenario ``scenario`` (TOML or SSP) as the SSP archive ``out``; returns ``out``.
 
     Raises ``ScenarioError`` when the scenario does not check, :class:`SspError` when the
@@ -191,7 +192,7 @@ def export_ssp(scenario: str | Path, out: str | Path, *, swaps: dict[str, str] |
     scenario, out = Path(scenario), Path(out)
     if out.suffix.lower() != ".ssp":
         raise SspError(f"{out}: expected an output file name ending in .ssp, got {out.name!r}")
-    st = check_scenario(scenario, overrides=overrides, swaps=swaps, fmu_dir=fmu_dir or FMU_DIR)
+    st = check_scenario(scenario, overrides=overrides, swaps=swaps, fmu_dir=fmu_dir or FMU_DIR, stop=stop)
     names: dict[str, str] = {}
     by_path: dict[Path, str] = {}
     for cs in st.components:
@@ -220,9 +221,9 @@ def export_ssp(scenario: str | Path, out: str | Path, *, swaps: dict[str, str] |
     return out
 
 
-def main_export(scenario: str, out: str, swaps=None, overrides=None) -> Path:
+def main_export(scenario: str, out: str, swaps=None, overrides=None, stop=None) -> Path:
     """CLI helper: export and print what was written."""
-    p = export_ssp(scenario, out, swaps=swaps, overrides=overrides)
+    p = export_ssp(scenario, out, swaps=swaps, overrides=overrides, stop=stop)
     with zipfile.ZipFile(p) as z:
         fmus = [n for n in z.namelist() if n.endswith(".fmu")]
     print(f"wrote {p} ({SSD_NAME} + {len(fmus)} FMU{'s' if len(fmus) != 1 else ''}: "

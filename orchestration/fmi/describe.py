@@ -180,9 +180,12 @@ def read_fmu(path: str | Path) -> Interface:
         itf = _parse_fmi3(root, str(path))
     elif version.startswith("2"):
         itf = _parse_fmi2(root, str(path))
+    elif version.startswith("1"):
+        itf = _parse_fmi1(root, str(path))
     else:
         itf = Interface(root.get("modelName", path.stem), version or "?", str(path))
-        itf.unsupported.append(f"FMI {version or '(no fmiVersion)'} is not supported: this master runs FMI 2.0 and 3.0 FMUs")
+        itf.unsupported.append(f"FMI {version or '(no fmiVersion)'} is not supported: this master runs FMI 1.0 "
+                               f"(co-simulation), 2.0 and 3.0 FMUs")
         return itf
     itf.binaries = binaries
     _check_runnable(itf, names)
@@ -194,9 +197,9 @@ def _library_suffix() -> str:
 
 
 def _check_runnable(itf: Interface, names: list[str] | None = None) -> None:
-    if not itf.co_simulation and not itf.model_exchange:
+    if not itf.co_simulation and not itf.model_exchange and not itf.unsupported:
         itf.unsupported.append("neither co-simulation nor model exchange: the FMU offers no interface this master runs")
-    plat = current_platform() if itf.fmi_version.startswith("2") else current_platform_fmi3()
+    plat = current_platform_fmi3() if itf.fmi_version.startswith("3") else current_platform()
     for interface, identifier in ((CO_SIMULATION, itf.model_identifier), (MODEL_EXCHANGE, itf.me_model_identifier)):
         if interface not in itf.interfaces:
             continue
@@ -321,6 +324,51 @@ def _output_deps(itf: Interface, outputs, key: str, names: dict[int, str]) -> No
     for v in itf.variables.values():
         if v.causality == "output" and v.name not in listed:
             itf.output_deps[v.name] = None
+
+
+#: FMI 1.0 causality and variability -> FMI 2.0's (a parameter is an internal variable of
+#: variability "parameter" in FMI 1.0; "none" is FMI 1.0's name for a variable nobody exchanges).
+_FMI1_CAUSALITY = {"input": "input", "output": "output", "internal": "local", "none": "local"}
+
+
+def _parse_fmi1(root: ET.Element, source: str) -> Interface:
+    """An FMI 1.0 model description. Only co-simulation (``<Implementation>``) is run; FMI 1.0
+    declares no output dependencies, so every output depends on every input (``output_deps``
+    None) unless the scenario says otherwise (``feedthrough``)."""
+    itf = Interface(root.get("modelName", ""), root.get("fmiVersion", "1.0"), source, guid=root.get("guid", ""),
+                    description=root.get("description", ""), generation_tool=root.get("generationTool", ""),
+                    model_identifier=root.get("modelIdentifier", ""))
+    impl = root.find("Implementation")
+    cs = None if impl is None else next((e for e in impl if e.tag.startswith("CoSimulation")), None)
+    itf.co_simulation, itf.model_exchange = impl is not None, False
+    if impl is None:
+        itf.unsupported.append("an FMI 1.0 model-exchange FMU: this master runs FMI 1.0 co-simulation FMUs only")
+    elif impl.find("CoSimulation_Tool") is not None:
+        itf.unsupported.append("an FMI 1.0 tool-coupling FMU (CoSimulation_Tool) needs its tool: not supported")
+    caps = cs.find("Capabilities") if cs is not None else None
+    itf.can_handle_variable_step = caps is not None and caps.get("canHandleVariableCommunicationStepSize") == "true"
+    types: dict[str, str] = {}
+    for t in root.findall("TypeDefinitions/Type"):
+        real = t.find("RealType")
+        if real is not None and real.get("unit"):
+            types[t.get("name", "")] = real.get("unit")
+    for sv in root.findall("ModelVariables/ScalarVariable"):
+        child = next(iter(sv), None)
+        tname = child.tag if child is not None else "Real"
+        attr = child.get if child is not None else (lambda key, default=None: default)
+        variability = sv.get("variability", "continuous")
+        causality = _FMI1_CAUSALITY.get(sv.get("causality", "internal"), "local")
+        if variability == "parameter" and causality == "local":
+            causality, variability = "parameter", "fixed"
+        unit = attr("unit") or types.get(attr("declaredType", ""), "")
+        v = Variable(sv.get("name"), int(sv.get("valueReference", "0")), causality, variability, tname, unit or "",
+                     _num(attr("start"), tname), sv.get("description", ""), fmi_type=tname,
+                     declared_type=attr("declaredType", ""), min=_bound(attr("min"), tname),
+                     max=_bound(attr("max"), tname))
+        itf.variables[v.name] = v
+        if causality == "output":
+            itf.output_deps[v.name] = None
+    return itf
 
 
 _FMI3_TYPES = {"Float64": "Real", "Float32": "Real", "Int32": "Integer", "Int64": "Integer", "Int8": "Integer",

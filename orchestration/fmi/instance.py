@@ -170,6 +170,46 @@ class Fmu2Instance(FmuInstance):
             self.check(self._f[fname](self.c, vrs, len(items), vals), f"{fname} (parameters)", t0)
 
 
+class Fmu1Instance(Fmu2Instance):
+    """An FMI 1.0 co-simulation FMU through FMPy's FMU1Slave, called like an FMI 2.0 one.
+
+    FMI 1.0's set/get of Real and Integer and its doStep take the FMI 2.0 arguments (``newStep``
+    is a char there, passed as 1 like FMI 2.0's int), so the FMI 2.0 call paths run it once its
+    functions are filed under the FMI 2.0 names. FMPy declares the status-returning FMI 1.0
+    functions as returning a string (docs/fmi-notes.md): they are given an int result here, or
+    a failing status would be read as a pointer."""
+
+    _NAMES = {"fmi2SetReal": "fmi1SetReal", "fmi2GetReal": "fmi1GetReal", "fmi2SetInteger": "fmi1SetInteger",
+              "fmi2GetInteger": "fmi1GetInteger", "fmi2SetString": "fmi1SetString", "fmi2DoStep": "fmi1DoStep",
+              "fmi2Terminate": "fmi1TerminateSlave", "fmi2FreeInstance": "fmi1FreeSlaveInstance"}
+
+    def _open(self, unzipdir: str, t0: float, stop: float) -> None:
+        from fmpy.fmi1 import FMU1Slave, fmi1True
+
+        self.fmu, self._wrapper_key = self.loader.wrapper(FMU1Slave, self.cs.itf, unzipdir, self.name)
+        for name in ("fmi1InitializeSlave", "fmi1DoStep", "fmi1TerminateSlave", "fmi1GetStatus", "fmi1CancelStep",
+                     "fmi1SetReal", "fmi1GetReal", "fmi1SetInteger", "fmi1GetInteger", "fmi1SetString"):
+            self.fmu._functions[name].restype = ctypes.c_int
+        self._f = {n2: self.fmu._functions[n1] for n2, n1 in self._NAMES.items()}
+        sink, logs = self.log, self.loader.logs
+        cb = logs.fmi1_callbacks()
+        logs.listen(sink)
+        self._cb = cb
+        try:
+            self.fmu.instantiate(functions=cb, loggingOn=True)
+        except Exception as exc:  # noqa: BLE001
+            raise SimulationError(self.name, t0, f"instantiation failed: {sink.last_error() or exc}") from None
+        if not self.fmu.component:
+            raise SimulationError(self.name, t0, f"instantiation failed: {sink.last_error() or 'fmiInstantiateSlave returned NULL'}")
+        self.instantiated = True
+        self.c = self.fmu.component
+        if sink.error_count:
+            raise SimulationError(self.name, t0, f"instantiation failed: {sink.last_error()}")
+        self._set_params(t0)
+        self.check(self.fmu._functions["fmi1InitializeSlave"](self.c, t0, fmi1True, stop), "fmiInitializeSlave", t0)
+        self.initialized = True
+
+
 class Fmu3Instance(FmuInstance):
     """An FMI 3.0 co-simulation FMU through FMPy's FMU3Slave (Float64 scalars)."""
 
@@ -260,7 +300,7 @@ def open_fmu(cs, loader: FmuLoader, t0: float, stop: float, opened: list) -> Fmu
     if cs.interface == MODEL_EXCHANGE:
         cls = ModelExchangeInstance
     else:
-        cls = Fmu3Instance if cs.itf.fmi_version.startswith("3") else Fmu2Instance
+        cls = {"3": Fmu3Instance, "1": Fmu1Instance}.get(cs.itf.fmi_version[:1], Fmu2Instance)
     unzipped = loader.extract(cs.fmu_path.resolve(), cs.name, cs.itf.generation_tool.startswith("PythonFMU"))
     inst = cls(cs, loader)
     opened.append(inst)

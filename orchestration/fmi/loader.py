@@ -64,6 +64,7 @@ class LogRouter:
     def __init__(self) -> None:
         self.sinks: dict[str, LogSink] = {}
         self._callbacks = None
+        self._callbacks1 = None
 
     def listen(self, sink: LogSink) -> None:
         self.sinks[sink.name] = sink
@@ -96,6 +97,26 @@ class LogRouter:
         except Exception:  # noqa: BLE001 - older FMPy: messages arrive unformatted
             pass
         self._callbacks = cb
+        return cb
+
+    def fmi1_callbacks(self):
+        """The FMI 1.0 callback struct: the same logger (FMPy's native proxy, which formats the
+        message, then the router) in FMI 1.0's layout, which adds ``stepFinished`` (NULL: every
+        doStep here is synchronous)."""
+        if self._callbacks1 is not None:
+            return self._callbacks1
+        from fmpy.fmi1 import (fmi1CallbackAllocateMemoryTYPE, fmi1CallbackFreeMemoryTYPE, fmi1CallbackFunctions,
+                               fmi1CallbackLoggerTYPE)
+        from fmpy import calloc, free
+
+        cb2 = self.fmi2_callbacks()
+        cb = fmi1CallbackFunctions()
+        # The two logger types have one signature; the FMI 2 struct's pointer is the proxy's.
+        cb.logger = ctypes.cast(cb2.logger, fmi1CallbackLoggerTYPE)
+        cb.allocateMemory = fmi1CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi1CallbackFreeMemoryTYPE(free)
+        cb.stepFinished = None
+        self._callbacks1 = cb
         return cb
 
 

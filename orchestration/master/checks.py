@@ -13,11 +13,14 @@
 from __future__ import annotations
 
 import os
+import re
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
 from orchestration.fmi.describe import CO_SIMULATION, MODEL_EXCHANGE
+
+_INDEX = re.compile(r"\[[0-9]+\]$")
 
 # A communication step is "a whole number" of internal steps when the ratio is this close to an
 # integer: ratios of decimal steps (0.001 / 0.0001) carry float rounding of a few ulps.
@@ -163,3 +166,43 @@ def variable_step_problems(comps: list, n_steps: int, h: float,
                        f"instead of {m * h:g} s ({where} = {n_steps} base steps, not a multiple of {m}); "
                        f"expected {where} to be a multiple of {m * h:g} s")
     return out
+
+
+def declared_feedthrough(comps: list, declared: dict[str, dict[str, list[str]]], problems: list[str],
+                         notes: list[str]) -> None:
+    """Apply a scenario's ``feedthrough`` tables (component -> output -> the inputs it depends on
+    directly) to the components' interfaces, and say where FMI 1.0's silence is assumed.
+
+    FMI 1.0 declares no output dependencies, so each output of an FMI 1.0 FMU is taken to depend
+    on every input, which can make a false algebraic loop; the scenario may declare the truth
+    (``feedthrough = {y = []}``: y depends on no input). A declaration replaces what an FMU of
+    any version says."""
+    for cs in comps:
+        table = declared.get(cs.name) or {}
+        where = f"[components.{cs.name}].feedthrough"
+        if table:
+            cs.itf.output_deps = dict(cs.itf.output_deps)
+        for out, inputs in table.items():
+            outs = cs.itf.port(out)
+            if outs is None or any(v.causality != "output" for v in outs):
+                problems.append(f"{where}: {cs.name} has no output {out!r}; its outputs: "
+                                f"{', '.join(cs.itf.port_names('output')) or '(none)'}")
+                continue
+            deps: list[str] = []
+            for name in inputs:
+                scal = cs.itf.port(name)
+                if scal is None or any(v.causality != "input" for v in scal):
+                    problems.append(f"{where}.{out}: {cs.name} has no input {name!r}; its inputs: "
+                                    f"{', '.join(cs.itf.port_names('input')) or '(none)'}")
+                    continue
+                deps += [v.name for v in scal]
+            for v in outs:
+                cs.itf.output_deps[v.name] = tuple(deps)
+        if cs.itf.fmi_version.startswith("1"):
+            left = [v.name for v in cs.itf.of("output") if cs.itf.output_deps.get(v.name) is None]
+            if left and cs.inputs:
+                port = _INDEX.sub("", left[0])
+                notes.append(f"{cs.name}: FMI 1.0 declares no output dependencies, so "
+                             f"{'every output is' if len(left) > 1 else left[0] + ' is'} taken to depend on every "
+                             f"input; declare the true ones with feedthrough = {{{port} = [...]}} in "
+                             f"[components.{cs.name}]")

@@ -4,7 +4,7 @@ A scenario is one closed loop, declared (never programmed)::
 
     [simulation]  start, stop, step, algorithm ("gauss-seidel" | "jacobi"), needs_state = false
     [components.NAME]  fmu = "registry_name" | "path/to/file.fmu", step_multiple = 1, needs_state = false,
-                       interface = "co-simulation" | "model-exchange",
+                       interface = "co-simulation" | "model-exchange", feedthrough = {y = ["u"]},
                        solver = "cvode" | "euler", tolerance = 1e-6, max_step = (s)   (model exchange)
     [components.NAME.parameters]  name = value | [values]
     [components.NAME.inputs]      name = value | [values]   (fixed values of unconnected inputs)
@@ -46,7 +46,7 @@ _REF = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z_][A-Za-z0-9_.]*(\[\s*[0-
 TOP_KEYS = ("simulation", "components", "connections", "output", "title", "description")
 SIM_KEYS = ("start", "stop", "step", "algorithm", "needs_state")
 COMP_KEYS = ("fmu", "step_multiple", "parameters", "inputs", "description", "needs_state",
-             "interface", "solver", "tolerance", "max_step")
+             "interface", "solver", "tolerance", "max_step", "feedthrough")
 SOLVER_KEYS = ("solver", "tolerance", "max_step")   # how a model-exchange component is integrated
 CONN_KEYS = ("from", "to", "delay", "initial", "factor", "offset", "map")
 OUT_KEYS = ("variables", "interval", "plot")
@@ -66,6 +66,7 @@ class Component:
     interface: str | None = None  # "co-simulation" | "model-exchange"; None: co-simulation where offered
     solver: dict[str, Any] = field(default_factory=dict)   # the SOLVER_KEYS given (model exchange)
     block_hint: str = ""          # why an FMU that looks like one of this project's blocks is not taken as one
+    feedthrough: dict[str, list[str]] = field(default_factory=dict)   # output -> inputs it depends on directly
 
 
 @dataclass
@@ -327,7 +328,24 @@ def _parse_component(name: str, c: Any, scen_dir: Path, fmu_dir: Path, trusted: 
             refused.append(k)
     needs = _flag(c, where, problems)
     interface, solver = _parse_integration(c, where, problems)
-    return Component(name, c.get("fmu", ""), path, reg, m, params, inputs, needs, tuple(refused), interface, solver)
+    return Component(name, c.get("fmu", ""), path, reg, m, params, inputs, needs, tuple(refused), interface, solver,
+                     feedthrough=_parse_feedthrough(c, where, problems))
+
+
+def _parse_feedthrough(c: dict, where: str, problems: list[str]) -> dict[str, list[str]]:
+    """``feedthrough = {y = ["u"], z = []}``: the inputs each output depends on directly, for an
+    FMU that does not declare them (FMI 1.0); whether the names exist is the structure's check."""
+    raw = c.get("feedthrough", {})
+    if not isinstance(raw, dict):
+        problems.append(f"{where}.feedthrough: expected a table output = [inputs], got {raw!r}")
+        return {}
+    out = {}
+    for k, v in raw.items():
+        if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
+            problems.append(f"{where}.feedthrough.{k}: expected a list of input names (maybe empty), got {v!r}")
+            continue
+        out[k] = v
+    return out
 
 
 def _parse_integration(c: dict, where: str, problems: list[str]) -> tuple[str | None, dict[str, Any]]:
@@ -493,29 +511,37 @@ def _duplicate_key(text: str) -> str | None:
 
 
 def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
-             swaps: dict[str, str] | None = None) -> Scenario | None:
+             swaps: dict[str, str] | None = None, stop: float | None = None,
+             algorithm: str | None = None) -> Scenario | None:
     """Read a scenario file, appending every problem found to ``problems``.
 
     ``swaps`` (component -> FMU path or registry name) replaces components' ``fmu`` entries, as
-    ``--swap`` does, without editing the file.
+    ``--swap`` does, without editing the file. The format is told by the content (TOML, an SSP
+    archive, an SSD beside its FMUs, an OSP configuration: ``exchange/formats.py``); ``stop`` is
+    the stop time of a configuration that has none (OSP), ``algorithm`` replaces the file's.
     """
+    from orchestration.exchange.formats import TOML, folder_scenario, load_foreign, sniff
+
     path = Path(path)
+    if path.is_dir() and folder_scenario(path) is not None:
+        path = folder_scenario(path)
     if path.is_dir():
-        problems.append(f"{path} is a folder, not a scenario file (expected a .toml or .ssp file)")
+        problems.append(f"{path} is a folder, not a scenario file (expected a .toml, .ssp, .ssd or "
+                        f"OspSystemStructure.xml file)")
         return None
     if not path.is_file():
         problems.append(f"no such scenario file: {path}")
         return None
     base_dir = None
-    if path.suffix.lower() == ".ssp":
-        from orchestration.exchange.ssp_read import load_data   # an SSP archive: translated into the same scenario data
-        data, base_dir = load_data(path, problems)
-        if data is None:
-            return None
+    kind, root = sniff(path)
+    if kind != TOML:   # translated into the same scenario data a TOML file gives
+        data, base_dir = load_foreign(path, kind, root, problems, stop=stop)
     else:
         data = read_toml(path, problems)
-        if data is None:
-            return None
+    if data is None:
+        return None
+    if algorithm is not None and isinstance(data, dict) and isinstance(data.get("simulation"), dict):
+        data["simulation"]["algorithm"] = algorithm
     trusted: set[str] = set()
     for comp, fmu in (swaps or {}).items():
         comps = data.get("components") if isinstance(data, dict) else None

@@ -332,7 +332,7 @@ def test_a_duplicate_key_is_named(tmp_path):
 
 
 def test_a_folder_given_as_the_scenario_is_called_a_folder(tmp_path):
-    with pytest.raises(ScenarioError, match=r"is a folder, not a scenario file \(expected a \.toml or \.ssp file\)"):
+    with pytest.raises(ScenarioError, match=r"is a folder, not a scenario file \(expected a \.toml, \.ssp, \.ssd or OspSystemStructure\.xml file\)"):
         check_scenario(tmp_path)
 
 

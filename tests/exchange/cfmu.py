@@ -65,7 +65,8 @@ def _sources(source_dir_or_name: str | Path) -> tuple[list[Path], Path]:
 
 def build_c_fmu(source_dir_or_name: str | Path, out_dir: str | Path, model_identifier: str,
                 model_description_xml: str | Path, *, fmi_version: str = "2.0",
-                platform: str | None = None, extra_files: dict[str, bytes] | None = None) -> Path:
+                platform: str | None = None, extra_files: dict[str, bytes] | None = None,
+                defines: dict[str, str] | None = None) -> Path:
     """Compile C sources into ``out_dir/<model_identifier>.fmu`` and return its path.
 
     Parameters
@@ -79,12 +80,15 @@ def build_c_fmu(source_dir_or_name: str | Path, out_dir: str | Path, model_ident
         Name of the shared library inside the FMU (must match the XML's ``modelIdentifier``).
     model_description_xml : str or Path
         The ``modelDescription.xml`` text, or a path to such a file.
-    fmi_version : {"2.0", "3.0"}
-        Decides the binaries folder layout (``linux64`` for 2.0, ``x86_64-linux`` for 3.0).
+    fmi_version : {"1.0", "2.0", "3.0"}
+        Decides the binaries folder layout (``linux64`` for 1.0 and 2.0, ``x86_64-linux`` for 3.0).
     platform : str, optional
         Override the binaries folder name (e.g. to make an FMU with no binary for this machine).
     extra_files : dict, optional
         Archive name -> bytes, added as they are (resources, or deliberately broken entries).
+    defines : dict, optional
+        C macros (``-DNAME=VALUE``): ``FMI_SHELL`` picks the FMI shell of a model file,
+        ``MODEL_IDENTIFIER`` names an FMI 1.0 FMU's function prefix.
     """
     if shutil.which("gcc") is None:
         raise CFmuBuildError("expected gcc on PATH to compile a C FMU, got none")
@@ -96,13 +100,14 @@ def build_c_fmu(source_dir_or_name: str | Path, out_dir: str | Path, model_ident
         raise CFmuBuildError(f"modelDescription.xml: expected modelIdentifier=\"{model_identifier}\", "
                              "got a different one (the library name must match it)")
     if platform is None:
-        platform = platform_folder() if fmi_version.startswith("2") else "x86_64-linux"
+        platform = "x86_64-linux" if fmi_version.startswith("3") else platform_folder()
     ext = ".so" if "linux" in platform else (".dylib" if "darwin" in platform else ".dll")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="cfmu-") as tmp:
         lib = Path(tmp) / f"{model_identifier}.so"
-        cmd = ["gcc", *CFLAGS, f"-I{fmi_headers()}", f"-I{C_DIR}", f"-I{src_dir}",
+        macros = [f"-D{k}={v}" for k, v in (defines or {}).items()]
+        cmd = ["gcc", *CFLAGS, *macros, f"-I{fmi_headers()}", f"-I{C_DIR}", f"-I{src_dir}",
                "-o", str(lib), *map(str, files), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:

@@ -1,12 +1,13 @@
-"""Run an SSP archive in libcosim (the Open Simulation Platform's C++ engine) and save the outputs.
+"""Run an SSP archive or an OspSystemStructure.xml in libcosim (the Open Simulation Platform's C++ engine) and save the outputs.
 
-Usage: python libcosim_run.py SSP STEP_S STOP_S OUT.npz COMP.VAR ...
+Usage: python libcosim_run.py SSP|OspSystemStructure.xml STEP_S STOP_S OUT.npz COMP.VAR ...
 
 Run as a subprocess by test_libcosim.py: libcosim unloads each FMU's library when the execution is
 freed, and unloading PythonFMU's library and loading it again in one process crashes, so it never
 shares a process with another master. Saves ``time`` (the communication points t_0 .. t_N at which
 libcosim's observer sampled: after initialisation, then after each step) and one array per
-requested ``COMP.VAR``.
+requested ``COMP.VAR``, with its own ``time COMP.VAR`` (a simulator whose stepSize is a multiple of
+the base step is sampled at its own steps only).
 """
 from __future__ import annotations
 
@@ -25,7 +26,10 @@ def main(argv: list[str]) -> int:
     log_output_level(CosimLogLevel.ERROR)
     h_ns, stop_ns = int(round(float(step) * 1e9)), int(round(float(stop) * 1e9))
     n = stop_ns // h_ns
-    ex = CosimExecution.from_ssp_file(ssp, step_size=h_ns)
+    if ssp.endswith(".xml"):   # an OspSystemStructure.xml: its own BaseStepSize (STEP_S only sizes the buffers)
+        ex = CosimExecution.from_osp_config_file(ssp)
+    else:
+        ex = CosimExecution.from_ssp_file(ssp, step_size=h_ns)
     last = CosimObserver.create_last_value()
     ex.add_observer(last)
     refs, series = [], []
@@ -54,9 +58,9 @@ def main(argv: list[str]) -> int:
             return 1
         t, _, values = obs.time_series_real_samples(idx, vr, from_step=1, sample_count=n)
         data[name] = np.array([v0[0], *values])
-        data["time"] = np.array([t0[0], *t]) * 1e-9
+        data["time"] = data[f"time {name}"] = np.array([t0[0], *t]) * 1e-9
         final = last.last_real_values(idx, [vr])[0]
-        if len(values) != n or not (values[-1] == final or (np.isnan(final) and np.isnan(values[-1]))):
+        if not values or n % len(values) or not (values[-1] == final or (np.isnan(final) and np.isnan(values[-1]))):
             print(f"libcosim: the time series of {name} ({len(values)} samples, last {values[-1:]}) does not end "
                   f"at its last value {final}", file=sys.stderr)
             return 1

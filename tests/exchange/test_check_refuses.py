@@ -82,9 +82,17 @@ def test_model_exchange_only_fmu_is_checked_for_its_own_library(tmp_path):
                                          r"'mm' \(found: binaries/linux64/m\.so\)")
 
 
-def test_fmi1_fmu_is_refused(tmp_path):
+def test_fmi1_model_exchange_fmu_is_refused(tmp_path):
+    # FMI 1.0 co-simulation runs (tests/exchange/test_osp.py); an FMI 1.0 model (no <Implementation>) does not
     fake_fmu(tmp_path / "old.fmu", '<?xml version="1.0"?><fmiModelDescription fmiVersion="1.0" modelName="m"/>')
-    refused(one_fmu(tmp_path, "old.fmu"), r"old\.fmu cannot be run: FMI 1\.0 is not supported")
+    refused(one_fmu(tmp_path, "old.fmu"),
+            r"old\.fmu cannot be run: an FMI 1\.0 model-exchange FMU: this master runs FMI 1\.0 co-simulation FMUs only")
+
+
+def test_an_fmu_of_an_unknown_fmi_version_is_refused(tmp_path):
+    fake_fmu(tmp_path / "new.fmu", '<?xml version="1.0"?><fmiModelDescription fmiVersion="4.0" modelName="m"/>')
+    refused(one_fmu(tmp_path, "new.fmu"), r"new\.fmu cannot be run: FMI 4\.0 is not supported: this master runs "
+                                          r"FMI 1\.0 \(co-simulation\), 2\.0 and 3\.0 FMUs")
 
 
 def test_fmu_without_a_binary_for_this_platform_is_refused(tmp_path):

@@ -16,7 +16,10 @@
 enum { T_, K_, X0_, U_, Y_ };
 static const double START[N_REALS] = {1.0, 1.0, 0.0, 0.0, 0.0};
 
-#include "fmi2_cs.h"
+#ifndef FMI_SHELL
+#define FMI_SHELL "fmi2_cs.h"   /* -DFMI_SHELL='"fmi1_cs.h"' builds it as FMI 1.0 */
+#endif
+#include FMI_SHELL
 
 static int model_init(Model *m, char *msg, size_t len) {
     m->x[0] = m->r[X0_];
