@@ -1,4 +1,4 @@
-"""Command line: ``python -m orchestration {run,check,info,list,build,export-ssp,export-fmu,sweep}``.
+"""Command line: ``python -m orchestration {run,check,info,list,build,export-ssp,export-osp,export-fmu,sweep}``.
 
 Exit codes: 0 success, 1 simulation failure (also a run over its ``--timeout``), 2 bad input or
 usage, 130 interrupted by the user (Ctrl-C; the rows so far are kept). Never a traceback for a
@@ -100,7 +100,7 @@ def cmd_check(args) -> int:
             return code
     else:
         st = check_scenario(args.scenario, no_fmi=args.no_fmi, overrides=_parse_sets(args.set), stop=args.stop,
-                            algorithm=args.algorithm)
+                            algorithm=args.algorithm, strict=args.strict)
     scen = st.scenario
     print(f"{args.scenario}: OK ({len(st.components)} components, {len(scen.connections)} connections, "
           f"{scen.n_steps} steps of {scen.step:g} s, {st.algorithm})")
@@ -131,7 +131,7 @@ def cmd_run(args) -> int:
     else:
         res = run_scenario(scen_path, no_fmi=args.no_fmi, stop=args.stop, out_dir=out,
                            overrides=_parse_sets(args.set), progress=progress, profile=args.profile,
-                           timeout=args.timeout, algorithm=args.algorithm)
+                           timeout=args.timeout, algorithm=args.algorithm, strict=args.strict)
     mode = "no-FMI" if args.no_fmi else "FMU"
     if res.profile:
         from orchestration.master.profiling import format_comparison, format_profile, write_profile
@@ -328,9 +328,33 @@ def _add_export_fmu(sub) -> None:
     p.set_defaults(func=cmd_export_fmu)
 
 
-def _algorithm_option(p: argparse.ArgumentParser) -> None:
+def cmd_export_osp(args) -> int:
+    from orchestration.exchange.osp_write import OspExportError, main_export
+
+    try:
+        main_export(args.scenario, args.out, swaps=_parse_swaps(args.swap), overrides=_parse_sets(args.set),
+                    stop=args.stop)
+    except OspExportError as exc:
+        raise UsageError(str(exc)) from None
+    return EXIT_OK
+
+
+def _add_export_osp(sub) -> None:
+    p = sub.add_parser("export-osp", help="write a scenario as an Open Simulation Platform configuration "
+                                          "(OspSystemStructure.xml, the FMUs, their OSP model descriptions)")
+    p.add_argument("scenario")
+    p.add_argument("out", help="the folder to write into (created if missing)")
+    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
+    p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu", help="replace a component's FMU in the export")
+    p.add_argument("--stop", type=float, help="the stop time written (default: the scenario's) [s]")
+    p.set_defaults(func=cmd_export_osp)
+
+
+def _loading_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"),
                    help="replace the scenario's algorithm (an OSP configuration runs as libcosim: jacobi)")
+    p.add_argument("--strict", action="store_true",
+                   help="refuse an FMU whose model description does not conform to the standard (default: a warning)")
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -346,7 +370,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-fmi", action="store_true", help="run the blocks' Python classes in-process, same loop")
     p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
     p.add_argument("--stop", type=float, help="stop earlier than the scenario's stop time [s] (an OSP configuration's stop time)")
-    _algorithm_option(p)
+    _loading_options(p)
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu",
                    help="replace a component's FMU for this run (after the same diff as check --swap)")
     p.add_argument("--profile", action="store_true",
@@ -366,7 +390,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu",
                    help="diff a replacement FMU's interface against COMP's for this scenario (exit 2 if unsafe)")
     p.add_argument("--stop", type=float, help="the stop time of an OSP configuration without <EndTime> [s]")
-    _algorithm_option(p)
+    _loading_options(p)
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("info", help="an FMU's variables with causality, unit, start and description")
@@ -385,6 +409,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_export_ssp)
 
     _add_export_fmu(sub)
+    _add_export_osp(sub)
 
     p = sub.add_parser("sweep", help="run a parameter sweep / Monte Carlo of a scenario (serially or on Dask); resumes")
     p.add_argument("sweep", help="a sweep file (scenarios/sweeps/*.toml)")

@@ -131,4 +131,65 @@ def pair_groups(a: Group, b: Group, where: str, problems: list[str],
     return pairs
 
 
-__all__ = ["Group", "MD_SUFFIX", "OspModelDescriptionError", "find_group", "md_path", "pair_groups", "read_groups"]
+# -- writing -----------------------------------------------------------------------------------
+MD_NS = "https://open-simulation-platform.com/OspModelDescription/1.0.0"
+#: OSP-IS group type of three elements of one unit, and the suffix its group's name gets when a
+#: port of six elements splits into two groups (a wrench into a Force and a Torque).
+TYPED = {"N": ("Force", "force"), "N.m": ("Torque", "torque"), "m/s": ("LinearVelocity", "linear"),
+         "rad/s": ("AngularVelocity", "angular"), "m": ("LinearDisplacement", "position"),
+         "rad": ("AngularDisplacement", "attitude")}
+
+
+def port_groups(port: str, elements: list[tuple[str, str]]) -> list[Group]:
+    """The OSP groups of one vector port (its elements as (name, unit)): three elements of one
+    typed unit are that group (a Force of N ...), six elements are two such groups (a wrench:
+    Force + Torque; a velocity: LinearVelocity + AngularVelocity; a pose: LinearDisplacement +
+    AngularDisplacement), anything else one Generic group."""
+    chunks = [elements[i:i + 3] for i in range(0, len(elements), 3)] if len(elements) in (3, 6) else []
+    typed = []
+    for chunk in chunks:
+        units = {u for _, u in chunk}
+        if len(units) != 1 or next(iter(units)) not in TYPED:
+            typed = []
+            break
+        typed.append(TYPED[next(iter(units))])
+    if not typed:
+        return [Group("Generic", port, list(elements))]
+    if len(typed) == 1:
+        return [Group(typed[0][0], port, list(elements))]
+    return [Group(t, f"{port}_{suffix}", list(chunk)) for (t, suffix), chunk in zip(typed, chunks)]
+
+
+def interface_groups(itf) -> dict[str, list[Group]]:
+    """Vector port name -> its groups, for every input and output vector port of an Interface."""
+    out: dict[str, list[Group]] = {}
+    for causality in ("input", "output"):
+        for port in itf.port_names(causality):
+            scal = itf.port(port)
+            if scal is None or len(scal) < 2:
+                continue
+            out[port] = port_groups(port, [(v.name, v.unit) for v in scal])
+    return out
+
+
+def model_description_xml(itf) -> bytes:
+    """An OSP model description of an FMU's Interface: its vector ports as typed groups."""
+    root = ET.Element("OspModelDescription", xmlns=MD_NS, version="1.0")
+    vg = ET.SubElement(root, "VariableGroups")
+    for groups in interface_groups(itf).values():
+        for g in groups:
+            el = ET.SubElement(vg, g.type, name=g.name)
+            for ref, unit in g.variables:
+                ET.SubElement(el, "Variable", ref=ref, **({"unit": unit} if unit else {}))
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def write_model_description(itf, folder: Path) -> Path:
+    """``folder/<modelName>_OspModelDescription.xml`` of an FMU's Interface."""
+    p = Path(folder) / f"{itf.model_name}{MD_SUFFIX}"
+    p.write_bytes(model_description_xml(itf))
+    return p
+
+
+__all__ = ["Group", "MD_SUFFIX", "interface_groups", "model_description_xml", "port_groups", "write_model_description", "OspModelDescriptionError", "find_group", "md_path", "pair_groups", "read_groups"]

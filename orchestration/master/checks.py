@@ -206,3 +206,22 @@ def declared_feedthrough(comps: list, declared: dict[str, dict[str, list[str]]],
                              f"{'every output is' if len(left) > 1 else left[0] + ' is'} taken to depend on every "
                              f"input; declare the true ones with feedthrough = {{{port} = [...]}} in "
                              f"[components.{cs.name}]")
+
+
+def conformance(comps: list, scen, strict: bool, problems: list[str], notes: list[str]) -> None:
+    """FMUs whose model description breaks the standard without making them unusable (FMPy's
+    validation; orchestration/fmi/conformance.py): a warning note, or with ``strict`` a problem."""
+    from orchestration.fmi.conformance import conformance_message, validation_problems
+
+    for cs in comps:
+        c = scen.components.get(cs.name)
+        if c is None or c.registry_name is not None or cs.fmu_path is None or cs.itf.fmi_version == "python":
+            continue
+        found = validation_problems(cs.fmu_path)
+        if not found:
+            continue
+        msg = conformance_message(cs.name, cs.fmu_path, found)
+        if strict:
+            problems.append(f"{msg}; refused by --strict")
+        else:
+            notes.append(f"warning: {msg}; loaded anyway (--strict refuses it)")

@@ -92,6 +92,7 @@ class Scenario:
     title: str = ""
     plot: list[str] | None = None   # ports drawn by `run`'s overview plot (default: the first recorded)
     needs_state: bool = False     # every component must support FMU state save/restore
+    strict: bool = False          # refuse FMUs whose model description does not conform (--strict)
 
     def state_needed(self, name: str) -> str | None:
         """Where the scenario declares that component ``name`` needs state save/restore, or None."""
@@ -512,13 +513,14 @@ def _duplicate_key(text: str) -> str | None:
 
 def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
              swaps: dict[str, str] | None = None, stop: float | None = None,
-             algorithm: str | None = None) -> Scenario | None:
+             algorithm: str | None = None, strict: bool = False) -> Scenario | None:
     """Read a scenario file, appending every problem found to ``problems``.
 
     ``swaps`` (component -> FMU path or registry name) replaces components' ``fmu`` entries, as
     ``--swap`` does, without editing the file. The format is told by the content (TOML, an SSP
     archive, an SSD beside its FMUs, an OSP configuration: ``exchange/formats.py``); ``stop`` is
-    the stop time of a configuration that has none (OSP), ``algorithm`` replaces the file's.
+    the stop time of a configuration that has none (OSP), ``algorithm`` replaces the file's,
+    ``strict`` refuses FMUs whose model description does not conform (else a warning).
     """
     from orchestration.exchange.formats import TOML, folder_scenario, load_foreign, sniff
 
@@ -556,6 +558,8 @@ def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
             comps[comp]["fmu"] = str(p.resolve()) if (p.suffix == ".fmu" or "/" in fmu) else fmu
             trusted.add(comps[comp]["fmu"])
     scen = parse(data, path, problems, fmu_dir, frozenset(trusted), base_dir)
+    if scen is not None:
+        scen.strict = strict
     if base_dir is not None and scen is not None:
         from orchestration.exchange.ssp_read import recognise_blocks
         recognise_blocks(scen)      # this project's blocks among the SSP's FMUs (--no-fmi, strict checks)

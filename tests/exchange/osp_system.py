@@ -97,6 +97,11 @@ def ctrl_xml_fmi2(model_identifier: str = "ctrl") -> str:
   numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="{model_identifier}" canHandleVariableCommunicationStepSize="true"
     canGetAndSetFMUstate="true" canNotUseMemoryManagementFunctions="true" needsExecutionTool="false"/>
+  <UnitDefinitions>
+    <Unit name="N"><BaseUnit kg="1" m="1" s="-2"/></Unit>
+    <Unit name="N.s/m"><BaseUnit kg="1" s="-1"/></Unit>
+    <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
+  </UnitDefinitions>
   <ModelVariables>{variables}
   </ModelVariables>
   <ModelStructure>

@@ -58,6 +58,7 @@ def test_an_osp_configuration_checks_as_libcosim_reads_it(osp_dir):
     assert pairs == {(f"speed_ctrl.F[{i}]", f"vessel_body.F[{i}]") for i in (1, 2, 3)} | \
                     {(f"vessel_body.v[{i}]", f"speed_ctrl.v[{i}]") for i in (1, 2, 3)}
     assert any("FMI 1.0 declares no output dependencies" in n and "vessel_body" in n for n in st.notes)
+    assert not [n for n in st.notes if "does not conform" in n]       # both model descriptions conform
 
 
 def test_the_osp_test_system_runs_in_our_master_as_in_libcosim(osp_dir, tmp_path):
