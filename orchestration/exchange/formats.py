@@ -52,7 +52,14 @@ def load_foreign(path: Path, kind: str, root: str, problems: list[str],
     if kind == OSP:
         from orchestration.exchange.osp_read import load_data as load_osp
         return load_osp(path, problems, stop=stop)
-    what = f"its root element is <{root}>" if root else "it is not well-formed XML"
+    if not root:
+        try:
+            ET.parse(path)
+        except ET.ParseError as exc:
+            problems.append(f"{path.name}: broken XML ({exc}): expected an OSP configuration (<OspSystemStructure>) "
+                            f"or an SSP system structure (<ssd:SystemStructureDescription>)")
+            return None, None
+    what = f"its root element is <{root}>" if root else "it has no root element"
     hint = ""
     if root == "OspModelDescription":
         hint = " (an OSP model description describes one FMU; give the OspSystemStructure.xml that uses it)"

@@ -174,6 +174,13 @@ def test_a_non_osp_xml_file_gets_a_clear_message(tmp_path, capsys):
     assert "broken TOML" not in err
 
 
+def test_broken_xml_is_named_as_such_not_as_broken_toml(tmp_path):
+    p = tmp_path / "OspSystemStructure.xml"
+    p.write_text('<?xml version="1.0"?>\n<OspSystemStructure version="0.1"><Simulators>\n')
+    with pytest.raises(ScenarioError, match=r"OspSystemStructure.xml: broken XML \(no element found: line 3"):
+        check_scenario(p)
+
+
 def test_the_format_is_told_by_content_not_suffix(osp_dir, tmp_path):
     cfg = _copy(osp_dir, tmp_path / "suffix")
     odd = cfg.with_name("system.toml")
