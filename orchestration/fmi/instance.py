@@ -209,6 +209,10 @@ class Fmu1Instance(Fmu2Instance):
         self.check(self.fmu._functions["fmi1InitializeSlave"](self.c, t0, fmi1True, stop), "fmiInitializeSlave", t0)
         self.initialized = True
 
+    def exit_initialization(self, t0: float) -> None:
+        """FMI 1.0 has no initialisation mode: fmiInitializeSlave (in ``_open``) initialised the
+        FMU; inputs set after it, as the master's initialisation sets them, hold from the first step."""
+
 
 class Fmu3Instance(FmuInstance):
     """An FMI 3.0 co-simulation FMU through FMPy's FMU3Slave (Float64 scalars)."""

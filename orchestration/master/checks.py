@@ -225,3 +225,10 @@ def conformance(comps: list, scen, strict: bool, problems: list[str], notes: lis
             problems.append(f"{msg}; refused by --strict")
         else:
             notes.append(f"warning: {msg}; loaded anyway (--strict refuses it)")
+
+
+def interface_declarations(comps: list, scen, problems: list[str], notes: list[str]) -> None:
+    """What the scenario declares about its FMUs' interfaces (``feedthrough``) and what FMPy's
+    validation says of their model descriptions (warnings, or problems under ``--strict``)."""
+    declared_feedthrough(comps, {n: c.feedthrough for n, c in scen.components.items()}, problems, notes)
+    conformance(comps, scen, scen.strict, problems, notes)

@@ -211,10 +211,15 @@ def initial_operations(comps: list, deps, algorithm: str, phase_a: list,
     are read), then every remaining input, so every input at t0 agrees with its source and every
     output read at t0 with its inputs. Jacobi starts from the same consistent values; its own
     schedule reads every output before any input is set, so the Gauss-Seidel one is built for it.
-    There are no algebraic loops here (``check`` refuses them in both algorithms), so one pass
-    is exact; a delayed edge gives its ``initial`` value. ``phase_a`` / ``phase_b``: the
-    schedule of ``algorithm``, reused when it is Gauss-Seidel.
+    Gauss-Seidel has no algebraic loops here (``check`` refuses them), so one pass is exact; a
+    delayed edge gives its ``initial`` value. A Jacobi system may hold a loop (Jacobi never
+    closes one while stepping; FMI 1.0 outputs depend on every input): it is then initialised as
+    libcosim does, with N passes of "get every output, set every input" (N components).
+    ``phase_a`` / ``phase_b``: the schedule of ``algorithm``, reused when it is Gauss-Seidel.
     """
     if algorithm == "jacobi":
+        if find_algebraic_loops(comps, deps):
+            one = list(phase_a) + [(i, "set", names) for i, names in phase_b if names]
+            return one * max(1, len(comps))
         phase_a, phase_b = schedule(comps, deps, "gauss-seidel")
     return list(phase_a) + [(i, "set", names) for i, names in phase_b if names]

@@ -25,9 +25,8 @@ from orchestration.fmi.describe import (CO_SIMULATION, MODEL_EXCHANGE, DescribeE
                                         read_fmu)
 from orchestration.fmi.arrays import index_problem, sized
 from orchestration.master import shapes
-from orchestration.master.checks import (block_parameter_problems, conformance, declared_feedthrough,
-                                         fixed_step_notes, record_size_problems, state_problems,
-                                         variable_step_problems)
+from orchestration.master.checks import (block_parameter_problems, fixed_step_notes, interface_declarations,
+                                         record_size_problems, state_problems, variable_step_problems)
 from orchestration.master.ordering import feedthrough, initial_operations, loop_problems, schedule
 from orchestration.master.scenario import SOLVER_KEYS, Component, Scenario, _closest, split_ref
 from orchestration.master.transforms import element_transform
@@ -203,8 +202,7 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     problems += variable_step_problems(comps, scen.n_steps, scen.step)
     for cs in comps:
         notes += fixed_step_notes(cs, scen.n_steps, scen.step)
-    declared_feedthrough(comps, {n: c.feedthrough for n, c in scen.components.items()}, problems, notes)
-    conformance(comps, scen, scen.strict, problems, notes)
+    interface_declarations(comps, scen, problems, notes)
     strings: list[tuple[int, str]] = []
     recorded = _resolve_recorded(scen, comps, idx, problems, notes, strings)
     problems += _plot_problems(scen, comps, recorded)

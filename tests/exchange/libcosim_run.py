@@ -51,12 +51,14 @@ def main(argv: list[str]) -> int:
     data = {}
     for name, (idx, vr), obs in zip(names, refs, series):
         # Step 0 is the sample taken after initialisation. Asked for from step 0, libcosimpy
-        # 0.0.6 returns one sample fewer than sample_count, so step 0 is read on its own.
-        t0, s0, v0 = obs.time_series_real_samples(idx, vr, from_step=0, sample_count=2)
+        # 0.0.6 returns one sample fewer than sample_count (two fewer for a decimated slave,
+        # sampled at its own steps only), so step 0 is read on its own.
+        t0, s0, v0 = obs.time_series_real_samples(idx, vr, from_step=0, sample_count=3)
         if list(s0)[:1] != [0]:
             print(f"libcosim: no sample at step 0 for {name} (got steps {list(s0)})", file=sys.stderr)
             return 1
         t, _, values = obs.time_series_real_samples(idx, vr, from_step=1, sample_count=n)
+        v0, t0 = list(v0)[:1], list(t0)[:1]
         data[name] = np.array([v0[0], *values])
         data["time"] = data[f"time {name}"] = np.array([t0[0], *t]) * 1e-9
         final = last.last_real_values(idx, [vr])[0]

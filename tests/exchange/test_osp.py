@@ -73,13 +73,13 @@ def test_the_osp_test_system_runs_in_our_master_as_in_libcosim(osp_dir, tmp_path
     assert ours.ok, ours.error
     for ours_name, lc_name in zip(BODY_V + CTRL_F, names):
         t = lc[f"time {lc_name}"]
-        rows = np.rint(t / BASE_STEP).astype(int)       # libcosim samples after each of the slave's steps
+        rows = np.rint(t / BASE_STEP).astype(int)   # libcosim samples after initialisation and each of the slave's steps
         assert np.all(np.isclose(ours.time[rows], t, rtol=0, atol=1e-12))
         np.testing.assert_allclose(lc[lc_name], ours.signal(ours_name)[rows], rtol=0, atol=OURS_VS_LIBCOSIM,
                                    err_msg=ours_name)
     # the set-points and K = 40 came through: v -> K v_ref / (d + K) with d = 20
     assert ours.signal("vessel_body.v[1]")[-1] == pytest.approx(40 / 60, rel=0.3)
-    assert len(lc[f"time {names[3]}"]) == len(lc[f"time {names[0]}"]) // 2        # decimation 2
+    assert len(lc[f"time {names[3]}"]) - 1 == (len(lc[f"time {names[0]}"]) - 1) // 2     # decimation 2, step 0 in both
 
 
 def test_gauss_seidel_by_option_meets_the_fmi1_false_loop(osp_dir):

@@ -1,10 +1,10 @@
 """export-osp and the OSP model descriptions `make fmus` writes (issue 17).
 
 libcosim runs what export-osp writes (an OspSystemStructure.xml, the FMUs, their OSP model
-descriptions) with its fixed-step algorithm: our Jacobi mode, sample k of its observer being our
-row k + 1. The demo loop agrees to ``LIBCOSIM_VS_JACOBI`` (as from our SSP,
-``test_libcosim.py``); AUV Case 1 starts away from rest, where libcosim's initialisation (values
-passed along the connections before the first step) decides the first steps' outputs.
+descriptions) with its fixed-step algorithm: our Jacobi mode, sample k of its observer (k = 0:
+after initialisation) being our row k. The demo loop agrees to ``LIBCOSIM_VS_JACOBI`` (as from our SSP, ``test_libcosim.py``), and
+so does AUV Case 1, which starts away from rest: both masters pass the values along the
+connections before the first step.
 """
 from __future__ import annotations
 
@@ -70,9 +70,9 @@ def test_export_osp_of_the_demo_runs_in_libcosim_like_our_jacobi_mode(fmus_built
     lc = _libcosim(config, 0.001, 5.0, tmp_path / "lc.npz", names)
     ours = run_scenario(demo, algorithm="jacobi")
     assert ours.ok, ours.error
-    assert len(lc["time"]) == len(ours.time) - 1
+    assert len(lc["time"]) == len(ours.time)
     for name in names:
-        np.testing.assert_allclose(lc[name], ours.signal(name)[1:], rtol=0, atol=LIBCOSIM_VS_JACOBI, err_msg=name)
+        np.testing.assert_allclose(lc[name], ours.signal(name), rtol=0, atol=LIBCOSIM_VS_JACOBI, err_msg=name)
     assert lc["plant.y"][-1] == pytest.approx(0.8, abs=1e-3)     # the parameters came through
 
 
@@ -86,8 +86,6 @@ def test_our_import_of_the_exported_auv_case1_equals_its_jacobi_run(fmus_built, 
     assert "VariableGroupConnection" in kinds          # whole wrenches, velocities ... by group
 
 
-@pytest.mark.xfail(strict=True, reason="libcosim passes values along the connections before the first step; "
-                                       "our master does not yet (the consistent-initialisation work)")
 def test_auv_case1_exported_runs_in_libcosim_like_our_jacobi_mode(fmus_built, tmp_path):
     config = export_osp(AUV, tmp_path / "auv", stop=1.0)
     names = ["plant.b[1]", "plant.xi_meas[4]", "ctrl.tau_c[1]", "sat.y[4]", "obs.delta_hat[2]"]
