@@ -2,9 +2,11 @@
 
 libcosim runs what export-osp writes (an OspSystemStructure.xml, the FMUs, their OSP model
 descriptions) with its fixed-step algorithm: our Jacobi mode, sample k of its observer (k = 0:
-after initialisation) being our row k. The demo loop agrees to ``LIBCOSIM_VS_JACOBI`` (as from our SSP, ``test_libcosim.py``), and
-so does AUV Case 1, which starts away from rest: both masters pass the values along the
-connections before the first step.
+after initialisation) being our row k. The demo loop agrees to ``LIBCOSIM_VS_JACOBI`` (as from our SSP, ``test_libcosim.py``);
+AUV Case 1, which starts away from rest (both masters pass the values along the connections before
+the first step), to ``AUV_VS_LIBCOSIM``: libcosim's integer-nanosecond step differs from ours in
+the last bit, and the loop amplifies it (measured over 1 s: 1.2e-11 N on a saturated force of
+600 N, 5.6e-16 m on the position).
 """
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ from .conftest import DEMO, PROJECT
 
 pytestmark = pytest.mark.fmu
 LIBCOSIM_VS_JACOBI = 1e-13
+AUV_VS_LIBCOSIM = 1e-9
 RUNNER = Path(__file__).with_name("libcosim_run.py")
 AUV = PROJECT / "scenarios" / "auv" / "case1_ic1.toml"
 
@@ -93,7 +96,7 @@ def test_auv_case1_exported_runs_in_libcosim_like_our_jacobi_mode(fmus_built, tm
     ours = run_scenario(AUV, stop=1.0, algorithm="jacobi")
     rows = np.rint(lc["time"] / 0.01).astype(int)
     for name in names:
-        np.testing.assert_allclose(lc[name], ours.signal(name)[rows], rtol=0, atol=1e-9, err_msg=name)
+        np.testing.assert_allclose(lc[name], ours.signal(name)[rows], rtol=0, atol=AUV_VS_LIBCOSIM, err_msg=name)
 
 
 def test_export_osp_refuses_a_delayed_connection_before_writing_anything(fmus_built, tmp_path):
