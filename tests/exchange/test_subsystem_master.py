@@ -149,7 +149,7 @@ def test_the_demo_jacobi_subsystem_fmpy_refuses_runs_exactly_in_our_master_and_l
     lc = np.load(out)
     ours = _ours(scen, tmp_path, "ours")
     for name in signals:
-        np.testing.assert_allclose(lc[name], ours[name.removeprefix("sub.")][1:], rtol=0, atol=LIBCOSIM_VS_JACOBI,
+        np.testing.assert_allclose(lc[name], ours[name.removeprefix("sub.")], rtol=0, atol=LIBCOSIM_VS_JACOBI,
                                    err_msg=name)
 
 
