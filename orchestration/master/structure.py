@@ -28,6 +28,9 @@ from orchestration.master import shapes
 from orchestration.master.checks import (block_parameter_problems, fixed_step_notes, interface_declarations,
                                          record_size_problems, state_problems, variable_step_problems)
 from orchestration.master.ordering import feedthrough, initial_operations, loop_problems, schedule
+from orchestration.master.recorded import avail as _avail
+from orchestration.master.recorded import plot_problems as _plot_problems
+from orchestration.master.recorded import resolve_recorded as _resolve_recorded
 from orchestration.master.scenario import SOLVER_KEYS, Component, Scenario, _closest, split_ref
 from orchestration.master.transforms import element_transform
 # the value rules (master/values.py), under the names this module has always used
@@ -171,13 +174,6 @@ def choose_interface(c: Component, itf: Interface) -> tuple[str, list[str]]:
                         f"component, and {file} runs as {chosen} here (set interface = \"model-exchange\" to "
                         f"integrate it with the master's solver)")
     return chosen, problems
-
-
-def _avail(names: list[str], limit: int = 40) -> str:
-    if not names:
-        return "(none)"
-    s = ", ".join(names[:limit])
-    return s + (f", ... ({len(names)} in all)" if len(names) > limit else "")
 
 
 def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: list[str],
@@ -549,52 +545,3 @@ def _show(value: Any) -> str:
     if isinstance(value, str):
         return repr(value)
     return f"{value:g}" if isinstance(value, float) else str(value)
-
-
-def _resolve_recorded(scen: Scenario, comps: list[CompStructure], idx: dict[str, int],
-                      problems: list[str], notes: list[str], strings: list[tuple[int, str]]) -> list[tuple[int, str]]:
-    """[output].variables -> (component index, output variable); default: every output the
-    execution can record (the others are named in a note). String outputs listed there go to
-    ``strings`` (recorded in run.json as the times their text changes)."""
-    names = list(scen.components)
-    recorded: list[tuple[int, str]] = []
-    if scen.output_variables is None:
-        for i, cs in enumerate(comps):
-            outs = cs.itf.of("output")
-            recorded += [(i, v.name) for v in outs if v.machine_type in EXCHANGED]
-            left = [f"{v.name} ({_type_name(v)})" for v in outs if v.machine_type not in EXCHANGED]
-            if left:
-                notes.append(f"{cs.name}: output{'s' if len(left) > 1 else ''} not recorded: {_avail(left, 12)} "
-                             f"(only numbers are recorded by default; a String output listed in "
-                             f"[output].variables is recorded in run.json)")
-        return recorded
-    for ref in scen.output_variables:
-        cname, vname = split_ref(ref)
-        if cname not in scen.components:
-            problems.append(f"[output].variables: unknown component {cname!r}; components: {_avail(names)}")
-            continue
-        if cname not in idx:
-            continue
-        cs = comps[idx[cname]]
-        scal = cs.itf.port(vname)
-        if scal is None or any(v.causality != "output" for v in scal):
-            problems.append(f"[output].variables: {cname} has no output {vname!r}; its outputs: "
-                            f"{_avail(cs.itf.port_names('output'))}")
-            continue
-        if all(v.machine_type == "String" for v in scal) and cs.interface != MODEL_EXCHANGE:
-            strings += [(idx[cname], v.name) for v in scal if (idx[cname], v.name) not in strings]
-            continue
-        bad = [v for v in scal if v.machine_type not in EXCHANGED]
-        if bad:
-            problems.append(f"[output].variables: {cname}.{bad[0].name} is {_type_name(bad[0])}: {_not_exchanged(bad[0])}")
-            continue
-        recorded += [(idx[cname], v.name) for v in scal if (idx[cname], v.name) not in recorded]
-    return recorded
-
-
-def _plot_problems(scen: Scenario, comps: list[CompStructure], recorded: list[tuple[int, str]]) -> list[str]:
-    """[output].plot may name recorded outputs only (a whole vector or one element)."""
-    ports = {f"{comps[ci].name}.{_INDEX.sub('', v)}" for ci, v in recorded}
-    rec_ports = ports | {f"{comps[ci].name}.{v}" for ci, v in recorded}
-    return [f"[output].plot: {ref!r} is not a recorded output; recorded: {_avail(sorted(ports))}"
-            for ref in scen.plot or [] if ref not in rec_ports]
