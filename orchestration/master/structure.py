@@ -95,9 +95,10 @@ class SystemStructure:
     phase_b: list[tuple[int, list[str]]]               # (comp, inputs set before stepping)
     algorithm: str
     no_fmi: bool
+    # initialisation mode's set/get, in order; required, so that no structure can skip the consistent start
+    init_ops: list[tuple[int, str, list[str]]]
     notes: list[str] = field(default_factory=list)     # what `check` reports without refusing
     strings: list[tuple[int, str]] = field(default_factory=list)   # String outputs recorded (in run.json)
-    init_ops: list[tuple[int, str, list[str]]] = field(default_factory=list)   # initialisation mode's set/get, in order
 
     def index(self, name: str) -> int:
         return [c.name for c in self.components].index(name)
@@ -212,8 +213,7 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
         return None
     phase_a, phase_b = schedule(comps, deps, scen.algorithm)
     init_ops = initial_operations(comps, deps, scen.algorithm, phase_a, phase_b)
-    return SystemStructure(scen, comps, recorded, phase_a, phase_b, scen.algorithm, no_fmi, notes, strings,
-                           init_ops)
+    return SystemStructure(scen, comps, recorded, phase_a, phase_b, scen.algorithm, no_fmi, init_ops, notes, strings)
 
 
 def _resolve_interfaces(scen: Scenario, comps: list[CompStructure]) -> None:
