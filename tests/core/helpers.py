@@ -7,12 +7,10 @@ Deliberately broken TOML (a syntax error, a duplicate table) is the one thing wr
 """
 from __future__ import annotations
 
-import math
-import re
 from pathlib import Path
 from typing import Any
 
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+from orchestration.master.toml_write import dump_toml
 
 
 def scenario(components: dict[str, str | dict], connections=(), *, stop: float = 1.0, step: float = 0.01,
@@ -50,9 +48,7 @@ def lag_step(stop: float = 1.0, step: float = 0.01, start: float | None = None, 
 
 def toml_text(data: dict) -> str:
     """``data`` (dicts, lists, strings, numbers, booleans) as TOML that ``tomllib`` reads back equal."""
-    lines: list[str] = []
-    _table(lines, [], data)
-    return "\n".join(lines).lstrip("\n") + "\n"
+    return dump_toml(data).lstrip("\n")   # a table first: no blank first line
 
 
 def write(tmp_path: Path, content: str | dict, name: str = "scen.toml") -> Path:
@@ -60,63 +56,3 @@ def write(tmp_path: Path, content: str | dict, name: str = "scen.toml") -> Path:
     p = tmp_path / name
     p.write_text(content if isinstance(content, str) else toml_text(content), encoding="utf-8")
     return p
-
-
-def _is_table_array(v: Any) -> bool:
-    return isinstance(v, list) and len(v) > 0 and all(isinstance(x, dict) for x in v)
-
-
-def _table(lines: list[str], path: list[str], table: dict) -> None:
-    # TOML wants a table's own keys before its sub-tables.
-    subs = [(k, v) for k, v in table.items() if isinstance(v, dict) or _is_table_array(v)]
-    for k, v in table.items():
-        if not (isinstance(v, dict) or _is_table_array(v)):
-            lines.append(f"{_key(k)} = {_value(v)}")
-    for k, v in subs:
-        sub = path + [_key(k)]
-        if isinstance(v, dict):
-            implicit = v and all(isinstance(x, dict) or _is_table_array(x) for x in v.values())
-            if not implicit:   # a table holding only tables needs no header of its own
-                lines += ["", f"[{'.'.join(sub)}]"]
-            _table(lines, sub, v)
-        else:
-            for item in v:
-                lines += ["", f"[[{'.'.join(sub)}]]"]
-                _table(lines, sub, item)
-
-
-def _key(k: str) -> str:
-    return k if _BARE_KEY.match(k) else _string(k)
-
-
-def _value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        return ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
-    if isinstance(v, str):
-        return _string(v)
-    if isinstance(v, list):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + "}"
-    raise TypeError(f"expected a TOML value (dict, list, str, int, float, bool), got {type(v).__name__}")
-
-
-def _string(s: str) -> str:
-    out = []
-    for ch in s:
-        o = ord(ch)
-        if ch in '"\\':
-            out.append("\\" + ch)
-        elif o < 0x20 or o == 0x7F:
-            out.append(f"\\u{o:04x}")
-        elif 0xD800 <= o <= 0xDFFF:   # a lone surrogate cannot be written in TOML (nor in UTF-8)
-            out.append("\\ufffd")
-        else:
-            out.append(ch)
-    return '"' + "".join(out) + '"'
