@@ -14,12 +14,13 @@ import ast
 import os
 from pathlib import Path
 
-__all__ = ["block_files", "block_source_hash", "FMI2_FACE", "FMI3_FACE"]
+__all__ = ["block_files", "block_source_hash", "FMI2_FACE", "FMI3_FACE", "PACKAGE_ROOT"]
 
 PACKAGE = "components"
 FMI2_FACE = "components.fmu.face"
 FMI3_FACE = "components.fmu.face3"
 _ROOT = Path(__file__).resolve().parent
+PACKAGE_ROOT = _ROOT          # the components package this process loaded
 _HASHES: dict[tuple, str] = {}
 
 

@@ -9,14 +9,12 @@ from __future__ import annotations
 
 import math
 import traceback
-from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 
-import components
 from components.core.block import Block, ParamValues
-from components.provenance import block_source_hash
+from components.provenance import PACKAGE_ROOT, block_source_hash
 
 
 _F64 = np.dtype(float)
@@ -55,8 +53,9 @@ class FaceCore:
         """
         if not self.BUILD_HASH:
             return
-        root = Path(components.__file__).resolve().parent
-        loaded = block_source_hash(self.BLOCK.__module__, self.FACE_MODULE, root)
+        # the package this module was loaded from is the one the process runs (resolved once)
+        root = PACKAGE_ROOT
+        loaded = block_source_hash(self.BLOCK.__module__, self.FACE_MODULE)
         if loaded != self.BUILD_HASH:
             self._fail(
                 f"{type(self).__name__}: this FMU was built from components version {self.BUILD_HASH} of the "

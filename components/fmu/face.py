@@ -64,6 +64,62 @@ def _compensate_findclass_decref(cls: type) -> None:
         ctypes.pythonapi.Py_IncRef(ctypes.py_object(mod.__dict__))
 
 
+_PARAM_ELEMENT, _PARAM, _INPUT, _OUTPUT = range(4)
+
+
+class _Registration:
+    """The variables of one face class, numbered as pythonfmu numbers them (parameters, inputs,
+    outputs, in registration order), without getters or setters. Per value reference:
+    (variable class, its attributes, which of them are dicts, role, a, b), where a and b are
+    what its getter and setter take (a parameter's name, its element index and scalar name; an
+    input's or output's position; whether an output is settable)."""
+
+    def __init__(self, first: "BlockSlave") -> None:
+        cls = first.BLOCK
+        self.entries: list[tuple] = []
+        self.units: dict[str, str] = {}
+        self.deps: dict[str, tuple[str, ...]] = {}
+        for s in first._specs:
+            variability = Fmi2Variability.tunable if s.tunable else Fmi2Variability.fixed
+            if s.kind == "real" and s.size:
+                for i, name in enumerate(s.scalar_names()):
+                    self._add(Real, name, Fmi2Causality.parameter, variability, f"{s.description} (element {i + 1})",
+                              s.unit, None, _PARAM_ELEMENT, s.name, (i, name))
+            else:
+                kind = {"real": Real, "integer": Integer, "boolean": Boolean}[s.kind]
+                self._add(kind, s.name, Fmi2Causality.parameter, variability, s.description, s.unit, None,
+                          _PARAM, s.name, None)
+        k = 0
+        for port in cls.INPUTS:
+            for i, (name, unit) in enumerate(zip(port.scalar_names(), port.units())):
+                desc = port.description if port.size == 1 else f"{port.description} (element {i + 1})"
+                self._add(Real, name, Fmi2Causality.input, Fmi2Variability.continuous, desc, unit, None, _INPUT, k, None)
+                k += 1
+        self.in_k = [-1] * len(self.entries) + [-1] * sum(p.size for p in cls.OUTPUTS)
+        self.out_k = list(self.in_k)
+        for ki, vr in enumerate(vr for vr, e in enumerate(self.entries) if e[3] == _INPUT):
+            self.in_k[vr] = ki
+        k = 0
+        for port in cls.OUTPUTS:
+            for i, (name, unit) in enumerate(zip(port.scalar_names(), port.units())):
+                desc = port.description if port.size == 1 else f"{port.description} (element {i + 1})"
+                # the rule of pythonfmu's register_variable for a variable without a setter
+                settable = hasattr(first, name.split(".")[-1])
+                self._add(Real, name, Fmi2Causality.output, Fmi2Variability.continuous, desc, unit,
+                          Fmi2Initial.calculated, _OUTPUT, k, settable)
+                self.out_k[len(self.entries) - 1] = k
+                self.deps[name] = port.depends_on or ()
+                k += 1
+
+    def _add(self, kind, name, causality, variability, description, unit, initial, role, a, b) -> None:
+        var = kind(name, causality=causality, variability=variability, description=description, initial=initial)
+        var.value_reference = len(self.entries)
+        fields = dict(var.__dict__)
+        self.entries.append((kind, fields, tuple(k for k, v in fields.items() if type(v) is dict), role, a, b))
+        if unit and kind is Real:
+            self.units[name] = unit
+
+
 class BlockSlave(FaceCore, Fmi2Slave):
     """FMI 2.0 co-simulation face of a :class:`Block` (set ``BLOCK`` and ``BUILD_HASH``)."""
 
@@ -80,50 +136,47 @@ class BlockSlave(FaceCore, Fmi2Slave):
         if "logger" in kwargs:
             _compensate_findclass_decref(type(self))
         self._init_core()
-        self._units: dict[str, str] = {}
         self._register()
-        self._index_tables()
         self._check_build_hash()
 
     # ---- registration ----------------------------------------------------------------------
+    # What is the same for every instance of a face class (names, causality, variability,
+    # descriptions, units, value references, dependencies, the input/output numbering) is worked
+    # out once per class, as variables without getters or setters. An instance copies them and
+    # gives each copy getters and setters bound to itself: pythonfmu's constructors were most of
+    # the 465 registrations' cost in an AUV run's set-up.
     def _register(self) -> None:
-        cls = self.BLOCK
-        for s in self._specs:
-            variability = Fmi2Variability.tunable if s.tunable else Fmi2Variability.fixed
-            if s.kind == "real" and s.size:
-                for i, name in enumerate(s.scalar_names()):
-                    self._add(Real, name, Fmi2Causality.parameter, variability, f"{s.description} (element {i + 1})",
-                              getter=(lambda n=s.name, i=i: self._get_param(n, i)),
-                              setter=(lambda v, sn=name: self._set_param(sn, v)), unit=s.unit)
+        cls = type(self)
+        table = cls.__dict__.get("_REGISTRATION")
+        if table is None:
+            table = _Registration(self)
+            cls._REGISTRATION = table
+        self._units, self._deps = table.units, table.deps
+        self._in_k, self._out_k = table.in_k, table.out_k
+        get_param, set_param, set_input, get_output = self._get_param, self._set_param, self._set_input, self._get_output
+        new, vars_ = object.__new__, self.vars
+        for vr, (vcls, fields, attrs, role, a, b) in enumerate(table.entries):
+            var = new(vcls)
+            d = var.__dict__
+            d.update(fields)
+            for key in attrs:           # pythonfmu's attribute dicts: each instance its own
+                d[key] = fields[key].copy()
+            if role == _PARAM_ELEMENT:
+                var.getter = (lambda n=a, i=b[0]: get_param(n, i))
+                var.setter = (lambda v, sn=b[1]: set_param(sn, v))
+            elif role == _PARAM:
+                var.getter = (lambda n=a: get_param(n))
+                var.setter = (lambda v, sn=a: set_param(sn, v))
+            elif role == _INPUT:
+                var.getter = (lambda k=a: float(self._u[k]))
+                var.setter = (lambda v, k=a: set_input(k, v))
             else:
-                kind = {"real": Real, "integer": Integer, "boolean": Boolean}[s.kind]
-                self._add(kind, s.name, Fmi2Causality.parameter, variability, s.description,
-                          getter=(lambda n=s.name: self._get_param(n)),
-                          setter=(lambda v, sn=s.name: self._set_param(sn, v)), unit=s.unit)
-        k = 0
-        for port in cls.INPUTS:
-            for i, (name, unit) in enumerate(zip(port.scalar_names(), port.units())):
-                desc = port.description if port.size == 1 else f"{port.description} (element {i + 1})"
-                self._add(Real, name, Fmi2Causality.input, Fmi2Variability.continuous, desc,
-                          getter=(lambda k=k: float(self._u[k])), setter=(lambda v, k=k: self._set_input(k, v)),
-                          unit=unit)
-                k += 1
-        k = 0
-        for port in cls.OUTPUTS:
-            for i, (name, unit) in enumerate(zip(port.scalar_names(), port.units())):
-                desc = port.description if port.size == 1 else f"{port.description} (element {i + 1})"
-                self._add(Real, name, Fmi2Causality.output, Fmi2Variability.continuous, desc,
-                          getter=(lambda k=k: self._get_output(k)), setter=None, unit=unit,
-                          initial=Fmi2Initial.calculated)
-                self._deps[name] = port.depends_on or ()
-                k += 1
-
-    def _add(self, kind, name, causality, variability, description, getter, setter, unit="", initial=None):
-        var = kind(name, causality=causality, variability=variability, description=description,
-                   getter=getter, setter=setter, initial=initial)
-        self.register_variable(var, nested=False)
-        if unit and kind is Real:
-            self._units[name] = unit
+                var.getter = (lambda k=a: get_output(k))
+                if b:   # pythonfmu gives a settable output an attribute setter (register_variable)
+                    var.setter = (lambda v, n=var.local_name: setattr(self, n, v))
+            vars_[vr] = var
+        self._set_runs: dict[int, tuple] = {}   # first vr -> (vrs, Struct.pack_into, byte offset)
+        self._get_runs: dict[int, tuple] = {}   # first vr -> (vrs, whole list?, first, end)
 
     # Fast paths. An importer sends the same value-reference lists every step (ours: consecutive
     # inputs in one setReal, consecutive outputs in one getReal). A list that is a run (consecutive
@@ -132,21 +185,6 @@ class BlockSlave(FaceCore, Fmi2Slave):
     # outputs is one slice of the cached output list. Any other list (any order, repeats,
     # parameters among them) is classified again and served reference by reference at every call;
     # the classification is exact, so the fast paths can never reorder values.
-    def _index_tables(self) -> None:
-        n = len(self.vars)
-        self._in_k = [-1] * n
-        self._out_k = [-1] * n
-        ki = ko = 0
-        for vr, var in self.vars.items():
-            if var.causality == Fmi2Causality.input:
-                self._in_k[vr] = ki
-                ki += 1
-            elif var.causality == Fmi2Causality.output:
-                self._out_k[vr] = ko
-                ko += 1
-        self._set_runs: dict[int, tuple] = {}   # first vr -> (vrs, Struct.pack_into, byte offset)
-        self._get_runs: dict[int, tuple] = {}   # first vr -> (vrs, whole list?, first, end)
-
     def _run_of(self, vrs, k_of: list[int]) -> tuple[int, int] | None:
         """(first, end) positions in ``k_of``'s numbering if ``vrs`` are consecutive references
         whose positions are consecutive too (all inputs, or all outputs), else None."""

@@ -162,3 +162,24 @@ def test_the_build_hash_is_the_blocks_and_another_one_is_refused_at_instantiatio
     assert any("was built from components version 0000" in m and "rebuild them" in m for m in _errors(other))
     other.exit_initialization_mode()
     assert other.do_step(0.0, 0.1) is False
+
+
+def test_instances_of_one_face_class_share_the_registration_but_not_the_variables():
+    # the registration is worked out once per class; every instance gets its own variables,
+    # bound to itself, with pythonfmu's attribute dicts of its own
+    a, b = _Sat(instance_name="a"), _Sat(instance_name="b")
+    assert [(v.name, v.value_reference, v.causality, v.variability, v.description, v.initial)
+            for v in a.vars.values()] == [(v.name, v.value_reference, v.causality, v.variability, v.description,
+                                          v.initial) for v in b.vars.values()]
+    u1, y1, lower1 = _vr(a, "u[1]"), _vr(a, "y[1]"), _vr(a, "lower[1]")
+    assert a.vars[u1] is not b.vars[u1]
+    assert a.vars[u1]._ScalarVariable__attrs is not b.vars[u1]._ScalarVariable__attrs
+    a.vars[u1].setter(0.25)
+    b.vars[u1].setter(-0.5)
+    assert (a.vars[u1].getter(), b.vars[u1].getter()) == (0.25, -0.5)
+    a.vars[lower1].setter(-2.0)
+    assert a.vars[lower1].getter() == -2.0 and b.vars[lower1].getter() != -2.0
+    a.exit_initialization_mode()
+    b.exit_initialization_mode()
+    assert a.vars[y1].getter() == 0.25 and b.vars[y1].getter() == -0.5
+    assert a.vars[y1].setter is None and b.vars[y1].setter is None
