@@ -14,7 +14,9 @@ table ``_f``, its handle ``c``, ``prefix``, ``fmi3`` and ``check``.
 A changed input is set as the driver sets a changed Real one (``ModelExchangeFmu.set_inputs``):
 in event mode followed by an event iteration where a discrete input is among the batch (every
 integer and Boolean input is discrete) or the FMU has event indicators, and the solver restarts
-after it; a batch whose values did not change makes no call. None of these operations has a C
+after it; a batch whose values did not change makes no call. Tick 0 compares its values with
+those set in initialisation mode (:class:`_SetMemory`), so a value found again at t0 is no input
+event. None of these operations has a C
 plan: the C loop calls them back as these closures (master/cloop.py), so both loops run the same
 code. String inputs and outputs of a model-exchange component are not exchanged: ``check``
 refuses them (master/structure.py).
@@ -29,6 +31,47 @@ from orchestration.errors import SimulationError
 from orchestration.fmi import typed
 from orchestration.fmi.arrays import array_runs, batch_vrs
 from orchestration.fmi.model_exchange import ModelExchangeFmu, SolverSettings
+
+
+class _SetMemory:
+    """What a slot's set operations compare their values with, to skip a batch that did not change.
+
+    Every operation remembers what it set last. Until the slot's first step the values set are
+    also kept here, by variable, and an operation called for the first time then starts from
+    them: tick 0's, after initialisation mode set the same variables (perhaps in other batches,
+    as Jacobi's initialisation does). An operation first called after that starts with nothing:
+    the later ticks' own operations (where a delayed edge gives tick 0 operations of their own)
+    set their first values at tick 1 as before, an input event and a solver restart that moves
+    CVode's results (by 3e-6 at its default tolerance 1e-6, on the Reference FMU StateSpace with
+    fixed inputs), so dropping that one would change results, not only the bookkeeping.
+    """
+
+    def __init__(self, names) -> None:
+        self.pos = {n: i for i, n in enumerate(names)}
+        self.values = np.zeros(len(self.pos))
+        self.known = np.zeros(len(self.pos), dtype=bool)
+        self.initial = True     # no step yet: the values kept here are the FMU's inputs now
+
+    def tracker(self, names: list[str]) -> Callable[[np.ndarray], bool]:
+        """``changed(values)`` for one operation's batch of ``names``: False where they equal,
+        byte for byte (a NaN as a NaN, -0.0 apart from 0.0), what it set last, else True, the
+        values now remembered as set."""
+        idx = np.array([self.pos[n] for n in names], dtype=np.intp)
+        values, known = self.values, self.known
+        last: list[bytes | None] = [None]
+
+        def changed(new: np.ndarray) -> bool:
+            key = new.tobytes()
+            if last[0] is None and self.initial and known[idx].all():
+                last[0] = values[idx].tobytes()
+            if key == last[0]:
+                return False
+            last[0] = key
+            if self.initial:
+                values[idx] = new
+                known[idx] = True
+            return True
+        return changed
 
 
 class ModelExchangeSlot:
@@ -71,6 +114,7 @@ class ModelExchangeSlot:
         self.prefix = "fmi3" if self.fmi3 else "fmi2"
         self._f, self.c = self.me.fmu._functions, self.me.fmu.component
         self.vr = {v.name: v.vr for v in self.cs.itf.variables.values()}
+        self._memory = _SetMemory(self.cs.itf.variables)
         pairs = list(self.cs.params) + list(getattr(self.cs, "start_values", []))
         # an FMI 3 array by its name, with all its elements (fmi/arrays.py)
         start = {var.parent or var.name: values if var.parent else values[0] for var, values in array_runs(
@@ -108,40 +152,41 @@ class ModelExchangeSlot:
             return self._typed_set(names, ext, src)
         vrs = batch_vrs(self.cs.itf, names)
         buf = np.zeros(len(names))
-        last = [b""]
+        changed = self._memory.tracker(names)
         me, take = self.me, ext.take
 
         def op(t: float) -> None:
             take(src, None, buf)
-            key = buf.tobytes()
-            if key == last[0]:
+            if not changed(buf):
                 return    # unchanged inputs: no input event, no solver restart
-            last[0] = key
             me.set_real(vrs, buf)
             if self.log.error_count:
                 self._check(t)
         return op
 
     def _typed_set(self, names: list[str], ext: np.ndarray, src: np.ndarray) -> Callable[[float], None]:
-        """A batch of several types: typed.py's calls (each skips a type whose values did not
-        change), all inside one input event when any value changed."""
-        sets = [typed.make_set(self, mtype, [names[i] for i in idx], ext, src[idx])
-                for mtype, idx in typed.groups(self.cs.itf, names)]
+        """A batch of several types: typed.py's call of each type whose values changed, all inside
+        one input event."""
+        groups = [(idx, self._memory.tracker([names[i] for i in idx]),
+                   typed.make_set(self, mtype, [names[i] for i in idx], ext, src[idx]))
+                  for mtype, idx in typed.groups(self.cs.itf, names)]
         discrete = bool(self.me._discrete_inputs.intersection(batch_vrs(self.cs.itf, names)))
         buf = np.zeros(len(names))
-        last, now = [b""], [0.0]
+        due: list = []
+        now = [0.0]
         me, take = self.me, ext.take
 
         def apply() -> None:
-            for s in sets:
+            for s in due:
                 s(now[0])
 
         def op(t: float) -> None:
             take(src, None, buf)
-            key = buf.tobytes()
-            if key == last[0]:
+            # every tracker sees its values, so each remembers what is set now
+            due[:] = [s for idx, changed, s in groups if changed(buf[idx])]
+            if not due:
                 return    # unchanged inputs: no input event, no solver restart
-            last[0], now[0] = key, t
+            now[0] = t
             me.set_inputs(apply, discrete)
             if self.log.error_count:
                 self._check(t)
@@ -166,9 +211,10 @@ class ModelExchangeSlot:
         return op
 
     def make_step(self) -> Callable[[float, float], None]:
-        me = self.me
+        me, memory = self.me, self._memory
 
         def op(t: float, dt: float) -> None:
+            memory.initial = False
             try:
                 me.do_step(t, dt)
             finally:

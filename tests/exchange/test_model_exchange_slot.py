@@ -164,3 +164,24 @@ def test_an_ssp_export_keeps_the_model_exchange_interface(tmp_path):
     with zipfile.ZipFile(ssp) as z:
         assert 'implementation="ModelExchange"' in z.read("SystemStructure.ssd").decode()
     assert check_scenario(ssp).components[0].interface == "model-exchange"
+
+
+def test_set_memory_gives_tick_0_the_values_of_initialisation_and_later_operations_their_own():
+    """Until the slot's first step an operation starts from what initialisation mode set (in any
+    batches); one first called after it starts empty, so its first values are set (the later
+    ticks' own operations keep their tick-1 input event, which CVode's results depend on)."""
+    from orchestration.fmi.me_slot import _SetMemory
+
+    memory = _SetMemory(["a", "b", "c"])
+    memory.tracker(["a"])(np.array([1.0]))               # initialisation mode, in two batches
+    memory.tracker(["b", "c"])(np.array([2.0, -0.0]))
+    tick0 = memory.tracker(["a", "b"])
+    later = memory.tracker(["a", "b"])
+    assert not tick0(np.array([1.0, 2.0]))
+    assert memory.tracker(["c"])(np.array([0.0]))        # -0.0 and 0.0 differ, byte for byte
+    memory.initial = False                               # the first step
+    assert later(np.array([1.0, 2.0]))
+    assert not later(np.array([1.0, 2.0]))
+    assert tick0(np.array([1.0, 3.0])) and not tick0(np.array([1.0, 3.0]))
+    nan = np.array([np.nan, 2.0])
+    assert later(nan) and not later(nan.copy())

@@ -125,13 +125,69 @@ def test_stairs_counter_leaves_model_exchange_as_fmpy_counts_it_and_comes_back(v
     assert len(ref) == len(counter) - 1 and counter[0] == 1 and counter[-2] == 9
     for name in ("cs.Int32_output", "me.Int32_output", "me.Float64_discrete_output"):
         np.testing.assert_array_equal(b.signal(name), counter, err_msg=name)
-    # per loop: the value set in initialisation mode, tick 0's first set (a closure of its own),
-    # then one input event per change of the counter (at 1, 2, ... 9 s), none at the other ticks
+    # per loop: the value set in initialisation mode (tick 0 finds it unchanged), then one input
+    # event per change of the counter (at 1, 2, ... 9 s), none at the other ticks
     per_loop = [(round(t, 9), discrete) for name, t, discrete in events if name == "me"]
-    assert len(per_loop) == 2 * 11
-    assert per_loop[:11] == per_loop[11:]
-    assert per_loop[:11] == [(0.0, True), (0.0, True)] + [(float(s), True) for s in range(1, 10)]
+    assert len(per_loop) == 2 * 10
+    assert per_loop[:10] == per_loop[10:]
+    assert per_loop[:10] == [(0.0, True)] + [(float(s), True) for s in range(1, 10)]
     assert counter[-1] == 10
+
+
+def _spy_input_events(monkeypatch) -> list[tuple[str, float, bool]]:
+    """(instance, time, initialisation over) of every ModelExchangeFmu.set_inputs call from now on."""
+    calls: list[tuple[str, float, bool]] = []
+    original = ModelExchangeFmu.set_inputs
+
+    def spy(self, apply, discrete):
+        calls.append((self.name, self.time, self.initialized))
+        return original(self, apply, discrete)
+
+    monkeypatch.setattr(ModelExchangeFmu, "set_inputs", spy)
+    return calls
+
+
+@pytest.mark.parametrize("system", ["gauss-seidel", "delayed-edge", "jacobi"])
+@pytest.mark.parametrize("version", VERSIONS)
+def test_inputs_set_in_initialisation_mode_are_not_set_again_at_t0(version, system, monkeypatch, tmp_path):
+    """A batch of Float64 inputs (``real``: set_real) and one of mixed types (``typed``: one call
+    per type) are set once in initialisation mode; tick 0 finds the same values and makes no input
+    event. Each later tick's new sine value is one input event, in both loops. A delayed edge
+    elsewhere in the system gives tick 0 operations of their own, beside the later ticks'; Jacobi
+    sets inputs in phase B (not at the last tick), after initialising in Gauss-Seidel order."""
+    model_exchange_only(REFMUS / version / "Feedthrough.fmu", tmp_path / "ft_me.fmu")
+    comps = {"src": "sine",
+             "real": {"fmu": "ft_me.fmu", "inputs": {"Float64_discrete_input": 2.5}},
+             "typed": {"fmu": "ft_me.fmu", "inputs": {"Int32_input": -7, "Boolean_input": True}}}
+    conns = [("src.y", "real.Float64_continuous_input"), ("src.y", "typed.Float64_continuous_input")]
+    if system == "delayed-edge":
+        comps["g"] = "gain"
+        conns.append(("src.y", "g.u", {"delay": 1, "initial": 0.0}))
+    d = scenario(comps, conns, stop=0.5, step=0.05, output={"interval": 1},
+                 algorithm="jacobi" if system == "jacobi" else "gauss-seidel")
+    # every output recorded, so each component's inputs are one batch (a Float64 one, a mixed one)
+    st = check_scenario(write(tmp_path, d))
+    assert [(st.components[ci].name, names) for ci, kind, names in st.init_ops
+            if kind == "set" and ci in (1, 2)] == [
+        ("real", ["Float64_continuous_input", "Float64_discrete_input"]),
+        ("typed", ["Float64_continuous_input", "Int32_input", "Boolean_input"])]
+    calls = _spy_input_events(monkeypatch)
+    a, b = both(monkeypatch, write(tmp_path, d))
+    assert a.ok, a.error
+    assert_same(a, b)
+    y = b.signal("src.y")
+    # Jacobi reads each output before the tick's inputs are set
+    seen = np.r_[y[0], y[:-1]] if system == "jacobi" else y
+    np.testing.assert_array_equal(b.signal("real.Float64_continuous_output"), seen)
+    assert list(b.signal("typed.Int32_output")) == [-7.0] * len(y)
+    changed = [round(float(t), 9) for t, y1, y0 in zip(b.time[1:], y[1:], y[:-1]) if y1 != y0]
+    assert len(changed) == len(y) - 1
+    if system == "jacobi":
+        changed = changed[:-1]
+    for name in ("real", "typed"):
+        mine = [(round(t, 9), done) for n, t, done in calls if n == name]
+        per_loop = [(0.0, False)] + [(t, True) for t in changed]
+        assert mine == 2 * per_loop, name
 
 
 @pytest.mark.parametrize("version", VERSIONS)
