@@ -33,6 +33,12 @@ from orchestration.fmi.arrays import array_runs, batch_vrs
 from orchestration.fmi.model_exchange import ModelExchangeFmu, SolverSettings
 
 
+def _called_back(op):
+    """``op``, marked as what the C loop calls back in Python and names so (master/cloop.py)."""
+    op.python_only = "model exchange"
+    return op
+
+
 class _SetMemory:
     """What a slot's set operations compare their values with, to skip a batch that did not change.
 
@@ -162,7 +168,7 @@ class ModelExchangeSlot:
             me.set_real(vrs, buf)
             if self.log.error_count:
                 self._check(t)
-        return op
+        return _called_back(op)
 
     def _typed_set(self, names: list[str], ext: np.ndarray, src: np.ndarray) -> Callable[[float], None]:
         """A batch of several types: typed.py's call of each type whose values changed, all inside
@@ -190,7 +196,7 @@ class ModelExchangeSlot:
             me.set_inputs(apply, discrete)
             if self.log.error_count:
                 self._check(t)
-        return op
+        return _called_back(op)
 
     def make_get(self, names: list[str], ext: np.ndarray, lo: int, hi: int) -> Callable[[float], None]:
         me = self.me
@@ -200,7 +206,7 @@ class ModelExchangeSlot:
             def op(t: float) -> None:
                 with me._calls("getting outputs", t):
                     get(t)
-            return op
+            return _called_back(op)
         vrs = batch_vrs(self.cs.itf, names)
         n = len(names)
 
@@ -208,7 +214,7 @@ class ModelExchangeSlot:
             ext[lo:hi] = me.get_real(vrs, n)
             if self.log.error_count:
                 self._check(t)
-        return op
+        return _called_back(op)
 
     def make_step(self) -> Callable[[float, float], None]:
         me, memory = self.me, self._memory
@@ -221,7 +227,7 @@ class ModelExchangeSlot:
                 self.fatal = me.fatal
             if self.log.error_count:
                 self._check(t + dt)
-        return op
+        return _called_back(op)
 
     def close(self, failed: bool = False) -> None:
         if self.me is not None:

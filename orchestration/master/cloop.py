@@ -11,9 +11,10 @@ An operation that carries a ``plan`` (a list of :class:`~orchestration.fmi.calls
 its closure calls, built by the call paths, ``fmi/typed.py`` and, for a transformed connection,
 ``master/layout.py``) runs as those calls; one without (a String connection or recorded String,
 a model-exchange component) is called from C as its Python closure, with the GIL held, and what
-it raises is raised as the Python loop raises it. So every FMU run takes the C loop, except where
-:func:`unsupported` says why not (``run.json``: ``loop``, ``loop_note``; ``--profile`` prints
-it): ``MARINE_FMU_LOOP=python``, a C module that was not compiled, the no-FMI mode (the
+it raises is raised as the Python loop raises it; :meth:`CTicks.callback_note` names those
+operations and why each has no plan (``run.json``: ``loop_callbacks``; ``--profile`` prints it).
+So every FMU run takes the C loop, except where :func:`unsupported` says why not (``run.json``:
+``loop``, ``loop_note``; ``--profile`` prints it): ``MARINE_FMU_LOOP=python``, a C module that was not compiled, the no-FMI mode (the
 reference of the benchmarks' FMU/no-FMI ratio, kept on the Python loop on purpose), or an
 observer that wraps the operations itself and cannot take the C loop's timings instead (the
 profiler can).
@@ -55,6 +56,10 @@ def wanted() -> str:
     return want
 
 
+#: Why an operation is called back as its Python closure, where the closure does not say
+#: (an operation that has no plan may say why in ``python_only``).
+NO_PLAN = "no C plan"
+
 NO_FMI = ("the no-FMI mode runs on the Python loop: it is the reference the FMU/no-FMI ratio of the "
           "benchmarks is measured against")
 
@@ -85,9 +90,12 @@ class CTicks:
     def __init__(self, first: Operations, rest: Operations, comps, ctx, recs: list[Observer],
                  timers: list[Observer]):
         self.ctx, self.recs, self.timers = ctx, recs, timers
+        self.comp_names = [c.name for c in comps]
         self.calls: list[PlanCall] = []
         self.owner: list[tuple[int, str]] = []        # (component index, "set"|"get"|"step") per call
-        self.callbacks = 0                             # operations called back as Python closures
+        # (component, kind, why) of each operation called back as its Python closure
+        self.callbacks: list[tuple[str, str, str]] = []
+        self.n_ops = 0
         ops = []
         for (ci, kind, op), (_ci, _kind, op0) in zip(rest.a, first.a):
             ops += self._add(ci, kind, op, op0, comps[ci].step_multiple)
@@ -114,14 +122,28 @@ class CTicks:
     def _add(self, ci: int, kind: str, op: Callable, op0: Callable, m: int) -> list[tuple]:
         """The plan's tuples of one operation (``op0``: the same operation at tick 0). One without
         a plan of its own is called back as its Python closure (op0 at tick 0, op later)."""
-        plans = _plans(op, op0, kind)
+        plan, plan0, why = _plans(op, op0, kind)
         out = []
-        for pc, pc0 in zip(*plans):
+        for pc, pc0 in zip(plan, plan0):
             self.calls.append(pc)
             self.owner.append((ci, kind))
             out.append(_encode(pc, pc0, m) + (ci, int(kind == "set")))
-        self.callbacks += int(plans[0][0].kind in (PYTHON, PYTHON_STEP))
+        self.n_ops += 1
+        if why is not None:
+            self.callbacks.append((self.comp_names[ci], kind, why))
         return out
+
+    def callback_note(self) -> str | None:
+        """Which operations run as Python closures called back from C, and why, e.g. ``"3 of 9
+        operations called back in Python: me set, get, step (model exchange)"``; None where every
+        operation runs as its plan."""
+        if not self.callbacks:
+            return None
+        kinds: dict[tuple[str, str], list[str]] = {}
+        for name, kind, why in self.callbacks:
+            kinds.setdefault((name, why), []).append(kind)
+        parts = [f"{name} {', '.join(ks)} ({why})" for (name, why), ks in kinds.items()]
+        return f"{len(self.callbacks)} of {self.n_ops} operations called back in Python: {'; '.join(parts)}"
 
     def span(self, k: int, k_end: int) -> None:
         every = self.ctx.every
@@ -207,13 +229,16 @@ class CTicks:
                            "which its instance does not count as a failure")
 
 
-def _plans(op: Callable, op0: Callable, kind: str) -> tuple[list[PlanCall], list[PlanCall]]:
-    """The calls of an operation at later ticks and at tick 0: its own plan, or its closures."""
-    if hasattr(op, "plan") and hasattr(op0, "plan") and len(op.plan) == len(op0.plan):
-        return op.plan, op0.plan
+def _plans(op: Callable, op0: Callable, kind: str) -> tuple[list[PlanCall], list[PlanCall], str | None]:
+    """The calls of an operation at later ticks and at tick 0: its own plan, or its closures; and
+    why the closures (None for the plan)."""
+    plan, plan0 = getattr(op, "plan", None), getattr(op0, "plan", None)
+    if plan is not None and plan0 is not None and len(plan) == len(plan0):
+        return plan, plan0, None
+    why = getattr(op, "python_only", None) or getattr(op0, "python_only", None) or NO_PLAN
     py = PYTHON_STEP if kind == "step" else PYTHON
     return ([PlanCall(py, 0, "Float64", op, 0, hold_gil=True, call=f"its {kind} operation in Python")],
-            [PlanCall(py, 0, "Float64", op0, 0, hold_gil=True, call=f"its {kind} operation in Python")])
+            [PlanCall(py, 0, "Float64", op0, 0, hold_gil=True, call=f"its {kind} operation in Python")], why)
 
 
 def _at(a) -> int:

@@ -147,6 +147,7 @@ class Execution:
         # recorded String outputs: "comp.var" -> [(t, text)] at t0 and at every change
         self.string_log: dict[str, list[tuple[float, str]]] = {f"{st.components[ci].name}.{v}": [] for ci, v in st.strings}
         self.loop, self.loop_note = "", None    # "c" or "python", and why not C (master/cloop.py)
+        self.loop_callbacks: str | None = None  # on the C loop: what it calls back in Python, and why
         self.runner: cloop.CTicks | None = None
 
     def run(self) -> RunEnd:
@@ -291,6 +292,7 @@ class Execution:
             self._loop = (ctx, first, rest, recs)     # what an early end (an FMU's terminate request) needs
             timers = [o for o in self.observers if overrides(o, "on_plan_times")]
             runner = self.runner = cloop.CTicks(first, rest, comps, ctx, recs, timers)
+            self.loop_callbacks = runner.callback_note()
             span0 = span = runner.span
         else:
             self.loop = "python"
@@ -531,7 +533,7 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     end = run.run()
     res = RunResult(run.layout.columns, rec.table.copy(), run.layout.units, end.error is None, end.error, str(scen.source), csv_path,
                     None, end.wall, end.ticks, end.ticks * scen.step, prof.profile if prof else None, end.setup, st,
-                    end.terminated, run.string_log, run.loop, run.loop_note)
+                    end.terminated, run.string_log, run.loop, run.loop_note, run.loop_callbacks)
     if out_dir is not None:
         rec.write_npz(npz_path)
         res.npz_path = npz_path
@@ -548,7 +550,8 @@ def _run_info(res: RunResult, st: SystemStructure, t_stop: float) -> dict:
             "start": scen.start, "stop": t_stop, "step": scen.step, "steps_done": res.steps,
             "wall_time_s": res.wall_time, "setup_time_s": res.setup_time,
             "real_time_factor": res.real_time_factor, "csv": res.csv_path.name, "npz": res.npz_path.name,
-            "algorithm": st.algorithm, "loop": res.loop, "loop_note": res.loop_note}
+            "algorithm": st.algorithm, "loop": res.loop, "loop_note": res.loop_note,
+            "loop_callbacks": res.loop_callbacks}
     if res.strings:
         info["strings"] = {name: [{"time": t, "value": text} for t, text in entries]
                            for name, entries in res.strings.items()}

@@ -36,6 +36,7 @@ class RunResult:
     strings: dict[str, list[tuple[float, str]]] | None = None   # recorded String outputs: (t, text) at each change
     loop: str = ""                           # the tick loop that ran: "c" or "python" (master/cloop.py)
     loop_note: str | None = None             # why not the C loop (None when it ran)
+    loop_callbacks: str | None = None        # on the C loop: the operations it calls back in Python, and why
 
     @property
     def termination_note(self) -> str | None:
@@ -50,7 +51,9 @@ class RunResult:
     @property
     def loop_text(self) -> str:
         """The loop that ran, in words (``run --profile`` prints it)."""
-        return "C executor" if self.loop == "c" else f"Python ({self.loop_note})"
+        if self.loop != "c":
+            return f"Python ({self.loop_note})"
+        return f"C executor, {self.loop_callbacks}" if self.loop_callbacks else "C executor"
 
     @property
     def time(self) -> np.ndarray:

@@ -37,6 +37,7 @@ def string_transfers(comps: list, adapters: list) -> list[tuple[int, str, Callab
             for get, _dnames in gets:
                 texts += get(t)
             put(texts, t)
+        op.python_only = "String connection"
         out.append((di, "set", op))
     return out
 
@@ -57,6 +58,7 @@ def string_records(st, adapters: list, log: dict[str, list[tuple[float, str]]]
             for entries, text in zip(logs, get(t)):
                 if not entries or entries[-1][1] != text:
                     entries.append((t, text))
+        op.python_only = "recorded String output"
         out.append((ci, "get", op))
     return out
 

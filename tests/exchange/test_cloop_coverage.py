@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from orchestration import run_scenario
+from orchestration.cli import main
 from orchestration.master import cloop
 from orchestration.master.recorder import read_csv
 from tests.core.helpers import scenario, write
@@ -219,3 +221,27 @@ def test_a_plan_with_a_python_operation_never_releases_the_gil():
     with pytest.raises(TypeError, match="expected the two closures of a Python operation"):
         mod.Plan(((5,) + (0,) * 10 + (1,) + (0,) * 6,), 1, ext.ctypes.data, 1, 1, 0.0, 0.1, 1, 0, 0, 0, 0, 0, False,
                  False, progress.ctypes.data, None, ())
+
+
+def test_the_c_loop_names_the_operations_it_calls_back_in_python(fmus_built, monkeypatch, tmp_path, capsys):
+    """A model-exchange component (each of its operations), a String connection (its
+    destination's set) and a recorded String output (its component's get) have no plan: the
+    C loop calls them back, and ``--profile`` and run.json say which and why; a run whose every
+    operation has a plan says nothing more than that it ran in C."""
+    monkeypatch.delenv("MARINE_FMU_LOOP", raising=False)
+    me, cs = _me_only(tmp_path, "fmi3", "Feedthrough"), _refmu(tmp_path, "fmi3", "Feedthrough")
+    d = scenario({"src": "sine", "me": me, "cs": cs, "cs2": cs},
+                 [("src.y", "me.Float64_continuous_input"), ("cs.String_output", "cs2.String_input")],
+                 stop=0.2, step=0.05, output={"variables": ["me.Float64_continuous_output", "cs.String_output"]})
+    out = tmp_path / "out"
+    assert main(["run", str(write(tmp_path, d)), "--profile", "--out", str(out), "--no-plot", "-q"]) == 0
+    note = ("5 of 9 operations called back in Python: me set, get, step (model exchange); "
+            "cs2 set (String connection); cs get (recorded String output)")
+    assert f"  loop: C executor, {note}\n" in capsys.readouterr().out
+    info = json.loads((out / "run.json").read_text())
+    assert (info["loop"], info["loop_note"], info["loop_callbacks"]) == ("c", None, note)
+    res = run_scenario(write(tmp_path, scenario({"src": "sine", "g": "gain"}, [("src.y", "g.u")]), "plain.toml"))
+    assert (res.loop, res.loop_callbacks, res.loop_text) == ("c", None, "C executor")
+    monkeypatch.setenv("MARINE_FMU_LOOP", "python")
+    res = run_scenario(write(tmp_path, d))
+    assert (res.loop, res.loop_callbacks, res.loop_text) == ("python", None, "Python (MARINE_FMU_LOOP=python)")
