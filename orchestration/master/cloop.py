@@ -233,9 +233,18 @@ def _plans(op: Callable, op0: Callable, kind: str) -> tuple[list[PlanCall], list
     """The calls of an operation at later ticks and at tick 0: its own plan, or its closures; and
     why the closures (None for the plan)."""
     plan, plan0 = getattr(op, "plan", None), getattr(op0, "plan", None)
-    if plan is not None and plan0 is not None and len(plan) == len(plan0):
-        return plan, plan0, None
-    why = getattr(op, "python_only", None) or getattr(op0, "python_only", None) or NO_PLAN
+    if plan is not None and plan0 is not None:
+        if len(plan) == len(plan0):
+            return plan, plan0, None
+        # The C loop pairs tick 0's calls with the later ticks' one by one. The shipped call paths
+        # never differ (a plan follows from its batch's names and types, and layout.py gives tick 0
+        # the later ticks' transformation calls); a new one that does runs here, correct but slow.
+        why = f"its tick-0 plan has {len(plan0)} calls, the later ticks' {len(plan)}"
+    elif plan is not None or plan0 is not None:
+        which = "tick-0" if plan is None else "later ticks'"
+        why = f"only its {which} operation has a plan"
+    else:
+        why = getattr(op, "python_only", None) or getattr(op0, "python_only", None) or NO_PLAN
     py = PYTHON_STEP if kind == "step" else PYTHON
     return ([PlanCall(py, 0, "Float64", op, 0, hold_gil=True, call=f"its {kind} operation in Python")],
             [PlanCall(py, 0, "Float64", op0, 0, hold_gil=True, call=f"its {kind} operation in Python")], why)

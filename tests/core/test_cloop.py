@@ -209,3 +209,42 @@ def test_a_plan_call_that_does_not_say_whether_it_needs_the_gil_is_refused():
     pc = PlanCall(STEP, 2, "Float64", 1, 1, call="fmi2DoStep")
     with pytest.raises(TypeError, match="hold_gil"):
         _encode(pc, pc, 1)
+
+
+@needs_c
+@pytest.mark.parametrize("tick0", ["longer", "none"])
+def test_an_operation_whose_tick_0_plan_differs_runs_in_python_and_the_note_says_why(fmus_built, monkeypatch,
+                                                                                   tmp_path, tick0):
+    """The C loop pairs tick 0's calls with the later ticks' one by one: an operation whose tick-0
+    plan has other calls (here twice the later ticks', or none) runs as its two closures instead,
+    which the loop's note names, with the same results. The shipped call paths never build such a
+    pair (their plans follow from the batch alone); a delayed edge gives tick 0 operations of its own."""
+    from orchestration.master.execution import Execution
+
+    d = lag_step(stop=0.5)
+    d["connections"][0].update(delay=1, initial=0.0)
+    path = write(tmp_path, d)
+    monkeypatch.delenv("MARINE_FMU_LOOP", raising=False)
+    plain = run_scenario(path)
+    assert plain.loop == "c" and plain.loop_callbacks is None
+    build = Execution._build
+
+    def mismatched(self, first_tick):
+        ops = build(self, first_tick)
+        for i, (ci, kind, setter) in enumerate(ops.a):
+            if first_tick and (self.st.components[ci].name, kind) == ("plant", "set"):
+                def wrapped(t, setter=setter):
+                    setter(t)
+                if tick0 == "longer":
+                    wrapped.plan = setter.plan * 2
+                ops.a[i] = (ci, kind, wrapped)
+        return ops
+
+    monkeypatch.setattr(Execution, "_build", mismatched)
+    a, b = both(monkeypatch, path)
+    assert_same(a, b)
+    assert np.array_equal(b.table, plain.table)
+    why = "its tick-0 plan has 2 calls, the later ticks' 1" if tick0 == "longer" else "only its later ticks' operation has a plan"
+    assert b.loop_callbacks == f"1 of 5 operations called back in Python: plant set ({why})"
+    assert b.loop_text == f"C executor, {b.loop_callbacks}"
+    assert np.ptp(b.signal("plant.y")) > 0.5
