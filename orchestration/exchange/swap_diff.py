@@ -318,6 +318,8 @@ def _check_step(sw: _Swap) -> None:
     """The communication step against what the new FMU can take: a shorter last step, a fixed
     internal step that must divide the steps, a DefaultExperiment step as a hint."""
     name, new_file, scen = sw.name, sw.new_file, sw.scen
+    if not scen.timed:   # [simulation] has no usable stop or step (reported): no step to compare
+        return
     m, h = scen.components[name].step_multiple, scen.step
     comm = m * h
     n = scen.n_steps

@@ -93,6 +93,10 @@ class Scenario:
     plot: list[str] | None = None   # ports drawn by `run`'s overview plot (default: the first recorded)
     needs_state: bool = False     # every component must support FMU state save/restore
     strict: bool = False          # refuse FMUs whose model description does not conform (--strict)
+    # False when [simulation] gave no usable stop or step (reported already): the components,
+    # connections and outputs are still checked against the FMUs, so one pass lists every problem,
+    # but nothing that counts steps is, and the scenario never runs (stop and step are stand-ins).
+    timed: bool = True
 
     def state_needed(self, name: str) -> str | None:
         """Where the scenario declares that component ``name`` needs state save/restore, or None."""
@@ -104,7 +108,10 @@ class Scenario:
     @property
     def n_steps(self) -> int:
         """Number of base steps from start to stop (stop is rounded to the step grid); 0 when
-        stop - start overflows (start = 1e308, stop = -1e308: reported by the parser already)."""
+        stop - start overflows (start = 1e308, stop = -1e308: reported by the parser already)
+        or the scenario is not ``timed``."""
+        if not self.timed:
+            return 0
         n = (self.stop - self.start) / self.step
         return int(round(n)) if math.isfinite(n) else 0
 
@@ -204,10 +211,12 @@ def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR
     comps = _parse_components(data.get("components"), scen_dir, fmu_dir, trusted, problems)
     conns = _parse_connections(data.get("connections", []), problems)
     out = _parse_output(data.get("output", {}), problems)
-    if sim.stop is None or sim.step is None:
-        return None
-    return Scenario(source, sim.start, sim.stop, sim.step, sim.algorithm, comps, conns, out.variables,
-                    out.interval, str(data.get("title", "")), needs_state=sim.needs_state, plot=out.plot)
+    timed = sim.stop is not None and sim.step is not None
+    step = sim.step if sim.step is not None else 1.0        # stand-ins: an untimed scenario never runs
+    stop = sim.stop if timed else sim.start + step
+    return Scenario(source, sim.start, stop, step, sim.algorithm, comps, conns, out.variables,
+                    out.interval, str(data.get("title", "")), needs_state=sim.needs_state, plot=out.plot,
+                    timed=timed)
 
 
 @dataclass

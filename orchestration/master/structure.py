@@ -197,9 +197,10 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     driven, attempted, skipped = _resolve_connections(scen, comps, idx, problems)
     _resolve_fixed_inputs(scen, comps, driven, attempted, skipped, problems, notes)
     problems += state_problems(scen, comps)
-    problems += variable_step_problems(comps, scen.n_steps, scen.step)
-    for cs in comps:
-        notes += fixed_step_notes(cs, scen.n_steps, scen.step)
+    if scen.timed:   # else [simulation] has no usable stop or step (reported): nothing to count
+        problems += variable_step_problems(comps, scen.n_steps, scen.step)
+        for cs in comps:
+            notes += fixed_step_notes(cs, scen.n_steps, scen.step)
     interface_declarations(comps, scen, problems, notes)
     strings: list[tuple[int, str]] = []
     recorded = _resolve_recorded(scen, comps, idx, problems, notes, strings)

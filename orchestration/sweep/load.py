@@ -269,7 +269,8 @@ def _load_scenario(path: Path | None, no_fmi: bool, fmu_dir: Path, problems: lis
         st = resolve(scen, itfs, no_fmi, sp, None)
         if st is not None:
             target.recorded = [f"{st.components[ci].name}.{v}" for ci, v in st.recorded]
-        target.start, target.stop = scen.start, scen.stop
+        if scen.timed:   # else its missing stop or step is reported: no stop time to compare with
+            target.start, target.stop = scen.start, scen.stop
         if not sp:
             target.scenario, target.interfaces = scen, itfs
     problems += [f"scenario {path.name}: {p}" for p in sp]

@@ -172,6 +172,27 @@ def test_all_problems_are_reported_at_once(tmp_path):
     assert "expected a step > 0 s" in msg and "unknown block 'nosuch'" in msg
 
 
+@pytest.mark.parametrize("edit", ["typo", "no_step", "no_table"])
+def test_a_simulation_table_without_stop_or_step_still_checks_the_rest(tmp_path, edit):
+    """Without a usable stop or step nothing can run, but the components, connections and
+    outputs are still checked: one `check` lists every problem of the file."""
+    d = good()
+    if edit == "typo":
+        d["simulation"]["stpo"] = d["simulation"].pop("stop")
+    elif edit == "no_step":
+        del d["simulation"]["step"]
+    else:
+        del d["simulation"]
+    d["components"]["plant"]["parameters"] = {"TT": 1.0}
+    d["connections"].append({"from": "srcc.y", "to": "plant.u"})
+    d["output"] = {"variables": ["plant.yy"]}
+    msg = problems(tmp_path, d)
+    assert re.search(r"\[simulation\]: missing '(stop|step)'", msg), msg
+    assert "plant has no parameter 'TT' (did you mean 'T'?)" in msg
+    assert "unknown component 'srcc' (did you mean 'src'?)" in msg
+    assert "[output].variables: plant has no output 'yy'; its outputs: y" in msg
+
+
 def test_algebraic_loop_is_named_and_a_delay_breaks_it(tmp_path):
     d = scenario({"a": "gain", "b": {"fmu": "sum", "inputs": {"u2": 1.0}}},
                  [("a.y", "b.u1"), ("b.y", "a.u")], stop=1.0, step=0.1)
