@@ -89,7 +89,8 @@ def _swap_first(args) -> tuple[int, Any]:
 
 
 def cmd_check(args) -> int:
-    from orchestration.master.api import check_scenario
+    from orchestration.master.api import check_scenario, stop_problems
+    from orchestration.master.execution import horizon
     from orchestration.sweep import check_sweep_file, is_sweep_file
 
     if is_sweep_file(args.scenario):  # a sweep file (scenarios/sweeps/): its own checks, `make check` too
@@ -102,8 +103,13 @@ def cmd_check(args) -> int:
         st = check_scenario(args.scenario, no_fmi=args.no_fmi, overrides=_parse_sets(args.set), stop=args.stop,
                             algorithm=args.algorithm, strict=args.strict)
     scen = st.scenario
+    if args.stop is not None:   # checked as `run --stop` checks it, so check passes what run accepts
+        problems = stop_problems(st, args.stop)
+        if problems:
+            raise ScenarioError(problems, args.scenario)
+    _t_stop, n_steps = horizon(st, args.stop)
     print(f"{args.scenario}: OK ({len(st.components)} components, {len(scen.connections)} connections, "
-          f"{scen.n_steps} steps of {scen.step:g} s, {st.algorithm})")
+          f"{n_steps} steps of {scen.step:g} s, {st.algorithm})")
     order = []
     for ci, kind, _names in st.phase_a:
         nm = st.components[ci].name
@@ -389,7 +395,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE")
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu",
                    help="diff a replacement FMU's interface against COMP's for this scenario (exit 2 if unsafe)")
-    p.add_argument("--stop", type=float, help="the stop time of an OSP configuration without <EndTime> [s]")
+    p.add_argument("--stop", type=float, help="check a run stopped earlier, as run --stop [s] (an OSP "
+                                              "configuration's stop time)")
     _loading_options(p)
     p.set_defaults(func=cmd_check)
 

@@ -134,8 +134,9 @@ def export_osp(scenario: str | Path, out_dir: str | Path, *, swaps: dict[str, st
     from orchestration.master.api import stop_problems
 
     st = check_scenario(scenario, overrides=overrides, swaps=swaps, stop=stop)
-    if stop is not None and stop_problems(st, stop):
-        raise ScenarioError(stop_problems(st, stop), str(scenario))
+    problems = stop_problems(st, stop, later=True) if stop is not None else []
+    if problems:
+        raise ScenarioError(problems, str(scenario))
     files = fmu_file_names(st.components)   # the same file names as an SSP export
     config = build_config(st, files, stop)        # before anything is written: a refusal leaves no half export
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -70,18 +70,23 @@ def run_structure(st: SystemStructure, stop: float | None = None, out_dir: str |
                    timeout=timeout)
 
 
-def stop_problems(st: SystemStructure, stop: float) -> list[str]:
-    """An earlier stop time (``--stop``) is checked as the file's: after start, on the step grid,
-    and the last step of every component one its FMU can take."""
+def stop_problems(st: SystemStructure, stop: float, *, later: bool = False) -> list[str]:
+    """A stop time from the command line (``--stop``) is checked as the file's: after start, on
+    the step grid, and the last step of every component one its FMU can take. ``run`` and
+    ``check`` only shorten a run: a later stop is refused rather than quietly cut back to the
+    file's; an export (``later``) writes the stop time it is given, so there it may be later."""
     scen = st.scenario
     if not (stop > scen.start):
         return [f"--stop: expected a time after start ({scen.start} s), got {stop}"]
-    if not stop < scen.stop:
-        return []   # the run ends at the file's stop time
+    if stop == scen.stop:
+        return []
+    if stop > scen.stop and not later:
+        return [f"--stop: expected a time up to the scenario's stop ({scen.stop:.10g} s), got {stop:.10g}: "
+                f"--stop shortens a run; for a longer one raise [simulation].stop"]
     grid = grid_problems(scen.start, stop, scen.step, "--stop")
     if grid:
         return grid
-    _t_stop, n = horizon(st, stop)
+    n = int(round((stop - scen.start) / scen.step))
     return variable_step_problems(st.components, n, scen.step, where="--stop - start")
 
 

@@ -361,6 +361,29 @@ def test_run_stop_off_the_step_grid_is_refused_as_in_the_file(tmp_path, capsys):
     assert code == 0
 
 
+def test_check_stop_is_checked_as_run_checks_it(tmp_path, capsys):
+    """`check --stop T` passes exactly what `run --stop T` accepts, and counts the steps to T."""
+    scen = str(write(tmp_path, good()))
+    code, err = cli(["check", scen, "--no-fmi", "--stop", "0.5005"], capsys)
+    assert code == 2 and "--stop: stop - start = 0.5005 s is not a whole number of steps of 0.01 s" in err, err
+    code, err = cli(["check", scen, "--no-fmi", "--stop", "-1"], capsys)
+    assert code == 2 and "--stop: expected a time after start (0.0 s), got -1.0" in err, err
+    assert main(["check", scen, "--no-fmi", "--stop", "0.5"]) == 0
+    assert "50 steps of 0.01 s" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("command", ["run", "check"])
+@pytest.mark.parametrize("stop", ["2", "inf"])
+def test_a_stop_after_the_files_is_refused_rather_than_cut_back(tmp_path, capsys, command, stop):
+    scen = str(write(tmp_path, good()))
+    extra = ["-q", "--no-plot", "--out", str(tmp_path / "o")] if command == "run" else []
+    code, err = cli([command, scen, "--no-fmi", "--stop", stop, *extra], capsys)
+    assert code == 2, err
+    assert re.search(r"--stop: expected a time up to the scenario's stop \(1 s\), got (2|inf): --stop shortens a "
+                     r"run; for a longer one raise \[simulation\]\.stop", err), err
+    assert not (tmp_path / "o" / "scen.csv").exists()
+
+
 def test_a_duplicate_key_is_named(tmp_path):
     text = toml_text(good()).replace("step = 0.01\n", "step = 0.01\nstop = 2.0\n")
     with pytest.raises(ScenarioError, match=r"broken TOML: Cannot overwrite a value .*: key 'simulation\.stop' is "
