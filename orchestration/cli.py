@@ -412,7 +412,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("out", help="the .ssp file to write")
     p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu", help="replace a component's FMU in the export")
-    p.add_argument("--stop", type=float, help="the stop time of an OSP configuration without <EndTime> [s]")
+    p.add_argument("--stop", type=float, help="the stop time written (default: the scenario's) [s]")
     p.set_defaults(func=cmd_export_ssp)
 
     _add_export_fmu(sub)

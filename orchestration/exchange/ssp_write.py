@@ -15,6 +15,7 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any, Callable
 
+from orchestration.errors import ScenarioError
 from orchestration.exchange.ssp_schema import (ANNOTATION, FMU_MIME, SSD_NAME, SspError, _q, fmu_unit_bases,
                                               ssp_type as _ssp_type, validate_ssd)
 
@@ -142,10 +143,11 @@ def _connections(system: ET.Element, comps) -> None:
             _annotation(con, "Connection", delay="1", initial=repr(float(src.value)))
 
 
-def build_ssd(st, fmu_names: dict[str, str], name: str) -> bytes:
+def build_ssd(st, fmu_names: dict[str, str], name: str, stop: float | None = None) -> bytes:
     """The SystemStructure.ssd text of a resolved :class:`SystemStructure`.
 
-    ``fmu_names`` maps each component to its file name under ``resources/``.
+    ``fmu_names`` maps each component to its file name under ``resources/``; ``stop``: the
+    DefaultExperiment's stop time (default the scenario's stop).
     """
     scen = st.scenario
     comps = st.components
@@ -174,7 +176,8 @@ def build_ssd(st, fmu_names: dict[str, str], name: str) -> bytes:
         sim["outputVariables"] = " ".join(scen.output_variables)
     _annotation(system, "Simulation", **sim)
     tables.write(root)
-    ET.SubElement(root, _q("ssd", "DefaultExperiment"), startTime=repr(scen.start), stopTime=repr(scen.stop))
+    ET.SubElement(root, _q("ssd", "DefaultExperiment"), startTime=repr(scen.start),
+                  stopTime=repr(float(scen.stop if stop is None else stop)))
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
@@ -203,20 +206,24 @@ def export_ssp(scenario: str | Path, out: str | Path, *, swaps: dict[str, str] |
                stop: float | None = None, warn: Callable[[str], None] | None = None) -> Path:
     """Write scenario ``scenario`` (TOML or SSP) as the SSP archive ``out``; returns ``out``.
 
-    ``warn`` receives each :func:`delay_warnings` message once the archive is written (default:
+    ``stop``: the stop time written (checked as ``run --stop`` checks it, but it may be later than
+    the scenario's; an OSP configuration without ``EndTime`` needs it). ``warn`` receives each :func:`delay_warnings` message once the archive is written (default:
     :func:`warnings.warn`). Raises ``ScenarioError`` when the scenario does not check,
     :class:`SspError` when the archive cannot be written.
     """
-    from orchestration.master.api import check_scenario
+    from orchestration.master.api import check_scenario, stop_problems
     from orchestration.master.scenario import FMU_DIR
 
     scenario, out = Path(scenario), Path(out)
     if out.suffix.lower() != ".ssp":
         raise SspError(f"{out}: expected an output file name ending in .ssp, got {out.name!r}")
     st = check_scenario(scenario, overrides=overrides, swaps=swaps, fmu_dir=fmu_dir or FMU_DIR, stop=stop)
+    stop_refused = stop_problems(st, stop, later=True) if stop is not None else []
+    if stop_refused:
+        raise ScenarioError(stop_refused, str(scenario))
     names = fmu_file_names(st.components)
     name = scenario.stem
-    ssd = build_ssd(st, names, name)
+    ssd = build_ssd(st, names, name, stop)
     problems = validate_ssd(ssd)
     if problems:  # a bug here, not the user's: say so plainly
         raise SspError(f"{out.name}: the generated SystemStructure.ssd does not validate against SSP 1.0: "

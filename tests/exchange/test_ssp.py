@@ -48,6 +48,21 @@ def demo_ssp(fmus_built, tmp_path_factory) -> Path:
     return export_ssp(DEMO, tmp_path_factory.mktemp("ssp") / "lag_loop.ssp")
 
 
+@pytest.mark.parametrize("stop", [2.0, 7.0])
+def test_export_stop_is_the_stop_time_written(fmus_built, tmp_path, capsys, stop):
+    """`export-ssp --stop T` writes T as DefaultExperiment stopTime (earlier or later than the
+    scenario's, as export-osp writes it as EndTime); a T off the step grid is refused."""
+    out = tmp_path / "demo.ssp"
+    assert main(["export-ssp", str(DEMO), str(out), "--stop", str(stop)]) == 0
+    with zipfile.ZipFile(out) as z:
+        ssd = z.read("SystemStructure.ssd").decode()
+    assert f'stopTime="{stop!r}"' in ssd
+    assert check_scenario(out).scenario.n_steps == round(stop / 0.001)
+    assert main(["export-ssp", str(DEMO), str(tmp_path / "off.ssp"), "--stop", "1.0005"]) == 2
+    assert "--stop: stop - start = 1.0005 s is not a whole number of steps of 0.001 s" in capsys.readouterr().err
+    assert not (tmp_path / "off.ssp").exists()
+
+
 def test_export_is_schema_valid_and_holds_components_connections_parameters(demo_ssp):
     with zipfile.ZipFile(demo_ssp) as z:
         names = set(z.namelist())
