@@ -190,7 +190,7 @@ def cmd_info(args) -> int:
     path = Path(args.fmu)
     if not path.suffix and not path.exists():
         path = FMU_DIR / f"{args.fmu}.fmu"
-    if not path.is_file():
+    if not path.exists():   # a folder is read_fmu's to name
         raise UsageError(f"no such FMU: {args.fmu} (built FMUs are in {FMU_DIR}; run `make fmus`)")
     try:
         itf = read_fmu(path)

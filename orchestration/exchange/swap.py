@@ -105,7 +105,7 @@ def _interface(c: Component, no_fmi: bool) -> tuple[Interface | None, str, str |
     """(interface, source label, problem) of a component as the scenario names it."""
     from components.registry import block_class, block_paths
 
-    if c.path is not None and c.path.is_file() and not no_fmi:
+    if c.path is not None and c.path.exists() and not no_fmi:
         try:
             return _sized(read_fmu(c.path), c), _label(c.path), None
         except DescribeError as exc:

@@ -151,6 +151,8 @@ class DescribeError(ValueError):
 def read_fmu(path: str | Path) -> Interface:
     """Interface of an FMU file, from its modelDescription.xml only (no code is loaded)."""
     path = Path(path)
+    if path.is_dir():
+        raise DescribeError(f"{path.name}: a folder, not an FMU file (expected a .fmu zip archive)")
     try:
         with zipfile.ZipFile(path) as z:
             names = z.namelist()

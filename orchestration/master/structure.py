@@ -139,7 +139,7 @@ def load_interfaces(scen: Scenario, no_fmi: bool, problems: list[str], fmus_too:
             continue
         if c.path is None:
             continue
-        if not c.path.is_file():
+        if not c.path.exists():   # a folder is read_fmu's to name
             hint = " (run `make fmus` to build the project's FMUs)" if c.registry_name else ""
             problems.append(f"{where}: FMU file {c.path} does not exist{hint}")
             continue

@@ -396,6 +396,21 @@ def test_a_folder_given_as_the_scenario_is_called_a_folder(tmp_path):
         check_scenario(tmp_path)
 
 
+def test_a_folder_given_as_an_fmu_is_called_a_folder(tmp_path, capsys, fmus_built):
+    """Not 'does not exist' (it does): `check`, `check --swap` and `info` say it is a folder."""
+    (tmp_path / "lag.fmu").mkdir()
+    d = good()
+    d["components"]["plant"]["fmu"] = "lag.fmu"
+    folder = r"lag\.fmu: a folder, not an FMU file \(expected a \.fmu zip archive\)"
+    with pytest.raises(ScenarioError, match=r"\[components\.plant\]: " + folder):
+        check_scenario(write(tmp_path, d))
+    scen = str(write(tmp_path, good(), "good.toml"))
+    code, err = cli(["info", str(tmp_path / "lag.fmu")], capsys)
+    assert code == 2 and re.search("^error: " + folder, err), err
+    assert main(["check", scen, "--swap", f"plant={tmp_path / 'lag.fmu'}"]) == 2
+    assert re.search(r"--swap plant=.*: " + folder, capsys.readouterr().out)
+
+
 def _zip_with_a_corrupt_member(path, member: str) -> None:
     import zipfile
 
