@@ -437,3 +437,20 @@ def test_a_killed_runner_leaves_no_temporary_files(fmus_built):
     assert any(tmp.rglob("*.so")), "the runner extracts its FMUs below its own TMPDIR"
     r.kill()                                         # as on a timeout: no chance to clean up itself
     assert not tmp.exists()
+
+
+def test_the_sweep_example_of_the_docs_runs_and_its_settling_time_is_met_somewhere(fmus_built, tmp_path):
+    """docs/sweeps.md's example as a newcomer copies it: it checks as the page says (6 runs) and
+    its settling-time metric is a number for some runs, not NaN in every run of the table."""
+    import re
+
+    page = (PROJECT / "docs" / "sweeps.md").read_text(encoding="utf-8")
+    text = re.search(r"## The sweep file\s+```toml\n(.*?)```", page, re.S).group(1)
+    demo = PROJECT / "scenarios" / "demo" / "lag_loop.toml"
+    assert 'scenario = "../demo/lag_loop.toml"' in text
+    path = tmp_path / "example.toml"    # its scenario path as it resolves from scenarios/sweeps/
+    path.write_text(text.replace('"../demo/lag_loop.toml"', json.dumps(str(demo))), encoding="utf-8")
+    res = run_sweep(path, workers=1, out_dir=tmp_path / "out", progress=False, plots=False)
+    assert res.ok and len(res.records) == 6, [r["error"] for r in res.records]
+    settled = [r["metrics"]["t_settle"] for r in res.records if math.isfinite(r["metrics"]["t_settle"])]
+    assert settled, [r["metrics"] for r in res.records]
