@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import traceback
+import types
 from typing import Any, ClassVar
 
 import numpy as np
@@ -20,6 +21,14 @@ from components.provenance import PACKAGE_ROOT, block_source_hash
 _F64 = np.dtype(float)
 
 
+def _own_copy(fn: types.FunctionType) -> types.FunctionType:
+    """A function with ``fn``'s code in a code object of its own (inline caches of its own)."""
+    copy = types.FunctionType(fn.__code__.replace(), fn.__globals__, fn.__name__, fn.__defaults__, fn.__closure__)
+    copy.__kwdefaults__, copy.__qualname__, copy.__doc__ = fn.__kwdefaults__, fn.__qualname__, fn.__doc__
+    copy.__dict__.update(fn.__dict__)
+    return copy
+
+
 class FaceCore:
     """Mixin placed before the library's slave class: ``class BlockSlave(FaceCore, Fmi2Slave)``."""
 
@@ -28,6 +37,17 @@ class FaceCore:
     #: The face module whose files the build hash covers beside the block's (set by each face).
     FACE_MODULE: ClassVar[str] = ""
     _STATUS_ERROR: ClassVar[Any] = None
+    #: Methods called at every step, of which each face class gets a copy of its own: Python
+    #: specialises an attribute access for the one class it meets at that place in the code, so
+    #: the seven faces of an AUV run sharing one copy made every ``self._...`` in them a generic
+    #: look-up (55 k of the FMU run's 1 317 k instructions per step). Same code, own inline caches.
+    _PER_CLASS_CODE: ClassVar[tuple[str, ...]] = ()
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        for name in cls._PER_CLASS_CODE:
+            if name not in cls.__dict__:
+                setattr(cls, name, _own_copy(getattr(cls, name)))
 
     def _init_core(self) -> None:
         cls = self.BLOCK

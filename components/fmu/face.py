@@ -131,6 +131,9 @@ class BlockSlave(FaceCore, Fmi2Slave):
     license = "MIT"
     version = components.__version__
 
+    # per-step methods that each face class gets a copy of (FaceCore.__init_subclass__)
+    _PER_CLASS_CODE = ("get_real", "set_real", "do_step", "_output_list")
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         if "logger" in kwargs:

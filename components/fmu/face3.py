@@ -45,6 +45,7 @@ class BlockSlave3(FaceCore, Fmi3Slave):
     BUILD_HASH: ClassVar[str] = ""
     FACE_MODULE = provenance.FMI3_FACE
     _STATUS_ERROR = Fmi3Status.error
+    _PER_CLASS_CODE = ("get_float64", "set_float64", "do_step", "_output_list")   # see FaceCore
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)

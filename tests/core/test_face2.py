@@ -183,3 +183,17 @@ def test_instances_of_one_face_class_share_the_registration_but_not_the_variable
     b.exit_initialization_mode()
     assert a.vars[y1].getter() == 0.25 and b.vars[y1].getter() == -0.5
     assert a.vars[y1].setter is None and b.vars[y1].setter is None
+
+
+def test_each_face_class_runs_its_per_step_methods_from_code_of_its_own():
+    # shared code would be specialised for one class and generic for the others (FaceCore)
+    for name in BlockSlave._PER_CLASS_CODE:
+        a, b = getattr(_Lag, name), getattr(_Sat, name)
+        assert a.__code__ is not b.__code__ and a.__code__ == b.__code__, name
+        assert a.__qualname__ == getattr(BlockSlave, name).__qualname__
+    lag = _Lag(instance_name="lag")
+    lag.exit_initialization_mode()
+    u, y = _vr(lag, "u"), _vr(lag, "y")
+    lag.set_real([u], [1.0])
+    assert lag.do_step(0.0, 0.1) is True
+    assert lag.get_real([y]) == [lag._model.outputs(lag._t, lag._u)[0]]
