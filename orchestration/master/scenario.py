@@ -449,10 +449,11 @@ def _parse_output(out: Any, problems: list[str]) -> _Output:
         if not isinstance(variables, list) or not all(isinstance(v, str) for v in variables):
             problems.append(f"[output].variables: expected a list of 'component.variable' strings, got {variables!r}")
         else:
-            res.variables = variables
             for v in variables:
                 if split_ref(v) is None:
                     problems.append(f"[output].variables: {v!r} is not of the form 'component.variable'")
+            # A refused reference is left out once reported: the structure resolves the rest.
+            res.variables = [v for v in variables if split_ref(v) is not None]
     if "interval" in out:
         interval = out["interval"]
         if not isinstance(interval, int) or isinstance(interval, bool) or interval < 1:

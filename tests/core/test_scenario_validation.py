@@ -396,6 +396,15 @@ def test_a_folder_given_as_the_scenario_is_called_a_folder(tmp_path):
         check_scenario(tmp_path)
 
 
+@pytest.mark.parametrize("ref", ["plant", "plant.", ".y", "plant y"])
+def test_an_output_variable_without_a_component_is_one_problem(tmp_path, capsys, ref):
+    d = good()
+    d["output"] = {"variables": ["plant.y", ref]}
+    code, err = cli(["check", str(write(tmp_path, d)), "--no-fmi"], capsys)
+    assert code == 2, err
+    assert err.endswith(f"1 problem:\n  - [output].variables: {ref!r} is not of the form 'component.variable'\n"), err
+
+
 def test_a_folder_given_as_an_fmu_is_called_a_folder(tmp_path, capsys, fmus_built):
     """Not 'does not exist' (it does): `check`, `check --swap` and `info` say it is a folder."""
     (tmp_path / "lag.fmu").mkdir()
