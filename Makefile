@@ -19,12 +19,16 @@ find_python = { python$(1) -c '' 2>/dev/null && command -v python$(1); } || \
 
 help:
 	@echo "make run       build what is needed and run the default scenario ($(SCENARIO))"
+	@echo "make venv      create .venv and install the package with every extra (make venv CONSTRAINTS= for the newest releases)"
 	@echo "make test      run the test suite (what CI runs)"
+	@echo "make test-all  the test suite including the long runs marked slow"
 	@echo "make test-matrix   the suite on every supported Python found ($(PYTHONS)), one .venv-X.Y each"
 	@echo "make fmus      build every block as an FMU into fmus/ (only what changed)"
 	@echo "make bench     benchmarks: FMU vs no-FMI, real-time factors"
 	@echo "make check     validate every shipped scenario"
 	@echo "make auv | helideck | mpc   run a seed system's full cases, metrics and figures"
+	@echo "make catalogue regenerate fmus/README.md, the interface catalogue of every FMU"
+	@echo "make clean     remove the built FMUs, build/ and results/"
 
 $(STAMP): pyproject.toml setup.py orchestration/fmi/_fmicall.c orchestration/fmi/_fmiplan.c orchestration/fmi/_fmiplan_other.h $(CONSTRAINTS)
 	@test -x $(VPY) || $(PY) -m venv $(VENV)

@@ -205,3 +205,16 @@ def test_the_dependency_check_finds_a_missing_row_and_a_stray_one():
     assert any("expected the extra 'test' named" in f for f in found), found
     assert table_problems({"numpy": "", "scipy": ""}, [["numpy", "x"]], 0) == [
         "row 'numpy': expected a reason, got 'x'", "scipy (core): no row"]
+
+
+def test_make_help_names_every_target_the_readme_names():
+    """`make` alone prints the help: a newcomer who types it sees every target the README lists."""
+    import subprocess
+
+    readme = (PROJECT / "README.md").read_text(encoding="utf-8")
+    named = set(re.findall(r"`make ([a-z][\w-]*)", readme))
+    assert {"run", "test", "catalogue", "test-all"} <= named
+    out = subprocess.run(["make", "-s", "--no-print-directory", "-C", str(PROJECT)], capture_output=True, text=True,
+                         check=True).stdout
+    words = set(re.findall(r"[a-z][\w-]*", out))
+    assert not named - words, f"make help does not name: {sorted(named - words)}"
