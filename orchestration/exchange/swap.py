@@ -225,7 +225,7 @@ def swap_report(path: str | Path, swaps: dict[str, str], no_fmi: bool = False,
             problem = next((p.split(": ", 1)[1] for p in new_problems if p.startswith(f"[components.{comp}].fmu")),
                            f"{swaps[comp]!r} cannot be resolved")
         if new_itf is None:
-            d = ComponentDiff(comp, "", new_src)
+            d = ComponentDiff(comp, _interface(scen.components[comp], no_fmi)[1], new_src)
             d.problems.append(f"--swap {comp}={swaps[comp]}: {problem}")
             report.diffs.append(d)
             continue

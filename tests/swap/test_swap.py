@@ -307,6 +307,10 @@ def test_unknown_component_and_missing_file(fmus_built, tmp_path, capsys):
     out = capsys.readouterr().out
     assert "--swap pump=...: no component 'pump'; components: ref, err, ctrl, sat, plant" in out
     assert re.search(r"--swap plant=.*nope\.fmu: FMU file .*nope\.fmu does not exist", out)
+    # The header names what is being replaced, also when the replacement cannot be read.
+    assert re.search(r"^swap plant: fmus/lag\.fmu -> .*nope\.fmu$", out, re.M), out
+    assert main(["check", str(DEMO), "--swap", "plant=lagg"]) == 2
+    assert re.search(r"^swap plant: fmus/lag\.fmu -> lagg$", capsys.readouterr().out, re.M)
 
 
 def test_run_refuses_an_unsafe_swap_before_any_fmu_loads(fmus_built, tmp_path, capsys):
