@@ -233,11 +233,24 @@ class FmuLoader:
 def load_library(cls, component: str, **kwargs):
     """FMPy's wrapper ``cls(**kwargs)``, which loads the FMU's library and looks up every FMI
     function: a library that cannot be loaded or lacks a function (ctypes' OSError and
-    AttributeError) fails the run naming the component, not with a traceback."""
+    AttributeError) fails the run naming the component, not with a traceback.
+
+    FMPy reports a library that is missing or does not load (a corrupt file, another
+    architecture, a dependency not found) as a bare ``Exception``, and does so after changing the
+    working folder to the library's, which it restores only on success: the folder is put back
+    here, so a relative ``--out`` still means what it meant."""
+    cwd = os.getcwd()
     try:
         return cls(**kwargs)
     except (OSError, AttributeError) as exc:
         raise SimulationError(component, 0.0, f"the FMU's library cannot be used: {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - FMPy's own bare Exception, and only that, is its load failure
+        if type(exc) is not Exception:
+            raise
+        raise SimulationError(component, 0.0, f"the FMU's library cannot be used: {exc}") from None
+    finally:
+        if os.getcwd() != cwd:
+            os.chdir(cwd)
 
 
 _DEFAULT = FmuLoader()

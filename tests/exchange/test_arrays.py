@@ -413,3 +413,23 @@ def test_a_library_without_the_fmi_functions_fails_the_run_by_name(tmp_path, int
     res = run_scenario(write(tmp_path, scenario({"ss": {"fmu": "hollow.fmu", "interface": interface}}, stop=STOP, step=H)))
     assert not res.ok and res.error.component == "ss"
     assert "the FMU's library cannot be used" in res.error.message and "undefined symbol" in res.error.message
+
+
+@pytest.mark.parametrize("interface", ["co-simulation", "model-exchange"])
+def test_a_library_that_does_not_load_fails_the_run_by_name_and_keeps_the_working_folder(tmp_path, interface):
+    """A corrupt binary (FMPy turns the loader's OSError into a bare Exception, after changing the
+    working folder to the binary's): the component's failure, never a traceback, and a relative
+    --out still means the folder it meant."""
+    import json
+    import os
+
+    with zipfile.ZipFile(REFMUS / "StateSpace.fmu") as src, zipfile.ZipFile(tmp_path / "broken.fmu", "w") as dst:
+        for item in src.infolist():
+            dst.writestr(item, b"not a library" if item.filename.endswith("StateSpace.so") else src.read(item))
+    scen = write(tmp_path, scenario({"ss": {"fmu": "broken.fmu", "interface": interface}}, stop=STOP, step=H))
+    cwd = os.getcwd()
+    res = run_scenario(scen, out_dir=tmp_path / "out")
+    assert os.getcwd() == cwd
+    assert not res.ok and res.error.component == "ss", res.error
+    assert "the FMU's library cannot be used" in res.error.message and "StateSpace.so" in res.error.message
+    assert json.loads((tmp_path / "out" / "run.json").read_text())["error"]["component"] == "ss"
