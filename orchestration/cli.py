@@ -162,7 +162,8 @@ def cmd_run(args) -> int:
         try:
             from orchestration.reports.plots import plot_result
             ports = res.structure.scenario.plot if scen_path.suffix == ".toml" else None
-            plot = plot_result(res, out / f"{scen_path.stem}.png", ports=ports)
+            # Named as the CSV beside it: a folder's scenario file (OspSystemStructure.xml, an .ssd)
+            plot = plot_result(res, out / f"{res.structure.scenario.source.stem}.png", ports=ports)
         except Exception as exc:  # noqa: BLE001 - a plot failure must not turn a good run into a failure
             print(f"warning: plot not written: {exc}", file=sys.stderr)
     print(f"{scen_path}: {'OK' if res.ok else 'FAILED'} ({mode}) simulated {res.sim_time:g} s in "

@@ -189,6 +189,15 @@ def test_the_format_is_told_by_content_not_suffix(osp_dir, tmp_path):
     assert check_scenario(cfg.parent).scenario.stop == STOP        # a folder, as libcosim takes one
 
 
+def test_a_folder_run_names_its_plot_as_its_results(osp_dir, tmp_path, capsys):
+    """`run FOLDER` writes OspSystemStructure.csv/.npz; the plot beside them has the same name."""
+    cfg = _copy(osp_dir, tmp_path / "system")
+    out = tmp_path / "out"
+    assert main(["run", str(cfg.parent), "--out", str(out), "-q"]) == 0, capsys.readouterr().err
+    assert {p.name for p in out.iterdir()} >= {"OspSystemStructure.csv", "OspSystemStructure.npz",
+                                               "OspSystemStructure.png", "run.json"}
+
+
 def test_stop_comes_from_the_command_line_when_the_configuration_has_none(osp_dir, tmp_path):
     from .osp_system import system_structure
 
