@@ -230,13 +230,11 @@ def cmd_info(args) -> int:
 def cmd_list(args) -> int:
     scen_dir = PROJECT / "scenarios"
     print("scenarios:")
+    from orchestration.master.scenario import read_toml
+
     for p in sorted(scen_dir.rglob("*.toml")):
-        title = ""
-        try:
-            import tomllib
-            title = tomllib.loads(p.read_text()).get("title", "")
-        except Exception:  # noqa: BLE001
-            pass
+        data = read_toml(p, [])   # with tomli where there is no tomllib (Python 3.10)
+        title = data.get("title", "") if isinstance(data, dict) else ""
         print(f"  {p.relative_to(PROJECT)}" + (f"  - {title}" if title else ""))
     fmus = sorted(FMU_DIR.glob("*.fmu"))
     print(f"FMUs in {FMU_DIR}:" if fmus else f"FMUs: none built in {FMU_DIR} (run `make fmus`)")

@@ -1,0 +1,19 @@
+"""The small commands a newcomer tries first: `list` and `info`."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from orchestration.cli import main
+
+PROJECT = Path(__file__).resolve().parents[2]
+
+
+def test_list_gives_every_shipped_scenario_with_its_title(capsys, monkeypatch):
+    """Also where the standard library has no tomllib (Python 3.10 reads TOML with tomli)."""
+    monkeypatch.setitem(sys.modules, "tomllib", None)     # `import tomllib` now fails, as on 3.10
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert "  scenarios/demo/lag_loop.toml  - P control of a first-order lag with actuator saturation\n" in out
+    shipped = sorted((PROJECT / "scenarios").rglob("*.toml"))
+    assert all(f"  {p.relative_to(PROJECT)}  - " in out for p in shipped)
