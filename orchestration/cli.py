@@ -191,8 +191,16 @@ def cmd_info(args) -> int:
     path = Path(args.fmu)
     if not path.suffix and not path.exists():
         path = FMU_DIR / f"{args.fmu}.fmu"
-    if not path.exists():   # a folder is read_fmu's to name
-        raise UsageError(f"no such FMU: {args.fmu} (built FMUs are in {FMU_DIR}; run `make fmus`)")
+    if not path.exists() and (Path(args.fmu).suffix or "/" in args.fmu):   # a folder is read_fmu's to name
+        raise UsageError(f"no such FMU file: {args.fmu}")
+    if not path.exists():
+        from orchestration.master.scenario import _closest
+
+        built = sorted(p.stem for p in FMU_DIR.glob("*.fmu"))
+        close = _closest(path.stem, built)
+        hint = f"did you mean {', '.join(close)}? " if close else ""
+        listing = f"built: {', '.join(built)}" if built else "none is built: run `make fmus`"
+        raise UsageError(f"no such FMU: {args.fmu} ({hint}{listing}; in {FMU_DIR})")
     try:
         itf = read_fmu(path)
     except DescribeError as exc:

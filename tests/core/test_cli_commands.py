@@ -17,3 +17,16 @@ def test_list_gives_every_shipped_scenario_with_its_title(capsys, monkeypatch):
     assert "  scenarios/demo/lag_loop.toml  - P control of a first-order lag with actuator saturation\n" in out
     shipped = sorted((PROJECT / "scenarios").rglob("*.toml"))
     assert all(f"  {p.relative_to(PROJECT)}  - " in out for p in shipped)
+
+
+def test_info_of_an_unknown_name_suggests_the_built_fmus(capsys, fmus_built):
+    assert main(["info", "lagg"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: no such FMU: lagg (did you mean lag? built: auv_compensator, "), err
+    assert main(["info", "lag"]) == 0
+    assert capsys.readouterr().out.startswith("lag.fmu: lag (FMI 2.0")
+
+
+def test_info_of_a_missing_file_says_so(capsys, tmp_path):
+    assert main(["info", str(tmp_path / "x.fmu")]) == 2
+    assert capsys.readouterr().err == f"error: no such FMU file: {tmp_path / 'x.fmu'}\n"
