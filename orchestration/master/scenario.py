@@ -469,9 +469,10 @@ def _parse_output(out: Any, problems: list[str]) -> _Output:
 
 
 def read_toml(path: Path, problems: list[str]) -> dict | None:
-    """A TOML file's data, or None with the reason appended to ``problems``."""
+    """A TOML file's data, or None with the reason appended to ``problems``. A UTF-8 byte order
+    mark (some Windows editors write one) is dropped: tomllib would call line 1 broken."""
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError as exc:
         problems.append(f"not a UTF-8 text file: {exc}")
         return None

@@ -76,7 +76,7 @@ def _read_toml(path: Path) -> dict:
     if not path.is_file():
         raise SweepError([f"no such sweep file: {path}"], str(path))
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8-sig"))   # a byte order mark dropped, as for scenarios
     except tomllib.TOMLDecodeError as exc:
         raise SweepError([f"broken TOML: {exc}"], str(path)) from None
     except UnicodeDecodeError as exc:
@@ -535,7 +535,7 @@ def is_sweep_file(path: str | Path) -> bool:
     if p.suffix != ".toml" or not p.is_file():
         return False
     try:
-        return isinstance(tomllib.loads(p.read_text(encoding="utf-8")).get("sweep"), dict)
+        return isinstance(tomllib.loads(p.read_text(encoding="utf-8-sig")).get("sweep"), dict)
     except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError):
         return False
 

@@ -384,6 +384,19 @@ def test_a_stop_after_the_files_is_refused_rather_than_cut_back(tmp_path, capsys
     assert not (tmp_path / "o" / "scen.csv").exists()
 
 
+def test_a_file_saved_with_a_byte_order_mark_reads_as_without(tmp_path, capsys):
+    """Some Windows editors start UTF-8 files with a BOM; tomllib calls that line 1 broken."""
+    scen = tmp_path / "bom.toml"
+    scen.write_bytes(b"\xef\xbb\xbf" + write(tmp_path, good()).read_bytes())
+    assert [c.name for c in check(tmp_path, scen.read_text(encoding="utf-8-sig")).components] == ["src", "plant"]
+    assert [c.name for c in check_scenario(scen, no_fmi=True).components] == ["src", "plant"]
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_bytes(b"\xef\xbb\xbf[sweep]\nscenario = \"bom.toml\"\nno_fmi = true\n"
+                      b"[parameters]\nplant.T = { values = [0.5] }\n")
+    code, err = cli(["check", str(sweep)], capsys)
+    assert code == 0, err
+
+
 def test_a_duplicate_key_is_named(tmp_path):
     text = toml_text(good()).replace("step = 0.01\n", "step = 0.01\nstop = 2.0\n")
     with pytest.raises(ScenarioError, match=r"broken TOML: Cannot overwrite a value .*: key 'simulation\.stop' is "
