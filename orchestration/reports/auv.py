@@ -27,7 +27,7 @@ import numpy as np
 
 from components.auv import metrics as M
 from components.auv.model import ModelParams, lumped_uncertainty
-from orchestration.reports.common import PROJECT, pyplot, report_parser, save
+from orchestration.reports.common import PROJECT, out_folder, pyplot, report_command, report_parser, save
 from orchestration.reports.tables import print_table, write_csv
 from orchestration import run_scenario
 
@@ -356,10 +356,10 @@ def bench(repeat: int = 3) -> dict:
     return row
 
 
+@report_command
 def main(argv: list[str] | None = None) -> int:
     args = report_parser("auv", __doc__).parse_args(argv)
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
+    out: Path = out_folder(args.out)
     no_fmi = args.no_fmi
 
     runs = {}

@@ -2,7 +2,11 @@
 from __future__ import annotations
 
 import argparse
+import functools
+import sys
 from pathlib import Path
+
+from orchestration.errors import EXIT_USAGE, ScenarioError, UsageError
 
 PROJECT = Path(__file__).resolve().parents[2]
 
@@ -14,6 +18,30 @@ def report_parser(seed: str, doc: str) -> argparse.ArgumentParser:
     ap.add_argument("--out", type=Path, default=PROJECT / "results" / seed, help="output folder")
     ap.add_argument("--no-fmi", action="store_true", help="run the Python blocks instead of the FMUs")
     return ap
+
+
+def report_command(main):
+    """A report's ``main(argv)``: bad input (a scenario that does not check, FMUs not built, an
+    ``--out`` that cannot be written) ends with its message and exit code 2, as the commands of
+    ``python -m orchestration`` do, never with a traceback."""
+    @functools.wraps(main)
+    def guarded(argv: list[str] | None = None) -> int:
+        try:
+            return main(argv)
+        except (ScenarioError, UsageError) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_USAGE
+    return guarded
+
+
+def out_folder(out: Path) -> Path:
+    """The report's ``--out``, created; a path that cannot hold the results is a UsageError."""
+    from orchestration.master.api import output_dir_problems
+
+    problems = output_dir_problems(out, "--out")
+    if problems:
+        raise UsageError(problems[0])
+    return out
 
 
 def pyplot():

@@ -26,7 +26,7 @@ import numpy as np
 
 from components.helideck import metrics as hm
 from components.helideck.waves import HelideckShipMotion
-from orchestration.reports.common import PROJECT, pyplot, report_parser, save
+from orchestration.reports.common import PROJECT, out_folder, pyplot, report_command, report_parser, save
 from orchestration.reports.tables import print_table, write_csv
 from orchestration import load_scenario, run_scenario
 from orchestration.master.profiling import format_profile
@@ -439,12 +439,12 @@ def _figures(runs: dict, out: Path) -> list[str]:
     return figs
 
 
+@report_command
 def main(argv: list[str] | None = None) -> int:
     ap = report_parser("helideck", __doc__)
     ap.add_argument("--only", nargs="*", choices=RUNS, help="run only these scenarios")
     args = ap.parse_args(argv)
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
+    out: Path = out_folder(args.out)
 
     runs, cost_rows = _run_all(args.only or RUNS, args.no_fmi, out)
     chk_rows = _check_rows(runs)

@@ -34,7 +34,7 @@ from pathlib import Path
 
 from components.mpc.bench import time_controller_steps
 from components.mpc.metrics import constraint_audit, timing_metrics
-from orchestration.reports.common import PROJECT, pyplot, report_parser, save
+from orchestration.reports.common import PROJECT, out_folder, pyplot, report_command, report_parser, save
 from orchestration.reports.tables import print_table, write_csv
 from orchestration import run_scenario
 
@@ -132,10 +132,10 @@ def bench(no_fmi: bool = True, repeats: int = 5, solver: int = 0) -> dict[str, f
     return time_controller_steps(res.signal("est.x_hat"), res.signal("ref.y"), repeats=repeats, solver=solver)
 
 
+@report_command
 def main(argv: list[str] | None = None) -> int:
     args = report_parser("mpc", __doc__).parse_args(argv)
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
+    out: Path = out_folder(args.out)
     no_fmi = args.no_fmi
 
     runs = {c: _run(p, no_fmi, out_dir=out / f"case_{c.lower()}") for c, p in CASES.items()}

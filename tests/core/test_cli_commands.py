@@ -1,8 +1,10 @@
-"""The small commands a newcomer tries first: `list` and `info`."""
+"""The small commands a newcomer tries first: `list`, `info` and the seed reports, given good and bad input."""
 from __future__ import annotations
 
 import sys
 from pathlib import Path
+
+import pytest
 
 from orchestration.cli import main
 
@@ -30,3 +32,25 @@ def test_info_of_an_unknown_name_suggests_the_built_fmus(capsys, fmus_built):
 def test_info_of_a_missing_file_says_so(capsys, tmp_path):
     assert main(["info", str(tmp_path / "x.fmu")]) == 2
     assert capsys.readouterr().err == f"error: no such FMU file: {tmp_path / 'x.fmu'}\n"
+
+
+@pytest.mark.parametrize("seed", ["auv", "helideck", "mpc"])
+def test_a_report_given_bad_input_exits_2_with_the_message(tmp_path, capsys, monkeypatch, seed):
+    """`python -m orchestration.reports.<seed>` as the CLI's commands: no traceback for an --out
+    that is a file, nor for a scenario that does not check (here: as if the FMUs were not built)."""
+    import importlib
+
+    from orchestration.errors import ScenarioError
+
+    report = importlib.import_module(f"orchestration.reports.{seed}")
+    afile = tmp_path / "results.txt"
+    afile.write_text("")
+    assert report.main(["--out", str(afile)]) == 2
+    assert capsys.readouterr().err == f"error: --out {afile}: expected a folder to write into, but it is an existing file\n"
+
+    def not_built(*_args, **_kwargs):
+        raise ScenarioError(["[components.plant]: FMU file fmus/x.fmu does not exist"], "case.toml")
+
+    monkeypatch.setattr(report, "run_scenario", not_built)
+    assert report.main(["--out", str(tmp_path / "out")]) == 2
+    assert "error: case.toml: 1 problem:\n  - [components.plant]: FMU file" in capsys.readouterr().err
