@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 from typing import Callable
 
+from orchestration.errors import EXIT_USAGE
 from orchestration.master.scenario import PROJECT
 
 from orchestration.bench.common import Row
@@ -43,9 +44,16 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     names = args.only or list(CASES)
     unknown = [n for n in names if n not in CASES]
-    if unknown:
-        print(f"error: unknown case(s) {unknown}; available: {', '.join(CASES)}", file=sys.stderr)
-        return 2
+    # Checked before minutes of benchmarks run, not when their results are to be written.
+    problems = [f"unknown case(s) {unknown}; available: {', '.join(CASES)}"] if unknown else []
+    if args.repeat < 1:
+        problems.append(f"--repeat: expected a positive number of repeats, got {args.repeat}")
+    from orchestration.master.api import output_dir_problems
+    problems += output_dir_problems(args.out, "--out")
+    if problems:
+        for problem in problems:
+            print(f"error: {problem}", file=sys.stderr)
+        return EXIT_USAGE
     from orchestration.build import build
     build(quiet=True)  # the FMUs must match the source this process imports
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")

@@ -54,3 +54,16 @@ def test_a_report_given_bad_input_exits_2_with_the_message(tmp_path, capsys, mon
     monkeypatch.setattr(report, "run_scenario", not_built)
     assert report.main(["--out", str(tmp_path / "out")]) == 2
     assert "error: case.toml: 1 problem:\n  - [components.plant]: FMU file" in capsys.readouterr().err
+
+
+def test_bench_refuses_bad_options_before_running_anything(tmp_path, capsys, monkeypatch):
+    from orchestration.bench import runner
+
+    monkeypatch.setattr(runner, "all_cases", lambda: {"core": lambda repeat: pytest.fail("a case ran")})
+    afile = tmp_path / "bench.txt"
+    afile.write_text("")
+    assert runner.main(["--only", "core", "cor", "--repeat", "0", "--out", str(afile)]) == 2
+    assert capsys.readouterr().err == (
+        "error: unknown case(s) ['cor']; available: core\n"
+        "error: --repeat: expected a positive number of repeats, got 0\n"
+        f"error: --out {afile}: expected a folder to write into, but it is an existing file\n")
