@@ -79,7 +79,8 @@ def _swap_first(args) -> tuple[int, Any]:
     """``--swap``: print the interface diff; (exit code, structure) - EXIT_USAGE when unsafe."""
     from orchestration.exchange.swap import swap_report
 
-    rep = swap_report(args.scenario, _parse_swaps(args.swap), no_fmi=args.no_fmi, overrides=_parse_sets(args.set))
+    rep = swap_report(args.scenario, _parse_swaps(args.swap), no_fmi=args.no_fmi, overrides=_parse_sets(args.set),
+                      stop=args.stop, algorithm=args.algorithm, strict=args.strict)
     print(rep.format())
     if not rep.ok:
         n = len(rep.all_problems)

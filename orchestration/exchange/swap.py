@@ -180,8 +180,10 @@ def _loop_effect(st_old: SystemStructure, new_itfs: dict[str, Interface], report
 
 
 def swap_report(path: str | Path, swaps: dict[str, str], no_fmi: bool = False,
-                overrides: dict[str, Any] | None = None, fmu_dir: Path = FMU_DIR) -> SwapReport:
+                overrides: dict[str, Any] | None = None, fmu_dir: Path = FMU_DIR, *, stop: float | None = None,
+                algorithm: str | None = None, strict: bool = False) -> SwapReport:
     """Diff every swapped component against its current interface, then check the swapped scenario.
+    ``stop``, ``algorithm`` and ``strict`` load both variants as ``check_scenario`` loads one.
 
     Raises :class:`ScenarioError` only when the scenario file itself cannot be read; everything
     the swap changes is in the returned report (``report.ok`` is False when it is unsafe).
@@ -191,11 +193,12 @@ def swap_report(path: str | Path, swaps: dict[str, str], no_fmi: bool = False,
     overrides = dict(overrides or {})
     report = SwapReport(str(path))
     problems: list[str] = []
-    scen = load_raw(path, problems, fmu_dir)
+    loading = {"stop": stop, "algorithm": algorithm, "strict": strict}
+    scen = load_raw(path, problems, fmu_dir, **loading)
     if scen is None:
         raise ScenarioError(problems or ["incomplete scenario"], str(path))
     new_problems: list[str] = []
-    scen_new = load_raw(path, new_problems, fmu_dir, swaps=swaps)
+    scen_new = load_raw(path, new_problems, fmu_dir, swaps=swaps, **loading)
     for comp in swaps:
         if comp not in scen.components:
             report.problems.append(f"--swap {comp}=...: no component {comp!r}; components: {', '.join(scen.components)}")

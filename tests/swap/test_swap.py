@@ -313,6 +313,22 @@ def test_unknown_component_and_missing_file(fmus_built, tmp_path, capsys):
     assert re.search(r"^swap plant: fmus/lag\.fmu -> lagg$", capsys.readouterr().out, re.M)
 
 
+def test_a_swap_keeps_the_algorithm_given_on_the_command_line(fmus_built, tmp_path, capsys):
+    """`--swap` with `--algorithm jacobi` checks and runs Jacobi, as without the swap."""
+    import json
+
+    swap = ["--swap", f"plant={fmus_built / 'lag.fmu'}", "--algorithm", "jacobi"]
+    assert main(["check", str(DEMO), *swap]) == 0
+    assert "5000 steps of 0.001 s, jacobi)" in capsys.readouterr().out
+    assert main(["run", str(DEMO), *swap, "--out", str(tmp_path), "--no-plot", "-q"]) == 0
+    assert json.loads((tmp_path / "run.json").read_text())["algorithm"] == "jacobi"
+    from orchestration.master.api import run_structure
+
+    swapped = run_structure(swap_report(DEMO, {"plant": str(fmus_built / "lag.fmu")}, algorithm="jacobi").structure)
+    assert swapped.table.tobytes() == run_scenario(DEMO, algorithm="jacobi").table.tobytes()
+    assert swapped.table.tobytes() != run_scenario(DEMO).table.tobytes()
+
+
 def test_run_refuses_an_unsafe_swap_before_any_fmu_loads(fmus_built, tmp_path, capsys):
     fmu = _derive(fmus_built, tmp_path, "lag", "lag_ms", lambda r: variable(r, "T")[0].set("unit", "ms"))
     out_dir = tmp_path / "out"
