@@ -146,7 +146,7 @@ def cmd_run(args) -> int:
             # --profile --no-fmi: time the FMU run too (results are the no-FMI run's) and show,
             # per block, what the FMI boundary costs: FMU time minus no-FMI time.
             fmu = run_scenario(scen_path, no_fmi=False, stop=args.stop, out_dir=None, overrides=_parse_sets(args.set),
-                               progress=False, profile=True, swaps=swaps)
+                               progress=False, profile=True, swaps=swaps, algorithm=args.algorithm, strict=args.strict)
             if not fmu.ok:
                 print(format_profile(res.profile, "no-FMI run, microseconds per base step"))
                 print(f"error: the FMU run for the comparison failed: {fmu.error}", file=sys.stderr)

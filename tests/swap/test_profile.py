@@ -121,3 +121,21 @@ def test_the_bench_variants_are_one_loop_with_and_without_observers(fmus_built):
     assert Execution(st, n, t_stop, [rec]).run().error is None
     a, b = execute(st, stop=STOP), execute(st, stop=STOP, profile=True)
     assert a.ok and b.ok and np.array_equal(a.table, rec.table) and np.array_equal(a.table, b.table)
+
+
+def test_cli_profile_with_no_fmi_times_the_fmu_run_with_the_same_options(fmus_built, tmp_path, monkeypatch):
+    """The timed FMU run is the no-FMI run's twin: same algorithm, same --strict."""
+    import orchestration.master.api as api
+
+    calls = []
+    real = api.run_scenario
+
+    def recording(*args, **kwargs):
+        calls.append(kwargs)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(api, "run_scenario", recording)
+    assert main(["run", str(DEMO), "--profile", "--no-fmi", "--algorithm", "jacobi", "--strict", "--stop", str(STOP),
+                 "--out", str(tmp_path), "--no-plot", "-q"]) == 0
+    assert [(c["no_fmi"], c.get("algorithm"), c.get("strict")) for c in calls] == [(True, "jacobi", True),
+                                                                                  (False, "jacobi", True)]
