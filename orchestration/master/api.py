@@ -5,13 +5,13 @@
 from __future__ import annotations
 
 import math
-import tempfile
 from pathlib import Path
 from typing import Any
 
 from orchestration.errors import ScenarioError, UsageError
 from orchestration.master.execution import RunResult, execute, horizon
 from orchestration.master.scenario import FMU_DIR, Scenario, grid_problems, load_raw
+from orchestration.master.checks import output_dir_problems  # noqa: F401 - callers import the --out check from here
 from orchestration.master.structure import SystemStructure, load_interfaces, resolve, variable_step_problems
 
 
@@ -88,18 +88,3 @@ def stop_problems(st: SystemStructure, stop: float, *, later: bool = False) -> l
         return grid
     n = int(round((stop - scen.start) / scen.step))
     return variable_step_problems(st.components, n, scen.step, where="--stop - start")
-
-
-def output_dir_problems(out: Path, what: str) -> list[str]:
-    """Whether results can be written into folder ``out`` (created if missing), checked by
-    creating it and a scratch file in it, before any FMU is loaded: permission bits say little
-    to root, and a read-only file system or a path through a file says nothing until written."""
-    if out.exists() and not out.is_dir():
-        return [f"{what} {out}: expected a folder to write into, but it is an existing file"]
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=out):
-            pass
-    except OSError as exc:
-        return [f"{what} {out}: the results cannot be written there ({exc.strerror or exc})"]
-    return []

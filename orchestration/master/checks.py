@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 import re
+import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
@@ -232,3 +233,18 @@ def interface_declarations(comps: list, scen, problems: list[str], notes: list[s
     validation says of their model descriptions (warnings, or problems under ``--strict``)."""
     declared_feedthrough(comps, {n: c.feedthrough for n, c in scen.components.items()}, problems, notes)
     conformance(comps, scen, scen.strict, problems, notes)
+
+
+def output_dir_problems(out: Path, what: str) -> list[str]:
+    """Whether results can be written into folder ``out`` (created if missing), checked by
+    creating it and a scratch file in it, before any FMU is loaded: permission bits say little
+    to root, and a read-only file system or a path through a file says nothing until written."""
+    if out.exists() and not out.is_dir():
+        return [f"{what} {out}: expected a folder to write into, but it is an existing file"]
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as exc:
+        return [f"{what} {out}: the results cannot be written there ({exc.strerror or exc})"]
+    return []

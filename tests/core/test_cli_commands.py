@@ -67,3 +67,16 @@ def test_bench_refuses_bad_options_before_running_anything(tmp_path, capsys, mon
         "error: unknown case(s) ['cor']; available: core\n"
         "error: --repeat: expected a positive number of repeats, got 0\n"
         f"error: --out {afile}: expected a folder to write into, but it is an existing file\n")
+
+
+def test_build_refuses_an_unknown_block_and_a_file_as_out_with_exit_2(tmp_path, capsys):
+    """Named with the closest blocks, as check names them; never a SystemExit text from inside."""
+    from orchestration.build import main as build_main
+
+    for argv in (["--only", "lagg"], ["--fmi3", "lagg", "--out", str(tmp_path)]):
+        assert build_main(argv) == 2
+        assert capsys.readouterr().err.startswith("error: unknown block(s) lagg (did you mean lag?); available: ")
+    afile = tmp_path / "fmus.txt"
+    afile.write_text("")
+    assert build_main(["--only", "lag", "--out", str(afile)]) == 2
+    assert capsys.readouterr().err == f"error: --out {afile}: expected a folder to write into, but it is an existing file\n"
