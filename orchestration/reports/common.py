@@ -6,7 +6,7 @@ import functools
 import sys
 from pathlib import Path
 
-from orchestration.errors import EXIT_USAGE, ScenarioError, UsageError
+from orchestration.errors import EXIT_FAIL, EXIT_USAGE, ScenarioError, SimulationError, UsageError
 
 PROJECT = Path(__file__).resolve().parents[2]
 
@@ -22,7 +22,8 @@ def report_parser(seed: str, doc: str) -> argparse.ArgumentParser:
 
 def report_command(main):
     """A report's ``main(argv)``: bad input (a scenario that does not check, FMUs not built, an
-    ``--out`` that cannot be written) ends with its message and exit code 2, as the commands of
+    ``--out`` that cannot be written) ends with its message and exit code 2, a case that fails
+    where the report needs it to succeed with exit code 1, as the commands of
     ``python -m orchestration`` do, never with a traceback."""
     @functools.wraps(main)
     def guarded(argv: list[str] | None = None) -> int:
@@ -31,6 +32,9 @@ def report_command(main):
         except (ScenarioError, UsageError) as exc:
             print(f"error: {exc}", file=sys.stderr)
             return EXIT_USAGE
+        except SimulationError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_FAIL
     return guarded
 
 

@@ -36,7 +36,7 @@ from components.mpc.bench import time_controller_steps
 from components.mpc.metrics import constraint_audit, timing_metrics
 from orchestration.reports.common import PROJECT, out_folder, pyplot, report_command, report_parser, save
 from orchestration.reports.tables import print_table, write_csv
-from orchestration import run_scenario
+from orchestration import SimulationError, run_scenario
 
 SCEN = PROJECT / "scenarios" / "mpc"
 CASES = {"A": SCEN / "case_a.toml", "B": SCEN / "case_b.toml"}
@@ -55,7 +55,8 @@ RECON_SWEEP = {("A", "d_u", 0.25): 23.0, ("A", "d_u", 0.5): 31.0, ("A", "d_u", 1
 def _run(path, no_fmi, out_dir=None, **overrides):
     res = run_scenario(path, no_fmi=no_fmi, out_dir=out_dir, overrides=overrides or None)
     if not res.ok:
-        raise RuntimeError(f"{Path(path).name} {overrides}: {res.error}")
+        err = res.error    # the case's failure, named with the case and the overrides of the sweep point
+        raise SimulationError(err.component, err.time, f"{Path(path).name}{f' {overrides}' if overrides else ''}: {err.message}", err.variable)
     return res
 
 

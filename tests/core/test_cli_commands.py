@@ -80,3 +80,15 @@ def test_build_refuses_an_unknown_block_and_a_file_as_out_with_exit_2(tmp_path, 
     afile.write_text("")
     assert build_main(["--only", "lag", "--out", str(afile)]) == 2
     assert capsys.readouterr().err == f"error: --out {afile}: expected a folder to write into, but it is an existing file\n"
+
+
+def test_an_mpc_case_that_fails_ends_the_report_with_exit_1_and_its_message(tmp_path, capsys, monkeypatch):
+    from types import SimpleNamespace
+
+    from orchestration.errors import SimulationError
+    from orchestration.reports import mpc
+
+    failed = SimpleNamespace(ok=False, error=SimulationError("plant", 12.5, "diverged", "theta"))
+    monkeypatch.setattr(mpc, "run_scenario", lambda *args, **kwargs: failed)
+    assert mpc.main(["--no-fmi", "--out", str(tmp_path)]) == 1
+    assert capsys.readouterr().err == "error: plant.theta failed at t = 12.5 s: case_a.toml: diverged\n"
