@@ -52,6 +52,11 @@ def load_sweep(path: str | Path, fmu_dir: Path = FMU_DIR) -> Sweep:
     problem (of the sweep file, of the scenario, and of each varied value against the scenario)."""
     path = Path(path)
     data = _read_toml(path)
+    if "sweep" not in data and ("simulation" in data or "components" in data):
+        # A scenario given where a sweep file belongs: one message, not one per scenario table.
+        raise SweepError([f"expected a sweep file (a [sweep] table naming a scenario, [parameters], [metrics]), "
+                          f"got a scenario file: run it with `run {path}`, or name it in a sweep file's "
+                          f"[sweep].scenario (examples: scenarios/sweeps/)"], str(path))
     problems: list[str] = []
     _check_keys("top level", data, TOP_KEYS, problems)
     opts = _parse_options(data, path, problems)

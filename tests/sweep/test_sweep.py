@@ -163,6 +163,16 @@ def test_bad_sweep_file_exits_2_through_the_cli_before_anything_runs(tmp_path, c
         in capsys.readouterr().out
 
 
+def test_a_scenario_given_to_sweep_is_named_as_such(tmp_path, capsys):
+    """Not five 'unknown key' lines for [simulation], [components], ...: what it is and what to do."""
+    scen = _write(tmp_path, SMALL.format(extra="")).parent / "loop.toml"
+    assert main(["sweep", str(scen), "--workers", "1", "--out", str(tmp_path / "out"), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"error: {scen}: 1 problem:\n  - expected a sweep file (a [sweep] table naming a scenario, "
+                   f"[parameters], [metrics]), got a scenario file: run it with `run {scen}`, or name it in a "
+                   f"sweep file's [sweep].scenario (examples: scenarios/sweeps/)\n"), err
+
+
 def test_scenario_outside_the_project_and_sweep_folder_is_refused(tmp_path):
     p = tmp_path / "sub" / "sweep.toml"
     p.parent.mkdir()
