@@ -206,6 +206,11 @@ def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR
     if not isinstance(data, dict):
         problems.append("expected a TOML table at top level")
         return None
+    if "sweep" in data and "simulation" not in data and "components" not in data:
+        # A sweep file given where a scenario belongs: one message, not one per missing table.
+        problems.append(f"expected a scenario file ([simulation], [components.NAME], ...), got a sweep file: "
+                        f"run it with `sweep {source}` (`check` takes either)")
+        return None
     _check_keys("top level", data, TOP_KEYS, problems)
     sim = _parse_simulation(data.get("simulation"), problems)
     comps = _parse_components(data.get("components"), scen_dir, fmu_dir, trusted, problems)

@@ -173,6 +173,14 @@ def test_a_scenario_given_to_sweep_is_named_as_such(tmp_path, capsys):
                    f"sweep file's [sweep].scenario (examples: scenarios/sweeps/)\n"), err
 
 
+def test_a_sweep_file_given_to_run_is_named_as_such(tmp_path, capsys):
+    sweep = _write(tmp_path, SMALL.format(extra=""))
+    assert main(["run", str(sweep), "--out", str(tmp_path / "out"), "-q"]) == 2
+    assert capsys.readouterr().err == (f"error: {sweep}: 1 problem:\n  - expected a scenario file ([simulation], "
+                                       f"[components.NAME], ...), got a sweep file: run it with `sweep {sweep}` "
+                                       f"(`check` takes either)\n")
+
+
 def test_scenario_outside_the_project_and_sweep_folder_is_refused(tmp_path):
     p = tmp_path / "sub" / "sweep.toml"
     p.parent.mkdir()
