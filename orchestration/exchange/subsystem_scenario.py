@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestration.exchange.subsystem import Subsystem
-from orchestration.master.scenario import PROJECT, read_toml, split_ref
+from orchestration.master.scenario import PROJECT, names_a_file, read_toml, split_ref
 from orchestration.master.toml_write import dump_toml
 
 
@@ -37,7 +37,7 @@ def _carry_paths(comps: dict[str, Any], old_dir: Path, new_dir: Path) -> None:
     """A relative ``fmu = "x.fmu"`` path of the original points at the same file from the new folder."""
     for table in comps.values():
         spec = table.get("fmu") if isinstance(table, dict) else None
-        if isinstance(spec, str) and (spec.endswith(".fmu") or "/" in spec) and not Path(spec).is_absolute():
+        if isinstance(spec, str) and names_a_file(spec) and not Path(spec).is_absolute():
             table["fmu"] = os.path.relpath((old_dir / spec).resolve(), new_dir.resolve())
 
 

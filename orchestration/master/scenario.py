@@ -149,6 +149,12 @@ def _inside(path: Path, roots: list[Path]) -> bool:
     return any(rp == r or r in rp.parents for r in roots)
 
 
+def names_a_file(spec: str) -> bool:
+    """Whether a component's ``fmu`` entry is a file path (``.fmu`` in any case, or a folder in it)
+    rather than a registered block name."""
+    return spec.lower().endswith(".fmu") or "/" in spec
+
+
 def resolve_fmu(spec: str, scenario_dir: Path, fmu_dir: Path = FMU_DIR,
                 trusted: frozenset[str] = frozenset()) -> tuple[Path | None, str | None, str | None]:
     """Resolve a component's ``fmu`` entry -> (path, registry name, problem).
@@ -160,7 +166,7 @@ def resolve_fmu(spec: str, scenario_dir: Path, fmu_dir: Path = FMU_DIR,
     if not isinstance(spec, str) or not spec:
         return None, None, f"expected a registry name or a .fmu path, got {spec!r}"
     names = block_paths()
-    if not spec.endswith(".fmu") and "/" not in spec:
+    if not names_a_file(spec):
         if spec in names:
             return fmu_dir / f"{spec}.fmu", spec, None
         close = _closest(spec, names)
@@ -570,9 +576,8 @@ def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
             continue
         if isinstance(comps[comp], dict):
             # A swapped-in path is given relative to the working directory, not the scenario.
-            p = Path(fmu)
             # A swapped-in path comes from the command line, not from a file: it may be anywhere.
-            comps[comp]["fmu"] = str(p.resolve()) if (p.suffix == ".fmu" or "/" in fmu) else fmu
+            comps[comp]["fmu"] = str(Path(fmu).resolve()) if names_a_file(fmu) else fmu
             trusted.add(comps[comp]["fmu"])
     scen = parse(data, path, problems, fmu_dir, frozenset(trusted), base_dir)
     if scen is not None:

@@ -484,3 +484,18 @@ def test_our_blocks_parameters_are_checked_by_check(tmp_path, capsys, fmus_built
     with pytest.raises(ScenarioError, match=r"plant \(lag\): invalid parameters: T: expected a finite time constant "
                                             r"> 0 s, got -0\.5"):
         check_scenario(write(tmp_path, d))
+
+
+def test_an_fmu_path_in_upper_case_is_a_path_not_a_block_name(tmp_path, capsys, monkeypatch, fmus_built):
+    """``Lag.FMU`` (no folder in it) names a file in the scenario's folder, in a file and with --swap."""
+    import shutil
+
+    shutil.copyfile(fmus_built / "lag.fmu", tmp_path / "Lag.FMU")
+    d = good()
+    d["components"]["plant"]["fmu"] = "Lag.FMU"
+    check_scenario(write(tmp_path, d))
+    scen = str(write(tmp_path, good(), "good.toml"))
+    monkeypatch.chdir(tmp_path)
+    assert main(["check", scen, "--swap", "plant=Lag.FMU"]) == 0, capsys.readouterr()
+    code, err = cli(["info", "Lag.FMU"], capsys)
+    assert code == 0, err
