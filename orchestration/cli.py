@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestration.errors import (EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, RunInterrupted, ScenarioError,
-                                  UsageError)
+                                  UsageError, counted)
 from orchestration.master.scenario import FMU_DIR, PROJECT
 
 
@@ -109,8 +109,9 @@ def cmd_check(args) -> int:
         if problems:
             raise ScenarioError(problems, args.scenario)
     _t_stop, n_steps = horizon(st, args.stop)
-    print(f"{args.scenario}: OK ({len(st.components)} components, {len(scen.connections)} connections, "
-          f"{n_steps} steps of {scen.step:g} s, {st.algorithm})")
+    print(f"{args.scenario}: OK ({counted(len(st.components), 'component')}, "
+          f"{counted(len(scen.connections), 'connection')}, {counted(n_steps, 'step')} of {scen.step:g} s, "
+          f"{st.algorithm})")
     order = []
     for ci, kind, _names in st.phase_a:
         nm = st.components[ci].name
@@ -295,8 +296,9 @@ def cmd_export_fmu(args) -> int:
     sub = done.subsystem
     kind = "this project's master in a PythonFMU FMU" if sub.container == "master" else "FMPy's Container FMU"
     print(f"{done.fmu}: FMI {args.fmi}.0 co-simulation FMU ({kind}) of {', '.join(sub.members)} "
-          f"({len(sub.inputs)} inputs, {len(sub.outputs)} outputs, {len(sub.parameters)} parameters, "
-          f"{len(sub.links)} inner connections, step {sub.step:g} s)")
+          f"({counted(len(sub.inputs), 'input')}, {counted(len(sub.outputs), 'output')}, "
+          f"{counted(len(sub.parameters), 'parameter')}, {counted(len(sub.links), 'inner connection')}, "
+          f"step {sub.step:g} s)")
     if sub.chosen_because:
         print(f"  --container auto chose the master: {sub.chosen_because}")
     for lag in sub.lagged:

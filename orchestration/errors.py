@@ -12,6 +12,11 @@ EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 EXIT_INTERRUPTED = 130
 
 
+def counted(n: int, noun: str) -> str:
+    """``n`` and ``noun``, the noun in the singular for exactly one: "1 input", "0 inputs", "3 inputs"."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 class ScenarioError(ValueError):
     """A scenario (or the FMUs it names) is wrong; ``problems`` lists every problem found."""
 
@@ -21,7 +26,7 @@ class ScenarioError(ValueError):
         head = f"{source}: " if source else ""
         n = len(self.problems)
         lines = "\n".join(f"  - {p}" for p in self.problems)
-        super().__init__(f"{head}{n} problem{'s' if n != 1 else ''}:\n{lines}")
+        super().__init__(f"{head}{counted(n, 'problem')}:\n{lines}")
 
 
 class SimulationError(RuntimeError):

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from orchestration.errors import ScenarioError
+from orchestration.errors import ScenarioError, counted
 from orchestration.fmi.describe import CO_SIMULATION, Variable
 from orchestration.master.scenario import _closest, split_ref
 from orchestration.master.structure import _INDEX, CompStructure, SystemStructure, _collapse_vectors
@@ -117,7 +117,7 @@ def plan(st: SystemStructure, members: list[str], outputs: list[str] | None = No
                 return sub
             why = sub.lagged
         sub = plan(st, members, outputs, parameters, False, "master")
-        sub.chosen_because = f"FMPy's container cannot reproduce it ({len(why)} reasons; the first: {why[0]})"
+        sub.chosen_because = f"FMPy's container cannot reproduce it ({counted(len(why), 'reason')}; the first: {why[0]})"
         return sub
     problems: list[str] = []
     names = [c.name for c in st.components]

@@ -23,6 +23,7 @@ try:  # Python 3.11+
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
+from orchestration.errors import counted
 from orchestration.master.scenario import FMU_DIR, PROJECT, _check_keys, _closest, _inside, load_raw, split_ref
 from orchestration.sweep.key import code_hash, digest, file_digest, run_key
 from orchestration.sweep.metrics import METRICS, resolve_dotted, vector_names
@@ -550,7 +551,7 @@ def check_sweep_file(path: str | Path) -> int:
     sw = load_sweep(path)
     grid = [a.name for a in sw.axes if not a.random]
     drawn = [a.name for a in sw.axes if a.random]
-    print(f"{path}: OK (sweep of {sw.scenario.name}: {len(sw.runs)} runs"
+    print(f"{path}: OK (sweep of {sw.scenario.name}: {counted(len(sw.runs), 'run')}"
           + (f", grid over {', '.join(grid)}" if grid else "")
           + (f", {sw.samples} draws of {', '.join(drawn)}" if drawn else "")
           + f"; metrics: {', '.join(m.name for m in sw.metrics) or 'none'})")

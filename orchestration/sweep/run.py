@@ -14,7 +14,7 @@ import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from orchestration.errors import EXIT_FAIL, EXIT_OK, UsageError
+from orchestration.errors import EXIT_FAIL, EXIT_OK, UsageError, counted
 from orchestration.master.api import output_dir_problems
 from orchestration.master.scenario import FMU_DIR, PROJECT
 from orchestration.sweep.dispatch import run_on_dask, run_request, run_serially
@@ -204,7 +204,7 @@ def cmd_sweep(args) -> int:
     where = f"Dask at {args.scheduler}" if args.scheduler else (
         f"{res.workers} local processes (Dask)" if res.workers > 1 else "serially (no Dask)")
     pending = res.count("pending")
-    print(f"{sw.source}: {len(sw.runs)} runs of {sw.scenario.name} ({'no-FMI' if sw.no_fmi else 'FMU'}), {where}: "
+    print(f"{sw.source}: {counted(len(sw.runs), 'run')} of {sw.scenario.name} ({'no-FMI' if sw.no_fmi else 'FMU'}), {where}: "
           f"{len(res.executed)} run now, {len(res.skipped)} done before"
           + (f", {len(res.reevaluated)} re-evaluated" if res.reevaluated else "")
           + f", {pending} pending; {res.wall_s:.1f} s")

@@ -499,3 +499,9 @@ def test_an_fmu_path_in_upper_case_is_a_path_not_a_block_name(tmp_path, capsys, 
     assert main(["check", scen, "--swap", "plant=Lag.FMU"]) == 0, capsys.readouterr()
     code, err = cli(["info", "Lag.FMU"], capsys)
     assert code == 0, err
+
+
+def test_check_counts_one_connection_in_the_singular(tmp_path, capsys):
+    code = main(["check", str(write(tmp_path, good())), "--no-fmi"])
+    out = capsys.readouterr().out
+    assert code == 0 and "OK (2 components, 1 connection, 100 steps of 0.01 s," in out, out

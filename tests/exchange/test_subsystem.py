@@ -374,3 +374,11 @@ def test_an_fmpy_older_than_the_container_needs_is_refused_and_the_package_asks_
                                                rf"or use --container master"):
         export_fmu(_demo(tmp_path), tmp_path / "old.fmu", ["ref", "err", "plant"], container="fmpy")
     assert not (tmp_path / "old.fmu").exists()
+
+
+def test_the_export_summary_counts_one_of_a_kind_in_the_singular(fmus_built, tmp_path, capsys):
+    scen = _demo(tmp_path)
+    assert main(["export-fmu", str(scen), str(tmp_path / "c.fmu"), "--components", "ctrl,sat",
+                 "--container", "master"]) == 0
+    out = capsys.readouterr().out
+    assert "of ctrl, sat (1 input, 3 outputs, 0 parameters, 1 inner connection, step 0.001 s)" in out, out
