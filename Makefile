@@ -71,8 +71,12 @@ test-matrix:
 bench: fmus
 	$(VPY) -m orchestration.bench
 
+# Every file is checked, so one bad scenario does not hide the next; the bad ones are listed at the end.
+SCENARIOS ?= scenarios
 check: fmus
-	@for f in $$(find scenarios -name '*.toml' | sort); do $(VPY) -m orchestration check $$f || exit 2; done
+	@bad=""; n=0; for f in $$(find $(SCENARIOS) -name '*.toml' | sort); do n=$$((n + 1)); \
+		$(VPY) -m orchestration check $$f || bad="$$bad $$f"; done; \
+	if [ -n "$$bad" ]; then echo "make check: $$(echo $$bad | wc -w) of $$n files failed:$$bad" >&2; exit 2; fi
 
 auv: fmus
 	$(VPY) -m orchestration.reports.auv

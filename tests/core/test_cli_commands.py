@@ -92,3 +92,19 @@ def test_an_mpc_case_that_fails_ends_the_report_with_exit_1_and_its_message(tmp_
     monkeypatch.setattr(mpc, "run_scenario", lambda *args, **kwargs: failed)
     assert mpc.main(["--no-fmi", "--out", str(tmp_path)]) == 1
     assert capsys.readouterr().err == "error: plant.theta failed at t = 12.5 s: case_a.toml: diverged\n"
+
+
+def test_make_check_checks_every_scenario_and_names_each_bad_one(tmp_path, fmus_built):
+    """One bad scenario does not hide the next: every file is checked, the bad ones are listed, exit 2."""
+    import subprocess
+
+    good = '[simulation]\nstop = 1.0\nstep = 0.01\n[components.src]\nfmu = "constant"\n'
+    (tmp_path / "a_bad.toml").write_text(good.replace('"constant"', '"nosuch_a"'), encoding="utf-8")
+    (tmp_path / "b_good.toml").write_text(good, encoding="utf-8")
+    (tmp_path / "c_bad.toml").write_text(good.replace("step = 0.01", "step = -1.0"), encoding="utf-8")
+    done = subprocess.run(["make", "-s", "--no-print-directory", "-C", str(PROJECT), "check", f"SCENARIOS={tmp_path}"],
+                          capture_output=True, text=True)
+    assert done.returncode == 2, done
+    assert "b_good.toml: OK" in done.stdout, done
+    assert "unknown block 'nosuch_a'" in done.stderr and "expected a step > 0 s" in done.stderr, done
+    assert f"make check: 2 of 3 files failed: {tmp_path}/a_bad.toml {tmp_path}/c_bad.toml\n" in done.stderr, done
