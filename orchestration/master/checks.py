@@ -9,6 +9,9 @@
   communication step that is not a multiple of it is named (``check`` and ``check --swap`` use
   the one rule here, :func:`fixed_step_notes`).
 * State save/restore where the scenario needs it, and step sizes an FMU declares it cannot take.
+* A PythonFMU FMU of this project's blocks built from other code than the loaded ``components``
+  (an SSP exported before a change): its face would refuse at t = 0; ``check`` reads its
+  ``BUILD_HASH`` from the archive instead (:func:`stale_build_problem`).
 """
 from __future__ import annotations
 
@@ -248,3 +251,36 @@ def output_dir_problems(out: Path, what: str) -> list[str]:
     except OSError as exc:
         return [f"{what} {out}: the results cannot be written there ({exc.strerror or exc})"]
     return []
+
+
+_FACE_FILE = re.compile(r"^resources/mfmu3?_[A-Za-z_][A-Za-z0-9_]*\.py$")
+_FACE_LINE = {"face": re.compile(r"^import (components\.fmu\.face3?) as _face3?$", re.M),
+              "block": re.compile(r"^import (components\.[\w.]+) as _maths$", re.M),
+              "hash": re.compile(r'^    BUILD_HASH = "([0-9a-f]*)"$', re.M)}
+
+
+def stale_build_problem(path: Path) -> str | None:
+    """Why a PythonFMU face of this project's blocks would refuse to instantiate here, read without
+    instantiating it: its ``BUILD_HASH`` is not the hash of the ``components`` this process loaded
+    (the face compares the two at t = 0, PythonFMU defect B); None for any other FMU."""
+    from components.provenance import block_source_hash
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            faces = [n for n in z.namelist() if _FACE_FILE.match(n)]
+            text = z.read(faces[0]).decode("utf-8", "replace") if len(faces) == 1 else ""
+    except (OSError, zipfile.BadZipFile, KeyError):
+        return None     # read_fmu names an unreadable archive
+    found = {k: rx.search(text) for k, rx in _FACE_LINE.items()}
+    if not all(found.values()) or not found["hash"].group(1):
+        return None
+    built, module = found["hash"].group(1), found["block"].group(1)
+    try:
+        loaded = block_source_hash(module, found["face"].group(1))
+    except (OSError, ValueError):
+        return None
+    if loaded == built:
+        return None
+    return (f"{path.name} was built from version {built} of the code its block {module} runs, but this "
+            f"checkout's components package has version {loaded}: it would fail at t = 0; rebuild it "
+            f"(make fmus) and export again")

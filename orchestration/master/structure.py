@@ -26,7 +26,8 @@ from orchestration.fmi.describe import (CO_SIMULATION, MODEL_EXCHANGE, DescribeE
 from orchestration.fmi.arrays import index_problem, sized
 from orchestration.master import shapes
 from orchestration.master.checks import (block_parameter_problems, fixed_step_notes, interface_declarations,
-                                         record_size_problems, state_problems, variable_step_problems)
+                                         record_size_problems, stale_build_problem, state_problems,
+                                         variable_step_problems)
 from orchestration.master.ordering import feedthrough, initial_operations, loop_problems, schedule
 from orchestration.master.recorded import avail as _avail
 from orchestration.master.recorded import plot_problems as _plot_problems
@@ -150,6 +151,9 @@ def load_interfaces(scen: Scenario, no_fmi: bool, problems: list[str], fmus_too:
             continue
         interface, interface_problems = choose_interface(c, itf)
         problems += interface_problems
+        stale = stale_build_problem(c.path)
+        if stale:
+            problems.append(f"{where}: {stale}")
         for reason in itf.problems(interface):
             problems.append(f"{where}: {c.path.name} cannot be run: {reason}")
         out[name] = itf

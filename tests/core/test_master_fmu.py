@@ -209,8 +209,11 @@ def test_fmus_from_another_build_are_refused_with_a_clear_message(fmus_built, tm
                 data = data.replace(b'BUILD_HASH = "', b'BUILD_HASH = "0000')
             zout.writestr(item, data)
     scen = write(tmp_path, lag_step(stop=1.0, step=0.1, start=0.0, fmu="lag.fmu"))
-    # A fresh process: in this one, mfmu_lag is already imported (which is exactly defect B).
-    code = ("import sys; from orchestration import exit_process, run_scenario; r = run_scenario(sys.argv[1]); "
+    # A fresh process: in this one, mfmu_lag is already imported (which is exactly defect B). `check`
+    # refuses this FMU before it runs (test_scenario_validation); switched off here, the face's own
+    # refusal at t = 0 is what is left, as in a host that does not check.
+    code = ("import sys; import orchestration.master.structure as s; s.stale_build_problem = lambda path: None; "
+            "from orchestration import exit_process, run_scenario; r = run_scenario(sys.argv[1]); "
             "print(r.error); exit_process(0 if not r.ok else 3, force=True)")
     out = subprocess.run([sys.executable, "-c", code, str(scen)], capture_output=True, text=True, cwd=PROJECT,
                          timeout=120)

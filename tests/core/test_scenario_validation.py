@@ -505,3 +505,23 @@ def test_check_counts_one_connection_in_the_singular(tmp_path, capsys):
     code = main(["check", str(write(tmp_path, good())), "--no-fmi"])
     out = capsys.readouterr().out
     assert code == 0 and "OK (2 components, 1 connection, 100 steps of 0.01 s," in out, out
+
+
+def test_check_refuses_a_block_fmu_built_from_other_code_without_running_it(tmp_path, fmus_built):
+    """Its face would refuse at t = 0 (another BUILD_HASH); check reads the hash from the archive."""
+    import zipfile
+
+    with zipfile.ZipFile(fmus_built / "lag.fmu") as zin, zipfile.ZipFile(tmp_path / "lag.fmu", "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "resources/mfmu_lag.py":
+                data = data.replace(b'BUILD_HASH = "', b'BUILD_HASH = "0000')
+            zout.writestr(item, data)
+    d = good()
+    d["components"]["plant"]["fmu"] = "lag.fmu"
+    with pytest.raises(ScenarioError, match=r"\[components\.plant\]: lag\.fmu was built from version 0000[0-9a-f]+ of "
+                                            r"the code its block components\.[\w.]+ runs, but this checkout's "
+                                            r"components package has version [0-9a-f]+: it would fail at t = 0"):
+        check_scenario(write(tmp_path, d))
+    d["components"]["plant"]["fmu"] = str(fmus_built / "lag.fmu")
+    check_scenario(write(tmp_path, d))      # the FMU as built passes

@@ -42,7 +42,8 @@ def test_a_transformed_connection_runs_the_same_without_fmi(fmus_built, tmp_path
     np.testing.assert_allclose(run_scenario(ssp).table, b.table, rtol=0, atol=FMU_VS_PYTHON)
 
 
-def test_an_ssp_whose_block_fmu_was_built_from_other_code_stays_an_fmu(fmus_built, tmp_path):
+def test_an_ssp_whose_block_fmu_was_built_from_other_code_is_refused_by_check(fmus_built, tmp_path):
+    """Not a block of ours for --no-fmi, and as an FMU its face would refuse at t = 0: both said by check."""
     ssp = export_ssp(DEMO, tmp_path / "demo.ssp")
     stale = tmp_path / "stale.ssp"
     with zipfile.ZipFile(ssp) as zin, zipfile.ZipFile(stale, "w") as zout:
@@ -55,7 +56,9 @@ def test_an_ssp_whose_block_fmu_was_built_from_other_code_stays_an_fmu(fmus_buil
                                             r"blocks \(its FMU is block 'lag' built from other code than this "
                                             r"checkout's \(another BUILD_HASH\); export the SSP again after `make fmus`\)"):
         check_scenario(stale, no_fmi=True)
-    assert check_scenario(stale).components[4].registry_name is None    # still runs as an FMU
+    with pytest.raises(ScenarioError, match=r"\[components\.plant\]: lag\.fmu was built from version 0[0-9a-f]+ of the "
+                                            r"code its block .* it would fail at t = 0; rebuild it"):
+        check_scenario(stale)
 
 
 def _edit_face(fmu: bytes, tmp_path: Path) -> bytes:
