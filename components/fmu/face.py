@@ -95,10 +95,6 @@ class _Registration:
                 desc = port.description if port.size == 1 else f"{port.description} (element {i + 1})"
                 self._add(Real, name, Fmi2Causality.input, Fmi2Variability.continuous, desc, unit, None, _INPUT, k, None)
                 k += 1
-        self.in_k = [-1] * len(self.entries) + [-1] * sum(p.size for p in cls.OUTPUTS)
-        self.out_k = list(self.in_k)
-        for ki, vr in enumerate(vr for vr, e in enumerate(self.entries) if e[3] == _INPUT):
-            self.in_k[vr] = ki
         k = 0
         for port in cls.OUTPUTS:
             for i, (name, unit) in enumerate(zip(port.scalar_names(), port.units())):
@@ -107,9 +103,11 @@ class _Registration:
                 settable = hasattr(first, name.split(".")[-1])
                 self._add(Real, name, Fmi2Causality.output, Fmi2Variability.continuous, desc, unit,
                           Fmi2Initial.calculated, _OUTPUT, k, settable)
-                self.out_k[len(self.entries) - 1] = k
                 self.deps[name] = port.depends_on or ()
                 k += 1
+        # value reference -> position among the inputs / the outputs (-1: not one)
+        self.in_k = [e[4] if e[3] == _INPUT else -1 for e in self.entries]
+        self.out_k = [e[4] if e[3] == _OUTPUT else -1 for e in self.entries]
 
     def _add(self, kind, name, causality, variability, description, unit, initial, role, a, b) -> None:
         var = kind(name, causality=causality, variability=variability, description=description, initial=initial)
