@@ -24,7 +24,6 @@ sources outside the archive.
 from __future__ import annotations
 
 import atexit
-import re
 import shutil
 import tempfile
 import xml.etree.ElementTree as ET
@@ -419,9 +418,6 @@ def _unconnected_inputs(comps: dict[str, dict[str, Any]], itfs: dict[str, Interf
                 entry.setdefault("inputs", {})[v.name] = float(v.start) if v.start is not None else 0.0
 
 
-_FACE = re.compile(r"^resources/mfmu_([A-Za-z_][A-Za-z0-9_]*)\.py$")
-
-
 def recognise_blocks(scen) -> None:
     """Mark the components of an imported SSP whose FMU is one of this project's blocks, built
     from this checkout's code, with their registry name: ``--no-fmi`` then runs their Python
@@ -438,17 +434,12 @@ def _own_block(path: Path) -> tuple[str | None, str]:
     the current code; (None, why not) when it is a block's face from other code; (None, "") else."""
     from components.provenance import FMI2_FACE, block_source_hash
     from components.registry import block_paths
-    from orchestration.build import face_source
+    from orchestration.faces import face_source, read_face
 
-    try:
-        with zipfile.ZipFile(path) as z:
-            faces = [(m.group(1), n) for n in z.namelist() if (m := _FACE.match(n))]
-            if len(faces) != 1:
-                return None, ""
-            name, member = faces[0]
-            text = z.read(member).decode("utf-8", "replace")
-    except (OSError, zipfile.BadZipFile, KeyError):
+    found = read_face(path)
+    if found is None or found[0] != "mfmu":
         return None, ""
+    _, name, text = found
     paths = block_paths()
     if name not in paths:
         return None, ""

@@ -22,6 +22,7 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
+from orchestration.faces import built_face
 from orchestration.fmi.describe import CO_SIMULATION, MODEL_EXCHANGE
 
 _INDEX = re.compile(r"\[[0-9]+\]$")
@@ -253,30 +254,18 @@ def output_dir_problems(out: Path, what: str) -> list[str]:
     return []
 
 
-_FACE_FILE = re.compile(r"^resources/mfmu3?_[A-Za-z_][A-Za-z0-9_]*\.py$")
-_FACE_LINE = {"face": re.compile(r"^import (components\.fmu\.face3?) as _face3?$", re.M),
-              "block": re.compile(r"^import (components\.[\w.]+) as _maths$", re.M),
-              "hash": re.compile(r'^    BUILD_HASH = "([0-9a-f]*)"$', re.M)}
-
-
 def stale_build_problem(path: Path) -> str | None:
     """Why a PythonFMU face of this project's blocks would refuse to instantiate here, read without
     instantiating it: its ``BUILD_HASH`` is not the hash of the ``components`` this process loaded
     (the face compares the two at t = 0, PythonFMU defect B); None for any other FMU."""
     from components.provenance import block_source_hash
 
-    try:
-        with zipfile.ZipFile(path) as z:
-            faces = [n for n in z.namelist() if _FACE_FILE.match(n)]
-            text = z.read(faces[0]).decode("utf-8", "replace") if len(faces) == 1 else ""
-    except (OSError, zipfile.BadZipFile, KeyError):
-        return None     # read_fmu names an unreadable archive
-    found = {k: rx.search(text) for k, rx in _FACE_LINE.items()}
-    if not all(found.values()) or not found["hash"].group(1):
+    face = built_face(path)
+    if face is None:
         return None
-    built, module = found["hash"].group(1), found["block"].group(1)
+    face_module, module, built = face
     try:
-        loaded = block_source_hash(module, found["face"].group(1))
+        loaded = block_source_hash(module, face_module)
     except (OSError, ValueError):
         return None
     if loaded == built:

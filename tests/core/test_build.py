@@ -37,3 +37,19 @@ def test_only_the_fmu_whose_block_hash_changed_is_rebuilt(fmus_built, tmp_path, 
     assert [p.name for p in again] == ["saturation_1.fmu"]
     expected = edited("components.generic.saturation", provenance.FMI2_FACE)
     assert f'BUILD_HASH = "{expected}"' in _face(out / "saturation_1.fmu", "saturation_1")
+
+
+def test_a_face_module_written_from_either_template_is_read_back_by_built_face(tmp_path):
+    from orchestration.faces import FACE3_TEMPLATE, built_face, face_source
+
+    for member, text in (("resources/mfmu_lag.py", face_source("lag", "components.generic.linear:Lag", "0123abcd")),
+                         ("resources/mfmu3_lag.py", FACE3_TEMPLATE.format(name="lag", module="components.generic.linear",
+                                                                          cls="Lag", hash="0123abcd"))):
+        fmu = tmp_path / "x.fmu"
+        with zipfile.ZipFile(fmu, "w") as z:
+            z.writestr(member, text)
+        face = "components.fmu.face3" if "mfmu3" in member else "components.fmu.face"
+        assert built_face(fmu) == (face, "components.generic.linear", "0123abcd")
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr("resources/model.py", "x = 1\n")
+    assert built_face(fmu) is None
