@@ -20,6 +20,7 @@ import sys
 import time
 from pathlib import Path
 
+from orchestration import fmubinary
 from orchestration.errors import EXIT_OK, EXIT_USAGE, UsageError
 from orchestration.faces import FACE3_TEMPLATE, face_source, read_face
 
@@ -83,8 +84,11 @@ def build(out_dir: Path | None = None, only: list[str] | None = None, force: boo
         _known(only, paths)
         paths = {n: paths[n] for n in only}
     hashes = {n: block_source_hash(p.split(":")[0], FMI2_FACE, fresh=True) for n, p in paths.items()}
+    # our export library in place of PythonFMU's binary (None: no compiler, PythonFMU's stays)
+    lib = fmubinary.library_for_build(build_dir, quiet)
     todo = {n: p for n, p in paths.items()
-            if force or _built_face(out_dir / f"{n}.fmu", n) != face_source(n, p, hashes[n])}
+            if force or _built_face(out_dir / f"{n}.fmu", n) != face_source(n, p, hashes[n])
+            or not fmubinary.installed(out_dir / f"{n}.fmu", lib)}
     if not todo:
         write_osp_model_descriptions(out_dir, paths)
         if not quiet:
@@ -109,6 +113,8 @@ def build(out_dir: Path | None = None, only: list[str] | None = None, force: boo
             fmu = FmuBuilder.build_FMU(face, dest=out_dir / f"{name}.fmu",
                                        project_files=[stage / "components"],
                                        canGetAndSetFMUstate=True, needsExecutionTool=True)
+            if lib is not None:
+                fmubinary.install(Path(fmu), lib)
             written.append(Path(fmu))
             if not quiet:
                 print(f"  built {Path(fmu).relative_to(PROJECT) if Path(fmu).is_relative_to(PROJECT) else fmu}")
@@ -195,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
             build_fmi3(args.fmi3, args.out, args.quiet)
         else:
             build(args.out, args.only, args.force, args.quiet)
-    except UsageError as exc:
+    except (UsageError, fmubinary.ExportLibraryError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     return EXIT_OK

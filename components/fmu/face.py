@@ -67,6 +67,13 @@ def _compensate_findclass_decref(cls: type) -> None:
 _PARAM_ELEMENT, _PARAM, _INPUT, _OUTPUT = range(4)
 
 
+def _key(vrs):
+    """How a kept run remembers its value references: our export library hands the same tuple
+    at every call while the importer sends the same references (kept as it is: found by
+    identity), PythonFMU's binary a new list (kept as a copy, compared by value)."""
+    return vrs if type(vrs) is tuple else list(vrs)
+
+
 class _Registration:
     """The variables of one face class, numbered as pythonfmu numbers them (parameters, inputs,
     outputs, in registration order), without getters or setters. Per value reference:
@@ -206,7 +213,7 @@ class BlockSlave(FaceCore, Fmi2Slave):
             if y is None:
                 return [math.nan] * len(vrs)
             run = self._get_runs.get(vrs[0]) if vrs else None
-            if run is not None and run[0] == vrs:
+            if run is not None and (run[0] is vrs or run[0] == vrs):
                 return y if run[1] else y[run[2]:run[3]]
             return self._get_listed(vrs, y)
         except Exception as exc:  # noqa: BLE001
@@ -220,7 +227,7 @@ class BlockSlave(FaceCore, Fmi2Slave):
         run = self._run_of(vrs, self._out_k)
         if run is not None:
             whole = run == (0, self._ny)
-            self._get_runs[vrs[0]] = (list(vrs), whole, run[0], run[1])
+            self._get_runs[vrs[0]] = (_key(vrs), whole, run[0], run[1])
             return y if whole else y[run[0]:run[1]]
         out_k = self._out_k
         return [y[out_k[vr]] if out_k[vr] >= 0 else float(self.vars[vr].getter()) for vr in vrs]
@@ -228,7 +235,7 @@ class BlockSlave(FaceCore, Fmi2Slave):
     def set_real(self, vrs, values):
         try:
             run = self._set_runs.get(vrs[0]) if vrs else None
-            if run is not None and run[0] == vrs:
+            if run is not None and (run[0] is vrs or run[0] == vrs):
                 # struct's "d" stores the same IEEE double a numpy assignment would, without
                 # numpy's per-element type discovery of a list (a wrong count raises, and is logged)
                 run[1](self._u, run[2], *values)
@@ -246,7 +253,7 @@ class BlockSlave(FaceCore, Fmi2Slave):
         if run is not None:
             if len(values) != len(vrs):
                 raise ValueError(f"expected {len(vrs)} values, got {len(values)}")
-            entry = (list(vrs), struct.Struct(f"={len(vrs)}d").pack_into, 8 * run[0])
+            entry = (_key(vrs), struct.Struct(f"={len(vrs)}d").pack_into, 8 * run[0])
             self._set_runs[vrs[0]] = entry
             entry[1](self._u, entry[2], *values)
             self._y_valid = False
