@@ -130,6 +130,9 @@ class FmuLoader:
     # of every PythonFMU library loaded, and whether any FMU library was loaded at all.
     _python_libraries: dict[str, tuple] = {}
     _any_loaded = False
+    # whether a PythonFMU FMU with PythonFMU's own binary (not our export library) was loaded:
+    # that binary can corrupt the heap at exit (see exit_process)
+    _exit_defect_loaded = False
 
     def __init__(self, logs: LogRouter = LOGS) -> None:
         self.logs = logs
@@ -163,6 +166,8 @@ class FmuLoader:
         if python_fmu:
             self.share_binaries(folder)
             FmuLoader._python_libraries[str(path)] = key
+            if not has_our_export_library(folder):
+                FmuLoader._exit_defect_loaded = True
         self._extracted[key] = str(folder)
         FmuLoader._any_loaded = True
         return self._extracted[key]
@@ -266,16 +271,31 @@ def fmu_libraries_loaded() -> bool:
     return FmuLoader._any_loaded
 
 
-def exit_process(code: int, force: bool = False) -> None:
-    """End the process with ``code`` without running native library destructors.
+def has_our_export_library(folder: Path) -> bool:
+    """Does the unzipped PythonFMU FMU in ``folder`` run on our export library
+    (orchestration/fmubinary) rather than on PythonFMU's own binary?"""
+    libs = list((Path(folder) / "binaries" / "linux64").glob("*.so"))
+    return bool(libs) and all(b"_marine_fmu_export" in lib.read_bytes() for lib in libs)
 
-    PythonFMU's binary (and FMUs importing numpy) can corrupt the heap while the process exits
-    (seen as "corrupted double-linked list" and SIGABRT after a successful run, in our master, in
-    pytest and in a C host), which would turn a success into exit code 134. Once an FMU library is
-    loaded, this runs the atexit handlers, flushes the standard streams and leaves with
-    ``os._exit``; otherwise (unless ``force``) it returns and the interpreter exits normally.
+
+def exit_defect_loaded() -> bool:
+    """True once this process loaded a PythonFMU FMU that runs on PythonFMU's own binary."""
+    return FmuLoader._exit_defect_loaded
+
+
+def exit_process(code: int, force: bool = False) -> None:
+    """End the process with ``code`` without running native library destructors, if it must.
+
+    PythonFMU's own binary can corrupt the heap while the process exits (a use-after-free in its
+    library destructor, docs/fmi-notes.md; seen as "corrupted double-linked list" and SIGABRT
+    after a successful run, in our master, in pytest and in a C host), which would turn a success
+    into exit code 134. Our FMUs run on our own export library, which has no such defect: a
+    process that loaded only those (and native FMUs) exits normally, and this returns. Once an
+    FMU with PythonFMU's binary was loaded (a third-party PythonFMU or pythonfmu3 FMU, or ours
+    built without a C compiler), or with ``force``, this runs the atexit handlers, flushes the
+    standard streams and leaves with ``os._exit``.
     """
-    if not (force or fmu_libraries_loaded()):
+    if not (force or exit_defect_loaded()):
         return
     try:
         atexit._run_exitfuncs()

@@ -830,12 +830,13 @@ static fmi2Status check_vrs(Inst *I, const char *call, int type, const fmi2Value
         if (r >= I->nvars || I->vtype[r] == T_NONE)
             return logf_(I, fmi2Error, "%s: value reference %u is not a variable of this FMU", call, r);
         if (I->vtype[r] != type)
-            return logf_(I, fmi2Error, "%s: value reference %u (%s) is a %s variable, not a %s", call, r,
+            return logf_(I, fmi2Error, "%s: value reference %u (%s) is of type %s, not %s", call, r,
                          I->vname[r], TYPE_NAME[I->vtype[r]], TYPE_NAME[type]);
         if (set) {
             int how = I->vset[r];
             if (how == SET_NEVER)
-                return logf_(I, fmi2Error, "%s: value reference %u (%s) cannot be set", call, r, I->vname[r]);
+                return logf_(I, fmi2Error, "%s: value reference %u (%s) cannot be set: only inputs and "
+                             "parameters can", call, r, I->vname[r]);
             if (how == SET_BEFORE_INIT_END && !IN(S_INSTANTIATED, S_INIT))
                 return logf_(I, fmi2Error, "%s: value reference %u (%s) can be set only before "
                              "fmi2ExitInitializationMode (state: %s)", call, r, I->vname[r], STATE_NAME[I->state]);
@@ -1036,10 +1037,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     /* a slave that reports an Error while being created (the face: another build of components
-     * already in this process) is not usable */
+     * already in this process) is not usable: its message, already delivered, says why */
     fmi2Status logged = drain(I);
     if (logged >= fmi2Error) {
-        logf_(I, fmi2Fatal, "fmi2Instantiate: the slave reported an error while being created (above)");
         free_inst(I, 1);
         py.GILRelease(gil);
         return NULL;

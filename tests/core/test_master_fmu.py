@@ -213,8 +213,8 @@ def test_fmus_from_another_build_are_refused_with_a_clear_message(fmus_built, tm
     # refuses this FMU before it runs (test_scenario_validation); switched off here, the face's own
     # refusal at t = 0 is what is left, as in a host that does not check.
     code = ("import sys; import orchestration.master.structure as s; s.stale_build_problem = lambda path: None; "
-            "from orchestration import exit_process, run_scenario; r = run_scenario(sys.argv[1]); "
-            "print(r.error); exit_process(0 if not r.ok else 3, force=True)")
+            "from orchestration import run_scenario; r = run_scenario(sys.argv[1]); "
+            "print(r.error); sys.exit(0 if not r.ok else 3)")
     out = subprocess.run([sys.executable, "-c", code, str(scen)], capture_output=True, text=True, cwd=PROJECT,
                          timeout=120)
     assert out.returncode == 0, out.stdout + out.stderr

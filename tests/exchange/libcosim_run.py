@@ -71,10 +71,6 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    from orchestration import exit_process
-
-    # Past the FMUs' native destructors: PythonFMU's library can corrupt the heap while a process
-    # exits ("corrupted double-linked list", SIGABRT after the results were saved; seen once in a
-    # full suite run on a loaded machine), the exit defect orchestration/fmi/loader.py describes.
-    # libcosim loaded the FMUs, not our loader, hence force.
-    exit_process(main(sys.argv[1:]), force=True)
+    # A plain exit: our FMUs' export library has no exit defect (PythonFMU's binary had one, which
+    # this runner used to step around with os._exit).
+    raise SystemExit(main(sys.argv[1:]))

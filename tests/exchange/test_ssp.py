@@ -143,8 +143,6 @@ FMPY_SCRIPT = textwrap.dedent("""
                     ps.parameters.append(Parameter(name=c.name + "." + p.name, type=p.type, value=p.value))
     r = simulate_ssp(path, stop_time=5.0, step_size=0.001, parameter_set=ps)
     np.save(out, r)
-    from orchestration import exit_process
-    exit_process(0, force=True)    # not through the FMUs' native destructors (the exit defect, fmi/loader.py)
 """)
 
 
