@@ -40,6 +40,7 @@ AUV_VS_LIBCOSIM = 1e-9
 STEPS, H = 200, 0.01
 VENV_PATH = f"{Path(sys.executable).parent}:/usr/bin:/bin"
 AUV = PROJECT / "scenarios" / "auv" / "case1_ic1.toml"
+STEP_OF = {"fault": 0.004}     # its default parameters inject a failure at t = 1 s (200 steps: 0.8 s)
 
 
 def _gcc(src: str, exe: Path, *extra: str) -> Path:
@@ -92,7 +93,7 @@ def _block(name: str):
     module, cls_name = block_paths()[name].split(":")
     cls = getattr(importlib.import_module(module), cls_name)
     params = ParamValues(cls.Params).params()
-    return cls, params, float(getattr(params, "Ts", H))
+    return cls, params, float(getattr(params, "Ts", STEP_OF.get(name, H)))
 
 
 def _spec(folder: Path, name: str) -> str:
