@@ -21,11 +21,13 @@ from __future__ import annotations
 import json
 import re
 import shutil
+import sys
 import tempfile
 import uuid
 from pathlib import Path
 from typing import Any
 
+from orchestration import fmubinary
 from orchestration.build import PROJECT, stage_components
 from orchestration.exchange.subsystem import Subsystem
 from orchestration.exchange.subsystem_build import ExportBuildError, Layout, model_description, write_archive
@@ -163,9 +165,14 @@ def build_master(sub: Subsystem, out: str | Path, identifier: str, fmi: int = 2)
         root = Path(tmp) / "fmu"
         _stage(sub, root / "resources", module, identifier, out.stem)
         (root / "modelDescription.xml").write_bytes(model_description(sub, out.stem, 2, token, identifier))
+        # our export library for Linux when it can be compiled (orchestration/fmubinary), else PythonFMU's
+        ours = fmubinary.library_for_build(PROJECT / "build", quiet=True)
         for platform, library, suffix in _LIBRARIES:
-            if (binaries / platform / library).is_file():
+            src = ours if platform == "linux64" and ours is not None else binaries / platform / library
+            if src.is_file():
                 (root / "binaries" / platform).mkdir(parents=True)
-                shutil.copyfile(binaries / platform / library, root / "binaries" / platform / f"{identifier}{suffix}")
+                shutil.copyfile(src, root / "binaries" / platform / f"{identifier}{suffix}")
+        if ours is not None:
+            (root / fmubinary.PYTHON_FILE).write_text(sys.executable + "\n")
         write_archive(root, out)
     return out

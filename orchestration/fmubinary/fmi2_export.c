@@ -94,6 +94,7 @@ static struct {
     PyObject *(*ErrOccurred)(void);
     void (*ErrFetch)(PyObject **, PyObject **, PyObject **);
     void (*ErrClear)(void);
+    void (*ErrNormalize)(PyObject **, PyObject **, PyObject **);
     PyObject *(*DictNew)(void);
     PyObject *(*DictGetItemString)(PyObject *, const char *);
     int (*DictSetItemString)(PyObject *, const char *, PyObject *);
@@ -138,18 +139,37 @@ static const char BOOTSTRAP[] =
     "    if best is None:\n"
     "        raise ImportError(f'module {name} ({resources}) defines no pythonfmu.Fmi2Slave subclass')\n"
     "    slave = best(instance_name=instance_name, resources=resources, visible=bool(visible))\n"
-    "    kinds = {'Real': 1, 'Integer': 2, 'Boolean': 3, 'String': 4}\n"
-    "    table = []\n"
-    "    for vr, v in slave.vars.items():\n"
-    "        table.append((int(vr), kinds.get(type(v).__name__, 0), int(v.causality.value if hasattr(v.causality, 'value') else -1),\n"
-    "                      str(getattr(v.causality, 'name', '')), str(getattr(v.variability, 'name', '')),\n"
-    "                      getattr(v, 'setter', None) is not None, str(v.name)))\n"
+    "    table = variables(resources, slave)\n"
     "    methods = tuple(getattr(slave, m) for m in ('set_real', 'get_real', 'set_integer', 'get_integer',\n"
     "        'set_boolean', 'get_boolean', 'set_string', 'get_string', 'do_step', 'setup_experiment',\n"
     "        'enter_initialization_mode', 'exit_initialization_mode', 'terminate', '_get_fmu_state',\n"
     "        '_set_fmu_state'))\n"
     "    categories = tuple(getattr(slave, 'log_categories', {}) or ())\n"
-    "    return slave, methods, slave._get_log_queue(), tuple(table), categories\n"
+    "    return slave, methods, slave._get_log_queue(), table, categories\n"
+    "_MD = {}\n"
+    "def variables(resources, slave):\n"
+    "    # what the host was told: the model description beside resources/ (else the slave's vars)\n"
+    "    import os\n"
+    "    kinds = {'Real': 1, 'Integer': 2, 'Enumeration': 2, 'Boolean': 3, 'String': 4}\n"
+    "    md = os.path.join(os.path.dirname(resources), 'modelDescription.xml')\n"
+    "    try:\n"
+    "        key = (md, os.stat(md).st_mtime_ns)\n"
+    "    except OSError:\n"
+    "        key = None\n"
+    "    if key is not None:\n"
+    "        if key not in _MD:\n"
+    "            import xml.etree.ElementTree as ET\n"
+    "            rows = []\n"
+    "            for sv in ET.parse(md).getroot().iter('ScalarVariable'):\n"
+    "                kind = next((kinds[c.tag] for c in sv if c.tag in kinds), 0)\n"
+    "                rows.append((int(sv.get('valueReference')), kind, sv.get('causality', 'local'),\n"
+    "                             sv.get('variability', 'continuous'), sv.get('name', '?')))\n"
+    "            _MD[key] = tuple(rows)\n"
+    "        return _MD[key]\n"
+    "    # a host may extract only binaries/ and resources/ (FMPy's simulate_fmu); None: no table\n"
+    "    rows = tuple((int(vr), kinds.get(type(v).__name__, 0), str(getattr(v.causality, 'name', '')),\n"
+    "                  str(getattr(v.variability, 'name', '')), str(v.name)) for vr, v in slave.vars.items())\n"
+    "    return rows or None\n"
     "def drain(queue):\n"
     "    out = [(int(m.status), m.category, str(m.msg)) for m in queue]\n"
     "    del queue[:len(out)]\n"
@@ -194,6 +214,7 @@ typedef struct {
     int wants_terminate;
     int visible;
     PyObject *slave, *queue, *m[M_COUNT];
+    int checked;            /* value references are checked against the table below */
     size_t nvars;           /* largest value reference + 1 */
     unsigned char *vtype;   /* per value reference: T_* */
     unsigned char *vset;    /* per value reference: SET_* */
@@ -321,6 +342,7 @@ static int resolve(void *h, char *err, size_t errlen)
     SYM(ErrOccurred, "PyErr_Occurred");
     SYM(ErrFetch, "PyErr_Fetch");
     SYM(ErrClear, "PyErr_Clear");
+    SYM(ErrNormalize, "PyErr_NormalizeException");
     SYM(DictNew, "PyDict_New");
     SYM(DictGetItemString, "PyDict_GetItemString");
     SYM(DictSetItemString, "PyDict_SetItemString");
@@ -578,6 +600,8 @@ static void exception_text(char *out, size_t cap)
 {
     PyObject *t = NULL, *v = NULL, *tb = NULL;
     py.ErrFetch(&t, &v, &tb);
+    if (t)
+        py.ErrNormalize(&t, &v, &tb);
     snprintf(out, cap, "unknown Python error");
     if (v && g_describe) {
         PyObject *s = py.CallObjArgs(g_describe, v, NULL);
@@ -825,7 +849,7 @@ static fmi2Status check_vrs(Inst *I, const char *call, int type, const fmi2Value
 {
     if (nvr && !vr)
         return logf_(I, fmi2Error, "%s: null value-reference array for %zu values", call, nvr);
-    for (size_t k = 0; k < nvr; k++) {
+    for (size_t k = 0; k < nvr && I->checked; k++) {
         fmi2ValueReference r = vr[k];
         if (r >= I->nvars || I->vtype[r] == T_NONE)
             return logf_(I, fmi2Error, "%s: value reference %u is not a variable of this FMU", call, r);
@@ -950,7 +974,10 @@ static int make_slave(Inst *I)
     I->queue = py.TupleGetItem(r, 2);
     py.IncRef(I->queue);
     PyObject *table = py.TupleGetItem(r, 3);
-    Py_ssize_t n = py.TupleSize(table);
+    /* no table (no model description beside resources/ and no registered variables): the value
+     * references are left to the slave to check */
+    I->checked = table != py.None;
+    Py_ssize_t n = I->checked ? py.TupleSize(table) : 0;
     size_t nvars = 0;
     for (Py_ssize_t k = 0; k < n; k++) {
         long vr = py.LongAsLong(py.TupleGetItem(py.TupleGetItem(table, k), 0));
@@ -967,14 +994,13 @@ static int make_slave(Inst *I)
         if (vr < 0)
             continue;
         I->vtype[vr] = (unsigned char)py.LongAsLong(py.TupleGetItem(row, 1));
-        const char *caus = py.UnicodeAsUTF8AndSize(py.TupleGetItem(row, 3), NULL);
-        const char *var = py.UnicodeAsUTF8AndSize(py.TupleGetItem(row, 4), NULL);
-        int has_setter = py.IsTrue(py.TupleGetItem(row, 5));
-        const char *vname = py.UnicodeAsUTF8AndSize(py.TupleGetItem(row, 6), NULL);
+        const char *caus = py.UnicodeAsUTF8AndSize(py.TupleGetItem(row, 2), NULL);
+        const char *var = py.UnicodeAsUTF8AndSize(py.TupleGetItem(row, 3), NULL);
+        const char *vname = py.UnicodeAsUTF8AndSize(py.TupleGetItem(row, 4), NULL);
         free(I->vname[vr]);
         I->vname[vr] = dupstr(vname ? vname : "?");
         int how = SET_NEVER;
-        if (has_setter && var && strcmp(var, "constant") != 0 && caus) {
+        if (var && strcmp(var, "constant") != 0 && caus) {
             if (!strcmp(caus, "input"))
                 how = SET_ALWAYS;
             else if (!strcmp(caus, "parameter"))

@@ -171,8 +171,14 @@ def test_a_block_error_reaches_the_hosts_logger_with_its_reason(hosts, unzipped)
     assert "T: expected a finite time constant > 0 s, got -1.0" in r.stdout
 
 
-def test_value_references_and_states_are_checked_as_a_compliance_checker_expects(hosts, unzipped):
-    r = _run([hosts["strict"], unzipped("lag")])
+@pytest.mark.parametrize("extracted", ["whole", "without modelDescription.xml"])
+def test_value_references_and_states_are_checked_as_a_compliance_checker_expects(hosts, unzipped, tmp_path,
+                                                                                 extracted):
+    lag = unzipped("lag")
+    if extracted != "whole":   # as FMPy's simulate_fmu extracts: the slave's registered variables serve
+        lag = shutil.copytree(lag, tmp_path / "lag")
+        (lag / "modelDescription.xml").unlink()
+    r = _run([hosts["strict"], lag])
     assert r.returncode == 0, r.stdout + r.stderr
     status = dict(ln[6:].split(" -> ") for ln in r.stdout.splitlines() if ln.startswith("check ") and " -> " in ln)
     ok = {"setReal-T-when-instantiated", "setupExperiment", "enterInitializationMode", "exitInitializationMode",

@@ -157,9 +157,11 @@ def test_our_master_hosting_a_subsystem_fmu_from_other_code_fails_at_t0_with_the
                 data = json.dumps(cfg).encode()
             z.writestr(item, data)
     res = run_scenario(done.scenario, stop=0.01)
+    # refused at fmi2Instantiate (our export library returns NULL when the slave reports an error
+    # while being created), with the slave's reason
     assert not res.ok and str(res.error).startswith(
-        "ecs failed at t = 0 s: this subsystem FMU was exported with orchestration version 0123456789abcdef, but "
-        "the orchestration package already loaded in this process")
+        "ecs failed at t = 0 s: instantiation failed: this subsystem FMU was exported with orchestration version "
+        "0123456789abcdef, but the orchestration package already loaded in this process")
 
 
 # ---- the FMU in other hosts ------------------------------------------------------------------------
