@@ -44,9 +44,12 @@ def _headers() -> Path:
 def compile_library(build_dir: Path) -> tuple[Path | None, str]:
     """(the compiled library, "") or (None, why not). The library is cached under ``build_dir``
     by the hash of its source and flags, so an unchanged source is compiled once."""
-    cc = os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
-    if not cc or not shutil.which(cc):
-        return None, "no C compiler (gcc or cc, or $CC) found"
+    cc = os.environ.get("CC")
+    if cc and not shutil.which(cc):
+        return None, f"the C compiler $CC={cc} is not found"
+    cc = cc or shutil.which("gcc") or shutil.which("cc")
+    if not cc:
+        return None, "no C compiler (gcc or cc on PATH, or $CC) found"
     try:
         headers = _headers()
     except (ImportError, FileNotFoundError) as exc:

@@ -53,3 +53,53 @@ def test_a_face_module_written_from_either_template_is_read_back_by_built_face(t
     with zipfile.ZipFile(fmu, "w") as z:
         z.writestr("resources/model.py", "x = 1\n")
     assert built_face(fmu) is None
+
+
+# ---- our export library in place of PythonFMU's binary (orchestration/fmubinary, issue 23) ----
+
+def test_every_built_fmu_runs_on_our_export_library_with_the_building_interpreter_recorded(fmus_built):
+    import os
+    import sys
+
+    from components.registry import block_paths
+    from orchestration import fmubinary
+    from orchestration.build import PROJECT
+
+    lib, why = fmubinary.compile_library(PROJECT / "build")
+    if lib is None:
+        assert os.environ.get("MARINE_FMU_REQUIRE_C") != "1", why
+        import pytest
+        pytest.skip(f"no export library here: {why}")
+    for name in block_paths():
+        fmu = fmus_built / f"{name}.fmu"
+        assert fmubinary.installed(fmu, lib), name
+        with zipfile.ZipFile(fmu) as z:
+            assert z.read(fmubinary.PYTHON_FILE).decode().strip() == sys.executable
+            assert z.getinfo(f"binaries/linux64/{name}.so").external_attr >> 16 == 0o755
+
+
+def test_without_a_compiler_the_build_keeps_pythonfmus_binary_and_says_so_once(tmp_path, monkeypatch, capsys):
+    import pytest
+
+    from orchestration import fmubinary
+
+    monkeypatch.setenv("CC", str(tmp_path / "no-cc"))
+    monkeypatch.delenv("MARINE_FMU_REQUIRE_C", raising=False)
+    assert fmubinary.library_for_build(tmp_path) is None
+    err = capsys.readouterr().err
+    assert err.count("keeping PythonFMU's own binary") == 1 and f"$CC={tmp_path / 'no-cc'} is not found" in err
+    monkeypatch.setenv("MARINE_FMU_REQUIRE_C", "1")
+    with pytest.raises(fmubinary.ExportLibraryError, match=r"MARINE_FMU_REQUIRE_C is set but the export library "
+                                                           r"cannot be built: the C compiler \$CC=.* is not found"):
+        fmubinary.library_for_build(tmp_path)
+
+
+def test_a_required_export_library_that_cannot_be_built_is_a_usage_error_before_anything_is_built(
+        tmp_path, monkeypatch, capsys):
+    from orchestration.build import main
+
+    monkeypatch.setenv("CC", str(tmp_path / "no-cc"))
+    monkeypatch.setenv("MARINE_FMU_REQUIRE_C", "1")
+    assert main(["--out", str(tmp_path / "out"), "--only", "lag", "--force", "-q"]) == 2
+    assert "error: MARINE_FMU_REQUIRE_C is set but the export library cannot be built" in capsys.readouterr().err
+    assert not (tmp_path / "out" / "lag.fmu").exists()
