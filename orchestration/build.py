@@ -123,7 +123,7 @@ def build(out_dir: Path | None = None, only: list[str] | None = None, force: boo
 def write_osp_model_descriptions(out_dir: Path, names) -> list[Path]:
     """``<name>_OspModelDescription.xml`` beside every built FMU (its vector ports as the Open
     Simulation Platform's typed variable groups), read from the FMU itself so the two agree."""
-    from orchestration.exchange.osp_md import write_model_description
+    from orchestration.formats.osp_md import write_model_description
     from orchestration.fmi.describe import read_fmu
 
     out = []

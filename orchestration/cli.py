@@ -77,7 +77,7 @@ def _parse_swaps(items: list[str] | None) -> dict[str, str]:
 
 def _swap_first(args) -> tuple[int, Any]:
     """``--swap``: print the interface diff; (exit code, structure) - EXIT_USAGE when unsafe."""
-    from orchestration.exchange.swap import swap_report
+    from orchestration.exchange.swap.report import swap_report
 
     rep = swap_report(args.scenario, _parse_swaps(args.swap), no_fmi=args.no_fmi, overrides=_parse_sets(args.set),
                       stop=args.stop, algorithm=args.algorithm, strict=args.strict)
@@ -259,7 +259,7 @@ def cmd_build(args) -> int:
 
 
 def cmd_export_ssp(args) -> int:
-    from orchestration.exchange.ssp_schema import SspError
+    from orchestration.formats.ssp_schema import SspError
     from orchestration.exchange.ssp_write import main_export
     from orchestration.master.api import output_dir_problems
 
@@ -283,8 +283,8 @@ def _names(items: list[str] | None) -> list[str]:
 
 
 def cmd_export_fmu(args) -> int:
-    from orchestration.exchange.export_fmu import export_fmu
-    from orchestration.exchange.subsystem_build import ExportBuildError
+    from orchestration.exchange.fmu_export.export_fmu import export_fmu
+    from orchestration.exchange.fmu_export.subsystem_build import ExportBuildError
 
     try:
         done = export_fmu(args.scenario, args.out, _names(args.components), fmi=args.fmi,

@@ -14,9 +14,9 @@ import statistics
 
 
 def case_auv(repeat: int) -> dict:
-    from orchestration.reports.auv import bench
+    from orchestration.reports.auv import performance
 
-    return bench(repeat)
+    return performance(repeat)
 
 
 def case_auv_calls(repeat: int) -> dict:

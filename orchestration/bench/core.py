@@ -7,8 +7,10 @@ from pathlib import Path
 from typing import Callable
 
 from orchestration.master.scenario import PROJECT
+from orchestration.reports.timing import median_runs
 
-from orchestration.bench.common import Row, median_runs
+#: One benchmark case's row of bench.csv: its name ("case") and its figures.
+Row = dict[str, object]
 
 
 def _observer_costs(scenario: Path, repeat: int) -> Row:

@@ -21,7 +21,7 @@ import shutil
 import subprocess
 import sys
 
-from orchestration.bench.common import Row
+from orchestration.bench.core import Row
 
 STOPS = (1.0, 6.0)          # s of simulated time: the difference is 500 steps of 0.01 s
 _RUN = ("import sys; from orchestration.master.api import run_scenario; "

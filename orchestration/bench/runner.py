@@ -13,8 +13,7 @@ from typing import Callable
 from orchestration.errors import EXIT_USAGE
 from orchestration.master.scenario import PROJECT
 
-from orchestration.bench.common import Row
-from orchestration.bench.core import CASES as CORE_CASES
+from orchestration.bench.core import CASES as CORE_CASES, Row
 
 
 def all_cases() -> dict[str, Callable[[int], Row]]:

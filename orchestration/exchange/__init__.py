@@ -1,1 +1,1 @@
-"""Exchange with other tools: SSP 1.0 read and write, the swap diff of two FMUs' interfaces, the FMU catalogue."""
+"""Exchange with other tools, above the master: the SSP and OSP writers (ssp_write, osp_write), the FMU catalogue, the subsystem export (fmu_export/) and --swap (swap/). The readers are in orchestration/formats/."""

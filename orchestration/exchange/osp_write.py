@@ -2,7 +2,7 @@
 
 Into ``DIR``: ``OspSystemStructure.xml``, every FMU the scenario uses (one file per distinct FMU)
 and, beside each, its ``<modelName>_OspModelDescription.xml`` (its vector ports as typed groups,
-:func:`orchestration.exchange.osp_md.port_groups`). The configuration maps the scenario like this:
+:func:`orchestration.formats.osp_md.port_groups`). The configuration maps the scenario like this:
 
 =============================  =====================================================================
 scenario                       OspSystemStructure.xml
@@ -27,7 +27,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
-from orchestration.exchange.osp_md import interface_groups, write_model_description
+from orchestration.formats.osp_md import interface_groups, write_model_description
 from orchestration.exchange.ssp_write import fmu_file_names
 
 OSS_NS = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"

@@ -1,7 +1,7 @@
 """SSP 1.0 export: ``python -m orchestration export-ssp SCENARIO OUT.ssp``.
 
 :func:`export_ssp` checks the scenario (TOML or SSP), builds its ``SystemStructure.ssd`` from the
-resolved :class:`SystemStructure` (the format is in :mod:`orchestration.exchange.ssp_schema`),
+resolved :class:`SystemStructure` (the format is in :mod:`orchestration.formats.ssp_schema`),
 validates it against the SSP 1.0 XSD and writes the archive with every FMU under ``resources/``
 (one file per distinct FMU, renamed when two FMUs share a name).
 """
@@ -16,7 +16,7 @@ from types import SimpleNamespace
 from typing import Any, Callable
 
 from orchestration.errors import ScenarioError
-from orchestration.exchange.ssp_schema import (ANNOTATION, FMU_MIME, SSD_NAME, SspError, _q, fmu_unit_bases,
+from orchestration.formats.ssp_schema import (ANNOTATION, FMU_MIME, SSD_NAME, SspError, _q, fmu_unit_bases,
                                               ssp_type as _ssp_type, validate_ssd)
 
 

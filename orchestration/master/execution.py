@@ -195,7 +195,7 @@ class Execution:
     def open(self) -> tuple[Operations, Operations]:
         """Instantiate every component and return the operations of tick 0 and of the later ticks,
         for a caller that runs the ticks itself (the inner master of a subsystem FMU,
-        orchestration/exchange/subsystem_slave.py); release them with ``close``."""
+        orchestration/exchange/fmu_export/subsystem_slave.py); release them with ``close``."""
         self._open()
         return self._operations()
 

@@ -541,11 +541,11 @@ def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
 
     ``swaps`` (component -> FMU path or registry name) replaces components' ``fmu`` entries, as
     ``--swap`` does, without editing the file. The format is told by the content (TOML, an SSP
-    archive, an SSD beside its FMUs, an OSP configuration: ``exchange/formats.py``); ``stop`` is
+    archive, an SSD beside its FMUs, an OSP configuration: ``formats/sniff.py``); ``stop`` is
     the stop time of a configuration that has none (OSP), ``algorithm`` replaces the file's,
     ``strict`` refuses FMUs whose model description does not conform (else a warning).
     """
-    from orchestration.exchange.formats import TOML, folder_scenario, load_foreign, sniff
+    from orchestration.formats.sniff import TOML, folder_scenario, load_foreign, sniff
 
     path = Path(path)
     if path.is_dir() and folder_scenario(path) is not None:
@@ -583,7 +583,7 @@ def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
     if scen is not None:
         scen.strict = strict
     if base_dir is not None and scen is not None:
-        from orchestration.exchange.ssp_read import recognise_blocks
+        from orchestration.formats.ssp_read import recognise_blocks
         recognise_blocks(scen)      # this project's blocks among the SSP's FMUs (--no-fmi, strict checks)
     return scen
 

@@ -339,10 +339,10 @@ def _figs_failed_methods(plt, runs, out: Path) -> list[Path]:
 # --------------------------------------------------------------------------------------------
 # performance
 # --------------------------------------------------------------------------------------------
-def bench(repeat: int = 3) -> dict:
+def performance(repeat: int = 3) -> dict:
     """Case 1 IC1 (30 s, 0.01 s, seven blocks): RTF through the FMUs and without, and the per-block
     cost per step of a profiled run of each (for ``make bench`` and ``perf.csv``)."""
-    from orchestration.bench.common import median_runs
+    from orchestration.reports.timing import median_runs
 
     path = SCEN / "case1_ic1.toml"
     m = median_runs(path, max(1, repeat))     # alternating FMU / no-FMI runs, medians
@@ -389,7 +389,7 @@ def main(argv: list[str] | None = None) -> int:
     figs = figures(runs, out)
 
     try:
-        perf = bench(repeat=1)
+        perf = performance(repeat=1)
     except Exception as exc:  # noqa: BLE001 - e.g. stale FMUs: report it, keep the rest of the report
         perf = {"case": "auv: Case 1 IC1", "error": f"{type(exc).__name__}: {exc}"}
     prow = [[k, f"{v:.4g}" if isinstance(v, float) else v] for k, v in perf.items()]

@@ -52,7 +52,7 @@ RECON_SWEEP = {("A", "d_u", 0.25): 23.0, ("A", "d_u", 0.5): 31.0, ("A", "d_u", 1
                ("B", "s", 0.02): 76.0, ("B", "s", 0.04): 52.0, ("B", "s", 1.0): 26.0}
 
 
-def _run(path, no_fmi, out_dir=None, **overrides):
+def run_case(path, no_fmi, out_dir=None, **overrides):
     res = run_scenario(path, no_fmi=no_fmi, out_dir=out_dir, overrides=overrides or None)
     if not res.ok:
         err = res.error    # the case's failure, named with the case and the overrides of the sweep point
@@ -123,23 +123,13 @@ def _figures(runs, out: Path):
     return paths
 
 
-def bench(no_fmi: bool = True, repeats: int = 5, solver: int = 0) -> dict[str, float]:
-    """Median / 99th-percentile time [s] of one MPC step (QP included) over Case A (for ``make bench``).
-
-    Runs Case A once, then replays its recorded estimates and set-points through a fresh
-    controller ``repeats`` times (:func:`components.mpc.bench.time_controller_steps`).
-    """
-    res = _run(CASES["A"], no_fmi)
-    return time_controller_steps(res.signal("est.x_hat"), res.signal("ref.y"), repeats=repeats, solver=solver)
-
-
 @report_command
 def main(argv: list[str] | None = None) -> int:
     args = report_parser("mpc", __doc__).parse_args(argv)
     out: Path = out_folder(args.out)
     no_fmi = args.no_fmi
 
-    runs = {c: _run(p, no_fmi, out_dir=out / f"case_{c.lower()}") for c, p in CASES.items()}
+    runs = {c: run_case(p, no_fmi, out_dir=out / f"case_{c.lower()}") for c, p in CASES.items()}
     met = {c: _metrics(r) for c, r in runs.items()}
 
     header = ["metric", "paper A", "spec recon. A", "measured A", "paper B", "spec recon. B", "measured B"]
@@ -161,14 +151,14 @@ def main(argv: list[str] | None = None) -> int:
     srows = []
     for c in ("A", "B"):
         for du in SWEEP_DU:
-            m = _metrics(_run(CASES[c], no_fmi, **{"dist_u.y1": du}))
+            m = _metrics(run_case(CASES[c], no_fmi, **{"dist_u.y1": du}))
             srows.append([c, "d_u [N]", du, "t_du", _fmt(m["t_du"]), _fmt(RECON_SWEEP.get((c, "d_u", du))),
                           _fmt(m["max_abs_dT1"], 4)])
         for dy in SWEEP_DY:
-            m = _metrics(_run(CASES[c], no_fmi, **{"dist_y.amplitude": dy}))
+            m = _metrics(run_case(CASES[c], no_fmi, **{"dist_y.amplitude": dy}))
             srows.append([c, "d_y [rad]", dy, "t_dy", _fmt(m["t_dy"]), "-", _fmt(m["max_abs_dT1"], 4)])
     for s in SWEEP_S:
-        m = _metrics(_run(CASES["B"], no_fmi, **{"est.gain_scale": s}))
+        m = _metrics(run_case(CASES["B"], no_fmi, **{"est.gain_scale": s}))
         srows.append(["B", "gain_scale s", s, "t_du", _fmt(m["t_du"]), _fmt(RECON_SWEEP.get(("B", "s", s))),
                       _fmt(m["max_abs_dT1"], 4)])
     sheader = ["case", "swept", "value", "metric", "measured [s]", "spec recon. [s]", "max|dT1| [N]"]

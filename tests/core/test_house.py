@@ -1,6 +1,7 @@
-"""The shape of the house (issue 13), checked from the source so it cannot drift back:
-no import circles in orchestration/ and components/ (imports inside functions count), no function
-over MAX_FUNCTION_LINES lines, no module over MAX_MODULE_LINES lines."""
+"""The shape of the house (issues 13 and 28), checked from the source so it cannot drift back:
+no import circles in orchestration/ and components/ (imports inside functions count), packages
+that import only the packages below them in PACKAGE_ORDER (imports inside functions count too), no
+function over MAX_FUNCTION_LINES lines, no module over MAX_MODULE_LINES lines."""
 from __future__ import annotations
 
 import ast
@@ -10,6 +11,30 @@ ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("orchestration", "components")
 MAX_FUNCTION_LINES = 80
 MAX_MODULE_LINES = 600
+# The packages, bottom to top, one tier a line (docs/architecture.md draws the same layers). A
+# module belongs to the longest entry its dotted name starts with, and may import modules of its
+# own package and of the tiers below its own: never a package of its own tier, never one above.
+# So each layer can be read, tested and changed knowing only what is under it, and a data flow
+# (file -> scenario data -> structure -> run -> report) never climbs back up.
+PACKAGE_ORDER = (
+    ("components",),               # FMI-free maths: knows nothing of orchestration/
+    ("orchestration.errors",       # exceptions and exit codes, used by every command
+     "orchestration.faces"),       # the face module an FMU carries, as text (build, check, SSP import)
+    ("orchestration.fmi",),        # everything that touches an FMU file or library
+    ("orchestration.formats",),    # readers of other tools' files (SSP, SSD, OSP) -> scenario data
+    ("orchestration.master",),     # Scenario -> SystemStructure -> Execution -> Recorder
+    ("orchestration",),            # the public API (orchestration/__init__.py): names of the master
+    ("orchestration.build",),      # `make fmus`: the block FMUs, their OSP model descriptions
+    ("orchestration.exchange",     # writers of other formats, export-fmu (over build), --swap
+     "orchestration.sweep",        # parameter sweeps over the master
+     "orchestration.reports"),     # the seed reports over the public API
+    ("orchestration.bench",),      # `make bench`: cases over the master and the reports
+    ("orchestration.cli",),        # `python -m orchestration ...`: every command
+    ("orchestration.__main__",),
+)
+# Entries that stand for one module only, not for what lies under it: "orchestration" is the public
+# API in orchestration/__init__.py, so a new module under orchestration/ must take its own place.
+EXACT = {"orchestration"}
 # Kept long on purpose, each with its reason in a comment at the function.
 FUNCTION_EXCEPTIONS = {
     "components/auv/plant.py:advance",   # the AUV's hot loop: one frame per sub-step
@@ -98,6 +123,53 @@ def test_no_import_circles():
     # A package's __init__ that re-exports its submodules is not a circle with them unless a
     # submodule imports the package itself; both directions are edges here, so this is strict.
     assert _cycles(graph) == []
+
+
+def _package(module: str, order=PACKAGE_ORDER, exact=EXACT) -> tuple[str, int] | None:
+    """(package, tier) of a module: the longest entry of ``order`` that is the module or, unless
+    the entry is in ``exact``, a parent of it."""
+    best = None
+    for tier, names in enumerate(order):
+        for pkg in names:
+            if (module == pkg or (module.startswith(pkg + ".") and pkg not in exact)) and (best is None or len(pkg) > len(best[0])):
+                best = (pkg, tier)
+    return best
+
+
+def _upward(graph: dict[str, set[str]], order=PACKAGE_ORDER, exact=EXACT) -> list[str]:
+    """Every import of the graph that reaches a package of the importer's tier or of one above."""
+    bad = []
+    for mod in sorted(graph):
+        here = _package(mod, order, exact)
+        for target in sorted(graph[mod]):
+            there = _package(target, order, exact)
+            if here is None or there is None or here[0] == there[0]:
+                continue
+            if there[1] >= here[1]:
+                where = "its own tier" if there[1] == here[1] else "a tier above"
+                bad.append(f"{mod} -> {target} ({there[0]} is in {where} of {here[0]})")
+    return bad
+
+
+def test_the_order_check_finds_an_upward_import():
+    order = (("low",), ("mid", "side"), ("top",))
+    graph = {"top.a": {"mid.b", "low"}, "mid.b": {"low.c", "mid.d"}, "mid.d": set(), "low.c": {"mid.b"},
+             "low": set(), "side": {"mid.d"}}
+    assert _upward(graph, order, set()) == ["low.c -> mid.b (mid is in a tier above of low)",
+                                     "side -> mid.d (mid is in its own tier of side)"]
+    assert _package("top.a.x", order, set()) == ("top", 2)
+    assert _package("lower", order, set()) is None
+    assert _package("top.a", order, {"top"}) is None and _package("top", order, {"top"}) == ("top", 2)
+
+
+def test_every_module_has_its_place_in_the_package_order():
+    assert [m for m in _modules() if _package(m) is None] == []
+
+
+def test_packages_import_only_the_packages_below_them():
+    mods = _modules()
+    graph = {name: _imports(name, path, mods) for name, path in mods.items()}
+    assert _upward(graph) == []
 
 
 def test_functions_a_reader_can_hold():

@@ -359,7 +359,7 @@ def test_jacobi_and_a_delayed_array_connection(tmp_path, fmus_built, loop):
 
 
 def test_the_swap_diff_sees_array_elements(tmp_path, fixed_state_space, fmus_built):
-    from orchestration.exchange.swap import swap_report
+    from orchestration.exchange.swap.report import swap_report
 
     ss = copy(tmp_path, "StateSpace")
     shutil.copy(fixed_state_space, tmp_path / "ss_fixed.fmu")
@@ -386,7 +386,7 @@ def test_an_array_scenario_exports_to_ssp_and_runs_back_the_same(tmp_path, fmus_
 
 
 def test_export_fmu_refuses_a_member_with_arrays(tmp_path, fmus_built):
-    from orchestration.exchange.subsystem import ExportError, plan
+    from orchestration.exchange.fmu_export.subsystem import ExportError, plan
 
     ss = copy(tmp_path, "StateSpace")
     st = check_scenario(write(tmp_path, scenario({"ss": ss, "sat": "saturation_3"}, [("ss.y", "sat.u")],

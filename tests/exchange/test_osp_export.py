@@ -20,7 +20,7 @@ import pytest
 
 from orchestration import check_scenario, run_scenario
 from orchestration.cli import main
-from orchestration.exchange.osp_md import port_groups, read_groups
+from orchestration.formats.osp_md import port_groups, read_groups
 from orchestration.exchange.osp_write import OspExportError, export_osp
 
 from .conftest import DEMO, PROJECT

@@ -24,7 +24,7 @@ from orchestration import run_scenario
 from orchestration.master.api import check_scenario
 from orchestration.cli import main
 from orchestration.errors import ScenarioError
-from orchestration.exchange.ssp_schema import NS, validate_ssd
+from orchestration.formats.ssp_schema import NS, validate_ssd
 from orchestration.exchange.ssp_write import export_ssp
 
 from tests.core.helpers import scenario, write

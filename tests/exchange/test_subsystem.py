@@ -24,8 +24,8 @@ import numpy as np
 import pytest
 
 from orchestration.cli import main
-from orchestration.exchange.export_fmu import export_fmu
-from orchestration.exchange.subsystem import ExportError, plan
+from orchestration.exchange.fmu_export.export_fmu import export_fmu
+from orchestration.exchange.fmu_export.subsystem import ExportError, plan
 from orchestration.fmi.describe import read_fmu
 from orchestration.master.api import check_scenario
 
@@ -364,7 +364,7 @@ def test_an_fmpy_older_than_the_container_needs_is_refused_and_the_package_asks_
     package requires the release that passes them, and an older FMPy gets a message, not a broken FMU."""
     import fmpy
 
-    from orchestration.exchange.subsystem_build import CONTAINER_FMPY, ExportBuildError
+    from orchestration.exchange.fmu_export.subsystem_build import CONTAINER_FMPY, ExportBuildError
 
     bound = re.search(r'"fmpy>=([0-9.]+)"', (PROJECT / "pyproject.toml").read_text(encoding="utf-8"))
     assert bound is not None and bound.group(1) == CONTAINER_FMPY

@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestration.exchange.export_fmu import export_fmu
-from orchestration.exchange.subsystem import ExportError, plan
-from orchestration.exchange.subsystem_slave import InnerMaster
+from orchestration.exchange.fmu_export.export_fmu import export_fmu
+from orchestration.exchange.fmu_export.subsystem import ExportError, plan
+from orchestration.exchange.fmu_export.subsystem_slave import InnerMaster
 from orchestration.fmi.describe import read_fmu
 from orchestration.master.api import check_scenario
 
@@ -105,7 +105,7 @@ def test_a_host_running_other_orchestration_or_block_code_is_refused_naming_both
     of orchestration or of a member's block, the FMU would silently run that code, so it refuses."""
     import json
 
-    from orchestration.exchange.subsystem_slave import CONFIG, orchestration_version
+    from orchestration.exchange.fmu_export.subsystem_slave import CONFIG, orchestration_version
 
     done = export_fmu(_demo(tmp_path), tmp_path / "ecs.fmu", ["err", "ctrl", "sat"], container="master")
     vr = {n: v.vr for n, v in read_fmu(done.fmu).variables.items()}

@@ -17,7 +17,7 @@ import pytest
 
 from orchestration import ScenarioError, check_scenario, run_scenario
 from orchestration.cli import main
-from orchestration.exchange.swap import swap_report
+from orchestration.exchange.swap.report import swap_report
 
 from tests.core.helpers import scenario, write
 
@@ -339,7 +339,7 @@ def test_run_refuses_an_unsafe_swap_before_any_fmu_loads(fmus_built, tmp_path, c
 
 def test_swap_report_reads_the_scenario_once_per_variant(fmus_built, c_fmus, monkeypatch):
     """The original and the swapped scenario are each read once; their checks and the run reuse them."""
-    import orchestration.exchange.swap as swap_mod
+    import orchestration.exchange.swap.report as swap_mod
     import orchestration.master.api as api_mod
 
     reads: list[str] = []
@@ -376,7 +376,7 @@ def test_the_per_component_diff_needs_only_the_two_interfaces_and_the_scenario()
     import copy
 
     from components.registry import block_class
-    from orchestration.exchange.swap_diff import diff_component
+    from orchestration.exchange.swap.diff import diff_component
     from orchestration.fmi.describe import from_block
     from orchestration.master.scenario import load_raw
 

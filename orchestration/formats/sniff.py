@@ -10,7 +10,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from orchestration.exchange.osp_md import local
+from orchestration.formats.osp_md import local
 
 TOML, SSP, SSD, OSP = "toml", "ssp", "ssd", "osp"
 _ZIP = b"PK\x03\x04"
@@ -47,10 +47,10 @@ def load_foreign(path: Path, kind: str, root: str, problems: list[str],
                  stop: float | None = None) -> tuple[dict | None, Path | None]:
     """Scenario data and FMU base folder of a non-TOML scenario file (see :func:`sniff`)."""
     if kind == SSP or kind == SSD:
-        from orchestration.exchange.ssp_read import load_data
+        from orchestration.formats.ssp_read import load_data
         return load_data(path, problems)
     if kind == OSP:
-        from orchestration.exchange.osp_read import load_data as load_osp
+        from orchestration.formats.osp_read import load_data as load_osp
         return load_osp(path, problems, stop=stop)
     if not root:
         try:

@@ -1,19 +1,19 @@
 """``export-fmu --container master``: a subsystem as a PythonFMU FMU that runs this project's master.
 
 Exact by construction: the FMU's slave runs the master's own tick operations over the members,
-phase A when an output is read, phase B at doStep (:mod:`orchestration.exchange.subsystem_slave`),
+phase A when an output is read, phase B at doStep (:mod:`orchestration.exchange.fmu_export.subsystem_slave`),
 so any subsystem the master runs comes out as it runs in the scenario, feedthrough chains from
 the subsystem's inputs and delayed inner connections included. The archive holds:
 
-- ``modelDescription.xml``: written by :func:`~orchestration.exchange.subsystem_build.model_description`
+- ``modelDescription.xml``: written by :func:`~orchestration.exchange.fmu_export.subsystem_build.model_description`
   (the same variables, value references and units as the FMPy container's; each output depends
-  on the inputs it reaches along the inner connections, :func:`~orchestration.exchange.subsystem.plan`);
+  on the inputs it reaches along the inner connections, :func:`~orchestration.exchange.fmu_export.subsystem.plan`);
 - ``binaries/linux64``, ``binaries/win64``: PythonFMU's export library under the FMU's model identifier;
 - ``resources/``: the generated slave module (a unique name, PythonFMU defect B), ``pythonfmu``,
   clean copies of ``components`` and ``orchestration`` (as ``make fmus`` bundles ``components``),
   ``subsystem.json`` (the members as a scenario, the subsystem inputs as their fixed inputs, the
   value reference of every variable, the versions of the bundled code that the host's must equal:
-  :func:`~orchestration.exchange.subsystem_slave.version_problem`), and ``members/<name>.fmu`` for each member that is not one
+  :func:`~orchestration.exchange.fmu_export.subsystem_slave.version_problem`), and ``members/<name>.fmu`` for each member that is not one
   of this project's blocks (those run as their Python classes, exactly as ``--no-fmi`` runs them).
 """
 from __future__ import annotations
@@ -27,9 +27,9 @@ from pathlib import Path
 from typing import Any
 
 from orchestration.build import PROJECT, stage_components
-from orchestration.exchange.subsystem import Subsystem
-from orchestration.exchange.subsystem_build import ExportBuildError, Layout, model_description, write_archive
-from orchestration.exchange.subsystem_slave import BUILT_WITH, CONFIG, MEMBERS, code_versions
+from orchestration.exchange.fmu_export.subsystem import Subsystem
+from orchestration.exchange.fmu_export.subsystem_build import ExportBuildError, Layout, model_description, write_archive
+from orchestration.exchange.fmu_export.subsystem_slave import BUILT_WITH, CONFIG, MEMBERS, code_versions
 
 #: PythonFMU's export library per FMI 2 platform, in its package.
 _LIBRARIES = (("linux64", "libpythonfmu-export.so", ".so"), ("win64", "pythonfmu-export.dll", ".dll"))
@@ -42,12 +42,12 @@ from pythonfmu.enums import Fmi2Status
 
 
 class {cls}(Fmi2Slave):
-    """Every FMI call goes to the inner master (orchestration/exchange/subsystem_slave.py)."""
+    """Every FMI call goes to the inner master (orchestration/exchange/fmu_export/subsystem_slave.py)."""
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         from components.fmu.face import _compensate_findclass_decref
-        from orchestration.exchange.subsystem_slave import InnerMaster
+        from orchestration.exchange.fmu_export.subsystem_slave import InnerMaster
 
         if "logger" in kwargs:
             _compensate_findclass_decref(type(self))

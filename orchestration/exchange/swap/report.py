@@ -20,7 +20,7 @@ built) with the replacement's, for everything the scenario uses of it:
 
 Unsafe changes are *problems* (``check --swap`` exits 2 and lists all of them), safe ones *notes*.
 The normal check of the swapped scenario runs as well; its problems are listed after the diff.
-Nothing here loads FMU code. The per-component checks are in :mod:`orchestration.exchange.swap_diff`;
+Nothing here loads FMU code. The per-component checks are in :mod:`orchestration.exchange.swap.diff`;
 this module adds what the swap does to the whole loop, and the report.
 """
 from __future__ import annotations
@@ -29,7 +29,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from orchestration.exchange.swap_diff import ComponentDiff, _label, diff_component
+from orchestration.exchange.swap.diff import ComponentDiff, _label, diff_component
 from orchestration.fmi.arrays import sized
 from orchestration.fmi.describe import DescribeError, Interface, from_block, read_fmu
 from orchestration.errors import ScenarioError

@@ -1,4 +1,4 @@
-"""``export-fmu``, the build: a planned :class:`~orchestration.exchange.subsystem.Subsystem` -> one FMU.
+"""``export-fmu``, the build: a planned :class:`~orchestration.exchange.fmu_export.subsystem.Subsystem` -> one FMU.
 
 The FMU is FMPy's Container FMU (``fmpy.container_fmu``, FMPy 0.3.32): a native library, shipped in
 FMPy's wheel for Linux, Windows and macOS, that loads the member FMUs from its ``resources/`` and
@@ -28,7 +28,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-from orchestration.exchange.subsystem import Exposed, Subsystem
+from orchestration.exchange.fmu_export.subsystem import Exposed, Subsystem
 from orchestration.fmi.archive import safe_extract
 from orchestration.fmi.describe import Variable
 

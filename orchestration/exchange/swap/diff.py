@@ -1,6 +1,6 @@
 """``check --swap``, one component: its current interface against the replacement's, for every
 use the scenario makes of it (:func:`diff_component`, one check per concern). What the swap does
-to the whole loop and the report around the diffs are in :mod:`orchestration.exchange.swap`.
+to the whole loop and the report around the diffs are in :mod:`orchestration.exchange.swap.report`.
 """
 from __future__ import annotations
 

@@ -11,10 +11,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from orchestration.exchange.subsystem import ExportError, Subsystem, plan
-from orchestration.exchange.subsystem_build import build
-from orchestration.exchange.subsystem_master import build_master
-from orchestration.exchange.subsystem_scenario import fmu_reference, write_scenario
+from orchestration.exchange.fmu_export.subsystem import ExportError, Subsystem, plan
+from orchestration.exchange.fmu_export.subsystem_build import build
+from orchestration.exchange.fmu_export.subsystem_master import build_master
+from orchestration.exchange.fmu_export.subsystem_scenario import fmu_reference, write_scenario
 from orchestration.master.api import check_scenario, output_dir_problems
 
 _IDENT = re.compile(r"[^A-Za-z0-9_]")
@@ -60,7 +60,7 @@ def export_fmu(scenario: str | Path, out: str | Path, members: list[str], *, fmi
                allow_lag: bool = False, container: str = "auto") -> Exported:
     """Export components ``members`` of ``scenario`` as one co-simulation FMU ``out``, on FMPy's
     Container FMU or this project's master (``container``: see
-    :data:`~orchestration.exchange.subsystem.CONTAINERS`; ``sub.container`` says which was built).
+    :data:`~orchestration.exchange.fmu_export.subsystem.CONTAINERS`; ``sub.container`` says which was built).
 
     Raises :class:`~orchestration.errors.ScenarioError` (an :class:`ExportError` for the
     subsystem) listing every problem; nothing is written then."""

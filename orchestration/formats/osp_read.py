@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import unquote, urlparse
 
-from orchestration.exchange.osp_md import (Group, OspModelDescriptionError, all_names, find_group, local, md_path,
+from orchestration.formats.osp_md import (Group, OspModelDescriptionError, all_names, find_group, local, md_path,
                                            pair_groups, read_groups)
 from orchestration.fmi.describe import DescribeError, Interface, read_fmu
 

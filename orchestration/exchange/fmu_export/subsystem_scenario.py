@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from orchestration.exchange.subsystem import Subsystem
+from orchestration.exchange.fmu_export.subsystem import Subsystem
 from orchestration.master.scenario import PROJECT, names_a_file, read_toml, split_ref
 from orchestration.master.toml_write import dump_toml
 

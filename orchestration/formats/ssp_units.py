@@ -18,7 +18,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
-from orchestration.exchange.ssp_schema import NS, fmu_unit_bases
+from orchestration.formats.ssp_schema import NS, fmu_unit_bases
 
 DIMENSIONS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 

@@ -1,7 +1,7 @@
 """``export-fmu``, the plan: which components of a scenario become one FMU, and what it exposes.
 
 A subsystem is a set of member components of a checked scenario (:class:`SystemStructure`). Its
-FMU (built by :mod:`orchestration.exchange.subsystem_build` on FMPy's Container FMU) has
+FMU (built by :mod:`orchestration.exchange.fmu_export.subsystem_build` on FMPy's Container FMU) has
 
 - an **input** ``member.var`` for every member input driven from outside the subsystem;
 - an **output** ``member.var`` for every member output read from outside it (a connection to a
@@ -22,7 +22,7 @@ whose value depends on a subsystem input at the same tick (the container passes 
 the step, one tick late), in a Jacobi one an output that feeds through from an input set by
 another member (read live, one tick early). ``allow_lag`` accepts those knowingly.
 
-The second kind, ``container="master"`` (:mod:`orchestration.exchange.subsystem_master`), runs
+The second kind, ``container="master"`` (:mod:`orchestration.exchange.fmu_export.subsystem_master`), runs
 this project's own master over the members inside a PythonFMU FMU, phase A on read and phase B on
 doStep, so it has no timing difference to refuse and carries delayed inner connections; its
 outputs then depend on the subsystem inputs they reach along the inner connections, not only on

@@ -1,11 +1,9 @@
-"""What every benchmark case shares: the row type and the alternating FMU/no-FMI runs."""
+"""Alternating FMU / no-FMI runs of one scenario, and their medians: the timing the AUV report's
+performance table (perf.csv) and the ``make bench`` cases (orchestration/bench/) share."""
 from __future__ import annotations
 
 import statistics
 from pathlib import Path
-
-
-Row = dict[str, object]
 
 
 def median_runs(scenario: Path, repeat: int, stop: float | None = None, **kw) -> dict[str, float]:

@@ -3,7 +3,7 @@
 :func:`load_data` extracts the archive once per process with the zip-slip checks of an FMU,
 validates the SSD against the SSP 1.0 XSD and translates it into the scenario data a TOML file
 gives, so every ``check`` rule applies unchanged (the format is in
-:mod:`orchestration.exchange.ssp_schema`). Besides what the writer puts in, it reads what other
+:mod:`orchestration.formats.ssp_schema`). Besides what the writer puts in, it reads what other
 tools write: parameter bindings on the system as well as on components, inline or in ``.ssv``
 files named by ``source`` (with ``prefix``); and when our step annotation is missing, the step of
 another tool's annotation element with a ``stepSize`` attribute (OMSimulator's
@@ -14,7 +14,7 @@ a value keeps its FMU start value (SSP's meaning of an unconnected input).
 A connection's ``LinearTransformation`` becomes its ``factor``/``offset``, a Boolean, Integer or
 Enumeration ``MappingTransformation`` its ``map`` (master/transforms.py); a LinearTransformation
 between two different units, or a connection between them without one, gets SSP's unit
-conversion in front of it, as a linear transformation (:mod:`orchestration.exchange.ssp_units`),
+conversion in front of it, as a linear transformation (:mod:`orchestration.formats.ssp_units`),
 unless the connection says ``suppressUnitConversion="true"``.
 
 Refused, each with its own message: nested systems, signal dictionaries, connections to the
@@ -31,8 +31,8 @@ import zipfile
 from pathlib import Path, PurePosixPath
 from typing import Any
 
-from orchestration.exchange.ssp_schema import ANNOTATION, FMU_MIME, NS, SSD_NAME, SSP_TYPES, ssp_type, validate_ssd
-from orchestration.exchange.ssp_units import UnitTable, compose, conversion
+from orchestration.formats.ssp_schema import ANNOTATION, FMU_MIME, NS, SSD_NAME, SSP_TYPES, ssp_type, validate_ssd
+from orchestration.formats.ssp_units import UnitTable, compose, conversion
 from orchestration.fmi.archive import ArchiveError, safe_extract
 from orchestration.fmi.arrays import sized
 from orchestration.fmi.describe import DescribeError, Interface, read_fmu

@@ -1,0 +1,1 @@
+"""``export-fmu``: a subsystem of a scenario exported as one FMU (export_fmu; the plan in subsystem, the Container FMU in subsystem_build, our master inside a PythonFMU FMU in subsystem_master and subsystem_slave, the scenario that uses it in subsystem_scenario)."""
