@@ -131,7 +131,8 @@ def _package(module: str, order=PACKAGE_ORDER, exact=EXACT) -> tuple[str, int] |
     best = None
     for tier, names in enumerate(order):
         for pkg in names:
-            if (module == pkg or (module.startswith(pkg + ".") and pkg not in exact)) and (best is None or len(pkg) > len(best[0])):
+            inside = module == pkg or (module.startswith(pkg + ".") and pkg not in exact)
+            if inside and (best is None or len(pkg) > len(best[0])):
                 best = (pkg, tier)
     return best
 
@@ -146,8 +147,8 @@ def _upward(graph: dict[str, set[str]], order=PACKAGE_ORDER, exact=EXACT) -> lis
             if here is None or there is None or here[0] == there[0]:
                 continue
             if there[1] >= here[1]:
-                where = "its own tier" if there[1] == here[1] else "a tier above"
-                bad.append(f"{mod} -> {target} ({there[0]} is in {where} of {here[0]})")
+                where = "beside" if there[1] == here[1] else "above"
+                bad.append(f"{mod} -> {target} ({there[0]} is {where} {here[0]})")
     return bad
 
 
@@ -155,8 +156,7 @@ def test_the_order_check_finds_an_upward_import():
     order = (("low",), ("mid", "side"), ("top",))
     graph = {"top.a": {"mid.b", "low"}, "mid.b": {"low.c", "mid.d"}, "mid.d": set(), "low.c": {"mid.b"},
              "low": set(), "side": {"mid.d"}}
-    assert _upward(graph, order, set()) == ["low.c -> mid.b (mid is in a tier above of low)",
-                                     "side -> mid.d (mid is in its own tier of side)"]
+    assert _upward(graph, order, set()) == ["low.c -> mid.b (mid is above low)", "side -> mid.d (mid is beside side)"]
     assert _package("top.a.x", order, set()) == ("top", 2)
     assert _package("lower", order, set()) is None
     assert _package("top.a", order, {"top"}) is None and _package("top", order, {"top"}) == ("top", 2)

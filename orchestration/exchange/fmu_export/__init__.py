@@ -1,1 +1,3 @@
-"""``export-fmu``: a subsystem of a scenario exported as one FMU (export_fmu; the plan in subsystem, the Container FMU in subsystem_build, our master inside a PythonFMU FMU in subsystem_master and subsystem_slave, the scenario that uses it in subsystem_scenario)."""
+"""``export-fmu``: a subsystem of a scenario as one FMU. export_fmu over subsystem (the plan), subsystem_build
+(FMPy's Container FMU), subsystem_master and subsystem_slave (our master inside a PythonFMU FMU), and
+subsystem_scenario (the scenario rewired to use it)."""

@@ -13,8 +13,9 @@ the subsystem's inputs and delayed inner connections included. The archive holds
   clean copies of ``components`` and ``orchestration`` (as ``make fmus`` bundles ``components``),
   ``subsystem.json`` (the members as a scenario, the subsystem inputs as their fixed inputs, the
   value reference of every variable, the versions of the bundled code that the host's must equal:
-  :func:`~orchestration.exchange.fmu_export.subsystem_slave.version_problem`), and ``members/<name>.fmu`` for each member that is not one
-  of this project's blocks (those run as their Python classes, exactly as ``--no-fmi`` runs them).
+  :func:`~orchestration.exchange.fmu_export.subsystem_slave.version_problem`), and
+  ``members/<name>.fmu`` for each member that is not one of this project's blocks (those run as
+  their Python classes, exactly as ``--no-fmi`` runs them).
 """
 from __future__ import annotations
 
