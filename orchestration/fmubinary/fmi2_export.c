@@ -736,7 +736,7 @@ static int ensure_python(const char *resources, char *err, size_t errlen)
     g_to_bytes = boot_fn("to_bytes");
     g_from_bytes = boot_fn("from_bytes");
     py.GILRelease(gil);
-    g_ready = 1;
+    __atomic_store_n(&g_ready, 1, __ATOMIC_RELEASE);
     return 0;
 }
 
@@ -1036,9 +1036,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     char err[4096];
-    pthread_mutex_lock(&g_lock);
-    int rc = ensure_python(resources, err, sizeof err);
-    pthread_mutex_unlock(&g_lock);
+    int rc = 0;
+    /* once Python is ready, no lock: a thread holding the GIL must never wait here for one that
+     * holds the lock and waits for the GIL */
+    if (!__atomic_load_n(&g_ready, __ATOMIC_ACQUIRE)) {
+        pthread_mutex_lock(&g_lock);
+        rc = ensure_python(resources, err, sizeof err);
+        pthread_mutex_unlock(&g_lock);
+    }
     if (rc < 0) {
         emit(NULL, instanceName, &cb, 1, fmi2Fatal, NULL, err);
         free(resources);
