@@ -20,7 +20,7 @@ import sys
 import time
 from pathlib import Path
 
-from orchestration.errors import EXIT_OK, EXIT_USAGE, UsageError
+from orchestration.errors import EXIT_OK, EXIT_USAGE, UsageError, closest
 from orchestration.faces import FACE3_TEMPLATE, face_source, read_face
 
 PROJECT = Path(__file__).resolve().parent.parent
@@ -59,11 +59,9 @@ def _out_folder(out_dir: Path | None) -> Path:
 
 def _known(names: list[str], paths: dict[str, str]) -> None:
     """Refuses names that are not registered blocks, with the closest ones and the list."""
-    import difflib
-
     unknown = [n for n in names if n not in paths]
     if unknown:
-        close = sorted({c for n in unknown for c in difflib.get_close_matches(n, list(paths), n=3, cutoff=0.6)})
+        close = sorted({c for n in unknown for c in closest(n, paths)})
         hint = f" (did you mean {', '.join(close)}?)" if close else ""
         raise UsageError(f"unknown block(s) {', '.join(unknown)}{hint}; available: {', '.join(sorted(paths))}")
 

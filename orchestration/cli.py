@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestration.errors import (EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, RunInterrupted, ScenarioError,
-                                  UsageError, counted)
+                                  UsageError, closest, counted)
 from orchestration.master.scenario import FMU_DIR, PROJECT
 
 
@@ -196,10 +196,8 @@ def cmd_info(args) -> int:
     if not path.exists() and (Path(args.fmu).suffix or "/" in args.fmu):   # a folder is read_fmu's to name
         raise UsageError(f"no such FMU file: {args.fmu}")
     if not path.exists():
-        from orchestration.master.scenario import _closest
-
         built = sorted(p.stem for p in FMU_DIR.glob("*.fmu"))
-        close = _closest(path.stem, built)
+        close = closest(path.stem, built)
         hint = f"did you mean {', '.join(close)}? " if close else ""
         listing = f"built: {', '.join(built)}" if built else "none is built: run `make fmus`"
         raise UsageError(f"no such FMU: {args.fmu} ({hint}{listing}; in {FMU_DIR})")

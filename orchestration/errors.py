@@ -6,10 +6,20 @@ where it applies, the simulation time and the FMU's own log message.
 """
 from __future__ import annotations
 
+import difflib
+from typing import Iterable
+
 # Exit codes of every command (CLI, reports, bench, sweep runners).
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 # A run interrupted by the user (Ctrl-C): 128 + SIGINT, as shells report it.
 EXIT_INTERRUPTED = 130
+
+
+def closest(name: str, choices: Iterable[str], n: int = 3, cutoff: float = 0.6) -> list[str]:
+    """The ``n`` names of ``choices`` nearest to ``name`` (difflib's ratio of at least ``cutoff``),
+    best first: the "did you mean" of every message that names something unknown. ``cutoff=0``
+    always names the nearest few, where a short name is the useful hint ("u" -> "u_in")."""
+    return difflib.get_close_matches(name, list(choices), n=n, cutoff=cutoff)
 
 
 def counted(n: int, noun: str) -> str:

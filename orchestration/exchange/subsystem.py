@@ -34,9 +34,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from orchestration.errors import ScenarioError, counted
+from orchestration.errors import ScenarioError, closest, counted
 from orchestration.fmi.describe import CO_SIMULATION, Variable
-from orchestration.master.scenario import _closest, split_ref
+from orchestration.master.scenario import split_ref
 from orchestration.master.structure import _INDEX, CompStructure, SystemStructure, _collapse_vectors
 
 #: The kinds of subsystem FMU: FMPy's Container FMU, this project's master in a PythonFMU FMU, or
@@ -148,7 +148,7 @@ def _members(members: list[str], names: list[str], problems: list[str]) -> set[s
         if m in chosen:
             problems.append(f"--components: {m!r} is listed twice")
         elif m not in names:
-            close = _closest(m, names)
+            close = closest(m, names)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             problems.append(f"--components: the scenario has no component {m!r}{hint}; available: {', '.join(names)}")
         chosen.add(m)
@@ -418,7 +418,7 @@ def _ref_scalars(sub: Subsystem, ref: str, causality: str, option: str, problems
     scalars = itf.port(vname)
     if scalars is None or any(v.causality != causality for v in scalars):
         names = itf.port_names(causality)
-        close = _closest(vname, names)
+        close = closest(vname, names)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         problems.append(f"{option} {ref}: {member} has no {causality} {vname!r}{hint}; available: {', '.join(names)}")
         return []

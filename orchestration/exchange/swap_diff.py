@@ -4,12 +4,12 @@ to the whole loop and the report around the diffs are in :mod:`orchestration.exc
 """
 from __future__ import annotations
 
-import difflib
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
+from orchestration.errors import closest
 from orchestration.fmi.describe import Interface, Variable
 from orchestration.master.checks import fixed_step_notes, step_attributes, whole_steps
 from orchestration.master.scenario import Scenario, split_ref
@@ -36,11 +36,6 @@ class _Ref:
     var: str                    # port-level name: "u", "x", "x[3]"
     peer: tuple[str, str] | None = None   # (component, variable) at the other end of a connection
     converts: bool = False      # the connection has factor/offset: its ends' units may differ
-
-
-def _closest(name: str, choices: list[str], n: int = 3) -> list[str]:
-    # cutoff 0: always name the nearest few, "u" -> "u_in" scores only 0.4 but is the useful hint.
-    return difflib.get_close_matches(name, choices, n=n, cutoff=0.0)
 
 
 def _short(names: list[str], limit: int = 12) -> str:
@@ -177,7 +172,7 @@ def _check_use(sw: _Swap, r: _Ref, peers: dict[str, Interface], referenced: dict
     old_scal = sw.old.port(r.var) if sw.old is not None else None
     what = f"{r.where}: {name}.{r.var}"
     if new_scal is None:
-        close = _closest(r.var, sw.new.port_names(r.causality))
+        close = closest(r.var, sw.new.port_names(r.causality), cutoff=0.0)   # always the nearest few
         hint = f"; closest {r.causality}s it has: {', '.join(close)}" if close else f"; it has no {r.causality}s"
         sw.prob(f"{r.where}: {new_file} has no {r.causality} {r.var!r} (used as {name}.{r.var}){hint}")
         return

@@ -30,7 +30,7 @@ try:  # Python 3.11+
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
-from orchestration.errors import ScenarioError
+from orchestration.errors import ScenarioError, closest
 from orchestration.master.transforms import parse_spec
 
 PROJECT = Path(__file__).resolve().parents[2]
@@ -169,7 +169,7 @@ def resolve_fmu(spec: str, scenario_dir: Path, fmu_dir: Path = FMU_DIR,
     if not names_a_file(spec):
         if spec in names:
             return fmu_dir / f"{spec}.fmu", spec, None
-        close = _closest(spec, names)
+        close = closest(spec, names)
         hint = f" (did you mean {', '.join(close)}?)" if close else ""
         return None, None, (f"unknown block {spec!r}{hint}; available blocks: {', '.join(sorted(names))}; "
                             f"or give a path ending in .fmu")
@@ -188,15 +188,10 @@ def resolve_fmu(spec: str, scenario_dir: Path, fmu_dir: Path = FMU_DIR,
     return path, reg, None
 
 
-def _closest(name: str, choices) -> list[str]:
-    import difflib
-    return difflib.get_close_matches(name, list(choices), n=3, cutoff=0.6)
-
-
 def _check_keys(where: str, table: dict, allowed: tuple[str, ...], problems: list[str]) -> None:
     for k in table:
         if k not in allowed:
-            close = _closest(k, allowed)
+            close = closest(k, allowed)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             problems.append(f"{where}: unknown key {k!r}{hint}; allowed: {', '.join(allowed)}")
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from orchestration.errors import closest
 from orchestration.fmi.describe import (CO_SIMULATION, MODEL_EXCHANGE, DescribeError, Interface, Variable, from_block,
                                         read_fmu)
 from orchestration.fmi.arrays import index_problem, sized
@@ -32,7 +33,7 @@ from orchestration.master.ordering import feedthrough, initial_operations, loop_
 from orchestration.master.recorded import avail as _avail
 from orchestration.master.recorded import plot_problems as _plot_problems
 from orchestration.master.recorded import resolve_recorded as _resolve_recorded
-from orchestration.master.scenario import SOLVER_KEYS, Component, Scenario, _closest, split_ref
+from orchestration.master.scenario import SOLVER_KEYS, Component, Scenario, split_ref
 from orchestration.master.transforms import element_transform
 # the value rules (master/values.py), under the names this module has always used
 from orchestration.master.values import EXCHANGED
@@ -279,7 +280,7 @@ def _resolve_parameters(comps: list[CompStructure], settings: dict[str, dict[str
                 continue   # set by _resolve_structural
             if scal is None or any(v.causality not in ("parameter",) for v in scal):
                 kind = "" if scal is None else f" ({scal[0].causality}, not a parameter)"
-                close = _closest(pname, params)
+                close = closest(pname, params)
                 hint = f" (did you mean {close[0]!r}?)" if close else ""
                 bad_index = index_problem(cs.itf, pname) if scal is None else None
                 problems.append(f"{where}: {cs.name}: {bad_index}" if bad_index else
@@ -414,7 +415,7 @@ def _connection_end(scen: Scenario, comps: list[CompStructure], idx: dict[str, i
     names = list(scen.components)
     cname, vname = split_ref(ref)
     if cname not in scen.components:
-        close = _closest(cname, names)
+        close = closest(cname, names)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         problems.append(f"{where}: unknown component {cname!r}{hint}; components: {_avail(names)}")
         return None
@@ -428,7 +429,7 @@ def _connection_end(scen: Scenario, comps: list[CompStructure], idx: dict[str, i
         if bad_index:
             problems.append(f"{where}: {cname}.{bad_index}")
             return None
-        close = _closest(vname, cs.itf.port_names("output") + cs.itf.port_names("input"))
+        close = closest(vname, cs.itf.port_names("output") + cs.itf.port_names("input"))
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         problems.append(f"{where}: {cname} has no variable {vname!r}{hint}; its {want}s: {_avail(avail)}")
         return None

@@ -23,8 +23,8 @@ try:  # Python 3.11+
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
-from orchestration.errors import counted
-from orchestration.master.scenario import FMU_DIR, PROJECT, _check_keys, _closest, _inside, load_raw, split_ref
+from orchestration.errors import closest, counted
+from orchestration.master.scenario import FMU_DIR, PROJECT, _check_keys, _inside, load_raw, split_ref
 from orchestration.sweep.key import code_hash, digest, file_digest, run_key
 from orchestration.sweep.metrics import METRICS, resolve_dotted, vector_names
 from orchestration.sweep.spec import (AXIS_KINDS, RANDOM_KINDS, RUNS_PER_PROCESS, Axis, MetricSpec, Run, Sweep,
@@ -380,7 +380,7 @@ class _Signals:
                                  f"e.g. '{s}[1]'")
             return False
         if not isinstance(s, str) or not (s in available or (vector_ok and s in vectors)):
-            close = _closest(s, available + (vectors if vector_ok else [])) if isinstance(s, str) else []
+            close = closest(s, available + (vectors if vector_ok else [])) if isinstance(s, str) else []
             hint = f" (did you mean {', '.join(close)}?)" if close else ""
             self.problems.append(f"{where}: {what} {s!r} is not recorded by the scenario{hint}; recorded: "
                                  f"{', '.join(available)}" + (f"; vector ports: {', '.join(vectors)}"
@@ -420,7 +420,7 @@ def _metric_fn(where: str, name: str, spec: Any, problems: list[str]) -> str | N
         problems.append(f"{where}: missing 'fn': one of {', '.join(METRICS)} or 'components.<module>:<function>'")
         return None
     if fn not in METRICS and ":" not in fn:
-        close = _closest(fn, METRICS)
+        close = closest(fn, METRICS)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         problems.append(f"{where}: unknown metric function {fn!r}{hint}; built-in: {', '.join(METRICS)}; "
                         f"or 'components.<module>:<function>'")
