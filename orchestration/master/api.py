@@ -10,7 +10,7 @@ from typing import Any
 
 from orchestration.errors import ScenarioError, UsageError
 from orchestration.master.execution import RunResult, execute, horizon
-from orchestration.master.scenario import FMU_DIR, Scenario, grid_problems, load_raw
+from orchestration.master.scenario import FMU_DIR, Scenario, grid_problems, load_raw, tick_count
 from orchestration.master.checks import output_dir_problems  # noqa: F401 - callers import the --out check from here
 from orchestration.master.structure import SystemStructure, load_interfaces, resolve, variable_step_problems
 
@@ -86,5 +86,5 @@ def stop_problems(st: SystemStructure, stop: float, *, later: bool = False) -> l
     grid = grid_problems(scen.start, stop, scen.step, "--stop")
     if grid:
         return grid
-    n = int(round((stop - scen.start) / scen.step))
+    n = tick_count(scen.start, stop, scen.step)
     return variable_step_problems(st.components, n, scen.step, where="--stop - start")

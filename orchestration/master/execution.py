@@ -40,6 +40,7 @@ from orchestration.master.observers import (InterruptGuard, Observer, Operations
 from orchestration.master.profiling import Profiler
 from orchestration.master.recorder import Recorder, write_json
 from orchestration.master.result import RunResult
+from orchestration.master.scenario import tick_count
 from orchestration.master.strings import string_records, string_transfers
 from orchestration.master.structure import CompStructure, SystemStructure
 
@@ -494,7 +495,7 @@ def horizon(st: SystemStructure, stop: float | None = None) -> tuple[float, int]
     scen = st.scenario
     if stop is None or float(stop) >= scen.stop:
         return scen.stop, scen.n_steps
-    return float(stop), int(round((float(stop) - scen.start) / scen.step))
+    return float(stop), tick_count(scen.start, float(stop), scen.step)
 
 
 def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | None = None,

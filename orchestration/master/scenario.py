@@ -107,13 +107,19 @@ class Scenario:
 
     @property
     def n_steps(self) -> int:
-        """Number of base steps from start to stop (stop is rounded to the step grid); 0 when
-        stop - start overflows (start = 1e308, stop = -1e308: reported by the parser already)
-        or the scenario is not ``timed``."""
+        """Number of base steps from start to stop (:func:`tick_count`); 0 when not ``timed``."""
         if not self.timed:
             return 0
-        n = (self.stop - self.start) / self.step
-        return int(round(n)) if math.isfinite(n) else 0
+        return tick_count(self.start, self.stop, self.step)
+
+
+def tick_count(start: float, stop: float, step: float) -> int:
+    """Base ticks of ``step`` s from ``start`` to ``stop`` (t = t0 + k*h): the one place a span
+    becomes a tick count. Rounded, not truncated (0.7 / 0.001 is 699.9999999999999); a stop off
+    the grid goes to the nearest grid point (:func:`grid_problems` refuses it); a span that
+    overflows (start = 1e308, stop = -1e308: reported by the parser already) counts 0."""
+    n = (stop - start) / step
+    return int(round(n)) if math.isfinite(n) else 0
 
 
 def split_ref(ref: str) -> tuple[str, str] | None:
