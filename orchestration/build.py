@@ -22,8 +22,8 @@ from pathlib import Path
 
 from orchestration.errors import EXIT_OK, EXIT_USAGE, UsageError, closest
 from orchestration.faces import FACE3_TEMPLATE, face_source, read_face
+from orchestration.paths import FMU_DIR, PROJECT
 
-PROJECT = Path(__file__).resolve().parent.parent
 
 
 def _ignore(_dir, names):
@@ -50,7 +50,7 @@ def _out_folder(out_dir: Path | None) -> Path:
     """The folder the FMUs go to (default fmus/), created; one that cannot take them is a UsageError."""
     from orchestration.master.checks import output_dir_problems
 
-    out_dir = Path(out_dir) if out_dir else PROJECT / "fmus"
+    out_dir = Path(out_dir) if out_dir else FMU_DIR
     problems = output_dir_problems(out_dir, "--out")
     if problems:
         raise UsageError(problems[0])

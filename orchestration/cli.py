@@ -13,7 +13,7 @@ from typing import Any
 
 from orchestration.errors import (EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, RunInterrupted, ScenarioError,
                                   UsageError, closest, counted)
-from orchestration.master.scenario import FMU_DIR, PROJECT
+from orchestration.paths import FMU_DIR, PROJECT
 
 
 

@@ -6,9 +6,9 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from orchestration.master.scenario import PROJECT
 
 from orchestration.bench.common import Row, median_runs
+from orchestration.paths import PROJECT
 
 
 def _observer_costs(scenario: Path, repeat: int) -> Row:

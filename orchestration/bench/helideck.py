@@ -6,7 +6,7 @@ capped at 1 here: one SS4 pair already takes over a minute.
 """
 from __future__ import annotations
 
-from orchestration.master.scenario import PROJECT
+from orchestration.paths import PROJECT
 
 
 def case_helideck(repeat: int) -> dict:

@@ -6,7 +6,7 @@ Target (issue 5): median <= 1 ms.
 """
 from __future__ import annotations
 
-from orchestration.master.scenario import PROJECT
+from orchestration.paths import PROJECT
 
 
 def case_mpc(repeat: int) -> dict:

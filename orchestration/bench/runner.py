@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Callable
 
 from orchestration.errors import EXIT_USAGE
-from orchestration.master.scenario import PROJECT
+from orchestration.paths import PROJECT
 
 from orchestration.bench.common import Row
 from orchestration.bench.core import CASES as CORE_CASES

@@ -26,7 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from orchestration.master.scenario import PROJECT
+from orchestration.paths import PROJECT
 
 #: 48 runs of the demo loop, about 15 s of serial work: each runner's start and first FMU load
 #: (about 0.4 s, paid once serially and once per worker in parallel) then costs a few per cent.

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from orchestration.fmi.describe import read_fmu
-from orchestration.master.scenario import FMU_DIR
+from orchestration.paths import FMU_DIR
 
 HEADER = """# FMU interface catalogue
 

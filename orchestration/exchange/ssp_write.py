@@ -212,7 +212,7 @@ def export_ssp(scenario: str | Path, out: str | Path, *, swaps: dict[str, str] |
     :class:`SspError` when the archive cannot be written.
     """
     from orchestration.master.api import check_scenario, stop_problems
-    from orchestration.master.scenario import FMU_DIR
+    from orchestration.paths import FMU_DIR
 
     scenario, out = Path(scenario), Path(out)
     if out.suffix.lower() != ".ssp":

@@ -26,10 +26,12 @@ import uuid
 from pathlib import Path
 from typing import Any
 
-from orchestration.build import PROJECT, stage_components
+from orchestration.build import stage_components
+
 from orchestration.exchange.subsystem import Subsystem
 from orchestration.exchange.subsystem_build import ExportBuildError, Layout, model_description, write_archive
 from orchestration.exchange.subsystem_slave import BUILT_WITH, CONFIG, MEMBERS, code_versions
+from orchestration.paths import PROJECT
 
 #: PythonFMU's export library per FMI 2 platform, in its package.
 _LIBRARIES = (("linux64", "libpythonfmu-export.so", ".so"), ("win64", "pythonfmu-export.dll", ".dll"))

@@ -15,8 +15,9 @@ from pathlib import Path
 from typing import Any
 
 from orchestration.exchange.subsystem import Subsystem
-from orchestration.master.scenario import PROJECT, names_a_file, read_toml, split_ref
+from orchestration.master.scenario import names_a_file, read_toml, split_ref
 from orchestration.master.toml_write import dump_toml
+from orchestration.paths import PROJECT
 
 
 def _rename(ref: str, members: set[str], name: str) -> str:

@@ -33,9 +33,10 @@ from orchestration.exchange.swap_diff import ComponentDiff, _label, diff_compone
 from orchestration.fmi.arrays import sized
 from orchestration.fmi.describe import DescribeError, Interface, from_block, read_fmu
 from orchestration.errors import ScenarioError
-from orchestration.master.scenario import FMU_DIR, Component, load_raw
+from orchestration.master.scenario import Component, load_raw
 from orchestration.master.ordering import find_algebraic_loops, schedule
 from orchestration.master.structure import SystemStructure
+from orchestration.paths import FMU_DIR
 
 
 @dataclass

@@ -48,7 +48,7 @@ def _fmt_value(v: Any) -> str:
 
 
 def _label(path: Path) -> str:
-    from orchestration.master.scenario import PROJECT
+    from orchestration.paths import PROJECT
 
     try:
         return str(path.resolve().relative_to(PROJECT))

@@ -10,9 +10,10 @@ from typing import Any
 
 from orchestration.errors import ScenarioError, UsageError
 from orchestration.master.execution import RunResult, execute, horizon
-from orchestration.master.scenario import FMU_DIR, Scenario, grid_problems, load_raw, tick_count
+from orchestration.master.scenario import Scenario, grid_problems, load_raw, tick_count
 from orchestration.master.checks import output_dir_problems  # noqa: F401 - callers import the --out check from here
 from orchestration.master.structure import SystemStructure, load_interfaces, resolve, variable_step_problems
+from orchestration.paths import FMU_DIR
 
 
 def check_scenario(path: str | Path, no_fmi: bool = False, overrides: dict[str, Any] | None = None,

@@ -32,9 +32,8 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
 
 from orchestration.errors import ScenarioError, closest
 from orchestration.master.transforms import parse_spec
+from orchestration.paths import FMU_DIR, PROJECT
 
-PROJECT = Path(__file__).resolve().parents[2]
-FMU_DIR = PROJECT / "fmus"
 ALGORITHMS = ("gauss-seidel", "jacobi")
 #: The most base steps one run may take: 10^9 steps is hours of wall time even for the no-FMI
 #: path, and keeps k*h exact in a double (t = t0 + k*h is computed from the integer k).

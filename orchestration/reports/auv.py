@@ -27,7 +27,8 @@ import numpy as np
 
 from components.auv import metrics as M
 from components.auv.model import ModelParams, lumped_uncertainty
-from orchestration.reports.common import PROJECT, out_folder, pyplot, report_command, report_parser, save
+from orchestration.paths import PROJECT
+from orchestration.reports.common import out_folder, pyplot, report_command, report_parser, save
 from orchestration.reports.tables import print_table, write_csv
 from orchestration import run_scenario
 

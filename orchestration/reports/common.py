@@ -7,8 +7,7 @@ import sys
 from pathlib import Path
 
 from orchestration.errors import EXIT_FAIL, EXIT_USAGE, ScenarioError, SimulationError, UsageError
-
-PROJECT = Path(__file__).resolve().parents[2]
+from orchestration.paths import PROJECT
 
 
 def report_parser(seed: str, doc: str) -> argparse.ArgumentParser:

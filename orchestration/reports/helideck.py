@@ -26,7 +26,8 @@ import numpy as np
 
 from components.helideck import metrics as hm
 from components.helideck.waves import HelideckShipMotion
-from orchestration.reports.common import PROJECT, out_folder, pyplot, report_command, report_parser, save
+from orchestration.paths import PROJECT
+from orchestration.reports.common import out_folder, pyplot, report_command, report_parser, save
 from orchestration.reports.tables import print_table, write_csv
 from orchestration import load_scenario, run_scenario
 from orchestration.master.profiling import format_profile

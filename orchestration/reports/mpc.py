@@ -34,7 +34,8 @@ from pathlib import Path
 
 from components.mpc.bench import time_controller_steps
 from components.mpc.metrics import constraint_audit, timing_metrics
-from orchestration.reports.common import PROJECT, out_folder, pyplot, report_command, report_parser, save
+from orchestration.paths import PROJECT
+from orchestration.reports.common import out_folder, pyplot, report_command, report_parser, save
 from orchestration.reports.tables import print_table, write_csv
 from orchestration import SimulationError, run_scenario
 

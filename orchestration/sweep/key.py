@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from orchestration.master.scenario import PROJECT
+from orchestration.paths import PROJECT
 
 
 def code_hash(scenario: Path | None = None) -> str:

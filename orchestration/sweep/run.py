@@ -16,7 +16,7 @@ from pathlib import Path
 
 from orchestration.errors import EXIT_FAIL, EXIT_OK, UsageError, counted
 from orchestration.master.api import output_dir_problems
-from orchestration.master.scenario import FMU_DIR, PROJECT
+from orchestration.paths import FMU_DIR, PROJECT
 from orchestration.sweep.dispatch import run_on_dask, run_request, run_serially
 from orchestration.sweep.load import load_sweep
 from orchestration.sweep.plots import plot_sweep

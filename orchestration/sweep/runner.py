@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from orchestration.errors import ScenarioError
-from orchestration.master.scenario import PROJECT
+from orchestration.paths import PROJECT
 from orchestration.sweep.key import code_hash
 from orchestration.sweep.metrics import compute_metrics
 from orchestration.sweep.spec import MetricSpec

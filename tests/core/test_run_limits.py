@@ -155,7 +155,7 @@ def test_the_installed_command_ends_through_exit_process(monkeypatch, capsys):
 
     from orchestration import cli
     from orchestration.fmi import loader
-    from orchestration.master.scenario import PROJECT
+    from orchestration.paths import PROJECT
 
     scripts = tomllib.loads((PROJECT / "pyproject.toml").read_text())["project"]["scripts"]
     assert scripts["marine-fmu"] == "orchestration.cli:script"
