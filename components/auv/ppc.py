@@ -191,6 +191,15 @@ def _t0(z: float, a: float, what: str, i: int, t: float) -> tuple[float, float]:
 # --------------------------------------------------------------------------------------------
 # The (eps, Xi, phi) blocks
 # --------------------------------------------------------------------------------------------
+def bounds(att, pos, t: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(rho, rho_dot) of the 6-vector e = [Theta; b_e] at time t: the attitude bound ``att`` on
+    the first three components, the position bound ``pos`` on the last three (each a callable
+    t -> (rho, rho_dot), as ExpBound and CothBound are)."""
+    ra, rda = att(t)
+    rp, rdp = pos(t)
+    return (ra, ra, ra, rp, rp, rp), (rda, rda, rda, rdp, rdp, rdp)
+
+
 class ProposedTransform:
     """Proposed globally nonsingular transformation (docs/seeds/auv.md §3.3-3.4): z = e/rho, eps = T(z).
 
@@ -206,17 +215,12 @@ class ProposedTransform:
         if variant not in ("shear", "rotation"):
             raise ValueError(f"variant: expected 'shear' or 'rotation', got {variant!r}")
 
-    def bounds(self, t: float):
-        ra, rda = self.att(t)
-        rp, rdp = self.pos(t)
-        return (ra, ra, ra, rp, rp, rp), (rda, rda, rda, rdp, rdp, rdp)
-
     def __call__(self, t: float, e) -> tuple[list, list, list, list, tuple]:
         """(z, eps, Xi, phi, rho) for the 6-vector e = [Theta; b_e] at time t.
 
         rho is the effective envelope on e (|e_i| < rho_i is |z_i| < 1), for plots and checks.
         """
-        rho, rhod = self.bounds(t)
+        rho, rhod = bounds(self.att, self.pos, t)
         kappa, a = self.kappa, self.a
         z, eps, Xi, phi = [], [], [], []
         rot = self.variant == "rotation"
@@ -242,13 +246,8 @@ class GlobalBoundTransform:
     def __init__(self, att: CothBound, pos: CothBound, a: float = 1.0) -> None:
         self.att, self.pos, self.a = att, pos, float(a)
 
-    def bounds(self, t: float):
-        ra, rda = self.att(t)
-        rp, rdp = self.pos(t)
-        return (ra, ra, ra, rp, rp, rp), (rda, rda, rda, rdp, rdp, rdp)
-
     def __call__(self, t: float, e):
-        rho, rhod = self.bounds(t)
+        rho, rhod = bounds(self.att, self.pos, t)
         z, eps, Xi, phi = [], [], [], []
         for i in range(6):
             zi = e[i] / rho[i]
@@ -268,13 +267,8 @@ class ShiftedTransform:
     def __init__(self, att: ExpBound, pos: ExpBound, shift: ShiftFunction, a: float = 1.0) -> None:
         self.att, self.pos, self.shift, self.a = att, pos, shift, float(a)
 
-    def bounds(self, t: float):
-        ra, rda = self.att(t)
-        rp, rdp = self.pos(t)
-        return (ra, ra, ra, rp, rp, rp), (rda, rda, rda, rdp, rdp, rdp)
-
     def __call__(self, t: float, e):
-        rho, rhod = self.bounds(t)
+        rho, rhod = bounds(self.att, self.pos, t)
         ph, phd = self.shift(t)
         z, eps, Xi, phi = [], [], [], []
         for i in range(6):

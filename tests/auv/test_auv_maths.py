@@ -19,7 +19,7 @@ from components.auv.observer import AuvObserver
 from components.auv.plant import AuvPlant
 from components.auv.ppc import (CothBound, ExpBound, GlobalBoundTransform, PhiP, ProposedTransform,
                                 ShiftedTransform, ShiftFunction, SingularTransformation, rotation_solve,
-                                shear_inverse, shear_solve)
+                                bounds, shear_inverse, shear_solve)
 from components.auv.reference import AuvReference
 from components.auv.se3 import (A_coeff, Jr_coeff, apply_A, apply_Jr, so3_exp_list, so3_log, tracking_errors)
 from components.core.block import BlockError, ParameterError
@@ -589,3 +589,16 @@ def test_depends_on_is_exact_for_every_output():
 def test_invalid_parameters_are_refused_with_a_precise_message(cls, kw, match):
     with pytest.raises(ParameterError, match=match):
         cls(**kw)
+
+
+def test_the_bounds_put_attitude_on_the_first_three_errors_and_position_on_the_last_three():
+    att, pos = ExpBound(1.0, 0.1, 2.0), ExpBound(5.0, 0.5, 1.0)
+    assert bounds(att, pos, 0.0) == ((1.0, 1.0, 1.0, 5.0, 5.0, 5.0), (-1.8, -1.8, -1.8, -4.5, -4.5, -4.5))
+    t = 0.7
+    ra, rp = 0.9 * math.exp(-2.0 * t) + 0.1, 4.5 * math.exp(-t) + 0.5
+    rho, _ = bounds(att, pos, t)
+    assert rho == pytest.approx((ra,) * 3 + (rp,) * 3, rel=1e-15)
+    # every transform reports the envelope it divides by
+    assert ProposedTransform(att, pos, beta=0.3)(t, [0.0] * 6)[4] == rho
+    cg, cp = CothBound(1.0, 0.5, 0.1), CothBound(1.0, 0.5, 0.5)
+    assert GlobalBoundTransform(cg, cp)(t, [0.0] * 6)[4] == bounds(cg, cp, t)[0]
