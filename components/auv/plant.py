@@ -36,6 +36,7 @@ import numpy as np
 from components.core.block import Block, BlockError, ParameterError, Port, check_finite, param
 
 from .model import ModelParams, RigidBody, euler_to_R
+from .se3 import so3_exp_list
 
 __all__ = ["AuvPlant"]
 
@@ -115,9 +116,11 @@ class AuvPlant(Block):
         return y.copy()
 
     def advance(self, t: float, dt: float, u: np.ndarray) -> None:
-        # One function of ~85 lines on purpose (the exception to "a function fits on a screen" in
+        # One function of ~75 lines on purpose (the exception to "a function fits on a screen" in
         # components/): its loop runs n_sub times per sample in every AUV run, and a helper call in
-        # it would be paid each time. tests/auv/test_plant_forces.py checks it against RigidBody.
+        # it would be paid each time. The one call kept is se3's Rodrigues formula, shared rather
+        # than written twice (measured: about 5 % of this function's time).
+        # tests/auv/test_plant_forces.py checks it against RigidBody.
         uu = u.tolist()
         mod = self._model
         i0, i1, i2, i3, i4, i5 = mod.Minv
@@ -179,18 +182,7 @@ class AuvPlant(Block):
             bz += hh * (r6 * sx + r7 * sy + r8 * sz)
             # R <- R exp(h (w + w_p)/2 ^x)
             ox, oy, oz = hh * (wx + pwx), hh * (wy + pwy), hh * (wz + pwz)
-            th2 = ox * ox + oy * oy + oz * oz
-            if th2 < 1e-12:
-                sa = 1.0 - th2 / 6.0
-                sb = 0.5 - th2 / 24.0
-            else:
-                th = math.sqrt(th2)
-                sa = math.sin(th) / th
-                sb = (1.0 - math.cos(th)) / th2
-            xx, yy, zz, xy, xz, yz = ox * ox, oy * oy, oz * oz, ox * oy, ox * oz, oy * oz
-            e0 = 1.0 - sb * (yy + zz); e1 = -sa * oz + sb * xy; e2 = sa * oy + sb * xz
-            e3 = sa * oz + sb * xy; e4 = 1.0 - sb * (xx + zz); e5 = -sa * ox + sb * yz
-            e6 = -sa * oy + sb * xz; e7 = sa * ox + sb * yz; e8 = 1.0 - sb * (xx + yy)
+            e0, e1, e2, e3, e4, e5, e6, e7, e8 = so3_exp_list(ox, oy, oz)
             r0, r1, r2 = r0 * e0 + r1 * e3 + r2 * e6, r0 * e1 + r1 * e4 + r2 * e7, r0 * e2 + r1 * e5 + r2 * e8
             r3, r4, r5 = r3 * e0 + r4 * e3 + r5 * e6, r3 * e1 + r4 * e4 + r5 * e7, r3 * e2 + r4 * e5 + r5 * e8
             r6, r7, r8 = r6 * e0 + r7 * e3 + r8 * e6, r6 * e1 + r7 * e4 + r8 * e7, r6 * e2 + r7 * e5 + r8 * e8

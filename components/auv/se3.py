@@ -37,8 +37,13 @@ def mat_T_mul(A, B) -> list:
 
 
 def so3_exp_list(wx: float, wy: float, wz: float) -> list:
-    """exp(w^x) (Rodrigues), row-major 9 floats."""
-    th2 = wx * wx + wy * wy + wz * wz
+    """exp(w^x) = I + a w^x + b (w^x)^2 (Rodrigues), row-major 9 floats; a = sin(th)/th and
+    b = (1 - cos th)/th^2, by their series below th^2 = 1e-12.
+
+    Used by the controller-side tests and by the plant's attitude step, so it is written for the
+    plant's floats: each product w_i w_j is formed once and then scaled by b."""
+    xx, yy, zz = wx * wx, wy * wy, wz * wz
+    th2 = xx + yy + zz
     if th2 < 1e-12:
         a = 1.0 - th2 / 6.0
         b = 0.5 - th2 / 24.0
@@ -46,10 +51,11 @@ def so3_exp_list(wx: float, wy: float, wz: float) -> list:
         th = math.sqrt(th2)
         a = math.sin(th) / th
         b = (1.0 - math.cos(th)) / th2
+    xy, xz, yz = wx * wy, wx * wz, wy * wz
     return [
-        1.0 - b * (wy * wy + wz * wz), -a * wz + b * wx * wy, a * wy + b * wx * wz,
-        a * wz + b * wx * wy, 1.0 - b * (wx * wx + wz * wz), -a * wx + b * wy * wz,
-        -a * wy + b * wx * wz, a * wx + b * wy * wz, 1.0 - b * (wx * wx + wy * wy),
+        1.0 - b * (yy + zz), -a * wz + b * xy, a * wy + b * xz,
+        a * wz + b * xy, 1.0 - b * (xx + zz), -a * wx + b * yz,
+        -a * wy + b * xz, a * wx + b * yz, 1.0 - b * (xx + yy),
     ]
 
 
