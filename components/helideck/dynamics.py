@@ -39,16 +39,21 @@ __all__ = ["NominalModelParams", "inertia", "inertia_partials", "coriolis", "sol
 
 @dataclass(frozen=True)
 class NominalModelParams:
-    """The nominal platform model of the controllers and the estimator (paper Table 1), one definition."""
+    """The platform model of paper eq. (1) with Table 1's constants, one definition: the plant's
+    (which adds its perturbation, :class:`~components.helideck.plant.HelideckPlantParams`) and the
+    nominal model of the controllers and the estimator."""
 
-    m_p: float = param(300.0, "kg", "nominal platform mass m_p (Table 1)")
-    I_x: float = param(10.59, "kg.m2", "nominal I_x (Table 1)")
-    I_y: float = param(10.59, "kg.m2", "nominal I_y (Table 1)")
-    I_z: float = param(19.85, "kg.m2", "nominal I_z (Table 1)")
-    g: float = param(9.8, "m/s2", "gravity g")
-    gravity_sign: float = param(-1.0, "1", "G_1 = gravity_sign * m_p g (-1: z down, docs/seeds/helideck.md §1.2)")
-    rigid_body_inertia: bool = param(False, "", "nominal model: rigid-body roll/pitch inertia instead of the printed M")
-    paper_coriolis: bool = param(False, "", "nominal model: the paper's printed C instead of Christoffel")
+    m_p: float = param(300.0, "kg", "mass of the supporting surface m_p (paper Table 1)")
+    I_x: float = param(10.59, "kg.m2", "moment of inertia about the body x axis I_x (Table 1)")
+    I_y: float = param(10.59, "kg.m2", "moment of inertia about the body y axis I_y (Table 1)")
+    I_z: float = param(19.85, "kg.m2", "moment of inertia about the body z axis I_z (Table 1)")
+    g: float = param(9.8, "m/s2", "gravity acceleration g (Table 1)")
+    gravity_sign: float = param(-1.0, "1", "sign of G_1 = gravity_sign * m_p * g on the left-hand side "
+                                "(-1: z positive down, docs/seeds/helideck.md §1.2 [reconstructed])")
+    rigid_body_inertia: bool = param(False, "", "false: the paper's printed inertia block (default); "
+                                     "true: J = [[I_x,0],[0,I_y cos^2 phi + I_z sin^2 phi]] (docs/seeds/helideck.md §1)")
+    paper_coriolis: bool = param(False, "", "false: Christoffel C of the printed M (default, M'-2C skew); "
+                                 "true: the paper's printed C entries (docs/seeds/helideck.md §1.1)")
 
     def __post_init__(self):
         for name in ("m_p", "I_x", "I_y", "I_z"):

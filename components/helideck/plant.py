@@ -31,7 +31,7 @@ import numpy as np
 
 from components.core.block import Block, BlockError, ParameterError, Port, param
 from components.core.integrate import rk4
-from components.helideck.dynamics import coriolis, inertia, solve_acc
+from components.helideck.dynamics import NominalModelParams, coriolis, inertia, solve_acc
 
 _FORCE = ("N", "N.m", "N.m")
 _POS = ("m", "rad", "rad")
@@ -39,33 +39,17 @@ _VEL = ("m/s", "rad/s", "rad/s")
 
 
 @dataclass(frozen=True)
-class HelideckPlantParams:
-    m_p: float = param(300.0, "kg", "mass of the supporting surface m_p (paper Table 1)")
-    I_x: float = param(10.59, "kg.m2", "moment of inertia about the body x axis I_x (Table 1)")
-    I_y: float = param(10.59, "kg.m2", "moment of inertia about the body y axis I_y (Table 1)")
-    I_z: float = param(19.85, "kg.m2", "moment of inertia about the body z axis I_z (Table 1)")
-    g: float = param(9.8, "m/s2", "gravity acceleration g (Table 1)")
-    gravity_sign: float = param(-1.0, "1", "sign of G_1 = gravity_sign * m_p * g on the left-hand side "
-                                "(-1: z positive down, docs/seeds/helideck.md §1.2 [reconstructed])")
+class HelideckPlantParams(NominalModelParams):
+    """The platform's constants (the nominal model's table) and what only the plant has."""
+
     perturbation: float = param(0.0, "1", "model perturbation p: the plant uses (1+p)M, (1+p)C, (1+p)G "
                                 "(docs/seeds/helideck.md §1.3; 0.10 for the sea-state-4 runs)")
-    rigid_body_inertia: bool = param(False, "", "false: the paper's printed inertia block (default); "
-                                     "true: J = [[I_x,0],[0,I_y cos^2 phi + I_z sin^2 phi]] (docs/seeds/helideck.md §1)")
-    paper_coriolis: bool = param(False, "", "false: Christoffel C of the printed M (default, M'-2C skew); "
-                                 "true: the paper's printed C entries (docs/seeds/helideck.md §1.1)")
     q0: tuple = param((1.0, 0.5, 0.5), "", "initial [z (m), phi (rad), theta (rad)] (paper §4)")
     qdot0: tuple = param((0.0, 0.0, 0.0), "", "initial [z' (m/s), phi' (rad/s), theta' (rad/s)]")
     n_sub: int = param(1, "1", "RK4 sub-steps per communication step")
 
     def __post_init__(self):
-        for name in ("m_p", "I_x", "I_y", "I_z"):
-            v = getattr(self, name)
-            if not (v > 0 and math.isfinite(v)):
-                raise ParameterError(f"{name}: expected a finite value > 0, got {v!r}")
-        if not (self.g >= 0 and math.isfinite(self.g)):
-            raise ParameterError(f"g: expected a finite value >= 0, got {self.g!r}")
-        if self.gravity_sign not in (-1.0, 1.0):
-            raise ParameterError(f"gravity_sign: expected -1 or +1, got {self.gravity_sign!r}")
+        super().__post_init__()
         if not (self.perturbation > -1.0 and math.isfinite(self.perturbation)):
             raise ParameterError(f"perturbation: expected a finite value > -1, got {self.perturbation!r}")
         for name in ("q0", "qdot0"):

@@ -1,6 +1,7 @@
 """Helideck maths against analytic oracles and invariants (docs/seeds/helideck.md §14 item 7), no master needed."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -12,7 +13,7 @@ from components.helideck import funnel
 from components.helideck.ade import HelideckAde, observer_forcing, observer_rhs_qdd
 from components.helideck.controller import HelideckConventionalPpc, HelideckStbPpc
 from components.helideck.landing import HelideckLandingLoad
-from components.helideck.plant import HelideckPlant
+from components.helideck.plant import HelideckPlant, HelideckPlantParams
 
 IX, IY, IZ = 10.59, 10.59, 19.85
 FD_REL_TOL = 1e-6          # finite-difference check of z1' = P e' - Q
@@ -419,3 +420,17 @@ def test_ads_exponential_step_follows_the_stiff_ode_and_rk4_does_not():
     assert np.all(nref[5:] > p.kappa_a) and np.all(nref < p.kappa_b)
     np.testing.assert_allclose(runs[1][10:], kref[10:], rtol=ADS_REL_TOL, atol=ADS_REL_TOL * p.kappa_a)
     assert np.max(np.linalg.norm(runs[0], axis=1)) > 10 * p.kappa_b      # the RK4 artefact of docs/seeds/helideck.md §14
+
+
+def test_the_plant_and_the_nominal_model_share_one_constants_table():
+    """Table 1 is written once (dynamics.NominalModelParams): the plant's parameters extend it, so
+    an unperturbed plant and the controllers' nominal model start from the same numbers."""
+    assert issubclass(HelideckPlantParams, dyn.NominalModelParams)
+    table = {f.name: f.default for f in dataclasses.fields(dyn.NominalModelParams)}
+    plant = {f.name: f.default for f in dataclasses.fields(HelideckPlantParams)}
+    assert {k: plant[k] for k in table} == table
+    assert (table["m_p"], table["I_x"], table["I_y"], table["I_z"], table["g"]) == (300.0, 10.59, 10.59, 19.85, 9.8)
+    with pytest.raises(ParameterError, match=r"I_z: expected a finite value > 0, got -1\.0"):
+        HelideckPlantParams(I_z=-1.0)        # the table's own checks run for the plant too
+    with pytest.raises(ParameterError, match=r"perturbation: expected a finite value > -1"):
+        HelideckPlantParams(perturbation=-1.0)
