@@ -323,7 +323,7 @@ def _add_export_fmu(sub) -> None:
     p.add_argument("out", help="the .fmu file to write")
     p.add_argument("--components", action="append", required=True, metavar="A,B,C",
                    help="the members of the subsystem (comma-separated, repeatable)")
-    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
+    _add_set(p)
     p.add_argument("--fmi", type=int, default=2, choices=(2, 3), help="FMI version of the new FMU (default 2)")
     p.add_argument("--output", action="append", metavar="MEMBER.VAR",
                    help="also expose this member output (comma-separated, repeatable)")
@@ -353,15 +353,20 @@ def cmd_export_osp(args) -> int:
     return EXIT_OK
 
 
-def _add_export_osp(sub) -> None:
-    p = sub.add_parser("export-osp", help="write a scenario as an Open Simulation Platform configuration "
-                                          "(OspSystemStructure.xml, the FMUs, their OSP model descriptions)")
+def _add_export(sub, command: str, help: str, out_help: str, func) -> None:
+    """``export-ssp`` and ``export-osp``: one scenario written out in another format, the same
+    options for both (a parameter override, a replaced FMU, the stop time written)."""
+    p = sub.add_parser(command, help=help)
     p.add_argument("scenario")
-    p.add_argument("out", help="the folder to write into (created if missing)")
-    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
+    p.add_argument("out", help=out_help)
+    _add_set(p)
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu", help="replace a component's FMU in the export")
     p.add_argument("--stop", type=float, help="the stop time written (default: the scenario's) [s]")
-    p.set_defaults(func=cmd_export_osp)
+    p.set_defaults(func=func)
+
+
+def _add_set(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
 
 
 def _loading_options(p: argparse.ArgumentParser) -> None:
@@ -382,7 +387,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario")
     p.add_argument("--out", help="output folder (default results/<scenario name>/)")
     p.add_argument("--no-fmi", action="store_true", help="run the blocks' Python classes in-process, same loop")
-    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
+    _add_set(p)
     p.add_argument("--stop", type=float, help="stop earlier than the scenario's stop time [s] (an OSP configuration's stop time)")
     _loading_options(p)
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu",
@@ -400,7 +405,7 @@ def make_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("check", help="validate a scenario against the FMUs' model descriptions (nothing is run)")
     p.add_argument("scenario")
     p.add_argument("--no-fmi", action="store_true", help="check against the Python blocks instead of the FMUs")
-    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE")
+    _add_set(p)
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu",
                    help="diff a replacement FMU's interface against COMP's for this scenario (exit 2 if unsafe)")
     p.add_argument("--stop", type=float, help="check a run stopped earlier, as run --stop [s] (an OSP "
@@ -415,16 +420,12 @@ def make_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("list", help="shipped scenarios and built FMUs")
     p.set_defaults(func=cmd_list)
 
-    p = sub.add_parser("export-ssp", help="write a scenario as an SSP 1.0 archive (SystemStructure.ssd + the FMUs)")
-    p.add_argument("scenario")
-    p.add_argument("out", help="the .ssp file to write")
-    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
-    p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu", help="replace a component's FMU in the export")
-    p.add_argument("--stop", type=float, help="the stop time written (default: the scenario's) [s]")
-    p.set_defaults(func=cmd_export_ssp)
-
+    _add_export(sub, "export-ssp", "write a scenario as an SSP 1.0 archive (SystemStructure.ssd + the FMUs)",
+                "the .ssp file to write", cmd_export_ssp)
     _add_export_fmu(sub)
-    _add_export_osp(sub)
+    _add_export(sub, "export-osp", "write a scenario as an Open Simulation Platform configuration "
+                "(OspSystemStructure.xml, the FMUs, their OSP model descriptions)",
+                "the folder to write into (created if missing)", cmd_export_osp)
 
     p = sub.add_parser("sweep", help="run a parameter sweep / Monte Carlo of a scenario (serially or on Dask); resumes")
     p.add_argument("sweep", help="a sweep file (scenarios/sweeps/*.toml)")

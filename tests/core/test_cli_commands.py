@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestration.cli import main
+from orchestration.cli import cmd_export_osp, cmd_export_ssp, main, make_parser
 
 PROJECT = Path(__file__).resolve().parents[2]
 
@@ -108,3 +108,11 @@ def test_make_check_checks_every_scenario_and_names_each_bad_one(tmp_path, fmus_
     assert "b_good.toml: OK" in done.stdout, done
     assert "unknown block 'nosuch_a'" in done.stderr and "expected a step > 0 s" in done.stderr, done
     assert f"make check: 2 of 3 files failed: {tmp_path}/a_bad.toml {tmp_path}/c_bad.toml\n" in done.stderr, done
+
+
+def test_the_two_exports_to_other_formats_take_the_same_options():
+    tail = ["s.toml", "out", "--set", "a.k=1", "--swap", "a=b.fmu", "--stop", "2.5"]
+    ssp, osp = (vars(make_parser().parse_args([cmd] + tail)) for cmd in ("export-ssp", "export-osp"))
+    assert (ssp.pop("func"), osp.pop("func")) == (cmd_export_ssp, cmd_export_osp)
+    assert (ssp.pop("command"), osp.pop("command")) == ("export-ssp", "export-osp")
+    assert ssp == osp == {"scenario": "s.toml", "out": "out", "set": ["a.k=1"], "swap": ["a=b.fmu"], "stop": 2.5}
