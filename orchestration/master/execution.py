@@ -150,6 +150,8 @@ class Execution:
         self.loop, self.loop_note = "", None    # "c" or "python", and why not C (master/cloop.py)
         self.loop_callbacks: str | None = None  # on the C loop: what it calls back in Python, and why
         self.runner: cloop.CTicks | None = None
+        # (context, first, rest, recorders) once the ticks start: what an early end needs
+        self._loop: tuple[_Context, Operations, Operations, list] | None = None
 
     def run(self) -> RunEnd:
         error: SimulationError | None = None
@@ -348,7 +350,7 @@ class Execution:
         the components after it in phase B still take that step, then phase A of tick k + 1
         gets every output and its row is recorded (as FMPy records the state after the step
         that asked), and the run ends there. Re-raises ``exc`` when it came before the loop."""
-        loop = getattr(self, "_loop", None)
+        loop = self._loop
         names = [c.name for c in self.st.components]
         if loop is None or exc.component not in names:
             raise exc
@@ -532,9 +534,12 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     run = Execution(st, n_ticks, t_stop, watch + list(observers), loader)
     runs.append(run)
     end = run.run()
-    res = RunResult(run.layout.columns, rec.table.copy(), run.layout.units, end.error is None, end.error, str(scen.source), csv_path,
-                    None, end.wall, end.ticks, end.ticks * scen.step, prof.profile if prof else None, end.setup, st,
-                    end.terminated, run.string_log, run.loop, run.loop_note, run.loop_callbacks)
+    res = RunResult(columns=run.layout.columns, table=rec.table.copy(), units=run.layout.units,
+                    ok=end.error is None, error=end.error, scenario=str(scen.source), csv_path=csv_path,
+                    wall_time=end.wall, steps=end.ticks, sim_time=end.ticks * scen.step,
+                    profile=prof.profile if prof else None, setup_time=end.setup, structure=st,
+                    terminated=end.terminated, strings=run.string_log, loop=run.loop, loop_note=run.loop_note,
+                    loop_callbacks=run.loop_callbacks)
     if out_dir is not None:
         rec.write_npz(npz_path)
         res.npz_path = npz_path

@@ -28,6 +28,7 @@ boundary) and :class:`TimeBudget` (``--timeout``). The recorder is
 """
 from __future__ import annotations
 
+import math
 import signal
 import sys
 import threading
@@ -119,6 +120,8 @@ class Progress(Observer):
     def __init__(self, after_s: float = PROGRESS_AFTER_S):
         self.after_s = after_s
         self.bar = None
+        # of the run, set at its start: its ticks, its span (s), its start (wall clock), ticks shown
+        self.n, self.horizon, self.start, self.done = 0, 0.0, 0.0, 0
 
     def on_start(self, info: RunInfo) -> None:
         self.n, self.horizon, self.start, self.done = info.n_ticks, info.t_stop - info.t0, _time.perf_counter(), 0
@@ -199,6 +202,7 @@ class TimeBudget(Observer):
         self.seconds, self.abort, self.grace = float(seconds), abort, float(grace)
         self._done = threading.Event()
         self.last_t = None
+        self.deadline = math.inf        # wall clock (perf_counter) past which the run stops: set at its start
 
     def on_start(self, info: RunInfo) -> None:
         self.last_t = info.t0

@@ -30,6 +30,8 @@ class Profiler(Observer):
 
     def __init__(self) -> None:
         self.profile: Profile | None = None
+        self.names: list[str] = []                      # the run's components, set at its start
+        self._acc: dict[str, dict[str, float]] = {}     # seconds per component and operation
 
     def on_start(self, info: RunInfo) -> None:
         self.names = [c.name for c in info.structure.components]

@@ -14,9 +14,11 @@ if TYPE_CHECKING:  # pragma: no cover
     from orchestration.master.structure import SystemStructure
 
 
-@dataclass
+@dataclass(kw_only=True)
 class RunResult:
-    """What a run produced: the recorded table (also on disk when an out_dir was given)."""
+    """What a run produced: the recorded table (also on disk when an out_dir was given).
+
+    Built by keyword only: twenty fields, most of them optional, are too many to pass by position."""
 
     columns: list[str]                       # "time", "comp.var" ... (units in ``units``)
     table: np.ndarray                        # (rows, columns)
