@@ -19,6 +19,7 @@ import numpy as np
 
 from orchestration.errors import ModelTerminated, SimulationError
 from orchestration.fmi import calls, typed
+from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.arrays import array_runs, batch_vrs
 from orchestration.fmi.describe import MODEL_EXCHANGE
 from orchestration.fmi.loader import FmuLoader, LogSink
@@ -27,7 +28,7 @@ from orchestration.fmi.me_slot import ModelExchangeSlot
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 
 
-class FmuInstance:
+class FmuInstance(ComponentAdapter):
     """What the FMI 2.0 and 3.0 instances share. A subclass instantiates and enters
     initialisation mode in ``_open``, leaves it in ``exit_initialization``, and sets ``calls``
     (the per-step call path), ``vr`` (name -> value reference) and ``prefix`` ("fmi2"/"fmi3")."""
@@ -292,12 +293,13 @@ class ModelExchangeInstance(ModelExchangeSlot):
         loader.logs.listen(log)
         super().__init__(cs, log, loader.logs.fmi2_callbacks())
 
-    def close(self, failed: bool) -> None:
+    def close(self, failed: bool = False) -> None:
         self.loader.logs.forget(self.log)
         super().close(failed)
 
 
-def open_fmu(cs, loader: FmuLoader, t0: float, stop: float, opened: list) -> FmuInstance | ModelExchangeInstance:
+def open_fmu(cs, loader: FmuLoader, t0: float, stop: float,
+             opened: list[ComponentAdapter]) -> FmuInstance | ModelExchangeInstance:
     """Extract and instantiate one component's FMU and enter its initialisation mode (left by
     ``exit_initialization``). The instance is appended to ``opened`` before it is instantiated, so
     one whose initialisation fails is still released."""

@@ -29,6 +29,7 @@ import numpy as np
 
 from orchestration.errors import SimulationError
 from orchestration.fmi import typed
+from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.arrays import array_runs, batch_vrs
 from orchestration.fmi.model_exchange import ModelExchangeFmu, SolverSettings
 
@@ -80,7 +81,7 @@ class _SetMemory:
         return changed
 
 
-class ModelExchangeSlot:
+class ModelExchangeSlot(ComponentAdapter):
     """A model-exchange component behind the loop's per-step operations, as the co-simulation
     instances offer them: ``make_set`` / ``make_get`` (``op(t)``) and ``make_step`` (``op(t, dt)``).
 

@@ -25,11 +25,12 @@ import sys
 import time as _time
 from math import gcd
 from pathlib import Path
-from typing import Any, Callable, NamedTuple, Sequence
+from typing import Callable, NamedTuple, Sequence
 
 import numpy as np
 
 from orchestration.errors import EXIT_FAIL, ModelTerminated, RunInterrupted, SimulationError
+from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.instance import open_fmu
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master import cloop
@@ -55,8 +56,8 @@ MAX_CHUNK = 1 << 16
 # ============================================================================================
 # the no-FMI adapter: a block's Python class
 # ============================================================================================
-class _PyComponent:
-    """A block's Python class driven directly (the no-FMI mode)."""
+class _PyComponent(ComponentAdapter):
+    """A block's Python class driven directly (the no-FMI mode): the FMU's twin without FMI."""
 
     def __init__(self, cs: CompStructure, t0: float, stop: float):
         from components.core.block import ParamValues
@@ -143,7 +144,7 @@ class Execution:
         self.observers = list(observers)
         self.loader = loader if loader is not None else default_loader()
         self.layout = ValueLayout(st)
-        self.adapters: list[Any] = []
+        self.adapters: list[ComponentAdapter] = []
         self.at = [0]                     # the tick being run (set at chunk ends and on an exception)
         # recorded String outputs: "comp.var" -> [(t, text)] at t0 and at every change
         self.string_log: dict[str, list[tuple[float, str]]] = {f"{st.components[ci].name}.{v}": [] for ci, v in st.strings}

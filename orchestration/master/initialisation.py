@@ -17,17 +17,18 @@ and no-FMI runs start alike. The values read are put where the loop keeps them
 """
 from __future__ import annotations
 
-from typing import Any, Sequence
+from typing import Sequence
 
 import numpy as np
 
 from orchestration.errors import SimulationError
+from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.master.layout import ValueLayout
 from orchestration.master.strings import string_transfers
 from orchestration.master.structure import SystemStructure
 
 
-def initialise(st: SystemStructure, layout: ValueLayout, adapters: Sequence[Any], t0: float) -> None:
+def initialise(st: SystemStructure, layout: ValueLayout, adapters: Sequence[ComponentAdapter], t0: float) -> None:
     """Run initialisation mode's operations on ``adapters`` (one per component, all in
     initialisation mode), then leave initialisation mode on every one, in component order."""
     ext = layout.ext

@@ -10,12 +10,13 @@ back as their Python closures (master/cloop.py).
 """
 from __future__ import annotations
 
-from typing import Callable
+from typing import Callable, Sequence
 
+from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.typed import make_get_strings, make_set_strings
 
 
-def string_transfers(comps: list, adapters: list) -> list[tuple[int, str, Callable[[float], None]]]:
+def string_transfers(comps: list, adapters: Sequence[ComponentAdapter]) -> list[tuple[int, str, Callable[[float], None]]]:
     """String-to-String connections, moved once per tick at the end of phase A (every output of
     the tick has been got, nothing has stepped): one batched get per source and one batched set
     per destination. A String that feeds through to a String output reaches the next reader one
@@ -42,7 +43,7 @@ def string_transfers(comps: list, adapters: list) -> list[tuple[int, str, Callab
     return out
 
 
-def string_records(st, adapters: list, log: dict[str, list[tuple[float, str]]]
+def string_records(st, adapters: Sequence[ComponentAdapter], log: dict[str, list[tuple[float, str]]]
                     ) -> list[tuple[int, str, Callable[[float], None]]]:
     """The recorded String outputs: one batched get per component at the end of phase A of every
     tick it is due, keeping (t, text) whenever a text changes (a change log, not a row per tick)."""

@@ -67,3 +67,49 @@ def test_the_scan_sees_an_attribute_created_in_a_method(tmp_path):
 
 def test_no_master_class_creates_an_attribute_outside_init():
     assert [f for p in sorted(MASTER.glob("*.py")) for f in attributes_created_outside_init(p)] == []
+
+
+# --------------------------------------------------------------------------------------------
+# the component adapters' contract (orchestration/fmi/adapter.py)
+# --------------------------------------------------------------------------------------------
+ADAPTER_METHODS = ("make_set", "make_get", "make_step", "exit_initialization", "close")
+
+
+def _adapter_classes():
+    from orchestration.fmi.instance import Fmu1Instance, Fmu2Instance, Fmu3Instance, ModelExchangeInstance
+    from orchestration.fmi.me_slot import ModelExchangeSlot
+    from orchestration.master.execution import _PyComponent
+
+    return [Fmu1Instance, Fmu2Instance, Fmu3Instance, ModelExchangeSlot, ModelExchangeInstance, _PyComponent]
+
+
+@pytest.mark.parametrize("cls", _adapter_classes(), ids=lambda c: c.__name__)
+def test_every_adapter_declares_the_contract_with_its_signatures(cls):
+    import inspect
+
+    from orchestration.fmi.adapter import ComponentAdapter
+
+    assert ComponentAdapter in cls.__mro__          # declared, not only duck-typed
+    for m in ADAPTER_METHODS:
+        ours, theirs = inspect.signature(getattr(cls, m)), inspect.signature(getattr(ComponentAdapter, m))
+        assert list(ours.parameters) == list(theirs.parameters), (cls.__name__, m)
+        assert getattr(cls, m) is not getattr(ComponentAdapter, m), f"{cls.__name__}.{m} is the protocol's stub"
+
+
+def test_the_no_fmi_twin_is_an_adapter_and_an_object_without_a_step_is_not():
+    from orchestration.fmi.adapter import ComponentAdapter
+    from orchestration.master.api import check_scenario
+    from orchestration.master.execution import _PyComponent
+
+    st = check_scenario(Path(__file__).resolve().parents[2] / "scenarios" / "demo" / "lag_loop.toml", no_fmi=True)
+    twin = _PyComponent(st.components[0], st.scenario.start, st.scenario.stop)
+    assert isinstance(twin, ComponentAdapter)
+
+    class NoStep:
+        name, cs = "x", None
+
+        def make_set(self, names, ext, src): ...
+        def make_get(self, names, ext, lo, hi): ...
+        def exit_initialization(self, t0): ...
+        def close(self, failed): ...
+    assert not isinstance(NoStep(), ComponentAdapter)
