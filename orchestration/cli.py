@@ -13,6 +13,7 @@ from typing import Any
 
 from orchestration.errors import (EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, RunInterrupted, ScenarioError,
                                   UsageError, closest, counted)
+from orchestration.master.kinds import ALGORITHMS
 from orchestration.paths import FMU_DIR, PROJECT
 
 
@@ -370,7 +371,7 @@ def _add_set(p: argparse.ArgumentParser) -> None:
 
 
 def _loading_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"),
+    p.add_argument("--algorithm", choices=ALGORITHMS,
                    help="replace the scenario's algorithm (an OSP configuration runs as libcosim: jacobi)")
     p.add_argument("--strict", action="store_true",
                    help="refuse an FMU whose model description does not conform to the standard (default: a warning)")

@@ -34,6 +34,7 @@ gives V_dot <= -(pi/(p T)) (V^(1-p/2) + V^(1+p/2)) for x_dot = -Phi_p(x), V = x^
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 from components.core.block import BlockError
 
@@ -209,7 +210,7 @@ class ProposedTransform:
     name = "proposed"
 
     def __init__(self, att: ExpBound, pos: ExpBound, beta: float, a: float = 1.0,
-                 variant: str = "shear") -> None:
+                 variant: Literal["shear", "rotation"] = "shear") -> None:
         self.att, self.pos, self.beta, self.a, self.variant = att, pos, float(beta), float(a), variant
         self.kappa = math.tan(self.beta)
         if variant not in ("shear", "rotation"):

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, get_args
 
 from orchestration.errors import ScenarioError, closest, counted
 from orchestration.fmi.describe import CO_SIMULATION, Variable
@@ -41,7 +41,8 @@ from orchestration.master.structure import _INDEX, CompStructure, SystemStructur
 
 #: The kinds of subsystem FMU: FMPy's Container FMU, this project's master in a PythonFMU FMU, or
 #: the first where it reproduces the scenario's tick exactly and the second otherwise.
-CONTAINERS = ("auto", "fmpy", "master")
+Container = Literal["auto", "fmpy", "master"]
+CONTAINERS: tuple[Container, ...] = get_args(Container)
 
 #: The machine type of every variable that crosses the container or one of its inner connections.
 CROSSING_TYPE = "Float64"
@@ -85,7 +86,7 @@ class Subsystem:
     baked: list[tuple[str, Variable, Any]] = field(default_factory=list)   # (member, variable, value)
     links: list[Link] = field(default_factory=list)
     lagged: list[str] = field(default_factory=list)     # inner connections accepted with allow_lag
-    container: str = "fmpy"                             # "fmpy" or "master" (CONTAINERS without "auto")
+    container: Literal["fmpy", "master"] = "fmpy"       # the kind built ("auto" has chosen one)
     delayed: list[Link] = field(default_factory=list)   # delayed inner connections (master only)
     chosen_because: str = ""                            # container "auto": why the master was taken
 

@@ -16,14 +16,17 @@ import zipfile
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, get_args
 
 from orchestration.fmi.archive import ArchiveError, check_members
 from orchestration.fmi.vartypes import NOT_EXCHANGED, machine_type
 
 _INDEXED = re.compile(r"^(.*)\[([0-9]+)\]$")   # a vector element of FMI 2 / our blocks: x[3]
-CO_SIMULATION, MODEL_EXCHANGE = "co-simulation", "model-exchange"
-INTERFACES = (CO_SIMULATION, MODEL_EXCHANGE)
+#: The FMI interface a component runs through (FMI 1.0 and 2.0 name them alike; FMI 3.0 too).
+InterfaceKind = Literal["co-simulation", "model-exchange"]
+CO_SIMULATION: InterfaceKind = "co-simulation"
+MODEL_EXCHANGE: InterfaceKind = "model-exchange"
+INTERFACES: tuple[InterfaceKind, ...] = get_args(InterfaceKind)
 
 
 @dataclass
@@ -85,7 +88,7 @@ class Interface:
     interface_problems: dict[str, list[str]] = field(default_factory=dict)
 
     @property
-    def interfaces(self) -> tuple[str, ...]:
+    def interfaces(self) -> tuple[InterfaceKind, ...]:
         """The FMI interfaces the FMU offers, co-simulation first (the default of a slot)."""
         return tuple(name for name, offered in ((CO_SIMULATION, self.co_simulation),
                                                 (MODEL_EXCHANGE, self.model_exchange)) if offered)

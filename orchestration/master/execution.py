@@ -35,6 +35,7 @@ from orchestration.fmi.instance import open_fmu
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master import cloop
 from orchestration.master.initialisation import initialise
+from orchestration.master.kinds import LoopKind
 from orchestration.master.layout import ValueLayout
 from orchestration.master.observers import (InterruptGuard, Observer, Operations, Progress, RunEnd, RunInfo,
                                             TimeBudget, overrides)
@@ -148,7 +149,8 @@ class Execution:
         self.at = [0]                     # the tick being run (set at chunk ends and on an exception)
         # recorded String outputs: "comp.var" -> [(t, text)] at t0 and at every change
         self.string_log: dict[str, list[tuple[float, str]]] = {f"{st.components[ci].name}.{v}": [] for ci, v in st.strings}
-        self.loop, self.loop_note = "", None    # "c" or "python", and why not C (master/cloop.py)
+        self.loop: LoopKind = ""                # "c" or "python" once the ticks start (master/cloop.py)
+        self.loop_note: str | None = None       # why not C
         self.loop_callbacks: str | None = None  # on the C loop: what it calls back in Python, and why
         self.runner: cloop.CTicks | None = None
         # (context, first, rest, recorders) once the ticks start: what an early end needs

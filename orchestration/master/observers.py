@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Callable
 
 from orchestration.errors import RunInterrupted, RunTimeout, SimulationError
+from orchestration.master.kinds import OpKind
 
 if TYPE_CHECKING:  # pragma: no cover
     from orchestration.master.structure import SystemStructure
@@ -71,7 +72,7 @@ class Operations:
     """One tick's calls, in order. Phase A: (component index, "set"|"get", op(t)) in dependency
     order; phase B: (component index, late set op(t) or None, doStep op(t, dt)) per component."""
 
-    a: list[tuple[int, str, Callable[[float], None]]] = field(default_factory=list)
+    a: list[tuple[int, OpKind, Callable[[float], None]]] = field(default_factory=list)
     b: list[tuple[int, Callable[[float], None] | None, Callable[[float, float], None]]] = field(default_factory=list)
 
 

@@ -11,6 +11,7 @@ two modules do not import each other).
 from __future__ import annotations
 
 from orchestration.errors import ScenarioError
+from orchestration.master.kinds import Algorithm, PlanOp, StepEntry
 
 
 def feedthrough(comps: list, recorded: list[tuple[int, str]]):
@@ -119,7 +120,7 @@ def _cycle_path(nodes: list, graph: dict) -> list:
     return path + [path[0]]
 
 
-def schedule(comps: list, deps, algorithm: str):
+def schedule(comps: list, deps, algorithm: Algorithm) -> tuple[list[PlanOp], list[StepEntry]]:
     """Phase A (set/get ops in dependency order) and phase B (late sets) of one base tick."""
     n = len(comps)
 
@@ -133,8 +134,8 @@ def schedule(comps: list, deps, algorithm: str):
     if algorithm == "jacobi":
         # Every component reads what the others output at this tick before any input changes;
         # then every input is set from those values and everybody steps.
-        phase_a = [(i, "get", by_vr(i, comps[i].outputs)) for i in range(n) if comps[i].outputs]
-        phase_b = [(i, by_vr(i, comps[i].inputs)) for i in range(n)]
+        phase_a: list[PlanOp] = [PlanOp(i, "get", by_vr(i, comps[i].outputs)) for i in range(n) if comps[i].outputs]
+        phase_b: list[StepEntry] = [StepEntry(i, by_vr(i, comps[i].inputs)) for i in range(n)]
         return phase_a, phase_b
     # Component order: Kahn on "A feeds a feedthrough input of B" (declaration order breaks ties);
     # a component-level cycle that is not a variable-level loop is resolved by the greedy rounds.
@@ -158,7 +159,7 @@ def schedule(comps: list, deps, algorithm: str):
 
     got: set[tuple[int, str]] = set()
     is_set: set[tuple[int, str]] = set()
-    phase_a: list[tuple[int, str, list[str]]] = []
+    phase_a = []
 
     def available(src) -> bool:   # src: a structure.Source
         return src.kind != "output" or (src.comp, src.var) in got
@@ -177,11 +178,11 @@ def schedule(comps: list, deps, algorithm: str):
             if cs.itf.arrays:
                 want = _whole_arrays(cs, want)
             if want:
-                phase_a.append((i, "set", by_vr(i, want)))
+                phase_a.append(PlanOp(i, "set", by_vr(i, want)))
                 is_set.update((i, v) for v in want)
             ready_out = [o for o in todo if all((i, d) in is_set for d in deps(i, o))]
             if ready_out:
-                phase_a.append((i, "get", by_vr(i, ready_out)))
+                phase_a.append(PlanOp(i, "get", by_vr(i, ready_out)))
                 got.update((i, o) for o in ready_out)
                 remaining -= len(ready_out)
                 progress = True
@@ -190,7 +191,7 @@ def schedule(comps: list, deps, algorithm: str):
     phase_b = []
     for i, cs in enumerate(comps):
         late = [v for v in cs.inputs if (i, v) not in is_set]
-        phase_b.append((i, by_vr(i, late)))
+        phase_b.append(StepEntry(i, by_vr(i, late)))
     return phase_a, phase_b
 
 
@@ -202,8 +203,8 @@ def _whole_arrays(cs, want: list[str]) -> list[str]:
     return [n for n in want if not cs.itf.variables[n].parent or all(e in have for e in arrays[cs.itf.variables[n].parent])]
 
 
-def initial_operations(comps: list, deps, algorithm: str, phase_a: list,
-                       phase_b: list) -> list[tuple[int, str, list[str]]]:
+def initial_operations(comps: list, deps, algorithm: Algorithm, phase_a: list[PlanOp],
+                       phase_b: list[StepEntry]) -> list[PlanOp]:
     """The set/get operations of initialisation mode, run once between entering and exiting it.
 
     Every connected input is set from the output that drives it, in dependency order: the
@@ -219,7 +220,7 @@ def initial_operations(comps: list, deps, algorithm: str, phase_a: list,
     """
     if algorithm == "jacobi":
         if find_algebraic_loops(comps, deps):
-            one = list(phase_a) + [(i, "set", names) for i, names in phase_b if names]
+            one = list(phase_a) + [PlanOp(i, "set", names) for i, names in phase_b if names]
             return one * max(1, len(comps))
         phase_a, phase_b = schedule(comps, deps, "gauss-seidel")
-    return list(phase_a) + [(i, "set", names) for i, names in phase_b if names]
+    return list(phase_a) + [PlanOp(i, "set", names) for i, names in phase_b if names]

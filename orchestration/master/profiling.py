@@ -17,12 +17,14 @@ from __future__ import annotations
 import csv
 import time as _time
 from pathlib import Path
+from typing import get_args
 
+from orchestration.master.kinds import TimedKind
 from orchestration.master.observers import Observer, Operations, RunEnd, RunInfo
 
 Profile = dict[str, dict[str, float]]
 MASTER = "(master)"
-_OPS = ("set", "get", "step")
+_OPS: tuple[TimedKind, ...] = get_args(TimedKind)   # the columns: "set", "get", "step"
 
 
 class Profiler(Observer):

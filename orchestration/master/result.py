@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from orchestration.errors import SimulationError
+from orchestration.master.kinds import LoopKind
 
 if TYPE_CHECKING:  # pragma: no cover
     from orchestration.master.structure import SystemStructure
@@ -36,7 +37,7 @@ class RunResult:
     structure: SystemStructure | None = None  # what ran (its scenario: ``structure.scenario``)
     terminated: SimulationError | None = None  # an FMU asked to end the run early: a clean end, ``ok`` stays True
     strings: dict[str, list[tuple[float, str]]] | None = None   # recorded String outputs: (t, text) at each change
-    loop: str = ""                           # the tick loop that ran: "c" or "python" (master/cloop.py)
+    loop: LoopKind = ""                      # the tick loop that ran: "c" or "python" (master/cloop.py)
     loop_note: str | None = None             # why not the C loop (None when it ran)
     loop_callbacks: str | None = None        # on the C loop: the operations it calls back in Python, and why
 

@@ -31,10 +31,11 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
 from orchestration.errors import ScenarioError, closest
+from orchestration.fmi.describe import INTERFACES, InterfaceKind
+from orchestration.master.kinds import ALGORITHMS, Algorithm
 from orchestration.master.transforms import parse_spec
 from orchestration.paths import FMU_DIR, PROJECT
 
-ALGORITHMS = ("gauss-seidel", "jacobi")
 #: The most base steps one run may take: 10^9 steps is hours of wall time even for the no-FMI
 #: path, and keeps k*h exact in a double (t = t0 + k*h is computed from the integer k).
 MAX_STEPS = 10**9
@@ -62,7 +63,7 @@ class Component:
     inputs: dict[str, Any] = field(default_factory=dict)
     needs_state: bool = False     # this component's FMU state is saved/restored (sweeps, rollback)
     refused_inputs: tuple[str, ...] = ()   # fixed inputs whose value was refused (reported already)
-    interface: str | None = None  # "co-simulation" | "model-exchange"; None: co-simulation where offered
+    interface: InterfaceKind | None = None  # None: co-simulation where offered
     solver: dict[str, Any] = field(default_factory=dict)   # the SOLVER_KEYS given (model exchange)
     block_hint: str = ""          # why an FMU that looks like one of this project's blocks is not taken as one
     feedthrough: dict[str, list[str]] = field(default_factory=dict)   # output -> inputs it depends on directly
@@ -83,7 +84,7 @@ class Scenario:
     start: float
     stop: float
     step: float
-    algorithm: str
+    algorithm: Algorithm
     components: dict[str, Component]
     connections: list[Connection]
     output_variables: list[str] | None
@@ -236,7 +237,7 @@ class _Simulation:
     start: float = 0.0
     stop: float | None = None
     step: float | None = None
-    algorithm: str = "gauss-seidel"
+    algorithm: Algorithm = "gauss-seidel"
     needs_state: bool = False
 
 
@@ -370,10 +371,9 @@ def _parse_feedthrough(c: dict, where: str, problems: list[str]) -> dict[str, li
     return out
 
 
-def _parse_integration(c: dict, where: str, problems: list[str]) -> tuple[str | None, dict[str, Any]]:
+def _parse_integration(c: dict, where: str, problems: list[str]) -> tuple[InterfaceKind | None, dict[str, Any]]:
     """``interface`` and the model-exchange solver keys; the ones that are wrong are reported and
     left out (whether the FMU offers the interface is the structure's check)."""
-    from orchestration.fmi.describe import INTERFACES
     from orchestration.fmi.model_exchange import SolverSettings, SolverSettingsError
 
     interface = c.get("interface")

@@ -14,9 +14,10 @@ from typing import Callable, Sequence
 
 from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.typed import make_get_strings, make_set_strings
+from orchestration.master.kinds import OpKind
 
 
-def string_transfers(comps: list, adapters: Sequence[ComponentAdapter]) -> list[tuple[int, str, Callable[[float], None]]]:
+def string_transfers(comps: list, adapters: Sequence[ComponentAdapter]) -> list[tuple[int, OpKind, Callable[[float], None]]]:
     """String-to-String connections, moved once per tick at the end of phase A (every output of
     the tick has been got, nothing has stepped): one batched get per source and one batched set
     per destination. A String that feeds through to a String output reaches the next reader one
@@ -44,7 +45,7 @@ def string_transfers(comps: list, adapters: Sequence[ComponentAdapter]) -> list[
 
 
 def string_records(st, adapters: Sequence[ComponentAdapter], log: dict[str, list[tuple[float, str]]]
-                    ) -> list[tuple[int, str, Callable[[float], None]]]:
+                    ) -> list[tuple[int, OpKind, Callable[[float], None]]]:
     """The recorded String outputs: one batched get per component at the end of phase A of every
     tick it is due, keeping (t, text) whenever a text changes (a change log, not a row per tick)."""
     by_comp: dict[int, list[str]] = {}

@@ -22,13 +22,14 @@ from pathlib import Path
 from typing import Any
 
 from orchestration.errors import closest
-from orchestration.fmi.describe import (CO_SIMULATION, MODEL_EXCHANGE, DescribeError, Interface, Variable, from_block,
+from orchestration.fmi.describe import (CO_SIMULATION, MODEL_EXCHANGE, DescribeError, Interface, InterfaceKind, Variable, from_block,
                                         read_fmu)
 from orchestration.fmi.arrays import index_problem, sized
 from orchestration.master import shapes
 from orchestration.master.checks import (block_parameter_problems, fixed_step_notes, interface_declarations,
                                          record_size_problems, stale_build_problem, state_problems,
                                          variable_step_problems)
+from orchestration.master.kinds import Algorithm, PlanOp, SourceKind, StepEntry
 from orchestration.master.ordering import feedthrough, initial_operations, loop_problems, schedule
 from orchestration.master.recorded import avail as _avail
 from orchestration.master.recorded import plot_problems as _plot_problems
@@ -65,7 +66,7 @@ def _collapse_vectors(itf: Interface, names: list[str]) -> list[str]:
 
 @dataclass
 class Source:
-    kind: str                 # "output" (same tick), "delayed" (previous tick), "fixed"
+    kind: SourceKind          # "output" (same tick), "delayed" (previous tick), "fixed"
     comp: int = -1            # source component index (output / delayed)
     var: str = ""             # source variable name
     value: Any = 0.0          # fixed value, or the initial value of a delayed edge (of the input's type)
@@ -85,7 +86,7 @@ class CompStructure:
     feedthrough_inputs: set[str] = field(default_factory=set)    # inputs set in phase A
     start_values: list[tuple[Variable, Any]] = field(default_factory=list)   # String inputs' fixed values, set before initialisation
     string_inputs: dict[str, tuple[int, str]] = field(default_factory=dict)  # String input -> (component, String output), set each tick
-    interface: str = CO_SIMULATION                               # or MODEL_EXCHANGE
+    interface: InterfaceKind = CO_SIMULATION                     # or MODEL_EXCHANGE
     solver: Any = None       # model exchange: orchestration.fmi.model_exchange.SolverSettings
 
 
@@ -94,12 +95,12 @@ class SystemStructure:
     scenario: Scenario
     components: list[CompStructure]
     recorded: list[tuple[int, str]]                    # (component index, output variable)
-    phase_a: list[tuple[int, str, list[str]]]          # (comp, "set"|"get", variable names)
-    phase_b: list[tuple[int, list[str]]]               # (comp, inputs set before stepping)
-    algorithm: str
+    phase_a: list[PlanOp]                              # (comp, "set"|"get", variable names)
+    phase_b: list[StepEntry]                           # (comp, inputs set before stepping)
+    algorithm: Algorithm
     no_fmi: bool
     # initialisation mode's set/get, in order; required, so that no structure can skip the consistent start
-    init_ops: list[tuple[int, str, list[str]]]
+    init_ops: list[PlanOp]
     notes: list[str] = field(default_factory=list)     # what `check` reports without refusing
     strings: list[tuple[int, str]] = field(default_factory=list)   # String outputs recorded (in run.json)
 
@@ -161,7 +162,7 @@ def load_interfaces(scen: Scenario, no_fmi: bool, problems: list[str], fmus_too:
     return out
 
 
-def choose_interface(c: Component, itf: Interface) -> tuple[str, list[str]]:
+def choose_interface(c: Component, itf: Interface) -> tuple[InterfaceKind, list[str]]:
     """The interface a component runs through: the scenario's ``interface``, else co-simulation
     where the FMU offers it, else model exchange; and the problems with that choice."""
     where = f"[components.{c.name}]"

@@ -25,20 +25,22 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 from orchestration.fmi.vartypes import FLOATS, INT_RANGES, convert, widening_problem
 
 KEYS = ("factor", "offset", "map")
+#: What a connection element does: factor/offset, or an SSP MappingTransformation of that type.
+TransformKind = Literal["linear", "Boolean", "Integer", "Enumeration"]
 
 
 @dataclass(frozen=True)
 class Transform:
     """What one connection element does to the value it passes."""
 
-    kind: str                                  # "linear", or the SSP mapping: "Boolean", "Integer", "Enumeration"
+    kind: TransformKind                        # "linear", or the SSP mapping: "Boolean", "Integer", "Enumeration"
     factor: float = 1.0
     offset: float = 0.0
     pairs: tuple[tuple[float, float], ...] = ()   # a map, as the loop holds the values (source -> target)
@@ -106,6 +108,7 @@ def element_transform(spec: dict[str, Any], src_itf, sv, dst_itf, dv) -> tuple[T
 
 def _map_transform(m: dict[str, Any], src_itf, sv, dst_itf, dv) -> tuple[Transform | None, str | None]:
     st = sv.machine_type
+    kind: TransformKind
     if st == "Boolean":
         kind = "Boolean"
     elif st in INT_RANGES:

@@ -28,8 +28,8 @@ from orchestration.master.scenario import _check_keys, _inside, load_raw, split_
 from orchestration.paths import FMU_DIR, PROJECT
 from orchestration.sweep.key import code_hash, digest, file_digest, run_key
 from orchestration.sweep.metrics import METRICS, resolve_dotted, vector_names
-from orchestration.sweep.spec import (AXIS_KINDS, RANDOM_KINDS, RUNS_PER_PROCESS, Axis, MetricSpec, Run, Sweep,
-                                      SweepError, SweepOptions)
+from orchestration.sweep.spec import (AXIS_KINDS, RANDOM_KINDS, RUNS_PER_PROCESS, Axis, GridKind, MetricSpec, RandomKind,
+                                      Run, Sweep, SweepError, SweepOptions)
 
 TOP_KEYS = ("title", "description", "sweep", "parameters", "metrics")
 SWEEP_KEYS = ("scenario", "stop", "no_fmi", "combine", "samples", "seed", "runs_per_process", "timeout")
@@ -207,7 +207,7 @@ def _parse_axis(name: str, spec: Any, problems: list[str]) -> Axis | None:
     return _grid_axis(where, name, kind, spec[kind], problems)
 
 
-def _grid_axis(where: str, name: str, kind: str, v: Any, problems: list[str]) -> Axis | None:
+def _grid_axis(where: str, name: str, kind: GridKind, v: Any, problems: list[str]) -> Axis | None:
     if kind == "values":
         def ok(x):
             return _num(x) or isinstance(x, bool) or (isinstance(x, list) and x and all(_num(y) for y in x))
@@ -233,7 +233,7 @@ def _grid_axis(where: str, name: str, kind: str, v: Any, problems: list[str]) ->
     return Axis(name, kind, v, vals)
 
 
-def _random_axis(where: str, name: str, kind: str, v: Any, problems: list[str]) -> Axis | None:
+def _random_axis(where: str, name: str, kind: RandomKind, v: Any, problems: list[str]) -> Axis | None:
     if kind == "integers":
         if not (isinstance(v, list) and len(v) == 2 and all(_int(x) for x in v) and v[0] < v[1]):
             problems.append(f"{where}: integers expected [low, high] with low < high (high excluded), got {v!r}")

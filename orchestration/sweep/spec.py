@@ -10,16 +10,22 @@ import dataclasses
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, get_args
 
 import numpy as np
 
 from orchestration.errors import ScenarioError
 
-GRID_KINDS = ("values", "linspace", "range")
-RANDOM_KINDS = ("uniform", "normal", "integers")
-AXIS_KINDS = GRID_KINDS + RANDOM_KINDS
-STATUSES = ("ok", "failed", "crashed", "timeout")
+#: How an axis gives its values: listed or on a grid, or drawn at random (seeded per run).
+GridKind = Literal["values", "linspace", "range"]
+RandomKind = Literal["uniform", "normal", "integers"]
+AxisKind = Literal[GridKind, RandomKind]
+GRID_KINDS: tuple[GridKind, ...] = get_args(GridKind)
+RANDOM_KINDS: tuple[RandomKind, ...] = get_args(RandomKind)
+AXIS_KINDS: tuple[AxisKind, ...] = GRID_KINDS + RANDOM_KINDS
+#: How one run of a sweep ended, as its record says.
+RunStatus = Literal["ok", "failed", "crashed", "timeout"]
+STATUSES: tuple[RunStatus, ...] = get_args(RunStatus)
 #: Runs served by one runner process before it is replaced (docs/fmi-notes.md, defect C: every PythonFMU
 #: instantiation leaks; measured here about 0.3 MB per 100 instantiations, see `make bench`).
 RUNS_PER_PROCESS = 50
@@ -34,7 +40,7 @@ class Axis:
     """One varied parameter: ``name`` is "comp.param" or "stop"."""
 
     name: str
-    kind: str                      # one of AXIS_KINDS
+    kind: AxisKind
     spec: Any                      # as written in the file
     values: tuple = ()             # the grid values (grid kinds only)
 

@@ -113,3 +113,35 @@ def test_the_no_fmi_twin_is_an_adapter_and_an_object_without_a_step_is_not():
         def exit_initialization(self, t0): ...
         def close(self, failed): ...
     assert not isinstance(NoStep(), ComponentAdapter)
+
+
+# --------------------------------------------------------------------------------------------
+# string-tagged kinds (master/kinds.py and their peers) and the plan's entries
+# --------------------------------------------------------------------------------------------
+def test_the_allowed_values_are_read_off_the_literal_types():
+    from typing import get_args
+
+    from orchestration.exchange.subsystem import CONTAINERS, Container
+    from orchestration.fmi.describe import INTERFACES, InterfaceKind
+    from orchestration.master import kinds, scenario
+    from orchestration.master.profiling import _OPS
+    from orchestration.sweep.spec import AXIS_KINDS, GRID_KINDS, RANDOM_KINDS, STATUSES
+
+    assert scenario.ALGORITHMS is kinds.ALGORITHMS == ("gauss-seidel", "jacobi") == get_args(kinds.Algorithm)
+    assert INTERFACES == ("co-simulation", "model-exchange") == get_args(InterfaceKind)
+    assert CONTAINERS == ("auto", "fmpy", "master") == get_args(Container)
+    assert _OPS == ("set", "get", "step")
+    assert AXIS_KINDS == GRID_KINDS + RANDOM_KINDS == ("values", "linspace", "range", "uniform", "normal", "integers")
+    assert STATUSES == ("ok", "failed", "crashed", "timeout")
+
+
+def test_the_plan_is_made_of_named_entries_that_still_read_as_tuples():
+    from orchestration.master.api import check_scenario
+    from orchestration.master.kinds import PlanOp, StepEntry
+
+    st = check_scenario(Path(__file__).resolve().parents[2] / "scenarios" / "demo" / "lag_loop.toml", no_fmi=True)
+    assert st.phase_a and all(isinstance(op, PlanOp) and op.kind in ("set", "get") for op in st.phase_a + st.init_ops)
+    assert all(isinstance(e, StepEntry) for e in st.phase_b)
+    ci, kind, names = st.phase_a[0]
+    assert (ci, kind, names) == (st.phase_a[0].comp, st.phase_a[0].kind, st.phase_a[0].names)
+    assert PlanOp(0, "get", ["y"]) == (0, "get", ["y"])
