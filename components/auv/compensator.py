@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from components.core.block import Block, ParameterError, Port, check_positive, param
+from components.core.block import Block, ParameterError, Port, check_count, check_positive, param
 
 from .model import InertiaParams, RigidBody, check_nominal_factor, nominal_factor_param
 from .ppc import PhiP
@@ -61,8 +61,7 @@ class AuvCompensator(Block):
             check_positive("T_lambda", self.T_lambda)
             if not (0.0 < self.p < 1.0):
                 raise ParameterError(f"p: expected a value in (0, 1), got {self.p!r}")
-            if not isinstance(self.n_sub, int) or isinstance(self.n_sub, bool) or self.n_sub < 1:
-                raise ParameterError(f"n_sub: expected an int >= 1, got {self.n_sub!r}")
+            check_count("n_sub", self.n_sub)
 
     INPUTS = (
         Port("delta_tau", "input", ("N.m",) * 3 + ("N",) * 3,

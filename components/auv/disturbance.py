@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from components.core.block import Block, ParameterError, Port, check_finite, check_positive, param
+from components.core.block import Block, ParameterError, Port, check_count, check_finite, check_positive, param
 
 from .model import grid_time
 
@@ -69,8 +69,7 @@ class AuvDisturbance(Block):
                                      f"got {self.pulse_stop}")
             if self.noise_target not in (0, 1):
                 raise ParameterError(f"noise_target: expected 0 (wrench) or 1 (velocity), got {self.noise_target!r}")
-            if not isinstance(self.seed, int) or self.seed < 0:
-                raise ParameterError(f"seed: expected an int >= 0, got {self.seed!r}")
+            check_count("seed", self.seed, 0)
 
     INPUTS = ()
     OUTPUTS = (

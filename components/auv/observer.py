@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from components.core.block import Block, BlockError, ParameterError, Port, check_positive, param
+from components.core.block import Block, BlockError, ParameterError, Port, check_count, check_positive, param
 
 from .model import ModelParams, RigidBody, check_nominal_factor, nominal_factor_param
 from .ppc import PhiP
@@ -70,8 +70,7 @@ class AuvObserver(Block):
             if not (0.0 < self.p_o < 1.0):
                 raise ParameterError(f"p_o: expected a value in (0, 1), got {self.p_o!r}")
             check_positive("T_o", self.T_o)
-            if not isinstance(self.n_sub, int) or isinstance(self.n_sub, bool) or self.n_sub < 1:
-                raise ParameterError(f"n_sub: expected an int >= 1, got {self.n_sub!r}")
+            check_count("n_sub", self.n_sub)
 
     INPUTS = (
         Port("R", "input", "1", "measured attitude R (body->NED), row-major R11,R12,...,R33", size=9,

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from components.core.block import Block, BlockError, ParameterError, Port, check_finite, param
+from components.core.block import Block, BlockError, ParameterError, Port, check_count, check_finite, param
 
 from .model import ModelParams, RigidBody, euler_to_R
 from .se3 import so3_exp_list
@@ -69,8 +69,7 @@ class AuvPlant(Block):
                 if len(v) != n:
                     raise ParameterError(f"{name}: expected {n} values, got {len(v)}")
                 check_finite(name, v)
-            if not isinstance(self.n_sub, int) or isinstance(self.n_sub, bool) or self.n_sub < 1:
-                raise ParameterError(f"n_sub: expected an int >= 1, got {self.n_sub!r}")
+            check_count("n_sub", self.n_sub)
 
     INPUTS = (
         Port("tau", "input", WRENCH_UNITS, "applied control wrench tau_a (after saturation) " + _WRENCH_LAYOUT,

@@ -287,6 +287,13 @@ def check_finite(name: str, value: Any) -> None:
         raise ParameterError(f"{name}: expected finite values, got {value!r}")
 
 
+def check_count(name: str, value: Any, minimum: int = 1) -> None:
+    """Raise ParameterError unless ``value`` is an int >= ``minimum`` (sub-steps, horizons,
+    grid sizes, seeds); a bool is not a count."""
+    if not isinstance(value, int) or isinstance(value, bool) or value < minimum:
+        raise ParameterError(f"{name}: expected an integer >= {minimum}, got {value!r}")
+
+
 def check_positive(name: str, value: Any, *, allow_zero: bool = False) -> None:
     """Raise ParameterError unless every element of ``value`` is > 0 (or >= 0)."""
     arr = np.asarray(value, dtype=float)

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from components.core.block import Block, ParameterError, Port, param
+from components.core.block import Block, ParameterError, Port, check_count, param
 
 N_EVENTS = 4
 
@@ -56,8 +56,7 @@ class HelideckLandingLoadParams:
                 raise ParameterError(f"event_signs: expected -1, 0 or +1, got {self.event_signs!r}")
         if not all(math.isfinite(float(t)) for t in self.event_times):
             raise ParameterError(f"event_times: expected finite times, got {self.event_times!r}")
-        if not (isinstance(self.n_sub, int) and self.n_sub >= 1):
-            raise ParameterError(f"n_sub: expected an integer >= 1, got {self.n_sub!r}")
+        check_count("n_sub", self.n_sub)
 
 
 class HelideckLandingLoad(Block):

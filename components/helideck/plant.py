@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from components.core.block import Block, BlockError, ParameterError, Port, param
+from components.core.block import Block, BlockError, ParameterError, Port, check_count, param
 from components.core.integrate import rk4
 from components.helideck.dynamics import NominalModelParams, coriolis, inertia, solve_acc
 
@@ -56,8 +56,7 @@ class HelideckPlantParams(NominalModelParams):
             v = getattr(self, name)
             if len(v) != 3 or not all(math.isfinite(float(x)) for x in v):
                 raise ParameterError(f"{name}: expected 3 finite values, got {v!r}")
-        if not (isinstance(self.n_sub, int) and self.n_sub >= 1):
-            raise ParameterError(f"n_sub: expected an integer >= 1, got {self.n_sub!r}")
+        check_count("n_sub", self.n_sub)
 
 
 class HelideckPlant(Block):

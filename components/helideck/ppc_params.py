@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from components.core.block import ParameterError, param
+from components.core.block import ParameterError, check_count, param
 from components.helideck.dynamics import NominalModelParams
 
 __all__ = ["HelideckStbPpcParams", "HelideckConventionalPpcParams"]
@@ -75,8 +75,7 @@ class _PpcCommonParams(NominalModelParams):
             raise ParameterError(f"proj_eps: expected a value in (0, 1), got {self.proj_eps!r}")
         if self.gamma_r0 > self.gamma_r_max:
             raise ParameterError(f"gamma_r0: expected <= gamma_r_max = {self.gamma_r_max}, got {self.gamma_r0!r}")
-        if not (isinstance(self.n_sub, int) and self.n_sub >= 1):
-            raise ParameterError(f"n_sub: expected an integer >= 1, got {self.n_sub!r}")
+        check_count("n_sub", self.n_sub)
 
 
 @dataclass(frozen=True)

@@ -60,7 +60,7 @@ from pathlib import Path
 
 import numpy as np
 
-from components.core.block import Block, ParameterError, Port, param
+from components.core.block import Block, ParameterError, Port, check_count, param
 
 __all__ = ["ittc_spectrum", "spreading", "spreading_constant", "rao_option_b", "rao_mss", "mss_rao_path",
            "wave_components", "HelideckShipMotion", "HelideckTwoTone"]
@@ -209,10 +209,8 @@ class HelideckShipMotionParams:
             raise ParameterError(f"spreading: expected s >= 1, got {self.spreading!r}")
         for name in ("n_freq", "n_dir"):
             v = getattr(self, name)
-            if not (isinstance(v, int) and v >= 1):
-                raise ParameterError(f"{name}: expected an integer >= 1, got {v!r}")
-        if not (isinstance(self.seed, int) and self.seed >= 0):
-            raise ParameterError(f"seed: expected an integer >= 0, got {self.seed!r}")
+            check_count(name, v)
+        check_count("seed", self.seed, 0)
         if self.rao_model not in (0, 1, 2):
             raise ParameterError(f"rao_model: expected 0 (auto), 1 (MSS file) or 2 (parametric), got {self.rao_model!r}")
         if self.rao_model == 1 and not mss_rao_path().is_file():

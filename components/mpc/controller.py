@@ -65,7 +65,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from components.core.block import Block, BlockError, ParameterError, Port, check_finite, param
+from components.core.block import Block, BlockError, ParameterError, Port, check_count, check_finite, param
 from components.mpc.model import SquidModelParams, augment_output_disturbance, model_from_params, model_params, zoh
 from components.mpc.qp import INF, make_qp
 
@@ -126,8 +126,7 @@ class MpcParams(SquidModelParams):
         super().__post_init__()
         if not (self.Ts > 0 and math.isfinite(self.Ts)):
             raise ParameterError(f"Ts: expected a finite value > 0, got {self.Ts!r}")
-        if not (isinstance(self.Hp, int) and self.Hp >= 1):
-            raise ParameterError(f"Hp: expected an integer >= 1, got {self.Hp!r}")
+        check_count("Hp", self.Hp)
         if not (isinstance(self.Hu, int) and 1 <= self.Hu <= self.Hp):
             raise ParameterError(f"Hu: expected an integer in [1, Hp = {self.Hp}], got {self.Hu!r}")
         for name in ("w_y", "y_min", "y_max", "v_min", "v_max"):

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from components.core.block import ParamValues, ParameterError
+from components.core.block import ParamValues, ParameterError, check_count
 from components.generic.linear import Lag
 from components.generic.saturation import Saturation3
 from components.helideck.controller import HelideckStbPpc
@@ -37,3 +37,25 @@ def test_an_unknown_name_lists_the_available_ones_and_bad_values_fail_in_params(
     pv.set("T", -1.0)
     with pytest.raises(ParameterError, match=r"T: expected a finite time constant > 0 s, got -1.0"):
         pv.params()
+
+
+@pytest.mark.parametrize("value, minimum, ok", [
+    (1, 1, True), (7, 1, True), (0, 0, True), (0, 1, False), (-1, 0, False),
+    (True, 1, False), (False, 0, False),          # a bool is not a count
+    (2.0, 1, False), ("3", 1, False), (None, 1, False)])
+def test_a_count_is_an_int_at_least_its_minimum(value, minimum, ok):
+    if ok:
+        check_count("n", value, minimum)
+    else:
+        with pytest.raises(ParameterError, match=rf"n: expected an integer >= {minimum}, got {value!r}"):
+            check_count("n", value, minimum)
+
+
+def test_every_block_refuses_a_bool_for_its_sub_steps():
+    """The AUV blocks refused n_sub = true and the helideck ones took it as 1: one check now."""
+    from components.auv.plant import AuvPlant
+    from components.helideck.plant import HelideckPlant
+
+    for cls in (AuvPlant, HelideckPlant):
+        with pytest.raises(ParameterError, match=r"n_sub: expected an integer >= 1, got True"):
+            cls.Params(n_sub=True)
