@@ -24,7 +24,7 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
 from orchestration.errors import closest, counted
-from orchestration.master.scenario import _check_keys, _inside, load_raw, split_ref
+from orchestration.master.scenario import _check_keys, _inside, load_raw, read_toml, split_ref
 from orchestration.paths import FMU_DIR, PROJECT
 from orchestration.sweep.key import code_hash, digest, file_digest, run_key
 from orchestration.sweep.metrics import METRICS, resolve_dotted, vector_names
@@ -80,14 +80,15 @@ def load_sweep(path: str | Path, fmu_dir: Path = FMU_DIR) -> Sweep:
 
 
 def _read_toml(path: Path) -> dict:
+    """The sweep file's data, read as a scenario file is (a byte order mark dropped, a key
+    defined twice named)."""
     if not path.is_file():
         raise SweepError([f"no such sweep file: {path}"], str(path))
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8-sig"))   # a byte order mark dropped, as for scenarios
-    except tomllib.TOMLDecodeError as exc:
-        raise SweepError([f"broken TOML: {exc}"], str(path)) from None
-    except UnicodeDecodeError as exc:
-        raise SweepError([f"not a UTF-8 text file: {exc}"], str(path)) from None
+    problems: list[str] = []
+    data = read_toml(path, problems)
+    if data is None:
+        raise SweepError(problems, str(path))
+    return data
 
 
 # -- [sweep] ----------------------------------------------------------------------------------------

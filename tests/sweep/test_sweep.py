@@ -472,3 +472,16 @@ def test_the_sweep_example_of_the_docs_runs_and_its_settling_time_is_met_somewhe
     assert res.ok and len(res.records) == 6, [r["error"] for r in res.records]
     settled = [r["metrics"]["t_settle"] for r in res.records if math.isfinite(r["metrics"]["t_settle"])]
     assert settled, [r["metrics"] for r in res.records]
+
+
+def test_a_sweep_file_is_read_as_a_scenario_file_is(tmp_path):
+    """One TOML reader (master/scenario.py read_toml): a key set twice is named, a byte order
+    mark is dropped, a file that is not UTF-8 is said so."""
+    dup = tmp_path / "dup.toml"
+    dup.write_text("[sweep]\nscenario = 'a.toml'\nscenario = 'b.toml'\n")
+    with pytest.raises(SweepError, match=r"broken TOML: .*: key 'sweep.scenario' is set twice \(lines 2 and 3\)"):
+        load_sweep(dup)
+    binary = tmp_path / "bin.toml"
+    binary.write_bytes(b"\xff\xfe[sweep]\n")
+    with pytest.raises(SweepError, match="not a UTF-8 text file"):
+        load_sweep(binary)
