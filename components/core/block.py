@@ -27,6 +27,7 @@ Nothing here imports FMI libraries: the maths is testable in plain Python.
 from __future__ import annotations
 
 import copy
+import math
 import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -285,6 +286,18 @@ def check_finite(name: str, value: Any) -> None:
     arr = np.asarray(value, dtype=float)
     if not np.all(np.isfinite(arr)):
         raise ParameterError(f"{name}: expected finite values, got {value!r}")
+
+
+def check_finite_number(name: str, value: Any) -> None:
+    """Raise ParameterError unless ``value`` is one finite number (a scalar parameter)."""
+    if not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ParameterError(f"{name}: expected a finite number, got {value!r}")
+
+
+def time_slack(t: float) -> float:
+    """How far before an event time a block's clock ``t`` still counts as reaching it: the
+    master computes t = t0 + k*h, so an event at k*h may be missed by a rounding error."""
+    return 1e-12 * max(1.0, abs(t))
 
 
 def check_count(name: str, value: Any, minimum: int = 1) -> None:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from components.core.block import Block, ParameterError, Port, param
+from components.core.block import Block, ParameterError, Port, check_finite_number, param, time_slack
 
 _OUT = (Port("y", "output", "", "source value at the communication point", 0.0, 1, ()),)
 
@@ -52,8 +52,7 @@ class Step(_Source):
     Params = StepParams
 
     def outputs(self, t, u):
-        # A small tolerance so that t_step = k*h lands on the tick despite t = t0 + k*h rounding.
-        return np.array([self.p.y1 if t >= self.p.t_step - 1e-12 * max(1.0, abs(t)) else self.p.y0])
+        return np.array([self.p.y1 if t >= self.p.t_step - time_slack(t) else self.p.y0])
 
 
 @dataclass(frozen=True)
@@ -65,8 +64,7 @@ class SineParams:
 
     def __post_init__(self):
         for name in ("amplitude", "frequency", "phase", "offset"):
-            if not math.isfinite(getattr(self, name)):
-                raise ParameterError(f"{name}: expected a finite number, got {getattr(self, name)!r}")
+            check_finite_number(name, getattr(self, name))
 
 
 class Sine(_Source):

@@ -48,13 +48,12 @@ Input dT1 [N]: differential thrust for longitudinal control. Outputs: y = x (C =
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 
 import numpy as np
 from scipy.linalg import expm
 
-from components.core.block import ParameterError, param
+from components.core.block import ParameterError, check_finite_number, param
 
 __all__ = ["STATE_ORDER", "SquidModelParams", "auv_model", "model_from_params", "zoh", "rhs",
            "augment_output_disturbance", "observable", "select_output_integrators"]
@@ -91,9 +90,7 @@ class SquidModelParams:
 
     def __post_init__(self) -> None:
         for f in fields(SquidModelParams):
-            v = getattr(self, f.name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ParameterError(f"{f.name}: expected a finite number, got {v!r}")
+            check_finite_number(f.name, getattr(self, f.name))
         for name in ("m", "I_yy"):
             if getattr(self, name) <= 0.0:
                 raise ParameterError(f"{name}: expected a value > 0, got {getattr(self, name)!r}")

@@ -10,26 +10,14 @@ its tick despite the rounding of t = t0 + k*h. Outputs have no inputs (``depends
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from components.core.block import Block, ParameterError, Port, param
+from components.core.block import Block, ParameterError, Port, check_finite_number, param, time_slack
 
 _OUT = (Port("y", "output", "", "source value at the communication point (unit of the connected input)",
              0.0, 1, ()),)
-
-
-def _tol(t: float) -> float:
-    return 1e-12 * max(1.0, abs(t))
-
-
-def _finite(p, names):
-    for name in names:
-        v = getattr(p, name)
-        if not math.isfinite(v):
-            raise ParameterError(f"{name}: expected a finite number, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -40,7 +28,8 @@ class PulseParams:
     offset: float = param(0.0, "", "value outside the pulse")
 
     def __post_init__(self):
-        _finite(self, ("amplitude", "t_start", "duration", "offset"))
+        for name in ("amplitude", "t_start", "duration", "offset"):
+            check_finite_number(name, getattr(self, name))
         if self.duration <= 0:
             raise ParameterError(f"duration: expected a value > 0, got {self.duration!r}")
 
@@ -60,7 +49,7 @@ class PulseSource(Block):
         self._off = np.array([self.p.offset])
 
     def outputs(self, t, u):
-        tol = _tol(t)
+        tol = time_slack(t)
         on = self.p.t_start - tol <= t < self._t1 - tol
         return (self._on if on else self._off).copy()
 

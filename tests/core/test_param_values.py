@@ -1,9 +1,11 @@
 """ParamValues: scalar settings (FMI variable names) -> a block's Params, as the faces and no-FMI use it."""
 from __future__ import annotations
 
+import re
+
 import pytest
 
-from components.core.block import ParamValues, ParameterError, check_count
+from components.core.block import ParamValues, ParameterError, check_count, check_finite_number, time_slack
 from components.generic.linear import Lag
 from components.generic.saturation import Saturation3
 from components.helideck.controller import HelideckStbPpc
@@ -59,3 +61,29 @@ def test_every_block_refuses_a_bool_for_its_sub_steps():
     for cls in (AuvPlant, HelideckPlant):
         with pytest.raises(ParameterError, match=r"n_sub: expected an integer >= 1, got True"):
             cls.Params(n_sub=True)
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), -float("inf"), "1.0", None, [1.0]])
+def test_a_scalar_parameter_must_be_one_finite_number(value):
+    with pytest.raises(ParameterError, match=rf"a: expected a finite number, got {re.escape(repr(value))}"):
+        check_finite_number("a", value)
+
+
+def test_a_source_refuses_a_parameter_that_is_not_a_number_with_a_parameter_error():
+    from components.generic.sources import SineParams
+    from components.mpc.sources import PulseParams
+
+    with pytest.raises(ParameterError, match=r"frequency: expected a finite number, got 'fast'"):
+        SineParams(frequency="fast")          # was a TypeError out of math.isfinite
+    with pytest.raises(ParameterError, match=r"t_start: expected a finite number, got nan"):
+        PulseParams(t_start=float("nan"))
+
+
+def test_an_event_at_k_h_is_reached_despite_the_rounding_of_t0_plus_k_h():
+    from components.generic.sources import Step, StepParams
+
+    below = 0.3 - 5.551115123125783e-17   # the double just below 0.3: a clock one rounding short
+    assert below < 0.3 and time_slack(below) == 1e-12
+    step = Step(StepParams(t_step=0.3, y0=0.0, y1=1.0))
+    assert step.outputs(below, None)[0] == 1.0 and step.outputs(3 * 0.1, None)[0] == 1.0
+    assert step.outputs(0.3 - 1e-9, None)[0] == 0.0   # well before the event: not reached
