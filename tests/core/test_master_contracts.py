@@ -121,7 +121,7 @@ def test_the_no_fmi_twin_is_an_adapter_and_an_object_without_a_step_is_not():
 def test_the_allowed_values_are_read_off_the_literal_types():
     from typing import get_args
 
-    from orchestration.exchange.subsystem import CONTAINERS, Container
+    from orchestration.exchange.fmu_export.subsystem import CONTAINERS, Container
     from orchestration.fmi.describe import INTERFACES, InterfaceKind
     from orchestration.master import kinds, scenario
     from orchestration.master.profiling import _OPS
