@@ -24,6 +24,13 @@
  * FMUs only releases it once for the whole chunk. With `times` given, each primitive's wall time
  * (CLOCK_MONOTONIC) is added to times[i] (run --profile); without it nothing is timed.
  *
+ * Before every primitive the plan writes which one it is and the tick's time into the run's status
+ * record (orchestration/runstatus.py: two doubles, which a supervisor process reads when this one
+ * dies or hangs inside an FMU). A chunk is bounded in wall time as well as in ticks: after a tick
+ * that ends past `max_wall` seconds from the chunk's start (a coarse clock, a few ns per read) it
+ * returns to Python at once, so Ctrl-C, --timeout and the progress bar answer within a fraction of a
+ * second whatever an FMU's speed.
+ *
  * Two kinds of primitive are no FMI call. A connection's transformation (K_LIN: factor * x +
  * offset; K_MAP: a table of source values to targets, an unlisted value passing unchanged)
  * writes the slot of ext its input is set from, as master/layout.py's closure does. An operation
@@ -85,6 +92,9 @@ typedef struct {
     Py_ssize_t n_rec, n_prev;
     int release_all, reset_after_first;
     long long *progress;           /* [rows written in this chunk, tick being run] */
+    double *status;                /* the run's status record (runstatus.py): [where, t] */
+    double status_base;            /* where of primitive 0 in the record's names table */
+    double wall_end;               /* the chunk ends after the tick that passes this (coarse clock, s) */
     double *times;                 /* per primitive seconds, or NULL */
     PyObject *keep;                /* the Python objects behind every address */
 } Plan;
@@ -104,12 +114,26 @@ typedef struct {
     Py_ssize_t op;
     long long k;
     size_t elem;
+    int timed;                     /* the chunk ended early at its wall-time bound (k: the next tick) */
 } Stop;
 
 static double now(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* the clock of a chunk's wall-time bound: a few ns per read (the kernel's tick, ~4 ms resolution,
+ * is fine for a bound of 100 ms) */
+static double coarse_now(void)
+{
+    struct timespec ts;
+#ifdef CLOCK_MONOTONIC_COARSE
+    clock_gettime(CLOCK_MONOTONIC_COARSE, &ts);
+#else
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+#endif
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
@@ -259,6 +283,7 @@ static int run_op(Plan *p, Py_ssize_t i, long long k, double t, Stop *stop)
     Op *op = &p->ops[i];
     unsigned char term = 0;
     double a = 0.0;
+    p->status[0] = p->status_base + (double)i;   /* what a supervisor names if this call never returns */
     if (op->kind > K_STEP)
         return run_other(p, i, k, t, stop);
     if (op->kind == K_SET) {
@@ -342,6 +367,7 @@ static int ticks(Plan *p, long long k, long long k_end, int last, double *rows, 
     for (; k < k_end; k++) {
         double t = p->t0 + (double)k * p->h;
         p->progress[1] = k;
+        p->status[1] = t;
         for (Py_ssize_t i = 0; i < p->n_a; i++)
             if (DUE(p->ops[i], k) && run_op(p, i, k, t, stop))
                 return 1;
@@ -366,6 +392,11 @@ static int ticks(Plan *p, long long k, long long k_end, int last, double *rows, 
             if (DUE(p->ops[i], k) && run_op(p, i, k, t, stop))
                 return 1;
         after_tick(p, k);
+        if (k + 1 < k_end && coarse_now() >= p->wall_end) {   /* an FMU turned slow: back to Python now */
+            stop->timed = 1;
+            stop->k = k + 1;
+            return 0;
+        }
     }
     return 0;
 }
@@ -382,6 +413,7 @@ static int early_end(Plan *p, long long k, Py_ssize_t from, int comp, Stop *stop
     k++;
     t = p->t0 + (double)k * p->h;
     p->progress[1] = k;
+    p->status[1] = t;
     for (Py_ssize_t i = 0; i < p->n_a; i++)
         if (DUE(p->ops[i], k) && !(p->ops[i].comp == comp && p->ops[i].is_set) && run_op(p, i, k, t, stop))
             return 1;
@@ -405,7 +437,7 @@ static PyObject *result(Stop *stop, int stopped, long long k_end)
             exc = value;
         }
     }
-    if (!stopped)
+    if (!stopped && !stop->timed)
         stop->k = k_end;
     return Py_BuildValue("(iLninN)", stop->reason, stop->k, stop->op, stop->status, (Py_ssize_t)stop->elem, exc);
 }
@@ -416,7 +448,7 @@ static PyObject *plan_finish(Plan *p, PyObject *args)
     long long k;
     Py_ssize_t from;
     int comp, stopped;
-    Stop stop = {R_DONE, 0, -1, 0, 0};
+    Stop stop = {R_DONE, 0, -1, 0, 0, 0};
     if (!PyArg_ParseTuple(args, "Lni", &k, &from, &comp))
         return NULL;
     if (k < 0 || from < p->n_a || from >= p->n_ops) {
@@ -433,14 +465,16 @@ static PyObject *plan_finish(Plan *p, PyObject *args)
     return result(&stop, stopped, k + 1);
 }
 
-/* Plan.run(k, k_end, rows, last) -> (reason, tick, op, status, elem, exception or None) */
+/* Plan.run(k, k_end, rows, last, max_wall) -> (reason, tick, op, status, elem, exception or None);
+ * the chunk ends early, at a tick boundary, once it has run for max_wall seconds (tick: the next) */
 static PyObject *plan_run(Plan *p, PyObject *args)
 {
     long long k, k_end;
     int last;
+    double max_wall;
     Py_buffer rows;
-    Stop stop = {R_DONE, 0, -1, 0, 0};
-    if (!PyArg_ParseTuple(args, "LLw*p", &k, &k_end, &rows, &last))
+    Stop stop = {R_DONE, 0, -1, 0, 0, 0};
+    if (!PyArg_ParseTuple(args, "LLw*pd", &k, &k_end, &rows, &last, &max_wall))
         return NULL;
     if (k < 0 || k_end < k || (last && k_end != k + 1)) {
         PyBuffer_Release(&rows);
@@ -450,6 +484,7 @@ static PyObject *plan_run(Plan *p, PyObject *args)
     }
     Py_ssize_t max_rows = rows.len / (Py_ssize_t)(sizeof(double) * (1 + p->n_rec));
     p->progress[0] = 0;
+    p->wall_end = coarse_now() + max_wall;
     int stopped;
     if (p->release_all) {
         Py_BEGIN_ALLOW_THREADS
@@ -477,22 +512,24 @@ static void plan_dealloc(Plan *p)
 }
 
 /* Plan(ops, n_a, ext, n_out, n_ticks, t0, h, every, rec_pos, prev_src, prev_dst, n_prev,
- *      release_all, reset_after_first, progress, times, keep); every array is an address */
+ *      release_all, reset_after_first, progress, times, keep, status, status_base); every array is an
+ *      address */
 static PyObject *plan_new(PyTypeObject *type, PyObject *args, PyObject *kw)
 {
     PyObject *ops, *keep;
     Py_ssize_t n_a, n_out, n_rec, n_prev;
     long long n_ticks, every;
     double t0, h;
-    PyObject *ext_a, *rec_a, *ps_a, *pd_a, *prog_a, *times_a;
+    PyObject *ext_a, *rec_a, *ps_a, *pd_a, *prog_a, *times_a, *status_a;
+    double status_base;
     int release_all, reset_after_first;
     if (kw != NULL && PyDict_Size(kw) > 0) {
         PyErr_SetString(PyExc_TypeError, "Plan takes positional arguments only");
         return NULL;
     }
-    if (!PyArg_ParseTuple(args, "O!nOnLddLOnOOnppOOO", &PyTuple_Type, &ops, &n_a, &ext_a, &n_out, &n_ticks, &t0, &h,
-                          &every, &rec_a, &n_rec, &ps_a, &pd_a, &n_prev, &release_all, &reset_after_first, &prog_a,
-                          &times_a, &keep))
+    if (!PyArg_ParseTuple(args, "O!nOnLddLOnOOnppOOOOd", &PyTuple_Type, &ops, &n_a, &ext_a, &n_out, &n_ticks, &t0,
+                          &h, &every, &rec_a, &n_rec, &ps_a, &pd_a, &n_prev, &release_all, &reset_after_first, &prog_a,
+                          &times_a, &keep, &status_a, &status_base))
         return NULL;
     if (every < 1 || n_a < 0 || n_a > PyTuple_GET_SIZE(ops)) {
         PyErr_SetString(PyExc_ValueError, "Plan: expected every >= 1 and 0 <= n_a <= len(ops)");
@@ -539,9 +576,11 @@ static PyObject *plan_new(PyTypeObject *type, PyObject *args, PyObject *kw)
     p->reset_after_first = reset_after_first;
     p->progress = (long long *)PyLong_AsVoidPtr(prog_a);
     p->times = times_a == Py_None ? NULL : (double *)PyLong_AsVoidPtr(times_a);
-    if (PyErr_Occurred() || p->ext == NULL || p->progress == NULL) {
+    p->status = (double *)PyLong_AsVoidPtr(status_a);
+    p->status_base = status_base;
+    if (PyErr_Occurred() || p->ext == NULL || p->progress == NULL || p->status == NULL) {
         if (!PyErr_Occurred())
-            PyErr_SetString(PyExc_ValueError, "Plan: expected the addresses of ext and progress, got null");
+            PyErr_SetString(PyExc_ValueError, "Plan: expected the addresses of ext, progress and status, got null");
         Py_DECREF(p);
         return NULL;
     }
@@ -550,7 +589,8 @@ static PyObject *plan_new(PyTypeObject *type, PyObject *args, PyObject *kw)
 
 static PyMethodDef plan_methods[] = {
     {"run", (PyCFunction)plan_run, METH_VARARGS,
-     "run(k, k_end, rows, last) -> (reason, tick, op, status, elem, exception): ticks k .. k_end - 1."},
+     "run(k, k_end, rows, last, max_wall) -> (reason, tick, op, status, elem, exception): ticks k .. k_end - 1, "
+     "or fewer once max_wall seconds have passed (tick: the next to run)."},
     {"finish", (PyCFunction)plan_finish, METH_VARARGS,
      "finish(k, op, comp) -> (reason, tick, op, status, elem, exception): an FMU's early end at tick k."},
     {NULL, NULL, 0, NULL},

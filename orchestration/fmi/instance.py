@@ -23,6 +23,7 @@ from orchestration.fmi.arrays import array_runs, batch_vrs
 from orchestration.fmi.describe import MODEL_EXCHANGE
 from orchestration.fmi.loader import FmuLoader, LogSink
 from orchestration.fmi.me_slot import ModelExchangeSlot
+from orchestration.runstatus import status as run_status
 
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 
@@ -106,13 +107,19 @@ class FmuInstance:
     def make_step(self) -> Callable[[float, float], None]:
         return self.calls.make_step(self)
 
+    def _mark(self, call: str, t: float | None = None) -> None:
+        """Say in the run's status record which FMI function is called next (runstatus.py)."""
+        run_status().at(self.name, call, t)
+
     def close(self, failed: bool) -> None:
         self.loader.logs.forget(self.log)
         if not self.instantiated or self.fatal:
             return  # never call into an instance that returned Fatal (PythonFMU defect A)
         # The library stays loaded (see FmuLoader.extract).
         if self.initialized:
+            self._mark(f"{self.prefix}Terminate")
             self._f[f"{self.prefix}Terminate"](self.c)
+        self._mark(f"{self.prefix}FreeInstance")
         self._f[f"{self.prefix}FreeInstance"](self.c)
         self.loader.release_wrapper(self._wrapper_key, self.fmu)
 
@@ -132,6 +139,7 @@ class Fmu2Instance(FmuInstance):
         if not f:  # pragma: no cover - FMPy without raw function table
             raise SimulationError(self.name, t0, "this FMPy version exposes no raw FMI function table (need fmpy>=0.3.20)")
         self._f = f
+        self._mark("fmi2Instantiate", t0)
         try:
             self.fmu.instantiate(callbacks=cb, loggingOn=True)
         except Exception as exc:  # noqa: BLE001
@@ -141,11 +149,15 @@ class Fmu2Instance(FmuInstance):
         self.loader.dedupe_sys_path()
         if sink.error_count:
             raise SimulationError(self.name, t0, f"instantiation failed: {sink.last_error()}")
+        self._mark("fmi2SetupExperiment")
         self.check(f["fmi2SetupExperiment"](self.c, 0, 0.0, t0, 1, stop), "fmi2SetupExperiment", t0)
+        self._mark("setting the parameters")
         self._set_params(t0)
+        self._mark("fmi2EnterInitializationMode")
         self.check(f["fmi2EnterInitializationMode"](self.c), "fmi2EnterInitializationMode", t0)
 
     def exit_initialization(self, t0: float) -> None:
+        self._mark("fmi2ExitInitializationMode", t0)
         self.check(self._f["fmi2ExitInitializationMode"](self.c), "fmi2ExitInitializationMode", t0)
         self.initialized = True
 
@@ -195,6 +207,7 @@ class Fmu1Instance(Fmu2Instance):
         cb = logs.fmi1_callbacks()
         logs.listen(sink)
         self._cb = cb
+        self._mark("fmiInstantiateSlave", t0)
         try:
             self.fmu.instantiate(functions=cb, loggingOn=True)
         except Exception as exc:  # noqa: BLE001
@@ -205,7 +218,9 @@ class Fmu1Instance(Fmu2Instance):
         self.c = self.fmu.component
         if sink.error_count:
             raise SimulationError(self.name, t0, f"instantiation failed: {sink.last_error()}")
+        self._mark("setting the parameters")
         self._set_params(t0)
+        self._mark("fmiInitializeSlave")
         self.check(self.fmu._functions["fmi1InitializeSlave"](self.c, t0, fmi1True, stop), "fmiInitializeSlave", t0)
         self.initialized = True
 
@@ -230,6 +245,7 @@ class Fmu3Instance(FmuInstance):
             sink.add(status, category, message)
 
         self._f = self.fmu._functions
+        self._mark("fmi3InstantiateCoSimulation", t0)
         try:
             # loggingOn: an FMU may drop even its Error-status messages when logging is off, and the
             # message is what the user needs (FMI 3 messages arrive formatted: one callback each).
@@ -247,6 +263,7 @@ class Fmu3Instance(FmuInstance):
 
     def _call(self, fn, call, t):
         from fmpy.fmi1 import FMICallException
+        self._mark(call, t)
         try:
             fn()
         except FMICallException as exc:

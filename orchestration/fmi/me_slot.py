@@ -31,6 +31,7 @@ from orchestration.errors import SimulationError
 from orchestration.fmi import typed
 from orchestration.fmi.arrays import array_runs, batch_vrs
 from orchestration.fmi.model_exchange import ModelExchangeFmu, SolverSettings
+from orchestration.runstatus import status as run_status
 
 
 def _called_back(op):
@@ -113,6 +114,7 @@ class ModelExchangeSlot:
         def fmi3_logger(env, status, category, message) -> None:
             log.add(status, category, message)
 
+        run_status().at(self.name, f"instantiating ({md.fmiVersion[:1] == '3' and 'fmi3InstantiateModelExchange' or 'fmi2Instantiate'})", t0)
         self.me = ModelExchangeFmu(md, unzipdir, self.name, self.cs.solver or SolverSettings(),
                                    fmi2_callbacks=self._cb, fmi3_logger=fmi3_logger, last_error=log.last_error)
         # what typed.py calls an instance by (the driver keeps FMPy's model object in .fmu)
@@ -126,6 +128,7 @@ class ModelExchangeSlot:
         start = {var.parent or var.name: values if var.parent else values[0] for var, values in array_runs(
             [p for p in pairs if p[0].causality != "structuralParameter"])}
         structural = {var.name: value for var, value in pairs if var.causality == "structuralParameter"}
+        run_status().at(self.name, "entering initialisation mode (model exchange)")
         try:
             self.me.enter_initialization(t0, stop, start, structural)
         finally:
@@ -133,6 +136,7 @@ class ModelExchangeSlot:
         self._check(t0)
 
     def exit_initialization(self, t0: float) -> None:
+        run_status().at(self.name, "leaving initialisation mode (model exchange)", t0)
         try:
             self.me.exit_initialization()
         finally:
@@ -231,4 +235,5 @@ class ModelExchangeSlot:
 
     def close(self, failed: bool = False) -> None:
         if self.me is not None:
+            run_status().at(self.name, f"{self.prefix}Terminate / {self.prefix}FreeInstance")
             self.me.close()

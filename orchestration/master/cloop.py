@@ -22,6 +22,7 @@ profiler can).
 from __future__ import annotations
 
 import ctypes
+import math
 import os
 from typing import Callable
 
@@ -31,6 +32,7 @@ from orchestration.errors import ModelTerminated, SimulationError, UsageError
 from orchestration.fmi.calls import GET, LINEAR, MAP, MTYPES, PYTHON, PYTHON_STEP, SET, STEP, PlanCall
 from orchestration.fmi.typed import wide_error
 from orchestration.master.observers import Observer, Operations, overrides
+from orchestration.runstatus import status as run_status
 
 try:
     from orchestration.fmi import _fmiplan
@@ -111,11 +113,16 @@ class CTicks:
         release_all = not any(pc.hold_gil for pc in self.calls)
         prev_dst = ctx.prev_dst if ctx.prev_dst is not None else np.zeros(0, dtype=np.intp)
         self._arrays = [ctx.ext, ctx.rec_pos, ctx.prev_src, prev_dst, self.progress, self.times]
+        # Before each call the plan writes its number (from status_base) and the tick's time into
+        # the run's status record, which a supervisor reads if the process dies or hangs there.
+        record = run_status()
+        base = record.extend([(self.comp_names[ci], pc.call) for (ci, _kind), pc in zip(self.owner, self.calls)])
         self.plan = _fmiplan.Plan(
             tuple(ops), n_a, ctx.ext.ctypes.data, ctx.outs.shape[0], ctx.n, ctx.t0, ctx.h, ctx.every,
             ctx.rec_pos.ctypes.data, len(ctx.rec_pos), ctx.prev_src.ctypes.data, prev_dst.ctypes.data,
             len(prev_dst), release_all, rest is not first, self.progress.ctypes.data,
-            None if self.times is None else self.times.ctypes.data, (self._arrays, self.calls, first, rest))
+            None if self.times is None else self.times.ctypes.data, (self._arrays, self.calls, first, rest, record),
+            record.address(), float(base))
         self.k0 = self.delivered = 0
         self.stopped_at = -1               # the call the plan stopped at
 
@@ -145,23 +152,25 @@ class CTicks:
         parts = [f"{name} {', '.join(ks)} ({why})" for (name, why), ks in kinds.items()]
         return f"{len(self.callbacks)} of {self.n_ops} operations called back in Python: {'; '.join(parts)}"
 
-    def span(self, k: int, k_end: int) -> None:
+    def span(self, k: int, k_end: int, max_wall: float = math.inf) -> int:
+        """Ticks k .. k_end - 1, or fewer once ``max_wall`` seconds have passed; the next tick to run."""
         every = self.ctx.every
         need = (k_end - k) // every + 1
         if self.rows.shape[0] < need:
             self.rows = np.zeros((max(need, 2 * self.rows.shape[0]), self.rows.shape[1]))
         self.k0, self.delivered = k, 0
-        reason, k_stop, op, status, elem, exc = self.plan.run(k, k_end, self.rows, False)
+        reason, k_stop, op, status, elem, exc = self.plan.run(k, k_end, self.rows, False, max_wall)
         self.deliver()
         self._time()
         if reason != DONE:
             self.ctx.at[0] = k_stop
             self._raise(reason, k_stop, op, status, elem, exc)
+        return k_stop
 
     def last(self, k: int) -> None:
         """Phase A of tick ``k`` (the last) and its non-finite check; the caller records it."""
         self.k0, self.delivered = k, 0
-        reason, k_stop, op, status, elem, exc = self.plan.run(k, k + 1, self.rows, True)
+        reason, k_stop, op, status, elem, exc = self.plan.run(k, k + 1, self.rows, True, math.inf)
         self._time()
         if reason != DONE:
             self._raise(reason, k_stop, op, status, elem, exc)

@@ -25,7 +25,7 @@ import sys
 import time as _time
 from math import gcd
 from pathlib import Path
-from typing import Any, Callable, NamedTuple, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -40,14 +40,18 @@ from orchestration.master.observers import (InterruptGuard, Observer, Operations
 from orchestration.master.profiling import Profiler
 from orchestration.master.recorder import Recorder, write_json
 from orchestration.master.result import RunResult
+from orchestration.master.spans import Context, last_tick, record, span as span_single, span_multirate, unpacked, with_status
 from orchestration.master.strings import string_records, string_transfers
 from orchestration.master.structure import CompStructure, SystemStructure
+from orchestration.runstatus import status as run_status
 
 # Imported from here by the commands and scripts (``from orchestration.master.execution import exit_main``).
 __all__ = ["Execution", "RunResult", "execute", "horizon", "exit_main", "exit_process", "fmu_libraries_loaded"]
 
-# A chunk of ticks between two observer calls lasts about CHUNK_S of wall time.
+# A chunk of ticks between two observer calls lasts about CHUNK_S of wall time, and never much more
+# than CHUNK_MAX_S (it ends after the tick that passes it, in C as in Python).
 CHUNK_S = 0.02
+CHUNK_MAX_S = 0.1
 MAX_CHUNK = 1 << 16
 
 
@@ -158,6 +162,8 @@ class Execution:
         gc_was_enabled = gc.isenabled()
         try:
             info = RunInfo(self.st, self.n_ticks, self.t0, self.h, self.t_stop, self.layout.columns)
+            run_status().begin_run()
+            run_status().at("(master)", "", self.t0)
             for o in self.observers:
                 o.on_start(info)
             self._open()
@@ -186,6 +192,9 @@ class Execution:
             if gc_was_enabled:
                 gc.enable()
             t_end = _time.perf_counter()
+            for o in self.observers:
+                if overrides(o, "on_loop_end"):
+                    o.on_loop_end()
             self._close(error is not None)
             end = RunEnd(self.at[0], error, t_end - wall0, (loop0 if loop0 is not None else t_end) - wall0,
                          t_end - loop0 if loop0 is not None else 0.0, terminated if error is None else None)
@@ -284,7 +293,7 @@ class Execution:
         rec, every, recs = self._recording()
         hooks = [o.on_step_done for o in self.observers if overrides(o, "on_step_done")]
         comps = self.st.components
-        ctx = _Context(t0, h, n, lay.ext, lay.ext[:lay.n_out], lay.nonfinite_error, rec, every, lay.rec_pos,
+        ctx = Context(t0, h, n, lay.ext, lay.ext[:lay.n_out], lay.nonfinite_error, rec, every, lay.rec_pos,
                        lay.prev_dst if lay.has_delayed else None, lay.prev_src, at)
         self.loop_note = cloop.unsupported(self.observers, self.st.no_fmi)
         if self.loop_note is None:
@@ -297,16 +306,20 @@ class Execution:
         else:
             self.loop = "python"
             first, rest = self._instrumented(first, rest)
+            if not self.st.no_fmi:   # the C loop writes the status record itself; --no-fmi runs no native code
+                same = rest is first
+                first = with_status(first, comps, run_status())
+                rest = first if same else with_status(rest, comps, run_status())
             self._loop = (ctx, first, rest, recs)
             multirate = any(c.step_multiple > 1 for c in comps)
-            spans = _span_multirate if multirate else _span
-            first_ops, rest_ops = (_unpacked(o, comps, multirate) for o in (first, rest))
+            spans = span_multirate if multirate else span_single
+            first_ops, rest_ops = (unpacked(o, comps, multirate) for o in (first, rest))
 
-            def span0(k, k_end):
-                spans(k, k_end, *first_ops, ctx)
+            def span0(k, k_end, max_wall=math.inf):
+                return spans(k, k_end, *first_ops, ctx, _time.perf_counter() + max_wall)
 
-            def span(k, k_end):
-                spans(k, k_end, *rest_ops, ctx)
+            def span(k, k_end, max_wall=math.inf):
+                return spans(k, k_end, *rest_ops, ctx, _time.perf_counter() + max_wall)
         if n > 0:
             span0(0, 1)
             k, chunk = 1, 16
@@ -314,12 +327,16 @@ class Execution:
             while k < n:
                 k_end = min(n, k + chunk)
                 c0 = pc()
-                span(k, k_end)
-                k = at[0] = k_end
+                # A chunk also ends after CHUNK_MAX_S of wall time, at a tick boundary: an FMU
+                # that turns slow mid-run cannot hold the observers off for a chunk sized for
+                # fast steps.
+                k = at[0] = span(k, k_end, CHUNK_MAX_S)
                 # Chunks of about CHUNK_S: observers are called often enough for a bar and a Ctrl-C
                 # to answer at once, and rarely enough to cost nothing per tick.
                 dt = pc() - c0
-                if dt < CHUNK_S and chunk < MAX_CHUNK:
+                if k < k_end:
+                    chunk = max(1, chunk // 4)
+                elif dt < CHUNK_S and chunk < MAX_CHUNK:
                     chunk *= 2
                 elif dt > 4 * CHUNK_S and chunk > 1:
                     chunk //= 2
@@ -331,9 +348,9 @@ class Execution:
         at[0] = n
         if self.loop == "c":
             self.runner.last(n)
-            _record(n, t0 + n * h, ctx, recs)
+            record(n, t0 + n * h, ctx, recs)
         else:
-            _last_tick(t0 + n * h, (first_ops if n == 0 else rest_ops)[0], ctx, recs, multirate)
+            last_tick(t0 + n * h, (first_ops if n == 0 else rest_ops)[0], ctx, recs, multirate)
 
     def deliver_pending(self) -> None:
         """Hand the rows the C loop recorded in the current chunk to the recorders (the time
@@ -357,7 +374,7 @@ class Execution:
         if self.loop == "c":
             self.runner.finish(k, names.index(exc.component))
             self.at[0] = k + 1
-            _record(k + 1, self.t0 + (k + 1) * h, ctx, recs)
+            record(k + 1, self.t0 + (k + 1) * h, ctx, recs)
             return
         ops, t = (first if k == 0 else rest), self.t0 + k * h
         stopper = names.index(exc.component)
@@ -381,108 +398,7 @@ class Execution:
             err = ctx.nonfinite(t)
             if err is not None:
                 raise err
-        _record(k, t, ctx, recs)
-
-
-def _unpacked(ops: Operations, comps: list[CompStructure], multirate: bool) -> tuple[list, list]:
-    """Phase A and B as the span functions iterate them: bare calls at a single rate, with each
-    component's step multiple when some component steps less often."""
-    if not multirate:
-        return [op for _ci, _kind, op in ops.a], [(setter, step) for _ci, setter, step in ops.b]
-    return ([(comps[ci].step_multiple, op) for ci, _kind, op in ops.a],
-            [(comps[ci].step_multiple, setter, step) for ci, setter, step in ops.b])
-
-
-class _Context(NamedTuple):
-    """What the span functions read, unpacked into local variables once per chunk."""
-
-    t0: float
-    h: float
-    n: int                          # ticks of the run (the last one is _last_tick's)
-    ext: np.ndarray                 # every value (ValueLayout)
-    outs: np.ndarray                # the outputs got this tick: a view of ext
-    nonfinite: Callable             # t -> the NaN/Inf error, or None
-    rec: Callable                   # (k, t, values) of a recorded tick
-    every: int                      # record every `every` ticks
-    rec_pos: np.ndarray
-    prev_dst: np.ndarray | None     # delayed copies (None: no delayed edge)
-    prev_src: np.ndarray
-    at: list                        # at[0]: the tick an exception left
-
-
-def _span(k, k_end, pa, pb, ctx):
-    """Ticks k .. k_end - 1 of a single-rate loop (every component steps every tick)."""
-    t0, h, _n, ext, outs, nonfinite, rec, every, rec_pos, prev_dst, prev_src, at = ctx
-    isfinite = math.isfinite
-    try:
-        for k in range(k, k_end):
-            t = t0 + k * h
-            for op in pa:
-                op(t)
-            if not isfinite(outs.sum()):
-                err = nonfinite(t)
-                if err is not None:
-                    raise err
-            if k % every == 0:
-                rec(k, t, ext[rec_pos])
-            for setter, step in pb:
-                if setter is not None:
-                    setter(t)
-                step(t, h)
-            if prev_dst is not None:
-                ext[prev_dst] = ext[prev_src]
-    except BaseException:
-        at[0] = k
-        raise
-
-
-def _span_multirate(k, k_end, pa, pb, ctx):
-    """Ticks k .. k_end - 1 where a component with step multiple m steps every m-th tick (its last
-    step is shorter when the stop time is not a multiple of m*h)."""
-    t0, h, n, ext, outs, nonfinite, rec, every, rec_pos, prev_dst, prev_src, at = ctx
-    isfinite = math.isfinite
-    try:
-        for k in range(k, k_end):
-            t = t0 + k * h
-            for m, op in pa:
-                if k % m == 0:
-                    op(t)
-            if not isfinite(outs.sum()):
-                err = nonfinite(t)
-                if err is not None:
-                    raise err
-            if k % every == 0:
-                rec(k, t, ext[rec_pos])
-            for m, setter, step in pb:
-                if k % m == 0:
-                    if setter is not None:
-                        setter(t)
-                    step(t, min(m, n - k) * h)
-            if prev_dst is not None:
-                ext[prev_dst] = ext[prev_src]
-    except BaseException:
-        at[0] = k
-        raise
-
-
-def _last_tick(t, pa, ctx, recs, multirate) -> None:
-    """Phase A and the row of the last tick, recorded by every recording observer."""
-    for item in pa:
-        m, op = item if multirate else (1, item)
-        if ctx.n % m == 0:
-            op(t)
-    if not math.isfinite(ctx.outs.sum()):
-        err = ctx.nonfinite(t)
-        if err is not None:
-            raise err
-    _record(ctx.n, t, ctx, recs)
-
-
-def _record(k, t, ctx, recs) -> None:
-    """The row of tick ``k`` (the last, or an early end's), recorded by every recording observer."""
-    values = ctx.ext[ctx.rec_pos]
-    for o in recs:
-        o.on_record(k, t, values)
+        record(k, t, ctx, recs)
 
 
 # ============================================================================================

@@ -25,14 +25,17 @@ from orchestration.errors import SimulationError
 from orchestration.master.layout import ValueLayout
 from orchestration.master.strings import string_transfers
 from orchestration.master.structure import SystemStructure
+from orchestration.runstatus import status as run_status
 
 
 def initialise(st: SystemStructure, layout: ValueLayout, adapters: Sequence[Any], t0: float) -> None:
     """Run initialisation mode's operations on ``adapters`` (one per component, all in
     initialisation mode), then leave initialisation mode on every one, in component order."""
     ext = layout.ext
+    record = run_status()
     for ci, kind, names in st.init_ops:
         a = adapters[ci]
+        record.at(st.components[ci].name, f"{kind} in initialisation mode", t0)
         if kind == "set":
             setter = a.make_set(names, ext, layout.sources(ci, names, True))
             layout.with_transforms(ci, names, True, setter)(t0)

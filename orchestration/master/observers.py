@@ -11,6 +11,9 @@ bars, profilers, signals or clocks; each of those is an :class:`Observer` it cal
                                     by default one ``on_record`` per row
 ``on_step_done(tick, t)``           at chunk boundaries (every few ms of wall time, never per
                                     tick); may return a SimulationError to end the run there
+``on_loop_end()``                   after the last tick (also after a failure), before any instance
+                                    is released: the recorder writes its rows, so that a crash in
+                                    ``fmi2FreeInstance`` loses none
 ``on_failure(error)``               when the run fails, is interrupted or times out
 ``on_finish(end)``                  always, after every instance is released (:class:`RunEnd`)
 ``on_plan_times(times)``            an observer that wraps the operations (``instrument``) and
@@ -96,6 +99,9 @@ class Observer:
         return None
 
     def on_failure(self, error: SimulationError) -> None:
+        pass
+
+    def on_loop_end(self) -> None:
         pass
 
     def on_plan_times(self, times: dict) -> None:

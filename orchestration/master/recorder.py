@@ -24,8 +24,9 @@ class Recorder(Observer):
 
     The in-memory table starts at FIRST_ROWS rows and doubles when full, so a run's length never
     decides an allocation up front (``stop = 1e12`` costs nothing until rows are recorded). The
-    CSV gets the rows in chunks of ``chunk``; a failure flushes the rest at once. ``flush`` may be
-    called from the timeout watchdog while the loop thread is stuck in an FMU call, hence the lock.
+    CSV gets the rows in chunks of ``chunk`` rows and at every chunk boundary of the loop; a failure
+    flushes the rest at once. ``flush`` may be called from the timeout watchdog while the loop
+    thread is stuck in an FMU call, hence the lock.
     """
 
     def __init__(self, columns: list[str], csv_path: Path | None = None, interval: int = 1, chunk: int = 2000):
@@ -77,6 +78,16 @@ class Recorder(Observer):
             np.savetxt(self._fh, self._rows[self._flushed:n], delimiter=",", fmt="%.17g")
             self._fh.flush()
             self._flushed = n
+
+    def on_step_done(self, tick: int, t: float) -> None:
+        """At every chunk boundary (a few times a second at most, CHUNK_S apart): every row so far
+        goes to the file, so a process that dies inside an FMU leaves them all up to the last
+        chunk on disk (issue 24)."""
+        if self._fh is not None and self.n > self._flushed:
+            self.flush()
+
+    def on_loop_end(self) -> None:
+        self.flush()
 
     def on_failure(self, error) -> None:
         self.flush()
