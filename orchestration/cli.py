@@ -13,6 +13,7 @@ from typing import Any
 
 from orchestration.errors import (EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, RunInterrupted, ScenarioError,
                                   UsageError, counted)
+from orchestration import STARTED
 from orchestration.master.scenario import FMU_DIR, PROJECT
 
 
@@ -135,11 +136,12 @@ def cmd_run(args) -> int:
         if code != EXIT_OK:
             return code
         res = run_structure(st, stop=args.stop, out_dir=out, progress=progress, profile=args.profile,
-                            timeout=args.timeout)
+                            timeout=args.timeout, timeout_from=STARTED)
     else:
         res = run_scenario(scen_path, no_fmi=args.no_fmi, stop=args.stop, out_dir=out,
                            overrides=_parse_sets(args.set), progress=progress, profile=args.profile,
-                           timeout=args.timeout, algorithm=args.algorithm, strict=args.strict)
+                           timeout=args.timeout, algorithm=args.algorithm, strict=args.strict,
+                           timeout_from=STARTED)
     mode = "no-FMI" if args.no_fmi else "FMU"
     if res.profile:
         from orchestration.master.profiling import format_comparison, format_profile, write_profile
@@ -183,7 +185,7 @@ def cmd_run(args) -> int:
             print(f"  results up to t = {res.time[-1]:g} s are on disk", file=sys.stderr)
         else:
             print("  it failed before the first result row", file=sys.stderr)
-        return EXIT_INTERRUPTED if isinstance(res.error, RunInterrupted) else EXIT_FAIL
+        return res.error.exit_code if isinstance(res.error, RunInterrupted) else EXIT_FAIL
     return EXIT_OK
 
 
@@ -445,7 +447,10 @@ def make_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, supervised: bool = False) -> int:
+    """The command line; ``supervised`` (``python -m orchestration``, the ``marine-fmu`` command):
+    ``run`` executes in a child process watched by this one (orchestration/supervise.py), so that a
+    crash, ``exit()`` or hang inside an FMU is a named failure. Called as a function, in-process."""
     ap = make_parser()
     try:
         args = ap.parse_args(argv)
@@ -454,6 +459,13 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         ap.print_help()
         return EXIT_USAGE
+    if supervised and args.command == "run":
+        from orchestration.supervise import supervise
+        return supervise(lambda: _dispatch(args))
+    return _dispatch(args)
+
+
+def _dispatch(args) -> int:
     try:
         code = args.func(args)
         sys.stdout.flush()   # inside the try: a closed pipe shows here, not at the interpreter's exit
@@ -480,7 +492,7 @@ def script() -> int:
     through exit_main, as ``python -m orchestration`` is, so a run that loaded PythonFMU libraries
     cannot turn its exit code into a SIGABRT at interpreter exit (fmi/loader.exit_process)."""
     from orchestration.master.execution import exit_main
-    return exit_main(main())
+    return exit_main(main(supervised=True))
 
 
 if __name__ == "__main__":

@@ -8,8 +8,10 @@ from __future__ import annotations
 
 # Exit codes of every command (CLI, reports, bench, sweep runners).
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
-# A run interrupted by the user (Ctrl-C): 128 + SIGINT, as shells report it.
+# A run interrupted by the user (Ctrl-C): 128 + SIGINT, as shells report it; by SIGTERM (a batch
+# scheduler, `timeout`): 128 + SIGTERM. The rows so far are kept in both cases.
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
 
 
 def counted(n: int, noun: str) -> str:
@@ -49,23 +51,31 @@ class ModelTerminated(SimulationError):
 
 
 class RunInterrupted(SimulationError):
-    """The user interrupted the run (Ctrl-C); rows up to ``time`` are kept (exit EXIT_INTERRUPTED)."""
+    """The user interrupted the run (Ctrl-C, SIGINT: exit EXIT_INTERRUPTED) or the process was asked
+    to end (SIGTERM: exit EXIT_TERMINATED); rows up to ``time`` are kept. ``doing``: what the run
+    was stuck in when it had to be ended from outside (``"plant in fmi2DoStep"``), else None."""
 
-    def __init__(self, time: float) -> None:
-        super().__init__("(master)", time, "interrupted by the user")
+    def __init__(self, time: float, signum: int = 2, doing: str | None = None) -> None:
+        self.signum, self.doing = int(signum), doing
+        super().__init__("(master)", time, "interrupted by the user" if self.signum == 2 else "terminated by SIGTERM")
+
+    @property
+    def exit_code(self) -> int:
+        return EXIT_INTERRUPTED if self.signum == 2 else 128 + self.signum
 
     def __str__(self) -> str:
-        return f"interrupted by the user at t = {self.time:.6g} s"
+        stuck = f" ({self.doing} did not return; the run was ended there)" if self.doing else ""
+        return f"{self.message} at t = {self.time:.6g} s{stuck}"
 
 
 class RunTimeout(SimulationError):
     """The run exceeded its wall-clock budget (``run --timeout``); rows up to ``time`` are kept.
     ``stuck``: an FMU call had not returned when the budget (and a grace period) ran out."""
 
-    def __init__(self, time: float, budget: float, stuck: bool = False) -> None:
-        why = "; an FMU call did not return" if stuck else ""
+    def __init__(self, time: float, budget: float, stuck: bool = False, doing: str | None = None) -> None:
+        why = (f"; {doing} did not return" if doing else "; an FMU call did not return") if stuck else ""
         super().__init__("(master)", time, f"exceeded its wall-clock budget of {budget:g} s (--timeout){why}")
-        self.budget, self.stuck = budget, stuck
+        self.budget, self.stuck, self.doing = budget, stuck, doing
 
     def __str__(self) -> str:
         return f"timed out at t = {self.time:.6g} s: the run {self.message}"

@@ -47,6 +47,7 @@ class RunStatus:
         self._names: list[list[str]] = []
         self._extra: dict[str, str] = {}
         self._lock = threading.Lock()
+        self.supervised = False    # a parent process reads the record and decides on a second signal
         self.cells[WHERE] = -1.0
         self.cells[PID] = float(os.getpid())
 
@@ -117,6 +118,10 @@ class RunStatus:
         self.cells[NAMES_LEN] = float(len(text))
 
     # -- the reader (the supervisor, the watchdog) ------------------------------------------------
+    def deadline(self) -> float:
+        """The time budget's deadline on ``time.monotonic()`` (0: none)."""
+        return self.cells[DEADLINE]
+
     def read(self) -> "StatusView":
         """A copy of the record as it is now."""
         cells = struct.unpack_from(f"{PID + 1}d", self.buf, 0)
@@ -160,6 +165,7 @@ def status() -> RunStatus:
 def install(record: RunStatus) -> None:
     """Make ``record`` the process's status record (a supervised child, a sweep's runner)."""
     global _STATUS
+    record.supervised = True
     _STATUS = record
 
 

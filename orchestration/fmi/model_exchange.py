@@ -52,6 +52,7 @@ from orchestration.fmi.loader import load_library
 
 #: Solver names a scenario may give (``solver = ...`` of a component).
 SOLVERS = ("cvode", "euler")
+SOLVER_NAMES = {"cvode": "CVode", "euler": "Euler"}
 DEFAULT_SOLVER = "cvode"
 #: Relative tolerance of CVode when the scenario names none.
 DEFAULT_TOLERANCE = 1e-6
@@ -60,8 +61,9 @@ DEFAULT_TOLERANCE = 1e-6
 TIME_RESOLUTION = 1e-12
 #: Event iterations (newDiscreteStates/updateDiscreteStates calls) allowed at one instant.
 MAX_EVENT_ITERATIONS = 1000
-#: Events allowed within one communication step before the FMU is declared chattering.
-MAX_EVENTS_PER_STEP = 10000
+#: Events allowed within one communication step before the FMU is declared chattering (a
+#: state-event storm); a component's ``max_events`` replaces it.
+MAX_EVENTS_PER_STEP = 1000
 #: CVode's limit on internal steps per communication step (its own default is 500).
 CVODE_MAX_NUM_STEPS = 100_000
 
@@ -84,11 +86,14 @@ class SolverSettings:
     tolerance : relative tolerance of CVode [-]; not used by Euler
     max_step : largest internal step [s]; None = CVode's choice, or one Euler step per
         communication step
+    max_events : more events than this in one communication step stop the run (a state-event
+        storm, chattering) instead of running for ever
     """
 
     solver: str = DEFAULT_SOLVER
     tolerance: float = DEFAULT_TOLERANCE
     max_step: float | None = None
+    max_events: int = MAX_EVENTS_PER_STEP
 
     def __post_init__(self) -> None:
         if self.solver not in SOLVERS:
@@ -100,6 +105,9 @@ class SolverSettings:
         if ms is not None and (isinstance(ms, bool) or not isinstance(ms, (int, float))
                                or not math.isfinite(ms) or ms <= 0):
             raise SolverSettingsError(f"max_step: expected a finite step > 0 s, got {ms!r}")
+        me = self.max_events
+        if isinstance(me, bool) or not isinstance(me, int) or me < 1:
+            raise SolverSettingsError(f"max_events: expected a whole number of events >= 1, got {me!r}")
 
 
 def _same_instant(a: float, b: float) -> bool:
@@ -114,8 +122,51 @@ class _HeldInputs:
         return None
 
 
+class NonFinite(SimulationError):
+    """A derivative or event indicator is NaN or Inf (``time``: where the solver evaluated it)."""
+
+
+class _Finite:
+    """The NaN/Inf check of a model's derivatives and event indicators, naming the variable: the
+    derivative and its state from the model description's ``<Derivatives>``; an event indicator by
+    its variable (FMI 3) or its number (FMI 2 gives them no names). Without it CVode reports a NaN
+    derivative as "mxstep steps taken" or an error-test failure, naming nothing."""
+
+    def __init__(self, md, name: str) -> None:
+        self.name = name
+        self.ders = []
+        for d in getattr(md, "derivatives", None) or []:
+            var = getattr(d, "variable", d)
+            state = getattr(var, "derivative", None)
+            self.ders.append((var.name, getattr(state, "name", None)))
+        self.zs = [getattr(getattr(z, "variable", z), "name", None) for z in (getattr(md, "eventIndicators", None) or [])]
+        self.nx, self.nz = int(md.numberOfContinuousStates), int(md.numberOfEventIndicators)
+
+    def derivatives(self, t: float, values) -> None:
+        for i in range(self.nx):
+            v = values[i]
+            if not math.isfinite(v):
+                dname, state = self.ders[i] if i < len(self.ders) else (None, None)
+                what = f"the derivative {dname}" + (f" (of the state {state})" if state else "") if dname \
+                    else f"the derivative of continuous state {i + 1} of {self.nx}"
+                raise NonFinite(self.name, float(t), f"{what} is {v} (NaN/Inf)", dname)
+
+    def indicators(self, t: float, values) -> None:
+        for i in range(self.nz):
+            v = values[i]
+            if not math.isfinite(v):
+                zname = self.zs[i] if i < len(self.zs) else None
+                what = f"the event indicator {zname}" if zname else f"event indicator {i + 1} of {self.nz}"
+                raise NonFinite(self.name, float(t), f"{what} is {v} (NaN/Inf)", zname)
+
+    def indicator_name(self, i: int) -> str:
+        z = self.zs[i] if i < len(self.zs) else None
+        return f"the event indicator {z}" if z else f"event indicator {i + 1} of {self.nz}"
+
+
 def _cvode_class():
     from fmpy.sundials import CVodeSolver
+    from fmpy.sundials.nvector_serial import NV_DATA_S
 
     class _CVode(CVodeSolver):
         """FMPy's CVode wrapper, with a failing FMI call inside a callback reported to CVode
@@ -123,17 +174,24 @@ def _cvode_class():
         for the error message."""
 
         failure: BaseException | None = None
+        guard: "_Finite | None" = None
 
         def f(self, t, y, ydot, user_data):
             try:
-                return super().f(t, y, ydot, user_data)
+                out = super().f(t, y, ydot, user_data)
+                if self.guard is not None:
+                    self.guard.derivatives(t, NV_DATA_S(ydot))
+                return out
             except Exception as exc:  # noqa: BLE001 - re-raised by ModelExchangeFmu after CVode returns
                 self.failure = exc
                 return -1
 
         def g(self, t, y, gout, user_data):
             try:
-                return super().g(t, y, gout, user_data)
+                out = super().g(t, y, gout, user_data)
+                if self.guard is not None:
+                    self.guard.indicators(t, gout)
+                return out
             except Exception as exc:  # noqa: BLE001 - as in f
                 self.failure = exc
                 return -1
@@ -145,8 +203,8 @@ class _Euler:
     """Forward Euler over one interval per ``step`` call, with state events detected by a change
     of an event indicator's domain (z > 0 against z <= 0, as FMI defines a crossing)."""
 
-    def __init__(self, nx: int, nz: int, get_x, set_x, get_dx, get_z, set_time):
-        self.nx, self.nz = nx, nz
+    def __init__(self, nx: int, nz: int, get_x, set_x, get_dx, get_z, set_time, guard: _Finite | None = None):
+        self.nx, self.nz, self.guard = nx, nz, guard
         self.get_x, self.set_x, self.get_dx, self.get_z, self.set_time = get_x, set_x, get_dx, get_z, set_time
         self.x, self.dx = np.zeros(nx), np.zeros(nx)
         self.z, self.z_before = np.zeros(nz), np.zeros(nz)
@@ -158,11 +216,15 @@ class _Euler:
     def reset(self, time: float) -> None:
         if self.nz:
             self.get_z(self._pz, self.nz)
+            if self.guard is not None:
+                self.guard.indicators(time, self.z)
 
     def step(self, t: float, t_next: float) -> tuple[bool, float]:
         if self.nx:
             self.get_x(self._px, self.nx)
             self.get_dx(self._pdx, self.nx)
+            if self.guard is not None:
+                self.guard.derivatives(t, self.dx)
             self.x += (t_next - t) * self.dx
         self.set_time(t_next)
         if self.nx:
@@ -171,7 +233,10 @@ class _Euler:
             return False, t_next
         self.z_before[:] = self.z
         self.get_z(self._pz, self.nz)
-        return bool(np.any((self.z_before > 0) != (self.z > 0))), t_next
+        if self.guard is not None:
+            self.guard.indicators(t_next, self.z)
+        self.roots = (self.z_before > 0) != (self.z > 0)
+        return bool(np.any(self.roots)), t_next
 
 
 class ModelExchangeFmu:
@@ -206,6 +271,7 @@ class ModelExchangeFmu:
         self.nz = int(md.numberOfEventIndicators)
         self.needs_completed_step = bool(md.modelExchange.needsCompletedIntegratorStep)
         self.variables = {v.name: v for v in md.modelVariables}
+        self._finite = _Finite(md, name)
         self._discrete_inputs = {v.valueReference for v in md.modelVariables
                                  if v.causality == "input" and v.variability == "discrete"}
         self._last_error = last_error or (lambda: "")
@@ -365,13 +431,15 @@ class ModelExchangeFmu:
         get_dx = fmu.getContinuousStateDerivatives if self.fmi3 else fmu.getDerivatives
         if self.settings.solver == "euler":
             return _Euler(self.nx, self.nz, fmu.getContinuousStates, fmu.setContinuousStates, get_dx,
-                          fmu.getEventIndicators, fmu.setTime)
+                          fmu.getEventIndicators, fmu.setTime, self._finite)
         max_step = self.settings.max_step if self.settings.max_step is not None else math.inf
-        return _cvode_class()(nx=self.nx, nz=self.nz, get_x=fmu.getContinuousStates, set_x=fmu.setContinuousStates,
-                              get_dx=get_dx, get_z=fmu.getEventIndicators,
-                              get_nominals=fmu.getNominalsOfContinuousStates, set_time=fmu.setTime,
-                              input=_HeldInputs(), startTime=start, maxStep=max_step,
-                              relativeTolerance=self.settings.tolerance, maxNumSteps=CVODE_MAX_NUM_STEPS)
+        solver = _cvode_class()(nx=self.nx, nz=self.nz, get_x=fmu.getContinuousStates, set_x=fmu.setContinuousStates,
+                                get_dx=get_dx, get_z=fmu.getEventIndicators,
+                                get_nominals=fmu.getNominalsOfContinuousStates, set_time=fmu.setTime,
+                                input=_HeldInputs(), startTime=start, maxStep=max_step,
+                                relativeTolerance=self.settings.tolerance, maxNumSteps=CVODE_MAX_NUM_STEPS)
+        solver.guard = self._finite
+        return solver
 
     def _event_iteration(self, t: float) -> None:
         """Event mode (or the end of initialisation mode) until the FMU needs no further discrete
@@ -405,7 +473,8 @@ class ModelExchangeFmu:
             with self._calls("restarting the solver after an input change", time):
                 solver.reset(time)
             self._restart = False
-        for _ in range(MAX_EVENTS_PER_STEP):
+        storm = np.zeros(self.nz, dtype=np.int64)   # state events per indicator in this step
+        for _ in range(self.settings.max_events + 1):
             if _same_instant(time, t_end):
                 break
             target = t_end
@@ -422,6 +491,8 @@ class ModelExchangeFmu:
             state_event = step_event = False
             if not _same_instant(target, time):   # else: a time event due now, nothing to integrate
                 state_event, time = self._integrate(solver, time, target)
+                if state_event and self.nz:
+                    storm += np.abs(np.asarray(self._roots, dtype=np.int64))
                 if state_event and not _same_instant(time, target):
                     time_event = False         # the solver stopped at a root before the time event
                 if self.needs_completed_step:
@@ -437,26 +508,45 @@ class ModelExchangeFmu:
                     self.fmu.enterContinuousTimeMode()
                     solver.reset(time)
         else:
-            raise SimulationError(self.name, time, f"more than {MAX_EVENTS_PER_STEP} events in one communication step "
-                                  f"(chattering?)")
+            raise self._storm(t, time, storm)
         self.time = t_end
+
+    def _storm(self, t: float, time: float, storm: np.ndarray) -> SimulationError:
+        """The error of a communication step from t that had more than max_events events by ``time``."""
+        n = self.settings.max_events
+        why, variable = "time or step events", None
+        if storm.size and storm.max() > 0:
+            i = int(storm.argmax())
+            why = f"{self._finite.indicator_name(i)} crossed zero {int(storm[i])} times"
+            variable = self._finite.zs[i] if i < len(self._finite.zs) else None
+        return SimulationError(self.name, time, f"a state-event storm: more than {n} events in the communication "
+                                                f"step from t = {t:.6g} s ({why}; chattering?); raise max_events if "
+                                                f"the model needs more", variable)
 
     def _integrate(self, solver, time: float, target: float) -> tuple[bool, float]:
         """One solver call from time towards target: (a root was found, where it stopped)."""
-        with self._calls(f"{self.settings.solver} integration", time):
-            try:
-                if self.settings.solver == "euler":
-                    root, reached = solver.step(time, target)
-                else:
-                    root, _roots, reached = solver.step(time, target)
-            except (RuntimeError, TypeError) as exc:
-                # FMPy formats CVode's failure from its error handler's record, which a failing
-                # callback leaves empty (TypeError): the callback's own exception says more.
-                raise (getattr(solver, "failure", None) or exc) from None
-            failure = getattr(solver, "failure", None)
-            if failure is not None:
-                raise failure
-            self.fmu.setTime(reached)
+        try:
+            with self._calls(f"{self.settings.solver} integration", time):
+                try:
+                    if self.settings.solver == "euler":
+                        root, reached = solver.step(time, target)
+                        self._roots = getattr(solver, "roots", ())
+                    else:
+                        root, self._roots, reached = solver.step(time, target)
+                except (RuntimeError, TypeError) as exc:
+                    # FMPy formats CVode's failure from its error handler's record, which a failing
+                    # callback leaves empty (TypeError): the callback's own exception says more.
+                    raise (getattr(solver, "failure", None) or exc) from None
+                failure = getattr(solver, "failure", None)
+                if failure is not None:
+                    raise failure
+                self.fmu.setTime(reached)
+        except NonFinite as exc:
+            # The solver evaluates the model ahead of the communication point (CVode steps past it
+            # and interpolates): the run failed in the integration from `time`, where its rows end.
+            raise SimulationError(self.name, time, f"{exc.message} at t = {exc.time:.6g} s, where the "
+                                  f"{SOLVER_NAMES[self.settings.solver]} solver evaluated it integrating from t = {time:.6g} s",
+                                  exc.variable) from None
         return bool(root), float(reached)
 
     # -- release ---------------------------------------------------------------------------------

@@ -45,19 +45,21 @@ def run_scenario(path: str | Path, no_fmi: bool = False, stop: float | None = No
                  out_dir: str | Path | None = None, overrides: dict[str, Any] | None = None,
                  progress: bool | None = False, profile: bool = False,
                  swaps: dict[str, str] | None = None, fmu_dir: Path = FMU_DIR,
-                 timeout: float | None = None, algorithm: str | None = None, strict: bool = False) -> RunResult:
+                 timeout: float | None = None, algorithm: str | None = None, strict: bool = False,
+                 timeout_from: float | None = None) -> RunResult:
     """Check, then run a scenario. Raises ScenarioError on bad input; a simulation failure is
     returned as ``RunResult.ok == False`` with ``RunResult.error`` (results up to it are kept)."""
     st = check_scenario(path, no_fmi, overrides, swaps, fmu_dir, stop=stop, algorithm=algorithm, strict=strict)
-    return run_structure(st, stop, out_dir, progress, profile, timeout)
+    return run_structure(st, stop, out_dir, progress, profile, timeout, timeout_from=timeout_from)
 
 
 def run_structure(st: SystemStructure, stop: float | None = None, out_dir: str | Path | None = None,
                   progress: bool | None = False, profile: bool = False,
-                  timeout: float | None = None) -> RunResult:
+                  timeout: float | None = None, *, timeout_from: float | None = None) -> RunResult:
     """Run a checked structure (from :func:`check_scenario`, or a swap report's), so a caller that
     has one does not read the scenario again. ``timeout``: wall-clock budget in seconds (see
-    :func:`~orchestration.master.execution.execute`)."""
+    :func:`~orchestration.master.execution.execute`), counted from ``timeout_from`` (a
+    ``time.monotonic()``; default: the start of the run)."""
     if timeout is not None and not (isinstance(timeout, (int, float)) and 0 < timeout < math.inf):
         raise UsageError(f"--timeout: expected a positive number of seconds, got {timeout!r}")
     problems = stop_problems(st, stop) if stop is not None else []
@@ -67,7 +69,7 @@ def run_structure(st: SystemStructure, stop: float | None = None, out_dir: str |
         raise ScenarioError(problems, str(st.scenario.source))
     _t_stop, n = horizon(st, stop)
     return execute(st, Path(out_dir) if out_dir is not None else None, progress, stop, profile, ticks=n,
-                   timeout=timeout)
+                   timeout=timeout, timeout_from=timeout_from)
 
 
 def stop_problems(st: SystemStructure, stop: float, *, later: bool = False) -> list[str]:

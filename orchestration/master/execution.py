@@ -43,7 +43,7 @@ from orchestration.master.result import RunResult
 from orchestration.master.spans import Context, last_tick, record, span as span_single, span_multirate, unpacked, with_status
 from orchestration.master.strings import string_records, string_transfers
 from orchestration.master.structure import CompStructure, SystemStructure
-from orchestration.runstatus import status as run_status
+from orchestration.runstatus import MASTER, on_rescue, status as run_status
 
 # Imported from here by the commands and scripts (``from orchestration.master.execution import exit_main``).
 __all__ = ["Execution", "RunResult", "execute", "horizon", "exit_main", "exit_process", "fmu_libraries_loaded"]
@@ -416,7 +416,7 @@ def horizon(st: SystemStructure, stop: float | None = None) -> tuple[float, int]
 def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | None = None,
             stop: float | None = None, profile: bool = False, *, ticks: int | None = None,
             timeout: float | None = None, observers: Sequence[Observer] = (),
-            loader: FmuLoader | None = None) -> RunResult:
+            loader: FmuLoader | None = None, timeout_from: float | None = None) -> RunResult:
     """Run the structure with a recorder and a Ctrl-C guard (and, as asked, a profiler, a progress
     bar, a time budget and more ``observers``); never raises for a simulation failure (see
     ``RunResult.ok``; Ctrl-C gives a RunInterrupted error, the budget a RunTimeout).
@@ -424,7 +424,8 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     ``ticks``: the number of base ticks when the caller has derived it already (from ``stop`` with
     :func:`horizon`); ``loader``: where FMUs are extracted and wrapped (default: the process's).
     ``timeout``: wall-clock budget in seconds; a run stuck inside an FMU call past it (and a grace
-    period) ends the process with exit code 1 after flushing the recorded rows (see TimeBudget).
+    period) ends the process with exit code 1 after flushing the recorded rows (see TimeBudget);
+    ``timeout_from``: the ``time.monotonic()`` it counts from (default: the start of the run).
     """
     scen = st.scenario
     t_stop, n_ticks = horizon(st, stop)
@@ -443,10 +444,18 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
         watch.append(Progress())
     runs: list[Execution] = []
     if timeout is not None:
-        watch.append(TimeBudget(timeout, lambda error: _abort(error, rec, runs)))
+        watch.append(TimeBudget(timeout, lambda error: _abort(error, rec, runs), start=timeout_from))
     run = Execution(st, n_ticks, t_stop, watch + list(observers), loader)
     runs.append(run)
-    end = run.run()
+    record = run_status()
+    record.note(csv=str(csv_path or ""))
+    # A supervisor's request to end a run stuck in an FMU (a second Ctrl-C or SIGTERM): the rows
+    # so far to disk, the reason, the exit code of the signal (orchestration/supervise.py).
+    on_rescue(lambda signum: _abort(_stuck_interruption(signum, rec), rec, runs, 128 + signum))
+    try:
+        end = run.run()
+    finally:
+        on_rescue(None)
     res = RunResult(run.layout.columns, rec.table.copy(), run.layout.units, end.error is None, end.error, str(scen.source), csv_path,
                     None, end.wall, end.ticks, end.ticks * scen.step, prof.profile if prof else None, end.setup, st,
                     end.terminated, run.string_log, run.loop, run.loop_note, run.loop_callbacks)
@@ -480,12 +489,23 @@ def _run_info(res: RunResult, st: SystemStructure, t_stop: float) -> dict:
     return info
 
 
-def _abort(error: SimulationError, rec: Recorder, runs: list[Execution]) -> None:
-    """The timeout watchdog's end of a run stuck inside an FMU call: keep the rows, say why, exit 1."""
+def _stuck_interruption(signum: int, rec: Recorder) -> RunInterrupted:
+    now = run_status().read()
+    if now.component == MASTER:   # in the master's own code (--no-fmi writes no record): its last row
+        return RunInterrupted(rec.last_time if rec.last_time is not None else now.time, signum, "the master")
+    return RunInterrupted(now.time, signum, now.doing())
+
+
+def _abort(error: SimulationError, rec: Recorder, runs: list[Execution], code: int = EXIT_FAIL) -> None:
+    """The end of a run stuck inside an FMU call (the timeout watchdog; a supervisor's request
+    after a second signal): keep the rows, say why, end the process with ``code``."""
     for run in runs:
         run.deliver_pending()     # the rows the C loop recorded in the chunk it is stuck in
+    if getattr(error, "doing", None) == "the master" and rec.last_time is not None:
+        error.time = rec.last_time   # the Python loop records every tick itself: its last row
     rec.on_failure(error)
     print(f"error: {error}", file=sys.stderr)
     if rec.csv_path is not None and rec.last_time is not None:
         print(f"  results up to t = {rec.last_time:g} s are on disk: {rec.csv_path}", file=sys.stderr)
-    exit_process(EXIT_FAIL, force=True)
+    run_status().set_verdict(code)
+    exit_process(code, force=True)

@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Callable
 
 from orchestration.errors import RunInterrupted, RunTimeout, SimulationError
+from orchestration.runstatus import status as run_status
 
 if TYPE_CHECKING:  # pragma: no cover
     from orchestration.master.structure import SystemStructure
@@ -154,71 +155,83 @@ def _bar(n_ticks: int, horizon: float, done: int):
 
 
 class InterruptGuard(Observer):
-    """Ctrl-C ends the run at the next chunk boundary, as "interrupted by the user at t = ...".
+    """Ctrl-C (SIGINT) and SIGTERM end the run at the next chunk boundary, as "interrupted by the
+    user at t = ..." (exit 130) or "terminated by SIGTERM at t = ..." (exit 143), every row kept.
 
     Python raises KeyboardInterrupt wherever the main thread is when SIGINT arrives, and in FMU
     mode that is mostly inside a PythonFMU FMU's embedded Python: the FMU then reports it as its
-    own failure. While the run goes, SIGINT only sets a flag that the loop reads between chunks,
-    so the interrupt never lands inside an FMU. A second Ctrl-C raises KeyboardInterrupt at once
-    (for a run that no longer reaches a chunk boundary). Only installed in the main thread, and
-    only over Python's default handler (a process that ignores SIGINT keeps ignoring it).
+    own failure. While the run goes, a signal only sets a flag that the loop reads between chunks
+    (at most CHUNK_MAX_S apart), so the interrupt never lands inside an FMU. A second signal raises
+    KeyboardInterrupt at once (for a run that no longer reaches a chunk boundary) - unless a
+    supervisor watches the process (orchestration/supervise.py), which then ends a run stuck in an
+    FMU itself, keeping its rows. Only installed in the main thread, and only over the default
+    handlers (a process that ignores a signal keeps ignoring it).
     """
 
     def __init__(self) -> None:
-        self.requested = False
-        self._previous = None
+        self.requested = 0            # the signal asked for (0: none)
+        self._previous: dict[int, object] = {}
 
     def on_start(self, info: RunInfo) -> None:
         if threading.current_thread() is not threading.main_thread():
             return
-        if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
-            return
-        self._previous = signal.signal(signal.SIGINT, self._handler)
+        for signum, default in ((signal.SIGINT, signal.default_int_handler), (signal.SIGTERM, signal.SIG_DFL)):
+            if signal.getsignal(signum) is default:
+                self._previous[signum] = signal.signal(signum, self._handler)
 
     def _handler(self, signum, frame) -> None:
-        if self.requested:
+        if self.requested and not run_status().supervised:
             raise KeyboardInterrupt
-        self.requested = True
+        self.requested = self.requested or signum
 
     def on_step_done(self, tick: int, t: float) -> SimulationError | None:
-        return RunInterrupted(t) if self.requested else None
+        return RunInterrupted(t, self.requested) if self.requested else None
 
     def on_finish(self, end: RunEnd) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-            self._previous = None
+        for signum, previous in self._previous.items():
+            signal.signal(signum, previous)
+        self._previous = {}
 
 
 class TimeBudget(Observer):
     """``--timeout S``: a run that exceeds S seconds of wall time stops with a clear message.
 
-    At a chunk boundary past the deadline the run ends like a failure (RunTimeout: every row so far
-    is kept, every instance released). A run stuck inside one FMU call (a doStep that never
-    returns) reaches no boundary, and no thread can interrupt a native call: a watchdog thread
-    waits ``grace`` seconds more, then calls ``abort`` (which flushes the recorder and ends the
-    process with exit code 1). The watchdog needs the GIL to run, which a stuck FMU called through
-    ``ctypes.CDLL`` releases (any non-PythonFMU FMU); a PythonFMU FMU stuck in Python code lets it
-    run too (the interpreter switches threads every few ms).
+    At a chunk boundary past the deadline (boundaries are at most CHUNK_MAX_S apart) the run ends
+    like a failure (RunTimeout: every row so far is kept, every instance released). A run stuck
+    inside one FMU call (a doStep that never returns) reaches no boundary, and no thread can
+    interrupt a native call: a watchdog thread waits ``grace`` seconds more, then calls ``abort``
+    (which flushes the recorder and ends the process with exit code 1), naming the call from the
+    run's status record (orchestration/runstatus.py) and the time of the tick it is in, which is
+    the last row's when it hangs in a doStep. The watchdog needs the GIL to run, which a stuck FMU
+    called through ``ctypes.CDLL`` or the C loop releases (any non-PythonFMU FMU); a PythonFMU FMU
+    stuck in Python code lets it run too (the interpreter switches threads every few ms). A
+    supervisor (orchestration/supervise.py) kills a process that did not end shortly after.
+    ``start``: the ``time.monotonic()`` the budget counts from (the command line's start; default:
+    the start of the run).
     """
 
-    def __init__(self, seconds: float, abort: Callable[[RunTimeout], None], grace: float = 2.0):
-        self.seconds, self.abort, self.grace = float(seconds), abort, float(grace)
+    def __init__(self, seconds: float, abort: Callable[[RunTimeout], None], grace: float = 0.25,
+                 start: float | None = None):
+        self.seconds, self.abort, self.grace, self.start = float(seconds), abort, float(grace), start
         self._done = threading.Event()
         self.last_t = None
 
     def on_start(self, info: RunInfo) -> None:
         self.last_t = info.t0
-        self.deadline = _time.perf_counter() + self.seconds
+        self.deadline = (self.start if self.start is not None else _time.monotonic()) + self.seconds
+        run_status().set_deadline(self.deadline + self.grace)
         threading.Thread(target=self._watch, name="marine-fmu timeout", daemon=True).start()
 
     def on_step_done(self, tick: int, t: float) -> SimulationError | None:
         self.last_t = t
-        return RunTimeout(t, self.seconds) if _time.perf_counter() > self.deadline else None
+        return RunTimeout(t, self.seconds) if _time.monotonic() > self.deadline else None
 
     def _watch(self) -> None:
-        if self._done.wait(self.seconds + self.grace):
+        if self._done.wait(max(0.0, self.deadline + self.grace - _time.monotonic())):
             return
-        self.abort(RunTimeout(self.last_t, self.seconds, stuck=True))
+        now = run_status().read()
+        self.abort(RunTimeout(now.time, self.seconds, stuck=True, doing=now.doing()))
 
     def on_finish(self, end: RunEnd) -> None:
         self._done.set()
+        run_status().set_deadline(0.0)

@@ -13,6 +13,9 @@
  *   static void model_outputs(Model *m); compute outputs into m->r from the state and inputs
  *   static void model_step(Model *m, double h); advance the state over h with inputs held
  *
+ * Optionally, CS_ON_INSTANTIATE and CS_ON_FREE: a statement run first in fmi2Instantiate and
+ * fmi2FreeInstance (the misbehaving FMUs of bad_cs.c).
+ *
  * Only Real variables exist; Integer/Boolean/String access with nvr > 0 is an error.
  * Get/set FMU state is supported (a copy of the whole model struct); serialisation is not.
  */
@@ -61,6 +64,9 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const 
 
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String location,
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible, fmi2Boolean logging_on) {
+#ifdef CS_ON_INSTANTIATE
+    CS_ON_INSTANTIATE;             /* a model file's misbehaviour (bad_cs.c) */
+#endif
     if (type != fmi2CoSimulation) {
         if (cb && cb->logger)
             cb->logger(cb->componentEnvironment, name, fmi2Error, "logStatusError",
@@ -78,6 +84,9 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
 
 void fmi2FreeInstance(fmi2Component c) {
     Model *m = (Model *)c;
+#ifdef CS_ON_FREE
+    CS_ON_FREE;
+#endif
     if (!m) return;
     free(m->instance_name);
     free(m);
