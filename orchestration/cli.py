@@ -450,7 +450,8 @@ def make_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None, supervised: bool = False) -> int:
     """The command line; ``supervised`` (``python -m orchestration``, the ``marine-fmu`` command):
     ``run`` executes in a child process watched by this one (orchestration/supervise.py), so that a
-    crash, ``exit()`` or hang inside an FMU is a named failure. Called as a function, in-process."""
+    crash, ``exit()`` or hang inside an FMU is a named failure, and the process then ends with the
+    exit code (it does not return). Called as a function (``main(argv)``), in-process."""
     ap = make_parser()
     try:
         args = ap.parse_args(argv)
@@ -460,8 +461,11 @@ def main(argv: list[str] | None = None, supervised: bool = False) -> int:
         ap.print_help()
         return EXIT_USAGE
     if supervised and args.command == "run":
+        from orchestration.fmi.loader import exit_process
         from orchestration.supervise import supervise
-        return supervise(lambda: _dispatch(args))
+        # The parent ends at once when the child has: it has nothing of its own to finalise, and
+        # the interpreter's teardown of the modules it imported would add a quarter of a second.
+        exit_process(supervise(lambda: _dispatch(args)), force=True)
     return _dispatch(args)
 
 

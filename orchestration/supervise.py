@@ -36,13 +36,15 @@ from pathlib import Path
 from typing import Callable
 
 from orchestration.errors import EXIT_FAIL
-from orchestration.runstatus import MASTER, SIZE, RunStatus, StatusView, install, rescue
+from orchestration.runstatus import MASTER, SIZE, VERDICT, RunStatus, StatusView, install, rescue
 
 SUPERVISE_ENV = "MARINE_FMU_SUPERVISE"
 #: Seconds a child has, after a second signal, to save its rows and exit before it is killed.
 KILL_AFTER_S = 1.0
 #: Seconds after the timeout watchdog's deadline (limit + grace) before the parent kills the child.
 BACKSTOP_S = 0.4
+#: Seconds more a child that has written its verdict gets to finish its exit.
+EXITING_S = 2.0
 POLL_S = 0.05
 FORWARDED = (signal.SIGINT, signal.SIGTERM)
 
@@ -157,6 +159,8 @@ def _wait(pid: int, record: RunStatus, got: list[int]) -> tuple[int, str | None]
             if len(got) >= 2 and kill_at is None:
                 kill_at = now + KILL_AFTER_S
             deadline = record.deadline()
+            if record.cells[VERDICT] > 0:       # it is ending as it chose: give it time to finish
+                deadline = deadline and deadline + EXITING_S
             if killed is None and deadline and now > deadline + BACKSTOP_S:
                 killed = "timeout"
             elif killed is None and kill_at is not None and now > kill_at:

@@ -499,6 +499,9 @@ def _stuck_interruption(signum: int, rec: Recorder) -> RunInterrupted:
 def _abort(error: SimulationError, rec: Recorder, runs: list[Execution], code: int = EXIT_FAIL) -> None:
     """The end of a run stuck inside an FMU call (the timeout watchdog; a supervisor's request
     after a second signal): keep the rows, say why, end the process with ``code``."""
+    # The loop's thread may be busy in Python (a PythonFMU do_step that never returns): take the
+    # GIL back from it after 0.1 ms instead of 5 ms at each of the many calls that release it.
+    sys.setswitchinterval(1e-4)
     for run in runs:
         run.deliver_pending()     # the rows the C loop recorded in the chunk it is stuck in
     if getattr(error, "doing", None) == "the master" and rec.last_time is not None:
