@@ -490,7 +490,7 @@ class ModelExchangeFmu:
                 target = max(ev, time)
             state_event = step_event = False
             if not _same_instant(target, time):   # else: a time event due now, nothing to integrate
-                state_event, time = self._integrate(solver, time, target)
+                state_event, time = self._integrate(solver, time, target, t)
                 if state_event and self.nz:
                     storm += np.abs(np.asarray(self._roots, dtype=np.int64))
                 if state_event and not _same_instant(time, target):
@@ -523,8 +523,9 @@ class ModelExchangeFmu:
                                                 f"step from t = {t:.6g} s ({why}; chattering?); raise max_events if "
                                                 f"the model needs more", variable)
 
-    def _integrate(self, solver, time: float, target: float) -> tuple[bool, float]:
-        """One solver call from time towards target: (a root was found, where it stopped)."""
+    def _integrate(self, solver, time: float, target: float, t: float) -> tuple[bool, float]:
+        """One solver call from time towards target in the communication step from t: (a root was
+        found, where it stopped)."""
         try:
             with self._calls(f"{self.settings.solver} integration", time):
                 try:
@@ -543,8 +544,8 @@ class ModelExchangeFmu:
                 self.fmu.setTime(reached)
         except NonFinite as exc:
             # The solver evaluates the model ahead of the communication point (CVode steps past it
-            # and interpolates): the run failed in the integration from `time`, where its rows end.
-            raise SimulationError(self.name, time, f"{exc.message} at t = {exc.time:.6g} s, where the "
+            # and interpolates): the run failed in the communication step from t, where its rows end.
+            raise SimulationError(self.name, t, f"{exc.message} at t = {exc.time:.6g} s, where the "
                                   f"{SOLVER_NAMES[self.settings.solver]} solver evaluated it integrating from t = {time:.6g} s",
                                   exc.variable) from None
         return bool(root), float(reached)

@@ -142,7 +142,7 @@ def test_timeout_ends_a_run_stuck_inside_a_native_do_step(fmus_built, tmp_path):
     proc = _child(["run", str(scen), "--out", str(out), "--no-plot", "-q", "--timeout", "3"])
     _stdout, err = proc.communicate(timeout=WAIT_S)
     assert proc.returncode == EXIT_FAIL, err
-    assert "error: timed out at t = " in err and "an FMU call did not return" in err, err
+    assert "error: timed out at t = 0.501 s" in err and "plant in fmi2DoStep did not return" in err, err
     assert "results up to t = 0.501 s are on disk" in err and "Traceback" not in err
     _cols, data = read_csv(out / "scen.csv")
     assert data.shape[0] == 502 and data[-1, 0] == pytest.approx(0.501)   # every tick before the hang

@@ -30,8 +30,9 @@ ME_FAULTS = {
 }
 
 
-def build_bad_cs(out_dir: str | Path, fault: str, t_bad: float = 0.5) -> Path:
-    """``out_dir/bad_<fault>.fmu``: the C lag's interface (T, K, x0, u, y) plus ``t_bad``."""
+def build_bad_cs(out_dir: str | Path, fault: str) -> Path:
+    """``out_dir/bad_<fault>.fmu``: the C lag's interface (T, K, x0, u, y) plus ``t_bad`` (start
+    0.5 s, as compiled into ``bad_cs.c``; set it as a parameter)."""
     if fault not in CS_FAULTS:
         raise ValueError(f"fault: expected one of {', '.join(CS_FAULTS)}, got {fault!r}")
     mid = f"bad_{fault}"
@@ -39,7 +40,7 @@ def build_bad_cs(out_dir: str | Path, fault: str, t_bad: float = 0.5) -> Path:
                                f"C lag that misbehaves: {CS_FAULTS[fault]}").replace(
         "\n  </ModelVariables>",
         f'\n    <ScalarVariable name="t_bad" valueReference="5" description="time from which it misbehaves" '
-        f'causality="parameter" variability="fixed"><Real start="{t_bad!r}" unit="s"/></ScalarVariable>'
+        f'causality="parameter" variability="fixed"><Real start="0.5" unit="s"/></ScalarVariable>'
         '\n  </ModelVariables>')
     return build_c_fmu("bad_cs", out_dir, mid, xml, defines={f"BAD_{fault.upper()}": "1"})
 
