@@ -102,9 +102,10 @@ def test_euler_blowing_up_is_reported_with_the_component_and_the_time(tmp_path):
     data = scenario({"plant": {"fmu": fmu, "solver": "euler", "parameters": {"k": 1000.0}}}, stop=10.0, step=0.01)
     res = run_scenario(write(tmp_path, data))
     assert not res.ok
-    assert res.error.component == "plant" and res.error.variable == "x"
+    # the derivative -k x overflows one step before x does (issue 24: named with its state)
+    assert res.error.component == "plant" and res.error.variable == "der(x)"
     assert 0 < res.error.time < 10.0
-    assert "NaN/Inf" in res.error.message or "inf" in res.error.message.lower()
+    assert "the derivative der(x) (of the state x) is -inf (NaN/Inf)" in res.error.message
 
 
 # -- check ------------------------------------------------------------------------------------
