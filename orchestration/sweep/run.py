@@ -9,12 +9,14 @@ message and does not stop the others; ``retry_failed`` runs them again.
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import threading
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from orchestration.errors import EXIT_FAIL, EXIT_OK, UsageError, counted
+from orchestration.errors import EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, UsageError, counted
 from orchestration.master.api import output_dir_problems
 from orchestration.master.scenario import FMU_DIR, PROJECT
 from orchestration.sweep.dispatch import run_on_dask, run_request, run_serially
@@ -195,12 +197,32 @@ def _write_summary(result: SweepResult, plots: bool) -> None:
 
 
 def cmd_sweep(args) -> int:
-    """``python -m orchestration sweep``: exit 0 when every run is ok, 1 when a run failed or the sweep was
-    interrupted (the runs done are kept: start again to resume), 2 for a bad sweep file or usage."""
+    """``python -m orchestration sweep``: exit 0 when every run is ok, 1 when a run failed, 130 when the
+    sweep was interrupted (Ctrl-C) and 143 when it was terminated (SIGTERM; in both cases the runs
+    done are kept, the runners killed and their temporary folders removed: start again to resume), 2
+    for a bad sweep file or usage."""
     sw = load_sweep(args.sweep)
-    res = run_sweep(sw.source, workers=args.workers, scheduler=args.scheduler, out_dir=args.out,
-                    progress=False if args.quiet else None, limit=args.limit, retry_failed=args.retry_failed,
-                    plots=not args.no_plot, sweep=sw)
+    got: list[int] = []
+
+    def terminate(signum, frame):
+        # SIGTERM (a batch scheduler, `timeout`) ends the sweep as Ctrl-C does: the runners are
+        # killed and their folders removed, what is done is kept (without this the process died
+        # at once and left every runner's temporary folder behind)
+        if got:
+            return         # once: a second SIGTERM must not cut the clean-up short
+        got.append(signum)
+        raise KeyboardInterrupt
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, terminate) if main_thread and \
+        signal.getsignal(signal.SIGTERM) is signal.SIG_DFL else None
+    try:
+        res = run_sweep(sw.source, workers=args.workers, scheduler=args.scheduler, out_dir=args.out,
+                        progress=False if args.quiet else None, limit=args.limit, retry_failed=args.retry_failed,
+                        plots=not args.no_plot, sweep=sw)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     where = f"Dask at {args.scheduler}" if args.scheduler else (
         f"{res.workers} local processes (Dask)" if res.workers > 1 else "serially (no Dask)")
     pending = res.count("pending")
@@ -220,8 +242,10 @@ def cmd_sweep(args) -> int:
     if len(bad) > 10:
         print(f"  ... {len(bad) - 10} more runs not ok (see index.csv)", file=sys.stderr)
     if res.interrupted:
-        print(f"interrupted: {pending} runs pending; start the same command again to resume", file=sys.stderr)
-    if bad or res.interrupted:
+        how = "terminated by SIGTERM" if got else "interrupted"
+        print(f"{how}: {pending} runs pending; start the same command again to resume", file=sys.stderr)
+        return EXIT_TERMINATED if got else EXIT_INTERRUPTED
+    if bad:
         return EXIT_FAIL
     if pending:
         print(f"  {pending} runs pending (--limit): start the same command again to continue")

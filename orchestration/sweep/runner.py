@@ -11,6 +11,10 @@ and the leak of PythonFMU's instantiations (docs/fmi-notes.md, defect C) is boun
 thread that calls :func:`execute_run` (the serial driver, or each Dask worker thread) keeps its own
 runner.
 
+The runner keeps its status record (orchestration/runstatus.py: which component, which FMI call,
+which tick) in a file of its temporary folder that the parent maps too, so a runner that dies
+inside an FMU (a segfault, ``exit()``) or does not answer is reported with what it was doing.
+
 The protocol: the runner writes one JSON line (``hello``: pid, host, code hash) when it is ready;
 then for each JSON request line it answers one JSON line followed by ``nbytes`` of an NPZ holding
 the run's table.
@@ -36,6 +40,7 @@ import numpy as np
 
 from orchestration.errors import ScenarioError
 from orchestration.master.scenario import PROJECT
+from orchestration.runstatus import MASTER, SIZE
 from orchestration.sweep.key import code_hash
 from orchestration.sweep.metrics import compute_metrics
 from orchestration.sweep.spec import MetricSpec
@@ -45,6 +50,8 @@ from orchestration.sweep.spec import MetricSpec
 RUNNER_START_TIMEOUT = 120.0
 #: Seconds a runner waits for its next run before it exits by itself.
 RUNNER_IDLE_S = 600.0
+#: The runner's status record, a file of SIZE bytes in its temporary folder (runstatus.py).
+STATUS_ENV = "MARINE_FMU_STATUS"
 
 
 def _column_labels(columns: list[str], units: dict[str, str]) -> list[str]:
@@ -94,6 +101,14 @@ def runner_main() -> int:
     cannot be corrupted. SIGINT is ignored: the process that started the runner decides.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    status_file = os.environ.get(STATUS_ENV)
+    if status_file:
+        import mmap
+
+        from orchestration.runstatus import RunStatus, install
+
+        with open(status_file, "r+b") as fh:
+            install(RunStatus(mmap.mmap(fh.fileno(), SIZE)))
     proto = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)
     hello = {"ready": True, "pid": os.getpid(), "host": socket.gethostname(), "source_hash": code_hash(),
@@ -145,6 +160,7 @@ class _Runner:
         self.hello: dict = {}
         self._err = None
         self._tmp: str | None = None
+        self._status = None           # the runner's status record (runstatus.RunStatus), mapped here too
 
     def start(self) -> None:
         self._remove_tmp()         # a runner that exited idle left its (empty) folder
@@ -157,11 +173,33 @@ class _Runner:
         self._tmp = tempfile.mkdtemp(prefix="marine-sweep-runner-")
         env = dict(os.environ)
         env["TMPDIR"] = self._tmp
+        self._status = self._status_file(Path(self._tmp) / "status.bin")
+        env[STATUS_ENV] = str(Path(self._tmp) / "status.bin")
         env["PYTHONPATH"] = os.pathsep.join([str(PROJECT)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
         self.proc = subprocess.Popen([sys.executable, "-m", "orchestration.sweep", "--runner"], cwd=PROJECT,
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._err, env=env)
         self.count = 0
         self.hello = json.loads(self._readline(self.proc, RUNNER_START_TIMEOUT, "starting"))
+
+    @staticmethod
+    def _status_file(path: Path):
+        import mmap
+
+        from orchestration.runstatus import RunStatus
+
+        with open(path, "w+b") as fh:
+            fh.truncate(SIZE)
+            return RunStatus(mmap.mmap(fh.fileno(), SIZE))
+
+    def _doing(self) -> str:
+        """What the runner was doing, from its status record: ``"; plant in fmi2DoStep at t = 0.5 s"``."""
+        record = getattr(self, "_status", None)
+        if record is None:
+            return ""
+        now = record.read()
+        if now.component == MASTER or not now.call:
+            return ""
+        return f"; {now.doing()} at t = {now.time:.6g} s"
 
     def alive(self) -> bool:
         proc = self.proc
@@ -179,16 +217,18 @@ class _Runner:
         code = proc.wait()
         sig = f" ({signal.Signals(-code).name})" if code < 0 and -code in signal.Signals._value2member_map_ else ""
         tail = self._stderr_tail()
+        what = self._doing()
         self.proc = None
         self._remove_tmp()
-        return RunnerDied("crashed", f"the runner process exited with code {code}{sig} while {doing}"
+        return RunnerDied("crashed", f"the runner process exited with code {code}{sig} while {doing}{what}"
                                      + (f"; its last output:\n{tail}" if tail else ""))
 
     def _readline(self, proc: subprocess.Popen, timeout: float | None, doing: str) -> bytes:
         ready, _, _ = select.select([proc.stdout], [], [], timeout)
         if not ready:
+            what = self._doing()
             self.kill()
-            raise RunnerDied("timeout", f"no answer from the runner process after {timeout:g} s ({doing}); "
+            raise RunnerDied("timeout", f"no answer from the runner process after {timeout:g} s ({doing}{what}); "
                                         f"it was killed")
         line = proc.stdout.readline()
         if not line:
@@ -234,6 +274,7 @@ class _Runner:
 
     def _remove_tmp(self) -> None:
         tmp, self._tmp = self._tmp, None
+        self._status = None
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
 

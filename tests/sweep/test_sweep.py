@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import signal
 from pathlib import Path
 
@@ -472,3 +473,46 @@ def test_the_sweep_example_of_the_docs_runs_and_its_settling_time_is_met_somewhe
     assert res.ok and len(res.records) == 6, [r["error"] for r in res.records]
     settled = [r["metrics"]["t_settle"] for r in res.records if math.isfinite(r["metrics"]["t_settle"])]
     assert settled, [r["metrics"] for r in res.records]
+
+
+@pytest.mark.skipif(__import__("shutil").which("gcc") is None, reason="needs gcc to build the C test FMU")
+def test_a_runner_that_crashes_inside_an_fmu_is_reported_with_the_call_and_the_time(fmus_built, tmp_path):
+    """Issue 24: the runner's status record names what it was doing when it died."""
+    from tests.exchange.bad_fmus import build_bad_cs
+
+    build_bad_cs(tmp_path, "segv_step")
+    (tmp_path / "crash.toml").write_text(toml_text(scenario(
+        {"plant": {"fmu": "bad_segv_step.fmu", "parameters": {"T": 0.5}, "inputs": {"u": 1.0}}},
+        stop=1.0, step=0.001)), encoding="utf-8")
+    path = tmp_path / "sweep.toml"
+    path.write_text('[sweep]\nscenario = "crash.toml"\n[parameters]\nplant.t_bad = { values = [0.25, 2.0] }\n'
+                    '[metrics]\ny = { fn = "final", signal = "plant.y" }\n', encoding="utf-8")
+    res = run_sweep(path, workers=1, out_dir=tmp_path / "out", progress=False)
+    assert [r["status"] for r in res.records] == ["crashed", "ok"]
+    assert re.search(r"the runner process exited with code -11 \(SIGSEGV\) while running; plant in fmi2DoStep at "
+                     r"t = 0\.25 s", res.records[0]["error"]), res.records[0]["error"]
+
+
+def test_sigterm_ends_a_sweep_like_ctrl_c_and_removes_its_runners_folders(fmus_built, tmp_path):
+    """Issue 24: SIGTERM (a batch scheduler, `timeout`) killed the driver at once and left its
+    runner's temporary folder behind."""
+    import subprocess
+    import sys
+    import time
+
+    sweep = '[sweep]\nscenario = "loop.toml"\n[parameters]\nplant.K = { values = [1.0, 2.0] }\n'
+    path, tmp = _write(tmp_path, sweep), tmp_path / "tmp"
+    tmp.mkdir()
+    proc = subprocess.Popen([sys.executable, "-m", "orchestration", "sweep", str(path), "--workers", "1", "--out",
+                             str(tmp_path / "out"), "-q", "--no-plot"], cwd=PROJECT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, "TMPDIR": str(tmp)})
+    t_end = time.monotonic() + 120
+    while not list(tmp.glob("marine-sweep-runner-*/*.so")) and not list(tmp.rglob("*.so")):
+        assert proc.poll() is None and time.monotonic() < t_end, proc.communicate()
+        time.sleep(0.1)                        # until the runner has extracted its FMUs: it is running
+    proc.send_signal(signal.SIGTERM)
+    _out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    assert "terminated by SIGTERM: 2 runs pending; start the same command again to resume" in err
+    assert "Traceback" not in err
+    assert not list(tmp.glob("marine-sweep-runner-*"))
