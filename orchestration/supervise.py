@@ -80,14 +80,30 @@ def supervise(work: Callable[[], int]) -> int:
 
 # -- the child -------------------------------------------------------------------------------------
 def _child(record: RunStatus, r: int, work: Callable[[], int]) -> int:
-    try:
-        os.setpgid(0, 0)       # a Ctrl-C at the terminal reaches the parent, which forwards it once
-    except OSError:
-        pass
+    if not _tostop():
+        try:
+            os.setpgid(0, 0)   # a Ctrl-C at the terminal reaches the parent, which forwards it once
+        except OSError:
+            pass
     _die_with_parent()
     install(record)
     threading.Thread(target=_listen, args=(record, r), name="marine-fmu supervisor", daemon=True).start()
     return work()
+
+
+def _tostop() -> bool:
+    """Whether the terminal stops a background process that writes to it (``stty tostop``): the
+    child then stays in the parent's process group (it gets a terminal's Ctrl-C directly as well as
+    forwarded, which a supervised run's guard takes as one)."""
+    try:
+        import termios
+
+        for stream in (sys.stderr, sys.stdout):
+            if stream.isatty():
+                return bool(termios.tcgetattr(stream.fileno())[3] & termios.TOSTOP)
+    except (ImportError, OSError, ValueError):
+        pass
+    return False
 
 
 def _exit(record: RunStatus, code: int) -> None:
@@ -132,8 +148,24 @@ def _parent(pid: int, record: RunStatus, w: int) -> int:
         except OSError:
             pass
 
+    def suspend(signum, frame):   # Ctrl-Z: the child stops with the parent, and goes on with it
+        for who in (pid, os.getpid()):
+            try:
+                os.kill(who, signal.SIGSTOP)
+            except OSError:
+                pass
+
+    def resume(signum, frame):
+        try:
+            os.kill(pid, signal.SIGCONT)
+        except OSError:
+            pass
+
     previous = {s: signal.signal(s, handler) for s in FORWARDED
                 if signal.getsignal(s) in (signal.default_int_handler, signal.SIG_DFL)}
+    for s, h in ((signal.SIGTSTP, suspend), (signal.SIGCONT, resume)):
+        if signal.getsignal(s) is signal.SIG_DFL:
+            previous[s] = signal.signal(s, h)
     try:
         status, killed = _wait(pid, record, got)
     finally:

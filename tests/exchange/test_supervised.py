@@ -46,6 +46,17 @@ def _start(scen: Path, out: Path, *extra: str) -> subprocess.Popen:
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
+def _end(proc: subprocess.Popen) -> str:
+    """The child's stderr once it has ended; a child that does not end within WAIT_S is killed
+    (and the test fails), never left running."""
+    try:
+        return proc.communicate(timeout=WAIT_S)[1]
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        pytest.fail(f"the command did not end within {WAIT_S:g} s")
+
+
 def _wait_for_rows(csv: Path, proc: subprocess.Popen, after: float = 0.0) -> None:
     """Until the child has flushed result rows later than ``after`` (so it is inside the loop)."""
     t_end = time.monotonic() + WAIT_S
@@ -77,7 +88,7 @@ def test_a_crash_or_exit_inside_an_fmu_is_exit_1_naming_the_component_call_time_
     the data lost); signal 6."""
     scen, out = _scenario(tmp_path, fault), tmp_path / "out"
     proc = _start(scen, out)
-    _stdout, err = proc.communicate(timeout=WAIT_S)
+    err = _end(proc)
     assert proc.returncode == EXIT_FAIL, err
     lines = [ln for ln in err.splitlines() if ln.startswith("error:")]
     assert len(lines) == 1, err
@@ -101,7 +112,7 @@ def test_exit_in_fmi2_instantiate_is_exit_1_before_the_first_row(tmp_path):
     """Before: exit code 3 and no message."""
     scen, out = _scenario(tmp_path, "exit3_instantiate"), tmp_path / "out"
     proc = _start(scen, out)
-    _stdout, err = proc.communicate(timeout=WAIT_S)
+    err = _end(proc)
     assert proc.returncode == EXIT_FAIL, err
     assert re.search(r"^error: plant ended the process in fmi2Instantiate at t = 0 s \(exit code 3\); it ended "
                      r"before the first result row \(.*exit3_instantiate\.csv holds the header only\)$", err, re.M), err
@@ -122,7 +133,7 @@ def test_a_signal_to_a_run_whose_fmu_turned_slow_is_answered_at_once_with_its_ro
     time.sleep(0.3)
     sent = time.monotonic()
     proc.send_signal(sig)
-    _stdout, err = proc.communicate(timeout=WAIT_S)
+    err = _end(proc)
     answered = time.monotonic() - sent
     assert proc.returncode == code, err
     assert f"error: {text} at t = " in err and "Traceback" not in err and "KeyboardInterrupt" not in err
@@ -137,7 +148,7 @@ def test_timeout_ends_a_hung_do_step_within_a_second_naming_it_at_the_last_row(t
     scen, out = _scenario(tmp_path, "hang_step", stop=10.0), tmp_path / "out"
     started = time.monotonic()
     proc = _start(scen, out, "--timeout", "3")
-    _stdout, err = proc.communicate(timeout=WAIT_S)
+    err = _end(proc)
     wall = time.monotonic() - started
     assert proc.returncode == EXIT_FAIL, err
     assert re.search(r"error: timed out at t = 0\.5 s: the run exceeded its wall-clock budget of 3 s \(--timeout\); "
@@ -157,14 +168,13 @@ def test_a_second_ctrl_c_ends_a_hung_native_do_step_keeping_its_rows(tmp_path):
     time.sleep(0.5)
     assert proc.poll() is None                               # the first one waits for a chunk boundary
     proc.send_signal(signal.SIGINT)
-    _stdout, err = proc.communicate(timeout=WAIT_S)
+    err = _end(proc)
     assert proc.returncode == EXIT_INTERRUPTED, err
     assert ("error: interrupted by the user at t = 0.5 s (plant in fmi2DoStep did not return; the run was ended "
             "there)") in err, err
     assert _last_row(out / "hang_step.csv") == 0.5
 
 
-@pytest.mark.skipif(shutil.which("gcc") is None, reason="")
 @pytest.mark.parametrize("how", ["ctrl-c", "timeout"])
 def test_a_python_fmu_whose_do_step_loops_for_ever_can_still_be_stopped(fmus_built, tmp_path, how):
     """Before: a PythonFMU block looping in do_step ignored Ctrl-C (no exit 20 s after SIGINT)."""
@@ -182,7 +192,7 @@ def test_a_python_fmu_whose_do_step_loops_for_ever_can_still_be_stopped(fmus_bui
         time.sleep(0.5)
         proc.send_signal(signal.SIGINT)
         sent = time.monotonic()
-    _stdout, err = proc.communicate(timeout=WAIT_S)
+    err = _end(proc)
     if how == "ctrl-c":
         assert proc.returncode == EXIT_INTERRUPTED, err
         assert "error: interrupted by the user at t = 0.5 s (p in fmi2DoStep did not return" in err, err
