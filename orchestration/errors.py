@@ -73,7 +73,10 @@ class RunTimeout(SimulationError):
     ``stuck``: an FMU call had not returned when the budget (and a grace period) ran out."""
 
     def __init__(self, time: float, budget: float, stuck: bool = False, doing: str | None = None) -> None:
-        why = (f"; {doing} did not return" if doing else "; an FMU call did not return") if stuck else ""
+        if doing == "the master":    # no FMU call under way: loading, or a block's Python (--no-fmi)
+            why = "; it had not reached a chunk boundary (in the master's own code)"
+        else:
+            why = (f"; {doing} did not return" if doing else "; an FMU call did not return") if stuck else ""
         super().__init__("(master)", time, f"exceeded its wall-clock budget of {budget:g} s (--timeout){why}")
         self.budget, self.stuck, self.doing = budget, stuck, doing
 

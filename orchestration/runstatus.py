@@ -18,9 +18,17 @@ cell 2     verdict: the process's exit code + 1, written just before a clean exi
 cell 3     deadline of ``--timeout`` on ``time.monotonic()`` (0: none), for the parent's backstop
 cell 4     length of the names table's JSON text at byte NAMES_AT
 cell 5     the process's id
+cell 6-12  the C loop's rows of the chunk under way (``rows``, a second shared block): its first
+           tick, every how many ticks a row is taken, the recorder's interval, the row width, whether
+           the C loop writes its rows there, t0 and h of the run
+bytes 128  int64 [rows written in this chunk, tick being run]: the C loop's progress counters
 =========  ==================================================================================
 
 The names table (JSON at byte NAMES_AT): ``{"where": [[component, call], ...], "csv": path}``.
+
+With ``rows`` (a writable buffer shared with the supervisor too), the C loop writes each chunk's
+rows there instead of private memory, so that a supervisor can append the rows of the chunk in
+which the process died to the CSV (:func:`chunk_rows`): every row up to the last completed step.
 """
 from __future__ import annotations
 
@@ -32,7 +40,8 @@ from typing import Callable
 
 SIZE = 1 << 18            # 256 KiB: cells, then the names table
 NAMES_AT = 256
-WHERE, TIME, VERDICT, DEADLINE, NAMES_LEN, PID = range(6)
+WHERE, TIME, VERDICT, DEADLINE, NAMES_LEN, PID, K0, EVERY, INTERVAL, WIDTH, SHARED, T0, H = range(13)
+PROGRESS_AT = 128
 MASTER = "(master)"
 
 
@@ -40,8 +49,9 @@ class RunStatus:
     """The status record over a writable buffer of ``SIZE`` bytes (an ``mmap`` shared with a
     supervisor), or private memory when ``buf`` is None."""
 
-    def __init__(self, buf=None):
+    def __init__(self, buf=None, rows=None):
         self.buf = buf if buf is not None else bytearray(SIZE)
+        self.rows = rows
         self.cells = memoryview(self.buf)[:NAMES_AT].cast("d")
         self._index: dict[tuple[str, str], int] = {}
         self._names: list[list[str]] = []
@@ -102,6 +112,34 @@ class RunStatus:
     def set_verdict(self, code: int) -> None:
         self.cells[VERDICT] = float(code + 1)
 
+    def progress(self):
+        """The C loop's progress counters (int64 [rows of this chunk, tick]) inside the record."""
+        import numpy as np
+
+        return np.frombuffer(self.buf, dtype=np.int64, count=2, offset=PROGRESS_AT)
+
+    def rows_array(self, n_rows: int, width: int):
+        """A float64 (n_rows, width) array over the shared rows block, or None where there is none
+        or it is too small (the caller then allocates its own)."""
+        import numpy as np
+
+        self.cells[SHARED] = 0.0
+        if self.rows is None or n_rows * width * 8 > len(self.rows):
+            return None
+        self.cells[WIDTH] = float(width)
+        return np.frombuffer(self.rows, dtype=np.float64, count=n_rows * width).reshape(n_rows, width)
+
+    def chunk(self, k0: int, every: int, shared: bool) -> None:
+        """A chunk of the C loop from tick ``k0`` starts, a row every ``every`` ticks, written to
+        the shared rows block if ``shared``."""
+        cells = self.cells
+        cells[K0], cells[EVERY], cells[SHARED] = float(k0), float(every), float(shared)
+
+    def recording(self, interval: int, t0: float, h: float) -> None:
+        """The CSV's recorder takes every ``interval``-th tick of a run starting at t0, step h."""
+        cells = self.cells
+        cells[INTERVAL], cells[T0], cells[H], cells[SHARED] = float(interval), float(t0), float(h), 0.0
+
     def address(self) -> int:
         """The address of cell 0 (for the C loop, which writes cells 0 and 1)."""
         import ctypes
@@ -121,6 +159,20 @@ class RunStatus:
     def deadline(self) -> float:
         """The time budget's deadline on ``time.monotonic()`` (0: none)."""
         return self.cells[DEADLINE]
+
+    def chunk_rows(self) -> tuple[list[int], list[tuple[float, ...]], float, float, int]:
+        """(ticks, rows, t0, h, interval) of the chunk the C loop was running, as far as it wrote
+        them (empty where it wrote none to the shared block)."""
+        cells = struct.unpack_from(f"{H + 1}d", self.buf, 0)
+        n = struct.unpack_from("q", self.buf, PROGRESS_AT)[0]
+        width, every, k0 = int(cells[WIDTH]), int(cells[EVERY]), int(cells[K0])
+        if not cells[SHARED] or self.rows is None or n <= 0 or width < 1 or every < 1 \
+                or n * width * 8 > len(self.rows):
+            return [], [], cells[T0], cells[H], int(cells[INTERVAL]) or 1
+        first = -(-k0 // every) * every
+        ticks = [first + i * every for i in range(n)]
+        rows = [struct.unpack_from(f"{width}d", self.rows, 8 * width * i) for i in range(n)]
+        return ticks, rows, cells[T0], cells[H], int(cells[INTERVAL]) or 1
 
     def read(self) -> "StatusView":
         """A copy of the record as it is now."""

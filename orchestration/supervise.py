@@ -46,6 +46,9 @@ BACKSTOP_S = 0.4
 #: Seconds more a child that has written its verdict gets to finish its exit.
 EXITING_S = 2.0
 POLL_S = 0.05
+#: Bytes of the block the C loop writes each chunk's rows into (virtual memory: only the pages a
+#: chunk's rows touch are ever allocated); a larger chunk's rows stay private.
+ROWS_SIZE = 64 << 20
 FORWARDED = (signal.SIGINT, signal.SIGTERM)
 
 
@@ -59,16 +62,21 @@ def supervise(work: Callable[[], int]) -> int:
     parent decides on. In-process where :func:`wanted` says no."""
     if not wanted():
         return work()
-    record = RunStatus(mmap.mmap(-1, SIZE))
+    record = RunStatus(mmap.mmap(-1, SIZE), rows=mmap.mmap(-1, ROWS_SIZE))
     r, w = os.pipe()
     for stream in (sys.stdout, sys.stderr):
         stream.flush()
+    parent = os.getpid()
     pid = os.fork()
     if pid == 0:   # the child: never returns into the parent's code
         code = EXIT_FAIL
         try:
             os.close(w)
-            code = _child(record, r, work)
+            code = _child(record, r, work, parent)
+        except BaseException:  # noqa: BLE001 - a bug: shown as an unsupervised command shows it
+            import traceback
+
+            traceback.print_exc()
         finally:
             _exit(record, code)
     os.close(r)
@@ -79,13 +87,13 @@ def supervise(work: Callable[[], int]) -> int:
 
 
 # -- the child -------------------------------------------------------------------------------------
-def _child(record: RunStatus, r: int, work: Callable[[], int]) -> int:
+def _child(record: RunStatus, r: int, work: Callable[[], int], parent: int) -> int:
     if not _tostop():
         try:
             os.setpgid(0, 0)   # a Ctrl-C at the terminal reaches the parent, which forwards it once
         except OSError:
             pass
-    _die_with_parent()
+    _die_with_parent(parent)
     install(record)
     threading.Thread(target=_listen, args=(record, r), name="marine-fmu supervisor", daemon=True).start()
     return work()
@@ -113,7 +121,7 @@ def _exit(record: RunStatus, code: int) -> None:
     exit_process(code, force=True)
 
 
-def _die_with_parent() -> None:
+def _die_with_parent(parent: int) -> None:
     """Linux: the child gets SIGKILL if the parent dies (kill -9 of the command)."""
     try:
         import ctypes
@@ -121,6 +129,8 @@ def _die_with_parent() -> None:
         ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))   # PR_SET_PDEATHSIG
     except (OSError, AttributeError):
         pass
+    if os.getppid() != parent:         # it died before the request took effect
+        os._exit(EXIT_FAIL)
 
 
 def _listen(record: RunStatus, r: int) -> None:
@@ -171,7 +181,7 @@ def _parent(pid: int, record: RunStatus, w: int) -> int:
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
-    return _verdict(status, record.read(), got, killed)
+    return _verdict(status, record, got, killed)
 
 
 def _wait(pid: int, record: RunStatus, got: list[int]) -> tuple[int, str | None]:
@@ -224,9 +234,10 @@ def _name(signum: int) -> str:
         return "unknown signal"
 
 
-def _verdict(status: int, now: StatusView, got: list[int], killed: str | None) -> int:
+def _verdict(status: int, record: RunStatus, got: list[int], killed: str | None) -> int:
     """The exit code of a run whose child ended with wait status ``status``; prints and records
     why when the child did not say so itself."""
+    now = record.read()
     if now.verdict is not None:
         return now.verdict             # the child ended as it chose, and said why
     where = f"{now.component} in {now.call}" if now.component != MASTER and now.call else "the master"
@@ -249,15 +260,16 @@ def _verdict(status: int, now: StatusView, got: list[int], killed: str | None) -
                 else "the run's process ended in the master")
         early = ", before the run reached its stop time" if ex == 0 else ""
         head, code = f"{verb} {at} (exit code {ex}{early})", EXIT_FAIL
-    rows = _rows_on_disk(now.csv)
+    rows = _rows_on_disk(now.csv, record)
     print(f"error: {head}; {rows[1]}", file=sys.stderr)
     _write_run_json(now, head, rows[0], code, status)
     return code
 
 
-def _rows_on_disk(csv: str | None) -> tuple[float | None, str]:
-    """(time of the last complete row, how to say where the rows are); a half-written last line
-    (the process died inside a write) is cut off."""
+def _rows_on_disk(csv: str | None, record: RunStatus) -> tuple[float | None, str]:
+    """(time of the last complete row, how to say where the rows are). A half-written last line
+    (the process died inside a write) is cut off; the rows the C loop had written in the chunk it
+    died in are appended (where they follow the file's last row)."""
     if not csv:
         return None, "it ended before any result was written"
     path = Path(csv)
@@ -271,15 +283,38 @@ def _rows_on_disk(csv: str | None) -> tuple[float | None, str]:
                 cut = tail.rfind(b"\n")
                 fh.truncate(size - len(tail) + cut + 1 if cut >= 0 else 0)
                 tail = tail[:cut + 1] if cut >= 0 else b""
+            lines = tail.splitlines()
+            t = _row_time(lines[-1] if lines else b"")
+            more = _chunk_lines(record, t)
+            if more:
+                fh.seek(0, os.SEEK_END)
+                fh.write(b"".join(more))
+                t = _row_time(more[-1])
     except OSError:
         return None, f"no result file was written ({path})"
-    lines = tail.splitlines()
-    last = lines[-1] if lines else b""
-    try:
-        t = float(last.split(b",")[0])
-    except ValueError:
+    if t is None:
         return None, f"it ended before the first result row ({path} holds the header only)"
     return t, f"results up to t = {t:g} s are on disk: {path}"
+
+
+def _row_time(line: bytes) -> float | None:
+    try:
+        return float(line.split(b",")[0])
+    except ValueError:
+        return None
+
+
+def _chunk_lines(record: RunStatus, t_last: float | None) -> list[bytes]:
+    """The CSV lines of the C loop's rows of its last chunk that follow the file's last row at
+    ``t_last`` without a gap, formatted as the recorder formats them (17 significant digits)."""
+    ticks, rows, t0, h, interval = record.chunk_rows()
+    kept = [(k, row) for k, row in zip(ticks, rows) if k % interval == 0 and (t_last is None or row[0] > t_last)]
+    if not kept or h <= 0:
+        return []
+    expected = 0 if t_last is None else int(round((t_last - t0) / h)) + interval
+    if kept[0][0] != expected:
+        return []
+    return [(",".join("%.17g" % v for v in row) + "\n").encode() for _k, row in kept]
 
 
 def _write_run_json(now: StatusView, message: str, last_row: float | None, code: int, status: int) -> None:

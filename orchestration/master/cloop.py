@@ -107,7 +107,9 @@ class CTicks:
             if setter is not None:
                 ops += self._add(ci, "set", setter, setter0, m)
             ops += self._add(ci, "step", step, step0, m)
-        self.progress = np.zeros(2, dtype=np.int64)
+        record = run_status()
+        self.record = record
+        self.progress = record.progress()     # in the status record: a supervisor reads it
         self.times = np.zeros(len(ops)) if timers else None
         self.rows = np.zeros((0, 1 + len(ctx.rec_pos)))
         release_all = not any(pc.hold_gil for pc in self.calls)
@@ -115,7 +117,6 @@ class CTicks:
         self._arrays = [ctx.ext, ctx.rec_pos, ctx.prev_src, prev_dst, self.progress, self.times]
         # Before each call the plan writes its number (from status_base) and the tick's time into
         # the run's status record, which a supervisor reads if the process dies or hangs there.
-        record = run_status()
         base = record.extend([(self.comp_names[ci], pc.call) for (ci, _kind), pc in zip(self.owner, self.calls)])
         self.plan = _fmiplan.Plan(
             tuple(ops), n_a, ctx.ext.ctypes.data, ctx.outs.shape[0], ctx.n, ctx.t0, ctx.h, ctx.every,
@@ -124,6 +125,7 @@ class CTicks:
             None if self.times is None else self.times.ctypes.data, (self._arrays, self.calls, first, rest, record),
             record.address(), float(base))
         self.k0 = self.delivered = 0
+        self.rows_shared = False
         self.stopped_at = -1               # the call the plan stopped at
 
     def _add(self, ci: int, kind: str, op: Callable, op0: Callable, m: int) -> list[tuple]:
@@ -157,8 +159,14 @@ class CTicks:
         every = self.ctx.every
         need = (k_end - k) // every + 1
         if self.rows.shape[0] < need:
-            self.rows = np.zeros((max(need, 2 * self.rows.shape[0]), self.rows.shape[1]))
+            n_rows, width = max(need, 2 * self.rows.shape[0]), self.rows.shape[1]
+            # in the block shared with a supervisor where there is one and the chunk fits: the rows
+            # of a chunk in which the process dies are then not lost (runstatus.chunk_rows)
+            shared = self.record.rows_array(n_rows, width)
+            self.rows = shared if shared is not None else np.zeros((n_rows, width))
+            self.rows_shared = shared is not None
         self.k0, self.delivered = k, 0
+        self.record.chunk(k, every, self.rows_shared)
         reason, k_stop, op, status, elem, exc = self.plan.run(k, k_end, self.rows, False, max_wall)
         self.deliver()
         self._time()

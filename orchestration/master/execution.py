@@ -449,6 +449,7 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     runs.append(run)
     record = run_status()
     record.note(csv=str(csv_path or ""))
+    record.recording(rec.interval, scen.start, scen.step)
     # A supervisor's request to end a run stuck in an FMU (a second Ctrl-C or SIGTERM): the rows
     # so far to disk, the reason, the exit code of the signal (orchestration/supervise.py).
     on_rescue(lambda signum: _abort(_stuck_interruption(signum, rec), rec, runs, 128 + signum))

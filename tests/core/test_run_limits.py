@@ -139,7 +139,7 @@ def test_timeout_ends_a_run_stuck_inside_a_native_do_step(fmus_built, tmp_path):
     # It hangs in the doStep from t = 0.501 s (the first step starting at or after 0.5005 s), after
     # that tick's row is recorded.
     scen, out = write(tmp_path, lag_step(stop=10.0, step=0.001, fmu="lag_hang.fmu", t_hang=0.5005)), tmp_path / "out"
-    proc = _child(["run", str(scen), "--out", str(out), "--no-plot", "-q", "--timeout", "3"])
+    proc = _child(["run", str(scen), "--out", str(out), "--no-plot", "-q", "--timeout", "6"])
     _stdout, err = proc.communicate(timeout=WAIT_S)
     assert proc.returncode == EXIT_FAIL, err
     assert "error: timed out at t = 0.501 s" in err and "plant in fmi2DoStep did not return" in err, err

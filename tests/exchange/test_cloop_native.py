@@ -84,7 +84,7 @@ def test_a_stuck_native_do_step_in_a_native_only_plan_is_ended_with_every_row(tm
                                "inputs": {"u": 1.0}}}, stop=10.0, step=0.001, output={"interval": 1})
     scen, out = write(tmp_path, data), tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "orchestration", "run", str(scen), "--out", str(out), "--no-plot",
-                             "-q", "--timeout", "3"], cwd=PROJECT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             "-q", "--timeout", "6"], cwd=PROJECT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     _stdout, err = proc.communicate(timeout=WAIT_S)
     assert proc.returncode == EXIT_FAIL, err

@@ -17,6 +17,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from orchestration.errors import EXIT_FAIL, EXIT_INTERRUPTED, EXIT_TERMINATED
@@ -100,9 +101,12 @@ def test_a_crash_or_exit_inside_an_fmu_is_exit_1_naming_the_component_call_time_
     shown = float(ROWS.search(lines[0]).group(1))
     csv = out / f"{fault}.csv"
     assert _last_row(csv) == pytest.approx(shown)          # the line tells the truth about the file
-    # the rows reach the last chunk boundary before the crash (at most CHUNK_MAX_S of wall time
-    # earlier), every row of a complete run when the crash is in fmi2FreeInstance
-    assert (shown == 2.0) if fault == "abort_free" else (0.0 < shown <= 0.5)
+    # every row up to the last completed step: the tick of the crash's row (taken before its
+    # doStep), from the chunk the C loop was in too; every row of a complete run when the crash is
+    # in fmi2FreeInstance
+    assert shown == (2.0 if fault == "abort_free" else 0.5)
+    _cols, data = read_csv(csv)
+    assert np.array_equal(data[:, 0], np.arange(data.shape[0]) * 0.001)     # no row lost or doubled
     info = json.loads((out / "run.json").read_text())
     assert not info["ok"] and info["error"]["component"] == "plant" and info["error"]["call"] == call
     assert info["error"]["time"] == pytest.approx(float(t_crash)) and info["last_row_time"] == pytest.approx(shown)
@@ -147,15 +151,15 @@ def test_timeout_ends_a_hung_do_step_within_a_second_naming_it_at_the_last_row(t
     the last row."""
     scen, out = _scenario(tmp_path, "hang_step", stop=10.0), tmp_path / "out"
     started = time.monotonic()
-    proc = _start(scen, out, "--timeout", "3")
+    proc = _start(scen, out, "--timeout", "6")     # counted from the command's start: room to load
     err = _end(proc)
     wall = time.monotonic() - started
     assert proc.returncode == EXIT_FAIL, err
-    assert re.search(r"error: timed out at t = 0\.5 s: the run exceeded its wall-clock budget of 3 s \(--timeout\); "
+    assert re.search(r"error: timed out at t = 0\.5 s: the run exceeded its wall-clock budget of 6 s \(--timeout\); "
                      r"plant in fmi2DoStep did not return", err), err
     assert "results up to t = 0.5 s are on disk" in err
     assert _last_row(out / "hang_step.csv") == 0.5          # the time of the message is the last row's
-    assert wall < 3.0 + 1.0, f"{wall:.2f} s for a 3 s budget"
+    assert wall < 6.0 + 1.0, f"{wall:.2f} s for a 6 s budget"
 
 
 def test_a_second_ctrl_c_ends_a_hung_native_do_step_keeping_its_rows(tmp_path):
@@ -184,7 +188,7 @@ def test_a_python_fmu_whose_do_step_loops_for_ever_can_still_be_stopped(fmus_bui
                     stop=5.0, step=0.001, output={"interval": 1})
     scen, out = write(tmp_path, data, "py_hang.toml"), tmp_path / "out"
     started = time.monotonic()
-    proc = _start(scen, out, *(["--timeout", "4"] if how == "timeout" else []))
+    proc = _start(scen, out, *(["--timeout", "10"] if how == "timeout" else []))
     if how == "ctrl-c":
         _wait_for_rows(out / "py_hang.csv", proc, after=0.45)
         time.sleep(0.5)
@@ -200,7 +204,7 @@ def test_a_python_fmu_whose_do_step_loops_for_ever_can_still_be_stopped(fmus_bui
     else:
         assert proc.returncode == EXIT_FAIL, err
         assert "error: timed out at t = 0.5 s" in err and "p in fmi2DoStep did not return" in err, err
-        assert time.monotonic() - started < 4.0 + 1.5   # the PythonFMU's interpreter competes for the GIL
+        assert time.monotonic() - started < 10.0 + 1.5   # the PythonFMU's interpreter competes for the GIL
     assert _last_row(out / "py_hang.csv") == 0.5
 
 
@@ -214,21 +218,44 @@ def test_the_supervisor_names_what_it_killed(tmp_path, capsys):
     rec = runstatus.RunStatus()
     rec.note(csv=str(csv))
     rec.at("plant", "fmi2DoStep", 0.002)
-    view = rec.read()
     killed = 9        # a wait status: killed by SIGKILL
-    assert supervise._verdict(killed, view, [signal.SIGINT, signal.SIGINT], "signal") == EXIT_INTERRUPTED
+    assert supervise._verdict(killed, rec, [signal.SIGINT, signal.SIGINT], "signal") == EXIT_INTERRUPTED
     err = capsys.readouterr().err
     assert err == ("error: interrupted by the user at t = 0.002 s: plant in fmi2DoStep did not return after a "
                    f"second signal and the process was killed; results up to t = 0.001 s are on disk: {csv}\n")
     assert csv.read_text().endswith("0.001,0.5\n")                       # the half row is cut off
-    assert supervise._verdict(killed, view, [], "timeout") == EXIT_FAIL
+    assert supervise._verdict(killed, rec, [], "timeout") == EXIT_FAIL
     assert "timed out at t = 0.002 s: the run exceeded its wall-clock budget (--timeout); plant in fmi2DoStep " \
            "did not return and the process was killed" in capsys.readouterr().err
-    assert supervise._verdict(signal.SIGTERM, view, [signal.SIGTERM], None) == EXIT_TERMINATED
+    assert supervise._verdict(signal.SIGTERM, rec, [signal.SIGTERM], None) == EXIT_TERMINATED
     assert "error: terminated by SIGTERM at t = 0.002 s (plant in fmi2DoStep)" in capsys.readouterr().err
     rec.at(runstatus.MASTER, "", 0.001)
-    assert supervise._verdict(signal.SIGSEGV, rec.read(), [], None) == EXIT_FAIL
+    assert supervise._verdict(signal.SIGSEGV, rec, [], None) == EXIT_FAIL
     assert "error: the run crashed in the master at t = 0.001 s (signal 11, SIGSEGV)" in capsys.readouterr().err
     rec.set_verdict(2)
-    assert supervise._verdict(signal.SIGSEGV, rec.read(), [], None) == 2   # a verdict stands
+    assert supervise._verdict(signal.SIGSEGV, rec, [], None) == 2   # a verdict stands
     assert capsys.readouterr().err == ""
+
+
+def test_the_supervisor_appends_the_rows_of_the_chunk_the_process_died_in(tmp_path):
+    """The C loop writes a chunk's rows into memory shared with the supervisor; after a death the
+    rows that follow the file's last row are appended as the recorder writes them, and only those
+    (no gap, no row twice)."""
+    import mmap
+
+    from orchestration import runstatus, supervise
+
+    csv = tmp_path / "scen.csv"
+    csv.write_text("time [s],plant.y\n0,0\n0.001,0.5\n", encoding="utf-8")
+    rec = runstatus.RunStatus(rows=mmap.mmap(-1, 1 << 16))
+    rec.note(csv=str(csv))
+    rec.recording(1, 0.0, 0.001)
+    rows = rec.rows_array(4, 2)
+    rows[:3] = [[0.001, 0.5], [0.002, 0.7], [0.003, 1.0 / 3.0]]    # the chunk from tick 1
+    rec.chunk(1, 1, True)
+    rec.progress()[0] = 3
+    assert supervise._rows_on_disk(str(csv), rec)[0] == 0.003
+    assert csv.read_text().splitlines()[1:] == ["0,0", "0.001,0.5", "0.002,0.69999999999999996",
+                                                "0.0030000000000000001,0.33333333333333331"]
+    rec.chunk(5, 1, True)                   # a chunk that does not follow the file's last row
+    assert supervise._rows_on_disk(str(csv), rec)[0] == 0.003
