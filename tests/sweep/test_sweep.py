@@ -336,7 +336,9 @@ y_final = { fn = "final", signal = "plant.y" }
 """
     res = run_sweep(_write(tmp_path, sweep), workers=1, out_dir=tmp_path / "out", progress=False)
     assert [r["status"] for r in res.records] == ["timeout", "ok"]
-    assert "no answer from the runner process after 8 s (running); it was killed" in res.records[0]["error"]
+    # the runner's status record says what it was doing (issue 24)
+    assert re.search(r"no answer from the runner process after 8 s \(running; (src|fault|plant) in fmi2\w+ at "
+                     r"t = [0-9.]+ s\); it was killed", res.records[0]["error"]), res.records[0]["error"]
     assert res.records[0]["worker"] != res.records[1]["worker"]
 
 
