@@ -19,7 +19,8 @@ MAX_MODULE_LINES = 600
 PACKAGE_ORDER = (
     ("components",),               # FMI-free maths: knows nothing of orchestration/
     ("orchestration.errors",       # exceptions and exit codes, used by every command
-     "orchestration.faces"),       # the face module an FMU carries, as text (build, check, SSP import)
+     "orchestration.faces",        # the face module an FMU carries, as text (build, check, SSP import)
+     "orchestration.runstatus"),   # a run's status record (which call, which tick), shared with a supervisor
     ("orchestration.fmi",),        # everything that touches an FMU file or library
     ("orchestration.formats",),    # readers of other tools' files (SSP, SSD, OSP) -> scenario data
     ("orchestration.master",),     # Scenario -> SystemStructure -> Execution -> Recorder
@@ -27,7 +28,8 @@ PACKAGE_ORDER = (
     ("orchestration.build",),      # `make fmus`: the block FMUs, their OSP model descriptions
     ("orchestration.exchange",     # writers of other formats, export-fmu (over build), --swap
      "orchestration.sweep",        # parameter sweeps over the master
-     "orchestration.reports"),     # the seed reports over the public API
+     "orchestration.reports",      # the seed reports over the public API
+     "orchestration.supervise"),   # `run` in a child process watched by its parent (over fmi, runstatus)
     ("orchestration.bench",),      # `make bench`: cases over the master and the reports
     ("orchestration.cli",),        # `python -m orchestration ...`: every command
     ("orchestration.__main__",),
