@@ -174,11 +174,11 @@ def test_the_c_loop_module_is_built_where_ci_requires_it():
     mod = cloop.plan_module()
     assert mod is not None, "orchestration.fmi._fmiplan was not compiled: is a C compiler installed?"
     with pytest.raises(TypeError, match="expected each operation as a tuple of 18 items"):
-        mod.Plan((("not", "an", "op"),), 1, 1, 0, 1, 0.0, 0.1, 1, 0, 0, 0, 0, 0, False, False, 1, None, ())
+        mod.Plan((("not", "an", "op"),), 1, 1, 0, 1, 0.0, 0.1, 1, 0, 0, 0, 0, 0, False, False, 1, None, (), 1, 0.0)
     with pytest.raises(ValueError, match="expected a step multiple >= 1"):
-        mod.Plan(((0,) * 18,), 1, 1, 0, 1, 0.0, 0.1, 1, 0, 0, 0, 0, 0, False, False, 1, None, ())
+        mod.Plan(((0,) * 18,), 1, 1, 0, 1, 0.0, 0.1, 1, 0, 0, 0, 0, 0, False, False, 1, None, (), 1, 0.0)
     with pytest.raises(ValueError, match="expected a function"):
-        mod.Plan(((0,) * 11 + (1,) + (0,) * 6,), 1, 1, 0, 1, 0.0, 0.1, 1, 0, 0, 0, 0, 0, False, False, 1, None, ())
+        mod.Plan(((0,) * 11 + (1,) + (0,) * 6,), 1, 1, 0, 1, 0.0, 0.1, 1, 0, 0, 0, 0, 0, False, False, 1, None, (), 1, 0.0)
 
 
 @needs_c

@@ -214,13 +214,13 @@ def test_an_exception_of_a_python_operation_is_raised_as_the_python_loop_raises_
 def test_a_plan_with_a_python_operation_never_releases_the_gil():
     mod = cloop.plan_module()
     op = (5, 0, 0, print, print, 0, 0, 0, 0, 0, 0, 1, 1, 0, 0, 0, 0, 0)
-    ext, progress = np.zeros(1), np.zeros(2, dtype=np.int64)
+    ext, progress, status = np.zeros(1), np.zeros(2, dtype=np.int64), np.zeros(2)   # status: runstatus.py's cells
     with pytest.raises(ValueError, match="expected release_all false for a plan with a GIL-holding operation"):
         mod.Plan((op,), 1, ext.ctypes.data, 1, 1, 0.0, 0.1, 1, 0, 0, 0, 0, 0, True, False, progress.ctypes.data,
-                 None, ())
+                 None, (), status.ctypes.data, 0.0)
     with pytest.raises(TypeError, match="expected the two closures of a Python operation"):
         mod.Plan(((5,) + (0,) * 10 + (1,) + (0,) * 6,), 1, ext.ctypes.data, 1, 1, 0.0, 0.1, 1, 0, 0, 0, 0, 0, False,
-                 False, progress.ctypes.data, None, ())
+                 False, progress.ctypes.data, None, (), status.ctypes.data, 0.0)
 
 
 def test_the_c_loop_names_the_operations_it_calls_back_in_python(fmus_built, monkeypatch, tmp_path, capsys):
