@@ -114,7 +114,8 @@ class ModelExchangeSlot:
         def fmi3_logger(env, status, category, message) -> None:
             log.add(status, category, message)
 
-        run_status().at(self.name, f"instantiating ({md.fmiVersion[:1] == '3' and 'fmi3InstantiateModelExchange' or 'fmi2Instantiate'})", t0)
+        call = "fmi3InstantiateModelExchange" if md.fmiVersion.startswith("3") else "fmi2Instantiate"
+        run_status().at(self.name, call, t0)
         self.me = ModelExchangeFmu(md, unzipdir, self.name, self.cs.solver or SolverSettings(),
                                    fmi2_callbacks=self._cb, fmi3_logger=fmi3_logger, last_error=log.last_error)
         # what typed.py calls an instance by (the driver keeps FMPy's model object in .fmu)

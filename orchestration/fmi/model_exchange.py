@@ -139,7 +139,8 @@ class _Finite:
             var = getattr(d, "variable", d)
             state = getattr(var, "derivative", None)
             self.ders.append((var.name, getattr(state, "name", None)))
-        self.zs = [getattr(getattr(z, "variable", z), "name", None) for z in (getattr(md, "eventIndicators", None) or [])]
+        self.zs = [getattr(getattr(z, "variable", z), "name", None)
+                   for z in (getattr(md, "eventIndicators", None) or [])]
         self.nx, self.nz = int(md.numberOfContinuousStates), int(md.numberOfEventIndicators)
 
     def derivatives(self, t: float, values) -> None:
@@ -545,9 +546,9 @@ class ModelExchangeFmu:
         except NonFinite as exc:
             # The solver evaluates the model ahead of the communication point (CVode steps past it
             # and interpolates): the run failed in the communication step from t, where its rows end.
-            raise SimulationError(self.name, t, f"{exc.message} at t = {exc.time:.6g} s, where the "
-                                  f"{SOLVER_NAMES[self.settings.solver]} solver evaluated it integrating from t = {time:.6g} s",
-                                  exc.variable) from None
+            solver = SOLVER_NAMES[self.settings.solver]
+            raise SimulationError(self.name, t, f"{exc.message} at t = {exc.time:.6g} s, where the {solver} solver "
+                                  f"evaluated it integrating from t = {time:.6g} s", exc.variable) from None
         return bool(root), float(reached)
 
     # -- release ---------------------------------------------------------------------------------

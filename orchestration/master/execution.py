@@ -40,7 +40,8 @@ from orchestration.master.observers import (InterruptGuard, Observer, Operations
 from orchestration.master.profiling import Profiler
 from orchestration.master.recorder import Recorder, write_json
 from orchestration.master.result import RunResult
-from orchestration.master.spans import Context, last_tick, record, span as span_single, span_multirate, unpacked, with_status
+from orchestration.master.spans import (Context, last_tick, record, span as span_single, span_multirate, unpacked,
+                                        with_status)
 from orchestration.master.strings import string_records, string_transfers
 from orchestration.master.structure import CompStructure, SystemStructure
 from orchestration.runstatus import MASTER, on_rescue, status as run_status

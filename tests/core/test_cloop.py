@@ -178,7 +178,8 @@ def test_the_c_loop_module_is_built_where_ci_requires_it():
     with pytest.raises(ValueError, match="expected a step multiple >= 1"):
         mod.Plan(((0,) * 18,), 1, 1, 0, 1, 0.0, 0.1, 1, 0, 0, 0, 0, 0, False, False, 1, None, (), 1, 0.0)
     with pytest.raises(ValueError, match="expected a function"):
-        mod.Plan(((0,) * 11 + (1,) + (0,) * 6,), 1, 1, 0, 1, 0.0, 0.1, 1, 0, 0, 0, 0, 0, False, False, 1, None, (), 1, 0.0)
+        mod.Plan(((0,) * 11 + (1,) + (0,) * 6,), 1, 1, 0, 1, 0.0, 0.1, 1, 0, 0, 0, 0, 0, False, False, 1, None, (),
+                 1, 0.0)
 
 
 @needs_c
