@@ -32,6 +32,7 @@ from orchestration.fmi import typed
 from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.arrays import array_runs, batch_vrs
 from orchestration.fmi.model_exchange import ModelExchangeFmu, SolverSettings
+from orchestration.runstatus import status as run_status
 
 
 def _called_back(op):
@@ -114,6 +115,8 @@ class ModelExchangeSlot(ComponentAdapter):
         def fmi3_logger(env, status, category, message) -> None:
             log.add(status, category, message)
 
+        call = "fmi3InstantiateModelExchange" if md.fmiVersion.startswith("3") else "fmi2Instantiate"
+        run_status().at(self.name, call, t0)
         self.me = ModelExchangeFmu(md, unzipdir, self.name, self.cs.solver or SolverSettings(),
                                    fmi2_callbacks=self._cb, fmi3_logger=fmi3_logger, last_error=log.last_error)
         # what typed.py calls an instance by (the driver keeps FMPy's model object in .fmu)
@@ -127,6 +130,7 @@ class ModelExchangeSlot(ComponentAdapter):
         start = {var.parent or var.name: values if var.parent else values[0] for var, values in array_runs(
             [p for p in pairs if p[0].causality != "structuralParameter"])}
         structural = {var.name: value for var, value in pairs if var.causality == "structuralParameter"}
+        run_status().at(self.name, "entering initialisation mode (model exchange)")
         try:
             self.me.enter_initialization(t0, stop, start, structural)
         finally:
@@ -134,6 +138,7 @@ class ModelExchangeSlot(ComponentAdapter):
         self._check(t0)
 
     def exit_initialization(self, t0: float) -> None:
+        run_status().at(self.name, "leaving initialisation mode (model exchange)", t0)
         try:
             self.me.exit_initialization()
         finally:
@@ -232,4 +237,5 @@ class ModelExchangeSlot(ComponentAdapter):
 
     def close(self, failed: bool = False) -> None:
         if self.me is not None:
+            run_status().at(self.name, f"{self.prefix}Terminate / {self.prefix}FreeInstance")
             self.me.close()
