@@ -219,7 +219,7 @@ class TimeBudget(Observer):
         self.seconds, self.abort, self.grace, self.start = float(seconds), abort, float(grace), start
         self._done = threading.Event()
         self.last_t = None
-        self.deadline = math.inf        # wall clock (perf_counter) past which the run stops: set at its start
+        self.deadline = math.inf        # time.monotonic() past which the run stops: set at its start
 
     def on_start(self, info: RunInfo) -> None:
         self.last_t = info.t0
