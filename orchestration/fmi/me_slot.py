@@ -29,8 +29,10 @@ import numpy as np
 
 from orchestration.errors import SimulationError
 from orchestration.fmi import typed
+from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.arrays import array_runs, batch_vrs
 from orchestration.fmi.model_exchange import ModelExchangeFmu, SolverSettings
+from orchestration.runstatus import status as run_status
 
 
 def _called_back(op):
@@ -80,7 +82,7 @@ class _SetMemory:
         return changed
 
 
-class ModelExchangeSlot:
+class ModelExchangeSlot(ComponentAdapter):
     """A model-exchange component behind the loop's per-step operations, as the co-simulation
     instances offer them: ``make_set`` / ``make_get`` (``op(t)``) and ``make_step`` (``op(t, dt)``).
 
@@ -113,6 +115,8 @@ class ModelExchangeSlot:
         def fmi3_logger(env, status, category, message) -> None:
             log.add(status, category, message)
 
+        call = "fmi3InstantiateModelExchange" if md.fmiVersion.startswith("3") else "fmi2Instantiate"
+        run_status().at(self.name, call, t0)
         self.me = ModelExchangeFmu(md, unzipdir, self.name, self.cs.solver or SolverSettings(),
                                    fmi2_callbacks=self._cb, fmi3_logger=fmi3_logger, last_error=log.last_error)
         # what typed.py calls an instance by (the driver keeps FMPy's model object in .fmu)
@@ -126,6 +130,7 @@ class ModelExchangeSlot:
         start = {var.parent or var.name: values if var.parent else values[0] for var, values in array_runs(
             [p for p in pairs if p[0].causality != "structuralParameter"])}
         structural = {var.name: value for var, value in pairs if var.causality == "structuralParameter"}
+        run_status().at(self.name, "entering initialisation mode (model exchange)")
         try:
             self.me.enter_initialization(t0, stop, start, structural)
         finally:
@@ -133,6 +138,7 @@ class ModelExchangeSlot:
         self._check(t0)
 
     def exit_initialization(self, t0: float) -> None:
+        run_status().at(self.name, "leaving initialisation mode (model exchange)", t0)
         try:
             self.me.exit_initialization()
         finally:
@@ -231,4 +237,5 @@ class ModelExchangeSlot:
 
     def close(self, failed: bool = False) -> None:
         if self.me is not None:
+            run_status().at(self.name, f"{self.prefix}Terminate / {self.prefix}FreeInstance")
             self.me.close()

@@ -30,12 +30,12 @@ try:  # Python 3.11+
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
-from orchestration.errors import ScenarioError
+from orchestration.errors import ScenarioError, closest
+from orchestration.fmi.describe import INTERFACES, InterfaceKind
+from orchestration.master.kinds import ALGORITHMS, Algorithm
 from orchestration.master.transforms import parse_spec
+from orchestration.paths import FMU_DIR, PROJECT
 
-PROJECT = Path(__file__).resolve().parents[2]
-FMU_DIR = PROJECT / "fmus"
-ALGORITHMS = ("gauss-seidel", "jacobi")
 #: The most base steps one run may take: 10^9 steps is hours of wall time even for the no-FMI
 #: path, and keeps k*h exact in a double (t = t0 + k*h is computed from the integer k).
 MAX_STEPS = 10**9
@@ -46,8 +46,8 @@ _REF = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z_][A-Za-z0-9_.]*(\[\s*[0-
 TOP_KEYS = ("simulation", "components", "connections", "output", "title", "description")
 SIM_KEYS = ("start", "stop", "step", "algorithm", "needs_state")
 COMP_KEYS = ("fmu", "step_multiple", "parameters", "inputs", "description", "needs_state",
-             "interface", "solver", "tolerance", "max_step", "feedthrough")
-SOLVER_KEYS = ("solver", "tolerance", "max_step")   # how a model-exchange component is integrated
+             "interface", "solver", "tolerance", "max_step", "max_events", "feedthrough")
+SOLVER_KEYS = ("solver", "tolerance", "max_step", "max_events")   # how a model-exchange component is integrated
 CONN_KEYS = ("from", "to", "delay", "initial", "factor", "offset", "map")
 OUT_KEYS = ("variables", "interval", "plot")
 
@@ -63,7 +63,7 @@ class Component:
     inputs: dict[str, Any] = field(default_factory=dict)
     needs_state: bool = False     # this component's FMU state is saved/restored (sweeps, rollback)
     refused_inputs: tuple[str, ...] = ()   # fixed inputs whose value was refused (reported already)
-    interface: str | None = None  # "co-simulation" | "model-exchange"; None: co-simulation where offered
+    interface: InterfaceKind | None = None  # None: co-simulation where offered
     solver: dict[str, Any] = field(default_factory=dict)   # the SOLVER_KEYS given (model exchange)
     block_hint: str = ""          # why an FMU that looks like one of this project's blocks is not taken as one
     feedthrough: dict[str, list[str]] = field(default_factory=dict)   # output -> inputs it depends on directly
@@ -84,7 +84,7 @@ class Scenario:
     start: float
     stop: float
     step: float
-    algorithm: str
+    algorithm: Algorithm
     components: dict[str, Component]
     connections: list[Connection]
     output_variables: list[str] | None
@@ -107,13 +107,19 @@ class Scenario:
 
     @property
     def n_steps(self) -> int:
-        """Number of base steps from start to stop (stop is rounded to the step grid); 0 when
-        stop - start overflows (start = 1e308, stop = -1e308: reported by the parser already)
-        or the scenario is not ``timed``."""
+        """Number of base steps from start to stop (:func:`tick_count`); 0 when not ``timed``."""
         if not self.timed:
             return 0
-        n = (self.stop - self.start) / self.step
-        return int(round(n)) if math.isfinite(n) else 0
+        return tick_count(self.start, self.stop, self.step)
+
+
+def tick_count(start: float, stop: float, step: float) -> int:
+    """Base ticks of ``step`` s from ``start`` to ``stop`` (t = t0 + k*h): the one place a span
+    becomes a tick count. Rounded, not truncated (0.7 / 0.001 is 699.9999999999999); a stop off
+    the grid goes to the nearest grid point (:func:`grid_problems` refuses it); a span that
+    overflows (start = 1e308, stop = -1e308: reported by the parser already) counts 0."""
+    n = (stop - start) / step
+    return int(round(n)) if math.isfinite(n) else 0
 
 
 def split_ref(ref: str) -> tuple[str, str] | None:
@@ -169,7 +175,7 @@ def resolve_fmu(spec: str, scenario_dir: Path, fmu_dir: Path = FMU_DIR,
     if not names_a_file(spec):
         if spec in names:
             return fmu_dir / f"{spec}.fmu", spec, None
-        close = _closest(spec, names)
+        close = closest(spec, names)
         hint = f" (did you mean {', '.join(close)}?)" if close else ""
         return None, None, (f"unknown block {spec!r}{hint}; available blocks: {', '.join(sorted(names))}; "
                             f"or give a path ending in .fmu")
@@ -188,15 +194,10 @@ def resolve_fmu(spec: str, scenario_dir: Path, fmu_dir: Path = FMU_DIR,
     return path, reg, None
 
 
-def _closest(name: str, choices) -> list[str]:
-    import difflib
-    return difflib.get_close_matches(name, list(choices), n=3, cutoff=0.6)
-
-
 def _check_keys(where: str, table: dict, allowed: tuple[str, ...], problems: list[str]) -> None:
     for k in table:
         if k not in allowed:
-            close = _closest(k, allowed)
+            close = closest(k, allowed)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             problems.append(f"{where}: unknown key {k!r}{hint}; allowed: {', '.join(allowed)}")
 
@@ -236,7 +237,7 @@ class _Simulation:
     start: float = 0.0
     stop: float | None = None
     step: float | None = None
-    algorithm: str = "gauss-seidel"
+    algorithm: Algorithm = "gauss-seidel"
     needs_state: bool = False
 
 
@@ -370,10 +371,9 @@ def _parse_feedthrough(c: dict, where: str, problems: list[str]) -> dict[str, li
     return out
 
 
-def _parse_integration(c: dict, where: str, problems: list[str]) -> tuple[str | None, dict[str, Any]]:
+def _parse_integration(c: dict, where: str, problems: list[str]) -> tuple[InterfaceKind | None, dict[str, Any]]:
     """``interface`` and the model-exchange solver keys; the ones that are wrong are reported and
     left out (whether the FMU offers the interface is the structure's check)."""
-    from orchestration.fmi.describe import INTERFACES
     from orchestration.fmi.model_exchange import SolverSettings, SolverSettingsError
 
     interface = c.get("interface")
