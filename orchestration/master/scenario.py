@@ -25,11 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-try:  # Python 3.11+
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-    import tomli as tomllib  # type: ignore[no-redef]
-
+from orchestration import toml_read
 from orchestration.errors import ScenarioError
 from orchestration.master.transforms import parse_spec
 
@@ -491,8 +487,8 @@ def read_toml(path: Path, problems: list[str]) -> dict | None:
         problems.append(f"{path}: cannot be read ({exc.strerror or exc})")
         return None
     try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
+        return toml_read.loads(text)
+    except toml_read.TOMLDecodeError as exc:
         dup = _duplicate_key(text) if "overwrite a value" in str(exc) else None
         problems.append(f"broken TOML: {exc}" + (f": {dup}" if dup else ""))
         return None

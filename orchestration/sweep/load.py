@@ -18,11 +18,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-try:  # Python 3.11+
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-    import tomli as tomllib  # type: ignore[no-redef]
-
+from orchestration import toml_read
 from orchestration.errors import counted
 from orchestration.master.scenario import FMU_DIR, PROJECT, _check_keys, _closest, _inside, load_raw, split_ref
 from orchestration.sweep.key import code_hash, digest, file_digest, run_key
@@ -82,8 +78,8 @@ def _read_toml(path: Path) -> dict:
     if not path.is_file():
         raise SweepError([f"no such sweep file: {path}"], str(path))
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8-sig"))   # a byte order mark dropped, as for scenarios
-    except tomllib.TOMLDecodeError as exc:
+        return toml_read.loads(path.read_text(encoding="utf-8-sig"))   # a byte order mark dropped, as for scenarios
+    except toml_read.TOMLDecodeError as exc:
         raise SweepError([f"broken TOML: {exc}"], str(path)) from None
     except UnicodeDecodeError as exc:
         raise SweepError([f"not a UTF-8 text file: {exc}"], str(path)) from None
@@ -541,8 +537,8 @@ def is_sweep_file(path: str | Path) -> bool:
     if p.suffix != ".toml" or not p.is_file():
         return False
     try:
-        return isinstance(tomllib.loads(p.read_text(encoding="utf-8-sig")).get("sweep"), dict)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError):
+        return isinstance(toml_read.loads(p.read_text(encoding="utf-8-sig")).get("sweep"), dict)
+    except (toml_read.TOMLDecodeError, UnicodeDecodeError, OSError):
         return False
 
 

@@ -151,11 +151,8 @@ def test_the_check_finds_each_kind_of_broken_reference(tmp_path):
 
 def declared_dependencies(root: Path) -> dict[str, str]:
     """pyproject.toml's dependencies: name -> "" (core) or the extra that holds it."""
-    try:
-        import tomllib
-    except ImportError:          # Python 3.10
-        import tomli as tomllib
-    project = tomllib.loads((root / "pyproject.toml").read_text())["project"]
+    from orchestration import toml_read
+    project = toml_read.loads((root / "pyproject.toml").read_text())["project"]
     name = lambda spec: re.match(r"[A-Za-z0-9_.-]+", spec).group(0).lower()
     out = {name(spec): "" for spec in project["dependencies"]}
     for extra, specs in project.get("optional-dependencies", {}).items():

@@ -14,13 +14,13 @@ from __future__ import annotations
 import contextlib
 import io
 import shutil
-import tomllib
 from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from orchestration import toml_read
 from orchestration.cli import main
 
 from .helpers import toml_text
@@ -57,7 +57,7 @@ def workdir(tmp_path_factory) -> Path:
     shutil.copytree(PROJECT / "scenarios", root)
     for rel in SHIPPED:
         p = root / rel
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
+        data = toml_read.loads(p.read_text(encoding="utf-8"))
         if isinstance(data.get("sweep"), dict) and isinstance(data["sweep"].get("scenario"), str):
             data["sweep"]["scenario"] = str(((PROJECT / "scenarios" / rel).parent / data["sweep"]["scenario"]).resolve())
             p.write_text(toml_text(data), encoding="utf-8")
@@ -107,7 +107,7 @@ def _text_edit(raw: bytes, draw) -> bytes:
 def _check_mutated(workdir: Path, data_st) -> None:
     rel = data_st.draw(st.sampled_from(SHIPPED), label="file")
     original = workdir / rel
-    data = tomllib.loads(original.read_text(encoding="utf-8"))
+    data = toml_read.loads(original.read_text(encoding="utf-8"))
     for _ in range(data_st.draw(st.integers(1, 3), label="edits")):
         _mutate(data, data_st.draw)
     raw = toml_text(data).encode("utf-8")

@@ -151,13 +151,11 @@ def test_timeout_ends_a_run_stuck_inside_a_native_do_step(fmus_built, tmp_path):
 def test_the_installed_command_ends_through_exit_process(monkeypatch, capsys):
     # pyproject's script once pointed at cli.main, which the wrapper ends with sys.exit: a run
     # that loaded PythonFMU libraries could then abort in their destructors at exit (exit 134)
-    import tomllib
-
-    from orchestration import cli
+    from orchestration import cli, toml_read
     from orchestration.fmi import loader
     from orchestration.master.scenario import PROJECT
 
-    scripts = tomllib.loads((PROJECT / "pyproject.toml").read_text())["project"]["scripts"]
+    scripts = toml_read.loads((PROJECT / "pyproject.toml").read_text())["project"]["scripts"]
     assert scripts["marine-fmu"] == "orchestration.cli:script"
     ended = []
     monkeypatch.setattr(loader, "exit_process", lambda code, force=False: ended.append(code))

@@ -7,12 +7,12 @@ import shutil
 import signal
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from orchestration import toml_read
 from orchestration.errors import EXIT_FAIL
 from orchestration.master import cloop
 from orchestration.master.recorder import read_csv
@@ -66,7 +66,7 @@ def test_a_native_only_plan_releases_the_gil_for_its_chunks(c_fmu_dir, tmp_path,
     monkeypatch.setattr(cloop.CTicks, "__init__", spy)
     path = native_loop(tmp_path, c_fmu_dir, stop=0.1, step=0.001)
     if transformed:
-        data = tomllib.loads(path.read_text())
+        data = toml_read.loads(path.read_text())
         data["connections"][2].update(factor=1.1, offset=-0.02)
         path = write(tmp_path, data, "transformed.toml")
     st = check_scenario(path)
@@ -103,7 +103,7 @@ def test_native_fmus_beside_a_python_operation_hold_the_gil_only_where_it_is_nee
     from .test_cloop_coverage import _me_only
 
     path = native_loop(tmp_path, c_fmu_dir, stop=1.0, step=0.001)
-    data = tomllib.loads(path.read_text())
+    data = toml_read.loads(path.read_text())
     data["components"]["decay"] = {"fmu": _me_only(tmp_path, "fmi2", "Dahlquist"), "parameters": {"k": 2.0}}
     data["output"]["variables"].append("decay.x")
     seen = []

@@ -42,8 +42,8 @@ def test_a_string_goes_along_a_chain_of_connections_and_is_recorded(tmp_path, ve
 
 
 def _data_without_second_link(p: Path) -> dict:
-    import tomllib
-    data = tomllib.loads(p.read_text())
+    from orchestration import toml_read
+    data = toml_read.loads(p.read_text())
     data["connections"] = data["connections"][:1]
     return data
 

@@ -16,13 +16,13 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
-import tomllib
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from orchestration import toml_read
 from orchestration.cli import main
 from orchestration.exchange.export_fmu import export_fmu
 from orchestration.exchange.subsystem import ExportError, plan
@@ -128,7 +128,7 @@ def test_an_output_fed_through_from_an_fmu_input_depends_on_it(fmus_built, tmp_p
 
 
 def test_every_reason_the_container_cannot_express_is_reported_at_once(fmus_built, tmp_path):
-    data = tomllib.loads(_demo(tmp_path).read_text())
+    data = toml_read.loads(_demo(tmp_path).read_text())
     data["components"]["plant"]["step_multiple"] = 2
     data["components"]["ctrl"]["needs_state"] = True
     data["connections"][1]["delay"] = 1      # plant.y -> err.u2
@@ -304,14 +304,14 @@ def test_helideck_ss2_controller_and_estimator_are_refused_with_the_reason(fmus_
 def test_write_scenario_rewires_the_outer_connections(fmus_built, tmp_path):
     done = export_fmu(_demo(tmp_path), tmp_path / "out" / "vp.fmu", ["ref", "err", "plant"],
                       write=tmp_path / "out" / "new.toml", overrides={"ctrl.k": 3.0})
-    data = tomllib.loads(done.scenario.read_text())
+    data = toml_read.loads(done.scenario.read_text())
     assert sorted(data["components"]) == ["ctrl", "sat", "vp"]
     assert data["components"]["vp"] == {"fmu": "vp.fmu"}
     assert data["components"]["ctrl"]["parameters"] == {"k": 3.0}     # --set carried over
     assert data["connections"] == [{"from": "vp.err.y", "to": "ctrl.u"}, {"from": "ctrl.y", "to": "sat.u"},
                                    {"from": "sat.y", "to": "vp.plant.u"}]
     assert data["output"]["variables"] == ["vp.ref.y", "vp.plant.y", "ctrl.y", "sat.y", "sat.delta"]
-    assert data["simulation"] == tomllib.loads(DEMO.read_text())["simulation"]
+    assert data["simulation"] == toml_read.loads(DEMO.read_text())["simulation"]
     check_scenario(done.scenario)
 
 
@@ -338,7 +338,7 @@ def test_the_command_line_builds_or_says_why_not(fmus_built, tmp_path, capsys):
 def test_a_transformed_or_string_connection_between_members_is_refused(fmus_built, tmp_path):
     from .test_model_exchange import REFMUS
 
-    data = tomllib.loads(_demo(tmp_path).read_text())
+    data = toml_read.loads(_demo(tmp_path).read_text())
     data["connections"][1]["factor"] = 2.0      # plant.y -> err.u2
     with pytest.raises(ExportError) as exc:
         plan(check_scenario(write(tmp_path, data, "tr.toml")), ["err", "ctrl", "sat", "plant"])

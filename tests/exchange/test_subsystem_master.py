@@ -230,11 +230,11 @@ def test_helideck_ss2_controller_and_estimator_exported_equal_the_original_bit_f
 
 
 def test_transformed_connections_inside_and_across_the_master_container_run_exactly(fmus_built, tmp_path):
-    import tomllib
+    from orchestration import toml_read
 
     from tests.core.helpers import write
 
-    data = tomllib.loads(_demo(tmp_path).read_text())
+    data = toml_read.loads(_demo(tmp_path).read_text())
     for c in data["connections"]:
         if (c["from"], c["to"]) == ("plant.y", "err.u2"):
             c.update(factor=0.5, offset=0.1)         # inside the subsystem: the inner master applies it
