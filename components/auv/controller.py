@@ -122,7 +122,7 @@ class AuvController(Block):
                 raise ParameterError(f"beta: expected < atan(T0'(0)) = {math.atan(a):.4f} rad for the rotation "
                                      f"variant (monotone), got {self.beta!r}")
             for what in ("att", "pos"):
-                r0, ri, l = getattr(self, f"rho0_{what}"), getattr(self, f"rhoinf_{what}"), getattr(self, f"l_{what}")
+                r0, ri, l = getattr(self, f"rho0_{what}"), getattr(self, f"rhoinf_{what}"), getattr(self, f"l_{what}")  # noqa: E741 - l: the paper's decay rate
                 check_positive(f"rhoinf_{what}", ri)
                 check_positive(f"l_{what}", l)
                 if not r0 > ri:

@@ -139,6 +139,8 @@ class AuvPlant(Block):
         r0, r1, r2, r3, r4, r5, r6, r7, r8 = self._R
         bx, by, bz = self._b
         wx, wy, wz, vx, vy, vz = self._xi
+        # Not reformatted: the loop is laid out as the equations, a row per line, continued where long.
+        # fmt: off
         for _ in range(n):
             # stage 1 at (R, xi)
             hx, hy, hz = J0 * wx, J1 * wy, J2 * wz
@@ -196,6 +198,7 @@ class AuvPlant(Block):
             r6, r7, r8 = r6 * e0 + r7 * e3 + r8 * e6, r6 * e1 + r7 * e4 + r8 * e7, r6 * e2 + r7 * e5 + r8 * e8
             wx += hh * (a0 + c0); wy += hh * (a1 + c1); wz += hh * (a2 + c2)
             vx += hh * (a3 + c3); vy += hh * (a4 + c4); vz += hh * (a5 + c5)
+        # fmt: on
         self._R = _orthonormalize([r0, r1, r2, r3, r4, r5, r6, r7, r8])
         self._b = [bx, by, bz]
         self._xi = [wx, wy, wz, vx, vy, vz]

@@ -56,7 +56,7 @@ class ExpBound:
 
     __slots__ = ("rho0", "rho_inf", "l")
 
-    def __init__(self, rho0: float, rho_inf: float, l: float) -> None:
+    def __init__(self, rho0: float, rho_inf: float, l: float) -> None:  # noqa: E741 - l as in the paper
         self.rho0, self.rho_inf, self.l = float(rho0), float(rho_inf), float(l)
 
     def __call__(self, t: float) -> tuple[float, float]:

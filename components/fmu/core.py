@@ -146,7 +146,7 @@ class FaceCore:
             yl = y.tolist()
             if len(yl) != self._ny:
                 raise ValueError(f"outputs() returned {len(yl)} values, expected {self._ny}")
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: logged, never raised into the library
             self._guard("outputs failed", exc)
             return None
         self._ylist = yl
@@ -167,7 +167,7 @@ class FaceCore:
             return False
         try:
             self._model.advance(current_time, step_size, self._u)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: logged, never raised into the library
             self._t = current_time
             self._guard("doStep failed", exc)
             return False
@@ -195,5 +195,5 @@ class FaceCore:
             self._u[:] = state["u"]
             self._t = state["t"]
             self._y_valid = False
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: logged, never raised into the library
             self._guard("setFMUstate failed", exc)

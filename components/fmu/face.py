@@ -209,7 +209,7 @@ class BlockSlave(FaceCore, Fmi2Slave):
             if run is not None and run[0] == vrs:
                 return y if run[1] else y[run[2]:run[3]]
             return self._get_listed(vrs, y)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: logged, never raised into PythonFMU
             self._guard("getReal failed", exc)
             return [math.nan] * len(vrs)
 
@@ -235,7 +235,7 @@ class BlockSlave(FaceCore, Fmi2Slave):
                 self._y_valid = False
             else:
                 self._set_listed(vrs, values)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: logged, never raised into PythonFMU
             self._guard("setReal failed", exc)
 
     def _set_listed(self, vrs, values) -> None:
@@ -266,13 +266,13 @@ class BlockSlave(FaceCore, Fmi2Slave):
     def set_integer(self, vrs, values):
         try:
             super().set_integer(vrs, values)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: logged, never raised into PythonFMU
             self._guard("setInteger failed", exc)
 
     def set_boolean(self, vrs, values):
         try:
             super().set_boolean(vrs, values)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: logged, never raised into PythonFMU
             self._guard("setBoolean failed", exc)
 
     # ---- FMI life cycle ---------------------------------------------------------------------

@@ -68,7 +68,7 @@ class BlockSlave3(FaceCore, Fmi3Slave):
             var = Fmi3Variability.tunable if s.tunable else Fmi3Variability.fixed
             if s.kind == "real":
                 for i, name in enumerate(s.scalar_names()):
-                    get = lambda n=s.name, i=(i if s.size else None): float(self._get_param(n, i))
+                    get = lambda n=s.name, i=(i if s.size else None): float(self._get_param(n, i))  # noqa: E731 - as the setter
                     self.register_variable(Float64(
                         name, causality=Fmi3Causality.parameter, variability=var, unit=self._unit(s.unit),
                         description=s.description + (f" (element {i + 1})" if s.size else ""), getter=get,
@@ -107,14 +107,14 @@ class BlockSlave3(FaceCore, Fmi3Slave):
     def get_float64(self, vrs):
         try:
             return super().get_float64(vrs)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: logged, never raised into pythonfmu3
             self._guard("getFloat64 failed", exc)
             return [math.nan] * len(vrs)
 
     def set_float64(self, vrs, values):
         try:
             super().set_float64(vrs, values)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: logged, never raised into pythonfmu3
             self._guard("setFloat64 failed", exc)
 
     def do_step(self, current_time: float, step_size: float) -> bool:

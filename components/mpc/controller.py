@@ -195,6 +195,8 @@ class MpcDesign:
         self.xl = np.concatenate([np.full(Hu, max(p.du_min, -INF)), [0.0]])
         self.xu = np.concatenate([np.full(Hu, min(p.du_max, INF)), [0.0 if p.hard_output_constraints else INF]])
         rows, bu0, bux, buu, bl0, blu, kinds = [], [], [], [], [], [], []
+        # Not reformatted: a constraint row's upper-bound terms on one line, its lower-bound ones on the next.
+        # fmt: off
         # MV bounds u_min <= u(k-1) + L DU <= u_max (two-sided rows)
         if p.u_min > -INF or p.u_max < INF:
             L = np.tril(np.ones((Hu, Hu)))
@@ -221,6 +223,7 @@ class MpcDesign:
                     bu0.append(-p.y_min[j]); bux.append(-Psi[r]); buu.append(-Ups[r])
                     bl0.append(-INF); blu.append(0.0)
                     kinds.append(("y_min", i + 1, j))
+        # fmt: on
         m = len(rows)
         self.A = np.array(rows).reshape(m, nz)
         self.bu0 = np.array(bu0, float)

@@ -27,7 +27,6 @@ import time
 import zipfile
 from pathlib import Path
 
-from orchestration.master.scenario import PROJECT
 
 H = 0.001
 #: Steps per timed run: each hand-written loop and the master run long enough (0.2-2 s) that

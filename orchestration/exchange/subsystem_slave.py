@@ -234,7 +234,7 @@ class InnerMaster:
                 if self.run is not None:
                     self.ext[self.slot[vr]] = value
             self.stale = True
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: reported, never raised into PythonFMU
             self._fail("setReal failed", exc)
 
     def get_real(self, vrs: list[int]) -> list[float]:
@@ -245,7 +245,7 @@ class InnerMaster:
                 self._phase_a()
             ext, slot, held = self.ext, self.slot, self.held
             return [float(ext[slot[vr]]) if vr in slot else held[vr] for vr in vrs]
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: reported, never raised into PythonFMU
             self._fail("getReal failed", exc)
             return [math.nan] * len(vrs)
 
@@ -262,7 +262,7 @@ class InnerMaster:
             for _ in range(n):
                 self._tick()
             return True
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: reported, never raised into PythonFMU
             self._fail("doStep failed", exc)
             return False
 
@@ -272,5 +272,5 @@ class InnerMaster:
             run, self.run = self.run, None
             try:
                 run.close(self.failure is not None)
-            except Exception as exc:  # noqa: BLE001
+            except Exception as exc:  # noqa: BLE001 - defect A: reported, never raised into PythonFMU
                 self._fail("releasing the members failed", exc)

@@ -36,7 +36,7 @@ from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
-from orchestration.errors import ModelTerminated, SimulationError, UsageError
+from orchestration.errors import ModelTerminated, UsageError
 
 try:
     from orchestration.fmi import _fmicall

@@ -134,7 +134,7 @@ class Fmu2Instance(FmuInstance):
         self._f = f
         try:
             self.fmu.instantiate(callbacks=cb, loggingOn=True)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - FMPy's instantiate raises bare Exception
             raise SimulationError(self.name, t0, f"instantiation failed: {sink.last_error() or exc}") from None
         self.instantiated = True
         self.c = self.fmu.component
@@ -197,7 +197,7 @@ class Fmu1Instance(Fmu2Instance):
         self._cb = cb
         try:
             self.fmu.instantiate(functions=cb, loggingOn=True)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - FMPy's instantiate raises bare Exception
             raise SimulationError(self.name, t0, f"instantiation failed: {sink.last_error() or exc}") from None
         if not self.fmu.component:
             raise SimulationError(self.name, t0, f"instantiation failed: {sink.last_error() or 'fmiInstantiateSlave returned NULL'}")
@@ -234,7 +234,7 @@ class Fmu3Instance(FmuInstance):
             # loggingOn: an FMU may drop even its Error-status messages when logging is off, and the
             # message is what the user needs (FMI 3 messages arrive formatted: one callback each).
             self.fmu.instantiate(loggingOn=True, logMessage=logger)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - FMPy's instantiate raises bare Exception
             raise SimulationError(self.name, t0, f"instantiation failed: {sink.last_error() or exc}") from None
         self.instantiated = True
         self.c = self.fmu.component

@@ -244,7 +244,7 @@ def load_library(cls, component: str, **kwargs):
         return cls(**kwargs)
     except (OSError, AttributeError) as exc:
         raise SimulationError(component, 0.0, f"the FMU's library cannot be used: {exc}") from None
-    except Exception as exc:  # noqa: BLE001 - FMPy's own bare Exception, and only that, is its load failure
+    except Exception as exc:  # FMPy's own bare Exception, and only that, is its load failure
         if type(exc) is not Exception:
             raise
         raise SimulationError(component, 0.0, f"the FMU's library cannot be used: {exc}") from None
@@ -283,7 +283,7 @@ def exit_process(code: int, force: bool = False) -> None:
         for stream in (sys.stdout, sys.stderr):
             try:
                 stream.flush()
-            except Exception:  # noqa: BLE001
+            except Exception:  # noqa: BLE001 - exiting: a broken stream must not stop os._exit
                 pass
         os._exit(code)
 

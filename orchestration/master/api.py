@@ -11,7 +11,7 @@ from typing import Any
 from orchestration.errors import ScenarioError, UsageError
 from orchestration.master.execution import RunResult, execute, horizon
 from orchestration.master.scenario import FMU_DIR, Scenario, grid_problems, load_raw
-from orchestration.master.checks import output_dir_problems  # noqa: F401 - callers import the --out check from here
+from orchestration.master.checks import output_dir_problems  # callers import the --out check from here too
 from orchestration.master.structure import SystemStructure, load_interfaces, resolve, variable_step_problems
 
 

@@ -27,7 +27,7 @@ from typing import Callable
 
 import numpy as np
 
-from orchestration.errors import ModelTerminated, SimulationError, UsageError
+from orchestration.errors import ModelTerminated, UsageError
 from orchestration.fmi.calls import GET, LINEAR, MAP, MTYPES, PYTHON, PYTHON_STEP, SET, STEP, PlanCall
 from orchestration.fmi.typed import wide_error
 from orchestration.master.observers import Observer, Operations, overrides

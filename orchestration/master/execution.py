@@ -70,7 +70,7 @@ class _PyComponent:
         self.t = t0
         try:
             self.block = cls(values.params())
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise SimulationError(cs.name, t0, f"invalid parameters: {type(exc).__name__}: {exc}") from exc
         in_pos = {n: i for i, n in enumerate(v.name for v in cs.itf.of("input"))}
         out_pos = {n: i for i, n in enumerate(v.name for v in cs.itf.of("output"))}
@@ -100,7 +100,7 @@ class _PyComponent:
                     # The block's own clock, as an FMU keeps it (previous point + step size): it
                     # can differ from t0 + k*h by an ulp, and FMU and no-FMI runs must agree.
                     y = self.block.outputs(self.t, self.u)
-                except Exception as exc:  # noqa: BLE001
+                except Exception as exc:
                     raise SimulationError(name, t, f"{type(exc).__name__}: {exc}") from exc
                 self._y = y
             ext[lo:hi] = y[a:b] if contiguous else y[pos]
@@ -112,7 +112,7 @@ class _PyComponent:
         def op(t: float, dt: float) -> None:
             try:
                 block.advance(t, dt, u)
-            except Exception as exc:  # noqa: BLE001
+            except Exception as exc:
                 raise SimulationError(name, t, f"{type(exc).__name__}: {exc}") from exc
             self.t = t + dt
             self._y = None

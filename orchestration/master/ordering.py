@@ -76,15 +76,19 @@ def find_algebraic_loops(comps: list, deps) -> list[list[tuple[int, str]]]:
         if root in index:
             continue
         work = [(root, iter(graph.get(root, ())))]
-        index[root] = low[root] = counter[0]; counter[0] += 1
-        stack.append(root); on.add(root)
+        index[root] = low[root] = counter[0]
+        counter[0] += 1
+        stack.append(root)
+        on.add(root)
         while work:
             node, it = work[-1]
             nxt = next(it, None)
             if nxt is not None:
                 if nxt not in index:
-                    index[nxt] = low[nxt] = counter[0]; counter[0] += 1
-                    stack.append(nxt); on.add(nxt)
+                    index[nxt] = low[nxt] = counter[0]
+                    counter[0] += 1
+                    stack.append(nxt)
+                    on.add(nxt)
                     work.append((nxt, iter(graph.get(nxt, ()))))
                 elif nxt in on:
                     low[node] = min(low[node], index[nxt])
@@ -95,7 +99,9 @@ def find_algebraic_loops(comps: list, deps) -> list[list[tuple[int, str]]]:
             if low[node] == index[node]:
                 comp = []
                 while True:
-                    w = stack.pop(); on.discard(w); comp.append(w)
+                    w = stack.pop()
+                    on.discard(w)
+                    comp.append(w)
                     if w == node:
                         break
                 if len(comp) > 1 or node in graph.get(node, ()):
@@ -115,7 +121,9 @@ def _cycle_path(nodes: list, graph: dict) -> list:
         if nxt in seen:
             path = path[path.index(nxt):]
             break
-        path.append(nxt); seen.add(nxt); cur = nxt
+        path.append(nxt)
+        seen.add(nxt)
+        cur = nxt
     return path + [path[0]]
 
 

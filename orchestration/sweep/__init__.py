@@ -26,7 +26,7 @@ from orchestration.sweep.key import code_hash, run_key
 from orchestration.sweep.load import check_sweep_file, is_sweep_file, load_sweep
 from orchestration.sweep.metrics import METRICS, compute_metrics
 from orchestration.sweep.run import SweepResult, cmd_sweep, run_sweep
-from orchestration.sweep.runner import RUNNER_IDLE_S, RunnerDied, _Runner, close_runners, execute_run
+from orchestration.sweep.runner import RUNNER_IDLE_S, RunnerDied, close_runners, execute_run
 from orchestration.sweep.spec import (RUNS_PER_PROCESS, STATUSES, Axis, MetricSpec, Run, Sweep, SweepError,
                                       SweepOptions)
 from orchestration.sweep.store import load_run_table, read_index, write_index

@@ -147,7 +147,7 @@ def compute_metrics(columns: list[str], table: np.ndarray, specs: list[MetricSpe
             else:
                 val = resolve_dotted(m.fn)(*([t] if m.time else []), *sigs, **m.args)
                 out.update(_flatten_metric(m.name, val))
-        except Exception as exc:  # noqa: BLE001 - reported as this run's failure, naming the metric
+        except Exception as exc:  # reported as this run's failure, naming the metric
             raise ValueError(f"metric {m.name!r} ({m.fn}): {type(exc).__name__}: {exc}") from exc
     return out
 

@@ -272,7 +272,7 @@ def test_error_kinematics_e_dot_equals_G_xi_e_by_finite_difference(seed):
         np.testing.assert_allclose(edot_fd, Gxi, atol=TOL_FD)
         # Psi = xi - xi_e = Ad_{h^-1} xi_d; its derivative is psi_dot
         R, b = g(t)
-        psi = lambda tt: _body_vel(g, tt) - np.array(errs(tt)[3])  # noqa: E731
+        psi = lambda tt: _body_vel(g, tt) - np.array(errs(tt)[3])  # noqa: E731 - Psi(t) of the comment above, on one line
         psid_fd = (psi(t + 1e-4) - psi(t - 1e-4)) / 2e-4
         np.testing.assert_allclose(psid_fd, psid, atol=1e-4)
 

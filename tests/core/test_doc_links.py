@@ -153,7 +153,10 @@ def declared_dependencies(root: Path) -> dict[str, str]:
     """pyproject.toml's dependencies: name -> "" (core) or the extra that holds it."""
     from orchestration import toml_read
     project = toml_read.loads((root / "pyproject.toml").read_text())["project"]
-    name = lambda spec: re.match(r"[A-Za-z0-9_.-]+", spec).group(0).lower()
+
+    def name(spec: str) -> str:
+        return re.match(r"[A-Za-z0-9_.-]+", spec).group(0).lower()
+
     out = {name(spec): "" for spec in project["dependencies"]}
     for extra, specs in project.get("optional-dependencies", {}).items():
         out.update({name(spec): extra for spec in specs})

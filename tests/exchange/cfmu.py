@@ -151,7 +151,7 @@ def lag_xml(model_identifier: str = "lag") -> str:
     return _md(
         model_identifier, "First-order lag T*dy/dt = -y + K*u (native C stand-in)",
         '<Unit name="1"><BaseUnit/></Unit><Unit name="s"><BaseUnit s="1"/></Unit>',
-        f"""
+        """
     <ScalarVariable name="T" valueReference="0" description="time constant T &gt; 0" causality="parameter" variability="fixed"><Real start="1" unit="s"/></ScalarVariable>
     <ScalarVariable name="K" valueReference="1" description="static gain K" causality="parameter" variability="fixed"><Real start="1" unit="1"/></ScalarVariable>
     <ScalarVariable name="x0" valueReference="2" description="initial output x(0)" causality="parameter" variability="fixed"><Real start="0"/></ScalarVariable>
@@ -169,7 +169,7 @@ def saturation_1_xml(model_identifier: str = "saturation_1") -> str:
     """
     return _md(
         model_identifier, "Scalar saturation y = clip(u, lower, upper), delta = y - u (native C stand-in)", "",
-        f"""
+        """
     <ScalarVariable name="lower[1]" valueReference="0" description="lower limit" causality="parameter" variability="fixed"><Real start="-1e+30"/></ScalarVariable>
     <ScalarVariable name="upper[1]" valueReference="1" description="upper limit" causality="parameter" variability="fixed"><Real start="1e+30"/></ScalarVariable>
     <ScalarVariable name="u" valueReference="2" description="signal to saturate" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>

@@ -7,9 +7,9 @@ import pytest
 
 pytest.importorskip("pythonfmu3", reason="the FMI 3.0 face needs pythonfmu3 (pip install .[exchange])")
 
-from components.fmu.face3 import BlockSlave3  # noqa: E402
-from components.generic.linear import Lag  # noqa: E402
-from components.generic.saturation import Saturation3  # noqa: E402
+from components.fmu.face3 import BlockSlave3
+from components.generic.linear import Lag
+from components.generic.saturation import Saturation3
 
 
 class _Lag3(BlockSlave3):

@@ -13,7 +13,6 @@ the same to the bit; a String connection of a model-exchange component is refuse
 from __future__ import annotations
 
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -129,8 +129,8 @@ def test_a_host_running_other_orchestration_or_block_code_is_refused_naming_both
 
     here = orchestration_version()
     message = refused(lambda cfg: cfg["built_with"].update(orchestration="0123456789abcdef"))
-    assert message.startswith(f"this subsystem FMU was exported with orchestration version 0123456789abcdef, but "
-                              f"the orchestration package already loaded in this process (")
+    assert message.startswith("this subsystem FMU was exported with orchestration version 0123456789abcdef, but "
+                              "the orchestration package already loaded in this process (")
     assert f"has version {here};" in message and "export it again" in message
     message = refused(lambda cfg: (cfg["built_with"].update(orchestration=here),
                                    cfg["built_with"]["blocks"]["ctrl"].update(files="fedcba9876543210")))

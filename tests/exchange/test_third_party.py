@@ -8,6 +8,8 @@ error tolerance), which is what a tolerance would be for; here the only freedom 
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -23,7 +25,7 @@ C_VS_PYTHON = 0.0      # same formula, same order, same libm: bit-identical (see
 FMI3_VS_FMI2 = 0.0     # the same Python block behind both faces
 
 
-def _demo_with(tmp_path, fmu_dir, **swaps) -> "Path":
+def _demo_with(tmp_path, fmu_dir, **swaps) -> Path:
     """The shipped demo scenario with only its `fmu = ...` lines edited, beside the FMUs."""
     import shutil
 

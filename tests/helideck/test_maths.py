@@ -256,7 +256,10 @@ def test_filtered_observer_equals_qddot_form():
         t = k * h
         for f, name in ((rhs_f, "xi"), (rhs_q, "xh")):
             x = xi if name == "xi" else xh
-            k1 = f(t, x); k2 = f(t + h / 2, x + h / 2 * k1); k3 = f(t + h / 2, x + h / 2 * k2); k4 = f(t + h, x + h * k3)
+            k1 = f(t, x)
+            k2 = f(t + h / 2, x + h / 2 * k1)
+            k3 = f(t + h / 2, x + h / 2 * k2)
+            k4 = f(t + h, x + h * k3)
             x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
             if name == "xi":
                 xi = x

@@ -13,8 +13,9 @@ import pytest
 
 from orchestration import run_scenario
 from orchestration.cli import main
-from orchestration.sweep import (MetricSpec, RunnerDied, SweepError, _Runner, compute_metrics, load_run_table,
-                                 load_sweep, read_index, run_sweep)
+from orchestration.sweep import (MetricSpec, RunnerDied, SweepError, compute_metrics, load_run_table, load_sweep,
+                                 read_index, run_sweep)
+from orchestration.sweep.runner import _Runner
 
 from tests.core.helpers import scenario, toml_text
 
