@@ -77,7 +77,7 @@ def _imported_names(path: Path, name: str) -> set[str]:
 
 def _data_files(package_dir: Path) -> list[Path]:
     """Non-Python files of a package that lie outside its subpackages (caches excluded)."""
-    out = []
+    out: list[Path] = []
     for folder, dirs, names in os.walk(package_dir):
         # a subpackage counts only if it is imported; caches never
         dirs[:] = sorted(d for d in dirs

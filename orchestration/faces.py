@@ -70,4 +70,7 @@ def built_face(fmu: Path) -> tuple[str, str, str] | None:
     if found is None:
         return None
     lines = [_FACE_LINES[k].search(found[2]) for k in ("face", "block", "hash")]
-    return None if not all(lines) else tuple(m.group(1) for m in lines)
+    if not all(lines):
+        return None
+    face, block, build_hash = (m.group(1) for m in lines)
+    return face, block, build_hash

@@ -57,7 +57,7 @@ ERR_UNITS = ("rad",) * 3 + ("m",) * 3
 METHODS = {0: "proposed", 1: "method 1", 2: "method 2"}
 
 
-def make_transform(p) -> object:
+def make_transform(p) -> ProposedTransform | GlobalBoundTransform | ShiftedTransform:
     """The (eps, Xi, phi) block the parameters select (method 0, 1 or 2)."""
     a = 1.0 if p.t0_half else 2.0
     att = ExpBound(p.rho0_att, p.rhoinf_att, p.l_att)
@@ -186,8 +186,8 @@ class AuvController(Block):
         self._phi = PhiP(p.p, p.T_c, 6)
         self._alpha_f = [0.0] * 6
         self._started = False
-        self._key = None
-        self._cached = None
+        self._key: tuple[float, bytes] | None = None
+        self._cached: tuple | None = None
         self._y = np.zeros(self.n_outputs())
 
     # ---- the law -----------------------------------------------------------------------------

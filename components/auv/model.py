@@ -131,15 +131,18 @@ class RigidBody:
         self.MM = tuple(f * (p.m + a) for a in p.M_f)
         self.M = self.J + self.MM
         self.Minv = tuple(1.0 / v for v in self.M)
-        full = isinstance(p, ModelParams)
-        self.W = f * p.W if full else 0.0
-        self.B = f * p.B if full else 0.0
-        # r_B is a length, not a model coefficient: it is not scaled (the moment r_B x B scales with B).
-        self.rB = tuple(p.r_B) if full else (0.0, 0.0, 0.0)
-        self.dO1 = tuple(f * v for v in p.D_omega_lin) if full else (0.0,) * 3
-        self.dO2 = tuple(f * v for v in p.D_omega_quad) if full else (0.0,) * 3
-        self.dn1 = tuple(f * v for v in p.D_nu_lin) if full else (0.0,) * 3
-        self.dn2 = tuple(f * v for v in p.D_nu_quad) if full else (0.0,) * 3
+        if isinstance(p, ModelParams):
+            self.W, self.B = f * p.W, f * p.B
+            # r_B is a length, not a model coefficient: it is not scaled (the moment r_B x B scales with B).
+            self.rB = tuple(p.r_B)
+            self.dO1 = tuple(f * v for v in p.D_omega_lin)
+            self.dO2 = tuple(f * v for v in p.D_omega_quad)
+            self.dn1 = tuple(f * v for v in p.D_nu_lin)
+            self.dn2 = tuple(f * v for v in p.D_nu_quad)
+        else:   # inertia only: no weight, buoyancy or damping
+            self.W = self.B = 0.0
+            self.rB = (0.0, 0.0, 0.0)
+            self.dO1 = self.dO2 = self.dn1 = self.dn2 = (0.0,) * 3
 
     def forces(self, g3, xi) -> list:
         """F(g, xi) = -C(xi) xi - D(xi) xi - G(g) as a list of 6 floats.

@@ -226,7 +226,8 @@ class Block:
             params = dataclasses.replace(params, **overrides)
         if not isinstance(params, self.Params):
             raise TypeError(f"{type(self).__name__}: params expected {self.Params.__name__}, got {type(params).__name__}")
-        self.p = params
+        # Any: each subclass has its own Params dataclass, which a ClassVar[type] cannot name
+        self.p: Any = params
         self.reset()
 
     # ---- port layout -------------------------------------------------------------------------

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import traceback
 import types
-from typing import Any, ClassVar
+from typing import Any, Callable, ClassVar
 
 import numpy as np
 
@@ -37,6 +37,7 @@ class FaceCore:
     #: The face module whose files the build hash covers beside the block's (set by each face).
     FACE_MODULE: ClassVar[str] = ""
     _STATUS_ERROR: ClassVar[Any] = None
+    log: Callable[..., None]     # the library's logger, supplied by the face's slave class
     #: Methods called at every step, of which each face class gets a copy of its own: Python
     #: specialises an attribute access for the one class it meets at that place in the code, so
     #: the seven faces of an AUV run sharing one copy made every ``self._...`` in them a generic

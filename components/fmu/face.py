@@ -248,7 +248,7 @@ class BlockSlave(FaceCore, Fmi2Slave):
                 raise ValueError(f"expected {len(vrs)} values, got {len(values)}")
             entry = (list(vrs), struct.Struct(f"={len(vrs)}d").pack_into, 8 * run[0])
             self._set_runs[vrs[0]] = entry
-            entry[1](self._u, entry[2], *values)
+            entry[1](self._u, entry[2], *values)  # type: ignore[arg-type]  # an ndarray is a writable buffer
             self._y_valid = False
             return
         in_k, u = self._in_k, self._u

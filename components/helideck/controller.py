@@ -84,6 +84,7 @@ delta_r, chi-filter x_1 (3), x_2 (3); plus ``pending`` (first-sample initialisat
 from __future__ import annotations
 
 import math
+from typing import ClassVar
 
 import numpy as np
 
@@ -138,7 +139,7 @@ class HelideckStbPpc(Block):
 
     DESCRIPTION = ("Helideck PPC controller with saturation-triggered boundaries, auxiliary dynamic system "
                    "and backstepping (Li, Hu, Du 2025)")
-    Params = HelideckStbPpcParams
+    Params: ClassVar[type] = HelideckStbPpcParams   # the comparison controller below has its own
     INPUTS = _INPUTS
     OUTPUTS = _OUTPUTS
     STATE = ("x", "pending", "n_guard")

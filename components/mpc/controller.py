@@ -194,6 +194,7 @@ class MpcDesign:
         self.P[Hu, Hu] = 2.0 * p.rho_eps
         self.xl = np.concatenate([np.full(Hu, max(p.du_min, -INF)), [0.0]])
         self.xu = np.concatenate([np.full(Hu, min(p.du_max, INF)), [0.0 if p.hard_output_constraints else INF]])
+        kinds: list[tuple[str, int] | tuple[str, int, int]]   # ("u", i) or ("y_max" | "y_min", step, output)
         rows, bu0, bux, buu, bl0, blu, kinds = [], [], [], [], [], [], []
         # Not reformatted: a constraint row's upper-bound terms on one line, its lower-bound ones on the next.
         # fmt: off

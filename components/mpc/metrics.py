@@ -52,9 +52,9 @@ def timing_metrics(t, theta, theta_ref, band: float = BAND, t_sp=(10.0, 110.0), 
                    t_dy=(250.0, np.inf)) -> dict[str, float]:
     """``{"t_sp", "t_du", "t_dy"}`` [s] of one run (windows as in docs/seeds/mpc.md §6)."""
     e = np.asarray(theta, float) - np.asarray(theta_ref, float)
-    return {"t_sp": settling_time(t, e, *t_sp, band=band),
-            "t_du": settling_time(t, e, *t_du, band=band),
-            "t_dy": settling_time(t, e, *t_dy, band=band)}
+    return {"t_sp": settling_time(t, e, t_sp[0], t_sp[1], band=band),
+            "t_du": settling_time(t, e, t_du[0], t_du[1], band=band),
+            "t_dy": settling_time(t, e, t_dy[0], t_dy[1], band=band)}
 
 
 def constraint_audit(dT1, theta, surge, epsilon, u_bounds=(-2.0, 2.0), theta_bounds=(-0.2, 0.2),

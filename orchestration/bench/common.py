@@ -12,7 +12,7 @@ def median_runs(scenario: Path, repeat: int, stop: float | None = None, **kw) ->
     from orchestration.master.api import run_scenario
 
     fmu, py, prof = [], [], []
-    steps = sim = 0
+    steps, sim = 0, 0.0
     for _ in range(repeat):
         a = run_scenario(scenario, no_fmi=False, stop=stop, **kw)
         b = run_scenario(scenario, no_fmi=True, stop=stop, **kw)

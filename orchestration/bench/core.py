@@ -4,7 +4,7 @@ from __future__ import annotations
 import statistics
 import time
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 from orchestration.master.scenario import PROJECT
 
@@ -31,7 +31,7 @@ def _observer_costs(scenario: Path, repeat: int) -> Row:
     for mode, no_fmi in (("fmu", False), ("nofmi", True)):
         st = check_scenario(scenario, no_fmi=no_fmi)
         t_stop, n = horizon(st)
-        runs: dict[str, Callable[[], object]] = {
+        runs: dict[str, Callable[[], Any]] = {
             "bare": lambda: Execution(st, n, t_stop).run(),
             "off": lambda: execute(st, ticks=n),
             "on": lambda: execute(st, profile=True, ticks=n)}

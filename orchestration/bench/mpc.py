@@ -6,6 +6,8 @@ Target (issue 5): median <= 1 ms.
 """
 from __future__ import annotations
 
+from typing import Any
+
 from orchestration.master.scenario import PROJECT
 
 
@@ -14,7 +16,7 @@ def case_mpc(repeat: int) -> dict:
 
     daqp = bench(no_fmi=False, repeats=max(3, repeat), solver=0)
     osqp = bench(no_fmi=True, repeats=max(1, repeat // 2), solver=1)
-    row = {"case": "mpc: one controller step over Case A (QP included)"}
+    row: dict[str, Any] = {"case": "mpc: one controller step over Case A (QP included)"}
     for name, d in (("daqp", daqp), ("osqp", osqp)):
         for k, v in d.items():
             row[f"{name}_{k}"] = v

@@ -146,7 +146,7 @@ def port_groups(port: str, elements: list[tuple[str, str]]) -> list[Group]:
     Force + Torque; a velocity: LinearVelocity + AngularVelocity; a pose: LinearDisplacement +
     AngularDisplacement), anything else one Generic group."""
     chunks = [elements[i:i + 3] for i in range(0, len(elements), 3)] if len(elements) in (3, 6) else []
-    typed = []
+    typed: list = []
     for chunk in chunks:
         units = {u for _, u in chunk}
         if len(units) != 1 or next(iter(units)) not in TYPED:
@@ -180,7 +180,7 @@ def model_description_xml(itf) -> bytes:
         for g in groups:
             el = ET.SubElement(vg, g.type, name=g.name)
             for ref, unit in g.variables:
-                ET.SubElement(el, "Variable", ref=ref, **({"unit": unit} if unit else {}))
+                ET.SubElement(el, "Variable", {"ref": ref, **({"unit": unit} if unit else {})})
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 

@@ -98,11 +98,11 @@ def _parameter_sets(element: ET.Element, base: Path, where: str, problems: list[
                 continue
         sets += b.findall("ssd:ParameterValues/ssv:ParameterSet", NS)
         for ps in sets:
-            for p in ps.findall("ssv:Parameters/ssv:Parameter", NS):
-                name = p.get("name", "")
+            for par in ps.findall("ssv:Parameters/ssv:Parameter", NS):
+                name = par.get("name", "")
                 if prefix and name.startswith(prefix):
                     name = name[len(prefix):]
-                val = _value(p)
+                val = _value(par)
                 if val is None:
                     problems.append(f"{where}: parameter {name!r} has no value")
                     continue

@@ -226,8 +226,8 @@ def _inner_and_inputs(sub: Subsystem, problems: list[str], allow_lag: bool) -> N
             problems += filter(None, [_crossing_problem(f"connection {sname}.{src.var} -> {name}.{iname}: output",
                                                         sname, svar)])
             sub.links.append(Link(sname, svar, name, var))
-        for iname, (si, svar) in cs.string_inputs.items():
-            problems.append(f"connection {st.components[si].name}.{svar} -> {name}.{iname}: a String connection; "
+        for iname, (si, out_name) in cs.string_inputs.items():
+            problems.append(f"connection {st.components[si].name}.{out_name} -> {name}.{iname}: a String connection; "
                             f"only Float64 (FMI 2 Real) variables cross the container and its inner connections "
                             f"in this version")
         sub.baked += [(name, var, value) for var, value in cs.start_values]
@@ -386,7 +386,7 @@ def _outputs(sub: Subsystem, extra: list[str], problems: list[str]) -> None:
     for ref in extra:
         wanted += _ref_scalars(sub, ref, "output", "--output", problems)
     seen: set[str] = set()
-    by_member = {e.member: [] for e in sub.inputs}
+    by_member: dict[str, list] = {e.member: [] for e in sub.inputs}
     for e in sub.inputs:
         by_member[e.member].append(e)
     for member, vname in wanted:

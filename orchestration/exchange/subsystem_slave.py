@@ -28,7 +28,10 @@ import json
 import math
 import traceback
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
+
+if TYPE_CHECKING:   # imported when the FMU starts (below), not with this module
+    from orchestration.master.execution import Execution
 
 #: The configuration file in the FMU's resources, and the folder of the members' FMUs.
 CONFIG = "subsystem.json"
@@ -116,7 +119,7 @@ class InnerMaster:
         # inputs and parameters until the inner master exists: vr -> value
         self.held = {vr: float(v["start"]) for vr, v in self.variables.items() if v["causality"] != "output"}
         self.failure: str | None = None
-        self.run = None
+        self.run: Execution | None = None
         self.closed = False
         self.k = 0
         self.stale = True

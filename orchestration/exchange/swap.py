@@ -193,7 +193,7 @@ def swap_report(path: str | Path, swaps: dict[str, str], no_fmi: bool = False,
     overrides = dict(overrides or {})
     report = SwapReport(str(path))
     problems: list[str] = []
-    loading = {"stop": stop, "algorithm": algorithm, "strict": strict}
+    loading: dict[str, Any] = {"stop": stop, "algorithm": algorithm, "strict": strict}
     scen = load_raw(path, problems, fmu_dir, **loading)
     if scen is None:
         raise ScenarioError(problems or ["incomplete scenario"], str(path))

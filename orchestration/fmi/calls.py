@@ -138,7 +138,7 @@ class CallPath:
         buf = np.zeros(n)
         args = self.values_args(vrs, n, buf, 0)
         setf, log, call = self.set_fn, inst.log, self.set_call
-        last = [None]
+        last: list[bytes | None] = [None]
         take = ext.take   # the bound method: np.take's Python wrapper costs 1 us more per call
 
         def op(t: float) -> None:
@@ -155,7 +155,7 @@ class CallPath:
                 raise inst.call_failed(exc, call, t) from None
             if st > 1 or log.error_count:
                 inst.check(st, call, t)
-        op.plan = self.plan(SET, inst, vrs=vrs, n=n, src=src, buf=buf)
+        op.plan = self.plan(SET, inst, vrs=vrs, n=n, src=src, buf=buf)  # type: ignore[attr-defined]  # an operation carries its plan
         return op
 
     def make_get(self, inst, vrs, n: int, view: np.ndarray) -> Callable[[float], None]:
@@ -170,12 +170,12 @@ class CallPath:
                 raise inst.call_failed(exc, call, t) from None
             if st > 1 or log.error_count:
                 inst.check(st, call, t)
-        op.plan = self.plan(GET, inst, vrs=vrs, n=n, buf=view)
+        op.plan = self.plan(GET, inst, vrs=vrs, n=n, buf=view)  # type: ignore[attr-defined]  # an operation carries its plan
         return op
 
     def make_step(self, inst) -> Callable[[float, float], None]:
         op = self._make_step(inst)
-        op.plan = self.plan(STEP, inst)
+        op.plan = self.plan(STEP, inst)  # type: ignore[attr-defined]  # an operation carries its plan
         return op
 
     def _make_step(self, inst) -> Callable[[float, float], None]:
@@ -268,7 +268,8 @@ class Fmi3Ctypes(CallPath):
     def __init__(self, c, set_fn, get_fn, do_fn):
         super().__init__(c, set_fn, get_fn, do_fn)
         # fmi3DoStep's outputs: eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime
-        self.flags = [ctypes.c_bool(False), ctypes.c_bool(False), ctypes.c_bool(False), ctypes.c_double(0.0)]
+        self.flags: list[ctypes.c_bool | ctypes.c_double] = [ctypes.c_bool(False), ctypes.c_bool(False),
+                                                            ctypes.c_bool(False), ctypes.c_double(0.0)]
 
     def values_args(self, vrs, n, values, which):
         # len(vrs) < n where the batch holds an array: one reference, all its elements

@@ -16,10 +16,13 @@ import zipfile
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from orchestration.fmi.archive import ArchiveError, check_members
 from orchestration.fmi.vartypes import NOT_EXCHANGED, machine_type
+
+if TYPE_CHECKING:
+    from components.core.block import Block
 
 _INDEXED = re.compile(r"^(.*)\[([0-9]+)\]$")   # a vector element of FMI 2 / our blocks: x[3]
 CO_SIMULATION, MODEL_EXCHANGE = "co-simulation", "model-exchange"
@@ -434,7 +437,7 @@ def _num(text: str | None, tname: str) -> Any:
     return text
 
 
-def from_block(block_cls: type, source: str = "") -> Interface:
+def from_block(block_cls: type[Block], source: str = "") -> Interface:
     """Interface of a Python block class, laid out exactly as its generated FMU would be."""
     from components.core.block import param_specs
 

@@ -13,7 +13,7 @@ crash the process).
 from __future__ import annotations
 
 import ctypes
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
@@ -34,6 +34,12 @@ class FmuInstance:
 
     prefix = "fmi2"
     fmi3 = False
+    # Set by a subclass's _open: FMPy's wrapper and its key in the loader, the FMI function table
+    # (name -> function) and the instance pointer.
+    fmu: Any
+    _wrapper_key: Any
+    _f: dict[str, Any]
+    c: Any
 
     def __init__(self, cs, loader: FmuLoader):
         self.name = cs.name
@@ -292,7 +298,7 @@ class ModelExchangeInstance(ModelExchangeSlot):
         loader.logs.listen(log)
         super().__init__(cs, log, loader.logs.fmi2_callbacks())
 
-    def close(self, failed: bool) -> None:
+    def close(self, failed: bool = False) -> None:
         self.loader.logs.forget(self.log)
         super().close(failed)
 
@@ -301,6 +307,7 @@ def open_fmu(cs, loader: FmuLoader, t0: float, stop: float, opened: list) -> Fmu
     """Extract and instantiate one component's FMU and enter its initialisation mode (left by
     ``exit_initialization``). The instance is appended to ``opened`` before it is instantiated, so
     one whose initialisation fails is still released."""
+    cls: type[FmuInstance] | type[ModelExchangeInstance]
     if cs.interface == MODEL_EXCHANGE:
         cls = ModelExchangeInstance
     else:

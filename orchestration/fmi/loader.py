@@ -226,8 +226,7 @@ class FmuLoader:
         """PythonFMU inserts its resources folder at the front of ``sys.path`` at every instantiation
         (defect C); with extractions reused per process, the copies are exact duplicates: keep the
         first of each, so a long sweep's ``sys.path`` stays one entry per FMU file."""
-        seen: set[str] = set()
-        sys.path[:] = [p for p in sys.path if not (p in seen or seen.add(p))]
+        sys.path[:] = list(dict.fromkeys(sys.path))   # the first of each, in order
 
 
 def load_library(cls, component: str, **kwargs):

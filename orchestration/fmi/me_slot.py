@@ -203,10 +203,10 @@ class ModelExchangeSlot:
         if typed.groups(self.cs.itf, names) is not None:
             get = typed.split_get(self, names, ext, lo)
 
-            def op(t: float) -> None:
+            def op_typed(t: float) -> None:
                 with me._calls("getting outputs", t):
                     get(t)
-            return _called_back(op)
+            return _called_back(op_typed)
         vrs = batch_vrs(self.cs.itf, names)
         n = len(names)
 

@@ -282,7 +282,7 @@ class ModelExchangeFmu:
                 out.append(self._typed("get", v.type)([v.valueReference])[0])
         return out
 
-    def set_real(self, vrs: Sequence[int], values: Sequence[float]) -> None:
+    def set_real(self, vrs: Sequence[int], values: Sequence[float] | np.ndarray) -> None:
         """Set Real (Float64) inputs now; they are held until the next call. A change restarts the
         solver, and is an input event where an event iteration must see it (module docstring)."""
         vrs, values = list(vrs), [float(x) for x in values]

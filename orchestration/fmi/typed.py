@@ -15,13 +15,16 @@ initialisation; a String-to-String connection gets and sets its texts once per t
 from __future__ import annotations
 
 import ctypes
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
 from orchestration.errors import SimulationError
 from orchestration.fmi.arrays import batch_vrs
 from orchestration.fmi.calls import GET, SET, PlanCall, address, handle
+
+if TYPE_CHECKING:
+    from orchestration.fmi.describe import Variable
 
 #: FMI 2 function suffix and C type per machine type (fmi2Boolean is a C int).
 _FMI2 = {"Float64": ("Real", ctypes.c_double), "Int32": ("Integer", ctypes.c_int),
@@ -90,7 +93,8 @@ def make_set(inst, mtype: str, names: list[str], ext: np.ndarray, src: np.ndarra
     view = np.ctypeslib.as_array(values)
     buf = np.zeros(n)
     args = _args(inst, vrs, n, values)
-    log, last, take = inst.log, [None], ext.take
+    last: list[bytes | None] = [None]
+    log, take = inst.log, ext.take
 
     def op(t: float) -> None:
         take(src, None, buf)
@@ -102,7 +106,7 @@ def make_set(inst, mtype: str, names: list[str], ext: np.ndarray, src: np.ndarra
         st = fn(*args)
         if st > 1 or log.error_count:
             inst.check(st, call, t)
-    op.plan = _plan(SET, inst, mtype, fn, ctype, call, vrs=vrs, n=n, src=src, buf=buf, values=values,
+    op.plan = _plan(SET, inst, mtype, fn, ctype, call, vrs=vrs, n=n, src=src, buf=buf, values=values,  # type: ignore[attr-defined]  # an operation carries its plan
                     names=tuple(names))
     return op
 
@@ -127,7 +131,7 @@ def make_get(inst, mtype: str, names: list[str], ext: np.ndarray, pos: np.ndarra
             k = int(np.flatnonzero(np.abs(ext[pos]) > _EXACT)[0])
             raise SimulationError(inst.name, t, f"{mtype} value {int(view[k])} is beyond 2^53, which the master's "
                                   f"value array cannot hold exactly", names[k])
-    op.plan = _plan(GET, inst, mtype, fn, ctype, call, vrs=vrs, n=n, dst=np.asarray(pos, dtype=np.intp),
+    op.plan = _plan(GET, inst, mtype, fn, ctype, call, vrs=vrs, n=n, dst=np.asarray(pos, dtype=np.intp),  # type: ignore[attr-defined]  # as above
                     values=values, names=tuple(names), wide=wide, vtype=mtype)
     return op
 
@@ -201,7 +205,7 @@ def _joined_plan(op, ops) -> None:
         op.plan = [pc for o in ops for pc in o.plan]
 
 
-def set_strings(inst, pairs: list[tuple[object, str]], t: float) -> None:
+def set_strings(inst, pairs: list[tuple[Variable, str]], t: float) -> None:
     """Set String variables (parameters, fixed inputs) in one call, before initialisation."""
     if not pairs:
         return

@@ -146,7 +146,8 @@ class Execution:
         self.at = [0]                     # the tick being run (set at chunk ends and on an exception)
         # recorded String outputs: "comp.var" -> [(t, text)] at t0 and at every change
         self.string_log: dict[str, list[tuple[float, str]]] = {f"{st.components[ci].name}.{v}": [] for ci, v in st.strings}
-        self.loop, self.loop_note = "", None    # "c" or "python", and why not C (master/cloop.py)
+        self.loop = ""                        # "c" or "python"
+        self.loop_note: str | None = None     # why not C (master/cloop.py)
         self.loop_callbacks: str | None = None  # on the C loop: what it calls back in Python, and why
         self.runner: cloop.CTicks | None = None
 
@@ -300,7 +301,7 @@ class Execution:
             self._loop = (ctx, first, rest, recs)
             multirate = any(c.step_multiple > 1 for c in comps)
             spans = _span_multirate if multirate else _span
-            first_ops, rest_ops = (_unpacked(o, comps, multirate) for o in (first, rest))
+            first_ops, rest_ops = _unpacked(first, comps, multirate), _unpacked(rest, comps, multirate)
 
             def span0(k, k_end):
                 spans(k, k_end, *first_ops, ctx)
@@ -544,7 +545,7 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
 def _run_info(res: RunResult, st: SystemStructure, t_stop: float) -> dict:
     """What run.json says about a run."""
     scen, error = st.scenario, res.error
-    info = {"scenario": str(scen.source), "mode": "no-fmi" if st.no_fmi else "fmu", "ok": res.ok,
+    info: dict[str, Any] = {"scenario": str(scen.source), "mode": "no-fmi" if st.no_fmi else "fmu", "ok": res.ok,
             "error": None if error is None else {"component": error.component, "time": error.time,
                                                  "variable": error.variable, "message": error.message},
             "start": scen.start, "stop": t_stop, "step": scen.step, "steps_done": res.steps,

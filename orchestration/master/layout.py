@@ -122,7 +122,7 @@ class ValueLayout:
                 ext[d] = tr.apply(ext[r:r + 1])[0]
             setter(t)
         if hasattr(setter, "plan"):
-            op.plan = [self._transform_call(ci, nm, first_tick) for nm in mine] + setter.plan
+            op.plan = [self._transform_call(ci, nm, first_tick) for nm in mine] + setter.plan  # type: ignore[attr-defined]  # an operation carries its plan
         return op
 
     def _transform_call(self, ci: int, nm: str, first_tick: bool) -> PlanCall:

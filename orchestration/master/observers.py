@@ -33,7 +33,7 @@ import sys
 import threading
 import time as _time
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 from orchestration.errors import RunInterrupted, RunTimeout, SimulationError
 
@@ -160,7 +160,7 @@ class InterruptGuard(Observer):
 
     def __init__(self) -> None:
         self.requested = False
-        self._previous = None
+        self._previous: Any = None     # the SIGINT handler replaced (signal.signal's return value)
 
     def on_start(self, info: RunInfo) -> None:
         if threading.current_thread() is not threading.main_thread():
@@ -198,7 +198,7 @@ class TimeBudget(Observer):
     def __init__(self, seconds: float, abort: Callable[[RunTimeout], None], grace: float = 2.0):
         self.seconds, self.abort, self.grace = float(seconds), abort, float(grace)
         self._done = threading.Event()
-        self.last_t = None
+        self.last_t: float | None = None
 
     def on_start(self, info: RunInfo) -> None:
         self.last_t = info.t0

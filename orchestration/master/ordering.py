@@ -146,7 +146,7 @@ def schedule(comps: list, deps, algorithm: str):
         return phase_a, phase_b
     # Component order: Kahn on "A feeds a feedthrough input of B" (declaration order breaks ties);
     # a component-level cycle that is not a variable-level loop is resolved by the greedy rounds.
-    succ = {i: set() for i in range(n)}
+    succ: dict[int, set[int]] = {i: set() for i in range(n)}
     indeg = [0] * n
     for di, cs in enumerate(comps):
         for iname, src in cs.inputs.items():
@@ -166,7 +166,7 @@ def schedule(comps: list, deps, algorithm: str):
 
     got: set[tuple[int, str]] = set()
     is_set: set[tuple[int, str]] = set()
-    phase_a: list[tuple[int, str, list[str]]] = []
+    phase_a = []   # (component, "get" | "set", variables), as in the Jacobi branch
 
     def available(src) -> bool:   # src: a structure.Source
         return src.kind != "output" or (src.comp, src.var) in got

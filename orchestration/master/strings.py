@@ -10,17 +10,17 @@ back as their Python closures (master/cloop.py).
 """
 from __future__ import annotations
 
-from typing import Callable
+from typing import Callable, Sequence
 
 from orchestration.fmi.typed import make_get_strings, make_set_strings
 
 
-def string_transfers(comps: list, adapters: list) -> list[tuple[int, str, Callable[[float], None]]]:
+def string_transfers(comps: Sequence, adapters: Sequence) -> list[tuple[int, str, Callable[[float], None]]]:
     """String-to-String connections, moved once per tick at the end of phase A (every output of
     the tick has been got, nothing has stepped): one batched get per source and one batched set
     per destination. A String that feeds through to a String output reaches the next reader one
     tick later (Strings take no part in the ordering of phase A). [] when the scenario has none."""
-    out = []
+    out: list[tuple[int, str, Callable[[float], None]]] = []
     for di, cs in enumerate(comps):
         if not cs.string_inputs:
             continue
@@ -37,7 +37,7 @@ def string_transfers(comps: list, adapters: list) -> list[tuple[int, str, Callab
             for get, _dnames in gets:
                 texts += get(t)
             put(texts, t)
-        op.python_only = "String connection"
+        op.python_only = "String connection"  # type: ignore[attr-defined]  # an operation carries its plan
         out.append((di, "set", op))
     return out
 
@@ -49,7 +49,7 @@ def string_records(st, adapters: list, log: dict[str, list[tuple[float, str]]]
     by_comp: dict[int, list[str]] = {}
     for ci, var in st.strings:
         by_comp.setdefault(ci, []).append(var)
-    out = []
+    out: list[tuple[int, str, Callable[[float], None]]] = []
     for ci, names in by_comp.items():
         get = make_get_strings(adapters[ci], names)
         logs = [log[f"{st.components[ci].name}.{n}"] for n in names]
@@ -58,7 +58,7 @@ def string_records(st, adapters: list, log: dict[str, list[tuple[float, str]]]
             for entries, text in zip(logs, get(t)):
                 if not entries or entries[-1][1] != text:
                     entries.append((t, text))
-        op.python_only = "recorded String output"
+        op.python_only = "recorded String output"  # type: ignore[attr-defined]  # an operation carries its plan
         out.append((ci, "get", op))
     return out
 

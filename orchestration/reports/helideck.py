@@ -124,7 +124,7 @@ def _checks(name, res):
                     bool(np.all(rel < np.array([0.10, 0.60, 0.60])))))
     elif t[-1] > T_CONV:
         rel = hm.relative_rms_error(t, f[:, 0], fh[:, 0], f[:, 0], T_CONV, np.inf)
-        ok = rel < 0.05 if name in ("ss2", "ss2_9kN") else True
+        ok = bool(rel < 0.05) if name in ("ss2", "ss2_9kN") else True
         out.append(("4a rms(f1 - f1_hat)/rms(f1) after 20 s [%]; rms(f1 - f1_hat) [N]",
                     f"{_g(100 * rel)}; {_g(hm.rms(t, f[:, 0] - fh[:, 0], T_CONV)[()])}",
                     "5 % (SS2)" if name in ("ss2", "ss2_9kN") else "info", ok))

@@ -221,11 +221,11 @@ def _grid_axis(where: str, name: str, kind: str, v: Any, problems: list[str]) ->
         problems.append(f"{where}: range expected [start, stop] or [start, stop, step] of integers "
                         f"(stop excluded, as Python's range), got {v!r}")
         return None
-    vals = tuple(range(*v))
-    if not vals:
+    ints = tuple(range(*v))
+    if not ints:
         problems.append(f"{where}: range {v!r} is empty (stop is excluded, as in Python's range)")
         return None
-    return Axis(name, kind, v, vals)
+    return Axis(name, kind, v, ints)
 
 
 def _random_axis(where: str, name: str, kind: str, v: Any, problems: list[str]) -> Axis | None:

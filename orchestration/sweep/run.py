@@ -13,6 +13,7 @@ import sys
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from orchestration.errors import EXIT_FAIL, EXIT_OK, UsageError, counted
 from orchestration.master.api import output_dir_problems
@@ -148,7 +149,7 @@ class _Collector:
         self.executed: list[int] = []
         self.failed = sum(r["status"] not in ("ok", "pending") for r in records)
         self.last_index = _time.perf_counter()
-        self.bar = None
+        self.bar: Any = None    # a tqdm bar while the sweep runs
 
     def open_bar(self) -> None:
         try:

@@ -30,7 +30,7 @@ import tempfile
 import threading
 import time as _time
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
@@ -143,7 +143,7 @@ class _Runner:
         self.proc: subprocess.Popen | None = None
         self.count = 0
         self.hello: dict = {}
-        self._err = None
+        self._err: IO[bytes] | None = None
         self._tmp: str | None = None
 
     def start(self) -> None:

@@ -20,7 +20,7 @@ from orchestration.sweep.metrics import compute_metrics
 from orchestration.sweep.spec import STATUSES, Run, Sweep
 
 
-def write_atomic(path: Path, write: Callable[[Path], None]) -> None:
+def write_atomic(path: Path, write: Callable[[Path], object]) -> None:
     tmp = path.with_name(path.name + ".tmp")
     write(tmp)
     os.replace(tmp, path)
