@@ -15,13 +15,15 @@ PYTHONS  ?= 3.10 3.11 3.12 3.13
 find_python = { python$(1) -c '' 2>/dev/null && command -v python$(1); } || \
 	ls -d $$(pyenv root 2>/dev/null)/versions/$(1).*/bin/python 2>/dev/null | sort -V | tail -1
 
-.PHONY: help venv fmus run test test-all test-matrix bench check auv helideck mpc catalogue clean
+.PHONY: help venv fmus run lint test test-all test-oldest test-matrix bench check auv helideck mpc catalogue clean
 
 help:
 	@echo "make run       build what is needed and run the default scenario ($(SCENARIO))"
 	@echo "make venv      create .venv and install the package with every extra (make venv CONSTRAINTS= for the newest releases)"
+	@echo "make lint      ruff check, ruff format --check and mypy, as pyproject.toml configures them (CI runs it first)"
 	@echo "make test      run the test suite (what CI runs)"
 	@echo "make test-all  the test suite including the long runs marked slow"
+	@echo "make test-oldest   on Python $(OLDEST) if installed: every test module collected, tests/core and the String tests run (CI)"
 	@echo "make test-matrix   the suite on every supported Python found ($(PYTHONS)), one .venv-X.Y each"
 	@echo "make fmus      build every block as an FMU into fmus/ (only what changed)"
 	@echo "make bench     benchmarks: FMU vs no-FMI, real-time factors"
@@ -49,11 +51,32 @@ fmus: fmus/.built
 run: fmus
 	$(VPY) -m orchestration run $(SCENARIO)
 
+# docs/development.md: the rules and the type-checking level.
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy
+
 test: fmus
 	$(VPY) -m pytest -q -n $(JOBS) -m "not slow"
 
 test-all: fmus
 	$(VPY) -m pytest -q -n $(JOBS)
+
+# CI's check of the oldest promised Python, in its own venv (.venv-3.10), skipped where it is not
+# installed: collecting the whole suite imports every test module (a module-level import that
+# 3.10 lacks fails here), then the tests of reading files and running FMUs run. A few minutes,
+# where the whole suite would double CI's time (docs/development.md).
+OLDEST       ?= $(firstword $(PYTHONS))
+OLDEST_TESTS ?= tests/core tests/exchange/test_strings.py
+test-oldest:
+	@py=$$($(call find_python,$(OLDEST))); \
+	if [ -z "$$py" ]; then echo "test-oldest: Python $(OLDEST) not found, skipped"; exit 0; fi; \
+	echo "test-oldest: Python $(OLDEST) ($$py) in $(VENV)-$(OLDEST)"; \
+	$(MAKE) --no-print-directory fmus PY=$$py VENV=$(VENV)-$(OLDEST) CONSTRAINTS=$(CONSTRAINTS) && \
+	{ $(VENV)-$(OLDEST)/bin/python -m pytest -q --collect-only > $(VENV)-$(OLDEST).collect 2>&1 \
+	  || { cat $(VENV)-$(OLDEST).collect; exit 1; }; tail -n 1 $(VENV)-$(OLDEST).collect; } && \
+	$(VENV)-$(OLDEST)/bin/python -m pytest -q -n $(JOBS) -m "not slow" $(OLDEST_TESTS)
 
 # Not part of CI. Each Python gets its own venv (.venv-X.Y) and log (.venv-X.Y.log); the summary
 # gives pytest's closing line per Python. The FMUs in fmus/ are shared: they hold no compiled
