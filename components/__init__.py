@@ -8,9 +8,16 @@ runs and hashes them (the build hash of its FMU).
 from __future__ import annotations
 
 import hashlib
+from importlib import metadata
 from pathlib import Path
 
-__version__ = "0.1.0"
+#: The distribution whose metadata holds the version (pyproject.toml's [project] name and version,
+#: the one place the version is written).
+DISTRIBUTION = "marine-fmu"
+try:
+    __version__ = metadata.version(DISTRIBUTION)
+except metadata.PackageNotFoundError:   # not installed: an FMU's copy of this package on a foreign host
+    __version__ = "0+unknown"
 
 _ROOT = Path(__file__).resolve().parent
 _HASHES: dict[Path, str] = {}

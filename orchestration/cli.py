@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from components import __version__
 from orchestration.errors import (EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, RunInterrupted, ScenarioError,
                                   UsageError, counted)
 from orchestration.master.scenario import FMU_DIR, PROJECT
@@ -377,6 +378,7 @@ def make_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m orchestration",
                                  description="Co-simulate marine control blocks (FMI 2.0/3.0) from scenario files.",
                                  epilog=EXIT_CODES_HELP)
+    ap.add_argument("--version", action="version", version=f"marine-fmu {__version__}")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
 
     p = sub.add_parser("run", help="check, then run a scenario; write results (CSV, NPZ, run.json) and a plot",
