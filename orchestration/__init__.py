@@ -1,13 +1,28 @@
 """The FMPy-based co-simulation master: Scenario -> SystemStructure -> Execution -> Recorder.
 
-    from orchestration import run_scenario
+    from orchestration import exit_process, run_scenario
     res = run_scenario("scenarios/demo/lag_loop.toml", no_fmi=False, out_dir="results/demo")
     res.ok, res.error, res.time, res.signal("plant.y")
+    exit_process(0 if res.ok else 1)
+
+``__all__`` is the public API (docs/python-api.md): what a script needs to check and run a
+scenario, read its result, tell the failures apart and end the process. Everything else is
+reachable by its module path but may change without notice.
 """
+from components import __version__
+from orchestration.errors import (EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, ModelTerminated, RunInterrupted,
+                                  RunTimeout, ScenarioError, SimulationError, UsageError)
+from orchestration.fmi.loader import exit_process
 from orchestration.master.api import check_scenario, run_scenario
-from orchestration.errors import ScenarioError, SimulationError, UsageError
-from orchestration.master.execution import RunResult, exit_process
+from orchestration.master.result import RunResult
 from orchestration.master.scenario import load as load_scenario
 
-__all__ = ["check_scenario", "run_scenario", "load_scenario", "RunResult", "ScenarioError",
-           "SimulationError", "UsageError", "exit_process"]
+__all__ = [
+    "__version__",
+    # check and run
+    "check_scenario", "run_scenario", "load_scenario", "RunResult",
+    # errors: bad input (exit 2) and a failed run (exit 1, also returned in RunResult.error)
+    "ScenarioError", "UsageError", "SimulationError", "ModelTerminated", "RunInterrupted", "RunTimeout",
+    # ending a process that loaded FMUs, with the command line's exit codes
+    "exit_process", "EXIT_OK", "EXIT_FAIL", "EXIT_USAGE", "EXIT_INTERRUPTED",
+]
