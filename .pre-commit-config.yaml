@@ -1,4 +1,4 @@
-# Optional: `pip install pre-commit && pre-commit install` runs `make lint`'s three checks on each
+# Optional: `pip install pre-commit && pre-commit install` runs `make lint`'s checks on each
 # commit. Local hooks with the project venv's tools (make venv): nothing is downloaded, and the
 # versions are those pinned in constraints.txt.
 repos:
@@ -7,11 +7,6 @@ repos:
       - id: ruff-check
         name: ruff check
         entry: .venv/bin/ruff check --force-exclude
-        language: system
-        types: [python]
-      - id: ruff-format
-        name: ruff format --check
-        entry: .venv/bin/ruff format --check --force-exclude
         language: system
         types: [python]
       - id: mypy

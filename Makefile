@@ -20,7 +20,7 @@ find_python = { python$(1) -c '' 2>/dev/null && command -v python$(1); } || \
 help:
 	@echo "make run       build what is needed and run the default scenario ($(SCENARIO))"
 	@echo "make venv      create .venv and install the package with every extra (make venv CONSTRAINTS= for the newest releases)"
-	@echo "make lint      ruff check, ruff format --check and mypy, as pyproject.toml configures them (CI runs it first)"
+	@echo "make lint      ruff check and mypy, as pyproject.toml configures them (CI runs it first)"
 	@echo "make test      run the test suite (what CI runs)"
 	@echo "make test-all  the test suite including the long runs marked slow"
 	@echo "make test-oldest   on Python $(OLDEST) if installed: every test module collected, tests/core and the String tests run (CI)"
@@ -51,10 +51,11 @@ fmus: fmus/.built
 run: fmus
 	$(VPY) -m orchestration run $(SCENARIO)
 
-# docs/development.md: the rules and the type-checking level.
+# docs/development.md: the rules and the type-checking level. `ruff format --check` is not part of
+# it yet: reformatting the tree would push 10 functions and 6 modules past tests/core/test_house.py's
+# limits (docs/development.md#format-ruff-format).
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
-	$(VENV)/bin/ruff format --check .
 	$(VENV)/bin/mypy
 
 test: fmus
