@@ -9,13 +9,20 @@
 scenario, read its result, tell the failures apart and end the process. Everything else is
 reachable by its module path but may change without notice.
 """
-from components import __version__
-from orchestration.errors import (EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, ModelTerminated, RunInterrupted,
-                                  RunTimeout, ScenarioError, SimulationError, UsageError)
-from orchestration.fmi.loader import exit_process
-from orchestration.master.api import check_scenario, run_scenario
-from orchestration.master.result import RunResult
-from orchestration.master.scenario import load as load_scenario
+import time as _time
+
+#: When the package was first imported (``time.monotonic()``): the command line's ``--timeout``
+#: counts from here, so its limit is the command's wall time, imports and loading included.
+STARTED = _time.monotonic()
+
+# E402: the imports below come after STARTED, which must be read before they run.
+from components import __version__  # noqa: E402 - after STARTED
+from orchestration.errors import (EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, ModelTerminated,  # noqa: E402 - after STARTED
+                                  RunInterrupted, RunTimeout, ScenarioError, SimulationError, UsageError)
+from orchestration.fmi.loader import exit_process  # noqa: E402 - after STARTED
+from orchestration.master.api import check_scenario, run_scenario  # noqa: E402 - after STARTED
+from orchestration.master.result import RunResult  # noqa: E402 - after STARTED
+from orchestration.master.scenario import load as load_scenario  # noqa: E402 - after STARTED
 
 __all__ = [
     "__version__",

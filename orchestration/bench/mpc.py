@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from orchestration.master.scenario import PROJECT
+from orchestration.paths import PROJECT
 
 
 def case_mpc(repeat: int) -> dict:

@@ -25,37 +25,45 @@ import sys
 import time as _time
 from math import gcd
 from pathlib import Path
-from typing import Any, Callable, NamedTuple, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from orchestration.errors import EXIT_FAIL, ModelTerminated, RunInterrupted, SimulationError
+from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.instance import open_fmu
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master import cloop
 from orchestration.master.initialisation import initialise
+from orchestration.master.kinds import LoopKind
 from orchestration.master.layout import ValueLayout
 from orchestration.master.observers import (InterruptGuard, Observer, Operations, Progress, RunEnd, RunInfo,
                                             TimeBudget, overrides)
 from orchestration.master.profiling import Profiler
 from orchestration.master.recorder import Recorder, write_json
 from orchestration.master.result import RunResult
+from orchestration.master.scenario import tick_count
+from orchestration.master.spans import (Context, last_tick, record, span as span_single, span_multirate, unpacked,
+                                        with_status)
 from orchestration.master.strings import string_records, string_transfers
 from orchestration.master.structure import CompStructure, SystemStructure
+from orchestration.runstatus import MASTER, on_rescue, status as run_status
 
 # Imported from here by the commands and scripts (``from orchestration.master.execution import exit_main``).
 __all__ = ["Execution", "RunResult", "execute", "horizon", "exit_main", "exit_process", "fmu_libraries_loaded"]
 
-# A chunk of ticks between two observer calls lasts about CHUNK_S of wall time.
+# A chunk of ticks between two observer calls lasts about CHUNK_S of wall time, and never much more
+# than CHUNK_MAX_S (it ends after the tick that passes it, in C as in Python).
 CHUNK_S = 0.02
+CHUNK_MAX_S = 0.1
 MAX_CHUNK = 1 << 16
 
 
 # ============================================================================================
 # the no-FMI adapter: a block's Python class
 # ============================================================================================
-class _PyComponent:
-    """A block's Python class driven directly (the no-FMI mode)."""
+class _PyComponent(ComponentAdapter):
+    """A block's Python class driven directly (the no-FMI mode): the FMU's twin without FMI."""
 
     def __init__(self, cs: CompStructure, t0: float, stop: float):
         from components.core.block import ParamValues
@@ -142,14 +150,16 @@ class Execution:
         self.observers = list(observers)
         self.loader = loader if loader is not None else default_loader()
         self.layout = ValueLayout(st)
-        self.adapters: list[Any] = []
+        self.adapters: list[ComponentAdapter] = []
         self.at = [0]                     # the tick being run (set at chunk ends and on an exception)
         # recorded String outputs: "comp.var" -> [(t, text)] at t0 and at every change
         self.string_log: dict[str, list[tuple[float, str]]] = {f"{st.components[ci].name}.{v}": [] for ci, v in st.strings}
-        self.loop = ""                        # "c" or "python"
-        self.loop_note: str | None = None     # why not C (master/cloop.py)
+        self.loop: LoopKind = ""                # "c" or "python" once the ticks start (master/cloop.py)
+        self.loop_note: str | None = None       # why not C
         self.loop_callbacks: str | None = None  # on the C loop: what it calls back in Python, and why
         self.runner: cloop.CTicks | None = None
+        # (context, first, rest, recorders) once the ticks start: what an early end needs
+        self._loop: tuple[Context, Operations, Operations, list] | None = None
 
     def run(self) -> RunEnd:
         error: SimulationError | None = None
@@ -159,6 +169,8 @@ class Execution:
         gc_was_enabled = gc.isenabled()
         try:
             info = RunInfo(self.st, self.n_ticks, self.t0, self.h, self.t_stop, self.layout.columns)
+            run_status().begin_run()
+            run_status().at("(master)", "", self.t0)
             for o in self.observers:
                 o.on_start(info)
             self._open()
@@ -187,6 +199,9 @@ class Execution:
             if gc_was_enabled:
                 gc.enable()
             t_end = _time.perf_counter()
+            for o in self.observers:
+                if overrides(o, "on_loop_end"):
+                    o.on_loop_end()
             self._close(error is not None)
             end = RunEnd(self.at[0], error, t_end - wall0, (loop0 if loop0 is not None else t_end) - wall0,
                          t_end - loop0 if loop0 is not None else 0.0, terminated if error is None else None)
@@ -285,7 +300,7 @@ class Execution:
         rec, every, recs = self._recording()
         hooks = [o.on_step_done for o in self.observers if overrides(o, "on_step_done")]
         comps = self.st.components
-        ctx = _Context(t0, h, n, lay.ext, lay.ext[:lay.n_out], lay.nonfinite_error, rec, every, lay.rec_pos,
+        ctx = Context(t0, h, n, lay.ext, lay.ext[:lay.n_out], lay.nonfinite_error, rec, every, lay.rec_pos,
                        lay.prev_dst if lay.has_delayed else None, lay.prev_src, at)
         self.loop_note = cloop.unsupported(self.observers, self.st.no_fmi)
         if self.loop_note is None:
@@ -298,16 +313,20 @@ class Execution:
         else:
             self.loop = "python"
             first, rest = self._instrumented(first, rest)
+            if not self.st.no_fmi:   # the C loop writes the status record itself; --no-fmi runs no native code
+                same = rest is first
+                first = with_status(first, comps, run_status())
+                rest = first if same else with_status(rest, comps, run_status())
             self._loop = (ctx, first, rest, recs)
             multirate = any(c.step_multiple > 1 for c in comps)
-            spans = _span_multirate if multirate else _span
-            first_ops, rest_ops = _unpacked(first, comps, multirate), _unpacked(rest, comps, multirate)
+            spans = span_multirate if multirate else span_single
+            first_ops, rest_ops = unpacked(first, comps, multirate), unpacked(rest, comps, multirate)
 
-            def span0(k, k_end):
-                spans(k, k_end, *first_ops, ctx)
+            def span0(k, k_end, max_wall=math.inf):
+                return spans(k, k_end, *first_ops, ctx, _time.perf_counter() + max_wall)
 
-            def span(k, k_end):
-                spans(k, k_end, *rest_ops, ctx)
+            def span(k, k_end, max_wall=math.inf):
+                return spans(k, k_end, *rest_ops, ctx, _time.perf_counter() + max_wall)
         if n > 0:
             span0(0, 1)
             k, chunk = 1, 16
@@ -315,12 +334,16 @@ class Execution:
             while k < n:
                 k_end = min(n, k + chunk)
                 c0 = pc()
-                span(k, k_end)
-                k = at[0] = k_end
+                # A chunk also ends after CHUNK_MAX_S of wall time, at a tick boundary: an FMU
+                # that turns slow mid-run cannot hold the observers off for a chunk sized for
+                # fast steps.
+                k = at[0] = span(k, k_end, CHUNK_MAX_S)
                 # Chunks of about CHUNK_S: observers are called often enough for a bar and a Ctrl-C
                 # to answer at once, and rarely enough to cost nothing per tick.
                 dt = pc() - c0
-                if dt < CHUNK_S and chunk < MAX_CHUNK:
+                if k < k_end:
+                    chunk = max(1, chunk // 4)
+                elif dt < CHUNK_S and chunk < MAX_CHUNK:
                     chunk *= 2
                 elif dt > 4 * CHUNK_S and chunk > 1:
                     chunk //= 2
@@ -332,9 +355,9 @@ class Execution:
         at[0] = n
         if self.loop == "c":
             self.runner.last(n)
-            _record(n, t0 + n * h, ctx, recs)
+            record(n, t0 + n * h, ctx, recs)
         else:
-            _last_tick(t0 + n * h, (first_ops if n == 0 else rest_ops)[0], ctx, recs, multirate)
+            last_tick(t0 + n * h, (first_ops if n == 0 else rest_ops)[0], ctx, recs, multirate)
 
     def deliver_pending(self) -> None:
         """Hand the rows the C loop recorded in the current chunk to the recorders (the time
@@ -348,7 +371,7 @@ class Execution:
         the components after it in phase B still take that step, then phase A of tick k + 1
         gets every output and its row is recorded (as FMPy records the state after the step
         that asked), and the run ends there. Re-raises ``exc`` when it came before the loop."""
-        loop = getattr(self, "_loop", None)
+        loop = self._loop
         names = [c.name for c in self.st.components]
         if loop is None or exc.component not in names:
             raise exc
@@ -358,7 +381,7 @@ class Execution:
         if self.loop == "c":
             self.runner.finish(k, names.index(exc.component))
             self.at[0] = k + 1
-            _record(k + 1, self.t0 + (k + 1) * h, ctx, recs)
+            record(k + 1, self.t0 + (k + 1) * h, ctx, recs)
             return
         ops, t = (first if k == 0 else rest), self.t0 + k * h
         stopper = names.index(exc.component)
@@ -382,108 +405,7 @@ class Execution:
             err = ctx.nonfinite(t)
             if err is not None:
                 raise err
-        _record(k, t, ctx, recs)
-
-
-def _unpacked(ops: Operations, comps: list[CompStructure], multirate: bool) -> tuple[list, list]:
-    """Phase A and B as the span functions iterate them: bare calls at a single rate, with each
-    component's step multiple when some component steps less often."""
-    if not multirate:
-        return [op for _ci, _kind, op in ops.a], [(setter, step) for _ci, setter, step in ops.b]
-    return ([(comps[ci].step_multiple, op) for ci, _kind, op in ops.a],
-            [(comps[ci].step_multiple, setter, step) for ci, setter, step in ops.b])
-
-
-class _Context(NamedTuple):
-    """What the span functions read, unpacked into local variables once per chunk."""
-
-    t0: float
-    h: float
-    n: int                          # ticks of the run (the last one is _last_tick's)
-    ext: np.ndarray                 # every value (ValueLayout)
-    outs: np.ndarray                # the outputs got this tick: a view of ext
-    nonfinite: Callable             # t -> the NaN/Inf error, or None
-    rec: Callable                   # (k, t, values) of a recorded tick
-    every: int                      # record every `every` ticks
-    rec_pos: np.ndarray
-    prev_dst: np.ndarray | None     # delayed copies (None: no delayed edge)
-    prev_src: np.ndarray
-    at: list                        # at[0]: the tick an exception left
-
-
-def _span(k, k_end, pa, pb, ctx):
-    """Ticks k .. k_end - 1 of a single-rate loop (every component steps every tick)."""
-    t0, h, _n, ext, outs, nonfinite, rec, every, rec_pos, prev_dst, prev_src, at = ctx
-    isfinite = math.isfinite
-    try:
-        for k in range(k, k_end):
-            t = t0 + k * h
-            for op in pa:
-                op(t)
-            if not isfinite(outs.sum()):
-                err = nonfinite(t)
-                if err is not None:
-                    raise err
-            if k % every == 0:
-                rec(k, t, ext[rec_pos])
-            for setter, step in pb:
-                if setter is not None:
-                    setter(t)
-                step(t, h)
-            if prev_dst is not None:
-                ext[prev_dst] = ext[prev_src]
-    except BaseException:
-        at[0] = k
-        raise
-
-
-def _span_multirate(k, k_end, pa, pb, ctx):
-    """Ticks k .. k_end - 1 where a component with step multiple m steps every m-th tick (its last
-    step is shorter when the stop time is not a multiple of m*h)."""
-    t0, h, n, ext, outs, nonfinite, rec, every, rec_pos, prev_dst, prev_src, at = ctx
-    isfinite = math.isfinite
-    try:
-        for k in range(k, k_end):
-            t = t0 + k * h
-            for m, op in pa:
-                if k % m == 0:
-                    op(t)
-            if not isfinite(outs.sum()):
-                err = nonfinite(t)
-                if err is not None:
-                    raise err
-            if k % every == 0:
-                rec(k, t, ext[rec_pos])
-            for m, setter, step in pb:
-                if k % m == 0:
-                    if setter is not None:
-                        setter(t)
-                    step(t, min(m, n - k) * h)
-            if prev_dst is not None:
-                ext[prev_dst] = ext[prev_src]
-    except BaseException:
-        at[0] = k
-        raise
-
-
-def _last_tick(t, pa, ctx, recs, multirate) -> None:
-    """Phase A and the row of the last tick, recorded by every recording observer."""
-    for item in pa:
-        m, op = item if multirate else (1, item)
-        if ctx.n % m == 0:
-            op(t)
-    if not math.isfinite(ctx.outs.sum()):
-        err = ctx.nonfinite(t)
-        if err is not None:
-            raise err
-    _record(ctx.n, t, ctx, recs)
-
-
-def _record(k, t, ctx, recs) -> None:
-    """The row of tick ``k`` (the last, or an early end's), recorded by every recording observer."""
-    values = ctx.ext[ctx.rec_pos]
-    for o in recs:
-        o.on_record(k, t, values)
+        record(k, t, ctx, recs)
 
 
 # ============================================================================================
@@ -495,13 +417,13 @@ def horizon(st: SystemStructure, stop: float | None = None) -> tuple[float, int]
     scen = st.scenario
     if stop is None or float(stop) >= scen.stop:
         return scen.stop, scen.n_steps
-    return float(stop), int(round((float(stop) - scen.start) / scen.step))
+    return float(stop), tick_count(scen.start, float(stop), scen.step)
 
 
 def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | None = None,
             stop: float | None = None, profile: bool = False, *, ticks: int | None = None,
             timeout: float | None = None, observers: Sequence[Observer] = (),
-            loader: FmuLoader | None = None) -> RunResult:
+            loader: FmuLoader | None = None, timeout_from: float | None = None) -> RunResult:
     """Run the structure with a recorder and a Ctrl-C guard (and, as asked, a profiler, a progress
     bar, a time budget and more ``observers``); never raises for a simulation failure (see
     ``RunResult.ok``; Ctrl-C gives a RunInterrupted error, the budget a RunTimeout).
@@ -509,7 +431,8 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     ``ticks``: the number of base ticks when the caller has derived it already (from ``stop`` with
     :func:`horizon`); ``loader``: where FMUs are extracted and wrapped (default: the process's).
     ``timeout``: wall-clock budget in seconds; a run stuck inside an FMU call past it (and a grace
-    period) ends the process with exit code 1 after flushing the recorded rows (see TimeBudget).
+    period) ends the process with exit code 1 after flushing the recorded rows (see TimeBudget);
+    ``timeout_from``: the ``time.monotonic()`` it counts from (default: the start of the run).
     """
     scen = st.scenario
     t_stop, n_ticks = horizon(st, stop)
@@ -528,13 +451,25 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
         watch.append(Progress())
     runs: list[Execution] = []
     if timeout is not None:
-        watch.append(TimeBudget(timeout, lambda error: _abort(error, rec, runs)))
+        watch.append(TimeBudget(timeout, lambda error: _abort(error, rec, runs), start=timeout_from))
     run = Execution(st, n_ticks, t_stop, watch + list(observers), loader)
     runs.append(run)
-    end = run.run()
-    res = RunResult(run.layout.columns, rec.table.copy(), run.layout.units, end.error is None, end.error, str(scen.source), csv_path,
-                    None, end.wall, end.ticks, end.ticks * scen.step, prof.profile if prof else None, end.setup, st,
-                    end.terminated, run.string_log, run.loop, run.loop_note, run.loop_callbacks)
+    record = run_status()
+    record.note(csv=str(csv_path or ""))
+    record.recording(rec.interval, scen.start, scen.step)
+    # A supervisor's request to end a run stuck in an FMU (a second Ctrl-C or SIGTERM): the rows
+    # so far to disk, the reason, the exit code of the signal (orchestration/supervise.py).
+    on_rescue(lambda signum: _abort(_stuck_interruption(signum, rec), rec, runs, 128 + signum))
+    try:
+        end = run.run()
+    finally:
+        on_rescue(None)
+    res = RunResult(columns=run.layout.columns, table=rec.table.copy(), units=run.layout.units,
+                    ok=end.error is None, error=end.error, scenario=str(scen.source), csv_path=csv_path,
+                    wall_time=end.wall, steps=end.ticks, sim_time=end.ticks * scen.step,
+                    profile=prof.profile if prof else None, setup_time=end.setup, structure=st,
+                    terminated=end.terminated, strings=run.string_log, loop=run.loop, loop_note=run.loop_note,
+                    loop_callbacks=run.loop_callbacks)
     if out_dir is not None:
         rec.write_npz(npz_path)
         res.npz_path = npz_path
@@ -565,12 +500,26 @@ def _run_info(res: RunResult, st: SystemStructure, t_stop: float) -> dict:
     return info
 
 
-def _abort(error: SimulationError, rec: Recorder, runs: list[Execution]) -> None:
-    """The timeout watchdog's end of a run stuck inside an FMU call: keep the rows, say why, exit 1."""
+def _stuck_interruption(signum: int, rec: Recorder) -> RunInterrupted:
+    now = run_status().read()
+    if now.component == MASTER:   # in the master's own code (--no-fmi writes no record): its last row
+        return RunInterrupted(rec.last_time if rec.last_time is not None else now.time, signum, "the master")
+    return RunInterrupted(now.time, signum, now.doing())
+
+
+def _abort(error: SimulationError, rec: Recorder, runs: list[Execution], code: int = EXIT_FAIL) -> None:
+    """The end of a run stuck inside an FMU call (the timeout watchdog; a supervisor's request
+    after a second signal): keep the rows, say why, end the process with ``code``."""
+    # The loop's thread may be busy in Python (a PythonFMU do_step that never returns): take the
+    # GIL back from it after 0.1 ms instead of 5 ms at each of the many calls that release it.
+    sys.setswitchinterval(1e-4)
     for run in runs:
         run.deliver_pending()     # the rows the C loop recorded in the chunk it is stuck in
+    if getattr(error, "doing", None) == "the master" and rec.last_time is not None:
+        error.time = rec.last_time   # the Python loop records every tick itself: its last row
     rec.on_failure(error)
     print(f"error: {error}", file=sys.stderr)
     if rec.csv_path is not None and rec.last_time is not None:
         print(f"  results up to t = {rec.last_time:g} s are on disk: {rec.csv_path}", file=sys.stderr)
-    exit_process(EXIT_FAIL, force=True)
+    run_status().set_verdict(code)
+    exit_process(code, force=True)

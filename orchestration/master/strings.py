@@ -12,15 +12,17 @@ from __future__ import annotations
 
 from typing import Callable, Sequence
 
+from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.typed import make_get_strings, make_set_strings
+from orchestration.master.kinds import OpKind
 
 
-def string_transfers(comps: Sequence, adapters: Sequence) -> list[tuple[int, str, Callable[[float], None]]]:
+def string_transfers(comps: Sequence, adapters: Sequence[ComponentAdapter]) -> list[tuple[int, OpKind, Callable[[float], None]]]:
     """String-to-String connections, moved once per tick at the end of phase A (every output of
     the tick has been got, nothing has stepped): one batched get per source and one batched set
     per destination. A String that feeds through to a String output reaches the next reader one
     tick later (Strings take no part in the ordering of phase A). [] when the scenario has none."""
-    out: list[tuple[int, str, Callable[[float], None]]] = []
+    out: list[tuple[int, OpKind, Callable[[float], None]]] = []
     for di, cs in enumerate(comps):
         if not cs.string_inputs:
             continue
@@ -42,14 +44,14 @@ def string_transfers(comps: Sequence, adapters: Sequence) -> list[tuple[int, str
     return out
 
 
-def string_records(st, adapters: list, log: dict[str, list[tuple[float, str]]]
-                    ) -> list[tuple[int, str, Callable[[float], None]]]:
+def string_records(st, adapters: Sequence[ComponentAdapter], log: dict[str, list[tuple[float, str]]]
+                    ) -> list[tuple[int, OpKind, Callable[[float], None]]]:
     """The recorded String outputs: one batched get per component at the end of phase A of every
     tick it is due, keeping (t, text) whenever a text changes (a change log, not a row per tick)."""
     by_comp: dict[int, list[str]] = {}
     for ci, var in st.strings:
         by_comp.setdefault(ci, []).append(var)
-    out: list[tuple[int, str, Callable[[float], None]]] = []
+    out: list[tuple[int, OpKind, Callable[[float], None]]] = []
     for ci, names in by_comp.items():
         get = make_get_strings(adapters[ci], names)
         logs = [log[f"{st.components[ci].name}.{n}"] for n in names]

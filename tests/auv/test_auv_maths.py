@@ -19,7 +19,7 @@ from components.auv.observer import AuvObserver
 from components.auv.plant import AuvPlant
 from components.auv.ppc import (CothBound, ExpBound, GlobalBoundTransform, PhiP, ProposedTransform,
                                 ShiftedTransform, ShiftFunction, SingularTransformation, rotation_solve,
-                                shear_inverse, shear_solve)
+                                bounds, shear_inverse, shear_solve)
 from components.auv.reference import AuvReference
 from components.auv.se3 import (A_coeff, Jr_coeff, apply_A, apply_Jr, so3_exp_list, so3_log, tracking_errors)
 from components.core.block import BlockError, ParameterError
@@ -572,14 +572,14 @@ def test_depends_on_is_exact_for_every_output():
     (AuvController, {"m2_phi0": 0.0}, r"m2_phi0: expected a value in \(0, 1\]"),
     (AuvController, {"alpha_filter": 2}, r"alpha_filter: expected 0 \(forward Euler\) or 1"),
     (AuvController, {"nominal_factor": -1.0}, r"nominal_factor: expected a finite value > 0, got -1.0"),
-    (AuvPlant, {"n_sub": 0}, r"n_sub: expected an int >= 1, got 0"),
+    (AuvPlant, {"n_sub": 0}, r"n_sub: expected an integer >= 1, got 0"),
     (AuvPlant, {"m": 0.0}, r"m: expected finite values > 0, got 0.0"),
     (AuvPlant, {"J_b": (1.0, 1.0)}, r"J_b: expected 3 diagonal entries, got 2"),
     (AuvPlant, {"b0": (1.0, 2.0)}, r"b0: expected 3 values, got 2"),
     (AuvPlant, {"D_nu_quad": (-1.0, 0.0, 0.0)}, r"D_nu_quad: expected finite values >= 0"),
     (AuvDisturbance, {"noise_target": 2}, r"noise_target: expected 0 \(wrench\) or 1 \(velocity\), got 2"),
     (AuvDisturbance, {"pulse_stop": 1.0}, r"pulse_stop: expected >= pulse_start = 15.0, got 1.0"),
-    (AuvDisturbance, {"seed": -1}, r"seed: expected an int >= 0, got -1"),
+    (AuvDisturbance, {"seed": -1}, r"seed: expected an integer >= 0, got -1"),
     (AuvDisturbance, {"amplitude": (1.0,)}, r"amplitude: expected 6 values, got 1"),
     (AuvObserver, {"L": (0.0,) * 6}, r"L: expected finite values > 0"),
     (AuvObserver, {"T_o": 0.0}, r"T_o: expected finite values > 0, got 0.0"),
@@ -589,3 +589,16 @@ def test_depends_on_is_exact_for_every_output():
 def test_invalid_parameters_are_refused_with_a_precise_message(cls, kw, match):
     with pytest.raises(ParameterError, match=match):
         cls(**kw)
+
+
+def test_the_bounds_put_attitude_on_the_first_three_errors_and_position_on_the_last_three():
+    att, pos = ExpBound(1.0, 0.1, 2.0), ExpBound(5.0, 0.5, 1.0)
+    assert bounds(att, pos, 0.0) == ((1.0, 1.0, 1.0, 5.0, 5.0, 5.0), (-1.8, -1.8, -1.8, -4.5, -4.5, -4.5))
+    t = 0.7
+    ra, rp = 0.9 * math.exp(-2.0 * t) + 0.1, 4.5 * math.exp(-t) + 0.5
+    rho, _ = bounds(att, pos, t)
+    assert rho == pytest.approx((ra,) * 3 + (rp,) * 3, rel=1e-15)
+    # every transform reports the envelope it divides by
+    assert ProposedTransform(att, pos, beta=0.3)(t, [0.0] * 6)[4] == rho
+    cg, cp = CothBound(1.0, 0.5, 0.1), CothBound(1.0, 0.5, 0.5)
+    assert GlobalBoundTransform(cg, cp)(t, [0.0] * 6)[4] == bounds(cg, cp, t)[0]

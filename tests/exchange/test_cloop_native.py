@@ -84,11 +84,11 @@ def test_a_stuck_native_do_step_in_a_native_only_plan_is_ended_with_every_row(tm
                                "inputs": {"u": 1.0}}}, stop=10.0, step=0.001, output={"interval": 1})
     scen, out = write(tmp_path, data), tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "orchestration", "run", str(scen), "--out", str(out), "--no-plot",
-                             "-q", "--timeout", "3"], cwd=PROJECT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             "-q", "--timeout", "6"], cwd=PROJECT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     _stdout, err = proc.communicate(timeout=WAIT_S)
     assert proc.returncode == EXIT_FAIL, err
-    assert "an FMU call did not return" in err and "results up to t = 0.501 s are on disk" in err, err
+    assert "plant in fmi2DoStep did not return" in err and "results up to t = 0.501 s are on disk" in err, err
     _cols, data = read_csv(out / "scen.csv")
     assert data.shape[0] == 502 and data[-1, 0] == pytest.approx(0.501)
 
