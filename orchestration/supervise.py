@@ -179,8 +179,8 @@ def _parent(pid: int, record: RunStatus, w: int) -> int:
     try:
         status, killed = _wait(pid, record, got)
     finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
+        for s, old in previous.items():
+            signal.signal(s, old)
     return _verdict(status, record, got, killed)
 
 

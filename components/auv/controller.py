@@ -57,7 +57,7 @@ ERR_UNITS = ("rad",) * 3 + ("m",) * 3
 METHODS = {0: "proposed", 1: "method 1", 2: "method 2"}
 
 
-def make_transform(p) -> object:
+def make_transform(p) -> ProposedTransform | GlobalBoundTransform | ShiftedTransform:
     """The (eps, Xi, phi) block the parameters select (method 0, 1 or 2)."""
     a = 1.0 if p.t0_half else 2.0
     att = ExpBound(p.rho0_att, p.rhoinf_att, p.l_att)
@@ -122,7 +122,7 @@ class AuvController(Block):
                 raise ParameterError(f"beta: expected < atan(T0'(0)) = {math.atan(a):.4f} rad for the rotation "
                                      f"variant (monotone), got {self.beta!r}")
             for what in ("att", "pos"):
-                r0, ri, l = getattr(self, f"rho0_{what}"), getattr(self, f"rhoinf_{what}"), getattr(self, f"l_{what}")
+                r0, ri, l = getattr(self, f"rho0_{what}"), getattr(self, f"rhoinf_{what}"), getattr(self, f"l_{what}")  # noqa: E741 - l: the paper's decay rate
                 check_positive(f"rhoinf_{what}", ri)
                 check_positive(f"l_{what}", l)
                 if not r0 > ri:
@@ -186,8 +186,8 @@ class AuvController(Block):
         self._phi = PhiP(p.p, p.T_c, 6)
         self._alpha_f = [0.0] * 6
         self._started = False
-        self._key = None
-        self._cached = None
+        self._key: tuple[float, bytes] | None = None
+        self._cached: tuple | None = None
         self._y = np.zeros(self.n_outputs())
 
     # ---- the law -----------------------------------------------------------------------------

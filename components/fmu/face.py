@@ -216,7 +216,7 @@ class BlockSlave(FaceCore, Fmi2Slave):
             if run is not None and (run[0] is vrs or run[0] == vrs):
                 return y if run[1] else y[run[2]:run[3]]
             return self._get_listed(vrs, y)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: logged, never raised into PythonFMU
             self._guard("getReal failed", exc)
             return [math.nan] * len(vrs)
 
@@ -242,7 +242,7 @@ class BlockSlave(FaceCore, Fmi2Slave):
                 self._y_valid = False
             else:
                 self._set_listed(vrs, values)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: logged, never raised into PythonFMU
             self._guard("setReal failed", exc)
 
     def _set_listed(self, vrs, values) -> None:
@@ -255,7 +255,7 @@ class BlockSlave(FaceCore, Fmi2Slave):
                 raise ValueError(f"expected {len(vrs)} values, got {len(values)}")
             entry = (_key(vrs), struct.Struct(f"={len(vrs)}d").pack_into, 8 * run[0])
             self._set_runs[vrs[0]] = entry
-            entry[1](self._u, entry[2], *values)
+            entry[1](self._u, entry[2], *values)  # type: ignore[arg-type]  # an ndarray is a writable buffer
             self._y_valid = False
             return
         in_k, u = self._in_k, self._u
@@ -273,13 +273,13 @@ class BlockSlave(FaceCore, Fmi2Slave):
     def set_integer(self, vrs, values):
         try:
             super().set_integer(vrs, values)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: logged, never raised into PythonFMU
             self._guard("setInteger failed", exc)
 
     def set_boolean(self, vrs, values):
         try:
             super().set_boolean(vrs, values)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: logged, never raised into PythonFMU
             self._guard("setBoolean failed", exc)
 
     # ---- FMI life cycle ---------------------------------------------------------------------

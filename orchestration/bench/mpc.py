@@ -6,13 +6,15 @@ Target (issue 5): median <= 1 ms.
 """
 from __future__ import annotations
 
+from typing import Any
+
 from orchestration.paths import PROJECT
 
 
 def case_mpc(repeat: int) -> dict:
     daqp = controller_step(no_fmi=False, repeats=max(3, repeat), solver=0)
     osqp = controller_step(no_fmi=True, repeats=max(1, repeat // 2), solver=1)
-    row = {"case": "mpc: one controller step over Case A (QP included)"}
+    row: dict[str, Any] = {"case": "mpc: one controller step over Case A (QP included)"}
     for name, d in (("daqp", daqp), ("osqp", osqp)):
         for k, v in d.items():
             row[f"{name}_{k}"] = v

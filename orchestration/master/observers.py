@@ -37,7 +37,7 @@ import sys
 import threading
 import time as _time
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 from orchestration.errors import RunInterrupted, RunTimeout, SimulationError
 from orchestration.master.kinds import OpKind
@@ -174,7 +174,7 @@ class InterruptGuard(Observer):
 
     def __init__(self) -> None:
         self.requested = 0            # the signal asked for (0: none)
-        self._previous: dict[int, object] = {}
+        self._previous: dict[int, Any] = {}    # signal.signal's return values (handlers, or ints)
 
     def on_start(self, info: RunInfo) -> None:
         if threading.current_thread() is not threading.main_thread():
@@ -218,7 +218,7 @@ class TimeBudget(Observer):
                  start: float | None = None):
         self.seconds, self.abort, self.grace, self.start = float(seconds), abort, float(grace), start
         self._done = threading.Event()
-        self.last_t = None
+        self.last_t: float | None = None
         self.deadline = math.inf        # time.monotonic() past which the run stops: set at its start
 
     def on_start(self, info: RunInfo) -> None:

@@ -77,15 +77,19 @@ def find_algebraic_loops(comps: list, deps) -> list[list[tuple[int, str]]]:
         if root in index:
             continue
         work = [(root, iter(graph.get(root, ())))]
-        index[root] = low[root] = counter[0]; counter[0] += 1
-        stack.append(root); on.add(root)
+        index[root] = low[root] = counter[0]
+        counter[0] += 1
+        stack.append(root)
+        on.add(root)
         while work:
             node, it = work[-1]
             nxt = next(it, None)
             if nxt is not None:
                 if nxt not in index:
-                    index[nxt] = low[nxt] = counter[0]; counter[0] += 1
-                    stack.append(nxt); on.add(nxt)
+                    index[nxt] = low[nxt] = counter[0]
+                    counter[0] += 1
+                    stack.append(nxt)
+                    on.add(nxt)
                     work.append((nxt, iter(graph.get(nxt, ()))))
                 elif nxt in on:
                     low[node] = min(low[node], index[nxt])
@@ -96,7 +100,9 @@ def find_algebraic_loops(comps: list, deps) -> list[list[tuple[int, str]]]:
             if low[node] == index[node]:
                 comp = []
                 while True:
-                    w = stack.pop(); on.discard(w); comp.append(w)
+                    w = stack.pop()
+                    on.discard(w)
+                    comp.append(w)
                     if w == node:
                         break
                 if len(comp) > 1 or node in graph.get(node, ()):
@@ -116,7 +122,9 @@ def _cycle_path(nodes: list, graph: dict) -> list:
         if nxt in seen:
             path = path[path.index(nxt):]
             break
-        path.append(nxt); seen.add(nxt); cur = nxt
+        path.append(nxt)
+        seen.add(nxt)
+        cur = nxt
     return path + [path[0]]
 
 
@@ -139,7 +147,7 @@ def schedule(comps: list, deps, algorithm: Algorithm) -> tuple[list[PlanOp], lis
         return phase_a, phase_b
     # Component order: Kahn on "A feeds a feedthrough input of B" (declaration order breaks ties);
     # a component-level cycle that is not a variable-level loop is resolved by the greedy rounds.
-    succ = {i: set() for i in range(n)}
+    succ: dict[int, set[int]] = {i: set() for i in range(n)}
     indeg = [0] * n
     for di, cs in enumerate(comps):
         for iname, src in cs.inputs.items():
@@ -159,7 +167,7 @@ def schedule(comps: list, deps, algorithm: Algorithm) -> tuple[list[PlanOp], lis
 
     got: set[tuple[int, str]] = set()
     is_set: set[tuple[int, str]] = set()
-    phase_a = []
+    phase_a = []   # (component, "get" | "set", variables), as in the Jacobi branch
 
     def available(src) -> bool:   # src: a structure.Source
         return src.kind != "output" or (src.comp, src.var) in got

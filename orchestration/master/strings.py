@@ -17,12 +17,12 @@ from orchestration.fmi.typed import make_get_strings, make_set_strings
 from orchestration.master.kinds import OpKind
 
 
-def string_transfers(comps: list, adapters: Sequence[ComponentAdapter]) -> list[tuple[int, OpKind, Callable[[float], None]]]:
+def string_transfers(comps: Sequence, adapters: Sequence[ComponentAdapter]) -> list[tuple[int, OpKind, Callable[[float], None]]]:
     """String-to-String connections, moved once per tick at the end of phase A (every output of
     the tick has been got, nothing has stepped): one batched get per source and one batched set
     per destination. A String that feeds through to a String output reaches the next reader one
     tick later (Strings take no part in the ordering of phase A). [] when the scenario has none."""
-    out = []
+    out: list[tuple[int, OpKind, Callable[[float], None]]] = []
     for di, cs in enumerate(comps):
         if not cs.string_inputs:
             continue
@@ -39,7 +39,7 @@ def string_transfers(comps: list, adapters: Sequence[ComponentAdapter]) -> list[
             for get, _dnames in gets:
                 texts += get(t)
             put(texts, t)
-        op.python_only = "String connection"
+        op.python_only = "String connection"  # type: ignore[attr-defined]  # an operation carries its plan
         out.append((di, "set", op))
     return out
 
@@ -51,7 +51,7 @@ def string_records(st, adapters: Sequence[ComponentAdapter], log: dict[str, list
     by_comp: dict[int, list[str]] = {}
     for ci, var in st.strings:
         by_comp.setdefault(ci, []).append(var)
-    out = []
+    out: list[tuple[int, OpKind, Callable[[float], None]]] = []
     for ci, names in by_comp.items():
         get = make_get_strings(adapters[ci], names)
         logs = [log[f"{st.components[ci].name}.{n}"] for n in names]
@@ -60,7 +60,7 @@ def string_records(st, adapters: Sequence[ComponentAdapter], log: dict[str, list
             for entries, text in zip(logs, get(t)):
                 if not entries or entries[-1][1] != text:
                     entries.append((t, text))
-        op.python_only = "recorded String output"
+        op.python_only = "recorded String output"  # type: ignore[attr-defined]  # an operation carries its plan
         out.append((ci, "get", op))
     return out
 

@@ -18,11 +18,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-try:  # Python 3.11+
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-    import tomli as tomllib  # type: ignore[no-redef]
-
+from orchestration import toml_read
 from orchestration.errors import closest, counted
 from orchestration.master.scenario import _check_keys, _inside, load_raw, read_toml, split_ref
 from orchestration.paths import FMU_DIR, PROJECT
@@ -227,11 +223,11 @@ def _grid_axis(where: str, name: str, kind: GridKind, v: Any, problems: list[str
         problems.append(f"{where}: range expected [start, stop] or [start, stop, step] of integers "
                         f"(stop excluded, as Python's range), got {v!r}")
         return None
-    vals = tuple(range(*v))
-    if not vals:
+    ints = tuple(range(*v))
+    if not ints:
         problems.append(f"{where}: range {v!r} is empty (stop is excluded, as in Python's range)")
         return None
-    return Axis(name, kind, v, vals)
+    return Axis(name, kind, v, ints)
 
 
 def _random_axis(where: str, name: str, kind: RandomKind, v: Any, problems: list[str]) -> Axis | None:
@@ -543,8 +539,8 @@ def is_sweep_file(path: str | Path) -> bool:
     if p.suffix != ".toml" or not p.is_file():
         return False
     try:
-        return isinstance(tomllib.loads(p.read_text(encoding="utf-8-sig")).get("sweep"), dict)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError):
+        return isinstance(toml_read.loads(p.read_text(encoding="utf-8-sig")).get("sweep"), dict)
+    except (toml_read.TOMLDecodeError, UnicodeDecodeError, OSError):
         return False
 
 

@@ -19,6 +19,7 @@ MAX_MODULE_LINES = 600
 PACKAGE_ORDER = (
     ("components",),               # FMI-free maths: knows nothing of orchestration/
     ("orchestration.errors",       # exceptions and exit codes, used by every command
+     "orchestration.toml_read",    # the one TOML reader (tomllib, or tomli on 3.10)
      "orchestration.faces",        # the face module an FMU carries, as text (build, check, SSP import)
      "orchestration.paths",        # PROJECT and FMU_DIR, where the checkout is
      "orchestration.runstatus",    # a run's status record (which call, which tick), shared with a supervisor

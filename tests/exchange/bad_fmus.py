@@ -39,8 +39,8 @@ def build_bad_cs(out_dir: str | Path, fault: str) -> Path:
     xml = lag_xml(mid).replace("First-order lag T*dy/dt = -y + K*u (native C stand-in)",
                                f"C lag that misbehaves: {CS_FAULTS[fault]}").replace(
         "\n  </ModelVariables>",
-        f'\n    <ScalarVariable name="t_bad" valueReference="5" description="time from which it misbehaves" '
-        f'causality="parameter" variability="fixed"><Real start="0.5" unit="s"/></ScalarVariable>'
+        '\n    <ScalarVariable name="t_bad" valueReference="5" description="time from which it misbehaves" '
+        'causality="parameter" variability="fixed"><Real start="0.5" unit="s"/></ScalarVariable>'
         '\n  </ModelVariables>')
     return build_c_fmu("bad_cs", out_dir, mid, xml, defines={f"BAD_{fault.upper()}": "1"})
 

@@ -129,8 +129,8 @@ def test_a_host_running_other_orchestration_or_block_code_is_refused_naming_both
 
     here = orchestration_version()
     message = refused(lambda cfg: cfg["built_with"].update(orchestration="0123456789abcdef"))
-    assert message.startswith(f"this subsystem FMU was exported with orchestration version 0123456789abcdef, but "
-                              f"the orchestration package already loaded in this process (")
+    assert message.startswith("this subsystem FMU was exported with orchestration version 0123456789abcdef, but "
+                              "the orchestration package already loaded in this process (")
     assert f"has version {here};" in message and "export it again" in message
     message = refused(lambda cfg: (cfg["built_with"].update(orchestration=here),
                                    cfg["built_with"]["blocks"]["ctrl"].update(files="fedcba9876543210")))
@@ -232,11 +232,11 @@ def test_helideck_ss2_controller_and_estimator_exported_equal_the_original_bit_f
 
 
 def test_transformed_connections_inside_and_across_the_master_container_run_exactly(fmus_built, tmp_path):
-    import tomllib
+    from orchestration import toml_read
 
     from tests.core.helpers import write
 
-    data = tomllib.loads(_demo(tmp_path).read_text())
+    data = toml_read.loads(_demo(tmp_path).read_text())
     for c in data["connections"]:
         if (c["from"], c["to"]) == ("plant.y", "err.u2"):
             c.update(factor=0.5, offset=0.1)         # inside the subsystem: the inner master applies it
