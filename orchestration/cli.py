@@ -89,6 +89,15 @@ def _swap_first(args) -> tuple[int, Any]:
     return EXIT_OK, rep.structure
 
 
+def _isolate_swapped(st, args) -> None:
+    """``--isolate`` with ``--swap``: the swap report's structure, every FMU in a helper process."""
+    if args.isolate:
+        from orchestration.master.structure import isolate_all
+        problems = isolate_all(st)
+        if problems:
+            raise ScenarioError(problems, args.scenario)
+
+
 def cmd_check(args) -> int:
     from orchestration.master.api import check_scenario, stop_problems
     from orchestration.master.execution import horizon
@@ -100,9 +109,10 @@ def cmd_check(args) -> int:
         code, st = _swap_first(args)
         if code != EXIT_OK:
             return code
+        _isolate_swapped(st, args)
     else:
         st = check_scenario(args.scenario, no_fmi=args.no_fmi, overrides=_parse_sets(args.set), stop=args.stop,
-                            algorithm=args.algorithm, strict=args.strict)
+                            algorithm=args.algorithm, strict=args.strict, isolate=args.isolate)
     scen = st.scenario
     if args.stop is not None:   # checked as `run --stop` checks it, so check passes what run accepts
         problems = stop_problems(st, args.stop)
@@ -134,12 +144,13 @@ def cmd_run(args) -> int:
         code, st = _swap_first(args)   # the same diff as `check --swap`; an unsafe swap never runs
         if code != EXIT_OK:
             return code
+        _isolate_swapped(st, args)
         res = run_structure(st, stop=args.stop, out_dir=out, progress=progress, profile=args.profile,
                             timeout=args.timeout)
     else:
         res = run_scenario(scen_path, no_fmi=args.no_fmi, stop=args.stop, out_dir=out,
                            overrides=_parse_sets(args.set), progress=progress, profile=args.profile,
-                           timeout=args.timeout, algorithm=args.algorithm, strict=args.strict)
+                           timeout=args.timeout, algorithm=args.algorithm, strict=args.strict, isolate=args.isolate)
     mode = "no-FMI" if args.no_fmi else "FMU"
     if res.profile:
         from orchestration.master.profiling import format_comparison, format_profile, write_profile
@@ -371,6 +382,9 @@ def _loading_options(p: argparse.ArgumentParser) -> None:
                    help="replace the scenario's algorithm (an OSP configuration runs as libcosim: jacobi)")
     p.add_argument("--strict", action="store_true",
                    help="refuse an FMU whose model description does not conform to the standard (default: a warning)")
+    p.add_argument("--isolate", action="store_true",
+                   help="run every FMU in a helper process of its own (isolation = \"process\"): a crash or hang "
+                        "there is a named error and the rows so far are kept")
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -436,6 +450,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--limit", type=int, help="run at most N of the pending runs (start again to continue)")
     p.add_argument("--retry-failed", action="store_true", help="run again the runs recorded as failed")
     p.add_argument("--no-plot", action="store_true", help="do not write the metric plots")
+    p.add_argument("--isolate", action="store_true",
+                   help="run every FMU of every run in a helper process of its own (isolation = \"process\")")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
 

@@ -71,5 +71,19 @@ class RunTimeout(SimulationError):
         return f"timed out at t = {self.time:.6g} s: the run {self.message}"
 
 
+class StuckCall(RunTimeout):
+    """An isolated component's FMI call had not returned when the run's wall-clock budget ran out
+    (``run --timeout``): its helper process was killed, the run ends there with every row kept."""
+
+    def __init__(self, component: str, call: str, time: float, budget: float) -> None:
+        super().__init__(time, budget, stuck=True)
+        self.component = component
+        self.message = (f"{call} had not returned when the wall-clock budget of {budget:g} s ran out "
+                        f"(--timeout); its helper process was killed")
+
+    def __str__(self) -> str:
+        return f"{self.component} failed at t = {self.time:.6g} s: {self.message}"
+
+
 class UsageError(ValueError):
     """A command-line or API argument is wrong (exit code 2)."""

@@ -37,6 +37,7 @@
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+#include <limits.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -462,6 +463,58 @@ static PyObject *plan_run(Plan *p, PyObject *args)
     return result(&stop, stopped, k_end);
 }
 
+/* Plan.run_items(items, n_items, first, status, cur, start, t, dt) -> None, or (item, reason, op,
+ * status, elem, exception): an isolated component's helper process (fmi/isolated_helper.py) runs
+ * the calls its master queued. `items` (int32) holds kind << 16 | slot, the primitives of slot s are
+ * first[s] .. first[s + 1] - 1 (int32); each item's status goes to status[i] (int32), the item
+ * running to cur[0]. Every primitive runs with step multiple 1 at a tick k > 0 and step size dt; a
+ * set is always made (its master skipped the unchanged ones already). */
+static PyObject *plan_run_items(Plan *p, PyObject *args)
+{
+    unsigned long long items_a, first_a, status_a, cur_a;
+    Py_ssize_t n_items, start;
+    double t, dt;
+    Stop stop = {R_DONE, 0, -1, 0, 0};
+    if (!PyArg_ParseTuple(args, "KnKKKndd", &items_a, &n_items, &first_a, &status_a, &cur_a, &start, &t, &dt))
+        return NULL;
+    const int32_t *items = (const int32_t *)(uintptr_t)items_a, *first = (const int32_t *)(uintptr_t)first_a;
+    int32_t *status = (int32_t *)(uintptr_t)status_a, *cur = (int32_t *)(uintptr_t)cur_a;
+    p->h = dt;
+    p->n_ticks = LLONG_MAX;
+    Py_ssize_t i = start, failed = -1;
+    PyThreadState *save = p->release_all ? PyEval_SaveThread() : NULL;
+    for (; i < n_items && failed < 0; i++) {
+        int slot = items[i] & 0xFFFF;
+        *cur = (int32_t)i;
+        for (Py_ssize_t j = first[slot]; j < first[slot + 1]; j++) {
+            if (j < 0 || j >= p->n_ops) {
+                stop.reason = R_ROWS;
+                stop.op = j;
+                failed = i;
+                break;
+            }
+            p->ops[j].m = 1;
+            p->ops[j].has_last = 0;
+            if (run_op(p, j, 1, t, &stop)) {
+                failed = i;
+                break;
+            }
+        }
+        status[i] = failed < 0 ? 0 : (stop.status > 1 ? stop.status : 3);
+    }
+    *cur = -1;
+    if (save != NULL)
+        PyEval_RestoreThread(save);
+    if (failed < 0)
+        Py_RETURN_NONE;
+    PyObject *r = result(&stop, 1, 0);
+    if (r == NULL)
+        return NULL;
+    PyObject *out = Py_BuildValue("(nO)", failed, r);
+    Py_DECREF(r);
+    return out;
+}
+
 static void plan_dealloc(Plan *p)
 {
     if (p->ops) {
@@ -551,6 +604,8 @@ static PyObject *plan_new(PyTypeObject *type, PyObject *args, PyObject *kw)
 static PyMethodDef plan_methods[] = {
     {"run", (PyCFunction)plan_run, METH_VARARGS,
      "run(k, k_end, rows, last) -> (reason, tick, op, status, elem, exception): ticks k .. k_end - 1."},
+    {"run_items", (PyCFunction)plan_run_items, METH_VARARGS,
+     "run_items(items, n, first, status, cur, start, t, dt) -> None or (item, (reason, tick, op, status, elem, exc))."},
     {"finish", (PyCFunction)plan_finish, METH_VARARGS,
      "finish(k, op, comp) -> (reason, tick, op, status, elem, exception): an FMU's early end at tick k."},
     {NULL, NULL, 0, NULL},

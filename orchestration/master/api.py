@@ -17,13 +17,14 @@ from orchestration.master.structure import SystemStructure, load_interfaces, res
 
 def check_scenario(path: str | Path, no_fmi: bool = False, overrides: dict[str, Any] | None = None,
                    swaps: dict[str, str] | None = None, fmu_dir: Path = FMU_DIR, *, stop: float | None = None,
-                   algorithm: str | None = None, strict: bool = False) -> SystemStructure:
+                   algorithm: str | None = None, strict: bool = False, isolate: bool = False) -> SystemStructure:
     """Load and resolve a scenario; raises :class:`ScenarioError` listing *every* problem.
     ``stop`` is the stop time of a configuration without one (OSP), ``algorithm`` replaces the
     file's, ``strict`` refuses an FMU whose model description does not conform (see
-    ``scenario.load_raw``)."""
+    ``scenario.load_raw``); ``isolate`` runs every component's FMU in a helper process."""
     problems: list[str] = []
-    scen = load_raw(path, problems, fmu_dir, swaps=swaps, stop=stop, algorithm=algorithm, strict=strict)
+    scen = load_raw(path, problems, fmu_dir, swaps=swaps, stop=stop, algorithm=algorithm, strict=strict,
+                    isolate=isolate)
     return check_loaded(scen, problems, path, no_fmi, overrides)
 
 
@@ -45,10 +46,12 @@ def run_scenario(path: str | Path, no_fmi: bool = False, stop: float | None = No
                  out_dir: str | Path | None = None, overrides: dict[str, Any] | None = None,
                  progress: bool | None = False, profile: bool = False,
                  swaps: dict[str, str] | None = None, fmu_dir: Path = FMU_DIR,
-                 timeout: float | None = None, algorithm: str | None = None, strict: bool = False) -> RunResult:
+                 timeout: float | None = None, algorithm: str | None = None, strict: bool = False,
+                 isolate: bool = False) -> RunResult:
     """Check, then run a scenario. Raises ScenarioError on bad input; a simulation failure is
     returned as ``RunResult.ok == False`` with ``RunResult.error`` (results up to it are kept)."""
-    st = check_scenario(path, no_fmi, overrides, swaps, fmu_dir, stop=stop, algorithm=algorithm, strict=strict)
+    st = check_scenario(path, no_fmi, overrides, swaps, fmu_dir, stop=stop, algorithm=algorithm, strict=strict,
+                        isolate=isolate)
     return run_structure(st, stop, out_dir, progress, profile, timeout)
 
 

@@ -214,19 +214,24 @@ class CTicks:
             raise RuntimeError(f"the C loop found a non-finite output at t = {t:g} that the layout does not see")
         if reason == ROWS:
             raise RuntimeError(f"the C loop's row buffer was too small at tick {k} (a bug of cloop.CTicks)")
-        pc = self.calls[op]
-        if reason == RAISED and pc.kind in (PYTHON, PYTHON_STEP) and exc is not None:
-            raise exc      # what the Python loop raises from the same closure, as it is
-        if reason == STATUS:
-            pc.inst.check(status, pc.call, t)
-        elif reason == RAISED:
-            raise pc.inst.call_failed(exc, pc.call, t) from None
-        elif reason == TERMINATE:
-            raise ModelTerminated(pc.inst.name, t, "terminateSimulation from fmi3DoStep")
-        elif reason == WIDE:
-            raise wide_error(pc, t, elem)
-        raise RuntimeError(f"the C loop stopped at tick {k} with reason {reason}, status {status} of {pc.call}, "
-                           "which its instance does not count as a failure")
+        raise_call_error(self.calls[op], reason, t, status, elem, exc, f"at tick {k}")
+
+
+def raise_call_error(pc: PlanCall, reason: int, t: float, status: int, elem: int, exc, where: str = "") -> None:
+    """Raise what the Python loop raises where the plan's call ``pc`` stopped it at time ``t``
+    (also for the calls an isolated component's helper process runs, fmi/isolated_helper.py)."""
+    if reason == RAISED and pc.kind in (PYTHON, PYTHON_STEP) and exc is not None:
+        raise exc      # what the Python loop raises from the same closure, as it is
+    if reason == STATUS:
+        pc.inst.check(status, pc.call, t)
+    elif reason == RAISED:
+        raise pc.inst.call_failed(exc, pc.call, t) from None
+    elif reason == TERMINATE:
+        raise ModelTerminated(pc.inst.name, t, "terminateSimulation from fmi3DoStep")
+    elif reason == WIDE:
+        raise wide_error(pc, t, elem)
+    raise RuntimeError(f"the C loop stopped {where} with reason {reason}, status {status} of {pc.call}, "
+                       "which its instance does not count as a failure")
 
 
 def _plans(op: Callable, op0: Callable, kind: str) -> tuple[list[PlanCall], list[PlanCall], str | None]:

@@ -31,6 +31,7 @@ import numpy as np
 
 from orchestration.errors import EXIT_FAIL, ModelTerminated, RunInterrupted, SimulationError
 from orchestration.fmi.instance import open_fmu
+from orchestration.fmi.isolated import monotonic_deadline, open_isolated
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master import cloop
 from orchestration.master.initialisation import initialise
@@ -187,6 +188,8 @@ class Execution:
                 gc.enable()
             t_end = _time.perf_counter()
             self._close(error is not None)
+            if error is None:
+                error = self.release_error()
             end = RunEnd(self.at[0], error, t_end - wall0, (loop0 if loop0 is not None else t_end) - wall0,
                          t_end - loop0 if loop0 is not None else 0.0, terminated if error is None else None)
             self._finish(end)
@@ -204,12 +207,23 @@ class Execution:
 
     def _open(self) -> None:
         t0, stop = self.t0, self.t_stop
+        deadline = self._deadline()
         for cs in self.st.components:
             if self.st.no_fmi and cs.itf.fmi_version == "python":   # FMUs too: a subsystem FMU's inner master
                 self.adapters.append(_PyComponent(cs, t0, stop))
+            elif cs.isolation == "process":    # its FMU in a helper process (fmi/isolated.py)
+                open_isolated(cs, t0, stop, self.adapters, deadline)
             else:
                 open_fmu(cs, self.loader, t0, stop, self.adapters)
         initialise(self.st, self.layout, self.adapters, t0)
+
+    def _deadline(self) -> tuple[float, float] | None:
+        """(the run's wall-clock deadline as CLOCK_MONOTONIC seconds, the budget), which an
+        isolated component's round trips watch; None without ``--timeout``."""
+        for o in self.observers:
+            if isinstance(o, TimeBudget) and getattr(o, "deadline", None) is not None:
+                return monotonic_deadline(o.deadline), o.seconds
+        return None
 
     def _close(self, failed: bool) -> None:
         for a in self.adapters:
@@ -217,6 +231,15 @@ class Execution:
                 a.close(failed)
             except Exception:  # noqa: BLE001 - releasing must not hide the run's own error
                 pass
+
+    def release_error(self) -> SimulationError | None:
+        """The first isolated component whose helper process died while its FMU was released
+        (an ``abort()`` in ``fmi2FreeInstance``): the run fails with it, every row kept."""
+        for a in self.adapters:
+            err = getattr(a, "release_error", None)
+            if err is not None:
+                return err
+        return None
 
     def _finish(self, end: RunEnd) -> None:
         if end.error is not None:
@@ -230,7 +253,11 @@ class Execution:
         """The operations of tick 0 and of every later tick (they differ only where a delayed
         edge reads its initial value at tick 0), as the call paths built them."""
         first = self._build(True)
-        return first, (self._build(False) if self.layout.has_delayed else first)
+        rest = self._build(False) if self.layout.has_delayed else first
+        for ci, a in enumerate(self.adapters):
+            if hasattr(a, "prefetch"):     # an isolated component: its step fetches the next gets
+                a.prefetch(rest, ci)
+        return first, rest
 
     def _instrumented(self, first: Operations, rest: Operations) -> tuple[Operations, Operations]:
         """The operations as the observers that wrap them (the profiler) make them: the Python loop's."""

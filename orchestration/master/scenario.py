@@ -5,7 +5,8 @@ A scenario is one closed loop, declared (never programmed)::
     [simulation]  start, stop, step, algorithm ("gauss-seidel" | "jacobi"), needs_state = false
     [components.NAME]  fmu = "registry_name" | "path/to/file.fmu", step_multiple = 1, needs_state = false,
                        interface = "co-simulation" | "model-exchange", feedthrough = {y = ["u"]},
-                       solver = "cvode" | "euler", tolerance = 1e-6, max_step = (s)   (model exchange)
+                       solver = "cvode" | "euler", tolerance = 1e-6, max_step = (s)   (model exchange),
+                       isolation = "none" | "process"   (its FMU in a helper process: fmi/isolated.py)
     [components.NAME.parameters]  name = value | [values]
     [components.NAME.inputs]      name = value | [values]   (fixed values of unconnected inputs)
     [[connections]]  from = "comp.var", to = "comp.var", delay = 0 | 1, initial = value | [values],
@@ -46,7 +47,7 @@ _REF = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z_][A-Za-z0-9_.]*(\[\s*[0-
 TOP_KEYS = ("simulation", "components", "connections", "output", "title", "description")
 SIM_KEYS = ("start", "stop", "step", "algorithm", "needs_state")
 COMP_KEYS = ("fmu", "step_multiple", "parameters", "inputs", "description", "needs_state",
-             "interface", "solver", "tolerance", "max_step", "feedthrough")
+             "interface", "solver", "tolerance", "max_step", "feedthrough", "isolation")
 SOLVER_KEYS = ("solver", "tolerance", "max_step")   # how a model-exchange component is integrated
 CONN_KEYS = ("from", "to", "delay", "initial", "factor", "offset", "map")
 OUT_KEYS = ("variables", "interval", "plot")
@@ -67,6 +68,7 @@ class Component:
     solver: dict[str, Any] = field(default_factory=dict)   # the SOLVER_KEYS given (model exchange)
     block_hint: str = ""          # why an FMU that looks like one of this project's blocks is not taken as one
     feedthrough: dict[str, list[str]] = field(default_factory=dict)   # output -> inputs it depends on directly
+    isolation: str = "none"       # "process": its FMU runs in a helper process (run --isolate: every one)
 
 
 @dataclass
@@ -351,7 +353,20 @@ def _parse_component(name: str, c: Any, scen_dir: Path, fmu_dir: Path, trusted: 
     needs = _flag(c, where, problems)
     interface, solver = _parse_integration(c, where, problems)
     return Component(name, c.get("fmu", ""), path, reg, m, params, inputs, needs, tuple(refused), interface, solver,
-                     feedthrough=_parse_feedthrough(c, where, problems))
+                     feedthrough=_parse_feedthrough(c, where, problems), isolation=_parse_isolation(c, where, problems))
+
+
+ISOLATIONS = ("none", "process")
+
+
+def _parse_isolation(c: dict, where: str, problems: list[str]) -> str:
+    """``isolation = "none" | "process"``: whether the component's FMU runs in a helper process."""
+    v = c.get("isolation", "none")
+    if v not in ISOLATIONS:
+        problems.append(f"{where}.isolation: expected one of {', '.join(map(repr, ISOLATIONS))} "
+                        f"(\"process\": its FMU runs in a helper process of its own), got {v!r}")
+        return "none"
+    return v
 
 
 def _parse_feedthrough(c: dict, where: str, problems: list[str]) -> dict[str, list[str]]:
@@ -536,14 +551,15 @@ def _duplicate_key(text: str) -> str | None:
 
 def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
              swaps: dict[str, str] | None = None, stop: float | None = None,
-             algorithm: str | None = None, strict: bool = False) -> Scenario | None:
+             algorithm: str | None = None, strict: bool = False, isolate: bool = False) -> Scenario | None:
     """Read a scenario file, appending every problem found to ``problems``.
 
     ``swaps`` (component -> FMU path or registry name) replaces components' ``fmu`` entries, as
     ``--swap`` does, without editing the file. The format is told by the content (TOML, an SSP
     archive, an SSD beside its FMUs, an OSP configuration: ``exchange/formats.py``); ``stop`` is
     the stop time of a configuration that has none (OSP), ``algorithm`` replaces the file's,
-    ``strict`` refuses FMUs whose model description does not conform (else a warning).
+    ``strict`` refuses FMUs whose model description does not conform (else a warning),
+    ``isolate`` runs every component's FMU in a helper process (``isolation = "process"``).
     """
     from orchestration.exchange.formats import TOML, folder_scenario, load_foreign, sniff
 
@@ -582,6 +598,9 @@ def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
     scen = parse(data, path, problems, fmu_dir, frozenset(trusted), base_dir)
     if scen is not None:
         scen.strict = strict
+        if isolate:
+            for comp in scen.components.values():
+                comp.isolation = "process"
     if base_dir is not None and scen is not None:
         from orchestration.exchange.ssp_read import recognise_blocks
         recognise_blocks(scen)      # this project's blocks among the SSP's FMUs (--no-fmi, strict checks)

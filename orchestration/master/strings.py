@@ -12,7 +12,18 @@ from __future__ import annotations
 
 from typing import Callable
 
-from orchestration.fmi.typed import make_get_strings, make_set_strings
+from orchestration.fmi import typed
+
+
+def make_get_strings(adapter, names: list[str]):
+    """The adapter's own String get (an isolated component's), else the in-process one."""
+    own = getattr(adapter, "make_get_strings", None)
+    return own(names) if own is not None else typed.make_get_strings(adapter, names)
+
+
+def make_set_strings(adapter, names: list[str]):
+    own = getattr(adapter, "make_set_strings", None)
+    return own(names) if own is not None else typed.make_set_strings(adapter, names)
 
 
 def string_transfers(comps: list, adapters: list) -> list[tuple[int, str, Callable[[float], None]]]:

@@ -86,6 +86,7 @@ class CompStructure:
     string_inputs: dict[str, tuple[int, str]] = field(default_factory=dict)  # String input -> (component, String output), set each tick
     interface: str = CO_SIMULATION                               # or MODEL_EXCHANGE
     solver: Any = None       # model exchange: orchestration.fmi.model_exchange.SolverSettings
+    isolation: str = "none"  # "process": its FMU runs in a helper process (fmi/isolated.py)
 
 
 @dataclass
@@ -194,6 +195,7 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     _resolve_interfaces(scen, comps)
     idx = {cs.name: i for i, cs in enumerate(comps)}
     notes: list[str] = []
+    _resolve_isolation(scen, comps, no_fmi, problems, notes)
     settings = _parameter_settings(scen, overrides or {}, problems)
     _resolve_structural(comps, settings, problems)
     _resolve_parameters(comps, settings, problems)
@@ -232,6 +234,41 @@ def _resolve_interfaces(scen: Scenario, comps: list[CompStructure]) -> None:
         cs.interface, _ = choose_interface(c, cs.itf)
         if cs.interface == MODEL_EXCHANGE:
             cs.solver = SolverSettings(**c.solver)
+
+
+def _resolve_isolation(scen: Scenario, comps: list[CompStructure], no_fmi: bool, problems: list[str],
+                       notes: list[str]) -> None:
+    """Each component's ``isolation``: a helper process needs the channel's C module (Linux);
+    the no-FMI mode runs the blocks' Python classes in-process, where there is nothing to isolate."""
+    from orchestration.fmi.isolated import unavailable
+
+    isolated = [cs for cs in comps if scen.components[cs.name].isolation == "process"]
+    if no_fmi:
+        blocks = [cs.name for cs in isolated if cs.itf.fmi_version == "python"]
+        if blocks:
+            notes.append(f"isolation = \"process\" does not apply with --no-fmi (the blocks' Python classes "
+                         f"run in-process): {', '.join(blocks)}")
+        isolated = [cs for cs in isolated if cs.itf.fmi_version != "python"]
+    why = unavailable() if isolated else None
+    if why is not None:
+        problems.append(f"[components.{isolated[0].name}].isolation: {why}")
+        return
+    for cs in isolated:
+        cs.isolation = "process"
+
+
+def isolate_all(st: SystemStructure) -> list[str]:
+    """Run every FMU of a checked structure in a helper process (``--isolate`` on a structure built
+    without it, a swap report's); the problems that refuse it, else []."""
+    from orchestration.fmi.isolated import unavailable
+
+    fmus = [cs for cs in st.components if not (st.no_fmi and cs.itf.fmi_version == "python")]
+    why = unavailable() if fmus else None
+    if why is not None:
+        return [f"--isolate: {why}"]
+    for cs in fmus:
+        cs.isolation = "process"
+    return []
 
 
 def _parameter_settings(scen: Scenario, overrides: dict[str, Any], problems: list[str]) -> dict[str, dict[str, Any]]:

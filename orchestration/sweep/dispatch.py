@@ -19,9 +19,10 @@ from orchestration.sweep.runner import blank_record, close_runners, execute_run
 from orchestration.sweep.spec import Run, Sweep
 
 
-def run_request(sw: Sweep, run: Run) -> dict:
+def run_request(sw: Sweep, run: Run, isolate: bool = False) -> dict:
     """What a runner needs to execute one run (plain JSON: it travels to a worker and down a pipe)."""
     return {"run": run.index, "key": run.key, "scenario": scenario_ref(sw.scenario), "no_fmi": sw.no_fmi,
+            "isolate": bool(isolate),
             "stop": run.params.get("stop", sw.stop), "overrides": run.overrides,
             "metrics": [m.to_dict() for m in sw.metrics], "source_hash": sw.source_hash,
             "runs_per_process": sw.runs_per_process, "timeout": sw.timeout}

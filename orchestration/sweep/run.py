@@ -56,7 +56,7 @@ class SweepResult:
 def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | None = None,
               out_dir: str | Path | None = None, progress: bool | None = None, limit: int | None = None,
               retry_failed: bool = False, plots: bool = True, fmu_dir: Path = FMU_DIR,
-              sweep: Sweep | None = None) -> SweepResult:
+              sweep: Sweep | None = None, isolate: bool = False) -> SweepResult:
     """Run (or resume) a sweep. Raises :class:`SweepError` for a bad sweep file before anything runs.
 
     Parameters
@@ -65,6 +65,8 @@ def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | Non
     scheduler : address of an existing Dask scheduler (``tcp://host:port``); its workers run the sweep.
     limit : run at most this many of the pending runs (start again later to continue).
     retry_failed : run again the runs recorded as failed, crashed or timed out.
+    isolate : every FMU of every run in a helper process of its own (results are the same bit for
+        bit, so it is no part of a run's key).
     """
     sw = sweep if sweep is not None else load_sweep(path, fmu_dir)
     _check_usage(workers, scheduler, limit)
@@ -88,7 +90,7 @@ def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | Non
     interrupted = False
     try:
         if todo:
-            payloads = [run_request(sw, r) for r in todo]
+            payloads = [run_request(sw, r, isolate) for r in todo]
             if scheduler or n_workers > 1:
                 run_on_dask(payloads, collector.on_result, scheduler, n_workers, collector.on_start)
             else:
@@ -200,7 +202,7 @@ def cmd_sweep(args) -> int:
     sw = load_sweep(args.sweep)
     res = run_sweep(sw.source, workers=args.workers, scheduler=args.scheduler, out_dir=args.out,
                     progress=False if args.quiet else None, limit=args.limit, retry_failed=args.retry_failed,
-                    plots=not args.no_plot, sweep=sw)
+                    plots=not args.no_plot, sweep=sw, isolate=getattr(args, "isolate", False))
     where = f"Dask at {args.scheduler}" if args.scheduler else (
         f"{res.workers} local processes (Dask)" if res.workers > 1 else "serially (no Dask)")
     pending = res.count("pending")

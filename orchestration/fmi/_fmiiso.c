@@ -1,0 +1,363 @@
+/* Out-of-process components: the master's side and the helper's side of one shared-memory channel.
+ *
+ * orchestration/fmi/isolated.py runs a component's FMU in a helper process (scenario key
+ * `isolation = "process"`, `run --isolate`). The two processes share one memory file (memfd): a
+ * header (Chan, below), then the values of every set and get of the component (doubles). The
+ * master's operations on the component are three C functions with the FMI 2.0 signatures of
+ * fmi2SetReal, fmi2GetReal and fmi2DoStep, so the C tick loop (_fmiplan.c) calls them as it calls
+ * any native FMU, through a plain function pointer, with the GIL released:
+ *
+ *   iso_set   copies the values into the shared memory and queues "set slot s": no round trip;
+ *   iso_step  queues "doStep(t, dt)" and the gets that come next in the tick order with no set
+ *             before them (a component whose outputs are state only), wakes the helper and
+ *             waits: ONE round trip, in which the helper runs every queued call;
+ *   iso_get   returns the values that step prefetched, or queues "get slot g" and makes the
+ *             round trip (a feedthrough component, whose get follows a set in the same tick).
+ *
+ * The helper (isolated_helper.py) waits in `wait_command`, runs the queued calls with the
+ * component's ordinary in-process operations, writes each call's status and calls `done`.
+ *
+ * Waking: each side first spins on the other's sequence number for a few microseconds (the two
+ * processes on two cores answer each other in well under a microsecond that way), then sleeps on
+ * it with a futex (FUTEX_WAIT on the shared page); a side wakes the other with FUTEX_WAKE only if
+ * that one said it sleeps. While it sleeps, the master looks every 10 ms whether the helper still
+ * lives (poll on its pidfd), whether the run's wall-clock budget is over, and whether a signal
+ * handler raised (a second Ctrl-C): each ends the round trip with ISO_DEAD, ISO_TIMEOUT or
+ * ISO_INTERRUPTED, and the item the helper was running is left in the header for the message.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <errno.h>
+#include <linux/futex.h>
+#include <poll.h>
+#include <sched.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+#include <sys/syscall.h>
+#include <time.h>
+#include <unistd.h>
+
+#define MAX_ITEMS 256
+enum { IT_SET = 1, IT_GET = 2, IT_STEP = 3 };
+enum { CMD_TICK = 1, CMD_CONTROL = 2 };
+/* a round trip that did not end with the helper's answer (FMI statuses are 0 .. 5) */
+enum { ISO_DEAD = 16, ISO_TIMEOUT = 17, ISO_INTERRUPTED = 18, ISO_QUEUE = 19 };
+
+typedef struct {
+    uint32_t cmd_seq;              /* futex word: the master's commands */
+    uint32_t done_seq;             /* futex word: the helper's answers */
+    uint32_t helper_sleeps, master_sleeps;
+    int32_t cmd, n_items;
+    int32_t cur_item;              /* the item the helper runs (-1: none) */
+    int32_t fail_item;             /* the first item that failed (-1: none) */
+    double t, dt;                  /* the step's communication point and size */
+    int32_t items[MAX_ITEMS];      /* kind << 16 | slot */
+    int32_t status[MAX_ITEMS];     /* per item: its status, -1 not run */
+} Chan;
+
+/* the master's own state of one channel (process memory) */
+typedef struct {
+    Chan *ch;
+    double *data;
+    int64_t pidfd;
+    double deadline;               /* CLOCK_MONOTONIC s; 0: none */
+    double spin;                   /* s of spinning before sleeping */
+    int64_t failure;               /* ISO_* of the last round trip, 0 */
+    int64_t failed_item;           /* the item running when it failed */
+} Master;
+
+/* one operation of the master (process memory, built by isolated.py as a ctypes Structure) */
+typedef struct IsoOp {
+    Master *m;
+    int32_t kind, slot, off, n;
+    int32_t ready, status, item;   /* get: prefetched, its status, its index in the last command */
+    int32_t n_pre;
+    struct IsoOp **pre;            /* step: the gets prefetched after it */
+} IsoOp;
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static void futex_wait(uint32_t *addr, uint32_t val, double seconds)
+{
+    struct timespec ts = {(time_t)seconds, (long)((seconds - (double)(time_t)seconds) * 1e9)};
+    syscall(SYS_futex, addr, FUTEX_WAIT, val, &ts, NULL, 0);
+}
+
+static void futex_wake(uint32_t *addr)
+{
+    syscall(SYS_futex, addr, FUTEX_WAKE, 1, NULL, NULL, 0);
+}
+
+/* A spinning side yields its core on every turn: where the other process waits for this core
+ * (more runnable processes than cores), it runs at once; where the core is free, sched_yield
+ * returns at once and the spin goes on. A bare busy loop was 20 times slower under load
+ * (docs/master.md, "Isolation"). */
+static inline void relax(void)
+{
+    sched_yield();
+}
+
+#define LOAD(x) __atomic_load_n(&(x), __ATOMIC_SEQ_CST)
+#define STORE(x, v) __atomic_store_n(&(x), (v), __ATOMIC_SEQ_CST)
+
+/* wait until *word != old: spin for `spin` s, then sleep in slices of `slice` s; between slices
+ * `check(arg)` may end the wait (its nonzero result is returned) */
+static int wait_change(uint32_t *word, uint32_t old, uint32_t *sleeps, double spin, double slice,
+                       int (*check)(void *), void *arg)
+{
+    if (LOAD(*word) != old)
+        return 0;
+    if (spin > 0) {
+        double end = now() + spin;
+        for (unsigned i = 1;; i++) {
+            if (LOAD(*word) != old)
+                return 0;
+            relax();
+            if ((i & 7) == 0 && now() > end)
+                break;
+        }
+    }
+    for (;;) {
+        STORE(*sleeps, 1);
+        if (LOAD(*word) != old) {
+            STORE(*sleeps, 0);
+            return 0;
+        }
+        futex_wait(word, old, slice);
+        STORE(*sleeps, 0);
+        if (LOAD(*word) != old)
+            return 0;
+        int r = check(arg);
+        if (r)
+            return r;
+    }
+}
+
+static int master_check(void *arg)
+{
+    Master *m = (Master *)arg;
+    struct pollfd p = {(int)m->pidfd, POLLIN, 0};
+    if (m->pidfd >= 0 && poll(&p, 1, 0) > 0)
+        return ISO_DEAD;
+    if (m->deadline > 0 && now() > m->deadline)
+        return ISO_TIMEOUT;
+    if (Py_IsInitialized()) {
+        PyGILState_STATE g = PyGILState_Ensure();
+        int r = PyErr_CheckSignals();
+        if (r < 0)
+            PyErr_Clear();     /* the adapter raises KeyboardInterrupt itself (isolated.py) */
+        PyGILState_Release(g);
+        if (r < 0)
+            return ISO_INTERRUPTED;
+    }
+    return 0;
+}
+
+/* post the queued command and wait for the helper's answer: 0, or an ISO_* failure */
+static int roundtrip(Master *m, int cmd)
+{
+    Chan *ch = m->ch;
+    if (m->failure)
+        return (int)m->failure;    /* a helper that died is not asked again */
+    ch->cmd = cmd;
+    ch->fail_item = -1;
+    ch->cur_item = -1;
+    uint32_t seq = ch->cmd_seq + 1;
+    STORE(ch->cmd_seq, seq);
+    if (LOAD(ch->helper_sleeps))
+        futex_wake(&ch->cmd_seq);
+    int r = wait_change(&ch->done_seq, seq - 1, &ch->master_sleeps, m->spin, 0.01, master_check, m);
+    if (r) {
+        m->failure = r;
+        m->failed_item = LOAD(ch->cur_item);
+    }
+    ch->n_items = 0;
+    return r;
+}
+
+static int queue(Master *m, int kind, int slot)
+{
+    Chan *ch = m->ch;
+    if (ch->n_items >= MAX_ITEMS)
+        return -1;
+    ch->items[ch->n_items] = (kind << 16) | slot;
+    ch->status[ch->n_items] = -1;
+    return ch->n_items++;
+}
+
+/* the FMI 2.0 signatures: (instance, value references, count, values) and (instance, t, dt, newStep) */
+int iso_set(void *c, const unsigned int *vrs, size_t n, double *values)
+{
+    IsoOp *op = (IsoOp *)c;
+    (void)vrs;
+    if (op->m->failure)
+        return (int)op->m->failure;
+    memcpy(op->m->data + op->off, values, n * sizeof(double));
+    return queue(op->m, IT_SET, op->slot) < 0 ? ISO_QUEUE : 0;
+}
+
+int iso_get(void *c, const unsigned int *vrs, size_t n, double *values)
+{
+    IsoOp *op = (IsoOp *)c;
+    Master *m = op->m;
+    (void)vrs;
+    if (op->ready) {
+        op->ready = 0;
+    } else {
+        op->item = queue(m, IT_GET, op->slot);
+        if (op->item < 0)
+            return ISO_QUEUE;
+        int r = roundtrip(m, CMD_TICK);
+        if (r)
+            return r;
+        op->status = m->ch->status[op->item];
+    }
+    if (op->status == 0)
+        memcpy(values, m->data + op->off, n * sizeof(double));
+    return op->status;
+}
+
+int iso_step(void *c, double t, double dt, int new_step)
+{
+    IsoOp *op = (IsoOp *)c;
+    Master *m = op->m;
+    (void)new_step;
+    m->ch->t = t;
+    m->ch->dt = dt;
+    op->item = queue(m, IT_STEP, op->slot);
+    if (op->item < 0)
+        return ISO_QUEUE;
+    for (int32_t j = 0; j < op->n_pre; j++) {
+        op->pre[j]->ready = 0;
+        op->pre[j]->item = queue(m, IT_GET, op->pre[j]->slot);
+        if (op->pre[j]->item < 0)
+            return ISO_QUEUE;
+    }
+    int r = roundtrip(m, CMD_TICK);
+    if (r)
+        return r;
+    for (int32_t j = 0; j < op->n_pre; j++) {
+        int st = m->ch->status[op->pre[j]->item];
+        if (st >= 0) {             /* a get that did not run (the step failed) is asked again */
+            op->pre[j]->ready = 1;
+            op->pre[j]->status = st;
+        }
+    }
+    return m->ch->status[op->item];
+}
+
+/* ---- Python: the same calls for the Python loop, the control commands, the helper's side ---- */
+static PyObject *py_call(PyObject *self, PyObject *args)
+{
+    int kind;
+    unsigned long long op, values;
+    double t = 0.0, dt = 0.0;
+    int st;
+    if (!PyArg_ParseTuple(args, "iKK|dd", &kind, &op, &values, &t, &dt))
+        return NULL;
+    IsoOp *o = (IsoOp *)(uintptr_t)op;
+    Py_BEGIN_ALLOW_THREADS
+    if (kind == IT_SET)
+        st = iso_set(o, NULL, (size_t)o->n, (double *)(uintptr_t)values);
+    else if (kind == IT_GET)
+        st = iso_get(o, NULL, (size_t)o->n, (double *)(uintptr_t)values);
+    else
+        st = iso_step(o, t, dt, 1);
+    Py_END_ALLOW_THREADS
+    return PyLong_FromLong(st);
+}
+
+static PyObject *py_control(PyObject *self, PyObject *args)
+{
+    unsigned long long m;
+    int r;
+    if (!PyArg_ParseTuple(args, "K", &m))
+        return NULL;
+    Py_BEGIN_ALLOW_THREADS
+    r = roundtrip((Master *)(uintptr_t)m, CMD_CONTROL);
+    Py_END_ALLOW_THREADS
+    return PyLong_FromLong(r);
+}
+
+typedef struct {
+    pid_t parent;
+} HelperCheck;
+
+static int helper_check(void *arg)
+{
+    return getppid() != ((HelperCheck *)arg)->parent ? -1 : 0;
+}
+
+/* wait_command(chan, parent pid, spin s) -> the command, or -1 when the master is gone */
+static PyObject *py_wait_command(PyObject *self, PyObject *args)
+{
+    unsigned long long a;
+    unsigned int last;
+    double spin;
+    int r;
+    HelperCheck hc;
+    if (!PyArg_ParseTuple(args, "KIid", &a, &last, &hc.parent, &spin))
+        return NULL;
+    Chan *ch = (Chan *)(uintptr_t)a;
+    Py_BEGIN_ALLOW_THREADS
+    r = wait_change(&ch->cmd_seq, last, &ch->helper_sleeps, spin, 0.5, helper_check, &hc);
+    Py_END_ALLOW_THREADS
+    if (r)
+        return Py_BuildValue("(iI)", -1, last);
+    return Py_BuildValue("(iI)", ch->cmd, LOAD(ch->cmd_seq));
+}
+
+static PyObject *py_done(PyObject *self, PyObject *args)
+{
+    unsigned long long a;
+    if (!PyArg_ParseTuple(args, "K", &a))
+        return NULL;
+    Chan *ch = (Chan *)(uintptr_t)a;
+    STORE(ch->done_seq, LOAD(ch->cmd_seq));
+    if (LOAD(ch->master_sleeps))
+        futex_wake(&ch->done_seq);
+    Py_RETURN_NONE;
+}
+
+static PyObject *py_addresses(PyObject *self, PyObject *noargs)
+{
+    return Py_BuildValue("(KKK)", (unsigned long long)(uintptr_t)iso_set, (unsigned long long)(uintptr_t)iso_get,
+                         (unsigned long long)(uintptr_t)iso_step);
+}
+
+static PyObject *py_layout(PyObject *self, PyObject *noargs)
+{
+    return Py_BuildValue("{s:n,s:n,s:n,s:n,s:n,s:n,s:n,s:n,s:n,s:n,s:n}", "size", (Py_ssize_t)sizeof(Chan),
+                         "cmd_seq", (Py_ssize_t)offsetof(Chan, cmd_seq), "cmd", (Py_ssize_t)offsetof(Chan, cmd),
+                         "n_items", (Py_ssize_t)offsetof(Chan, n_items), "cur_item", (Py_ssize_t)offsetof(Chan, cur_item),
+                         "fail_item", (Py_ssize_t)offsetof(Chan, fail_item), "t", (Py_ssize_t)offsetof(Chan, t),
+                         "dt", (Py_ssize_t)offsetof(Chan, dt), "items", (Py_ssize_t)offsetof(Chan, items),
+                         "status", (Py_ssize_t)offsetof(Chan, status), "max_items", (Py_ssize_t)MAX_ITEMS);
+}
+
+static PyMethodDef methods[] = {
+    {"call", py_call, METH_VARARGS, "call(kind, op, values[, t, dt]) -> status: iso_set/iso_get/iso_step"},
+    {"control", py_control, METH_VARARGS, "control(master) -> 0 or ISO_*: a control command's round trip"},
+    {"wait_command", py_wait_command, METH_VARARGS,
+     "wait_command(chan, last seq, parent pid, spin s) -> (command, seq); command -1 when the parent is gone"},
+    {"done", py_done, METH_VARARGS, "done(chan): the helper's answer"},
+    {"addresses", py_addresses, METH_NOARGS, "(iso_set, iso_get, iso_step) as addresses"},
+    {"layout", py_layout, METH_NOARGS, "the header's size and field offsets"},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "_fmiiso", "Out-of-process components' shared-memory channel (orchestration/fmi/isolated.py).",
+    -1, methods, NULL, NULL, NULL, NULL,
+};
+
+PyMODINIT_FUNC PyInit__fmiiso(void)
+{
+    return PyModule_Create(&module);
+}
