@@ -65,6 +65,7 @@ typedef struct {
     double spin;                   /* s of spinning before sleeping */
     int64_t failure;               /* ISO_* of the last round trip, 0 */
     int64_t failed_item;           /* the item running when it failed */
+    int64_t round_trips;           /* tick commands answered (tests, the bench) */
 } Master;
 
 /* one operation of the master (process memory, built by isolated.py as a ctypes Structure) */
@@ -172,6 +173,8 @@ static int roundtrip(Master *m, int cmd)
     STORE(ch->cmd_seq, seq);
     if (LOAD(ch->helper_sleeps))
         futex_wake(&ch->cmd_seq);
+    if (cmd == CMD_TICK)
+        m->round_trips++;
     int r = wait_change(&ch->done_seq, seq - 1, &ch->master_sleeps, m->spin, 0.01, master_check, m);
     if (r) {
         m->failure = r;

@@ -108,7 +108,7 @@ def spin_seconds() -> float:
 class _Master(ctypes.Structure):
     _fields_ = [("ch", ctypes.c_void_p), ("data", ctypes.c_void_p), ("pidfd", ctypes.c_int64),
                 ("deadline", ctypes.c_double), ("spin", ctypes.c_double), ("failure", ctypes.c_int64),
-                ("failed_item", ctypes.c_int64)]
+                ("failed_item", ctypes.c_int64), ("round_trips", ctypes.c_int64)]
 
 
 class _IsoOp(ctypes.Structure):
@@ -201,7 +201,7 @@ class IsolatedComponent:
         theirs.close()
         self.conn = Connection(ours.detach())
         self.pidfd = os.pidfd_open(self.proc.pid)
-        self.master = _Master(base, base + HEADER, self.pidfd, deadline, spin_seconds(), 0, -1)
+        self.master = _Master(base, base + HEADER, self.pidfd, deadline, spin_seconds(), 0, -1, 0)
         self._maddr = ctypes.addressof(self.master)
         hdr = np.frombuffer(self.mm, dtype=np.int32, count=HEADER // 4)
         self._items = hdr[lay["items"] // 4: lay["items"] // 4 + lay["max_items"]]
@@ -415,8 +415,10 @@ class IsolatedComponent:
     def exit_initialization(self, t0: float) -> None:
         self._request(("exit_init", t0), t0, f"{self.prefix}ExitInitializationMode")
 
-    def set_deadline(self, deadline: float) -> None:
-        self.master.deadline = deadline
+    @property
+    def round_trips(self) -> int:
+        """Tick commands this component's helper answered so far (control messages not counted)."""
+        return int(self.master.round_trips)
 
     def close(self, failed: bool) -> None:
         if self._closed:

@@ -1,0 +1,200 @@
+"""Out-of-process components (``isolation = "process"``, ``--isolate``; orchestration/fmi/isolated.py).
+
+An isolated component's FMU runs in a helper process of its own; the master talks to it through
+shared memory. What is checked here:
+
+* results are bit-identical to the in-process run (the demo loop, a multirate loop with a delayed
+  edge, the native 3-FMU loop, AUV Case 1 shortened; the C loop and the Python loop);
+* one round trip per tick for a component whose outputs are state only, two for a feedthrough one;
+* a crafted C FMU (``c/isolate_crash.c``, built with gcc here) that segfaults, calls ``exit(3)`` or
+  ``exit(0)`` in ``fmi2DoStep``, aborts in ``fmi2FreeInstance`` or hangs gives a SimulationError
+  naming the component, the FMI call and the time; the rows before it are kept and this process
+  (the test's, as a notebook's or a sweep's) goes on to the next run;
+* ``check`` refuses a bad ``isolation`` value; ``run --isolate`` and ``check --isolate``.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestration import check_scenario, run_scenario
+from orchestration.errors import ScenarioError, StuckCall
+from orchestration.fmi.isolated import unavailable
+from orchestration.master.execution import Execution, horizon
+
+from tests.core.helpers import scenario, write
+from tests.exchange.cfmu import _md, build_c_fmu, build_lag, build_pctrl, build_saturation_1
+
+pytestmark = [pytest.mark.fmu, pytest.mark.skipif(unavailable() is not None, reason=str(unavailable()))]
+PROJECT = Path(__file__).resolve().parents[2]
+DEMO = PROJECT / "scenarios/demo/lag_loop.toml"
+AUV = PROJECT / "scenarios/auv/case1_ic1.toml"
+C_DIR = Path(__file__).resolve().parent / "c"
+
+
+def assert_identical(a, b) -> None:
+    assert a.ok and b.ok, (a.error, b.error)
+    assert a.columns == b.columns and a.steps == b.steps
+    assert np.array_equal(a.table, b.table, equal_nan=True)
+
+
+@pytest.mark.parametrize("loop", ["c", "python"])
+def test_the_demo_loop_isolated_is_bit_identical_to_in_process(fmus_built, monkeypatch, loop):
+    monkeypatch.setenv("MARINE_FMU_LOOP", loop)
+    a = run_scenario(DEMO, stop=1.0)
+    b = run_scenario(DEMO, stop=1.0, isolate=True)
+    assert b.loop == loop
+    assert_identical(a, b)
+    assert b.loop_callbacks is None      # the C loop calls the helpers' channel natively
+
+
+@pytest.mark.parametrize("loop", ["c", "python"])
+def test_multirate_jacobi_and_a_delayed_edge_isolated_are_bit_identical(fmus_built, monkeypatch, tmp_path, loop):
+    monkeypatch.setenv("MARINE_FMU_LOOP", loop)
+    for algorithm in ("gauss-seidel", "jacobi"):
+        d = scenario({"src": {"fmu": "step", "parameters": {"t_step": 0.3, "y0": 0.0, "y1": 1.0}},
+                      "plant": {"fmu": "lag", "step_multiple": 7, "parameters": {"T": 0.2, "K": 2.0}},
+                      "err": {"fmu": "sum", "parameters": {"k1": 1.0, "k2": -1.0}, "isolation": "process"}},
+                     [("src.y", "err.u1"), ("plant.y", "err.u2", {"delay": 1, "initial": 0.5}), ("err.y", "plant.u")],
+                     stop=1.0, step=0.01, output={"interval": 3}, algorithm=algorithm)
+        path = write(tmp_path, d, f"multirate_{algorithm}.toml")
+        a = run_scenario(path)
+        d["components"]["plant"]["isolation"] = "process"
+        b = run_scenario(write(tmp_path, d, f"multirate_{algorithm}_isolated.toml"))
+        c = run_scenario(path, isolate=True)
+        assert_identical(a, b)
+        assert_identical(a, c)
+
+
+def _native_loop(tmp_path: Path, stop: float = 0.5) -> Path:
+    from orchestration.bench.native import SCENARIO
+
+    for build in (build_lag, build_pctrl, build_saturation_1):
+        build(tmp_path)
+    return write(tmp_path, SCENARIO.format(stop=stop, h=0.001, d=tmp_path), "native.toml")
+
+
+def test_the_native_loop_isolated_is_bit_identical_with_one_round_trip_per_tick_for_the_plant(tmp_path):
+    path = _native_loop(tmp_path)
+    a = run_scenario(path)
+    b = run_scenario(path, isolate=True)
+    assert_identical(a, b)
+    # the plant's output is state only: its step fetches its next get (set u, doStep, get y);
+    # ctrl and sat feed through: "set, get" mid-tick, then "set, doStep"
+    st = check_scenario(path, isolate=True)
+    _stop, n = horizon(st)
+    run = Execution(st, n, _stop)
+    end = run.run()
+    assert end.error is None
+    trips = {a.name: a.round_trips for a in run.adapters}
+    # n doSteps, plus the get of initialisation mode and tick 0's (nothing stepped before them);
+    # the last tick's get is the last step's prefetch
+    assert trips == {"plant": n + 2, "ctrl": 2 * n + 2, "sat": 2 * n + 2}, trips
+
+
+def test_auv_case1_shortened_isolated_is_bit_identical(fmus_built):
+    a = run_scenario(AUV, stop=0.2)
+    b = run_scenario(AUV, stop=0.2, isolate=True)
+    assert_identical(a, b)
+
+
+# ---- crashes -------------------------------------------------------------------------------------
+CRASH_XML = _md("isolate_crash", "an integrator that fails on purpose (tests/exchange/c/isolate_crash.c)", "", """
+    <ScalarVariable name="mode" valueReference="0" causality="parameter" variability="fixed"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="t_crash" valueReference="1" causality="parameter" variability="fixed"><Real start="1"/></ScalarVariable>
+    <ScalarVariable name="u" valueReference="2" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="y" valueReference="3" causality="output" variability="continuous" initial="exact"><Real start="0"/></ScalarVariable>""",
+    """
+    <Outputs><Unknown index="4" dependencies=""/></Outputs>
+    <InitialUnknowns/>""")
+
+
+@pytest.fixture
+def crash_fmu(tmp_path) -> Path:
+    """The crash model beside the test's scenarios (a scenario's FMU lies inside its folder)."""
+    return build_c_fmu(C_DIR / "isolate_crash.c", tmp_path, "isolate_crash", CRASH_XML)
+
+
+def _crash_loop(tmp_path: Path, fmu: Path, mode: int, isolation: str = "process") -> Path:
+    """The crash model beside an in-process C lag that it drives: y feeds the lag's input."""
+    lag = build_lag(tmp_path)
+    d = scenario({"bad": {"fmu": str(fmu), "isolation": isolation, "parameters": {"mode": float(mode), "t_crash": 1.0},
+                          "inputs": {"u": 1.0}},
+                  "plant": {"fmu": str(lag), "parameters": {"T": 0.5, "K": 1.0}}},
+                 [("bad.y", "plant.u")], stop=2.0, step=0.1, output={"variables": ["bad.y", "plant.y"]})
+    return write(tmp_path, d, f"crash_{mode}_{isolation}.toml")
+
+
+@pytest.mark.parametrize("mode, how", [(1, r"was killed by signal 11 \(SIGSEGV\)"), (2, "exited with code 3"),
+                                       (3, "exited with code 0")])
+def test_a_helper_that_dies_in_dostep_is_a_named_error_and_the_rows_are_kept(tmp_path, crash_fmu, mode, how):
+    res = run_scenario(_crash_loop(tmp_path, crash_fmu, mode), out_dir=tmp_path / "out")
+    assert not res.ok
+    assert res.error.component == "bad" and res.error.time == 1.0
+    with pytest.raises(type(res.error), match=rf"^bad failed at t = 1 s: its helper process {how} in fmi2DoStep "):
+        raise res.error
+    # every row up to the failing step, in memory and on disk; the integrator's y = t
+    assert res.time[-1] == 1.0 and len(res.time) == 11
+    assert np.allclose(res.signal("bad.y"), np.arange(11) * 0.1, rtol=0, atol=1e-12)
+    assert len((tmp_path / "out" / res.csv_path.name).read_text().splitlines()) == 12
+    # this process goes on: the next run (in-process, the same FMU) is fine
+    ok = run_scenario(_crash_loop(tmp_path, crash_fmu, 0, "none"))
+    assert ok.ok and ok.time[-1] == 2.0
+
+
+def test_an_abort_in_free_instance_fails_the_run_after_every_row(tmp_path, crash_fmu):
+    res = run_scenario(_crash_loop(tmp_path, crash_fmu, 4))
+    assert not res.ok and res.time[-1] == 2.0 and len(res.time) == 21
+    with pytest.raises(type(res.error), match=r"^bad failed at t = 2 s: its helper process was killed by signal 6 "
+                                              r"\(SIGABRT\) in fmi2FreeInstance "):
+        raise res.error
+
+
+def test_an_fmu_error_in_the_helper_is_the_in_process_error(tmp_path, crash_fmu):
+    a = run_scenario(_crash_loop(tmp_path, crash_fmu, 6, "none"))
+    b = run_scenario(_crash_loop(tmp_path, crash_fmu, 6))
+    assert not a.ok and not b.ok
+    assert str(a.error) == str(b.error) == "bad failed at t = 1 s: the crash model fails on purpose at t = 1"
+    assert np.array_equal(a.table, b.table)
+
+
+def test_a_hang_in_the_helper_ends_at_the_timeout_naming_the_call(tmp_path, crash_fmu):
+    t0 = time.perf_counter()
+    res = run_scenario(_crash_loop(tmp_path, crash_fmu, 5), timeout=3.0)
+    wall = time.perf_counter() - t0
+    assert isinstance(res.error, StuckCall)
+    with pytest.raises(StuckCall, match=r"^bad failed at t = 1 s: fmi2DoStep had not returned when the wall-clock "
+                                        r"budget of 3 s ran out \(--timeout\); its helper process was killed$"):
+        raise res.error
+    assert res.time[-1] == res.error.time == 1.0
+    assert wall < 3.0 + 1.0 + res.setup_time, wall
+
+
+# ---- check and the command line ------------------------------------------------------------------
+def test_check_refuses_a_bad_isolation_value(tmp_path):
+    d = scenario({"src": {"fmu": "step", "isolation": "thread"}})
+    with pytest.raises(ScenarioError, match=r"\[components\.src\]\.isolation: expected one of 'none', 'process' "
+                                            r"\(\"process\": its FMU runs in a helper process of its own\), "
+                                            r"got 'thread'"):
+        check_scenario(write(tmp_path, d))
+
+
+def test_isolation_does_not_apply_to_no_fmi_blocks(fmus_built, tmp_path):
+    d = scenario({"src": {"fmu": "step", "isolation": "process"}})
+    st = check_scenario(write(tmp_path, d), no_fmi=True)
+    assert st.components[0].isolation == "none"
+    assert any("does not apply with --no-fmi" in n for n in st.notes)
+
+
+def test_run_and_check_take_isolate(fmus_built, tmp_path, capsys):
+    from orchestration.cli import main
+
+    assert main(["check", str(DEMO), "--isolate"]) == 0
+    assert main(["run", str(DEMO), "--isolate", "--stop", "0.2", "--out", str(tmp_path), "-q", "--no-plot"]) == 0
+    a = run_scenario(DEMO, stop=0.2)
+    from orchestration.master.recorder import read_csv
+    _cols, table = read_csv(tmp_path / "lag_loop.csv")
+    assert np.array_equal(table, a.table)
