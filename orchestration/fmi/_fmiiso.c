@@ -29,6 +29,7 @@
 #include <Python.h>
 #include <errno.h>
 #include <linux/futex.h>
+#include <math.h>
 #include <poll.h>
 #include <sched.h>
 #include <stddef.h>
@@ -56,6 +57,9 @@ typedef struct {
     int32_t status[MAX_ITEMS];     /* per item: its status, -1 not run */
 } Chan;
 
+struct Group;
+struct IsoOp;
+
 /* the master's own state of one channel (process memory) */
 typedef struct {
     Chan *ch;
@@ -66,6 +70,11 @@ typedef struct {
     int64_t failure;               /* ISO_* of the last round trip, 0 */
     int64_t failed_item;           /* the item running when it failed */
     int64_t round_trips;           /* tick commands answered (tests, the bench) */
+    struct Group *group;           /* the run's isolated components, NULL: every step waits */
+    int32_t index;                 /* this component's place in the group (phase-B order) */
+    int32_t pending;               /* a step was posted and not waited for */
+    struct IsoOp *pending_op;      /* that step */
+    int64_t step_item;             /* the item of the last step posted */
 } Master;
 
 /* one operation of the master (process memory, built by isolated.py as a ctypes Structure) */
@@ -76,6 +85,17 @@ typedef struct IsoOp {
     int32_t n_pre;
     struct IsoOp **pre;            /* step: the gets prefetched after it */
 } IsoOp;
+
+/* The isolated components of one run in phase-B order, with their step multiples. A step is
+ * posted without waiting; the last one due in a tick waits for every one posted, in that order,
+ * so the helpers step in parallel and the first failure in phase-B order is the one reported. */
+typedef struct Group {
+    int32_t n, failed;             /* members; the first that failed in the last wait (-1: none) */
+    int32_t failed_status, pad;
+    double t0, h;
+    Master **members;
+    int64_t *multiple;
+} Group;
 
 static double now(void)
 {
@@ -160,8 +180,8 @@ static int master_check(void *arg)
     return 0;
 }
 
-/* post the queued command and wait for the helper's answer: 0, or an ISO_* failure */
-static int roundtrip(Master *m, int cmd)
+/* post the queued command (the helper starts on it) */
+static int post(Master *m, int cmd)
 {
     Chan *ch = m->ch;
     if (m->failure)
@@ -170,11 +190,19 @@ static int roundtrip(Master *m, int cmd)
     ch->fail_item = -1;
     ch->cur_item = -1;
     uint32_t seq = ch->cmd_seq + 1;
+    if (cmd == CMD_TICK)
+        m->round_trips++;
     STORE(ch->cmd_seq, seq);
     if (LOAD(ch->helper_sleeps))
         futex_wake(&ch->cmd_seq);
-    if (cmd == CMD_TICK)
-        m->round_trips++;
+    return 0;
+}
+
+/* wait for the helper's answer to the command posted: 0, or an ISO_* failure */
+static int await(Master *m)
+{
+    Chan *ch = m->ch;
+    uint32_t seq = ch->cmd_seq;
     int r = wait_change(&ch->done_seq, seq - 1, &ch->master_sleeps, m->spin, 0.01, master_check, m);
     if (r) {
         m->failure = r;
@@ -182,6 +210,60 @@ static int roundtrip(Master *m, int cmd)
     }
     ch->n_items = 0;
     return r;
+}
+
+static int roundtrip(Master *m, int cmd)
+{
+    int r = post(m, cmd);
+    return r ? r : await(m);
+}
+
+/* the answer to a posted step: its prefetched gets, and its status (or an ISO_* failure) */
+static int step_answer(Master *m, IsoOp *op, int r)
+{
+    if (r)
+        return r;
+    for (int32_t j = 0; j < op->n_pre; j++) {
+        int st = m->ch->status[op->pre[j]->item];
+        if (st >= 0) {             /* a get that did not run (the step failed) is asked again */
+            op->pre[j]->ready = 1;
+            op->pre[j]->status = st;
+        }
+    }
+    return m->ch->status[op->item];
+}
+
+/* wait for a step posted earlier, before anything else is queued for this helper */
+static int settle_one(Master *m)
+{
+    if (!m->pending)
+        return 0;
+    m->pending = 0;
+    return step_answer(m, m->pending_op, m->failure ? (int)m->failure : await(m));
+}
+
+/* every posted step of the group, in phase-B order: 0, or ISO_GROUP with the first failure kept */
+enum { ISO_GROUP = 20 };
+static int settle_group(Group *g)
+{
+    for (int32_t i = 0; i < g->n; i++) {
+        int st = settle_one(g->members[i]);
+        if (st > 1 && g->failed < 0) {
+            g->failed = i;
+            g->failed_status = st;
+        }
+    }
+    return g->failed >= 0 ? ISO_GROUP : 0;
+}
+
+/* no member after `index` steps at tick k: the step of `index` is the tick's last one */
+static int last_due(Group *g, int32_t index, double t)
+{
+    long long k = llround((t - g->t0) / g->h);
+    for (int32_t j = index + 1; j < g->n; j++)
+        if (g->multiple[j] == 1 || k % g->multiple[j] == 0)
+            return 0;
+    return 1;
 }
 
 static int queue(Master *m, int kind, int slot)
@@ -199,6 +281,11 @@ int iso_set(void *c, const unsigned int *vrs, size_t n, double *values)
 {
     IsoOp *op = (IsoOp *)c;
     (void)vrs;
+    if (op->m->pending) {
+        int st = settle_one(op->m);
+        if (st > 1)
+            return st;
+    }
     if (op->m->failure)
         return (int)op->m->failure;
     memcpy(op->m->data + op->off, values, n * sizeof(double));
@@ -210,6 +297,11 @@ int iso_get(void *c, const unsigned int *vrs, size_t n, double *values)
     IsoOp *op = (IsoOp *)c;
     Master *m = op->m;
     (void)vrs;
+    if (m->pending) {
+        int st = settle_one(m);
+        if (st > 1)
+            return st;
+    }
     if (op->ready) {
         op->ready = 0;
     } else {
@@ -231,28 +323,33 @@ int iso_step(void *c, double t, double dt, int new_step)
     IsoOp *op = (IsoOp *)c;
     Master *m = op->m;
     (void)new_step;
+    if (m->pending) {
+        int st = settle_one(m);
+        if (st > 1)
+            return st;
+    }
     m->ch->t = t;
     m->ch->dt = dt;
     op->item = queue(m, IT_STEP, op->slot);
     if (op->item < 0)
         return ISO_QUEUE;
+    m->step_item = op->item;
     for (int32_t j = 0; j < op->n_pre; j++) {
         op->pre[j]->ready = 0;
         op->pre[j]->item = queue(m, IT_GET, op->pre[j]->slot);
         if (op->pre[j]->item < 0)
             return ISO_QUEUE;
     }
-    int r = roundtrip(m, CMD_TICK);
+    if (m->group == NULL)
+        return step_answer(m, op, roundtrip(m, CMD_TICK));
+    int r = post(m, CMD_TICK);
     if (r)
         return r;
-    for (int32_t j = 0; j < op->n_pre; j++) {
-        int st = m->ch->status[op->pre[j]->item];
-        if (st >= 0) {             /* a get that did not run (the step failed) is asked again */
-            op->pre[j]->ready = 1;
-            op->pre[j]->status = st;
-        }
-    }
-    return m->ch->status[op->item];
+    m->pending = 1;
+    m->pending_op = op;
+    if (!last_due(m->group, m->index, t))
+        return 0;
+    return settle_group(m->group);
 }
 
 /* ---- Python: the same calls for the Python loop, the control commands, the helper's side ---- */
@@ -283,7 +380,33 @@ static PyObject *py_control(PyObject *self, PyObject *args)
     if (!PyArg_ParseTuple(args, "K", &m))
         return NULL;
     Py_BEGIN_ALLOW_THREADS
-    r = roundtrip((Master *)(uintptr_t)m, CMD_CONTROL);
+    Master *mm = (Master *)(uintptr_t)m;
+    r = mm->pending ? settle_one(mm) : 0;    /* a control message never overtakes a step */
+    r = r >= ISO_DEAD ? r : roundtrip(mm, CMD_CONTROL);
+    Py_END_ALLOW_THREADS
+    return PyLong_FromLong(r);
+}
+
+static PyObject *py_settle(PyObject *self, PyObject *args)
+{
+    unsigned long long g;
+    int r;
+    if (!PyArg_ParseTuple(args, "K", &g))
+        return NULL;
+    Py_BEGIN_ALLOW_THREADS
+    r = settle_group((Group *)(uintptr_t)g);
+    Py_END_ALLOW_THREADS
+    return PyLong_FromLong(r);
+}
+
+static PyObject *py_settle_one(PyObject *self, PyObject *args)
+{
+    unsigned long long m;
+    int r;
+    if (!PyArg_ParseTuple(args, "K", &m))
+        return NULL;
+    Py_BEGIN_ALLOW_THREADS
+    r = settle_one((Master *)(uintptr_t)m);
     Py_END_ALLOW_THREADS
     return PyLong_FromLong(r);
 }
@@ -347,6 +470,8 @@ static PyObject *py_layout(PyObject *self, PyObject *noargs)
 static PyMethodDef methods[] = {
     {"call", py_call, METH_VARARGS, "call(kind, op, values[, t, dt]) -> status: iso_set/iso_get/iso_step"},
     {"control", py_control, METH_VARARGS, "control(master) -> 0 or ISO_*: a control command's round trip"},
+    {"settle", py_settle, METH_VARARGS, "settle(group) -> 0 or ISO_GROUP: wait for every step posted"},
+    {"settle_one", py_settle_one, METH_VARARGS, "settle_one(master) -> the status of its step posted, 0 if none"},
     {"wait_command", py_wait_command, METH_VARARGS,
      "wait_command(chan, last seq, parent pid, spin s) -> (command, seq); command -1 when the parent is gone"},
     {"done", py_done, METH_VARARGS, "done(chan): the helper's answer"},

@@ -65,7 +65,7 @@ except ImportError:  # no C compiler at install time, or not Linux: isolation is
 ISOLATIONS = ("none", "process")
 IT_SET, IT_GET, IT_STEP = 1, 2, 3
 CMD_TICK, CMD_CONTROL = 1, 2
-ISO_DEAD, ISO_TIMEOUT, ISO_INTERRUPTED, ISO_QUEUE = 16, 17, 18, 19
+ISO_DEAD, ISO_TIMEOUT, ISO_INTERRUPTED, ISO_QUEUE, ISO_GROUP = 16, 17, 18, 19, 20
 HEADER = 4096           # bytes before the values (the C header is smaller)
 MARK = 64               # the header's last bytes: the FMI call the helper is in outside a tick
 RECORDS = 1 << 16       # bytes of error records after the values
@@ -108,7 +108,15 @@ def spin_seconds() -> float:
 class _Master(ctypes.Structure):
     _fields_ = [("ch", ctypes.c_void_p), ("data", ctypes.c_void_p), ("pidfd", ctypes.c_int64),
                 ("deadline", ctypes.c_double), ("spin", ctypes.c_double), ("failure", ctypes.c_int64),
-                ("failed_item", ctypes.c_int64), ("round_trips", ctypes.c_int64)]
+                ("failed_item", ctypes.c_int64), ("round_trips", ctypes.c_int64), ("group", ctypes.c_void_p),
+                ("index", ctypes.c_int32), ("pending", ctypes.c_int32), ("pending_op", ctypes.c_void_p),
+                ("step_item", ctypes.c_int64)]
+
+
+class _Group(ctypes.Structure):
+    _fields_ = [("n", ctypes.c_int32), ("failed", ctypes.c_int32), ("failed_status", ctypes.c_int32),
+                ("pad", ctypes.c_int32), ("t0", ctypes.c_double), ("h", ctypes.c_double),
+                ("members", ctypes.POINTER(ctypes.c_void_p)), ("multiple", ctypes.POINTER(ctypes.c_int64))]
 
 
 class _IsoOp(ctypes.Structure):
@@ -201,7 +209,9 @@ class IsolatedComponent:
         theirs.close()
         self.conn = Connection(ours.detach())
         self.pidfd = os.pidfd_open(self.proc.pid)
-        self.master = _Master(base, base + HEADER, self.pidfd, deadline, spin_seconds(), 0, -1, 0)
+        self.master = _Master(base, base + HEADER, self.pidfd, deadline, spin_seconds(), 0, -1, 0, None, 0, 0,
+                              None, -1)
+        self.group: Group | None = None
         self._maddr = ctypes.addressof(self.master)
         hdr = np.frombuffer(self.mm, dtype=np.int32, count=HEADER // 4)
         self._items = hdr[lay["items"] // 4: lay["items"] // 4 + lay["max_items"]]
@@ -286,11 +296,19 @@ class IsolatedComponent:
         raw = json.loads(bytes(self.mm[off + 4: off + 4 + n]).decode("utf-8"))
         return {int(i): tuple(r) for i, *r in raw}
 
-    def _fail(self, op: _IsoOp, status: int, call: str, t: float) -> None:
-        """Raise the error of an operation whose C call returned ``status`` > 1."""
+    def _fail(self, op: _IsoOp | None, status: int, call: str, t: float) -> None:
+        """Raise the error of an operation whose C call returned ``status`` > 1 (``op`` None: the
+        last step posted)."""
+        if status == ISO_GROUP:       # the steps' wait: the first component that failed in it
+            try:
+                self.group.raise_failure()
+            except ModelTerminated as exc:
+                exc.stopped_in = self.name    # where the loop stopped: the steps before it are taken
+                raise
         if status >= ISO_DEAD:
             raise self._channel_error(status, call, t)
-        rec = self._records().get(int(op.item))
+        item = int(op.item) if op is not None else int(self.master.step_item)
+        rec = self._records().get(item)
         if rec is None:
             raise SimulationError(self.name, t, f"{call} returned status {status} in its helper process")
         raise self._rebuild(rec, t)
@@ -365,6 +383,7 @@ class IsolatedComponent:
 
     def make_step(self) -> Callable[[float, float], None]:
         op, call = self._define(IT_STEP, [], False)
+        self.step_call = call
         addr, c_call, fail = ctypes.addressof(op), _fmiiso.call, self._fail
         self._steps.append(op)
 
@@ -420,10 +439,17 @@ class IsolatedComponent:
         """Tick commands this component's helper answered so far (control messages not counted)."""
         return int(self.master.round_trips)
 
+    def settle(self) -> int:
+        """Wait for a step posted and not waited for (a run that stopped between the posting and
+        the group's wait); its status."""
+        return _fmiiso.settle_one(self._maddr)
+
     def close(self, failed: bool) -> None:
         if self._closed:
             return
         self._closed = True
+        if getattr(self, "master", None) is not None and self.master.pending and failed:
+            self._kill()        # a failed run does not wait for a step still running in a helper
         t = float(self._t[0] + self._t[1]) if self._steps else self.t_last
         try:
             if self.proc is not None and self.proc.poll() is None and not self.master.failure:
@@ -461,6 +487,47 @@ def open_isolated(cs, t0: float, stop: float, opened: list, deadline: tuple[floa
     opened.append(comp)
     comp.__init__(cs, t0, stop, deadline)
     return comp
+
+
+class Group:
+    """The run's isolated components in phase-B order (see _fmiiso.c): their steps are posted
+    without waiting, and the last one due in a tick waits for all of them in that order, so the
+    helpers step in parallel and the failure reported is the first in phase-B order, as in-process."""
+
+    def __init__(self, members: list[tuple[IsolatedComponent, int]], t0: float, h: float):
+        self.comps = [c for c, _m in members]
+        n = len(members)
+        self._members = (ctypes.c_void_p * max(n, 1))(*[c._maddr for c, _m in members])
+        self._mult = (ctypes.c_int64 * max(n, 1))(*[int(m) for _c, m in members])
+        self.g = _Group(n, -1, 0, 0, float(t0), float(h), ctypes.cast(self._members, ctypes.POINTER(ctypes.c_void_p)),
+                        ctypes.cast(self._mult, ctypes.POINTER(ctypes.c_int64)))
+        self.addr = ctypes.addressof(self.g)
+        for i, c in enumerate(self.comps):
+            c.master.group, c.master.index, c.group = self.addr, i, self
+
+    def raise_failure(self, t: float | None = None) -> None:
+        """Raise the error of the first component whose step failed in the last wait, at the
+        time of that step."""
+        i, status = int(self.g.failed), int(self.g.failed_status)
+        self.g.failed = -1
+        comp = self.comps[i]
+        comp._fail(None, status, comp.step_call, float(comp._t[0]))
+
+    def settle(self) -> BaseException | None:
+        """Wait for every step posted; the first failure among them (phase-B order), or None."""
+        if _fmiiso.settle(self.addr) != ISO_GROUP:
+            return None
+        try:
+            self.raise_failure()
+        except BaseException as exc:  # noqa: BLE001 - returned, for the caller to prefer
+            return exc
+        return None
+
+
+def link_group(members: list[tuple[IsolatedComponent, int]], t0: float, h: float) -> Group | None:
+    """Group the run's isolated components (phase-B order, with their step multiples); None when
+    there are none."""
+    return Group(members, t0, h) if members else None
 
 
 def monotonic_deadline(perf_deadline: float) -> float:

@@ -31,7 +31,7 @@ import numpy as np
 
 from orchestration.errors import EXIT_FAIL, ModelTerminated, RunInterrupted, SimulationError
 from orchestration.fmi.instance import open_fmu
-from orchestration.fmi.isolated import monotonic_deadline, open_isolated
+from orchestration.fmi.isolated import link_group, monotonic_deadline, open_isolated
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master import cloop
 from orchestration.master.initialisation import initialise
@@ -172,13 +172,15 @@ class Execution:
             with np.errstate(over="ignore", invalid="ignore"):
                 self._ticks(first, rest)
         except ModelTerminated as exc:
-            terminated = exc
-            try:
-                self._end_early(exc)
-            except SimulationError as exc2:   # the early end's own tick failed: that is the run's error
-                error = exc2
+            error = self._posted_failure()     # an isolated step before it in phase B failed
+            if error is None:
+                terminated = exc
+                try:
+                    self._end_early(exc)
+                except SimulationError as exc2:   # the early end's own tick failed: that is the run's error
+                    error = exc2
         except SimulationError as exc:
-            error = exc
+            error = self._posted_failure() or exc
         except KeyboardInterrupt:   # a second Ctrl-C, or one where no InterruptGuard could be installed
             error = RunInterrupted(self.t0 + self.at[0] * self.h)
         finally:
@@ -232,6 +234,16 @@ class Execution:
             except Exception:  # noqa: BLE001 - releasing must not hide the run's own error
                 pass
 
+    def _posted_failure(self) -> SimulationError | None:
+        """The run stopped after some isolated components posted their steps of this tick and
+        before they were waited for: the first of them that failed precedes the stop in phase B
+        (as in-process, where the components after a failing step never step)."""
+        group = getattr(self, "group", None)
+        if group is None:
+            return None
+        err = group.settle()
+        return err if isinstance(err, SimulationError) else None
+
     def release_error(self) -> SimulationError | None:
         """The first isolated component whose helper process died while its FMU was released
         (an ``abort()`` in ``fmi2FreeInstance``): the run fails with it, every row kept."""
@@ -254,9 +266,14 @@ class Execution:
         edge reads its initial value at tick 0), as the call paths built them."""
         first = self._build(True)
         rest = self._build(False) if self.layout.has_delayed else first
-        for ci, a in enumerate(self.adapters):
+        members = []
+        for ci, setter, step in rest.b:
+            a = self.adapters[ci]
             if hasattr(a, "prefetch"):     # an isolated component: its step fetches the next gets
                 a.prefetch(rest, ci)
+                members.append((a, self.st.components[ci].step_multiple))
+        # their steps are posted without waiting and waited for together (fmi/isolated.py)
+        self.group = link_group(members, self.t0, self.h)
         return first, rest
 
     def _instrumented(self, first: Operations, rest: Operations) -> tuple[Operations, Operations]:
@@ -389,7 +406,9 @@ class Execution:
         ops, t = (first if k == 0 else rest), self.t0 + k * h
         stopper = names.index(exc.component)
         order = [ci for ci, _setter, _step in ops.b]
-        for ci, setter, step in ops.b[order.index(stopper) + 1:]:
+        # an isolated component's request is learnt where the posted steps are waited for
+        stopped_in = names.index(getattr(exc, "stopped_in", exc.component))
+        for ci, setter, step in ops.b[order.index(stopped_in) + 1:]:
             m = comps[ci].step_multiple
             if k % m == 0:
                 if setter is not None:
