@@ -183,7 +183,11 @@ class IsolatedComponent:
         self.capacity = 16 * n_vals + 4096
         self.size = HEADER + 8 * self.capacity + RECORDS
         self._start(deadline[0] if deadline else 0.0)
-        self._request(("open", cs, t0, stop), t0, "its FMU's opening (extraction, fmi2Instantiate, parameters)")
+
+    def open(self, t0: float, stop: float) -> None:
+        """Open the FMU in the helper and enter initialisation mode (the helper may still be
+        starting: the request waits for it)."""
+        self._request(("open", self.cs, t0, stop), t0, "its FMU's opening (extraction, instantiation, parameters)")
 
     # -- the helper process ---------------------------------------------------------------------
     def _start(self, deadline: float) -> None:
@@ -445,7 +449,7 @@ class IsolatedComponent:
         return _fmiiso.settle_one(self._maddr)
 
     def close(self, failed: bool) -> None:
-        if self._closed:
+        if getattr(self, "_closed", True):
             return
         self._closed = True
         if getattr(self, "master", None) is not None and self.master.pending and failed:
@@ -479,14 +483,19 @@ class IsolatedComponent:
                     pass
 
 
-def open_isolated(cs, t0: float, stop: float, opened: list, deadline: tuple[float, float] | None = None
-                  ) -> IsolatedComponent:
-    """Start the helper of one component, open its FMU there and enter initialisation mode. The
-    adapter is appended to ``opened`` as soon as its helper runs, so a failing open still ends it."""
-    comp = IsolatedComponent.__new__(IsolatedComponent)
-    opened.append(comp)
-    comp.__init__(cs, t0, stop, deadline)
-    return comp
+def start_helpers(components: list, t0: float, stop: float, started: list,
+                  deadline: tuple[float, float] | None = None) -> dict[str, IsolatedComponent]:
+    """Start the helper process of every isolated component at once (they import and start in
+    parallel while the master opens the others); each is appended to ``started`` so that it is
+    ended whatever happens next. {component name: adapter}."""
+    out = {}
+    for cs in components:
+        if cs.isolation == "process":
+            comp = IsolatedComponent.__new__(IsolatedComponent)
+            started.append(comp)
+            comp.__init__(cs, t0, stop, deadline)
+            out[cs.name] = comp
+    return out
 
 
 class Group:

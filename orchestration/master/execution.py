@@ -31,7 +31,7 @@ import numpy as np
 
 from orchestration.errors import EXIT_FAIL, ModelTerminated, RunInterrupted, SimulationError
 from orchestration.fmi.instance import open_fmu
-from orchestration.fmi.isolated import link_group, monotonic_deadline, open_isolated
+from orchestration.fmi.isolated import link_group, monotonic_deadline, start_helpers
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master import cloop
 from orchestration.master.initialisation import initialise
@@ -150,6 +150,8 @@ class Execution:
         self.loop, self.loop_note = "", None    # "c" or "python", and why not C (master/cloop.py)
         self.loop_callbacks: str | None = None  # on the C loop: what it calls back in Python, and why
         self.runner: cloop.CTicks | None = None
+        self._helpers: list = []          # the helper processes of isolated components, once started
+        self.group = None                 # their steps' group (fmi/isolated.py)
 
     def run(self) -> RunEnd:
         error: SimulationError | None = None
@@ -209,12 +211,13 @@ class Execution:
 
     def _open(self) -> None:
         t0, stop = self.t0, self.t_stop
-        deadline = self._deadline()
+        helpers = start_helpers(self.st.components, t0, stop, self._helpers, self._deadline())
         for cs in self.st.components:
             if self.st.no_fmi and cs.itf.fmi_version == "python":   # FMUs too: a subsystem FMU's inner master
                 self.adapters.append(_PyComponent(cs, t0, stop))
-            elif cs.isolation == "process":    # its FMU in a helper process (fmi/isolated.py)
-                open_isolated(cs, t0, stop, self.adapters, deadline)
+            elif cs.name in helpers:    # its FMU in a helper process (fmi/isolated.py)
+                self.adapters.append(helpers[cs.name])
+                helpers[cs.name].open(t0, stop)
             else:
                 open_fmu(cs, self.loader, t0, stop, self.adapters)
         initialise(self.st, self.layout, self.adapters, t0)
@@ -228,7 +231,7 @@ class Execution:
         return None
 
     def _close(self, failed: bool) -> None:
-        for a in self.adapters:
+        for a in self.adapters + [h for h in self._helpers if h not in self.adapters]:
             try:
                 a.close(failed)
             except Exception:  # noqa: BLE001 - releasing must not hide the run's own error
