@@ -198,3 +198,40 @@ def test_run_and_check_take_isolate(fmus_built, tmp_path, capsys):
     from orchestration.master.recorder import read_csv
     _cols, table = read_csv(tmp_path / "lag_loop.csv")
     assert np.array_equal(table, a.table)
+
+
+def test_a_second_ctrl_c_ends_a_run_hung_in_an_isolated_fmu(tmp_path, crash_fmu):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import threading
+
+    path = _crash_loop(tmp_path, crash_fmu, 5)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "orchestration", "run", str(path), "--out", str(out), "-q",
+                             "--no-plot"], cwd=PROJECT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONPATH": str(PROJECT)})
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
+    reader.start()
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None and not any("hangs from t = 1" in x for x in lines):
+        time.sleep(0.05)
+    assert proc.poll() is None, lines
+    proc.send_signal(signal.SIGINT)       # the first stops the run at the next chunk boundary: none comes
+    time.sleep(0.5)
+    assert proc.poll() is None
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(timeout=20)
+    finally:
+        proc.kill()
+    reader.join(5)
+    stderr = "".join(lines)
+    assert proc.returncode == 130, stderr
+    assert time.monotonic() - t0 < 5.0
+    assert "interrupted by the user at t = 1 s" in stderr, stderr
+    # the header and the rows t = 0 .. 1 s (a tick's row is written before its step)
+    assert len((out / "crash_5_process.csv").read_text().splitlines()) == 12

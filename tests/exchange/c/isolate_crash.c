@@ -4,13 +4,14 @@
  *
  *   vr 0  mode     parameter  what goes wrong: 0 nothing, 1 segfault in fmi2DoStep, 2 exit(3) in
  *                             fmi2DoStep, 3 exit(0) in fmi2DoStep, 4 abort() in fmi2FreeInstance,
- *                             5 fmi2DoStep never returns, 6 fmi2DoStep returns fmi2Error with a
- *                             logged message
+ *                             5 fmi2DoStep never returns (it says so on stderr first), 6 fmi2DoStep
+ *                             returns fmi2Error with a logged message
  *   vr 1  t_crash  parameter  s  the first step starting at or after it goes wrong (modes 1-3, 5, 6)
  *   vr 2  u        input
  *   vr 3  y        output     the state (no feedthrough)
  */
 #include <signal.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -86,6 +87,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
         if (mode == 3) exit(0);
         if (mode == 5) {
             struct timespec nap = {0, 50000000};
+            fprintf(stderr, "isolate_crash: fmi2DoStep hangs from t = %g\n", t);
+            fflush(stderr);
             for (;;) nanosleep(&nap, NULL);
         }
         if (mode == 6) {
