@@ -6,7 +6,7 @@ through ctypes from its Python loop instead (same results, slower):
 * ``orchestration.fmi._fmicall``: direct calls of the FMI 2.0 set/get/doStep function pointers;
 * ``orchestration.fmi._fmiplan``: the whole tick loop in C (orchestration/master/cloop.py);
 * ``orchestration.fmi._fmiiso``: the shared-memory channel of out-of-process components
-  (orchestration/fmi/isolated.py; Linux only: without it, ``isolation = "process"`` is refused).
+  (orchestration/master/isolated.py; Linux only: without it, ``isolation = "process"`` is refused).
 """
 import sys
 

@@ -1,6 +1,6 @@
 /* Out-of-process components: the master's side and the helper's side of one shared-memory channel.
  *
- * orchestration/fmi/isolated.py runs a component's FMU in a helper process (scenario key
+ * orchestration/master/isolated.py runs a component's FMU in a helper process (scenario key
  * `isolation = "process"`, `run --isolate`). The two processes share one memory file (memfd): a
  * header (Chan, below), then the values of every set and get of the component (doubles). The
  * master's operations on the component are three C functions with the FMI 2.0 signatures of
@@ -481,7 +481,7 @@ static PyMethodDef methods[] = {
 };
 
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, "_fmiiso", "Out-of-process components' shared-memory channel (orchestration/fmi/isolated.py).",
+    PyModuleDef_HEAD_INIT, "_fmiiso", "Out-of-process components' shared-memory channel (orchestration/master/isolated.py).",
     -1, methods, NULL, NULL, NULL, NULL,
 };
 

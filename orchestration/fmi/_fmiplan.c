@@ -464,7 +464,7 @@ static PyObject *plan_run(Plan *p, PyObject *args)
 }
 
 /* Plan.run_items(items, n_items, first, status, cur, start, t, dt) -> None, or (item, reason, op,
- * status, elem, exception): an isolated component's helper process (fmi/isolated_helper.py) runs
+ * status, elem, exception): an isolated component's helper process (master/isolated_helper.py) runs
  * the calls its master queued. `items` (int32) holds kind << 16 | slot, the primitives of slot s are
  * first[s] .. first[s + 1] - 1 (int32); each item's status goes to status[i] (int32), the item
  * running to cur[0]. Every primitive runs with step multiple 1 at a tick k > 0 and step size dt; a

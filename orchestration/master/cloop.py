@@ -219,7 +219,7 @@ class CTicks:
 
 def raise_call_error(pc: PlanCall, reason: int, t: float, status: int, elem: int, exc, where: str = "") -> None:
     """Raise what the Python loop raises where the plan's call ``pc`` stopped it at time ``t``
-    (also for the calls an isolated component's helper process runs, fmi/isolated_helper.py)."""
+    (also for the calls an isolated component's helper process runs, master/isolated_helper.py)."""
     if reason == RAISED and pc.kind in (PYTHON, PYTHON_STEP) and exc is not None:
         raise exc      # what the Python loop raises from the same closure, as it is
     if reason == STATUS:

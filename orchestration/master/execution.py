@@ -31,7 +31,7 @@ import numpy as np
 
 from orchestration.errors import EXIT_FAIL, ModelTerminated, RunInterrupted, SimulationError
 from orchestration.fmi.instance import open_fmu
-from orchestration.fmi.isolated import link_group, monotonic_deadline, start_helpers
+from orchestration.master.isolated import link_group, monotonic_deadline, start_helpers
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master import cloop
 from orchestration.master.initialisation import initialise
@@ -151,7 +151,7 @@ class Execution:
         self.loop_callbacks: str | None = None  # on the C loop: what it calls back in Python, and why
         self.runner: cloop.CTicks | None = None
         self._helpers: list = []          # the helper processes of isolated components, once started
-        self.group = None                 # their steps' group (fmi/isolated.py)
+        self.group = None                 # their steps' group (master/isolated.py)
 
     def run(self) -> RunEnd:
         error: SimulationError | None = None
@@ -215,7 +215,7 @@ class Execution:
         for cs in self.st.components:
             if self.st.no_fmi and cs.itf.fmi_version == "python":   # FMUs too: a subsystem FMU's inner master
                 self.adapters.append(_PyComponent(cs, t0, stop))
-            elif cs.name in helpers:    # its FMU in a helper process (fmi/isolated.py)
+            elif cs.name in helpers:    # its FMU in a helper process (master/isolated.py)
                 self.adapters.append(helpers[cs.name])
                 helpers[cs.name].open(t0, stop)
             else:
@@ -275,7 +275,7 @@ class Execution:
             if hasattr(a, "prefetch"):     # an isolated component: its step fetches the next gets
                 a.prefetch(rest, ci)
                 members.append((a, self.st.components[ci].step_multiple))
-        # their steps are posted without waiting and waited for together (fmi/isolated.py)
+        # their steps are posted without waiting and waited for together (master/isolated.py)
         self.group = link_group(members, self.t0, self.h)
         return first, rest
 

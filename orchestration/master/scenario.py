@@ -6,7 +6,7 @@ A scenario is one closed loop, declared (never programmed)::
     [components.NAME]  fmu = "registry_name" | "path/to/file.fmu", step_multiple = 1, needs_state = false,
                        interface = "co-simulation" | "model-exchange", feedthrough = {y = ["u"]},
                        solver = "cvode" | "euler", tolerance = 1e-6, max_step = (s)   (model exchange),
-                       isolation = "none" | "process"   (its FMU in a helper process: fmi/isolated.py)
+                       isolation = "none" | "process"   (its FMU in a helper process: master/isolated.py)
     [components.NAME.parameters]  name = value | [values]
     [components.NAME.inputs]      name = value | [values]   (fixed values of unconnected inputs)
     [[connections]]  from = "comp.var", to = "comp.var", delay = 0 | 1, initial = value | [values],

@@ -1,4 +1,4 @@
-"""Out-of-process components (``isolation = "process"``, ``--isolate``; orchestration/fmi/isolated.py).
+"""Out-of-process components (``isolation = "process"``, ``--isolate``; orchestration/master/isolated.py).
 
 An isolated component's FMU runs in a helper process of its own; the master talks to it through
 shared memory. What is checked here:
@@ -22,7 +22,7 @@ import pytest
 
 from orchestration import check_scenario, run_scenario
 from orchestration.errors import ScenarioError, StuckCall
-from orchestration.fmi.isolated import unavailable
+from orchestration.master.isolated import unavailable
 from orchestration.master.execution import Execution, horizon
 
 from tests.core.helpers import scenario, write

@@ -7,7 +7,7 @@ so far are kept, the other components are released, a notebook or a sweep carrie
 :class:`IsolatedComponent` is the master's adapter. It offers the loop what an in-process instance
 offers (``make_set`` / ``make_get`` / ``make_step``, ``exit_initialization``, ``close``, the String
 operations), so the loop cannot tell the two apart. The helper process
-(:mod:`orchestration.fmi.isolated_helper`) opens the FMU with the in-process code
+(:mod:`orchestration.master.isolated_helper`) opens the FMU with the in-process code
 (:func:`~orchestration.fmi.instance.open_fmu`) and runs the same operations on it, so values,
 statuses and messages are those of an in-process run, bit for bit.
 
@@ -207,7 +207,7 @@ class IsolatedComponent:
         root = str(Path(__file__).resolve().parents[2])
         env = dict(os.environ)
         env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-        cmd = [sys.executable, "-m", "orchestration.fmi.isolated_helper", str(theirs.fileno()), str(fd),
+        cmd = [sys.executable, "-m", "orchestration.master.isolated_helper", str(theirs.fileno()), str(fd),
                str(self.size), str(os.getpid()), repr(spin_seconds())]
         self.proc = subprocess.Popen(cmd, pass_fds=(theirs.fileno(), fd), env=env, stdin=subprocess.DEVNULL)
         theirs.close()
@@ -244,7 +244,7 @@ class IsolatedComponent:
         """The error of a round trip that ended without the helper's answer."""
         if failure == ISO_QUEUE:
             return SimulationError(self.name, t, f"{call}: more calls queued for its helper process than the "
-                                                 f"channel holds (a bug of orchestration/fmi/isolated.py)")
+                                                 f"channel holds (a bug of orchestration/master/isolated.py)")
         item = int(self.master.failed_item)
         mark = bytes(self.mm[HEADER - MARK: HEADER]).split(b"\0", 1)[0].decode("utf-8", "replace")
         if item < 0 and mark:
@@ -318,17 +318,17 @@ class IsolatedComponent:
         raise self._rebuild(rec, t)
 
     # -- definitions ----------------------------------------------------------------------------
-    def _define(self, kind: int, names: list[str], always: bool) -> tuple[_IsoOp, str]:
+    def _define(self, kind: int, names: list[str]) -> tuple[_IsoOp, str]:
         n = len(names)
         if self._next + n > self.capacity:
             raise SimulationError(self.name, 0.0, "more values than its helper process's shared memory holds "
-                                                  "(a bug of orchestration/fmi/isolated.py)")
+                                                  "(a bug of orchestration/master/isolated.py)")
         off = self._next
         self._next += n
         slot = len(self._slots)
         if slot >= 0xFFFF:
             raise SimulationError(self.name, 0.0, "more operations than its helper process can number")
-        call = self._request(("define", kind, slot, list(names), off, always), self.t_last,
+        call = self._request(("define", kind, slot, list(names), off), self.t_last,
                              "the definition of an operation")
         self._slots.append((kind, call))
         op = _IsoOp(self._maddr, kind, slot, off, n, 0, 0, -1, 0, None)
@@ -338,7 +338,7 @@ class IsolatedComponent:
     def make_set(self, names: list[str], ext: np.ndarray, src: np.ndarray) -> Callable[[float], None]:
         # A model-exchange slot decides itself whether a batch changed (an input event): every set
         # goes to it. Any other set is skipped here where it would be skipped in-process.
-        op, call = self._define(IT_SET, names, not self.model_exchange)
+        op, call = self._define(IT_SET, names)
         n = len(names)
         buf = np.zeros(n)
         addr, baddr = ctypes.addressof(op), buf.ctypes.data
@@ -366,7 +366,7 @@ class IsolatedComponent:
         return set_op
 
     def make_get(self, names: list[str], ext: np.ndarray, lo: int, hi: int) -> Callable[[float], None]:
-        op, call = self._define(IT_GET, names, False)
+        op, call = self._define(IT_GET, names)
         view = ext[lo:hi]
         addr, vaddr = ctypes.addressof(op), view.ctypes.data
         c_call, fail = _fmiiso.call, self._fail
@@ -386,7 +386,7 @@ class IsolatedComponent:
         return get_op
 
     def make_step(self) -> Callable[[float, float], None]:
-        op, call = self._define(IT_STEP, [], False)
+        op, call = self._define(IT_STEP, [])
         self.step_call = call
         addr, c_call, fail = ctypes.addressof(op), _fmiiso.call, self._fail
         self._steps.append(op)

@@ -1,6 +1,6 @@
-"""The helper process of an isolated component (see :mod:`orchestration.fmi.isolated`).
+"""The helper process of an isolated component (see :mod:`orchestration.master.isolated`).
 
-``python -m orchestration.fmi.isolated_helper SOCKET_FD MEMFD SIZE PARENT_PID SPIN_S``: started by
+``python -m orchestration.master.isolated_helper SOCKET_FD MEMFD SIZE PARENT_PID SPIN_S``: started by
 the master, one per isolated component. It opens the component's FMU with the in-process code
 (:func:`~orchestration.fmi.instance.open_fmu`, its own loader and extraction), builds the same
 set/get/step operations the master would build in-process, on the shared memory, and runs what the
@@ -43,7 +43,7 @@ def _die_with_parent(parent: int) -> None:
 class Helper:
     def __init__(self, conn: Connection, mm: mmap.mmap, size: int, parent: int, spin: float):
         from orchestration.fmi import _fmiiso
-        from orchestration.fmi.isolated import HEADER, RECORDS
+        from orchestration.master.isolated import HEADER, RECORDS
 
         self.iso = _fmiiso
         self.conn, self.mm, self.parent, self.spin = conn, mm, parent, spin
@@ -168,7 +168,7 @@ class Helper:
                     self.inst = opened[0]
             return None
         if what == "define":
-            kind, slot, names, off, always = msg[1:]
+            kind, slot, names, off = msg[1:]
             if slot != len(self.ops):
                 raise RuntimeError(f"operation {slot} defined out of order (expected {len(self.ops)})")
             n = len(names)
@@ -215,7 +215,7 @@ class Helper:
 
     def _mark(self, call: str) -> None:
         """Name the FMI call this process is in, where the master reads it if the process dies."""
-        from orchestration.fmi.isolated import HEADER, MARK
+        from orchestration.master.isolated import HEADER, MARK
 
         raw = call.encode("utf-8")[:MARK - 1]
         self.mm[HEADER - MARK: HEADER] = raw + b"\0" * (MARK - len(raw))
