@@ -59,7 +59,7 @@ def _pairs(path: Path, repeat: int, stop: float | None = None) -> dict[str, floa
 
 
 def case_isolate(repeat: int) -> dict:
-    from orchestration.master.isolated import unavailable
+    from orchestration.fmi.channel import unavailable
 
     why = unavailable()
     if why is not None:

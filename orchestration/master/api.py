@@ -23,8 +23,9 @@ def check_scenario(path: str | Path, no_fmi: bool = False, overrides: dict[str, 
     file's, ``strict`` refuses an FMU whose model description does not conform (see
     ``scenario.load_raw``); ``isolate`` runs every component's FMU in a helper process."""
     problems: list[str] = []
-    scen = load_raw(path, problems, fmu_dir, swaps=swaps, stop=stop, algorithm=algorithm, strict=strict,
-                    isolate=isolate)
+    scen = load_raw(path, problems, fmu_dir, swaps=swaps, stop=stop, algorithm=algorithm, strict=strict)
+    for comp in (scen.components.values() if isolate and scen is not None else ()):
+        comp.isolation = "process"     # --isolate: every component's FMU in a helper process
     return check_loaded(scen, problems, path, no_fmi, overrides)
 
 

@@ -31,7 +31,7 @@ import numpy as np
 
 from orchestration.errors import EXIT_FAIL, ModelTerminated, RunInterrupted, SimulationError
 from orchestration.fmi.instance import open_fmu
-from orchestration.master.isolated import link_group, monotonic_deadline, start_helpers
+from orchestration.master import isolated
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master import cloop
 from orchestration.master.initialisation import initialise
@@ -174,7 +174,7 @@ class Execution:
             with np.errstate(over="ignore", invalid="ignore"):
                 self._ticks(first, rest)
         except ModelTerminated as exc:
-            error = self._posted_failure()     # an isolated step before it in phase B failed
+            error = isolated.posted_failure(self.group)     # an isolated step before it in phase B failed
             if error is None:
                 terminated = exc
                 try:
@@ -182,7 +182,7 @@ class Execution:
                 except SimulationError as exc2:   # the early end's own tick failed: that is the run's error
                     error = exc2
         except SimulationError as exc:
-            error = self._posted_failure() or exc
+            error = isolated.posted_failure(self.group) or exc
         except KeyboardInterrupt:   # a second Ctrl-C, or one where no InterruptGuard could be installed
             error = RunInterrupted(self.t0 + self.at[0] * self.h)
         finally:
@@ -193,7 +193,7 @@ class Execution:
             t_end = _time.perf_counter()
             self._close(error is not None)
             if error is None:
-                error = self.release_error()
+                error = isolated.release_error(self.adapters)
             end = RunEnd(self.at[0], error, t_end - wall0, (loop0 if loop0 is not None else t_end) - wall0,
                          t_end - loop0 if loop0 is not None else 0.0, terminated if error is None else None)
             self._finish(end)
@@ -211,7 +211,8 @@ class Execution:
 
     def _open(self) -> None:
         t0, stop = self.t0, self.t_stop
-        helpers = start_helpers(self.st.components, t0, stop, self._helpers, self._deadline())
+        helpers = isolated.start_helpers(self.st.components, t0, stop, self._helpers,
+                                         isolated.run_deadline(self.observers))
         for cs in self.st.components:
             if self.st.no_fmi and cs.itf.fmi_version == "python":   # FMUs too: a subsystem FMU's inner master
                 self.adapters.append(_PyComponent(cs, t0, stop))
@@ -222,39 +223,12 @@ class Execution:
                 open_fmu(cs, self.loader, t0, stop, self.adapters)
         initialise(self.st, self.layout, self.adapters, t0)
 
-    def _deadline(self) -> tuple[float, float] | None:
-        """(the run's wall-clock deadline as CLOCK_MONOTONIC seconds, the budget), which an
-        isolated component's round trips watch; None without ``--timeout``."""
-        for o in self.observers:
-            if isinstance(o, TimeBudget) and getattr(o, "deadline", None) is not None:
-                return monotonic_deadline(o.deadline), o.seconds
-        return None
-
     def _close(self, failed: bool) -> None:
         for a in self.adapters + [h for h in self._helpers if h not in self.adapters]:
             try:
                 a.close(failed)
             except Exception:  # noqa: BLE001 - releasing must not hide the run's own error
                 pass
-
-    def _posted_failure(self) -> SimulationError | None:
-        """The run stopped after some isolated components posted their steps of this tick and
-        before they were waited for: the first of them that failed precedes the stop in phase B
-        (as in-process, where the components after a failing step never step)."""
-        group = getattr(self, "group", None)
-        if group is None:
-            return None
-        err = group.settle()
-        return err if isinstance(err, SimulationError) else None
-
-    def release_error(self) -> SimulationError | None:
-        """The first isolated component whose helper process died while its FMU was released
-        (an ``abort()`` in ``fmi2FreeInstance``): the run fails with it, every row kept."""
-        for a in self.adapters:
-            err = getattr(a, "release_error", None)
-            if err is not None:
-                return err
-        return None
 
     def _finish(self, end: RunEnd) -> None:
         if end.error is not None:
@@ -276,7 +250,7 @@ class Execution:
                 a.prefetch(rest, ci)
                 members.append((a, self.st.components[ci].step_multiple))
         # their steps are posted without waiting and waited for together (master/isolated.py)
-        self.group = link_group(members, self.t0, self.h)
+        self.group = isolated.link_group(members, self.t0, self.h)
         return first, rest
 
     def _instrumented(self, first: Operations, rest: Operations) -> tuple[Operations, Operations]:

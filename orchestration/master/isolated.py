@@ -57,12 +57,8 @@ from orchestration.fmi.calls import GET, SET, STEP, PlanCall
 from orchestration.fmi.describe import MODEL_EXCHANGE
 from orchestration.fmi.loader import LogSink
 
-try:
-    from orchestration.fmi import _fmiiso
-except ImportError:  # no C compiler at install time, or not Linux: isolation is refused by `check`
-    _fmiiso = None
+from orchestration.fmi.channel import _fmiiso, unavailable  # noqa: F401 - unavailable: re-exported
 
-ISOLATIONS = ("none", "process")
 IT_SET, IT_GET, IT_STEP = 1, 2, 3
 CMD_TICK, CMD_CONTROL = 1, 2
 ISO_DEAD, ISO_TIMEOUT, ISO_INTERRUPTED, ISO_QUEUE, ISO_GROUP = 16, 17, 18, 19, 20
@@ -72,23 +68,6 @@ RECORDS = 1 << 16       # bytes of error records after the values
 SPIN_ENV = "MARINE_FMU_ISOLATE_SPIN_US"
 #: Microseconds each side spins before it sleeps on the futex (docs/master.md: measured).
 SPIN_US = 500.0
-
-
-def module():
-    """The optional C module of the channel, or None where it was not compiled."""
-    return _fmiiso
-
-
-def unavailable() -> str | None:
-    """Why ``isolation = "process"`` cannot run here (None: it can)."""
-    from orchestration.master.cloop import plan_module
-
-    if _fmiiso is None or plan_module() is None:
-        return ("isolation = \"process\" needs the C modules orchestration.fmi._fmiiso and _fmiplan (Linux, "
-                "compiled at install), which are not available here")
-    if not hasattr(os, "memfd_create") or not hasattr(os, "pidfd_open"):
-        return "isolation = \"process\" needs Linux (memfd_create, pidfd_open)"
-    return None
 
 
 def spin_seconds() -> float:
@@ -539,6 +518,26 @@ def link_group(members: list[tuple[IsolatedComponent, int]], t0: float, h: float
     return Group(members, t0, h) if members else None
 
 
-def monotonic_deadline(perf_deadline: float) -> float:
-    """A ``time.perf_counter`` deadline as the channel's CLOCK_MONOTONIC seconds."""
-    return time.monotonic() + (perf_deadline - time.perf_counter())
+def run_deadline(observers) -> tuple[float, float] | None:
+    """(the run's wall-clock deadline as the channel's CLOCK_MONOTONIC seconds, the budget), which
+    the round trips watch; None without ``--timeout``."""
+    from orchestration.master.observers import TimeBudget
+
+    for o in observers:
+        if isinstance(o, TimeBudget) and getattr(o, "deadline", None) is not None:
+            return time.monotonic() + (o.deadline - time.perf_counter()), o.seconds
+    return None
+
+
+def posted_failure(group: Group | None) -> SimulationError | None:
+    """The run stopped after some isolated components posted their steps of this tick and before
+    they were waited for: the first of them that failed precedes the stop in phase B (as
+    in-process, where the components after a failing step never step)."""
+    err = group.settle() if group is not None else None
+    return err if isinstance(err, SimulationError) else None
+
+
+def release_error(adapters) -> SimulationError | None:
+    """The first isolated component whose helper died while its FMU was released (an ``abort()``
+    in ``fmi2FreeInstance``): the run fails with it, every row kept."""
+    return next((a.release_error for a in adapters if getattr(a, "release_error", None) is not None), None)

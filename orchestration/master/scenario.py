@@ -32,6 +32,7 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
 from orchestration.errors import ScenarioError
+from orchestration.fmi.channel import parse_isolation
 from orchestration.master.transforms import parse_spec
 
 PROJECT = Path(__file__).resolve().parents[2]
@@ -353,20 +354,7 @@ def _parse_component(name: str, c: Any, scen_dir: Path, fmu_dir: Path, trusted: 
     needs = _flag(c, where, problems)
     interface, solver = _parse_integration(c, where, problems)
     return Component(name, c.get("fmu", ""), path, reg, m, params, inputs, needs, tuple(refused), interface, solver,
-                     feedthrough=_parse_feedthrough(c, where, problems), isolation=_parse_isolation(c, where, problems))
-
-
-ISOLATIONS = ("none", "process")
-
-
-def _parse_isolation(c: dict, where: str, problems: list[str]) -> str:
-    """``isolation = "none" | "process"``: whether the component's FMU runs in a helper process."""
-    v = c.get("isolation", "none")
-    if v not in ISOLATIONS:
-        problems.append(f"{where}.isolation: expected one of {', '.join(map(repr, ISOLATIONS))} "
-                        f"(\"process\": its FMU runs in a helper process of its own), got {v!r}")
-        return "none"
-    return v
+                     feedthrough=_parse_feedthrough(c, where, problems), isolation=parse_isolation(c, where, problems))
 
 
 def _parse_feedthrough(c: dict, where: str, problems: list[str]) -> dict[str, list[str]]:
@@ -551,15 +539,14 @@ def _duplicate_key(text: str) -> str | None:
 
 def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
              swaps: dict[str, str] | None = None, stop: float | None = None,
-             algorithm: str | None = None, strict: bool = False, isolate: bool = False) -> Scenario | None:
+             algorithm: str | None = None, strict: bool = False) -> Scenario | None:
     """Read a scenario file, appending every problem found to ``problems``.
 
     ``swaps`` (component -> FMU path or registry name) replaces components' ``fmu`` entries, as
     ``--swap`` does, without editing the file. The format is told by the content (TOML, an SSP
     archive, an SSD beside its FMUs, an OSP configuration: ``exchange/formats.py``); ``stop`` is
     the stop time of a configuration that has none (OSP), ``algorithm`` replaces the file's,
-    ``strict`` refuses FMUs whose model description does not conform (else a warning),
-    ``isolate`` runs every component's FMU in a helper process (``isolation = "process"``).
+    ``strict`` refuses FMUs whose model description does not conform (else a warning).
     """
     from orchestration.exchange.formats import TOML, folder_scenario, load_foreign, sniff
 
@@ -598,9 +585,6 @@ def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
     scen = parse(data, path, problems, fmu_dir, frozenset(trusted), base_dir)
     if scen is not None:
         scen.strict = strict
-        if isolate:
-            for comp in scen.components.values():
-                comp.isolation = "process"
     if base_dir is not None and scen is not None:
         from orchestration.exchange.ssp_read import recognise_blocks
         recognise_blocks(scen)      # this project's blocks among the SSP's FMUs (--no-fmi, strict checks)

@@ -240,7 +240,7 @@ def _resolve_isolation(scen: Scenario, comps: list[CompStructure], no_fmi: bool,
                        notes: list[str]) -> None:
     """Each component's ``isolation``: a helper process needs the channel's C module (Linux);
     the no-FMI mode runs the blocks' Python classes in-process, where there is nothing to isolate."""
-    from orchestration.master.isolated import unavailable
+    from orchestration.fmi.channel import unavailable
 
     isolated = [cs for cs in comps if scen.components[cs.name].isolation == "process"]
     if no_fmi:
@@ -260,7 +260,7 @@ def _resolve_isolation(scen: Scenario, comps: list[CompStructure], no_fmi: bool,
 def isolate_all(st: SystemStructure) -> list[str]:
     """Run every FMU of a checked structure in a helper process (``--isolate`` on a structure built
     without it, a swap report's); the problems that refuse it, else []."""
-    from orchestration.master.isolated import unavailable
+    from orchestration.fmi.channel import unavailable
 
     fmus = [cs for cs in st.components if not (st.no_fmi and cs.itf.fmi_version == "python")]
     why = unavailable() if fmus else None

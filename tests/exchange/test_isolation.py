@@ -22,7 +22,7 @@ import pytest
 
 from orchestration import check_scenario, run_scenario
 from orchestration.errors import ScenarioError, StuckCall
-from orchestration.master.isolated import unavailable
+from orchestration.fmi.channel import unavailable
 from orchestration.master.execution import Execution, horizon
 
 from tests.core.helpers import scenario, write
