@@ -235,3 +235,25 @@ def test_a_second_ctrl_c_ends_a_run_hung_in_an_isolated_fmu(tmp_path, crash_fmu)
     assert "interrupted by the user at t = 1 s" in stderr, stderr
     # the header and the rows t = 0 .. 1 s (a tick's row is written before its step)
     assert len((out / "crash_5_process.csv").read_text().splitlines()) == 12
+
+
+def test_a_sweep_with_isolate_records_a_crashing_run_as_failed_and_goes_on(tmp_path, crash_fmu):
+    from orchestration.sweep import run_sweep
+
+    _crash_loop(tmp_path, crash_fmu, 0, "none")        # crash_0_none.toml: the crash model, in-process
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text("""
+[sweep]
+scenario = "crash_0_none.toml"
+[parameters]
+bad.mode = { values = [1.0, 0.0, 6.0] }
+[metrics]
+y_final = { fn = "final", signal = "bad.y" }
+""", encoding="utf-8")
+    res = run_sweep(sweep, workers=1, out_dir=tmp_path / "sweep", progress=False, plots=False, isolate=True)
+    status = [r["status"] for r in sorted(res.records, key=lambda r: r["run"])]
+    assert status == ["failed", "ok", "failed"], [r["error"] for r in res.records]
+    errors = [r["error"] for r in sorted(res.records, key=lambda r: r["run"])]
+    assert "bad failed at t = 1 s: its helper process was killed by signal 11 (SIGSEGV) in fmi2DoStep" in errors[0]
+    assert "bad failed at t = 1 s: the crash model fails on purpose at t = 1" in errors[2]
+    assert [r["metrics"]["y_final"] for r in res.records if r["status"] == "ok"] == [pytest.approx(2.0)]
