@@ -257,3 +257,46 @@ y_final = { fn = "final", signal = "bad.y" }
     assert "bad failed at t = 1 s: its helper process was killed by signal 11 (SIGSEGV) in fmi2DoStep" in errors[0]
     assert "bad failed at t = 1 s: the crash model fails on purpose at t = 1" in errors[2]
     assert [r["metrics"]["y_final"] for r in res.records if r["status"] == "ok"] == [pytest.approx(2.0)]
+
+
+# ---- FMI 3, typed values, Strings, an FMU's request to end the run -------------------------------
+REFMUS = Path(__file__).resolve().parents[1] / "data" / "refmus"
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+def test_typed_values_and_strings_along_isolated_reference_fmus_are_the_in_process_ones(tmp_path, version):
+    import shutil
+
+    shutil.copy(REFMUS / version / "Feedthrough.fmu", tmp_path / "ft.fmu")
+    d = scenario({"a": {"fmu": "ft.fmu", "inputs": {"String_input": "héllo", "Int32_input": 7}},
+                  "b": {"fmu": "ft.fmu", "isolation": "process"}, "c": "ft.fmu"},
+                 [("a.String_output", "b.String_input"), ("b.String_output", "c.String_input"),
+                  ("a.Int32_output", "b.Int32_input"), ("b.Int32_output", "c.Int32_input"),
+                  ("a.Boolean_output", "b.Boolean_input"), ("b.Float64_continuous_output", "c.Float64_continuous_input")],
+                 stop=0.3, step=0.1, output={"variables": ["c.String_output", "c.Int32_output", "b.Boolean_output",
+                                                            "c.Float64_continuous_output"]})
+    a = run_scenario(write(tmp_path, d))
+    b = run_scenario(write(tmp_path, d), isolate=True)
+    assert_identical(a, b)
+    assert a.strings == b.strings and b.strings["c.String_output"] == [(0.0, "héllo")]
+    assert b.signal("c.Int32_output")[-1] == 7
+
+
+@pytest.mark.parametrize("loop", ["c", "python"])
+def test_an_isolated_fmus_request_to_end_the_run_ends_it_as_in_process(fmus_built, tmp_path, monkeypatch, loop):
+    import shutil
+
+    monkeypatch.setenv("MARINE_FMU_LOOP", loop)
+    shutil.copy(REFMUS / "fmi3" / "Stair.fmu", tmp_path / "Stair3.fmu")
+    d = scenario({"s": "Stair3.fmu", "p1": {"fmu": "lag", "parameters": {"T": 0.5, "K": 1.0}},
+                  "p2": {"fmu": "lag", "parameters": {"T": 0.3, "K": 2.0}}},
+                 [("s.counter", "p1.u"), ("p1.y", "p2.u")], stop=10.0, step=0.2)
+    a = run_scenario(write(tmp_path, d, "a.toml"))
+    # the stopper and the last component isolated, the one between them in-process: the stopper's
+    # request is learnt at the last one's wait, after p1 took its step, as in-process
+    d["components"]["s"]["isolation"] = d["components"]["p2"]["isolation"] = "process"
+    b = run_scenario(write(tmp_path, d, "b.toml"))
+    assert a.ok and b.ok and b.terminated is not None
+    assert (b.terminated.component, b.terminated.time) == (a.terminated.component, a.terminated.time) == ("s", 8.8)
+    assert_identical(a, b)
+    assert b.time[-1] == pytest.approx(9.0)
