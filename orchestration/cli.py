@@ -12,8 +12,10 @@ from pathlib import Path
 from typing import Any
 
 from orchestration.errors import (EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, RunInterrupted, ScenarioError,
-                                  UsageError, counted)
-from orchestration.master.scenario import FMU_DIR, PROJECT
+                                  UsageError, closest, counted)
+from orchestration import STARTED
+from orchestration.master.kinds import ALGORITHMS
+from orchestration.paths import FMU_DIR, PROJECT
 
 
 
@@ -146,11 +148,12 @@ def cmd_run(args) -> int:
             return code
         _isolate_swapped(st, args)
         res = run_structure(st, stop=args.stop, out_dir=out, progress=progress, profile=args.profile,
-                            timeout=args.timeout)
+                            timeout=args.timeout, timeout_from=STARTED)
     else:
         res = run_scenario(scen_path, no_fmi=args.no_fmi, stop=args.stop, out_dir=out,
                            overrides=_parse_sets(args.set), progress=progress, profile=args.profile,
-                           timeout=args.timeout, algorithm=args.algorithm, strict=args.strict, isolate=args.isolate)
+                           timeout=args.timeout, algorithm=args.algorithm, strict=args.strict,
+                           timeout_from=STARTED, isolate=args.isolate)
     mode = "no-FMI" if args.no_fmi else "FMU"
     if res.profile:
         from orchestration.master.profiling import format_comparison, format_profile, write_profile
@@ -194,7 +197,7 @@ def cmd_run(args) -> int:
             print(f"  results up to t = {res.time[-1]:g} s are on disk", file=sys.stderr)
         else:
             print("  it failed before the first result row", file=sys.stderr)
-        return EXIT_INTERRUPTED if isinstance(res.error, RunInterrupted) else EXIT_FAIL
+        return res.error.exit_code if isinstance(res.error, RunInterrupted) else EXIT_FAIL
     return EXIT_OK
 
 
@@ -207,10 +210,8 @@ def cmd_info(args) -> int:
     if not path.exists() and (Path(args.fmu).suffix or "/" in args.fmu):   # a folder is read_fmu's to name
         raise UsageError(f"no such FMU file: {args.fmu}")
     if not path.exists():
-        from orchestration.master.scenario import _closest
-
         built = sorted(p.stem for p in FMU_DIR.glob("*.fmu"))
-        close = _closest(path.stem, built)
+        close = closest(path.stem, built)
         hint = f"did you mean {', '.join(close)}? " if close else ""
         listing = f"built: {', '.join(built)}" if built else "none is built: run `make fmus`"
         raise UsageError(f"no such FMU: {args.fmu} ({hint}{listing}; in {FMU_DIR})")
@@ -336,7 +337,7 @@ def _add_export_fmu(sub) -> None:
     p.add_argument("out", help="the .fmu file to write")
     p.add_argument("--components", action="append", required=True, metavar="A,B,C",
                    help="the members of the subsystem (comma-separated, repeatable)")
-    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
+    _add_set(p)
     p.add_argument("--fmi", type=int, default=2, choices=(2, 3), help="FMI version of the new FMU (default 2)")
     p.add_argument("--output", action="append", metavar="MEMBER.VAR",
                    help="also expose this member output (comma-separated, repeatable)")
@@ -366,19 +367,24 @@ def cmd_export_osp(args) -> int:
     return EXIT_OK
 
 
-def _add_export_osp(sub) -> None:
-    p = sub.add_parser("export-osp", help="write a scenario as an Open Simulation Platform configuration "
-                                          "(OspSystemStructure.xml, the FMUs, their OSP model descriptions)")
+def _add_export(sub, command: str, help: str, out_help: str, func) -> None:
+    """``export-ssp`` and ``export-osp``: one scenario written out in another format, the same
+    options for both (a parameter override, a replaced FMU, the stop time written)."""
+    p = sub.add_parser(command, help=help)
     p.add_argument("scenario")
-    p.add_argument("out", help="the folder to write into (created if missing)")
-    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
+    p.add_argument("out", help=out_help)
+    _add_set(p)
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu", help="replace a component's FMU in the export")
     p.add_argument("--stop", type=float, help="the stop time written (default: the scenario's) [s]")
-    p.set_defaults(func=cmd_export_osp)
+    p.set_defaults(func=func)
+
+
+def _add_set(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
 
 
 def _loading_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"),
+    p.add_argument("--algorithm", choices=ALGORITHMS,
                    help="replace the scenario's algorithm (an OSP configuration runs as libcosim: jacobi)")
     p.add_argument("--strict", action="store_true",
                    help="refuse an FMU whose model description does not conform to the standard (default: a warning)")
@@ -398,7 +404,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario")
     p.add_argument("--out", help="output folder (default results/<scenario name>/)")
     p.add_argument("--no-fmi", action="store_true", help="run the blocks' Python classes in-process, same loop")
-    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
+    _add_set(p)
     p.add_argument("--stop", type=float, help="stop earlier than the scenario's stop time [s] (an OSP configuration's stop time)")
     _loading_options(p)
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu",
@@ -416,7 +422,7 @@ def make_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("check", help="validate a scenario against the FMUs' model descriptions (nothing is run)")
     p.add_argument("scenario")
     p.add_argument("--no-fmi", action="store_true", help="check against the Python blocks instead of the FMUs")
-    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE")
+    _add_set(p)
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu",
                    help="diff a replacement FMU's interface against COMP's for this scenario (exit 2 if unsafe)")
     p.add_argument("--stop", type=float, help="check a run stopped earlier, as run --stop [s] (an OSP "
@@ -431,16 +437,12 @@ def make_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("list", help="shipped scenarios and built FMUs")
     p.set_defaults(func=cmd_list)
 
-    p = sub.add_parser("export-ssp", help="write a scenario as an SSP 1.0 archive (SystemStructure.ssd + the FMUs)")
-    p.add_argument("scenario")
-    p.add_argument("out", help="the .ssp file to write")
-    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
-    p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu", help="replace a component's FMU in the export")
-    p.add_argument("--stop", type=float, help="the stop time written (default: the scenario's) [s]")
-    p.set_defaults(func=cmd_export_ssp)
-
+    _add_export(sub, "export-ssp", "write a scenario as an SSP 1.0 archive (SystemStructure.ssd + the FMUs)",
+                "the .ssp file to write", cmd_export_ssp)
     _add_export_fmu(sub)
-    _add_export_osp(sub)
+    _add_export(sub, "export-osp", "write a scenario as an Open Simulation Platform configuration "
+                "(OspSystemStructure.xml, the FMUs, their OSP model descriptions)",
+                "the folder to write into (created if missing)", cmd_export_osp)
 
     p = sub.add_parser("sweep", help="run a parameter sweep / Monte Carlo of a scenario (serially or on Dask); resumes")
     p.add_argument("sweep", help="a sweep file (scenarios/sweeps/*.toml)")
@@ -461,7 +463,11 @@ def make_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, supervised: bool = False) -> int:
+    """The command line; ``supervised`` (``python -m orchestration``, the ``marine-fmu`` command):
+    ``run`` executes in a child process watched by this one (orchestration/supervise.py), so that a
+    crash, ``exit()`` or hang inside an FMU is a named failure, and the process then ends with the
+    exit code (it does not return). Called as a function (``main(argv)``), in-process."""
     ap = make_parser()
     try:
         args = ap.parse_args(argv)
@@ -470,6 +476,16 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         ap.print_help()
         return EXIT_USAGE
+    if supervised and args.command == "run":
+        from orchestration.fmi.loader import exit_process
+        from orchestration.supervise import supervise
+        # The parent ends at once when the child has: it has nothing of its own to finalise, and
+        # the interpreter's teardown of the modules it imported would add a quarter of a second.
+        exit_process(supervise(lambda: _dispatch(args)), force=True)
+    return _dispatch(args)
+
+
+def _dispatch(args) -> int:
     try:
         code = args.func(args)
         sys.stdout.flush()   # inside the try: a closed pipe shows here, not at the interpreter's exit
@@ -496,7 +512,7 @@ def script() -> int:
     through exit_main, as ``python -m orchestration`` is, so a run that loaded PythonFMU libraries
     cannot turn its exit code into a SIGABRT at interpreter exit (fmi/loader.exit_process)."""
     from orchestration.master.execution import exit_main
-    return exit_main(main())
+    return exit_main(main(supervised=True))
 
 
 if __name__ == "__main__":

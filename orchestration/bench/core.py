@@ -6,7 +6,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from orchestration.master.scenario import PROJECT
+from orchestration.paths import PROJECT
 from orchestration.reports.timing import median_runs
 
 #: One benchmark case's row of bench.csv: its name ("case") and its figures.

@@ -39,6 +39,7 @@ with that error once every row is written (:attr:`IsolatedComponent.release_erro
 from __future__ import annotations
 
 import ctypes
+import math
 import mmap
 import os
 import signal
@@ -524,8 +525,8 @@ def run_deadline(observers) -> tuple[float, float] | None:
     from orchestration.master.observers import TimeBudget
 
     for o in observers:
-        if isinstance(o, TimeBudget) and getattr(o, "deadline", None) is not None:
-            return time.monotonic() + (o.deadline - time.perf_counter()), o.seconds
+        if isinstance(o, TimeBudget) and math.isfinite(getattr(o, "deadline", math.inf)):
+            return o.deadline, o.seconds       # a time.monotonic() reading, as the channel's clock
     return None
 
 

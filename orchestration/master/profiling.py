@@ -17,12 +17,14 @@ from __future__ import annotations
 import csv
 import time as _time
 from pathlib import Path
+from typing import get_args
 
+from orchestration.master.kinds import TimedKind
 from orchestration.master.observers import Observer, Operations, RunEnd, RunInfo
 
 Profile = dict[str, dict[str, float]]
 MASTER = "(master)"
-_OPS = ("set", "get", "step")
+_OPS: tuple[TimedKind, ...] = get_args(TimedKind)   # the columns: "set", "get", "step"
 
 
 class Profiler(Observer):
@@ -30,6 +32,8 @@ class Profiler(Observer):
 
     def __init__(self) -> None:
         self.profile: Profile | None = None
+        self.names: list[str] = []                      # the run's components, set at its start
+        self._acc: dict[str, dict[str, float]] = {}     # seconds per component and operation
 
     def on_start(self, info: RunInfo) -> None:
         self.names = [c.name for c in info.structure.components]

@@ -139,10 +139,10 @@ def test_timeout_ends_a_run_stuck_inside_a_native_do_step(fmus_built, tmp_path):
     # It hangs in the doStep from t = 0.501 s (the first step starting at or after 0.5005 s), after
     # that tick's row is recorded.
     scen, out = write(tmp_path, lag_step(stop=10.0, step=0.001, fmu="lag_hang.fmu", t_hang=0.5005)), tmp_path / "out"
-    proc = _child(["run", str(scen), "--out", str(out), "--no-plot", "-q", "--timeout", "3"])
+    proc = _child(["run", str(scen), "--out", str(out), "--no-plot", "-q", "--timeout", "6"])
     _stdout, err = proc.communicate(timeout=WAIT_S)
     assert proc.returncode == EXIT_FAIL, err
-    assert "error: timed out at t = " in err and "an FMU call did not return" in err, err
+    assert "error: timed out at t = 0.501 s" in err and "plant in fmi2DoStep did not return" in err, err
     assert "results up to t = 0.501 s are on disk" in err and "Traceback" not in err
     _cols, data = read_csv(out / "scen.csv")
     assert data.shape[0] == 502 and data[-1, 0] == pytest.approx(0.501)   # every tick before the hang
@@ -155,7 +155,7 @@ def test_the_installed_command_ends_through_exit_process(monkeypatch, capsys):
 
     from orchestration import cli
     from orchestration.fmi import loader
-    from orchestration.master.scenario import PROJECT
+    from orchestration.paths import PROJECT
 
     scripts = tomllib.loads((PROJECT / "pyproject.toml").read_text())["project"]["scripts"]
     assert scripts["marine-fmu"] == "orchestration.cli:script"
