@@ -109,10 +109,12 @@ class Helper:
         release_all = not any(pc.hold_gil for pc in calls)
         none = np.zeros(1, dtype=np.intp)
         self.progress = np.zeros(2, dtype=np.int64)
-        keep = (self.data, none, self.progress, self.first, calls, list(self.ops))
+        # the plan's status record (which call runs, at what time): this process's own, unread
+        self.record = np.zeros(8)
+        keep = (self.data, none, self.progress, self.first, calls, list(self.ops), self.record)
         self.plan = _fmiplan.Plan(tuple(prims), 0, self.data.ctypes.data, 0, 1, 0.0, 1.0, 1, none.ctypes.data, 0,
                                   none.ctypes.data, none.ctypes.data, 0, release_all, False,
-                                  self.progress.ctypes.data, None, keep)
+                                  self.progress.ctypes.data, None, keep, self.record.ctypes.data, 0.0)
         return self.plan
 
     def run_items(self) -> list:
