@@ -32,6 +32,7 @@ import numpy as np
 from orchestration.errors import EXIT_FAIL, ModelTerminated, RunInterrupted, SimulationError
 from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.instance import open_fmu
+from orchestration.master import isolated
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master import cloop
 from orchestration.master.initialisation import initialise
@@ -158,6 +159,8 @@ class Execution:
         self.loop_note: str | None = None       # why not C
         self.loop_callbacks: str | None = None  # on the C loop: what it calls back in Python, and why
         self.runner: cloop.CTicks | None = None
+        self._helpers: list = []          # the helper processes of isolated components, once started
+        self.group: isolated.Group | None = None   # their steps' group (master/isolated.py)
         # (context, first, rest, recorders) once the ticks start: what an early end needs
         self._loop: tuple[Context, Operations, Operations, list] | None = None
 
@@ -184,13 +187,15 @@ class Execution:
             with np.errstate(over="ignore", invalid="ignore"):
                 self._ticks(first, rest)
         except ModelTerminated as exc:
-            terminated = exc
-            try:
-                self._end_early(exc)
-            except SimulationError as exc2:   # the early end's own tick failed: that is the run's error
-                error = exc2
+            error = isolated.posted_failure(self.group)     # an isolated step before it in phase B failed
+            if error is None:
+                terminated = exc
+                try:
+                    self._end_early(exc)
+                except SimulationError as exc2:   # the early end's own tick failed: that is the run's error
+                    error = exc2
         except SimulationError as exc:
-            error = exc
+            error = isolated.posted_failure(self.group) or exc
         except KeyboardInterrupt:   # a second Ctrl-C, or one where no InterruptGuard could be installed
             error = RunInterrupted(self.t0 + self.at[0] * self.h)
         finally:
@@ -203,6 +208,8 @@ class Execution:
                 if overrides(o, "on_loop_end"):
                     o.on_loop_end()
             self._close(error is not None)
+            if error is None:
+                error = isolated.release_error(self.adapters)
             end = RunEnd(self.at[0], error, t_end - wall0, (loop0 if loop0 is not None else t_end) - wall0,
                          t_end - loop0 if loop0 is not None else 0.0, terminated if error is None else None)
             self._finish(end)
@@ -220,15 +227,20 @@ class Execution:
 
     def _open(self) -> None:
         t0, stop = self.t0, self.t_stop
+        helpers = isolated.start_helpers(self.st.components, t0, stop, self._helpers,
+                                         isolated.run_deadline(self.observers))
         for cs in self.st.components:
             if self.st.no_fmi and cs.itf.fmi_version == "python":   # FMUs too: a subsystem FMU's inner master
                 self.adapters.append(_PyComponent(cs, t0, stop))
+            elif cs.name in helpers:    # its FMU in a helper process (master/isolated.py)
+                self.adapters.append(helpers[cs.name])
+                helpers[cs.name].open(t0, stop)
             else:
                 open_fmu(cs, self.loader, t0, stop, self.adapters)
         initialise(self.st, self.layout, self.adapters, t0)
 
     def _close(self, failed: bool) -> None:
-        for a in self.adapters:
+        for a in self.adapters + [h for h in self._helpers if h not in self.adapters]:
             try:
                 a.close(failed)
             except Exception:  # noqa: BLE001 - releasing must not hide the run's own error
@@ -246,7 +258,16 @@ class Execution:
         """The operations of tick 0 and of every later tick (they differ only where a delayed
         edge reads its initial value at tick 0), as the call paths built them."""
         first = self._build(True)
-        return first, (self._build(False) if self.layout.has_delayed else first)
+        rest = self._build(False) if self.layout.has_delayed else first
+        members: list[tuple[isolated.IsolatedComponent, int]] = []
+        for ci, setter, step in rest.b:
+            a = self.adapters[ci]
+            if isinstance(a, isolated.IsolatedComponent):   # its step fetches the next gets
+                a.prefetch(rest, ci)
+                members.append((a, self.st.components[ci].step_multiple))
+        # their steps are posted without waiting and waited for together (master/isolated.py)
+        self.group = isolated.link_group(members, self.t0, self.h)
+        return first, rest
 
     def _instrumented(self, first: Operations, rest: Operations) -> tuple[Operations, Operations]:
         """The operations as the observers that wrap them (the profiler) make them: the Python loop's."""
@@ -386,7 +407,9 @@ class Execution:
         ops, t = (first if k == 0 else rest), self.t0 + k * h
         stopper = names.index(exc.component)
         order = [ci for ci, _setter, _step in ops.b]
-        for ci, setter, step in ops.b[order.index(stopper) + 1:]:
+        # an isolated component's request is learnt where the posted steps are waited for
+        stopped_in = names.index(getattr(exc, "stopped_in", exc.component))
+        for ci, setter, step in ops.b[order.index(stopped_in) + 1:]:
             m = comps[ci].step_multiple
             if k % m == 0:
                 if setter is not None:

@@ -12,9 +12,20 @@ from __future__ import annotations
 
 from typing import Callable, Sequence
 
+from orchestration.fmi import typed
 from orchestration.fmi.adapter import ComponentAdapter
-from orchestration.fmi.typed import make_get_strings, make_set_strings
 from orchestration.master.kinds import OpKind
+
+
+def make_get_strings(adapter, names: list[str]):
+    """The adapter's own String get (an isolated component's), else the in-process one."""
+    own = getattr(adapter, "make_get_strings", None)
+    return own(names) if own is not None else typed.make_get_strings(adapter, names)
+
+
+def make_set_strings(adapter, names: list[str]):
+    own = getattr(adapter, "make_set_strings", None)
+    return own(names) if own is not None else typed.make_set_strings(adapter, names)
 
 
 def string_transfers(comps: Sequence, adapters: Sequence[ComponentAdapter]) -> list[tuple[int, OpKind, Callable[[float], None]]]:
