@@ -30,7 +30,7 @@ help:
 	@echo "make catalogue regenerate fmus/README.md, the interface catalogue of every FMU"
 	@echo "make clean     remove the built FMUs, build/ and results/"
 
-$(STAMP): pyproject.toml setup.py orchestration/fmi/_fmicall.c orchestration/fmi/_fmiplan.c orchestration/fmi/_fmiplan_other.h $(CONSTRAINTS)
+$(STAMP): pyproject.toml setup.py orchestration/fmi/_fmicall.c orchestration/fmi/_fmiplan.c orchestration/fmi/_fmiplan_other.h orchestration/fmi/_fmilog.c $(CONSTRAINTS)
 	@test -x $(VPY) || $(PY) -m venv $(VENV)
 	@rm -f $(VENV)/.installed-*
 	$(VPY) -m pip install -q --upgrade pip

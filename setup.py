@@ -4,7 +4,9 @@
 through ctypes from its Python loop instead (same results, slower):
 
 * ``orchestration.fmi._fmicall``: direct calls of the FMI 2.0 set/get/doStep function pointers;
-* ``orchestration.fmi._fmiplan``: the whole tick loop in C (orchestration/master/cloop.py).
+* ``orchestration.fmi._fmiplan``: the whole tick loop in C (orchestration/master/cloop.py);
+* ``orchestration.fmi._fmilog``: the FMUs' log messages received in C, counted and kept in a
+  bounded ring (orchestration/fmi/logs.py).
 """
 import sys
 
@@ -18,4 +20,5 @@ setup(ext_modules=[
     Extension("orchestration.fmi._fmicall", ["orchestration/fmi/_fmicall.c"], optional=True),
     Extension("orchestration.fmi._fmiplan", ["orchestration/fmi/_fmiplan.c"], optional=True,
               depends=["orchestration/fmi/_fmiplan_other.h"], extra_compile_args=STRICT_FP),
+    Extension("orchestration.fmi._fmilog", ["orchestration/fmi/_fmilog.c"], optional=True),
 ])

@@ -135,11 +135,11 @@ def cmd_run(args) -> int:
         if code != EXIT_OK:
             return code
         res = run_structure(st, stop=args.stop, out_dir=out, progress=progress, profile=args.profile,
-                            timeout=args.timeout)
+                            timeout=args.timeout, log=args.log)
     else:
         res = run_scenario(scen_path, no_fmi=args.no_fmi, stop=args.stop, out_dir=out,
                            overrides=_parse_sets(args.set), progress=progress, profile=args.profile,
-                           timeout=args.timeout, algorithm=args.algorithm, strict=args.strict)
+                           timeout=args.timeout, algorithm=args.algorithm, strict=args.strict, log=args.log)
     mode = "no-FMI" if args.no_fmi else "FMU"
     if res.profile:
         from orchestration.master.profiling import format_comparison, format_profile, write_profile
@@ -147,7 +147,8 @@ def cmd_run(args) -> int:
             # --profile --no-fmi: time the FMU run too (results are the no-FMI run's) and show,
             # per block, what the FMI boundary costs: FMU time minus no-FMI time.
             fmu = run_scenario(scen_path, no_fmi=False, stop=args.stop, out_dir=None, overrides=_parse_sets(args.set),
-                               progress=False, profile=True, swaps=swaps, algorithm=args.algorithm, strict=args.strict)
+                               progress=False, profile=True, swaps=swaps, algorithm=args.algorithm, strict=args.strict,
+                               log=args.log)
             if not fmu.ok:
                 print(format_profile(res.profile, "no-FMI run, microseconds per base step"))
                 print(f"error: the FMU run for the comparison failed: {fmu.error}", file=sys.stderr)
@@ -373,6 +374,14 @@ def _loading_options(p: argparse.ArgumentParser) -> None:
                    help="refuse an FMU whose model description does not conform to the standard (default: a warning)")
 
 
+def _log_option(p: argparse.ArgumentParser) -> None:
+    from orchestration.fmi.logs import DEFAULT_LEVEL, LEVELS
+    p.add_argument("--log", choices=LEVELS, default=DEFAULT_LEVEL,
+                   help="the FMUs' log messages printed on stderr: error, warning and above (default), info "
+                        "(every status), debug (also every log category enabled); run.json keeps the counts "
+                        "and the last messages")
+
+
 def make_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m orchestration",
                                  description="Co-simulate marine control blocks (FMI 2.0/3.0) from scenario files.",
@@ -397,6 +406,7 @@ def make_parser() -> argparse.ArgumentParser:
                         "call), exit 1, the rows so far kept")
     p.add_argument("--no-plot", action="store_true", help="do not write the overview plot")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    _log_option(p)
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("check", help="validate a scenario against the FMUs' model descriptions (nothing is run)")
@@ -437,6 +447,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--retry-failed", action="store_true", help="run again the runs recorded as failed")
     p.add_argument("--no-plot", action="store_true", help="do not write the metric plots")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    _log_option(p)
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("build", help="build the project's FMUs into fmus/ (as `make fmus`)")

@@ -14,7 +14,7 @@
  *   delayed copies ext[prev_dst] = ext[prev_src]
  *
  * and returns to Python at the chunk's end, at a non-OK status or an Error-status log message
- * (the instance's error counter, which its Python log sink increments), a non-finite output, an
+ * (the instance's error counter, which its log sink increments, _fmilog.c), a non-finite output, an
  * exception a GIL-holding library left set, an FMI 3 terminateSimulation, or an Int64 value beyond
  * 2^53. Python then builds the same SimulationError its own loop would.
  *

@@ -76,6 +76,8 @@ class Interface:
     unsupported: list[str] = field(default_factory=list)   # reasons the master cannot run it
     enumerations: dict[str, dict[str, int]] = field(default_factory=dict)   # type name -> item -> value
     arrays: dict[str, list[str]] = field(default_factory=dict)   # sized array -> its element names (fmi/arrays.py)
+    # <LogCategories>: (name, description) of each category the FMU can log (fmi/logs.py)
+    log_categories: tuple[tuple[str, str], ...] = ()
 
     def items(self, v: Variable) -> dict[str, int] | None:
         """An Enumeration variable's items (name -> value), None for any other type."""
@@ -279,6 +281,8 @@ def _header(root: ET.Element, source: str, version: str, guid_attr: str, state_a
         itf.model_identifier = cs.get("modelIdentifier", "")
         itf.can_get_set_state = cs.get(state_attr, "false") == "true"
         itf.can_handle_variable_step = cs.get("canHandleVariableCommunicationStepSize", "false") == "true"
+    itf.log_categories = tuple((c.get("name", ""), c.get("description", "")) for c in root.findall("LogCategories/Category")
+                               if c.get("name"))
     return itf
 
 

@@ -18,10 +18,10 @@ from typing import Callable
 import numpy as np
 
 from orchestration.errors import ModelTerminated, SimulationError
-from orchestration.fmi import calls, typed
+from orchestration.fmi import calls, logs, typed
 from orchestration.fmi.arrays import array_runs, batch_vrs
 from orchestration.fmi.describe import MODEL_EXCHANGE
-from orchestration.fmi.loader import FmuLoader, LogSink
+from orchestration.fmi.loader import FmuLoader
 from orchestration.fmi.me_slot import ModelExchangeSlot
 
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
@@ -35,14 +35,15 @@ class FmuInstance:
     prefix = "fmi2"
     fmi3 = False
 
-    def __init__(self, cs, loader: FmuLoader):
+    def __init__(self, cs, loader: FmuLoader, log_level: str = logs.DEFAULT_LEVEL):
         self.name = cs.name
         self.cs = cs
         self.loader = loader
         self.fatal = False
         self.instantiated = False
         self.initialized = False
-        self.log = LogSink(cs.name)
+        self.log_level = log_level
+        self.log = logs.make_sink(cs.name, log_level)     # the instance's log messages, bounded
         self.calls: calls.CallPath | None = None
 
     def open(self, unzipdir: str, t0: float, stop: float) -> None:
@@ -68,6 +69,16 @@ class FmuInstance:
                 raise ModelTerminated(self.name, t, "fmi2DoStep returned Discard with fmi2Terminated")
             msg = self.log.last_error() or f"{call} returned {STATUS[status] if 0 <= status < 6 else status}"
             raise SimulationError(self.name, t, msg, variable)
+
+    def narrow_logging(self, fn) -> None:
+        """Enable only the error and warning categories the model description lists (all of them
+        with ``--log debug``, see logs.enabled_categories), with ``fn``, the FMU's raw
+        fmi2SetDebugLogging / fmi3SetDebugLogging. Its status is not checked: logging stays as
+        instantiated where the FMU refuses, and an Error-status message it logs fails the run at
+        the next call, as any other."""
+        names = logs.enabled_categories(self.cs.itf.log_categories, self.log_level)
+        if names is not None and fn is not None:
+            fn(self.c, 1, len(names), logs.category_array(names))
 
     def _fmi2_terminated(self) -> bool:
         """After a Discard from fmi2DoStep: does the FMU ask to end the simulation (FMI 2.0 4.2.3,
@@ -124,9 +135,8 @@ class Fmu2Instance(FmuInstance):
         from fmpy.fmi2 import FMU2Slave
 
         self.fmu, self._wrapper_key = self.loader.wrapper(FMU2Slave, self.cs.itf, unzipdir, self.name)
-        sink, logs = self.log, self.loader.logs
-        cb = logs.fmi2_callbacks()
-        logs.listen(sink)
+        sink = self.log
+        cb = fmi2_callbacks(sink, self.loader)
         self._cb = cb  # keep the callbacks alive as long as the instance
         f = getattr(self.fmu, "_functions", None)
         if not f:  # pragma: no cover - FMPy without raw function table
@@ -141,6 +151,7 @@ class Fmu2Instance(FmuInstance):
         self.loader.dedupe_sys_path()
         if sink.error_count:
             raise SimulationError(self.name, t0, f"instantiation failed: {sink.last_error()}")
+        self.narrow_logging(f.get("fmi2SetDebugLogging"))
         self.check(f["fmi2SetupExperiment"](self.c, 0, 0.0, t0, 1, stop), "fmi2SetupExperiment", t0)
         self._set_params(t0)
         self.check(f["fmi2EnterInitializationMode"](self.c), "fmi2EnterInitializationMode", t0)
@@ -191,9 +202,11 @@ class Fmu1Instance(Fmu2Instance):
                      "fmi1SetReal", "fmi1GetReal", "fmi1SetInteger", "fmi1GetInteger", "fmi1SetString"):
             self.fmu._functions[name].restype = ctypes.c_int
         self._f = {n2: self.fmu._functions[n1] for n2, n1 in self._NAMES.items()}
-        sink, logs = self.log, self.loader.logs
-        cb = logs.fmi1_callbacks()
-        logs.listen(sink)
+        # FMI 1.0's logger has no environment: its messages come by instance name, through FMPy's
+        # proxy (which formats them) and the router, into the same bounded sink.
+        sink, router = self.log, self.loader.logs
+        cb = router.fmi1_callbacks()
+        router.listen(sink)
         self._cb = cb
         try:
             self.fmu.instantiate(functions=cb, loggingOn=True)
@@ -225,19 +238,21 @@ class Fmu3Instance(FmuInstance):
 
         self.fmu, self._wrapper_key = self.loader.wrapper(FMU3Slave, self.cs.itf, unzipdir, self.name)
         sink = self.log
-
-        def logger(env, status, category, message):
-            sink.add(status, category, message)
-
         self._f = self.fmu._functions
         try:
             # loggingOn: an FMU may drop even its Error-status messages when logging is off, and the
             # message is what the user needs (FMI 3 messages arrive formatted: one callback each).
-            self.fmu.instantiate(loggingOn=True, logMessage=logger)
+            if logs.in_c(sink):
+                _instantiate3_in_c(self.fmu, sink)
+            else:
+                def logger(env, status, category, message):
+                    sink.add(status, category, message)
+                self.fmu.instantiate(loggingOn=True, logMessage=logger)
         except Exception as exc:  # noqa: BLE001
             raise SimulationError(self.name, t0, f"instantiation failed: {sink.last_error() or exc}") from None
         self.instantiated = True
         self.c = self.fmu.component
+        self.narrow_logging(self._f.get("fmi3SetDebugLogging"))
         self._set_params(t0)
         self._call(lambda: self.fmu.enterInitializationMode(startTime=t0, stopTime=stop), "fmi3EnterInitializationMode", t0)
 
@@ -283,30 +298,58 @@ class Fmu3Instance(FmuInstance):
 
 class ModelExchangeInstance(ModelExchangeSlot):
     """A model-exchange component (FMI 2.0 or 3.0): the master's solver integrates it between
-    communication points (orchestration.fmi.model_exchange); its log sink is routed like any
-    FMI 2 instance's."""
+    communication points (orchestration.fmi.model_exchange); its log sink is given its messages
+    as any instance's (FMI 3 ones through FMPy's callback, then ``add``)."""
 
-    def __init__(self, cs, loader: FmuLoader):
+    def __init__(self, cs, loader: FmuLoader, log_level: str = logs.DEFAULT_LEVEL):
         self.loader = loader
-        log = LogSink(cs.name)
-        loader.logs.listen(log)
-        super().__init__(cs, log, loader.logs.fmi2_callbacks())
+        log = logs.make_sink(cs.name, log_level)
+        super().__init__(cs, log, fmi2_callbacks(log, loader),
+                         logs.enabled_categories(cs.itf.log_categories, log_level))
 
     def close(self, failed: bool) -> None:
         self.loader.logs.forget(self.log)
         super().close(failed)
 
 
-def open_fmu(cs, loader: FmuLoader, t0: float, stop: float, opened: list) -> FmuInstance | ModelExchangeInstance:
+def fmi2_callbacks(sink, loader: FmuLoader):
+    """The FMI 2 callback struct an instance whose messages go to ``sink`` is given: the C sink's
+    own (its C logger, the sink as componentEnvironment), else the process's, routed by name."""
+    if logs.in_c(sink):
+        from fmpy.fmi2 import fmi2CallbackFunctions
+        return fmi2CallbackFunctions.from_address(sink.callbacks_address)
+    loader.logs.listen(sink)
+    return loader.logs.fmi2_callbacks()
+
+
+def _instantiate3_in_c(fmu, sink) -> None:
+    """FMPy's ``FMU3Slave.instantiate(loggingOn=True)`` with the C sink's logger and the sink as
+    instanceEnvironment (FMPy passes none, so a C logger could not tell its instances apart)."""
+    import os
+    from fmpy.fmi3 import fmi3IntermediateUpdateCallback, fmi3LogMessageCallback, fmi3ValueReference
+
+    fmu.logMessage = fmi3LogMessageCallback(logs.c_module().logger3_address)
+    fmu.intermediateUpdate = fmi3IntermediateUpdateCallback()
+    required = (fmi3ValueReference * 0)()
+    resources = os.path.join(fmu.unzipDirectory, "resources") + os.path.sep
+    fmu.component = fmu.fmi3InstantiateCoSimulation(
+        fmu.instanceName.encode("utf-8"), fmu.guid.encode("utf-8"), resources.encode("utf-8"), False, True, False,
+        False, required, 0, ctypes.c_void_p(sink.environment), fmu.logMessage, fmu.intermediateUpdate)
+    if not fmu.component:
+        raise Exception("Failed to instantiate FMU")   # FMPy's own words, as its instantiate says it
+
+
+def open_fmu(cs, loader: FmuLoader, t0: float, stop: float, opened: list,
+             log_level: str = logs.DEFAULT_LEVEL) -> FmuInstance | ModelExchangeInstance:
     """Extract and instantiate one component's FMU and enter its initialisation mode (left by
     ``exit_initialization``). The instance is appended to ``opened`` before it is instantiated, so
-    one whose initialisation fails is still released."""
+    one whose initialisation fails is still released. ``log_level``: ``--log`` (fmi/logs.py)."""
     if cs.interface == MODEL_EXCHANGE:
         cls = ModelExchangeInstance
     else:
         cls = {"3": Fmu3Instance, "1": Fmu1Instance}.get(cs.itf.fmi_version[:1], Fmu2Instance)
-    unzipped = loader.extract(cs.fmu_path.resolve(), cs.name, cs.itf.generation_tool.startswith("PythonFMU"))
-    inst = cls(cs, loader)
+    unzipped = loader.extract(loader.resolve(cs.fmu_path), cs.name, cs.itf.generation_tool.startswith("PythonFMU"))
+    inst = cls(cs, loader, log_level)
     opened.append(inst)
     inst.open(unzipped, t0, stop)
     return inst

@@ -6,11 +6,12 @@ is shared by every run; a test can make a fresh one):
 * extracted folders, one per FMU file version (``safe_extract``), removed when the process ends;
 * hard links between byte-identical PythonFMU export binaries, so dlopen loads one copy;
 * FMPy's slave wrappers, reused once their instance is freed (building one costs 3-4 ms);
-* the log sinks that receive each instance's FMI log messages.
+* the router of log messages that arrive through FMPy's logger proxy (:class:`LogRouter`: FMI 1.0,
+  and FMI 2.0 where the C log sinks of ``orchestration/fmi/logs.py`` were not compiled).
 
-Two things are process-wide by nature and kept once for every loader: the FMI 2 logger callback
-(FMPy's native logger proxy has a single target, :class:`LogRouter`) and which PythonFMU libraries
-dlopen holds (they are never unloaded, see :meth:`FmuLoader.extract`).
+Two things are process-wide by nature and kept once for every loader: that FMI 2 logger callback
+(FMPy's native logger proxy has a single target) and which PythonFMU libraries dlopen holds (they
+are never unloaded, see :meth:`FmuLoader.extract`).
 """
 from __future__ import annotations
 
@@ -27,34 +28,9 @@ from orchestration.errors import SimulationError
 from orchestration.fmi.archive import safe_extract
 
 
-class LogSink:
-    """FMI logger callback target for one instance: keeps messages, remembers errors."""
-
-    def __init__(self, name: str):
-        self.name = name
-        self.messages: list[tuple[int, str, str]] = []
-        self.error_count = 0
-        # The same count as a C long, which the C executor (master/cloop.py) reads after every
-        # call as the Python operations read error_count (an attribute: cheaper in their loop).
-        self.errors = ctypes.c_long(0)
-
-    def add(self, status: int, category: bytes | None, message: bytes | None) -> None:
-        msg = (message or b"").decode("utf-8", "replace")
-        cat = (category or b"").decode("utf-8", "replace")
-        self.messages.append((int(status), cat, msg))
-        if status >= 2:
-            self.error_count += 1
-            self.errors.value = self.error_count
-
-    def last_error(self) -> str:
-        for status, _cat, msg in reversed(self.messages):
-            if status >= 2:
-                return msg
-        return ""
-
-
 class LogRouter:
-    """One FMI 2 callback struct for the process, dispatching log messages by instance name.
+    """One FMI 2 callback struct for the process, dispatching log messages by instance name to
+    the instances' sinks (orchestration/fmi/logs.py), where they do not go to the C sinks directly.
 
     FMPy's native logger proxy (which formats the C varargs message) keeps a single global
     target, so per-instance Python callbacks would be misattributed and, once garbage collected,
@@ -62,14 +38,14 @@ class LogRouter:
     """
 
     def __init__(self) -> None:
-        self.sinks: dict[str, LogSink] = {}
+        self.sinks: dict = {}
         self._callbacks = None
         self._callbacks1 = None
 
-    def listen(self, sink: LogSink) -> None:
+    def listen(self, sink) -> None:
         self.sinks[sink.name] = sink
 
-    def forget(self, sink: LogSink) -> None:
+    def forget(self, sink) -> None:
         if self.sinks.get(sink.name) is sink:
             del self.sinks[sink.name]
 
@@ -137,8 +113,18 @@ class FmuLoader:
         self._extracted: dict[tuple, str] = {}
         self._binaries: dict[tuple[int, str], Path] = {}
         self._wrappers: dict[tuple, list] = {}
+        self._resolved: dict = {}
 
     # -- extraction -----------------------------------------------------------------------------
+    def resolve(self, path: Path) -> Path:
+        """``path.resolve()``, once per path: realpath walks every folder of the path with a
+        system call each, 0.3-0.4 ms per FMU at every run's set-up."""
+        key = (os.getcwd(), str(path)) if not Path(path).is_absolute() else str(path)
+        found = self._resolved.get(key)
+        if found is None:
+            found = self._resolved[key] = Path(path).resolve()
+        return found
+
     def extract(self, path: Path, component: str = "", python_fmu: bool = False) -> str:
         """Extract an FMU once (keyed by path, size and mtime) and reuse the folder.
 

@@ -87,14 +87,16 @@ class ModelExchangeSlot:
     ``cs`` is the component's ``CompStructure`` (its ``solver`` settings, parameters and
     interface); ``log`` the instance's log sink (``add``, ``error_count``, ``last_error``): as for
     every FMU of the master, an Error-status log message fails the run even when the call
-    returned OK. ``fmi2_callbacks`` is the master's process-wide FMI 2 callback struct.
+    returned OK. ``fmi2_callbacks`` is the FMI 2 callback struct the instance is given (its log
+    sink's), ``log_categories`` the categories to enable after instantiating (None: all).
     """
 
-    def __init__(self, cs, log, fmi2_callbacks=None) -> None:
+    def __init__(self, cs, log, fmi2_callbacks=None, log_categories: list[str] | None = None) -> None:
         self.name = cs.name
         self.cs = cs
         self.log = log
         self._cb = fmi2_callbacks
+        self._log_categories = log_categories
         self.me: ModelExchangeFmu | None = None
         self.fatal = False
         self.fmi3, self.prefix = False, "fmi2"
@@ -114,7 +116,8 @@ class ModelExchangeSlot:
             log.add(status, category, message)
 
         self.me = ModelExchangeFmu(md, unzipdir, self.name, self.cs.solver or SolverSettings(),
-                                   fmi2_callbacks=self._cb, fmi3_logger=fmi3_logger, last_error=log.last_error)
+                                   fmi2_callbacks=self._cb, fmi3_logger=fmi3_logger, last_error=log.last_error,
+                                   log_categories=self._log_categories)
         # what typed.py calls an instance by (the driver keeps FMPy's model object in .fmu)
         self.fmi3 = self.me.fmi3
         self.prefix = "fmi3" if self.fmi3 else "fmi2"

@@ -186,6 +186,7 @@ class ModelExchangeFmu:
     fmi2_callbacks : FMI 2 callback struct to instantiate with (default: FMPy's, which prints)
     fmi3_logger : FMI 3 log-message callback ``(env, status, category, message)`` (default FMPy's)
     last_error : returns the FMU's last Error-status log message, for failure messages
+    log_categories : the log categories to enable after instantiating (None: every one)
 
     Use: ``initialize(start, stop, start_values)``, then per communication step ``set_real`` (or
     ``set_inputs`` around set calls of any type) / ``get_real`` and ``do_step(t, h)``; ``close()``
@@ -194,7 +195,7 @@ class ModelExchangeFmu:
 
     def __init__(self, model_description, unzipdir: str, name: str, settings: SolverSettings = SolverSettings(),
                  fmi2_callbacks=None, fmi3_logger: Callable | None = None,
-                 last_error: Callable[[], str] | None = None) -> None:
+                 last_error: Callable[[], str] | None = None, log_categories: list[str] | None = None) -> None:
         md = model_description
         if md.modelExchange is None:
             raise SimulationError(name, 0.0, "this FMU does not offer Model Exchange")
@@ -227,6 +228,12 @@ class ModelExchangeFmu:
             else:
                 self.fmu.instantiate(callbacks=fmi2_callbacks, loggingOn=True)
         self.instantiated = True
+        if log_categories:
+            # narrowed as a co-simulation instance's (FmuInstance.narrow_logging); status unchecked
+            fn = self.fmu._functions.get("fmi3SetDebugLogging" if self.fmi3 else "fmi2SetDebugLogging")
+            if fn is not None:
+                fn(self.fmu.component, 1, len(log_categories),
+                   (ctypes.c_char_p * len(log_categories))(*[c.encode("utf-8") for c in log_categories]))
 
     # -- failures --------------------------------------------------------------------------------
     @contextlib.contextmanager

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestration.errors import ScenarioError, UsageError
+from orchestration.fmi.logs import DEFAULT_LEVEL, check_level
 from orchestration.master.execution import RunResult, execute, horizon
 from orchestration.master.scenario import FMU_DIR, Scenario, grid_problems, load_raw
 from orchestration.master.checks import output_dir_problems  # noqa: F401 - callers import the --out check from here
@@ -45,21 +46,26 @@ def run_scenario(path: str | Path, no_fmi: bool = False, stop: float | None = No
                  out_dir: str | Path | None = None, overrides: dict[str, Any] | None = None,
                  progress: bool | None = False, profile: bool = False,
                  swaps: dict[str, str] | None = None, fmu_dir: Path = FMU_DIR,
-                 timeout: float | None = None, algorithm: str | None = None, strict: bool = False) -> RunResult:
+                 timeout: float | None = None, algorithm: str | None = None, strict: bool = False,
+                 log: str = DEFAULT_LEVEL) -> RunResult:
     """Check, then run a scenario. Raises ScenarioError on bad input; a simulation failure is
-    returned as ``RunResult.ok == False`` with ``RunResult.error`` (results up to it are kept)."""
+    returned as ``RunResult.ok == False`` with ``RunResult.error`` (results up to it are kept).
+    ``log``: what the FMUs' log messages print on stderr, ``error``, ``warning`` (the default),
+    ``info`` or ``debug`` (every message, every log category enabled); see docs/master.md."""
+    check_level(log)
     st = check_scenario(path, no_fmi, overrides, swaps, fmu_dir, stop=stop, algorithm=algorithm, strict=strict)
-    return run_structure(st, stop, out_dir, progress, profile, timeout)
+    return run_structure(st, stop, out_dir, progress, profile, timeout, log=log)
 
 
 def run_structure(st: SystemStructure, stop: float | None = None, out_dir: str | Path | None = None,
                   progress: bool | None = False, profile: bool = False,
-                  timeout: float | None = None) -> RunResult:
+                  timeout: float | None = None, log: str = DEFAULT_LEVEL) -> RunResult:
     """Run a checked structure (from :func:`check_scenario`, or a swap report's), so a caller that
     has one does not read the scenario again. ``timeout``: wall-clock budget in seconds (see
     :func:`~orchestration.master.execution.execute`)."""
     if timeout is not None and not (isinstance(timeout, (int, float)) and 0 < timeout < math.inf):
         raise UsageError(f"--timeout: expected a positive number of seconds, got {timeout!r}")
+    check_level(log)
     problems = stop_problems(st, stop) if stop is not None else []
     if out_dir is not None:
         problems += output_dir_problems(Path(out_dir), "--out")
@@ -67,7 +73,7 @@ def run_structure(st: SystemStructure, stop: float | None = None, out_dir: str |
         raise ScenarioError(problems, str(st.scenario.source))
     _t_stop, n = horizon(st, stop)
     return execute(st, Path(out_dir) if out_dir is not None else None, progress, stop, profile, ticks=n,
-                   timeout=timeout)
+                   timeout=timeout, log=log)
 
 
 def stop_problems(st: SystemStructure, stop: float, *, later: bool = False) -> list[str]:

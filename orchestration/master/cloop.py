@@ -291,4 +291,4 @@ def _encode(pc: PlanCall, pc0: PlanCall, m: int) -> tuple:
     # value references than values
     nvr = len(pc.vrs) if pc.kind != STEP else 0
     return (pc.kind, pc.abi, MTYPES[pc.mtype], pc.fn, pc.c, _at(pc.vrs) if pc.kind != STEP else 0, pc.n, pos0, pos1,
-            buf, _at(pc.values), m, int(pc.hold_gil), ctypes.addressof(pc.inst.log.errors), int(pc.wide), nvr)
+            buf, _at(pc.values), m, int(pc.hold_gil), pc.inst.log.errors_address, int(pc.wide), nvr)

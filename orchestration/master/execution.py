@@ -30,6 +30,7 @@ from typing import Any, Callable, NamedTuple, Sequence
 import numpy as np
 
 from orchestration.errors import EXIT_FAIL, ModelTerminated, RunInterrupted, SimulationError
+from orchestration.fmi import logs
 from orchestration.fmi.instance import open_fmu
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master import cloop
@@ -136,8 +137,10 @@ class Execution:
     simulation failure (see :class:`~orchestration.master.observers.RunEnd`)."""
 
     def __init__(self, st: SystemStructure, n_ticks: int, t_stop: float, observers: Sequence[Observer] = (),
-                 loader: FmuLoader | None = None):
+                 loader: FmuLoader | None = None, log_level: str = logs.DEFAULT_LEVEL):
         self.st, self.n_ticks, self.t_stop = st, int(n_ticks), float(t_stop)
+        self.log_level = logs.check_level(log_level)   # --log: what the FMUs' messages print (fmi/logs.py)
+        self.log_summary: dict | None = None           # after run(): their counts and last messages
         self.t0, self.h = st.scenario.start, st.scenario.step
         self.observers = list(observers)
         self.loader = loader if loader is not None else default_loader()
@@ -187,6 +190,8 @@ class Execution:
                 gc.enable()
             t_end = _time.perf_counter()
             self._close(error is not None)
+            self.log_summary = logs.summary([a.log for a in self.adapters if getattr(a, "log", None) is not None],
+                                            self.log_level)
             end = RunEnd(self.at[0], error, t_end - wall0, (loop0 if loop0 is not None else t_end) - wall0,
                          t_end - loop0 if loop0 is not None else 0.0, terminated if error is None else None)
             self._finish(end)
@@ -208,7 +213,7 @@ class Execution:
             if self.st.no_fmi and cs.itf.fmi_version == "python":   # FMUs too: a subsystem FMU's inner master
                 self.adapters.append(_PyComponent(cs, t0, stop))
             else:
-                open_fmu(cs, self.loader, t0, stop, self.adapters)
+                open_fmu(cs, self.loader, t0, stop, self.adapters, self.log_level)
         initialise(self.st, self.layout, self.adapters, t0)
 
     def _close(self, failed: bool) -> None:
@@ -500,7 +505,7 @@ def horizon(st: SystemStructure, stop: float | None = None) -> tuple[float, int]
 def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | None = None,
             stop: float | None = None, profile: bool = False, *, ticks: int | None = None,
             timeout: float | None = None, observers: Sequence[Observer] = (),
-            loader: FmuLoader | None = None) -> RunResult:
+            loader: FmuLoader | None = None, log: str = logs.DEFAULT_LEVEL) -> RunResult:
     """Run the structure with a recorder and a Ctrl-C guard (and, as asked, a profiler, a progress
     bar, a time budget and more ``observers``); never raises for a simulation failure (see
     ``RunResult.ok``; Ctrl-C gives a RunInterrupted error, the budget a RunTimeout).
@@ -509,8 +514,11 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     :func:`horizon`); ``loader``: where FMUs are extracted and wrapped (default: the process's).
     ``timeout``: wall-clock budget in seconds; a run stuck inside an FMU call past it (and a grace
     period) ends the process with exit code 1 after flushing the recorded rows (see TimeBudget).
+    ``log``: ``--log``, what the FMUs' log messages print on stderr and which categories they
+    are given (``error``, ``warning``, ``info``, ``debug``; orchestration/fmi/logs.py).
     """
     scen = st.scenario
+    logs.check_level(log)
     t_stop, n_ticks = horizon(st, stop)
     n_ticks = n_ticks if ticks is None else int(ticks)
     csv_path = npz_path = None
@@ -528,12 +536,12 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     runs: list[Execution] = []
     if timeout is not None:
         watch.append(TimeBudget(timeout, lambda error: _abort(error, rec, runs)))
-    run = Execution(st, n_ticks, t_stop, watch + list(observers), loader)
+    run = Execution(st, n_ticks, t_stop, watch + list(observers), loader, log)
     runs.append(run)
     end = run.run()
     res = RunResult(run.layout.columns, rec.table.copy(), run.layout.units, end.error is None, end.error, str(scen.source), csv_path,
                     None, end.wall, end.ticks, end.ticks * scen.step, prof.profile if prof else None, end.setup, st,
-                    end.terminated, run.string_log, run.loop, run.loop_note, run.loop_callbacks)
+                    end.terminated, run.string_log, run.loop, run.loop_note, run.loop_callbacks, run.log_summary)
     if out_dir is not None:
         rec.write_npz(npz_path)
         res.npz_path = npz_path
@@ -561,6 +569,8 @@ def _run_info(res: RunResult, st: SystemStructure, t_stop: float) -> dict:
                               "note": res.termination_note}
     if res.profile:
         info["profile_s_per_step"] = res.profile
+    if res.log is not None:
+        info["log"] = res.log
     return info
 
 

@@ -37,6 +37,7 @@ class RunResult:
     loop: str = ""                           # the tick loop that ran: "c" or "python" (master/cloop.py)
     loop_note: str | None = None             # why not the C loop (None when it ran)
     loop_callbacks: str | None = None        # on the C loop: the operations it calls back in Python, and why
+    log: dict | None = None                  # the FMUs' log messages: counts by status, the last kept (fmi/logs.py)
 
     @property
     def termination_note(self) -> str | None:

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from orchestration.errors import EXIT_FAIL, EXIT_OK, UsageError, counted
+from orchestration.fmi.logs import check_level
 from orchestration.master.api import output_dir_problems
 from orchestration.master.scenario import FMU_DIR, PROJECT
 from orchestration.sweep.dispatch import run_on_dask, run_request, run_serially
@@ -56,7 +57,7 @@ class SweepResult:
 def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | None = None,
               out_dir: str | Path | None = None, progress: bool | None = None, limit: int | None = None,
               retry_failed: bool = False, plots: bool = True, fmu_dir: Path = FMU_DIR,
-              sweep: Sweep | None = None) -> SweepResult:
+              sweep: Sweep | None = None, log: str = "warning") -> SweepResult:
     """Run (or resume) a sweep. Raises :class:`SweepError` for a bad sweep file before anything runs.
 
     Parameters
@@ -65,9 +66,11 @@ def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | Non
     scheduler : address of an existing Dask scheduler (``tcp://host:port``); its workers run the sweep.
     limit : run at most this many of the pending runs (start again later to continue).
     retry_failed : run again the runs recorded as failed, crashed or timed out.
+    log : the FMUs' log messages each run prints on stderr (``--log``, see docs/master.md).
     """
     sw = sweep if sweep is not None else load_sweep(path, fmu_dir)
     _check_usage(workers, scheduler, limit)
+    check_level(log)
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
     out = Path(out_dir) if out_dir is not None else PROJECT / "results" / "sweeps" / sw.source.stem
     problems = output_dir_problems(out, "--out")   # creates the folder; before any runner starts
@@ -88,7 +91,7 @@ def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | Non
     interrupted = False
     try:
         if todo:
-            payloads = [run_request(sw, r) for r in todo]
+            payloads = [dict(run_request(sw, r), log=log) for r in todo]
             if scheduler or n_workers > 1:
                 run_on_dask(payloads, collector.on_result, scheduler, n_workers, collector.on_start)
             else:
@@ -200,7 +203,7 @@ def cmd_sweep(args) -> int:
     sw = load_sweep(args.sweep)
     res = run_sweep(sw.source, workers=args.workers, scheduler=args.scheduler, out_dir=args.out,
                     progress=False if args.quiet else None, limit=args.limit, retry_failed=args.retry_failed,
-                    plots=not args.no_plot, sweep=sw)
+                    plots=not args.no_plot, sweep=sw, log=args.log)
     where = f"Dask at {args.scheduler}" if args.scheduler else (
         f"{res.workers} local processes (Dask)" if res.workers > 1 else "serially (no Dask)")
     pending = res.count("pending")

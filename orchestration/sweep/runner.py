@@ -68,7 +68,7 @@ def _run_one(req: dict) -> tuple[dict, np.ndarray | None, list[str]]:
     t0 = _time.perf_counter()
     try:
         res = run_scenario(path, no_fmi=req["no_fmi"], stop=req["stop"], out_dir=None,
-                           overrides=req["overrides"], progress=False)
+                           overrides=req["overrides"], progress=False, log=req.get("log", "warning"))
         table, labels = res.table, _column_labels(res.columns, res.units)
         reply.update(steps=res.steps, sim_time=res.sim_time)
         if not res.ok:
