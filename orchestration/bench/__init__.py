@@ -10,6 +10,8 @@ Cases (``orchestration.bench.runner.all_cases``; docs/benchmarks.md has the figu
   recorder and ``--profile`` cost (process CPU time of bare, normal and profiled runs).
 * ``native``: three C FMUs built by gcc; the master (C loop and Python loop) against the same
   loop written by hand in C and with ctypes.
+* ``native_logs``, ``memory``, ``setup``: the same loop with a plant that logs every step (speed
+  against the C loop, peak memory in the run's length) and execute's fixed set-up.
 * ``auv``, ``auv_calls``, ``auv_instructions``: AUV Case 1 through the FMUs and without, the
   loop's call paths, and the FMU / no-FMI ratio in instructions per step (valgrind).
 * ``helideck``, ``mpc``, ``sweep``: helideck SS4, the MPC step time, the Dask speed-up.

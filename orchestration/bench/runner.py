@@ -20,7 +20,7 @@ from orchestration.bench.core import CASES as CORE_CASES
 def all_cases() -> dict[str, Callable[[int], Row]]:
     """Every case: `core` here, then the seed systems' tables (orchestration/bench/<seed>.py)."""
     cases: dict[str, Callable[[int], Row]] = dict(CORE_CASES)
-    for mod in ("native", "auv", "instructions", "helideck", "mpc", "sweep"):
+    for mod in ("native", "native_logs", "auv", "instructions", "helideck", "mpc", "sweep"):
         try:
             m = importlib.import_module(f"orchestration.bench.{mod}")
         except ModuleNotFoundError:

@@ -348,7 +348,7 @@ def open_fmu(cs, loader: FmuLoader, t0: float, stop: float, opened: list,
         cls = ModelExchangeInstance
     else:
         cls = {"3": Fmu3Instance, "1": Fmu1Instance}.get(cs.itf.fmi_version[:1], Fmu2Instance)
-    unzipped = loader.extract(loader.resolve(cs.fmu_path), cs.name, cs.itf.generation_tool.startswith("PythonFMU"))
+    unzipped = loader.extract(cs.fmu_path.resolve(), cs.name, cs.itf.generation_tool.startswith("PythonFMU"))
     inst = cls(cs, loader, log_level)
     opened.append(inst)
     inst.open(unzipped, t0, stop)

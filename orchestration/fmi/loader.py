@@ -22,6 +22,7 @@ import os
 import shutil
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 from orchestration.errors import SimulationError
@@ -113,18 +114,11 @@ class FmuLoader:
         self._extracted: dict[tuple, str] = {}
         self._binaries: dict[tuple[int, str], Path] = {}
         self._wrappers: dict[tuple, list] = {}
-        self._resolved: dict = {}
+        # Seconds spent extracting FMUs and loading their libraries into FMPy's wrappers: the part
+        # of a run's set-up that is FMU loading (make bench, case setup, measures the rest).
+        self.loading_s = 0.0
 
     # -- extraction -----------------------------------------------------------------------------
-    def resolve(self, path: Path) -> Path:
-        """``path.resolve()``, once per path: realpath walks every folder of the path with a
-        system call each, 0.3-0.4 ms per FMU at every run's set-up."""
-        key = (os.getcwd(), str(path)) if not Path(path).is_absolute() else str(path)
-        found = self._resolved.get(key)
-        if found is None:
-            found = self._resolved[key] = Path(path).resolve()
-        return found
-
     def extract(self, path: Path, component: str = "", python_fmu: bool = False) -> str:
         """Extract an FMU once (keyed by path, size and mtime) and reuse the folder.
 
@@ -145,12 +139,14 @@ class FmuLoader:
         if self._root is None:
             self._root = Path(tempfile.mkdtemp(prefix="marine-fmu-"))
             atexit.register(shutil.rmtree, self._root, True)
+        a = time.perf_counter()
         folder = safe_extract(path, self._root / f"{len(self._extracted)}_{path.stem}")
         if python_fmu:
             self.share_binaries(folder)
             FmuLoader._python_libraries[str(path)] = key
         self._extracted[key] = str(folder)
         FmuLoader._any_loaded = True
+        self.loading_s += time.perf_counter() - a
         return self._extracted[key]
 
     def share_binaries(self, folder: Path) -> None:
@@ -195,8 +191,10 @@ class FmuLoader:
             fmu = pool.pop()
             fmu.instanceName, fmu.component = name, None
         else:
+            a = time.perf_counter()
             fmu = load_library(cls, name, guid=itf.guid, unzipDirectory=unzipdir, modelIdentifier=itf.model_identifier,
                                instanceName=name)
+            self.loading_s += time.perf_counter() - a
         return fmu, key
 
     def release_wrapper(self, key: tuple, fmu) -> None:

@@ -213,6 +213,35 @@ def build_pctrl(out_dir: str | Path, model_identifier: str = "pctrl_c") -> Path:
     return build_c_fmu("pctrl", out_dir, model_identifier, pctrl_xml(model_identifier))
 
 
+#: The ``<LogCategories>`` of a chatty lag: the FMI standard's names, one a tool of its own adds
+#: (described as one for errors) and ``logAll``, which must never be enabled to narrow the logging.
+CHATTY_CATEGORIES = """
+  <LogCategories>
+    <Category name="logEvents" description="Log events"/>
+    <Category name="logStatusWarning" description="Log messages with status fmi2Warning"/>
+    <Category name="logStatusError" description="Log messages with status fmi2Error"/>
+    <Category name="logStatusFatal" description="Log messages with status fmi2Fatal"/>
+    <Category name="logSolverTrouble" description="Errors of the internal solver"/>
+    <Category name="logAll" description="Log everything"/>
+  </LogCategories>"""
+
+
+def build_chatty_lag(out_dir: str | Path, model_identifier: str = "lag_chatty", *, categories: bool = True,
+                     report_categories: bool = False) -> Path:
+    """The C lag logging one OK message per doStep while logging is on (``LOG_EACH_STEP``),
+    "doStep from t = <t> to t = <t + h>"; with ``categories`` its model description lists
+    :data:`CHATTY_CATEGORIES`; with ``report_categories`` its fmi2SetDebugLogging logs, as a
+    Warning, "fmi2SetDebugLogging(loggingOn = 1, <n> categories: a,b,...)"."""
+    xml = lag_xml(model_identifier).replace("First-order lag T*dy/dt = -y + K*u (native C stand-in)",
+                                            "First-order lag that logs every step (native C stand-in)")
+    if categories:
+        xml = xml.replace("\n  <ModelVariables>", CHATTY_CATEGORIES + "\n  <ModelVariables>")
+    defines = {"LOG_EACH_STEP": "1"}
+    if report_categories:
+        defines["REPORT_CATEGORIES"] = "1"
+    return build_c_fmu("lag", out_dir, model_identifier, xml, defines=defines)
+
+
 def build_hanging_lag(out_dir: str | Path, model_identifier: str = "lag_hang") -> Path:
     """The C lag whose doStep never returns from ``t_hang`` on (``hang.c``; default t_hang = 1 s)."""
     xml = lag_xml(model_identifier).replace(

@@ -14,6 +14,8 @@
  *   static void model_step(Model *m, double h); advance the state over h with inputs held
  *
  * Only Real variables exist; Integer/Boolean/String access with nvr > 0 is an error.
+ * Compiled with -DLOG_EACH_STEP it logs one OK message per doStep while logging is on (a chatty
+ * export); with -DREPORT_CATEGORIES fmi2SetDebugLogging logs, as a Warning, the categories given.
  * Get/set FMU state is supported (a copy of the whole model struct); serialisation is not.
  */
 #include <math.h>
@@ -55,7 +57,20 @@ const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {
-    ((Model *)c)->logging_on = on;
+    Model *m = (Model *)c;
+    m->logging_on = on;
+#ifdef REPORT_CATEGORIES
+    /* -DREPORT_CATEGORIES: say, at Warning status, which categories the importer enabled */
+    char list[512] = "";
+    for (size_t i = 0; i < n; i++) {
+        if (i)
+            strncat(list, ",", sizeof list - strlen(list) - 1);
+        strncat(list, cats[i] ? cats[i] : "(null)", sizeof list - strlen(list) - 1);
+    }
+    if (m->cb && m->cb->logger)
+        m->cb->logger(m->cb->componentEnvironment, m->instance_name, fmi2Warning, "logStatusWarning",
+                      "fmi2SetDebugLogging(loggingOn = %d, %u categories: %s)", (int)on, (unsigned)n, list);
+#endif
     return fmi2OK;
 }
 
@@ -199,6 +214,13 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
     }
     model_step(m, h);
     m->time = t + h;
+#ifdef LOG_EACH_STEP
+    /* -DLOG_EACH_STEP: a chatty FMU, one OK message per doStep while logging is on, whichever
+     * categories were enabled (as many exports do); formatted by the importer's logger */
+    if (m->logging_on && m->cb && m->cb->logger)
+        m->cb->logger(m->cb->componentEnvironment, m->instance_name, fmi2OK, "logEvents",
+                      "doStep from t = %g to t = %g", t, t + h);
+#endif
     return fmi2OK;
 }
 
