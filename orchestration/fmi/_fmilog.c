@@ -90,7 +90,12 @@ static void record(Sink *s, int status, const char *category, const char *text, 
         if (s->size < s->capacity)
             s->size++;
         e->status = status;
-        snprintf(e->category, CATEGORY_TEXT, "%s", category);
+        len = strlen(category);     /* copied, not printed: printf is slow in a process whose
+                                       libraries register printf hooks (numpy's libquadmath) */
+        if (len >= CATEGORY_TEXT)
+            len = CATEGORY_TEXT - 1;
+        memcpy(e->category, category, len);
+        e->category[len] = '\0';
         len = strlen(text);
         if (len < RING_TEXT) {
             memcpy(e->text, text, len + 1);
@@ -149,13 +154,21 @@ static Sink *by_name(const char *instance)
     return NULL;
 }
 
-/* format `message` with its arguments into buf, or into a malloc'd buffer (*big) when longer */
+/* format `message` with its arguments into buf, or into a malloc'd buffer (*big) when longer; a
+ * message without a conversion, or "%s" alone (how many FMUs pass a text they formatted), is
+ * taken as it is, as vsnprintf would give it */
 static const char *format(char *buf, size_t size, char **big, const char *message, va_list ap)
 {
     va_list again;
+    *big = NULL;
+    if (strchr(message, '%') == NULL)
+        return message;
+    if (message[0] == '%' && message[1] == 's' && message[2] == '\0') {
+        const char *arg = va_arg(ap, const char *);
+        return arg != NULL ? arg : "(null)";
+    }
     va_copy(again, ap);
     int n = vsnprintf(buf, size, message, ap);
-    *big = NULL;
     if (n >= (int)size) {
         size_t want = (size_t)n + 1 < MSG_MAX ? (size_t)n + 1 : MSG_MAX;
         *big = (char *)malloc(want);

@@ -9,8 +9,11 @@ that replaces it where the C module was not compiled.
 """
 from __future__ import annotations
 
+import ctypes
 import json
+import platform
 import shutil
+import sys
 import tracemalloc
 import zipfile
 from pathlib import Path
@@ -248,3 +251,46 @@ def test_the_cli_takes_log_on_run(tmp_path, chatty_dir, capsys):
     assert info["log"]["level"] == "error" and info["log"]["components"]["plant"]["counts"] == {"OK": 20, "Warning": 1}
     assert main(["run", str(scen), "--log", "loud"]) == 2
     assert "argument --log: invalid choice: 'loud'" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(not (sys.platform.startswith("linux") and platform.machine() == "x86_64"),
+                    reason="calls the variadic C logger through ctypes: integer arguments only, x86-64 Linux")
+def test_the_c_loggers_format_as_vsnprintf_and_find_their_sink():
+    mod = logs.c_module()
+    if mod is None:
+        pytest.skip("the C module orchestration.fmi._fmilog was not compiled")
+    got = []
+    sink = mod.Sink("comp", 0, lambda *a: got.append(a))
+    other = mod.Sink("other", 0, None)
+    log2 = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p)
+    log2 = ctypes.cast(mod.logger2_address, log2)
+    log2(sink.environment, b"comp", 0, b"logEvents", b"plain, no conversion")   # taken as it is
+    log2.argtypes = None                                                    # variadic from here on
+    log2(ctypes.c_void_p(sink.environment), b"comp", 1, b"logStatusWarning", b"%s", b"preformatted")
+    log2(ctypes.c_void_p(sink.environment), b"comp", 1, b"w", b"%s", None)
+    log2(ctypes.c_void_p(sink.environment), b"comp", 3, b"logStatusError", b"%d of %s: %5.2s|%-4d|%%", 3, b"four",
+         b"xyz", 7)
+    # an FMU that drops componentEnvironment: the message goes to the sink of its instance name
+    log2(None, b"other", 3, b"e", b"no environment %d", 42)
+    log2(None, b"nobody", 3, b"e", b"lost")
+    log3 = ctypes.cast(mod.logger3_address, ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_int, ctypes.c_char_p,
+                                                           ctypes.c_char_p))
+    log3(sink.environment, 4, b"logStatusFatal", b"fmi3 %d, as it is")   # FMI 3: formatted by the FMU
+    assert sink.messages() == [(0, "logEvents", "plain, no conversion"), (1, "logStatusWarning", "preformatted"),
+                               (1, "w", "(null)"), (3, "logStatusError", "3 of four:    xy|7   |%"),
+                               (4, "logStatusFatal", "fmi3 %d, as it is")]
+    assert got == [(s, c, m) for s, c, m in sink.messages()]
+    assert other.messages() == [(3, "e", "no environment 42")] and other.error_count == 1
+    assert sink.error_count == 2 and sink.last_error() == "fmi3 %d, as it is"
+
+
+def test_a_sweep_hands_its_level_to_every_run_and_refuses_a_bad_one(tmp_path, fmus_built, monkeypatch):
+    from orchestration.sweep import run as sweep_run
+
+    sweep = Path(__file__).resolve().parents[2] / "scenarios" / "sweeps" / "demo_gain.toml"
+    with pytest.raises(UsageError, match=r"--log: expected one of error, warning, info, debug, got 'loud'"):
+        sweep_run.run_sweep(sweep, workers=1, out_dir=tmp_path / "bad", log="loud", plots=False)
+    sent = []
+    monkeypatch.setattr(sweep_run, "run_serially", lambda payloads, on_result: sent.extend(payloads))
+    sweep_run.run_sweep(sweep, workers=1, out_dir=tmp_path / "ok", log="debug", plots=False, limit=2)
+    assert [p["log"] for p in sent] == ["debug", "debug"]
