@@ -23,12 +23,13 @@ try:  # Python 3.11+
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
-from orchestration.errors import counted
-from orchestration.master.scenario import FMU_DIR, PROJECT, _check_keys, _closest, _inside, load_raw, split_ref
+from orchestration.errors import closest, counted
+from orchestration.master.scenario import _check_keys, _inside, load_raw, read_toml, split_ref
+from orchestration.paths import FMU_DIR, PROJECT
 from orchestration.sweep.key import code_hash, digest, file_digest, run_key
 from orchestration.sweep.metrics import METRICS, resolve_dotted, vector_names
-from orchestration.sweep.spec import (AXIS_KINDS, RANDOM_KINDS, RUNS_PER_PROCESS, Axis, MetricSpec, Run, Sweep,
-                                      SweepError, SweepOptions)
+from orchestration.sweep.spec import (AXIS_KINDS, RANDOM_KINDS, RUNS_PER_PROCESS, Axis, GridKind, MetricSpec, RandomKind,
+                                      Run, Sweep, SweepError, SweepOptions)
 
 TOP_KEYS = ("title", "description", "sweep", "parameters", "metrics")
 SWEEP_KEYS = ("scenario", "stop", "no_fmi", "combine", "samples", "seed", "runs_per_process", "timeout")
@@ -79,14 +80,15 @@ def load_sweep(path: str | Path, fmu_dir: Path = FMU_DIR) -> Sweep:
 
 
 def _read_toml(path: Path) -> dict:
+    """The sweep file's data, read as a scenario file is (a byte order mark dropped, a key
+    defined twice named)."""
     if not path.is_file():
         raise SweepError([f"no such sweep file: {path}"], str(path))
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8-sig"))   # a byte order mark dropped, as for scenarios
-    except tomllib.TOMLDecodeError as exc:
-        raise SweepError([f"broken TOML: {exc}"], str(path)) from None
-    except UnicodeDecodeError as exc:
-        raise SweepError([f"not a UTF-8 text file: {exc}"], str(path)) from None
+    problems: list[str] = []
+    data = read_toml(path, problems)
+    if data is None:
+        raise SweepError(problems, str(path))
+    return data
 
 
 # -- [sweep] ----------------------------------------------------------------------------------------
@@ -206,7 +208,7 @@ def _parse_axis(name: str, spec: Any, problems: list[str]) -> Axis | None:
     return _grid_axis(where, name, kind, spec[kind], problems)
 
 
-def _grid_axis(where: str, name: str, kind: str, v: Any, problems: list[str]) -> Axis | None:
+def _grid_axis(where: str, name: str, kind: GridKind, v: Any, problems: list[str]) -> Axis | None:
     if kind == "values":
         def ok(x):
             return _num(x) or isinstance(x, bool) or (isinstance(x, list) and x and all(_num(y) for y in x))
@@ -232,7 +234,7 @@ def _grid_axis(where: str, name: str, kind: str, v: Any, problems: list[str]) ->
     return Axis(name, kind, v, vals)
 
 
-def _random_axis(where: str, name: str, kind: str, v: Any, problems: list[str]) -> Axis | None:
+def _random_axis(where: str, name: str, kind: RandomKind, v: Any, problems: list[str]) -> Axis | None:
     if kind == "integers":
         if not (isinstance(v, list) and len(v) == 2 and all(_int(x) for x in v) and v[0] < v[1]):
             problems.append(f"{where}: integers expected [low, high] with low < high (high excluded), got {v!r}")
@@ -380,7 +382,7 @@ class _Signals:
                                  f"e.g. '{s}[1]'")
             return False
         if not isinstance(s, str) or not (s in available or (vector_ok and s in vectors)):
-            close = _closest(s, available + (vectors if vector_ok else [])) if isinstance(s, str) else []
+            close = closest(s, available + (vectors if vector_ok else [])) if isinstance(s, str) else []
             hint = f" (did you mean {', '.join(close)}?)" if close else ""
             self.problems.append(f"{where}: {what} {s!r} is not recorded by the scenario{hint}; recorded: "
                                  f"{', '.join(available)}" + (f"; vector ports: {', '.join(vectors)}"
@@ -420,7 +422,7 @@ def _metric_fn(where: str, name: str, spec: Any, problems: list[str]) -> str | N
         problems.append(f"{where}: missing 'fn': one of {', '.join(METRICS)} or 'components.<module>:<function>'")
         return None
     if fn not in METRICS and ":" not in fn:
-        close = _closest(fn, METRICS)
+        close = closest(fn, METRICS)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         problems.append(f"{where}: unknown metric function {fn!r}{hint}; built-in: {', '.join(METRICS)}; "
                         f"or 'components.<module>:<function>'")
