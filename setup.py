@@ -7,6 +7,8 @@ through ctypes from its Python loop instead (same results, slower):
 * ``orchestration.fmi._fmiplan``: the whole tick loop in C (orchestration/master/cloop.py);
 * ``orchestration.fmi._fmiiso``: the shared-memory channel of out-of-process components
   (orchestration/master/isolated.py; Linux only: without it, ``isolation = "process"`` is refused).
+* ``orchestration.fmi._fmilog``: the FMUs' log messages received in C, counted and kept in a
+  bounded ring (orchestration/fmi/logs.py).
 """
 import sys
 
@@ -21,4 +23,5 @@ setup(ext_modules=[
     Extension("orchestration.fmi._fmiplan", ["orchestration/fmi/_fmiplan.c"], optional=True,
               depends=["orchestration/fmi/_fmiplan_other.h"], extra_compile_args=STRICT_FP),
     Extension("orchestration.fmi._fmiiso", ["orchestration/fmi/_fmiiso.c"], optional=True),
+    Extension("orchestration.fmi._fmilog", ["orchestration/fmi/_fmilog.c"], optional=True),
 ])

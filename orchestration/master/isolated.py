@@ -55,7 +55,7 @@ import numpy as np
 from orchestration.errors import ModelTerminated, SimulationError, StuckCall
 from orchestration.fmi.calls import GET, SET, STEP, PlanCall
 from orchestration.fmi.describe import MODEL_EXCHANGE
-from orchestration.fmi.loader import LogSink
+from orchestration.fmi.logs import PySink
 
 from orchestration.fmi.channel import _fmiiso, unavailable  # noqa: F401 - unavailable: re-exported
 
@@ -144,7 +144,7 @@ class IsolatedComponent:
         self.name = cs.name
         self.cs = cs
         self.fatal = False
-        self.log = LogSink(cs.name)       # stays empty: the helper's errors come back as statuses
+        self.log = PySink(cs.name)        # stays empty: the helper's errors come back as statuses
         self.model_exchange = cs.interface == MODEL_EXCHANGE
         self.prefix = "fmi3" if cs.itf.fmi_version.startswith("3") else "fmi2"
         self.release_error: SimulationError | None = None
