@@ -48,7 +48,7 @@ import subprocess
 import sys
 from multiprocessing.connection import Connection
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
@@ -139,6 +139,23 @@ class _OpView:
 
 class IsolatedComponent:
     """The master's adapter of one component whose FMU runs in a helper process."""
+
+    # Set when the helper process starts (_start) and as the run goes on: the channel's layout,
+    # its shared memory and addresses, the helper's pidfd, the master's side of the channel, the
+    # step group, the queued items and the operations' C functions.
+    _lay: dict
+    mm: Any
+    _memfd: int
+    _base: int
+    pidfd: int
+    master: Any
+    group: Any
+    _maddr: int
+    _items: Any
+    _t: Any
+    _next: Any
+    fns: Any
+    step_call: Any
 
     def __init__(self, cs, t0: float, stop: float, deadline: tuple[float, float] | None = None):
         self.name = cs.name
@@ -453,7 +470,7 @@ class IsolatedComponent:
             for f in (self.conn,):
                 try:
                     f.close()
-                except Exception:  # noqa: BLE001
+                except Exception:  # noqa: BLE001 - closing a channel whose helper may be gone
                     pass
             for fd in (self.pidfd, self._memfd):
                 try:

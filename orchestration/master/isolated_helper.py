@@ -42,6 +42,16 @@ def _die_with_parent(parent: int) -> None:
 
 
 class Helper:
+    """The helper process's side of one isolated component: its FMU, the channel, the plan."""
+
+    # Set by _plan when the FMU is open: the first tick's plan, the C functions' addresses and
+    # calls, the progress counter and the status record.
+    first: Any
+    addrs: Any
+    calls: Any
+    progress: Any
+    record: Any
+
     def __init__(self, conn: Connection, mm: mmap.mmap, size: int, parent: int, spin: float):
         from orchestration.fmi import _fmiiso
         from orchestration.master.isolated import HEADER, RECORDS
@@ -258,7 +268,7 @@ class Helper:
                 reply = ("ok", self.control(msg))
             except _Queued as q:
                 reply = ("error", q.record)
-            except BaseException as exc:  # noqa: BLE001
+            except BaseException as exc:  # noqa: BLE001 - any failure of a call goes back to the master as its status
                 reply = ("error", self._record(exc))
             self.iso.done(self.addr)
             self.conn.send(reply)
