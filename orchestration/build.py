@@ -15,6 +15,7 @@ Usage: ``python -m orchestration.build [--out fmus] [--only NAME ...] [--force]`
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import sys
 import time
@@ -22,6 +23,7 @@ from pathlib import Path
 
 from orchestration.errors import EXIT_OK, EXIT_USAGE, UsageError
 from orchestration.faces import FACE3_TEMPLATE, face_source, read_face
+from orchestration.files import replacing
 
 PROJECT = Path(__file__).resolve().parent.parent
 
@@ -106,10 +108,11 @@ def build(out_dir: Path | None = None, only: list[str] | None = None, force: boo
         for name, path in sorted(todo.items()):
             face = faces / f"mfmu_{name}.py"
             face.write_text(face_source(name, path, hashes[name]))
-            fmu = FmuBuilder.build_FMU(face, dest=out_dir / f"{name}.fmu",
-                                       project_files=[stage / "components"],
-                                       canGetAndSetFMUstate=True, needsExecutionTool=True)
-            written.append(Path(fmu))
+            fmu = out_dir / f"{name}.fmu"
+            with replacing(fmu) as tmp:   # a build stopped half-way (a full disk) leaves the old FMU or none
+                FmuBuilder.build_FMU(face, dest=tmp, project_files=[stage / "components"],
+                                     canGetAndSetFMUstate=True, needsExecutionTool=True)
+            written.append(fmu)
             if not quiet:
                 print(f"  built {Path(fmu).relative_to(PROJECT) if Path(fmu).is_relative_to(PROJECT) else fmu}")
     finally:
@@ -167,12 +170,19 @@ def build_fmi3(names: list[str], out_dir: Path | None = None, quiet: bool = Fals
             face = faces / f"mfmu3_{name}.py"     # unique module name (PythonFMU defect B)
             src_hash = block_source_hash(module, FMI3_FACE, stage / "components", fresh=True)
             face.write_text(FACE3_TEMPLATE.format(name=name, module=module, cls=cls, hash=src_hash))
-            fmu = FmuBuilder.build_FMU(face, dest=out_dir, project_files=[stage / "components"],
-                                       canGetAndSetFMUState=True, needsExecutionTool=True,
-                                       # pythonfmu3 0.3.4 writes "false" unless told (it reuses the
-                                       # last common option's value for this one)
-                                       canHandleVariableCommunicationStepSize=True)
-            written.append(Path(fmu))
+            # pythonfmu3 names the file itself: built in a private folder beside, then renamed into place
+            inner = Path(tempfile.mkdtemp(prefix=".fmi3-", dir=out_dir))
+            try:
+                built = Path(FmuBuilder.build_FMU(face, dest=inner, project_files=[stage / "components"],
+                                                  canGetAndSetFMUState=True, needsExecutionTool=True,
+                                                  # pythonfmu3 0.3.4 writes "false" unless told (it reuses
+                                                  # the last common option's value for this one)
+                                                  canHandleVariableCommunicationStepSize=True))
+                fmu = out_dir / built.name
+                os.replace(built, fmu)
+            finally:
+                shutil.rmtree(inner, ignore_errors=True)
+            written.append(fmu)
             if not quiet:
                 print(f"  built {fmu} (FMI 3.0)")
     finally:

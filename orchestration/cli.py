@@ -13,6 +13,7 @@ from typing import Any
 
 from orchestration.errors import (EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, RunInterrupted, ScenarioError,
                                   UsageError, counted)
+from orchestration.files import WRITE_ERRNOS, OutputError, StdoutError, checked_stdout, say, silence_stdout
 from orchestration.master.scenario import FMU_DIR, PROJECT
 
 
@@ -124,22 +125,32 @@ def cmd_check(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from orchestration.master.api import run_scenario, run_structure
+    from orchestration.files import folder_lock
+    from orchestration.master.api import check_scenario, output_dir_problems
 
     scen_path = Path(args.scenario)
     out = Path(args.out) if args.out else PROJECT / "results" / scen_path.stem
-    swaps = _parse_swaps(getattr(args, "swap", None))
-    progress = None if not args.quiet else False
-    if swaps:
+    if getattr(args, "swap", None):
         code, st = _swap_first(args)   # the same diff as `check --swap`; an unsafe swap never runs
         if code != EXIT_OK:
             return code
-        res = run_structure(st, stop=args.stop, out_dir=out, progress=progress, profile=args.profile,
-                            timeout=args.timeout)
     else:
-        res = run_scenario(scen_path, no_fmi=args.no_fmi, stop=args.stop, out_dir=out,
-                           overrides=_parse_sets(args.set), progress=progress, profile=args.profile,
-                           timeout=args.timeout, algorithm=args.algorithm, strict=args.strict)
+        st = check_scenario(scen_path, no_fmi=args.no_fmi, overrides=_parse_sets(args.set), stop=args.stop,
+                            algorithm=args.algorithm, strict=args.strict)
+    problems = output_dir_problems(out, "--out")
+    if problems:
+        raise ScenarioError(problems, str(scen_path))
+    with folder_lock(out):   # the run, its plot and profile: one command per output folder at a time
+        return _run_checked(args, st, scen_path, out)
+
+
+def _run_checked(args, st, scen_path: Path, out: Path) -> int:
+    """``run`` of a checked structure into folder ``out`` (locked), and its report."""
+    from orchestration.master.api import run_scenario, run_structure
+
+    swaps = _parse_swaps(getattr(args, "swap", None))
+    res = run_structure(st, stop=args.stop, out_dir=out, progress=None if not args.quiet else False,
+                        profile=args.profile, timeout=args.timeout)
     mode = "no-FMI" if args.no_fmi else "FMU"
     if res.profile:
         from orchestration.master.profiling import format_comparison, format_profile, write_profile
@@ -180,9 +191,10 @@ def cmd_run(args) -> int:
     if not res.ok:
         print(f"error: {res.error}", file=sys.stderr)
         if len(res.time):
-            print(f"  results up to t = {res.time[-1]:g} s are on disk", file=sys.stderr)
+            print(f"  results up to t = {res.time[-1]:g} s are on disk, in {res.csv_path} and {res.npz_path.name} "
+                  f"(named .partial: the run did not complete)", file=sys.stderr)
         else:
-            print("  it failed before the first result row", file=sys.stderr)
+            print(f"  it failed before the first result row (the header is in {res.csv_path})", file=sys.stderr)
         return EXIT_INTERRUPTED if isinstance(res.error, RunInterrupted) else EXIT_FAIL
     return EXIT_OK
 
@@ -455,24 +467,35 @@ def main(argv: list[str] | None = None) -> int:
         ap.print_help()
         return EXIT_USAGE
     try:
-        code = args.func(args)
-        sys.stdout.flush()   # inside the try: a closed pipe shows here, not at the interpreter's exit
+        with checked_stdout():
+            code = args.func(args)
+            sys.stdout.flush()   # inside the try: a closed pipe shows here, not at the interpreter's exit
         return code
-    except ScenarioError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except UsageError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    except (ScenarioError, UsageError) as exc:
+        say(f"error: {exc}")
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print("interrupted by the user", file=sys.stderr)
+        say("interrupted by the user")
         return EXIT_INTERRUPTED
     except BrokenPipeError:
         # The reader went away (`info FMU | head`): what it read is all it wanted. Point stdout
         # at /dev/null so the interpreter's final flush does not raise a second time.
-        import os
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        silence_stdout()
         return EXIT_OK
+    except StdoutError as exc:
+        silence_stdout()
+        say(f"error: {exc}")
+        return EXIT_FAIL
+    except OSError as exc:   # a full disk, a file too large: the command failed, not its input
+        if not isinstance(exc, OutputError) and exc.errno not in WRITE_ERRNOS:
+            raise
+        say(f"error: {exc}" if isinstance(exc, OutputError) else f"error: cannot write{_where(exc)}: "
+            f"{exc.strerror or exc}")
+        return EXIT_FAIL
+
+
+def _where(exc: OSError) -> str:
+    return f" {exc.filename}" if exc.filename else ""
 
 
 def script() -> int:

@@ -12,6 +12,7 @@ import re
 import sys
 from pathlib import Path
 
+from orchestration.files import write_text
 from orchestration.fmi.describe import read_fmu
 from orchestration.master.scenario import FMU_DIR
 
@@ -110,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     text = render(args.fmus)
     if args.write:
-        args.write.write_text(text, encoding="utf-8")
+        write_text(args.write, text)
         print(f"written {args.write}")
     elif args.check:
         old = args.check.read_text(encoding="utf-8") if args.check.exists() else ""

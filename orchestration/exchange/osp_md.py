@@ -17,6 +17,8 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from orchestration.files import write_bytes
+
 MD_SUFFIX = "_OspModelDescription.xml"
 
 
@@ -188,7 +190,7 @@ def model_description_xml(itf) -> bytes:
 def write_model_description(itf, folder: Path) -> Path:
     """``folder/<modelName>_OspModelDescription.xml`` of an FMU's Interface."""
     p = Path(folder) / f"{itf.model_name}{MD_SUFFIX}"
-    p.write_bytes(model_description_xml(itf))
+    write_bytes(p, model_description_xml(itf))
     return p
 
 

@@ -22,13 +22,13 @@ a transformation (write the gain as a component).
 """
 from __future__ import annotations
 
-import shutil
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
 from orchestration.exchange.osp_md import interface_groups, write_model_description
 from orchestration.exchange.ssp_write import fmu_file_names
+from orchestration.files import copy_file, write_bytes
 
 OSS_NS = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
 CONFIG = "OspSystemStructure.xml"
@@ -144,12 +144,12 @@ def export_osp(scenario: str | Path, out_dir: str | Path, *, swaps: dict[str, st
     for cs in st.components:
         target = out_dir / files[cs.name]
         if not target.exists() or target.resolve() != cs.fmu_path.resolve():
-            shutil.copyfile(cs.fmu_path, target)
+            copy_file(cs.fmu_path, target)
         if cs.itf.model_name not in written_md:
             write_model_description(cs.itf, out_dir)
             written_md.add(cs.itf.model_name)
     path = out_dir / CONFIG
-    path.write_bytes(config)
+    write_bytes(path, config)
     return path
 
 

@@ -16,6 +16,7 @@ from types import SimpleNamespace
 from typing import Any, Callable
 
 from orchestration.errors import ScenarioError
+from orchestration.files import replacing
 from orchestration.exchange.ssp_schema import (ANNOTATION, FMU_MIME, SSD_NAME, SspError, _q, fmu_unit_bases,
                                               ssp_type as _ssp_type, validate_ssd)
 
@@ -229,12 +230,10 @@ def export_ssp(scenario: str | Path, out: str | Path, *, swaps: dict[str, str] |
         raise SspError(f"{out.name}: the generated SystemStructure.ssd does not validate against SSP 1.0: "
                        + "; ".join(problems[:5]))
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".part")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+    with replacing(out) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr(SSD_NAME, ssd)
         for path, fname in {cs.fmu_path.resolve(): names[cs.name] for cs in st.components}.items():
             z.write(path, f"resources/{fname}")
-    tmp.replace(out)
     for message in delay_warnings(st, out.name):
         (warn or (lambda text: warnings.warn(text, stacklevel=3)))(message)
     return out

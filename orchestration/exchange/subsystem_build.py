@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestration.exchange.subsystem import Exposed, Subsystem
+from orchestration.files import replacing
 from orchestration.fmi.archive import safe_extract
 from orchestration.fmi.describe import Variable
 
@@ -289,9 +290,7 @@ def build(sub: Subsystem, out: str | Path, fmi: int = 2, name: str | None = None
 def write_archive(root: Path, out: Path) -> None:
     """Zip folder ``root`` into ``out``, replacing it only once the archive is complete."""
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp_out = out.with_name(out.name + ".part")
-    with zipfile.ZipFile(tmp_out, "w", zipfile.ZIP_DEFLATED) as z:
+    with replacing(out) as tmp_out, zipfile.ZipFile(tmp_out, "w", zipfile.ZIP_DEFLATED) as z:
         for p in sorted(root.rglob("*")):
             if p.is_file():
                 z.write(p, p.relative_to(root).as_posix())
-    tmp_out.replace(out)

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestration.exchange.subsystem import Subsystem
+from orchestration.files import write_text
 from orchestration.master.scenario import PROJECT, names_a_file, read_toml, split_ref
 from orchestration.master.toml_write import dump_toml
 
@@ -90,5 +91,5 @@ def write_scenario(sub: Subsystem, fmu: Path, new_scenario: Path, name: str,
             f"{', '.join(sub.members)}\n# are replaced by the subsystem FMU {Path(ref).name} "
             f"(component {name!r}); the connections among them are inside it.\n")
     new_scenario.parent.mkdir(parents=True, exist_ok=True)
-    new_scenario.write_text(head + dump_toml(new), encoding="utf-8")
+    write_text(new_scenario, head + dump_toml(new))
     return new_scenario

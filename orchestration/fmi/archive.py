@@ -12,6 +12,8 @@ import zipfile
 import zlib
 from pathlib import Path, PurePosixPath, PureWindowsPath
 
+from orchestration.files import WRITE_ERRNOS, OutputError
+
 
 class ArchiveError(ValueError):
     """An archive is broken or unsafe to extract."""
@@ -50,6 +52,10 @@ def safe_extract(path: str | Path, into: str | Path) -> Path:
                     z.extract(info, root)
                 except (zipfile.BadZipFile, zlib.error, EOFError) as exc:   # the archive opens, this member does not
                     raise ArchiveError(f"{path.name}: the archive's member {info.filename!r} is corrupt ({exc})") from None
+                except OSError as exc:   # a full disk, a file too large: the extraction failed, not the archive
+                    if exc.errno not in WRITE_ERRNOS:
+                        raise
+                    raise OutputError(Path(root) / info.filename, exc) from None
     except zipfile.BadZipFile as exc:
         raise ArchiveError(f"{path.name}: not a valid zip archive ({exc})") from None
     return into

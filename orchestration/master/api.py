@@ -11,7 +11,9 @@ from typing import Any
 from orchestration.errors import ScenarioError, UsageError
 from orchestration.master.execution import RunResult, execute, horizon
 from orchestration.master.scenario import FMU_DIR, Scenario, grid_problems, load_raw
+from orchestration.files import folder_lock
 from orchestration.master.checks import output_dir_problems  # noqa: F401 - callers import the --out check from here
+from orchestration.master.checks import run_output_problems
 from orchestration.master.structure import SystemStructure, load_interfaces, resolve, variable_step_problems
 
 
@@ -62,12 +64,14 @@ def run_structure(st: SystemStructure, stop: float | None = None, out_dir: str |
         raise UsageError(f"--timeout: expected a positive number of seconds, got {timeout!r}")
     problems = stop_problems(st, stop) if stop is not None else []
     if out_dir is not None:
-        problems += output_dir_problems(Path(out_dir), "--out")
+        problems += output_dir_problems(Path(out_dir), "--out") or run_output_problems(Path(out_dir), st)
     if problems:
         raise ScenarioError(problems, str(st.scenario.source))
     _t_stop, n = horizon(st, stop)
-    return execute(st, Path(out_dir) if out_dir is not None else None, progress, stop, profile, ticks=n,
-                   timeout=timeout)
+    if out_dir is None:
+        return execute(st, None, progress, stop, profile, ticks=n, timeout=timeout)
+    with folder_lock(out_dir):   # before anything is written; execute takes it again (re-entrant)
+        return execute(st, Path(out_dir), progress, stop, profile, ticks=n, timeout=timeout)
 
 
 def stop_problems(st: SystemStructure, stop: float, *, later: bool = False) -> list[str]:

@@ -23,6 +23,7 @@ import zipfile
 from pathlib import Path
 
 from orchestration.faces import built_face
+from orchestration.files import PARTIAL, same_file_problem
 from orchestration.fmi.describe import CO_SIMULATION, MODEL_EXCHANGE
 
 _INDEX = re.compile(r"\[[0-9]+\]$")
@@ -252,6 +253,31 @@ def output_dir_problems(out: Path, what: str) -> list[str]:
     except OSError as exc:
         return [f"{what} {out}: the results cannot be written there ({exc.strerror or exc})"]
     return []
+
+
+def run_output_names(stem: str) -> list[str]:
+    """The files a run may write into its output folder (``<stem>`` is the scenario file's stem)."""
+    return [f"{stem}.csv", f"{stem}.csv{PARTIAL}", f"{stem}.npz", f"{stem}.npz{PARTIAL}", "run.json",
+            f"{stem}.png", "profile.csv"]
+
+
+def run_output_problems(out: Path, st, what: str = "--out") -> list[str]:
+    """The files a run of structure ``st`` writes into folder ``out``: none may be a folder (a
+    rename onto it would fail only after the run), nor one of the run's inputs (the scenario file,
+    an FMU)."""
+    inputs = [("the scenario", Path(st.scenario.source))]
+    inputs += [(f"the FMU of {cs.name}", Path(cs.fmu_path)) for cs in st.components if cs.fmu_path is not None]
+    problems = []
+    for name in run_output_names(Path(st.scenario.source).stem):
+        target = out / name
+        if target.is_dir():
+            problems.append(f"{what} {out}: {name} is a folder there, where the run writes a file of that name; "
+                            f"expected another --out or the folder moved away")
+            continue
+        same = same_file_problem(target, inputs, f"{what} {out}: the run writes")
+        if same:
+            problems.append(same)
+    return problems
 
 
 def stale_build_problem(path: Path) -> str | None:

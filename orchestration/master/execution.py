@@ -31,6 +31,7 @@ import numpy as np
 
 from orchestration.errors import EXIT_FAIL, ModelTerminated, RunInterrupted, SimulationError
 from orchestration.fmi.instance import open_fmu
+from orchestration.files import folder_lock, partial_name
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master import cloop
 from orchestration.master.initialisation import initialise
@@ -510,14 +511,23 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     ``timeout``: wall-clock budget in seconds; a run stuck inside an FMU call past it (and a grace
     period) ends the process with exit code 1 after flushing the recorded rows (see TimeBudget).
     """
-    scen = st.scenario
     t_stop, n_ticks = horizon(st, stop)
     n_ticks = n_ticks if ticks is None else int(ticks)
-    csv_path = npz_path = None
+    if out_dir is None:
+        return _execute(st, None, progress, t_stop, n_ticks, profile, timeout, observers, loader)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with folder_lock(out_dir):   # one run per output folder at a time (re-entrant: run_structure holds it too)
+        return _execute(st, out_dir, progress, t_stop, n_ticks, profile, timeout, observers, loader)
+
+
+def _execute(st: SystemStructure, out_dir: Path | None, progress: bool | None, t_stop: float, n_ticks: int,
+             profile: bool, timeout: float | None, observers: Sequence[Observer],
+             loader: FmuLoader | None) -> RunResult:
+    scen = st.scenario
+    csv_path = None
     if out_dir is not None:
-        out_dir = Path(out_dir)
-        out_dir.mkdir(parents=True, exist_ok=True)
-        csv_path, npz_path = out_dir / f"{scen.source.stem}.csv", out_dir / f"{scen.source.stem}.npz"
+        csv_path = out_dir / f"{scen.source.stem}.csv"
     rec = Recorder(st.column_names(), csv_path, scen.output_interval)
     prof = Profiler() if profile else None
     watch: list[Observer] = [rec, InterruptGuard()]
@@ -531,10 +541,19 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     run = Execution(st, n_ticks, t_stop, watch + list(observers), loader)
     runs.append(run)
     end = run.run()
+    if end.error is None:
+        rec.complete()    # the rows become <stem>.csv only now: a file of that name is a whole run
+    csv_path = rec.csv_path
     res = RunResult(run.layout.columns, rec.table.copy(), run.layout.units, end.error is None, end.error, str(scen.source), csv_path,
                     None, end.wall, end.ticks, end.ticks * scen.step, prof.profile if prof else None, end.setup, st,
                     end.terminated, run.string_log, run.loop, run.loop_note, run.loop_callbacks)
     if out_dir is not None:
+        npz_path = out_dir / f"{scen.source.stem}.npz"
+        if end.error is not None:
+            npz_path = partial_name(npz_path)
+        else:   # an earlier failed run's partial files of this scenario say nothing about this one
+            for stale in (partial_name(npz_path), partial_name(rec.final_csv)):
+                stale.unlink(missing_ok=True)
         rec.write_npz(npz_path)
         res.npz_path = npz_path
         write_json(out_dir / "run.json", _run_info(res, st, t_stop))

@@ -18,6 +18,7 @@ import csv
 import time as _time
 from pathlib import Path
 
+from orchestration.files import opened
 from orchestration.master.observers import Observer, Operations, RunEnd, RunInfo
 
 Profile = dict[str, dict[str, float]]
@@ -145,7 +146,7 @@ def format_comparison(fmu: Profile, nofmi: Profile) -> str:
 def write_profile(profile: Profile, path: Path, nofmi: Profile | None = None) -> Path:
     """``profile.csv`` beside the results: seconds per base step; with ``nofmi``, both runs and the
     boundary cost per component."""
-    with open(path, "w", newline="") as fh:
+    with opened(path, "w", newline="") as fh:
         w = csv.writer(fh)
         if nofmi is None:
             w.writerow(["component", "set_s_per_step", "get_s_per_step", "dostep_s_per_step", "total_s_per_step"])

@@ -1,6 +1,11 @@
 """Streams recorded rows to CSV while the run goes (so a failed run leaves every row up to its last
 step on disk) and keeps them in memory for the :class:`RunResult`.
 
+While the run goes the rows go to ``<stem>.csv.partial``; a run that reaches its stop (or is ended
+by an FMU's request) renames it to ``<stem>.csv`` (:meth:`Recorder.complete`), so a file of that
+name is always a whole run. After a failure the partial file keeps its name and the NPZ is
+written as ``<stem>.npz.partial`` beside it.
+
 CSV header: ``time [s]`` then ``component.variable [unit]`` (unit omitted when unspecified);
 values with 17 significant digits, so they read back bit-identical. At the end (also after a
 failure) the same table is written as NumPy ``.npz`` (binary, about 5x smaller and 50x faster to
@@ -9,11 +14,13 @@ read than the CSV) and ``run.json`` describes the run.
 from __future__ import annotations
 
 import json
+import os
 import threading
 from pathlib import Path
 
 import numpy as np
 
+from orchestration.files import OutputError, opened, partial_name
 from orchestration.master.observers import Observer, RunEnd
 
 FIRST_ROWS = 1024   # rows allocated at first; the table doubles when full (never sized for the whole run)
@@ -26,6 +33,11 @@ class Recorder(Observer):
     decides an allocation up front (``stop = 1e12`` costs nothing until rows are recorded). The
     CSV gets the rows in chunks of ``chunk``; a failure flushes the rest at once. ``flush`` may be
     called from the timeout watchdog while the loop thread is stuck in an FMU call, hence the lock.
+
+    ``csv_path`` is the final name; the rows are written to ``partial_name(csv_path)`` until
+    :meth:`complete` renames it (``self.csv_path`` is where the rows are now). A write that fails
+    (disk full) raises :class:`~orchestration.files.OutputError` once; the file keeps what was
+    written.
     """
 
     def __init__(self, columns: list[str], csv_path: Path | None = None, interval: int = 1, chunk: int = 2000):
@@ -35,15 +47,20 @@ class Recorder(Observer):
         self._rows = np.empty((FIRST_ROWS, self.width))
         self.n = 0
         self._flushed = 0
-        self.csv_path = csv_path
+        self.final_csv = csv_path
+        self.csv_path = partial_name(csv_path) if csv_path is not None else None
         self._chunk = chunk
         self._fh = None
+        self._broken = False
         self._lock = threading.Lock()
-        if csv_path is not None:
+        if self.csv_path is not None:
             csv_path.parent.mkdir(parents=True, exist_ok=True)
-            self._fh = open(csv_path, "w", encoding="utf-8", newline="\n")
-            self._fh.write(",".join(_quote(c) for c in self.columns) + "\n")
-            self._fh.flush()
+            try:
+                self._fh = open(self.csv_path, "w", encoding="utf-8", newline="\n")
+                self._fh.write(",".join(_quote(c) for c in self.columns) + "\n")
+                self._fh.flush()
+            except OSError as exc:
+                self._fail(exc)
 
     def on_record(self, tick: int, t: float, values: np.ndarray) -> None:
         if self.n == self._rows.shape[0]:
@@ -72,11 +89,25 @@ class Recorder(Observer):
     def flush(self) -> None:
         with self._lock:
             n = self.n   # rows below n are complete: on_record counts a row after writing it
-            if self._fh is None or n == self._flushed:
+            if self._fh is None or n == self._flushed or self._broken:
                 return
-            np.savetxt(self._fh, self._rows[self._flushed:n], delimiter=",", fmt="%.17g")
-            self._fh.flush()
+            try:
+                np.savetxt(self._fh, self._rows[self._flushed:n], delimiter=",", fmt="%.17g")
+                self._fh.flush()
+            except OSError as exc:
+                self._fail(exc)
             self._flushed = n
+
+    def _fail(self, exc: OSError) -> None:
+        """A write of the CSV failed (disk full, file too large): stop writing, say where the rows are."""
+        self._broken = True
+        fh, self._fh = self._fh, None
+        if fh is not None:
+            try:
+                fh.close()
+            except OSError:
+                pass
+        raise OutputError(self.csv_path, exc, partial=self.csv_path) from exc
 
     def on_failure(self, error) -> None:
         self.flush()
@@ -88,8 +119,25 @@ class Recorder(Observer):
         self.flush()
         with self._lock:
             if self._fh is not None:
-                self._fh.close()
-                self._fh = None
+                fh, self._fh = self._fh, None
+                try:
+                    fh.flush()
+                    os.fsync(fh.fileno())
+                    fh.close()
+                except OSError as exc:
+                    self._broken = True
+                    raise OutputError(self.csv_path, exc, partial=self.csv_path) from exc
+
+    def complete(self) -> None:
+        """The run reached its end: the partial CSV becomes ``<stem>.csv`` (closed first)."""
+        self.close()
+        if self.final_csv is None or self._broken or self.csv_path == self.final_csv:
+            return
+        try:
+            os.replace(self.csv_path, self.final_csv)
+        except OSError as exc:
+            raise OutputError(self.final_csv, exc, partial=self.csv_path) from exc
+        self.csv_path = self.final_csv
 
     @property
     def table(self) -> np.ndarray:
@@ -100,7 +148,8 @@ class Recorder(Observer):
         return float(self._rows[self.n - 1, 0]) if self.n else None
 
     def write_npz(self, path: Path) -> None:
-        np.savez_compressed(path, columns=np.array(self.columns), data=self.table)
+        with opened(path, "wb") as fh:   # a file object: savez would append ".npz" to another name
+            np.savez_compressed(fh, columns=np.array(self.columns), data=self.table)
 
 
 def _quote(s: str) -> str:
@@ -108,7 +157,8 @@ def _quote(s: str) -> str:
 
 
 def write_json(path: Path, info: dict) -> None:
-    path.write_text(json.dumps(info, indent=2, default=str) + "\n", encoding="utf-8")
+    with opened(path, "w", encoding="utf-8", newline="\n") as fh:
+        fh.write(json.dumps(info, indent=2, default=str) + "\n")
 
 
 def read_csv(path: str | Path) -> tuple[list[str], np.ndarray]:

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from orchestration.errors import EXIT_FAIL, EXIT_USAGE, ScenarioError, SimulationError, UsageError
+from orchestration.files import replacing
 
 PROJECT = Path(__file__).resolve().parents[2]
 
@@ -61,6 +62,9 @@ def save(fig, path: Path, dpi: int = 110) -> Path:
     import matplotlib.pyplot as plt
 
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
+    try:
+        with replacing(path) as tmp:   # the format from the suffix, which the temporary name keeps
+            fig.savefig(tmp, dpi=dpi)
+    finally:
+        plt.close(fig)
     return path

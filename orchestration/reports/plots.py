@@ -4,6 +4,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from orchestration.files import replacing
+
 
 
 def plot_result(res, path: Path, max_panels: int = 12, ports: list[str] | None = None) -> Path:
@@ -45,6 +47,9 @@ def plot_result(res, path: Path, max_panels: int = 12, ports: list[str] | None =
     status = "OK" if res.ok else f"FAILED: {res.error}"
     fig.suptitle(f"{Path(res.scenario).name} - {status}", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        with replacing(path) as tmp:   # the format from the suffix, which the temporary name keeps
+            fig.savefig(tmp, dpi=110)
+    finally:
+        plt.close(fig)
     return path

@@ -4,9 +4,11 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+from orchestration.files import opened
+
 
 def write_csv(path: Path, header, rows) -> None:
-    with open(path, "w", newline="") as f:
+    with opened(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(header)
         w.writerows(rows)

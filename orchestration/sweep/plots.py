@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from orchestration.files import replacing
 from orchestration.sweep.spec import Sweep
 
 
@@ -82,7 +83,10 @@ def plot_sweep(sw: Sweep, records: list[dict], plot_dir: Path) -> list[Path]:
                      fontsize=9)
         fig.tight_layout()
         p = plot_dir / (_file_stem(m) + ".png")
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
+        try:
+            with replacing(p) as tmp:   # the format from the suffix, which the temporary name keeps
+                fig.savefig(tmp, dpi=110)
+        finally:
+            plt.close(fig)
         paths.append(p)
     return paths

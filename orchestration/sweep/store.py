@@ -9,21 +9,22 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import re
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
+from orchestration.files import replacing
 from orchestration.sweep.metrics import compute_metrics
 from orchestration.sweep.spec import STATUSES, Run, Sweep
 
 
 def write_atomic(path: Path, write: Callable[[Path], None]) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    write(tmp)
-    os.replace(tmp, path)
+    """``write(tmp)``, then ``tmp`` renamed to ``path`` (orchestration/files.py: on a failure
+    nothing is left, and the error names ``path``)."""
+    with replacing(path) as tmp:
+        write(tmp)
 
 
 def store_run(out: Path, sw: Sweep, run: Run, rec: dict) -> dict:
