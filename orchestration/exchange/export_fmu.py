@@ -15,6 +15,7 @@ from orchestration.exchange.subsystem import ExportError, Subsystem, plan
 from orchestration.exchange.subsystem_build import build
 from orchestration.exchange.subsystem_master import build_master
 from orchestration.exchange.subsystem_scenario import fmu_reference, write_scenario
+from orchestration.files import same_file, same_file_problem
 from orchestration.master.api import check_scenario, output_dir_problems
 
 _IDENT = re.compile(r"[^A-Za-z0-9_]")
@@ -33,8 +34,21 @@ def component_name(out: Path) -> str:
     return name if not name[0].isdigit() else f"sub_{name}"
 
 
-def _target_problems(out: Path, write: Path | None, name: str, sub: Subsystem | None) -> list[str]:
+def _inputs(st) -> list[tuple[str, Path]]:
+    """What an export of ``st`` reads: the scenario file and every component's FMU."""
+    return [("the scenario", Path(st.scenario.source))] + [
+        (f"the FMU of component {cs.name}", Path(cs.fmu_path)) for cs in st.components if cs.fmu_path is not None]
+
+
+def _target_problems(out: Path, write: Path | None, name: str, sub: Subsystem | None, st) -> list[str]:
     problems = []
+    inputs = _inputs(st)
+    for what, path in (("export-fmu", out), ("--write-scenario", write)):
+        same = same_file_problem(path, inputs, what) if path is not None else None
+        if same:
+            problems.append(same)
+    if write is not None and same_file(out, write):
+        problems.append(f"--write-scenario {write}: it is the FMU file the export writes; expected another name")
     if out.suffix != ".fmu":
         problems.append(f"export-fmu {out}: expected the name of the .fmu file to write, ending in .fmu")
     if out.is_dir():
@@ -79,7 +93,7 @@ def export_fmu(scenario: str | Path, out: str | Path, members: list[str], *, fmi
     elif fmi != 2 and sub is not None and sub.container == "master":
         why = f" (chosen by --container auto: {sub.chosen_because})" if sub.chosen_because else ""
         problems.append(f"--fmi {fmi}: the master container{why} is a PythonFMU FMI 2.0 FMU; expected --fmi 2")
-    problems += _target_problems(out, write_path, name, sub)
+    problems += _target_problems(out, write_path, name, sub, st)
     if problems or sub is None:
         raise ExportError(problems, str(scenario))
     if sub.container == "master":

@@ -121,7 +121,9 @@ def load_data(path: str | Path, problems: list[str], stop: float | None = None) 
     if local(root.tag) != ROOT:
         problems.append(f"{path.name}: expected the root element <{ROOT}>, got <{local(root.tag)}>")
         return None, None
-    cfg = _Config(path, problems)
+    # Absolute: a simulator's source is relative to the configuration's folder, and the paths
+    # it names are not joined to that folder a second time (osp/osp/x.fmu from `check osp/...xml`).
+    cfg = _Config(path.absolute(), problems)
     data: dict[str, Any] = {"title": f"OSP configuration {path.name}",
                             "simulation": _simulation(root, cfg, stop)}
     base_step = data["simulation"].get("step", DEFAULT_STEP)

@@ -26,9 +26,9 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
-from orchestration.exchange.osp_md import interface_groups, write_model_description
+from orchestration.exchange.osp_md import MD_SUFFIX, interface_groups, write_model_description
 from orchestration.exchange.ssp_write import fmu_file_names
-from orchestration.files import copy_file, write_bytes
+from orchestration.files import copy_file, same_file_problem, write_bytes
 
 OSS_NS = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
 CONFIG = "OspSystemStructure.xml"
@@ -138,6 +138,13 @@ def export_osp(scenario: str | Path, out_dir: str | Path, *, swaps: dict[str, st
     if problems:
         raise ScenarioError(problems, str(scenario))
     files = fmu_file_names(st.components)   # the same file names as an SSP export
+    written = [out_dir / CONFIG] + [out_dir / f"{cs.itf.model_name}{MD_SUFFIX}" for cs in st.components]
+    inputs = [("the scenario", Path(scenario))] + [(f"the FMU of component {cs.name}", cs.fmu_path)
+                                                   for cs in st.components]
+    for target in written:
+        same = same_file_problem(target, inputs, "export-osp: the export writes")
+        if same:
+            raise OspExportError(same)
     config = build_config(st, files, stop)        # before anything is written: a refusal leaves no half export
     out_dir.mkdir(parents=True, exist_ok=True)
     written_md = set()

@@ -61,18 +61,35 @@ def _inside(base: Path, rel: str) -> Path | None:
     return base / Path(*p.parts)
 
 
-def _value(el: ET.Element) -> tuple[str, Any] | None:
+_BOOLEAN = {"true": True, "1": True, "false": False, "0": False}   # xs:boolean
+
+
+def number(text: str | None, kind: type, where: str, problems: list[str]) -> Any:
+    """``kind(text)`` (float or int) of an attribute, or None with "expected a number" in ``problems``."""
+    try:
+        return kind((text or "").strip())
+    except ValueError:
+        what = "an integer" if kind is int else "a number"
+        problems.append(f"{where}: expected {what}, got {text!r}")
+        return None
+
+
+def _value(el: ET.Element, where: str, problems: list[str]) -> tuple[str, Any] | None:
+    """(type, value) of an ssv:Parameter, or None: no value, or one not of its type (reported)."""
     for tname in ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary"):
         v = el.find(f"ssv:{tname}", NS)
         if v is not None:
             text = v.get("value", "")
-            if tname == "Real":
-                return tname, float(text)
-            if tname == "Integer":
-                return tname, int(text)
+            if tname in ("Real", "Integer"):
+                value = number(text, float if tname == "Real" else int, f"{where}: ssv:{tname} value", problems)
+                return None if value is None else (tname, value)
             if tname == "Boolean":
-                return tname, text.strip() in ("true", "1")
+                if text.strip() not in _BOOLEAN:
+                    problems.append(f"{where}: ssv:Boolean value: expected true, false, 1 or 0, got {text!r}")
+                    return None
+                return tname, _BOOLEAN[text.strip()]
             return tname, text
+    problems.append(f"{where}: no value (expected an ssv:Real, Integer, Boolean, String or Enumeration element)")
     return None
 
 
@@ -102,9 +119,8 @@ def _parameter_sets(element: ET.Element, base: Path, where: str, problems: list[
                 name = p.get("name", "")
                 if prefix and name.startswith(prefix):
                     name = name[len(prefix):]
-                val = _value(p)
+                val = _value(p, f"{where}: parameter {name!r}", problems)
                 if val is None:
-                    problems.append(f"{where}: parameter {name!r} has no value")
                     continue
                 out.append((name, val[0], val[1]))
     return out
@@ -133,7 +149,7 @@ def load_data(path: str | Path, problems: list[str]) -> tuple[dict | None, Path 
     de = root.find("ssd:DefaultExperiment", NS)
     ann = _ann(system, "Simulation")
     data["simulation"] = sim = _simulation(de, ann, path, problems)
-    out = _output(ann)
+    out = _output(ann, path, problems)
     if out:
         data["output"] = out
     comps, itfs, fmu_steps = _components(system, base, path, problems)
@@ -200,19 +216,22 @@ def _simulation(de: ET.Element | None, ann: dict[str, str], path: Path, problems
         problems.append(f"{path.name}: no stop time: expected <ssd:DefaultExperiment stopTime=...>")
         sim["stop"] = None     # reported here: the scenario parser is not to report it again
     if "step" in ann:
-        sim["step"] = float(ann["step"])
+        sim["step"] = number(ann["step"], float, f"{path.name}: annotation mf:Simulation step", problems)
     if "algorithm" in ann:
         sim["algorithm"] = ann["algorithm"]
     return sim
 
 
-def _output(ann: dict[str, str]) -> dict[str, Any]:
+def _output(ann: dict[str, str], path: Path, problems: list[str]) -> dict[str, Any]:
     """[output] from our annotation on the system ({} when it says nothing)."""
     out: dict[str, Any] = {}
     if ann.get("outputVariables"):
         out["variables"] = ann["outputVariables"].split()
     if "outputInterval" in ann:
-        out["interval"] = int(ann["outputInterval"])
+        interval = number(ann["outputInterval"], int, f"{path.name}: annotation mf:Simulation outputInterval",
+                          problems)
+        if interval is not None:
+            out["interval"] = interval
     return out
 
 
@@ -226,9 +245,14 @@ def _components(system: ET.Element, base: Path, path: Path,
     comps: dict[str, dict[str, Any]] = {}
     itfs: dict[str, Interface] = {}
     fmu_steps = []
+    seen: set[str] = set()      # names of components already read, also those refused
     for c in system.findall("ssd:Elements/ssd:Component", NS):
         name = c.get("name")
         where = f"{path.name}: component {name!r}"
+        if name in comps or name in seen:
+            problems.append(f"{where}: the name is used by two components: expected unique component names")
+            continue
+        seen.add(name)
         fmu = _component_fmu(c, base, where, problems)
         if fmu is None:
             continue
@@ -239,8 +263,9 @@ def _components(system: ET.Element, base: Path, path: Path,
         if interface is not None:
             entry["interface"] = interface
         m = _ann(c, "Component").get("stepMultiple")
+        m = m if m is None else number(m, int, f"{where}: annotation mf:Component stepMultiple", problems)
         if m is not None:
-            entry["step_multiple"] = int(m)
+            entry["step_multiple"] = m
         comps[name] = entry
         if fmu.is_file():
             try:
@@ -341,9 +366,10 @@ def _connection(con: ET.Element, path: Path, itfs: dict[str, Interface], units: 
         entry.update(transform)
     a = _ann(con, "Connection")
     if a.get("delay"):
-        entry["delay"] = int(a["delay"])
-        if "initial" in a:
-            entry["initial"] = float(a["initial"])
+        for key, kind in (("delay", int), ("initial", float)):
+            value = number(a[key], kind, f"{where}: annotation mf:Connection {key}", problems) if key in a else None
+            if value is not None:
+                entry[key] = value
     return entry
 
 
@@ -374,7 +400,9 @@ def _transformation(con: ET.Element, where: str, problems: list[str]) -> dict[st
             if tag.startswith("Boolean"):
                 target = target.strip() in ("true", "1")
             elif tag.startswith("Integer"):
-                target = int(target)
+                target = number(target, int, f"{where}: {tag} MapEntry target", problems)
+                if target is None:
+                    return False
             entries[e.get("source", "").strip()] = target
         if tag.startswith("Boolean"):   # xs:boolean may write 1/0
             entries = {("true" if k in ("true", "1") else "false"): v for k, v in entries.items()}

@@ -16,9 +16,9 @@ from types import SimpleNamespace
 from typing import Any, Callable
 
 from orchestration.errors import ScenarioError
-from orchestration.files import replacing
 from orchestration.exchange.ssp_schema import (ANNOTATION, FMU_MIME, SSD_NAME, SspError, _q, fmu_unit_bases,
                                               ssp_type as _ssp_type, validate_ssd)
+from orchestration.files import replacing, same_file_problem
 
 
 def _fmt(v: Any) -> str:
@@ -222,6 +222,10 @@ def export_ssp(scenario: str | Path, out: str | Path, *, swaps: dict[str, str] |
     stop_refused = stop_problems(st, stop, later=True) if stop is not None else []
     if stop_refused:
         raise ScenarioError(stop_refused, str(scenario))
+    same = same_file_problem(out, [("the scenario", Path(scenario))] + [
+        (f"the FMU of component {cs.name}", Path(cs.fmu_path)) for cs in st.components], "export-ssp")
+    if same:
+        raise SspError(same)
     names = fmu_file_names(st.components)
     name = scenario.stem
     ssd = build_ssd(st, names, name, stop)

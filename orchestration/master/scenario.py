@@ -479,6 +479,33 @@ def _parse_output(out: Any, problems: list[str]) -> _Output:
     return res
 
 
+#: Tables and arrays nested deeper than this are refused: no scenario or sweep file needs more than
+#: a few levels, and a deeper one (``x = [[[[...]]]]``) would exhaust the parser's recursion or ours.
+MAX_NESTING = 32
+
+
+class TomlTooDeep(ValueError):
+    """A TOML text nests tables or arrays deeper than :data:`MAX_NESTING`."""
+
+
+def loads_toml(text: str) -> dict:
+    """``tomllib.loads``, with a nesting too deep refused as :class:`TomlTooDeep` (a ValueError)
+    instead of a RecursionError in the parser, or later in a check that walks the data."""
+    try:
+        data = tomllib.loads(text)
+    except RecursionError:
+        raise TomlTooDeep(f"tables or arrays nested too deeply: expected at most {MAX_NESTING} levels") from None
+    stack: list[tuple[Any, int]] = [(data, 1)]
+    while stack:
+        value, depth = stack.pop()
+        if depth > MAX_NESTING:
+            raise TomlTooDeep(f"tables or arrays nested more than {MAX_NESTING} levels deep: expected at most "
+                              f"{MAX_NESTING}")
+        children = value.values() if isinstance(value, dict) else value if isinstance(value, list) else ()
+        stack.extend((c, depth + 1) for c in children if isinstance(c, (dict, list)))
+    return data
+
+
 def read_toml(path: Path, problems: list[str]) -> dict | None:
     """A TOML file's data, or None with the reason appended to ``problems``. A UTF-8 byte order
     mark (some Windows editors write one) is dropped: tomllib would call line 1 broken."""
@@ -491,10 +518,13 @@ def read_toml(path: Path, problems: list[str]) -> dict | None:
         problems.append(f"{path}: cannot be read ({exc.strerror or exc})")
         return None
     try:
-        return tomllib.loads(text)
+        return loads_toml(text)
     except tomllib.TOMLDecodeError as exc:
         dup = _duplicate_key(text) if "overwrite a value" in str(exc) else None
         problems.append(f"broken TOML: {exc}" + (f": {dup}" if dup else ""))
+        return None
+    except TomlTooDeep as exc:
+        problems.append(f"refused TOML: {exc}")
         return None
 
 

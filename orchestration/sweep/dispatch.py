@@ -79,17 +79,37 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
+#: Seconds a scheduler has to connect, and then to begin its handshake (a Dask scheduler writes
+#: it at once, unasked: measured 0.6 ms on a LocalCluster of this machine).
+CONNECT_S = 10.0
+ANSWER_S = 10.0
+
+
 def _probe(address: str) -> None:
-    """Fail at once on a scheduler that is not listening (Dask would retry until its timeout)."""
+    """Fail at once on a scheduler that is not listening (Dask would retry until its timeout), and
+    on a peer that accepts the connection but never answers (Dask would wait until it closes)."""
     m = re.match(r"^(?:tcp://)?\[?([^\]]+?)\]?:(\d+)$", address)
     if m is None:
         if address.startswith("tcp://") or "://" not in address:
             raise UsageError(f"--scheduler: expected tcp://host:port, got {address!r}")
         return  # another transport (tls://, ucx://, inproc://): Dask checks it
     try:
-        socket.create_connection((m.group(1), int(m.group(2))), timeout=10).close()
+        sock = socket.create_connection((m.group(1), int(m.group(2))), timeout=CONNECT_S)
     except OSError as exc:
         raise UsageError(f"--scheduler {address}: cannot connect: {exc}") from None
+    try:
+        sock.settimeout(ANSWER_S)
+        first = sock.recv(1)
+    except socket.timeout:
+        raise UsageError(f"--scheduler {address}: it accepted the connection but sent nothing within "
+                         f"{ANSWER_S:g} s: expected a Dask scheduler (which begins its handshake at once)") from None
+    except OSError as exc:
+        raise UsageError(f"--scheduler {address}: the connection failed: {exc}") from None
+    finally:
+        sock.close()
+    if not first:
+        raise UsageError(f"--scheduler {address}: it closed the connection without a word: expected a Dask "
+                         f"scheduler")
 
 
 def run_on_dask(payloads: list[dict], on_result: Callable[[dict], None], scheduler: str | None,

@@ -24,7 +24,8 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
 from orchestration.errors import counted
-from orchestration.master.scenario import FMU_DIR, PROJECT, _check_keys, _closest, _inside, load_raw, split_ref
+from orchestration.master.scenario import (FMU_DIR, PROJECT, TomlTooDeep, _check_keys, _closest, _inside, load_raw,
+                                           loads_toml, split_ref)
 from orchestration.sweep.key import code_hash, digest, file_digest, run_key
 from orchestration.sweep.metrics import METRICS, resolve_dotted, vector_names
 from orchestration.sweep.spec import (AXIS_KINDS, RANDOM_KINDS, RUNS_PER_PROCESS, Axis, MetricSpec, Run, Sweep,
@@ -82,9 +83,13 @@ def _read_toml(path: Path) -> dict:
     if not path.is_file():
         raise SweepError([f"no such sweep file: {path}"], str(path))
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8-sig"))   # a byte order mark dropped, as for scenarios
+        return loads_toml(path.read_text(encoding="utf-8-sig"))   # a byte order mark dropped, as for scenarios
     except tomllib.TOMLDecodeError as exc:
         raise SweepError([f"broken TOML: {exc}"], str(path)) from None
+    except TomlTooDeep as exc:
+        raise SweepError([f"refused TOML: {exc}"], str(path)) from None
+    except OSError as exc:
+        raise SweepError([f"{path}: cannot be read ({exc.strerror or exc})"], str(path)) from None
     except UnicodeDecodeError as exc:
         raise SweepError([f"not a UTF-8 text file: {exc}"], str(path)) from None
 
@@ -541,8 +546,8 @@ def is_sweep_file(path: str | Path) -> bool:
     if p.suffix != ".toml" or not p.is_file():
         return False
     try:
-        return isinstance(tomllib.loads(p.read_text(encoding="utf-8-sig")).get("sweep"), dict)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError):
+        return isinstance(loads_toml(p.read_text(encoding="utf-8-sig")).get("sweep"), dict)
+    except (tomllib.TOMLDecodeError, TomlTooDeep, UnicodeDecodeError, OSError):
         return False
 
 

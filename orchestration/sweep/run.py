@@ -15,13 +15,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from orchestration.errors import EXIT_FAIL, EXIT_OK, UsageError, counted
+from orchestration.files import folder_lock
 from orchestration.master.api import output_dir_problems
 from orchestration.master.scenario import FMU_DIR, PROJECT
 from orchestration.sweep.dispatch import run_on_dask, run_request, run_serially
 from orchestration.sweep.load import load_sweep
 from orchestration.sweep.plots import plot_sweep
 from orchestration.sweep.spec import Run, Sweep
-from orchestration.sweep.store import read_done, reevaluate, store_run, write_index
+from orchestration.sweep.store import StoredRunError, read_done, reevaluate, store_run, write_index
 from orchestration.sweep.summary import format_summary, summarize, write_summary
 
 #: Seconds between rewrites of index.csv while runs come in (it is rewritten at the end anyway).
@@ -73,6 +74,12 @@ def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | Non
     problems = output_dir_problems(out, "--out")   # creates the folder; before any runner starts
     if problems:
         raise UsageError("; ".join(problems))
+    with folder_lock(out):   # one sweep per results folder at a time: two would write one index
+        return _sweep_into(out, sw, scheduler, n_workers, progress, limit, retry_failed, plots)
+
+
+def _sweep_into(out: Path, sw: Sweep, scheduler: str | None, n_workers: int, progress: bool | None,
+                limit: int | None, retry_failed: bool, plots: bool) -> SweepResult:
     t0 = _time.perf_counter()
 
     records, todo, skipped, reevaluated = _take_stock(out, sw, retry_failed)
@@ -127,10 +134,15 @@ def _take_stock(out: Path, sw: Sweep, retry_failed: bool) -> tuple[list[dict], l
         rec = read_done(out, run)
         if rec is not None and (rec["status"] == "ok" or not retry_failed):
             if rec.get("metrics_key") != sw.metrics_key and rec.get("result"):
-                rec = reevaluate(out, sw, run, rec)
-                reevaluated.append(run.index)
+                try:
+                    rec = reevaluate(out, sw, run, rec)
+                except StoredRunError:   # its table is broken (a truncated file): the run is done again
+                    rec = None
+                else:
+                    reevaluated.append(run.index)
             else:
                 skipped.append(run.index)
+        if rec is not None and (rec["status"] == "ok" or not retry_failed):
             records.append(rec)
         else:
             records.append({"run": run.index, "key": run.key, "status": "pending", "metrics": {}, "error": None})

@@ -10,6 +10,8 @@ from __future__ import annotations
 import csv
 import json
 import re
+import zipfile
+import zlib
 from pathlib import Path
 from typing import Any, Callable
 
@@ -53,10 +55,23 @@ def _savez(path: Path, labels: list[str], table: np.ndarray) -> None:
         np.savez_compressed(fh, columns=np.array(labels), data=table)
 
 
+class StoredRunError(ValueError):
+    """A stored run's table cannot be read (truncated, not an NPZ, not the arrays ``run`` writes)."""
+
+
 def load_run_table(out_dir: str | Path, rec: dict) -> tuple[list[str], np.ndarray]:
-    """A stored run's (column labels, table), as ``run`` writes NPZ files."""
-    with np.load(Path(out_dir) / rec["result"]) as z:
-        return [str(c) for c in z["columns"]], z["data"]
+    """A stored run's (column labels, table), as ``run`` writes NPZ files. Raises
+    :class:`StoredRunError` naming the file when it cannot be read."""
+    path = Path(out_dir) / rec["result"]
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            labels, data = [str(c) for c in z["columns"]], z["data"]
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        raise StoredRunError(f"{path}: the stored table cannot be read ({type(exc).__name__}: {exc})") from None
+    if data.ndim != 2 or data.shape[1] != len(labels):
+        raise StoredRunError(f"{path}: the stored table has the shape {data.shape}, not (rows, {len(labels)} "
+                             f"columns)")
+    return labels, data
 
 
 def _plain_columns(labels: list[str]) -> list[str]:
@@ -78,15 +93,28 @@ def reevaluate(out: Path, sw: Sweep, run: Run, rec: dict) -> dict:
 
 
 def read_done(out: Path, run: Run) -> dict | None:
-    """The stored record of a run already done, or None (none, unreadable, or another run's)."""
+    """The stored record of a run already done, or None (none, unreadable, not a record of the
+    shape ``store_run`` writes, or another run's): such a run is simply run again."""
     p = out / "runs" / f"{run.key}.json"
     if not p.is_file():
         return None
     try:
         rec = json.loads(p.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):
         return None
-    return rec if rec.get("key") == run.key and rec.get("status") in STATUSES else None
+    return rec if _a_record(rec, run) else None
+
+
+def _a_record(rec: Any, run: Run) -> bool:
+    """``rec`` has the shape of a stored record of ``run`` (a hand-edited or foreign file may not)."""
+    if not isinstance(rec, dict) or rec.get("key") != run.key or rec.get("status") not in STATUSES:
+        return False
+    result = rec.get("result")
+    if result is not None and not (isinstance(result, str) and re.fullmatch(r"runs/[A-Za-z0-9_.-]+\.npz", result)):
+        return False
+    wall = rec.get("wall_s", 0.0)
+    return (isinstance(rec.get("metrics", {}), dict) and isinstance(rec.get("error"), (str, type(None)))
+            and isinstance(wall, (int, float)) and not isinstance(wall, bool))
 
 
 def value_text(v: Any) -> str:

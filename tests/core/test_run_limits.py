@@ -59,14 +59,15 @@ def test_ctrl_c_reports_an_interruption_keeps_the_rows_and_exits_130(fmus_built,
     reported as that component's failure."""
     scen, out = _long_scenario(tmp_path), tmp_path / "out"
     proc = _child(["run", str(scen), "--out", str(out), "--no-plot", "-q"] + (["--no-fmi"] if no_fmi else []))
-    _wait_for_rows(out / "scen.csv", proc)
+    _wait_for_rows(out / "scen.csv.partial", proc)
     proc.send_signal(signal.SIGINT)
     _stdout, err = proc.communicate(timeout=WAIT_S)
     assert proc.returncode == EXIT_INTERRUPTED == 130, err
     assert "error: interrupted by the user at t = " in err
     assert "KeyboardInterrupt" not in err and "failed" not in err and "Traceback" not in err
-    assert "are on disk" in err
-    cols, data = read_csv(out / "scen.csv")
+    assert "are on disk" in err and "scen.csv.partial" in err
+    assert not (out / "scen.csv").exists()          # a file of that name is a whole run (issue 29)
+    cols, data = read_csv(out / "scen.csv.partial")
     assert cols[0] == "time [s]" and data.shape[0] > 1
     info = json.loads((out / "run.json").read_text())
     assert not info["ok"] and info["error"]["message"] == "interrupted by the user"
@@ -104,7 +105,8 @@ def test_timeout_stops_a_long_run_at_a_chunk_boundary_keeping_its_rows(fmus_buil
     assert isinstance(res.error, RunTimeout) and not res.error.stuck
     assert "timed out at t = " in str(res.error) and "wall-clock budget of 1 s (--timeout)" in str(res.error)
     assert wall < 1.0 + WAIT_S / 4
-    _cols, data = read_csv(out / "scen.csv")
+    assert res.csv_path == out / "scen.csv.partial" and res.npz_path == out / "scen.npz.partial"
+    _cols, data = read_csv(out / "scen.csv.partial")
     assert data.shape[0] == res.table.shape[0] > 0 and np.array_equal(data, res.table)
 
 
@@ -144,7 +146,7 @@ def test_timeout_ends_a_run_stuck_inside_a_native_do_step(fmus_built, tmp_path):
     assert proc.returncode == EXIT_FAIL, err
     assert "error: timed out at t = " in err and "an FMU call did not return" in err, err
     assert "results up to t = 0.501 s are on disk" in err and "Traceback" not in err
-    _cols, data = read_csv(out / "scen.csv")
+    _cols, data = read_csv(out / "scen.csv.partial")
     assert data.shape[0] == 502 and data[-1, 0] == pytest.approx(0.501)   # every tick before the hang
 
 

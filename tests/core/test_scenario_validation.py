@@ -381,7 +381,7 @@ def test_a_stop_after_the_files_is_refused_rather_than_cut_back(tmp_path, capsys
     assert code == 2, err
     assert re.search(r"--stop: expected a time up to the scenario's stop \(1 s\), got (2|inf): --stop shortens a "
                      r"run; for a longer one raise \[simulation\]\.stop", err), err
-    assert not (tmp_path / "o" / "scen.csv").exists()
+    assert not (tmp_path / "o" / "scen.csv").exists() and not (tmp_path / "o" / "scen.csv.partial").exists()
 
 
 def test_a_file_saved_with_a_byte_order_mark_reads_as_without(tmp_path, capsys):

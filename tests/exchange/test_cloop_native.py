@@ -89,7 +89,7 @@ def test_a_stuck_native_do_step_in_a_native_only_plan_is_ended_with_every_row(tm
     _stdout, err = proc.communicate(timeout=WAIT_S)
     assert proc.returncode == EXIT_FAIL, err
     assert "an FMU call did not return" in err and "results up to t = 0.501 s are on disk" in err, err
-    _cols, data = read_csv(out / "scen.csv")
+    _cols, data = read_csv(out / "scen.csv.partial")
     assert data.shape[0] == 502 and data[-1, 0] == pytest.approx(0.501)
 
 
