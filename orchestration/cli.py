@@ -7,6 +7,9 @@ user error: every problem is printed, with the names that were available.
 from __future__ import annotations
 
 import argparse
+import itertools
+import re
+import shutil
 import sys
 from pathlib import Path
 from typing import Any
@@ -18,8 +21,15 @@ from orchestration.master.scenario import FMU_DIR, PROJECT
 
 
 
+#: Brackets a --set value may nest (an FMI 3 array has a few dimensions; deeper would exhaust the recursion).
+MAX_SET_NESTING = 32
+
+
 def _parse_value(text: str) -> Any:
     t = text.strip()
+    depth = max(itertools.accumulate({"[": 1, "]": -1}.get(ch, 0) for ch in t), default=0)
+    if depth > MAX_SET_NESTING:
+        raise UsageError(f"--set: brackets nested {depth} deep: expected at most {MAX_SET_NESTING}")
     if t.lower() in ("true", "false"):
         return t.lower() == "true"
     if t.startswith("[") and t.endswith("]"):
@@ -487,15 +497,28 @@ def main(argv: list[str] | None = None) -> int:
         say(f"error: {exc}")
         return EXIT_FAIL
     except OSError as exc:   # a full disk, a file too large: the command failed, not its input
-        if not isinstance(exc, OutputError) and exc.errno not in WRITE_ERRNOS:
+        line = _write_failure(exc)
+        if line is None:
             raise
-        say(f"error: {exc}" if isinstance(exc, OutputError) else f"error: cannot write{_where(exc)}: "
-            f"{exc.strerror or exc}")
+        say(f"error: {line}")
         return EXIT_FAIL
 
 
-def _where(exc: OSError) -> str:
-    return f" {exc.filename}" if exc.filename else ""
+_ERRNO_TEXT = re.compile(r"^\[Errno [0-9]+\] ([^:]+)")
+
+
+def _write_failure(exc: OSError) -> str | None:
+    """The line for an OSError that says a write failed (a full disk, a file too large), or None
+    for any other (a bug: its traceback is wanted)."""
+    if isinstance(exc, OutputError):
+        return str(exc)
+    if isinstance(exc, shutil.Error) and exc.args and isinstance(exc.args[0], list) and exc.args[0]:
+        _src, dst, why = exc.args[0][0]    # copytree's collected failures: the first says it
+        m = _ERRNO_TEXT.match(str(why))     # "[Errno 27] File too large: 'a' -> 'b'"
+        return f"cannot write {dst}: {m.group(1) if m else why}"
+    if exc.errno in WRITE_ERRNOS:
+        return f"cannot write{' ' + str(exc.filename) if exc.filename else ''}: {exc.strerror or exc}"
+    return None
 
 
 def script() -> int:

@@ -146,6 +146,8 @@ def load_data(path: str | Path, problems: list[str]) -> tuple[dict | None, Path 
     sname = system.get("name", path.stem)
     data: dict[str, Any] = {"title": system.get("description", "") or f"SSP {path.name} (system {sname})"}
     _refuse_structure(system, path, sname, problems)
+    if _duplicate_names(system, path, problems):
+        return None, None       # which of two components a connection or a value means is anybody's guess
     de = root.find("ssd:DefaultExperiment", NS)
     ann = _ann(system, "Simulation")
     data["simulation"] = sim = _simulation(de, ann, path, problems)
@@ -205,6 +207,16 @@ def _refuse_structure(system: ET.Element, path: Path, sname: str, problems: list
             problems.append(f"{path.name}: ssd:{kind} elements are not supported")
 
 
+def _duplicate_names(system: ET.Element, path: Path, problems: list[str]) -> bool:
+    """Components (or other elements) of one system sharing a name: each such name reported once."""
+    names = [c.get("name") for c in system.findall("ssd:Elements/*", NS)]
+    twice = sorted({n for n in names if names.count(n) > 1 and n is not None})
+    for n in twice:
+        problems.append(f"{path.name}: {names.count(n)} elements of system {system.get('name', '')!r} are named {n!r}: "
+                        f"expected unique names (connections and parameter values name components by them)")
+    return bool(twice)
+
+
 def _simulation(de: ET.Element | None, ann: dict[str, str], path: Path, problems: list[str]) -> dict[str, Any]:
     """[simulation]: start and stop from DefaultExperiment, step and algorithm from our annotation."""
     sim: dict[str, Any] = {}
@@ -245,14 +257,9 @@ def _components(system: ET.Element, base: Path, path: Path,
     comps: dict[str, dict[str, Any]] = {}
     itfs: dict[str, Interface] = {}
     fmu_steps = []
-    seen: set[str] = set()      # names of components already read, also those refused
     for c in system.findall("ssd:Elements/ssd:Component", NS):
         name = c.get("name")
         where = f"{path.name}: component {name!r}"
-        if name in comps or name in seen:
-            problems.append(f"{where}: the name is used by two components: expected unique component names")
-            continue
-        seen.add(name)
         fmu = _component_fmu(c, base, where, problems)
         if fmu is None:
             continue
