@@ -34,7 +34,7 @@ def sniff(path: Path) -> tuple[str, str]:
             break
         else:  # pragma: no cover - a document has a root element
             name = ""
-    except ET.ParseError:
+    except (ET.ParseError, LookupError, ValueError):   # also an unknown declared encoding
         return "xml", ""
     if name == "OspSystemStructure":
         return OSP, name
@@ -55,7 +55,7 @@ def load_foreign(path: Path, kind: str, root: str, problems: list[str],
     if not root:
         try:
             ET.parse(path)
-        except ET.ParseError as exc:
+        except (ET.ParseError, LookupError, ValueError) as exc:
             problems.append(f"{path.name}: broken XML ({exc}): expected an OSP configuration (<OspSystemStructure>) "
                             f"or an SSP system structure (<ssd:SystemStructureDescription>)")
             return None, None

@@ -55,7 +55,7 @@ def read_groups(path: Path) -> dict[str, Group]:
     """The top-level groups of an OSP model description, by name."""
     try:
         root = ET.parse(path).getroot()
-    except (ET.ParseError, OSError) as exc:
+    except (ET.ParseError, OSError, LookupError, ValueError) as exc:   # also an unknown declared encoding
         raise OspModelDescriptionError(f"{path.name}: cannot be read as XML ({exc})") from None
     if local(root.tag) != "OspModelDescription":
         raise OspModelDescriptionError(f"{path.name}: expected the root element <OspModelDescription>, "

@@ -115,7 +115,7 @@ def load_data(path: str | Path, problems: list[str], stop: float | None = None) 
     path = Path(path)
     try:
         root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
+    except (ET.ParseError, LookupError, ValueError) as exc:   # also an unknown declared encoding
         problems.append(f"{path.name}: broken XML ({exc})")
         return None, None
     if local(root.tag) != ROOT:

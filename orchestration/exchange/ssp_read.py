@@ -110,7 +110,7 @@ def _parameter_sets(element: ET.Element, base: Path, where: str, problems: list[
                 continue
             try:
                 sets.append(ET.parse(p).getroot())
-            except ET.ParseError as exc:
+            except (ET.ParseError, LookupError, ValueError) as exc:   # also an unknown declared encoding
                 problems.append(f"{where}: {src}: broken XML ({exc})")
                 continue
         sets += b.findall("ssd:ParameterValues/ssv:ParameterSet", NS)
@@ -194,7 +194,11 @@ def _open_ssd(path: Path, problems: list[str]) -> tuple[Path | None, ET.Element 
         problems.append(f"{path.name}: {SSD_NAME} does not validate against the SSP 1.0 schema: "
                         + "; ".join(invalid[:5]) + more)
         return None, None
-    return base, ET.fromstring(xml)
+    try:
+        return base, ET.fromstring(xml)
+    except (ET.ParseError, LookupError, ValueError) as exc:   # an encoding lxml reads and ElementTree does not
+        problems.append(f"{path.name}: {SSD_NAME} cannot be read ({exc}): expected UTF-8")
+        return None, None
 
 
 def _refuse_structure(system: ET.Element, path: Path, sname: str, problems: list[str]) -> None:
@@ -512,7 +516,7 @@ def _fmu_default_step(path: Path) -> float | None:
     try:
         with zipfile.ZipFile(path) as z:
             de = ET.fromstring(z.read("modelDescription.xml")).find("DefaultExperiment")
-    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError):
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError, LookupError, ValueError):
         return None
     try:
         return float(de.get("stepSize")) if de is not None and de.get("stepSize") else None

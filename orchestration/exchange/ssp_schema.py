@@ -84,7 +84,7 @@ def fmu_unit_bases(path: Path | None) -> dict[str, dict[str, str] | None]:
     try:
         with zipfile.ZipFile(path) as z:
             root = ET.fromstring(z.read("modelDescription.xml"))
-    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError):
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError, LookupError, ValueError):
         return {}
     out: dict[str, dict[str, str] | None] = {}
     for u in root.findall("UnitDefinitions/Unit"):

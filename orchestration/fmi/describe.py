@@ -174,7 +174,7 @@ def read_fmu(path: str | Path) -> Interface:
         raise DescribeError(f"{path.name}: cannot be read ({exc.strerror or exc})") from None
     try:
         root = ET.fromstring(xml)
-    except ET.ParseError as exc:
+    except (ET.ParseError, LookupError, ValueError) as exc:   # also an unknown or multi-byte declared encoding
         raise DescribeError(f"{path.name}: broken modelDescription.xml ({exc})") from None
     binaries = tuple(sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2 and n.split("/")[1]}))
     version = root.get("fmiVersion", "")

@@ -96,7 +96,7 @@ def step_attributes(path: Path | None) -> dict[str, float]:
     try:
         with zipfile.ZipFile(path) as z:
             root = ET.fromstring(z.read("modelDescription.xml"))
-    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError):
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError, LookupError, ValueError):
         return out
     cs = root.find("CoSimulation")
     de = root.find("DefaultExperiment")

@@ -22,6 +22,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from orchestration.cli import main
+from orchestration.master.scenario import MAX_NESTING
 
 from .helpers import toml_text
 
@@ -75,7 +76,15 @@ def _paths(node, prefix=()):
 def _mutate(data: dict, draw) -> None:
     """One edit of ``data`` in place: replace, delete, add or rename at a drawn place."""
     paths = [p for p, _ in _paths(data)]
-    op = draw(st.sampled_from(("replace", "delete", "add", "rename")))
+    op = draw(st.sampled_from(("replace", "delete", "add", "rename", "nest")))
+    if op == "nest":    # issue 29: a value nested deeper than the parser's recursion, or just past the limit
+        depth = draw(st.sampled_from((MAX_NESTING - 2, MAX_NESTING + 1, 200)))
+        value = draw(values)
+        for _ in range(depth):
+            value = [value] if draw(st.booleans()) else {"k": value}
+        target = draw(st.sampled_from([data] + [v for _, v in _paths(data) if isinstance(v, dict)]))
+        target[draw(keys)] = value
+        return
     if not paths or op == "add":
         tables = [data] + [v for _, v in _paths(data) if isinstance(v, dict)]
         draw(st.sampled_from(tables))[draw(keys)] = draw(values)
