@@ -12,7 +12,7 @@ import re
 import sys
 from pathlib import Path
 
-from orchestration.files import write_text
+from orchestration.files import same_file_problem, write_text
 from orchestration.fmi.describe import read_fmu
 from orchestration.master.scenario import FMU_DIR
 
@@ -109,6 +109,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--check", type=Path, help="exit 1 if this file differs from the built FMUs")
     ap.add_argument("--fmus", type=Path, default=FMU_DIR)
     args = ap.parse_args(argv)
+    if args.write:
+        same = same_file_problem(args.write, [("the FMU", p) for p in sorted(Path(args.fmus).glob("*.fmu"))],
+                                 "--write")
+        if same or args.write.is_dir():
+            print(f"error: {same or f'--write {args.write}: expected a file name, but it is a folder'}",
+                  file=sys.stderr)
+            return 2
     text = render(args.fmus)
     if args.write:
         write_text(args.write, text)

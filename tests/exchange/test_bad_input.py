@@ -283,3 +283,17 @@ def test_a_scheduler_that_accepts_and_never_answers_is_refused_within_its_bound(
     assert code == EXIT_USAGE and err == (f"error: --scheduler {silent_server}: it accepted the connection but sent "
                                           f"nothing within 1 s: expected a Dask scheduler (which begins its "
                                           f"handshake at once)\n"), err
+
+
+@pytest.mark.fmu
+def test_the_catalogue_is_never_written_over_an_fmu_it_reads(fmus_built, tmp_path, capsys):
+    from orchestration.exchange.catalogue import main as catalogue
+
+    fmu = tmp_path / "lag.fmu"
+    fmu.write_bytes((fmus_built / "lag.fmu").read_bytes())
+    before = fmu.read_bytes()
+    assert catalogue(["--fmus", str(tmp_path), "--write", str(fmu)]) == EXIT_USAGE
+    assert f"--write {fmu}: it is the FMU {fmu}, which the command reads" in capsys.readouterr().err
+    assert fmu.read_bytes() == before
+    assert catalogue(["--fmus", str(tmp_path), "--write", str(tmp_path / "README.md")]) == 0
+    assert (tmp_path / "README.md").read_text(encoding="utf-8").startswith("# FMU interface catalogue")
