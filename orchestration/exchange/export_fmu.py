@@ -55,6 +55,9 @@ def _target_problems(out: Path, write: Path | None, name: str, sub: Subsystem | 
         problems.append(f"export-fmu {out}: expected the name of the .fmu file to write, but it is a folder")
     problems += output_dir_problems(out.parent, f"export-fmu {out}: its folder")
     if write is not None:
+        if write.is_dir():
+            problems.append(f"--write-scenario {write}: expected the name of the .toml file to write, but it is a "
+                            f"folder")
         if write.suffix != ".toml":
             problems.append(f"--write-scenario {write}: expected a .toml file name")
         elif fmu_reference(out, write) is None:

@@ -24,8 +24,8 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
 from orchestration.errors import counted
-from orchestration.master.scenario import (FMU_DIR, PROJECT, TomlTooDeep, _check_keys, _closest, _inside, load_raw,
-                                           loads_toml, split_ref)
+from orchestration.master.scenario import FMU_DIR, PROJECT, _check_keys, _closest, _inside, load_raw, split_ref
+from orchestration.master.toml_read import TomlTooDeep, loads_toml
 from orchestration.sweep.key import code_hash, digest, file_digest, run_key
 from orchestration.sweep.metrics import METRICS, resolve_dotted, vector_names
 from orchestration.sweep.spec import (AXIS_KINDS, RANDOM_KINDS, RUNS_PER_PROCESS, Axis, MetricSpec, Run, Sweep,

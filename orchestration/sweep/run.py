@@ -71,11 +71,19 @@ def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | Non
     _check_usage(workers, scheduler, limit)
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
     out = Path(out_dir) if out_dir is not None else PROJECT / "results" / "sweeps" / sw.source.stem
-    problems = output_dir_problems(out, "--out")   # creates the folder; before any runner starts
+    problems = output_dir_problems(out, "--out") or _layout_problems(out)   # creates the folder; before any runner
     if problems:
         raise UsageError("; ".join(problems))
     with folder_lock(out):   # one sweep per results folder at a time: two would write one index
         return _sweep_into(out, sw, scheduler, n_workers, progress, limit, retry_failed, plots)
+
+
+def _layout_problems(out: Path) -> list[str]:
+    """The sweep's files must be able to take their names in ``out``: files not folders, folders not files."""
+    files = [n for n in ("index.csv", "summary.csv") if (out / n).is_dir()]
+    folders = [n for n in ("runs", "plots") if (out / n).exists() and not (out / n).is_dir()]
+    return ([f"--out {out}: {n} is a folder there, where the sweep writes a file of that name" for n in files]
+            + [f"--out {out}: {n} is a file there, where the sweep keeps a folder of that name" for n in folders])
 
 
 def _sweep_into(out: Path, sw: Sweep, scheduler: str | None, n_workers: int, progress: bool | None,

@@ -22,7 +22,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from orchestration.cli import main
-from orchestration.master.scenario import MAX_NESTING
+from orchestration.master.toml_read import MAX_NESTING
 
 from .helpers import toml_text
 

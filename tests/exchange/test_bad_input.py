@@ -23,7 +23,7 @@ from orchestration.cli import main
 from orchestration.errors import EXIT_USAGE, ScenarioError
 from orchestration.exchange.ssp_write import export_ssp
 from orchestration.master.api import check_scenario
-from orchestration.master.scenario import MAX_NESTING
+from orchestration.master.toml_read import MAX_NESTING
 
 from tests.core.helpers import scenario, toml_text, write
 from tests.exchange.test_ssp import OMS_SSD, ROOT_SSV, write_ssp
@@ -60,7 +60,7 @@ def test_a_toml_nested_too_deeply_is_refused_in_one_line(tmp_path, capsys, depth
 
 
 def test_a_scenario_as_deep_as_allowed_is_read(tmp_path):
-    from orchestration.master.scenario import loads_toml
+    from orchestration.master.toml_read import loads_toml
 
     deep = "[" * (MAX_NESTING - 1) + "1" + "]" * (MAX_NESTING - 1)   # in a top-level table: MAX_NESTING levels
     assert loads_toml(f"x = {deep}\n")["x"]
@@ -297,3 +297,18 @@ def test_the_catalogue_is_never_written_over_an_fmu_it_reads(fmus_built, tmp_pat
     assert fmu.read_bytes() == before
     assert catalogue(["--fmus", str(tmp_path), "--write", str(tmp_path / "README.md")]) == 0
     assert (tmp_path / "README.md").read_text(encoding="utf-8").startswith("# FMU interface catalogue")
+
+
+def test_a_sweep_folder_whose_file_names_are_taken_is_refused_before_anything_runs(tmp_path, capsys):
+    (tmp_path / "loop.toml").write_text(toml_text(scenario(
+        {"src": {"fmu": "step"}, "plant": {"fmu": "lag"}}, [("src.y", "plant.u")], stop=0.1, step=0.01)),
+        encoding="utf-8")
+    path = tmp_path / "sweep.toml"
+    path.write_text(SWEEP.format(metrics="").replace("[sweep]", "[sweep]\nno_fmi = true"), encoding="utf-8")
+    out = tmp_path / "o"
+    (out / "index.csv").mkdir(parents=True)
+    (out / "runs").write_text("", encoding="utf-8")
+    code, err = _cli(["sweep", str(path), "--out", str(out), "--workers", "1", "-q"], capsys)
+    assert code == EXIT_USAGE
+    assert (f"--out {out}: index.csv is a folder there, where the sweep writes a file of that name; "
+            f"--out {out}: runs is a file there, where the sweep keeps a folder of that name") in err, err
