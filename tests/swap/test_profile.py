@@ -6,6 +6,7 @@ parts add up to no more than the whole, and that profiling off runs the unwrappe
 from __future__ import annotations
 
 import csv
+import inspect
 import json
 from pathlib import Path
 
@@ -128,13 +129,16 @@ def test_cli_profile_with_no_fmi_times_the_fmu_run_with_the_same_options(fmus_bu
     import orchestration.master.api as api
 
     calls = []
-    real = api.run_scenario
+    real = api.check_scenario   # every run is checked first: the no-FMI run by `run`, its twin by run_scenario
+    signature = inspect.signature(real)
 
     def recording(*args, **kwargs):
-        calls.append(kwargs)
+        bound = signature.bind(*args, **kwargs)
+        bound.apply_defaults()
+        calls.append(bound.arguments)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(api, "run_scenario", recording)
+    monkeypatch.setattr(api, "check_scenario", recording)
     assert main(["run", str(DEMO), "--profile", "--no-fmi", "--algorithm", "jacobi", "--strict", "--stop", str(STOP),
                  "--out", str(tmp_path), "--no-plot", "-q"]) == 0
     assert [(c["no_fmi"], c.get("algorithm"), c.get("strict")) for c in calls] == [(True, "jacobi", True),
