@@ -157,8 +157,10 @@ def load_data(path: str | Path, problems: list[str]) -> tuple[dict | None, Path 
     comps, itfs, fmu_steps = _components(system, base, path, problems)
     _system_parameters(system, base, path, sname, comps, itfs, problems)
     if "step" not in sim:
-        step = _step_elsewhere(system, de, fmu_steps)
-        if step is not None:
+        step = _step_elsewhere(system, de, fmu_steps, path, problems)
+        if step is False:
+            sim["step"] = None     # reported: another tool's step that is not a number
+        elif step is not None:
             sim["step"] = step
         else:
             sim["step"] = None     # reported here: the scenario parser is not to report it again
@@ -335,9 +337,10 @@ def _system_parameters(system: ET.Element, base: Path, path: Path, sname: str, c
         _bind(comps[cname], itfs.get(cname), var, value)
 
 
-def _step_elsewhere(system: ET.Element, de: ET.Element | None, fmu_steps: list[float]) -> float | None:
+def _step_elsewhere(system: ET.Element, de: ET.Element | None, fmu_steps: list[float], path: Path,
+                    problems: list[str]) -> float | None | bool:
     """The base step of an SSP another tool wrote: its own annotation's, else the FMUs' smallest."""
-    other = _foreign_step(system, de)
+    other = _foreign_step(system, de, path, problems)
     if other is not None:
         return other
     return min(fmu_steps) if fmu_steps else None
@@ -488,7 +491,7 @@ def _own_block(path: Path) -> tuple[str | None, str]:
     return name, ""
 
 
-def _foreign_step(system: ET.Element, de: ET.Element | None) -> float | None:
+def _foreign_step(system: ET.Element, de: ET.Element | None, path: Path, problems: list[str]) -> float | None | bool:
     """A fixed step another tool annotated, e.g. OMSimulator's
     ``<oms:SimulationInformation><oms:FixedStepMaster stepSize="..."/>`` (any annotation element
     with a ``stepSize`` attribute, on the system or the DefaultExperiment)."""
@@ -498,10 +501,9 @@ def _foreign_step(system: ET.Element, de: ET.Element | None) -> float | None:
         for a in owner.findall("ssd:Annotations/ssc:Annotation", NS):
             for el in a.iter():
                 if el.get("stepSize"):
-                    try:
-                        return float(el.get("stepSize"))
-                    except ValueError:
-                        return None
+                    step = number(el.get("stepSize"), float, f"{path.name}: annotation {a.get('type')!r}: "
+                                  f"{el.tag.rpartition('}')[2]} stepSize", problems)
+                    return False if step is None else step   # False: reported, not to be guessed instead
     return None
 
 

@@ -84,10 +84,12 @@ def test_a_set_value_nested_too_deeply_is_refused(capsys):
      r"parameter 'ref\.y0': ssv:Integer value: expected an integer, got '1\.5'$"),
     (True, 'name="ref.y0"><ssv:Real value="0"/>', 'name="ref.y0"><ssv:Boolean value="yes"/>',
      r"parameter 'ref\.y0': ssv:Boolean value: expected true, false, 1 or 0, got 'yes'$"),
+    (False, 'stepSize="0.001000"', 'stepSize="fast"',     # another tool's step: not guessed from the FMUs instead
+     r"annotation 'org\.openmodelica': FixedStepMaster stepSize: expected a number, got 'fast'$"),
     (True, 'name="ref.y0"><ssv:Real value="0"/></ssv:Parameter>', 'name="ref.y0"/>',
      r"parameter 'ref\.y0': no value \(expected an ssv:Real, Integer, Boolean, String or Enumeration element\)$"),
 ])
-def test_an_ssv_value_not_of_its_type_is_named(fmus_built, tmp_path, in_ssv, old, new, match):
+def test_an_ssp_value_not_of_its_type_is_named(fmus_built, tmp_path, in_ssv, old, new, match):
     """Issue 29: an SSV Real value "fast" gave a ValueError (the SSD's schema does not see an .ssv)."""
     text = ROOT_SSV if in_ssv else OMS_SSD
     assert old in text
