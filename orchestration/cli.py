@@ -8,15 +8,13 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import re
-import shutil
 import sys
 from pathlib import Path
 from typing import Any
 
 from orchestration.errors import (EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, RunInterrupted, ScenarioError,
                                   UsageError, counted)
-from orchestration.files import WRITE_ERRNOS, OutputError, StdoutError, checked_stdout, say, silence_stdout
+from orchestration.files import StdoutError, checked_stdout, say, silence_stdout, write_failure
 from orchestration.master.scenario import FMU_DIR, PROJECT
 
 
@@ -497,28 +495,11 @@ def main(argv: list[str] | None = None) -> int:
         say(f"error: {exc}")
         return EXIT_FAIL
     except OSError as exc:   # a full disk, a file too large: the command failed, not its input
-        line = _write_failure(exc)
+        line = write_failure(exc)
         if line is None:
             raise
         say(f"error: {line}")
         return EXIT_FAIL
-
-
-_ERRNO_TEXT = re.compile(r"^\[Errno [0-9]+\] ([^:]+)")
-
-
-def _write_failure(exc: OSError) -> str | None:
-    """The line for an OSError that says a write failed (a full disk, a file too large), or None
-    for any other (a bug: its traceback is wanted)."""
-    if isinstance(exc, OutputError):
-        return str(exc)
-    if isinstance(exc, shutil.Error) and exc.args and isinstance(exc.args[0], list) and exc.args[0]:
-        _src, dst, why = exc.args[0][0]    # copytree's collected failures: the first says it
-        m = _ERRNO_TEXT.match(str(why))     # "[Errno 27] File too large: 'a' -> 'b'"
-        return f"cannot write {dst}: {m.group(1) if m else why}"
-    if exc.errno in WRITE_ERRNOS:
-        return f"cannot write{' ' + str(exc.filename) if exc.filename else ''}: {exc.strerror or exc}"
-    return None
 
 
 def script() -> int:

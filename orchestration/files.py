@@ -21,6 +21,8 @@ import errno
 import fcntl
 import itertools
 import os
+import re
+import shutil
 import sys
 import threading
 from contextlib import contextmanager
@@ -87,12 +89,6 @@ def _sync_folder(folder: Path) -> None:
         os.close(fd)
 
 
-def refuse_folder(path: Path) -> None:
-    """``path`` must not be an existing folder: a rename onto it fails only once the work is done."""
-    if path.is_dir():
-        raise IsADirectoryError(errno.EISDIR, f"{path}: expected a file name, but it is a folder", str(path))
-
-
 @contextmanager
 def replacing(path: str | Path, *, sync: bool = True) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; when the block ends without an exception the file
@@ -139,8 +135,6 @@ def write_bytes(path: str | Path, data: bytes, *, sync: bool = True) -> Path:
 
 def copy_file(src: str | Path, dst: str | Path) -> Path:
     """Copy ``src`` to ``dst`` through a temporary file (a full disk leaves no truncated copy)."""
-    import shutil
-
     with replacing(dst) as tmp:
         shutil.copyfile(src, tmp)
     return Path(dst)
@@ -320,12 +314,29 @@ def say(text: str) -> None:
         pass
 
 
+_ERRNO_TEXT = re.compile(r"^\[Errno [0-9]+\] ([^:]+)")
+
+
+def write_failure(exc: OSError) -> str | None:
+    """The line for an OSError that says a write failed (a full disk, a file too large), or None
+    for any other (a bug: its traceback is wanted)."""
+    if isinstance(exc, OutputError):
+        return str(exc)
+    if isinstance(exc, shutil.Error) and exc.args and isinstance(exc.args[0], list) and exc.args[0]:
+        _src, dst, why = exc.args[0][0]    # copytree's collected failures: the first says it
+        m = _ERRNO_TEXT.match(str(why))     # "[Errno 27] File too large: 'a' -> 'b'"
+        return f"cannot write {dst}: {m.group(1) if m else why}"
+    if exc.errno in WRITE_ERRNOS:
+        return f"cannot write{' ' + str(exc.filename) if exc.filename else ''}: {exc.strerror or exc}"
+    return None
+
+
 def partial_name(path: Path) -> Path:
     """``run.csv`` -> ``run.csv.partial``: where a run's rows go while it runs, and stay if it fails."""
     return path.with_name(path.name + PARTIAL)
 
 
 __all__ = ["FolderBusy", "LOCK_NAME", "OutputError", "PARTIAL", "StdoutError", "WRITE_ERRNOS", "checked_stdout",
-           "copy_file", "folder_lock", "opened", "partial_name", "refuse_folder", "replacing",
+           "copy_file", "folder_lock", "opened", "partial_name", "replacing",
            "reserve_standard_fds", "same_file", "same_file_problem", "say", "silence_stdout", "temporary_name",
-           "write_bytes", "write_text"]
+           "write_bytes", "write_failure", "write_text"]

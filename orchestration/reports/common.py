@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from orchestration.errors import EXIT_FAIL, EXIT_USAGE, ScenarioError, SimulationError, UsageError
-from orchestration.files import replacing
+from orchestration.files import checked_stdout, replacing, say, silence_stdout, write_failure
 
 PROJECT = Path(__file__).resolve().parents[2]
 
@@ -29,12 +29,22 @@ def report_command(main):
     @functools.wraps(main)
     def guarded(argv: list[str] | None = None) -> int:
         try:
-            return main(argv)
+            with checked_stdout():
+                code = main(argv)
+                sys.stdout.flush()
+            return code
         except (ScenarioError, UsageError) as exc:
-            print(f"error: {exc}", file=sys.stderr)
+            say(f"error: {exc}")
             return EXIT_USAGE
         except SimulationError as exc:
-            print(f"error: {exc}", file=sys.stderr)
+            say(f"error: {exc}")
+            return EXIT_FAIL
+        except OSError as exc:   # a full disk, standard output closed or full: one line, exit 1
+            line = write_failure(exc)
+            if line is None or isinstance(exc, BrokenPipeError):
+                raise
+            silence_stdout()
+            say(f"error: {line}")
             return EXIT_FAIL
     return guarded
 

@@ -268,3 +268,17 @@ def test_a_build_that_fails_half_way_keeps_the_old_fmu_whole(fmus_built, tmp_pat
     with pytest.raises(OutputError, match=rf"cannot write {tmp_path / 'lag.fmu'}: No space left on device"):
         build(tmp_path, ["lag"], force=True, quiet=True)
     assert (tmp_path / "lag.fmu").read_bytes() == before and _leftovers(tmp_path) == []
+
+
+def test_a_report_that_cannot_write_ends_with_one_line_and_exit_1(tmp_path, capsys):
+    from orchestration.reports.common import report_command
+
+    @report_command
+    def report(argv):
+        write_text(tmp_path / "table.csv", "x\n")
+        with replacing(tmp_path / "figure.png"):
+            raise OSError(28, "No space left on device")
+
+    assert report([]) == EXIT_FAIL
+    assert capsys.readouterr().err == f"error: cannot write {tmp_path / 'figure.png'}: No space left on device\n"
+    assert sorted(os.listdir(tmp_path)) == ["table.csv"]
