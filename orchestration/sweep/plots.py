@@ -84,7 +84,7 @@ def plot_sweep(sw: Sweep, records: list[dict], plot_dir: Path) -> list[Path]:
         fig.tight_layout()
         p = plot_dir / (_file_stem(m) + ".png")
         try:
-            with replacing(p) as tmp:   # the format from the suffix, which the temporary name keeps
+            with replacing(p, sync=False) as tmp:   # the format from the suffix, which the temporary name keeps
                 fig.savefig(tmp, dpi=110)
         finally:
             plt.close(fig)

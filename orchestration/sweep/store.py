@@ -24,8 +24,11 @@ from orchestration.sweep.spec import STATUSES, Run, Sweep
 
 def write_atomic(path: Path, write: Callable[[Path], None]) -> None:
     """``write(tmp)``, then ``tmp`` renamed to ``path`` (orchestration/files.py: on a failure
-    nothing is left, and the error names ``path``)."""
-    with replacing(path) as tmp:
+    nothing is left, and the error names ``path``). Not flushed to disk file by file (two fsyncs
+    per run cost 20-40 ms on a loaded machine, a tenth of a short run): a killed sweep leaves no
+    half file; a power cut may leave a run's files empty, which ``read_done`` sees, and the run is
+    done again."""
+    with replacing(path, sync=False) as tmp:
         write(tmp)
 
 
@@ -102,7 +105,10 @@ def read_done(out: Path, run: Run) -> dict | None:
         rec = json.loads(p.read_text(encoding="utf-8"))
     except (OSError, ValueError, RecursionError):
         return None
-    return rec if _a_record(rec, run) else None
+    if not _a_record(rec, run):
+        return None
+    table = out / rec["result"] if rec.get("result") else None
+    return rec if table is None or (table.is_file() and table.stat().st_size > 0) else None
 
 
 def _a_record(rec: Any, run: Run) -> bool:
