@@ -21,11 +21,12 @@ import sys
 import time
 from pathlib import Path
 
-from orchestration.errors import EXIT_OK, EXIT_USAGE, UsageError
+from orchestration import fmubinary
+from orchestration.errors import EXIT_OK, EXIT_USAGE, UsageError, closest
 from orchestration.faces import FACE3_TEMPLATE, face_source, read_face
 from orchestration.files import replacing
+from orchestration.paths import FMU_DIR, PROJECT
 
-PROJECT = Path(__file__).resolve().parent.parent
 
 
 def _ignore(_dir, names):
@@ -52,7 +53,7 @@ def _out_folder(out_dir: Path | None) -> Path:
     """The folder the FMUs go to (default fmus/), created; one that cannot take them is a UsageError."""
     from orchestration.master.checks import output_dir_problems
 
-    out_dir = Path(out_dir) if out_dir else PROJECT / "fmus"
+    out_dir = Path(out_dir) if out_dir else FMU_DIR
     problems = output_dir_problems(out_dir, "--out")
     if problems:
         raise UsageError(problems[0])
@@ -61,11 +62,9 @@ def _out_folder(out_dir: Path | None) -> Path:
 
 def _known(names: list[str], paths: dict[str, str]) -> None:
     """Refuses names that are not registered blocks, with the closest ones and the list."""
-    import difflib
-
     unknown = [n for n in names if n not in paths]
     if unknown:
-        close = sorted({c for n in unknown for c in difflib.get_close_matches(n, list(paths), n=3, cutoff=0.6)})
+        close = sorted({c for n in unknown for c in closest(n, paths)})
         hint = f" (did you mean {', '.join(close)}?)" if close else ""
         raise UsageError(f"unknown block(s) {', '.join(unknown)}{hint}; available: {', '.join(sorted(paths))}")
 
@@ -85,8 +84,11 @@ def build(out_dir: Path | None = None, only: list[str] | None = None, force: boo
         _known(only, paths)
         paths = {n: paths[n] for n in only}
     hashes = {n: block_source_hash(p.split(":")[0], FMI2_FACE, fresh=True) for n, p in paths.items()}
+    # our export library in place of PythonFMU's binary (None: no compiler, PythonFMU's stays)
+    lib = fmubinary.library_for_build(build_dir, quiet)
     todo = {n: p for n, p in paths.items()
-            if force or _built_face(out_dir / f"{n}.fmu", n) != face_source(n, p, hashes[n])}
+            if force or _built_face(out_dir / f"{n}.fmu", n) != face_source(n, p, hashes[n])
+            or not fmubinary.installed(out_dir / f"{n}.fmu", lib)}
     if not todo:
         write_osp_model_descriptions(out_dir, paths)
         if not quiet:
@@ -110,8 +112,10 @@ def build(out_dir: Path | None = None, only: list[str] | None = None, force: boo
             face.write_text(face_source(name, path, hashes[name]))
             fmu = out_dir / f"{name}.fmu"
             with replacing(fmu) as tmp:   # a build stopped half-way (a full disk) leaves the old FMU or none
-                FmuBuilder.build_FMU(face, dest=tmp, project_files=[stage / "components"],
-                                     canGetAndSetFMUstate=True, needsExecutionTool=True)
+                built = FmuBuilder.build_FMU(face, dest=tmp, project_files=[stage / "components"],
+                                             canGetAndSetFMUstate=True, needsExecutionTool=True)
+                if lib is not None:
+                    fmubinary.install(Path(built), lib)
             written.append(fmu)
             if not quiet:
                 print(f"  built {Path(fmu).relative_to(PROJECT) if Path(fmu).is_relative_to(PROJECT) else fmu}")
@@ -205,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
             build_fmi3(args.fmi3, args.out, args.quiet)
         else:
             build(args.out, args.only, args.force, args.quiet)
-    except UsageError as exc:
+    except (UsageError, fmubinary.ExportLibraryError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     return EXIT_OK

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from orchestration.files import same_file_problem, write_text
 from orchestration.fmi.describe import read_fmu
-from orchestration.master.scenario import FMU_DIR
+from orchestration.paths import FMU_DIR
 
 HEADER = """# FMU interface catalogue
 

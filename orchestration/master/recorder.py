@@ -31,8 +31,9 @@ class Recorder(Observer):
 
     The in-memory table starts at FIRST_ROWS rows and doubles when full, so a run's length never
     decides an allocation up front (``stop = 1e12`` costs nothing until rows are recorded). The
-    CSV gets the rows in chunks of ``chunk``; a failure flushes the rest at once. ``flush`` may be
-    called from the timeout watchdog while the loop thread is stuck in an FMU call, hence the lock.
+    CSV gets the rows in chunks of ``chunk`` rows and at every chunk boundary of the loop; a failure
+    flushes the rest at once. ``flush`` may be called from the timeout watchdog while the loop
+    thread is stuck in an FMU call, hence the lock.
 
     ``csv_path`` is the final name; the rows are written to ``partial_name(csv_path)`` until
     :meth:`complete` renames it (``self.csv_path`` is where the rows are now). A write that fails
@@ -108,6 +109,16 @@ class Recorder(Observer):
             except OSError:
                 pass
         raise OutputError(self.csv_path, exc, partial=self.csv_path) from exc
+
+    def on_step_done(self, tick: int, t: float) -> None:
+        """At every chunk boundary (a few times a second at most, CHUNK_S apart): every row so far
+        goes to the file, so a process that dies inside an FMU leaves them all up to the last
+        chunk on disk (issue 24)."""
+        if self._fh is not None and self.n > self._flushed:
+            self.flush()
+
+    def on_loop_end(self) -> None:
+        self.flush()
 
     def on_failure(self, error) -> None:
         self.flush()

@@ -8,8 +8,7 @@ from pathlib import Path
 
 from orchestration.errors import EXIT_FAIL, EXIT_USAGE, ScenarioError, SimulationError, UsageError
 from orchestration.files import checked_stdout, replacing, say, silence_stdout, write_failure
-
-PROJECT = Path(__file__).resolve().parents[2]
+from orchestration.paths import PROJECT
 
 
 def report_parser(seed: str, doc: str) -> argparse.ArgumentParser:
