@@ -112,7 +112,7 @@ def _tostop() -> bool:
         import termios
 
         for stream in (sys.stderr, sys.stdout):
-            if stream.isatty():
+            if stream is not None and stream.isatty():   # None: a closed stream
                 return bool(termios.tcgetattr(stream.fileno())[3] & termios.TOSTOP)
     except (ImportError, OSError, ValueError):
         pass

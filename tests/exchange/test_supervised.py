@@ -96,10 +96,10 @@ def test_a_crash_or_exit_inside_an_fmu_is_exit_1_naming_the_component_call_time_
     t_crash = "2" if fault == "abort_free" else "0.5"
     verb = "crashed in" if "signal" in end else "ended the process in"
     assert re.match(rf"error: plant {verb} {call} at t = {t_crash} s \({end}\); results up to t = [0-9.]+ s are "
-                    rf"on disk: .*{fault}\.csv$", lines[0]), lines[0]
+                    rf"on disk: .*{fault}\.csv\.partial$", lines[0]), lines[0]
     assert "Traceback" not in err
     shown = float(ROWS.search(lines[0]).group(1))
-    csv = out / f"{fault}.csv"
+    csv = out / f"{fault}.csv.partial"
     assert _last_row(csv) == pytest.approx(shown)          # the line tells the truth about the file
     # every row up to the last completed step: the tick of the crash's row (taken before its
     # doStep), from the chunk the C loop was in too; every row of a complete run when the crash is
@@ -119,7 +119,7 @@ def test_exit_in_fmi2_instantiate_is_exit_1_before_the_first_row(tmp_path):
     err = _end(proc)
     assert proc.returncode == EXIT_FAIL, err
     assert re.search(r"^error: plant ended the process in fmi2Instantiate at t = 0 s \(exit code 3\); it ended "
-                     r"before the first result row \(.*exit3_instantiate\.csv holds the header only\)$", err, re.M), err
+                     r"before the first result row \(.*exit3_instantiate\.csv\.partial holds the header only\)$", err, re.M), err
 
 
 @pytest.mark.parametrize("loop", ["c", "python"])
@@ -133,7 +133,7 @@ def test_a_signal_to_a_run_whose_fmu_turned_slow_is_answered_at_once_with_its_ro
     monkeypatch.setenv("MARINE_FMU_LOOP", loop)
     scen, out = _scenario(tmp_path, "slow_step", stop=1000.0, t_bad=20.0), tmp_path / "out"
     proc = _start(scen, out)
-    _wait_for_rows(out / "slow_step.csv", proc, after=20.0)
+    _wait_for_rows(out / "slow_step.csv.partial", proc, after=20.0)
     time.sleep(0.3)
     sent = time.monotonic()
     proc.send_signal(sig)
@@ -142,7 +142,7 @@ def test_a_signal_to_a_run_whose_fmu_turned_slow_is_answered_at_once_with_its_ro
     assert proc.returncode == code, err
     assert f"error: {text} at t = " in err and "Traceback" not in err and "KeyboardInterrupt" not in err
     assert answered < 2.0, f"{answered:.2f} s from the signal to the end"   # a chunk is <= 0.1 s of wall time
-    assert _last_row(out / "slow_step.csv") == pytest.approx(float(ROWS.search(err).group(1)))
+    assert _last_row(out / "slow_step.csv.partial") == pytest.approx(float(ROWS.search(err).group(1)))
     assert not json.loads((out / "run.json").read_text())["ok"]
 
 
@@ -158,7 +158,7 @@ def test_timeout_ends_a_hung_do_step_within_a_second_naming_it_at_the_last_row(t
     assert re.search(r"error: timed out at t = 0\.5 s: the run exceeded its wall-clock budget of 6 s \(--timeout\); "
                      r"plant in fmi2DoStep did not return", err), err
     assert "results up to t = 0.5 s are on disk" in err
-    assert _last_row(out / "hang_step.csv") == 0.5          # the time of the message is the last row's
+    assert _last_row(out / "hang_step.csv.partial") == 0.5          # the time of the message is the last row's
     assert wall < 6.0 + 1.0, f"{wall:.2f} s for a 6 s budget"
 
 
@@ -166,7 +166,7 @@ def test_a_second_ctrl_c_ends_a_hung_native_do_step_keeping_its_rows(tmp_path):
     """Before: two Ctrl-C could not stop a native hang."""
     scen, out = _scenario(tmp_path, "hang_step", stop=10.0), tmp_path / "out"
     proc = _start(scen, out)
-    _wait_for_rows(out / "hang_step.csv", proc, after=0.45)
+    _wait_for_rows(out / "hang_step.csv.partial", proc, after=0.45)
     time.sleep(0.5)
     proc.send_signal(signal.SIGINT)
     time.sleep(0.5)
@@ -176,7 +176,7 @@ def test_a_second_ctrl_c_ends_a_hung_native_do_step_keeping_its_rows(tmp_path):
     assert proc.returncode == EXIT_INTERRUPTED, err
     assert ("error: interrupted by the user at t = 0.5 s (plant in fmi2DoStep did not return; the run was ended "
             "there)") in err, err
-    assert _last_row(out / "hang_step.csv") == 0.5
+    assert _last_row(out / "hang_step.csv.partial") == 0.5
 
 
 @pytest.mark.parametrize("how", ["ctrl-c", "timeout"])
@@ -190,7 +190,7 @@ def test_a_python_fmu_whose_do_step_loops_for_ever_can_still_be_stopped(fmus_bui
     started = time.monotonic()
     proc = _start(scen, out, *(["--timeout", "10"] if how == "timeout" else []))
     if how == "ctrl-c":
-        _wait_for_rows(out / "py_hang.csv", proc, after=0.45)
+        _wait_for_rows(out / "py_hang.csv.partial", proc, after=0.45)
         time.sleep(0.5)
         proc.send_signal(signal.SIGINT)
         time.sleep(0.5)
@@ -205,7 +205,7 @@ def test_a_python_fmu_whose_do_step_loops_for_ever_can_still_be_stopped(fmus_bui
         assert proc.returncode == EXIT_FAIL, err
         assert "error: timed out at t = 0.5 s" in err and "p in fmi2DoStep did not return" in err, err
         assert time.monotonic() - started < 10.0 + 1.5   # the PythonFMU's interpreter competes for the GIL
-    assert _last_row(out / "py_hang.csv") == 0.5
+    assert _last_row(out / "py_hang.csv.partial") == 0.5
 
 
 def test_the_supervisor_names_what_it_killed(tmp_path, capsys):
