@@ -7,7 +7,9 @@ user error: every problem is printed, with the names that were available.
 from __future__ import annotations
 
 import argparse
+import itertools
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -15,13 +17,21 @@ from components import __version__
 from orchestration.errors import (EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, RunInterrupted, ScenarioError,
                                   UsageError, closest, counted)
 from orchestration import STARTED
+from orchestration.files import StdoutError, checked_stdout, say, silence_stdout, write_failure
 from orchestration.master.kinds import ALGORITHMS
 from orchestration.paths import FMU_DIR, PROJECT
 
 
 
+#: Brackets a --set value may nest (an FMI 3 array has a few dimensions; deeper would exhaust the recursion).
+MAX_SET_NESTING = 32
+
+
 def _parse_value(text: str) -> Any:
     t = text.strip()
+    depth = max(itertools.accumulate({"[": 1, "]": -1}.get(ch, 0) for ch in t), default=0)
+    if depth > MAX_SET_NESTING:
+        raise UsageError(f"--set: brackets nested {depth} deep: expected at most {MAX_SET_NESTING}")
     if t.lower() in ("true", "false"):
         return t.lower() == "true"
     if t.startswith("[") and t.endswith("]"):
@@ -137,24 +147,38 @@ def cmd_check(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from orchestration.master.api import run_scenario, run_structure
+    from orchestration.files import folder_lock
+    from orchestration.master.api import check_scenario, output_dir_problems
 
     scen_path = Path(args.scenario)
-    out = Path(args.out) if args.out else PROJECT / "results" / scen_path.stem
-    swaps = _parse_swaps(getattr(args, "swap", None))
-    progress = None if not args.quiet else False
-    if swaps:
+    out = _run_out(args)
+    if getattr(args, "swap", None):
         code, st = _swap_first(args)   # the same diff as `check --swap`; an unsafe swap never runs
         if code != EXIT_OK:
             return code
         _isolate_swapped(st, args)
-        res = run_structure(st, stop=args.stop, out_dir=out, progress=progress, profile=args.profile,
-                            timeout=args.timeout, timeout_from=STARTED, log=args.log)
     else:
-        res = run_scenario(scen_path, no_fmi=args.no_fmi, stop=args.stop, out_dir=out,
-                           overrides=_parse_sets(args.set), progress=progress, profile=args.profile,
-                           timeout=args.timeout, algorithm=args.algorithm, strict=args.strict,
-                           timeout_from=STARTED, isolate=args.isolate, log=args.log)
+        st = check_scenario(scen_path, no_fmi=args.no_fmi, overrides=_parse_sets(args.set), stop=args.stop,
+                            algorithm=args.algorithm, strict=args.strict, isolate=args.isolate)
+    problems = output_dir_problems(out, "--out")
+    if problems:
+        raise ScenarioError(problems, str(scen_path))
+    with folder_lock(out):   # the run, its plot and profile: one command per output folder at a time
+        return _run_checked(args, st, scen_path, out)
+
+
+def _run_out(args) -> Path:
+    """The folder ``run`` writes into."""
+    return Path(args.out) if args.out else PROJECT / "results" / Path(args.scenario).stem
+
+
+def _run_checked(args, st, scen_path: Path, out: Path) -> int:
+    """``run`` of a checked structure into folder ``out`` (locked), and its report."""
+    from orchestration.master.api import run_scenario, run_structure
+
+    swaps = _parse_swaps(getattr(args, "swap", None))
+    res = run_structure(st, stop=args.stop, out_dir=out, progress=None if not args.quiet else False,
+                        profile=args.profile, timeout=args.timeout, timeout_from=STARTED, log=args.log)
     mode = "no-FMI" if args.no_fmi else "FMU"
     if res.profile:
         from orchestration.master.profiling import format_comparison, format_profile, write_profile
@@ -196,9 +220,10 @@ def cmd_run(args) -> int:
     if not res.ok:
         print(f"error: {res.error}", file=sys.stderr)
         if len(res.time):
-            print(f"  results up to t = {res.time[-1]:g} s are on disk", file=sys.stderr)
+            print(f"  results up to t = {res.time[-1]:g} s are on disk, in {res.csv_path} and {res.npz_path.name} "
+                  f"(named .partial: the run did not complete)", file=sys.stderr)
         else:
-            print("  it failed before the first result row", file=sys.stderr)
+            print(f"  it failed before the first result row (the header is in {res.csv_path})", file=sys.stderr)
         return res.error.exit_code if isinstance(res.error, RunInterrupted) else EXIT_FAIL
     return EXIT_OK
 
@@ -494,30 +519,73 @@ def main(argv: list[str] | None = None, supervised: bool = False) -> int:
         from orchestration.supervise import supervise
         # The parent ends at once when the child has: it has nothing of its own to finalise, and
         # the interpreter's teardown of the modules it imported would add a quarter of a second.
-        exit_process(supervise(lambda: _dispatch(args)), force=True)
+        with _supervisor_lock(_run_out(args)):
+            code = supervise(lambda: _dispatch(args))
+        exit_process(code, force=True)
     return _dispatch(args)
+
+
+@contextmanager
+def _supervisor_lock(out: Path):
+    """The output folder's lock, taken before the fork so that it is held for the whole run by
+    the supervisor (which writes rescued rows and run.json after a crash) and, through the
+    inherited descriptor, by the child (whose own ``folder_lock`` is then re-entrant); released
+    when the supervisor ends, whatever the child did. A folder that cannot be made or locked here
+    is left to the child, which reports why (a busy folder, an output path that is a file)."""
+    from orchestration.files import LOCK_NAME, folder_lock, reserve_standard_fds
+
+    reserve_standard_fds()   # the lock file must not take a closed stdout's fd 1
+    made = not out.exists()
+    if sys.stdout is None:   # the child refuses to run and says why: nothing to hold
+        yield
+        return
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        lock = folder_lock(out)
+        lock.__enter__()
+    except (OSError, UsageError):
+        yield
+        return
+    try:
+        yield
+    finally:
+        lock.__exit__(None, None, None)
+        if made:   # a run refused before it wrote anything leaves no folder behind (only the lock file)
+            try:
+                if [p.name for p in out.iterdir()] == [LOCK_NAME]:
+                    (out / LOCK_NAME).unlink()
+                    out.rmdir()
+            except OSError:
+                pass
 
 
 def _dispatch(args) -> int:
     try:
-        code = args.func(args)
-        sys.stdout.flush()   # inside the try: a closed pipe shows here, not at the interpreter's exit
+        with checked_stdout():
+            code = args.func(args)
+            sys.stdout.flush()   # inside the try: a closed pipe shows here, not at the interpreter's exit
         return code
-    except ScenarioError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except UsageError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    except (ScenarioError, UsageError) as exc:
+        say(f"error: {exc}")
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print("interrupted by the user", file=sys.stderr)
+        say("interrupted by the user")
         return EXIT_INTERRUPTED
     except BrokenPipeError:
         # The reader went away (`info FMU | head`): what it read is all it wanted. Point stdout
         # at /dev/null so the interpreter's final flush does not raise a second time.
-        import os
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        silence_stdout()
         return EXIT_OK
+    except StdoutError as exc:
+        silence_stdout()
+        say(f"error: {exc}")
+        return EXIT_FAIL
+    except OSError as exc:   # a full disk, a file too large: the command failed, not its input
+        line = write_failure(exc)
+        if line is None:
+            raise
+        say(f"error: {line}")
+        return EXIT_FAIL
 
 
 def script() -> int:

@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Callable
 
 from orchestration.errors import EXIT_FAIL
+from orchestration.files import write_text
 from orchestration.runstatus import MASTER, SIZE, VERDICT, RunStatus, StatusView, install, rescue
 
 SUPERVISE_ENV = "MARINE_FMU_SUPERVISE"
@@ -65,7 +66,11 @@ def supervise(work: Callable[[], int]) -> int:
     record = RunStatus(mmap.mmap(-1, SIZE), rows=mmap.mmap(-1, ROWS_SIZE))
     r, w = os.pipe()
     for stream in (sys.stdout, sys.stderr):
-        stream.flush()
+        if stream is not None:   # a closed stdout: the child's command says so (orchestration/files.py)
+            try:
+                stream.flush()
+            except OSError:
+                pass
     parent = os.getpid()
     pid = os.fork()
     if pid == 0:   # the child: never returns into the parent's code
@@ -107,7 +112,7 @@ def _tostop() -> bool:
         import termios
 
         for stream in (sys.stderr, sys.stdout):
-            if stream.isatty():
+            if stream is not None and stream.isatty():   # None: a closed stream
                 return bool(termios.tcgetattr(stream.fileno())[3] & termios.TOSTOP)
     except (ImportError, OSError, ValueError):
         pass
@@ -328,9 +333,7 @@ def _write_run_json(now: StatusView, message: str, last_row: float | None, code:
             "ended": ({"signal": os.WTERMSIG(status)} if os.WIFSIGNALED(status)
                       else {"exit_code": os.WEXITSTATUS(status)}),
             "supervisor": "the run's process ended without its verdict (orchestration/supervise.py)"}
-    tmp = path.with_name(".run.json.part")
-    try:
-        tmp.write_text(json.dumps(info, indent=2) + "\n", encoding="utf-8")
-        os.replace(tmp, path)
+    try:   # whole or not at all (orchestration/files.py), as every run.json
+        write_text(path, json.dumps(info, indent=2) + "\n")
     except OSError:
         pass

@@ -18,6 +18,7 @@ from typing import Any, Callable
 from orchestration.errors import ScenarioError
 from orchestration.formats.ssp_schema import (ANNOTATION, FMU_MIME, SSD_NAME, SspError, _q, fmu_unit_bases,
                                               ssp_type as _ssp_type, validate_ssd)
+from orchestration.files import replacing, same_file_problem
 
 
 def _fmt(v: Any) -> str:
@@ -221,6 +222,10 @@ def export_ssp(scenario: str | Path, out: str | Path, *, swaps: dict[str, str] |
     stop_refused = stop_problems(st, stop, later=True) if stop is not None else []
     if stop_refused:
         raise ScenarioError(stop_refused, str(scenario))
+    same = same_file_problem(out, [("the scenario", Path(scenario))] + [
+        (f"the FMU of component {cs.name}", Path(cs.fmu_path)) for cs in st.components], "export-ssp")
+    if same:
+        raise SspError(same)
     names = fmu_file_names(st.components)
     name = scenario.stem
     ssd = build_ssd(st, names, name, stop)
@@ -229,12 +234,10 @@ def export_ssp(scenario: str | Path, out: str | Path, *, swaps: dict[str, str] |
         raise SspError(f"{out.name}: the generated SystemStructure.ssd does not validate against SSP 1.0: "
                        + "; ".join(problems[:5]))
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".part")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+    with replacing(out) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr(SSD_NAME, ssd)
         for path, fname in {cs.fmu_path.resolve(): names[cs.name] for cs in st.components}.items():
             z.write(path, f"resources/{fname}")
-    tmp.replace(out)
     for message in delay_warnings(st, out.name):
         (warn or (lambda text: warnings.warn(text, stacklevel=3)))(message)
     return out

@@ -17,6 +17,8 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from orchestration.files import write_bytes
+
 MD_SUFFIX = "_OspModelDescription.xml"
 
 
@@ -53,7 +55,7 @@ def read_groups(path: Path) -> dict[str, Group]:
     """The top-level groups of an OSP model description, by name."""
     try:
         root = ET.parse(path).getroot()
-    except (ET.ParseError, OSError) as exc:
+    except (ET.ParseError, OSError, LookupError, ValueError) as exc:   # also an unknown declared encoding
         raise OspModelDescriptionError(f"{path.name}: cannot be read as XML ({exc})") from None
     if local(root.tag) != "OspModelDescription":
         raise OspModelDescriptionError(f"{path.name}: expected the root element <OspModelDescription>, "
@@ -188,7 +190,7 @@ def model_description_xml(itf) -> bytes:
 def write_model_description(itf, folder: Path) -> Path:
     """``folder/<modelName>_OspModelDescription.xml`` of an FMU's Interface."""
     p = Path(folder) / f"{itf.model_name}{MD_SUFFIX}"
-    p.write_bytes(model_description_xml(itf))
+    write_bytes(p, model_description_xml(itf))
     return p
 
 

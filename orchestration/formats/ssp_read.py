@@ -61,18 +61,35 @@ def _inside(base: Path, rel: str) -> Path | None:
     return base / Path(*p.parts)
 
 
-def _value(el: ET.Element) -> tuple[str, Any] | None:
+_BOOLEAN = {"true": True, "1": True, "false": False, "0": False}   # xs:boolean
+
+
+def number(text: str | None, kind: type, where: str, problems: list[str]) -> Any:
+    """``kind(text)`` (float or int) of an attribute, or None with "expected a number" in ``problems``."""
+    try:
+        return kind((text or "").strip())
+    except ValueError:
+        what = "an integer" if kind is int else "a number"
+        problems.append(f"{where}: expected {what}, got {text!r}")
+        return None
+
+
+def _value(el: ET.Element, where: str, problems: list[str]) -> tuple[str, Any] | None:
+    """(type, value) of an ssv:Parameter, or None: no value, or one not of its type (reported)."""
     for tname in ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary"):
         v = el.find(f"ssv:{tname}", NS)
         if v is not None:
             text = v.get("value", "")
-            if tname == "Real":
-                return tname, float(text)
-            if tname == "Integer":
-                return tname, int(text)
+            if tname in ("Real", "Integer"):
+                value = number(text, float if tname == "Real" else int, f"{where}: ssv:{tname} value", problems)
+                return None if value is None else (tname, value)
             if tname == "Boolean":
-                return tname, text.strip() in ("true", "1")
+                if text.strip() not in _BOOLEAN:
+                    problems.append(f"{where}: ssv:Boolean value: expected true, false, 1 or 0, got {text!r}")
+                    return None
+                return tname, _BOOLEAN[text.strip()]
             return tname, text
+    problems.append(f"{where}: no value (expected an ssv:Real, Integer, Boolean, String or Enumeration element)")
     return None
 
 
@@ -93,7 +110,7 @@ def _parameter_sets(element: ET.Element, base: Path, where: str, problems: list[
                 continue
             try:
                 sets.append(ET.parse(p).getroot())
-            except ET.ParseError as exc:
+            except (ET.ParseError, LookupError, ValueError) as exc:   # also an unknown declared encoding
                 problems.append(f"{where}: {src}: broken XML ({exc})")
                 continue
         sets += b.findall("ssd:ParameterValues/ssv:ParameterSet", NS)
@@ -102,9 +119,8 @@ def _parameter_sets(element: ET.Element, base: Path, where: str, problems: list[
                 name = par.get("name", "")
                 if prefix and name.startswith(prefix):
                     name = name[len(prefix):]
-                val = _value(par)
+                val = _value(par, f"{where}: parameter {name!r}", problems)
                 if val is None:
-                    problems.append(f"{where}: parameter {name!r} has no value")
                     continue
                 out.append((name, val[0], val[1]))
     return out
@@ -130,17 +146,21 @@ def load_data(path: str | Path, problems: list[str]) -> tuple[dict | None, Path 
     sname = system.get("name", path.stem)
     data: dict[str, Any] = {"title": system.get("description", "") or f"SSP {path.name} (system {sname})"}
     _refuse_structure(system, path, sname, problems)
+    if _duplicate_names(system, path, problems):
+        return None, None       # which of two components a connection or a value means is anybody's guess
     de = root.find("ssd:DefaultExperiment", NS)
     ann = _ann(system, "Simulation")
     data["simulation"] = sim = _simulation(de, ann, path, problems)
-    out = _output(ann)
+    out = _output(ann, path, problems)
     if out:
         data["output"] = out
     comps, itfs, fmu_steps = _components(system, base, path, problems)
     _system_parameters(system, base, path, sname, comps, itfs, problems)
     if "step" not in sim:
-        step = _step_elsewhere(system, de, fmu_steps)
-        if step is not None:
+        step = _step_elsewhere(system, de, fmu_steps, path, problems)
+        if step is False:
+            sim["step"] = None     # reported: another tool's step that is not a number
+        elif step is not None:
             sim["step"] = step
         else:
             sim["step"] = None     # reported here: the scenario parser is not to report it again
@@ -176,7 +196,11 @@ def _open_ssd(path: Path, problems: list[str]) -> tuple[Path | None, ET.Element 
         problems.append(f"{path.name}: {SSD_NAME} does not validate against the SSP 1.0 schema: "
                         + "; ".join(invalid[:5]) + more)
         return None, None
-    return base, ET.fromstring(xml)
+    try:
+        return base, ET.fromstring(xml)
+    except (ET.ParseError, LookupError, ValueError) as exc:   # an encoding lxml reads and ElementTree does not
+        problems.append(f"{path.name}: {SSD_NAME} cannot be read ({exc}): expected UTF-8")
+        return None, None
 
 
 def _refuse_structure(system: ET.Element, path: Path, sname: str, problems: list[str]) -> None:
@@ -187,6 +211,16 @@ def _refuse_structure(system: ET.Element, path: Path, sname: str, problems: list
     for kind in ("SignalDictionaryReference",):
         if system.find(f"ssd:Elements/ssd:{kind}", NS) is not None:
             problems.append(f"{path.name}: ssd:{kind} elements are not supported")
+
+
+def _duplicate_names(system: ET.Element, path: Path, problems: list[str]) -> bool:
+    """Components (or other elements) of one system sharing a name: each such name reported once."""
+    names = [c.get("name") for c in system.findall("ssd:Elements/*", NS)]
+    twice = sorted({n for n in names if names.count(n) > 1 and n is not None})
+    for n in twice:
+        problems.append(f"{path.name}: {names.count(n)} elements of system {system.get('name', '')!r} are named {n!r}: "
+                        f"expected unique names (connections and parameter values name components by them)")
+    return bool(twice)
 
 
 def _simulation(de: ET.Element | None, ann: dict[str, str], path: Path, problems: list[str]) -> dict[str, Any]:
@@ -200,19 +234,22 @@ def _simulation(de: ET.Element | None, ann: dict[str, str], path: Path, problems
         problems.append(f"{path.name}: no stop time: expected <ssd:DefaultExperiment stopTime=...>")
         sim["stop"] = None     # reported here: the scenario parser is not to report it again
     if "step" in ann:
-        sim["step"] = float(ann["step"])
+        sim["step"] = number(ann["step"], float, f"{path.name}: annotation mf:Simulation step", problems)
     if "algorithm" in ann:
         sim["algorithm"] = ann["algorithm"]
     return sim
 
 
-def _output(ann: dict[str, str]) -> dict[str, Any]:
+def _output(ann: dict[str, str], path: Path, problems: list[str]) -> dict[str, Any]:
     """[output] from our annotation on the system ({} when it says nothing)."""
     out: dict[str, Any] = {}
     if ann.get("outputVariables"):
         out["variables"] = ann["outputVariables"].split()
     if "outputInterval" in ann:
-        out["interval"] = int(ann["outputInterval"])
+        interval = number(ann["outputInterval"], int, f"{path.name}: annotation mf:Simulation outputInterval",
+                          problems)
+        if interval is not None:
+            out["interval"] = interval
     return out
 
 
@@ -239,8 +276,9 @@ def _components(system: ET.Element, base: Path, path: Path,
         if interface is not None:
             entry["interface"] = interface
         m = _ann(c, "Component").get("stepMultiple")
+        m = m if m is None else number(m, int, f"{where}: annotation mf:Component stepMultiple", problems)
         if m is not None:
-            entry["step_multiple"] = int(m)
+            entry["step_multiple"] = m
         comps[name] = entry
         if fmu.is_file():
             try:
@@ -299,9 +337,10 @@ def _system_parameters(system: ET.Element, base: Path, path: Path, sname: str, c
         _bind(comps[cname], itfs.get(cname), var, value)
 
 
-def _step_elsewhere(system: ET.Element, de: ET.Element | None, fmu_steps: list[float]) -> float | None:
+def _step_elsewhere(system: ET.Element, de: ET.Element | None, fmu_steps: list[float], path: Path,
+                    problems: list[str]) -> float | None | bool:
     """The base step of an SSP another tool wrote: its own annotation's, else the FMUs' smallest."""
-    other = _foreign_step(system, de)
+    other = _foreign_step(system, de, path, problems)
     if other is not None:
         return other
     return min(fmu_steps) if fmu_steps else None
@@ -341,9 +380,10 @@ def _connection(con: ET.Element, path: Path, itfs: dict[str, Interface], units: 
         entry.update(transform)
     a = _ann(con, "Connection")
     if a.get("delay"):
-        entry["delay"] = int(a["delay"])
-        if "initial" in a:
-            entry["initial"] = float(a["initial"])
+        for key, kind in (("delay", int), ("initial", float)):
+            value = number(a[key], kind, f"{where}: annotation mf:Connection {key}", problems) if key in a else None
+            if value is not None:
+                entry[key] = value
     return entry
 
 
@@ -374,7 +414,9 @@ def _transformation(con: ET.Element, where: str, problems: list[str]) -> dict[st
             if tag.startswith("Boolean"):
                 target = target.strip() in ("true", "1")
             elif tag.startswith("Integer"):
-                target = int(target)
+                target = number(target, int, f"{where}: {tag} MapEntry target", problems)
+                if target is None:
+                    return False
             entries[e.get("source", "").strip()] = target
         if tag.startswith("Boolean"):   # xs:boolean may write 1/0
             entries = {("true" if k in ("true", "1") else "false"): v for k, v in entries.items()}
@@ -449,7 +491,7 @@ def _own_block(path: Path) -> tuple[str | None, str]:
     return name, ""
 
 
-def _foreign_step(system: ET.Element, de: ET.Element | None) -> float | None:
+def _foreign_step(system: ET.Element, de: ET.Element | None, path: Path, problems: list[str]) -> float | None | bool:
     """A fixed step another tool annotated, e.g. OMSimulator's
     ``<oms:SimulationInformation><oms:FixedStepMaster stepSize="..."/>`` (any annotation element
     with a ``stepSize`` attribute, on the system or the DefaultExperiment)."""
@@ -459,10 +501,9 @@ def _foreign_step(system: ET.Element, de: ET.Element | None) -> float | None:
         for a in owner.findall("ssd:Annotations/ssc:Annotation", NS):
             for el in a.iter():
                 if el.get("stepSize"):
-                    try:
-                        return float(el.get("stepSize"))
-                    except ValueError:
-                        return None
+                    step = number(el.get("stepSize"), float, f"{path.name}: annotation {a.get('type')!r}: "
+                                  f"{el.tag.rpartition('}')[2]} stepSize", problems)
+                    return False if step is None else step   # False: reported, not to be guessed instead
     return None
 
 
@@ -477,7 +518,7 @@ def _fmu_default_step(path: Path) -> float | None:
     try:
         with zipfile.ZipFile(path) as z:
             de = ET.fromstring(z.read("modelDescription.xml")).find("DefaultExperiment")
-    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError):
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError, LookupError, ValueError):
         return None
     try:
         return float(de.get("stepSize")) if de is not None and de.get("stepSize") else None

@@ -12,7 +12,9 @@ from orchestration.errors import ScenarioError, UsageError
 from orchestration.fmi.logs import DEFAULT_LEVEL, check_level
 from orchestration.master.execution import RunResult, execute, horizon
 from orchestration.master.scenario import Scenario, grid_problems, load_raw, tick_count
+from orchestration.files import folder_lock
 from orchestration.master.checks import output_dir_problems  # callers import the --out check from here too
+from orchestration.master.checks import run_output_problems
 from orchestration.master.structure import SystemStructure, load_interfaces, resolve, variable_step_problems
 from orchestration.paths import FMU_DIR
 
@@ -74,12 +76,15 @@ def run_structure(st: SystemStructure, stop: float | None = None, out_dir: str |
     check_level(log)
     problems = stop_problems(st, stop) if stop is not None else []
     if out_dir is not None:
-        problems += output_dir_problems(Path(out_dir), "--out")
+        problems += output_dir_problems(Path(out_dir), "--out") or run_output_problems(Path(out_dir), st)
     if problems:
         raise ScenarioError(problems, str(st.scenario.source))
     _t_stop, n = horizon(st, stop)
-    return execute(st, Path(out_dir) if out_dir is not None else None, progress, stop, profile, ticks=n,
-                   timeout=timeout, timeout_from=timeout_from, log=log)
+    if out_dir is None:
+        return execute(st, None, progress, stop, profile, ticks=n, timeout=timeout, timeout_from=timeout_from, log=log)
+    with folder_lock(out_dir):   # before anything is written; execute takes it again (re-entrant)
+        return execute(st, Path(out_dir), progress, stop, profile, ticks=n, timeout=timeout,
+                       timeout_from=timeout_from, log=log)
 
 
 def stop_problems(st: SystemStructure, stop: float, *, later: bool = False) -> list[str]:

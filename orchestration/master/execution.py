@@ -34,6 +34,7 @@ from orchestration.fmi import logs
 from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.instance import open_fmu
 from orchestration.master import isolated
+from orchestration.files import folder_lock, partial_name
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master import cloop
 from orchestration.master.initialisation import initialise
@@ -465,15 +466,25 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     ``log``: ``--log``, what the FMUs' log messages print on stderr and which categories they
     are given (``error``, ``warning``, ``info``, ``debug``; orchestration/fmi/logs.py).
     """
-    scen = st.scenario
     logs.check_level(log)
     t_stop, n_ticks = horizon(st, stop)
     n_ticks = n_ticks if ticks is None else int(ticks)
-    csv_path = npz_path = None
+    if out_dir is None:
+        return _execute(st, None, progress, t_stop, n_ticks, profile, timeout, observers, loader, timeout_from, log)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with folder_lock(out_dir):   # one run per output folder at a time (re-entrant: run_structure holds it too)
+        return _execute(st, out_dir, progress, t_stop, n_ticks, profile, timeout, observers, loader, timeout_from,
+                        log)
+
+
+def _execute(st: SystemStructure, out_dir: Path | None, progress: bool | None, t_stop: float, n_ticks: int,
+             profile: bool, timeout: float | None, observers: Sequence[Observer],
+             loader: FmuLoader | None, timeout_from: float | None, log: str) -> RunResult:
+    scen = st.scenario
+    csv_path = None
     if out_dir is not None:
-        out_dir = Path(out_dir)
-        out_dir.mkdir(parents=True, exist_ok=True)
-        csv_path, npz_path = out_dir / f"{scen.source.stem}.csv", out_dir / f"{scen.source.stem}.npz"
+        csv_path = out_dir / f"{scen.source.stem}.csv"
     rec = Recorder(st.column_names(), csv_path, scen.output_interval)
     prof = Profiler() if profile else None
     watch: list[Observer] = [rec, InterruptGuard()]
@@ -487,7 +498,8 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     run = Execution(st, n_ticks, t_stop, watch + list(observers), loader, log)
     runs.append(run)
     record = run_status()
-    record.note(csv=str(csv_path or ""))
+    # The supervisor appends rescued rows to, and names, the file the rows are in now: the partial one.
+    record.note(csv=str(rec.csv_path or ""))
     record.recording(rec.interval, scen.start, scen.step)
     # A supervisor's request to end a run stuck in an FMU (a second Ctrl-C or SIGTERM): the rows
     # so far to disk, the reason, the exit code of the signal (orchestration/supervise.py).
@@ -496,13 +508,22 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
         end = run.run()
     finally:
         on_rescue(None)
+    if end.error is None:
+        rec.complete()    # the rows become <stem>.csv only now: a file of that name is a whole run
+        record.note(csv=str(rec.csv_path or ""))
     res = RunResult(columns=run.layout.columns, table=rec.table.copy(), units=run.layout.units,
-                    ok=end.error is None, error=end.error, scenario=str(scen.source), csv_path=csv_path,
+                    ok=end.error is None, error=end.error, scenario=str(scen.source), csv_path=rec.csv_path,
                     wall_time=end.wall, steps=end.ticks, sim_time=end.ticks * scen.step,
                     profile=prof.profile if prof else None, setup_time=end.setup, structure=st,
                     terminated=end.terminated, strings=run.string_log, loop=run.loop, loop_note=run.loop_note,
                     loop_callbacks=run.loop_callbacks, log=run.log_summary)
     if out_dir is not None:
+        npz_path = out_dir / f"{scen.source.stem}.npz"
+        if end.error is not None:
+            npz_path = partial_name(npz_path)
+        else:   # an earlier failed run's partial files of this scenario say nothing about this one
+            for stale in (partial_name(npz_path), partial_name(rec.final_csv)):
+                stale.unlink(missing_ok=True)
         rec.write_npz(npz_path)
         res.npz_path = npz_path
         write_json(out_dir / "run.json", _run_info(res, st, t_stop))

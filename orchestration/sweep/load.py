@@ -21,6 +21,7 @@ import numpy as np
 from orchestration import toml_read
 from orchestration.errors import closest, counted
 from orchestration.master.scenario import _check_keys, _inside, load_raw, read_toml, split_ref
+from orchestration.master.toml_read import TomlTooDeep, loads_toml
 from orchestration.paths import FMU_DIR, PROJECT
 from orchestration.sweep.key import code_hash, digest, file_digest, run_key
 from orchestration.sweep.metrics import METRICS, resolve_dotted, vector_names
@@ -81,7 +82,7 @@ def _read_toml(path: Path) -> dict:
     if not path.is_file():
         raise SweepError([f"no such sweep file: {path}"], str(path))
     problems: list[str] = []
-    data = read_toml(path, problems)
+    data = read_toml(path, problems)   # the one TOML reader: depth limit, BOM, duplicate keys, UTF-8
     if data is None:
         raise SweepError(problems, str(path))
     return data
@@ -539,8 +540,8 @@ def is_sweep_file(path: str | Path) -> bool:
     if p.suffix != ".toml" or not p.is_file():
         return False
     try:
-        return isinstance(toml_read.loads(p.read_text(encoding="utf-8-sig")).get("sweep"), dict)
-    except (toml_read.TOMLDecodeError, UnicodeDecodeError, OSError):
+        return isinstance(loads_toml(p.read_text(encoding="utf-8-sig")).get("sweep"), dict)
+    except (toml_read.TOMLDecodeError, TomlTooDeep, UnicodeDecodeError, OSError):
         return False
 
 

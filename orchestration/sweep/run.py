@@ -19,13 +19,14 @@ from typing import Any
 
 from orchestration.errors import EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, UsageError, counted
 from orchestration.fmi.logs import check_level
+from orchestration.files import folder_lock
 from orchestration.master.api import output_dir_problems
 from orchestration.paths import FMU_DIR, PROJECT
 from orchestration.sweep.dispatch import run_on_dask, run_request, run_serially
 from orchestration.sweep.load import load_sweep
 from orchestration.sweep.plots import plot_sweep
 from orchestration.sweep.spec import Run, Sweep
-from orchestration.sweep.store import read_done, reevaluate, store_run, write_index
+from orchestration.sweep.store import StoredRunError, read_done, reevaluate, store_run, write_index
 from orchestration.sweep.summary import format_summary, summarize, write_summary
 
 #: Seconds between rewrites of index.csv while runs come in (it is rewritten at the end anyway).
@@ -78,9 +79,24 @@ def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | Non
     check_level(log)
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
     out = Path(out_dir) if out_dir is not None else PROJECT / "results" / "sweeps" / sw.source.stem
-    problems = output_dir_problems(out, "--out")   # creates the folder; before any runner starts
+    problems = output_dir_problems(out, "--out") or _layout_problems(out)   # creates the folder; before any runner
     if problems:
         raise UsageError("; ".join(problems))
+    with folder_lock(out):   # one sweep per results folder at a time: two would write one index
+        return _sweep_into(out, sw, scheduler, n_workers, progress, limit, retry_failed, plots, isolate, log)
+
+
+def _layout_problems(out: Path) -> list[str]:
+    """The sweep's files must be able to take their names in ``out``: files not folders, folders not files."""
+    files = [n for n in ("index.csv", "summary.csv") if (out / n).is_dir()]
+    folders = [n for n in ("runs", "plots") if (out / n).exists() and not (out / n).is_dir()]
+    return ([f"--out {out}: {n} is a folder there, where the sweep writes a file of that name" for n in files]
+            + [f"--out {out}: {n} is a file there, where the sweep keeps a folder of that name" for n in folders])
+
+
+def _sweep_into(out: Path, sw: Sweep, scheduler: str | None, n_workers: int, progress: bool | None,
+                limit: int | None, retry_failed: bool, plots: bool, isolate: bool = False,
+                log: str = "warning") -> SweepResult:
     t0 = _time.perf_counter()
 
     records, todo, skipped, reevaluated = _take_stock(out, sw, retry_failed)
@@ -135,10 +151,15 @@ def _take_stock(out: Path, sw: Sweep, retry_failed: bool) -> tuple[list[dict], l
         rec = read_done(out, run)
         if rec is not None and (rec["status"] == "ok" or not retry_failed):
             if rec.get("metrics_key") != sw.metrics_key and rec.get("result"):
-                rec = reevaluate(out, sw, run, rec)
-                reevaluated.append(run.index)
+                try:
+                    rec = reevaluate(out, sw, run, rec)
+                except StoredRunError:   # its table is broken (a truncated file): the run is done again
+                    rec = None
+                else:
+                    reevaluated.append(run.index)
             else:
                 skipped.append(run.index)
+        if rec is not None and (rec["status"] == "ok" or not retry_failed):
             records.append(rec)
         else:
             records.append({"run": run.index, "key": run.key, "status": "pending", "metrics": {}, "error": None})

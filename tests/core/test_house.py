@@ -24,6 +24,7 @@ PACKAGE_ORDER = (
      "orchestration.paths",        # PROJECT and FMU_DIR, where the checkout is
      "orchestration.runstatus",    # a run's status record (which call, which tick), shared with a supervisor
      "orchestration.fmubinary"),   # our export library in every FMU (compiled and installed by build)
+    ("orchestration.files",),      # files written whole (temporary + rename), the output folder's lock
     ("orchestration.fmi",),        # everything that touches an FMU file or library
     ("orchestration.formats",),    # readers of other tools' files (SSP, SSD, OSP) -> scenario data
     ("orchestration.master",),     # Scenario -> SystemStructure -> Execution -> Recorder
