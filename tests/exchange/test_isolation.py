@@ -234,7 +234,8 @@ def test_a_second_ctrl_c_ends_a_run_hung_in_an_isolated_fmu(tmp_path, crash_fmu)
     assert time.monotonic() - t0 < 5.0
     assert "interrupted by the user at t = 1 s" in stderr, stderr
     # the header and the rows t = 0 .. 1 s (a tick's row is written before its step)
-    assert len((out / "crash_5_process.csv").read_text().splitlines()) == 12
+    # an interrupted run's rows keep the partial name (orchestration/files.py)
+    assert len((out / "crash_5_process.csv.partial").read_text().splitlines()) == 12
 
 
 def test_a_sweep_with_isolate_records_a_crashing_run_as_failed_and_goes_on(tmp_path, crash_fmu):
