@@ -144,7 +144,9 @@ def build_fmi3(names: list[str], out_dir: Path | None = None, quiet: bool = Fals
     """Build blocks as FMI 3.0 co-simulation FMUs ``<name>_fmi3.fmu`` with pythonfmu3 (optional extra).
 
     Same interface as the FMI 2.0 FMU of each block (``components/fmu/face3.py``). Always rebuilt:
-    these are test and exchange artefacts, not part of ``make fmus``.
+    these are test and exchange artefacts, not part of ``make fmus``. Like ``make fmus`` it puts our
+    FMI 3.0 export library (orchestration/fmubinary/fmi3_export.c) in the place of pythonfmu3's
+    binary when a C compiler is at hand.
     """
     try:
         from pythonfmu3.builder import FmuBuilder
@@ -157,6 +159,8 @@ def build_fmi3(names: list[str], out_dir: Path | None = None, quiet: bool = Fals
     paths = block_paths()
     _known(names, paths)
     import tempfile
+
+    lib = fmubinary.library_for_build(PROJECT / "build", quiet, version=3)
 
     # A private staging folder: several processes (pytest-xdist workers) may build at once.
     build_dir = Path(tempfile.mkdtemp(prefix="fmi3-", dir=PROJECT / "build" if (PROJECT / "build").is_dir() else None))
@@ -176,6 +180,8 @@ def build_fmi3(names: list[str], out_dir: Path | None = None, quiet: bool = Fals
                                        # pythonfmu3 0.3.4 writes "false" unless told (it reuses the
                                        # last common option's value for this one)
                                        canHandleVariableCommunicationStepSize=True)
+            if lib is not None:
+                fmubinary.install(Path(fmu), lib)
             written.append(Path(fmu))
             if not quiet:
                 print(f"  built {fmu} (FMI 3.0)")
