@@ -272,9 +272,11 @@ def fmu_libraries_loaded() -> bool:
 
 
 def has_our_export_library(folder: Path) -> bool:
-    """Does the unzipped PythonFMU FMU in ``folder`` run on our export library
+    """Does the unzipped PythonFMU (or pythonfmu3) FMU in ``folder`` run on our export library
     (orchestration/fmubinary) rather than on PythonFMU's own binary?"""
-    libs = list((Path(folder) / "binaries" / "linux64").glob("*.so"))
+    binaries = Path(folder) / "binaries"
+    # FMI 2.0 keeps them in linux64/, FMI 3.0 in x86_64-linux/ (fmi3_export.c, the pythonfmu3 variants)
+    libs = [*binaries.glob("linux64/*.so"), *binaries.glob("x86_64-linux/*.so")]
     return bool(libs) and all(b"_marine_fmu_export" in lib.read_bytes() for lib in libs)
 
 
@@ -289,10 +291,10 @@ def exit_process(code: int, force: bool = False) -> None:
     PythonFMU's own binary can corrupt the heap while the process exits (a use-after-free in its
     library destructor, docs/fmi-notes.md; seen as "corrupted double-linked list" and SIGABRT
     after a successful run, in our master, in pytest and in a C host), which would turn a success
-    into exit code 134. Our FMUs run on our own export library, which has no such defect: a
-    process that loaded only those (and native FMUs) exits normally, and this returns. Once an
-    FMU with PythonFMU's binary was loaded (a third-party PythonFMU or pythonfmu3 FMU, or ours
-    built without a C compiler), or with ``force``, this runs the atexit handlers, flushes the
+    into exit code 134. Our FMUs, FMI 2.0 and FMI 3.0 (``--fmi3``), run on our own export
+    libraries, which have no such defect: a process that loaded only those (and native FMUs)
+    exits normally, and this returns. Once an FMU with PythonFMU's or pythonfmu3's binary was
+    loaded (a third-party one, or ours built without a C compiler), or with ``force``, this runs the atexit handlers, flushes the
     standard streams and leaves with ``os._exit``.
     """
     if not (force or exit_defect_loaded()):

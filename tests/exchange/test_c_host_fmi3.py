@@ -104,3 +104,24 @@ def test_fmi3_without_a_python_gives_null_and_one_fatal_message(host3, fmi3_unzi
     logs = [ln for ln in r.stdout.splitlines() if ln.startswith("log ")]
     assert len(logs) == 1 and logs[0].startswith("log 4 logStatusFatal: no usable Python found"), logs
     assert "the build's interpreter /nonexistent/bin/python3: not found" in logs[0]
+
+
+def test_a_script_running_fmi3_fmus_needs_no_exit_process_and_simply_ends_with_0(fmi3_dir, fmus_built, tmp_path):
+    import subprocess
+    import sys
+
+    from orchestration.fmi.loader import has_our_export_library
+
+    from .conftest import PROJECT
+    from .test_third_party import _demo_with
+
+    assert has_our_export_library(safe_extract(fmi3_dir / "lag_fmi3.fmu", tmp_path / "x"))
+    scen = _demo_with(tmp_path, fmi3_dir, lag="lag_fmi3.fmu", saturation_1="saturation_1_fmi3.fmu")
+    script = tmp_path / "run.py"
+    script.write_text("import sys\nfrom orchestration import run_scenario\nfrom orchestration.fmi import loader\n"
+                      "r = run_scenario(sys.argv[1], stop=0.5)\nassert r.ok, r.error\n"
+                      "print('ran', len(r.time), 'exit_process needed:', loader.exit_defect_loaded())\n")
+    for _ in range(5):
+        r = subprocess.run([sys.executable, str(script), str(scen)], capture_output=True, text=True,
+                           cwd=PROJECT, timeout=300)
+        assert r.returncode == 0 and "exit_process needed: False" in r.stdout, r.stdout + r.stderr
