@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import traceback
 import types
-from typing import Any, ClassVar
+from typing import Any, Callable, ClassVar
 
 import numpy as np
 
@@ -37,6 +37,7 @@ class FaceCore:
     #: The face module whose files the build hash covers beside the block's (set by each face).
     FACE_MODULE: ClassVar[str] = ""
     _STATUS_ERROR: ClassVar[Any] = None
+    log: Callable[..., None]     # the library's logger, supplied by the face's slave class
     #: Methods called at every step, of which each face class gets a copy of its own: Python
     #: specialises an attribute access for the one class it meets at that place in the code, so
     #: the seven faces of an AUV run sharing one copy made every ``self._...`` in them a generic
@@ -146,7 +147,7 @@ class FaceCore:
             yl = y.tolist()
             if len(yl) != self._ny:
                 raise ValueError(f"outputs() returned {len(yl)} values, expected {self._ny}")
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: logged, never raised into the library
             self._guard("outputs failed", exc)
             return None
         self._ylist = yl
@@ -167,7 +168,7 @@ class FaceCore:
             return False
         try:
             self._model.advance(current_time, step_size, self._u)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: logged, never raised into the library
             self._t = current_time
             self._guard("doStep failed", exc)
             return False
@@ -195,5 +196,5 @@ class FaceCore:
             self._u[:] = state["u"]
             self._t = state["t"]
             self._y_valid = False
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: logged, never raised into the library
             self._guard("setFMUstate failed", exc)

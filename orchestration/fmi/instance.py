@@ -13,7 +13,7 @@ crash the process).
 from __future__ import annotations
 
 import ctypes
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
@@ -36,6 +36,12 @@ class FmuInstance(ComponentAdapter):
 
     prefix = "fmi2"
     fmi3 = False
+    # Set by a subclass's _open: FMPy's wrapper and its key in the loader, the FMI function table
+    # (name -> function) and the instance pointer.
+    fmu: Any
+    _wrapper_key: Any
+    _f: dict[str, Any]
+    c: Any
 
     def __init__(self, cs, loader: FmuLoader):
         self.name = cs.name
@@ -143,7 +149,7 @@ class Fmu2Instance(FmuInstance):
         self._mark("fmi2Instantiate", t0)
         try:
             self.fmu.instantiate(callbacks=cb, loggingOn=True)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - FMPy's instantiate raises bare Exception
             raise SimulationError(self.name, t0, f"instantiation failed: {sink.last_error() or exc}") from None
         self.instantiated = True
         self.c = self.fmu.component
@@ -211,7 +217,7 @@ class Fmu1Instance(Fmu2Instance):
         self._mark("fmiInstantiateSlave", t0)
         try:
             self.fmu.instantiate(functions=cb, loggingOn=True)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - FMPy's instantiate raises bare Exception
             raise SimulationError(self.name, t0, f"instantiation failed: {sink.last_error() or exc}") from None
         if not self.fmu.component:
             raise SimulationError(self.name, t0, f"instantiation failed: {sink.last_error() or 'fmiInstantiateSlave returned NULL'}")
@@ -251,7 +257,7 @@ class Fmu3Instance(FmuInstance):
             # loggingOn: an FMU may drop even its Error-status messages when logging is off, and the
             # message is what the user needs (FMI 3 messages arrive formatted: one callback each).
             self.fmu.instantiate(loggingOn=True, logMessage=logger)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - FMPy's instantiate raises bare Exception
             raise SimulationError(self.name, t0, f"instantiation failed: {sink.last_error() or exc}") from None
         self.instantiated = True
         self.c = self.fmu.component
@@ -320,6 +326,7 @@ def open_fmu(cs, loader: FmuLoader, t0: float, stop: float,
     """Extract and instantiate one component's FMU and enter its initialisation mode (left by
     ``exit_initialization``). The instance is appended to ``opened`` before it is instantiated, so
     one whose initialisation fails is still released."""
+    cls: type[FmuInstance] | type[ModelExchangeInstance]
     if cs.interface == MODEL_EXCHANGE:
         cls = ModelExchangeInstance
     else:

@@ -231,8 +231,7 @@ class FmuLoader:
         """PythonFMU inserts its resources folder at the front of ``sys.path`` at every instantiation
         (defect C); with extractions reused per process, the copies are exact duplicates: keep the
         first of each, so a long sweep's ``sys.path`` stays one entry per FMU file."""
-        seen: set[str] = set()
-        sys.path[:] = [p for p in sys.path if not (p in seen or seen.add(p))]
+        sys.path[:] = list(dict.fromkeys(sys.path))   # the first of each, in order
 
 
 def load_library(cls, component: str, **kwargs):
@@ -249,7 +248,7 @@ def load_library(cls, component: str, **kwargs):
         return cls(**kwargs)
     except (OSError, AttributeError) as exc:
         raise SimulationError(component, 0.0, f"the FMU's library cannot be used: {exc}") from None
-    except Exception as exc:  # noqa: BLE001 - FMPy's own bare Exception, and only that, is its load failure
+    except Exception as exc:  # FMPy's own bare Exception, and only that, is its load failure
         if type(exc) is not Exception:
             raise
         raise SimulationError(component, 0.0, f"the FMU's library cannot be used: {exc}") from None
@@ -305,7 +304,7 @@ def exit_process(code: int, force: bool = False) -> None:
         for stream in (sys.stdout, sys.stderr):
             try:
                 stream.flush()
-            except Exception:  # noqa: BLE001
+            except Exception:  # noqa: BLE001 - exiting: a broken stream must not stop os._exit
                 pass
         os._exit(code)
 

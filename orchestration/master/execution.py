@@ -25,7 +25,7 @@ import sys
 import time as _time
 from math import gcd
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -78,7 +78,7 @@ class _PyComponent(ComponentAdapter):
         self.t = t0
         try:
             self.block = cls(values.params())
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise SimulationError(cs.name, t0, f"invalid parameters: {type(exc).__name__}: {exc}") from exc
         in_pos = {n: i for i, n in enumerate(v.name for v in cs.itf.of("input"))}
         out_pos = {n: i for i, n in enumerate(v.name for v in cs.itf.of("output"))}
@@ -108,7 +108,7 @@ class _PyComponent(ComponentAdapter):
                     # The block's own clock, as an FMU keeps it (previous point + step size): it
                     # can differ from t0 + k*h by an ulp, and FMU and no-FMI runs must agree.
                     y = self.block.outputs(self.t, self.u)
-                except Exception as exc:  # noqa: BLE001
+                except Exception as exc:
                     raise SimulationError(name, t, f"{type(exc).__name__}: {exc}") from exc
                 self._y = y
             ext[lo:hi] = y[a:b] if contiguous else y[pos]
@@ -120,7 +120,7 @@ class _PyComponent(ComponentAdapter):
         def op(t: float, dt: float) -> None:
             try:
                 block.advance(t, dt, u)
-            except Exception as exc:  # noqa: BLE001
+            except Exception as exc:
                 raise SimulationError(name, t, f"{type(exc).__name__}: {exc}") from exc
             self.t = t + dt
             self._y = None
@@ -320,7 +320,7 @@ class Execution:
             self._loop = (ctx, first, rest, recs)
             multirate = any(c.step_multiple > 1 for c in comps)
             spans = span_multirate if multirate else span_single
-            first_ops, rest_ops = (unpacked(o, comps, multirate) for o in (first, rest))
+            first_ops, rest_ops = unpacked(first, comps, multirate), unpacked(rest, comps, multirate)
 
             def span0(k, k_end, max_wall=math.inf):
                 return spans(k, k_end, *first_ops, ctx, _time.perf_counter() + max_wall)
@@ -480,7 +480,7 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
 def _run_info(res: RunResult, st: SystemStructure, t_stop: float) -> dict:
     """What run.json says about a run."""
     scen, error = st.scenario, res.error
-    info = {"scenario": str(scen.source), "mode": "no-fmi" if st.no_fmi else "fmu", "ok": res.ok,
+    info: dict[str, Any] = {"scenario": str(scen.source), "mode": "no-fmi" if st.no_fmi else "fmu", "ok": res.ok,
             "error": None if error is None else {"component": error.component, "time": error.time,
                                                  "variable": error.variable, "message": error.message},
             "start": scen.start, "stop": t_stop, "step": scen.step, "steps_done": res.steps,

@@ -34,7 +34,7 @@ import tempfile
 import threading
 import time as _time
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
@@ -158,7 +158,7 @@ class _Runner:
         self.proc: subprocess.Popen | None = None
         self.count = 0
         self.hello: dict = {}
-        self._err = None
+        self._err: IO[bytes] | None = None
         self._tmp: str | None = None
         self._status = None           # the runner's status record (runstatus.RunStatus), mapped here too
 

@@ -28,7 +28,10 @@ import json
 import math
 import traceback
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
+
+if TYPE_CHECKING:   # imported when the FMU starts (below), not with this module
+    from orchestration.master.execution import Execution
 
 #: The configuration file in the FMU's resources, and the folder of the members' FMUs.
 CONFIG = "subsystem.json"
@@ -116,7 +119,7 @@ class InnerMaster:
         # inputs and parameters until the inner master exists: vr -> value
         self.held = {vr: float(v["start"]) for vr, v in self.variables.items() if v["causality"] != "output"}
         self.failure: str | None = None
-        self.run = None
+        self.run: Execution | None = None
         self.closed = False
         self.k = 0
         self.stale = True
@@ -234,7 +237,7 @@ class InnerMaster:
                 if self.run is not None:
                     self.ext[self.slot[vr]] = value
             self.stale = True
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: reported, never raised into PythonFMU
             self._fail("setReal failed", exc)
 
     def get_real(self, vrs: list[int]) -> list[float]:
@@ -245,7 +248,7 @@ class InnerMaster:
                 self._phase_a()
             ext, slot, held = self.ext, self.slot, self.held
             return [float(ext[slot[vr]]) if vr in slot else held[vr] for vr in vrs]
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: reported, never raised into PythonFMU
             self._fail("getReal failed", exc)
             return [math.nan] * len(vrs)
 
@@ -262,7 +265,7 @@ class InnerMaster:
             for _ in range(n):
                 self._tick()
             return True
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - defect A: reported, never raised into PythonFMU
             self._fail("doStep failed", exc)
             return False
 
@@ -272,5 +275,5 @@ class InnerMaster:
             run, self.run = self.run, None
             try:
                 run.close(self.failure is not None)
-            except Exception as exc:  # noqa: BLE001
+            except Exception as exc:  # noqa: BLE001 - defect A: reported, never raised into PythonFMU
                 self._fail("releasing the members failed", exc)
