@@ -92,6 +92,15 @@ def _swap_first(args) -> tuple[int, Any]:
     return EXIT_OK, rep.structure
 
 
+def _isolate_swapped(st, args) -> None:
+    """``--isolate`` with ``--swap``: the swap report's structure, every FMU in a helper process."""
+    if args.isolate:
+        from orchestration.master.structure import isolate_all
+        problems = isolate_all(st)
+        if problems:
+            raise ScenarioError(problems, args.scenario)
+
+
 def cmd_check(args) -> int:
     from orchestration.master.api import check_scenario, stop_problems
     from orchestration.master.execution import horizon
@@ -103,9 +112,10 @@ def cmd_check(args) -> int:
         code, st = _swap_first(args)
         if code != EXIT_OK:
             return code
+        _isolate_swapped(st, args)
     else:
         st = check_scenario(args.scenario, no_fmi=args.no_fmi, overrides=_parse_sets(args.set), stop=args.stop,
-                            algorithm=args.algorithm, strict=args.strict)
+                            algorithm=args.algorithm, strict=args.strict, isolate=args.isolate)
     scen = st.scenario
     if args.stop is not None:   # checked as `run --stop` checks it, so check passes what run accepts
         problems = stop_problems(st, args.stop)
@@ -137,13 +147,14 @@ def cmd_run(args) -> int:
         code, st = _swap_first(args)   # the same diff as `check --swap`; an unsafe swap never runs
         if code != EXIT_OK:
             return code
+        _isolate_swapped(st, args)
         res = run_structure(st, stop=args.stop, out_dir=out, progress=progress, profile=args.profile,
-                            timeout=args.timeout, timeout_from=STARTED)
+                            timeout=args.timeout, timeout_from=STARTED, log=args.log)
     else:
         res = run_scenario(scen_path, no_fmi=args.no_fmi, stop=args.stop, out_dir=out,
                            overrides=_parse_sets(args.set), progress=progress, profile=args.profile,
                            timeout=args.timeout, algorithm=args.algorithm, strict=args.strict,
-                           timeout_from=STARTED)
+                           timeout_from=STARTED, isolate=args.isolate, log=args.log)
     mode = "no-FMI" if args.no_fmi else "FMU"
     if res.profile:
         from orchestration.master.profiling import format_comparison, format_profile, write_profile
@@ -151,7 +162,8 @@ def cmd_run(args) -> int:
             # --profile --no-fmi: time the FMU run too (results are the no-FMI run's) and show,
             # per block, what the FMI boundary costs: FMU time minus no-FMI time.
             fmu = run_scenario(scen_path, no_fmi=False, stop=args.stop, out_dir=None, overrides=_parse_sets(args.set),
-                               progress=False, profile=True, swaps=swaps, algorithm=args.algorithm, strict=args.strict)
+                               progress=False, profile=True, swaps=swaps, algorithm=args.algorithm, strict=args.strict,
+                               log=args.log)
             if not fmu.ok:
                 print(format_profile(res.profile, "no-FMI run, microseconds per base step"))
                 print(f"error: the FMU run for the comparison failed: {fmu.error}", file=sys.stderr)
@@ -378,6 +390,17 @@ def _loading_options(p: argparse.ArgumentParser) -> None:
                    help="replace the scenario's algorithm (an OSP configuration runs as libcosim: jacobi)")
     p.add_argument("--strict", action="store_true",
                    help="refuse an FMU whose model description does not conform to the standard (default: a warning)")
+    p.add_argument("--isolate", action="store_true",
+                   help="run every FMU in a helper process of its own (isolation = \"process\"): a crash or hang "
+                        "there is a named error and the rows so far are kept")
+
+
+def _log_option(p: argparse.ArgumentParser) -> None:
+    from orchestration.fmi.logs import DEFAULT_LEVEL, LEVELS
+    p.add_argument("--log", choices=LEVELS, default=DEFAULT_LEVEL,
+                   help="the FMUs' log messages printed on stderr: error, warning and above (default), info "
+                        "(every status), debug (also every log category enabled); run.json keeps the counts "
+                        "and the last messages")
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -405,6 +428,7 @@ def make_parser() -> argparse.ArgumentParser:
                         "call), exit 1, the rows so far kept")
     p.add_argument("--no-plot", action="store_true", help="do not write the overview plot")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    _log_option(p)
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("check", help="validate a scenario against the FMUs' model descriptions (nothing is run)")
@@ -440,7 +464,10 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--limit", type=int, help="run at most N of the pending runs (start again to continue)")
     p.add_argument("--retry-failed", action="store_true", help="run again the runs recorded as failed")
     p.add_argument("--no-plot", action="store_true", help="do not write the metric plots")
+    p.add_argument("--isolate", action="store_true",
+                   help="run every FMU of every run in a helper process of its own (isolation = \"process\")")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    _log_option(p)
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("build", help="build the project's FMUs into fmus/ (as `make fmus`)")

@@ -30,8 +30,10 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from orchestration.errors import EXIT_FAIL, ModelTerminated, RunInterrupted, SimulationError
+from orchestration.fmi import logs
 from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.instance import open_fmu
+from orchestration.master import isolated
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master import cloop
 from orchestration.master.initialisation import initialise
@@ -144,8 +146,10 @@ class Execution:
     simulation failure (see :class:`~orchestration.master.observers.RunEnd`)."""
 
     def __init__(self, st: SystemStructure, n_ticks: int, t_stop: float, observers: Sequence[Observer] = (),
-                 loader: FmuLoader | None = None):
+                 loader: FmuLoader | None = None, log_level: str = logs.DEFAULT_LEVEL):
         self.st, self.n_ticks, self.t_stop = st, int(n_ticks), float(t_stop)
+        self.log_level = logs.check_level(log_level)   # --log: what the FMUs' messages print (fmi/logs.py)
+        self.log_summary: dict | None = None           # after run(): their counts and last messages
         self.t0, self.h = st.scenario.start, st.scenario.step
         self.observers = list(observers)
         self.loader = loader if loader is not None else default_loader()
@@ -158,6 +162,8 @@ class Execution:
         self.loop_note: str | None = None       # why not C
         self.loop_callbacks: str | None = None  # on the C loop: what it calls back in Python, and why
         self.runner: cloop.CTicks | None = None
+        self._helpers: list = []          # the helper processes of isolated components, once started
+        self.group: isolated.Group | None = None   # their steps' group (master/isolated.py)
         # (context, first, rest, recorders) once the ticks start: what an early end needs
         self._loop: tuple[Context, Operations, Operations, list] | None = None
 
@@ -184,13 +190,15 @@ class Execution:
             with np.errstate(over="ignore", invalid="ignore"):
                 self._ticks(first, rest)
         except ModelTerminated as exc:
-            terminated = exc
-            try:
-                self._end_early(exc)
-            except SimulationError as exc2:   # the early end's own tick failed: that is the run's error
-                error = exc2
+            error = isolated.posted_failure(self.group)     # an isolated step before it in phase B failed
+            if error is None:
+                terminated = exc
+                try:
+                    self._end_early(exc)
+                except SimulationError as exc2:   # the early end's own tick failed: that is the run's error
+                    error = exc2
         except SimulationError as exc:
-            error = exc
+            error = isolated.posted_failure(self.group) or exc
         except KeyboardInterrupt:   # a second Ctrl-C, or one where no InterruptGuard could be installed
             error = RunInterrupted(self.t0 + self.at[0] * self.h)
         finally:
@@ -203,6 +211,10 @@ class Execution:
                 if overrides(o, "on_loop_end"):
                     o.on_loop_end()
             self._close(error is not None)
+            if error is None:
+                error = isolated.release_error(self.adapters)
+            sinks = [getattr(a, "log", None) for a in self.adapters]
+            self.log_summary = logs.summary([s for s in sinks if s is not None], self.log_level)
             end = RunEnd(self.at[0], error, t_end - wall0, (loop0 if loop0 is not None else t_end) - wall0,
                          t_end - loop0 if loop0 is not None else 0.0, terminated if error is None else None)
             self._finish(end)
@@ -220,15 +232,20 @@ class Execution:
 
     def _open(self) -> None:
         t0, stop = self.t0, self.t_stop
+        helpers = isolated.start_helpers(self.st.components, t0, stop, self._helpers,
+                                         isolated.run_deadline(self.observers))
         for cs in self.st.components:
             if self.st.no_fmi and cs.itf.fmi_version == "python":   # FMUs too: a subsystem FMU's inner master
                 self.adapters.append(_PyComponent(cs, t0, stop))
+            elif cs.name in helpers:    # its FMU in a helper process (master/isolated.py)
+                self.adapters.append(helpers[cs.name])
+                helpers[cs.name].open(t0, stop)
             else:
-                open_fmu(cs, self.loader, t0, stop, self.adapters)
+                open_fmu(cs, self.loader, t0, stop, self.adapters, self.log_level)
         initialise(self.st, self.layout, self.adapters, t0)
 
     def _close(self, failed: bool) -> None:
-        for a in self.adapters:
+        for a in self.adapters + [h for h in self._helpers if h not in self.adapters]:
             try:
                 a.close(failed)
             except Exception:  # noqa: BLE001 - releasing must not hide the run's own error
@@ -246,7 +263,16 @@ class Execution:
         """The operations of tick 0 and of every later tick (they differ only where a delayed
         edge reads its initial value at tick 0), as the call paths built them."""
         first = self._build(True)
-        return first, (self._build(False) if self.layout.has_delayed else first)
+        rest = self._build(False) if self.layout.has_delayed else first
+        members: list[tuple[isolated.IsolatedComponent, int]] = []
+        for ci, setter, step in rest.b:
+            a = self.adapters[ci]
+            if isinstance(a, isolated.IsolatedComponent):   # its step fetches the next gets
+                a.prefetch(rest, ci)
+                members.append((a, self.st.components[ci].step_multiple))
+        # their steps are posted without waiting and waited for together (master/isolated.py)
+        self.group = isolated.link_group(members, self.t0, self.h)
+        return first, rest
 
     def _instrumented(self, first: Operations, rest: Operations) -> tuple[Operations, Operations]:
         """The operations as the observers that wrap them (the profiler) make them: the Python loop's."""
@@ -386,7 +412,9 @@ class Execution:
         ops, t = (first if k == 0 else rest), self.t0 + k * h
         stopper = names.index(exc.component)
         order = [ci for ci, _setter, _step in ops.b]
-        for ci, setter, step in ops.b[order.index(stopper) + 1:]:
+        # an isolated component's request is learnt where the posted steps are waited for
+        stopped_in = names.index(getattr(exc, "stopped_in", exc.component))
+        for ci, setter, step in ops.b[order.index(stopped_in) + 1:]:
             m = comps[ci].step_multiple
             if k % m == 0:
                 if setter is not None:
@@ -423,7 +451,8 @@ def horizon(st: SystemStructure, stop: float | None = None) -> tuple[float, int]
 def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | None = None,
             stop: float | None = None, profile: bool = False, *, ticks: int | None = None,
             timeout: float | None = None, observers: Sequence[Observer] = (),
-            loader: FmuLoader | None = None, timeout_from: float | None = None) -> RunResult:
+            loader: FmuLoader | None = None, timeout_from: float | None = None,
+            log: str = logs.DEFAULT_LEVEL) -> RunResult:
     """Run the structure with a recorder and a Ctrl-C guard (and, as asked, a profiler, a progress
     bar, a time budget and more ``observers``); never raises for a simulation failure (see
     ``RunResult.ok``; Ctrl-C gives a RunInterrupted error, the budget a RunTimeout).
@@ -433,8 +462,11 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     ``timeout``: wall-clock budget in seconds; a run stuck inside an FMU call past it (and a grace
     period) ends the process with exit code 1 after flushing the recorded rows (see TimeBudget);
     ``timeout_from``: the ``time.monotonic()`` it counts from (default: the start of the run).
+    ``log``: ``--log``, what the FMUs' log messages print on stderr and which categories they
+    are given (``error``, ``warning``, ``info``, ``debug``; orchestration/fmi/logs.py).
     """
     scen = st.scenario
+    logs.check_level(log)
     t_stop, n_ticks = horizon(st, stop)
     n_ticks = n_ticks if ticks is None else int(ticks)
     csv_path = npz_path = None
@@ -452,7 +484,7 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     runs: list[Execution] = []
     if timeout is not None:
         watch.append(TimeBudget(timeout, lambda error: _abort(error, rec, runs), start=timeout_from))
-    run = Execution(st, n_ticks, t_stop, watch + list(observers), loader)
+    run = Execution(st, n_ticks, t_stop, watch + list(observers), loader, log)
     runs.append(run)
     record = run_status()
     record.note(csv=str(csv_path or ""))
@@ -469,7 +501,7 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
                     wall_time=end.wall, steps=end.ticks, sim_time=end.ticks * scen.step,
                     profile=prof.profile if prof else None, setup_time=end.setup, structure=st,
                     terminated=end.terminated, strings=run.string_log, loop=run.loop, loop_note=run.loop_note,
-                    loop_callbacks=run.loop_callbacks)
+                    loop_callbacks=run.loop_callbacks, log=run.log_summary)
     if out_dir is not None:
         rec.write_npz(npz_path)
         res.npz_path = npz_path
@@ -497,6 +529,8 @@ def _run_info(res: RunResult, st: SystemStructure, t_stop: float) -> dict:
                               "note": res.termination_note}
     if res.profile:
         info["profile_s_per_step"] = res.profile
+    if res.log is not None:
+        info["log"] = res.log
     return info
 
 

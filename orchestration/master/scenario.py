@@ -5,7 +5,8 @@ A scenario is one closed loop, declared (never programmed)::
     [simulation]  start, stop, step, algorithm ("gauss-seidel" | "jacobi"), needs_state = false
     [components.NAME]  fmu = "registry_name" | "path/to/file.fmu", step_multiple = 1, needs_state = false,
                        interface = "co-simulation" | "model-exchange", feedthrough = {y = ["u"]},
-                       solver = "cvode" | "euler", tolerance = 1e-6, max_step = (s)   (model exchange)
+                       solver = "cvode" | "euler", tolerance = 1e-6, max_step = (s)   (model exchange),
+                       isolation = "none" | "process"   (its FMU in a helper process: master/isolated.py)
     [components.NAME.parameters]  name = value | [values]
     [components.NAME.inputs]      name = value | [values]   (fixed values of unconnected inputs)
     [[connections]]  from = "comp.var", to = "comp.var", delay = 0 | 1, initial = value | [values],
@@ -27,6 +28,7 @@ from typing import Any
 
 from orchestration import toml_read
 from orchestration.errors import ScenarioError, closest
+from orchestration.fmi.channel import parse_isolation
 from orchestration.fmi.describe import INTERFACES, InterfaceKind
 from orchestration.master.kinds import ALGORITHMS, Algorithm
 from orchestration.master.transforms import parse_spec
@@ -42,7 +44,7 @@ _REF = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z_][A-Za-z0-9_.]*(\[\s*[0-
 TOP_KEYS = ("simulation", "components", "connections", "output", "title", "description")
 SIM_KEYS = ("start", "stop", "step", "algorithm", "needs_state")
 COMP_KEYS = ("fmu", "step_multiple", "parameters", "inputs", "description", "needs_state",
-             "interface", "solver", "tolerance", "max_step", "max_events", "feedthrough")
+             "interface", "solver", "tolerance", "max_step", "max_events", "feedthrough", "isolation")
 SOLVER_KEYS = ("solver", "tolerance", "max_step", "max_events")   # how a model-exchange component is integrated
 CONN_KEYS = ("from", "to", "delay", "initial", "factor", "offset", "map")
 OUT_KEYS = ("variables", "interval", "plot")
@@ -63,6 +65,7 @@ class Component:
     solver: dict[str, Any] = field(default_factory=dict)   # the SOLVER_KEYS given (model exchange)
     block_hint: str = ""          # why an FMU that looks like one of this project's blocks is not taken as one
     feedthrough: dict[str, list[str]] = field(default_factory=dict)   # output -> inputs it depends on directly
+    isolation: str = "none"       # "process": its FMU runs in a helper process (run --isolate: every one)
 
 
 @dataclass
@@ -348,7 +351,7 @@ def _parse_component(name: str, c: Any, scen_dir: Path, fmu_dir: Path, trusted: 
     needs = _flag(c, where, problems)
     interface, solver = _parse_integration(c, where, problems)
     return Component(name, c.get("fmu", ""), path, reg, m, params, inputs, needs, tuple(refused), interface, solver,
-                     feedthrough=_parse_feedthrough(c, where, problems))
+                     feedthrough=_parse_feedthrough(c, where, problems), isolation=parse_isolation(c, where, problems))
 
 
 def _parse_feedthrough(c: dict, where: str, problems: list[str]) -> dict[str, list[str]]:
