@@ -327,15 +327,18 @@ def test_a_run_over_the_timeout_is_killed_and_the_next_runs_in_a_fresh_runner(fm
     sweep = """
 [sweep]
 scenario = "loop.toml"
-timeout = 8.0          # s; the long run needs about a minute; the short one (FMU load + 0.3 s)
+timeout = 8.0          # s; the long run needs minutes (20 M steps); the short one (FMU load + 0.3 s)
                        # must fit with room on a loaded 2-core machine
 runs_per_process = 5
 [parameters]
-stop = { values = [1000.0, 0.3] }
+stop = { values = [20000.0, 0.3] }
 [metrics]
 y_final = { fn = "final", signal = "plant.y" }
 """
-    res = run_sweep(_write(tmp_path, sweep), workers=1, out_dir=tmp_path / "out", progress=False)
+    path = _write(tmp_path, sweep)
+    # 20 M steps: our own export library runs the 1 M of stop = 1000 s within the 8 s on a quiet machine
+    (tmp_path / "loop.toml").write_text(LOOP.replace("stop = 1000.0", "stop = 20000.0"), encoding="utf-8")
+    res = run_sweep(path, workers=1, out_dir=tmp_path / "out", progress=False)
     assert [r["status"] for r in res.records] == ["timeout", "ok"]
     # the runner's status record says what it was doing (issue 24)
     assert re.search(r"no answer from the runner process after 8 s \(running; (src|fault|plant) in fmi2\w+ at "
