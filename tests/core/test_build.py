@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import fcntl
 import zipfile
+from pathlib import Path
 
 import components.provenance as provenance
 from orchestration.build import build
@@ -74,7 +75,11 @@ def test_every_built_fmu_runs_on_our_export_library_with_the_building_interprete
         fmu = fmus_built / f"{name}.fmu"
         assert fmubinary.installed(fmu, lib), name
         with zipfile.ZipFile(fmu) as z:
-            assert z.read(fmubinary.PYTHON_FILE).decode().strip() == sys.executable
+            recorded = Path(z.read(fmubinary.PYTHON_FILE).decode().strip())
+            # the interpreter that built fmus/: this one, or another venv of this checkout whose
+            # build the FMUs are shared from (`make test-oldest` and `make test-matrix` share fmus/)
+            assert recorded == Path(sys.executable) or recorded.parent.parent.parent == PROJECT, recorded
+            assert os.access(recorded, os.X_OK), recorded
             assert z.getinfo(f"binaries/linux64/{name}.so").external_attr >> 16 == 0o755
 
 
