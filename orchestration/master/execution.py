@@ -40,6 +40,7 @@ from orchestration.master import cloop
 from orchestration.master.initialisation import initialise
 from orchestration.master.kinds import LoopKind
 from orchestration.master.layout import ValueLayout
+from orchestration.master.loopexec import LoopStats, solving
 from orchestration.master.observers import (InterruptGuard, Observer, Operations, Progress, RunEnd, RunInfo,
                                             TimeBudget, overrides)
 from orchestration.master.profiling import Profiler
@@ -165,6 +166,7 @@ class Execution:
         self.runner: cloop.CTicks | None = None
         self._helpers: list = []          # the helper processes of isolated components, once started
         self.group: isolated.Group | None = None   # their steps' group (master/isolated.py)
+        self.loop_stats = LoopStats()     # the algebraic loops' solves (master/loopexec.py)
         # (context, first, rest, recorders) once the ticks start: what an early end needs
         self._loop: tuple[Context, Operations, Operations, list] | None = None
 
@@ -243,7 +245,7 @@ class Execution:
                 helpers[cs.name].open(t0, stop)
             else:
                 open_fmu(cs, self.loader, t0, stop, self.adapters, self.log_level)
-        initialise(self.st, self.layout, self.adapters, t0)
+        initialise(self.st, self.layout, self.adapters, t0, self.loop_stats)
 
     def _close(self, failed: bool) -> None:
         for a in self.adapters + [h for h in self._helpers if h not in self.adapters]:
@@ -294,6 +296,11 @@ class Execution:
             else:
                 lo, hi = next(gets)
                 ops.a.append((ci, kind, ad[ci].make_get(names, lay.ext, lo, hi)))
+        if self.st.loops is not None:
+            comps, t0, h = self.st.components, self.t0, self.h
+            ops.a = solving(ops.a, self.st.loops, self.st.loops.span, lay.ext, [lay.pos[t] for t in self.st.loops.tears],
+                            [c.name for c in comps], self.loop_stats, lambda t: round((t - t0) / h),
+                            [comps[ci].step_multiple for ci, _kind, _op in ops.a])
         ops.a += string_transfers(self.st.components, ad) + string_records(self.st, ad, self.string_log)
         for ci, names in self.st.phase_b:
             setter = ad[ci].make_set(names, lay.ext, lay.sources(ci, names, first_tick)) if names else None
@@ -330,6 +337,8 @@ class Execution:
         ctx = Context(t0, h, n, lay.ext, lay.ext[:lay.n_out], lay.nonfinite_error, rec, every, lay.rec_pos,
                        lay.prev_dst if lay.has_delayed else None, lay.prev_src, at)
         self.loop_note = cloop.unsupported(self.observers, self.st.no_fmi)
+        if self.loop_note is None and self.st.loops is not None:
+            self.loop_note = "the algebraic loops are solved at every communication point in Python (master/loopexec.py)"
         if self.loop_note is None:
             self.loop = "c"
             self._loop = (ctx, first, rest, recs)     # what an early end (an FMU's terminate request) needs
@@ -385,6 +394,12 @@ class Execution:
             record(n, t0 + n * h, ctx, recs)
         else:
             last_tick(t0 + n * h, (first_ops if n == 0 else rest_ops)[0], ctx, recs, multirate)
+
+    def coupling_summary(self) -> dict | None:
+        """What run.json says of the coupling solver: the loops' solves (None without loops)."""
+        if self.st.loops is None:
+            return None
+        return {"algebraic_loops": self.loop_stats.summary()}
 
     def deliver_pending(self) -> None:
         """Hand the rows the C loop recorded in the current chunk to the recorders (the time
@@ -516,7 +531,7 @@ def _execute(st: SystemStructure, out_dir: Path | None, progress: bool | None, t
                     wall_time=end.wall, steps=end.ticks, sim_time=end.ticks * scen.step,
                     profile=prof.profile if prof else None, setup_time=end.setup, structure=st,
                     terminated=end.terminated, strings=run.string_log, loop=run.loop, loop_note=run.loop_note,
-                    loop_callbacks=run.loop_callbacks, log=run.log_summary)
+                    loop_callbacks=run.loop_callbacks, log=run.log_summary, coupling=run.coupling_summary())
     if out_dir is not None:
         npz_path = out_dir / f"{scen.source.stem}.npz"
         if end.error is not None:
@@ -552,6 +567,8 @@ def _run_info(res: RunResult, st: SystemStructure, t_stop: float) -> dict:
         info["profile_s_per_step"] = res.profile
     if res.log is not None:
         info["log"] = res.log
+    if res.coupling is not None:
+        info["coupling"] = res.coupling
     return info
 
 

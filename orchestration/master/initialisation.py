@@ -29,26 +29,46 @@ from orchestration.master.structure import SystemStructure
 from orchestration.runstatus import status as run_status
 
 
-def initialise(st: SystemStructure, layout: ValueLayout, adapters: Sequence[ComponentAdapter], t0: float) -> None:
+def initialise(st: SystemStructure, layout: ValueLayout, adapters: Sequence[ComponentAdapter], t0: float,
+               loop_stats=None) -> None:
     """Run initialisation mode's operations on ``adapters`` (one per component, all in
-    initialisation mode), then leave initialisation mode on every one, in component order."""
-    ext = layout.ext
-    record = run_status()
-    for ci, kind, names in st.init_ops:
-        a = adapters[ci]
-        record.at(st.components[ci].name, f"{kind} in initialisation mode", t0)
-        if kind == "set":
-            setter = a.make_set(names, ext, layout.sources(ci, names, True))
-            layout.with_transforms(ci, names, True, setter)(t0)
-            continue
-        got = np.zeros(len(names))
-        a.make_get(names, got, 0, len(names))(t0)
-        bad = np.flatnonzero(~np.isfinite(got))
-        if len(bad):
-            raise SimulationError(st.components[ci].name, t0,
-                                  f"output is {got[bad[0]]} (NaN/Inf) in initialisation mode", names[bad[0]])
-        ext[[layout.pos[(ci, n)] for n in names]] = got
+    initialisation mode), then leave initialisation mode on every one, in component order.
+    Where the structure has algebraic loops, their span of operations is solved
+    (master/loopexec.py; ``loop_stats`` counts the iterations)."""
+    ops = [(ci, kind, _init_op(st, layout, adapters, ci, kind, names, t0)) for ci, kind, names in st.init_ops]
+    if st.loops is not None:
+        from orchestration.master.loopexec import LoopStats, solving
+        ops = solving(ops, st.loops, st.loops.init_span, layout.ext, [layout.pos[t] for t in st.loops.tears],
+                      [c.name for c in st.components], loop_stats if loop_stats is not None else LoopStats())
+    for _ci, _kind, op in ops:
+        op(t0)
     for _ci, _kind, op in string_transfers(st.components, adapters):
         op(t0)
     for a in adapters:
         a.exit_initialization(t0)
+
+
+def _init_op(st: SystemStructure, layout: ValueLayout, adapters: Sequence[ComponentAdapter], ci: int, kind: str,
+             names: list[str], t0: float):
+    """One set or get of initialisation mode, as ``op(t)``."""
+    ext, a, record = layout.ext, adapters[ci], run_status()
+    where = st.components[ci].name
+    if kind == "set":
+        setter = layout.with_transforms(ci, names, True, a.make_set(names, ext, layout.sources(ci, names, True)))
+
+        def set_op(t: float) -> None:
+            record.at(where, "set in initialisation mode", t)
+            setter(t)
+        return set_op
+    got = np.zeros(len(names))
+    getter = a.make_get(names, got, 0, len(names))
+    dst = [layout.pos[(ci, n)] for n in names]
+
+    def get_op(t: float) -> None:
+        record.at(where, "get in initialisation mode", t)
+        getter(t)
+        bad = np.flatnonzero(~np.isfinite(got))
+        if len(bad):
+            raise SimulationError(where, t, f"output is {got[bad[0]]} (NaN/Inf) in initialisation mode", names[bad[0]])
+        ext[dst] = got
+    return get_op

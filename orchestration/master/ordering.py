@@ -55,18 +55,30 @@ def loop_problems(comps: list, deps) -> list[str]:
     return out
 
 
-def find_algebraic_loops(comps: list, deps) -> list[list[tuple[int, str]]]:
+def find_algebraic_loops(comps: list, deps, torn: frozenset = frozenset()) -> list[list[tuple[int, str]]]:
     """Cycles of same-tick dependencies (output -> input -> output ...), one per strongly
-    connected component of the variable-level graph, as lists of (component, variable)."""
+    connected component of the variable-level graph, as lists of (component, variable).
+    ``torn``: outputs whose edges to the inputs they feed are cut (the tear variables)."""
+    graph = _graph(comps, deps, torn)
+    return [_cycle_path(scc, graph) for scc in _sccs(graph)]
+
+
+def _graph(comps: list, deps, torn: frozenset = frozenset()) -> dict[tuple[int, str], list[tuple[int, str]]]:
+    """The variable-level graph: an output -> the inputs it drives at the same tick (none for a
+    torn output), an input -> the outputs of its component that depend on it."""
     graph: dict[tuple[int, str], list[tuple[int, str]]] = {}
     for di, cs in enumerate(comps):
         for iname, src in cs.inputs.items():
-            if src.kind == "output":
+            if src.kind == "output" and (src.comp, src.var) not in torn:
                 graph.setdefault((src.comp, src.var), []).append((di, iname))
         for out in cs.outputs:
             for iname in deps(di, out):
                 graph.setdefault((di, iname), []).append((di, out))
-    # Tarjan's SCC, iterative.
+    return graph
+
+
+def _sccs(graph: dict) -> list[list[tuple[int, str]]]:
+    """The strongly connected sets of ``graph`` that hold a cycle (Tarjan's, iterative)."""
     index: dict = {}
     low: dict = {}
     on: set = set()
@@ -106,8 +118,28 @@ def find_algebraic_loops(comps: list, deps) -> list[list[tuple[int, str]]]:
                     if w == node:
                         break
                 if len(comp) > 1 or node in graph.get(node, ()):
-                    sccs.append(_cycle_path(comp, graph))
+                    sccs.append(comp)
     return sccs
+
+
+def loop_sets(comps: list, deps) -> list[tuple[list[tuple[int, str]], list[tuple[int, str]]]]:
+    """Every algebraic loop as (its variables, its tear outputs): outputs are torn one at a time,
+    the one feeding most of the loop first, until no cycle is left inside the loop."""
+    graph = _graph(comps, deps)
+    out = []
+    for scc in _sccs(graph):
+        members = set(scc)
+        torn: set = set()
+        while True:
+            sub = {n: [m for m in graph.get(n, ()) if m in members] for n in members if n not in torn}
+            left = _sccs(sub)
+            if not left:
+                break
+            outputs = [n for n in left[0] if n[1] in comps[n[0]].outputs and n not in torn
+                       and n[1] not in comps[n[0]].inputs]
+            torn.add(max(sorted(outputs), key=lambda n: len(sub.get(n, ()))))
+        out.append((sorted(members), sorted(torn)))
+    return out
 
 
 def _cycle_path(nodes: list, graph: dict) -> list:
@@ -128,8 +160,13 @@ def _cycle_path(nodes: list, graph: dict) -> list:
     return path + [path[0]]
 
 
-def schedule(comps: list, deps, algorithm: Algorithm) -> tuple[list[PlanOp], list[StepEntry]]:
-    """Phase A (set/get ops in dependency order) and phase B (late sets) of one base tick."""
+def schedule(comps: list, deps, algorithm: Algorithm, torn: frozenset = frozenset(),
+             only: frozenset | None = None) -> tuple[list[PlanOp], list[StepEntry]]:
+    """Phase A (set/get ops in dependency order) and phase B (late sets) of one base tick.
+
+    ``torn``: the tear outputs of the algebraic loops, whose consumers are set from the value the
+    loop solver holds in their place (so they count as available from the start); ``only``: the
+    (component, variable) pairs to order (a loop's, for Jacobi), else every output and input."""
     n = len(comps)
 
     def by_vr(ci: int, names) -> list[str]:
@@ -151,7 +188,8 @@ def schedule(comps: list, deps, algorithm: Algorithm) -> tuple[list[PlanOp], lis
     indeg = [0] * n
     for di, cs in enumerate(comps):
         for iname, src in cs.inputs.items():
-            if src.kind == "output" and iname in cs.feedthrough_inputs and src.comp != di and di not in succ[src.comp]:
+            if (src.kind == "output" and iname in cs.feedthrough_inputs and src.comp != di and di not in succ[src.comp]
+                    and (src.comp, src.var) not in torn):
                 succ[src.comp].add(di)
                 indeg[di] += 1
     order, ready = [], [i for i in range(n) if indeg[i] == 0]
@@ -170,25 +208,31 @@ def schedule(comps: list, deps, algorithm: Algorithm) -> tuple[list[PlanOp], lis
     phase_a = []   # (component, "get" | "set", variables), as in the Jacobi branch
 
     def available(src) -> bool:   # src: a structure.Source
-        return src.kind != "output" or (src.comp, src.var) in got
+        return src.kind != "output" or (src.comp, src.var) in got or (src.comp, src.var) in torn
 
-    remaining = sum(len(c.outputs) for c in comps)
+    def ordered(i: int, v: str) -> bool:
+        return only is None or (i, v) in only
+
+    remaining = sum(1 for i, c in enumerate(comps) for o in c.outputs if ordered(i, o))
     while remaining:
         progress = False
         for i in order:
             cs = comps[i]
-            todo = [o for o in cs.outputs if (i, o) not in got]
+            todo = [o for o in cs.outputs if (i, o) not in got and ordered(i, o)]
             if not todo:
                 continue
-            want = [v for v in cs.inputs if v in cs.feedthrough_inputs and (i, v) not in is_set and available(cs.inputs[v])]
+            want = [v for v in cs.inputs if v in cs.feedthrough_inputs and (i, v) not in is_set and available(cs.inputs[v])
+                    and ordered(i, v)]
             # Delayed and fixed inputs are always set in phase A (their values are known at the start).
-            want += [v for v, s in cs.inputs.items() if s.kind != "output" and (i, v) not in is_set and v not in want]
+            want += [v for v, s in cs.inputs.items() if s.kind != "output" and (i, v) not in is_set and v not in want
+                     and only is None]
             if cs.itf.arrays:
                 want = _whole_arrays(cs, want)
             if want:
                 phase_a.append(PlanOp(i, "set", by_vr(i, want)))
                 is_set.update((i, v) for v in want)
-            ready_out = [o for o in todo if all((i, d) in is_set for d in deps(i, o))]
+            # (an input outside ``only`` holds the value it was last set to)
+            ready_out = [o for o in todo if all((i, d) in is_set or not ordered(i, d) for d in deps(i, o))]
             if ready_out:
                 phase_a.append(PlanOp(i, "get", by_vr(i, ready_out)))
                 got.update((i, o) for o in ready_out)

@@ -41,6 +41,7 @@ class RunResult:
     loop_note: str | None = None             # why not the C loop (None when it ran)
     loop_callbacks: str | None = None        # on the C loop: the operations it calls back in Python, and why
     log: dict | None = None                  # the FMUs' log messages: counts by status, the last kept (fmi/logs.py)
+    coupling: dict | None = None             # the loop solver's counts and the step retries (run.json "coupling")
 
     @property
     def termination_note(self) -> str | None:

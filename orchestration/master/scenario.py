@@ -29,6 +29,7 @@ from typing import Any
 from orchestration.errors import ScenarioError, closest
 from orchestration.fmi.channel import parse_isolation
 from orchestration.fmi.describe import INTERFACES, InterfaceKind
+from orchestration.master.coupling import COUPLING_KEYS, Coupling, extrapolation_order, parse_coupling
 from orchestration.master.kinds import ALGORITHMS, Algorithm
 from orchestration.master.toml_read import read_toml
 from orchestration.master.transforms import parse_spec
@@ -42,11 +43,11 @@ _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _REF = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z_][A-Za-z0-9_.]*(\[\s*[0-9]+(\s*,\s*[0-9]+)*\s*\])?)$")
 
 TOP_KEYS = ("simulation", "components", "connections", "output", "title", "description")
-SIM_KEYS = ("start", "stop", "step", "algorithm", "needs_state")
+SIM_KEYS = ("start", "stop", "step", "algorithm", "needs_state") + COUPLING_KEYS
 COMP_KEYS = ("fmu", "step_multiple", "parameters", "inputs", "description", "needs_state",
              "interface", "solver", "tolerance", "max_step", "max_events", "feedthrough", "isolation")
 SOLVER_KEYS = ("solver", "tolerance", "max_step", "max_events")   # how a model-exchange component is integrated
-CONN_KEYS = ("from", "to", "delay", "initial", "factor", "offset", "map")
+CONN_KEYS = ("from", "to", "delay", "initial", "factor", "offset", "map", "extrapolation")
 OUT_KEYS = ("variables", "interval", "plot")
 
 
@@ -75,6 +76,7 @@ class Connection:
     delay: int = 0
     initial: Any = None
     transform: dict[str, Any] | None = None   # {"factor", "offset"} or {"map"}: see master/transforms.py
+    extrapolation: int | None = None          # Jacobi: its input's extrapolation order (None: [simulation]'s)
 
 
 @dataclass
@@ -96,6 +98,7 @@ class Scenario:
     # connections and outputs are still checked against the FMUs, so one pass lists every problem,
     # but nothing that counts steps is, and the scenario never runs (stop and step are stand-ins).
     timed: bool = True
+    coupling: Coupling = field(default_factory=Coupling)   # [simulation]'s loop, retry, extrapolation keys
 
     def state_needed(self, name: str) -> str | None:
         """Where the scenario declares that component ``name`` needs state save/restore, or None."""
@@ -227,7 +230,7 @@ def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR
     stop = sim.stop if timed else sim.start + step
     return Scenario(source, sim.start, stop, step, sim.algorithm, comps, conns, out.variables,
                     out.interval, str(data.get("title", "")), needs_state=sim.needs_state, plot=out.plot,
-                    timed=timed)
+                    timed=timed, coupling=sim.coupling)
 
 
 @dataclass
@@ -238,6 +241,7 @@ class _Simulation:
     step: float | None = None
     algorithm: Algorithm = "gauss-seidel"
     needs_state: bool = False
+    coupling: Coupling = field(default_factory=Coupling)
 
 
 def _parse_simulation(sim: Any, problems: list[str]) -> _Simulation:
@@ -275,6 +279,7 @@ def _parse_simulation(sim: Any, problems: list[str]) -> _Simulation:
         if out.algorithm not in ALGORITHMS:
             problems.append(f"[simulation].algorithm: expected one of {ALGORITHMS}, got {out.algorithm!r}")
     out.needs_state = _flag(sim, "[simulation]", problems)
+    out.coupling = parse_coupling(sim, problems)
     return out
 
 
@@ -437,7 +442,8 @@ def _parse_connection(i: int, c: Any, problems: list[str]) -> Connection | None:
     if c.get("initial") is not None and delay == 0:
         problems.append(f"{where}: 'initial' only applies to a delayed connection (delay = 1)")
     transform = parse_spec(c, where, problems)
-    return Connection(src.strip(), dst.strip(), delay, initial, transform) if ok else None
+    order = extrapolation_order(c, where, problems, 0) if "extrapolation" in c else None
+    return Connection(src.strip(), dst.strip(), delay, initial, transform, order) if ok else None
 
 
 @dataclass

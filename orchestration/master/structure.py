@@ -30,7 +30,8 @@ from orchestration.master.checks import (block_parameter_problems, fixed_step_no
                                          record_size_problems, stale_build_problem, state_problems,
                                          variable_step_problems)
 from orchestration.master.kinds import Algorithm, PlanOp, SourceKind, StepEntry
-from orchestration.master.ordering import feedthrough, initial_operations, loop_problems, schedule
+from orchestration.master.loops import LoopPlan, coupling_schedule
+from orchestration.master.ordering import feedthrough
 from orchestration.master.recorded import avail as _avail
 from orchestration.master.recorded import plot_problems as _plot_problems
 from orchestration.master.recorded import resolve_recorded as _resolve_recorded
@@ -104,6 +105,7 @@ class SystemStructure:
     init_ops: list[PlanOp]
     notes: list[str] = field(default_factory=list)     # what `check` reports without refusing
     strings: list[tuple[int, str]] = field(default_factory=list)   # String outputs recorded (in run.json)
+    loops: LoopPlan | None = None                      # the algebraic loops solved (master/loops.py)
 
     def index(self, name: str) -> int:
         return [c.name for c in self.components].index(name)
@@ -217,13 +219,12 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     if problems:
         return None
     deps = feedthrough(comps, recorded)
-    if scen.algorithm != "jacobi":   # Jacobi: every input takes the previous step's outputs, no loop can close
-        problems += loop_problems(comps, deps)
-    if problems:
+    plan = coupling_schedule(comps, deps, scen.algorithm, scen.coupling, problems)   # master/loops.py
+    if plan is None:
         return None
-    phase_a, phase_b = schedule(comps, deps, scen.algorithm)
-    init_ops = initial_operations(comps, deps, scen.algorithm, phase_a, phase_b)
-    return SystemStructure(scen, comps, recorded, phase_a, phase_b, scen.algorithm, no_fmi, init_ops, notes, strings)
+    phase_a, phase_b, init_ops, loops = plan
+    return SystemStructure(scen, comps, recorded, phase_a, phase_b, scen.algorithm, no_fmi, init_ops, notes, strings,
+                           loops)
 
 
 def _resolve_interfaces(scen: Scenario, comps: list[CompStructure]) -> None:

@@ -1,0 +1,92 @@
+"""The coupling settings of ``[simulation]``: algebraic loops, step retry, input extrapolation.
+
+    algebraic_loops     = "solve" | "refuse"        default "solve"
+    loop_method         = "newton" | "fixed_point"  default "newton" (fixed point where Newton stalls)
+    loop_tolerance      = 1e-10                      |r_i| <= tol * (1 + |x_i|) on every tear variable
+    loop_max_iterations = 100                        per communication point
+    loop_relaxation     = 1.0                        fixed point: x <- x + w (G(x) - x), 0 < w <= 1
+    step_retry          = false                      a Discard-ed doStep is rolled back and retried
+    min_step            = step / 1024                the smallest retried step
+    extrapolation       = 0                          Jacobi: the default order (0, 1, 2) of every
+                                                     connection; ``extrapolation`` on a connection
+                                                     overrides it
+
+Nothing here imports the rest of the master.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+COUPLING_KEYS = ("algebraic_loops", "loop_method", "loop_tolerance", "loop_max_iterations", "loop_relaxation",
+                 "step_retry", "min_step", "extrapolation")
+LOOP_MODES = ("solve", "refuse")
+LOOP_METHODS = ("newton", "fixed_point")
+EXTRAPOLATION_ORDERS = (0, 1, 2)
+
+
+@dataclass
+class Coupling:
+    algebraic_loops: str = "solve"
+    loop_method: str = "newton"
+    loop_tolerance: float = 1e-10
+    loop_max_iterations: int = 100
+    loop_relaxation: float = 1.0
+    step_retry: bool = False
+    min_step: float | None = None       # None: the base step / 1024
+    extrapolation: int = 0
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(float(v))
+
+
+def parse_coupling(sim: dict, problems: list[str]) -> Coupling:
+    """The COUPLING_KEYS of a [simulation] table (unknown keys are the caller's to report)."""
+    out = Coupling()
+    w = "[simulation]"
+    for key, allowed in (("algebraic_loops", LOOP_MODES), ("loop_method", LOOP_METHODS)):
+        if key in sim:
+            if sim[key] in allowed:
+                setattr(out, key, sim[key])
+            else:
+                problems.append(f"{w}.{key}: expected one of {', '.join(map(repr, allowed))}, got {sim[key]!r}")
+    v = sim.get("loop_tolerance", out.loop_tolerance)
+    if _number(v) and 0 < float(v) < 1:
+        out.loop_tolerance = float(v)
+    else:
+        problems.append(f"{w}.loop_tolerance: expected a number in (0, 1), got {v!r}")
+    v = sim.get("loop_max_iterations", out.loop_max_iterations)
+    if isinstance(v, int) and not isinstance(v, bool) and v >= 1:
+        out.loop_max_iterations = v
+    else:
+        problems.append(f"{w}.loop_max_iterations: expected an integer >= 1, got {v!r}")
+    v = sim.get("loop_relaxation", out.loop_relaxation)
+    if _number(v) and 0 < float(v) <= 1:
+        out.loop_relaxation = float(v)
+    else:
+        problems.append(f"{w}.loop_relaxation: expected a number in (0, 1], got {v!r}")
+    v = sim.get("step_retry", False)
+    if isinstance(v, bool):
+        out.step_retry = v
+    else:
+        problems.append(f"{w}.step_retry: expected true or false, got {v!r}")
+    if "min_step" in sim:
+        v = sim["min_step"]
+        if _number(v) and float(v) > 0:
+            out.min_step = float(v)
+        else:
+            problems.append(f"{w}.min_step: expected a step > 0 s, got {v!r}")
+    out.extrapolation = extrapolation_order(sim, w, problems, 0)
+    return out
+
+
+def extrapolation_order(table: dict, where: str, problems: list[str], default: int) -> int:
+    """``extrapolation`` of a table: 0, 1 or 2 (``default`` when absent)."""
+    v = table.get("extrapolation", default)
+    if isinstance(v, bool) or v not in EXTRAPOLATION_ORDERS:
+        problems.append(f"{where}.extrapolation: expected 0, 1 or 2 (the order of the polynomial through the last "
+                        f"communication points), got {v!r}")
+        return default
+    return int(v)

@@ -1,0 +1,167 @@
+"""The algebraic loops of a system and how the schedule solves them (``[simulation].algebraic_loops``).
+
+A loop is a strongly connected set of the variable-level graph (:mod:`~orchestration.master.ordering`):
+outputs that depend, at the same tick, on inputs driven by each other. Its *tear variables* are
+some of its outputs, chosen so that cutting the edges from them leaves no cycle. The schedule of
+a tick is then built as if the tear outputs were known: their consumers are set from the place
+the value of a tear output is kept. Running the operations between the first one that touches a
+loop and the last one that gets a tear output (the loop's *span*) is one evaluation of
+x -> G(x), the tear values the loop gives back; :mod:`~orchestration.master.loopexec` solves
+G(x) = x there, at initialisation and at every communication point, with
+:mod:`~orchestration.master.loopsolve` (Newton, or relaxed fixed-point iteration).
+
+Gauss-Seidel: the span is part of the usual phase A. Jacobi: phase A starts with the loops'
+own variables ordered as Gauss-Seidel would (the loop is solved at the communication point, its
+other inputs holding what Jacobi gave them at the previous one), then gets every other output.
+
+The sparsity of the Jacobian dG/dx comes from the same graph: G_i depends on x_j only where a
+path of declared dependencies (ModelStructure) leads from tear j to tear i.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from orchestration.master.coupling import Coupling
+from orchestration.master.kinds import PlanOp, StepEntry
+from orchestration.master.ordering import _graph, loop_problems, loop_sets, schedule
+
+
+@dataclass
+class Loop:
+    """One algebraic loop: its components (indices), its variables, its tear outputs."""
+
+    components: list[int]
+    variables: list[tuple[int, str]]
+    tears: list[tuple[int, str]]
+
+
+@dataclass
+class LoopPlan:
+    """Every loop of a structure, the spans of the schedule that evaluate them, the settings."""
+
+    loops: list[Loop]
+    tears: list[tuple[int, str]]             # every loop's tear outputs, loop by loop
+    pattern: np.ndarray                      # tears x tears: dG_i/dx_j may be nonzero
+    span: tuple[int, int]                    # phase A operations [lo, hi) of one evaluation
+    init_span: tuple[int, int]               # the same in the initialisation operations
+    settings: Coupling
+
+    def describe(self, names: list[str]) -> list[str]:
+        """What ``check`` says about each loop and its method."""
+        s = self.settings
+        out = []
+        for lp in self.loops:
+            comps = ", ".join(names[c] for c in lp.components)
+            tears = ", ".join(f"{names[c]}.{v}" for c, v in lp.tears)
+            vars_ = ", ".join(f"{names[c]}.{v}" for c, v in lp.variables)
+            if s.loop_method == "newton":
+                k = [self.tears.index(t) for t in lp.tears]
+                n_fd = len(_groups(self.pattern[np.ix_(k, k)]))
+                how = (f"Newton, Jacobian by finite differences ({n_fd} evaluation{'s' if n_fd > 1 else ''} "
+                       f"per iteration, sparsity from the model structure); relaxed fixed-point iteration "
+                       f"(w = {s.loop_relaxation:g}) where Newton stalls")
+            else:
+                how = f"fixed-point iteration, relaxation w = {s.loop_relaxation:g}"
+            out.append(f"algebraic loop through {comps} (variables {vars_}): solved at every communication point "
+                       f"on tear variable{'s' if len(lp.tears) > 1 else ''} {tears} by {how}; tolerance "
+                       f"{s.loop_tolerance:g}, at most {s.loop_max_iterations} iterations")
+        return out
+
+
+def _groups(pattern: np.ndarray) -> list[list[int]]:
+    from orchestration.master.loopsolve import column_groups
+    return column_groups(pattern)
+
+
+def coupling_schedule(comps: list, deps, algorithm: str, settings: Coupling, problems: list[str]
+                      ) -> tuple[list[PlanOp], list[StepEntry], list[PlanOp], LoopPlan | None] | None:
+    """(phase A, phase B, initialisation operations, the loop plan or None), or None with the
+    problems that refuse the system's loops."""
+    found = loop_sets(comps, deps)
+    if found and settings.algebraic_loops == "refuse":
+        msgs = loop_problems(comps, deps)
+        if algorithm == "jacobi":
+            msgs = [m + " (or algebraic_loops = \"solve\": Jacobi would otherwise close it one step late, which "
+                    "diverges where the loop gain exceeds 1)" for m in msgs]
+        problems += msgs
+        return None
+    if not found:
+        phase_a, phase_b = schedule(comps, deps, algorithm)
+        return phase_a, phase_b, _initial(comps, deps, phase_a, phase_b, algorithm), None
+    unsolvable = _unsolvable(comps, found)
+    if unsolvable:
+        problems += unsolvable
+        return None
+    loops = [Loop(sorted({c for c, _ in vs}), vs, ts) for vs, ts in found]
+    torn = frozenset(t for lp in loops for t in lp.tears)
+    members = frozenset(v for lp in loops for v in lp.variables)
+    gs_a, gs_b = schedule(comps, deps, "gauss-seidel", torn)
+    if algorithm == "jacobi":
+        sub, _ = schedule(comps, deps, "gauss-seidel", torn, only=members)
+        inside = {(op.comp, n) for op in sub if op.kind == "get" for n in op.names}
+        jac_a, phase_b = schedule(comps, deps, "jacobi")
+        rest = [PlanOp(op.comp, "get", [n for n in op.names if (op.comp, n) not in inside]) for op in jac_a]
+        phase_a = list(sub) + [op for op in rest if op.names]
+        span = (0, len(sub))
+    else:
+        phase_a, phase_b = gs_a, gs_b
+        span = _span(phase_a, members, torn)
+    init_ops = list(gs_a) + [PlanOp(i, "set", names) for i, names in gs_b if names]
+    tears = [t for lp in loops for t in lp.tears]
+    plan = LoopPlan(loops, tears, _pattern(comps, deps, tears), span, _span(init_ops, members, torn), settings)
+    return phase_a, phase_b, init_ops, plan
+
+
+def _initial(comps: list, deps, phase_a: list[PlanOp], phase_b: list[StepEntry], algorithm: str) -> list[PlanOp]:
+    """Initialisation without loops: the Gauss-Seidel order, for Jacobi too (ordering.py)."""
+    from orchestration.master.ordering import initial_operations
+    return initial_operations(comps, deps, algorithm, phase_a, phase_b)  # type: ignore[arg-type]
+
+
+def _span(ops: list[PlanOp], members: frozenset, torn: frozenset) -> tuple[int, int]:
+    """[first operation touching a loop variable, last one getting a tear output] + 1."""
+    touch = [k for k, op in enumerate(ops) if any((op.comp, n) in members for n in op.names)]
+    last = [k for k, op in enumerate(ops) if op.kind == "get" and any((op.comp, n) in torn for n in op.names)]
+    return touch[0], last[-1] + 1
+
+
+def _pattern(comps: list, deps, tears: list[tuple[int, str]]) -> np.ndarray:
+    """pattern[i, j]: tear i is reached from tear j through the graph with every tear cut."""
+    graph = _graph(comps, deps, frozenset(tears))
+    full = _graph(comps, deps)
+    pat = np.zeros((len(tears), len(tears)), dtype=bool)
+    index = {t: i for i, t in enumerate(tears)}
+    for j, t in enumerate(tears):
+        seen, todo = set(), list(full.get(t, ()))
+        while todo:
+            n = todo.pop()
+            if n in seen:
+                continue
+            seen.add(n)
+            if n in index:
+                pat[index[n], j] = True
+                continue
+            todo.extend(graph.get(n, ()))
+    return pat
+
+
+def _unsolvable(comps: list, found: list) -> list[str]:
+    """Loops the solver does not take: a member in a helper process (its gets are fetched with
+    its step), or with a step multiple (it is not evaluated at every communication point)."""
+    out = []
+    for variables, _tears in found:
+        members = sorted({c for c, _ in variables})
+        names = ", ".join(comps[c].name for c in members)
+        for c in members:
+            cs = comps[c]
+            if cs.isolation == "process":
+                out.append(f"algebraic loop through {names}: {cs.name} runs in a helper process (isolation = "
+                           f"\"process\"), whose outputs the loop solver cannot re-evaluate; run it in-process, "
+                           f"or break the loop with `delay = 1` on one of its connections")
+            elif cs.step_multiple != 1:
+                out.append(f"algebraic loop through {names}: {cs.name} has step_multiple = {cs.step_multiple}; the "
+                           f"loop solver needs every member at every communication point (step_multiple = 1), or "
+                           f"break the loop with `delay = 1` on one of its connections")
+    return out
