@@ -141,9 +141,6 @@ def cmd_check(args) -> int:
         if kind == "get" and nm not in order:
             order.append(nm)
     print("  evaluation order: " + " -> ".join(order))
-    if st.loops is not None:
-        for line in st.loops.describe([c.name for c in st.components]):
-            print(f"  {line}")
     for note in st.notes:
         print(f"  note: {note}")
     return EXIT_OK

@@ -75,11 +75,15 @@ def _groups(pattern: np.ndarray) -> list[list[int]]:
     return column_groups(pattern)
 
 
-def coupling_schedule(comps: list, deps, algorithm: str, settings: Coupling, problems: list[str]
+def coupling_schedule(comps: list, deps, algorithm: str, settings: Coupling, problems: list[str], notes: list[str]
                       ) -> tuple[list[PlanOp], list[StepEntry], list[PlanOp], LoopPlan | None] | None:
     """(phase A, phase B, initialisation operations, the loop plan or None), or None with the
-    problems that refuse the system's loops."""
+    problems that refuse the system's loops; each loop solved is described in ``notes``."""
     found = loop_sets(comps, deps)
+    if found and algorithm == "jacobi" and not loop_sets(comps, _declared(comps, deps)):
+        # Jacobi closes every loop one step late. A loop that only the assumed dependencies of an
+        # FMU declaring none make (FMI 1.0) runs so, as libcosim runs it: nothing feeds through there.
+        found = []
     if found and settings.algebraic_loops == "refuse":
         msgs = loop_problems(comps, deps)
         if algorithm == "jacobi":
@@ -111,7 +115,15 @@ def coupling_schedule(comps: list, deps, algorithm: str, settings: Coupling, pro
     init_ops = list(gs_a) + [PlanOp(i, "set", names) for i, names in gs_b if names]
     tears = [t for lp in loops for t in lp.tears]
     plan = LoopPlan(loops, tears, _pattern(comps, deps, tears), span, _span(init_ops, members, torn), settings)
+    notes += plan.describe([c.name for c in comps])
     return phase_a, phase_b, init_ops, plan
+
+
+def _declared(comps: list, deps):
+    """``deps`` without the outputs whose FMU declares no dependencies (taken to depend on every input)."""
+    def declared(ci: int, out: str) -> tuple[str, ...]:
+        return () if comps[ci].itf.output_deps.get(out) is None else deps(ci, out)
+    return declared
 
 
 def _initial(comps: list, deps, phase_a: list[PlanOp], phase_b: list[StepEntry], algorithm: str) -> list[PlanOp]:
@@ -149,7 +161,8 @@ def _pattern(comps: list, deps, tears: list[tuple[int, str]]) -> np.ndarray:
 
 def _unsolvable(comps: list, found: list) -> list[str]:
     """Loops the solver does not take: a member in a helper process (its gets are fetched with
-    its step), or with a step multiple (it is not evaluated at every communication point)."""
+    its step, so its outputs cannot be re-evaluated). A member with a step multiple takes part
+    at the ticks it steps at and holds its outputs in between (its operations do not run then)."""
     out = []
     for variables, _tears in found:
         members = sorted({c for c, _ in variables})
@@ -160,8 +173,4 @@ def _unsolvable(comps: list, found: list) -> list[str]:
                 out.append(f"algebraic loop through {names}: {cs.name} runs in a helper process (isolation = "
                            f"\"process\"), whose outputs the loop solver cannot re-evaluate; run it in-process, "
                            f"or break the loop with `delay = 1` on one of its connections")
-            elif cs.step_multiple != 1:
-                out.append(f"algebraic loop through {names}: {cs.name} has step_multiple = {cs.step_multiple}; the "
-                           f"loop solver needs every member at every communication point (step_multiple = 1), or "
-                           f"break the loop with `delay = 1` on one of its connections")
     return out

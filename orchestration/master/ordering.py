@@ -162,11 +162,8 @@ def _cycle_path(nodes: list, graph: dict) -> list:
 
 def schedule(comps: list, deps, algorithm: Algorithm, torn: frozenset = frozenset(),
              only: frozenset | None = None) -> tuple[list[PlanOp], list[StepEntry]]:
-    """Phase A (set/get ops in dependency order) and phase B (late sets) of one base tick.
-
-    ``torn``: the tear outputs of the algebraic loops, whose consumers are set from the value the
-    loop solver holds in their place (so they count as available from the start); ``only``: the
-    (component, variable) pairs to order (a loop's, for Jacobi), else every output and input."""
+    """Phase A (set/get ops in dependency order) and phase B (late sets) of one base tick;
+    ``torn`` and ``only``: see master/loops.py (the loops' tear outputs count as available)."""
     n = len(comps)
 
     def by_vr(ci: int, names) -> list[str]:
@@ -210,9 +207,8 @@ def schedule(comps: list, deps, algorithm: Algorithm, torn: frozenset = frozense
     def available(src) -> bool:   # src: a structure.Source
         return src.kind != "output" or (src.comp, src.var) in got or (src.comp, src.var) in torn
 
-    def ordered(i: int, v: str) -> bool:
+    def ordered(i: int, v: str) -> bool:   # an input outside ``only`` holds its last value
         return only is None or (i, v) in only
-
     remaining = sum(1 for i, c in enumerate(comps) for o in c.outputs if ordered(i, o))
     while remaining:
         progress = False
@@ -231,7 +227,6 @@ def schedule(comps: list, deps, algorithm: Algorithm, torn: frozenset = frozense
             if want:
                 phase_a.append(PlanOp(i, "set", by_vr(i, want)))
                 is_set.update((i, v) for v in want)
-            # (an input outside ``only`` holds the value it was last set to)
             ready_out = [o for o in todo if all((i, d) in is_set or not ordered(i, d) for d in deps(i, o))]
             if ready_out:
                 phase_a.append(PlanOp(i, "get", by_vr(i, ready_out)))

@@ -219,7 +219,7 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     if problems:
         return None
     deps = feedthrough(comps, recorded)
-    plan = coupling_schedule(comps, deps, scen.algorithm, scen.coupling, problems)   # master/loops.py
+    plan = coupling_schedule(comps, deps, scen.algorithm, scen.coupling, problems, notes)   # master/loops.py
     if plan is None:
         return None
     phase_a, phase_b, init_ops, loops = plan

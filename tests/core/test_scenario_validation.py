@@ -196,10 +196,12 @@ def test_a_simulation_table_without_stop_or_step_still_checks_the_rest(tmp_path,
 def test_algebraic_loop_is_named_and_a_delay_breaks_it(tmp_path):
     d = scenario({"a": "gain", "b": {"fmu": "sum", "inputs": {"u2": 1.0}}},
                  [("a.y", "b.u1"), ("b.y", "a.u")], stop=1.0, step=0.1)
+    assert check(tmp_path, d).loops is not None      # solved by default (issue 25)
+    d["simulation"]["algebraic_loops"] = "refuse"
     msg = problems(tmp_path, d)
     assert "algebraic loop through a, b" in msg and "delay = 1" in msg
     d["connections"][1].update(delay=1, initial=0.0)
-    check(tmp_path, d)
+    assert check(tmp_path, d).loops is None
 
 
 def test_plant_controller_pair_is_not_a_false_loop(tmp_path):

@@ -50,8 +50,16 @@ def test_an_fmi1_lag_beside_fmi3_and_fmi2_blocks_equals_the_shipped_run(fmi3_dir
 
 def test_without_its_feedthrough_the_fmi1_lag_makes_a_false_loop_and_check_says_why(fmi3_dir, tmp_path, fmus_built):
     scen = _demo(tmp_path, fmi3_dir, feedthrough=False)
+    refuse = scen.with_name("refuse.toml")
+    refuse.write_text(scen.read_text().replace("step = 0.001", 'step = 0.001\nalgebraic_loops = "refuse"', 1))
     with pytest.raises(ScenarioError, match=r"algebraic loop through .*plant.*plant\.u -> plant\.y"):
-        check_scenario(scen)
+        check_scenario(refuse)
+    # solved (the default, issue 25): the false loop converges at once to the run that declares it state-only
+    tight = scen.with_name("tight.toml")   # |G(x) - x| <= tol (1 + |x|) on the tear variable, values ~4 here
+    tight.write_text(scen.read_text().replace("step = 0.001", 'step = 0.001\nloop_tolerance = 1e-14', 1))
+    solved = run_scenario(tight)
+    assert solved.ok, solved.error
+    np.testing.assert_allclose(solved.table, run_scenario(DEMO).table, rtol=0, atol=1e-12)
     jac = scen.with_name("jacobi.toml")
     jac.write_text(scen.read_text().replace("step = 0.001", 'step = 0.001\nalgorithm = "jacobi"', 1))
     st = check_scenario(jac)             # Jacobi: no loop can close; the note stays

@@ -83,8 +83,11 @@ def test_the_osp_test_system_runs_in_our_master_as_in_libcosim(osp_dir, tmp_path
 
 
 def test_gauss_seidel_by_option_meets_the_fmi1_false_loop(osp_dir):
-    with pytest.raises(ScenarioError, match="algebraic loop through vessel_body, speed_ctrl"):
-        check_scenario(osp_dir / "OspSystemStructure.xml", algorithm="gauss-seidel")
+    # FMI 1.0 declares no dependencies: the loop is taken as real, and solved (issue 25)
+    st = check_scenario(osp_dir / "OspSystemStructure.xml", algorithm="gauss-seidel")
+    assert st.loops is not None
+    assert any(line.startswith("algebraic loop through vessel_body, speed_ctrl")
+               for line in st.loops.describe([c.name for c in st.components]))
 
 
 def test_feedthrough_key_declares_an_fmi1_output_state_only(osp_dir, tmp_path):
