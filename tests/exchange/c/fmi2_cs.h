@@ -14,7 +14,8 @@
  *   static void model_step(Model *m, double h); advance the state over h with inputs held
  *
  * Optionally, CS_ON_INSTANTIATE and CS_ON_FREE: a statement run first in fmi2Instantiate and
- * fmi2FreeInstance (the misbehaving FMUs of bad_cs.c).
+ * fmi2FreeInstance (the misbehaving FMUs of bad_cs.c); CS_DISCARD(m, t, h): a condition under
+ * which fmi2DoStep returns fmi2Discard without stepping (discard_lag.c).
  *
  * Only Real variables exist; Integer/Boolean/String access with nvr > 0 is an error.
  * Compiled with -DLOG_EACH_STEP it logs one OK message per doStep while logging is on (a chatty
@@ -221,6 +222,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
         model_log(m, fmi2Error, "logStatusError", "fmi2DoStep: expected a step size > 0");
         return fmi2Error;
     }
+#ifdef CS_DISCARD
+    if (CS_DISCARD(m, t, h)) {
+        return fmi2Discard;
+    }
+#endif
     model_step(m, h);
     m->time = t + h;
 #ifdef LOG_EACH_STEP

@@ -1,0 +1,42 @@
+"""Native FMUs of the coupling-solver tests (issue 25), compiled with gcc as ``cfmu.build_c_fmu`` does.
+
+    fmu = build_cosfb(tmp_path)          # y = cos(u) + b t, direct feedthrough from u (c/cosfb.c)
+    fmu = build_discard_lag(tmp_path)    # the C lag that Discards steps longer than h_max (c/discard_lag.c)
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .cfmu import _md, build_c_fmu, lag_xml
+
+
+def cosfb_xml(model_identifier: str = "cosfb", *, state: bool = True) -> str:
+    xml = _md(
+        model_identifier, "y = cos(u) + b t (native C, direct feedthrough)",
+        '<Unit name="1/s"><BaseUnit s="-1"/></Unit>',
+        """
+    <ScalarVariable name="b" valueReference="0" description="slope of the time term" causality="parameter" variability="fixed"><Real start="0" unit="1/s"/></ScalarVariable>
+    <ScalarVariable name="u" valueReference="1" description="input" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="y" valueReference="2" description="cos(u) + b t" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>""",
+        """
+    <Outputs><Unknown index="3" dependencies="2"/></Outputs>
+    <InitialUnknowns><Unknown index="3" dependencies="2"/></InitialUnknowns>""")
+    return xml if state else xml.replace('canGetAndSetFMUstate="true"', 'canGetAndSetFMUstate="false"')
+
+
+def build_cosfb(out_dir: str | Path, model_identifier: str = "cosfb") -> Path:
+    return build_c_fmu("cosfb", out_dir, model_identifier, cosfb_xml(model_identifier))
+
+
+def build_discard_lag(out_dir: str | Path, model_identifier: str = "discard_lag", *, state: bool = True) -> Path:
+    xml = lag_xml(model_identifier).replace(
+        "First-order lag T*dy/dt = -y + K*u (native C stand-in)",
+        "C lag that Discards steps longer than h_max starting in [t_lo, t_hi)").replace(
+        "\n  </ModelVariables>",
+        '\n    <ScalarVariable name="h_max" valueReference="5" causality="parameter" variability="fixed"><Real start="1e30" unit="s"/></ScalarVariable>'
+        '\n    <ScalarVariable name="t_lo" valueReference="6" causality="parameter" variability="fixed"><Real start="0" unit="s"/></ScalarVariable>'
+        '\n    <ScalarVariable name="t_hi" valueReference="7" causality="parameter" variability="fixed"><Real start="1e30" unit="s"/></ScalarVariable>'
+        "\n  </ModelVariables>")
+    if not state:
+        xml = xml.replace('canGetAndSetFMUstate="true"', 'canGetAndSetFMUstate="false"')
+    return build_c_fmu("discard_lag", out_dir, model_identifier, xml)
