@@ -53,6 +53,12 @@ class SimulationError(RuntimeError):
         super().__init__(f"{where} failed at t = {time:.6g} s: {message}")
 
 
+class StepDiscarded(SimulationError):
+    """A co-simulation FMU's doStep returned Discard: the step was refused (not done). A failure,
+    unless ``[simulation].step_retry`` rolls every component back and retries a shorter step
+    (master/retry.py)."""
+
+
 class ModelTerminated(SimulationError):
     """An FMU asked to end the simulation (FMI 3 ``terminateSimulation``, FMI 2 a Discard with
     ``fmi2Terminated``, a model-exchange FMU's ``terminateSimulation``): not a failure. The master

@@ -17,7 +17,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from orchestration.errors import ModelTerminated, SimulationError
+from orchestration.errors import ModelTerminated, SimulationError, StepDiscarded
 from orchestration.fmi import calls, logs, typed
 from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.arrays import array_runs, batch_vrs
@@ -76,6 +76,8 @@ class FmuInstance(ComponentAdapter):
             if status == 2 and call == "fmi2DoStep" and self._fmi2_terminated():
                 raise ModelTerminated(self.name, t, "fmi2DoStep returned Discard with fmi2Terminated")
             msg = self.log.last_error() or f"{call} returned {STATUS[status] if 0 <= status < 6 else status}"
+            if status == 2 and call.endswith("DoStep"):
+                raise StepDiscarded(self.name, t, msg, variable)   # master/retry.py may retry it shorter
             raise SimulationError(self.name, t, msg, variable)
 
     def narrow_logging(self, fn) -> None:

@@ -41,6 +41,7 @@ from orchestration.master.initialisation import initialise
 from orchestration.master.kinds import LoopKind
 from orchestration.master.layout import ValueLayout
 from orchestration.master.loopexec import LoopStats, solving
+from orchestration.master.retry import Retrier, span_retry
 from orchestration.master.observers import (InterruptGuard, Observer, Operations, Progress, RunEnd, RunInfo,
                                             TimeBudget, overrides)
 from orchestration.master.profiling import Profiler
@@ -167,6 +168,7 @@ class Execution:
         self._helpers: list = []          # the helper processes of isolated components, once started
         self.group: isolated.Group | None = None   # their steps' group (master/isolated.py)
         self.loop_stats = LoopStats()     # the algebraic loops' solves (master/loopexec.py)
+        self.retrier: Retrier | None = None   # step_retry: the rollbacks (master/retry.py)
         # (context, first, rest, recorders) once the ticks start: what an early end needs
         self._loop: tuple[Context, Operations, Operations, list] | None = None
 
@@ -248,6 +250,8 @@ class Execution:
         initialise(self.st, self.layout, self.adapters, t0, self.loop_stats)
 
     def _close(self, failed: bool) -> None:
+        if self.retrier is not None:
+            self.retrier.release()
         for a in self.adapters + [h for h in self._helpers if h not in self.adapters]:
             try:
                 a.close(failed)
@@ -337,8 +341,13 @@ class Execution:
         ctx = Context(t0, h, n, lay.ext, lay.ext[:lay.n_out], lay.nonfinite_error, rec, every, lay.rec_pos,
                        lay.prev_dst if lay.has_delayed else None, lay.prev_src, at)
         self.loop_note = cloop.unsupported(self.observers, self.st.no_fmi)
-        if self.loop_note is None and self.st.loops is not None:
-            self.loop_note = "the algebraic loops are solved at every communication point in Python (master/loopexec.py)"
+        coupling = self.st.scenario.coupling
+        if coupling.step_retry:
+            self.retrier = Retrier(self.adapters, [c.name for c in comps], coupling.min_step or self.h / 1024)
+        if self.loop_note is None and (self.st.loops is not None or self.retrier is not None):
+            self.loop_note = ("the steps are retried on a Discard in Python (master/retry.py)" if self.st.loops is None
+                              else "the algebraic loops are solved at every communication point in Python "
+                                   "(master/loopexec.py)")
         if self.loop_note is None:
             self.loop = "c"
             self._loop = (ctx, first, rest, recs)     # what an early end (an FMU's terminate request) needs
@@ -356,6 +365,8 @@ class Execution:
             self._loop = (ctx, first, rest, recs)
             multirate = any(c.step_multiple > 1 for c in comps)
             spans = span_multirate if multirate else span_single
+            if self.retrier is not None:
+                spans = span_retry(self.retrier)
             first_ops, rest_ops = unpacked(first, comps, multirate), unpacked(rest, comps, multirate)
 
             def span0(k, k_end, max_wall=math.inf):
@@ -397,9 +408,12 @@ class Execution:
 
     def coupling_summary(self) -> dict | None:
         """What run.json says of the coupling solver: the loops' solves (None without loops)."""
-        if self.st.loops is None:
-            return None
-        return {"algebraic_loops": self.loop_stats.summary()}
+        out: dict[str, Any] = {}
+        if self.st.loops is not None:
+            out["algebraic_loops"] = self.loop_stats.summary()
+        if self.retrier is not None:
+            out["step_retries"] = self.retrier.summary()
+        return out or None
 
     def deliver_pending(self) -> None:
         """Hand the rows the C loop recorded in the current chunk to the recorders (the time

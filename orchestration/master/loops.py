@@ -79,6 +79,9 @@ def coupling_schedule(comps: list, deps, algorithm: str, settings: Coupling, pro
                       ) -> tuple[list[PlanOp], list[StepEntry], list[PlanOp], LoopPlan | None] | None:
     """(phase A, phase B, initialisation operations, the loop plan or None), or None with the
     problems that refuse the system's loops; each loop solved is described in ``notes``."""
+    if settings.step_retry:
+        from orchestration.master.retry import retry_problems
+        problems += retry_problems(comps)
     found = loop_sets(comps, deps)
     if found and algorithm == "jacobi" and not loop_sets(comps, _declared(comps, deps)):
         # Jacobi closes every loop one step late. A loop that only the assumed dependencies of an
@@ -90,6 +93,8 @@ def coupling_schedule(comps: list, deps, algorithm: str, settings: Coupling, pro
             msgs = [m + " (or algebraic_loops = \"solve\": Jacobi would otherwise close it one step late, which "
                     "diverges where the loop gain exceeds 1)" for m in msgs]
         problems += msgs
+        return None
+    if problems:
         return None
     if not found:
         phase_a, phase_b = schedule(comps, deps, algorithm)
