@@ -39,6 +39,7 @@ from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_
 from orchestration.master import cloop
 from orchestration.master.initialisation import initialise
 from orchestration.master.kinds import LoopKind
+from orchestration.master.extrapolate import Extrapolation
 from orchestration.master.layout import ValueLayout
 from orchestration.master.loopexec import LoopStats, solving
 from orchestration.master.retry import Retrier, span_retry
@@ -157,6 +158,7 @@ class Execution:
         self.observers = list(observers)
         self.loader = loader if loader is not None else default_loader()
         self.layout = ValueLayout(st)
+        self.extrapolation = Extrapolation(st, self.layout)   # Jacobi's extrapolated inputs (master/extrapolate.py)
         self.adapters: list[ComponentAdapter] = []
         self.at = [0]                     # the tick being run (set at chunk ends and on an exception)
         # recorded String outputs: "comp.var" -> [(t, text)] at t0 and at every change
@@ -307,9 +309,11 @@ class Execution:
                             [comps[ci].step_multiple for ci, _kind, _op in ops.a])
         ops.a += string_transfers(self.st.components, ad) + string_records(self.st, ad, self.string_log)
         for ci, names in self.st.phase_b:
-            setter = ad[ci].make_set(names, lay.ext, lay.sources(ci, names, first_tick)) if names else None
+            src, before = self.extrapolation.redirect(ci, names, lay.sources(ci, names, first_tick))
+            setter = ad[ci].make_set(names, lay.ext, src) if names else None
             if setter is not None:
                 setter = lay.with_transforms(ci, names, first_tick, setter)
+                setter = before(setter) if before is not None else setter
             ops.b.append((ci, setter, ad[ci].make_step()))
         return ops
 
@@ -344,10 +348,12 @@ class Execution:
         coupling = self.st.scenario.coupling
         if coupling.step_retry:
             self.retrier = Retrier(self.adapters, [c.name for c in comps], coupling.min_step or self.h / 1024)
-        if self.loop_note is None and (self.st.loops is not None or self.retrier is not None):
-            self.loop_note = ("the steps are retried on a Discard in Python (master/retry.py)" if self.st.loops is None
-                              else "the algebraic loops are solved at every communication point in Python "
-                                   "(master/loopexec.py)")
+        if self.loop_note is None and (self.st.loops is not None or self.retrier is not None
+                                       or self.extrapolation.active):
+            self.loop_note = ("the algebraic loops are solved at every communication point in Python "
+                              "(master/loopexec.py)" if self.st.loops is not None else
+                              "the steps are retried on a Discard in Python (master/retry.py)" if self.retrier else
+                              "the inputs are extrapolated in Python (master/extrapolate.py)")
         if self.loop_note is None:
             self.loop = "c"
             self._loop = (ctx, first, rest, recs)     # what an early end (an FMU's terminate request) needs

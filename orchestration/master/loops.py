@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from orchestration.master.coupling import Coupling
+from orchestration.master.extrapolate import extrapolation_problems
 from orchestration.master.kinds import PlanOp, StepEntry
 from orchestration.master.ordering import _graph, loop_problems, loop_sets, schedule
 
@@ -94,6 +95,8 @@ def coupling_schedule(comps: list, deps, algorithm: str, settings: Coupling, pro
                     "diverges where the loop gain exceeds 1)" for m in msgs]
         problems += msgs
         return None
+    loop_vars = {v for vs, _ts in found for v in vs}
+    problems += extrapolation_problems(comps, algorithm, loop_vars, settings.step_retry)
     if problems:
         return None
     if not found:

@@ -72,6 +72,7 @@ class Source:
     var: str = ""             # source variable name
     value: Any = 0.0          # fixed value, or the initial value of a delayed edge (of the input's type)
     transform: Any = None     # a connection's Transform (master/transforms.py), None for most
+    extrapolation: int = 0    # Jacobi: the order of the input's extrapolation (master/extrapolate.py)
 
 
 @dataclass
@@ -410,8 +411,9 @@ def _resolve_connections(scen: Scenario, comps: list[CompStructure], idx: dict[s
                 problems.append(f"{comps[di].name}.{dv.name} is driven twice: by {driven[key]} and by {comps[si].name}.{sv.name}")
                 continue
             driven[key] = f"{comps[si].name}.{sv.name}"
-            src = (Source("delayed", si, sv.name, initial[k], transform) if conn.delay
-                   else Source("output", si, sv.name, transform=transform))
+            order = scen.coupling.extrapolation if conn.extrapolation is None else conn.extrapolation
+            src = (Source("delayed", si, sv.name, initial[k], transform, order) if conn.delay
+                   else Source("output", si, sv.name, transform=transform, extrapolation=order))
             comps[di].inputs[dv.name] = src
     return driven, attempted, skipped
 

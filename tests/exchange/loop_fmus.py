@@ -40,3 +40,17 @@ def build_discard_lag(out_dir: str | Path, model_identifier: str = "discard_lag"
     if not state:
         xml = xml.replace('canGetAndSetFMUstate="true"', 'canGetAndSetFMUstate="false"')
     return build_c_fmu("discard_lag", out_dir, model_identifier, xml)
+
+
+def build_integrator(out_dir: str | Path, model_identifier: str = "integrator") -> Path:
+    """y = x, x' = u (state only; c/integrator.c)."""
+    xml = _md(
+        model_identifier, "Integrator y = x, dx/dt = u (native C, exact for a held input)", "",
+        """
+    <ScalarVariable name="x0" valueReference="0" description="initial value" causality="parameter" variability="fixed"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="u" valueReference="1" description="input" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="y" valueReference="2" description="x" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>""",
+        """
+    <Outputs><Unknown index="3" dependencies=""/></Outputs>
+    <InitialUnknowns><Unknown index="3"/></InitialUnknowns>""").replace("<UnitDefinitions></UnitDefinitions>\n  ", "")
+    return build_c_fmu("integrator", out_dir, model_identifier, xml)
