@@ -75,6 +75,7 @@ class Interface:
     model_exchange: bool = False
     me_model_identifier: str = ""        # the <ModelExchange> element's (model_identifier is <CoSimulation>'s)
     can_get_set_state: bool = False
+    provides_directional_derivative: bool = False   # co-simulation: fmi2/fmi3GetDirectionalDerivative works
     can_handle_variable_step: bool = True
     binaries: tuple[str, ...] = ()
     description: str = ""
@@ -286,6 +287,8 @@ def _header(root: ET.Element, source: str, version: str, guid_attr: str, state_a
     if cs is not None:
         itf.model_identifier = cs.get("modelIdentifier", "")
         itf.can_get_set_state = cs.get(state_attr, "false") == "true"
+        itf.provides_directional_derivative = "true" in (cs.get("providesDirectionalDerivative"),
+                                                         cs.get("providesDirectionalDerivatives"))
         itf.can_handle_variable_step = cs.get("canHandleVariableCommunicationStepSize", "false") == "true"
     itf.log_categories = tuple((c.get("name", ""), c.get("description", "")) for c in root.findall("LogCategories/Category")
                                if c.get("name"))

@@ -42,6 +42,7 @@ from orchestration.master.kinds import LoopKind
 from orchestration.master.extrapolate import Extrapolation
 from orchestration.master.layout import ValueLayout
 from orchestration.master.loopexec import LoopStats, solving
+from orchestration.master.loopjac import directional_jacobian
 from orchestration.master.retry import Retrier, span_retry
 from orchestration.master.observers import (InterruptGuard, Observer, Operations, Progress, RunEnd, RunInfo,
                                             TimeBudget, overrides)
@@ -304,9 +305,11 @@ class Execution:
                 ops.a.append((ci, kind, ad[ci].make_get(names, lay.ext, lo, hi)))
         if self.st.loops is not None:
             comps, t0, h = self.st.components, self.t0, self.h
+            lo, hi = self.st.loops.span
+            jac = directional_jacobian(self.st.loops, self.st.phase_a[lo:hi], lay, ad, comps, first_tick)
             ops.a = solving(ops.a, self.st.loops, self.st.loops.span, lay.ext, [lay.pos[t] for t in self.st.loops.tears],
                             [c.name for c in comps], self.loop_stats, lambda t: round((t - t0) / h),
-                            [comps[ci].step_multiple for ci, _kind, _op in ops.a])
+                            [comps[ci].step_multiple for ci, _kind, _op in ops.a], jac)
         ops.a += string_transfers(self.st.components, ad) + string_records(self.st, ad, self.string_log)
         for ci, names in self.st.phase_b:
             src, before = self.extrapolation.redirect(ci, names, lay.sources(ci, names, first_tick))

@@ -60,6 +60,7 @@ class Extrapolation:
     def __init__(self, st, layout):
         self.layout = layout
         self.inputs: dict[tuple[int, str], int] = {}     # (component, input) -> its slot
+        self.order: dict[tuple[int, str], int] = {}
         self._history: dict[tuple, tuple[np.ndarray, list[int]]] = {}
         items = [(ci, iname, s.extrapolation) for ci, cs in enumerate(st.components)
                  for iname, s in cs.inputs.items() if s.extrapolation and s.kind == "output"]
@@ -67,11 +68,9 @@ class Extrapolation:
             return
         base = len(layout.ext)
         layout.ext = np.concatenate([layout.ext, np.zeros(len(items))])
-        self.order = {}
         for k, (ci, iname, order) in enumerate(items):
             self.inputs[(ci, iname)] = base + k
             self.order[(ci, iname)] = order
-        self.t0, self.h = st.scenario.start, st.scenario.step
 
     @property
     def active(self) -> bool:
@@ -93,7 +92,7 @@ class Extrapolation:
         orders = np.array([o for _k, _s, o in mine])
         # y_k, y_k-1, y_k-2 of each source, shared by the set of tick 0 and that of the later ticks
         hist, seen = self._history.setdefault((ci, tuple(names)), (np.zeros((order + 1, len(mine))), [0]))
-        ext, t0, h = self.layout.ext, self.t0, self.h
+        ext = self.layout.ext
 
         def wrap(setter: Callable[[float], None]) -> Callable[[float], None]:
             def op(t: float) -> None:

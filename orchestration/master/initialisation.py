@@ -38,8 +38,12 @@ def initialise(st: SystemStructure, layout: ValueLayout, adapters: Sequence[Comp
     ops = [(ci, kind, _init_op(st, layout, adapters, ci, kind, names, t0)) for ci, kind, names in st.init_ops]
     if st.loops is not None:
         from orchestration.master.loopexec import LoopStats, solving
+        from orchestration.master.loopjac import directional_jacobian
+        lo, hi = st.loops.init_span
+        jac = directional_jacobian(st.loops, st.init_ops[lo:hi], layout, list(adapters), st.components, True)
         ops = solving(ops, st.loops, st.loops.init_span, layout.ext, [layout.pos[t] for t in st.loops.tears],
-                      [c.name for c in st.components], loop_stats if loop_stats is not None else LoopStats())
+                      [c.name for c in st.components], loop_stats if loop_stats is not None else LoopStats(),
+                      jacobian=jac)
     for _ci, _kind, op in ops:
         op(t0)
     for _ci, _kind, op in string_transfers(st.components, adapters):

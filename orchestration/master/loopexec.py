@@ -33,6 +33,7 @@ class LoopStats:
         self.evaluations = 0
         self.fallbacks = 0
         self.max_residual = 0.0
+        self.jacobian = "finite differences"
 
     def add(self, sol: loopsolve.Solution, method: str) -> None:
         self.solves += 1
@@ -45,24 +46,27 @@ class LoopStats:
     def summary(self) -> dict:
         return {"solves": self.solves, "iterations": self.iterations, "max_iterations": self.max_iterations,
                 "evaluations": self.evaluations, "fixed_point_fallbacks": self.fallbacks,
-                "max_residual": self.max_residual}
+                "max_residual": self.max_residual, "jacobian": self.jacobian}
 
 
 def solving(ops: list, plan: LoopPlan, span: tuple[int, int], ext: np.ndarray, tear_pos: list[int],
             names: list[str], stats: LoopStats, tick_of: Callable[[float], int] | None = None,
-            multiples: list[int] | None = None) -> list:
+            multiples: list[int] | None = None, jacobian: loopsolve.Jacobian | None = None) -> list:
     """``ops`` (entries ``(component, kind, op)``) with ``ops[lo:hi]`` replaced by one entry that
     solves the loops. ``tick_of`` / ``multiples``: where components step less often, the tick of
-    a time and each entry's step multiple (an entry runs at ticks that are multiples of it)."""
+    a time and each entry's step multiple (an entry runs at ticks that are multiples of it);
+    ``jacobian``: from the FMUs' directional derivatives (master/loopjac.py), else finite differences."""
     lo, hi = span
     inner = [op for _ci, _kind, op in ops[lo:hi]]
     every = multiples[lo:hi] if multiples is not None else None
     pos = np.array(tear_pos, dtype=np.intp)
     s = plan.settings
     pattern = plan.pattern
+    if jacobian is not None:
+        stats.jacobian = "directional derivatives"
 
     def solve_op(t: float) -> None:
-        run = inner if every is None else [op for op, m in zip(inner, every) if tick_of(t) % m == 0]  # type: ignore[misc]
+        run = inner if every is None or tick_of is None else [op for op, m in zip(inner, every) if tick_of(t) % m == 0]
 
         def residual(x: np.ndarray) -> np.ndarray:
             ext[pos] = x
@@ -70,7 +74,7 @@ def solving(ops: list, plan: LoopPlan, span: tuple[int, int], ext: np.ndarray, t
                 op(t)
             return ext[pos] - x
         sol = loopsolve.solve(residual, ext[pos].copy(), s.loop_method, s.loop_tolerance, s.loop_max_iterations,
-                              s.loop_relaxation, pattern=pattern)
+                              s.loop_relaxation, jacobian=jacobian, pattern=pattern)
         stats.add(sol, s.loop_method)
         if not sol.converged:
             raise _failure(plan, names, sol, t)

@@ -23,9 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from orchestration.fmi.describe import CO_SIMULATION
 from orchestration.master.coupling import Coupling
 from orchestration.master.extrapolate import extrapolation_problems
-from orchestration.master.kinds import PlanOp, StepEntry
+from orchestration.master.kinds import Algorithm, PlanOp, StepEntry
 from orchestration.master.ordering import _graph, loop_problems, loop_sets, schedule
 
 
@@ -48,6 +49,7 @@ class LoopPlan:
     span: tuple[int, int]                    # phase A operations [lo, hi) of one evaluation
     init_span: tuple[int, int]               # the same in the initialisation operations
     settings: Coupling
+    directional: bool = False                # every member gives directional derivatives (master/loopjac.py)
 
     def describe(self, names: list[str]) -> list[str]:
         """What ``check`` says about each loop and its method."""
@@ -60,9 +62,11 @@ class LoopPlan:
             if s.loop_method == "newton":
                 k = [self.tears.index(t) for t in lp.tears]
                 n_fd = len(_groups(self.pattern[np.ix_(k, k)]))
-                how = (f"Newton, Jacobian by finite differences ({n_fd} evaluation{'s' if n_fd > 1 else ''} "
-                       f"per iteration, sparsity from the model structure); relaxed fixed-point iteration "
-                       f"(w = {s.loop_relaxation:g}) where Newton stalls")
+                jac = ("from the FMUs' directional derivatives" if self.directional else
+                       f"by finite differences ({n_fd} evaluation{'s' if n_fd > 1 else ''} per iteration, "
+                       f"sparsity from the model structure)")
+                how = (f"Newton, Jacobian {jac}; relaxed fixed-point iteration (w = {s.loop_relaxation:g}) "
+                       f"where Newton stalls")
             else:
                 how = f"fixed-point iteration, relaxation w = {s.loop_relaxation:g}"
             out.append(f"algebraic loop through {comps} (variables {vars_}): solved at every communication point "
@@ -76,7 +80,7 @@ def _groups(pattern: np.ndarray) -> list[list[int]]:
     return column_groups(pattern)
 
 
-def coupling_schedule(comps: list, deps, algorithm: str, settings: Coupling, problems: list[str], notes: list[str]
+def coupling_schedule(comps: list, deps, algorithm: Algorithm, settings: Coupling, problems: list[str], notes: list[str]
                       ) -> tuple[list[PlanOp], list[StepEntry], list[PlanOp], LoopPlan | None] | None:
     """(phase A, phase B, initialisation operations, the loop plan or None), or None with the
     problems that refuse the system's loops; each loop solved is described in ``notes``."""
@@ -123,6 +127,8 @@ def coupling_schedule(comps: list, deps, algorithm: str, settings: Coupling, pro
     init_ops = list(gs_a) + [PlanOp(i, "set", names) for i, names in gs_b if names]
     tears = [t for lp in loops for t in lp.tears]
     plan = LoopPlan(loops, tears, _pattern(comps, deps, tears), span, _span(init_ops, members, torn), settings)
+    plan.directional = all(comps[c].itf.provides_directional_derivative and comps[c].itf.fmi_version == "2.0"
+                           and comps[c].interface == CO_SIMULATION for lp in loops for c in lp.components)
     notes += plan.describe([c.name for c in comps])
     return phase_a, phase_b, init_ops, plan
 
@@ -134,10 +140,11 @@ def _declared(comps: list, deps):
     return declared
 
 
-def _initial(comps: list, deps, phase_a: list[PlanOp], phase_b: list[StepEntry], algorithm: str) -> list[PlanOp]:
+def _initial(comps: list, deps, phase_a: list[PlanOp], phase_b: list[StepEntry], algorithm: Algorithm
+             ) -> list[PlanOp]:
     """Initialisation without loops: the Gauss-Seidel order, for Jacobi too (ordering.py)."""
     from orchestration.master.ordering import initial_operations
-    return initial_operations(comps, deps, algorithm, phase_a, phase_b)  # type: ignore[arg-type]
+    return initial_operations(comps, deps, algorithm, phase_a, phase_b)
 
 
 def _span(ops: list[PlanOp], members: frozenset, torn: frozenset) -> tuple[int, int]:

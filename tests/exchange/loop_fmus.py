@@ -10,7 +10,7 @@ from pathlib import Path
 from .cfmu import _md, build_c_fmu, lag_xml
 
 
-def cosfb_xml(model_identifier: str = "cosfb", *, state: bool = True) -> str:
+def cosfb_xml(model_identifier: str = "cosfb", *, state: bool = True, directional: bool = False) -> str:
     xml = _md(
         model_identifier, "y = cos(u) + b t (native C, direct feedthrough)",
         '<Unit name="1/s"><BaseUnit s="-1"/></Unit>',
@@ -21,11 +21,13 @@ def cosfb_xml(model_identifier: str = "cosfb", *, state: bool = True) -> str:
         """
     <Outputs><Unknown index="3" dependencies="2"/></Outputs>
     <InitialUnknowns><Unknown index="3" dependencies="2"/></InitialUnknowns>""")
+    if directional:   # the C code always gives dy/du = -sin(u); the XML says whether an importer may ask
+        xml = xml.replace('canGetAndSetFMUstate="true"', 'canGetAndSetFMUstate="true" providesDirectionalDerivative="true"')
     return xml if state else xml.replace('canGetAndSetFMUstate="true"', 'canGetAndSetFMUstate="false"')
 
 
-def build_cosfb(out_dir: str | Path, model_identifier: str = "cosfb") -> Path:
-    return build_c_fmu("cosfb", out_dir, model_identifier, cosfb_xml(model_identifier))
+def build_cosfb(out_dir: str | Path, model_identifier: str = "cosfb", *, directional: bool = False) -> Path:
+    return build_c_fmu("cosfb", out_dir, model_identifier, cosfb_xml(model_identifier, directional=directional))
 
 
 def build_discard_lag(out_dir: str | Path, model_identifier: str = "discard_lag", *, state: bool = True) -> Path:

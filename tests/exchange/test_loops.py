@@ -132,3 +132,22 @@ def test_a_loop_downstream_of_a_lag_is_solved_at_every_point_of_its_trajectory(f
         res = run_scenario(write(tmp_path, d), no_fmi=no_fmi)
         assert res.ok, res.error
         np.testing.assert_allclose(res.signal("gain.y"), 0.8 * (1 - np.exp(-res.time / 0.5)), rtol=0, atol=1e-9)
+
+
+def test_directional_derivatives_give_the_jacobian_where_the_fmu_provides_them(tmp_path, capsys):
+    runs = {}
+    for directional in (False, True):
+        d = tmp_path / str(directional)
+        d.mkdir()
+        build_cosfb(d, directional=directional)
+        sc = scenario({"c": {"fmu": "cosfb.fmu", "parameters": {"b": 0.5}}}, [("c.y", "c.u")], stop=2.0, step=0.1,
+                      loop_tolerance=1e-14)
+        assert main(["check", str(write(d, sc))]) == 0
+        said = capsys.readouterr().out
+        assert ("Jacobian from the FMUs' directional derivatives" in said) == directional
+        runs[directional] = run_scenario(d / "scen.toml")
+        assert runs[directional].ok, runs[directional].error
+    exact, fd = runs[True].coupling["algebraic_loops"], runs[False].coupling["algebraic_loops"]
+    assert (exact["jacobian"], fd["jacobian"]) == ("directional derivatives", "finite differences")
+    assert exact["evaluations"] < fd["evaluations"]      # no evaluation spent on differences
+    np.testing.assert_allclose(runs[True].signal("c.y"), runs[False].signal("c.y"), rtol=0, atol=1e-13)

@@ -5,12 +5,15 @@
  *   vr 0  b  parameter  1/s  slope of the time term
  *   vr 1  u  input
  *   vr 2  y  output          cos(u) + b t
+ *
+ * fmi2GetDirectionalDerivative gives dy/du = -sin(u) (the XML says so where the test wants it).
  */
 #define N_REALS 3
 #define N_STATES 1
 enum { B_, U_, Y_ };
 static const double START[N_REALS] = {0.0, 0.0, 0.0};
 
+#define MODEL_DIRECTIONAL 1
 #include "fmi2_cs.h"
 
 static int model_init(Model *m, char *msg, size_t len) { return 0; }
@@ -18,3 +21,14 @@ static int model_init(Model *m, char *msg, size_t len) { return 0; }
 static void model_outputs(Model *m) { m->r[Y_] = cos(m->r[U_]) + m->r[B_] * m->time; }
 
 static void model_step(Model *m, double h) {}
+
+static int model_directional(Model *m, const unsigned int *unknowns, size_t nu, const unsigned int *knowns,
+                             size_t nk, const double *dv, double *dz) {
+    for (size_t i = 0; i < nu; i++) {
+        if (unknowns[i] != Y_) return 1;
+        dz[i] = 0.0;
+        for (size_t j = 0; j < nk; j++)
+            if (knowns[j] == U_) dz[i] += -sin(m->r[U_]) * dv[j];
+    }
+    return 0;
+}

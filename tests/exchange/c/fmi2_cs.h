@@ -44,6 +44,11 @@ typedef struct {
 static int model_init(Model *m, char *msg, size_t len);
 static void model_outputs(Model *m);
 static void model_step(Model *m, double h);
+#ifdef MODEL_DIRECTIONAL
+/* -DMODEL_DIRECTIONAL (or #define before the #include): fmi2GetDirectionalDerivative, 0 on success */
+static int model_directional(Model *m, const fmi2ValueReference *unknowns, size_t nu,
+                             const fmi2ValueReference *knowns, size_t nk, const fmi2Real *dv, fmi2Real *dz);
+#endif
 
 static void model_log(Model *m, fmi2Status status, const char *category, const char *msg) {
     if (m->cb && m->cb->logger && (m->logging_on || status >= fmi2Error))
@@ -203,7 +208,12 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t s
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
                                         const fmi2ValueReference z[], size_t nz, const fmi2Real dv[], fmi2Real dz[]) {
+#ifdef MODEL_DIRECTIONAL
+    /* a model file that defines it: dz (the unknowns u[]) = d(u[])/d(z[]) . dv, z[] the knowns */
+    return model_directional((Model *)c, u, nu, z, nz, dv, dz) ? fmi2Error : fmi2OK;
+#else
     return fmi2Error;
+#endif
 }
 
 /* co-simulation */
