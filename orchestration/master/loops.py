@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from orchestration.fmi.describe import CO_SIMULATION
+from orchestration.fmi.describe import CO_SIMULATION, MODEL_EXCHANGE
 from orchestration.master.coupling import Coupling
 from orchestration.master.extrapolate import extrapolation_problems
 from orchestration.master.kinds import Algorithm, PlanOp, StepEntry
@@ -176,7 +176,7 @@ def _pattern(comps: list, deps, tears: list[tuple[int, str]]) -> np.ndarray:
 
 def _unsolvable(comps: list, found: list) -> list[str]:
     """Loops the solver does not take: a member in a helper process (its gets are fetched with
-    its step, so its outputs cannot be re-evaluated). A member with a step multiple takes part
+    its step, so its outputs cannot be re-evaluated) or integrated by the master (model exchange). A member with a step multiple takes part
     at the ticks it steps at and holds its outputs in between (its operations do not run then)."""
     out = []
     for variables, _tears in found:
@@ -184,8 +184,10 @@ def _unsolvable(comps: list, found: list) -> list[str]:
         names = ", ".join(comps[c].name for c in members)
         for c in members:
             cs = comps[c]
-            if cs.isolation == "process":
-                out.append(f"algebraic loop through {names}: {cs.name} runs in a helper process (isolation = "
-                           f"\"process\"), whose outputs the loop solver cannot re-evaluate; run it in-process, "
-                           f"or break the loop with `delay = 1` on one of its connections")
+            if cs.isolation == "process" or cs.interface == MODEL_EXCHANGE:
+                how = ("runs in a helper process (isolation = \"process\")" if cs.isolation == "process" else
+                       "is integrated by the master (model exchange)")
+                out.append(f"algebraic loop through {names}: {cs.name} {how}, whose outputs the loop solver does not "
+                           f"re-evaluate; run it as an in-process co-simulation FMU, or break the loop with "
+                           f"`delay = 1` on one of its connections")
     return out
