@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -151,3 +152,31 @@ def test_directional_derivatives_give_the_jacobian_where_the_fmu_provides_them(t
     assert (exact["jacobian"], fd["jacobian"]) == ("directional derivatives", "finite differences")
     assert exact["evaluations"] < fd["evaluations"]      # no evaluation spent on differences
     np.testing.assert_allclose(runs[True].signal("c.y"), runs[False].signal("c.y"), rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+def test_a_reference_fmu_closes_the_loop_in_co_simulation_and_model_exchange_is_refused(fmus_built, tmp_path,
+                                                                                          version):
+    # The Modelica Reference FMUs' Feedthrough (output = input) in the sum/gain-4 loop: 0.8 again
+    from .test_model_exchange import REFMUS, model_exchange_only
+
+    shutil.copy(REFMUS / version / "Feedthrough.fmu", tmp_path / "ft.fmu")
+    d = scenario({"sum": {"fmu": "sum", "inputs": {"u1": 1.0}}, "ft": {"fmu": "ft.fmu"},
+                  "gain": {"fmu": "gain", "parameters": {"k": 4.0}}},
+                 [("sum.y", "ft.Float64_continuous_input"), ("ft.Float64_continuous_output", "gain.u"),
+                  ("gain.y", "sum.u2")], stop=0.1, step=0.01,
+                 output={"variables": ["gain.y", "ft.Float64_continuous_output"]})
+    res = run_scenario(write(tmp_path, d))
+    assert res.ok, res.error
+    np.testing.assert_allclose(res.signal("gain.y"), 0.8, rtol=0, atol=1e-9)
+    model_exchange_only(REFMUS / version / "Feedthrough.fmu", tmp_path / "ft.fmu")
+    with pytest.raises(ScenarioError, match=r"algebraic loop through sum, ft, gain: ft is integrated by the master "
+                                            r"\(model exchange\), whose outputs the loop solver does not re-evaluate"):
+        check_scenario(tmp_path / "scen.toml")
+
+
+def test_a_loop_through_an_isolated_component_is_refused(fmus_built, tmp_path):
+    d = _sum_gain()
+    d["components"]["gain"]["isolation"] = "process"
+    with pytest.raises(ScenarioError, match=r"algebraic loop through sum, gain: gain runs in a helper process"):
+        check_scenario(write(tmp_path, d))
