@@ -4,6 +4,7 @@ result stays the analytic step response of the lag (two exact half steps are one
 from __future__ import annotations
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -17,13 +18,13 @@ from .loop_fmus import build_discard_lag
 pytestmark = pytest.mark.fmu
 
 
-def _case(tmp_path, h_max: float, state: bool = True, **sim) -> dict:
+def _case(tmp_path, h_max: float, state: bool = True, pre: str = "lag", **sim) -> dict:
     """step (t = 0) -> discard_lag (T = 0.5, K = 2, Discards steps > h_max starting in [0.3, 0.5))
     -> gain (k = 1); y = 2 (1 - exp(-t / 0.5)) on the grid of 0.01 s."""
     build_discard_lag(tmp_path, state=state)
     # pre (a lag of ours, T = 0.2) steps before plant in phase B: it must be rolled back with it
     return scenario({"src": {"fmu": "step", "parameters": {"t_step": 0.0, "y0": 0.0, "y1": 1.0}},
-                     "pre": {"fmu": "lag", "parameters": {"T": 0.2}},
+                     "pre": {"fmu": pre, "parameters": {"T": 0.2}},
                      "plant": {"fmu": "discard_lag.fmu",
                                "parameters": {"T": 0.5, "K": 2.0, "h_max": h_max, "t_lo": 0.3, "t_hi": 0.5}},
                      "out": "gain"},
@@ -36,11 +37,14 @@ def test_without_retry_a_discard_fails_the_run(fmus_built, tmp_path):
     assert "fmi2DoStep returned Discard" in res.error.message
 
 
-@pytest.mark.parametrize("h_max, per_tick", [(0.006, 1), (0.003, 3)])
+@pytest.mark.parametrize("h_max, per_tick, pre", [(0.006, 1, "lag"), (0.003, 3, "lag"), (0.006, 1, "fmi3")])
 def test_a_discarded_step_is_retried_with_half_steps_then_the_nominal_step_again(fmus_built, tmp_path, capsys,
-                                                                                  h_max, per_tick):
+                                                                                  request, h_max, per_tick, pre):
+    if pre == "fmi3":   # the lag rolled back with it is our FMI 3.0 build (fmi3GetFMUState / fmi3SetFMUState)
+        shutil.copy(request.getfixturevalue("fmi3_dir") / "lag_fmi3.fmu", tmp_path)
+        pre = "lag_fmi3.fmu"
     out = tmp_path / "out"
-    assert main(["run", str(write(tmp_path, _case(tmp_path, h_max, step_retry=True))), "--out", str(out),
+    assert main(["run", str(write(tmp_path, _case(tmp_path, h_max, pre=pre, step_retry=True))), "--out", str(out),
                  "--no-plot", "-q"]) == 0
     info = json.loads((out / "run.json").read_text())
     retries = info["coupling"]["step_retries"]
@@ -86,3 +90,22 @@ def test_retry_with_a_loop_solves_it_at_the_midpoints(fmus_built, tmp_path):
     np.testing.assert_allclose(res.signal("k4.y"), 0.8 * y, rtol=0, atol=1e-9)
     assert res.coupling["step_retries"]["count"] == 20
     assert res.coupling["algebraic_loops"]["solves"] == 101 + 1 + 20    # + the midpoints
+
+
+def test_a_blocks_state_is_rolled_back_with_its_clock_and_inputs(tmp_path):
+    # --no-fmi: the block's Python class, saved and restored as an FMU's state is
+    from orchestration.master.execution import _PyComponent
+    from orchestration.master.retry import Retrier
+
+    st = check_scenario(write(tmp_path, scenario({"plant": {"fmu": "lag", "inputs": {"u": 1.0}}}, stop=1.0, step=0.1)),
+                        no_fmi=True)
+    comp = _PyComponent(st.components[0], 0.0, 1.0)
+    comp.u[:] = 1.0
+    retrier = Retrier([comp], ["plant"], 1e-3)
+    retrier.slots[0].save(0.0)
+    step = comp.make_step()
+    step(0.0, 0.1)
+    assert comp.block.x > 0 and comp.t == pytest.approx(0.1)
+    comp.u[:] = 5.0
+    retrier.slots[0].restore(0.0)
+    assert (comp.block.x, comp.t, float(comp.u[0])) == (0.0, 0.0, 1.0)
