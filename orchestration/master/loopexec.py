@@ -78,8 +78,8 @@ def solving(ops: list, plan: LoopPlan, span: tuple[int, int], ext: np.ndarray, t
         stats.add(sol, s.loop_method)
         if not sol.converged:
             raise _failure(plan, names, sol, t)
-    first = ops[lo][0]
-    return list(ops[:lo]) + [(first, "get", solve_op)] + list(ops[hi:])
+    # the spans of the Python loop run an entry at the ticks of its component's step multiple
+    return list(ops[:lo]) + [(plan.lead, "get", solve_op)] + list(ops[hi:])
 
 
 def _failure(plan: LoopPlan, names: list[str], sol: loopsolve.Solution, t: float) -> SimulationError:

@@ -50,6 +50,7 @@ class LoopPlan:
     init_span: tuple[int, int]               # the same in the initialisation operations
     settings: Coupling
     directional: bool = False                # every member gives directional derivatives (master/loopjac.py)
+    lead: int = 0                            # the component whose step multiple the span's solve takes
 
     def describe(self, names: list[str]) -> list[str]:
         """What ``check`` says about each loop and its method."""
@@ -124,9 +125,21 @@ def coupling_schedule(comps: list, deps, algorithm: Algorithm, settings: Couplin
     else:
         phase_a, phase_b = gs_a, gs_b
         span = _span(phase_a, members, torn)
+    # The span runs as one operation, at the ticks of its most frequent component: every other
+    # one's multiple must be a multiple of that one's (its own operations are skipped in between).
+    multiples = {op.comp: comps[op.comp].step_multiple for op in phase_a[span[0]:span[1]]}
+    lead = min(multiples, key=lambda c: (multiples[c], c))
+    odd = sorted(c for c, m in multiples.items() if m % multiples[lead])
+    if odd:
+        problems.append(f"algebraic loop: the operations that evaluate it include {comps[lead].name} (step_multiple = "
+                        f"{multiples[lead]}) and {', '.join(comps[c].name for c in odd)} (step_multiple "
+                        f"{', '.join(str(multiples[c]) for c in odd)}), not a multiple of it; choose step multiples "
+                        f"that divide each other")
+        return None
     init_ops = list(gs_a) + [PlanOp(i, "set", names) for i, names in gs_b if names]
     tears = [t for lp in loops for t in lp.tears]
-    plan = LoopPlan(loops, tears, _pattern(comps, deps, tears), span, _span(init_ops, members, torn), settings)
+    plan = LoopPlan(loops, tears, _pattern(comps, deps, tears), span, _span(init_ops, members, torn), settings,
+                    lead=lead)
     plan.directional = all(comps[c].itf.provides_directional_derivative and comps[c].itf.fmi_version == "2.0"
                            and comps[c].interface == CO_SIMULATION for lp in loops for c in lp.components)
     notes += plan.describe([c.name for c in comps])

@@ -180,3 +180,20 @@ def test_a_loop_through_an_isolated_component_is_refused(fmus_built, tmp_path):
     d["components"]["gain"]["isolation"] = "process"
     with pytest.raises(ScenarioError, match=r"algebraic loop through sum, gain: gain runs in a helper process"):
         check_scenario(write(tmp_path, d))
+
+
+def test_a_multirate_member_holds_its_outputs_between_its_steps(fmus_built, tmp_path):
+    # gain (step_multiple = 2) takes part at even ticks only; the step of u1 at t = 0.05 s (tick 5)
+    # meets a held gain.y = 0 there (sum.y = 1), and the loop's solution from tick 6 on
+    d = scenario({"src": {"fmu": "step", "parameters": {"t_step": 0.05, "y0": 0.0, "y1": 1.0}}, "sum": "sum",
+                  "gain": {"fmu": "gain", "parameters": {"k": 4.0}, "step_multiple": 2}},
+                 [("src.y", "sum.u1"), ("sum.y", "gain.u"), ("gain.y", "sum.u2")], stop=0.1, step=0.01)
+    for no_fmi in (False, True):
+        res = run_scenario(write(tmp_path, d), no_fmi=no_fmi)
+        assert res.ok, res.error
+        np.testing.assert_allclose(res.signal("sum.y"), [0] * 5 + [1.0] + [0.2] * 5, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(res.signal("gain.y"), [0] * 6 + [0.8] * 5, rtol=0, atol=1e-9)
+    d["components"]["sum"] = {"fmu": "sum", "step_multiple": 3}
+    with pytest.raises(ScenarioError, match=r"include gain \(step_multiple = 2\) and sum \(step_multiple 3\), not a "
+                                            r"multiple of it"):
+        check_scenario(write(tmp_path, d))
