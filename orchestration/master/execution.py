@@ -41,8 +41,8 @@ from orchestration.master.initialisation import initialise
 from orchestration.master.kinds import LoopKind
 from orchestration.master.extrapolate import Extrapolation
 from orchestration.master.layout import ValueLayout
-from orchestration.master.loopexec import LoopStats, solving
-from orchestration.master.loopjac import directional_jacobian
+from orchestration.master import couplingrun
+from orchestration.master.loopexec import LoopStats
 from orchestration.master.retry import Retrier, span_retry
 from orchestration.master.observers import (InterruptGuard, Observer, Operations, Progress, RunEnd, RunInfo,
                                             TimeBudget, overrides)
@@ -303,13 +303,7 @@ class Execution:
             else:
                 lo, hi = next(gets)
                 ops.a.append((ci, kind, ad[ci].make_get(names, lay.ext, lo, hi)))
-        if self.st.loops is not None:
-            comps, t0, h = self.st.components, self.t0, self.h
-            lo, hi = self.st.loops.span
-            jac = directional_jacobian(self.st.loops, self.st.phase_a[lo:hi], lay, ad, comps, first_tick)
-            ops.a = solving(ops.a, self.st.loops, self.st.loops.span, lay.ext, [lay.pos[t] for t in self.st.loops.tears],
-                            [c.name for c in comps], self.loop_stats, lambda t: round((t - t0) / h),
-                            [comps[ci].step_multiple for ci, _kind, _op in ops.a], jac)
+        ops.a = couplingrun.solve_loops(self, ops.a, first_tick)   # the algebraic loops' solve, if any
         ops.a += string_transfers(self.st.components, ad) + string_records(self.st, ad, self.string_log)
         for ci, names in self.st.phase_b:
             src, before = self.extrapolation.redirect(ci, names, lay.sources(ci, names, first_tick))
@@ -347,16 +341,8 @@ class Execution:
         comps = self.st.components
         ctx = Context(t0, h, n, lay.ext, lay.ext[:lay.n_out], lay.nonfinite_error, rec, every, lay.rec_pos,
                        lay.prev_dst if lay.has_delayed else None, lay.prev_src, at)
-        self.loop_note = cloop.unsupported(self.observers, self.st.no_fmi)
-        coupling = self.st.scenario.coupling
-        if coupling.step_retry:
-            self.retrier = Retrier(self.adapters, [c.name for c in comps], coupling.min_step or self.h / 1024)
-        if self.loop_note is None and (self.st.loops is not None or self.retrier is not None
-                                       or self.extrapolation.active):
-            self.loop_note = ("the algebraic loops are solved at every communication point in Python "
-                              "(master/loopexec.py)" if self.st.loops is not None else
-                              "the steps are retried on a Discard in Python (master/retry.py)" if self.retrier else
-                              "the inputs are extrapolated in Python (master/extrapolate.py)")
+        python_why = couplingrun.start(self)    # loops, retries, extrapolation: Python (master/couplingrun.py)
+        self.loop_note = cloop.unsupported(self.observers, self.st.no_fmi) or python_why
         if self.loop_note is None:
             self.loop = "c"
             self._loop = (ctx, first, rest, recs)     # what an early end (an FMU's terminate request) needs
@@ -414,15 +400,6 @@ class Execution:
             record(n, t0 + n * h, ctx, recs)
         else:
             last_tick(t0 + n * h, (first_ops if n == 0 else rest_ops)[0], ctx, recs, multirate)
-
-    def coupling_summary(self) -> dict | None:
-        """What run.json says of the coupling solver: the loops' solves (None without loops)."""
-        out: dict[str, Any] = {}
-        if self.st.loops is not None:
-            out["algebraic_loops"] = self.loop_stats.summary()
-        if self.retrier is not None:
-            out["step_retries"] = self.retrier.summary()
-        return out or None
 
     def deliver_pending(self) -> None:
         """Hand the rows the C loop recorded in the current chunk to the recorders (the time
@@ -554,7 +531,7 @@ def _execute(st: SystemStructure, out_dir: Path | None, progress: bool | None, t
                     wall_time=end.wall, steps=end.ticks, sim_time=end.ticks * scen.step,
                     profile=prof.profile if prof else None, setup_time=end.setup, structure=st,
                     terminated=end.terminated, strings=run.string_log, loop=run.loop, loop_note=run.loop_note,
-                    loop_callbacks=run.loop_callbacks, log=run.log_summary, coupling=run.coupling_summary())
+                    loop_callbacks=run.loop_callbacks, log=run.log_summary, coupling=couplingrun.summary(run))
     if out_dir is not None:
         npz_path = out_dir / f"{scen.source.stem}.npz"
         if end.error is not None:
