@@ -14,7 +14,8 @@
  *   static void model_step(Model *m, double h); advance the state over h with inputs held
  *
  * Optionally, CS_ON_INSTANTIATE and CS_ON_FREE: a statement run first in fmi2Instantiate and
- * fmi2FreeInstance (the misbehaving FMUs of bad_cs.c).
+ * fmi2FreeInstance (the misbehaving FMUs of bad_cs.c); CS_DISCARD(m, t, h): a condition under
+ * which fmi2DoStep returns fmi2Discard without stepping (discard_lag.c).
  *
  * Only Real variables exist; Integer/Boolean/String access with nvr > 0 is an error.
  * Compiled with -DLOG_EACH_STEP it logs one OK message per doStep while logging is on (a chatty
@@ -43,6 +44,11 @@ typedef struct {
 static int model_init(Model *m, char *msg, size_t len);
 static void model_outputs(Model *m);
 static void model_step(Model *m, double h);
+#ifdef MODEL_DIRECTIONAL
+/* -DMODEL_DIRECTIONAL (or #define before the #include): fmi2GetDirectionalDerivative, 0 on success */
+static int model_directional(Model *m, const fmi2ValueReference *unknowns, size_t nu,
+                             const fmi2ValueReference *knowns, size_t nk, const fmi2Real *dv, fmi2Real *dz);
+#endif
 
 static void model_log(Model *m, fmi2Status status, const char *category, const char *msg) {
     if (m->cb && m->cb->logger && (m->logging_on || status >= fmi2Error))
@@ -202,7 +208,12 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t s
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
                                         const fmi2ValueReference z[], size_t nz, const fmi2Real dv[], fmi2Real dz[]) {
+#ifdef MODEL_DIRECTIONAL
+    /* a model file that defines it: dz (the unknowns u[]) = d(u[])/d(z[]) . dv, z[] the knowns */
+    return model_directional((Model *)c, u, nu, z, nz, dv, dz) ? fmi2Error : fmi2OK;
+#else
     return fmi2Error;
+#endif
 }
 
 /* co-simulation */
@@ -221,6 +232,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
         model_log(m, fmi2Error, "logStatusError", "fmi2DoStep: expected a step size > 0");
         return fmi2Error;
     }
+#ifdef CS_DISCARD
+    if (CS_DISCARD(m, t, h)) {
+        return fmi2Discard;
+    }
+#endif
     model_step(m, h);
     m->time = t + h;
 #ifdef LOG_EACH_STEP
