@@ -34,7 +34,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-__all__ = ["Port", "param", "Block", "BlockError", "ParameterError", "param_specs", "ParamSpec", "ParamValues"]
+__all__ = ["Port", "param", "unit_param", "Block", "BlockError", "ParameterError", "param_specs", "ParamSpec",
+           "ParamValues"]
 
 CAUSALITIES = ("input", "output")
 
@@ -111,8 +112,9 @@ class Port:
 def param(default: Any, unit: str, description: str, *, tunable: bool = False):
     """Declare a ``Params`` dataclass field with its unit and description.
 
-    ``default`` may be a float, an int, a bool or a tuple of floats (a vector parameter, FMI
-    scalars ``name[1]``...). ``tunable`` parameters may be changed by the master between steps;
+    ``default`` may be a float, an int, a bool, a str (an FMI String parameter: a unit symbol,
+    a sign pattern, a coefficient list such as ``"1, 2"``) or a tuple of floats (a vector
+    parameter, FMI scalars ``name[1]``...). ``tunable`` parameters may be changed by the master between steps;
     all others are fixed after initialisation.
     """
     meta = {"unit": unit, "description": description, "tunable": tunable}
@@ -124,7 +126,7 @@ def param(default: Any, unit: str, description: str, *, tunable: bool = False):
 @dataclass(frozen=True)
 class ParamSpec:
     name: str
-    kind: str  # "real", "integer", "boolean"
+    kind: str  # "real", "integer", "boolean", "string"
     size: int  # 0 for a scalar, n for a vector of n reals
     default: Any
     unit: str
@@ -150,6 +152,8 @@ def param_specs(params_cls: type) -> list[ParamSpec]:
             kind, size = "integer", 0
         elif isinstance(d, float):
             kind, size = "real", 0
+        elif isinstance(d, str):
+            kind, size = "string", 0
         elif isinstance(d, tuple):
             kind, size = "real", len(d)
         else:
@@ -159,7 +163,7 @@ def param_specs(params_cls: type) -> list[ParamSpec]:
     return specs
 
 
-_CONVERT = {"real": float, "integer": int, "boolean": bool}
+_CONVERT = {"real": float, "integer": int, "boolean": bool, "string": str}
 
 
 class ParamValues:
@@ -219,6 +223,11 @@ class Block:
     STATE: ClassVar[tuple[str, ...]] = ()
     #: Short text for the FMU's modelDescription description attribute.
     DESCRIPTION: ClassVar[str] = ""
+    #: String parameters that give ports their unit: parameter name -> the ports it sets. Those
+    #: ports declare unit "" ("any") in the FMU's modelDescription, which is static; the master
+    #: gives them the parameter's value when it loads a scenario (:meth:`port_units`), so that
+    #: ``check`` compares the units the scenario gave. "" keeps "any" (docs/fmu-face.md#units).
+    UNIT_PARAMS: ClassVar[dict[str, tuple[str, ...]]] = {}
 
     def __init__(self, params: Any = None, **overrides: Any) -> None:
         if params is None:
@@ -248,6 +257,19 @@ class Block:
         for p in ports:
             out[p.name] = slice(i, i + p.size)
             i += p.size
+        return out
+
+    @classmethod
+    def port_units(cls, params: Any) -> dict[str, str]:
+        """Scalar port name -> unit, for the ports whose unit a ``UNIT_PARAMS`` parameter of
+        ``params`` sets to a non-empty symbol (the others keep their declared unit)."""
+        out: dict[str, str] = {}
+        ports = {p.name: p for p in (*cls.INPUTS, *cls.OUTPUTS)}
+        for pname, port_names in cls.UNIT_PARAMS.items():
+            unit = getattr(params, pname)
+            if unit:
+                for port in port_names:
+                    out.update(dict.fromkeys(ports[port].scalar_names(), unit))
         return out
 
     @classmethod
@@ -299,6 +321,20 @@ def time_slack(t: float) -> float:
     """How far before an event time a block's clock ``t`` still counts as reaching it: the
     master computes t = t0 + k*h, so an event at k*h may be missed by a rounding error."""
     return 1e-12 * max(1.0, abs(t))
+
+
+def check_unit(name: str, value: Any) -> None:
+    """Raise ParameterError unless ``value`` is a unit symbol as FMI writes one ("m", "rad/s",
+    "N.m") or "" (any unit): text without spaces or control characters."""
+    if not isinstance(value, str) or any(c.isspace() or not c.isprintable() for c in value):
+        raise ParameterError(f"{name}: expected a unit symbol such as 'rad' or 'm/s' (no spaces), or '' for any "
+                             f"unit, got {value!r}")
+
+
+def unit_param(ports: str) -> Any:
+    """The ``unit`` parameter of a block whose ``ports`` carry one signal's unit (default "",
+    any unit: the FMU declares none)."""
+    return param("", "", f"unit symbol of {ports} (e.g. 'rad', 'm/s'); '' = any unit, not checked")
 
 
 def check_count(name: str, value: Any, minimum: int = 1) -> None:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from components.core.block import Block, ParameterError, Port, param
+from components.core.block import Block, ParameterError, Port, check_unit, param, unit_param
 
 
 @dataclass(frozen=True)
@@ -23,8 +23,10 @@ class LagParams:
     T: float = param(1.0, "s", "time constant T > 0")
     K: float = param(1.0, "1", "static gain K")
     x0: float = param(0.0, "", "initial output x(0)")
+    unit: str = unit_param("u and y")
 
     def __post_init__(self):
+        check_unit("unit", self.unit)
         if not (self.T > 0 and math.isfinite(self.T)):
             raise ParameterError(f"T: expected a finite time constant > 0 s, got {self.T!r}")
         if not math.isfinite(self.K):
@@ -36,6 +38,7 @@ class Lag(Block):
 
     DESCRIPTION = "First-order lag T*dy/dt = -y + K*u, exact zero-order-hold discretisation"
     Params = LagParams
+    UNIT_PARAMS = {"unit": ("u", "y")}
     INPUTS = (Port("u", "input", "", "input signal", 0.0),)
     OUTPUTS = (Port("y", "output", "", "lag output (state x)", 0.0, 1, ()),)
     STATE = ("x",)
@@ -58,6 +61,10 @@ class Lag(Block):
 @dataclass(frozen=True)
 class GainParams:
     k: float = param(1.0, "1", "gain k (y = k*u)", tunable=True)
+    unit: str = unit_param("u and y (k is dimensionless: a unit conversion is a connection's linear transformation)")
+
+    def __post_init__(self):
+        check_unit("unit", self.unit)
 
 
 class Gain(Block):
@@ -65,6 +72,7 @@ class Gain(Block):
 
     DESCRIPTION = "Static gain y = k*u"
     Params = GainParams
+    UNIT_PARAMS = {"unit": ("u", "y")}
     INPUTS = (Port("u", "input", "", "input signal", 0.0),)
     OUTPUTS = (Port("y", "output", "", "k*u", 0.0, 1, ("u",)),)
 
@@ -82,6 +90,10 @@ class Gain(Block):
 class SumParams:
     k1: float = param(1.0, "1", "weight of u1 (y = k1*u1 + k2*u2)")
     k2: float = param(-1.0, "1", "weight of u2 (y = k1*u1 + k2*u2); -1 makes an error signal u1 - u2")
+    unit: str = unit_param("u1, u2 and y")
+
+    def __post_init__(self):
+        check_unit("unit", self.unit)
 
 
 class Sum(Block):
@@ -89,6 +101,7 @@ class Sum(Block):
 
     DESCRIPTION = "Weighted sum y = k1*u1 + k2*u2"
     Params = SumParams
+    UNIT_PARAMS = {"unit": ("u1", "u2", "y")}
     INPUTS = (Port("u1", "input", "", "first input", 0.0), Port("u2", "input", "", "second input", 0.0))
     OUTPUTS = (Port("y", "output", "", "k1*u1 + k2*u2", 0.0, 1, ("u1", "u2")),)
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from components.core.block import Block, ParameterError, Port, param
+from components.core.block import Block, ParameterError, Port, check_unit, param, unit_param
 
 
 def _make(n: int):
@@ -25,8 +25,10 @@ def _make(n: int):
     class Params:
         lower: tuple = param((-inf,) * n, "", f"lower limit of each of the {n} elements")
         upper: tuple = param((inf,) * n, "", f"upper limit of each of the {n} elements")
+        unit: str = unit_param("u, y and delta (every element)")
 
         def __post_init__(self):
+            check_unit("unit", self.unit)
             for name in ("lower", "upper"):
                 v = getattr(self, name)
                 if len(v) != n:
@@ -46,6 +48,7 @@ def _make(n: int):
             Port("delta", "output", "", "saturation excess y - u (zero inside the limits)", 0.0, n, ("u",)),
         )
         STATE = ()
+        UNIT_PARAMS = {"unit": ("u", "y", "delta")}
 
         def reset(self):
             self._lo = np.asarray(self.p.lower, float)

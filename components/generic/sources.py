@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from components.core.block import Block, ParameterError, Port, check_finite_number, param, time_slack
+from components.core.block import Block, ParameterError, Port, check_finite_number, check_unit, param, time_slack, unit_param
 
 _OUT = (Port("y", "output", "", "source value at the communication point", 0.0, 1, ()),)
 
@@ -19,6 +19,7 @@ class _Source(Block):
     INPUTS = ()
     OUTPUTS = _OUT
     STATE = ()
+    UNIT_PARAMS = {"unit": ("y",)}
 
     def reset(self):
         pass
@@ -30,6 +31,10 @@ class _Source(Block):
 @dataclass(frozen=True)
 class ConstantParams:
     value: float = param(0.0, "", "constant output value", tunable=True)
+    unit: str = unit_param("y")
+
+    def __post_init__(self):
+        check_unit("unit", self.unit)
 
 
 class Constant(_Source):
@@ -45,6 +50,10 @@ class StepParams:
     t_step: float = param(1.0, "s", "time of the step")
     y0: float = param(0.0, "", "value before t_step")
     y1: float = param(1.0, "", "value from t_step on")
+    unit: str = unit_param("y")
+
+    def __post_init__(self):
+        check_unit("unit", self.unit)
 
 
 class Step(_Source):
@@ -61,8 +70,10 @@ class SineParams:
     frequency: float = param(1.0, "Hz", "frequency f")
     phase: float = param(0.0, "rad", "phase phi")
     offset: float = param(0.0, "", "offset c")
+    unit: str = unit_param("y")
 
     def __post_init__(self):
+        check_unit("unit", self.unit)
         for name in ("amplitude", "frequency", "phase", "offset"):
             check_finite_number(name, getattr(self, name))
 
@@ -85,8 +96,10 @@ def _make_table(n: int):
         times: tuple = param(tuple(float(i) for i in range(n)), "s",
                              f"{n} breakpoint times t_i, non-decreasing (pad by repeating the last breakpoint)")
         values: tuple = param((0.0,) * n, "", f"{n} values y_i at the breakpoints")
+        unit: str = unit_param("y")
 
         def __post_init__(self):
+            check_unit("unit", self.unit)
             if len(self.times) != n or len(self.values) != n:
                 raise ParameterError(f"times/values: expected {n} values each, got {len(self.times)} and {len(self.values)}")
             if any(b < a for a, b in zip(self.times, self.times[1:])):

@@ -13,15 +13,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from components.core.block import Block, BlockError, ParameterError, Port, param
+from components.core.block import Block, BlockError, ParameterError, Port, check_unit, param, unit_param
 
 
 @dataclass(frozen=True)
 class FaultParams:
     t_fail: float = param(1.0, "s", "time from which the block fails")
     mode: int = param(1, "", "0 never fails, 1 raises an error in doStep, 2 outputs NaN")
+    unit: str = unit_param("u and y")
 
     def __post_init__(self):
+        check_unit("unit", self.unit)
         if self.mode not in (0, 1, 2):
             raise ParameterError(f"mode: expected 0, 1 or 2, got {self.mode!r}")
 
@@ -35,6 +37,7 @@ class Fault(Block):
         Port("t_seen", "output", "s", "communication point of the last doStep (start of the step)", 0.0, 1, ()),
     )
     STATE = ("broken", "t_last")
+    UNIT_PARAMS = {"unit": ("u", "y")}
 
     def reset(self):
         self.broken = False

@@ -59,6 +59,43 @@ def block_parameter_problems(comps: list) -> list[str]:
     return out
 
 
+def apply_block_units(comps: list) -> None:
+    """Give the ports of this project's blocks the units their ``unit`` parameters set.
+
+    A modelDescription's units are static, so a generic block (a gain, a sum, a PID) declares
+    its signal ports' unit as "" (any) and takes the unit as a String parameter; here, once the
+    parameters are known, each such port gets the unit the scenario gave (``Block.port_units``),
+    in a copy of the component's interface. The connection check then compares them as any
+    declared units: deg into rad is refused. Blocks with invalid parameters were reported by
+    :func:`block_parameter_problems` and keep their declared units."""
+    import dataclasses
+
+    from components.core.block import ParamValues
+    from components.registry import block_class
+
+    for cs in comps:
+        if cs.registry_name is None:
+            continue
+        cls = block_class(cs.registry_name)
+        if not getattr(cls, "UNIT_PARAMS", None):
+            continue
+        values = ParamValues(cls.Params)
+        for var, v in cs.params:
+            try:
+                values.set(var.name, v)
+            except KeyError:
+                pass
+        try:
+            units = cls.port_units(values.params())
+        except (ValueError, TypeError):
+            continue
+        units = {n: u for n, u in units.items() if n in cs.itf.variables and cs.itf.variables[n].unit != u}
+        if units:
+            variables = {n: (dataclasses.replace(v, unit=units[n]) if n in units else v)
+                         for n, v in cs.itf.variables.items()}
+            cs.itf = dataclasses.replace(cs.itf, variables=variables)
+
+
 def record_size_problems(n_recorded: int, n_steps: int, interval: int, where: str = "[output]") -> list[str]:
     """Refuses a record that would not fit in memory: the run keeps every recorded row (time and
     the recorded variables, 8 bytes each) until it ends."""

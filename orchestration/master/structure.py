@@ -26,7 +26,7 @@ from orchestration.fmi.describe import (CO_SIMULATION, MODEL_EXCHANGE, DescribeE
                                         read_fmu)
 from orchestration.fmi.arrays import index_problem, sized
 from orchestration.master import shapes
-from orchestration.master.checks import (block_parameter_problems, fixed_step_notes, interface_declarations,
+from orchestration.master.checks import (apply_block_units, block_parameter_problems, fixed_step_notes, interface_declarations,
                                          record_size_problems, stale_build_problem, state_problems,
                                          variable_step_problems)
 from orchestration.master.kinds import Algorithm, PlanOp, SourceKind, StepEntry
@@ -202,6 +202,7 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     _resolve_structural(comps, settings, problems)
     _resolve_parameters(comps, settings, problems)
     problems += block_parameter_problems(comps)
+    apply_block_units(comps)
     driven, attempted, skipped = _resolve_connections(scen, comps, idx, problems)
     _resolve_fixed_inputs(scen, comps, driven, attempted, skipped, problems, notes)
     problems += state_problems(scen, comps)
