@@ -51,6 +51,7 @@ class Integrator(Block):
     OUTPUTS = (Port("y", "output", "", "the integral x (state only)", 0.0, 1, ()),)
     STATE = ("x",)
     UNIT_PARAMS = {"unit": ("y",), "unit_in": ("u",)}
+    OPTIONAL_INPUTS = ("reset",)
 
     def reset(self):
         self.x = float(self.p.x0)

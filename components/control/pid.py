@@ -83,6 +83,7 @@ class Pid(Block):
     )
     STATE = ("xi", "xf", "primed")
     UNIT_PARAMS = {"unit": ("u", "u_i"), "unit_in": ("r", "y")}
+    OPTIONAL_INPUTS = ("reset",)
 
     def reset(self):
         self.xi = float(self.p.i0)

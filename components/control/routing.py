@@ -37,6 +37,10 @@ class SumN(Block):
     OUTPUTS = (Port("y", "output", "", "signed sum of the used inputs", 0.0, 1, tuple(f"u{i}" for i in range(1, N_SUM + 1))),)
     UNIT_PARAMS = {"unit": (*(f"u{i}" for i in range(1, N_SUM + 1)), "y")}
 
+    @classmethod
+    def unused_inputs(cls, params):
+        return tuple(f"u{i}" for i in range(len(params.signs) + 1, N_SUM + 1))
+
     def reset(self):
         w = np.zeros(N_SUM)
         for i, s in enumerate(self.p.signs):

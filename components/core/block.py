@@ -228,6 +228,9 @@ class Block:
     #: gives them the parameter's value when it loads a scenario (:meth:`port_units`), so that
     #: ``check`` compares the units the scenario gave. "" keeps "any" (docs/fmu-face.md#units).
     UNIT_PARAMS: ClassVar[dict[str, tuple[str, ...]]] = {}
+    #: Inputs a scenario may leave unconnected (held at their start value: a reset, a
+    #: feed-forward); every other input of a block must be connected or set.
+    OPTIONAL_INPUTS: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, params: Any = None, **overrides: Any) -> None:
         if params is None:
@@ -271,6 +274,12 @@ class Block:
                 for port in port_names:
                     out.update(dict.fromkeys(ports[port].scalar_names(), unit))
         return out
+
+    @classmethod
+    def unused_inputs(cls, params: Any) -> tuple[str, ...]:
+        """Input ports that ``params`` leave out of the block's maths (the inputs of a signed sum
+        past its signs): the master refuses a connection into one and does not ask for them."""
+        return ()
 
     @classmethod
     def default_inputs(cls) -> np.ndarray:

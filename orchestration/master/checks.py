@@ -59,15 +59,20 @@ def block_parameter_problems(comps: list) -> list[str]:
     return out
 
 
-def apply_block_units(comps: list) -> None:
-    """Give the ports of this project's blocks the units their ``unit`` parameters set.
+def apply_block_declarations(comps: list) -> None:
+    """What this project's blocks declare from their parameters, put on each CompStructure.
 
-    A modelDescription's units are static, so a generic block (a gain, a sum, a PID) declares
-    its signal ports' unit as "" (any) and takes the unit as a String parameter; here, once the
-    parameters are known, each such port gets the unit the scenario gave (``Block.port_units``),
-    in a copy of the component's interface. The connection check then compares them as any
-    declared units: deg into rad is refused. Blocks with invalid parameters were reported by
-    :func:`block_parameter_problems` and keep their declared units."""
+    * Units: a modelDescription's units are static, so a generic block (a gain, a sum, a PID)
+      declares its signal ports' unit as "" (any) and takes the unit as a String parameter
+      (``Block.UNIT_PARAMS``); each such port gets the unit the scenario gave, in a copy of the
+      component's interface. The connection check then compares them as any declared units:
+      deg into rad is refused (docs/fmu-face.md#units).
+    * Inputs: ``OPTIONAL_INPUTS`` (a reset) may stay unconnected, held at their start values;
+      ``unused_inputs`` (a signed sum's inputs past its signs) are not asked for, and a
+      connection into one is refused.
+
+    Blocks with invalid parameters were reported by :func:`block_parameter_problems` and keep
+    their declared units."""
     import dataclasses
 
     from components.core.block import ParamValues
@@ -77,8 +82,8 @@ def apply_block_units(comps: list) -> None:
         if cs.registry_name is None:
             continue
         cls = block_class(cs.registry_name)
-        if not getattr(cls, "UNIT_PARAMS", None):
-            continue
+        scalars = {p.name: p.scalar_names() for p in cls.INPUTS}
+        cs.optional_inputs = {n for port in getattr(cls, "OPTIONAL_INPUTS", ()) for n in scalars.get(port, ())}
         values = ParamValues(cls.Params)
         for var, v in cs.params:
             try:
@@ -86,14 +91,27 @@ def apply_block_units(comps: list) -> None:
             except KeyError:
                 pass
         try:
-            units = cls.port_units(values.params())
+            params = values.params()
         except (ValueError, TypeError):
             continue
-        units = {n: u for n, u in units.items() if n in cs.itf.variables and cs.itf.variables[n].unit != u}
+        cs.unused_inputs = {n for port in cls.unused_inputs(params) for n in scalars.get(port, ())}
+        units = {n: u for n, u in cls.port_units(params).items()
+                 if n in cs.itf.variables and cs.itf.variables[n].unit != u}
         if units:
             variables = {n: (dataclasses.replace(v, unit=units[n]) if n in units else v)
                          for n, v in cs.itf.variables.items()}
             cs.itf = dataclasses.replace(cs.itf, variables=variables)
+
+
+def unused_input_problems(comps: list, driven: dict) -> list[str]:
+    """A connection into an input the block's parameters leave unused (``Block.unused_inputs``)."""
+    out = []
+    for (ci, name), src in sorted(driven.items()):
+        if name in comps[ci].unused_inputs:
+            cs = comps[ci]
+            out.append(f"{cs.name}.{name}: connected from {src}, but {cs.name} ({cs.registry_name}) does not use "
+                       f"this input with its parameters (e.g. a sum_n's inputs past its signs)")
+    return out
 
 
 def record_size_problems(n_recorded: int, n_steps: int, interval: int, where: str = "[output]") -> list[str]:

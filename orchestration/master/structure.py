@@ -26,9 +26,9 @@ from orchestration.fmi.describe import (CO_SIMULATION, MODEL_EXCHANGE, DescribeE
                                         read_fmu)
 from orchestration.fmi.arrays import index_problem, sized
 from orchestration.master import shapes
-from orchestration.master.checks import (apply_block_units, block_parameter_problems, fixed_step_notes, interface_declarations,
+from orchestration.master.checks import (apply_block_declarations, block_parameter_problems, fixed_step_notes, interface_declarations,
                                          record_size_problems, stale_build_problem, state_problems,
-                                         variable_step_problems)
+                                         unused_input_problems, variable_step_problems)
 from orchestration.master.kinds import Algorithm, PlanOp, SourceKind, StepEntry
 from orchestration.master.ordering import feedthrough, initial_operations, loop_problems, schedule
 from orchestration.master.recorded import avail as _avail
@@ -89,6 +89,9 @@ class CompStructure:
     interface: InterfaceKind = CO_SIMULATION                     # or MODEL_EXCHANGE
     solver: Any = None       # model exchange: orchestration.fmi.model_exchange.SolverSettings
     isolation: str = "none"  # "process": its FMU runs in a helper process (master/isolated.py)
+    # this project's blocks: inputs that may stay unconnected / that the parameters leave unused
+    optional_inputs: set[str] = field(default_factory=set)
+    unused_inputs: set[str] = field(default_factory=set)
 
 
 @dataclass
@@ -202,8 +205,9 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     _resolve_structural(comps, settings, problems)
     _resolve_parameters(comps, settings, problems)
     problems += block_parameter_problems(comps)
-    apply_block_units(comps)
+    apply_block_declarations(comps)
     driven, attempted, skipped = _resolve_connections(scen, comps, idx, problems)
+    problems += unused_input_problems(comps, driven)
     _resolve_fixed_inputs(scen, comps, driven, attempted, skipped, problems, notes)
     problems += state_problems(scen, comps)
     if scen.timed:   # else [simulation] has no usable stop or step (reported): nothing to count
@@ -497,7 +501,8 @@ def _resolve_fixed_inputs(scen: Scenario, comps: list[CompStructure], driven: di
         unset = [v.name for v in cs.itf.of("input") if v.name not in cs.inputs and (ci, v.name) not in attempted
                  and v.name not in given and _INDEX.sub("", v.name) not in refused and v.name not in refused
                  and v.parent not in refused]
-        missing = [n for n in unset if (ci, n) not in skipped]
+        missing = [n for n in unset if (ci, n) not in skipped and n not in cs.optional_inputs
+                   and n not in cs.unused_inputs]
         if cs.itf.arrays:
             missing = _hold_array_elements(cs, missing, problems)
         for src in sorted({skipped[(ci, n)] for n in unset if (ci, n) in skipped}):
