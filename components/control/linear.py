@@ -29,8 +29,6 @@ Filters (their Bode points are the tests' oracles):
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
-
 import numpy as np
 
 from components.control.coeffs import matrix, vector
@@ -46,11 +44,8 @@ def _check_method(method: str, substeps: int) -> None:
     check_count("substeps", substeps)
 
 
-def tf_to_ss(num: np.ndarray, den: np.ndarray, *, strict: bool = False) -> tuple[np.ndarray, ...]:
-    """(A, B, C, D) of ``num(s)/den(s)`` (coefficients in descending powers of s), with the
-    checks a user's coefficients need."""
-    from scipy.signal import tf2ss
-
+def check_tf(num: np.ndarray, den: np.ndarray, *, strict: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """``(num, den)`` without leading zeros, refused unless proper (strictly, with ``strict``)."""
     den = np.trim_zeros(den, "f")
     num = np.trim_zeros(num, "f")
     if den.size == 0:
@@ -63,6 +58,15 @@ def tf_to_ss(num: np.ndarray, den: np.ndarray, *, strict: bool = False) -> tuple
     if strict and num.size == den.size:
         raise ParameterError(f"num: transfer_function_sp needs a strictly proper transfer function (degree of num "
                              f"< degree of den = {den.size - 1}), got degree {num.size - 1}; use transfer_function")
+    return num, den
+
+
+def tf_to_ss(num: np.ndarray, den: np.ndarray, *, strict: bool = False) -> tuple[np.ndarray, ...]:
+    """(A, B, C, D) of ``num(s)/den(s)`` (coefficients in descending powers of s), controllable
+    canonical form, after :func:`check_tf`."""
+    from scipy.signal import tf2ss
+
+    num, den = check_tf(num, den, strict=strict)
     if den.size == 1:
         return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[num[0] / den[0]]])
     a, b, c, d = tf2ss(num, den)
@@ -141,8 +145,7 @@ class TransferFunctionParams:
     unit_in: str = param("", "", _UNIT_IN)
 
     def __post_init__(self):
-        vector("num", self.num)
-        vector("den", self.den)
+        check_tf(vector("num", self.num), vector("den", self.den))
         _check_method(self.method, self.substeps)
         check_unit("unit", self.unit)
         check_unit("unit_in", self.unit_in)
@@ -165,7 +168,7 @@ class TransferFunctionSPParams(TransferFunctionParams):
 
     def __post_init__(self):
         super().__post_init__()
-        tf_to_ss(vector("num", self.num), vector("den", self.den), strict=True)
+        check_tf(vector("num", self.num), vector("den", self.den), strict=True)
 
 
 class TransferFunctionSP(TransferFunction):
