@@ -132,3 +132,21 @@ def block_source_hash(module: str, face: str | None = FMI2_FACE, root: Path | No
 
     _HASHES[key] = files_digest(block_files(module, face, root), root)
     return _HASHES[key]
+
+
+def user_block_hash(file: Path, face: str | None = FMI2_FACE, root: Path | None = None) -> str:
+    """The build hash of a user's block file (docs/user-blocks.md): its own bytes and the files
+    of ``components`` it and the face import (as :func:`block_source_hash` covers them)."""
+    import hashlib
+
+    root = Path(root).resolve() if root is not None else _ROOT
+    file = Path(file)
+    names = sorted(n for n in _imported_names(file, file.stem) if n.split(".")[0] == PACKAGE)
+    files: set[Path] = set(block_files(face, None, root)) if face else set()
+    for name in names:
+        if _module_file(name, root) is not None:
+            files.update(block_files(name, None, root))
+    from components import files_digest
+
+    digest = hashlib.sha256(file.read_bytes()).hexdigest()
+    return hashlib.sha256((digest + files_digest(sorted(files), root)).encode()).hexdigest()[:16]

@@ -9,7 +9,8 @@ block's code ``make fmus`` rebuilds the FMUs that run that code, and after no ch
 Beside every FMU goes its ``<name>_OspModelDescription.xml`` (the Open Simulation Platform's
 typed variable groups of its vector ports: a wrench is a Force and a Torque).
 
-Usage: ``python -m orchestration.build [--out fmus] [--only NAME ...] [--force]``;
+Usage: ``python -m orchestration.build [--out fmus] [--only NAME ...] [--force]``; ``... FILE.py ...``
+builds the user's block files (docs/user-blocks.md);
 ``--fmi3 NAME ...`` builds those blocks as FMI 3.0 FMUs instead (pythonfmu3, ``components/fmu/face3.py``).
 """
 from __future__ import annotations
@@ -21,6 +22,7 @@ import sys
 import time
 from pathlib import Path
 
+from components.registry import UserBlockError
 from orchestration import fmubinary
 from orchestration.errors import EXIT_OK, EXIT_USAGE, UsageError, closest
 from orchestration.faces import FACE3_TEMPLATE, face_source, read_face
@@ -203,6 +205,8 @@ def build_fmi3(names: list[str], out_dir: Path | None = None, quiet: bool = Fals
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m orchestration.build", description=__doc__.splitlines()[0])
+    ap.add_argument("files", nargs="*", type=Path, metavar="FILE.py",
+                    help="build these user block files instead (docs/user-blocks.md)")
     ap.add_argument("--out", type=Path, default=None, help="output folder (default: fmus/)")
     ap.add_argument("--only", nargs="*", help="registry names to build (default: all)")
     ap.add_argument("--force", action="store_true", help="rebuild even when up to date")
@@ -211,11 +215,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("-q", "--quiet", action="store_true")
     args = ap.parse_args(argv)
     try:
-        if args.fmi3:
+        if args.files:
+            from orchestration.master.userblocks import build_user_fmu
+            for file in args.files:
+                name, fmu = build_user_fmu(file, _out_folder(args.out), quiet=True, force=args.force)
+                if not args.quiet:
+                    print(f"user block {name!r} ({file}): {fmu}")
+        elif args.fmi3:
             build_fmi3(args.fmi3, args.out, args.quiet)
         else:
             build(args.out, args.only, args.force, args.quiet)
-    except (UsageError, fmubinary.ExportLibraryError) as exc:
+    except (UsageError, UserBlockError, fmubinary.ExportLibraryError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     return EXIT_OK

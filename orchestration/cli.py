@@ -294,7 +294,7 @@ def cmd_list(args) -> int:
 
 def cmd_build(args) -> int:
     from orchestration.build import main as build_main
-    return build_main(["--force"] if args.force else [])
+    return build_main((["--force"] if args.force else []) + args.files)
 
 
 def cmd_export_ssp(args) -> int:
@@ -495,8 +495,8 @@ def make_parser() -> argparse.ArgumentParser:
     _log_option(p)
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser("build", help="build the project's FMUs into fmus/ (as `make fmus`)")
-    p.add_argument("--force", action="store_true")
+    p = sub.add_parser("build", help="build the project's FMUs into fmus/ (as `make fmus`), or user blocks: build FILE.py")
+    p.add_argument("files", nargs="*", metavar="FILE.py", help="user block files (docs/user-blocks.md)"); p.add_argument("--force", action="store_true")
     p.set_defaults(func=cmd_build)
     return ap
 

@@ -8,14 +8,16 @@ one it is built with; a face supplies ``log`` (its library's logger) and ``_STAT
 from __future__ import annotations
 
 import math
+import sys
 import traceback
 import types
+from pathlib import Path
 from typing import Any, Callable, ClassVar
 
 import numpy as np
 
 from components.core.block import Block, ParamValues
-from components.provenance import PACKAGE_ROOT, block_source_hash
+from components.provenance import PACKAGE_ROOT, block_source_hash, user_block_hash
 
 
 _F64 = np.dtype(float)
@@ -76,7 +78,11 @@ class FaceCore:
             return
         # the package this module was loaded from is the one the process runs (resolved once)
         root = PACKAGE_ROOT
-        loaded = block_source_hash(self.BLOCK.__module__, self.FACE_MODULE)
+        module = self.BLOCK.__module__
+        if module.split(".")[0] != "components":     # a user's block file, bundled beside the face
+            loaded = user_block_hash(Path(sys.modules[module].__file__ or ""), self.FACE_MODULE)
+        else:
+            loaded = block_source_hash(module, self.FACE_MODULE)
         if loaded != self.BUILD_HASH:
             self._fail(
                 f"{type(self).__name__}: this FMU was built from components version {self.BUILD_HASH} of the "

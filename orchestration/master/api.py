@@ -40,6 +40,9 @@ def check_loaded(scen: Scenario | None, problems: list[str], path: str | Path, n
     problems = list(problems)
     if scen is None:
         raise ScenarioError(problems or ["incomplete scenario"], str(path))
+    if scen.blocks and not no_fmi:    # the user's blocks (docs/user-blocks.md), built where the scenario looks
+        from orchestration.master.userblocks import build_scenario_blocks
+        build_scenario_blocks(scen, problems)
     itfs = load_interfaces(scen, no_fmi, problems)
     st = resolve(scen, itfs, no_fmi, problems, overrides)
     if problems or st is None:

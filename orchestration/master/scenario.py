@@ -41,7 +41,7 @@ _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 # "comp.var", a vector element "comp.x[3]", an FMI 3 array element "comp.A[1,2]" (1-based indices)
 _REF = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z_][A-Za-z0-9_.]*(\[\s*[0-9]+(\s*,\s*[0-9]+)*\s*\])?)$")
 
-TOP_KEYS = ("simulation", "components", "connections", "output", "title", "description")
+TOP_KEYS = ("simulation", "components", "connections", "output", "title", "description", "blocks")
 SIM_KEYS = ("start", "stop", "step", "algorithm", "needs_state")
 COMP_KEYS = ("fmu", "step_multiple", "parameters", "inputs", "description", "needs_state",
              "interface", "solver", "tolerance", "max_step", "max_events", "feedthrough", "isolation")
@@ -96,6 +96,7 @@ class Scenario:
     # connections and outputs are still checked against the FMUs, so one pass lists every problem,
     # but nothing that counts steps is, and the scenario never runs (stop and step are stand-ins).
     timed: bool = True
+    blocks: tuple[str, ...] = ()  # the user's block files (``blocks = ["path"]``), resolved and registered
 
     def state_needed(self, name: str) -> str | None:
         """Where the scenario declares that component ``name`` needs state save/restore, or None."""
@@ -219,6 +220,7 @@ def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR
         return None
     _check_keys("top level", data, TOP_KEYS, problems)
     sim = _parse_simulation(data.get("simulation"), problems)
+    blocks = _parse_blocks(data.get("blocks", []), scen_dir, problems)
     comps = _parse_components(data.get("components"), scen_dir, fmu_dir, trusted, problems)
     conns = _parse_connections(data.get("connections", []), problems)
     out = _parse_output(data.get("output", {}), problems)
@@ -227,7 +229,31 @@ def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR
     stop = sim.stop if timed else sim.start + step
     return Scenario(source, sim.start, stop, step, sim.algorithm, comps, conns, out.variables,
                     out.interval, str(data.get("title", "")), needs_state=sim.needs_state, plot=out.plot,
-                    timed=timed)
+                    timed=timed, blocks=blocks)
+
+
+def _parse_blocks(raw: Any, scen_dir: Path, problems: list[str]) -> tuple[str, ...]:
+    """``blocks = ["path/to/my_block.py", ...]``: each file's block registered under its name
+    (components.registry.load_user_block), so components may name it (docs/user-blocks.md)."""
+    from components.registry import UserBlockError, load_user_block
+
+    if not isinstance(raw, list) or not all(isinstance(b, str) and b for b in raw):
+        problems.append(f"blocks: expected a list of paths to Python files with a block class, got {raw!r}")
+        return ()
+    out = []
+    for spec in raw:
+        path = Path(spec) if Path(spec).is_absolute() else scen_dir / spec
+        if not _inside(path, [PROJECT.resolve(), scen_dir.resolve()]):
+            problems.append(f"blocks: path {spec!r} resolves to {path.resolve()}, outside the project and the "
+                            f"scenario's folder")
+            continue
+        try:
+            load_user_block(path)
+        except UserBlockError as exc:
+            problems.append(f"blocks: {exc}")
+            continue
+        out.append(str(path.resolve()))
+    return tuple(out)
 
 
 @dataclass

@@ -89,9 +89,8 @@ class CompStructure:
     interface: InterfaceKind = CO_SIMULATION                     # or MODEL_EXCHANGE
     solver: Any = None       # model exchange: orchestration.fmi.model_exchange.SolverSettings
     isolation: str = "none"  # "process": its FMU runs in a helper process (master/isolated.py)
-    # this project's blocks: inputs that may stay unconnected / that the parameters leave unused
-    optional_inputs: set[str] = field(default_factory=set)
-    unused_inputs: set[str] = field(default_factory=set)
+    optional_inputs: set[str] = field(default_factory=set)   # our blocks' inputs that may stay unconnected,
+    unused_inputs: set[str] = field(default_factory=set)     # and those their parameters leave out
 
 
 @dataclass
@@ -501,8 +500,7 @@ def _resolve_fixed_inputs(scen: Scenario, comps: list[CompStructure], driven: di
         unset = [v.name for v in cs.itf.of("input") if v.name not in cs.inputs and (ci, v.name) not in attempted
                  and v.name not in given and _INDEX.sub("", v.name) not in refused and v.name not in refused
                  and v.parent not in refused]
-        missing = [n for n in unset if (ci, n) not in skipped and n not in cs.optional_inputs
-                   and n not in cs.unused_inputs]
+        missing = [n for n in unset if (ci, n) not in skipped and n not in cs.optional_inputs | cs.unused_inputs]
         if cs.itf.arrays:
             missing = _hold_array_elements(cs, missing, problems)
         for src in sorted({skipped[(ci, n)] for n in unset if (ci, n) in skipped}):
