@@ -157,7 +157,7 @@ def convention_problems(cls: Any) -> list[str]:
         out.append("OUTPUTS: expected at least one output port")
     if not (cls.DESCRIPTION or "").strip():
         out.append("DESCRIPTION: expected a one-line description (the FMU's)")
-    if not dataclasses.is_dataclass(cls.Params):
+    if not (isinstance(cls.Params, type) and dataclasses.is_dataclass(cls.Params)):
         out.append("Params: expected a frozen dataclass whose fields are declared with param(...)")
         return out
     try:

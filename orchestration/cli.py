@@ -430,8 +430,7 @@ def _log_option(p: argparse.ArgumentParser) -> None:
 
 def make_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m orchestration",
-                                 description="Co-simulate marine control blocks (FMI 2.0/3.0) from scenario files.",
-                                 epilog=EXIT_CODES_HELP)
+                                 description="Co-simulate marine control blocks (FMI 2.0/3.0) from scenario files.", epilog=EXIT_CODES_HELP)
     ap.add_argument("--version", action="version", version=f"marine-fmu {__version__}")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
 
@@ -496,7 +495,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("build", help="build the project's FMUs into fmus/ (as `make fmus`), or user blocks: build FILE.py")
-    p.add_argument("files", nargs="*", metavar="FILE.py", help="user block files (docs/user-blocks.md)"); p.add_argument("--force", action="store_true")
+    p.add_argument("files", nargs="*", metavar="FILE.py", help="user block files (docs/user-blocks.md)")
+    p.add_argument("--force", action="store_true")
     p.set_defaults(func=cmd_build)
     return ap
 
