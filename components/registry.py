@@ -46,10 +46,18 @@ def shipped_paths() -> dict[str, str]:
     return out
 
 
+_EP_CACHE: dict[tuple[str, ...], dict[str, str]] = {}
+
+
 def _entry_points() -> dict[str, str]:
+    """The group's entry points, scanned once per ``sys.path`` (a scan of the installed
+    distributions costs milliseconds, and the registry is asked once per component)."""
     from importlib.metadata import entry_points
 
-    return {ep.name: ep.value for ep in entry_points(group=ENTRY_POINT_GROUP)}
+    key = tuple(sys.path)
+    if key not in _EP_CACHE:
+        _EP_CACHE[key] = {ep.name: ep.value for ep in entry_points(group=ENTRY_POINT_GROUP)}
+    return _EP_CACHE[key]
 
 
 def block_paths() -> dict[str, str]:

@@ -89,11 +89,22 @@ class _Lti(Block):
         return np.zeros(n)
 
     def reset(self):
+        self._system()
+        self.x = self.initial_state(self._a.shape[0])
+
+    def _system(self) -> None:
         self._a, self._b, self._c, self._d = self.system()
         self._dd = float(self._d[0, 0])
         self._cv = self._c[0]
-        self.x = self.initial_state(self._a.shape[0])
         self._dt = None
+
+    def on_params_changed(self) -> None:
+        """New parameters on a built block (an importer that reads values before initialising):
+        the matrices again; the state is kept where its size allows, else the initial one."""
+        n = self.x.shape[0]
+        self._system()
+        if self._a.shape[0] != n:
+            self.x = self.initial_state(self._a.shape[0])
 
     def outputs(self, t, u):
         return np.array([float(self._cv @ self.x) + self._dd * float(u[0])])

@@ -91,6 +91,9 @@ class Pid(Block):
         self.primed = False     # the filter state is set on its input at the first step
         self._dt = None
 
+    def on_params_changed(self) -> None:
+        self._dt = None     # the filter's step factor exp(-dt/Tf) again; the state is kept
+
     def _terms(self, u) -> tuple[float, float, float, float, bool]:
         """(v, u, integral, filter state in use, reset?) at the held inputs."""
         p = self.p

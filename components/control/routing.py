@@ -47,6 +47,8 @@ class SumN(Block):
             w[i] = 1.0 if s == "+" else -1.0
         self._w = w
 
+    on_params_changed = reset    # the weights only: no state
+
     def outputs(self, t, u):
         return np.array([float(self._w @ u)])
 

@@ -103,3 +103,34 @@ def test_a_scenario_names_its_bad_block_file(tmp_path):
     (tmp_path / "heading_filter.py").write_text("X = 1\n")
     with pytest.raises(ScenarioError, match=r"blocks: .*heading_filter\.py: no block class in it"):
         check_scenario(scen, no_fmi=True)
+
+
+def _distribution(tmp_path: Path, monkeypatch, entry: str) -> None:
+    """An installed distribution (a .dist-info on sys.path) whose entry points offer ``entry``."""
+    pkg = tmp_path / "site"
+    (pkg / "myblocks").mkdir(parents=True)
+    (pkg / "myblocks" / "__init__.py").write_text("")
+    _tutorial(tmp_path)
+    shutil.copy(tmp_path / "heading_filter.py", pkg / "myblocks" / "filters.py")
+    info = pkg / "myblocks-1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: myblocks\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text(f"[marine_fmu.blocks]\n{entry}\n")
+    monkeypatch.syspath_prepend(str(pkg))
+
+
+def test_an_entry_point_block_is_in_the_registry(tmp_path, monkeypatch):
+    from components.registry import block_class, block_paths
+
+    _distribution(tmp_path, monkeypatch, "smoother = myblocks.filters:HeadingFilter")
+    assert block_paths()["smoother"] == "myblocks.filters:HeadingFilter"
+    assert block_class("smoother").__name__ == "HeadingFilter"
+
+
+def test_an_entry_point_may_not_take_a_shipped_name(tmp_path, monkeypatch):
+    from components.registry import block_paths
+
+    _distribution(tmp_path, monkeypatch, "lag = myblocks.filters:HeadingFilter")
+    with pytest.raises(ValueError, match=r"block name 'lag' of the entry point myblocks\.filters:HeadingFilter "
+                                         r"\(marine_fmu\.blocks\) is already the shipped block"):
+        block_paths()
