@@ -77,11 +77,11 @@ def build(out_dir: Path | None = None, only: list[str] | None = None, force: boo
     from pythonfmu.builder import FmuBuilder
 
     from components.provenance import FMI2_FACE, block_source_hash
-    from components.registry import block_paths
+    from components.registry import shipped_paths
 
     out_dir = _out_folder(out_dir)
     build_dir = PROJECT / "build"
-    paths = block_paths()
+    paths = shipped_paths()     # the user's blocks are built by build_user_fmu (docs/user-blocks.md)
     if only:
         _known(only, paths)
         paths = {n: paths[n] for n in only}
@@ -158,10 +158,10 @@ def build_fmi3(names: list[str], out_dir: Path | None = None, quiet: bool = Fals
     except ImportError:
         raise UsageError("--fmi3 needs pythonfmu3: pip install .[exchange]") from None
     from components.provenance import FMI3_FACE, block_source_hash
-    from components.registry import block_paths
+    from components.registry import shipped_paths
 
     out_dir = _out_folder(out_dir)
-    paths = block_paths()
+    paths = shipped_paths()
     _known(names, paths)
     import tempfile
 

@@ -7,14 +7,14 @@ Every block here is one continuous single-input single-output system
 stepped over a held input (zero-order hold) in one of two ways, chosen by ``method``:
 
 * ``"zoh"`` (default): the exact discretisation ``x(t + dt) = Ad x(t) + Bd u`` with
-  ``Ad = e^{A dt}``, ``Bd = int_0^dt e^{A s} ds B`` (scipy.signal.cont2discrete, recomputed when
-  the step size changes). For a held input the states at the communication points are exact:
+  ``Ad = e^{A dt}``, ``Bd = int_0^dt e^{A s} ds B`` (:func:`zoh`, as scipy.signal.cont2discrete
+  computes it; recomputed when the step size changes). For a held input the states at the communication points are exact:
   a step response equals the analytic one to rounding.
 * ``"rk4"``: the continuous system integrated with ``substeps`` classical Runge-Kutta steps per
   communication step (what a continuous block inside a variable-step host would do).
 
-A transfer function ``num(s)/den(s)`` is put in controllable canonical form
-(scipy.signal.tf2ss). ``transfer_function`` and ``state_space`` declare direct feedthrough
+A transfer function ``num(s)/den(s)`` is put in controllable canonical form (:func:`tf_to_ss`,
+the form of scipy.signal.tf2ss). ``transfer_function`` and ``state_space`` declare direct feedthrough
 (``D`` may be non-zero); ``transfer_function_sp`` refuses a transfer function that is not
 strictly proper and declares none, so it may close a loop with a controller that has
 feedthrough (a PID into a plant given as a transfer function).
@@ -62,16 +62,40 @@ def check_tf(num: np.ndarray, den: np.ndarray, *, strict: bool = False) -> tuple
 
 
 def tf_to_ss(num: np.ndarray, den: np.ndarray, *, strict: bool = False) -> tuple[np.ndarray, ...]:
-    """(A, B, C, D) of ``num(s)/den(s)`` (coefficients in descending powers of s), controllable
-    canonical form, after :func:`check_tf`."""
-    from scipy.signal import tf2ss
+    """(A, B, C, D) of ``num(s)/den(s)`` (coefficients in descending powers of s), after
+    :func:`check_tf`, in controllable canonical form (the form of scipy.signal.tf2ss):
 
+        A = [[-a1 ... -an], [1 0 ... 0], ..., [0 ... 1 0]],  B = e1,
+        C = (b1 - a1 b0, ..., bn - an b0),  D = b0
+
+    for the monic ``den = s^n + a1 s^(n-1) + ... + an`` and ``num`` padded to ``b0 s^n + ...``."""
     num, den = check_tf(num, den, strict=strict)
-    if den.size == 1:
-        return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[num[0] / den[0]]])
-    a, b, c, d = tf2ss(num, den)
-    return (np.asarray(a, float), np.asarray(b, float).reshape(-1, 1), np.asarray(c, float).reshape(1, -1),
-            np.asarray(d, float).reshape(1, 1))
+    num, den = num / den[0], den / den[0]
+    n = den.size - 1
+    b = np.concatenate([np.zeros(n + 1 - num.size), num])
+    if n == 0:
+        return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[b[0]]])
+    a = np.zeros((n, n))
+    a[0, :] = -den[1:]
+    a[1:, :-1] = np.eye(n - 1)
+    bm = np.zeros((n, 1))
+    bm[0, 0] = 1.0
+    c = (b[1:] - den[1:] * b[0]).reshape(1, n)
+    return a, bm, c, np.array([[b[0]]])
+
+
+def zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The exact zero-order-hold discretisation (Ad, Bd) of x' = A x + B u over ``dt``: the
+    matrix exponential of [[A, B], [0, 0]] dt (Van Loan), as scipy.signal.cont2discrete computes
+    it. scipy.linalg only: scipy.signal loads scipy.fft's uarray, whose objects crashed the
+    embedded interpreter's finalisation in a C host that had loaded many FMUs (1 exit in 6)."""
+    from scipy.linalg import expm
+
+    n, m = b.shape
+    em = np.zeros((n + m, n + m))
+    em[:n, :n], em[:n, n:] = a * dt, b * dt
+    e = expm(em)
+    return e[:n, :n], e[:n, n:]
 
 
 class _Lti(Block):
@@ -110,12 +134,10 @@ class _Lti(Block):
         return np.array([float(self._cv @ self.x) + self._dd * float(u[0])])
 
     def _discretise(self, dt: float) -> None:
-        from scipy.signal import cont2discrete
-
         n = self._a.shape[0]
         if n:
-            ad, bd, *_ = cont2discrete((self._a, self._b, self._c, self._d), dt, method="zoh")
-            self._ad, self._bd = np.asarray(ad, float), np.asarray(bd, float)[:, 0]
+            ad, bd = zoh(self._a, self._b, dt)
+            self._ad, self._bd = ad, bd[:, 0]
         else:
             self._ad, self._bd = np.zeros((0, 0)), np.zeros(0)
         self._dt = dt

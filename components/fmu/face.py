@@ -86,16 +86,11 @@ class _Registration:
         self.entries: list[tuple] = []
         self.units: dict[str, str] = {}
         self.deps: dict[str, tuple[str, ...]] = {}
+        # String parameters come last (after the outputs), so a block that gains one (a unit) keeps
+        # every other value reference: hosts that hard-code them (a C host, an OSP file) go on working.
         for s in first._specs:
-            variability = Fmi2Variability.tunable if s.tunable else Fmi2Variability.fixed
-            if s.kind == "real" and s.size:
-                for i, name in enumerate(s.scalar_names()):
-                    self._add(Real, name, Fmi2Causality.parameter, variability, f"{s.description} (element {i + 1})",
-                              s.unit, None, _PARAM_ELEMENT, s.name, (i, name))
-            else:
-                kind = {"real": Real, "integer": Integer, "boolean": Boolean, "string": String}[s.kind]
-                self._add(kind, s.name, Fmi2Causality.parameter, variability, s.description, s.unit, None,
-                          _PARAM, s.name, None)
+            if s.kind != "string":
+                self._add_param(s)
         k = 0
         for port in cls.INPUTS:
             for i, (name, unit) in enumerate(zip(port.scalar_names(), port.units())):
@@ -112,9 +107,23 @@ class _Registration:
                           Fmi2Initial.calculated, _OUTPUT, k, settable)
                 self.deps[name] = port.depends_on or ()
                 k += 1
+        for s in first._specs:
+            if s.kind == "string":
+                self._add_param(s)
         # value reference -> position among the inputs / the outputs (-1: not one)
         self.in_k = [e[4] if e[3] == _INPUT else -1 for e in self.entries]
         self.out_k = [e[4] if e[3] == _OUTPUT else -1 for e in self.entries]
+
+    def _add_param(self, s) -> None:
+        variability = Fmi2Variability.tunable if s.tunable else Fmi2Variability.fixed
+        if s.kind == "real" and s.size:
+            for i, name in enumerate(s.scalar_names()):
+                self._add(Real, name, Fmi2Causality.parameter, variability, f"{s.description} (element {i + 1})",
+                          s.unit, None, _PARAM_ELEMENT, s.name, (i, name))
+        else:
+            kind = {"real": Real, "integer": Integer, "boolean": Boolean, "string": String}[s.kind]
+            self._add(kind, s.name, Fmi2Causality.parameter, variability, s.description, s.unit, None,
+                      _PARAM, s.name, None)
 
     def _add(self, kind, name, causality, variability, description, unit, initial, role, a, b) -> None:
         var = kind(name, causality=causality, variability=variability, description=description, initial=initial)

@@ -65,20 +65,35 @@ class BlockSlave3(FaceCore, Fmi3Slave):
 
     def _register(self) -> None:
         for s in self._specs:
-            var = Fmi3Variability.tunable if s.tunable else Fmi3Variability.fixed
-            if s.kind == "real":
-                for i, name in enumerate(s.scalar_names()):
-                    get = lambda n=s.name, i=(i if s.size else None): float(self._get_param(n, i))  # noqa: E731 - as the setter
-                    self.register_variable(Float64(
-                        name, causality=Fmi3Causality.parameter, variability=var, unit=self._unit(s.unit),
-                        description=s.description + (f" (element {i + 1})" if s.size else ""), getter=get,
-                        setter=lambda v, sn=name: self._set_param(sn, v)), nested=False)
-            else:
-                kind, conv = {"integer": (Int32, int), "boolean": (Boolean, bool), "string": (String, str)}[s.kind]
-                self.register_variable(kind(
-                    s.name, causality=Fmi3Causality.parameter, variability=var, description=s.description,
-                    getter=lambda n=s.name, c=conv: c(self._get_param(n)),
-                    setter=lambda v, sn=s.name: self._set_param(sn, v)), nested=False)
+            if s.kind != "string":
+                self._register_param(s)
+        self._register_ports()
+        for s in self._specs:        # String parameters after the ports, as the FMI 2.0 face
+            if s.kind == "string":
+                self._register_param(s)
+        # FMI 3.0 requires exactly one independent variable; last, so that the other value
+        # references equal the FMI 2.0 FMU's.
+        self.register_variable(Float64("time", causality=Fmi3Causality.independent,
+                                       variability=Fmi3Variability.continuous, unit=self._unit("s"),
+                                       description="simulation time", getter=lambda: self._t), nested=False)
+
+    def _register_param(self, s) -> None:
+        var = Fmi3Variability.tunable if s.tunable else Fmi3Variability.fixed
+        if s.kind == "real":
+            for i, name in enumerate(s.scalar_names()):
+                get = lambda n=s.name, i=(i if s.size else None): float(self._get_param(n, i))  # noqa: E731 - as the setter
+                self.register_variable(Float64(
+                    name, causality=Fmi3Causality.parameter, variability=var, unit=self._unit(s.unit),
+                    description=s.description + (f" (element {i + 1})" if s.size else ""), getter=get,
+                    setter=lambda v, sn=name: self._set_param(sn, v)), nested=False)
+        else:
+            kind, conv = {"integer": (Int32, int), "boolean": (Boolean, bool), "string": (String, str)}[s.kind]
+            self.register_variable(kind(
+                s.name, causality=Fmi3Causality.parameter, variability=var, description=s.description,
+                getter=lambda n=s.name, c=conv: c(self._get_param(n)),
+                setter=lambda v, sn=s.name: self._set_param(sn, v)), nested=False)
+
+    def _register_ports(self) -> None:
         k = 0
         for port in self.BLOCK.INPUTS:
             for i, (name, unit) in enumerate(zip(port.scalar_names(), port.units())):
@@ -97,11 +112,6 @@ class BlockSlave3(FaceCore, Fmi3Slave):
                     getter=lambda k=k: self._get_output(k)), nested=False)
                 self._deps[name] = port.depends_on or ()
                 k += 1
-        # FMI 3.0 requires exactly one independent variable; last, so that the other value
-        # references equal the FMI 2.0 FMU's.
-        self.register_variable(Float64("time", causality=Fmi3Causality.independent,
-                                       variability=Fmi3Variability.continuous, unit=self._unit("s"),
-                                       description="simulation time", getter=lambda: self._t), nested=False)
 
     # ---- batch access: failures logged, never raised into pythonfmu3 --------------------------
     def get_float64(self, vrs):

@@ -64,9 +64,9 @@ def _unit(vs) -> str:
 
 def render(fmu_dir: Path = FMU_DIR) -> str:
     lines = [HEADER]
-    from components.registry import block_paths
+    from components.registry import shipped_paths
 
-    names = set(block_paths())
+    names = set(shipped_paths())
     fmus = sorted(p for p in fmu_dir.glob("*.fmu") if p.stem in names)
     lines.append("| FMU | what it is |\n|---|---|")
     itfs = []

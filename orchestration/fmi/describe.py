@@ -450,20 +450,29 @@ def from_block(block_cls: type[Block], source: str = "") -> Interface:
 
     itf = Interface(source.split(":")[-1] or block_cls.__name__, "python", source or block_cls.__name__,
                     can_get_set_state=True, description=getattr(block_cls, "DESCRIPTION", ""))
+    specs = param_specs(block_cls.Params)
     vr = 0
-    for s in param_specs(block_cls.Params):
-        tname = {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}[s.kind]
-        defaults = list(s.default) if s.size else [s.default]
-        for name, d in zip(s.scalar_names(), defaults):
-            itf.variables[name] = Variable(name, vr, "parameter", "tunable" if s.tunable else "fixed", tname,
-                                           s.unit if tname == "Real" else "", d, s.description)
-            vr += 1
+
+    def add_params(strings: bool) -> None:
+        nonlocal vr
+        for s in specs:
+            if (s.kind == "string") != strings:
+                continue
+            tname = {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}[s.kind]
+            defaults = list(s.default) if s.size else [s.default]
+            for name, d in zip(s.scalar_names(), defaults):
+                itf.variables[name] = Variable(name, vr, "parameter", "tunable" if s.tunable else "fixed", tname,
+                                               s.unit if tname == "Real" else "", d, s.description)
+                vr += 1
+
+    add_params(False)
     for causality, ports in (("input", block_cls.INPUTS), ("output", block_cls.OUTPUTS)):
         for p in ports:
             for name, unit, start in zip(p.scalar_names(), p.units(), p.starts()):
                 itf.variables[name] = Variable(name, vr, causality, "continuous", "Real", unit,
                                                start if causality == "input" else None, p.description)
                 vr += 1
+    add_params(True)     # String parameters last, as the faces register them
     in_scalars = {p.name: p.scalar_names() for p in block_cls.INPUTS}
     for p in block_cls.OUTPUTS:
         deps = tuple(s for port in (p.depends_on or ()) for s in in_scalars[port])

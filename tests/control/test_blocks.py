@@ -179,3 +179,29 @@ def test_sum_n_signs():
 def test_mux_demux_round_trip():
     v = np.array([1.5, -2.0, 3.25])
     np.testing.assert_array_equal(Demux3().outputs(0, Mux3().outputs(0, v)), v)
+
+
+def test_realisation_and_discretisation_equal_scipy_signal():
+    # the blocks use neither (scipy.signal loads uarray, see components/control/linear.py)
+    from components.control.linear import tf_to_ss, zoh
+
+    num, den = np.array([2.0, 0.5, 4.0]), np.array([3.0, 1.2, 3.0, 0.7])
+    for mine, ref in zip(tf_to_ss(num, den), signal.tf2ss(num, den)):
+        np.testing.assert_allclose(mine, np.atleast_2d(ref), rtol=1e-14, atol=1e-15)
+    a, b, c, d = tf_to_ss(num, den)
+    ad, bd = zoh(a, b, 0.05)
+    ref = signal.cont2discrete((a, b, c, d), 0.05, method="zoh")
+    np.testing.assert_allclose(ad, ref[0], rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(bd, ref[1], rtol=1e-13, atol=1e-15)
+    assert tf_to_ss(np.array([3.0]), np.array([2.0]))[3][0, 0] == 1.5       # a static gain
+
+
+def test_the_control_blocks_never_load_scipy_signal():
+    import subprocess
+    import sys
+
+    code = ("import sys\nfrom components.control import BLOCKS\nfrom components.registry import block_class\n"
+            "for n in BLOCKS:\n    c = block_class(n)\n    c().step(0.0, 0.1, c.default_inputs())\n"
+            "print(sorted(m for m in sys.modules if m.startswith(('scipy.signal', 'scipy.fft'))))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

@@ -17,6 +17,14 @@ from orchestration.paths import PROJECT
 DOC = PROJECT / "docs" / "user-blocks.md"
 
 
+@pytest.fixture(autouse=True)
+def _own_registry(monkeypatch):
+    """The user blocks a test loads stay in it (the registry's table is per process)."""
+    import components.registry as registry
+
+    monkeypatch.setattr(registry, "_USER", {})
+
+
 def _tutorial(folder: Path, fmus: Path | None = None) -> Path:
     """The page's block file and scenario, written to ``folder`` as the page names them; the
     shipped FMUs it uses copied to ``fmus`` (so the user's FMU is built there, not in fmus/)."""

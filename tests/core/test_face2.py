@@ -49,7 +49,7 @@ def test_ports_and_parameters_are_registered_as_scalars_with_causality_and_varia
     names = [v.name for v in s.vars.values()]
     assert names == ([f"lower[{i}]" for i in (1, 2, 3)] + [f"upper[{i}]" for i in (1, 2, 3)]
                      + [f"u[{i}]" for i in (1, 2, 3)] + [f"y[{i}]" for i in (1, 2, 3)]
-                     + [f"delta[{i}]" for i in (1, 2, 3)])
+                     + [f"delta[{i}]" for i in (1, 2, 3)] + ["unit"])   # String parameters last
     causality = {v.name: v.causality for v in s.vars.values()}
     assert causality["lower[2]"] == Fmi2Causality.parameter and causality["u[3]"] == Fmi2Causality.input
     assert causality["delta[1]"] == Fmi2Causality.output

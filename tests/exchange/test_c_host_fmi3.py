@@ -87,7 +87,7 @@ def test_fmi3_fmus_run_in_a_plain_c_host_twice_with_dlclose_and_reject_what_a_ch
         for round_ in (0, 1):
             assert f"strict {fmu} {round_}: 61 of 61" in r.stdout
     for message in ("fmi3GetFloat64 is not allowed in Instantiated",
-                    "fmi3GetFloat64: value reference 6 is not a variable of this FMU",
+                    "fmi3GetFloat64: value reference 7 is not a variable of this FMU",
                     "fmi3GetFloat64: value reference 63 is not a variable of this FMU",
                     "fmi3SetFloat64: value reference 4 (y) cannot be set: only inputs and parameters can",
                     "fmi3SetFloat64: value reference 3 (y) cannot be set: only inputs and parameters can",

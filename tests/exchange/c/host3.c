@@ -5,7 +5,7 @@
  * Twice (rounds 0 and 1): dlopens binaries/x86_64-linux/<id>.so of every SPEC (RTLD_NOW |
  * RTLD_LOCAL), instantiates it, sets the given Float64 values in Instantiated, initialises, steps
  * N x 0.01 s, prints "values <id> <round>: <outputs>", asks what a compliance checker asks (value
- * references 6 to 63 it does not have, a get in Instantiated, a set of an output, a step after
+ * references 7 to 64 it does not have (a String parameter and the time are 5 and 6), a get in Instantiated, a set of an output, a step after
  * fmi3Terminate; each must return fmi3Error: "strict <id> <round>: <number of errors> of 61"),
  * frees and dlcloses. With --together every FMU is instantiated before any is stepped and they
  * are freed in reverse order. Log messages go out as "log <status> <category>: <message>".
@@ -125,7 +125,7 @@ static int run(Fmu *f, int round, int steps)
     for (int k = 0; k < f->nout; k++)
         printf(" %.17g", v[k]);
     printf("\n");
-    for (vr = 6; vr < 64; vr++)
+    for (vr = 7; vr < 65; vr++)
         errors += f->get(f->c, &vr, 1, v, 1) == fmi3Error;
     errors += f->set(f->c, f->out_vr, 1, v, 1) == fmi3Error;        /* an output cannot be set */
     CALL(f->terminate(f->c))

@@ -2,7 +2,8 @@
  *
  *   strict UNZIPPED_LAG_DIR
  *
- * lag's variables: T (vr 0, fixed parameter), u (vr 3, input), y (vr 4, output). Each check
+ * lag's variables: T (vr 0, fixed parameter), u (vr 3, input), y (vr 4, output), unit (vr 5, String
+ * parameter, after the ports). Each check
  * prints "check <name> -> <status>"; the FMU's log messages are printed as "log <status>
  * <category>: <message>". Returns 0 once every check ran (the test judges the statuses).
  */
