@@ -105,6 +105,7 @@ class _Lti(Block):
     OUTPUTS = (Port("y", "output", "", "output C x + D u", 0.0, 1, ("u",)),)
     STATE = ("x",)
     UNIT_PARAMS = {"unit_in": ("u",), "unit": ("y",)}
+    _dt: float | None     # the step size the discretisation is for (None: not yet)
 
     def system(self) -> tuple[np.ndarray, ...]:  # pragma: no cover - overridden
         raise NotImplementedError
