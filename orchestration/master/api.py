@@ -15,22 +15,32 @@ from orchestration.master.scenario import Scenario, grid_problems, load_raw, tic
 from orchestration.files import folder_lock
 from orchestration.master.checks import output_dir_problems  # callers import the --out check from here too
 from orchestration.master.checks import run_output_problems
-from orchestration.master.structure import SystemStructure, load_interfaces, resolve, variable_step_problems
+from orchestration.master.structure import (ISOLATE, SystemStructure, isolate_all, load_interfaces, resolve,
+                                            variable_step_problems)
 from orchestration.paths import FMU_DIR
 
 
 def check_scenario(path: str | Path, no_fmi: bool = False, overrides: dict[str, Any] | None = None,
                    swaps: dict[str, str] | None = None, fmu_dir: Path = FMU_DIR, *, stop: float | None = None,
-                   algorithm: str | None = None, strict: bool = False, isolate: bool = False) -> SystemStructure:
+                   algorithm: str | None = None, strict: bool = False,
+                   isolate: bool | str = False) -> SystemStructure:
     """Load and resolve a scenario; raises :class:`ScenarioError` listing *every* problem.
     ``stop`` is the stop time of a configuration without one (OSP), ``algorithm`` replaces the
     file's, ``strict`` refuses an FMU whose model description does not conform (see
-    ``scenario.load_raw``); ``isolate`` runs every component's FMU in a helper process."""
+    ``scenario.load_raw``). ``isolate``: True or "group" (``--isolate``) runs every FMU and the
+    tick loop in one helper process; "each" runs every FMU in a helper process of its own
+    (``isolation = "process"`` on every component); see docs/master.md, "Isolation"."""
     problems: list[str] = []
+    how = "group" if isolate is True else isolate
+    if how and how not in ISOLATE:
+        raise UsageError(f"isolate: expected True, False, 'group' or 'each', got {isolate!r}")
     scen = load_raw(path, problems, fmu_dir, swaps=swaps, stop=stop, algorithm=algorithm, strict=strict)
-    for comp in (scen.components.values() if isolate and scen is not None else ()):
-        comp.isolation = "process"     # --isolate: every component's FMU in a helper process
-    return check_loaded(scen, problems, path, no_fmi, overrides)
+    st = check_loaded(scen, problems, path, no_fmi, overrides)
+    if how:
+        problems = isolate_all(st, str(how))
+        if problems:
+            raise ScenarioError(problems, str(path))
+    return st
 
 
 def check_loaded(scen: Scenario | None, problems: list[str], path: str | Path, no_fmi: bool = False,
@@ -52,7 +62,8 @@ def run_scenario(path: str | Path, no_fmi: bool = False, stop: float | None = No
                  progress: bool | None = False, profile: bool = False,
                  swaps: dict[str, str] | None = None, fmu_dir: Path = FMU_DIR,
                  timeout: float | None = None, algorithm: str | None = None, strict: bool = False,
-                 timeout_from: float | None = None, isolate: bool = False, log: str = DEFAULT_LEVEL) -> RunResult:
+                 timeout_from: float | None = None, isolate: bool | str = False,
+                 log: str = DEFAULT_LEVEL) -> RunResult:
     """Check, then run a scenario. Raises ScenarioError on bad input; a simulation failure is
     returned as ``RunResult.ok == False`` with ``RunResult.error`` (results up to it are kept).
     ``log``: what the FMUs' log messages print on stderr, ``error``, ``warning`` (the default),

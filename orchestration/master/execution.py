@@ -33,7 +33,7 @@ from orchestration.errors import EXIT_FAIL, ModelTerminated, RunInterrupted, Sim
 from orchestration.fmi import logs
 from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.instance import open_fmu
-from orchestration.master import isolated
+from orchestration.master import grouped, isolated
 from orchestration.files import folder_lock, partial_name
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master import cloop
@@ -165,10 +165,15 @@ class Execution:
         self.runner: cloop.CTicks | None = None
         self._helpers: list = []          # the helper processes of isolated components, once started
         self.group: isolated.Group | None = None   # their steps' group (master/isolated.py)
+        self.grouped: grouped.GroupedRun | None = None   # --isolate: the whole run in a helper (master/grouped.py)
+        self.loop_started: float | None = None    # perf_counter() when the ticks started
         # (context, first, rest, recorders) once the ticks start: what an early end needs
         self._loop: tuple[Context, Operations, Operations, list] | None = None
 
     def run(self) -> RunEnd:
+        if grouped.wanted(self):        # --isolate: every FMU and this loop in one helper process
+            self.grouped = grouped.GroupedRun(self)
+            return self.grouped.execute()
         error: SimulationError | None = None
         terminated: ModelTerminated | None = None
         wall0 = _time.perf_counter()
@@ -185,7 +190,7 @@ class Execution:
             # The loop makes no reference cycles; the FMI calls make many short-lived lists, which
             # trigger collections that cost more than the blocks themselves on light models.
             gc.disable()
-            loop0 = _time.perf_counter()   # the profile's master share is the loop's, not the set-up's
+            loop0 = self.loop_started = _time.perf_counter()   # the profile's master share is the loop's
             # The non-finite check sums the outputs; huge finite values may overflow that sum
             # (the values are then checked one by one), which must not print numpy warnings.
             with np.errstate(over="ignore", invalid="ignore"):
@@ -233,8 +238,10 @@ class Execution:
 
     def _open(self) -> None:
         t0, stop = self.t0, self.t_stop
+        # --isolate with an observer that needs every FMU call in this process (the profiler):
+        # a helper process per component instead of one for the run (master/grouped.py)
         helpers = isolated.start_helpers(self.st.components, t0, stop, self._helpers,
-                                         isolated.run_deadline(self.observers))
+                                         isolated.run_deadline(self.observers), every=self.st.isolate == "group")
         for cs in self.st.components:
             if self.st.no_fmi and cs.itf.fmi_version == "python":   # FMUs too: a subsystem FMU's inner master
                 self.adapters.append(_PyComponent(cs, t0, stop))
@@ -389,7 +396,9 @@ class Execution:
     def deliver_pending(self) -> None:
         """Hand the rows the C loop recorded in the current chunk to the recorders (the time
         budget's watchdog calls it while the loop is stuck inside an FMU call)."""
-        if self.runner is not None:
+        if self.grouped is not None:
+            self.grouped.deliver()
+        elif self.runner is not None:
             self.runner.deliver()
 
 

@@ -480,13 +480,13 @@ class IsolatedComponent:
 
 
 def start_helpers(components: list, t0: float, stop: float, started: list,
-                  deadline: tuple[float, float] | None = None) -> dict[str, IsolatedComponent]:
-    """Start the helper process of every isolated component at once (they import and start in
-    parallel while the master opens the others); each is appended to ``started`` so that it is
-    ended whatever happens next. {component name: adapter}."""
+                  deadline: tuple[float, float] | None = None, every: bool = False) -> dict[str, IsolatedComponent]:
+    """Start the helper process of every isolated component (``every``: of every FMU) at once
+    (they import and start in parallel while the master opens the others); each is appended to
+    ``started`` so that it is ended whatever happens next. {component name: adapter}."""
     out = {}
     for cs in components:
-        if cs.isolation == "process":
+        if cs.isolation == "process" or (every and cs.itf.fmi_version != "python"):
             comp = IsolatedComponent.__new__(IsolatedComponent)
             started.append(comp)
             comp.__init__(cs, t0, stop, deadline)  # type: ignore[misc]  # made first, so that one failing to start is still stopped

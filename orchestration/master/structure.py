@@ -104,6 +104,8 @@ class SystemStructure:
     init_ops: list[PlanOp]
     notes: list[str] = field(default_factory=list)     # what `check` reports without refusing
     strings: list[tuple[int, str]] = field(default_factory=list)   # String outputs recorded (in run.json)
+    # "group" (--isolate): every FMU and the tick loop in one helper process (master/grouped.py)
+    isolate: str = "none"
 
     def index(self, name: str) -> int:
         return [c.name for c in self.components].index(name)
@@ -259,15 +261,24 @@ def _resolve_isolation(scen: Scenario, comps: list[CompStructure], no_fmi: bool,
         cs.isolation = "process"
 
 
-def isolate_all(st: SystemStructure) -> list[str]:
-    """Run every FMU of a checked structure in a helper process (``--isolate`` on a structure built
-    without it, a swap report's); the problems that refuse it, else []."""
+ISOLATE = ("group", "each")
+
+
+def isolate_all(st: SystemStructure, how: str = "group") -> list[str]:
+    """Isolate every FMU of a checked structure (``--isolate``); the problems that refuse it, else [].
+    ``how``: "group", the whole run (every FMU, the tick loop) in one helper process
+    (master/grouped.py); "each", every FMU in a helper process of its own (master/isolated.py)."""
     from orchestration.fmi.channel import unavailable
 
+    if how not in ISOLATE:
+        return [f"isolate: expected True, 'group' or 'each', got {how!r}"]
     fmus = [cs for cs in st.components if not (st.no_fmi and cs.itf.fmi_version == "python")]
     why = unavailable() if fmus else None
     if why is not None:
         return [f"--isolate: {why}"]
+    if how == "group":
+        st.isolate = "group" if fmus else "none"
+        return []
     for cs in fmus:
         cs.isolation = "process"
     return []
