@@ -1,4 +1,4 @@
-"""Out-of-process components (``isolation = "process"``, ``--isolate``; orchestration/master/isolated.py).
+"""Out-of-process components (``isolation = "process"``, ``isolate="each"``; orchestration/master/isolated.py).
 
 An isolated component's FMU runs in a helper process of its own; the master talks to it through
 shared memory. What is checked here:
@@ -11,6 +11,9 @@ shared memory. What is checked here:
   naming the component, the FMI call and the time; the rows before it are kept and this process
   (the test's, as a notebook's or a sweep's) goes on to the next run;
 * ``check`` refuses a bad ``isolation`` value; ``run --isolate`` and ``check --isolate``.
+
+``isolate="each"`` puts every FMU in a helper of its own; ``--isolate`` (``isolate=True``) runs the
+whole run in one helper process, tested in test_isolation_grouped.py.
 """
 from __future__ import annotations
 
@@ -45,7 +48,7 @@ def assert_identical(a, b) -> None:
 def test_the_demo_loop_isolated_is_bit_identical_to_in_process(fmus_built, monkeypatch, loop):
     monkeypatch.setenv("MARINE_FMU_LOOP", loop)
     a = run_scenario(DEMO, stop=1.0)
-    b = run_scenario(DEMO, stop=1.0, isolate=True)
+    b = run_scenario(DEMO, stop=1.0, isolate="each")
     assert b.loop == loop
     assert_identical(a, b)
     assert b.loop_callbacks is None      # the C loop calls the helpers' channel natively
@@ -64,7 +67,7 @@ def test_multirate_jacobi_and_a_delayed_edge_isolated_are_bit_identical(fmus_bui
         a = run_scenario(path)
         d["components"]["plant"]["isolation"] = "process"
         b = run_scenario(write(tmp_path, d, f"multirate_{algorithm}_isolated.toml"))
-        c = run_scenario(path, isolate=True)
+        c = run_scenario(path, isolate="each")
         assert_identical(a, b)
         assert_identical(a, c)
 
@@ -80,11 +83,11 @@ def _native_loop(tmp_path: Path, stop: float = 0.5) -> Path:
 def test_the_native_loop_isolated_is_bit_identical_with_one_round_trip_per_tick_for_the_plant(tmp_path):
     path = _native_loop(tmp_path)
     a = run_scenario(path)
-    b = run_scenario(path, isolate=True)
+    b = run_scenario(path, isolate="each")
     assert_identical(a, b)
     # the plant's output is state only: its step fetches its next get (set u, doStep, get y);
     # ctrl and sat feed through: "set, get" mid-tick, then "set, doStep"
-    st = check_scenario(path, isolate=True)
+    st = check_scenario(path, isolate="each")
     _stop, n = horizon(st)
     run = Execution(st, n, _stop)
     end = run.run()
@@ -97,7 +100,7 @@ def test_the_native_loop_isolated_is_bit_identical_with_one_round_trip_per_tick_
 
 def test_auv_case1_shortened_isolated_is_bit_identical(fmus_built):
     a = run_scenario(AUV, stop=0.2)
-    b = run_scenario(AUV, stop=0.2, isolate=True)
+    b = run_scenario(AUV, stop=0.2, isolate="each")
     assert_identical(a, b)
 
 
@@ -200,6 +203,23 @@ def test_run_and_check_take_isolate(fmus_built, tmp_path, capsys):
     assert np.array_equal(table, a.table)
 
 
+def wait_signal_handled(pid: int, signum: int, within: float = 120.0) -> None:
+    """Until process ``pid`` (single-threaded: the supervisor) has taken signal ``signum`` and
+    gone back to sleep, i.e. its handler ran. A second signal sent before that merges with the
+    first (the kernel keeps one pending signal of a kind, Python one call of its handler): on a
+    loaded machine, a fixed pause between two Ctrl-C was not enough."""
+    bit = 1 << (signum - 1)
+    deadline = time.monotonic() + within
+    while time.monotonic() < deadline:
+        fields = dict(line.split(":", 1) for line in Path(f"/proc/{pid}/status").read_text().splitlines()
+                      if ":" in line)
+        pending = int(fields["SigPnd"], 16) | int(fields["ShdPnd"], 16)
+        if not pending & bit and fields["State"].split()[0] == "S":
+            return
+        time.sleep(0.01)
+    pytest.fail(f"process {pid} did not take signal {signum} within {within:g} s")
+
+
 def test_a_second_ctrl_c_ends_a_run_hung_in_an_isolated_fmu(tmp_path, crash_fmu):
     import os
     import signal
@@ -209,22 +229,26 @@ def test_a_second_ctrl_c_ends_a_run_hung_in_an_isolated_fmu(tmp_path, crash_fmu)
 
     path = _crash_loop(tmp_path, crash_fmu, 5)
     out = tmp_path / "out"
+    # SIGINT at its default in the child: a test runner (or a shell's background job) may start
+    # us with it ignored, which the command would inherit
     proc = subprocess.Popen([sys.executable, "-m", "orchestration", "run", str(path), "--out", str(out), "-q",
                              "--no-plot"], cwd=PROJECT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONPATH": str(PROJECT)})
+                            env={**os.environ, "PYTHONPATH": str(PROJECT)},
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     lines: list[str] = []
     reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
     reader.start()
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None and not any("hangs from t = 1" in x for x in lines):
-        time.sleep(0.05)
-    assert proc.poll() is None, lines
-    proc.send_signal(signal.SIGINT)       # the first stops the run at the next chunk boundary: none comes
-    time.sleep(0.5)
-    assert proc.poll() is None
-    t0 = time.monotonic()
-    proc.send_signal(signal.SIGINT)
     try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None and not any("hangs from t = 1" in x for x in lines):
+            time.sleep(0.05)
+        assert proc.poll() is None, lines
+        proc.send_signal(signal.SIGINT)       # the first stops the run at the next chunk boundary: none comes
+        wait_signal_handled(proc.pid, signal.SIGINT)    # forwarded to the run, not merged with the second
+        time.sleep(0.5)
+        assert proc.poll() is None
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
         proc.wait(timeout=20)
     finally:
         proc.kill()
@@ -277,7 +301,7 @@ def test_typed_values_and_strings_along_isolated_reference_fmus_are_the_in_proce
                  stop=0.3, step=0.1, output={"variables": ["c.String_output", "c.Int32_output", "b.Boolean_output",
                                                             "c.Float64_continuous_output"]})
     a = run_scenario(write(tmp_path, d))
-    b = run_scenario(write(tmp_path, d), isolate=True)
+    b = run_scenario(write(tmp_path, d), isolate="each")
     assert_identical(a, b)
     assert a.strings == b.strings and b.strings["c.String_output"] == [(0.0, "héllo")]
     assert b.signal("c.Int32_output")[-1] == 7
