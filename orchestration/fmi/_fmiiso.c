@@ -13,6 +13,11 @@
  *             waits: ONE round trip, in which the helper runs every queued call;
  *   iso_get   returns the values that step prefetched, or queues "get slot g" and makes the
  *             round trip (a feedthrough component, whose get follows a set in the same tick).
+ *             The last get of a feedthrough component that has no late inputs (nothing is set
+ *             between that get and its step) also queues the tick's step after it: the helper
+ *             answers after the get (part_seq) and steps on, so the step is posted as iso_step
+ *             posts one ("set, get | doStep": ONE round trip per tick); iso_step then waits for
+ *             it where the tick order has it (its (t, dt) checked against the ones it ran with).
  *
  * The helper (isolated_helper.py) waits in `wait_command`, runs the queued calls with the
  * component's ordinary in-process operations, writes each call's status and calls `done`.
@@ -43,7 +48,7 @@
 enum { IT_SET = 1, IT_GET = 2, IT_STEP = 3 };
 enum { CMD_TICK = 1, CMD_CONTROL = 2 };
 /* a round trip that did not end with the helper's answer (FMI statuses are 0 .. 5) */
-enum { ISO_DEAD = 16, ISO_TIMEOUT = 17, ISO_INTERRUPTED = 18, ISO_QUEUE = 19 };
+enum { ISO_DEAD = 16, ISO_TIMEOUT = 17, ISO_INTERRUPTED = 18, ISO_QUEUE = 19, ISO_AHEAD = 21 };
 
 typedef struct {
     uint32_t cmd_seq;              /* futex word: the master's commands */
@@ -55,6 +60,8 @@ typedef struct {
     double t, dt;                  /* the step's communication point and size */
     int32_t items[MAX_ITEMS];      /* kind << 16 | slot */
     int32_t status[MAX_ITEMS];     /* per item: its status, -1 not run */
+    uint32_t part_seq;             /* futex word: the helper ran the items before `split` */
+    int32_t split;                 /* 0, or: answer (part_seq) after the first `split` items, then run the rest */
 } Chan;
 
 struct Group;
@@ -75,6 +82,11 @@ typedef struct {
     int32_t pending;               /* a step was posted and not waited for */
     struct IsoOp *pending_op;      /* that step */
     int64_t step_item;             /* the item of the last step posted */
+    double *tcell;                 /* the run's status record's time cell: the tick being run */
+    double t0, h;                  /* the run's grid: t = t0 + k*h */
+    int64_t n_ticks, multiple;     /* ticks of the run (no step at the last), this component's step multiple */
+    int32_t eager_off;             /* no more steps run ahead (the run ends early) */
+    int32_t split;                 /* the next command's split (Chan.split) */
 } Master;
 
 /* one operation of the master (process memory, built by isolated.py as a ctypes Structure) */
@@ -84,6 +96,8 @@ typedef struct IsoOp {
     int32_t ready, status, item;   /* get: prefetched, its status, its index in the last command */
     int32_t n_pre;
     struct IsoOp **pre;            /* step: the gets prefetched after it */
+    struct IsoOp *eager;           /* get: the component's step, run right after it in the same exchange */
+    double et, edt;                /* step: the (t, dt) it ran ahead with */
 } IsoOp;
 
 /* The isolated components of one run in phase-B order, with their step multiples. A step is
@@ -187,6 +201,8 @@ static int post(Master *m, int cmd)
     if (m->failure)
         return (int)m->failure;    /* a helper that died is not asked again */
     ch->cmd = cmd;
+    ch->split = m->split;
+    m->split = 0;
     ch->fail_item = -1;
     ch->cur_item = -1;
     uint32_t seq = ch->cmd_seq + 1;
@@ -292,6 +308,21 @@ int iso_set(void *c, const unsigned int *vrs, size_t n, double *values)
     return queue(op->m, IT_SET, op->slot) < 0 ? ISO_QUEUE : 0;
 }
 
+/* the step to run right after this get, in its exchange: the tick's (t, dt) when it is due */
+static IsoOp *ahead(Master *m, IsoOp *op, double *t, double *dt)
+{
+    IsoOp *st = op->eager;
+    if (st == NULL || m->eager_off || m->tcell == NULL || m->h <= 0)
+        return NULL;
+    *t = *m->tcell;
+    long long k = llround((*t - m->t0) / m->h);
+    if (k >= m->n_ticks || k % m->multiple != 0)
+        return NULL;               /* the last tick's phase A: nothing steps beyond the stop */
+    long long left = m->n_ticks - k;
+    *dt = (double)(m->multiple < left ? m->multiple : left) * m->h;
+    return st;
+}
+
 int iso_get(void *c, const unsigned int *vrs, size_t n, double *values)
 {
     IsoOp *op = (IsoOp *)c;
@@ -308,10 +339,48 @@ int iso_get(void *c, const unsigned int *vrs, size_t n, double *values)
         op->item = queue(m, IT_GET, op->slot);
         if (op->item < 0)
             return ISO_QUEUE;
-        int r = roundtrip(m, CMD_TICK);
-        if (r)
-            return r;
-        op->status = m->ch->status[op->item];
+        double t = 0, dt = 0;
+        IsoOp *st = ahead(m, op, &t, &dt);
+        if (st == NULL) {
+            int r = roundtrip(m, CMD_TICK);
+            if (r)
+                return r;
+            op->status = m->ch->status[op->item];
+        } else {
+            /* "sets, get | doStep": the helper answers after the get and steps on; the step is
+             * then posted, as iso_step posts one, and waited for where the tick order has it
+             * (so the tick's row is taken before a step that dies or hangs, as in-process) */
+            m->ch->t = t;
+            m->ch->dt = dt;
+            st->item = queue(m, IT_STEP, st->slot);
+            if (st->item < 0)
+                return ISO_QUEUE;
+            st->et = t;
+            st->edt = dt;
+            m->split = st->item;
+            int r = post(m, CMD_TICK);
+            if (r)
+                return r;
+            Chan *ch = m->ch;
+            uint32_t seq = ch->cmd_seq;
+            r = wait_change(&ch->part_seq, seq - 1, &ch->master_sleeps, m->spin, 0.01, master_check, m);
+            if (r) {
+                m->failure = r;
+                m->failed_item = LOAD(ch->cur_item);
+                ch->n_items = 0;
+                return r;
+            }
+            op->status = ch->status[op->item];
+            if (op->status > 1) {  /* the step is not run: the answer follows at once */
+                r = await(m);
+                if (r)
+                    return r;
+            } else {
+                m->pending = 1;
+                m->pending_op = st;
+                m->step_item = st->item;
+            }
+        }
     }
     if (op->status == 0)
         memcpy(values, m->data + op->off, n * sizeof(double));
@@ -323,6 +392,17 @@ int iso_step(void *c, double t, double dt, int new_step)
     IsoOp *op = (IsoOp *)c;
     Master *m = op->m;
     (void)new_step;
+    if (m->pending && m->pending_op == op && op->et == t && op->edt == dt && t == m->ch->t) {
+        /* posted by its get (run ahead): waited for here, or with the group */
+        op->et = op->edt = NAN;
+        if (m->group == NULL)
+            return settle_one(m);
+        if (!last_due(m->group, m->index, t))
+            return 0;
+        return settle_group(m->group);
+    }
+    if (m->pending && m->pending_op == op)
+        return ISO_AHEAD;          /* run ahead with another time or step size: a bug */
     if (m->pending) {
         int st = settle_one(m);
         if (st > 1)
@@ -439,6 +519,18 @@ static PyObject *py_wait_command(PyObject *self, PyObject *args)
     return Py_BuildValue("(iI)", ch->cmd, LOAD(ch->cmd_seq));
 }
 
+static PyObject *py_part(PyObject *self, PyObject *args)
+{
+    unsigned long long a;
+    if (!PyArg_ParseTuple(args, "K", &a))
+        return NULL;
+    Chan *ch = (Chan *)(uintptr_t)a;
+    STORE(ch->part_seq, LOAD(ch->cmd_seq));
+    if (LOAD(ch->master_sleeps))
+        futex_wake(&ch->part_seq);
+    Py_RETURN_NONE;
+}
+
 static PyObject *py_done(PyObject *self, PyObject *args)
 {
     unsigned long long a;
@@ -459,12 +551,13 @@ static PyObject *py_addresses(PyObject *self, PyObject *noargs)
 
 static PyObject *py_layout(PyObject *self, PyObject *noargs)
 {
-    return Py_BuildValue("{s:n,s:n,s:n,s:n,s:n,s:n,s:n,s:n,s:n,s:n,s:n}", "size", (Py_ssize_t)sizeof(Chan),
+    return Py_BuildValue("{s:n,s:n,s:n,s:n,s:n,s:n,s:n,s:n,s:n,s:n,s:n,s:n}", "size", (Py_ssize_t)sizeof(Chan),
                          "cmd_seq", (Py_ssize_t)offsetof(Chan, cmd_seq), "cmd", (Py_ssize_t)offsetof(Chan, cmd),
                          "n_items", (Py_ssize_t)offsetof(Chan, n_items), "cur_item", (Py_ssize_t)offsetof(Chan, cur_item),
                          "fail_item", (Py_ssize_t)offsetof(Chan, fail_item), "t", (Py_ssize_t)offsetof(Chan, t),
                          "dt", (Py_ssize_t)offsetof(Chan, dt), "items", (Py_ssize_t)offsetof(Chan, items),
-                         "status", (Py_ssize_t)offsetof(Chan, status), "max_items", (Py_ssize_t)MAX_ITEMS);
+                         "status", (Py_ssize_t)offsetof(Chan, status), "max_items", (Py_ssize_t)MAX_ITEMS,
+                         "split", (Py_ssize_t)offsetof(Chan, split));
 }
 
 static PyMethodDef methods[] = {
@@ -475,6 +568,7 @@ static PyMethodDef methods[] = {
     {"wait_command", py_wait_command, METH_VARARGS,
      "wait_command(chan, last seq, parent pid, spin s) -> (command, seq); command -1 when the parent is gone"},
     {"done", py_done, METH_VARARGS, "done(chan): the helper's answer"},
+    {"part", py_part, METH_VARARGS, "part(chan): the helper's answer to the items before the split"},
     {"addresses", py_addresses, METH_NOARGS, "(iso_set, iso_get, iso_step) as addresses"},
     {"layout", py_layout, METH_NOARGS, "the header's size and field offsets"},
     {NULL, NULL, 0, NULL},

@@ -273,11 +273,18 @@ class Execution:
         first = self._build(True)
         rest = self._build(False) if self.layout.has_delayed else first
         members: list[tuple[isolated.IsolatedComponent, int]] = []
+        tcell = run_status().address() + 8      # the time cell: the tick the loops are running
         for ci, setter, step in rest.b:
             a = self.adapters[ci]
             if isinstance(a, isolated.IsolatedComponent):   # its step fetches the next gets
                 a.prefetch(rest, ci)
                 members.append((a, self.st.components[ci].step_multiple))
+        for ops in ((first, rest) if rest is not first else (first,)):
+            for ci, setter, step in ops.b:     # a feedthrough one's step runs in its get's exchange
+                a = self.adapters[ci]
+                if isinstance(a, isolated.IsolatedComponent):
+                    a.run_ahead(ops, ci, setter, step, (self.t0, self.h, self.n_ticks,
+                                                        self.st.components[ci].step_multiple), tcell)
         # their steps are posted without waiting and waited for together (master/isolated.py)
         self.group = isolated.link_group(members, self.t0, self.h)
         return first, rest
@@ -413,6 +420,9 @@ class Execution:
             raise exc
         ctx, first, rest = loop[:3]
         recs = loop[3]
+        for a in self.adapters:     # phase A of the last tick only: no isolated step runs ahead
+            if isinstance(a, isolated.IsolatedComponent):
+                a.end_ahead()
         k, comps, h = self.at[0], self.st.components, self.h
         if self.loop == "c":
             self.runner.finish(k, names.index(exc.component))

@@ -61,7 +61,7 @@ from orchestration.fmi.channel import _fmiiso, unavailable  # noqa: F401 - unava
 
 IT_SET, IT_GET, IT_STEP = 1, 2, 3
 CMD_TICK, CMD_CONTROL = 1, 2
-ISO_DEAD, ISO_TIMEOUT, ISO_INTERRUPTED, ISO_QUEUE, ISO_GROUP = 16, 17, 18, 19, 20
+ISO_DEAD, ISO_TIMEOUT, ISO_INTERRUPTED, ISO_QUEUE, ISO_GROUP, ISO_AHEAD = 16, 17, 18, 19, 20, 21
 HEADER = 4096           # bytes before the values (the C header is smaller)
 MARK = 64               # the header's last bytes: the FMI call the helper is in outside a tick
 RECORDS = 1 << 16       # bytes of error records after the values
@@ -89,7 +89,9 @@ class _Master(ctypes.Structure):
                 ("deadline", ctypes.c_double), ("spin", ctypes.c_double), ("failure", ctypes.c_int64),
                 ("failed_item", ctypes.c_int64), ("round_trips", ctypes.c_int64), ("group", ctypes.c_void_p),
                 ("index", ctypes.c_int32), ("pending", ctypes.c_int32), ("pending_op", ctypes.c_void_p),
-                ("step_item", ctypes.c_int64)]
+                ("step_item", ctypes.c_int64), ("tcell", ctypes.c_void_p), ("t0", ctypes.c_double),
+                ("h", ctypes.c_double), ("n_ticks", ctypes.c_int64), ("multiple", ctypes.c_int64),
+                ("eager_off", ctypes.c_int32), ("split", ctypes.c_int32)]
 
 
 class _Group(ctypes.Structure):
@@ -105,7 +107,8 @@ class _IsoOp(ctypes.Structure):
 _IsoOp._fields_ = [("m", ctypes.c_void_p), ("kind", ctypes.c_int32), ("slot", ctypes.c_int32),
                    ("off", ctypes.c_int32), ("n", ctypes.c_int32), ("ready", ctypes.c_int32),
                    ("status", ctypes.c_int32), ("item", ctypes.c_int32), ("n_pre", ctypes.c_int32),
-                   ("pre", ctypes.POINTER(ctypes.POINTER(_IsoOp)))]
+                   ("pre", ctypes.POINTER(ctypes.POINTER(_IsoOp))), ("eager", ctypes.POINTER(_IsoOp)),
+                   ("et", ctypes.c_double), ("edt", ctypes.c_double)]
 
 
 def describe_exit(code: int | None) -> str:
@@ -172,6 +175,7 @@ class IsolatedComponent:
         self._keep: list = []
         self._slots: list[tuple[int, str]] = []   # slot -> (kind, call name) for messages
         self._gets: dict[int, _IsoOp] = {}
+        self._strings = False                   # String operations made (control messages in the tick)
         self._steps: list[_IsoOp] = []
         self._budget = deadline[1] if deadline else None
         self.t_last = t0
@@ -210,7 +214,7 @@ class IsolatedComponent:
         self.conn = Connection(ours.detach())
         self.pidfd = os.pidfd_open(self.proc.pid)
         self.master = _Master(base, base + HEADER, self.pidfd, deadline, spin_seconds(), 0, -1, 0, None, 0, 0,
-                              None, -1)
+                              None, -1, None, 0.0, 0.0, 0, 1, 0, 0)
         self.group: Group | None = None
         self._maddr = ctypes.addressof(self.master)
         hdr = np.frombuffer(self.mm, dtype=np.int32, count=HEADER // 4)
@@ -238,6 +242,9 @@ class IsolatedComponent:
 
     def _channel_error(self, failure: int, call: str, t: float) -> BaseException:
         """The error of a round trip that ended without the helper's answer."""
+        if failure == ISO_AHEAD:
+            return SimulationError(self.name, t, f"{call}: the step run ahead in its get's exchange had another "
+                                                 f"time or step size (a bug of orchestration/master/isolated.py)")
         if failure == ISO_QUEUE:
             return SimulationError(self.name, t, f"{call}: more calls queued for its helper process than the "
                                                  f"channel holds (a bug of orchestration/master/isolated.py)")
@@ -327,7 +334,7 @@ class IsolatedComponent:
         call = self._request(("define", kind, slot, list(names), off), self.t_last,
                              "the definition of an operation")
         self._slots.append((kind, call))
-        op = _IsoOp(self._maddr, kind, slot, off, n, 0, 0, -1, 0, None)
+        op = _IsoOp(self._maddr, kind, slot, off, n, 0, 0, -1, 0, None, None, 0.0, 0.0)
         self._ops.append(op)
         return op, call
 
@@ -391,6 +398,7 @@ class IsolatedComponent:
             st = c_call(IT_STEP, addr, 0, t, dt)
             if st > 1:
                 fail(op, st, call, t)
+        step_op.iso_op = op  # type: ignore[attr-defined]  # an operation carries its plan
         if self.model_exchange:
             step_op.python_only = "model exchange"  # type: ignore[attr-defined]  # an operation carries its plan
         else:
@@ -416,9 +424,37 @@ class IsolatedComponent:
         for st in self._steps:
             st.n_pre, st.pre = len(gets), ctypes.cast(arr, ctypes.POINTER(ctypes.POINTER(_IsoOp)))
 
+    def run_ahead(self, ops, ci: int, setter, step, grid: tuple[float, float, int, int], tcell: int) -> bool:
+        """Run the tick's step in the exchange of the component's last get (one round trip per tick
+        for a feedthrough component): where its phase-A operations start with a set (no get of
+        it is prefetched), end with a get and nothing is set between that get and the step (no
+        late inputs). ``grid``: (t0, h, ticks of the run, step multiple); ``tcell``: the address of
+        the run's status record's time cell, the tick being run. Whether it applies."""
+        mine = [(kind, op) for cj, kind, op in ops.a if cj == ci]
+        iso_step = getattr(step, "iso_op", None)
+        # String operations are control messages, also at other components' places in the tick
+        # (a String output read by another component): none may come after its step
+        if (self.model_exchange or self._strings or setter is not None or iso_step is None or len(mine) < 2 or mine[0][0] != "set"
+                or mine[-1][0] != "get" or any(getattr(op, "plan", None) is None for _k, op in mine)):
+            return False
+        last = getattr(mine[-1][1], "iso_op", None)
+        if last is None:
+            return False
+        last.eager = ctypes.pointer(iso_step)
+        self._keep.append(last.eager)
+        m = self.master
+        m.t0, m.h, m.n_ticks, m.multiple = float(grid[0]), float(grid[1]), int(grid[2]), max(1, int(grid[3]))
+        m.tcell = tcell
+        return True
+
+    def end_ahead(self) -> None:
+        """No step runs ahead any more (the run ends early: phase A of its last tick only)."""
+        self.master.eager_off = 1
+
     # -- Strings, initialisation, release -------------------------------------------------------
     def make_get_strings(self, names: list[str]) -> Callable[[float], list[str]]:
         names = list(names)
+        self._strings = True
 
         def op(t: float) -> list[str]:
             return self._request(("get_strings", names, t), t, f"{self.prefix}GetString")
@@ -426,6 +462,7 @@ class IsolatedComponent:
 
     def make_set_strings(self, names: list[str]) -> Callable[[list[str], float], None]:
         names = list(names)
+        self._strings = True
 
         def op(texts: list[str], t: float) -> None:
             self._request(("set_strings", names, list(texts), t), t, f"{self.prefix}SetString")

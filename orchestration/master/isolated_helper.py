@@ -67,6 +67,7 @@ class Helper:
         m = lay["max_items"]
         self.items = hdr[lay["items"] // 4: lay["items"] // 4 + m]
         self.status = hdr[lay["status"] // 4: lay["status"] // 4 + m]
+        self.split = hdr[lay["split"] // 4: lay["split"] // 4 + 1]
         self.t = np.frombuffer(mm, dtype=np.float64, count=2, offset=lay["t"])
         capacity = (size - HEADER - RECORDS) // 8
         self.data = np.frombuffer(mm, dtype=np.float64, count=capacity, offset=HEADER)
@@ -135,6 +136,15 @@ class Helper:
         n = self.n_items.item()
         t, dt = self.t.tolist()
         items, first, status, cur = self.addrs
+        split = self.split.item()
+        if split:    # a step run ahead: the items before it are answered first (_fmiiso.c, iso_get)
+            r = plan.run_items(items, split, first, status, cur, 0, t, dt)
+            recs = self._failed(plan, r, split, t, dt) if r is not None else []
+            self.iso.part(self.addr)
+            if recs:
+                return recs
+            r = plan.run_items(items, n, first, status, cur, split, t, dt)
+            return self._failed(plan, r, n, t, dt) if r is not None else []
         r = plan.run_items(items, n, first, status, cur, 0, t, dt)
         if r is None:
             return []

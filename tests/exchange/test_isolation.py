@@ -80,22 +80,36 @@ def _native_loop(tmp_path: Path, stop: float = 0.5) -> Path:
     return write(tmp_path, SCENARIO.format(stop=stop, h=0.001, d=tmp_path), "native.toml")
 
 
-def test_the_native_loop_isolated_is_bit_identical_with_one_round_trip_per_tick_for_the_plant(tmp_path):
+def test_the_native_loop_isolated_is_bit_identical_with_one_round_trip_per_tick_per_helper(tmp_path):
     path = _native_loop(tmp_path)
     a = run_scenario(path)
     b = run_scenario(path, isolate="each")
     assert_identical(a, b)
-    # the plant's output is state only: its step fetches its next get (set u, doStep, get y);
-    # ctrl and sat feed through: "set, get" mid-tick, then "set, doStep"
+    # the plant's output is state only: its step fetches its next get ("set u, doStep, get y");
+    # ctrl and sat feed through and have no late inputs: their step runs in the exchange of their
+    # get ("set, get, doStep")
     st = check_scenario(path, isolate="each")
     _stop, n = horizon(st)
     run = Execution(st, n, _stop)
     end = run.run()
     assert end.error is None
     trips = {a.name: a.round_trips for a in run.adapters}
-    # n doSteps, plus the get of initialisation mode and tick 0's (nothing stepped before them);
-    # the last tick's get is the last step's prefetch
-    assert trips == {"plant": n + 2, "ctrl": 2 * n + 2, "sat": 2 * n + 2}, trips
+    # one per tick, plus the get of initialisation mode and: the plant's of tick 0 (nothing stepped
+    # before it), ctrl's and sat's of the last tick (nothing steps after it)
+    assert trips == {"plant": n + 2, "ctrl": n + 2, "sat": n + 2}, trips
+
+
+def test_auv_case1_feedthrough_components_make_one_round_trip_per_tick(fmus_built):
+    st = check_scenario(AUV, stop=0.2, isolate="each")
+    t_stop, n = horizon(st, 0.2)
+    run = Execution(st, n, t_stop)
+    assert run.run().error is None
+    trips = {a.name: a.round_trips for a in run.adapters}
+    # state only (prefetched by the step) or feedthrough without late inputs (the step in the
+    # get's exchange): one per tick; plant and obs have inputs set both before their get (phase
+    # A) and after it (phase B, late): "set, get", then "set, doStep"
+    assert trips == {"ref": n + 2, "dist": n + 2, "plant": 2 * n + 2, "obs": 2 * n + 2, "comp": n + 2,
+                     "ctrl": n + 2, "sat": n + 2}, trips
 
 
 def test_auv_case1_shortened_isolated_is_bit_identical(fmus_built):
@@ -162,6 +176,18 @@ def test_an_fmu_error_in_the_helper_is_the_in_process_error(tmp_path, crash_fmu)
     assert not a.ok and not b.ok
     assert str(a.error) == str(b.error) == "bad failed at t = 1 s: the crash model fails on purpose at t = 1"
     assert np.array_equal(a.table, b.table)
+
+
+@pytest.mark.parametrize("loop", ["c", "python"])
+def test_a_request_to_end_the_run_from_a_step_run_ahead_ends_it_as_in_process(tmp_path, crash_fmu, monkeypatch, loop):
+    # bad feeds through ("set u, get y") with no late input: its step runs in its get's exchange
+    monkeypatch.setenv("MARINE_FMU_LOOP", loop)
+    a = run_scenario(_crash_loop(tmp_path, crash_fmu, 7, "none"))
+    b = run_scenario(_crash_loop(tmp_path, crash_fmu, 7))
+    assert a.ok and b.ok and a.terminated is not None and b.terminated is not None
+    assert (b.terminated.component, b.terminated.time) == (a.terminated.component, a.terminated.time) == ("bad", 1.0)
+    assert_identical(a, b)
+    assert a.time[-1] == pytest.approx(1.1)
 
 
 def test_a_hang_in_the_helper_ends_at_the_timeout_naming_the_call(tmp_path, crash_fmu):

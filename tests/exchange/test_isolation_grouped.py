@@ -222,3 +222,10 @@ def test_a_second_ctrl_c_ends_a_run_hung_in_the_helper_of_the_run(tmp_path, cras
     assert proc.returncode == 130, stderr
     assert "interrupted by the user at t = 1 s (bad in fmi2DoStep did not return" in stderr, stderr
     assert len((out / "crash_5_none.csv.partial").read_text().splitlines()) == 12
+
+
+def test_an_fmus_request_to_end_the_run_in_the_helper_of_the_run_ends_it_as_in_process(tmp_path, crash_fmu):
+    a = run_scenario(_crash_loop(tmp_path, crash_fmu, 7, "none"))
+    b = run_scenario(_crash_loop(tmp_path, crash_fmu, 7, "none"), isolate=True)
+    assert a.ok and b.ok and (b.terminated.component, b.terminated.time) == (a.terminated.component, 1.0)
+    assert_identical(a, b)

@@ -5,8 +5,9 @@
  *   vr 0  mode     parameter  what goes wrong: 0 nothing, 1 segfault in fmi2DoStep, 2 exit(3) in
  *                             fmi2DoStep, 3 exit(0) in fmi2DoStep, 4 abort() in fmi2FreeInstance,
  *                             5 fmi2DoStep never returns (it says so on stderr first), 6 fmi2DoStep
- *                             returns fmi2Error with a logged message
- *   vr 1  t_crash  parameter  s  the first step starting at or after it goes wrong (modes 1-3, 5, 6)
+ *                             returns fmi2Error with a logged message, 7 fmi2DoStep asks to end the
+ *                             simulation (fmi2Discard, fmi2Terminated true)
+ *   vr 1  t_crash  parameter  s  the first step starting at or after it goes wrong (modes 1-3, 5-7)
  *   vr 2  u        input
  *   vr 3  y        output     the state (no feedthrough)
  */
@@ -22,6 +23,7 @@
 typedef struct {
     double r[4];
     double time;
+    int terminated;
     const fmi2CallbackFunctions *cb;
     char name[64];
 } Model;
@@ -97,6 +99,10 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
                               "the crash model fails on purpose at t = %g", t);
             return fmi2Error;
         }
+        if (mode == 7) {
+            m->terminated = 1;
+            return fmi2Discard;
+        }
     }
     m->r[3] += h * m->r[2];
     m->time = t + h;
@@ -126,5 +132,9 @@ fmi2Status fmi2CancelStep(fmi2Component c) { UNSUPPORTED }
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *v) { UNSUPPORTED }
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *v) { UNSUPPORTED }
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *v) { UNSUPPORTED }
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v) { UNSUPPORTED }
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v) {
+    if (s != fmi2Terminated) return fmi2Error;
+    *v = ((Model *)c)->terminated ? fmi2True : fmi2False;
+    return fmi2OK;
+}
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *v) { UNSUPPORTED }
