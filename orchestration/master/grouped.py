@@ -10,9 +10,10 @@ call and the time, with every row kept - at the cost of a round trip per *chunk*
   checked structure, and the helper runs the ordinary in-process :class:`Execution` (the C tick
   loop where it applies): values and rows are an in-process run's, bit for bit;
 * the helper writes every recorded row into shared memory (a stream the master reads) and, at
-  every chunk boundary (a few ms to ``CHUNK_MAX_S`` of wall time apart), tells the master which
-  tick it reached and waits for its answer: the master hands the rows to its recorders, runs its
-  observers (Ctrl-C, ``--timeout``, the progress bar) and answers "go on" or "stop";
+  the first chunk boundary ``EXCHANGE_S`` after its last report (chunks are a few ms to
+  ``CHUNK_MAX_S`` of wall time long), tells the master which tick it reached and waits for its
+  answer: the master hands the rows to its recorders, runs its observers (Ctrl-C, ``--timeout``,
+  the progress bar) at that tick and answers "go on" or "stop";
 * the helper keeps the run's status record (:mod:`orchestration.runstatus`: which component,
   which FMI function, which tick) in memory shared with the master, and the C loop writes the rows
   of the chunk under way into a second shared block. When the helper dies (a segfault, ``exit()``
@@ -54,6 +55,10 @@ ROWS_SIZE = 64 << 20
 STREAM_SIZE = 4 << 20
 STREAM_HEAD = 64
 POLL_S = 0.01
+#: Seconds of wall time between two chunk boundaries at which the helper reports to the master
+#: (and waits for its answer): the observers (Ctrl-C, --timeout, the progress bar) answer within
+#: it, and its exchanges cost nothing per tick.
+EXCHANGE_S = 0.05
 #: Seconds past the ``--timeout`` deadline before a helper that reached no chunk boundary is
 #: killed (a running one reaches one within CHUNK_MAX_S); the time budget's own watchdog, which
 #: ends the process, is moved past it.
@@ -108,7 +113,7 @@ class GroupedRun:
         self.hooks = [o.on_step_done for o in run.observers if overrides(o, "on_step_done")]
         self.last_k = [-1] * len(self.recs)
         self.width = 2 + len(run.layout.columns)       # [observer, tick, t, values...]
-        self.round_trips = 0                          # chunk exchanges answered (the bench)
+        self.round_trips = 0                          # exchanges answered (chunks, full streams, the loop's end)
         self.loop0: float | None = None
         self.t_end: float | None = None
 
@@ -189,6 +194,7 @@ class GroupedRun:
             msg = self._next()
             kind = msg[0]
             self._consume()
+            self.round_trips += kind != "end"
             if kind == "chunk":
                 k, t = msg[1], msg[2]
                 run.at[0] = k
@@ -198,7 +204,6 @@ class GroupedRun:
                     if stop is not None:
                         break
                 self.stop = self.stop or stop
-                self.round_trips += 1
                 conn.send("stop" if stop is not None else "go")
             elif kind == "rows":
                 conn.send("go")

@@ -11,14 +11,15 @@ from __future__ import annotations
 
 import mmap
 import sys
+import time as _time
 from multiprocessing.connection import Connection
 from typing import Any
 
 import numpy as np
 
 from orchestration.errors import SimulationError
-from orchestration.master.grouped import STREAM_HEAD, error_record
-from orchestration.master.observers import Observer
+from orchestration.master.grouped import EXCHANGE_S, STREAM_HEAD, error_record
+from orchestration.master.observers import Observer, RunInfo
 from orchestration.runstatus import SIZE, RunStatus, install
 
 
@@ -74,13 +75,23 @@ class _Rows(Observer):
 
 
 class _Chunks(Observer):
-    """The master's observers at chunk boundaries: one exchange per chunk."""
+    """The master's observers at chunk boundaries: one exchange per chunk boundary at least
+    EXCHANGE_S after the last (a chunk of a fast loop lasts microseconds at first, and under
+    load each exchange waits for a core)."""
 
     def __init__(self, stream: _Stream):
         self.stream = stream
         self.run: Any = None
+        self.last = 0.0
+
+    def on_start(self, info: RunInfo) -> None:
+        self.last = _time.perf_counter()
 
     def on_step_done(self, tick: int, t: float) -> SimulationError | None:
+        now = _time.perf_counter()
+        if now - self.last < EXCHANGE_S:
+            return None
+        self.last = now
         if self.stream.exchange(("chunk", tick, t)) == "stop":
             return SimulationError("(master)", t, "ended by the master")   # the master reports its own reason
         return None
