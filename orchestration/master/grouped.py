@@ -36,7 +36,7 @@ import sys
 import time as _time
 from multiprocessing.connection import Connection
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -44,9 +44,6 @@ from orchestration.errors import ModelTerminated, RunInterrupted, RunTimeout, Si
 from orchestration.master.isolated import describe_exit
 from orchestration.master.observers import RunEnd, RunInfo, TimeBudget, overrides
 from orchestration.runstatus import MASTER, SIZE, RunStatus, status as run_status
-
-if TYPE_CHECKING:  # pragma: no cover
-    from orchestration.master.execution import Execution
 
 #: Bytes of the rows block the helper's C loop writes a chunk's rows into (sparse: only the pages
 #: a chunk's rows touch are ever allocated), as a supervised run's (orchestration/supervise.py).
@@ -67,7 +64,7 @@ WATCHDOG_GRACE_S = 1.0
 WHAT = "--isolate: every FMU of the run in one helper process"
 
 
-def wanted(run: "Execution") -> bool:
+def wanted(run: Any) -> bool:
     """Whether ``run`` goes to a helper process of its own (``--isolate``): not with an observer
     that wraps or times the FMU calls (those need them in the master)."""
     if getattr(run.st, "isolate", "none") != "group":
@@ -102,7 +99,7 @@ class _Died(Exception):
 class GroupedRun:
     """The master's side of a run in one helper process (see the module docstring)."""
 
-    def __init__(self, run: "Execution"):
+    def __init__(self, run: Any):   # an Execution (master/execution.py, which imports this module)
         self.run = run
         self.proc: subprocess.Popen | None = None
         self.conn: Connection | None = None

@@ -261,25 +261,18 @@ def _resolve_isolation(scen: Scenario, comps: list[CompStructure], no_fmi: bool,
         cs.isolation = "process"
 
 
-ISOLATE = ("group", "each")
-
-
 def isolate_all(st: SystemStructure, how: str = "group") -> list[str]:
-    """Isolate every FMU of a checked structure (``--isolate``); the problems that refuse it, else [].
-    ``how``: "group", the whole run (every FMU, the tick loop) in one helper process
-    (master/grouped.py); "each", every FMU in a helper process of its own (master/isolated.py)."""
+    """Isolate every FMU of a checked structure (``--isolate``; ``how``: "group", the
+    whole run in one helper process, master/grouped.py; "each", every FMU in a helper process of
+    its own, master/isolated.py); the problems that refuse it, else []."""
     from orchestration.fmi.channel import unavailable
 
-    if how not in ISOLATE:
-        return [f"isolate: expected True, 'group' or 'each', got {how!r}"]
     fmus = [cs for cs in st.components if not (st.no_fmi and cs.itf.fmi_version == "python")]
     why = unavailable() if fmus else None
     if why is not None:
         return [f"--isolate: {why}"]
-    if how == "group":
-        st.isolate = "group" if fmus else "none"
-        return []
-    for cs in fmus:
+    st.isolate = "group" if how == "group" and fmus else "none"
+    for cs in (fmus if how == "each" else []):
         cs.isolation = "process"
     return []
 
