@@ -416,7 +416,7 @@ def _loading_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--strict", action="store_true",
                    help="refuse an FMU whose model description does not conform to the standard (default: a warning)")
     p.add_argument("--isolate", action="store_true",
-                   help="run every FMU in a helper process of its own (isolation = \"process\"): a crash or hang "
+                   help="run the whole run (every FMU, the tick loop) in one helper process: a crash or hang "
                         "there is a named error and the rows so far are kept")
 
 
@@ -490,7 +490,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--retry-failed", action="store_true", help="run again the runs recorded as failed")
     p.add_argument("--no-plot", action="store_true", help="do not write the metric plots")
     p.add_argument("--isolate", action="store_true",
-                   help="run every FMU of every run in a helper process of its own (isolation = \"process\")")
+                   help="run every run in a helper process of its own (every FMU, the tick loop): a crash or "
+                        "hang there fails that run only")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _log_option(p)
     p.set_defaults(func=cmd_sweep)

@@ -70,8 +70,8 @@ def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | Non
     scheduler : address of an existing Dask scheduler (``tcp://host:port``); its workers run the sweep.
     limit : run at most this many of the pending runs (start again later to continue).
     retry_failed : run again the runs recorded as failed, crashed or timed out.
-    isolate : every FMU of every run in a helper process of its own (results are the same bit for
-        bit, so it is no part of a run's key).
+    isolate : every run in a helper process of its own, every FMU and the tick loop (``--isolate``;
+        results are the same bit for bit, so it is no part of a run's key).
     log : the FMUs' log messages each run prints on stderr (``--log``, see docs/master.md).
     """
     sw = sweep if sweep is not None else load_sweep(path, fmu_dir)
