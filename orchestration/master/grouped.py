@@ -99,6 +99,13 @@ class _Died(Exception):
 class GroupedRun:
     """The master's side of a run in one helper process (see the module docstring)."""
 
+    # Set when the helper starts (_start): the helper's status record over shared memory, the
+    # stream of rows, its count and its entries.
+    record: RunStatus
+    stream: mmap.mmap
+    count: np.ndarray
+    entries: np.ndarray
+
     def __init__(self, run: Any):   # an Execution (master/execution.py, which imports this module)
         self.run = run
         self.proc: subprocess.Popen | None = None
@@ -234,7 +241,9 @@ class GroupedRun:
 
     # -- failures ---------------------------------------------------------------------------------
     def _status(self):
-        return self.record.read()
+        """The helper's status record as it is now (this process's before the helper started)."""
+        record = getattr(self, "record", None)
+        return (record if record is not None else run_status()).read()
 
     def _mirror(self) -> None:
         """This process's status record says what the helper is doing (read by a supervisor, a
