@@ -490,8 +490,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--retry-failed", action="store_true", help="run again the runs recorded as failed")
     p.add_argument("--no-plot", action="store_true", help="do not write the metric plots")
     p.add_argument("--isolate", action="store_true",
-                   help="run every run in a helper process of its own (every FMU, the tick loop): a crash or "
-                        "hang there fails that run only")
+                   help="run each run in a helper process (every FMU, the tick loop): a crash fails that run only")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _log_option(p)
     p.set_defaults(func=cmd_sweep)

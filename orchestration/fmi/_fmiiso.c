@@ -19,8 +19,10 @@
  *             posts one ("set, get | doStep": ONE round trip per tick); iso_step then waits for
  *             it where the tick order has it (its (t, dt) checked against the ones it ran with).
  *
- * The helper (isolated_helper.py) waits in `wait_command`, runs the queued calls with the
- * component's ordinary in-process operations, writes each call's status and calls `done`.
+ * The helper (isolated_helper.py) answers tick commands in `serve_ticks`, in C: it waits, runs the
+ * queued calls through the C plan of the component's ordinary in-process operations
+ * (_fmiplan.Plan.run_items, which writes each call's status) and answers; a control command or a
+ * failed call returns to Python.
  *
  * Waking: each side first spins on the other's sequence number for a few microseconds (the two
  * processes on two cores answer each other in well under a microsecond that way), then sleeps on
@@ -543,6 +545,67 @@ static PyObject *py_done(PyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
+static void answer(uint32_t *word, Chan *ch)
+{
+    STORE(*word, LOAD(ch->cmd_seq));
+    if (LOAD(ch->master_sleeps))
+        futex_wake(word);
+}
+
+/* plan.run_items(items, n, first, status, cur, start, t, dt): None, or the failure */
+static PyObject *run_items(PyObject *plan, unsigned long long a[4], Py_ssize_t n, Py_ssize_t start, double t,
+                           double dt)
+{
+    return PyObject_CallMethod(plan, "run_items", "KnKKKndd", a[0], n, a[1], a[2], a[3], start, t, dt);
+}
+
+/* serve_ticks(chan, last seq, parent pid, spin s, plan, items, first, status, cur) -> (command, seq)
+ * or (-2, seq, failure, stage): the helper's tick commands answered in C, each item run by the
+ * plan (_fmiplan.c), with no Python in between. Returns on a control command (its number), when
+ * the master is gone (-1), or when a queued call failed (-2: the Python side writes its records
+ * and answers; stage 0: before the split, 1: after it, 2: no split). */
+static PyObject *py_serve_ticks(PyObject *self, PyObject *args)
+{
+    unsigned long long a, addr[4];
+    unsigned int last;
+    double spin;
+    PyObject *plan;
+    HelperCheck hc;
+    if (!PyArg_ParseTuple(args, "KIidOKKKK", &a, &last, &hc.parent, &spin, &plan, &addr[0], &addr[1], &addr[2],
+                          &addr[3]))
+        return NULL;
+    Chan *ch = (Chan *)(uintptr_t)a;
+    for (;;) {
+        int r;
+        Py_BEGIN_ALLOW_THREADS
+        r = wait_change(&ch->cmd_seq, last, &ch->helper_sleeps, spin, 0.5, helper_check, &hc);
+        Py_END_ALLOW_THREADS
+        if (r)
+            return Py_BuildValue("(iI)", -1, last);
+        last = LOAD(ch->cmd_seq);
+        if (ch->cmd != CMD_TICK)
+            return Py_BuildValue("(iI)", ch->cmd, last);
+        Py_ssize_t n = ch->n_items, split = ch->split;
+        int stage = split ? 0 : 2;
+        PyObject *res = run_items(plan, addr, split ? split : n, 0, ch->t, ch->dt);
+        if (res == Py_None && split) {
+            Py_DECREF(res);
+            answer(&ch->part_seq, ch);
+            stage = 1;
+            res = run_items(plan, addr, n, split, ch->t, ch->dt);
+        }
+        if (res == NULL)
+            return NULL;
+        if (res != Py_None) {
+            PyObject *out = Py_BuildValue("(iIOi)", -2, last, res, stage);
+            Py_DECREF(res);
+            return out;
+        }
+        Py_DECREF(res);
+        answer(&ch->done_seq, ch);
+    }
+}
+
 static PyObject *py_addresses(PyObject *self, PyObject *noargs)
 {
     return Py_BuildValue("(KKK)", (unsigned long long)(uintptr_t)iso_set, (unsigned long long)(uintptr_t)iso_get,
@@ -569,6 +632,9 @@ static PyMethodDef methods[] = {
      "wait_command(chan, last seq, parent pid, spin s) -> (command, seq); command -1 when the parent is gone"},
     {"done", py_done, METH_VARARGS, "done(chan): the helper's answer"},
     {"part", py_part, METH_VARARGS, "part(chan): the helper's answer to the items before the split"},
+    {"serve_ticks", py_serve_ticks, METH_VARARGS,
+     "serve_ticks(chan, last seq, parent pid, spin s, plan, items, first, status, cur) -> (command, seq) or "
+     "(-2, seq, failure, stage): tick commands answered in C until a control command or a failure"},
     {"addresses", py_addresses, METH_NOARGS, "(iso_set, iso_get, iso_step) as addresses"},
     {"layout", py_layout, METH_NOARGS, "the header's size and field offsets"},
     {NULL, NULL, 0, NULL},

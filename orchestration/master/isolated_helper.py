@@ -259,12 +259,32 @@ class Helper:
                 return fn(*args)
             f[name] = marked
 
+    def _next(self, seq: int) -> tuple:
+        """The next command the tick loop in C does not answer itself (_fmiiso.serve_ticks)."""
+        if not self.ops:
+            return self.iso.wait_command(self.addr, seq, self.parent, self.spin)
+        plan = self.plan if self.plan is not None else self._plan()
+        return self.iso.serve_ticks(self.addr, seq, self.parent, self.spin, plan, *self.addrs)
+
+    def _tick_failed(self, failure, stage: int) -> None:
+        """A queued call failed in the C tick loop: its records, then the answers it owes."""
+        n, split = self.n_items.item(), self.split.item()
+        t, dt = self.t.tolist()
+        self._failed(self.plan, failure, split if stage == 0 else n, t, dt)
+        if stage == 0:
+            self.iso.part(self.addr)
+        self.iso.done(self.addr)
+
     def serve(self) -> None:
         seq = 0
         while True:
-            cmd, seq = self.iso.wait_command(self.addr, seq, self.parent, self.spin)
+            got = self._next(seq)
+            cmd, seq = got[0], got[1]
             if cmd == -1:
                 return                       # the master is gone
+            if cmd == -2:
+                self._tick_failed(got[2], got[3])
+                continue
             if cmd == CMD_TICK:
                 self.run_items()
                 self.iso.done(self.addr)
