@@ -119,6 +119,7 @@ class GroupedRun:
         self.width = 2 + len(run.layout.columns)       # [observer, tick, t, values...]
         self.round_trips = 0                          # exchanges answered (chunks, full streams, the loop's end)
         self.loop0: float | None = None
+        self.coupling: dict | None = None             # the helper's algebraic loops and step retries
         self.t_end: float | None = None
 
     # -- the run ----------------------------------------------------------------------------------
@@ -219,7 +220,7 @@ class GroupedRun:
                         o.on_loop_end()
                 conn.send("go")
             elif kind == "end":
-                ticks, err, term, logs, strings = msg[1:]
+                ticks, err, term, logs, strings, self.coupling = msg[1:]
                 run.log_summary = logs
                 run.string_log.update(strings)
                 return ticks, rebuilt(err), rebuilt(term)

@@ -129,8 +129,10 @@ def main(argv: list[str]) -> int:
     run = Execution(st, req["ticks"], req["stop"], observers, log_level=req["log"])
     chunks.run = run
     end = run.run()
+    from orchestration.master import couplingrun
+
     conn.send(("end", end.ticks, error_record(end.error), error_record(end.terminated), run.log_summary,
-               run.string_log))
+               run.string_log, couplingrun.summary(run)))
     return 0
 
 
