@@ -229,3 +229,13 @@ def test_an_fmus_request_to_end_the_run_in_the_helper_of_the_run_ends_it_as_in_p
     b = run_scenario(_crash_loop(tmp_path, crash_fmu, 7, "none"), isolate=True)
     assert a.ok and b.ok and (b.terminated.component, b.terminated.time) == (a.terminated.component, 1.0)
     assert_identical(a, b)
+
+
+def test_an_algebraic_loop_under_isolate_is_solved_as_in_process(fmus_built, tmp_path):
+    from tests.exchange.test_loops import _sum_gain
+
+    path = write(tmp_path, _sum_gain())
+    a = run_scenario(path)
+    b = run_scenario(path, isolate=True)
+    assert_identical(a, b)
+    assert b.coupling == a.coupling and b.coupling["algebraic_loops"]["solves"] == 102    # the helper's count
