@@ -39,6 +39,8 @@ def start(run: Any) -> str | None:
 
 def summary(run: Any) -> dict | None:
     """run.json's ``coupling``: the loops' solves, the step retries (None without either)."""
+    if getattr(run, "grouped", None) is not None:
+        return run.grouped.coupling      # --isolate: the helper's run's (master/grouped.py)
     out: dict[str, Any] = {}
     if run.st.loops is not None:
         out["algebraic_loops"] = run.loop_stats.summary()

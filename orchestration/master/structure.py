@@ -109,6 +109,7 @@ class SystemStructure:
     notes: list[str] = field(default_factory=list)     # what `check` reports without refusing
     strings: list[tuple[int, str]] = field(default_factory=list)   # String outputs recorded (in run.json)
     loops: LoopPlan | None = None                      # the algebraic loops solved (master/loops.py)
+    isolate: str = "none"    # "group" (--isolate): the whole run in one helper process (master/grouped.py)
 
     def index(self, name: str) -> int:
         return [c.name for c in self.components].index(name)
@@ -265,16 +266,17 @@ def _resolve_isolation(scen: Scenario, comps: list[CompStructure], no_fmi: bool,
         cs.isolation = "process"
 
 
-def isolate_all(st: SystemStructure) -> list[str]:
-    """Run every FMU of a checked structure in a helper process (``--isolate`` on a structure built
-    without it, a swap report's); the problems that refuse it, else []."""
+def isolate_all(st: SystemStructure, how: str = "group") -> list[str]:
+    """Isolate every FMU of a checked structure (``how``: "group", the whole run in one helper,
+    master/grouped.py; "each", a helper per FMU, master/isolated.py); the problems, else []."""
     from orchestration.fmi.channel import unavailable
 
     fmus = [cs for cs in st.components if not (st.no_fmi and cs.itf.fmi_version == "python")]
     why = unavailable() if fmus else None
     if why is not None:
         return [f"--isolate: {why}"]
-    for cs in fmus:
+    st.isolate = "group" if how == "group" and fmus else "none"
+    for cs in (fmus if how == "each" else []):
         cs.isolation = "process"
     return []
 
