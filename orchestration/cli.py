@@ -22,7 +22,6 @@ from orchestration.master.kinds import ALGORITHMS
 from orchestration.paths import FMU_DIR, PROJECT
 
 
-
 #: Brackets a --set value may nest (an FMI 3 array has a few dimensions; deeper would exhaust the recursion).
 MAX_SET_NESTING = 32
 
@@ -69,22 +68,20 @@ def _list_items(text: str) -> list[str]:
 
 
 def _parse_sets(items: list[str] | None) -> dict[str, Any]:
-    out = {}
-    for item in items or []:
-        if "=" not in item:
-            raise UsageError(f"--set: expected comp.param=value, got {item!r}")
-        k, v = item.split("=", 1)
-        out[k.strip()] = _parse_value(v)
-    return out
+    return {k: _parse_value(v) for k, v in _pairs(items, "--set", "comp.param=value").items()}
 
 
 def _parse_swaps(items: list[str] | None) -> dict[str, str]:
+    return {k: v.strip() for k, v in _pairs(items, "--swap", "COMP=PATH.fmu").items()}
+
+
+def _pairs(items: list[str] | None, option: str, form: str) -> dict[str, str]:
     out = {}
     for item in items or []:
         if "=" not in item:
-            raise UsageError(f"--swap: expected COMP=PATH.fmu, got {item!r}")
+            raise UsageError(f"{option}: expected {form}, got {item!r}")
         k, v = item.split("=", 1)
-        out[k.strip()] = v.strip()
+        out[k.strip()] = v
     return out
 
 
@@ -92,6 +89,8 @@ def _swap_first(args) -> tuple[int, Any]:
     """``--swap``: print the interface diff; (exit code, structure) - EXIT_USAGE when unsafe."""
     from orchestration.exchange.swap.report import swap_report
 
+    if args.record:
+        raise UsageError("--record does not combine with --swap: list the variables in [output].variables")
     rep = swap_report(args.scenario, _parse_swaps(args.swap), no_fmi=args.no_fmi, overrides=_parse_sets(args.set),
                       stop=args.stop, algorithm=args.algorithm, strict=args.strict)
     print(rep.format())
@@ -125,7 +124,7 @@ def cmd_check(args) -> int:
         _isolate_swapped(st, args)
     else:
         st = check_scenario(args.scenario, no_fmi=args.no_fmi, overrides=_parse_sets(args.set), stop=args.stop,
-                            algorithm=args.algorithm, strict=args.strict, isolate=args.isolate)
+                            algorithm=args.algorithm, strict=args.strict, isolate=args.isolate, record=args.record)
     scen = st.scenario
     if args.stop is not None:   # checked as `run --stop` checks it, so check passes what run accepts
         problems = stop_problems(st, args.stop)
@@ -159,7 +158,7 @@ def cmd_run(args) -> int:
         _isolate_swapped(st, args)
     else:
         st = check_scenario(scen_path, no_fmi=args.no_fmi, overrides=_parse_sets(args.set), stop=args.stop,
-                            algorithm=args.algorithm, strict=args.strict, isolate=args.isolate)
+                            algorithm=args.algorithm, strict=args.strict, isolate=args.isolate, record=args.record)
     problems = output_dir_problems(out, "--out")
     if problems:
         raise ScenarioError(problems, str(scen_path))
@@ -411,6 +410,8 @@ def _add_set(p: argparse.ArgumentParser) -> None:
 
 
 def _loading_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--record", action="append", metavar="COMP.VAR", help="record this variable too (repeatable): an "
+                   "output, local, input, parameter or array element, besides [output].variables or every output")
     p.add_argument("--algorithm", choices=ALGORITHMS,
                    help="replace the scenario's algorithm (an OSP configuration runs as libcosim: jacobi)")
     p.add_argument("--strict", action="store_true",
@@ -423,9 +424,8 @@ def _loading_options(p: argparse.ArgumentParser) -> None:
 def _log_option(p: argparse.ArgumentParser) -> None:
     from orchestration.fmi.logs import DEFAULT_LEVEL, LEVELS
     p.add_argument("--log", choices=LEVELS, default=DEFAULT_LEVEL,
-                   help="the FMUs' log messages printed on stderr: error, warning and above (default), info "
-                        "(every status), debug (also every log category enabled); run.json keeps the counts "
-                        "and the last messages")
+                   help="the FMUs' log messages printed on stderr: error, warning and above (default), info (every "
+                        "status), debug (also every log category enabled); run.json keeps the counts and last messages")
 
 
 def make_parser() -> argparse.ArgumentParser:

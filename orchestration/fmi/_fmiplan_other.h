@@ -1,7 +1,8 @@
 /* The primitives of a plan that are no FMI call, included by _fmiplan.c (one translation unit).
  *
  * K_LIN, K_MAP: a connection's transformation (master/transforms.py), written into the slot of
- * ext its input is set from; K_PY, K_PYSTEP: an operation without a plan of its own, called as
+ * ext its input is set from; K_COPY: n values of ext copied into the slots of recorded inputs
+ * (master/recorded.py: an input is recorded as the value the master sets, at the tick it is set); K_PY, K_PYSTEP: an operation without a plan of its own, called as
  * its Python closure with the GIL held (master/cloop.py). */
 
 /* the items of a K_LIN or K_MAP primitive (see parse_op in _fmiplan.c) */
@@ -15,6 +16,13 @@ static int parse_transform(PyObject *t, Op *op)
     op->values = addr(t, 10);
     if (PyErr_Occurred())
         return -1;
+    if (op->kind == K_COPY) {
+        if (op->dst == NULL || op->n < 1) {
+            PyErr_SetString(PyExc_ValueError, "Plan: expected a copy's slots and a count >= 1, got null");
+            return -1;
+        }
+        return 0;
+    }
     if (op->dst == NULL || op->buf == NULL || (op->kind == K_LIN ? op->n != 1 : op->n < 1 || op->values == NULL)) {
         PyErr_SetString(PyExc_ValueError,
                         "Plan: expected a transformation's slot, its factor and offset or its map's values, got null");
@@ -43,6 +51,11 @@ static int parse_python(PyObject *t, Op *op)
  * computes it: x * factor, rounded, + offset, rounded (no FMA); the last listed value that equals x */
 static void transform(Plan *p, const Op *op, const Py_ssize_t *src)
 {
+    if (op->kind == K_COPY) {
+        for (size_t j = 0; j < op->n; j++)
+            p->ext[op->dst[j]] = p->ext[src[j]];
+        return;
+    }
     double x = p->ext[src[0]];
     if (op->kind == K_LIN) {
         double y = x * op->buf[0];
@@ -87,7 +100,7 @@ static int run_other(Plan *p, Py_ssize_t i, long long k, double t, Stop *stop)
     Op *op = &p->ops[i];
     double a = p->times ? now() : 0.0;
     int failed = 0;
-    if (op->kind == K_LIN || op->kind == K_MAP) {
+    if (op->kind == K_LIN || op->kind == K_MAP || op->kind == K_COPY) {
         const Py_ssize_t *src = k == 0 ? op->src0 : op->src1;
         if (src != NULL)
             transform(p, op, src);

@@ -21,7 +21,8 @@ from orchestration.fmi.vartypes import INT_RANGES
 
 _ELEMENT = re.compile(r"^(.*)\[\s*([0-9]+(?:\s*,\s*[0-9]+)*)\s*\]$")
 _SIZE_TYPES = frozenset(INT_RANGES)
-#: Causalities whose arrays the loop or the parameters touch (local arrays are never exchanged).
+#: Causalities whose arrays the loop or the parameters touch (a local array is never exchanged, but is
+#: sized too where it can be, so that its elements can be recorded).
 EXCHANGED_CAUSALITIES = ("input", "output", "parameter", "calculatedParameter")
 
 
@@ -103,13 +104,14 @@ def sized(itf, given: dict[str, Any] | None = None):
     problems: list[str] = []
     out = replace(itf, variables={}, output_deps={}, arrays={})
     for v in itf.variables.values():
-        if not v.dims or v.parent or v.causality not in EXCHANGED_CAUSALITIES:
+        local = v.causality == "local" and v.machine_type != "Clock"   # recordable by element (issue 25)
+        if not v.dims or v.parent or not (v.causality in EXCHANGED_CAUSALITIES or local):
             out.variables[v.name] = v
             continue
         sizes = [_size(itf, v, d, given) for d in v.dims]
         bad = [p for _, p in sizes if p]
         if bad:
-            problems += bad
+            problems += [] if local else bad   # a local the master cannot size is only not recordable
             out.variables[v.name] = v
             continue
         shape = tuple(s for s, _ in sizes)

@@ -21,16 +21,29 @@ from orchestration.paths import FMU_DIR
 
 def check_scenario(path: str | Path, no_fmi: bool = False, overrides: dict[str, Any] | None = None,
                    swaps: dict[str, str] | None = None, fmu_dir: Path = FMU_DIR, *, stop: float | None = None,
-                   algorithm: str | None = None, strict: bool = False, isolate: bool = False) -> SystemStructure:
+                   algorithm: str | None = None, strict: bool = False, isolate: bool = False,
+                   record: list[str] | None = None) -> SystemStructure:
     """Load and resolve a scenario; raises :class:`ScenarioError` listing *every* problem.
     ``stop`` is the stop time of a configuration without one (OSP), ``algorithm`` replaces the
     file's, ``strict`` refuses an FMU whose model description does not conform (see
-    ``scenario.load_raw``); ``isolate`` runs every component's FMU in a helper process."""
+    ``scenario.load_raw``); ``isolate`` runs every component's FMU in a helper process;
+    ``record``: ``"comp.var"`` recorded besides the file's ``[output].variables`` (``--record``)."""
     problems: list[str] = []
     scen = load_raw(path, problems, fmu_dir, swaps=swaps, stop=stop, algorithm=algorithm, strict=strict)
+    if scen is not None and record:
+        scen.record = record_refs(record, problems)
     for comp in (scen.components.values() if isolate and scen is not None else ()):
         comp.isolation = "process"     # --isolate: every component's FMU in a helper process
     return check_loaded(scen, problems, path, no_fmi, overrides)
+
+
+def record_refs(refs: list[str], problems: list[str]) -> list[str]:
+    """The ``--record`` references of the form ``comp.var`` (the others reported)."""
+    from orchestration.master.scenario import split_ref
+
+    bad = [r for r in refs if split_ref(r) is None]
+    problems += [f"--record: {r!r} is not of the form 'component.variable'" for r in bad]
+    return [r for r in refs if r not in bad]
 
 
 def check_loaded(scen: Scenario | None, problems: list[str], path: str | Path, no_fmi: bool = False,
@@ -52,14 +65,15 @@ def run_scenario(path: str | Path, no_fmi: bool = False, stop: float | None = No
                  progress: bool | None = False, profile: bool = False,
                  swaps: dict[str, str] | None = None, fmu_dir: Path = FMU_DIR,
                  timeout: float | None = None, algorithm: str | None = None, strict: bool = False,
-                 timeout_from: float | None = None, isolate: bool = False, log: str = DEFAULT_LEVEL) -> RunResult:
+                 timeout_from: float | None = None, isolate: bool = False, log: str = DEFAULT_LEVEL,
+                 record: list[str] | None = None) -> RunResult:
     """Check, then run a scenario. Raises ScenarioError on bad input; a simulation failure is
     returned as ``RunResult.ok == False`` with ``RunResult.error`` (results up to it are kept).
     ``log``: what the FMUs' log messages print on stderr, ``error``, ``warning`` (the default),
     ``info`` or ``debug`` (every message, every log category enabled); see docs/master.md."""
     check_level(log)
     st = check_scenario(path, no_fmi, overrides, swaps, fmu_dir, stop=stop, algorithm=algorithm, strict=strict,
-                        isolate=isolate)
+                        isolate=isolate, record=record)
     return run_structure(st, stop, out_dir, progress, profile, timeout, timeout_from=timeout_from, log=log)
 
 

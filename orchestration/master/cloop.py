@@ -29,7 +29,7 @@ from typing import Callable
 import numpy as np
 
 from orchestration.errors import ModelTerminated, UsageError
-from orchestration.fmi.calls import GET, LINEAR, MAP, MTYPES, PYTHON, PYTHON_STEP, SET, STEP, PlanCall
+from orchestration.fmi.calls import COPY, GET, LINEAR, MAP, MTYPES, PYTHON, PYTHON_STEP, SET, STEP, PlanCall
 from orchestration.fmi.typed import wide_error
 from orchestration.master.observers import Observer, Operations, overrides
 from orchestration.runstatus import status as run_status
@@ -292,6 +292,8 @@ def _encode(pc: PlanCall, pc0: PlanCall, m: int) -> tuple:
             raise ValueError(f"{pc.call}: expected contiguous intp positions, got {a.dtype}")
     if pc.kind in (PYTHON, PYTHON_STEP):
         return (pc.kind, 0, 0, pc.fn, pc0.fn, 0, 0, 0, 0, 0, 0, m, 1, 0, 0, 0)
+    if pc.kind == COPY:
+        return (pc.kind, 0, 0, 0, 0, _at(pc.dst), pc.n, _at(pc0.src), _at(pc.src), 0, 0, m, 0, 0, 0, 0)
     if pc.kind in (LINEAR, MAP):
         _float64(pc, pc.buf, "factor and offset" if pc.kind == LINEAR else "map")
         if pc.kind == MAP:

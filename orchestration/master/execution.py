@@ -99,6 +99,8 @@ class _PyComponent(ComponentAdapter):
         return op
 
     def make_get(self, names: list[str], ext: np.ndarray, lo: int, hi: int) -> Callable[[float], None]:
+        if any(n not in self._out_pos for n in names):
+            return self._make_get_recorded(names, ext, lo)
         pos = np.array([self._out_pos[n] for n in names], dtype=np.intp)
         contiguous = bool(len(pos) and np.all(np.diff(pos) == 1))
         a, b = (int(pos[0]), int(pos[-1]) + 1) if contiguous else (0, 0)
@@ -115,6 +117,18 @@ class _PyComponent(ComponentAdapter):
                     raise SimulationError(name, t, f"{type(exc).__name__}: {exc}") from exc
                 self._y = y
             ext[lo:hi] = y[a:b] if contiguous else y[pos]
+        return op
+
+    def _make_get_recorded(self, names: list[str], ext: np.ndarray, lo: int) -> Callable[[float], None]:
+        """A recorded input that the master does not set (its default) or parameter (its value as
+        set), as an FMU's get returns them (master/recorded.py)."""
+        set_values = {var.name: v for var, v in self.cs.params}
+        fixed = {n: float(set_values.get(n, self.cs.itf.variables[n].start)) for n in names if n not in self._in_pos}
+        u, in_pos = self.u, self._in_pos
+
+        def op(t: float) -> None:
+            for j, n in enumerate(names):
+                ext[lo + j] = u[in_pos[n]] if n in in_pos else fixed[n]
         return op
 
     def make_step(self) -> Callable[[float, float], None]:
@@ -295,6 +309,7 @@ class Execution:
                 lo, hi = next(gets)
                 ops.a.append((ci, kind, ad[ci].make_get(names, lay.ext, lo, hi)))
         ops.a += string_transfers(self.st.components, ad) + string_records(self.st, ad, self.string_log)
+        ops.a += lay.extras.operations(lay, ad, first_tick)   # recorded locals, inputs, parameters (none by default)
         for ci, names in self.st.phase_b:
             setter = ad[ci].make_set(names, lay.ext, lay.sources(ci, names, first_tick)) if names else None
             if setter is not None:

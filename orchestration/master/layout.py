@@ -8,7 +8,9 @@
 3. the fixed input values, and each delayed edge's initial value (read at tick 0 only);
 4. one slot per transformed connection element (``factor``/``offset`` or ``map``), written from
    its source just before its input is set (:meth:`ValueLayout.with_transforms`); a run
-   without a transformation has none, and its sets are exactly the ones it always had.
+   without a transformation has none, and its sets are exactly the ones it always had;
+5. one slot per recorded value that is no output got anyway (a local, an input, a parameter:
+   :class:`~orchestration.master.recorded.ExtraRecords`), filled at the end of phase A.
 
 So an input set is one ``np.take`` of its source positions into a preallocated buffer, and a get
 writes straight into its slice.
@@ -21,6 +23,7 @@ import numpy as np
 
 from orchestration.errors import SimulationError
 from orchestration.fmi.calls import LINEAR, MAP, PlanCall
+from orchestration.master.recorded import ExtraRecords
 from orchestration.master.structure import SystemStructure
 
 
@@ -48,11 +51,13 @@ class ValueLayout:
         # (component, input) -> (its slot, its Transform) for transformed connection elements
         self._transformed = {(ci, iname): (n_fixed + i, s.transform) for i, (ci, iname, s) in enumerate(
             (ci, iname, s) for ci, cs in enumerate(comps) for iname, s in cs.inputs.items() if s.transform is not None)}
-        self.ext = np.zeros(n_fixed + len(self._transformed))
+        # 5. the recorded values that are no output got each tick (master/recorded.py); none by default
+        self.extras = ExtraRecords(st, pos, n_fixed + len(self._transformed))
+        self.ext = np.zeros(n_fixed + len(self._transformed) + self.extras.size)
         self.ext[self.n_out + len(delayed_srcs):n_fixed] = consts
         self.prev_src = np.array(delayed_srcs, dtype=np.intp)
         self.prev_dst = np.array([prev_pos[p] for p in delayed_srcs], dtype=np.intp)
-        self.rec_pos = np.array([pos[r] for r in st.recorded], dtype=np.intp)
+        self.rec_pos = np.array([pos[r] if r in pos else self.extras.pos[r] for r in st.recorded], dtype=np.intp)
         self.columns = ["time"] + [f"{comps[ci].name}.{v}" for ci, v in st.recorded]
         self.units = {f"{comps[ci].name}.{v}": comps[ci].itf.variables[v].unit for ci, v in st.recorded}
 
@@ -133,14 +138,29 @@ class ValueLayout:
                if self._reads_transformed(ci, nm, first_tick) else None)
         dst = np.array([slot], dtype=np.intp)
         name = f"{self.comps[ci].name}.{nm}"
+        return self.transform_call(tr, src, dst, f"the factor/offset of {name}" if tr.kind == "linear"
+                                   else f"the map of {name}")
+
+    @staticmethod
+    def transform_call(tr, src: np.ndarray | None, dst: np.ndarray, call: str) -> PlanCall:
+        """The C loop's call of Transform ``tr`` from ``ext[src]`` into ``ext[dst]``."""
         # computed in C without the GIL: a plan of native FMUs still releases it once per chunk
         if tr.kind == "linear":
             return PlanCall(LINEAR, 0, "Float64", 0, 0, n=1, src=src, dst=dst, buf=np.array([tr.factor, tr.offset]),
-                            hold_gil=False, call=f"the factor/offset of {name}")
+                            hold_gil=False, call=call)
         keys = np.array([a for a, _b in tr.pairs], dtype=np.float64)
         targets = np.array([b for _a, b in tr.pairs], dtype=np.float64)
         return PlanCall(MAP, 0, "Float64", 0, 0, n=len(tr.pairs), src=src, dst=dst, buf=keys, values=targets,
-                        hold_gil=False, call=f"the map of {name}")
+                        hold_gil=False, call=call)
+
+    def raw_source(self, ci: int, nm: str, first_tick: bool) -> int:
+        """The position in ``ext`` input ``nm`` of component ``ci`` is set from, before any
+        transformation (its source output, fixed value, initial value or previous copy)."""
+        return self._raw(ci, nm, first_tick)
+
+    def transform_of(self, ci: int, nm: str, first_tick: bool):
+        """The Transform the input's set applies at that tick, or None."""
+        return self._transformed[(ci, nm)][1] if self._reads_transformed(ci, nm, first_tick) else None
 
     def nonfinite_error(self, t: float) -> SimulationError | None:
         """The error naming the first output got this tick that is NaN or Inf, or None (a finite

@@ -39,7 +39,10 @@ from orchestration.paths import FMU_DIR, PROJECT
 MAX_STEPS = 10**9
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 # "comp.var", a vector element "comp.x[3]", an FMI 3 array element "comp.A[1,2]" (1-based indices)
-_REF = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z_][A-Za-z0-9_.]*(\[\s*[0-9]+(\s*,\s*[0-9]+)*\s*\])?)$")
+# A variable is a name (Modelica's dotted ones too) or a derivative as Modelica tools name it,
+# ``der(x)`` / ``der(body.v)``, recordable since issue 25; either may end in an index.
+_REF = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\.((?:der\([A-Za-z_][A-Za-z0-9_.]*(?:\[[0-9,\s]*\])?\)|[A-Za-z_][A-Za-z0-9_.]*)"
+                  r"(\[\s*[0-9]+(\s*,\s*[0-9]+)*\s*\])?)$")
 
 TOP_KEYS = ("simulation", "components", "connections", "output", "title", "description")
 SIM_KEYS = ("start", "stop", "step", "algorithm", "needs_state")
@@ -96,6 +99,8 @@ class Scenario:
     # connections and outputs are still checked against the FMUs, so one pass lists every problem,
     # but nothing that counts steps is, and the scenario never runs (stop and step are stand-ins).
     timed: bool = True
+    # --record: variables recorded besides [output].variables (or, without it, every output)
+    record: list[str] = field(default_factory=list)
 
     def state_needed(self, name: str) -> str | None:
         """Where the scenario declares that component ``name`` needs state save/restore, or None."""

@@ -190,7 +190,7 @@ def test_a_simulation_table_without_stop_or_step_still_checks_the_rest(tmp_path,
     assert re.search(r"\[simulation\]: missing '(stop|step)'", msg), msg
     assert "plant has no parameter 'TT' (did you mean 'T'?)" in msg
     assert "unknown component 'srcc' (did you mean 'src'?)" in msg
-    assert "[output].variables: plant has no output 'yy'; its outputs: y" in msg
+    assert "[output].variables: plant has no variable 'yy' (did you mean 'y'?); its outputs: y" in msg
 
 
 def test_algebraic_loop_is_named_and_a_delay_breaks_it(tmp_path):
