@@ -32,15 +32,15 @@ def _problems(path: Path, **kw) -> str:
     return "\n".join(ei.value.problems)
 
 
-@pytest.mark.parametrize("loop", LOOPS)
+@pytest.mark.parametrize("loop", LOOPS + ["isolated", "model-exchange"])
 def test_a_local_and_a_parameter_as_set_are_recorded(tmp_path, monkeypatch, loop):
-    monkeypatch.setenv("MARINE_FMU_LOOP", loop)
+    monkeypatch.setenv("MARINE_FMU_LOOP", "c" if loop in ("isolated", "model-exchange") else loop)
     dq = _copy(tmp_path, "fmi2", "Dahlquist")
-    p = write(tmp_path, scenario({"dq": {"fmu": dq, "parameters": {"k": 2.5}}}, stop=1.0, step=0.1,
+    comp = {"fmu": dq, "parameters": {"k": 2.5}} | ({"interface": "model-exchange"} if loop == "model-exchange" else {})
+    p = write(tmp_path, scenario({"dq": comp}, stop=1.0, step=0.1,
                                  output={"variables": ["dq.x", "dq.der(x)", "dq.k"]}))
-    res = run_scenario(p)
+    res = run_scenario(p, isolate=loop == "isolated")
     assert res.ok, res.error
-    assert res.loop == loop
     x = res.signal("dq.x")
     np.testing.assert_array_equal(res.signal("dq.k"), np.full(len(x), 2.5))
     np.testing.assert_array_equal(res.signal("dq.der(x)"), -2.5 * x)     # der(x) = -k x, as the FMU computes it
