@@ -51,8 +51,8 @@
 #include <string.h>
 #include <time.h>
 
-enum { K_SET = 0, K_GET = 1, K_STEP = 2, K_LIN = 3, K_MAP = 4, K_PY = 5, K_PYSTEP = 6, K_COPY = 7 };
-enum { R_DONE = 0, R_STATUS = 1, R_NONFINITE = 2, R_RAISED = 3, R_TERMINATE = 4, R_WIDE = 5, R_ROWS = 6 };
+enum { K_SET = 0, K_GET = 1, K_STEP = 2, K_LIN = 3, K_MAP = 4, K_PY = 5, K_PYSTEP = 6, K_COPY = 7, K_ITEMS = 8 };
+enum { R_DONE = 0, R_STATUS = 1, R_NONFINITE = 2, R_RAISED = 3, R_TERMINATE = 4, R_WIDE = 5, R_ROWS = 6, R_ITEM = 7 };
 /* machine types, as orchestration/fmi/calls.py's MTYPES numbers them */
 enum { T_F64, T_F32, T_I8, T_U8, T_I16, T_U16, T_I32, T_U32, T_I64, T_U64, T_BOOL_BYTE };
 
@@ -152,6 +152,7 @@ static double step_size(const Plan *p, const Op *op, long long k)
  *   K_SET, K_GET, K_STEP: abi, mtype, fn, c, vrs, n, src0 | dst, src1, buf, values, -, hold_gil,
  *                         errors, wide, nvr (1 .. 10, 12 .. 15)
  *   K_LIN, K_MAP, K_COPY: dst (5), n (6), src0 (7), src1 (8), buf (9), values (10)
+ *   K_ITEMS:              n (6), src0 (7), src1 (8), buf (9): the n values allowed
  *   K_PY, K_PYSTEP:       the closure of later ticks (3) and of tick 0 (4), Python callables */
 static int parse_fmi(PyObject *t, Op *op)
 {
@@ -202,13 +203,13 @@ static int parse_op(PyObject *t, Op *op)
     op->is_set = (int)as_long(t, 17);
     if (PyErr_Occurred())
         return -1;
-    if (op->m < 1 || op->kind < K_SET || op->kind > K_COPY) {
-        PyErr_SetString(PyExc_ValueError, "Plan: expected a step multiple >= 1 and a kind 0-7");
+    if (op->m < 1 || op->kind < K_SET || op->kind > K_ITEMS) {
+        PyErr_SetString(PyExc_ValueError, "Plan: expected a step multiple >= 1 and a kind 0-8");
         return -1;
     }
     if (op->kind == K_PY || op->kind == K_PYSTEP)
         return parse_python(t, op);
-    if (op->kind == K_LIN || op->kind == K_MAP || op->kind == K_COPY)
+    if (op->kind == K_LIN || op->kind == K_MAP || op->kind == K_COPY || op->kind == K_ITEMS)
         return parse_transform(t, op);
     return parse_fmi(t, op);
 }

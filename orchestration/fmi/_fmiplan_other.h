@@ -2,7 +2,9 @@
  *
  * K_LIN, K_MAP: a connection's transformation (master/transforms.py), written into the slot of
  * ext its input is set from; K_COPY: n values of ext copied into the slots of recorded inputs
- * (master/recorded.py: an input is recorded as the value the master sets, at the tick it is set); K_PY, K_PYSTEP: an operation without a plan of its own, called as
+ * (master/recorded.py: an input is recorded as the value the master sets, at the tick it is set);
+ * K_ITEMS: the check that the value an Enumeration input is set from is one of its items (an
+ * integer output drives it: master/items.py), which stops the plan with R_ITEM if not; K_PY, K_PYSTEP: an operation without a plan of its own, called as
  * its Python closure with the GIL held (master/cloop.py). */
 
 /* the items of a K_LIN or K_MAP primitive (see parse_op in _fmiplan.c) */
@@ -16,6 +18,13 @@ static int parse_transform(PyObject *t, Op *op)
     op->values = addr(t, 10);
     if (PyErr_Occurred())
         return -1;
+    if (op->kind == K_ITEMS) {
+        if (op->buf == NULL || op->n < 1) {
+            PyErr_SetString(PyExc_ValueError, "Plan: expected an item check's values, got null");
+            return -1;
+        }
+        return 0;
+    }
     if (op->kind == K_COPY) {
         if (op->dst == NULL || op->n < 1) {
             PyErr_SetString(PyExc_ValueError, "Plan: expected a copy's slots and a count >= 1, got null");
@@ -100,6 +109,21 @@ static int run_other(Plan *p, Py_ssize_t i, long long k, double t, Stop *stop)
     Op *op = &p->ops[i];
     double a = p->times ? now() : 0.0;
     int failed = 0;
+    if (op->kind == K_ITEMS) {
+        const Py_ssize_t *src = k == 0 ? op->src0 : op->src1;
+        int found = src == NULL;
+        for (size_t j = 0; !found && j < op->n; j++)
+            found = p->ext[src[0]] == op->buf[j];
+        if (p->times)
+            p->times[i] += now() - a;
+        if (found)
+            return 0;
+        stop->reason = R_ITEM;
+        stop->status = 0;
+        stop->op = i;
+        stop->k = k;
+        return 1;
+    }
     if (op->kind == K_LIN || op->kind == K_MAP || op->kind == K_COPY) {
         const Py_ssize_t *src = k == 0 ? op->src0 : op->src1;
         if (src != NULL)

@@ -60,6 +60,9 @@ LINEAR, MAP, PYTHON, PYTHON_STEP = 3, 4, 5, 6
 #: A copy of ``n`` values of ext (``src`` -> ``dst``): a recorded input's value as the master sets it
 #: (master/recorded.py).
 COPY = 7
+#: The check that ext[src] is one of the ``n`` values of ``buf`` (an Enumeration input's items; its
+#: stop is the instance's ``error(t, k)``: master/items.py).
+ITEMS = 8
 #: Machine type -> the C executor's code for it (orchestration/fmi/_fmiplan.c numbers them alike).
 MTYPES = {"Float64": 0, "Float32": 1, "Int8": 2, "UInt8": 3, "Int16": 4, "UInt16": 5, "Int32": 6, "UInt32": 7,
           "Int64": 8, "UInt64": 9, "Boolean8": 10}
@@ -74,7 +77,7 @@ class PlanCall(NamedTuple):
     of the values, say) needs its own kind of call here (LINEAR, MAP), or no ``plan``: the C loop
     then calls the closure itself from C (PYTHON, PYTHON_STEP), with the GIL held."""
 
-    kind: int                       # SET, GET, STEP; LINEAR, MAP, COPY; PYTHON, PYTHON_STEP
+    kind: int                       # SET, GET, STEP; LINEAR, MAP, COPY, ITEMS; PYTHON, PYTHON_STEP
     abi: int                        # 2: fmi2 signatures; 3: fmi3 (the count of values twice, fmi3DoStep)
     mtype: str                      # machine type of the values (MTYPES); "Boolean8": a 1-byte bool
     fn: Any                         # function address (PYTHON kinds: the closure itself)

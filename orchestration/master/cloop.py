@@ -29,7 +29,7 @@ from typing import Callable
 import numpy as np
 
 from orchestration.errors import ModelTerminated, UsageError
-from orchestration.fmi.calls import COPY, GET, LINEAR, MAP, MTYPES, PYTHON, PYTHON_STEP, SET, STEP, PlanCall
+from orchestration.fmi.calls import COPY, GET, ITEMS, LINEAR, MAP, MTYPES, PYTHON, PYTHON_STEP, SET, STEP, PlanCall
 from orchestration.fmi.typed import wide_error
 from orchestration.master.observers import Observer, Operations, overrides
 from orchestration.runstatus import status as run_status
@@ -41,7 +41,7 @@ except ImportError:  # no C compiler at install time: the Python loop gives the 
 
 LOOP_ENV = "MARINE_FMU_LOOP"
 LOOPS = ("c", "python")
-DONE, STATUS, NONFINITE, RAISED, TERMINATE, WIDE, ROWS = range(7)
+DONE, STATUS, NONFINITE, RAISED, TERMINATE, WIDE, ROWS, ITEM = range(8)
 
 
 def plan_module():
@@ -231,6 +231,8 @@ class CTicks:
             raise RuntimeError(f"the C loop found a non-finite output at t = {t:g} that the layout does not see")
         if reason == ROWS:
             raise RuntimeError(f"the C loop's row buffer was too small at tick {k} (a bug of cloop.CTicks)")
+        if reason == ITEM:
+            raise self.calls[op].inst.error(t, k)
         raise_call_error(self.calls[op], reason, t, status, elem, exc, f"at tick {k}")
 
 
@@ -294,6 +296,9 @@ def _encode(pc: PlanCall, pc0: PlanCall, m: int) -> tuple:
         return (pc.kind, 0, 0, pc.fn, pc0.fn, 0, 0, 0, 0, 0, 0, m, 1, 0, 0, 0)
     if pc.kind == COPY:
         return (pc.kind, 0, 0, 0, 0, _at(pc.dst), pc.n, _at(pc0.src), _at(pc.src), 0, 0, m, 0, 0, 0, 0)
+    if pc.kind == ITEMS:
+        _float64(pc, pc.buf, "item values")
+        return (pc.kind, 0, 0, 0, 0, 0, pc.n, _at(pc0.src), _at(pc.src), _at(pc.buf), 0, m, 0, 0, 0, 0)
     if pc.kind in (LINEAR, MAP):
         _float64(pc, pc.buf, "factor and offset" if pc.kind == LINEAR else "map")
         if pc.kind == MAP:

@@ -23,6 +23,7 @@ import numpy as np
 
 from orchestration.errors import SimulationError
 from orchestration.fmi.calls import LINEAR, MAP, PlanCall
+from orchestration.master.items import item_checks
 from orchestration.master.recorded import ExtraRecords
 from orchestration.master.structure import SystemStructure
 
@@ -104,13 +105,15 @@ class ValueLayout:
     def with_transforms(self, ci: int, names: list[str], first_tick: bool, setter: Callable[[float], None]
                         ) -> Callable[[float], None]:
         """``setter`` (the set of component ``ci``'s inputs ``names``), preceded by the writing of
-        the transformed slots it reads; ``setter`` itself when none of its inputs is transformed.
+        the transformed slots it reads and the item checks of its Enumeration inputs driven by an
+        integer (master/items.py); ``setter`` itself when it has neither.
 
         The operation of tick 0 is wrapped too where its only transformed input is a delayed edge
         (which reads its initial value as given then), so that the C loop's plan of tick 0 has the
         calls of the later ticks, the transformation marked as not done at tick 0."""
         mine = [nm for nm in names if (ci, nm) in self._transformed]
-        if not mine:
+        checks = [c.operation(first_tick) for c in item_checks(self, ci, names)]   # master/items.py
+        if not mine and not checks:
             return setter
         todo = [(self._raw(ci, nm, first_tick), *self._transformed[(ci, nm)]) for nm in names
                 if self._reads_transformed(ci, nm, first_tick)]
@@ -125,9 +128,12 @@ class ValueLayout:
                 ext[dst] = ext[raw] * factor + offset
             for r, d, tr in mapped:
                 ext[d] = tr.apply(ext[r:r + 1])[0]
+            for check, _call in checks:
+                check(t)
             setter(t)
         if hasattr(setter, "plan"):
-            op.plan = [self._transform_call(ci, nm, first_tick) for nm in mine] + setter.plan  # type: ignore[attr-defined]  # an operation carries its plan
+            op.plan = ([self._transform_call(ci, nm, first_tick) for nm in mine] + [call for _check, call in checks]  # type: ignore[attr-defined]  # an operation carries its plan
+                       + setter.plan)
         return op
 
     def _transform_call(self, ci: int, nm: str, first_tick: bool) -> PlanCall:

@@ -41,8 +41,11 @@ def type_name(v: Variable) -> str:
 
 def connection_type_problem(src: Interface, sv: Variable, dst: Interface, dv: Variable) -> str | None:
     """Refuses a connection that would change values (narrowing, float -> integer, String ->
-    number) and one between types the execution does not move, naming both types."""
+    number) and one between types the execution does not move, naming both types. An integer
+    into an Enumeration is accepted: its values are checked against the items as the run goes."""
     why = widening_problem(sv.machine_type, src.items(sv), dv.machine_type, dst.items(dv))
+    if why and sv.machine_type in INT_RANGES and dv.machine_type == "Enumeration":
+        why = None     # an integer into an Enumeration: each value is checked against the items (master/items.py)
     if why:
         return f"type mismatch {sv.name} ({type_name(sv)}) -> {dv.name} ({type_name(dv)}): {why}"
     for v in (sv, dv):
