@@ -108,14 +108,15 @@ class Port:
         return [f"{self.name}[{i + 1}]" for i in range(self.size)]
 
 
-def param(default: Any, unit: str, description: str, *, tunable: bool = False):
+def param(default: Any, unit: str, description: str, *, tunable: bool = False, path: bool = False):
     """Declare a ``Params`` dataclass field with its unit and description.
 
-    ``default`` may be a float, an int, a bool or a tuple of floats (a vector parameter, FMI
-    scalars ``name[1]``...). ``tunable`` parameters may be changed by the master between steps;
-    all others are fixed after initialisation.
+    ``default`` may be a float, an int, a bool, a str (an FMI String parameter) or a tuple of
+    floats (a vector parameter, FMI scalars ``name[1]``...). ``tunable`` parameters may be changed
+    by the master between steps; all others are fixed after initialisation. ``path``: a str that
+    names a file, which the master resolves against the scenario's folder before setting it.
     """
-    meta = {"unit": unit, "description": description, "tunable": tunable}
+    meta = {"unit": unit, "description": description, "tunable": tunable, "path": path}
     if isinstance(default, (list, tuple)):
         return field(default=tuple(default), metadata=meta)
     return field(default=default, metadata=meta)
@@ -124,12 +125,13 @@ def param(default: Any, unit: str, description: str, *, tunable: bool = False):
 @dataclass(frozen=True)
 class ParamSpec:
     name: str
-    kind: str  # "real", "integer", "boolean"
+    kind: str  # "real", "integer", "boolean", "string"
     size: int  # 0 for a scalar, n for a vector of n reals
     default: Any
     unit: str
     description: str
     tunable: bool
+    path: bool = False   # a string naming a file (resolved by the master against the scenario's folder)
 
     def scalar_names(self) -> list[str]:
         if self.size == 0:
@@ -150,16 +152,18 @@ def param_specs(params_cls: type) -> list[ParamSpec]:
             kind, size = "integer", 0
         elif isinstance(d, float):
             kind, size = "real", 0
+        elif isinstance(d, str):
+            kind, size = "string", 0
         elif isinstance(d, tuple):
             kind, size = "real", len(d)
         else:
             raise TypeError(f"{params_cls.__name__}.{f.name}: unsupported parameter type {type(d).__name__}")
         specs.append(ParamSpec(f.name, kind, size, d, f.metadata["unit"], f.metadata["description"],
-                               bool(f.metadata.get("tunable", False))))
+                               bool(f.metadata.get("tunable", False)), bool(f.metadata.get("path", False))))
     return specs
 
 
-_CONVERT = {"real": float, "integer": int, "boolean": bool}
+_CONVERT = {"real": float, "integer": int, "boolean": bool, "string": str}
 
 
 class ParamValues:

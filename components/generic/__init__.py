@@ -1,4 +1,4 @@
-"""Generic blocks: vector saturation, first-order lag, gain, sum, signal sources.
+"""Generic blocks: vector saturation, first-order lag, gain, sum, signal sources, a file table source.
 
 ``BLOCKS`` maps registry names (FMU file stems) to "module:Class".
 """
@@ -15,5 +15,6 @@ BLOCKS: dict[str, str] = {
     "table_4": "components.generic.sources:Table4",
     "table_8": "components.generic.sources:Table8",
     "table_16": "components.generic.sources:Table16",
+    "table": "components.generic.table:Table",
     "fault": "components.generic.testing:Fault",
 }

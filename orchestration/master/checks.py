@@ -20,6 +20,7 @@ import re
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
+from dataclasses import replace
 from pathlib import Path
 
 from orchestration.faces import built_face
@@ -33,9 +34,15 @@ _INDEX = re.compile(r"\[[0-9]+\]$")
 STEP_RATIO_TOL = 1e-9
 
 
-def block_parameter_problems(comps: list) -> list[str]:
+def block_parameter_problems(comps: list, folder: Path | None = None) -> list[str]:
     """Build the ``Params`` of each of this project's blocks now (FMI-free, in-process), so that
     ``check`` refuses what the run would fail on at t = 0, with the block's own message.
+
+    A parameter that names a file (``param(..., path=True)``: a table source's ``file``) is
+    resolved first against the scenario's ``folder`` (:func:`scenario_file`), and the absolute
+    path is what the run sets; a block that derives its outputs' units from its parameters
+    (``output_units(params)``: a table's columns, from the file's header) gives them to the
+    component's interface, so the recorded columns carry them.
 
     ``comps`` is the structure's CompStructure list (the type is not imported: structure imports
     this module). Third-party FMUs are not checked this way: their maths is not ours to import."""
@@ -46,17 +53,64 @@ def block_parameter_problems(comps: list) -> list[str]:
     for cs in comps:
         if cs.registry_name is None:
             continue
-        values = ParamValues(block_class(cs.registry_name).Params)   # the assembly the FMU face and no-FMI use
+        cls = block_class(cs.registry_name)
+        where = f"[components.{cs.name}.parameters]"
+        bad = _resolve_paths(cs, cls, folder, where)
+        if bad:
+            out += bad
+            continue
+        values = ParamValues(cls.Params)   # the assembly the FMU face and no-FMI use
         for var, v in cs.params:
             try:
                 values.set(var.name, v)
             except KeyError:   # not a field of the block (a stale FMU): its interface was checked already
                 pass
         try:
-            values.params()
+            params = values.params()
+            units = cls.output_units(params) if hasattr(cls, "output_units") else {}
         except (ValueError, TypeError) as exc:   # the dataclasses' own "expected X, got Y"
-            out.append(f"[components.{cs.name}.parameters]: {cs.name} ({cs.registry_name}): invalid parameters: {exc}")
+            out.append(f"{where}: {cs.name} ({cs.registry_name}): invalid parameters: {exc}")
+            continue
+        if units:
+            cs.itf = replace(cs.itf, variables={n: replace(v, unit=units[n]) if n in units else v
+                                                for n, v in cs.itf.variables.items()})
     return out
+
+
+def _resolve_paths(cs, cls, folder: Path | None, where: str) -> list[str]:
+    """Replace each file parameter's text in ``cs.params`` by the absolute path it names."""
+    from components.core.block import param_specs
+
+    paths = {s.name for s in param_specs(cls.Params) if s.path}
+    problems = []
+    for k, (var, v) in enumerate(cs.params):
+        if var.name in paths and isinstance(v, str) and v:
+            found, problem = scenario_file(folder, v)
+            if problem:
+                problems.append(f"{where}: {cs.name}.{var.name}: {problem}")
+            else:
+                cs.params[k] = (var, str(found))
+    return problems
+
+
+def scenario_file(folder: Path | None, text: str) -> tuple[Path | None, str | None]:
+    """The file a scenario's parameter names: a relative path is taken from the scenario's folder
+    (never from the current directory), ``~`` is not expanded, and it must be an existing regular
+    file (not a folder or a device); (its absolute, resolved path, None) or (None, the problem)."""
+    if "\0" in text or "\n" in text:
+        return None, f"expected a file path, got {text!r}"
+    p = Path(text)
+    if not p.is_absolute():
+        if folder is None:
+            return None, f"{text!r} is a relative path, and this scenario has no folder to take it from"
+        p = folder / p
+    try:
+        p = p.resolve(strict=True)
+    except (OSError, RuntimeError):
+        return None, f"no such file: {p}"
+    if not p.is_file():
+        return None, f"{p} is not a regular file"
+    return p, None
 
 
 def record_size_problems(n_recorded: int, n_steps: int, interval: int, where: str = "[output]") -> list[str]:

@@ -201,7 +201,7 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     settings = _parameter_settings(scen, overrides or {}, problems)
     _resolve_structural(comps, settings, problems)
     _resolve_parameters(comps, settings, problems)
-    problems += block_parameter_problems(comps)
+    problems += block_parameter_problems(comps, scen.source.parent)
     driven, attempted, skipped = _resolve_connections(scen, comps, idx, problems)
     _resolve_fixed_inputs(scen, comps, driven, attempted, skipped, problems, notes)
     problems += state_problems(scen, comps)
