@@ -1,11 +1,13 @@
-"""SSP 1.0 import: ``run`` and ``check`` accept an ``.ssp`` in place of a TOML file.
+"""SSP 1.0 and 2.0 import: ``run`` and ``check`` accept an ``.ssp`` in place of a TOML file.
 
 :func:`load_data` extracts the archive once per process with the zip-slip checks of an FMU,
-validates the SSD against the SSP 1.0 XSD and translates it into the scenario data a TOML file
+validates the SSD against the schema of the version it declares (1.0: the normative XSD; 2.0:
+:mod:`orchestration.formats.ssp2_schema`) and translates it into the scenario data a TOML file
 gives, so every ``check`` rule applies unchanged (the format is in
 :mod:`orchestration.formats.ssp_schema`). Besides what the writer puts in, it reads what other
 tools write: parameter bindings on the system as well as on components, inline or in ``.ssv``
-files named by ``source`` (with ``prefix``); and when our step annotation is missing, the step of
+files named by ``source`` (with ``prefix``), with their parameter mappings, inline or in
+``.ssm`` files (:mod:`orchestration.formats.ssp_params`); and when our step annotation is missing, the step of
 another tool's annotation element with a ``stepSize`` attribute (OMSimulator's
 ``FixedStepMaster``), else the smallest ``DefaultExperiment stepSize`` of the FMUs. Connector types
 and units must equal the FMU's variables'. An input that is neither connected nor given
@@ -18,8 +20,8 @@ conversion in front of it, as a linear transformation (:mod:`orchestration.forma
 unless the connection says ``suppressUnitConversion="true"``.
 
 Refused, each with its own message: nested systems, signal dictionaries, connections to the
-system's own connectors, parameter mappings (``.ssm``), components that are not FMUs, and
-sources outside the archive.
+system's own connectors, components that are not FMUs, array parameter values, and sources
+outside the archive.
 """
 from __future__ import annotations
 
@@ -28,10 +30,12 @@ import shutil
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
-from pathlib import Path, PurePosixPath
+from pathlib import Path
 from typing import Any
 
-from orchestration.formats.ssp_schema import ANNOTATION, FMU_MIME, NS, SSD_NAME, SSP_TYPES, ssp_type, validate_ssd
+from orchestration.formats.ssp2_schema import TYPES as SSP2_TYPES
+from orchestration.formats.ssp_params import inside as _inside, number, parameter_sets as _parameter_sets
+from orchestration.formats.ssp_schema import ANNOTATION, FMU_MIME, NS, SSD_NAME, SSP_TYPES, ssp_type, validate
 from orchestration.formats.ssp_units import UnitTable, compose, conversion
 from orchestration.fmi.archive import ArchiveError, safe_extract
 from orchestration.fmi.arrays import sized
@@ -52,78 +56,6 @@ def _extract(path: Path) -> Path:
             atexit.register(shutil.rmtree, root, True)
         _EXTRACTED[key] = safe_extract(path, _ROOT[0] / f"{len(_EXTRACTED)}_{path.stem}")
     return _EXTRACTED[key]
-
-
-def _inside(base: Path, rel: str) -> Path | None:
-    p = PurePosixPath(rel)
-    if p.is_absolute() or ".." in p.parts or ":" in rel.split("/")[0]:
-        return None
-    return base / Path(*p.parts)
-
-
-_BOOLEAN = {"true": True, "1": True, "false": False, "0": False}   # xs:boolean
-
-
-def number(text: str | None, kind: type, where: str, problems: list[str]) -> Any:
-    """``kind(text)`` (float or int) of an attribute, or None with "expected a number" in ``problems``."""
-    try:
-        return kind((text or "").strip())
-    except ValueError:
-        what = "an integer" if kind is int else "a number"
-        problems.append(f"{where}: expected {what}, got {text!r}")
-        return None
-
-
-def _value(el: ET.Element, where: str, problems: list[str]) -> tuple[str, Any] | None:
-    """(type, value) of an ssv:Parameter, or None: no value, or one not of its type (reported)."""
-    for tname in ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary"):
-        v = el.find(f"ssv:{tname}", NS)
-        if v is not None:
-            text = v.get("value", "")
-            if tname in ("Real", "Integer"):
-                value = number(text, float if tname == "Real" else int, f"{where}: ssv:{tname} value", problems)
-                return None if value is None else (tname, value)
-            if tname == "Boolean":
-                if text.strip() not in _BOOLEAN:
-                    problems.append(f"{where}: ssv:Boolean value: expected true, false, 1 or 0, got {text!r}")
-                    return None
-                return tname, _BOOLEAN[text.strip()]
-            return tname, text
-    problems.append(f"{where}: no value (expected an ssv:Real, Integer, Boolean, String or Enumeration element)")
-    return None
-
-
-def _parameter_sets(element: ET.Element, base: Path, where: str, problems: list[str]) -> list[tuple[str, str, Any]]:
-    """(name with the binding's prefix removed, type, value) of every parameter bound to ``element``."""
-    out = []
-    for b in element.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
-        prefix = b.get("prefix", "")
-        sets = []
-        src = b.get("source")
-        if b.find("ssd:ParameterMapping", NS) is not None:
-            problems.append(f"{where}: parameter mappings (ssd:ParameterMapping / .ssm) are not supported; "
-                            f"give the values under their FMU variable names")
-        if src is not None:
-            p = _inside(base, src)
-            if p is None or not p.is_file():
-                problems.append(f"{where}: parameter binding source {src!r}: expected a .ssv file inside the archive, got none")
-                continue
-            try:
-                sets.append(ET.parse(p).getroot())
-            except (ET.ParseError, LookupError, ValueError) as exc:   # also an unknown declared encoding
-                problems.append(f"{where}: {src}: broken XML ({exc})")
-                continue
-        sets += b.findall("ssd:ParameterValues/ssv:ParameterSet", NS)
-        for ps in sets:
-            for par in ps.findall("ssv:Parameters/ssv:Parameter", NS):
-                name = par.get("name", "")
-                if prefix and name.startswith(prefix):
-                    name = name[len(prefix):]
-                val = _value(par, f"{where}: parameter {name!r}", problems)
-                if val is None:
-                    continue
-                out.append((name, val[0], val[1]))
-    return out
 
 
 def _ann(element: ET.Element, tag: str) -> dict[str, str]:
@@ -190,10 +122,11 @@ def _open_ssd(path: Path, problems: list[str]) -> tuple[Path | None, ET.Element 
         problems.append(f"{path.name}: not an SSP (no {SSD_NAME} at the top of the archive)")
         return None, None
     xml = ssd_path.read_bytes()
-    invalid = validate_ssd(xml)
+    version, invalid = validate(xml, "ssd")     # against the schema of the version it declares
     if invalid:
         more = f" (and {len(invalid) - 5} more)" if len(invalid) > 5 else ""
-        problems.append(f"{path.name}: {SSD_NAME} does not validate against the SSP 1.0 schema: "
+        against = f"the SSP {version} schema" if version in ("1.0", "2.0") else "a schema this master reads"
+        problems.append(f"{path.name}: {SSD_NAME} does not validate against {against}: "
                         + "; ".join(invalid[:5]) + more)
         return None, None
     try:
@@ -314,8 +247,9 @@ def _check_connector_units(c: ET.Element, itf: Interface, where: str, problems: 
         v = itf.variables.get(con.get("name"))
         if v is None:
             continue
-        declared = next((t for t in SSP_TYPES if con.find(f"ssc:{t}", NS) is not None), None)
-        if declared is not None and declared != ssp_type(v):
+        declared = next((t for t in SSP_TYPES + SSP2_TYPES if con.find(f"ssc:{t}", NS) is not None), None)
+        # SSP 1.0 names Real and Integer; SSP 2.0 also the machine types (Float64, Int8, ...)
+        if declared is not None and declared not in (ssp_type(v), v.machine_type):
             problems.append(f"{where}: connector {con.get('name')!r} declares type {declared}, the FMU's variable is "
                             f"{v.fmi_type or v.type} (SSP {ssp_type(v)})")
             continue

@@ -117,3 +117,28 @@ def validate_ssd(xml: bytes, schema: Path | None = None) -> list[str]:
     return [f"line {e.line}: {e.message}" for e in xsd.error_log]
 
 
+
+
+#: The versions of SSP read: 1.0 checked with its normative XSD, 2.0 by ``ssp2_schema``.
+VERSIONS = ("1.0", "2.0")
+_XSD = {"ssd": "SystemStructureDescription.xsd", "ssv": "SystemStructureParameterValues.xsd",
+        "ssm": "SystemStructureParameterMapping.xsd"}
+
+
+def validate(xml: bytes, kind: str = "ssd") -> tuple[str, list[str]]:
+    """(the SSP version a file says it conforms to, the problems checking it against that
+    version's schema); ``kind``: "ssd", "ssv" or "ssm". A version other than 1.0 and 2.0 is
+    itself the problem."""
+    from orchestration.formats import ssp2_schema
+
+    try:
+        root = ET.fromstring(xml)
+    except (ET.ParseError, LookupError, ValueError) as exc:
+        return "", [f"broken XML: {exc}"]
+    version = root.get("version", "").strip()
+    if version == "1.0":
+        return version, validate_ssd(xml, schema_dir() / _XSD[kind])
+    if version == "2.0":
+        check = {"ssd": ssp2_schema.check_ssd, "ssv": ssp2_schema.check_ssv, "ssm": ssp2_schema.check_ssm}[kind]
+        return version, check(root)
+    return version, [f"version {version!r}: expected one of {', '.join(VERSIONS)} (the SSP versions read)"]

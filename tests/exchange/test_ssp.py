@@ -312,7 +312,7 @@ def test_unconnected_input_of_an_ssp_keeps_its_fmu_start_value(fmus_built, tmp_p
 @pytest.mark.parametrize("edit, match", [
     (("</ssd:ParameterValues>\n          </ssd:ParameterBinding>",
       "</ssd:ParameterValues><ssd:ParameterMapping/>\n          </ssd:ParameterBinding>"),
-     r"parameter mappings \(ssd:ParameterMapping / \.ssm\) are not supported"),
+     r"ssd:ParameterMapping: expected an inline ssm:ParameterMapping or a source naming an \.ssm file, got neither"),
     (('<ssc:LinearTransformation factor="1" offset="0"/>',
       '<ssc:IntegerMappingTransformation><ssc:MapEntry source="1" target="2"/></ssc:IntegerMappingTransformation>'),
      r"connection plant\.y -> err\.u2: map needs a Boolean, integer or Enumeration source, and y is Real"),
