@@ -309,7 +309,7 @@ def cmd_export_ssp(args) -> int:
         raise UsageError(problems[0])
     try:
         main_export(args.scenario, args.out, swaps=_parse_swaps(args.swap), overrides=_parse_sets(args.set),
-                    stop=args.stop)
+                    stop=args.stop, version=args.ssp_version)
     except SspError as exc:
         raise UsageError(str(exc)) from None
     return EXIT_OK
@@ -393,9 +393,8 @@ def cmd_export_osp(args) -> int:
     return EXIT_OK
 
 
-def _add_export(sub, command: str, help: str, out_help: str, func) -> None:
-    """``export-ssp`` and ``export-osp``: one scenario written out in another format, the same
-    options for both (a parameter override, a replaced FMU, the stop time written)."""
+def _add_export(sub, command: str, help: str, out_help: str, func) -> argparse.ArgumentParser:
+    """``export-ssp``, ``export-osp``: a scenario in another format (options: --set, --swap, --stop); the parser."""
     p = sub.add_parser(command, help=help)
     p.add_argument("scenario")
     p.add_argument("out", help=out_help)
@@ -403,6 +402,7 @@ def _add_export(sub, command: str, help: str, out_help: str, func) -> None:
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu", help="replace a component's FMU in the export")
     p.add_argument("--stop", type=float, help="the stop time written (default: the scenario's) [s]")
     p.set_defaults(func=func)
+    return p
 
 
 def _add_set(p: argparse.ArgumentParser) -> None:
@@ -471,11 +471,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("fmu", help="path to a .fmu, or the name of a built block")
     p.set_defaults(func=cmd_info)
 
-    p = sub.add_parser("list", help="shipped scenarios and built FMUs")
-    p.set_defaults(func=cmd_list)
+    sub.add_parser("list", help="shipped scenarios and built FMUs").set_defaults(func=cmd_list)
 
-    _add_export(sub, "export-ssp", "write a scenario as an SSP 1.0 archive (SystemStructure.ssd + the FMUs)",
-                "the .ssp file to write", cmd_export_ssp)
+    _add_export(sub, "export-ssp", "write a scenario as an SSP archive (SystemStructure.ssd + the FMUs)",
+                "the .ssp file to write", cmd_export_ssp).add_argument(
+        "--ssp-version", choices=("1.0", "2.0"), default="1.0", help="the SSP version written (default 1.0)")
     _add_export_fmu(sub)
     _add_export(sub, "export-osp", "write a scenario as an Open Simulation Platform configuration "
                 "(OspSystemStructure.xml, the FMUs, their OSP model descriptions)",

@@ -1,9 +1,13 @@
-"""SSP 1.0 export: ``python -m orchestration export-ssp SCENARIO OUT.ssp``.
+"""SSP export: ``python -m orchestration export-ssp SCENARIO OUT.ssp [--ssp-version 2.0]``.
 
 :func:`export_ssp` checks the scenario (TOML or SSP), builds its ``SystemStructure.ssd`` from the
 resolved :class:`SystemStructure` (the format is in :mod:`orchestration.formats.ssp_schema`),
-validates it against the SSP 1.0 XSD and writes the archive with every FMU under ``resources/``
-(one file per distinct FMU, renamed when two FMUs share a name).
+validates it against the schema of the version written and writes the archive with every FMU
+under ``resources/`` (one file per distinct FMU, renamed when two FMUs share a name).
+
+SSP 1.0 is the default. SSP 2.0 (same namespaces, ``version="2.0"``) writes each connector's and
+parameter's type as the FMU's machine type (ssc:Float64, ssc:Int32, ... where 1.0 can only say
+Real and Integer), which a 2.0 reader checks against the FMU exactly.
 """
 from __future__ import annotations
 
@@ -17,7 +21,7 @@ from typing import Any, Callable
 
 from orchestration.errors import ScenarioError
 from orchestration.formats.ssp_schema import (ANNOTATION, FMU_MIME, SSD_NAME, SspError, _q, fmu_unit_bases,
-                                              ssp_type as _ssp_type, validate_ssd)
+                                              ssp_type as _ssp1_type, validate)
 from orchestration.files import replacing, same_file_problem
 
 
@@ -29,14 +33,20 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def _param(parent: ET.Element, var, value: Any, itf) -> None:
+def _ssp_type(v, version: str = "1.0") -> str:
+    """The SSP type written for variable ``v``: 1.0's (Real, Integer, ...), 2.0's machine type."""
+    t = _ssp1_type(v)
+    return v.machine_type if version == "2.0" and t in ("Real", "Integer") else t
+
+
+def _param(parent: ET.Element, var, value: Any, itf, version: str = "1.0") -> None:
     """One ssv:Parameter of ``var``'s SSP type (an Enumeration by its item's name)."""
-    vtype = _ssp_type(var)
+    vtype = _ssp_type(var, version)
     p = ET.SubElement(parent, _q("ssv", "Parameter"), name=var.name)
     if vtype == "Enumeration":
         names = [k for k, n in (itf.items(var) or {}).items() if n == value]
         value = names[0] if names else value
-    ET.SubElement(p, _q("ssv", vtype), {"value": _fmt(float(value) if vtype == "Real" else value)})
+    ET.SubElement(p, _q("ssv", vtype), {"value": _fmt(float(value) if vtype in ("Real", "Float64", "Float32") else value)})
 
 
 def _annotation(parent: ET.Element, tag: str, **attrs: str) -> None:
@@ -67,7 +77,7 @@ class _Tables:
                 ET.SubElement(u, _q("ssc", "BaseUnit"), attrs)
 
 
-def _connectors(c: ET.Element, cs, tables: _Tables) -> None:
+def _connectors(c: ET.Element, cs, tables: _Tables, version: str = "1.0") -> None:
     """ssd:Connectors of one component: its connected inputs and every output, each with its
     SSP type (ssc:Real with its unit, ssc:Integer, ssc:Boolean, ssc:String, ssc:Enumeration)."""
     from components.fmu.units import _BASE
@@ -76,10 +86,10 @@ def _connectors(c: ET.Element, cs, tables: _Tables) -> None:
     connectors = ET.SubElement(c, _q("ssd", "Connectors"))
     connected = [v for v in cs.itf.of("input") if (cs.inputs.get(v.name) is not None and cs.inputs[v.name].kind != "fixed")
                  or v.name in cs.string_inputs]
-    outputs = [v for v in cs.itf.of("output") if _ssp_type(v) in ("Real", "Integer", "Boolean", "String", "Enumeration")]
+    outputs = [v for v in cs.itf.of("output") if _ssp1_type(v) in ("Real", "Integer", "Boolean", "String", "Enumeration")]
     for v in connected + outputs:
         con = ET.SubElement(connectors, _q("ssd", "Connector"), name=v.name, kind=v.causality)
-        vtype = _ssp_type(v)
+        vtype = _ssp_type(v, version)
         el = ET.SubElement(con, _q("ssc", vtype))
         if vtype == "Enumeration":
             items = dict(cs.itf.items(v) or {})
@@ -90,13 +100,13 @@ def _connectors(c: ET.Element, cs, tables: _Tables) -> None:
             tables.enumerations[ename] = items
         # A unit goes into the SSD only with its SI base exponents (ssc:Unit requires a
         # BaseUnit; writing an empty one would declare it dimensionless).
-        base = (fmu_units.get(v.unit) or _BASE.get(v.unit)) if v.unit and vtype == "Real" else None
+        base = (fmu_units.get(v.unit) or _BASE.get(v.unit)) if v.unit and _ssp1_type(v) == "Real" else None
         if base is not None:
             el.set("unit", v.unit)
             tables.units.setdefault(v.unit, base)
 
 
-def _parameter_bindings(c: ET.Element, cs) -> None:
+def _parameter_bindings(c: ET.Element, cs, version: str = "1.0") -> None:
     """An inline ssv:ParameterSet with the component's parameters and fixed input values (an
     input of a third-party FMU may be neither connected nor fixed: it keeps its start value)."""
     fixed = [(v, cs.inputs[v.name].value) for v in cs.itf.of("input")
@@ -107,10 +117,10 @@ def _parameter_bindings(c: ET.Element, cs) -> None:
     pbs = ET.SubElement(c, _q("ssd", "ParameterBindings"))
     pb = ET.SubElement(pbs, _q("ssd", "ParameterBinding"))
     pv = ET.SubElement(pb, _q("ssd", "ParameterValues"))
-    ps = ET.SubElement(pv, _q("ssv", "ParameterSet"), version="1.0", name=f"{cs.name}")
+    ps = ET.SubElement(pv, _q("ssv", "ParameterSet"), version=version, name=f"{cs.name}")
     params = ET.SubElement(ps, _q("ssv", "Parameters"))
     for var, value in list(cs.params) + fixed:
-        _param(params, var, value, cs.itf)
+        _param(params, var, value, cs.itf, version)
 
 
 def _transformation(con: ET.Element, tr, src_var, dst_var) -> None:
@@ -144,16 +154,16 @@ def _connections(system: ET.Element, comps) -> None:
             _annotation(con, "Connection", delay="1", initial=repr(float(src.value)))
 
 
-def build_ssd(st, fmu_names: dict[str, str], name: str, stop: float | None = None) -> bytes:
+def build_ssd(st, fmu_names: dict[str, str], name: str, stop: float | None = None, version: str = "1.0") -> bytes:
     """The SystemStructure.ssd text of a resolved :class:`SystemStructure`.
 
     ``fmu_names`` maps each component to its file name under ``resources/``; ``stop``: the
-    DefaultExperiment's stop time (default the scenario's stop).
+    DefaultExperiment's stop time (default the scenario's stop); ``version``: "1.0" or "2.0".
     """
     scen = st.scenario
     comps = st.components
     root = ET.Element(_q("ssd", "SystemStructureDescription"), {
-        "version": "1.0", "name": name,
+        "version": version, "name": name,
         "generationTool": "marine-fmu (python -m orchestration export-ssp)",
         "generationDateAndTime": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
     })
@@ -167,8 +177,8 @@ def build_ssd(st, fmu_names: dict[str, str], name: str, stop: float | None = Non
                                                                "source": f"resources/{fmu_names[cs.name]}",
                                                                "implementation": "ModelExchange" if
                                                                cs.interface == "model-exchange" else "CoSimulation"})
-        _connectors(c, cs, tables)
-        _parameter_bindings(c, cs)
+        _connectors(c, cs, tables, version)
+        _parameter_bindings(c, cs, version)
         if cs.step_multiple != 1:
             _annotation(c, "Component", stepMultiple=str(cs.step_multiple))
     _connections(system, comps)
@@ -204,11 +214,12 @@ def fmu_file_names(components) -> dict[str, str]:
 
 def export_ssp(scenario: str | Path, out: str | Path, *, swaps: dict[str, str] | None = None,
                overrides: dict[str, Any] | None = None, fmu_dir: Path | None = None,
-               stop: float | None = None, warn: Callable[[str], None] | None = None) -> Path:
+               stop: float | None = None, warn: Callable[[str], None] | None = None, version: str = "1.0") -> Path:
     """Write scenario ``scenario`` (TOML or SSP) as the SSP archive ``out``; returns ``out``.
 
     ``stop``: the stop time written (checked as ``run --stop`` checks it, but it may be later than
-    the scenario's; an OSP configuration without ``EndTime`` needs it). ``warn`` receives each :func:`delay_warnings` message once the archive is written (default:
+    the scenario's; an OSP configuration without ``EndTime`` needs it); ``version``: the SSP
+    version written, "1.0" (the default) or "2.0". ``warn`` receives each :func:`delay_warnings` message once the archive is written (default:
     :func:`warnings.warn`). Raises ``ScenarioError`` when the scenario does not check,
     :class:`SspError` when the archive cannot be written.
     """
@@ -216,6 +227,8 @@ def export_ssp(scenario: str | Path, out: str | Path, *, swaps: dict[str, str] |
     from orchestration.paths import FMU_DIR
 
     scenario, out = Path(scenario), Path(out)
+    if version not in ("1.0", "2.0"):
+        raise SspError(f"{out}: SSP version {version!r}: expected 1.0 or 2.0")
     if out.suffix.lower() != ".ssp":
         raise SspError(f"{out}: expected an output file name ending in .ssp, got {out.name!r}")
     st = check_scenario(scenario, overrides=overrides, swaps=swaps, fmu_dir=fmu_dir or FMU_DIR, stop=stop)
@@ -228,10 +241,10 @@ def export_ssp(scenario: str | Path, out: str | Path, *, swaps: dict[str, str] |
         raise SspError(same)
     names = fmu_file_names(st.components)
     name = scenario.stem
-    ssd = build_ssd(st, names, name, stop)
-    problems = validate_ssd(ssd)
+    ssd = build_ssd(st, names, name, stop, version)
+    _, problems = validate(ssd, "ssd")
     if problems:  # a bug here, not the user's: say so plainly
-        raise SspError(f"{out.name}: the generated SystemStructure.ssd does not validate against SSP 1.0: "
+        raise SspError(f"{out.name}: the generated SystemStructure.ssd does not validate against SSP {version}: "
                        + "; ".join(problems[:5]))
     out.parent.mkdir(parents=True, exist_ok=True)
     with replacing(out) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
@@ -253,16 +266,16 @@ def delay_warnings(st, out_name: str) -> list[str]:
             for c in st.scenario.connections if c.delay]
 
 
-def main_export(scenario: str, out: str, swaps=None, overrides=None, stop=None) -> Path:
+def main_export(scenario: str, out: str, swaps=None, overrides=None, stop=None, version: str = "1.0") -> Path:
     """CLI helper: export, print what was written and warn (stderr) about what other tools will
     not run as written."""
     import sys
 
     warned: list[str] = []
-    p = export_ssp(scenario, out, swaps=swaps, overrides=overrides, stop=stop, warn=warned.append)
+    p = export_ssp(scenario, out, swaps=swaps, overrides=overrides, stop=stop, warn=warned.append, version=version)
     with zipfile.ZipFile(p) as z:
         fmus = [n for n in z.namelist() if n.endswith(".fmu")]
-    print(f"wrote {p} ({SSD_NAME} + {len(fmus)} FMU{'s' if len(fmus) != 1 else ''}: "
+    print(f"wrote {p} (SSP {version}: {SSD_NAME} + {len(fmus)} FMU{'s' if len(fmus) != 1 else ''}: "
           f"{', '.join(Path(f).name for f in fmus)})")
     for warning in warned:
         print(warning, file=sys.stderr)
