@@ -382,8 +382,10 @@ def _outputs(sub: Subsystem, extra: list[str], problems: list[str]) -> None:
         for src in cs.inputs.values():
             if src.kind != "fixed" and st.components[src.comp].name in inside:
                 wanted.append((st.components[src.comp].name, src.var))
-    # The recorder reads from outside too: the [output] variables, or every output by default.
-    wanted += [(st.components[ci].name, var) for ci, var in st.recorded if st.components[ci].name in inside]
+    # The recorder reads from outside too: the [output] variables, or every output by default (a
+    # recorded local, input or parameter of a member is not exposed: it stays inside the new FMU).
+    wanted += [(st.components[ci].name, var) for ci, var in st.recorded if st.components[ci].name in inside
+               and st.components[ci].itf.variables[var].causality == "output"]
     for ref in extra:
         wanted += _ref_scalars(sub, ref, "output", "--output", problems)
     seen: set[str] = set()
