@@ -26,7 +26,6 @@ y[1]..y[8]   (file)  the named columns at t (the master takes their units from t
 """
 from __future__ import annotations
 
-import difflib
 import re
 import zipfile
 from dataclasses import dataclass
@@ -54,9 +53,7 @@ class TableData:
 
     def column(self, name: str) -> int:
         if name not in self.names:
-            close = difflib.get_close_matches(name, self.names, n=3, cutoff=0.6)
-            hint = f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""
-            raise ParameterError(f"table {self.path}: no column {name!r}{hint}; its columns: {', '.join(self.names)}")
+            raise ParameterError(f"table {self.path}: no column {name!r}; its columns: {', '.join(self.names)}")
         return self.names.index(name)
 
 

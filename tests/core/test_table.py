@@ -80,7 +80,7 @@ def test_bad_files_are_named(tmp_path, content, match):
 
 def test_missing_column_wrong_file_and_choices(tmp_path):
     f = str(_csv(tmp_path))
-    with pytest.raises(ParameterError, match=r"no column 'lim' \(did you mean 'lin'\?\); its columns: time, cube, lin"):
+    with pytest.raises(ParameterError, match=r"no column 'lim'; its columns: time, cube, lin"):
         Table(file=f, columns="lim")
     with pytest.raises(ParameterError, match=r"expected a \.csv or \.npz file, got '\.txt'"):
         (tmp_path / "t.txt").write_text("time,a\n0,1\n")
@@ -118,8 +118,8 @@ def test_a_table_in_a_scenario_with_its_path_from_the_scenario_folder(fmus_built
 def test_table_problems_are_found_by_check(fmus_built, tmp_path):
     with pytest.raises(ScenarioError, match=r"tab\.file: no such file: .*nothere\.csv"):
         check_scenario(_scen(tmp_path, file="nothere.csv"))
-    with pytest.raises(ScenarioError, match=r"invalid parameters: table .*tab\.csv: no column 'cubic' \(did you mean "
-                                            r"'cube'\?\)"):
+    with pytest.raises(ScenarioError, match=r"invalid parameters: table .*tab\.csv: no column 'cubic'; its columns: "
+                                            r"time, cube, lin"):
         check_scenario(_scen(tmp_path, columns="cubic"))
     with pytest.raises(ScenarioError, match=r"tab\.file: .*data is not a regular file"):
         check_scenario(_scen(tmp_path, file="data"))
