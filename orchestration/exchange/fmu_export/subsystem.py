@@ -181,8 +181,10 @@ def _member_problems(st: SystemStructure, cs: CompStructure) -> list[str]:
     need = st.scenario.state_needed(cs.name)
     if need:
         out.append(f"{where}: {need} asks for FMU state save/restore, which the container does not offer")
-    if cs.itf.arrays:
-        out.append(f"{where}: {Path(cs.itf.source).name} has FMI 3 arrays ({', '.join(cs.itf.arrays)}); the container "
+    # the arrays the container would exchange (a local one, sized to be recordable, is not)
+    arrays = [a for a, elems in cs.itf.arrays.items() if cs.itf.variables[elems[0]].causality != "local"]
+    if arrays:
+        out.append(f"{where}: {Path(cs.itf.source).name} has FMI 3 arrays ({', '.join(arrays)}); the container "
                    f"sets and gets one value per value reference, which an array's elements share")
     return out
 
