@@ -42,25 +42,25 @@ def resolve_recorded(scen: Scenario, comps: list, idx: dict[str, int],
     recorded: list[tuple[int, str]] = []
     if scen.output_variables is None:
         recorded = _default_outputs(comps, notes)
-    for ref in list(scen.output_variables or []) + list(scen.record):
+    refs = [(r, "[output].variables") for r in scen.output_variables or []] + [(r, "--record") for r in scen.record]
+    for ref, where in refs:
         cname, vname = split_ref(ref)
         if cname not in scen.components:
             close = closest(cname, scen.components)
             hint = f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""
-            problems.append(f"[output].variables: unknown component {cname!r}{hint}; components: "
-                            f"{avail(list(scen.components))}")
+            problems.append(f"{where}: unknown component {cname!r}{hint}; components: {avail(list(scen.components))}")
             continue
         if cname not in idx:
             continue
         i = idx[cname]
-        scal = _variables(comps[i], cname, vname, problems)
+        scal = _variables(comps[i], cname, vname, problems, where)
         if scal is None:
             continue
         if all(v.machine_type == "String" for v in scal) and scal[0].causality == "output" \
                 and comps[i].interface != MODEL_EXCHANGE:
             strings += [(i, v.name) for v in scal if (i, v.name) not in strings]
             continue
-        problem = _type_problem(comps[i], cname, scal)
+        problem = _type_problem(comps[i], cname, scal, where)
         if problem:
             problems.append(problem)
             continue
@@ -82,40 +82,40 @@ def _default_outputs(comps: list, notes: list[str]) -> list[tuple[int, str]]:
     return recorded
 
 
-def _variables(cs, cname: str, vname: str, problems: list[str]):
+def _variables(cs, cname: str, vname: str, problems: list[str], where: str):
     """The scalars ``vname`` names in component ``cs`` (a variable, a vector or array, one
     element), or None with the problem (the closest names it has, and its outputs)."""
     scal = cs.itf.port(vname)
     if scal is not None and all(v.causality in RECORDABLE for v in scal):
         return scal
     if scal is not None and scal[0].causality == "independent":
-        problems.append(f"[output].variables: {cname}.{vname} is the independent variable: time is the first "
+        problems.append(f"{where}: {cname}.{vname} is the independent variable: time is the first "
                         f"column of every result")
         return None
     if scal is not None:
-        problems.append(f"[output].variables: {cname}.{vname} is of causality {scal[0].causality!r}, which is "
+        problems.append(f"{where}: {cname}.{vname} is of causality {scal[0].causality!r}, which is "
                         f"not recorded (recorded: {', '.join(RECORDABLE)})")
         return None
     names = [n for c in RECORDABLE for n in cs.itf.port_names(c)]
     names += [v.name for v in cs.itf.variables.values() if v.causality in RECORDABLE and v.name not in names]
     close = closest(vname, names)
     hint = f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""
-    problems.append(f"[output].variables: {cname} has no variable {vname!r}{hint}; its outputs: "
+    problems.append(f"{where}: {cname} has no variable {vname!r}{hint}; its outputs: "
                     f"{avail(cs.itf.port_names('output'))}")
     return None
 
 
-def _type_problem(cs, cname: str, scal) -> str | None:
+def _type_problem(cs, cname: str, scal, where: str) -> str | None:
     bad = [v for v in scal if v.machine_type not in EXCHANGED]
     if not bad:
         return None
     v = bad[0]
     if v.machine_type == "String" and cs.interface == MODEL_EXCHANGE:
-        return f"[output].variables: {cname}.{v.name} is String: {model_exchange_strings(cname)}"
+        return f"{where}: {cname}.{v.name} is String: {model_exchange_strings(cname)}"
     if v.machine_type == "String":
-        return (f"[output].variables: {cname}.{v.name} is a String {v.causality}: only String outputs are "
+        return (f"{where}: {cname}.{v.name} is a String {v.causality}: only String outputs are "
                 f"recorded (in run.json)")
-    return f"[output].variables: {cname}.{v.name} is {_type_name(v)}: {_not_exchanged(v)}"
+    return f"{where}: {cname}.{v.name} is {_type_name(v)}: {_not_exchanged(v)}"
 
 
 def plot_problems(scen: Scenario, comps: list, recorded: list[tuple[int, str]]) -> list[str]:

@@ -123,3 +123,6 @@ def test_unknown_and_unrecordable_names_are_refused_with_hints(fmus_built, tmp_p
     assert "[output].variables: unknown component 'dqq' (did you mean 'dq'?)" in msg
     with pytest.raises(ScenarioError, match=r"--record: 'x' is not of the form 'component.variable'"):
         check_scenario(p, record=["x"])
+    ok = write(tmp_path, scenario({"dq": dq}, stop=1.0, step=0.1), "ok.toml")
+    with pytest.raises(ScenarioError, match=r"--record: dq has no variable 'kk' \(did you mean 'k'\?\); its outputs: x"):
+        check_scenario(ok, record=["dq.kk"])
