@@ -39,10 +39,15 @@ from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_
 from orchestration.master import cloop
 from orchestration.master.initialisation import initialise
 from orchestration.master.kinds import LoopKind
+from orchestration.master.extrapolate import Extrapolation
 from orchestration.master.layout import ValueLayout
+from orchestration.master import couplingrun
+from orchestration.master.loopexec import LoopStats
+from orchestration.master.retry import Retrier, span_retry
 from orchestration.master.observers import (InterruptGuard, Observer, Operations, Progress, RunEnd, RunInfo,
                                             TimeBudget, overrides)
 from orchestration.master.profiling import Profiler
+from orchestration.master.recorded import block_get
 from orchestration.master.recorder import Recorder, write_json
 from orchestration.master.result import RunResult
 from orchestration.master.scenario import tick_count
@@ -99,8 +104,8 @@ class _PyComponent(ComponentAdapter):
         return op
 
     def make_get(self, names: list[str], ext: np.ndarray, lo: int, hi: int) -> Callable[[float], None]:
-        if any(n not in self._out_pos for n in names):
-            return self._make_get_recorded(names, ext, lo)
+        if any(n not in self._out_pos for n in names):   # a recorded input or parameter (master/recorded.py)
+            return block_get(self.cs, self.u, self._in_pos, names, ext, lo)
         pos = np.array([self._out_pos[n] for n in names], dtype=np.intp)
         contiguous = bool(len(pos) and np.all(np.diff(pos) == 1))
         a, b = (int(pos[0]), int(pos[-1]) + 1) if contiguous else (0, 0)
@@ -117,18 +122,6 @@ class _PyComponent(ComponentAdapter):
                     raise SimulationError(name, t, f"{type(exc).__name__}: {exc}") from exc
                 self._y = y
             ext[lo:hi] = y[a:b] if contiguous else y[pos]
-        return op
-
-    def _make_get_recorded(self, names: list[str], ext: np.ndarray, lo: int) -> Callable[[float], None]:
-        """A recorded input that the master does not set (its default) or parameter (its value as
-        set), as an FMU's get returns them (master/recorded.py)."""
-        set_values = {var.name: v for var, v in self.cs.params}
-        fixed = {n: float(set_values.get(n, self.cs.itf.variables[n].start)) for n in names if n not in self._in_pos}
-        u, in_pos = self.u, self._in_pos
-
-        def op(t: float) -> None:
-            for j, n in enumerate(names):
-                ext[lo + j] = u[in_pos[n]] if n in in_pos else fixed[n]
         return op
 
     def make_step(self) -> Callable[[float, float], None]:
@@ -169,6 +162,7 @@ class Execution:
         self.observers = list(observers)
         self.loader = loader if loader is not None else default_loader()
         self.layout = ValueLayout(st)
+        self.extrapolation = Extrapolation(st, self.layout)   # Jacobi's extrapolated inputs (master/extrapolate.py)
         self.adapters: list[ComponentAdapter] = []
         self.at = [0]                     # the tick being run (set at chunk ends and on an exception)
         # recorded String outputs: "comp.var" -> [(t, text)] at t0 and at every change
@@ -179,6 +173,8 @@ class Execution:
         self.runner: cloop.CTicks | None = None
         self._helpers: list = []          # the helper processes of isolated components, once started
         self.group: isolated.Group | None = None   # their steps' group (master/isolated.py)
+        self.loop_stats = LoopStats()     # the algebraic loops' solves (master/loopexec.py)
+        self.retrier: Retrier | None = None   # step_retry: the rollbacks (master/retry.py)
         # (context, first, rest, recorders) once the ticks start: what an early end needs
         self._loop: tuple[Context, Operations, Operations, list] | None = None
 
@@ -257,9 +253,11 @@ class Execution:
                 helpers[cs.name].open(t0, stop)
             else:
                 open_fmu(cs, self.loader, t0, stop, self.adapters, self.log_level)
-        initialise(self.st, self.layout, self.adapters, t0)
+        initialise(self.st, self.layout, self.adapters, t0, self.loop_stats)
 
     def _close(self, failed: bool) -> None:
+        if self.retrier is not None:
+            self.retrier.release()
         for a in self.adapters + [h for h in self._helpers if h not in self.adapters]:
             try:
                 a.close(failed)
@@ -308,12 +306,15 @@ class Execution:
             else:
                 lo, hi = next(gets)
                 ops.a.append((ci, kind, ad[ci].make_get(names, lay.ext, lo, hi)))
+        ops.a = couplingrun.solve_loops(self, ops.a, first_tick)   # the algebraic loops' solve, if any
         ops.a += string_transfers(self.st.components, ad) + string_records(self.st, ad, self.string_log)
         ops.a += lay.extras.operations(lay, ad, first_tick)   # recorded locals, inputs, parameters (none by default)
         for ci, names in self.st.phase_b:
-            setter = ad[ci].make_set(names, lay.ext, lay.sources(ci, names, first_tick)) if names else None
+            src, before = self.extrapolation.redirect(ci, names, lay.sources(ci, names, first_tick))
+            setter = ad[ci].make_set(names, lay.ext, src) if names else None
             if setter is not None:
                 setter = lay.with_transforms(ci, names, first_tick, setter)
+                setter = before(setter) if before is not None else setter
             ops.b.append((ci, setter, ad[ci].make_step()))
         return ops
 
@@ -344,7 +345,8 @@ class Execution:
         comps = self.st.components
         ctx = Context(t0, h, n, lay.ext, lay.ext[:lay.n_out], lay.nonfinite_error, rec, every, lay.rec_pos,
                        lay.prev_dst if lay.has_delayed else None, lay.prev_src, at)
-        self.loop_note = cloop.unsupported(self.observers, self.st.no_fmi)
+        python_why = couplingrun.start(self)    # loops, retries, extrapolation: Python (master/couplingrun.py)
+        self.loop_note = cloop.unsupported(self.observers, self.st.no_fmi) or python_why
         if self.loop_note is None:
             self.loop = "c"
             self._loop = (ctx, first, rest, recs)     # what an early end (an FMU's terminate request) needs
@@ -362,6 +364,8 @@ class Execution:
             self._loop = (ctx, first, rest, recs)
             multirate = any(c.step_multiple > 1 for c in comps)
             spans = span_multirate if multirate else span_single
+            if self.retrier is not None:
+                spans = span_retry(self.retrier)
             first_ops, rest_ops = unpacked(first, comps, multirate), unpacked(rest, comps, multirate)
 
             def span0(k, k_end, max_wall=math.inf):
@@ -406,7 +410,6 @@ class Execution:
         budget's watchdog calls it while the loop is stuck inside an FMU call)."""
         if self.runner is not None:
             self.runner.deliver()
-
 
     def _end_early(self, exc: ModelTerminated) -> None:
         """An FMU asked to end the simulation in phase B of tick k (the step from t to t + h):
@@ -531,7 +534,7 @@ def _execute(st: SystemStructure, out_dir: Path | None, progress: bool | None, t
                     wall_time=end.wall, steps=end.ticks, sim_time=end.ticks * scen.step,
                     profile=prof.profile if prof else None, setup_time=end.setup, structure=st,
                     terminated=end.terminated, strings=run.string_log, loop=run.loop, loop_note=run.loop_note,
-                    loop_callbacks=run.loop_callbacks, log=run.log_summary)
+                    loop_callbacks=run.loop_callbacks, log=run.log_summary, coupling=couplingrun.summary(run))
     if out_dir is not None:
         npz_path = out_dir / f"{scen.source.stem}.npz"
         if end.error is not None:
@@ -567,6 +570,8 @@ def _run_info(res: RunResult, st: SystemStructure, t_stop: float) -> dict:
         info["profile_s_per_step"] = res.profile
     if res.log is not None:
         info["log"] = res.log
+    if res.coupling is not None:
+        info["coupling"] = res.coupling
     return info
 
 

@@ -201,3 +201,16 @@ class ExtraRecords:
             plan.append(layout.transform_call(any_tr, raw if tr is not None else None, dst, call))
         op.plan = plan  # type: ignore[attr-defined]  # an operation carries its plan
         return op
+
+
+def block_get(cs, u: np.ndarray, in_pos: dict[str, int], names: list[str], ext: np.ndarray,
+              lo: int) -> Callable[[float], None]:
+    """The no-FMI get of recorded inputs the master does not set (the block's held value) and
+    parameters (their values as set), into ``ext[lo:]``, as an FMU's get returns them."""
+    set_values = {var.name: v for var, v in cs.params}
+    fixed = {n: float(set_values.get(n, cs.itf.variables[n].start)) for n in names if n not in in_pos}
+
+    def op(t: float) -> None:
+        for j, n in enumerate(names):
+            ext[lo + j] = u[in_pos[n]] if n in in_pos else fixed[n]
+    return op
