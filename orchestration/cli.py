@@ -22,7 +22,6 @@ from orchestration.master.kinds import ALGORITHMS
 from orchestration.paths import FMU_DIR, PROJECT
 
 
-
 #: Brackets a --set value may nest (an FMI 3 array has a few dimensions; deeper would exhaust the recursion).
 MAX_SET_NESTING = 32
 
@@ -69,22 +68,20 @@ def _list_items(text: str) -> list[str]:
 
 
 def _parse_sets(items: list[str] | None) -> dict[str, Any]:
-    out = {}
-    for item in items or []:
-        if "=" not in item:
-            raise UsageError(f"--set: expected comp.param=value, got {item!r}")
-        k, v = item.split("=", 1)
-        out[k.strip()] = _parse_value(v)
-    return out
+    return {k: _parse_value(v) for k, v in _pairs(items, "--set", "comp.param=value").items()}
 
 
 def _parse_swaps(items: list[str] | None) -> dict[str, str]:
+    return {k: v.strip() for k, v in _pairs(items, "--swap", "COMP=PATH.fmu").items()}
+
+
+def _pairs(items: list[str] | None, option: str, form: str) -> dict[str, str]:
     out = {}
     for item in items or []:
         if "=" not in item:
-            raise UsageError(f"--swap: expected COMP=PATH.fmu, got {item!r}")
+            raise UsageError(f"{option}: expected {form}, got {item!r}")
         k, v = item.split("=", 1)
-        out[k.strip()] = v.strip()
+        out[k.strip()] = v
     return out
 
 
@@ -92,6 +89,8 @@ def _swap_first(args) -> tuple[int, Any]:
     """``--swap``: print the interface diff; (exit code, structure) - EXIT_USAGE when unsafe."""
     from orchestration.exchange.swap.report import swap_report
 
+    if args.record:
+        raise UsageError("--record does not combine with --swap: list the variables in [output].variables")
     rep = swap_report(args.scenario, _parse_swaps(args.swap), no_fmi=args.no_fmi, overrides=_parse_sets(args.set),
                       stop=args.stop, algorithm=args.algorithm, strict=args.strict)
     print(rep.format())
@@ -125,7 +124,7 @@ def cmd_check(args) -> int:
         _isolate_swapped(st, args)
     else:
         st = check_scenario(args.scenario, no_fmi=args.no_fmi, overrides=_parse_sets(args.set), stop=args.stop,
-                            algorithm=args.algorithm, strict=args.strict, isolate=args.isolate)
+                            algorithm=args.algorithm, strict=args.strict, isolate=args.isolate, record=args.record)
     scen = st.scenario
     if args.stop is not None:   # checked as `run --stop` checks it, so check passes what run accepts
         problems = stop_problems(st, args.stop)
@@ -159,7 +158,7 @@ def cmd_run(args) -> int:
         _isolate_swapped(st, args)
     else:
         st = check_scenario(scen_path, no_fmi=args.no_fmi, overrides=_parse_sets(args.set), stop=args.stop,
-                            algorithm=args.algorithm, strict=args.strict, isolate=args.isolate)
+                            algorithm=args.algorithm, strict=args.strict, isolate=args.isolate, record=args.record)
     problems = output_dir_problems(out, "--out")
     if problems:
         raise ScenarioError(problems, str(scen_path))
@@ -310,7 +309,7 @@ def cmd_export_ssp(args) -> int:
         raise UsageError(problems[0])
     try:
         main_export(args.scenario, args.out, swaps=_parse_swaps(args.swap), overrides=_parse_sets(args.set),
-                    stop=args.stop)
+                    stop=args.stop, version=args.ssp_version)
     except SspError as exc:
         raise UsageError(str(exc)) from None
     return EXIT_OK
@@ -394,9 +393,8 @@ def cmd_export_osp(args) -> int:
     return EXIT_OK
 
 
-def _add_export(sub, command: str, help: str, out_help: str, func) -> None:
-    """``export-ssp`` and ``export-osp``: one scenario written out in another format, the same
-    options for both (a parameter override, a replaced FMU, the stop time written)."""
+def _add_export(sub, command: str, help: str, out_help: str, func) -> argparse.ArgumentParser:
+    """``export-ssp``, ``export-osp``: a scenario in another format (options: --set, --swap, --stop); the parser."""
     p = sub.add_parser(command, help=help)
     p.add_argument("scenario")
     p.add_argument("out", help=out_help)
@@ -404,6 +402,7 @@ def _add_export(sub, command: str, help: str, out_help: str, func) -> None:
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu", help="replace a component's FMU in the export")
     p.add_argument("--stop", type=float, help="the stop time written (default: the scenario's) [s]")
     p.set_defaults(func=func)
+    return p
 
 
 def _add_set(p: argparse.ArgumentParser) -> None:
@@ -411,6 +410,8 @@ def _add_set(p: argparse.ArgumentParser) -> None:
 
 
 def _loading_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--record", action="append", metavar="COMP.VAR", help="record this variable too (repeatable): an "
+                   "output, local, input, parameter or array element, besides [output].variables or every output")
     p.add_argument("--algorithm", choices=ALGORITHMS,
                    help="replace the scenario's algorithm (an OSP configuration runs as libcosim: jacobi)")
     p.add_argument("--strict", action="store_true",
@@ -423,9 +424,8 @@ def _loading_options(p: argparse.ArgumentParser) -> None:
 def _log_option(p: argparse.ArgumentParser) -> None:
     from orchestration.fmi.logs import DEFAULT_LEVEL, LEVELS
     p.add_argument("--log", choices=LEVELS, default=DEFAULT_LEVEL,
-                   help="the FMUs' log messages printed on stderr: error, warning and above (default), info "
-                        "(every status), debug (also every log category enabled); run.json keeps the counts "
-                        "and the last messages")
+                   help="the FMUs' log messages printed on stderr: error, warning and above (default), info (every "
+                        "status), debug (also every log category enabled); run.json keeps the counts and last messages")
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -470,11 +470,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("fmu", help="path to a .fmu, or the name of a built block")
     p.set_defaults(func=cmd_info)
 
-    p = sub.add_parser("list", help="shipped scenarios and built FMUs")
-    p.set_defaults(func=cmd_list)
+    sub.add_parser("list", help="shipped scenarios and built FMUs").set_defaults(func=cmd_list)
 
-    _add_export(sub, "export-ssp", "write a scenario as an SSP 1.0 archive (SystemStructure.ssd + the FMUs)",
-                "the .ssp file to write", cmd_export_ssp)
+    _add_export(sub, "export-ssp", "write a scenario as an SSP archive (SystemStructure.ssd + the FMUs)",
+                "the .ssp file to write", cmd_export_ssp).add_argument(
+        "--ssp-version", choices=("1.0", "2.0"), default="1.0", help="the SSP version written (default 1.0)")
     _add_export_fmu(sub)
     _add_export(sub, "export-osp", "write a scenario as an Open Simulation Platform configuration "
                 "(OspSystemStructure.xml, the FMUs, their OSP model descriptions)",

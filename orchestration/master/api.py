@@ -25,24 +25,36 @@ ISOLATE = ("group", "each")   # check_scenario's isolate: one helper for the run
 def check_scenario(path: str | Path, no_fmi: bool = False, overrides: dict[str, Any] | None = None,
                    swaps: dict[str, str] | None = None, fmu_dir: Path = FMU_DIR, *, stop: float | None = None,
                    algorithm: str | None = None, strict: bool = False,
-                   isolate: bool | str = False) -> SystemStructure:
+                   isolate: bool | str = False, record: list[str] | None = None) -> SystemStructure:
     """Load and resolve a scenario; raises :class:`ScenarioError` listing *every* problem.
     ``stop`` is the stop time of a configuration without one (OSP), ``algorithm`` replaces the
     file's, ``strict`` refuses an FMU whose model description does not conform (see
     ``scenario.load_raw``). ``isolate``: True or "group" (``--isolate``) runs every FMU and the
     tick loop in one helper process; "each" runs every FMU in a helper process of its own
-    (``isolation = "process"`` on every component); see docs/master.md, "Isolation"."""
+    (``isolation = "process"`` on every component); see docs/master.md, "Isolation".
+    ``record``: ``"comp.var"`` recorded besides the file's ``[output].variables`` (``--record``)."""
     problems: list[str] = []
     how = "group" if isolate is True else isolate
     if how and how not in ISOLATE:
         raise UsageError(f"isolate: expected True, False, 'group' or 'each', got {isolate!r}")
     scen = load_raw(path, problems, fmu_dir, swaps=swaps, stop=stop, algorithm=algorithm, strict=strict)
+    if scen is not None and record:
+        scen.record = record_refs(record, problems)
     st = check_loaded(scen, problems, path, no_fmi, overrides)
     if how:
         problems = isolate_all(st, str(how))
         if problems:
             raise ScenarioError(problems, str(path))
     return st
+
+
+def record_refs(refs: list[str], problems: list[str]) -> list[str]:
+    """The ``--record`` references of the form ``comp.var`` (the others reported)."""
+    from orchestration.master.scenario import split_ref
+
+    bad = [r for r in refs if split_ref(r) is None]
+    problems += [f"--record: {r!r} is not of the form 'component.variable'" for r in bad]
+    return [r for r in refs if r not in bad]
 
 
 def check_loaded(scen: Scenario | None, problems: list[str], path: str | Path, no_fmi: bool = False,
@@ -68,14 +80,14 @@ def run_scenario(path: str | Path, no_fmi: bool = False, stop: float | None = No
                  swaps: dict[str, str] | None = None, fmu_dir: Path = FMU_DIR,
                  timeout: float | None = None, algorithm: str | None = None, strict: bool = False,
                  timeout_from: float | None = None, isolate: bool | str = False,
-                 log: str = DEFAULT_LEVEL) -> RunResult:
+                 log: str = DEFAULT_LEVEL, record: list[str] | None = None) -> RunResult:
     """Check, then run a scenario. Raises ScenarioError on bad input; a simulation failure is
     returned as ``RunResult.ok == False`` with ``RunResult.error`` (results up to it are kept).
     ``log``: what the FMUs' log messages print on stderr, ``error``, ``warning`` (the default),
     ``info`` or ``debug`` (every message, every log category enabled); see docs/master.md."""
     check_level(log)
     st = check_scenario(path, no_fmi, overrides, swaps, fmu_dir, stop=stop, algorithm=algorithm, strict=strict,
-                        isolate=isolate)
+                        isolate=isolate, record=record)
     return run_structure(st, stop, out_dir, progress, profile, timeout, timeout_from=timeout_from, log=log)
 
 

@@ -47,6 +47,7 @@ from orchestration.master.retry import Retrier, span_retry
 from orchestration.master.observers import (InterruptGuard, Observer, Operations, Progress, RunEnd, RunInfo,
                                             TimeBudget, overrides)
 from orchestration.master.profiling import Profiler
+from orchestration.master.recorded import block_get
 from orchestration.master.recorder import Recorder, write_json
 from orchestration.master.result import RunResult
 from orchestration.master.scenario import tick_count
@@ -103,6 +104,8 @@ class _PyComponent(ComponentAdapter):
         return op
 
     def make_get(self, names: list[str], ext: np.ndarray, lo: int, hi: int) -> Callable[[float], None]:
+        if any(n not in self._out_pos for n in names):   # a recorded input or parameter (master/recorded.py)
+            return block_get(self.cs, self.u, self._in_pos, names, ext, lo)
         pos = np.array([self._out_pos[n] for n in names], dtype=np.intp)
         contiguous = bool(len(pos) and np.all(np.diff(pos) == 1))
         a, b = (int(pos[0]), int(pos[-1]) + 1) if contiguous else (0, 0)
@@ -305,6 +308,7 @@ class Execution:
                 ops.a.append((ci, kind, ad[ci].make_get(names, lay.ext, lo, hi)))
         ops.a = couplingrun.solve_loops(self, ops.a, first_tick)   # the algebraic loops' solve, if any
         ops.a += string_transfers(self.st.components, ad) + string_records(self.st, ad, self.string_log)
+        ops.a += lay.extras.operations(lay, ad, first_tick)   # recorded locals, inputs, parameters (none by default)
         for ci, names in self.st.phase_b:
             src, before = self.extrapolation.redirect(ci, names, lay.sources(ci, names, first_tick))
             setter = ad[ci].make_set(names, lay.ext, src) if names else None
@@ -408,7 +412,6 @@ class Execution:
             self.grouped.deliver()
         elif self.runner is not None:
             self.runner.deliver()
-
 
     def _end_early(self, exc: ModelTerminated) -> None:
         """An FMU asked to end the simulation in phase B of tick k (the step from t to t + h):

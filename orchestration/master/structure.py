@@ -207,7 +207,7 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     settings = _parameter_settings(scen, overrides or {}, problems)
     _resolve_structural(comps, settings, problems)
     _resolve_parameters(comps, settings, problems)
-    problems += block_parameter_problems(comps)
+    problems += block_parameter_problems(comps, scen.source.parent)
     apply_block_declarations(comps)
     driven, attempted, skipped = _resolve_connections(scen, comps, idx, problems)
     problems += unused_input_problems(comps, driven)
