@@ -9,7 +9,6 @@ from __future__ import annotations
 import argparse
 import itertools
 import sys
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +16,7 @@ from components import __version__
 from orchestration.errors import (EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, RunInterrupted, ScenarioError,
                                   UsageError, closest, counted)
 from orchestration import STARTED
-from orchestration.files import StdoutError, checked_stdout, say, silence_stdout, write_failure
+from orchestration.files import StdoutError, checked_stdout, say, silence_stdout, supervisor_lock, write_failure
 from orchestration.master.kinds import ALGORITHMS
 from orchestration.paths import FMU_DIR, PROJECT
 
@@ -178,7 +177,8 @@ def _run_checked(args, st, scen_path: Path, out: Path) -> int:
 
     swaps = _parse_swaps(getattr(args, "swap", None))
     res = run_structure(st, stop=args.stop, out_dir=out, progress=None if not args.quiet else False,
-                        profile=args.profile, timeout=args.timeout, timeout_from=STARTED, log=args.log)
+                        profile=args.profile, timeout=args.timeout, timeout_from=STARTED, log=args.log,
+                        formats=args.formats)
     mode = "no-FMI" if args.no_fmi else "FMU"
     if res.profile:
         from orchestration.master.profiling import format_comparison, format_profile, write_profile
@@ -211,19 +211,21 @@ def _run_checked(args, st, scen_path: Path, out: Path) -> int:
     print(f"{scen_path}: {'OK' if res.ok else 'FAILED'} ({mode}) simulated {res.sim_time:g} s in "
           f"{res.wall_time:.2f} s wall (real-time factor {res.real_time_factor:.0f}; "
           f"{res.setup_time:.2f} s of it loading and instantiating)")
-    print(f"  results: {res.csv_path}")
-    print(f"           {res.npz_path}")
+    for i, path in enumerate(res.files.values()):
+        print(f"  {'results:' if i == 0 else '':<8} {path}")
     if plot:
         print(f"  plot:    {plot}")
     if res.termination_note:
         print(f"note: {res.termination_note}")
     if not res.ok:
         print(f"error: {res.error}", file=sys.stderr)
+        first, *others = res.files.values()
         if len(res.time):
-            print(f"  results up to t = {res.time[-1]:g} s are on disk, in {res.csv_path} and {res.npz_path.name} "
-                  f"(named .partial: the run did not complete)", file=sys.stderr)
+            print(f"  results up to t = {res.time[-1]:g} s are on disk, in {first}"
+                  + "".join(f"{' and' if p == others[-1] else ','} {p.name}" for p in others)
+                  + " (named .partial: the run did not complete)", file=sys.stderr)
         else:
-            print(f"  it failed before the first result row (the header is in {res.csv_path})", file=sys.stderr)
+            print(f"  it failed before the first result row (the header is in {first})", file=sys.stderr)
         return res.error.exit_code if isinstance(res.error, RunInterrupted) else EXIT_FAIL
     return EXIT_OK
 
@@ -428,6 +430,12 @@ def _log_option(p: argparse.ArgumentParser) -> None:
                         "and the last messages")
 
 
+def _format_option(p: argparse.ArgumentParser, default: str) -> None:
+    p.add_argument("--format", dest="formats", default=default, metavar="csv,npz,mat,h5",
+                   help=f"the files the table is written as (default {default}; a sweep's runs are always npz "
+                        "too): csv, npz, mat (MATLAB), h5 (HDF5, the hdf5 extra); docs/command-line.md#result-files")
+
+
 def make_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m orchestration",
                                  description="Co-simulate marine control blocks (FMI 2.0/3.0) from scenario files.",
@@ -454,6 +462,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plot", action="store_true", help="do not write the overview plot")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _log_option(p)
+    _format_option(p, "csv,npz")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("check", help="validate a scenario against the FMUs' model descriptions (nothing is run)")
@@ -493,6 +502,7 @@ def make_parser() -> argparse.ArgumentParser:
                    help="run every FMU of every run in a helper process of its own (isolation = \"process\")")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _log_option(p)
+    _format_option(p, "npz")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("build", help="build the project's FMUs into fmus/ (as `make fmus`)")
@@ -519,44 +529,10 @@ def main(argv: list[str] | None = None, supervised: bool = False) -> int:
         from orchestration.supervise import supervise
         # The parent ends at once when the child has: it has nothing of its own to finalise, and
         # the interpreter's teardown of the modules it imported would add a quarter of a second.
-        with _supervisor_lock(_run_out(args)):
+        with supervisor_lock(_run_out(args)):
             code = supervise(lambda: _dispatch(args))
         exit_process(code, force=True)
     return _dispatch(args)
-
-
-@contextmanager
-def _supervisor_lock(out: Path):
-    """The output folder's lock, taken before the fork so that it is held for the whole run by
-    the supervisor (which writes rescued rows and run.json after a crash) and, through the
-    inherited descriptor, by the child (whose own ``folder_lock`` is then re-entrant); released
-    when the supervisor ends, whatever the child did. A folder that cannot be made or locked here
-    is left to the child, which reports why (a busy folder, an output path that is a file)."""
-    from orchestration.files import LOCK_NAME, folder_lock, reserve_standard_fds
-
-    reserve_standard_fds()   # the lock file must not take a closed stdout's fd 1
-    made = not out.exists()
-    if sys.stdout is None:   # the child refuses to run and says why: nothing to hold
-        yield
-        return
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        lock = folder_lock(out)
-        lock.__enter__()
-    except (OSError, UsageError):
-        yield
-        return
-    try:
-        yield
-    finally:
-        lock.__exit__(None, None, None)
-        if made:   # a run refused before it wrote anything leaves no folder behind (only the lock file)
-            try:
-                if [p.name for p in out.iterdir()] == [LOCK_NAME]:
-                    (out / LOCK_NAME).unlink()
-                    out.rmdir()
-            except OSError:
-                pass
 
 
 def _dispatch(args) -> int:

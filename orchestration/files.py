@@ -331,12 +331,44 @@ def write_failure(exc: OSError) -> str | None:
     return None
 
 
+@contextmanager
+def supervisor_lock(out: Path) -> Iterator[None]:
+    """``run``'s output folder lock in the command line's supervisor (cli.main), taken before the
+    fork so that it is held for the whole run by the supervisor (which writes rescued rows and run.json after a crash) and, through the
+    inherited descriptor, by the child (whose own ``folder_lock`` is then re-entrant); released
+    when the supervisor ends, whatever the child did. A folder that cannot be made or locked here
+    is left to the child, which reports why (a busy folder, an output path that is a file)."""
+    reserve_standard_fds()   # the lock file must not take a closed stdout's fd 1
+    made = not out.exists()
+    if sys.stdout is None:   # the child refuses to run and says why: nothing to hold
+        yield
+        return
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        lock = folder_lock(out)
+        lock.__enter__()
+    except (OSError, UsageError):
+        yield
+        return
+    try:
+        yield
+    finally:
+        lock.__exit__(None, None, None)
+        if made:   # a run refused before it wrote anything leaves no folder behind (only the lock file)
+            try:
+                if [p.name for p in out.iterdir()] == [LOCK_NAME]:
+                    (out / LOCK_NAME).unlink()
+                    out.rmdir()
+            except OSError:
+                pass
+
+
 def partial_name(path: Path) -> Path:
     """``run.csv`` -> ``run.csv.partial``: where a run's rows go while it runs, and stay if it fails."""
     return path.with_name(path.name + PARTIAL)
 
 
 __all__ = ["FolderBusy", "LOCK_NAME", "OutputError", "PARTIAL", "StdoutError", "WRITE_ERRNOS", "checked_stdout",
-           "copy_file", "folder_lock", "opened", "partial_name", "replacing",
+           "copy_file", "folder_lock", "opened", "partial_name", "replacing", "supervisor_lock",
            "reserve_standard_fds", "same_file", "same_file_problem", "say", "silence_stdout", "temporary_name",
            "write_bytes", "write_failure", "write_text"]

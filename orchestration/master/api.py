@@ -6,11 +6,12 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 from orchestration.errors import ScenarioError, UsageError
 from orchestration.fmi.logs import DEFAULT_LEVEL, check_level
 from orchestration.master.execution import RunResult, execute, horizon
+from orchestration.master.resultfiles import parse_formats
 from orchestration.master.scenario import Scenario, grid_problems, load_raw, tick_count
 from orchestration.files import folder_lock
 from orchestration.master.checks import output_dir_problems  # callers import the --out check from here too
@@ -52,28 +53,34 @@ def run_scenario(path: str | Path, no_fmi: bool = False, stop: float | None = No
                  progress: bool | None = False, profile: bool = False,
                  swaps: dict[str, str] | None = None, fmu_dir: Path = FMU_DIR,
                  timeout: float | None = None, algorithm: str | None = None, strict: bool = False,
-                 timeout_from: float | None = None, isolate: bool = False, log: str = DEFAULT_LEVEL) -> RunResult:
+                 timeout_from: float | None = None, isolate: bool = False, log: str = DEFAULT_LEVEL,
+                 formats: Sequence[str] | None = None) -> RunResult:
     """Check, then run a scenario. Raises ScenarioError on bad input; a simulation failure is
     returned as ``RunResult.ok == False`` with ``RunResult.error`` (results up to it are kept).
     ``log``: what the FMUs' log messages print on stderr, ``error``, ``warning`` (the default),
-    ``info`` or ``debug`` (every message, every log category enabled); see docs/master.md."""
+    ``info`` or ``debug`` (every message, every log category enabled); see docs/master.md.
+    ``formats``: the files written into ``out_dir``, from ``csv``, ``npz``, ``mat``, ``h5``
+    (default csv and npz; master/resultfiles.py)."""
     check_level(log)
+    formats = parse_formats(formats)
     st = check_scenario(path, no_fmi, overrides, swaps, fmu_dir, stop=stop, algorithm=algorithm, strict=strict,
                         isolate=isolate)
-    return run_structure(st, stop, out_dir, progress, profile, timeout, timeout_from=timeout_from, log=log)
+    return run_structure(st, stop, out_dir, progress, profile, timeout, timeout_from=timeout_from, log=log,
+                         formats=formats)
 
 
 def run_structure(st: SystemStructure, stop: float | None = None, out_dir: str | Path | None = None,
                   progress: bool | None = False, profile: bool = False,
                   timeout: float | None = None, *, timeout_from: float | None = None,
-                  log: str = DEFAULT_LEVEL) -> RunResult:
+                  log: str = DEFAULT_LEVEL, formats: Sequence[str] | None = None) -> RunResult:
     """Run a checked structure (from :func:`check_scenario`, or a swap report's), so a caller that
     has one does not read the scenario again. ``timeout``: wall-clock budget in seconds (see
     :func:`~orchestration.master.execution.execute`), counted from ``timeout_from`` (a
-    ``time.monotonic()``; default: the start of the run)."""
+    ``time.monotonic()``; default: the start of the run); ``formats`` as :func:`run_scenario`'s."""
     if timeout is not None and not (isinstance(timeout, (int, float)) and 0 < timeout < math.inf):
         raise UsageError(f"--timeout: expected a positive number of seconds, got {timeout!r}")
     check_level(log)
+    formats = parse_formats(formats)
     problems = stop_problems(st, stop) if stop is not None else []
     if out_dir is not None:
         problems += output_dir_problems(Path(out_dir), "--out") or run_output_problems(Path(out_dir), st)
@@ -81,10 +88,11 @@ def run_structure(st: SystemStructure, stop: float | None = None, out_dir: str |
         raise ScenarioError(problems, str(st.scenario.source))
     _t_stop, n = horizon(st, stop)
     if out_dir is None:
-        return execute(st, None, progress, stop, profile, ticks=n, timeout=timeout, timeout_from=timeout_from, log=log)
+        return execute(st, None, progress, stop, profile, ticks=n, timeout=timeout, timeout_from=timeout_from, log=log,
+                       formats=formats)
     with folder_lock(out_dir):   # before anything is written; execute takes it again (re-entrant)
         return execute(st, Path(out_dir), progress, stop, profile, ticks=n, timeout=timeout,
-                       timeout_from=timeout_from, log=log)
+                       timeout_from=timeout_from, log=log, formats=formats)
 
 
 def stop_problems(st: SystemStructure, stop: float, *, later: bool = False) -> list[str]:

@@ -257,8 +257,9 @@ def output_dir_problems(out: Path, what: str) -> list[str]:
 
 def run_output_names(stem: str) -> list[str]:
     """The files a run may write into its output folder (``<stem>`` is the scenario file's stem)."""
-    return [f"{stem}.csv", f"{stem}.csv{PARTIAL}", f"{stem}.npz", f"{stem}.npz{PARTIAL}", "run.json",
-            f"{stem}.png", "profile.csv"]
+    from orchestration.master.resultfiles import FORMATS
+    return [name for fmt in FORMATS for name in (f"{stem}.{fmt}", f"{stem}.{fmt}{PARTIAL}")] + [
+        "run.json", f"{stem}.png", "profile.csv"]
 
 
 def run_output_problems(out: Path, st, what: str = "--out") -> list[str]:

@@ -34,7 +34,7 @@ from orchestration.fmi import logs
 from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.instance import open_fmu
 from orchestration.master import isolated
-from orchestration.files import folder_lock, partial_name
+from orchestration.files import folder_lock
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master import cloop
 from orchestration.master.initialisation import initialise
@@ -45,6 +45,7 @@ from orchestration.master.observers import (InterruptGuard, Observer, Operations
 from orchestration.master.profiling import Profiler
 from orchestration.master.recorder import Recorder, write_json
 from orchestration.master.result import RunResult
+from orchestration.master.resultfiles import DEFAULT_FORMATS, parse_formats, write_end_files
 from orchestration.master.scenario import tick_count
 from orchestration.master.spans import (Context, last_tick, record, span as span_single, span_multirate, unpacked,
                                         with_status)
@@ -453,7 +454,7 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
             stop: float | None = None, profile: bool = False, *, ticks: int | None = None,
             timeout: float | None = None, observers: Sequence[Observer] = (),
             loader: FmuLoader | None = None, timeout_from: float | None = None,
-            log: str = logs.DEFAULT_LEVEL) -> RunResult:
+            log: str = logs.DEFAULT_LEVEL, formats: Sequence[str] = DEFAULT_FORMATS) -> RunResult:
     """Run the structure with a recorder and a Ctrl-C guard (and, as asked, a profiler, a progress
     bar, a time budget and more ``observers``); never raises for a simulation failure (see
     ``RunResult.ok``; Ctrl-C gives a RunInterrupted error, the budget a RunTimeout).
@@ -465,22 +466,26 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     ``timeout_from``: the ``time.monotonic()`` it counts from (default: the start of the run).
     ``log``: ``--log``, what the FMUs' log messages print on stderr and which categories they
     are given (``error``, ``warning``, ``info``, ``debug``; orchestration/fmi/logs.py).
+    ``formats``: the files written into ``out_dir`` (master/resultfiles.py: csv, npz, mat, h5).
     """
     logs.check_level(log)
+    formats = parse_formats(formats)
     t_stop, n_ticks = horizon(st, stop)
     n_ticks = n_ticks if ticks is None else int(ticks)
     if out_dir is None:
-        return _execute(st, None, progress, t_stop, n_ticks, profile, timeout, observers, loader, timeout_from, log)
+        return _execute(st, None, progress, t_stop, n_ticks, profile, timeout, observers, loader, timeout_from, log,
+                        formats)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with folder_lock(out_dir):   # one run per output folder at a time (re-entrant: run_structure holds it too)
         return _execute(st, out_dir, progress, t_stop, n_ticks, profile, timeout, observers, loader, timeout_from,
-                        log)
+                        log, formats)
 
 
 def _execute(st: SystemStructure, out_dir: Path | None, progress: bool | None, t_stop: float, n_ticks: int,
              profile: bool, timeout: float | None, observers: Sequence[Observer],
-             loader: FmuLoader | None, timeout_from: float | None, log: str) -> RunResult:
+             loader: FmuLoader | None, timeout_from: float | None, log: str,
+             formats: Sequence[str] = DEFAULT_FORMATS) -> RunResult:
     scen = st.scenario
     csv_path = None
     if out_dir is not None:
@@ -510,22 +515,20 @@ def _execute(st: SystemStructure, out_dir: Path | None, progress: bool | None, t
         on_rescue(None)
     if end.error is None:
         rec.complete()    # the rows become <stem>.csv only now: a file of that name is a whole run
+        if "csv" not in formats and rec.csv_path is not None:   # streamed for a crash's sake only
+            rec.csv_path.unlink()
+            rec.csv_path = None
         record.note(csv=str(rec.csv_path or ""))
-    res = RunResult(columns=run.layout.columns, table=rec.table.copy(), units=run.layout.units,
+    res = RunResult(columns=run.layout.columns, table=rec.table.copy(), units={"time": "s", **run.layout.units},
                     ok=end.error is None, error=end.error, scenario=str(scen.source), csv_path=rec.csv_path,
                     wall_time=end.wall, steps=end.ticks, sim_time=end.ticks * scen.step,
                     profile=prof.profile if prof else None, setup_time=end.setup, structure=st,
                     terminated=end.terminated, strings=run.string_log, loop=run.loop, loop_note=run.loop_note,
                     loop_callbacks=run.loop_callbacks, log=run.log_summary)
     if out_dir is not None:
-        npz_path = out_dir / f"{scen.source.stem}.npz"
-        if end.error is not None:
-            npz_path = partial_name(npz_path)
-        else:   # an earlier failed run's partial files of this scenario say nothing about this one
-            for stale in (partial_name(npz_path), partial_name(rec.final_csv)):
-                stale.unlink(missing_ok=True)
-        rec.write_npz(npz_path)
-        res.npz_path = npz_path
+        res.files = ({"csv": rec.csv_path} if rec.csv_path is not None else {}) | write_end_files(
+            out_dir, scen.source.stem, formats, res.columns, res.units, res.table, end.error is None)
+        res.npz_path = res.files.get("npz")
         write_json(out_dir / "run.json", _run_info(res, st, t_stop))
     return res
 
@@ -538,7 +541,9 @@ def _run_info(res: RunResult, st: SystemStructure, t_stop: float) -> dict:
                                                  "variable": error.variable, "message": error.message},
             "start": scen.start, "stop": t_stop, "step": scen.step, "steps_done": res.steps,
             "wall_time_s": res.wall_time, "setup_time_s": res.setup_time,
-            "real_time_factor": res.real_time_factor, "csv": res.csv_path.name, "npz": res.npz_path.name,
+            "real_time_factor": res.real_time_factor,
+            **{fmt: path.name if (path := res.files.get(fmt)) else None for fmt in ("csv", "npz")},
+            "files": {fmt: path.name for fmt, path in res.files.items()}, "units": res.units,
             "algorithm": st.algorithm, "loop": res.loop, "loop_note": res.loop_note,
             "loop_callbacks": res.loop_callbacks}
     if res.strings:

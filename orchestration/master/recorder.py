@@ -8,8 +8,9 @@ written as ``<stem>.npz.partial`` beside it.
 
 CSV header: ``time [s]`` then ``component.variable [unit]`` (unit omitted when unspecified);
 values with 17 significant digits, so they read back bit-identical. At the end (also after a
-failure) the same table is written as NumPy ``.npz`` (binary, about 5x smaller and 50x faster to
-read than the CSV) and ``run.json`` describes the run.
+failure) the same table is written in the other formats asked for (master/resultfiles.py: NumPy
+``.npz`` by default, binary, about 5x smaller and 50x faster to read than the CSV; MATLAB ``.mat``,
+HDF5 ``.h5``), their column names without the units, and ``run.json`` describes the run.
 """
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from orchestration.files import OutputError, opened, partial_name
+from orchestration.master.resultfiles import quote as _quote, read_csv  # noqa: F401 - read_csv: its old home, imported from here
 from orchestration.master.observers import Observer, RunEnd
 
 FIRST_ROWS = 1024   # rows allocated at first; the table doubles when full (never sized for the whole run)
@@ -158,39 +160,7 @@ class Recorder(Observer):
     def last_time(self) -> float | None:
         return float(self._rows[self.n - 1, 0]) if self.n else None
 
-    def write_npz(self, path: Path) -> None:
-        with opened(path, "wb") as fh:   # a file object: savez would append ".npz" to another name
-            np.savez_compressed(fh, columns=np.array(self.columns), data=self.table)
-
-
-def _quote(s: str) -> str:
-    return f'"{s}"' if ("," in s or '"' in s) else s
-
 
 def write_json(path: Path, info: dict) -> None:
     with opened(path, "w", encoding="utf-8", newline="\n") as fh:
         fh.write(json.dumps(info, indent=2, default=str) + "\n")
-
-
-def read_csv(path: str | Path) -> tuple[list[str], np.ndarray]:
-    """Read a result CSV back: (column names, 2-D array)."""
-    path = Path(path)
-    with open(path, encoding="utf-8") as fh:
-        header = fh.readline().rstrip("\n")
-    cols = [c.strip('"') for c in _split_header(header)]
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return cols, data
-
-
-def _split_header(line: str) -> list[str]:
-    out, cur, q = [], "", False
-    for ch in line:
-        if ch == '"':
-            q = not q
-        elif ch == "," and not q:
-            out.append(cur)
-            cur = ""
-            continue
-        cur += ch
-    out.append(cur)
-    return out

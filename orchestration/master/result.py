@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -23,12 +23,13 @@ class RunResult:
 
     columns: list[str]                       # "time", "comp.var" ... (units in ``units``)
     table: np.ndarray                        # (rows, columns)
-    units: dict[str, str]
+    units: dict[str, str]                    # column -> unit: "time" -> "s", "" for a column without one
     ok: bool
     error: SimulationError | None
     scenario: str
     csv_path: Path | None = None
     npz_path: Path | None = None
+    files: dict[str, Path] = field(default_factory=dict)   # format -> file written ("csv", "npz", "mat", "h5")
     wall_time: float = 0.0
     steps: int = 0
     sim_time: float = 0.0
@@ -84,6 +85,19 @@ class RunResult:
         if not idx:
             raise KeyError(f"no recorded signal {name!r}; recorded: {', '.join(self.columns[1:])}")
         return self.table[:, idx]
+
+    def to_pandas(self):
+        """The table as a ``pandas.DataFrame``: the columns named as ``columns`` (``time`` is the
+        index), the units in ``df.attrs["units"]``. pandas is optional (the ``pandas`` extra)."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("RunResult.to_pandas() needs pandas, which is not installed: "
+                              "pip install 'marine-fmu[pandas]' (or pip install pandas)") from None
+        df = pd.DataFrame(self.table[:, 1:], columns=list(self.columns[1:]),
+                          index=pd.Index(self.table[:, 0], name=self.columns[0]))
+        df.attrs["units"] = dict(self.units)
+        return df
 
     @property
     def real_time_factor(self) -> float:

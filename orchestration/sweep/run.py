@@ -15,12 +15,13 @@ import threading
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 from orchestration.errors import EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, UsageError, counted
 from orchestration.fmi.logs import check_level
 from orchestration.files import folder_lock
 from orchestration.master.api import output_dir_problems
+from orchestration.master.resultfiles import parse_formats
 from orchestration.paths import FMU_DIR, PROJECT
 from orchestration.sweep.dispatch import run_on_dask, run_request, run_serially
 from orchestration.sweep.load import load_sweep
@@ -61,7 +62,8 @@ class SweepResult:
 def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | None = None,
               out_dir: str | Path | None = None, progress: bool | None = None, limit: int | None = None,
               retry_failed: bool = False, plots: bool = True, fmu_dir: Path = FMU_DIR,
-              sweep: Sweep | None = None, isolate: bool = False, log: str = "warning") -> SweepResult:
+              sweep: Sweep | None = None, isolate: bool = False, log: str = "warning",
+              formats: Sequence[str] | str = ("npz",)) -> SweepResult:
     """Run (or resume) a sweep. Raises :class:`SweepError` for a bad sweep file before anything runs.
 
     Parameters
@@ -73,17 +75,21 @@ def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | Non
     isolate : every FMU of every run in a helper process of its own (results are the same bit for
         bit, so it is no part of a run's key).
     log : the FMUs' log messages each run prints on stderr (``--log``, see docs/master.md).
+    formats : each run's table is ``runs/<key>.npz`` and also, for each other format named
+        (``csv``, ``mat``, ``h5``; ``sweep --format``), ``runs/<key>.<format>``.
     """
     sw = sweep if sweep is not None else load_sweep(path, fmu_dir)
     _check_usage(workers, scheduler, limit)
     check_level(log)
+    formats = parse_formats(formats)
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
     out = Path(out_dir) if out_dir is not None else PROJECT / "results" / "sweeps" / sw.source.stem
     problems = output_dir_problems(out, "--out") or _layout_problems(out)   # creates the folder; before any runner
     if problems:
         raise UsageError("; ".join(problems))
     with folder_lock(out):   # one sweep per results folder at a time: two would write one index
-        return _sweep_into(out, sw, scheduler, n_workers, progress, limit, retry_failed, plots, isolate, log)
+        return _sweep_into(out, sw, scheduler, n_workers, progress, limit, retry_failed, plots, isolate, log,
+                           formats)
 
 
 def _layout_problems(out: Path) -> list[str]:
@@ -96,7 +102,7 @@ def _layout_problems(out: Path) -> list[str]:
 
 def _sweep_into(out: Path, sw: Sweep, scheduler: str | None, n_workers: int, progress: bool | None,
                 limit: int | None, retry_failed: bool, plots: bool, isolate: bool = False,
-                log: str = "warning") -> SweepResult:
+                log: str = "warning", formats: Sequence[str] = ("npz",)) -> SweepResult:
     t0 = _time.perf_counter()
 
     records, todo, skipped, reevaluated = _take_stock(out, sw, retry_failed)
@@ -104,7 +110,7 @@ def _sweep_into(out: Path, sw: Sweep, scheduler: str | None, n_workers: int, pro
         todo = todo[:limit]
     index_path = out / "index.csv"
     write_index(index_path, sw, records)
-    collector = _Collector(out, sw, records, index_path, n_workers)
+    collector = _Collector(out, sw, records, index_path, n_workers, formats)
     if progress is None:
         progress = sys.stderr.isatty()
     if progress and todo:
@@ -171,8 +177,10 @@ class _Collector:
     """Receives each finished run: stores it, updates ``records`` (in place), rewrites index.csv
     now and then and moves the progress bar."""
 
-    def __init__(self, out: Path, sw: Sweep, records: list[dict], index_path: Path, workers: int) -> None:
+    def __init__(self, out: Path, sw: Sweep, records: list[dict], index_path: Path, workers: int,
+                 formats: Sequence[str] = ("npz",)) -> None:
         self.out, self.sw, self.records, self.index_path = out, sw, records, index_path
+        self.formats = formats
         self.workers = workers     # the cluster's thread count once it has started
         self.executed: list[int] = []
         self.failed = sum(r["status"] not in ("ok", "pending") for r in records)
@@ -198,7 +206,7 @@ class _Collector:
 
     def on_result(self, rec: dict) -> None:
         run = self.sw.runs[rec["run"]]
-        rec = store_run(self.out, self.sw, run, rec)
+        rec = store_run(self.out, self.sw, run, rec, self.formats)
         self.records[run.index] = rec
         self.executed.append(run.index)
         if rec["status"] != "ok":
@@ -246,7 +254,8 @@ def cmd_sweep(args) -> int:
     try:
         res = run_sweep(sw.source, workers=args.workers, scheduler=args.scheduler, out_dir=args.out,
                         progress=False if args.quiet else None, limit=args.limit, retry_failed=args.retry_failed,
-                        plots=not args.no_plot, sweep=sw, isolate=getattr(args, "isolate", False), log=args.log)
+                        plots=not args.no_plot, sweep=sw, isolate=getattr(args, "isolate", False), log=args.log,
+                        formats=getattr(args, "formats", "npz"))
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)

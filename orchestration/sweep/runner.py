@@ -54,30 +54,21 @@ RUNNER_IDLE_S = 600.0
 STATUS_ENV = "MARINE_FMU_STATUS"
 
 
-def _column_labels(columns: list[str], units: dict[str, str]) -> list[str]:
-    """Columns with units, as the recorder's CSV/NPZ header writes them."""
-    out = ["time [s]"]
-    for c in columns[1:]:
-        u = units.get(c, "")
-        out.append(f"{c} [{u}]" if u else c)
-    return out
-
-
-def _run_one(req: dict) -> tuple[dict, np.ndarray | None, list[str]]:
-    """Execute one run (inside the runner): (reply, table, column labels)."""
+def _run_one(req: dict) -> tuple[dict, np.ndarray | None, list[str], list[str]]:
+    """Execute one run (inside the runner): (reply, table, column names, their units)."""
     from orchestration.master.api import run_scenario
 
     ref = Path(req["scenario"])
     path = ref if ref.is_absolute() else PROJECT / ref
     specs = [MetricSpec.from_dict(d) for d in req["metrics"]]
     reply: dict[str, Any] = {"status": "failed", "error": None, "metrics": {}, "steps": 0, "sim_time": 0.0}
-    table, labels = None, []
+    table, labels, units = None, [], []
     t0 = _time.perf_counter()
     try:
         res = run_scenario(path, no_fmi=req["no_fmi"], stop=req["stop"], out_dir=None,
                            overrides=req["overrides"], progress=False, isolate=req.get("isolate", False),
                            log=req.get("log", "warning"))
-        table, labels = res.table, _column_labels(res.columns, res.units)
+        table, labels, units = res.table, res.columns, [res.units.get(c, "") for c in res.columns]
         reply.update(steps=res.steps, sim_time=res.sim_time)
         if not res.ok:
             reply["error"] = str(res.error)
@@ -92,7 +83,7 @@ def _run_one(req: dict) -> tuple[dict, np.ndarray | None, list[str]]:
     except Exception as exc:  # noqa: BLE001 - a bug in one run must not stop the sweep
         reply["error"] = f"{type(exc).__name__}: {exc}"
     reply["wall_s"] = _time.perf_counter() - t0
-    return reply, table, labels
+    return reply, table, labels, units
 
 
 def runner_main() -> int:
@@ -132,11 +123,11 @@ def runner_main() -> int:
         req = json.loads(line)
         if req.get("quit"):
             break
-        reply, table, labels = _run_one(req)
+        reply, table, labels, units = _run_one(req)
         buf = b""
         if table is not None:
             bio = io.BytesIO()
-            np.savez(bio, columns=np.array(labels), data=table)
+            np.savez(bio, columns=np.array(labels), units=np.array(units), data=table)
             buf = bio.getvalue()
         reply["nbytes"] = len(buf)
         proto.write((json.dumps(reply) + "\n").encode())
@@ -236,7 +227,7 @@ class _Runner:
             raise self._died(proc, doing)
         return line
 
-    def run(self, req: dict, timeout: float | None) -> tuple[dict, np.ndarray | None, list[str]]:
+    def run(self, req: dict, timeout: float | None) -> tuple[dict, np.ndarray | None, list[str], list[str]]:
         for attempt in (1, 2):
             if not self.alive():
                 self.start()
@@ -257,14 +248,14 @@ class _Runner:
         self.count += 1
         reply = json.loads(line)
         n = reply.pop("nbytes")
-        table, labels = None, []
+        table, labels, units = None, [], []
         if n:
             buf = proc.stdout.read(n)
             if len(buf) < n:
                 raise self._died(proc, "sending the results")
             with np.load(io.BytesIO(buf)) as z:
-                table, labels = z["data"], [str(c) for c in z["columns"]]
-        return reply, table, labels
+                table, labels, units = z["data"], [str(c) for c in z["columns"]], [str(u) for u in z["units"]]
+        return reply, table, labels, units
 
     def kill(self) -> None:
         proc, self.proc = self.proc, None
@@ -316,12 +307,13 @@ def close_runners(kill: bool = False) -> int:
 def blank_record(payload: dict, status: str = "failed", error: str | None = None) -> dict:
     """The record of a run that produced nothing (yet): what :func:`execute_run` fills in."""
     return {"run": payload["run"], "key": payload["key"], "status": status, "error": error, "metrics": {},
-            "wall_s": 0.0, "steps": 0, "sim_time": 0.0, "worker": "", "table": None, "columns": []}
+            "wall_s": 0.0, "steps": 0, "sim_time": 0.0, "worker": "", "table": None, "columns": [],
+            "units": []}
 
 
 def execute_run(payload: dict) -> dict:
     """One run, in whichever process calls it (a Dask worker or the serial driver), through this
-    thread's runner. Returns the run's record plus ``table`` and ``columns``; never raises for a
+    thread's runner. Returns the run's record plus ``table``, ``columns`` and ``units``; never raises for a
     failure of the run."""
     tid = threading.get_ident()
     with _RUNNERS_LOCK:
@@ -337,9 +329,9 @@ def execute_run(payload: dict) -> dict:
                             f"hash {h.get('source_hash')}, expected {payload['source_hash']} (the driver's): "
                             f"run the cluster from the same checkout")
             return rec
-        reply, table, labels = runner.run(payload, payload.get("timeout"))
+        reply, table, labels, units = runner.run(payload, payload.get("timeout"))
         rec.update(reply)
-        rec["table"], rec["columns"] = table, labels
+        rec["table"], rec["columns"], rec["units"] = table, labels, units
     except RunnerDied as exc:
         rec["status"], rec["error"] = exc.status, str(exc)
     except (OSError, ValueError) as exc:  # a garbled reply: the runner is not trusted with more runs

@@ -13,11 +13,12 @@ import re
 import zipfile
 import zlib
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from orchestration.files import replacing
+from orchestration.master.resultfiles import WRITERS, header_labels, quote, split_labels, unit_list
 from orchestration.sweep.metrics import compute_metrics
 from orchestration.sweep.spec import STATUSES, Run, Sweep
 
@@ -32,16 +33,25 @@ def write_atomic(path: Path, write: Callable[[Path], object]) -> None:
         write(tmp)
 
 
-def store_run(out: Path, sw: Sweep, run: Run, rec: dict) -> dict:
-    """Write one run's table and record (the JSON last: its presence means the run is done)."""
+def store_run(out: Path, sw: Sweep, run: Run, rec: dict, formats: Sequence[str] = ("npz",)) -> dict:
+    """Write one run's table and record (the JSON last: its presence means the run is done).
+    ``formats``: the table is always ``runs/<key>.npz`` (what a resumed sweep reads back), and
+    also ``runs/<key>.csv``, ``.mat``, ``.h5`` for the others named (``sweep --format``)."""
     runs_dir = out / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)
     table = rec.pop("table", None)
     labels = rec.pop("columns", [])
+    units = dict(zip(labels, rec.pop("units", None) or [""] * len(labels)))
     rec["result"] = None
     if table is not None:
         npz = runs_dir / f"{run.key}.npz"
-        write_atomic(npz, lambda p: _savez(p, labels, table))
+        for fmt in formats:   # each written whole (a temporary file renamed), as the NPZ
+            path = runs_dir / f"{run.key}.{fmt}"
+            if fmt == "csv":
+                write_atomic(path, lambda p: _write_csv(p, labels, units, table))
+            elif fmt != "npz":
+                WRITERS[fmt](path, labels, units, table)
+        write_atomic(npz, lambda p: _savez(p, labels, units, table))
         rec["result"] = npz.relative_to(out).as_posix()
     rec.update(params=run.params, metrics_key=sw.metrics_key)
     _write_record(out, run, rec)
@@ -53,9 +63,17 @@ def _write_record(out: Path, run: Run, rec: dict) -> None:
                  lambda p: p.write_text(json.dumps(rec, indent=1) + "\n", encoding="utf-8"))
 
 
-def _savez(path: Path, labels: list[str], table: np.ndarray) -> None:
+def _savez(path: Path, labels: list[str], units: dict[str, str], table: np.ndarray) -> None:
     with open(path, "wb") as fh:  # a file object: savez would append ".npz" to the tmp name
-        np.savez_compressed(fh, columns=np.array(labels), data=table)
+        np.savez_compressed(fh, columns=np.array(labels), units=np.array(unit_list(labels, units)), data=table)
+
+
+def _write_csv(path: Path, labels: list[str], units: dict[str, str], table: np.ndarray) -> None:
+    """A run's table as ``run`` writes its CSV (the header with the units, 17 significant digits)."""
+    with open(path, "w", encoding="utf-8", newline="\n") as fh:
+        fh.write(",".join(quote(c) for c in header_labels(labels, units)) + "\n")
+        np.savetxt(fh, table, delimiter=",", fmt="%.17g")
+
 
 
 class StoredRunError(ValueError):
@@ -78,7 +96,9 @@ def load_run_table(out_dir: str | Path, rec: dict) -> tuple[list[str], np.ndarra
 
 
 def _plain_columns(labels: list[str]) -> list[str]:
-    return ["time"] + [re.sub(r" \[[^\]]*\]$", "", c) for c in labels[1:]]
+    """The column names of a stored run: as they are, or, in a sweep stored before the NPZ's names
+    lost their units (``plant.y [m]``), without them."""
+    return split_labels(labels)[0]
 
 
 def reevaluate(out: Path, sw: Sweep, run: Run, rec: dict) -> dict:
