@@ -411,7 +411,7 @@ def test_a_runner_that_exited_idle_is_replaced_without_losing_the_run(monkeypatc
         # The race: the runner exits just after the parent found it alive.
         seen = iter([True])
         monkeypatch.setattr(r, "alive", lambda: next(seen, False))
-        reply, table, _ = r.run({"scenario": "scenarios/demo/lag_loop.toml", "no_fmi": True, "stop": 0.01,
+        reply, table, _, _ = r.run({"scenario": "scenarios/demo/lag_loop.toml", "no_fmi": True, "stop": 0.01,
                                  "overrides": {}, "metrics": []}, timeout=60)
         assert reply["status"] == "ok" and table.shape[0] > 1
         assert r.hello["pid"] != first and r.count == 1
