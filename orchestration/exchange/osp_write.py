@@ -15,10 +15,14 @@ parameters, fixed inputs       ``InitialValues``
 a connection                   a ``VariableGroupConnection`` per group pair where a whole vector
                                port feeds a whole vector port whose groups match (a wrench into a
                                wrench: Force and Torque), else a ``VariableConnection`` per element
+factor, offset                 per element a ``LinearTransformation`` function (``Functions``) and
+                               two ``SignalConnection``: the source into its ``in``, its ``out`` into
+                               the destination. libcosim computes ``offset + factor * in`` in the same
+                               transfer, so the connection keeps its timing
 =============================  =====================================================================
 
-Refused with the reason: delayed connections (``delay = 1``: OSP has no delay) and connections with
-a transformation (write the gain as a component).
+Refused with the reason: delayed connections (``delay = 1``: OSP has no delay) and mapping
+transformations (``map``: OSP has no such function).
 """
 from __future__ import annotations
 
@@ -73,29 +77,42 @@ def _simulators(root: ET.Element, st, files: dict[str, str]) -> None:
                 ET.SubElement(iv, tag, value=text)
 
 
-def _connection_elements(st) -> list[tuple[str, tuple[str, str], tuple[str, str]]]:
-    """("VariableGroupConnection" | "VariableConnection", (simulator, name) source, (simulator,
-    name) destination) of every connection, grouped where both ends' groups match."""
+def _connection_elements(st) -> tuple[list[tuple[str, tuple, tuple]], list[tuple[str, float, float]]]:
+    """(connections, functions). Each connection is ("VariableGroupConnection" |
+    "VariableConnection" | "SignalConnection", (simulator, name) source, (simulator, name)
+    destination), grouped where both ends' groups match; a SignalConnection's ends are
+    ("Variable", simulator, name) and ("Signal", function, "in" | "out"). Each function is a
+    LinearTransformation (name, factor, offset)."""
     from orchestration.master.scenario import split_ref
 
     comps = {cs.name: cs for cs in st.components}
     groups = {cs.name: interface_groups(cs.itf) for cs in st.components}
-    out = []
+    out: list[tuple[str, tuple, tuple]] = []
+    functions: list[tuple[str, float, float]] = []
     for conn in st.scenario.connections:
         where = f"connection {conn.src} -> {conn.dst}"
         if conn.delay:
             raise OspExportError(f"{where}: delay = 1 has no counterpart in an OSP configuration (libcosim's "
                                  f"fixed-step algorithm already takes every input from the previous step)")
-        if conn.transform:
-            raise OspExportError(f"{where}: a transformed connection is not exported; insert a gain component")
         (sc, sv), (dc, dv) = split_ref(conn.src), split_ref(conn.dst)
+        if conn.transform:
+            if "map" in conn.transform:
+                raise OspExportError(f"{where}: a mapping transformation (map = ...) has no counterpart among OSP's "
+                                     f"functions (LinearTransformation, Sum, VectorSum); insert a component for it")
+            factor, offset = float(conn.transform.get("factor", 1.0)), float(conn.transform.get("offset", 0.0))
+            for a, b in zip(comps[sc].itf.port(sv), comps[dc].itf.port(dv)):
+                name = f"{dc}.{b.name}"          # an input has one source: one function per destination
+                functions.append((name, factor, offset))
+                out += [("SignalConnection", ("Variable", sc, a.name), ("Signal", name, "in")),
+                        ("SignalConnection", ("Signal", name, "out"), ("Variable", dc, b.name))]
+            continue
         ga, gb = groups[sc].get(sv), groups[dc].get(dv)
         if ga and gb and [(g.type, len(g.variables)) for g in ga] == [(g.type, len(g.variables)) for g in gb]:
             out += [("VariableGroupConnection", (sc, a.name), (dc, b.name)) for a, b in zip(ga, gb)]
             continue
         src, dst = comps[sc].itf.port(sv), comps[dc].itf.port(dv)
         out += [("VariableConnection", (sc, a.name), (dc, b.name)) for a, b in zip(src, dst)]
-    return out
+    return out, functions
 
 
 def build_config(st, files: dict[str, str], stop: float | None = None) -> bytes:
@@ -108,14 +125,22 @@ def build_config(st, files: dict[str, str], stop: float | None = None) -> bytes:
     ET.SubElement(root, "BaseStepSize").text = _num(scen.step)
     ET.SubElement(root, "Algorithm").text = "fixedStep"
     _simulators(root, st, files)
-    conns = _connection_elements(st)
+    conns, functions = _connection_elements(st)
+    if functions:
+        fel = ET.SubElement(root, "Functions")
+        for name, factor, offset in functions:
+            ET.SubElement(fel, "LinearTransformation", name=name, factor=repr(factor), offset=repr(offset))
     if conns:
         cel = ET.SubElement(root, "Connections")
-        for kind, (sa, na), (sb, nb) in conns:
+        for kind, a, b in conns:
             c = ET.SubElement(cel, kind)
+            if kind == "SignalConnection":    # a <Variable simulator name/> and a <Signal function name/>
+                for tag, owner, name in (a, b):
+                    ET.SubElement(c, tag, {"simulator" if tag == "Variable" else "function": owner, "name": name})
+                continue
             end = "VariableGroup" if kind == "VariableGroupConnection" else "Variable"
-            ET.SubElement(c, end, simulator=sa, name=na)
-            ET.SubElement(c, end, simulator=sb, name=nb)
+            for sim, name in (a, b):
+                ET.SubElement(c, end, simulator=sim, name=name)
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 

@@ -20,10 +20,13 @@ OspSystemStructure.xml              scenario
                                     from the ``<modelName>_OspModelDescription.xml`` beside each FMU
                                     (or beside the configuration), checked as OSP-IS says: the same
                                     group type, the same number of variables, equal units
+``LinearTransformation``            a function between ``SignalConnection``s: one connection from the
+                                    variable into its ``in`` to each variable its ``out`` feeds, with
+                                    ``factor`` and ``offset`` (libcosim: offset + factor * in)
 ==================================  ==================================================================
 
-Refused, each with its own message: functions (``LinearTransformation``, ``Sum``, ``VectorSum``)
-and the signal connections to them, the ``ecco`` algorithm, sources that are not files beside the
+Refused, each with its own message: the functions ``Sum`` and ``VectorSum`` and signal group
+connections, the ``ecco`` algorithm, sources that are not files beside the
 configuration. Unconnected inputs keep their FMU start values, as in libcosim.
 """
 from __future__ import annotations
@@ -274,9 +277,8 @@ def _connections(root: ET.Element, cfg: _Config) -> list[dict[str, Any]]:
     """[[connections]] from the variable and variable-group connections."""
     out: list[dict[str, Any]] = []
     conns = _child(root, "Connections")
-    if _child(root, "Functions") is not None:
-        cfg.problems.append(f"{cfg.file}: <Functions> (LinearTransformation, Sum, VectorSum) are not supported: "
-                            f"insert an FMU that computes the function instead")
+    linear = _functions(root, cfg)
+    signals: dict[str, dict[str, list[tuple[str, str]]]] = {name: {"in": [], "out": []} for name in linear}
     for el in (conns if conns is not None else []):
         kind = local(el.tag)
         if kind == "VariableConnection":
@@ -286,8 +288,66 @@ def _connections(root: ET.Element, cfg: _Config) -> list[dict[str, Any]]:
                 out += _pair(cfg, ends[0], ends[1], where)
         elif kind == "VariableGroupConnection":
             out += _group_connection(el, cfg)
-        elif kind in ("SignalConnection", "SignalGroupConnection"):
+        elif kind == "SignalConnection":
+            _signal(el, cfg, signals)
+        elif kind == "SignalGroupConnection":
             cfg.problems.append(f"{cfg.file}: {kind} (to a function) is not supported")
+    for name, (factor, offset) in linear.items():
+        out += _through(cfg, name, signals[name], factor, offset)
+    return out
+
+
+def _functions(root: ET.Element, cfg: _Config) -> dict[str, tuple[float, float]]:
+    """The LinearTransformation functions by name: (factor, offset), libcosim's defaults 1 and 0.
+    Sum and VectorSum are refused (no connection of ours adds two sources)."""
+    out: dict[str, tuple[float, float]] = {}
+    for el in list(_child(root, "Functions") or []):
+        kind, name = local(el.tag), el.get("name", "")
+        if kind != "LinearTransformation":
+            cfg.problems.append(f"{cfg.file}: function {kind} {name!r} is not supported (LinearTransformation is): "
+                                f"insert an FMU that computes it instead")
+            continue
+        try:
+            out[name] = (float(el.get("factor", "1")), float(el.get("offset", "0")))
+        except ValueError:
+            cfg.problems.append(f"{cfg.file}: LinearTransformation {name!r}: factor and offset expected numbers, "
+                                f"got factor={el.get('factor')!r} offset={el.get('offset')!r}")
+    return out
+
+
+def _signal(el: ET.Element, cfg: _Config, signals: dict[str, dict[str, list[tuple[str, str]]]]) -> None:
+    """One SignalConnection: a variable to a function's ``in``, or its ``out`` to a variable."""
+    var, sig = _child(el, "Variable"), _child(el, "Signal")
+    if var is None or sig is None:
+        cfg.problems.append(f"{cfg.file}: SignalConnection expected a <Variable> and a <Signal>")
+        return
+    fn, io = sig.get("function", ""), sig.get("name", "")
+    end = (var.get("simulator", ""), var.get("name", ""))
+    where = f"{cfg.file}: SignalConnection {end[0]}.{end[1]} -- {fn}.{io}"
+    if fn not in signals:
+        cfg.problems.append(f"{where}: no LinearTransformation function {fn!r}; functions: "
+                            f"{', '.join(signals) or '(none)'}")
+    elif io not in ("in", "out"):
+        cfg.problems.append(f"{where}: a LinearTransformation's signals are 'in' and 'out', got {io!r}")
+    else:
+        signals[fn][io].append(end)
+
+
+def _through(cfg: _Config, name: str, ends: dict[str, list[tuple[str, str]]], factor: float,
+             offset: float) -> list[dict[str, Any]]:
+    """The connections through one LinearTransformation: its one source to each destination, with
+    ``factor`` and ``offset`` (the value libcosim computes: offset + factor * in)."""
+    where = f"{cfg.file}: LinearTransformation {name!r}"
+    if len(ends["in"]) != 1 or not ends["out"]:
+        cfg.problems.append(f"{where}: expected one SignalConnection into 'in' and at least one out of 'out', got "
+                            f"{len(ends['in'])} and {len(ends['out'])}")
+        return []
+    src = cfg.ref(*ends["in"][0], where)
+    out = []
+    for end in ends["out"]:
+        dst = cfg.ref(*end, where)
+        if src is not None and dst is not None:
+            out.append({"from": src, "to": dst, "factor": factor, "offset": offset})
     return out
 
 

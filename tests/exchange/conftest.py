@@ -38,3 +38,17 @@ def swap_line(text: str, old: str, new: str) -> str:
     assert len(hits) == 1, f"expected one line {old!r}, got {len(hits)}"
     lines[hits[0]] = lines[hits[0]].replace(old, new)
     return "".join(lines)
+
+
+def heading_loop(folder: Path, interval: int = 1) -> Path:
+    """The demo's P loop as a heading loop: the set-point in degrees (a step to 30 deg at 1 s), the
+    loop in radians, the connection from the set-point converting (factor pi/180); ``interval``:
+    every how many steps a row is recorded. Settles at 4/5 of 30 deg = 0.4189 rad."""
+    text = DEMO.read_text().replace("y1 = 1.0", "y1 = 30.0   # deg", 1)
+    text = text.replace('from = "ref.y"\nto = "err.u1"\n',
+                        'from = "ref.y"\nto = "err.u1"\nfactor = 0.017453292519943295   # deg -> rad\n', 1)
+    text = text.replace("interval = 10", f"interval = {interval}")
+    assert "factor" in text and "30.0" in text
+    p = folder / "heading_loop.toml"
+    p.write_text(text)
+    return p

@@ -10,6 +10,7 @@ the last bit, and the loop amplifies it (measured over 1 s: 1.2e-11 N on a satur
 """
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -23,7 +24,9 @@ from orchestration.cli import main
 from orchestration.formats.osp_md import port_groups, read_groups
 from orchestration.exchange.osp_write import OspExportError, export_osp
 
-from .conftest import DEMO, PROJECT
+from tests.core.helpers import scenario, write
+
+from .conftest import DEMO, PROJECT, heading_loop
 
 pytestmark = pytest.mark.fmu
 LIBCOSIM_VS_JACOBI = 1e-13
@@ -108,3 +111,42 @@ def test_export_osp_refuses_a_delayed_connection_before_writing_anything(fmus_bu
         export_osp(scen, tmp_path / "out")
     assert not (tmp_path / "out").exists()
     assert main(["export-osp", str(scen), str(tmp_path / "out")]) == 2
+
+
+def test_a_factor_connection_becomes_an_osp_linear_transformation_libcosim_runs_like_our_jacobi(fmus_built,
+                                                                                                tmp_path):
+    """Issue 27: export-osp refused a factor connection. It is written as OSP's function (a
+    LinearTransformation between two SignalConnections), which libcosim computes in the same
+    transfer: its run equals our Jacobi run, and our own import of the export reads it back."""
+    scen = heading_loop(tmp_path)
+    assert main(["export-osp", str(scen), str(tmp_path / "osp")]) == 0
+    config = tmp_path / "osp" / "OspSystemStructure.xml"
+    ns = {"o": "http://opensimulationplatform.com/MSMI/OSPSystemStructure"}
+    root = ET.parse(config).getroot()
+    (fn,) = root.findall("o:Functions/o:LinearTransformation", ns)
+    assert (fn.get("name"), float(fn.get("factor")), float(fn.get("offset"))) == ("err.u1", math.pi / 180, 0.0)
+    signals = {(c.find("o:Variable", ns).get("simulator"), c.find("o:Variable", ns).get("name"),
+                c.find("o:Signal", ns).get("name")) for c in root.findall("o:Connections/o:SignalConnection", ns)}
+    assert signals == {("ref", "y", "in"), ("err", "u1", "out")}
+    names = ["ref.y", "ctrl.y", "sat.y", "sat.delta", "plant.y"]
+    lc = _libcosim(config, 0.001, 5.0, tmp_path / "lc.npz", names)
+    ours = run_scenario(scen, algorithm="jacobi")
+    assert ours.ok, ours.error
+    assert len(lc["time"]) == len(ours.time)
+    for name in names:
+        np.testing.assert_allclose(lc[name], ours.signal(name), rtol=0, atol=LIBCOSIM_VS_JACOBI, err_msg=name)
+    assert lc["plant.y"][-1] == pytest.approx(0.8 * math.radians(30), abs=1e-3)   # radians: the factor applied
+    again = run_scenario(config)                       # our import: the function is the connection's factor
+    assert again.ok, again.error
+    for name in ours.columns:                          # (it records every output: OSP lists none)
+        np.testing.assert_array_equal(again.signal(name), ours.signal(name), err_msg=name)
+
+
+def test_export_osp_refuses_a_mapping_transformation(tmp_path):
+    ft = PROJECT / "tests" / "data" / "refmus" / "fmi2" / "Feedthrough.fmu"
+    scen = write(tmp_path, scenario({"a": {"fmu": str(ft)}, "b": {"fmu": str(ft)}},
+                                    [("a.Boolean_output", "b.Boolean_input", {"map": {"true": False}})]))
+    with pytest.raises(OspExportError, match=r"connection a.Boolean_output -> b.Boolean_input: a mapping "
+                                             r"transformation \(map = \.\.\.\) has no counterpart among OSP's functions"):
+        export_osp(scen, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
