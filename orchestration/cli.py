@@ -312,7 +312,7 @@ def cmd_export_ssp(args) -> int:
         raise UsageError(problems[0])
     try:
         main_export(args.scenario, args.out, swaps=_parse_swaps(args.swap), overrides=_parse_sets(args.set),
-                    stop=args.stop)
+                    stop=args.stop, inline_parameters=args.inline_parameters)
     except SspError as exc:
         raise UsageError(str(exc)) from None
     return EXIT_OK
@@ -485,6 +485,9 @@ def make_parser() -> argparse.ArgumentParser:
 
     _add_export(sub, "export-ssp", "write a scenario as an SSP 1.0 archive (SystemStructure.ssd + the FMUs)",
                 "the .ssp file to write", cmd_export_ssp)
+    sub.choices["export-ssp"].add_argument(
+        "--inline-parameters", action="store_true",
+        help="FMU copies whose defaults are the scenario's values, for tools that ignore parameter bindings (FMPy)")
     _add_export_fmu(sub)
     _add_export(sub, "export-osp", "write a scenario as an Open Simulation Platform configuration "
                 "(OspSystemStructure.xml, the FMUs, their OSP model descriptions)",

@@ -7,7 +7,9 @@ one it is built with; a face supplies ``log`` (its library's logger) and ``_STAT
 """
 from __future__ import annotations
 
+import json
 import math
+import os
 import traceback
 import types
 from typing import Any, Callable, ClassVar
@@ -19,6 +21,11 @@ from components.provenance import PACKAGE_ROOT, block_source_hash
 
 
 _F64 = np.dtype(float)
+#: A file in an FMU's ``resources/`` whose values replace the block's defaults at instantiation
+#: (``export-ssp --inline-parameters`` writes it, with the model description's start values to
+#: match): ``{"parameters": {scalar name: value}, "inputs": {scalar name: value}}``, so that a
+#: host that applies no parameter bindings still runs the scenario's values.
+INLINE_DEFAULTS = "marine_fmu_defaults.json"
 
 
 def _own_copy(fn: types.FunctionType) -> types.FunctionType:
@@ -64,6 +71,25 @@ class FaceCore:
         self._param_values = ParamValues(cls.Params)
         self._specs = self._param_values.specs
         self._deps: dict[str, tuple[str, ...]] = {}
+
+    def _inline_defaults(self, resources: str | None) -> None:
+        """The defaults of an FMU copy written by ``export-ssp --inline-parameters`` (INLINE_DEFAULTS
+        in ``resources``): parameters and fixed input values, set before the host sets any."""
+        if not resources:
+            return
+        path = os.path.join(resources, INLINE_DEFAULTS)
+        if not os.path.isfile(path):
+            return
+        try:
+            with open(path, encoding="utf-8") as fh:
+                given = json.load(fh)
+            for name, value in given.get("parameters", {}).items():
+                self._param_values.set(name, value)
+            position = {n: k for k, n in enumerate(n for p in self.BLOCK.INPUTS for n in p.scalar_names())}
+            for name, value in given.get("inputs", {}).items():
+                self._u[position[name]] = float(value)
+        except Exception as exc:  # noqa: BLE001 - defect A: logged, never raised into the library
+            self._fail(f"{INLINE_DEFAULTS}: the inlined defaults cannot be applied: {type(exc).__name__}: {exc}")
 
     def _check_build_hash(self) -> None:
         """PythonFMU defect B (docs/fmi-notes.md): refuse to run next to a different version of this block's code.

@@ -145,6 +145,7 @@ class BlockSlave(FaceCore, Fmi2Slave):
             _compensate_findclass_decref(type(self))
         self._init_core()
         self._register()
+        self._inline_defaults(kwargs.get("resources"))
         self._check_build_hash()
 
     # ---- registration ----------------------------------------------------------------------

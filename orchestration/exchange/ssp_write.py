@@ -183,35 +183,43 @@ def build_ssd(st, fmu_names: dict[str, str], name: str, stop: float | None = Non
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def fmu_file_names(components) -> dict[str, str]:
+def fmu_file_names(components, own: frozenset[str] = frozenset()) -> dict[str, str]:
     """Component name -> the FMU's file name inside an export (SSP archive, OSP folder): one
     file per distinct FMU path, its own name unless another FMU of that name came first
-    (``name_2.fmu``, ``name_3.fmu``, ...)."""
+    (``name_2.fmu``, ``name_3.fmu``, ...); a component in ``own`` gets a file of its own
+    (``<fmu>_<component>.fmu``: --inline-parameters' copy with that component's defaults)."""
     names: dict[str, str] = {}
-    by_path: dict[Path, str] = {}
+    by_path: dict[Path | str, str] = {}
     for cs in components:
         p = cs.fmu_path.resolve()
-        if p not in by_path:
-            stem, k = p.stem, 1
+        key: Path | str = f"{cs.name}\0{p}" if cs.name in own else p
+        if key not in by_path:
+            stem, k = (f"{p.stem}_{cs.name}" if cs.name in own else p.stem), 1
             fname = f"{stem}.fmu"
             while fname in by_path.values():
                 k += 1
                 fname = f"{stem}_{k}.fmu"
-            by_path[p] = fname
-        names[cs.name] = by_path[p]
+            by_path[key] = fname
+        names[cs.name] = by_path[key]
     return names
 
 
 def export_ssp(scenario: str | Path, out: str | Path, *, swaps: dict[str, str] | None = None,
                overrides: dict[str, Any] | None = None, fmu_dir: Path | None = None,
-               stop: float | None = None, warn: Callable[[str], None] | None = None) -> Path:
+               stop: float | None = None, warn: Callable[[str], None] | None = None,
+               inline_parameters: bool = False, note: Callable[[str], None] | None = None) -> Path:
     """Write scenario ``scenario`` (TOML or SSP) as the SSP archive ``out``; returns ``out``.
 
     ``stop``: the stop time written (checked as ``run --stop`` checks it, but it may be later than
     the scenario's; an OSP configuration without ``EndTime`` needs it). ``warn`` receives each :func:`delay_warnings` message once the archive is written (default:
-    :func:`warnings.warn`). Raises ``ScenarioError`` when the scenario does not check,
-    :class:`SspError` when the archive cannot be written.
+    :func:`warnings.warn`); ``note`` each paragraph of the note on what other tools run of it
+    (exchange/ssp_other_tools.py; also in the archive as NOTE_NAME). ``inline_parameters``: every
+    component with bound values gets an FMU copy whose defaults are those values (refused, with
+    each reason, where that cannot make FMPy run the same model). Raises ``ScenarioError`` when
+    the scenario does not check, :class:`SspError` when the archive cannot be written.
     """
+    from orchestration.exchange.ssp_other_tools import (NOTE_NAME, inline_fmu, inline_problems, inline_values,
+                                                        other_tools_note)
     from orchestration.master.api import check_scenario, stop_problems
     from orchestration.paths import FMU_DIR
 
@@ -226,18 +234,35 @@ def export_ssp(scenario: str | Path, out: str | Path, *, swaps: dict[str, str] |
         (f"the FMU of component {cs.name}", Path(cs.fmu_path)) for cs in st.components], "export-ssp")
     if same:
         raise SspError(same)
-    names = fmu_file_names(st.components)
+    if inline_parameters:
+        refused = inline_problems(st)
+        if refused:
+            raise SspError(f"export-ssp --inline-parameters {out.name}: " + "; ".join(refused))
+    inlined = frozenset(cs.name for cs in st.components if inline_parameters and inline_values(cs))
+    names = fmu_file_names(st.components, inlined)
     name = scenario.stem
     ssd = build_ssd(st, names, name, stop)
     problems = validate_ssd(ssd)
     if problems:  # a bug here, not the user's: say so plainly
         raise SspError(f"{out.name}: the generated SystemStructure.ssd does not validate against SSP 1.0: "
                        + "; ".join(problems[:5]))
+    notes = other_tools_note(st, bool(inlined))
     out.parent.mkdir(parents=True, exist_ok=True)
     with replacing(out) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr(SSD_NAME, ssd)
-        for path, fname in {cs.fmu_path.resolve(): names[cs.name] for cs in st.components}.items():
-            z.write(path, f"resources/{fname}")
+        for cs in st.components:
+            fname = f"resources/{names[cs.name]}"
+            if fname in z.namelist():
+                continue
+            if cs.name in inlined:
+                z.writestr(fname, inline_fmu(cs))
+            else:
+                z.write(cs.fmu_path.resolve(), fname)
+        z.writestr(NOTE_NAME, "What other tools run of this archive (marine-fmu export-ssp)\n\n"
+                   + "\n\n".join(notes) + "\n")
+    for paragraph in notes:
+        if note is not None:
+            note(paragraph)
     for message in delay_warnings(st, out.name):
         (warn or (lambda text: warnings.warn(text, stacklevel=3)))(message)
     return out
@@ -253,17 +278,23 @@ def delay_warnings(st, out_name: str) -> list[str]:
             for c in st.scenario.connections if c.delay]
 
 
-def main_export(scenario: str, out: str, swaps=None, overrides=None, stop=None) -> Path:
-    """CLI helper: export, print what was written and warn (stderr) about what other tools will
-    not run as written."""
+def main_export(scenario: str, out: str, swaps=None, overrides=None, stop=None, inline_parameters=False) -> Path:
+    """CLI helper: export, print what was written and what other tools will run of it (the note
+    the archive holds), and warn (stderr) about what they will not run as written."""
     import sys
 
+    from orchestration.exchange.ssp_other_tools import NOTE_NAME
+
     warned: list[str] = []
-    p = export_ssp(scenario, out, swaps=swaps, overrides=overrides, stop=stop, warn=warned.append)
+    notes: list[str] = []
+    p = export_ssp(scenario, out, swaps=swaps, overrides=overrides, stop=stop, warn=warned.append,
+                   inline_parameters=inline_parameters, note=notes.append)
     with zipfile.ZipFile(p) as z:
         fmus = [n for n in z.namelist() if n.endswith(".fmu")]
     print(f"wrote {p} ({SSD_NAME} + {len(fmus)} FMU{'s' if len(fmus) != 1 else ''}: "
-          f"{', '.join(Path(f).name for f in fmus)})")
+          f"{', '.join(Path(f).name for f in fmus)}; {NOTE_NAME}: what other tools run of it)")
+    for paragraph in notes:
+        print(f"  note: {paragraph}")
     for warning in warned:
         print(warning, file=sys.stderr)
     return p

@@ -67,7 +67,8 @@ def test_export_is_schema_valid_and_holds_components_connections_parameters(demo
     with zipfile.ZipFile(demo_ssp) as z:
         names = set(z.namelist())
         ssd = z.read("SystemStructure.ssd")
-    assert names == {"SystemStructure.ssd"} | {f"resources/{n}.fmu" for n in ("step", "sum", "gain", "saturation_1", "lag")}
+    assert names == {"SystemStructure.ssd", "resources/marine-fmu-notes.txt"} | {
+        f"resources/{n}.fmu" for n in ("step", "sum", "gain", "saturation_1", "lag")}
     assert validate_ssd(ssd) == []
     import xml.etree.ElementTree as ET
 
