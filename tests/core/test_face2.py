@@ -197,3 +197,32 @@ def test_each_face_class_runs_its_per_step_methods_from_code_of_its_own():
     lag.set_real([u], [1.0])
     assert lag.do_step(0.0, 0.1) is True
     assert lag.get_real([y]) == [lag._model.outputs(lag._t, lag._u)[0]]
+
+
+def test_an_inlined_defaults_file_in_resources_sets_parameters_and_inputs_before_the_host(tmp_path):
+    """export-ssp --inline-parameters (issue 27): resources/marine_fmu_defaults.json replaces the
+    block's defaults at instantiation; what the host sets afterwards still wins."""
+    import json
+
+    from components.fmu.core import INLINE_DEFAULTS
+
+    (tmp_path / INLINE_DEFAULTS).write_text(json.dumps({"parameters": {"k": 3.0}, "inputs": {"u": 0.5}}))
+    g = _Gain(instance_name="gain", resources=str(tmp_path))
+    assert g.get_real([_vr(g, "k")]) == [3.0] and g.get_real([_vr(g, "u")]) == [0.5]
+    g.exit_initialization_mode()
+    assert g.get_real([_vr(g, "y")]) == [1.5] and _errors(g) == []
+    g.set_real([_vr(g, "k")], [2.0])
+    assert g.get_real([_vr(g, "y")]) == [1.0]
+    assert _Gain(instance_name="plain", resources=str(tmp_path / "none")).get_real([_vr(g, "k")]) == [1.0]
+
+
+def test_a_bad_inlined_defaults_file_is_a_logged_failure_not_an_exception(tmp_path):
+    import json
+
+    from components.fmu.core import INLINE_DEFAULTS
+
+    (tmp_path / INLINE_DEFAULTS).write_text(json.dumps({"parameters": {"gain": 3.0}}))
+    g = _Gain(instance_name="gain", resources=str(tmp_path))
+    assert _errors(g) == ["marine_fmu_defaults.json: the inlined defaults cannot be applied: KeyError: "
+                          "\"no parameter 'gain'; available: k\""]
+    assert g.do_step(0.0, 0.1) is False
