@@ -37,7 +37,7 @@ $(STAMP): pyproject.toml setup.py orchestration/fmi/_fmicall.c orchestration/fmi
 	@rm -f $(VENV)/.installed-*
 	$(VPY) -m pip install -q --upgrade pip
 	$(VPY) -m pip install -q $(if $(CONSTRAINTS),-c $(CONSTRAINTS),--upgrade --upgrade-strategy eager) \
-	    -e '.[test,sweep,exchange]'
+	    -e '.[test,sweep,exchange,hdf5,pandas]'
 	@touch $(STAMP)
 
 venv: $(STAMP)
