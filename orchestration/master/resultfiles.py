@@ -5,8 +5,10 @@ One set of column names everywhere: ``time``, ``comp.var``, ``comp.x[1]`` (as
 :attr:`RunResult.columns <orchestration.master.result.RunResult.columns>`), the units in a separate
 mapping (``RunResult.units``, the NPZ's ``units`` array, run.json's ``units``, the MAT file's
 ``units``, an HDF5 dataset's ``unit`` attribute). Only the CSV header carries the units in the
-names, ``time [s]``, ``comp.var [unit]``: a CSV has no other place for them, and the spreadsheets,
-``pandas.read_csv`` and the table sources that read our CSV files rely on that header.
+names, ``time [s]``, ``comp.var [unit]``, as it always has: a CSV has no other place for them, and
+what reads our CSV by its header (a spreadsheet, ``pandas.read_csv``, a user's script) relies on
+it. The reports and sweeps read no CSV. NPZ files written before the names lost their units are
+still read (:func:`read_result`, a resumed sweep), the units split off.
 
 ========  =====================================================================================
 format    what is written (``<stem>.<ext>``; ``.partial`` after a failed run, like the CSV)

@@ -81,7 +81,8 @@ def test_what_a_script_needs_is_public(name):
 
 def test_the_api_page_lists_exactly_all():
     page = (ROOT / "docs" / "python-api.md").read_text(encoding="utf-8")
-    rows = re.findall(r"^\| (`.+?`) \|", page, re.M)
+    names = page.split("\n## Names\n", 1)[1].split("\n## ", 1)[0]   # the table of public names (not RunResult's fields)
+    rows = re.findall(r"^\| (`.+?`) \|", names, re.M)
     listed = {n for row in rows for n in re.findall(r"`([A-Za-z_][A-Za-z0-9_]*)", row)}
     assert listed == set(orchestration.__all__)
 
