@@ -13,7 +13,8 @@ What this class does, and which PythonFMU defect (docs/fmi-notes.md) each part h
 * **D**: ``to_xml`` writes ``UnitDefinitions``, a ``unit`` on every Real that has one, output
   ``dependencies`` from the ports' ``depends_on`` and ``InitialUnknowns``;
 * builds the maths object lazily, from the parameter values the importer set, at the latest in
-  ``exit_initialization_mode`` (so parameters set by the master take effect);
+  ``exit_initialization_mode`` (so parameters set by the master take effect); an FMU copy of
+  ``export-ssp --inline-parameters`` first takes its defaults from ``resources/`` (core.INLINE_DEFAULTS);
 * **A**: never lets a Python exception escape into PythonFMU (that returns fmi2Fatal and makes
   later calls crash the process): every method catches, logs through the FMI logger with status
   Error, remembers the failure, and ``do_step`` returns False (fmi2Discard). The master treats an
