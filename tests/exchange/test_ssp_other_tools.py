@@ -9,7 +9,8 @@ and applies no LinearTransformation. Each test states an oracle our master compu
 * the demo exported with --inline-parameters: it equals our Jacobi run of the demo exactly;
 * the heading loop (a set-point in degrees, factor pi/180 on its connection), bindings handed to
   fmpy.ssp: it equals our Jacobi run of the loop *without* the factor (about 2 rad where we give
-  0.42 rad); --inline-parameters refuses it, naming the connection.
+  0.42 rad); --inline-parameters refuses it, naming the connection. libcosim, as the note says,
+  applies the factor: its run of the same archive equals our Jacobi run with it.
 
 The note in the archive (and printed) says each of these. fmpy.ssp runs in a subprocess: it frees
 and unloads each FMU's library at the end (test_ssp.py says why that needs its own process).
@@ -39,6 +40,8 @@ from .conftest import DEMO, heading_loop
 pytestmark = pytest.mark.fmu
 
 FMPY_VS_JACOBI = 0.0      # the same FMUs, exchange order and arithmetic: identical (one row apart)
+LIBCOSIM_VS_JACOBI = 1e-13   # libcosim's integer-nanosecond clock moves the last bit (test_libcosim.py)
+LIBCOSIM_RUNNER = Path(__file__).with_name("libcosim_run.py")
 NAMES = ("ref.y", "ctrl.y", "sat.y", "sat.delta", "plant.y")
 
 FMPY_SCRIPT = textwrap.dedent("""
@@ -75,6 +78,15 @@ def _jacobi(text: str, path: Path):
     res = run_scenario(path, algorithm="jacobi")
     assert res.ok, res.error
     return res
+
+
+def _libcosim(ssp: Path, tmp_path: Path):
+    pytest.importorskip("libcosimpy", reason="libcosimpy is an optional extra (Python >= 3.11)")
+    out = tmp_path / "libcosim.npz"
+    proc = subprocess.run([sys.executable, str(LIBCOSIM_RUNNER), str(ssp), "0.001", "5.0", str(out), *NAMES],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return np.load(out)
 
 
 def _same(fmpy: np.ndarray, ours, names=NAMES) -> None:
@@ -150,6 +162,10 @@ def test_fmpy_ignores_the_heading_loop_s_deg_to_rad_factor_and_inlining_it_is_re
     ours = _jacobi(text, tmp_path / "converted.toml")
     assert ours.signal("plant.y")[-1] == pytest.approx(0.8 * math.radians(30), abs=1e-3)
     assert fmpy["plant.y"][-1] == pytest.approx(2.0, abs=1e-3)       # the saturated loop, 30 "rad" asked
+    lc = _libcosim(ssp, tmp_path)
+    rows = np.rint(lc["time"] / 0.001).astype(int)              # every 10th step: the scenario's interval
+    for name in NAMES:
+        np.testing.assert_allclose(lc[name], ours.signal(name)[rows], rtol=0, atol=LIBCOSIM_VS_JACOBI, err_msg=name)
     with pytest.raises(SspError, match=r"export-ssp --inline-parameters heading2.ssp: connection ref.y -> err.u1 "
                                        r"\(factor 0.01745329252, offset 0\): FMPy applies no transformation and "
                                        r"--inline-parameters cannot fold one into an FMU"):
