@@ -115,4 +115,5 @@ def test_the_two_exports_to_other_formats_take_the_same_options():
     ssp, osp = (vars(make_parser().parse_args([cmd] + tail)) for cmd in ("export-ssp", "export-osp"))
     assert (ssp.pop("func"), osp.pop("func")) == (cmd_export_ssp, cmd_export_osp)
     assert (ssp.pop("command"), osp.pop("command")) == ("export-ssp", "export-osp")
+    assert ssp.pop("inline_parameters") is False     # export-ssp's own: FMU copies for tools without bindings
     assert ssp == osp == {"scenario": "s.toml", "out": "out", "set": ["a.k=1"], "swap": ["a=b.fmu"], "stop": 2.5}
