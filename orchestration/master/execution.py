@@ -39,7 +39,11 @@ from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_
 from orchestration.master import cloop
 from orchestration.master.initialisation import initialise
 from orchestration.master.kinds import LoopKind
+from orchestration.master.extrapolate import Extrapolation
 from orchestration.master.layout import ValueLayout
+from orchestration.master import couplingrun
+from orchestration.master.loopexec import LoopStats
+from orchestration.master.retry import Retrier, span_retry
 from orchestration.master.observers import (InterruptGuard, Observer, Operations, Progress, RunEnd, RunInfo,
                                             TimeBudget, overrides)
 from orchestration.master.profiling import Profiler
@@ -156,6 +160,7 @@ class Execution:
         self.observers = list(observers)
         self.loader = loader if loader is not None else default_loader()
         self.layout = ValueLayout(st)
+        self.extrapolation = Extrapolation(st, self.layout)   # Jacobi's extrapolated inputs (master/extrapolate.py)
         self.adapters: list[ComponentAdapter] = []
         self.at = [0]                     # the tick being run (set at chunk ends and on an exception)
         # recorded String outputs: "comp.var" -> [(t, text)] at t0 and at every change
@@ -166,6 +171,8 @@ class Execution:
         self.runner: cloop.CTicks | None = None
         self._helpers: list = []          # the helper processes of isolated components, once started
         self.group: isolated.Group | None = None   # their steps' group (master/isolated.py)
+        self.loop_stats = LoopStats()     # the algebraic loops' solves (master/loopexec.py)
+        self.retrier: Retrier | None = None   # step_retry: the rollbacks (master/retry.py)
         # (context, first, rest, recorders) once the ticks start: what an early end needs
         self._loop: tuple[Context, Operations, Operations, list] | None = None
 
@@ -244,9 +251,11 @@ class Execution:
                 helpers[cs.name].open(t0, stop)
             else:
                 open_fmu(cs, self.loader, t0, stop, self.adapters, self.log_level)
-        initialise(self.st, self.layout, self.adapters, t0)
+        initialise(self.st, self.layout, self.adapters, t0, self.loop_stats)
 
     def _close(self, failed: bool) -> None:
+        if self.retrier is not None:
+            self.retrier.release()
         for a in self.adapters + [h for h in self._helpers if h not in self.adapters]:
             try:
                 a.close(failed)
@@ -295,11 +304,14 @@ class Execution:
             else:
                 lo, hi = next(gets)
                 ops.a.append((ci, kind, ad[ci].make_get(names, lay.ext, lo, hi)))
+        ops.a = couplingrun.solve_loops(self, ops.a, first_tick)   # the algebraic loops' solve, if any
         ops.a += string_transfers(self.st.components, ad) + string_records(self.st, ad, self.string_log)
         for ci, names in self.st.phase_b:
-            setter = ad[ci].make_set(names, lay.ext, lay.sources(ci, names, first_tick)) if names else None
+            src, before = self.extrapolation.redirect(ci, names, lay.sources(ci, names, first_tick))
+            setter = ad[ci].make_set(names, lay.ext, src) if names else None
             if setter is not None:
                 setter = lay.with_transforms(ci, names, first_tick, setter)
+                setter = before(setter) if before is not None else setter
             ops.b.append((ci, setter, ad[ci].make_step()))
         return ops
 
@@ -330,7 +342,8 @@ class Execution:
         comps = self.st.components
         ctx = Context(t0, h, n, lay.ext, lay.ext[:lay.n_out], lay.nonfinite_error, rec, every, lay.rec_pos,
                        lay.prev_dst if lay.has_delayed else None, lay.prev_src, at)
-        self.loop_note = cloop.unsupported(self.observers, self.st.no_fmi)
+        python_why = couplingrun.start(self)    # loops, retries, extrapolation: Python (master/couplingrun.py)
+        self.loop_note = cloop.unsupported(self.observers, self.st.no_fmi) or python_why
         if self.loop_note is None:
             self.loop = "c"
             self._loop = (ctx, first, rest, recs)     # what an early end (an FMU's terminate request) needs
@@ -348,6 +361,8 @@ class Execution:
             self._loop = (ctx, first, rest, recs)
             multirate = any(c.step_multiple > 1 for c in comps)
             spans = span_multirate if multirate else span_single
+            if self.retrier is not None:
+                spans = span_retry(self.retrier)
             first_ops, rest_ops = unpacked(first, comps, multirate), unpacked(rest, comps, multirate)
 
             def span0(k, k_end, max_wall=math.inf):
@@ -524,7 +539,7 @@ def _execute(st: SystemStructure, out_dir: Path | None, progress: bool | None, t
                     wall_time=end.wall, steps=end.ticks, sim_time=end.ticks * scen.step,
                     profile=prof.profile if prof else None, setup_time=end.setup, structure=st,
                     terminated=end.terminated, strings=run.string_log, loop=run.loop, loop_note=run.loop_note,
-                    loop_callbacks=run.loop_callbacks, log=run.log_summary)
+                    loop_callbacks=run.loop_callbacks, log=run.log_summary, coupling=couplingrun.summary(run))
     if out_dir is not None:
         res.files = ({"csv": rec.csv_path} if rec.csv_path is not None else {}) | write_end_files(
             out_dir, scen.source.stem, formats, res.columns, res.units, res.table, end.error is None)
@@ -557,6 +572,8 @@ def _run_info(res: RunResult, st: SystemStructure, t_stop: float) -> dict:
         info["profile_s_per_step"] = res.profile
     if res.log is not None:
         info["log"] = res.log
+    if res.coupling is not None:
+        info["coupling"] = res.coupling
     return info
 
 
