@@ -499,8 +499,7 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
 
 def _execute(st: SystemStructure, out_dir: Path | None, progress: bool | None, t_stop: float, n_ticks: int,
              profile: bool, timeout: float | None, observers: Sequence[Observer],
-             loader: FmuLoader | None, timeout_from: float | None, log: str,
-             formats: Sequence[str] = DEFAULT_FORMATS) -> RunResult:
+             loader: FmuLoader | None, timeout_from: float | None, log: str, formats: Sequence[str]) -> RunResult:
     scen = st.scenario
     csv_path = None
     if out_dir is not None:
@@ -529,10 +528,7 @@ def _execute(st: SystemStructure, out_dir: Path | None, progress: bool | None, t
     finally:
         on_rescue(None)
     if end.error is None:
-        rec.complete()    # the rows become <stem>.csv only now: a file of that name is a whole run
-        if "csv" not in formats and rec.csv_path is not None:   # streamed for a crash's sake only
-            rec.csv_path.unlink()
-            rec.csv_path = None
+        rec.complete(keep="csv" in formats)   # the rows become <stem>.csv only now: a file of that name is a whole run
         record.note(csv=str(rec.csv_path or ""))
     res = RunResult(columns=run.layout.columns, table=rec.table.copy(), units={"time": "s", **run.layout.units},
                     ok=end.error is None, error=end.error, scenario=str(scen.source), csv_path=rec.csv_path,

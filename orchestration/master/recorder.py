@@ -141,9 +141,15 @@ class Recorder(Observer):
                     self._broken = True
                     raise OutputError(self.csv_path, exc, partial=self.csv_path) from exc
 
-    def complete(self) -> None:
-        """The run reached its end: the partial CSV becomes ``<stem>.csv`` (closed first)."""
+    def complete(self, keep: bool = True) -> None:
+        """The run reached its end: the partial CSV becomes ``<stem>.csv`` (closed first); without
+        ``keep`` (``--format`` without csv: the rows were streamed only for a crash's sake) it is
+        removed instead, and ``csv_path`` is None."""
         self.close()
+        if not keep and self.csv_path is not None and not self._broken:
+            self.csv_path.unlink()
+            self.csv_path = None
+            return
         if self.final_csv is None or self._broken or self.csv_path == self.final_csv:
             return
         try:
