@@ -7,7 +7,6 @@ user error: every problem is printed, with the names that were available.
 from __future__ import annotations
 
 import argparse
-import itertools
 import sys
 from contextlib import contextmanager
 from pathlib import Path
@@ -23,77 +22,17 @@ from orchestration.paths import FMU_DIR, PROJECT
 
 
 
-#: Brackets a --set value may nest (an FMI 3 array has a few dimensions; deeper would exhaust the recursion).
-MAX_SET_NESTING = 32
-
-
-def _parse_value(text: str) -> Any:
-    t = text.strip()
-    depth = max(itertools.accumulate({"[": 1, "]": -1}.get(ch, 0) for ch in t), default=0)
-    if depth > MAX_SET_NESTING:
-        raise UsageError(f"--set: brackets nested {depth} deep: expected at most {MAX_SET_NESTING}")
-    if t.lower() in ("true", "false"):
-        return t.lower() == "true"
-    if t.startswith("[") and t.endswith("]"):
-        return [_parse_value(x) for x in _list_items(t[1:-1]) if x.strip()]
-    try:
-        return int(t)
-    except ValueError:
-        pass
-    try:
-        return float(t)
-    except ValueError:
-        pass
-    if len(t) >= 2 and t[0] == t[-1] and t[0] in "\"'":
-        return t[1:-1]            # a String parameter's text
-    if t.isidentifier():
-        return t                  # an enumeration item by name (checked against the FMU's items)
-    raise UsageError(f"--set: expected a number, true/false, an enumeration item, a \"quoted text\" or [list], "
-                     f"got {text!r}")
-
-
-def _list_items(text: str) -> list[str]:
-    """The items of a list's inside, split at the commas outside nested brackets: "[1, 0], [0, 1]"
-    -> ["[1, 0]", " [0, 1]"] (an FMI 3 array of two dimensions: --set ss.A=[[1,0],[0,1]])."""
-    items, depth, cur = [], 0, ""
-    for ch in text:
-        depth += {"[": 1, "]": -1}.get(ch, 0)
-        if ch == "," and depth == 0:
-            items.append(cur)
-            cur = ""
-        else:
-            cur += ch
-    if depth != 0:
-        raise UsageError(f"--set: unbalanced brackets in [{text}]")
-    return items + [cur]
-
-
-def _parse_sets(items: list[str] | None) -> dict[str, Any]:
-    out = {}
-    for item in items or []:
-        if "=" not in item:
-            raise UsageError(f"--set: expected comp.param=value, got {item!r}")
-        k, v = item.split("=", 1)
-        out[k.strip()] = _parse_value(v)
-    return out
-
-
-def _parse_swaps(items: list[str] | None) -> dict[str, str]:
-    out = {}
-    for item in items or []:
-        if "=" not in item:
-            raise UsageError(f"--swap: expected COMP=PATH.fmu, got {item!r}")
-        k, v = item.split("=", 1)
-        out[k.strip()] = v.strip()
-    return out
+from orchestration.cli_args import MAX_SET_NESTING, _parse_maps, _parse_sets, _parse_swaps, _parse_value  # noqa: F401 - tests import them from here
 
 
 def _swap_first(args) -> tuple[int, Any]:
     """``--swap``: print the interface diff; (exit code, structure) - EXIT_USAGE when unsafe."""
     from orchestration.exchange.swap.report import swap_report
 
-    rep = swap_report(args.scenario, _parse_swaps(args.swap), no_fmi=args.no_fmi, overrides=_parse_sets(args.set),
-                      stop=args.stop, algorithm=args.algorithm, strict=args.strict)
+    swaps = _parse_swaps(args.swap)
+    rep = swap_report(args.scenario, swaps, no_fmi=args.no_fmi, overrides=_parse_sets(args.set),
+                      stop=args.stop, algorithm=args.algorithm, strict=args.strict,
+                      fmu_path=args.fmu_path or (), maps=_parse_maps(args.map, swaps))
     print(rep.format())
     if not rep.ok:
         n = len(rep.all_problems)
@@ -124,31 +63,54 @@ def cmd_check(args) -> int:
             return code
         _isolate_swapped(st, args)
     else:
+        _map_needs_swap(args)
         st = check_scenario(args.scenario, no_fmi=args.no_fmi, overrides=_parse_sets(args.set), stop=args.stop,
-                            algorithm=args.algorithm, strict=args.strict, isolate=args.isolate)
+                            algorithm=args.algorithm, strict=args.strict, isolate=args.isolate,
+                            fmu_path=args.fmu_path or (), need_stop=False)   # checking needs no stop time
     scen = st.scenario
     if args.stop is not None:   # checked as `run --stop` checks it, so check passes what run accepts
         problems = stop_problems(st, args.stop)
         if problems:
             raise ScenarioError(problems, args.scenario)
     _t_stop, n_steps = horizon(st, args.stop)
+    steps = counted(n_steps, "step") if scen.timed else "no stop time"
     print(f"{args.scenario}: OK ({counted(len(st.components), 'component')}, "
-          f"{counted(len(scen.connections), 'connection')}, {counted(n_steps, 'step')} of {scen.step:g} s, "
-          f"{st.algorithm})")
+          f"{counted(len(scen.connections), 'connection')}, {steps} of {scen.step:g} s, {st.algorithm})")
     order = []
     for ci, kind, _names in st.phase_a:
         nm = st.components[ci].name
         if kind == "get" and nm not in order:
             order.append(nm)
     print("  evaluation order: " + " -> ".join(order))
+    _print_found(st)
+    if scen.stop_note:
+        print(f"  note: {scen.stop_note} (`check` needs none; `run` does)")
     for note in st.notes:
         print(f"  note: {note}")
     return EXIT_OK
 
 
+def _print_found(st) -> None:
+    """``check``: where each FMU file named by a path was found on the search path."""
+    found = [(c.name, cs.fmu_path, c.found_in) for cs in st.components
+             for c in [st.scenario.components[cs.name]] if c.found_in and cs.fmu_path is not None]
+    if found and not st.no_fmi:
+        print("  FMUs:")
+        for name, path, where in found:
+            print(f"    {name}: {path} ({where})")
+
+
+def _map_needs_swap(args) -> None:
+    if getattr(args, "map", None):
+        raise UsageError(f"--map {args.map[0]}: expected a --swap COMP=PATH.fmu for the map to apply to "
+                         f"(a scenario's own component takes map = {{...}} in its [components.NAME] table)")
+
+
 def cmd_run(args) -> int:
     from orchestration.files import folder_lock
     from orchestration.master.api import check_scenario, output_dir_problems
+
+    from orchestration.master.owner import clear_other, owner_problem
 
     scen_path = Path(args.scenario)
     out = _run_out(args)
@@ -158,18 +120,29 @@ def cmd_run(args) -> int:
             return code
         _isolate_swapped(st, args)
     else:
+        _map_needs_swap(args)
         st = check_scenario(scen_path, no_fmi=args.no_fmi, overrides=_parse_sets(args.set), stop=args.stop,
-                            algorithm=args.algorithm, strict=args.strict, isolate=args.isolate)
-    problems = output_dir_problems(out, "--out")
+                            algorithm=args.algorithm, strict=args.strict, isolate=args.isolate,
+                            fmu_path=args.fmu_path or ())
+    problems = output_dir_problems(out, "--out" if args.out else "results folder")
     if problems:
         raise ScenarioError(problems, str(scen_path))
     with folder_lock(out):   # the run, its plot and profile: one command per output folder at a time
+        # Never silently over another scenario's results (same file name, another folder).
+        owned = owner_problem(out, st.scenario.source, "--out" if args.out else "results folder")
+        if owned and not args.overwrite:
+            raise ScenarioError([owned], str(scen_path))
+        if owned:
+            clear_other(out, st.scenario.source)
         return _run_checked(args, st, scen_path, out)
 
 
 def _run_out(args) -> Path:
-    """The folder ``run`` writes into."""
-    return Path(args.out) if args.out else PROJECT / "results" / Path(args.scenario).stem
+    """The folder ``run`` writes into: ``--out``, else results/<stem>/ beside the scenario (the
+    project's results/ for a scenario inside the project: master/owner.py)."""
+    from orchestration.master.owner import default_out
+
+    return Path(args.out) if args.out else default_out(args.scenario)
 
 
 def _run_checked(args, st, scen_path: Path, out: Path) -> int:
@@ -187,7 +160,7 @@ def _run_checked(args, st, scen_path: Path, out: Path) -> int:
             # per block, what the FMI boundary costs: FMU time minus no-FMI time.
             fmu = run_scenario(scen_path, no_fmi=False, stop=args.stop, out_dir=None, overrides=_parse_sets(args.set),
                                progress=False, profile=True, swaps=swaps, algorithm=args.algorithm, strict=args.strict,
-                               log=args.log)
+                               log=args.log, fmu_path=args.fmu_path or (), maps=_parse_maps(args.map, swaps))
             if not fmu.ok:
                 print(format_profile(res.profile, "no-FMI run, microseconds per base step"))
                 print(f"error: the FMU run for the comparison failed: {fmu.error}", file=sys.stderr)
@@ -406,6 +379,15 @@ def _add_export(sub, command: str, help: str, out_help: str, func) -> None:
     p.set_defaults(func=func)
 
 
+def _add_map_and_path(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--map", action="append", metavar="[COMP:]OLD=NEW,...",
+                   help="the swapped FMU's names for the scenario's port and parameter names (repeatable; COMP: "
+                        "with several --swap)")
+    p.add_argument("--fmu-path", action="append", metavar="DIR",
+                   help="a folder to find FMUs named by a relative path in (repeatable; after the scenario's "
+                        "folder, before its fmu_path, $MARINE_FMU_PATH and the project's fmus/)")
+
+
 def _add_set(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter (repeatable)")
 
@@ -438,13 +420,17 @@ def make_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="check, then run a scenario; write results (CSV, NPZ, run.json) and a plot",
                        epilog=EXIT_CODES_HELP)
     p.add_argument("scenario")
-    p.add_argument("--out", help="output folder (default results/<scenario name>/)")
+    p.add_argument("--out", help="output folder (default: results/<scenario name>/ beside the scenario; for one "
+                                 "inside the project, the project's results/<scenario name>/)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace another scenario's results in the output folder (default: refused, exit 2)")
     p.add_argument("--no-fmi", action="store_true", help="run the blocks' Python classes in-process, same loop")
     _add_set(p)
     p.add_argument("--stop", type=float, help="stop earlier than the scenario's stop time [s] (an OSP configuration's stop time)")
     _loading_options(p)
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu",
                    help="replace a component's FMU for this run (after the same diff as check --swap)")
+    _add_map_and_path(p)
     p.add_argument("--profile", action="store_true",
                    help="time doStep/get/set per component, print a table, write profile.csv; with --no-fmi, "
                         "run both ways and show the FMI boundary's cost per block (the difference)")
@@ -462,6 +448,7 @@ def make_parser() -> argparse.ArgumentParser:
     _add_set(p)
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu",
                    help="diff a replacement FMU's interface against COMP's for this scenario (exit 2 if unsafe)")
+    _add_map_and_path(p)
     p.add_argument("--stop", type=float, help="check a run stopped earlier, as run --stop [s] (an OSP "
                                               "configuration's stop time)")
     _loading_options(p)
@@ -485,7 +472,10 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("sweep", help="a sweep file (scenarios/sweeps/*.toml)")
     p.add_argument("--workers", type=int, help="local processes (default: one per core; 1 = serially, no Dask)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:port)")
-    p.add_argument("--out", help="output folder (default results/sweeps/<sweep name>/)")
+    p.add_argument("--out", help="output folder (default: results/sweeps/<sweep name>/ beside the sweep file; "
+                                 "for one inside the project, the project's)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace another sweep's results in the output folder (default: refused, exit 2)")
     p.add_argument("--limit", type=int, help="run at most N of the pending runs (start again to continue)")
     p.add_argument("--retry-failed", action="store_true", help="run again the runs recorded as failed")
     p.add_argument("--no-plot", action="store_true", help="do not write the metric plots")

@@ -86,6 +86,7 @@ class _Config:
         self.itfs: dict[str, Interface] = {}      # simulator name -> interface (readable FMUs)
         self.groups: dict[str, dict[str, Group] | None] = {}   # simulator -> groups (None: no OSP MD)
         self.md_looked: dict[str, str] = {}       # simulator -> where its OSP MD was looked for
+        self.no_stop = ""                         # why the configuration has no stop time (no <EndTime>)
 
     def ref(self, sim: str, var: str, where: str) -> str | None:
         """"component.variable" of a simulator's variable, or None (reported)."""
@@ -108,10 +109,12 @@ class _Config:
         return lambda var: (itf.variables[var].unit if itf is not None and var in itf.variables else "")
 
 
-def load_data(path: str | Path, problems: list[str], stop: float | None = None) -> tuple[dict | None, Path | None]:
+def load_data(path: str | Path, problems: list[str], stop: float | None = None,
+              notes: list[str] | None = None) -> tuple[dict | None, Path | None]:
     """Scenario data of an OspSystemStructure.xml and the folder its FMU paths are relative to;
     every problem found is appended to ``problems``. ``stop``: the run's stop time (``--stop``),
-    which replaces the configuration's ``EndTime``."""
+    which replaces the configuration's ``EndTime``; without either, the data's stop is None and
+    ``notes`` gets the line that says so (checking needs no stop time, running does)."""
     path = Path(path)
     try:
         root = ET.parse(path).getroot()
@@ -129,6 +132,8 @@ def load_data(path: str | Path, problems: list[str], stop: float | None = None) 
     base_step = data["simulation"].get("step", DEFAULT_STEP)
     data["components"] = _simulators(root, cfg, base_step)
     data["connections"] = _connections(root, cfg)
+    if cfg.no_stop:
+        (notes if notes is not None else problems).append(cfg.no_stop)
     return data, path.parent
 
 
@@ -143,8 +148,10 @@ def _simulation(root: ET.Element, cfg: _Config, stop: float | None) -> dict[str,
     elif end is not None:
         sim["stop"] = end
     else:
-        cfg.problems.append(f"{cfg.file}: no stop time: expected --stop T (the configuration has no <EndTime>)")
-        sim["stop"] = None     # reported here: the scenario parser is not to report it again
+        # Not a problem of the file (libcosim runs it until told to stop): `check` notes it, and
+        # only `run` requires the time (master/api.py); the scenario parser does not report it.
+        cfg.no_stop = f"{cfg.file}: no stop time: expected --stop T (the configuration has no <EndTime>)"
+        sim["stop"] = None
     step = _number(_child(root, "BaseStepSize"), "BaseStepSize", cfg.file, cfg.problems)
     sim["step"] = step if step is not None else DEFAULT_STEP
     algo = _child(root, "Algorithm")

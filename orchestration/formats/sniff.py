@@ -44,14 +44,15 @@ def sniff(path: Path) -> tuple[str, str]:
 
 
 def load_foreign(path: Path, kind: str, root: str, problems: list[str],
-                 stop: float | None = None) -> tuple[dict | None, Path | None]:
-    """Scenario data and FMU base folder of a non-TOML scenario file (see :func:`sniff`)."""
+                 stop: float | None = None, notes: list[str] | None = None) -> tuple[dict | None, Path | None]:
+    """Scenario data and FMU base folder of a non-TOML scenario file (see :func:`sniff`);
+    ``notes`` gets why an OSP configuration has no stop time."""
     if kind == SSP or kind == SSD:
         from orchestration.formats.ssp_read import load_data
         return load_data(path, problems)
     if kind == OSP:
         from orchestration.formats.osp_read import load_data as load_osp
-        return load_osp(path, problems, stop=stop)
+        return load_osp(path, problems, stop=stop, notes=notes)
     if not root:
         try:
             ET.parse(path)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 from orchestration.errors import ScenarioError, UsageError
 from orchestration.fmi.logs import DEFAULT_LEVEL, check_level
@@ -21,25 +21,33 @@ from orchestration.paths import FMU_DIR
 
 def check_scenario(path: str | Path, no_fmi: bool = False, overrides: dict[str, Any] | None = None,
                    swaps: dict[str, str] | None = None, fmu_dir: Path = FMU_DIR, *, stop: float | None = None,
-                   algorithm: str | None = None, strict: bool = False, isolate: bool = False) -> SystemStructure:
+                   algorithm: str | None = None, strict: bool = False, isolate: bool = False,
+                   fmu_path: Sequence[str | Path] = (), maps: dict[str, dict[str, str]] | None = None,
+                   need_stop: bool = True) -> SystemStructure:
     """Load and resolve a scenario; raises :class:`ScenarioError` listing *every* problem.
     ``stop`` is the stop time of a configuration without one (OSP), ``algorithm`` replaces the
     file's, ``strict`` refuses an FMU whose model description does not conform (see
-    ``scenario.load_raw``); ``isolate`` runs every component's FMU in a helper process."""
+    ``scenario.load_raw``); ``isolate`` runs every component's FMU in a helper process;
+    ``fmu_path``: more folders to find FMUs in (``--fmu-path``, master/fmupath.py); ``maps``:
+    a swapped component's port names (``--map``, master/portmap.py); ``need_stop=False``
+    (``check``): a configuration without a stop time is not a problem (``run`` needs one)."""
     problems: list[str] = []
-    scen = load_raw(path, problems, fmu_dir, swaps=swaps, stop=stop, algorithm=algorithm, strict=strict)
+    scen = load_raw(path, problems, fmu_dir, swaps=swaps, stop=stop, algorithm=algorithm, strict=strict,
+                    fmu_path=fmu_path, maps=maps)
     for comp in (scen.components.values() if isolate and scen is not None else ()):
         comp.isolation = "process"     # --isolate: every component's FMU in a helper process
-    return check_loaded(scen, problems, path, no_fmi, overrides)
+    return check_loaded(scen, problems, path, no_fmi, overrides, need_stop=need_stop)
 
 
 def check_loaded(scen: Scenario | None, problems: list[str], path: str | Path, no_fmi: bool = False,
-                 overrides: dict[str, Any] | None = None) -> SystemStructure:
+                 overrides: dict[str, Any] | None = None, *, need_stop: bool = True) -> SystemStructure:
     """Resolve a scenario already read by ``load_raw`` (with the problems it found), so a caller
     that needs the Scenario too (the swap report) reads the file once per variant."""
     problems = list(problems)
     if scen is None:
         raise ScenarioError(problems or ["incomplete scenario"], str(path))
+    if need_stop and scen.stop_note:
+        problems.append(scen.stop_note)
     itfs = load_interfaces(scen, no_fmi, problems)
     st = resolve(scen, itfs, no_fmi, problems, overrides)
     if problems or st is None:
@@ -52,14 +60,16 @@ def run_scenario(path: str | Path, no_fmi: bool = False, stop: float | None = No
                  progress: bool | None = False, profile: bool = False,
                  swaps: dict[str, str] | None = None, fmu_dir: Path = FMU_DIR,
                  timeout: float | None = None, algorithm: str | None = None, strict: bool = False,
-                 timeout_from: float | None = None, isolate: bool = False, log: str = DEFAULT_LEVEL) -> RunResult:
+                 timeout_from: float | None = None, isolate: bool = False, log: str = DEFAULT_LEVEL,
+                 fmu_path: Sequence[str | Path] = (), maps: dict[str, dict[str, str]] | None = None) -> RunResult:
     """Check, then run a scenario. Raises ScenarioError on bad input; a simulation failure is
     returned as ``RunResult.ok == False`` with ``RunResult.error`` (results up to it are kept).
     ``log``: what the FMUs' log messages print on stderr, ``error``, ``warning`` (the default),
-    ``info`` or ``debug`` (every message, every log category enabled); see docs/master.md."""
+    ``info`` or ``debug`` (every message, every log category enabled); see docs/master.md.
+    ``fmu_path`` and ``maps`` as :func:`check_scenario`'s."""
     check_level(log)
     st = check_scenario(path, no_fmi, overrides, swaps, fmu_dir, stop=stop, algorithm=algorithm, strict=strict,
-                        isolate=isolate)
+                        isolate=isolate, fmu_path=fmu_path, maps=maps)
     return run_structure(st, stop, out_dir, progress, profile, timeout, timeout_from=timeout_from, log=log)
 
 
@@ -74,6 +84,8 @@ def run_structure(st: SystemStructure, stop: float | None = None, out_dir: str |
     if timeout is not None and not (isinstance(timeout, (int, float)) and 0 < timeout < math.inf):
         raise UsageError(f"--timeout: expected a positive number of seconds, got {timeout!r}")
     check_level(log)
+    if not st.scenario.timed:   # a structure checked without a stop time (an OSP configuration, `check`)
+        raise ScenarioError([st.scenario.stop_note or "no stop time: expected --stop T"], str(st.scenario.source))
     problems = stop_problems(st, stop) if stop is not None else []
     if out_dir is not None:
         problems += output_dir_problems(Path(out_dir), "--out") or run_output_problems(Path(out_dir), st)

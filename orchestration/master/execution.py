@@ -40,6 +40,7 @@ from orchestration.master import cloop
 from orchestration.master.initialisation import initialise
 from orchestration.master.kinds import LoopKind
 from orchestration.master.layout import ValueLayout
+from orchestration.master.owner import identity
 from orchestration.master.observers import (InterruptGuard, Observer, Operations, Progress, RunEnd, RunInfo,
                                             TimeBudget, overrides)
 from orchestration.master.profiling import Profiler
@@ -533,7 +534,7 @@ def _execute(st: SystemStructure, out_dir: Path | None, progress: bool | None, t
 def _run_info(res: RunResult, st: SystemStructure, t_stop: float) -> dict:
     """What run.json says about a run."""
     scen, error = st.scenario, res.error
-    info: dict[str, Any] = {"scenario": str(scen.source), "mode": "no-fmi" if st.no_fmi else "fmu", "ok": res.ok,
+    info: dict[str, Any] = {**identity(scen.source), "mode": "no-fmi" if st.no_fmi else "fmu", "ok": res.ok,
             "error": None if error is None else {"component": error.component, "time": error.time,
                                                  "variable": error.variable, "message": error.message},
             "start": scen.start, "stop": t_stop, "step": scen.step, "steps_done": res.steps,

@@ -68,8 +68,12 @@ def resolve_recorded(scen: Scenario, comps: list, idx: dict[str, int],
 
 
 def plot_problems(scen: Scenario, comps: list, recorded: list[tuple[int, str]]) -> list[str]:
-    """[output].plot may name recorded outputs only (a whole vector or one element)."""
+    """[output].plot may name recorded outputs only (a whole vector or one element). A port of a
+    component whose FMU could not be read (reported already: missing, broken) is not checked: it
+    would be called "not recorded" only because its FMU is missing."""
     ports = {f"{comps[ci].name}.{_INDEX.sub('', v)}" for ci, v in recorded}
     rec_ports = ports | {f"{comps[ci].name}.{v}" for ci, v in recorded}
+    read = {cs.name for cs in comps}
+    unread = {n for n in scen.components if n not in read}
     return [f"[output].plot: {ref!r} is not a recorded output; recorded: {avail(sorted(ports))}"
-            for ref in scen.plot or [] if ref not in rec_ports]
+            for ref in scen.plot or [] if ref not in rec_ports and ref.split(".", 1)[0] not in unread]

@@ -24,15 +24,18 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 from orchestration.errors import ScenarioError, closest
 from orchestration.fmi.channel import parse_isolation
 from orchestration.fmi.describe import INTERFACES, InterfaceKind
+from orchestration.master.fmupath import (WORKING_DIR, Root, command_line_problems, found_where, listed_folders,
+                                          names_a_file, resolve_fmu, search_roots)
 from orchestration.master.kinds import ALGORITHMS, Algorithm
+from orchestration.master.portmap import apply_maps
 from orchestration.master.toml_read import read_toml
 from orchestration.master.transforms import parse_spec
-from orchestration.paths import FMU_DIR, PROJECT
+from orchestration.paths import FMU_DIR
 
 #: The most base steps one run may take: 10^9 steps is hours of wall time even for the no-FMI
 #: path, and keeps k*h exact in a double (t = t0 + k*h is computed from the integer k).
@@ -41,10 +44,10 @@ _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 # "comp.var", a vector element "comp.x[3]", an FMI 3 array element "comp.A[1,2]" (1-based indices)
 _REF = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z_][A-Za-z0-9_.]*(\[\s*[0-9]+(\s*,\s*[0-9]+)*\s*\])?)$")
 
-TOP_KEYS = ("simulation", "components", "connections", "output", "title", "description")
+TOP_KEYS = ("simulation", "components", "connections", "output", "title", "description", "fmu_path")
 SIM_KEYS = ("start", "stop", "step", "algorithm", "needs_state")
 COMP_KEYS = ("fmu", "step_multiple", "parameters", "inputs", "description", "needs_state",
-             "interface", "solver", "tolerance", "max_step", "max_events", "feedthrough", "isolation")
+             "interface", "solver", "tolerance", "max_step", "max_events", "feedthrough", "isolation", "map")
 SOLVER_KEYS = ("solver", "tolerance", "max_step", "max_events")   # how a model-exchange component is integrated
 CONN_KEYS = ("from", "to", "delay", "initial", "factor", "offset", "map")
 OUT_KEYS = ("variables", "interval", "plot")
@@ -66,6 +69,9 @@ class Component:
     block_hint: str = ""          # why an FMU that looks like one of this project's blocks is not taken as one
     feedthrough: dict[str, list[str]] = field(default_factory=dict)   # output -> inputs it depends on directly
     isolation: str = "none"       # "process": its FMU runs in a helper process (run --isolate: every one)
+    found_in: str = ""            # where a searched FMU was found (master/fmupath.py), for `check`
+    looked: str = ""              # where a searched FMU was looked for, when it was found nowhere
+    map: dict[str, str] = field(default_factory=dict)   # the scenario's port name -> the FMU's (master/portmap.py)
 
 
 @dataclass
@@ -96,6 +102,7 @@ class Scenario:
     # connections and outputs are still checked against the FMUs, so one pass lists every problem,
     # but nothing that counts steps is, and the scenario never runs (stop and step are stand-ins).
     timed: bool = True
+    stop_note: str = ""           # why there is no stop time (an OSP configuration without <EndTime>)
 
     def state_needed(self, name: str) -> str | None:
         """Where the scenario declares that component ``name`` needs state save/restore, or None."""
@@ -149,50 +156,6 @@ def _value_ok(v: Any) -> bool:
                                                       (isinstance(x, list) and _value_ok(x)) for x in v)
 
 
-def _inside(path: Path, roots: list[Path]) -> bool:
-    rp = path.resolve()
-    return any(rp == r or r in rp.parents for r in roots)
-
-
-def names_a_file(spec: str) -> bool:
-    """Whether a component's ``fmu`` entry is a file path (``.fmu`` in any case, or a folder in it)
-    rather than a registered block name."""
-    return spec.lower().endswith(".fmu") or "/" in spec
-
-
-def resolve_fmu(spec: str, scenario_dir: Path, fmu_dir: Path = FMU_DIR,
-                trusted: frozenset[str] = frozenset()) -> tuple[Path | None, str | None, str | None]:
-    """Resolve a component's ``fmu`` entry -> (path, registry name, problem).
-
-    ``trusted`` absolute paths (given on the command line with ``--swap``, not written in a file)
-    may lie outside the project and the scenario's folder."""
-    from components.registry import block_paths  # registry names only; no block code is imported
-
-    if not isinstance(spec, str) or not spec:
-        return None, None, f"expected a registry name or a .fmu path, got {spec!r}"
-    names = block_paths()
-    if not names_a_file(spec):
-        if spec in names:
-            return fmu_dir / f"{spec}.fmu", spec, None
-        close = closest(spec, names)
-        hint = f" (did you mean {', '.join(close)}?)" if close else ""
-        return None, None, (f"unknown block {spec!r}{hint}; available blocks: {', '.join(sorted(names))}; "
-                            f"or give a path ending in .fmu")
-    if "\0" in spec:
-        return None, None, f"expected a path without NUL characters, got {spec!r}"
-    path = Path(spec)
-    if not path.is_absolute():
-        path = (scenario_dir / path)
-    try:
-        if spec not in trusted and not _inside(path, [PROJECT.resolve(), scenario_dir.resolve()]):
-            return None, None, f"path {spec!r} resolves to {path.resolve()}, outside the project and the scenario's folder"
-        stem = path.stem
-        reg = stem if (stem in names and path.resolve().parent == fmu_dir.resolve()) else None
-    except OSError as exc:   # a name too long, a loop of links
-        return None, None, f"path {spec!r} cannot be resolved: {exc.strerror or exc}"
-    return path, reg, None
-
-
 def _check_keys(where: str, table: dict, allowed: tuple[str, ...], problems: list[str]) -> None:
     for k in table:
         if k not in allowed:
@@ -202,12 +165,16 @@ def _check_keys(where: str, table: dict, allowed: tuple[str, ...], problems: lis
 
 
 def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR,
-          trusted: frozenset[str] = frozenset(), base_dir: Path | None = None) -> Scenario | None:
+          trusted: frozenset[str] = frozenset(), base_dir: Path | None = None,
+          fmu_path: Sequence[str | Path] = (), cwd_first: frozenset[str] = frozenset()) -> Scenario | None:
     """Build a Scenario from parsed TOML data, appending every problem to ``problems``.
 
     One parser per TOML table, in the file's order, so the problems are listed top to bottom.
-    FMU paths are relative to ``base_dir`` (default: the scenario file's folder; for an SSP, the
-    folder it was extracted to)."""
+    FMU paths of a TOML scenario are found on its search path (master/fmupath.py: its folder,
+    ``fmu_path`` = the ``--fmu-path`` folders, its own ``fmu_path`` list, ``MARINE_FMU_PATH``,
+    ``fmu_dir``); ``cwd_first`` components (``--swap`` paths) are looked for in the working
+    directory first. Those of a translated one are relative to ``base_dir`` (an SSP's extraction
+    folder, an OSP configuration's folder) and are not searched."""
     scen_dir = base_dir if base_dir is not None else source.parent
     if not isinstance(data, dict):
         problems.append("expected a TOML table at top level")
@@ -219,7 +186,13 @@ def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR
         return None
     _check_keys("top level", data, TOP_KEYS, problems)
     sim = _parse_simulation(data.get("simulation"), problems)
-    comps = _parse_components(data.get("components"), scen_dir, fmu_dir, trusted, problems)
+    roots = None
+    if base_dir is None:
+        problems += command_line_problems(fmu_path)
+        listed = listed_folders(data.get("fmu_path"), scen_dir, problems)
+        roots = search_roots(scen_dir, fmu_path, listed, fmu_dir)
+    comps = _parse_components(data.get("components"), scen_dir, fmu_dir, trusted, problems,
+                              roots, cwd_first)
     conns = _parse_connections(data.get("connections", []), problems)
     out = _parse_output(data.get("output", {}), problems)
     timed = sim.stop is not None and sim.step is not None
@@ -300,21 +273,25 @@ def _flag(table: dict, where: str, problems: list[str]) -> bool:
 
 
 def _parse_components(raw: Any, scen_dir: Path, fmu_dir: Path, trusted: frozenset[str],
-                      problems: list[str]) -> dict[str, Component]:
+                      problems: list[str], roots: list[Root] | None = None,
+                      cwd_first: frozenset[str] = frozenset()) -> dict[str, Component]:
     """Every [components.NAME] table; a table that is not a table is reported and skipped."""
     comps: dict[str, Component] = {}
     if not isinstance(raw, dict) or not raw:
         problems.append("missing [components.NAME] tables: a scenario needs at least one component")
         raw = {}
     for name, c in raw.items():
-        comp = _parse_component(name, c, scen_dir, fmu_dir, trusted, problems)
+        mine = roots
+        if roots is not None and name in cwd_first:
+            mine = [Root(Path.cwd(), WORKING_DIR)] + roots
+        comp = _parse_component(name, c, scen_dir, fmu_dir, trusted, problems, mine)
         if comp is not None:
             comps[name] = comp
     return comps
 
 
 def _parse_component(name: str, c: Any, scen_dir: Path, fmu_dir: Path, trusted: frozenset[str],
-                     problems: list[str]) -> Component | None:
+                     problems: list[str], roots: list[Root] | None = None) -> Component | None:
     """[components.NAME]: its FMU, step multiple, parameters, fixed inputs and state flag."""
     where = f"[components.{name}]"
     if not _NAME.match(name):
@@ -327,9 +304,10 @@ def _parse_component(name: str, c: Any, scen_dir: Path, fmu_dir: Path, trusted: 
     if "fmu" not in c:
         problems.append(f"{where}: missing 'fmu' (a registry name such as 'lag', or a path to a .fmu)")
     else:
-        path, reg, problem = resolve_fmu(c["fmu"], scen_dir, fmu_dir, trusted)
+        path, reg, problem = resolve_fmu(c["fmu"], scen_dir, fmu_dir, trusted, roots)
         if problem:
             problems.append(f"{where}.fmu: {problem}")
+        found, looked = found_where(c["fmu"], path, roots) if roots is not None and not problem else ("", "")
     m = c.get("step_multiple", 1)
     if not isinstance(m, int) or isinstance(m, bool) or m < 1:
         problems.append(f"{where}.step_multiple: expected a positive integer, got {m!r}")
@@ -350,8 +328,13 @@ def _parse_component(name: str, c: Any, scen_dir: Path, fmu_dir: Path, trusted: 
             refused.append(k)
     needs = _flag(c, where, problems)
     interface, solver = _parse_integration(c, where, problems)
+    if "fmu" not in c:
+        found, looked = "", ""
+    elif reg is not None and not names_a_file(c["fmu"]):
+        found = "a block of this project"
     return Component(name, c.get("fmu", ""), path, reg, m, params, inputs, needs, tuple(refused), interface, solver,
-                     feedthrough=_parse_feedthrough(c, where, problems), isolation=parse_isolation(c, where, problems))
+                     feedthrough=_parse_feedthrough(c, where, problems), isolation=parse_isolation(c, where, problems),
+                     found_in=found, looked=looked)
 
 
 def _parse_feedthrough(c: dict, where: str, problems: list[str]) -> dict[str, list[str]]:
@@ -480,14 +463,17 @@ def _parse_output(out: Any, problems: list[str]) -> _Output:
 
 def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
              swaps: dict[str, str] | None = None, stop: float | None = None,
-             algorithm: str | None = None, strict: bool = False) -> Scenario | None:
+             algorithm: str | None = None, strict: bool = False, *, fmu_path: Sequence[str | Path] = (),
+             maps: dict[str, dict[str, str]] | None = None) -> Scenario | None:
     """Read a scenario file, appending every problem found to ``problems``.
 
     ``swaps`` (component -> FMU path or registry name) replaces components' ``fmu`` entries, as
     ``--swap`` does, without editing the file. The format is told by the content (TOML, an SSP
     archive, an SSD beside its FMUs, an OSP configuration: ``formats/sniff.py``); ``stop`` is
     the stop time of a configuration that has none (OSP), ``algorithm`` replaces the file's,
-    ``strict`` refuses FMUs whose model description does not conform (else a warning).
+    ``strict`` refuses FMUs whose model description does not conform (else a warning);
+    ``fmu_path``: the ``--fmu-path`` folders (master/fmupath.py); ``maps``: a swapped component's
+    port map, ``--map`` (master/portmap.py).
     """
     from orchestration.formats.sniff import TOML, folder_scenario, load_foreign, sniff
 
@@ -503,33 +489,54 @@ def load_raw(path: str | Path, problems: list[str], fmu_dir: Path = FMU_DIR,
         return None
     base_dir = None
     kind, root = sniff(path)
+    notes: list[str] = []
     if kind != TOML:   # translated into the same scenario data a TOML file gives
-        data, base_dir = load_foreign(path, kind, root, problems, stop=stop)
+        data, base_dir = load_foreign(path, kind, root, problems, stop=stop, notes=notes)
     else:
         data = read_toml(path, problems)
     if data is None:
         return None
     if algorithm is not None and isinstance(data, dict) and isinstance(data.get("simulation"), dict):
         data["simulation"]["algorithm"] = algorithm
+    trusted, cwd_first = _swapped(data, swaps or {}, problems, base_dir is None)
+    applied = apply_maps(data, {c: m for c, m in (maps or {}).items() if c in (swaps or {})}, problems)
+    scen = parse(data, path, problems, fmu_dir, frozenset(trusted), base_dir, fmu_path, frozenset(cwd_first))
+    if scen is not None:
+        scen.strict = strict
+        scen.stop_note = notes[0] if notes else ""
+        for name, m in applied.items():
+            if name in scen.components:
+                scen.components[name].map = m
+    if base_dir is not None and scen is not None:
+        from orchestration.formats.ssp_read import recognise_blocks
+        recognise_blocks(scen)      # this project's blocks among the SSP's FMUs (--no-fmi, strict checks)
+    return scen
+
+
+def _swapped(data: Any, swaps: dict[str, str], problems: list[str], searched: bool) -> tuple[set[str], set[str]]:
+    """``--swap COMP=FMU``: each component's ``fmu`` entry replaced; returns the trusted paths (a
+    translated scenario's) and the components whose relative path is looked for in the working
+    directory first, then on the search path (``searched``: a TOML scenario's)."""
     trusted: set[str] = set()
-    for comp, fmu in (swaps or {}).items():
+    cwd_first: set[str] = set()
+    for comp, fmu in swaps.items():
         comps = data.get("components") if isinstance(data, dict) else None
         if not isinstance(comps, dict) or comp not in comps:
             avail = ", ".join(comps) if isinstance(comps, dict) else "(none)"
             problems.append(f"--swap {comp}=...: no component {comp!r}; components: {avail}")
             continue
         if isinstance(comps[comp], dict):
-            # A swapped-in path is given relative to the working directory, not the scenario.
-            # A swapped-in path comes from the command line, not from a file: it may be anywhere.
+            # A swapped-in path is given relative to the working directory, not the scenario; one
+            # that is not there is looked for on the search path. It comes from the command line,
+            # not from a file: it may be anywhere.
+            relative = names_a_file(fmu) and not Path(fmu).is_absolute() and not Path(fmu).exists()
+            if searched and relative:
+                comps[comp]["fmu"] = fmu
+                cwd_first.add(comp)
+                continue
             comps[comp]["fmu"] = str(Path(fmu).resolve()) if names_a_file(fmu) else fmu
             trusted.add(comps[comp]["fmu"])
-    scen = parse(data, path, problems, fmu_dir, frozenset(trusted), base_dir)
-    if scen is not None:
-        scen.strict = strict
-    if base_dir is not None and scen is not None:
-        from orchestration.formats.ssp_read import recognise_blocks
-        recognise_blocks(scen)      # this project's blocks among the SSP's FMUs (--no-fmi, strict checks)
-    return scen
+    return trusted, cwd_first
 
 
 def load(path: str | Path, fmu_dir: Path = FMU_DIR) -> Scenario:

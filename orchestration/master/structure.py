@@ -30,6 +30,7 @@ from orchestration.master.checks import (block_parameter_problems, fixed_step_no
                                          record_size_problems, stale_build_problem, state_problems,
                                          variable_step_problems)
 from orchestration.master.kinds import Algorithm, PlanOp, SourceKind, StepEntry
+from orchestration.master.portmap import rename
 from orchestration.master.ordering import feedthrough, initial_operations, loop_problems, schedule
 from orchestration.master.recorded import avail as _avail
 from orchestration.master.recorded import plot_problems as _plot_problems
@@ -145,7 +146,8 @@ def load_interfaces(scen: Scenario, no_fmi: bool, problems: list[str], fmus_too:
             continue
         if not c.path.exists():   # a folder is read_fmu's to name
             hint = " (run `make fmus` to build the project's FMUs)" if c.registry_name else ""
-            problems.append(f"{where}: FMU file {c.path} does not exist{hint}")
+            problems.append(f"{where}: FMU file {c.fmu!r} not found; looked in: {c.looked}" if c.looked else
+                            f"{where}: FMU file {c.path} does not exist{hint}")
             continue
         try:
             itf = read_fmu(c.path)
@@ -283,7 +285,7 @@ def _parameter_settings(scen: Scenario, overrides: dict[str, Any], problems: lis
             problems.append(f"--set {key}: expected 'component.parameter' with a component of this scenario "
                             f"({_avail(names)})")
             continue
-        settings[ref[0]][ref[1]] = value
+        settings[ref[0]][rename(ref[1], scen.components[ref[0]].map)] = value   # --set follows the port map
     return settings
 
 

@@ -8,6 +8,13 @@ from orchestration.files import replacing
 
 
 
+def plot_title(res) -> str:
+    """The run plot's title: the scenario's ``title`` (docs/scenario-format.md), else its file name."""
+    st = getattr(res, "structure", None)
+    title = st.scenario.title.strip() if st is not None else ""
+    return title or Path(res.scenario).name
+
+
 def plot_result(res, path: Path, max_panels: int = 12, ports: list[str] | None = None) -> Path:
     import matplotlib
     matplotlib.use("Agg")
@@ -45,7 +52,7 @@ def plot_result(res, path: Path, max_panels: int = 12, ports: list[str] | None =
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     status = "OK" if res.ok else f"FAILED: {res.error}"
-    fig.suptitle(f"{Path(res.scenario).name} - {status}", fontsize=9)
+    fig.suptitle(f"{plot_title(res)} - {status}", fontsize=9)
     fig.tight_layout()
     try:
         with replacing(path) as tmp:   # the format from the suffix, which the temporary name keeps

@@ -20,7 +20,8 @@ import numpy as np
 
 from orchestration import toml_read
 from orchestration.errors import closest, counted
-from orchestration.master.scenario import _check_keys, _inside, load_raw, read_toml, split_ref
+from orchestration.master.fmupath import _inside
+from orchestration.master.scenario import _check_keys, load_raw, read_toml, split_ref
 from orchestration.master.toml_read import TomlTooDeep, loads_toml
 from orchestration.paths import FMU_DIR, PROJECT
 from orchestration.sweep.key import code_hash, digest, file_digest, run_key

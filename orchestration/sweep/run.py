@@ -8,6 +8,7 @@ message and does not stop the others; ``retry_failed`` runs them again.
 """
 from __future__ import annotations
 
+import json
 import os
 import signal
 import sys
@@ -19,9 +20,10 @@ from typing import Any
 
 from orchestration.errors import EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, UsageError, counted
 from orchestration.fmi.logs import check_level
-from orchestration.files import folder_lock
+from orchestration.files import folder_lock, write_text
 from orchestration.master.api import output_dir_problems
-from orchestration.paths import FMU_DIR, PROJECT
+from orchestration.master.owner import SWEEP_OWNER, clear_other, default_out, identity, owner_problem
+from orchestration.paths import FMU_DIR
 from orchestration.sweep.dispatch import run_on_dask, run_request, run_serially
 from orchestration.sweep.load import load_sweep
 from orchestration.sweep.plots import plot_sweep
@@ -61,7 +63,8 @@ class SweepResult:
 def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | None = None,
               out_dir: str | Path | None = None, progress: bool | None = None, limit: int | None = None,
               retry_failed: bool = False, plots: bool = True, fmu_dir: Path = FMU_DIR,
-              sweep: Sweep | None = None, isolate: bool = False, log: str = "warning") -> SweepResult:
+              sweep: Sweep | None = None, isolate: bool = False, log: str = "warning",
+              overwrite: bool = False) -> SweepResult:
     """Run (or resume) a sweep. Raises :class:`SweepError` for a bad sweep file before anything runs.
 
     Parameters
@@ -73,16 +76,23 @@ def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | Non
     isolate : every FMU of every run in a helper process of its own (results are the same bit for
         bit, so it is no part of a run's key).
     log : the FMUs' log messages each run prints on stderr (``--log``, see docs/master.md).
+    overwrite : replace another sweep's results in ``out_dir`` (else refused: master/owner.py).
     """
     sw = sweep if sweep is not None else load_sweep(path, fmu_dir)
     _check_usage(workers, scheduler, limit)
     check_level(log)
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
-    out = Path(out_dir) if out_dir is not None else PROJECT / "results" / "sweeps" / sw.source.stem
+    out = Path(out_dir) if out_dir is not None else default_out(sw.source, "sweeps")
     problems = output_dir_problems(out, "--out") or _layout_problems(out)   # creates the folder; before any runner
     if problems:
         raise UsageError("; ".join(problems))
     with folder_lock(out):   # one sweep per results folder at a time: two would write one index
+        owned = owner_problem(out, sw.source, sweep=True)
+        if owned and not overwrite:
+            raise UsageError(owned)
+        if owned:
+            clear_other(out, sw.source, sweep=True)
+        write_text(out / SWEEP_OWNER, json.dumps(identity(sw.source, "sweep"), indent=2) + "\n")
         return _sweep_into(out, sw, scheduler, n_workers, progress, limit, retry_failed, plots, isolate, log)
 
 
@@ -246,7 +256,8 @@ def cmd_sweep(args) -> int:
     try:
         res = run_sweep(sw.source, workers=args.workers, scheduler=args.scheduler, out_dir=args.out,
                         progress=False if args.quiet else None, limit=args.limit, retry_failed=args.retry_failed,
-                        plots=not args.no_plot, sweep=sw, isolate=getattr(args, "isolate", False), log=args.log)
+                        plots=not args.no_plot, sweep=sw, isolate=getattr(args, "isolate", False), log=args.log,
+                        overwrite=getattr(args, "overwrite", False))
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)

@@ -35,6 +35,7 @@ PACKAGE_ORDER = (
      "orchestration.reports",      # the seed reports over the public API
      "orchestration.supervise"),   # `run` in a child process watched by its parent (over fmi, runstatus)
     ("orchestration.bench",),      # `make bench`: cases over the master and the reports
+    ("orchestration.cli_args",),   # the command line's values (--set, --swap, --map) parsed for the API
     ("orchestration.cli",),        # `python -m orchestration ...`: every command
     ("orchestration.__main__",),
 )

@@ -148,10 +148,14 @@ def test_duplicate_component_names_are_refused(tmp_path):
     assert "broken TOML" in problems(tmp_path, text)
 
 
-def test_path_outside_project_and_scenario_folder(tmp_path):
+def test_an_absolute_path_outside_the_project_is_taken_as_it_is(tmp_path):
+    """A team library's absolute path is the user's choice (issue 27): it is not refused for
+    being outside the project, only reported when there is no file there."""
     d = good()
     d["components"]["plant"]["fmu"] = "/etc/passwd.fmu"
-    assert "outside the project and the scenario's folder" in problems(tmp_path, d)
+    with pytest.raises(ScenarioError) as info:
+        check_scenario(write(tmp_path, d))
+    assert info.value.problems == ["[components.plant]: FMU file /etc/passwd.fmu does not exist"]
 
 
 def test_unknown_keys_and_parameters_with_suggestions(tmp_path):

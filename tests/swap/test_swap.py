@@ -90,10 +90,12 @@ def test_missing_variable_is_named_with_the_closest_names(fmus_built, tmp_path, 
     fmu = _derive(fmus_built, tmp_path, "lag", "lag_renamed", lambda r: variable(r, "u").set("name", "u_in"))
     assert main(["check", str(DEMO), "--swap", f"plant={fmu}"]) == 2
     cap = capsys.readouterr()
-    assert re.search(r"connection sat\.y -> plant\.u: lag_renamed\.fmu has no input 'u' .*closest inputs it has: u_in",
-                     cap.out)
-    assert "plant: new input u_in of lag_renamed.fmu is not connected" in cap.out
-    assert "swap is NOT safe (2 problems)" in cap.out
+    assert re.search(r"connection sat\.y -> plant\.u: lag_renamed\.fmu has no input 'u' .*the only Float64 continuous "
+                     r"input it has: u_in; map it with --map u=u_in", cap.out)
+    # The unconnected new input is what `check` says of a scenario written with that FMU: it
+    # keeps its start value (a note), not a second problem (issue 27: one rule in both places).
+    assert "plant: new input of lag_renamed.fmu not connected, it keeps its start value: u_in = 0" in cap.out
+    assert "swap is NOT safe (1 problem)" in cap.out
     assert "error: the swap is not safe" in cap.err
 
 

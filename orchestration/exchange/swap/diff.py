@@ -12,6 +12,7 @@ from typing import Any
 from orchestration.errors import closest
 from orchestration.fmi.describe import Interface, Variable
 from orchestration.master.checks import fixed_step_notes, step_attributes, whole_steps
+from orchestration.master.portmap import rename, unrename
 from orchestration.master.scenario import Scenario, split_ref
 from orchestration.master.structure import SystemStructure, choose_interface
 
@@ -77,8 +78,9 @@ def _references(scen: Scenario, name: str, overrides: dict[str, Any]) -> list[_R
         refs.append(_Ref(f"[components.{name}.parameters]", "parameter", pname))
     for key in overrides:
         r = split_ref(key)
-        if r and r[0] == name and r[1] not in comp.parameters:
-            refs.append(_Ref(f"--set {key}", "parameter", r[1]))
+        var = rename(r[1], comp.map) if r else ""   # --set takes the scenario's names, as [parameters] does
+        if r and r[0] == name and var not in comp.parameters:
+            refs.append(_Ref(f"--set {key}", "parameter", var))
     return refs
 
 
@@ -103,6 +105,16 @@ class _Swap:
     new_path: Path | None
     new_file: str                  # the replacement as messages name it
     diff: ComponentDiff
+    old_map: dict[str, str] = field(default_factory=dict)   # the scenario's names -> the current FMU's
+    new_map: dict[str, str] = field(default_factory=dict)   # the scenario's names -> the new FMU's (--map)
+
+    def tr(self, var: str) -> str:
+        """A name of the current FMU -> the new FMU's name for the same scenario port."""
+        return translate(var, self.old_map, self.new_map)
+
+    def back(self, var: str) -> str:
+        """A name of the new FMU -> the current FMU's name for the same scenario port."""
+        return translate(var, self.new_map, self.old_map)
 
     def prob(self, text: str) -> None:
         self.diff.problems.append(text)
@@ -111,9 +123,15 @@ class _Swap:
         self.diff.notes.append(text)
 
 
+def translate(var: str, from_map: dict[str, str], to_map: dict[str, str]) -> str:
+    """A port name through one FMU's map back to the scenario's name, then through another's."""
+    return rename(unrename(var, from_map), to_map)
+
+
 def diff_component(name: str, scen: Scenario, old: Interface | None, new: Interface, new_path: Path | None,
                    overrides: dict[str, Any], st_old: SystemStructure | None,
-                   peers: dict[str, Interface]) -> ComponentDiff:
+                   peers: dict[str, Interface], new_map: dict[str, str] | None = None,
+                   new_is_block: bool = False) -> ComponentDiff:
     """Compare the component's current interface with the replacement's, for this scenario.
 
     One check per concern, in the order the report lists them: what the FMU is, every use of
@@ -125,13 +143,13 @@ def diff_component(name: str, scen: Scenario, old: Interface | None, new: Interf
         old_src = old.source if old else "?"
     d = ComponentDiff(name, old_src, _label(new_path) if new_path else new.source)
     new_file = Path(new.source).name if new.fmi_version != "python" else new.source
-    sw = _Swap(name, scen, old, new, new_path, new_file, d)
+    sw = _Swap(name, scen, old, new, new_path, new_file, d, dict(scen.components[name].map), dict(new_map or {}))
     _check_model(sw)
     refs = _references(scen, name, overrides)
     referenced: dict[str, set[str]] = {"input": set(), "output": set(), "parameter": set()}
     for r in refs:
         _check_use(sw, r, peers, referenced)
-    _check_unconnected_inputs(sw, referenced)
+    _check_unconnected_inputs(sw, referenced, new_is_block)
     if old is not None:
         _check_unused_ports(sw, refs, referenced)
         _check_feedthrough(sw, st_old)
@@ -168,13 +186,14 @@ def _check_use(sw: _Swap, r: _Ref, peers: dict[str, Interface], referenced: dict
     """One use of the component: the port exists, has the causality and the size it had; then
     each element (type, unit, variability). Adds the port's elements to ``referenced``."""
     name, new_file = sw.name, sw.new_file
-    new_scal = sw.new.port(r.var)
+    target = sw.tr(r.var)
+    new_scal = sw.new.port(target)
     old_scal = sw.old.port(r.var) if sw.old is not None else None
     what = f"{r.where}: {name}.{r.var}"
     if new_scal is None:
-        close = closest(r.var, sw.new.port_names(r.causality), cutoff=0.0)   # always the nearest few
-        hint = f"; closest {r.causality}s it has: {', '.join(close)}" if close else f"; it has no {r.causality}s"
-        sw.prob(f"{r.where}: {new_file} has no {r.causality} {r.var!r} (used as {name}.{r.var}){hint}")
+        mapped = f" (mapped from {r.var!r})" if target != r.var else ""
+        sw.prob(f"{r.where}: {new_file} has no {r.causality} {target!r}{mapped} (used as {name}.{r.var})"
+                f"{_hint(sw, r, old_scal, peers)}")
         return
     referenced[r.causality].update(v.name for v in new_scal)
     bad = [v for v in new_scal if v.causality != r.causality]
@@ -195,6 +214,49 @@ def _check_use(sw: _Swap, r: _Ref, peers: dict[str, Interface], referenced: dict
     for k, nv in enumerate(new_scal):
         _check_element(sw, r, nv, old_scal[k] if old_scal is not None else None,
                        peer_scal[k] if peer_scal is not None else None)
+
+
+def _hint(sw: _Swap, r: _Ref, old_scal: list[Variable] | None, peers: dict[str, Interface]) -> str:
+    """The new FMU's ports that could stand for a missing one: those of the same causality
+    first, among them those of the same type, variability and size as the current port (or, the
+    current FMU unread, as the connected peer's), then the rest, each group by name; and how
+    to map one (the only Float64 continuous input is the obvious match for ``u``)."""
+    ports = sw.new.port_names(r.causality)
+    if not ports:
+        return f"; it has no {r.causality}s"
+    like = old_scal[0] if old_scal else None
+    size = len(old_scal) if old_scal else None
+    if like is None and r.peer is not None and r.peer[0] in peers:
+        peer = peers[r.peer[0]].port(r.peer[1])
+        like, size = (peer[0], len(peer)) if peer else (None, None)
+    alike = ports
+    if like is not None:
+        alike = [p for p in ports if _alike(sw.new.port(p) or [], like, size, r.causality)]
+    by_name = closest(r.var, alike, n=len(alike), cutoff=0.0)
+    rest = [p for p in closest(r.var, ports, n=len(ports), cutoff=0.0) if p not in by_name]
+    kind = f"{like.machine_type} {like.variability} " if like is not None else ""
+    if len(alike) == 1 and like is not None:
+        best: str | None = alike[0]
+        head = f"; the only {kind}{r.causality} it has: {best}"
+        if rest:
+            head += f" (other {r.causality}s: {_short(rest, 6)})"
+    else:
+        first = f" ({kind.strip()} first)" if by_name and like is not None and rest else ""
+        head = f"; closest {r.causality}s it has{first}: {_short((by_name + rest) if like is not None else rest, 6)}"
+        near = closest(r.var, alike, n=1)   # a name close enough to be the match (difflib's default ratio)
+        best = near[0] if near else None
+    how = (f"; map it with --map {r.var}={best} (in a scenario: map = {{{r.var} = \"{best}\"}} in "
+           f"[components.{sw.name}])") if best else ""
+    return head + how
+
+
+def _alike(scal: list[Variable], like: Variable, size: int | None, causality: str) -> bool:
+    """Same causality, type and (for inputs and outputs) variability, and the same size."""
+    if not scal or scal[0].causality != causality or scal[0].machine_type != like.machine_type:
+        return False
+    if causality != "parameter" and scal[0].variability != like.variability:
+        return False
+    return size is None or len(scal) == size
 
 
 def _check_element(sw: _Swap, r: _Ref, nv: Variable, ov: Variable | None, pv: Variable | None) -> None:
@@ -240,18 +302,30 @@ def _check_unit(sw: _Swap, r: _Ref, at: str, nv: Variable, ov: Variable | None, 
     return True
 
 
-def _check_unconnected_inputs(sw: _Swap, referenced: dict[str, set[str]]) -> None:
-    """Inputs of the new FMU the scenario neither connects nor sets: a problem."""
+def _check_unconnected_inputs(sw: _Swap, referenced: dict[str, set[str]], new_is_block: bool) -> None:
+    """Inputs of the new FMU the scenario neither connects nor sets, by the rule ``check`` applies
+    to a scenario's own components (master/structure.py): a problem for one of this project's
+    blocks and for an input without a start value, else a note (it keeps its start value, as FMI
+    and SSP mean); so a swap and the scenario written with the new FMU agree."""
     name, old = sw.name, sw.old
-    old_vars = old.variables if old is not None else {}
-    unconnected = [v.name for v in sw.new.of("input") if v.name not in referenced["input"]]
-    if unconnected:
-        added = [n for n in unconnected if n not in old_vars]
-        label = "new input" if added == unconnected and old is not None else "input"
-        many = len(unconnected) > 1
-        sw.prob(f"{name}: {label}{'s' if many else ''} {', '.join(unconnected)} of {sw.new_file} "
-                f"{'are' if many else 'is'} not connected; connect "
+    old_vars = {sw.tr(n) for n in old.variables} if old is not None else set()
+    unconnected = [v for v in sw.new.of("input") if v.name not in referenced["input"]]
+    refused = [v.name for v in unconnected if new_is_block or v.start is None]
+    if refused:
+        added = [n for n in refused if n not in old_vars]
+        label = "new input" if added == refused and old is not None else "input"
+        many = len(refused) > 1
+        why = "" if new_is_block else f" and {'have' if many else 'has'} no start value"
+        sw.prob(f"{name}: {label}{'s' if many else ''} {', '.join(refused)} of {sw.new_file} "
+                f"{'are' if many else 'is'} not connected{why}; connect "
                 f"{'them' if many else 'it'} or set a value in [components.{name}.inputs]")
+    kept = [v for v in unconnected if v.name not in refused]
+    if kept:
+        shown = ", ".join(f"{v.name} = {_fmt_value(v.start)}" for v in kept[:12]) + (
+            f", ... ({len(kept)} in all)" if len(kept) > 12 else "")
+        new = all(v.name not in old_vars for v in kept) and old is not None
+        sw.note(f"{name}: {'new ' if new else ''}input{'s' if len(kept) > 1 else ''} of {sw.new_file} not connected, "
+                f"{'they keep their' if len(kept) > 1 else 'it keeps its'} start value: {shown}")
 
 
 def _check_unused_ports(sw: _Swap, refs: list[_Ref], referenced: dict[str, set[str]]) -> None:
@@ -261,8 +335,8 @@ def _check_unused_ports(sw: _Swap, refs: list[_Ref], referenced: dict[str, set[s
     # Port level (x, not x[1]..x[n]), so a vector that changes size is not also "new" and "gone".
     used = {r.var for r in refs if r.causality == "output"}
     old_ports, new_ports = old.port_names("output"), new.port_names("output")
-    new_outs = [p for p in new_ports if p not in old_ports and p not in used]
-    gone_outs = [p for p in old_ports if p not in new_ports and p not in used]
+    new_outs = [p for p in new_ports if sw.back(p) not in old_ports and sw.back(p) not in used]
+    gone_outs = [p for p in old_ports if sw.tr(p) not in new_ports and p not in used]
     if new_outs:
         sw.note(f"{name}: new output{'s' if len(new_outs) > 1 else ''} {_short(new_outs)} (not used by the scenario)")
     if gone_outs:
@@ -271,7 +345,7 @@ def _check_unused_ports(sw: _Swap, refs: list[_Ref], referenced: dict[str, set[s
     for v in new.of("parameter"):
         if v.name in referenced["parameter"]:
             continue
-        ov = old.variables.get(v.name)
+        ov = old.variables.get(sw.back(v.name))
         if ov is None:
             sw.note(f"{name}: new parameter {v.name} (not set by the scenario: its default "
                     f"{_fmt_value(v.start) if v.start is not None else '(none)'} is used)")
@@ -282,7 +356,7 @@ def _check_unused_ports(sw: _Swap, refs: list[_Ref], referenced: dict[str, set[s
             sw.note(f"{name}: unit of parameter {v.name} changes from [{ov.unit}] to [{v.unit}] "
                     f"(the scenario does not set it)")
     set_ports = {r.var for r in refs if r.causality == "parameter"}
-    gone = [p for p in old.port_names("parameter") if new.port(p) is None and p not in set_ports]
+    gone = [p for p in old.port_names("parameter") if new.port(sw.tr(p)) is None and p not in set_ports]
     if gone:
         sw.note(f"{name}: parameter{'s' if len(gone) > 1 else ''} {_short(gone)} gone (not set by the scenario)")
 
@@ -296,10 +370,12 @@ def _check_feedthrough(sw: _Swap, st_old: SystemStructure | None) -> None:
     else:
         outs = [v.name for v in old.of("output")]
     for out in outs:
-        if out not in new.variables or new.variables[out].causality != "output":
+        new_out = sw.tr(out)
+        if new_out not in new.variables or new.variables[new_out].causality != "output":
             continue
-        od, nd = _deps(old, out), _deps(new, out)
+        od, nd = _deps(old, out), _deps(new, new_out)
         o_all, n_all = (_all_inputs(old) if od is None else od), (_all_inputs(new) if nd is None else nd)
+        o_all = {sw.tr(n) for n in o_all}   # in the new FMU's names
         added, removed = sorted(n_all - o_all), sorted(o_all - n_all)
         undeclared = (" (dependencies not declared by the new FMU: every input counts)"
                       if nd is None and od is not None else "")

@@ -27,9 +27,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
-from orchestration.exchange.swap.diff import ComponentDiff, _label, diff_component
+from orchestration.exchange.swap.diff import ComponentDiff, _label, diff_component, translate
 from orchestration.fmi.arrays import sized
 from orchestration.fmi.describe import DescribeError, Interface, from_block, read_fmu
 from orchestration.errors import ScenarioError
@@ -139,18 +139,27 @@ def _order(comps, phase_a) -> list[str]:
     return out
 
 
-def _loop_effect(st_old: SystemStructure, new_itfs: dict[str, Interface], report: SwapReport) -> None:
-    """Re-derive algebraic loops and the stepping order with the new FMUs' feedthrough."""
+def _loop_effect(st_old: SystemStructure, new_itfs: dict[str, Interface], report: SwapReport,
+                 maps: dict[str, tuple[dict[str, str], dict[str, str]]] | None = None) -> None:
+    """Re-derive algebraic loops and the stepping order with the new FMUs' feedthrough (``maps``:
+    a swapped component's (current, new) port maps: its names are the current FMU's here)."""
     comps = st_old.components
     swapped = {i for i, c in enumerate(comps) if c.name in new_itfs}
+    maps = maps or {}
 
     def deps(ci: int, out: str) -> tuple[str, ...]:
         cs = comps2[ci]
         itf = new_itfs[cs.name] if ci in swapped else cs.itf
+        old_map, new_map = maps.get(cs.name, ({}, {}))
+        if ci in swapped:
+            out = translate(out, old_map, new_map)
         if ci in swapped and (out not in itf.variables or itf.variables[out].causality != "output"):
-            itf = cs.itf   # the output is missing in the new FMU: reported per component already
+            itf, out = cs.itf, translate(out, new_map, old_map)   # missing in the new FMU: reported already
+            old_map, new_map = {}, {}
         d = itf.output_deps.get(out)
         names = [v.name for v in itf.of("input")] if d is None else list(d)
+        if ci in swapped:
+            names = [translate(n, new_map, old_map) for n in names]
         # Only inputs the scenario resolved can order anything; new unconnected inputs are problems.
         return tuple(n for n in names if n in cs.inputs)
 
@@ -182,9 +191,11 @@ def _loop_effect(st_old: SystemStructure, new_itfs: dict[str, Interface], report
 
 def swap_report(path: str | Path, swaps: dict[str, str], no_fmi: bool = False,
                 overrides: dict[str, Any] | None = None, fmu_dir: Path = FMU_DIR, *, stop: float | None = None,
-                algorithm: str | None = None, strict: bool = False) -> SwapReport:
+                algorithm: str | None = None, strict: bool = False, fmu_path: Sequence[str | Path] = (),
+                maps: dict[str, dict[str, str]] | None = None) -> SwapReport:
     """Diff every swapped component against its current interface, then check the swapped scenario.
-    ``stop``, ``algorithm`` and ``strict`` load both variants as ``check_scenario`` loads one.
+    ``stop``, ``algorithm``, ``strict`` and ``fmu_path`` load both variants as ``check_scenario``
+    loads one; ``maps`` (``--map``): a swapped component's FMU names for the scenario's port names.
 
     Raises :class:`ScenarioError` only when the scenario file itself cannot be read; everything
     the swap changes is in the returned report (``report.ok`` is False when it is unsafe).
@@ -194,18 +205,18 @@ def swap_report(path: str | Path, swaps: dict[str, str], no_fmi: bool = False,
     overrides = dict(overrides or {})
     report = SwapReport(str(path))
     problems: list[str] = []
-    loading: dict[str, Any] = {"stop": stop, "algorithm": algorithm, "strict": strict}
+    loading: dict[str, Any] = {"stop": stop, "algorithm": algorithm, "strict": strict, "fmu_path": fmu_path}
     scen = load_raw(path, problems, fmu_dir, **loading)
     if scen is None:
         raise ScenarioError(problems or ["incomplete scenario"], str(path))
     new_problems: list[str] = []
-    scen_new = load_raw(path, new_problems, fmu_dir, swaps=swaps, **loading)
+    scen_new = load_raw(path, new_problems, fmu_dir, swaps=swaps, maps=maps, **loading)
     for comp in swaps:
         if comp not in scen.components:
             report.problems.append(f"--swap {comp}=...: no component {comp!r}; components: {', '.join(scen.components)}")
 
     try:
-        st_old = check_loaded(scen, problems, path, no_fmi, overrides)
+        st_old = check_loaded(scen, problems, path, no_fmi, overrides, need_stop=False)
     except ScenarioError as exc:
         st_old = None
         report.notes.append(f"the scenario does not pass check without the swap either ({len(exc.problems)} "
@@ -238,17 +249,20 @@ def swap_report(path: str | Path, swaps: dict[str, str], no_fmi: bool = False,
         peers[comp] = new_itf
     for comp, new_itf in new_itfs.items():
         old_itf, old_src, problem = _interface(scen.components[comp], no_fmi)
-        d = diff_component(comp, scen, old_itf, new_itf, scen_new.components[comp].path, overrides, st_old, peers)
+        d = diff_component(comp, scen, old_itf, new_itf, scen_new.components[comp].path, overrides, st_old, peers,
+                           new_map=scen_new.components[comp].map,
+                           new_is_block=scen_new.components[comp].registry_name is not None)
         if old_itf is None:
             d.old_source = old_src
             d.notes.insert(0, f"{comp}: the current {old_src} cannot be read ({problem}); the new FMU is compared "
                               f"with the scenario only")
         report.diffs.append(d)
     if st_old is not None and new_itfs:
-        _loop_effect(st_old, new_itfs, report)
+        names = {c: (scen.components[c].map, scen_new.components[c].map) for c in new_itfs}
+        _loop_effect(st_old, new_itfs, report, names)
 
     try:
-        report.structure = check_loaded(scen_new, new_problems, path, no_fmi, overrides)
+        report.structure = check_loaded(scen_new, new_problems, path, no_fmi, overrides, need_stop=False)
     except ScenarioError as exc:
         report.check_problems = list(exc.problems)
     return report
