@@ -173,14 +173,17 @@ def _run_checked(args, st, scen_path: Path, out: Path) -> int:
             print(f"  loop: {res.loop_text}")
             print(f"  profile: {write_profile(res.profile, out / 'profile.csv')}")
     plot = None
-    if not args.no_plot and res.table.shape[0] > 1:
+    # Named as the CSV beside it: a folder's scenario file (OspSystemStructure.xml, an .ssd)
+    png = out / f"{res.structure.scenario.source.stem}.png"
+    if not args.no_plot and res.table.shape[0] >= 1:   # a failed run's rows too, even its first one alone
         try:
             from orchestration.reports.plots import plot_result
             ports = res.structure.scenario.plot if scen_path.suffix == ".toml" else None
-            # Named as the CSV beside it: a folder's scenario file (OspSystemStructure.xml, an .ssd)
-            plot = plot_result(res, out / f"{res.structure.scenario.source.stem}.png", ports=ports)
+            plot = plot_result(res, png, ports=ports)
         except Exception as exc:  # noqa: BLE001 - a plot failure must not turn a good run into a failure
             print(f"warning: plot not written: {exc}", file=sys.stderr)
+    if plot is None:
+        png.unlink(missing_ok=True)   # an earlier run's plot must not stand beside this run's results
     print(f"{scen_path}: {'OK' if res.ok else 'FAILED'} ({mode}) simulated {res.sim_time:g} s in "
           f"{res.wall_time:.2f} s wall (real-time factor {res.real_time_factor:.0f}; "
           f"{res.setup_time:.2f} s of it loading and instantiating)")

@@ -40,7 +40,8 @@ def plot_result(res, path: Path, max_panels: int = 12, ports: list[str] | None =
         idx = groups[name]
         for j, i in enumerate(idx):
             label = res.columns[i].split(".", 1)[1] if len(idx) > 1 else None
-            ax.plot(t, res.table[:, i], lw=1.0, label=label)
+            # A run that failed after a row or two: points, which a line of one point would not show.
+            ax.plot(t, res.table[:, i], lw=1.0, label=label, marker="o" if len(t) < 3 else None)
         units = sorted({res.units.get(res.columns[i], "") for i in idx} - {""})
         unit = ", ".join(units)
         ax.set_ylabel(f"{name}" + (f" [{unit}]" if unit else ""), fontsize=8)
