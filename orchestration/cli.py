@@ -73,9 +73,9 @@ def cmd_check(args) -> int:
         if problems:
             raise ScenarioError(problems, args.scenario)
     _t_stop, n_steps = horizon(st, args.stop)
-    steps = counted(n_steps, "step") if scen.timed else "no stop time"
+    steps = f"{counted(n_steps, 'step')} of {scen.step:g} s" if scen.timed else f"no stop time, step {scen.step:g} s"
     print(f"{args.scenario}: OK ({counted(len(st.components), 'component')}, "
-          f"{counted(len(scen.connections), 'connection')}, {steps} of {scen.step:g} s, {st.algorithm})")
+          f"{counted(len(scen.connections), 'connection')}, {steps}, {st.algorithm})")
     order = []
     for ci, kind, _names in st.phase_a:
         nm = st.components[ci].name

@@ -55,7 +55,7 @@ class Root:
 def env_folders(environ: dict[str, str] | None = None) -> list[Path]:
     """The folders of ``MARINE_FMU_PATH``; empty entries are skipped, as ``PATH``'s."""
     text = (os.environ if environ is None else environ).get(ENV, "")
-    return [Path(os.path.expanduser(p)).absolute() for p in text.split(os.pathsep) if p.strip()]
+    return [Path(os.path.abspath(os.path.expanduser(p))) for p in text.split(os.pathsep) if p.strip()]
 
 
 def listed_folders(raw: Any, scen_dir: Path, problems: list[str]) -> list[Path]:
@@ -70,9 +70,9 @@ def listed_folders(raw: Any, scen_dir: Path, problems: list[str]) -> list[Path]:
         folder = Path(os.path.expanduser(entry))
         folder = folder if folder.is_absolute() else scen_dir / folder
         if "\0" in entry or not folder.is_dir():
-            problems.append(f"fmu_path: {entry!r} is not a folder (it resolves to {folder.absolute()})")
+            problems.append(f"fmu_path: {entry!r} is not a folder (it resolves to {os.path.abspath(folder)})")
             continue
-        out.append(folder.absolute())
+        out.append(Path(os.path.abspath(folder)))
     return out
 
 
@@ -85,11 +85,11 @@ def command_line_problems(folders: Sequence[str | Path]) -> list[str]:
 def search_roots(scen_dir: Path, command_line: Sequence[str | Path], listed: Sequence[Path],
                  fmu_dir: Path, environ: dict[str, str] | None = None) -> list[Root]:
     """The search path of one scenario, in its order (see the module's docstring)."""
-    roots = [Root(scen_dir.absolute(), SCENARIO_FOLDER)]
-    roots += [Root(Path(f).absolute(), COMMAND_LINE) for f in command_line if Path(f).is_dir()]
+    roots = [Root(Path(os.path.abspath(scen_dir)), SCENARIO_FOLDER)]
+    roots += [Root(Path(os.path.abspath(f)), COMMAND_LINE) for f in command_line if Path(f).is_dir()]
     roots += [Root(f, SCENARIO_LIST) for f in listed]
     roots += [Root(f, ENV) for f in env_folders(environ) if f.is_dir()]
-    roots.append(Root(fmu_dir.absolute(), PROJECT_FMUS))
+    roots.append(Root(Path(os.path.abspath(fmu_dir)), PROJECT_FMUS))
     return roots
 
 

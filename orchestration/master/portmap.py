@@ -79,6 +79,22 @@ def parse_cli(items: list[str] | None, swapped: list[str], problems: list[str]) 
     return out
 
 
+def port_hint(comp: str, var: str, itf: Any, want: str) -> str:
+    """The "did you mean" of a connection end the FMU has no variable for: a port of the
+    causality the end needs first (an input for a ``to``), then any; where none is close by name
+    and the FMU has one port of that causality only, that one, with the map that renames it."""
+    from orchestration.errors import closest
+
+    ports = itf.port_names(want)
+    close = closest(var, ports) or closest(var, itf.port_names("output") + itf.port_names("input"))
+    if close:
+        return f" (did you mean {close[0]!r}?)"
+    if len(ports) == 1:
+        return (f" (its only {want} is {ports[0]!r}: for another FMU's names, map = {{{var} = \"{ports[0]}\"}} "
+                f"in [components.{comp}])")
+    return ""
+
+
 def _ref(ref: Any, maps: dict[str, dict[str, str]]) -> Any:
     """"comp.var" through comp's map (anything else unchanged: the parser reports it)."""
     if not isinstance(ref, str) or "." not in ref:
@@ -128,4 +144,4 @@ def apply_maps(data: dict, cli: dict[str, dict[str, str]], problems: list[str]) 
     return maps
 
 
-__all__ = ["apply_maps", "check_map", "parse_cli", "rename", "unrename"]
+__all__ = ["apply_maps", "check_map", "parse_cli", "port_hint", "rename", "unrename"]

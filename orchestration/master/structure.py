@@ -30,7 +30,7 @@ from orchestration.master.checks import (block_parameter_problems, fixed_step_no
                                          record_size_problems, stale_build_problem, state_problems,
                                          variable_step_problems)
 from orchestration.master.kinds import Algorithm, PlanOp, SourceKind, StepEntry
-from orchestration.master.portmap import rename
+from orchestration.master.portmap import port_hint, rename
 from orchestration.master.ordering import feedthrough, initial_operations, loop_problems, schedule
 from orchestration.master.recorded import avail as _avail
 from orchestration.master.recorded import plot_problems as _plot_problems
@@ -469,9 +469,8 @@ def _connection_end(scen: Scenario, comps: list[CompStructure], idx: dict[str, i
         if bad_index:
             problems.append(f"{where}: {cname}.{bad_index}")
             return None
-        close = closest(vname, cs.itf.port_names("output") + cs.itf.port_names("input"))
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        problems.append(f"{where}: {cname} has no variable {vname!r}{hint}; its {want}s: {_avail(avail)}")
+        problems.append(f"{where}: {cname} has no variable {vname!r}{port_hint(cname, vname, cs.itf, want)}; "
+                        f"its {want}s: {_avail(avail)}")
         return None
     bad = [v for v in scal if v.causality != want]
     if bad:

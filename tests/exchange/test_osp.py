@@ -213,6 +213,23 @@ def test_stop_comes_from_the_command_line_when_the_configuration_has_none(osp_di
     assert res.ok and res.time[-1] == pytest.approx(0.5)
 
 
+def test_check_of_a_configuration_without_a_stop_time_passes_with_a_note(osp_dir, tmp_path, capsys):
+    """Checking needs no stop time (issue 27): `check` notes it and passes; `run` requires --stop."""
+    from .osp_system import system_structure
+
+    cfg = _copy(osp_dir, tmp_path / "noend")
+    cfg.write_text(system_structure(end=None))
+    assert main(["check", str(cfg)]) == 0, capsys.readouterr().err
+    out = capsys.readouterr().out
+    assert "OK (" in out and "no stop time, step 0.01 s" in out
+    assert ("note: OspSystemStructure.xml: no stop time: expected --stop T (the configuration has no <EndTime>) "
+            "(`check` needs none; `run` does)") in out
+    assert main(["run", str(cfg), "--out", str(tmp_path / "out"), "-q", "--no-plot"]) == 2
+    err = capsys.readouterr().err
+    assert "no stop time: expected --stop T" in err and "Traceback" not in err
+    assert main(["run", str(cfg), "--stop", "0.5", "--out", str(tmp_path / "out"), "-q", "--no-plot"]) == 0
+
+
 def test_a_simulator_step_that_is_not_a_multiple_is_refused(osp_dir, tmp_path):
     from .osp_system import system_structure
 
