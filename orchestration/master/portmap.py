@@ -89,7 +89,7 @@ def port_hint(comp: str, var: str, itf: Any, want: str) -> str:
     close = closest(var, ports) or closest(var, itf.port_names("output") + itf.port_names("input"))
     if close:
         return f" (did you mean {close[0]!r}?)"
-    if len(ports) == 1:
+    if len(ports) == 1 and _NAME.match(var):   # a name, not an element of one ("y[2]" of a scalar y)
         return (f" (its only {want} is {ports[0]!r}: for another FMU's names, map = {{{var} = \"{ports[0]}\"}} "
                 f"in [components.{comp}])")
     return ""
