@@ -14,7 +14,7 @@ from typing import Any
 from orchestration.exchange.fmu_export.subsystem import ExportError, Subsystem, plan
 from orchestration.exchange.fmu_export.subsystem_build import build
 from orchestration.exchange.fmu_export.subsystem_master import build_master
-from orchestration.exchange.fmu_export.subsystem_scenario import fmu_reference, write_scenario
+from orchestration.exchange.fmu_export.subsystem_scenario import write_scenario
 from orchestration.files import same_file, same_file_problem
 from orchestration.master.api import check_scenario, output_dir_problems
 
@@ -60,9 +60,6 @@ def _target_problems(out: Path, write: Path | None, name: str, sub: Subsystem | 
                             f"folder")
         if write.suffix != ".toml":
             problems.append(f"--write-scenario {write}: expected a .toml file name")
-        elif fmu_reference(out, write) is None:
-            problems.append(f"--write-scenario {write}: the FMU {out} must lie in the new scenario's folder (or "
-                            f"below it) or inside the project, where the master looks for a scenario's FMUs")
         if sub is not None and name in [c.name for c in sub.structure.components if c.name not in sub.members]:
             problems.append(f"--write-scenario: the subsystem's component would be called {name!r} after the "
                             f"FMU, but the scenario already has a component of that name; choose another file name")

@@ -26,12 +26,13 @@ def _rename(ref: str, members: set[str], name: str) -> str:
     return f"{name}.{ref.strip()}" if parts and parts[0] in members else ref
 
 
-def fmu_reference(fmu: Path, new_scenario: Path) -> str | None:
-    """How the new scenario names the FMU (a path relative to its folder), or None if the master
-    would refuse it there (outside the project and the scenario's folder)."""
+def fmu_reference(fmu: Path, new_scenario: Path) -> str:
+    """How the new scenario names the FMU: a path relative to its folder where the FMU is in it
+    or in the project (the pair moves together), else its absolute path (a scenario may name an
+    FMU anywhere: master/fmupath.py)."""
     fmu, folder = fmu.resolve(), new_scenario.resolve().parent
     if not any(r == fmu.parent or r in fmu.parents for r in (folder, PROJECT.resolve())):
-        return None
+        return str(fmu)
     return os.path.relpath(fmu, folder)
 
 
@@ -83,9 +84,6 @@ def write_scenario(sub: Subsystem, fmu: Path, new_scenario: Path, name: str,
     if data is None:
         raise ValueError(f"{source}: {problems[0] if problems else 'cannot be read'}")
     ref = fmu_reference(fmu, new_scenario)
-    if ref is None:
-        raise ValueError(f"--write-scenario {new_scenario}: the FMU {fmu} must lie in the new scenario's folder "
-                         f"(or below it) or inside the project for the scenario to use it")
     _carry_paths(data.get("components", {}), source.parent, new_scenario.parent)
     new = rewired(data, sub, name, ref, overrides)
     head = (f"# Written by `python -m orchestration export-fmu` from {source.name}: components "
