@@ -35,19 +35,20 @@ def unrename(var: str, mapping: dict[str, str]) -> str:
 
 
 def check_map(raw: Any, where: str, problems: list[str]) -> dict[str, str]:
-    """A map table ``{old = "new", ...}``: names to names, no target twice."""
+    """A map table ``{old = "new", ...}`` (``where``: "[components.NAME].map" or "--map NAME"):
+    names to names, no target twice."""
     if raw is None:
         return {}
     if not isinstance(raw, dict):
-        problems.append(f"{where}.map: expected a table of port names, old = \"new\", got {raw!r}")
+        problems.append(f"{where}: expected a table of port names, old = \"new\", got {raw!r}")
         return {}
     out: dict[str, str] = {}
     for k, v in raw.items():
         if not isinstance(v, str) or not _NAME.match(v) or not _NAME.match(k):
-            problems.append(f"{where}.map.{k}: expected the name of one of the FMU's ports, got {v!r}")
+            problems.append(f"{where}: {k} = {v!r}: expected a port name = the name of one of the FMU's ports")
             continue
         if v in out.values():
-            problems.append(f"{where}.map: {v!r} is the target of two names ({next(a for a, b in out.items() if b == v)} "
+            problems.append(f"{where}: {v!r} is the target of two names ({next(a for a, b in out.items() if b == v)} "
                             f"and {k}): expected one scenario name per FMU port")
             continue
         out[k] = v
@@ -59,7 +60,7 @@ def parse_cli(items: list[str] | None, swapped: list[str], problems: list[str]) 
     map belongs to the one ``--swap``; with several swaps each ``--map`` names its component."""
     out: dict[str, dict[str, str]] = {}
     for item in items or []:
-        comp, _, pairs = item.rpartition(":") if ":" in item.split("=", 1)[0] else ("", "", item)
+        comp, _, pairs = item.partition(":") if ":" in item.split("=", 1)[0] else ("", "", item)
         if not comp:
             if len(swapped) != 1:
                 problems.append(f"--map {item}: expected COMP:old=new with {len(swapped)} --swap options "
@@ -120,7 +121,7 @@ def apply_maps(data: dict, cli: dict[str, dict[str, str]], problems: list[str]) 
             continue
         raw = c.pop("map", None)
         m = check_map(cli[name], f"--map {name}", problems) if name in cli else \
-            check_map(raw, f"[components.{name}]", problems)
+            check_map(raw, f"[components.{name}].map", problems)
         if m:
             maps[name] = m
     for name, m in maps.items():

@@ -305,6 +305,15 @@ def test_a_map_target_the_fmu_does_not_have_is_named_with_the_closest(home, caps
             "(did you mean 'Float64_continuous_input'?)") in err
 
 
+def test_a_map_that_is_not_names_to_names_is_refused(home, capsys):
+    work, _lib = home
+    scen = _gain_loop(work, {"fmu": "gain", "map": {"u": 3, "y": "out", "k": "out"}})
+    assert main(["check", str(scen)]) == 2
+    err = capsys.readouterr().err
+    assert "[components.ctrl].map: u = 3: expected a port name = the name of one of the FMU's ports" in err
+    assert "[components.ctrl].map: 'out' is the target of two names (y and k)" in err
+
+
 def test_a_map_without_a_swap_or_with_two_is_a_usage_error(home, capsys):
     work, lib = home
     scen = _gain_loop(work)
