@@ -374,3 +374,26 @@ def test_a_run_that_fails_on_nan_writes_its_plot(home, capsys, t_fail):
     # --no-plot: no earlier run's plot is left beside these results.
     assert main(["run", str(scen), "--out", str(out), "-q", "--no-plot"]) == 1
     assert not (out / "nan.png").exists()
+
+
+def test_a_new_users_session_in_a_subprocess(home):
+    """The whole session as a shell runs it (the supervised `python -m orchestration`): a team
+    library on MARINE_FMU_PATH, a scenario naming its FMU relatively, results beside it."""
+    import os
+    import subprocess
+    import sys
+
+    work, lib = home
+    scen = write(work, lag_step(stop=0.5, step=0.01, start=0.0, fmu="teamlag.fmu"), "session.toml")
+    env = dict(os.environ, **{ENV: str(lib)})
+    run = [sys.executable, "-m", "orchestration"]
+    check = subprocess.run(run + ["check", scen.name], cwd=work, env=env, capture_output=True, text=True, timeout=120)
+    assert check.returncode == 0, check.stderr
+    assert f"plant: {lib / 'teamlag.fmu'} ({ENV})" in check.stdout
+    done = subprocess.run(run + ["run", scen.name, "-q"], cwd=work, env=env, capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr
+    out = work / "results" / "session"
+    assert f"results: {out / 'session.csv'}" in done.stdout and (out / "session.png").is_file()
+    cols, data = read_csv(out / "session.csv")
+    np.testing.assert_allclose(data[:, cols.index("plant.y")], _lag_response(data[:, 0]), rtol=0, atol=EXACT)
