@@ -332,7 +332,18 @@ def test_the_command_line_builds_or_says_why_not(fmus_built, tmp_path, capsys):
                  "--write-scenario", "/elsewhere/new.toml"]) == 2
     err = capsys.readouterr().err
     assert "expected the name of the .fmu file to write, ending in .fmu" in err
-    assert "--write-scenario /elsewhere/new.toml: the FMU" in err
+
+
+def test_a_written_scenario_elsewhere_names_the_fmu_by_its_absolute_path(fmus_built, tmp_path, capsys):
+    """A scenario may name an FMU anywhere (issue 27): a new scenario in a folder that holds
+    neither the FMU nor the project names it by its absolute path, and checks."""
+    scen = _demo(tmp_path)
+    fmu, elsewhere = tmp_path / "lib" / "plant_sub.fmu", tmp_path / "elsewhere" / "new.toml"
+    fmu.parent.mkdir()
+    assert main(["export-fmu", str(scen), str(fmu), "--components", "plant", "--write-scenario", str(elsewhere)]) == 0
+    assert f'fmu = "{fmu.resolve()}"' in elsewhere.read_text()
+    capsys.readouterr()
+    assert main(["check", str(elsewhere)]) == 0, capsys.readouterr().err
 
 
 def test_a_transformed_or_string_connection_between_members_is_refused(fmus_built, tmp_path):
