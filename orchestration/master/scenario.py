@@ -31,6 +31,7 @@ from orchestration.fmi.channel import parse_isolation
 from orchestration.fmi.describe import INTERFACES, InterfaceKind
 from orchestration.master.fmupath import (WORKING_DIR, Root, command_line_problems, found_where, listed_folders,
                                           names_a_file, resolve_fmu, search_roots)
+from orchestration.master.coupling import COUPLING_KEYS, Coupling, extrapolation_order, parse_coupling
 from orchestration.master.kinds import ALGORITHMS, Algorithm
 from orchestration.master.portmap import apply_maps
 from orchestration.master.toml_read import read_toml
@@ -45,11 +46,11 @@ _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _REF = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z_][A-Za-z0-9_.]*(\[\s*[0-9]+(\s*,\s*[0-9]+)*\s*\])?)$")
 
 TOP_KEYS = ("simulation", "components", "connections", "output", "title", "description", "fmu_path")
-SIM_KEYS = ("start", "stop", "step", "algorithm", "needs_state")
+SIM_KEYS = ("start", "stop", "step", "algorithm", "needs_state") + COUPLING_KEYS
 COMP_KEYS = ("fmu", "step_multiple", "parameters", "inputs", "description", "needs_state",
              "interface", "solver", "tolerance", "max_step", "max_events", "feedthrough", "isolation", "map")
 SOLVER_KEYS = ("solver", "tolerance", "max_step", "max_events")   # how a model-exchange component is integrated
-CONN_KEYS = ("from", "to", "delay", "initial", "factor", "offset", "map")
+CONN_KEYS = ("from", "to", "delay", "initial", "factor", "offset", "map", "extrapolation")
 OUT_KEYS = ("variables", "interval", "plot")
 
 
@@ -81,6 +82,7 @@ class Connection:
     delay: int = 0
     initial: Any = None
     transform: dict[str, Any] | None = None   # {"factor", "offset"} or {"map"}: see master/transforms.py
+    extrapolation: int | None = None          # Jacobi: its input's extrapolation order (None: [simulation]'s)
 
 
 @dataclass
@@ -103,6 +105,7 @@ class Scenario:
     # but nothing that counts steps is, and the scenario never runs (stop and step are stand-ins).
     timed: bool = True
     stop_note: str = ""           # why there is no stop time (an OSP configuration without <EndTime>)
+    coupling: Coupling = field(default_factory=Coupling)   # [simulation]'s loop, retry, extrapolation keys
 
     def state_needed(self, name: str) -> str | None:
         """Where the scenario declares that component ``name`` needs state save/restore, or None."""
@@ -200,7 +203,7 @@ def parse(data: dict, source: Path, problems: list[str], fmu_dir: Path = FMU_DIR
     stop = sim.stop if timed else sim.start + step
     return Scenario(source, sim.start, stop, step, sim.algorithm, comps, conns, out.variables,
                     out.interval, str(data.get("title", "")), needs_state=sim.needs_state, plot=out.plot,
-                    timed=timed)
+                    timed=timed, coupling=sim.coupling)
 
 
 @dataclass
@@ -211,6 +214,7 @@ class _Simulation:
     step: float | None = None
     algorithm: Algorithm = "gauss-seidel"
     needs_state: bool = False
+    coupling: Coupling = field(default_factory=Coupling)
 
 
 def _parse_simulation(sim: Any, problems: list[str]) -> _Simulation:
@@ -248,6 +252,7 @@ def _parse_simulation(sim: Any, problems: list[str]) -> _Simulation:
         if out.algorithm not in ALGORITHMS:
             problems.append(f"[simulation].algorithm: expected one of {ALGORITHMS}, got {out.algorithm!r}")
     out.needs_state = _flag(sim, "[simulation]", problems)
+    out.coupling = parse_coupling(sim, problems)
     return out
 
 
@@ -420,7 +425,8 @@ def _parse_connection(i: int, c: Any, problems: list[str]) -> Connection | None:
     if c.get("initial") is not None and delay == 0:
         problems.append(f"{where}: 'initial' only applies to a delayed connection (delay = 1)")
     transform = parse_spec(c, where, problems)
-    return Connection(src.strip(), dst.strip(), delay, initial, transform) if ok else None
+    order = extrapolation_order(c, where, problems, 0) if "extrapolation" in c else None
+    return Connection(src.strip(), dst.strip(), delay, initial, transform, order) if ok else None
 
 
 @dataclass
