@@ -45,7 +45,7 @@ from orchestration.master.values import loop_value as _loop_value
 from orchestration.master.values import model_exchange_strings as _model_exchange_strings
 from orchestration.master.values import not_exchanged as _not_exchanged
 from orchestration.master.values import parameter_value as _parameter_value
-from orchestration.master.values import type_name as _type_name
+from orchestration.master.values import show as _show, type_name as _type_name
 
 
 _INDEX = re.compile(r"\[[0-9]+\]$")
@@ -593,11 +593,3 @@ def _keep_start_values(cs: CompStructure, missing: list[str], problems: list[str
         notes.append(f"{cs.name}: input{'s' if len(kept) > 1 else ''} of {fmu} not connected, "
                      f"{'they keep their' if len(kept) > 1 else 'it keeps its'} start value: {_avail(shown)}")
 
-
-def _show(value: Any) -> str:
-    """A start value as a scenario would write it."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return repr(value)
-    return f"{value:g}" if isinstance(value, float) else str(value)

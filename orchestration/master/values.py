@@ -71,3 +71,12 @@ def loop_value(itf: Interface, var: Variable, v: Any) -> tuple[Any, str | None]:
     if problem is None and var.machine_type in INT_RANGES and abs(x) > _EXACT:
         problem = f"{var.name} is {type_name(var)}, got {v!r}; expected a value within +-2^53 (exact in the master's value array)"
     return (float(x) if problem is None and var.machine_type in FLOATS else x), problem
+
+
+def show(value: Any) -> str:
+    """A start value as a scenario would write it."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return repr(value)
+    return f"{value:g}" if isinstance(value, float) else str(value)

@@ -241,8 +241,8 @@ def _hint(sw: _Swap, r: _Ref, old_scal: list[Variable] | None, peers: dict[str, 
         if rest:
             head += f" (other {r.causality}s: {_short(rest, 6)})"
     else:
-        first = f" ({kind.strip()} first)" if by_name and like is not None and rest else ""
-        head = f"; closest {r.causality}s it has{first}: {_short((by_name + rest) if like is not None else rest, 6)}"
+        first = f" (the {kind.strip()} ones first)" if by_name and like is not None and rest else ""
+        head = f"; closest {r.causality}s it has: {_short((by_name + rest) if like is not None else rest, 6)}{first}"
         near = closest(r.var, alike, n=1)   # a name close enough to be the match (difflib's default ratio)
         best = near[0] if near else None
     how = (f"; map it with --map {r.var}={best} (in a scenario: map = {{{r.var} = \"{best}\"}} in "
