@@ -26,22 +26,28 @@ ISOLATE = ("group", "each")   # check_scenario's isolate: one helper for the run
 def check_scenario(path: str | Path, no_fmi: bool = False, overrides: dict[str, Any] | None = None,
                    swaps: dict[str, str] | None = None, fmu_dir: Path = FMU_DIR, *, stop: float | None = None,
                    algorithm: str | None = None, strict: bool = False,
-                   isolate: bool | str = False, record: list[str] | None = None) -> SystemStructure:
+                   isolate: bool | str = False, record: list[str] | None = None,
+                   fmu_path: Sequence[str | Path] = (), maps: dict[str, dict[str, str]] | None = None,
+                   need_stop: bool = True) -> SystemStructure:
     """Load and resolve a scenario; raises :class:`ScenarioError` listing *every* problem.
     ``stop`` is the stop time of a configuration without one (OSP), ``algorithm`` replaces the
     file's, ``strict`` refuses an FMU whose model description does not conform (see
     ``scenario.load_raw``). ``isolate``: True or "group" (``--isolate``) runs every FMU and the
     tick loop in one helper process; "each" runs every FMU in a helper process of its own
     (``isolation = "process"`` on every component); see docs/master.md, "Isolation".
-    ``record``: ``"comp.var"`` recorded besides the file's ``[output].variables`` (``--record``)."""
+    ``record``: ``"comp.var"`` recorded besides the file's ``[output].variables`` (``--record``);
+    ``fmu_path``: more folders to find FMUs in (``--fmu-path``, master/fmupath.py); ``maps``:
+    a swapped component's port names (``--map``, master/portmap.py); ``need_stop=False``
+    (``check``): a configuration without a stop time is not a problem (``run`` needs one)."""
     problems: list[str] = []
     how = "group" if isolate is True else isolate
     if how and how not in ISOLATE:
         raise UsageError(f"isolate: expected True, False, 'group' or 'each', got {isolate!r}")
-    scen = load_raw(path, problems, fmu_dir, swaps=swaps, stop=stop, algorithm=algorithm, strict=strict)
+    scen = load_raw(path, problems, fmu_dir, swaps=swaps, stop=stop, algorithm=algorithm, strict=strict,
+                    fmu_path=fmu_path, maps=maps)
     if scen is not None and record:
         scen.record = record_refs(record, problems)
-    st = check_loaded(scen, problems, path, no_fmi, overrides)
+    st = check_loaded(scen, problems, path, no_fmi, overrides, need_stop=need_stop)
     if how:
         problems = isolate_all(st, str(how))
         if problems:
@@ -59,12 +65,14 @@ def record_refs(refs: list[str], problems: list[str]) -> list[str]:
 
 
 def check_loaded(scen: Scenario | None, problems: list[str], path: str | Path, no_fmi: bool = False,
-                 overrides: dict[str, Any] | None = None) -> SystemStructure:
+                 overrides: dict[str, Any] | None = None, *, need_stop: bool = True) -> SystemStructure:
     """Resolve a scenario already read by ``load_raw`` (with the problems it found), so a caller
     that needs the Scenario too (the swap report) reads the file once per variant."""
     problems = list(problems)
     if scen is None:
         raise ScenarioError(problems or ["incomplete scenario"], str(path))
+    if need_stop and scen.stop_note:
+        problems.append(scen.stop_note)
     if scen.blocks and not no_fmi:    # the user's blocks (docs/user-blocks.md), built where the scenario looks
         from orchestration.master.userblocks import build_scenario_blocks
         build_scenario_blocks(scen, problems)
@@ -82,17 +90,19 @@ def run_scenario(path: str | Path, no_fmi: bool = False, stop: float | None = No
                  timeout: float | None = None, algorithm: str | None = None, strict: bool = False,
                  timeout_from: float | None = None, isolate: bool | str = False,
                  log: str = DEFAULT_LEVEL, record: list[str] | None = None,
-                 formats: Sequence[str] | None = None) -> RunResult:
+                 formats: Sequence[str] | None = None, fmu_path: Sequence[str | Path] = (),
+                 maps: dict[str, dict[str, str]] | None = None) -> RunResult:
     """Check, then run a scenario. Raises ScenarioError on bad input; a simulation failure is
     returned as ``RunResult.ok == False`` with ``RunResult.error`` (results up to it are kept).
     ``log``: what the FMUs' log messages print on stderr, ``error``, ``warning`` (the default),
     ``info`` or ``debug`` (every message, every log category enabled); see docs/master.md.
     ``formats``: the files written into ``out_dir``, from ``csv``, ``npz``, ``mat``, ``h5``
-    (default csv and npz; master/resultfiles.py)."""
+    (default csv and npz; master/resultfiles.py);
+    ``fmu_path`` and ``maps`` as :func:`check_scenario`'s."""
     check_level(log)
     formats = parse_formats(formats)
     st = check_scenario(path, no_fmi, overrides, swaps, fmu_dir, stop=stop, algorithm=algorithm, strict=strict,
-                        isolate=isolate, record=record)
+                        isolate=isolate, record=record, fmu_path=fmu_path, maps=maps)
     return run_structure(st, stop, out_dir, progress, profile, timeout, timeout_from=timeout_from, log=log,
                          formats=formats)
 
@@ -109,6 +119,8 @@ def run_structure(st: SystemStructure, stop: float | None = None, out_dir: str |
         raise UsageError(f"--timeout: expected a positive number of seconds, got {timeout!r}")
     check_level(log)
     formats = parse_formats(formats)
+    if not st.scenario.timed:   # a structure checked without a stop time (an OSP configuration, `check`)
+        raise ScenarioError([st.scenario.stop_note or "no stop time: expected --stop T"], str(st.scenario.source))
     problems = stop_problems(st, stop) if stop is not None else []
     if out_dir is not None:
         problems += output_dir_problems(Path(out_dir), "--out") or run_output_problems(Path(out_dir), st)

@@ -30,6 +30,7 @@ from orchestration.master.checks import (apply_block_declarations, block_paramet
                                          record_size_problems, stale_build_problem, state_problems,
                                          unused_input_problems, variable_step_problems)
 from orchestration.master.kinds import Algorithm, PlanOp, SourceKind, StepEntry
+from orchestration.master.portmap import port_hint, rename
 from orchestration.master.loops import LoopPlan, coupling_schedule
 from orchestration.master.ordering import feedthrough
 from orchestration.master.recorded import avail as _avail
@@ -44,7 +45,7 @@ from orchestration.master.values import loop_value as _loop_value
 from orchestration.master.values import model_exchange_strings as _model_exchange_strings
 from orchestration.master.values import not_exchanged as _not_exchanged
 from orchestration.master.values import parameter_value as _parameter_value
-from orchestration.master.values import type_name as _type_name
+from orchestration.master.values import show as _show, type_name as _type_name
 
 
 _INDEX = re.compile(r"\[[0-9]+\]$")
@@ -151,7 +152,8 @@ def load_interfaces(scen: Scenario, no_fmi: bool, problems: list[str], fmus_too:
             continue
         if not c.path.exists():   # a folder is read_fmu's to name
             hint = " (run `make fmus` to build the project's FMUs)" if c.registry_name else ""
-            problems.append(f"{where}: FMU file {c.path} does not exist{hint}")
+            problems.append(f"{where}: FMU file {c.fmu!r} not found; looked in: {c.looked}" if c.looked else
+                            f"{where}: FMU file {c.path} does not exist{hint}")
             continue
         try:
             itf = read_fmu(c.path)
@@ -291,7 +293,7 @@ def _parameter_settings(scen: Scenario, overrides: dict[str, Any], problems: lis
             problems.append(f"--set {key}: expected 'component.parameter' with a component of this scenario "
                             f"({_avail(names)})")
             continue
-        settings[ref[0]][ref[1]] = value
+        settings[ref[0]][rename(ref[1], scen.components[ref[0]].map)] = value   # --set follows the port map
     return settings
 
 
@@ -476,9 +478,8 @@ def _connection_end(scen: Scenario, comps: list[CompStructure], idx: dict[str, i
         if bad_index:
             problems.append(f"{where}: {cname}.{bad_index}")
             return None
-        close = closest(vname, cs.itf.port_names("output") + cs.itf.port_names("input"))
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        problems.append(f"{where}: {cname} has no variable {vname!r}{hint}; its {want}s: {_avail(avail)}")
+        problems.append(f"{where}: {cname} has no variable {vname!r}{port_hint(cname, vname, cs.itf, want)}; "
+                        f"its {want}s: {_avail(avail)}")
         return None
     bad = [v for v in scal if v.causality != want]
     if bad:
@@ -594,11 +595,3 @@ def _keep_start_values(cs: CompStructure, missing: list[str], problems: list[str
         notes.append(f"{cs.name}: input{'s' if len(kept) > 1 else ''} of {fmu} not connected, "
                      f"{'they keep their' if len(kept) > 1 else 'it keeps its'} start value: {_avail(shown)}")
 
-
-def _show(value: Any) -> str:
-    """A start value as a scenario would write it."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return repr(value)
-    return f"{value:g}" if isinstance(value, float) else str(value)

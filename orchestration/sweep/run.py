@@ -8,6 +8,7 @@ message and does not stop the others; ``retry_failed`` runs them again.
 """
 from __future__ import annotations
 
+import json
 import os
 import signal
 import sys
@@ -19,10 +20,11 @@ from typing import Any, Sequence
 
 from orchestration.errors import EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, UsageError, counted
 from orchestration.fmi.logs import check_level
-from orchestration.files import folder_lock
+from orchestration.files import folder_lock, write_text
 from orchestration.master.api import output_dir_problems
+from orchestration.master.owner import SWEEP_OWNER, clear_other, default_out, identity, owner_problem
 from orchestration.master.resultfiles import parse_formats
-from orchestration.paths import FMU_DIR, PROJECT
+from orchestration.paths import FMU_DIR
 from orchestration.sweep.dispatch import run_on_dask, run_request, run_serially
 from orchestration.sweep.load import load_sweep
 from orchestration.sweep.plots import plot_sweep
@@ -63,7 +65,7 @@ def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | Non
               out_dir: str | Path | None = None, progress: bool | None = None, limit: int | None = None,
               retry_failed: bool = False, plots: bool = True, fmu_dir: Path = FMU_DIR,
               sweep: Sweep | None = None, isolate: bool = False, log: str = "warning",
-              formats: Sequence[str] | str = ("npz",)) -> SweepResult:
+              formats: Sequence[str] | str = ("npz",), overwrite: bool = False) -> SweepResult:
     """Run (or resume) a sweep. Raises :class:`SweepError` for a bad sweep file before anything runs.
 
     Parameters
@@ -77,17 +79,24 @@ def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | Non
     log : the FMUs' log messages each run prints on stderr (``--log``, see docs/master.md).
     formats : each run's table is ``runs/<key>.npz`` and also, for each other format named
         (``csv``, ``mat``, ``h5``; ``sweep --format``), ``runs/<key>.<format>``.
+    overwrite : replace another sweep's results in ``out_dir`` (else refused: master/owner.py).
     """
     sw = sweep if sweep is not None else load_sweep(path, fmu_dir)
     _check_usage(workers, scheduler, limit)
     check_level(log)
     formats = parse_formats(formats)
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
-    out = Path(out_dir) if out_dir is not None else PROJECT / "results" / "sweeps" / sw.source.stem
+    out = Path(out_dir) if out_dir is not None else default_out(sw.source, "sweeps")
     problems = output_dir_problems(out, "--out") or _layout_problems(out)   # creates the folder; before any runner
     if problems:
         raise UsageError("; ".join(problems))
     with folder_lock(out):   # one sweep per results folder at a time: two would write one index
+        owned = owner_problem(out, sw.source, sweep=True)
+        if owned and not overwrite:
+            raise UsageError(owned)
+        if owned:
+            clear_other(out, sw.source, sweep=True)
+        write_text(out / SWEEP_OWNER, json.dumps(identity(sw.source, "sweep"), indent=2) + "\n")
         return _sweep_into(out, sw, scheduler, n_workers, progress, limit, retry_failed, plots, isolate, log,
                            formats)
 
@@ -255,7 +264,7 @@ def cmd_sweep(args) -> int:
         res = run_sweep(sw.source, workers=args.workers, scheduler=args.scheduler, out_dir=args.out,
                         progress=False if args.quiet else None, limit=args.limit, retry_failed=args.retry_failed,
                         plots=not args.no_plot, sweep=sw, isolate=getattr(args, "isolate", False), log=args.log,
-                        formats=getattr(args, "formats", "npz"))
+                        formats=getattr(args, "formats", "npz"), overwrite=getattr(args, "overwrite", False))
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
