@@ -25,7 +25,7 @@ import sys
 import time as _time
 from math import gcd
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -41,7 +41,6 @@ from orchestration.master.initialisation import initialise
 from orchestration.master.kinds import LoopKind
 from orchestration.master.extrapolate import Extrapolation
 from orchestration.master.layout import ValueLayout
-from orchestration.master.owner import identity
 from orchestration.master import couplingrun
 from orchestration.master.loopexec import LoopStats
 from orchestration.master.retry import Retrier, span_retry
@@ -51,6 +50,7 @@ from orchestration.master.profiling import Profiler
 from orchestration.master.recorded import block_get
 from orchestration.master.recorder import Recorder, write_json
 from orchestration.master.result import RunResult
+from orchestration.master.runinfo import run_info
 from orchestration.master.resultfiles import DEFAULT_FORMATS, parse_formats, write_end_files
 from orchestration.master.scenario import tick_count
 from orchestration.master.spans import (Context, last_tick, record, span as span_single, span_multirate, unpacked,
@@ -547,37 +547,8 @@ def _execute(st: SystemStructure, out_dir: Path | None, progress: bool | None, t
         res.files = ({"csv": rec.csv_path} if rec.csv_path is not None else {}) | write_end_files(
             out_dir, scen.source.stem, formats, res.columns, res.units, res.table, end.error is None)
         res.npz_path = res.files.get("npz")
-        write_json(out_dir / "run.json", _run_info(res, st, t_stop))
+        write_json(out_dir / "run.json", run_info(res, st, t_stop))
     return res
-
-
-def _run_info(res: RunResult, st: SystemStructure, t_stop: float) -> dict:
-    """What run.json says about a run."""
-    scen, error = st.scenario, res.error
-    info: dict[str, Any] = {**identity(scen.source), "mode": "no-fmi" if st.no_fmi else "fmu", "ok": res.ok,
-            "error": None if error is None else {"component": error.component, "time": error.time,
-                                                 "variable": error.variable, "message": error.message},
-            "start": scen.start, "stop": t_stop, "step": scen.step, "steps_done": res.steps,
-            "wall_time_s": res.wall_time, "setup_time_s": res.setup_time,
-            "real_time_factor": res.real_time_factor,
-            **{fmt: path.name if (path := res.files.get(fmt)) else None for fmt in ("csv", "npz")},
-            "files": {fmt: path.name for fmt, path in res.files.items()}, "units": res.units,
-            "algorithm": st.algorithm, "loop": res.loop, "loop_note": res.loop_note,
-            "loop_callbacks": res.loop_callbacks}
-    if res.strings:
-        info["strings"] = {name: [{"time": t, "value": text} for t, text in entries]
-                           for name, entries in res.strings.items()}
-    if res.terminated is not None:
-        t = res.terminated
-        info["terminated"] = {"component": t.component, "time": t.time, "message": t.message,
-                              "note": res.termination_note}
-    if res.profile:
-        info["profile_s_per_step"] = res.profile
-    if res.log is not None:
-        info["log"] = res.log
-    if res.coupling is not None:
-        info["coupling"] = res.coupling
-    return info
 
 
 def _stuck_interruption(signum: int, rec: Recorder) -> RunInterrupted:
