@@ -15,7 +15,7 @@ PYTHONS  ?= 3.10 3.11 3.12 3.13
 find_python = { python$(1) -c '' 2>/dev/null && command -v python$(1); } || \
 	ls -d $$(pyenv root 2>/dev/null)/versions/$(1).*/bin/python 2>/dev/null | sort -V | tail -1
 
-.PHONY: help venv fmus run lint test test-all test-oldest test-matrix bench check auv helideck mpc catalogue clean
+.PHONY: help venv fmus run lint test test-all test-oldest test-matrix bench check auv helideck mpc marine catalogue clean
 
 help:
 	@echo "make run       build what is needed and run the default scenario ($(SCENARIO))"
@@ -29,6 +29,7 @@ help:
 	@echo "make bench     benchmarks: FMU vs no-FMI, real-time factors"
 	@echo "make check     validate every shipped scenario"
 	@echo "make auv | helideck | mpc   run a seed system's full cases, metrics and figures"
+	@echo "make marine    the marine scenarios (scenarios/marine/): acceptance checks against the reference runs, plots"
 	@echo "make catalogue regenerate fmus/README.md, the interface catalogue of every FMU"
 	@echo "make clean     remove the built FMUs, build/ and results/"
 
@@ -110,6 +111,9 @@ helideck: fmus
 
 mpc: fmus
 	$(VPY) -m orchestration.reports.mpc
+
+marine: fmus
+	$(VPY) -m orchestration.reports.marine
 
 catalogue: fmus
 	$(VPY) -m orchestration.exchange.catalogue --write fmus/README.md

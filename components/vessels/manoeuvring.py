@@ -132,7 +132,7 @@ class Manoeuvring3(Block):
             self.eta = self.eta + dt * self.eta_dot(self.eta[2], nu)
             self.nu = nu
         else:
-            x = np.asarray(rk4(self._rhs, t, np.concatenate((self.eta, self.nu)), u, None, dt, self.p.n_sub))
+            x = np.array(rk4(self._rhs, t, np.concatenate((self.eta, self.nu)).tolist(), u, None, dt, self.p.n_sub), dtype=float)
             self.eta, self.nu = x[0:3], x[3:6]
         if not (np.all(np.isfinite(self.eta)) and np.all(np.isfinite(self.nu))):
             raise BlockError(f"the state is no longer finite at t = {t + dt:g} s (eta = {self.eta}, nu = {self.nu})")

@@ -100,7 +100,7 @@ class ThrusterVessel(Block):
             x = np.concatenate((self.eta, self.nu, self.n))
             h = dt / self.p.n_sub
             for i in range(self.p.n_sub):
-                x = np.asarray(rk4(self._rhs, t + i * h, x, u, None, h))
+                x = np.array(rk4(self._rhs, t + i * h, x.tolist(), u, None, h), dtype=float)
                 x[12:] = np.clip(x[12:], self._lo, self._hi)
             self.eta, self.nu, self.n = x[0:6], x[6:12], x[12:]
         if not (np.all(np.isfinite(self.eta)) and np.all(np.isfinite(self.nu))):

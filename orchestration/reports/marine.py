@@ -1,0 +1,198 @@
+"""Report of the marine scenarios (issue #26): ``make marine``.
+
+Runs every case of ``CASES`` (``scenarios/marine/*.toml``) through :func:`orchestration.run_scenario`
+and writes into ``results/marine/`` (or ``--out``):
+
+* ``<case>/``: the recorded run (CSV, NPZ, run.json);
+* ``acceptance.csv``: each case's acceptance checks with measured value, threshold and verdict.
+  For the two PythonVehicleSimulator cases (supply vessel DP, its case 7; Otter heading autopilot,
+  its case 3): every recorded state (eta, nu, shaft speeds) within 1 % of its range of the
+  simulator's trajectory (tests/marine/data, commit c717e073) at every second, and eta, nu at
+  200 s within 1e-3, plus what the case is for (the DP set-point reached, the heading reached);
+* ``reproduction.csv``: per signal, the largest error against the reference, the tolerance and
+  the final error; also for the same case with the vessel's default RK4 (``integrator = 0``),
+  which shows what the simulator's forward-Euler step changes;
+* ``<case>.png``: track in the horizontal plane, the controlled states against their set-points,
+  the shaft speeds, ours over the reference.
+
+Exit code 1 when a check fails (0 otherwise), 2 for bad input.
+
+Usage: ``python -m orchestration.reports.marine [--out DIR] [--no-fmi]``
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from components.vessels.metrics import FINAL_TOL, RANGE_FRACTION, agreement, read_reference
+from orchestration import SimulationError, run_scenario
+from orchestration.errors import EXIT_FAIL
+from orchestration.paths import PROJECT
+from orchestration.reports.common import out_folder, pyplot, report_command, report_parser, save
+from orchestration.reports.tables import print_table, write_csv
+
+SCEN = PROJECT / "scenarios" / "marine"
+REF = PROJECT / "tests" / "marine" / "data"
+
+
+@dataclass(frozen=True)
+class Case:
+    """One marine scenario of the report: its file, its reference (if any), its own checks."""
+
+    scenario: Path
+    title: str
+    reference: Path | None = None
+    n_prop: int = 0
+    checks: Callable | None = None     # (res) -> [(check, measured, threshold, ok)]
+    figure: Callable | None = None     # (res, ref, out) -> Path
+
+
+def _dp_checks(res):
+    """The vessel is brought from the origin to the set-point (4 m, 4 m, 50 deg) against the current:
+    at 200 s within 10 % of the initial distance 5.66 m, heading within 1 deg."""
+    eta = res.signal("vessel.eta")
+    d0 = math.hypot(4.0, 4.0)
+    dist = float(math.hypot(eta[-1, 0] - 4.0, eta[-1, 1] - 4.0))
+    dpsi = float(abs(math.degrees(eta[-1, 5]) - 50.0))
+    return [("distance to (4 m, 4 m) at 200 s [m]", f"{dist:.3f}", f"<= {0.1 * d0:.3f} (10 % of the start)", dist <= 0.1 * d0),
+            ("heading error to 50 deg at 200 s [deg]", f"{dpsi:.3f}", "<= 1", dpsi <= 1.0)]
+
+
+def _otter_checks(res):
+    psi = np.degrees(res.signal("vessel.eta")[:, 5])
+    k = int(np.argmin(np.abs(res.time - 100.0)))
+    err = float(np.max(np.abs(psi[k:] - 100.0)))
+    over = float(np.max(psi) - 100.0)
+    return [("heading error to 100 deg over 100-200 s [deg]", f"{err:.3f}", "<= 1", err <= 1.0),
+            ("heading overshoot [deg]", f"{over:.3f}", "<= 2", over <= 2.0)]
+
+
+def _states(res, n_prop):
+    return np.hstack([res.signal("vessel.eta"), res.signal("vessel.nu"), res.signal("vessel.n")])
+
+
+def _reference(case):
+    names, rows = read_reference(case.reference)
+    want = [f"eta{i}" for i in range(1, 7)] + [f"nu{i}" for i in range(1, 7)] + [f"n{i}" for i in range(1, case.n_prop + 1)]
+    cols = [names.index(n) for n in want]
+    return want, rows[:, 0], rows[:, cols]
+
+
+def _figure(name, res, ref, out, controlled, n_unit):
+    plt = pyplot()
+    names, t_ref, r = ref
+    eta, n = res.signal("vessel.eta"), res.signal("vessel.n")
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5))
+    ax = axes[0, 0]
+    ax.plot(eta[:, 1], eta[:, 0], lw=1.4, label="marine-fmu")
+    ax.plot(r[:, 1], r[:, 0], "k.", ms=3, label="PythonVehicleSimulator (1 s)")
+    ax.set_xlabel("y (East) [m]")
+    ax.set_ylabel("x (North) [m]")
+    ax.set_title("track")
+    ax.axis("equal")
+    ax.legend(fontsize=8)
+    for ax, (label, sig, col, conv, setpoint) in zip((axes[0, 1], axes[1, 0]), controlled):
+        ax.plot(res.time, conv(res.signal(sig)[:, col]), lw=1.4, label="marine-fmu")
+        j = names.index(f"eta{col + 1}")
+        ax.plot(t_ref, conv(r[:, j]), "k.", ms=3, label="reference")
+        if setpoint is not None:
+            ax.axhline(setpoint, color="0.5", ls=":", lw=1.0, label="set-point")
+        ax.set_ylabel(label)
+        ax.set_xlabel("time [s]")
+        ax.legend(fontsize=8)
+    ax = axes[1, 1]
+    for i in range(n.shape[1]):
+        ax.plot(res.time, n[:, i], lw=1.0, label=f"n{i + 1}")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(f"actual shaft speeds [{n_unit}]")
+    ax.legend(fontsize=7, ncol=2)
+    for a in axes.flat:
+        a.grid(True, alpha=0.3)
+    fig.suptitle(name, fontsize=9)
+    return save(fig, out / f"{Path(res.csv_path).stem}.png")
+
+
+def _supply_figure(res, ref, out):
+    return _figure(CASES["supply_dp"].title, res, ref, out,
+                   [("x [m]", "vessel.eta", 0, lambda v: v, 4.0), ("psi [deg]", "vessel.eta", 5, np.degrees, 50.0)], "rpm")
+
+
+def _otter_figure(res, ref, out):
+    return _figure(CASES["otter_heading"].title, res, ref, out,
+                   [("psi [deg]", "vessel.eta", 5, np.degrees, 100.0), ("y [m]", "vessel.eta", 1, lambda v: v, None)], "rad/s")
+
+
+CASES: dict[str, Case] = {
+    "supply_dp": Case(SCEN / "supply_dp.toml", "Supply vessel DP (PythonVehicleSimulator case 7)",
+                      REF / "pvs_supply_dp.csv", 6, _dp_checks, _supply_figure),
+    "otter_heading": Case(SCEN / "otter_heading.toml", "Otter heading autopilot (PythonVehicleSimulator case 3)",
+                          REF / "pvs_otter_heading.csv", 2, _otter_checks, _otter_figure),
+}
+
+
+def _run(case: Case, no_fmi: bool, out_dir=None, **overrides):
+    res = run_scenario(case.scenario, no_fmi=no_fmi, out_dir=out_dir, overrides=overrides or None)
+    if not res.ok:
+        err = res.error
+        raise SimulationError(err.component, err.time, f"{case.scenario.name}: {err.message}", err.variable)
+    return res
+
+
+def _reproduction(name, case, res, no_fmi):
+    """Acceptance rows and per-signal rows of a case with a reference (Euler as the file says, then RK4)."""
+    names, t_ref, ref = _reference(case)
+    acc, rows = [], []
+    for label, run in (("euler (as the scenario)", res), ("rk4 (integrator = 0)", _run(case, no_fmi, **{"vessel.integrator": 0}))):
+        ag = agreement(names, run.time, _states(run, case.n_prop), t_ref, ref)
+        verdict = (("pass", "FAIL") if run is res else ("(info) within", "(info) outside"))
+        rows += [[name, label, a.name, f"{a.max_error:.3g}", f"{a.tol:.3g}", f"{a.final_error:.3g}",
+                  verdict[0] if a.ok else verdict[1]] for a in ag]
+        if run is res:
+            worst = max(ag, key=lambda a: a.max_error / a.tol)
+            final = max(a.final_error for a in ag[:12])
+            acc.append((f"every state within {RANGE_FRACTION:.0%} of its range of the reference (worst: {worst.name})",
+                        f"{worst.max_error:.3g}", f"<= {worst.tol:.3g}", all(a.max_error <= a.tol for a in ag)))
+            acc.append(("eta, nu at 200 s against the reference (max abs error)", f"{final:.3g}",
+                        f"<= {FINAL_TOL:g}", final <= FINAL_TOL))
+    return acc, rows, (names, t_ref, ref)
+
+
+@report_command
+def main(argv: list[str] | None = None) -> int:
+    args = report_parser("marine", __doc__).parse_args(argv)
+    out: Path = out_folder(args.out)
+    arows, rrows, figs = [], [], []
+    for name, case in CASES.items():
+        res = _run(case, args.no_fmi, out_dir=out / name)
+        checks, ref = [], None
+        if case.reference is not None:
+            acc, rows, ref = _reproduction(name, case, res, args.no_fmi)
+            checks += acc
+            rrows += rows
+        if case.checks is not None:
+            checks += case.checks(res)
+        arows += [[name, what, measured, threshold, "pass" if ok else "FAIL"] for what, measured, threshold, ok in checks]
+        if case.figure is not None:
+            figs.append(case.figure(res, ref, out))
+    aheader = ["case", "check", "measured", "threshold", "verdict"]
+    write_csv(out / "acceptance.csv", aheader, arows)
+    rheader = ["case", "vessel integrator", "signal", "max error", "tolerance", "error at 200 s", "verdict"]
+    write_csv(out / "reproduction.csv", rheader, rrows)
+    if rrows:
+        print_table("Reproduction of PythonVehicleSimulator (every second over 200 s)", rheader, rrows)
+    print_table("Acceptance checks", aheader, arows)
+    print(f"\nresults in {out}:")
+    for p in [out / "acceptance.csv", out / "reproduction.csv", *figs]:
+        print(f"  {p}")
+    failed = [r for r in arows if r[-1] != "pass"]
+    return EXIT_FAIL if failed else 0
+
+
+if __name__ == "__main__":
+    from orchestration.master.execution import exit_main
+    raise SystemExit(exit_main(main()))
+
