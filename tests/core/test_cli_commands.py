@@ -34,7 +34,7 @@ def test_info_of_a_missing_file_says_so(capsys, tmp_path):
     assert capsys.readouterr().err == f"error: no such FMU file: {tmp_path / 'x.fmu'}\n"
 
 
-@pytest.mark.parametrize("seed", ["auv", "helideck", "mpc"])
+@pytest.mark.parametrize("seed", ["auv", "helideck", "mpc", "marine"])
 def test_a_report_given_bad_input_exits_2_with_the_message(tmp_path, capsys, monkeypatch, seed):
     """`python -m orchestration.reports.<seed>` as the CLI's commands: no traceback for an --out
     that is a file, nor for a scenario that does not check (here: as if the FMUs were not built)."""

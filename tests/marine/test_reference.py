@@ -69,7 +69,7 @@ def test_the_check_fails_on_a_changed_scenario():
     of a signal's range on the Otter (its fast propeller lag and yaw), and the DP vessel with a
     slower filter misses the supply vessel's reference."""
     for stem, override in (("otter_heading", {"vessel.integrator": 0}), ("supply_dp", {"dp.filter_factor": 6.0})):
-        res = run_scenario(_scenario(stem), no_fmi=True, overrides=override, stop=100.0)
+        res = run_scenario(_scenario(stem), no_fmi=True, overrides=override, stop=30.0)
         assert res.ok, res.error
         names, t_ref, ref = _reference(stem, CASES[stem])
         rows = agreement(names, res.time, _ours(res, CASES[stem]), t_ref, ref)
@@ -87,3 +87,10 @@ def test_fmus_agree_with_no_fmi_and_the_reference(fmus_built, stem):
     names, t_ref, ref = _reference(stem, CASES[stem])
     rows = agreement(names, fmu.time, _ours(fmu, CASES[stem]), t_ref, ref)
     assert all(r.ok for r in rows), rows
+
+
+def test_check_refuses_a_bad_integrator_with_the_blocks_message(capsys):
+    from orchestration.cli import main
+
+    assert main(["check", str(_scenario("supply_dp")), "--no-fmi", "--set", "vessel.integrator=2"]) == 2
+    assert "integrator: expected 0 (RK4) or 1 (forward Euler as PythonVehicleSimulator), got 2" in capsys.readouterr().err

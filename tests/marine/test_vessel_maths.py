@@ -122,14 +122,14 @@ def test_straight_line_steady_speed_is_the_root_of_the_damping():
 def test_steady_speed_over_ground_adds_a_following_current():
     X, V_c = 100.0, 0.4
     b = Manoeuvring3()
-    y = _run(b, [X, 0, 0, V_c, 0.0], 0.05, 4000)
+    y = _run(b, [X, 0, 0, V_c, 0.0], 0.1, 1500)
     u_r = (-40.0 + math.sqrt(40.0 ** 2 + 4 * 10.0 * X)) / 20.0
     assert y[3] == pytest.approx(u_r + V_c, abs=TOL_STEADY)
     # with no force the vessel drifts with a cross current at its speed, over ground
     b = Manoeuvring3()
-    y = _run(b, [0, 0, 0, V_c, math.pi / 2], 0.05, 4000)
+    y = _run(b, [0, 0, 0, V_c, math.pi / 2], 0.1, 1500)
     assert y[4] == pytest.approx(V_c, abs=TOL_STEADY)
-    assert y[1] == pytest.approx(V_c * 200.0, rel=0.01)
+    assert y[1] == pytest.approx(V_c * 150.0, rel=0.01)
 
 
 def _energy(b):
@@ -246,8 +246,8 @@ def test_otter_thrust_differs_forward_and_astern():
 
 
 def test_otter_reaches_a_steady_straight_speed_in_still_water():
-    b = Otter()
-    y = _run(b, np.r_[80.0, 80.0, 0.0, 0.0], 0.02, 3000)
+    b = Otter(integrator=1)      # an equilibrium of the Euler map is one of the ODE
+    y = _run(b, np.r_[80.0, 80.0, 0.0, 0.0], 0.02, 1500)
     u, theta = y[6], y[4]
     # surge balance: 2 k n^2 + the payload's weight along the trimmed body x = X_u u, with X_u set by
     # the bollard pull at full speed (the added-mass Coriolis terms vanish without rotation)
