@@ -111,8 +111,9 @@ class Port:
 def param(default: Any, unit: str, description: str, *, tunable: bool = False):
     """Declare a ``Params`` dataclass field with its unit and description.
 
-    ``default`` may be a float, an int, a bool or a tuple of floats (a vector parameter, FMI
-    scalars ``name[1]``...). ``tunable`` parameters may be changed by the master between steps;
+    ``default`` may be a float, an int, a bool, a str (an FMI String: a choice by name, such as a
+    vessel's ``integrator = "euler"``) or a tuple of floats (a vector parameter, FMI scalars
+    ``name[1]``...). ``tunable`` parameters may be changed by the master between steps;
     all others are fixed after initialisation.
     """
     meta = {"unit": unit, "description": description, "tunable": tunable}
@@ -124,7 +125,7 @@ def param(default: Any, unit: str, description: str, *, tunable: bool = False):
 @dataclass(frozen=True)
 class ParamSpec:
     name: str
-    kind: str  # "real", "integer", "boolean"
+    kind: str  # "real", "integer", "boolean", "string"
     size: int  # 0 for a scalar, n for a vector of n reals
     default: Any
     unit: str
@@ -150,6 +151,8 @@ def param_specs(params_cls: type) -> list[ParamSpec]:
             kind, size = "integer", 0
         elif isinstance(d, float):
             kind, size = "real", 0
+        elif isinstance(d, str):
+            kind, size = "string", 0
         elif isinstance(d, tuple):
             kind, size = "real", len(d)
         else:
@@ -159,7 +162,7 @@ def param_specs(params_cls: type) -> list[ParamSpec]:
     return specs
 
 
-_CONVERT = {"real": float, "integer": int, "boolean": bool}
+_CONVERT = {"real": float, "integer": int, "boolean": bool, "string": str}
 
 
 class ParamValues:

@@ -31,7 +31,7 @@ import sys
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 import components
@@ -93,7 +93,7 @@ class _Registration:
                     self._add(Real, name, Fmi2Causality.parameter, variability, f"{s.description} (element {i + 1})",
                               s.unit, None, _PARAM_ELEMENT, s.name, (i, name))
             else:
-                kind = {"real": Real, "integer": Integer, "boolean": Boolean}[s.kind]
+                kind = {"real": Real, "integer": Integer, "boolean": Boolean, "string": String}[s.kind]
                 self._add(kind, s.name, Fmi2Causality.parameter, variability, s.description, s.unit, None,
                           _PARAM, s.name, None)
         k = 0

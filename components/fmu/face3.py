@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 from typing import Any, ClassVar
 
-from pythonfmu3 import Boolean, Fmi3Causality, Fmi3Slave, Fmi3Variability, Float64, Int32
+from pythonfmu3 import Boolean, Fmi3Causality, Fmi3Slave, Fmi3Variability, Float64, Int32, String
 from pythonfmu3.enums import Fmi3Initial, Fmi3Status
 from pythonfmu3.unit import Unit
 
@@ -74,7 +74,7 @@ class BlockSlave3(FaceCore, Fmi3Slave):
                         description=s.description + (f" (element {i + 1})" if s.size else ""), getter=get,
                         setter=lambda v, sn=name: self._set_param(sn, v)), nested=False)
             else:
-                kind, conv = (Int32, int) if s.kind == "integer" else (Boolean, bool)
+                kind, conv = {"integer": (Int32, int), "boolean": (Boolean, bool), "string": (String, str)}[s.kind]
                 self.register_variable(kind(
                     s.name, causality=Fmi3Causality.parameter, variability=var, description=s.description,
                     getter=lambda n=s.name, c=conv: c(self._get_param(n)),

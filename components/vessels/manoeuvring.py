@@ -24,8 +24,8 @@ The default numbers are illustrative (a 2 m, 80 kg model-scale boat), not a publ
 | eta | out | 3 | m, m, rad | [x, y, psi] NED (state only) |
 | nu | out | 3 | m/s, m/s, rad/s | [u, v, r] body (state only) |
 
-State: ``eta``, ``nu``. ``integrator``: 0 = RK4 (``n_sub`` sub-steps), 1 = the semi-implicit
-Euler step of PythonVehicleSimulator (nu first, then eta with the new nu).
+State: ``eta``, ``nu``. ``integrator``: ``"rk4"`` (default, ``n_sub`` sub-steps) or ``"euler"``, the
+semi-implicit Euler step of PythonVehicleSimulator (nu first, then eta with the new nu).
 """
 from __future__ import annotations
 
@@ -36,7 +36,7 @@ import numpy as np
 from components.core.block import Block, BlockError, ParameterError, Port, check_finite_number, check_positive, param
 from components.core.integrate import rk4
 from components.vessels.kinematics import coriolis_from_mass, current_in_body
-from components.vessels.vessel import CURRENT_INPUTS, EULER, check_integrator, check_vector
+from components.vessels.vessel import CURRENT_INPUTS, EULER, INTEGRATOR_DOC, RK4, check_integrator, check_vector
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ class Manoeuvring3Params:
     d_rr: float = param(10.0, "N.m.s2", "quadratic yaw damping d_rr >= 0")
     eta0: tuple = param((0.0, 0.0, 0.0), "", "initial [x (m), y (m), psi (rad)]")
     nu0: tuple = param((0.0, 0.0, 0.0), "", "initial [u (m/s), v (m/s), r (rad/s)]")
-    integrator: int = param(0, "1", "0 = RK4 (n_sub sub-steps), 1 = forward Euler as PythonVehicleSimulator")
+    integrator: str = param(RK4, "", INTEGRATOR_DOC)
     n_sub: int = param(1, "1", "RK4 sub-steps per communication step")
 
     def __post_init__(self):

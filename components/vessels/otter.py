@@ -44,7 +44,7 @@ import numpy as np
 
 from components.core.block import Port, check_positive, param
 from components.vessels.kinematics import coriolis_from_mass, current_in_body, hmtrx, rzyx, smtrx
-from components.vessels.vessel import (CURRENT_INPUTS, ETA_DESC, ETA_UNITS, NU_DESC, NU_UNITS, ThrusterVessel,
+from components.vessels.vessel import (CURRENT_INPUTS, INTEGRATOR_DOC, RK4, ETA_DESC, ETA_UNITS, NU_DESC, NU_UNITS, ThrusterVessel,
                                        check_integrator, check_vector)
 
 _ZERO6 = (0.0,) * 6
@@ -100,7 +100,7 @@ class OtterParams:
     T_n: float = param(0.1, "s", "propeller shaft speed time constant T_n")
     eta0: tuple = param(_ZERO6, "", "initial pose eta(0) [x, y, z (m), phi, theta, psi (rad)]")
     nu0: tuple = param(_ZERO6, "", "initial body velocities nu(0) [u, v, w (m/s), p, q, r (rad/s)]")
-    integrator: int = param(0, "1", "0 = RK4 (n_sub sub-steps), 1 = forward Euler as PythonVehicleSimulator")
+    integrator: str = param(RK4, "", INTEGRATOR_DOC)
     n_sub: int = param(1, "1", "RK4 sub-steps per communication step")
 
     def __post_init__(self):

@@ -5,12 +5,12 @@ vessel's propellers, first-order dynamics T_n n' = n_c - n towards the commanded
 to [n_min, n_max]). A subclass gives the acceleration nu' = f(eta, nu, n, current) and its
 propeller table; this module steps them.
 
-``integrator`` (an integer parameter of every such vessel):
+``integrator`` (a String parameter of every such vessel):
 
-* 0 (default): classical RK4 (:func:`components.core.integrate.rk4`, ``n_sub`` sub-steps) of
+* ``"rk4"`` (default): classical RK4 (:func:`components.core.integrate.rk4`, ``n_sub`` sub-steps) of
   [eta' = J(eta) nu, nu' = f, n' = (n_c - n)/T_n], the thrust from the limited speed sat(n) and
   the shaft speeds clipped to their limits after each sub-step.
-* 1: the forward-Euler update of PythonVehicleSimulator's ``simulate`` loop (Fossen's
+* ``"euler"``: the forward-Euler update of PythonVehicleSimulator's ``simulate`` loop (Fossen's
   ``dynamics`` + ``attitudeEuler``), in its order: the shaft speeds are clipped first,
   nu+ = nu + h f(eta, nu, sat(n)), n+ = sat(n) + h (n_c - sat(n))/T_n, then eta+ = eta + h J(eta) nu+
   with the *new* velocity (a semi-implicit Euler step). One step per communication step.
@@ -28,8 +28,10 @@ from components.core.block import Block, BlockError, ParameterError, Port, check
 from components.core.integrate import rk4
 from components.vessels.kinematics import j_eta
 
-EULER = 1
-RK4 = 0
+EULER = "euler"
+RK4 = "rk4"
+INTEGRATORS = (RK4, EULER)
+INTEGRATOR_DOC = '"rk4" (classical RK4, n_sub sub-steps) or "euler" (forward Euler as PythonVehicleSimulator)'
 ETA_UNITS = ("m", "m", "m", "rad", "rad", "rad")
 NU_UNITS = ("m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s")
 ETA_DESC = "NED position and zyx Euler angles eta = [x, y, z, phi, theta, psi] (m, rad; state only)"
@@ -42,9 +44,8 @@ CURRENT_INPUTS = (
 
 def check_integrator(integrator: Any, n_sub: Any) -> None:
     """The shared rule of the ``integrator`` and ``n_sub`` parameters."""
-    if integrator not in (RK4, EULER) or isinstance(integrator, bool):
-        raise ParameterError(f"integrator: expected 0 (RK4) or 1 (forward Euler as PythonVehicleSimulator), "
-                             f"got {integrator!r}")
+    if integrator not in INTEGRATORS:
+        raise ParameterError(f"integrator: expected {' or '.join(repr(i) for i in INTEGRATORS)}, got {integrator!r}")
     check_count("n_sub", n_sub)
 
 

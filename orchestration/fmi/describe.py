@@ -452,7 +452,7 @@ def from_block(block_cls: type[Block], source: str = "") -> Interface:
                     can_get_set_state=True, description=getattr(block_cls, "DESCRIPTION", ""))
     vr = 0
     for s in param_specs(block_cls.Params):
-        tname = {"real": "Real", "integer": "Integer", "boolean": "Boolean"}[s.kind]
+        tname = {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}[s.kind]
         defaults = list(s.default) if s.size else [s.default]
         for name, d in zip(s.scalar_names(), defaults):
             itf.variables[name] = Variable(name, vr, "parameter", "tunable" if s.tunable else "fixed", tname,

@@ -10,7 +10,7 @@ and writes into ``results/marine/`` (or ``--out``):
   simulator's trajectory (tests/marine/data, commit c717e073) at every second, and eta, nu at
   200 s within 1e-3, plus what the case is for (the DP set-point reached, the heading reached);
 * ``reproduction.csv``: per signal, the largest error against the reference, the tolerance and
-  the final error; also for the same case with the vessel's default RK4 (``integrator = 0``),
+  the final error; also for the same case with the vessel's default RK4 (``integrator = "rk4"``),
   which shows what the simulator's forward-Euler step changes;
 * ``<case>.png``: track in the horizontal plane, the controlled states against their set-points,
   the shaft speeds, ours over the reference.
@@ -146,7 +146,7 @@ def _reproduction(name, case, res, no_fmi):
     """Acceptance rows and per-signal rows of a case with a reference (Euler as the file says, then RK4)."""
     names, t_ref, ref = _reference(case)
     acc, rows = [], []
-    for label, run in (("euler (as the scenario)", res), ("rk4 (integrator = 0)", _run(case, no_fmi, **{"vessel.integrator": 0}))):
+    for label, run in (("euler (as the scenario)", res), ("rk4 (the vessel's default)", _run(case, no_fmi, **{"vessel.integrator": "rk4"}))):
         ag = agreement(names, run.time, _states(run, case.n_prop), t_ref, ref)
         verdict = (("pass", "FAIL") if run is res else ("(info) within", "(info) outside"))
         rows += [[name, label, a.name, f"{a.max_error:.3g}", f"{a.tol:.3g}", f"{a.final_error:.3g}",

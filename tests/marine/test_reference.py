@@ -68,7 +68,7 @@ def test_the_check_fails_on_a_changed_scenario():
     """The oracle is not vacuous: RK4 instead of the simulator's Euler is off by more than 1 %
     of a signal's range on the Otter (its fast propeller lag and yaw), and the DP vessel with a
     slower filter misses the supply vessel's reference."""
-    for stem, override in (("otter_heading", {"vessel.integrator": 0}), ("supply_dp", {"dp.filter_factor": 6.0})):
+    for stem, override in (("otter_heading", {"vessel.integrator": "rk4"}), ("supply_dp", {"dp.filter_factor": 6.0})):
         res = run_scenario(_scenario(stem), no_fmi=True, overrides=override, stop=30.0)
         assert res.ok, res.error
         names, t_ref, ref = _reference(stem, CASES[stem])
@@ -92,5 +92,5 @@ def test_fmus_agree_with_no_fmi_and_the_reference(fmus_built, stem):
 def test_check_refuses_a_bad_integrator_with_the_blocks_message(capsys):
     from orchestration.cli import main
 
-    assert main(["check", str(_scenario("supply_dp")), "--no-fmi", "--set", "vessel.integrator=2"]) == 2
-    assert "integrator: expected 0 (RK4) or 1 (forward Euler as PythonVehicleSimulator), got 2" in capsys.readouterr().err
+    assert main(["check", str(_scenario("supply_dp")), "--no-fmi", "--set", "vessel.integrator=\"heun\""]) == 2
+    assert "integrator: expected 'rk4' or 'euler', got 'heun'" in capsys.readouterr().err

@@ -162,17 +162,17 @@ def test_damped_energy_balance_is_passive():
 
 
 def test_rk4_converges_at_fourth_order_and_euler_is_selectable():
-    def final(dt, integ=0):
+    def final(dt, integ="rk4"):
         b = Manoeuvring3(nu0=(1.0, 0.3, 0.4), integrator=integ)
         return _run(b, [20.0, 5.0, 2.0, 0.2, 1.0], dt, int(round(4.0 / dt)))
     exact = final(0.001)
     e1, e2 = np.abs(final(0.2) - exact).max(), np.abs(final(0.1) - exact).max()
     assert abs(math.log2(e1 / e2) - 4.0) < TOL_RK4_ORDER * 4
-    assert np.abs(final(0.01, integ=1) - exact).max() > 10 * np.abs(final(0.2) - exact).max()
+    assert np.abs(final(0.01, integ="euler") - exact).max() > 10 * np.abs(final(0.2) - exact).max()
 
 
 @pytest.mark.parametrize("kw, match", [
-    ({"integrator": 2}, "integrator: expected 0 .RK4. or 1"),
+    ({"integrator": "RK4"}, "integrator: expected 'rk4' or 'euler', got 'RK4'"),
     ({"n_sub": 0}, "n_sub: expected an integer >= 1"),
     ({"D_lin": (1.0, 2.0)}, "D_lin: expected 9 finite values"),
     ({"d_vv": -1.0}, "d_vv: expected finite values >= 0"),
@@ -196,7 +196,7 @@ def test_supply_vessel_forces_are_the_thrust_table():
 
 
 def test_supply_vessel_drifts_at_the_current_speed_with_the_thrusters_off():
-    b = SupplyVessel(integrator=0)
+    b = SupplyVessel(integrator="rk4")
     y = _run(b, np.r_[np.zeros(6), 0.5, 0.35], 1.0, 3000)
     # at rest relative to the water: the velocity over ground (NED) is the current's
     v_ned = rzyx(0.0, 0.0, y[5])[0:2, 0:2] @ y[6:8]
@@ -246,7 +246,7 @@ def test_otter_thrust_differs_forward_and_astern():
 
 
 def test_otter_reaches_a_steady_straight_speed_in_still_water():
-    b = Otter(integrator=1)      # an equilibrium of the Euler map is one of the ODE
+    b = Otter(integrator="euler")      # an equilibrium of the Euler map is one of the ODE
     y = _run(b, np.r_[80.0, 80.0, 0.0, 0.0], 0.02, 1500)
     u, theta = y[6], y[4]
     # surge balance: 2 k n^2 + the payload's weight along the trimmed body x = X_u u, with X_u set by
@@ -259,7 +259,7 @@ def test_otter_reaches_a_steady_straight_speed_in_still_water():
 @pytest.mark.parametrize("kw, match", [
     ({"m": -1.0}, "m: expected finite values > 0"),
     ({"r_p": (0.0, 0.0)}, "r_p: expected 3 finite values"),
-    ({"integrator": True}, "integrator: expected 0"),
+    ({"integrator": 1}, "integrator: expected 'rk4' or 'euler', got 1"),
 ])
 def test_otter_parameters_are_validated(kw, match):
     with pytest.raises(ParameterError, match=match):
