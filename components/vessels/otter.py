@@ -4,12 +4,11 @@ Fossen (2021) Ch. 6-7 and 13; the data (mass and payload, pontoon geometry, prop
 coefficients from bollard-pull tests, "best practice" added mass and damping) are those of the
 published model in Fossen's MSS toolbox and PythonVehicleSimulator (``otter.py``, MIT).
 
-    M nu' + C_RB(nu) nu + C_A(nu_r) nu_r + D nu_r + d_N(nu_r) + G eta = tau + g_0 + tau_cf(nu_r)
-    written, with the current's body-frame acceleration nu_c' = [r v_c, -r u_c, 0, 0, 0, 0], as
-    nu' = nu_c' + M^-1 (tau + g_0 + tau_cf - D nu_r - d_N - C(nu_r) nu_r - G eta)
+    nu' = nu_c' + M^-1 (tau + g_0 + tau_cf - D nu_r - d_N - C nu_r - G eta),   C = C_RB(nu) + C_A(nu_r)
 
-as the published model does (C = C_RB + C_A evaluated at nu_r; C_RB is nu_r-independent of the
-irrotational current only through its rates, which it shares with nu):
+with nu_r = nu - nu_c, the current's body-frame acceleration nu_c' = [r v_c, -r u_c, 0, 0, 0, 0]
+(an irrotational current constant in NED), and, as the published model writes it, the Coriolis
+matrices applied to the relative velocity:
 
 * M = M_RB + M_A; M_RB = H(r_g)^T blockdiag(m_tot I, I_g) H(r_g) at the CG of hull and payload,
   M_A = diag(0.1 m, 1.5 m, m, 0.2 I_x, 0.8 I_y, 1.7 I_z);
