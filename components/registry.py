@@ -22,7 +22,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-PACKAGES = ("components.generic", "components.auv", "components.helideck", "components.mpc", "components.control")
+PACKAGES = ("components.generic", "components.auv", "components.helideck", "components.mpc", "components.control",
+            "components.vessels", "components.dp")
 ENTRY_POINT_GROUP = "marine_fmu.blocks"
 #: The module name a user block's file is loaded (and bundled in its FMU) as: ``userblock_<stem>``.
 USER_MODULE_PREFIX = "userblock_"

@@ -113,10 +113,11 @@ def param(default: Any, unit: str, description: str, *, tunable: bool = False, p
     """Declare a ``Params`` dataclass field with its unit and description.
 
     ``default`` may be a float, an int, a bool, a str (an FMI String parameter: a unit symbol,
-    a sign pattern, a coefficient list such as ``"1, 2"``, a file name) or a tuple of floats (a
-    vector parameter, FMI scalars ``name[1]``...). ``tunable`` parameters may be changed by the
-    master between steps; all others are fixed after initialisation. ``path``: a str that names a
-    file, which the master resolves against the scenario's folder before setting it.
+    a sign pattern, a coefficient list such as ``"1, 2"``, a file name, a choice by name such as
+    a vessel's ``integrator = "euler"``) or a tuple of floats (a vector parameter, FMI scalars
+    ``name[1]``...). ``tunable`` parameters may be changed by the master between steps; all others
+    are fixed after initialisation. ``path``: a str that names a file, which the master resolves
+    against the scenario's folder before setting it.
     """
     meta = {"unit": unit, "description": description, "tunable": tunable, "path": path}
     if isinstance(default, (list, tuple)):
