@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import importlib
 
-PACKAGES = ("components.generic", "components.auv", "components.helideck", "components.mpc")
+PACKAGES = ("components.generic", "components.auv", "components.helideck", "components.mpc",
+            "components.environment", "components.actuators", "components.guidance", "components.sensors")
 
 
 def block_paths() -> dict[str, str]:

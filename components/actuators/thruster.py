@@ -1,0 +1,186 @@
+"""Thrusters: first-order shaft dynamics with rate and magnitude limits, thrust K n|n|, azimuth.
+
+Shaft (Fossen 2021 §9.4, the first-order propeller-speed model, with the limits of a real drive):
+
+    T_n n' = sat_n(n_c) - n,   |n'| <= n_dot_max,   sat_n = clip to [-n_max, n_max]
+
+integrated *exactly* over a step with the command held: the error e = r - n (r = sat_n(n_c))
+first closes at the rate limit, n' = sign(e) n_dot_max, while |e| > T_n n_dot_max, and then decays
+as e(t) = e_1 exp(-t / T_n) (:func:`rate_limited_lag`). Thrust F = K n|n| [N] (the quadratic
+open-water law at zero advance speed; K > 0 in N/(rad/s)^2 for n in rad/s).
+
+The thruster sits at (l_x, l_y) in body axes (forward, starboard) and pushes along the angle
+alpha from the x axis (fixed for a ``thruster``: 0 main propeller, pi/2 tunnel thruster), so
+its load on the vessel is
+
+    tau = F [cos alpha, sin alpha, l_x sin alpha - l_y cos alpha]   ([X N, Y N, N N.m])
+
+The ``azimuth_thruster`` turns alpha towards the command alpha_c by the same rate-limited lag
+(time constant T_alpha, rate alpha_dot_max) on the wrapped error, so it turns the short way.
+
+| port | dir | size | unit | meaning |
+|---|---|---|---|---|
+| n_c | in | 1 | rad/s | shaft speed command |
+| alpha_c | in | 1 | rad | azimuth angle command (azimuth_thruster only) |
+| n | out | 1 | rad/s | shaft speed |
+| thrust | out | 1 | N | thrust F = K n abs(n) |
+| alpha | out | 1 | rad | azimuth angle in (-pi, pi] (azimuth_thruster only) |
+| tau | out | 3 | N, N, N.m | load on the vessel [X, Y, N] |
+
+All outputs depend on the state only. State: ``n`` (and ``alpha``).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from components.core.block import Block, ParameterError, Port, check_finite_number, param
+
+_TAU = ("N", "N", "N.m")
+
+
+def rate_limited_lag(x: float, r: float, T: float, rate: float, dt: float) -> float:
+    """Exact value after ``dt`` of T x' = r - x with |x'| <= rate (``r`` held; T = 0: a pure rate limit)."""
+    e = r - x
+    if e == 0.0:
+        return x
+    sgn = 1.0 if e > 0 else -1.0
+    band = T * rate                       # beyond it, the lag would ask for more than the rate
+    t_lin = max(0.0, (abs(e) - band) / rate) if math.isfinite(rate) else 0.0
+    if t_lin >= dt:
+        return x + sgn * rate * dt
+    e1 = e - sgn * rate * t_lin
+    if T == 0.0:
+        return r
+    return r - e1 * math.exp(-(dt - t_lin) / T)
+
+
+def wrap(a: float) -> float:
+    """Angle in (-pi, pi]."""
+    return math.atan2(math.sin(a), math.cos(a)) if not (-math.pi < a <= math.pi) else a
+
+
+def _check_limits(p) -> None:
+    for name in ("K", "T_n", "n_max", "n_dot_max", "l_x", "l_y"):
+        check_finite_number(name, getattr(p, name))
+    if not p.K > 0:
+        raise ParameterError(f"K: expected a thrust coefficient > 0 N.s2/rad2, got {p.K!r}")
+    if p.T_n < 0:
+        raise ParameterError(f"T_n: expected a time constant >= 0 s, got {p.T_n!r}")
+    for name in ("n_max", "n_dot_max"):
+        if not getattr(p, name) > 0:
+            raise ParameterError(f"{name}: expected a limit > 0, got {getattr(p, name)!r}")
+    if abs(p.n0) > p.n_max:
+        raise ParameterError(f"n0: expected |n0| <= n_max = {p.n_max!r}, got {p.n0!r}")
+
+
+@dataclass(frozen=True)
+class ThrusterParams:
+    K: float = param(1.0, "N.s2/rad2", "thrust coefficient K in F = K n|n| (n in rad/s)")
+    T_n: float = param(1.0, "s", "shaft time constant T_n >= 0 (0: rate limit only)")
+    n_max: float = param(20.0, "rad/s", "shaft speed limit |n| <= n_max")
+    n_dot_max: float = param(10.0, "rad/s2", "shaft acceleration limit |n'| <= n_dot_max")
+    alpha: float = param(0.0, "rad", "thrust direction from the body x axis (0 main propeller, pi/2 tunnel)")
+    l_x: float = param(0.0, "m", "position forward of the origin")
+    l_y: float = param(0.0, "m", "position to starboard of the origin")
+    n0: float = param(0.0, "rad/s", "initial shaft speed")
+
+    def __post_init__(self):
+        _check_limits(self)
+        check_finite_number("alpha", self.alpha)
+
+
+class Thruster(Block):
+    """Fixed-direction thruster: rate- and magnitude-limited first-order shaft, F = K n|n| (state: ``n``)."""
+
+    DESCRIPTION = "Thruster: first-order shaft T n' = sat(n_c) - n with rate/magnitude limits, F = K n|n|, tau"
+    Params = ThrusterParams
+    INPUTS = (Port("n_c", "input", "rad/s", "shaft speed command", 0.0),)
+    OUTPUTS = (
+        Port("n", "output", "rad/s", "shaft speed", 0.0, 1, ()),
+        Port("thrust", "output", "N", "thrust F = K n abs(n)", 0.0, 1, ()),
+        Port("tau", "output", _TAU, "load on the vessel in body axes [X, Y, N]", 0.0, 3, ()),
+    )
+    STATE = ("n",)
+
+    def reset(self):
+        self.n = float(self.p.n0)
+
+    def _angle(self) -> float:
+        return self.p.alpha
+
+    def _load(self):
+        p = self.p
+        f = p.K * self.n * abs(self.n)
+        a = self._angle()
+        c, s = math.cos(a), math.sin(a)
+        return f, [f * c, f * s, f * (p.l_x * s - p.l_y * c)]
+
+    def outputs(self, t, u):
+        f, tau = self._load()
+        return np.array([self.n, f, *tau])
+
+    def _shaft(self, dt, n_c):
+        p = self.p
+        r = min(p.n_max, max(-p.n_max, float(n_c)))
+        self.n = rate_limited_lag(self.n, r, p.T_n, p.n_dot_max, dt)
+
+    def advance(self, t, dt, u):
+        self._shaft(dt, u[0])
+
+
+@dataclass(frozen=True)
+class AzimuthThrusterParams:
+    K: float = param(1.0, "N.s2/rad2", "thrust coefficient K in F = K n|n| (n in rad/s)")
+    T_n: float = param(1.0, "s", "shaft time constant T_n >= 0 (0: rate limit only)")
+    n_max: float = param(20.0, "rad/s", "shaft speed limit |n| <= n_max")
+    n_dot_max: float = param(10.0, "rad/s2", "shaft acceleration limit |n'| <= n_dot_max")
+    T_alpha: float = param(0.5, "s", "azimuth servo time constant T_alpha >= 0 (0: rate limit only)")
+    alpha_dot_max: float = param(math.radians(12.0), "rad/s", "azimuth turning rate limit (12 deg/s = 2 rpm)")
+    l_x: float = param(0.0, "m", "position forward of the origin")
+    l_y: float = param(0.0, "m", "position to starboard of the origin")
+    n0: float = param(0.0, "rad/s", "initial shaft speed")
+    alpha0: float = param(0.0, "rad", "initial azimuth angle")
+
+    def __post_init__(self):
+        _check_limits(self)
+        for name in ("T_alpha", "alpha_dot_max", "alpha0"):
+            check_finite_number(name, getattr(self, name))
+        if self.T_alpha < 0:
+            raise ParameterError(f"T_alpha: expected a time constant >= 0 s, got {self.T_alpha!r}")
+        if not self.alpha_dot_max > 0:
+            raise ParameterError(f"alpha_dot_max: expected a turning rate > 0 rad/s, got {self.alpha_dot_max!r}")
+
+
+class AzimuthThruster(Thruster):
+    """Azimuth thruster: the thruster's shaft plus a rate-limited angle servo (state: ``n``, ``alpha``)."""
+
+    DESCRIPTION = "Azimuth thruster: limited first-order shaft, F = K n|n|, rate-limited angle servo, tau"
+    Params = AzimuthThrusterParams
+    INPUTS = (Port("n_c", "input", "rad/s", "shaft speed command", 0.0),
+              Port("alpha_c", "input", "rad", "azimuth angle command (turns the short way)", 0.0))
+    OUTPUTS = (
+        Port("n", "output", "rad/s", "shaft speed", 0.0, 1, ()),
+        Port("thrust", "output", "N", "thrust F = K n abs(n)", 0.0, 1, ()),
+        Port("alpha", "output", "rad", "azimuth angle in (-pi, pi]", 0.0, 1, ()),
+        Port("tau", "output", _TAU, "load on the vessel in body axes [X, Y, N]", 0.0, 3, ()),
+    )
+    STATE = ("n", "alpha")
+
+    def reset(self):
+        self.n = float(self.p.n0)
+        self.alpha = wrap(float(self.p.alpha0))
+
+    def _angle(self) -> float:
+        return self.alpha
+
+    def outputs(self, t, u):
+        f, tau = self._load()
+        return np.array([self.n, f, self.alpha, *tau])
+
+    def advance(self, t, dt, u):
+        self._shaft(dt, u[0])
+        target = self.alpha + wrap(float(u[1]) - self.alpha)
+        self.alpha = wrap(rate_limited_lag(self.alpha, target, self.p.T_alpha, self.p.alpha_dot_max, dt))
