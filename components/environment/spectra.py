@@ -39,18 +39,21 @@ def _peak_shape(w, wp: float, gamma: float):
 
 @lru_cache(maxsize=64)
 def jonswap_factor(gamma: float) -> float:
-    """c(gamma) making int_0^inf S_J dw = H_s^2/16 (1.0 for gamma = 1, the PM spectrum)."""
+    """c(gamma) making int_0^inf S_J dw = H_s^2/16 (1.0 for gamma = 1, the PM spectrum).
+
+    Composite Simpson on [0.2, 20] w_p (below, S_PM < 1e-130 of its peak) plus the tail beyond
+    20 w_p in closed form, where the peak factor is 1 to double precision and int_W^inf S_PM dw =
+    (H_s^2/16)(1 - exp(-1.25 (w_p/W)^4)). Not scipy.integrate: loaded inside an FMU, its QUADPACK
+    extension crashes a plain C host at exit (docs/fmi-notes.md).
+    """
     if gamma == 1.0:
         return 1.0
-    from scipy.integrate import quad
-
     # shape only: H_s = 4 (m0 of S_PM = 1) and w_p = 1; the integral scales as H_s^2 and not with w_p
-    def f(w):
-        return float(ittc_spectrum(w, 4.0, 1.0) * _peak_shape(w, 1.0, gamma))
-
-    total = sum(quad(f, a, b, limit=200, epsabs=0.0, epsrel=1e-12)[0]
-                for a, b in ((0.0, 0.8), (0.8, 1.2), (1.2, 3.0), (3.0, math.inf)))
-    return 1.0 / total
+    w = np.linspace(0.2, 20.0, 200_001)
+    f = ittc_spectrum(w, 4.0, 1.0) * _peak_shape(w, 1.0, gamma)
+    h = w[1] - w[0]
+    simpson = h / 3.0 * (f[0] + f[-1] + 4.0 * f[1:-1:2].sum() + 2.0 * f[2:-1:2].sum())
+    return 1.0 / (float(simpson) + (1.0 - math.exp(-1.25 / 20.0 ** 4)))
 
 
 def jonswap(w, hs: float, wp: float, gamma: float = 3.3):
