@@ -99,8 +99,13 @@ class AllocationProblem:
 
     def __init__(self, p: AllocationQpParams):
         self.p = p
-        cols, w, lo, hi, self.slots = [], [], [], [], []   # slots: (slot, kind, first variable)
-        rows, rhs = [], []
+        cols: list[np.ndarray] = []
+        w: list[float] = []
+        lo: list[float] = []
+        hi: list[float] = []
+        self.slots: list[tuple[int, int, int]] = []   # (slot, kind, first variable)
+        rows: list[tuple[int, float, float]] = []
+        rhs: list[float] = []
         for i, k in enumerate(p.kind):
             if k == 1:
                 self.slots.append((i, 1, len(cols)))

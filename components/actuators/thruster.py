@@ -92,7 +92,31 @@ class ThrusterParams:
         check_finite_number("alpha", self.alpha)
 
 
-class Thruster(Block):
+class _ThrusterCore(Block):
+    """Shaft and load shared by both thrusters; subclasses give the ports and the angle."""
+
+    n: float
+
+    def reset(self):
+        self.n = float(self.p.n0)
+
+    def _angle(self) -> float:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def _load(self):
+        p = self.p
+        f = p.K * self.n * abs(self.n)
+        a = self._angle()
+        c, s = math.cos(a), math.sin(a)
+        return f, [f * c, f * s, f * (p.l_x * s - p.l_y * c)]
+
+    def _shaft(self, dt, n_c):
+        p = self.p
+        r = min(p.n_max, max(-p.n_max, float(n_c)))
+        self.n = rate_limited_lag(self.n, r, p.T_n, p.n_dot_max, dt)
+
+
+class Thruster(_ThrusterCore):
     """Fixed-direction thruster: rate- and magnitude-limited first-order shaft, F = K n|n| (state: ``n``)."""
 
     DESCRIPTION = "Thruster: first-order shaft T n' = sat(n_c) - n with rate/magnitude limits, F = K n|n|, tau"
@@ -105,27 +129,12 @@ class Thruster(Block):
     )
     STATE = ("n",)
 
-    def reset(self):
-        self.n = float(self.p.n0)
-
     def _angle(self) -> float:
         return self.p.alpha
-
-    def _load(self):
-        p = self.p
-        f = p.K * self.n * abs(self.n)
-        a = self._angle()
-        c, s = math.cos(a), math.sin(a)
-        return f, [f * c, f * s, f * (p.l_x * s - p.l_y * c)]
 
     def outputs(self, t, u):
         f, tau = self._load()
         return np.array([self.n, f, *tau])
-
-    def _shaft(self, dt, n_c):
-        p = self.p
-        r = min(p.n_max, max(-p.n_max, float(n_c)))
-        self.n = rate_limited_lag(self.n, r, p.T_n, p.n_dot_max, dt)
 
     def advance(self, t, dt, u):
         self._shaft(dt, u[0])
@@ -154,7 +163,7 @@ class AzimuthThrusterParams:
             raise ParameterError(f"alpha_dot_max: expected a turning rate > 0 rad/s, got {self.alpha_dot_max!r}")
 
 
-class AzimuthThruster(Thruster):
+class AzimuthThruster(_ThrusterCore):
     """Azimuth thruster: the thruster's shaft plus a rate-limited angle servo (state: ``n``, ``alpha``)."""
 
     DESCRIPTION = "Azimuth thruster: limited first-order shaft, F = K n|n|, rate-limited angle servo, tau"

@@ -60,6 +60,12 @@ class _Sampled(Block):
 
     N = 1
 
+    def _bias0(self) -> list[float]:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def _bias_step(self, b: list[float]) -> list[float]:  # pragma: no cover - overridden
+        raise NotImplementedError
+
     def reset(self):
         self.rng = np.random.Generator(np.random.PCG64(self.p.seed))
         self.bias = self._bias0()
