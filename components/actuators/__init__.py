@@ -5,5 +5,6 @@
 BLOCKS: dict[str, str] = {
     "thruster": "components.actuators.thruster:Thruster",
     "azimuth_thruster": "components.actuators.thruster:AzimuthThruster",
+    "thruster_bank": "components.actuators.thruster:ThrusterBank",
     "allocation_qp": "components.actuators.allocation:AllocationQp",
 }

@@ -193,3 +193,88 @@ class AzimuthThruster(_ThrusterCore):
         self._shaft(dt, u[0])
         target = self.alpha + wrap(float(u[1]) - self.alpha)
         self.alpha = wrap(rate_limited_lag(self.alpha, target, self.p.T_alpha, self.p.alpha_dot_max, dt))
+
+
+N_BANK = 6
+
+
+@dataclass(frozen=True)
+class ThrusterBankParams:
+    kind: tuple = param((1.0, 1.0, 2.0, 2.0, 0.0, 0.0), "1", "per slot: 0 unused, 1 fixed direction, 2 azimuth "
+                        "(the layout of allocation_qp)")
+    l_x: tuple = param((30.0, 25.0, -30.0, -30.0, 0.0, 0.0), "m", "per slot: position forward of the origin")
+    l_y: tuple = param((0.0, 0.0, -5.0, 5.0, 0.0, 0.0), "m", "per slot: position to starboard of the origin")
+    alpha: tuple = param((math.pi / 2, math.pi / 2, 0.0, 0.0, 0.0, 0.0), "rad",
+                         "per slot: thrust direction of a fixed thruster; initial angle of an azimuth")
+    K: tuple = param((1e3,) * N_BANK, "N.s2/rad2", "per slot: thrust coefficient K in F = K n|n|")
+    T_n: tuple = param((1.0,) * N_BANK, "s", "per slot: shaft time constant >= 0")
+    n_max: tuple = param((20.0,) * N_BANK, "rad/s", "per slot: shaft speed limit")
+    n_dot_max: tuple = param((10.0,) * N_BANK, "rad/s2", "per slot: shaft acceleration limit")
+    T_alpha: float = param(0.5, "s", "azimuth servo time constant >= 0 (every azimuth)")
+    alpha_dot_max: float = param(math.radians(12.0), "rad/s", "azimuth turning rate limit (every azimuth)")
+
+    def __post_init__(self):
+        for name in ("kind", "l_x", "l_y", "alpha", "K", "T_n", "n_max", "n_dot_max"):
+            v = getattr(self, name)
+            if len(v) != N_BANK:
+                raise ParameterError(f"{name}: expected {N_BANK} values (one per slot), got {len(v)}")
+            if not all(math.isfinite(float(x)) for x in v):
+                raise ParameterError(f"{name}: expected finite values, got {v!r}")
+        if any(k not in (0.0, 1.0, 2.0) for k in self.kind):
+            raise ParameterError(f"kind: expected 0 (unused), 1 (fixed) or 2 (azimuth) per slot, got {self.kind!r}")
+        for i, k in enumerate(self.kind):
+            if k and not (self.K[i] > 0 and self.T_n[i] >= 0 and self.n_max[i] > 0 and self.n_dot_max[i] > 0):
+                raise ParameterError(f"K, T_n, n_max, n_dot_max: expected K > 0, T_n >= 0, n_max > 0, n_dot_max > 0 "
+                                     f"for slot {i + 1}, got {self.K[i]!r}, {self.T_n[i]!r}, {self.n_max[i]!r}, "
+                                     f"{self.n_dot_max[i]!r}")
+        for name in ("T_alpha", "alpha_dot_max"):
+            check_finite_number(name, getattr(self, name))
+        if self.T_alpha < 0 or not self.alpha_dot_max > 0:
+            raise ParameterError(f"T_alpha, alpha_dot_max: expected T_alpha >= 0 and alpha_dot_max > 0, got "
+                                 f"{self.T_alpha!r}, {self.alpha_dot_max!r}")
+
+
+class ThrusterBank(Block):
+    """Up to six thrusters in one block, each exactly a ``thruster`` or an ``azimuth_thruster``,
+    with their loads summed (state: ``n``, ``alpha``)."""
+
+    DESCRIPTION = "Bank of up to 6 thrusters (fixed or azimuth, limited first-order shafts, K n|n|), total load tau"
+    Params = ThrusterBankParams
+    INPUTS = (Port("n_c", "input", "rad/s", "shaft speed command per slot", 0.0, N_BANK),
+              Port("alpha_c", "input", "rad", "azimuth angle command per slot (fixed thrusters: unused)", 0.0, N_BANK))
+    OUTPUTS = (
+        Port("n", "output", "rad/s", "shaft speed per slot", 0.0, N_BANK, ()),
+        Port("thrust", "output", "N", "thrust per slot, K n abs(n)", 0.0, N_BANK, ()),
+        Port("alpha", "output", "rad", "thrust direction per slot in (-pi, pi]", 0.0, N_BANK, ()),
+        Port("tau", "output", _TAU, "total load on the vessel in body axes [X, Y, N]", 0.0, 3, ()),
+    )
+    STATE = ("n", "alpha")
+
+    def reset(self):
+        self.n = [0.0] * N_BANK
+        self.alpha = [wrap(float(a)) for a in self.p.alpha]
+
+    def outputs(self, t, u):
+        p = self.p
+        f = [p.K[i] * self.n[i] * abs(self.n[i]) if p.kind[i] else 0.0 for i in range(N_BANK)]
+        tau = [0.0, 0.0, 0.0]
+        for i in range(N_BANK):
+            if p.kind[i]:
+                c, s = math.cos(self.alpha[i]), math.sin(self.alpha[i])
+                tau[0] += f[i] * c
+                tau[1] += f[i] * s
+                tau[2] += f[i] * (p.l_x[i] * s - p.l_y[i] * c)
+        return np.array([*self.n, *f, *self.alpha, *tau])
+
+    def advance(self, t, dt, u):
+        p = self.p
+        n, alpha = list(self.n), list(self.alpha)
+        for i in range(N_BANK):
+            if not p.kind[i]:
+                continue
+            r = min(p.n_max[i], max(-p.n_max[i], float(u[i])))
+            n[i] = rate_limited_lag(n[i], r, p.T_n[i], p.n_dot_max[i], dt)
+            if p.kind[i] == 2:
+                target = alpha[i] + wrap(float(u[N_BANK + i]) - alpha[i])
+                alpha[i] = wrap(rate_limited_lag(alpha[i], target, p.T_alpha, p.alpha_dot_max, dt))
+        self.n, self.alpha = n, alpha

@@ -8,7 +8,7 @@ import pytest
 from scipy.optimize import minimize
 
 from components.actuators.allocation import AllocationProblem, AllocationQp, AllocationQpParams
-from components.actuators.thruster import AzimuthThruster, Thruster, rate_limited_lag
+from components.actuators.thruster import AzimuthThruster, Thruster, ThrusterBank, rate_limited_lag
 from components.core.block import ParameterError
 
 EXACT = 1e-12
@@ -171,6 +171,9 @@ def test_azimuth_angle_is_held_when_its_thrust_vanishes():
     (Thruster, dict(n0=30.0), r"n0: expected \|n0\| <= n_max = 20.0, got 30.0"),
     (AzimuthThruster, dict(alpha_dot_max=0.0), r"alpha_dot_max: expected a turning rate > 0 rad/s"),
     (AllocationQp, dict(kind=(0.0,) * 6), r"kind: expected at least one thruster"),
+    (ThrusterBank, dict(n_max=(20.0, 0.0, 1.0, 1.0, 1.0, 1.0)), r"expected K > 0, T_n >= 0, n_max > 0, n_dot_max > 0 "
+                                                             r"for slot 2"),
+    (ThrusterBank, dict(T_alpha=-1.0), r"T_alpha, alpha_dot_max: expected T_alpha >= 0 and alpha_dot_max > 0"),
     (AllocationQp, dict(kind=(3.0, 0, 0, 0, 0, 0)), r"kind: expected 0 \(unused\), 1 \(fixed\) or 2 \(azimuth\)"),
     (AllocationQp, dict(f_max=(-2e5, 1e5, 1e5, 1e5, 0, 0)), r"expected f_min < f_max \(azimuth: f_max > 0\) for slot 1"),
     (AllocationQp, dict(n_poly=3), r"n_poly: expected an integer >= 4, got 3"),
@@ -179,3 +182,36 @@ def test_azimuth_angle_is_held_when_its_thrust_vanishes():
 def test_actuator_parameters_are_validated(cls, kwargs, match):
     with pytest.raises(ParameterError, match=match):
         cls(**kwargs)
+
+
+def test_thruster_bank_is_exactly_its_thrusters_summed():
+    kw = dict(kind=(1.0, 2.0, 1.0, 2.0, 0.0, 1.0), l_x=(30.0, -30.0, 25.0, -28.0, 0.0, -35.0),
+              l_y=(0.0, -5.0, 0.0, 5.0, 0.0, 0.0), alpha=(math.pi / 2, 0.3, math.pi / 2, -0.2, 0.0, 0.0),
+              K=(800.0, 1200.0, 700.0, 1100.0, 1.0, 900.0), T_n=(1.0, 2.0, 0.5, 0.0, 1.0, 1.5),
+              n_max=(20.0, 25.0, 15.0, 30.0, 1.0, 18.0), n_dot_max=(5.0, 3.0, 8.0, 4.0, 1.0, 6.0))
+    bank = ThrusterBank(T_alpha=0.4, alpha_dot_max=0.2, **kw)
+    singles = []
+    for i in range(6):
+        common = dict(K=kw["K"][i], T_n=kw["T_n"][i], n_max=kw["n_max"][i], n_dot_max=kw["n_dot_max"][i],
+                      l_x=kw["l_x"][i], l_y=kw["l_y"][i])
+        if kw["kind"][i] == 1:
+            singles.append(Thruster(alpha=kw["alpha"][i], **common))
+        elif kw["kind"][i] == 2:
+            singles.append(AzimuthThruster(T_alpha=0.4, alpha_dot_max=0.2, alpha0=kw["alpha"][i], **common))
+        else:
+            singles.append(None)
+    rng = np.random.default_rng(1)
+    for k in range(300):
+        n_c, a_c = rng.uniform(-30, 30, 6), rng.uniform(-math.pi, math.pi, 6)
+        yb = bank.step(0.1 * k, 0.1, np.concatenate([n_c, a_c]))
+        total = np.zeros(3)
+        for i, th in enumerate(singles):
+            if th is None:
+                continue
+            u = np.array([n_c[i]]) if kw["kind"][i] == 1 else np.array([n_c[i], a_c[i]])
+            y = th.step(0.1 * k, 0.1, u)
+            assert yb[i] == y[0] and yb[6 + i] == y[1]
+            if kw["kind"][i] == 2:
+                assert yb[12 + i] == y[2]
+            total += y[-3:]
+        np.testing.assert_allclose(yb[18:21], total, rtol=1e-13, atol=1e-9)

@@ -34,6 +34,7 @@ def _chain() -> dict:
         "obs": {"fmu": "passive_observer", "parameters": {"n_sub": 2}},
         "los": {"fmu": "los_guidance", "parameters": {"n_waypoints": 2, "Delta": 5.0}},
         "lag": {"fmu": "transport_delay", "parameters": {"T": 0.2, "y0": [1.0]}},
+        "bank": {"fmu": "thruster_bank", "parameters": {"T_n": [1.0, 1.0, 2.0, 2.0, 1.0, 1.0]}},
     }
     conns = [
         ("compass.y", "waves.psi"), ("compass.y", "wind.psi"),
@@ -43,6 +44,7 @@ def _chain() -> dict:
         ("ref.eta_d[3]", "compass.psi"),
         ("ref.eta_d", "delay.u"), ("delay.y", "obs.y"), ("alloc.tau", "obs.tau"),
         ("ref.eta_d", "los.eta"), ("current.V_c", "lag.u"),
+        ("alloc.n_c", "bank.n_c"), ("alloc.alpha_c", "bank.alpha_c"),
     ]
     return scenario(comps, conns, stop=20.0, step=0.1, output={"interval": 1})
 
