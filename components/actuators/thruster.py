@@ -204,8 +204,9 @@ class ThrusterBankParams:
                         "(the layout of allocation_qp)")
     l_x: tuple = param((30.0, 25.0, -30.0, -30.0, 0.0, 0.0), "m", "per slot: position forward of the origin")
     l_y: tuple = param((0.0, 0.0, -5.0, 5.0, 0.0, 0.0), "m", "per slot: position to starboard of the origin")
-    alpha: tuple = param((math.pi / 2, math.pi / 2, 0.0, 0.0, 0.0, 0.0), "rad",
-                         "per slot: thrust direction of a fixed thruster; initial angle of an azimuth")
+    alpha0: tuple = param((math.pi / 2, math.pi / 2, 0.0, 0.0, 0.0, 0.0), "rad",
+                          "per slot: thrust direction of a fixed thruster; initial angle of an azimuth "
+                          "(allocation_qp's alpha)")
     K: tuple = param((1e3,) * N_BANK, "N.s2/rad2", "per slot: thrust coefficient K in F = K n|n|")
     T_n: tuple = param((1.0,) * N_BANK, "s", "per slot: shaft time constant >= 0")
     n_max: tuple = param((20.0,) * N_BANK, "rad/s", "per slot: shaft speed limit")
@@ -214,7 +215,7 @@ class ThrusterBankParams:
     alpha_dot_max: float = param(math.radians(12.0), "rad/s", "azimuth turning rate limit (every azimuth)")
 
     def __post_init__(self):
-        for name in ("kind", "l_x", "l_y", "alpha", "K", "T_n", "n_max", "n_dot_max"):
+        for name in ("kind", "l_x", "l_y", "alpha0", "K", "T_n", "n_max", "n_dot_max"):
             v = getattr(self, name)
             if len(v) != N_BANK:
                 raise ParameterError(f"{name}: expected {N_BANK} values (one per slot), got {len(v)}")
@@ -252,7 +253,7 @@ class ThrusterBank(Block):
 
     def reset(self):
         self.n = [0.0] * N_BANK
-        self.alpha = [wrap(float(a)) for a in self.p.alpha]
+        self.alpha = [wrap(float(a)) for a in self.p.alpha0]
 
     def outputs(self, t, u):
         p = self.p

@@ -189,7 +189,8 @@ def test_thruster_bank_is_exactly_its_thrusters_summed():
               l_y=(0.0, -5.0, 0.0, 5.0, 0.0, 0.0), alpha=(math.pi / 2, 0.3, math.pi / 2, -0.2, 0.0, 0.0),
               K=(800.0, 1200.0, 700.0, 1100.0, 1.0, 900.0), T_n=(1.0, 2.0, 0.5, 0.0, 1.0, 1.5),
               n_max=(20.0, 25.0, 15.0, 30.0, 1.0, 18.0), n_dot_max=(5.0, 3.0, 8.0, 4.0, 1.0, 6.0))
-    bank = ThrusterBank(T_alpha=0.4, alpha_dot_max=0.2, **kw)
+    bank = ThrusterBank(T_alpha=0.4, alpha_dot_max=0.2, alpha0=kw["alpha"],
+                        **{k: v for k, v in kw.items() if k != "alpha"})
     singles = []
     for i in range(6):
         common = dict(K=kw["K"][i], T_n=kw["T_n"][i], n_max=kw["n_max"][i], n_dot_max=kw["n_dot_max"][i],
