@@ -184,9 +184,9 @@ class AllocationQp(Block):
         self._key = None
 
     def _solve(self, tau_c):
-        key = tuple(float(v) for v in tau_c)
+        key = (*(float(v) for v in tau_c), *self.alpha_held)    # the held angles: a restored state
         if key != self._key:
-            z, exact = self.problem.solve(np.array(key))
+            z, exact = self.problem.solve(np.array(key[:3]))
             p = self.p
             f = np.zeros(N_SLOTS)
             alpha = np.array(self.alpha_held)

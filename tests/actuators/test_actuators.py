@@ -216,3 +216,12 @@ def test_thruster_bank_is_exactly_its_thrusters_summed():
                 assert yb[12 + i] == y[2]
             total += y[-3:]
         np.testing.assert_allclose(yb[18:21], total, rtol=1e-13, atol=1e-9)
+
+
+def test_allocation_state_restore_gives_the_held_angles_back():
+    b = AllocationQp(**SUPPLY)
+    saved = b.get_state()
+    b.step(0.0, 0.1, np.array([0.0, 5e4, 0.0]))
+    turned = b.outputs(0.1, np.zeros(3))[8]
+    b.set_state(saved)
+    assert b.outputs(0.1, np.zeros(3))[8] == SUPPLY["alpha"][2] != turned
