@@ -2,7 +2,7 @@
 
 Up to ``N_SLOTS`` = 6 thrusters, each slot ``kind`` 0 (unused), 1 (fixed direction alpha_i: a
 main propeller or a tunnel thruster, signed thrust f_i in [f_min_i, f_max_i]) or 2 (azimuth:
-the extended-thrust formulation, Fossen 2021 §11.2.3, with the force components (F_x, F_y) as two
+the extended-thrust formulation of Fossen 2021 (control allocation), with the force components (F_x, F_y) as two
 variables and |F| <= f_max_i imposed by the inscribed regular ``n_poly``-gon
 
     F_x cos(theta_j) + F_y sin(theta_j) <= f_max cos(pi / n_poly),  theta_j = 2 pi j / n_poly

@@ -1,6 +1,6 @@
 """Thrusters: first-order shaft dynamics with rate and magnitude limits, thrust K n|n|, azimuth.
 
-Shaft (Fossen 2021 §9.4, the first-order propeller-speed model, with the limits of a real drive):
+Shaft (the first-order propeller-speed model of Fossen 2021, with the limits of a real drive):
 
     T_n n' = sat_n(n_c) - n,   |n'| <= n_dot_max,   sat_n = clip to [-n_max, n_max]
 

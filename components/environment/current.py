@@ -1,6 +1,6 @@
 """Ocean current in the horizontal plane: constant, or a first-order Gauss-Markov variation.
 
-Fossen (2021), Handbook of Marine Craft Hydrodynamics and Motion Control, 2nd ed., §10.3: the
+Fossen (2021), Handbook of Marine Craft Hydrodynamics and Motion Control, 2nd ed. (ocean currents): the
 current speed V_c and direction beta_c (the direction the current flows *towards*, NED, clockwise
 from north, as in MSS and PythonVehicleSimulator) each vary as a first-order Gauss-Markov process
 

@@ -1,6 +1,6 @@
 """Spectra and stochastic processes shared by the environment blocks (FMI-free, vectorised).
 
-* JONSWAP wave spectrum (DNV-RP-C205 (2021) §3.5.5; Hasselmann et al. 1973) on the modified
+* JONSWAP wave spectrum (Hasselmann et al. 1973, in the form of DNV-RP-C205) on the modified
   Pierson-Moskowitz (ITTC) form of :func:`components.helideck.waves.ittc_spectrum`:
 
       S_J(w) = c(gamma) S_PM(w) gamma^exp(-(w - w_p)^2 / (2 sigma^2 w_p^2)),
@@ -9,7 +9,7 @@
   with c(gamma) chosen so that m0 = int S_J dw = H_s^2 / 16 exactly (by quadrature; gamma = 1 is
   the PM spectrum, whose m0 is H_s^2/16 in closed form, so c(1) = 1 without quadrature). DNV's
   closed form A_gamma = 1 - 0.287 ln(gamma) approximates the same factor.
-* NORSOK N-003 (2007) §6.3 wind (Froya) gust spectrum of the 1-hour mean U0 at 10 m:
+* NORSOK N-003 wind (Froya) gust spectrum of the 1-hour mean U0 at 10 m:
 
       S(f) = 320 (U0/10)^2 (z/10)^0.45 / (1 + f~^n)^(5/(3n)),  f~ = 172 f (z/10)^(2/3) (U0/10)^-0.75,
       n = 0.468,   [S] = (m/s)^2/Hz, f in Hz;

@@ -16,7 +16,7 @@ has variance sum a^2/2 = m0 of the discretised band, and H_s = 4 sqrt(m0).
 each component meets the ship at the relative direction beta_rel = beta_jk - psi (0 = following
 sea, pi/2 = waves travelling to starboard, pi = head sea), read from the heading input ``psi``.
 
-First-order wave-frequency motion (Fossen 2021 §10.2.3, MSS ``waveMotionRAO``), zero speed (the
+First-order wave-frequency motion (Fossen 2021, wave-induced motion through motion RAOs, as MSS ``waveMotionRAO``), zero speed (the
 encounter frequency is the wave frequency), at the motion reference point, no spatial phase (the
 ship stays near the origin):
 
@@ -25,7 +25,7 @@ ship stays near the origin):
 with H_d the MSS supply-vessel RAOs (:mod:`components.environment.rao`). The horizontal part in
 NED, to be added to a low-frequency position, is eta_wf = [R(psi) [xi_1, xi_2], xi_6].
 
-Second-order mean drift (Faltinsen 1990 §5; the MSS ``driftfrc`` QTFs D_d per squared amplitude):
+Second-order mean drift (Faltinsen 1990, Sea Loads on Ships and Offshore Structures; the MSS ``driftfrc`` QTFs D_d per squared amplitude):
 
     tau_drift_d = sum_jk a_jk^2 D_d(w_j, beta_rel),   d = surge, sway, yaw   (body axes)
 

@@ -1,6 +1,6 @@
 """Wind on a surface vessel: NORSOK mean and gust spectrum, Blendermann (1994) load coefficients.
 
-Wind speed at the height ``z`` of the lateral area's centroid (NORSOK N-003 (2007) §6.3,
+Wind speed at the height ``z`` of the lateral area's centroid (NORSOK N-003,
 :mod:`components.environment.spectra`):
 
     V_w(t) = U(z) + sum_k a_k cos(2 pi f_k t + eps_k),   a_k = sqrt(2 S(f_k) df_k)
@@ -9,14 +9,14 @@ over ``n_freq`` geometric bins of [f_min, f_max] (one frequency drawn inside eac
 phases, from ``PCG64(seed)`` at reset): a function of time only, the same at any step size.
 ``gust = false`` leaves the mean U(z) alone.
 
-Relative wind (Fossen 2021, §10.1): the wind comes *from* beta_w (NED, clockwise from north),
+Relative wind (Fossen 2021, wind forces and moments): the wind comes *from* beta_w (NED, clockwise from north),
 so its body-frame velocity is u_w = -V_w cos(beta_w - psi), v_w = -V_w sin(beta_w - psi) and
 
     u_rw = u - u_w,  v_rw = v - v_w,  V_rw = sqrt(u_rw^2 + v_rw^2),  gamma_rw = -atan2(v_rw, u_rw)
 
 (gamma_rw = 0: wind on the bow; > 0: wind from port). Loads (Blendermann 1994, "Parameter
-identification of wind loads on ships", J. Wind Eng. Ind. Aerodyn. 51, 339-351; also Fossen 2021
-§10.1.3), with q = rho_a V_rw^2 / 2 and, for |gamma| in [0, pi], odd in gamma:
+identification of wind loads on ships", J. Wind Eng. Ind. Aerodyn. 51, 339-351; also in Fossen 2021
+and MSS ``blendermann94``), with q = rho_a V_rw^2 / 2 and, for |gamma| in [0, pi], odd in gamma:
 
     CD_lAF = CD_lAF(0) if |gamma| <= pi/2 else CD_lAF(pi),   CD_l = CD_lAF A_Fw / A_Lw
     den = 1 - (delta/2) (1 - CD_l / CD_t) sin^2(2 gamma)

@@ -1,14 +1,14 @@
-"""Line-of-sight path following through waypoints (Fossen 2021 §12.4), with an optional integral term.
+"""Line-of-sight path following through waypoints (Fossen 2021, path following), with an optional integral term.
 
 Straight segments between ``n_waypoints`` waypoints (x_k, y_k) (NED). On the segment from
 waypoint k to k+1, with path angle pi_p = atan2(y_{k+1} - y_k, x_{k+1} - x_k), the along- and
-cross-track errors of the position (x, y) are (Fossen 2021 eq. 12.55)
+cross-track errors of the position (x, y) are (Fossen 2021)
 
     x_e =  (x - x_k) cos pi_p + (y - y_k) sin pi_p
     y_e = -(x - x_k) sin pi_p + (y - y_k) cos pi_p      (> 0: to starboard of the path)
 
-and the desired course is the lookahead-based LOS law (eq. 12.75), or its integral form ILOS
-(Borhaug, Pavlov and Pettersen 2008; Fossen 2021 eq. 12.108) with kappa > 0:
+and the desired course is the lookahead-based LOS law, or its integral form ILOS
+(Borhaug, Pavlov and Pettersen 2008, IEEE CDC) with kappa > 0:
 
     chi_d = pi_p - atan((y_e + kappa y_int) / Delta),
     y_int' = Delta y_e / (Delta^2 + (y_e + kappa y_int)^2)
@@ -77,7 +77,7 @@ class LosGuidanceParams:
 class LosGuidance(Block):
     """Waypoint LOS / ILOS guidance: desired course from the cross-track error (state: ``k``, ``y_int``)."""
 
-    DESCRIPTION = "LOS path following through waypoints (Fossen 2021 §12.4), optional integral LOS"
+    DESCRIPTION = "LOS path following through waypoints (lookahead-based), optional integral LOS"
     Params = LosGuidanceParams
     INPUTS = (Port("eta", "input", ("m", "m", "rad"), "vessel [north, east, heading] (heading unused)", 0.0, 3),)
     OUTPUTS = (

@@ -1,9 +1,9 @@
 """Nonlinear passive observer with wave filtering for DP (Fossen and Strand 1999).
 
 T. I. Fossen and J. P. Strand, "Passive nonlinear observer design for ships using Lyapunov methods:
-full-scale experiments with a supply vessel", Automatica 35 (1999) 3-16; Fossen (2021) §13.4.
+full-scale experiments with a supply vessel", Automatica 35 (1999) 3-16; also in Fossen (2021).
 From the measured position and heading y = [N, E, psi] (low-frequency motion plus first-order
-wave motion, Fossen 2021 eq. 13.113) and the commanded load tau:
+wave motion) and the commanded load tau:
 
     xi_hat'  = A_w xi_hat + K1 y~                      (wave model, 6 states)
     eta_hat' = R(y3) nu_hat + K2 y~                    (low-frequency position, NED)
@@ -13,7 +13,7 @@ wave motion, Fossen 2021 eq. 13.113) and the commanded load tau:
 
 with A_w = [[0, I], [-Omega^2, -2 Lambda Omega]], C_w = [0, I], Omega = diag(omega_0),
 Lambda = diag(lambda) (the wave spectrum's peak frequency and relative damping), and the gains of
-Fossen and Strand's notch/low-pass design (eqs. 36-37 of the paper; Fossen 2021 eq. 13.132):
+Fossen and Strand's notch/low-pass design (as in Fossen 2021):
 
     K1 = [diag(-2 (zeta_n - lambda) omega_c / omega_0); diag(2 omega_0 (zeta_n - lambda))],  K2 = diag(omega_c)
 

@@ -1,7 +1,7 @@
-"""Set-point reference model: a third-order low-pass filter per channel (Fossen 2021 §12.1.1).
+"""Set-point reference model: a third-order low-pass filter per channel (Fossen 2021).
 
 For each of the three channels (north, east, heading) the desired state follows the set-point r
-through a first-order low-pass in cascade with a mass-damper-spring (Fossen 2021 eq. 12.10):
+through a first-order low-pass in cascade with a mass-damper-spring (Fossen 2021):
 
     eta_d / r = omega^3 / ((s + omega)(s^2 + 2 zeta omega s + omega^2))
 
@@ -59,7 +59,7 @@ class SetpointReferenceParams:
 class SetpointReference(Block):
     """Third-order reference model per channel, exact discretisation (state: ``x``)."""
 
-    DESCRIPTION = "Set-point reference model: third-order low-pass per channel (Fossen 2021 eq. 12.10), exact steps"
+    DESCRIPTION = "Set-point reference model: third-order low-pass per channel (Fossen 2021), exact steps"
     Params = SetpointReferenceParams
     INPUTS = (Port("r", "input", _POS, "set-point [north, east, heading]", 0.0, 3),)
     OUTPUTS = (
