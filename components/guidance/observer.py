@@ -20,12 +20,16 @@ Fossen and Strand's notch/low-pass design (as in Fossen 2021):
 so that each channel's wave-to-estimate transfer has a notch at omega_0 (zeta_n > lambda) and a
 low-pass cut-off omega_c > omega_0. K3 and K4 (diagonal) set the bias and velocity loops;
 passivity asks 1/T_b << K3/K4 < omega_0 < omega_c per channel (checked).
-R is the yaw rotation of the measured heading y3, as in the paper. RK4 with ``n_sub`` sub-steps.
+R is the yaw rotation of the measured heading y3, as in the paper. While the ``valid`` input is 0
+(a GNSS dropout, :mod:`components.sensors.navigation`) the injection y~ is set to zero and R uses
+the estimated heading: the observer dead-reckons on its model (Fossen 2021). RK4 with ``n_sub``
+sub-steps.
 
 | port | dir | size | unit | meaning |
 |---|---|---|---|---|
 | y | in | 3 | m, m, rad | measured [north, east, heading] |
 | tau | in | 3 | N, N, N.m | commanded (or allocated) load, body axes |
+| valid | in | 1 | 1 | 1: y is a measurement; 0: none (dead reckoning) |
 | eta_hat | out | 3 | m, m, rad | low-frequency position estimate (heading wrapped) |
 | nu_hat | out | 3 | m/s, m/s, rad/s | low-frequency velocity estimate, body axes |
 | b_hat | out | 3 | N, N, N.m | bias estimate, NED |
@@ -51,11 +55,15 @@ def _wrap(a: float) -> float:
 
 
 def rhs(t, x, u, p):
-    """Observer dynamics x' for x = [xi (6), eta (3), b (3), nu (3)], u = [y (3), tau (3)]."""
+    """Observer dynamics x' for x = [xi (6), eta (3), b (3), nu (3)], u = [y (3), tau (3), valid]."""
     om, lam, k1a, k1b, k2, k3, k4, tb = p.om, p.lam, p.k1a, p.k1b, p.k2, p.k3, p.k4, p.tb_inv
-    psi = u[2]
+    if u[6] >= 0.5:
+        psi = u[2]
+        yt = [u[0] - x[6] - x[3], u[1] - x[7] - x[4], _wrap(u[2] - x[8] - x[5])]
+    else:     # no measurement: dead reckoning on the model, heading from the estimate
+        psi = x[8] + x[5]
+        yt = [0.0, 0.0, 0.0]
     c, s = math.cos(psi), math.sin(psi)
-    yt = [u[0] - x[6] - x[3], u[1] - x[7] - x[4], _wrap(u[2] - x[8] - x[5])]
     dx = [0.0] * 15
     for i in range(3):
         dx[i] = x[3 + i] + k1a[i] * yt[i]
@@ -138,7 +146,8 @@ class PassiveObserver(Block):
     DESCRIPTION = "Nonlinear passive DP observer with wave filtering and bias estimation (Fossen and Strand 1999)"
     Params = PassiveObserverParams
     INPUTS = (Port("y", "input", _POS, "measured [north, east, heading]", 0.0, 3),
-              Port("tau", "input", ("N", "N", "N.m"), "commanded load in body axes [X, Y, N]", 0.0, 3))
+              Port("tau", "input", ("N", "N", "N.m"), "commanded load in body axes [X, Y, N]", 0.0, 3),
+              Port("valid", "input", "1", "1: y is a measurement; 0: none, dead reckoning on the model", 1.0))
     OUTPUTS = (
         Port("eta_hat", "output", _POS, "low-frequency position estimate [north, east, heading (wrapped)]", 0.0, 3, ()),
         Port("nu_hat", "output", ("m/s", "m/s", "rad/s"), "low-frequency body velocity estimate [u, v, r]",

@@ -127,7 +127,7 @@ def _vessel_run(T=1500.0, dt=0.1):
         ref = np.array([10.0 * math.sin(2 * math.pi * t / 600.0), 5.0 * (1.0 - math.cos(2 * math.pi * t / 600.0)),
                         0.2 * math.sin(2 * math.pi * t / 900.0)])
         tau = -R.T @ (Kp @ (eta - ref)) - Kd @ nu
-        est = obs.step(t, dt, np.concatenate([y, tau]))
+        est = obs.step(t, dt, np.concatenate([y, tau, [1.0]]))
         rows.append(np.concatenate([[t], eta, wv[7:10], est, R @ wv[10:13]]))
         nu_dot = np.linalg.solve(M, tau - D @ nu + R.T @ b_ned + wv[10:13])
         eta = eta + dt * (R @ nu)
@@ -149,6 +149,21 @@ def test_passive_observer_converges_to_the_low_frequency_position_and_filters_th
     # the bias converges to the constant load plus the mean wave drift (in NED)
     want = b_ned + out[late, 19:22].mean(axis=0)
     assert b_hat.mean(axis=0) == pytest.approx(want, rel=0.1)
+
+
+def test_passive_observer_dead_reckons_while_the_measurement_is_invalid():
+    from components.core.integrate import rk4
+    from components.guidance.observer import rhs
+
+    obs = PassiveObserver(n_sub=2)
+    rng = np.random.default_rng(3)
+    for k in range(200):
+        obs.step(0.1 * k, 0.1, np.concatenate([rng.normal(0, 1, 3) * [1, 1, 0.05], [1e4, -2e4, 3e5], [1.0]]))
+    x = list(obs.x)
+    for k in range(100):        # whatever y says during the dropout, the state follows the model alone
+        obs.step(20.0 + 0.1 * k, 0.1, np.concatenate([rng.normal(0, 50, 3), [1e4, -2e4, 3e5], [0.0]]))
+        x = rk4(rhs, 20.0 + 0.1 * k, x, [0.0, 0.0, 0.0, 1e4, -2e4, 3e5, 0.0], obs._g, 0.1, 2)
+    assert obs.x == x
 
 
 @pytest.mark.parametrize("cls, kwargs, match", [

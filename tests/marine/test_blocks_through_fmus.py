@@ -42,7 +42,7 @@ def _chain() -> dict:
         ("alloc.n_c[1]", "tunnel.n_c"), ("alloc.n_c[3]", "azi.n_c"), ("alloc.alpha_c[3]", "azi.alpha_c"),
         ("waves.eta_wf[1]", "gnss.pos[1]"), ("waves.eta_wf[2]", "gnss.pos[2]"),
         ("ref.eta_d[3]", "compass.psi"),
-        ("ref.eta_d", "delay.u"), ("delay.y", "obs.y"), ("alloc.tau", "obs.tau"),
+        ("ref.eta_d", "delay.u"), ("delay.y", "obs.y"), ("alloc.tau", "obs.tau"), ("gnss.valid", "obs.valid"),
         ("ref.eta_d", "los.eta"), ("current.V_c", "lag.u"),
         ("alloc.n_c", "bank.n_c"), ("alloc.alpha_c", "bank.alpha_c"),
     ]
