@@ -24,7 +24,9 @@ def test_list_gives_every_shipped_scenario_with_its_title(capsys, monkeypatch):
 def test_info_of_an_unknown_name_suggests_the_built_fmus(capsys, fmus_built):
     assert main(["info", "lagg"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: no such FMU: lagg (did you mean lag? built: auv_compensator, "), err
+    assert err.startswith("error: no such FMU: lagg (did you mean lag? built: "), err
+    built = err.split("built: ", 1)[1].rstrip().rstrip(")").split(", ")
+    assert built == sorted(built) and {"auv_compensator", "lag"} <= set(built), err
     assert main(["info", "lag"]) == 0
     assert capsys.readouterr().out.startswith("lag.fmu: lag (FMI 2.0")
 
