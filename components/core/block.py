@@ -109,15 +109,16 @@ class Port:
         return [f"{self.name}[{i + 1}]" for i in range(self.size)]
 
 
-def param(default: Any, unit: str, description: str, *, tunable: bool = False):
+def param(default: Any, unit: str, description: str, *, tunable: bool = False, path: bool = False):
     """Declare a ``Params`` dataclass field with its unit and description.
 
     ``default`` may be a float, an int, a bool, a str (an FMI String parameter: a unit symbol,
-    a sign pattern, a coefficient list such as ``"1, 2"``) or a tuple of floats (a vector
-    parameter, FMI scalars ``name[1]``...). ``tunable`` parameters may be changed by the master between steps;
-    all others are fixed after initialisation.
+    a sign pattern, a coefficient list such as ``"1, 2"``, a file name) or a tuple of floats (a
+    vector parameter, FMI scalars ``name[1]``...). ``tunable`` parameters may be changed by the
+    master between steps; all others are fixed after initialisation. ``path``: a str that names a
+    file, which the master resolves against the scenario's folder before setting it.
     """
-    meta = {"unit": unit, "description": description, "tunable": tunable}
+    meta = {"unit": unit, "description": description, "tunable": tunable, "path": path}
     if isinstance(default, (list, tuple)):
         return field(default=tuple(default), metadata=meta)
     return field(default=default, metadata=meta)
@@ -132,6 +133,7 @@ class ParamSpec:
     unit: str
     description: str
     tunable: bool
+    path: bool = False   # a string naming a file (resolved by the master against the scenario's folder)
 
     def scalar_names(self) -> list[str]:
         if self.size == 0:
@@ -159,7 +161,7 @@ def param_specs(params_cls: type) -> list[ParamSpec]:
         else:
             raise TypeError(f"{params_cls.__name__}.{f.name}: unsupported parameter type {type(d).__name__}")
         specs.append(ParamSpec(f.name, kind, size, d, f.metadata["unit"], f.metadata["description"],
-                               bool(f.metadata.get("tunable", False))))
+                               bool(f.metadata.get("tunable", False)), bool(f.metadata.get("path", False))))
     return specs
 
 

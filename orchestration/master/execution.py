@@ -25,7 +25,7 @@ import sys
 import time as _time
 from math import gcd
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -33,8 +33,8 @@ from orchestration.errors import EXIT_FAIL, ModelTerminated, RunInterrupted, Sim
 from orchestration.fmi import logs
 from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.instance import open_fmu
-from orchestration.master import isolated
-from orchestration.files import folder_lock, partial_name
+from orchestration.master import grouped, isolated, isolated_links
+from orchestration.files import folder_lock
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master import cloop
 from orchestration.master.initialisation import initialise
@@ -47,8 +47,11 @@ from orchestration.master.retry import Retrier, span_retry
 from orchestration.master.observers import (InterruptGuard, Observer, Operations, Progress, RunEnd, RunInfo,
                                             TimeBudget, overrides)
 from orchestration.master.profiling import Profiler
+from orchestration.master.recorded import block_get
 from orchestration.master.recorder import Recorder, write_json
 from orchestration.master.result import RunResult
+from orchestration.master.runinfo import run_info
+from orchestration.master.resultfiles import DEFAULT_FORMATS, parse_formats, write_end_files
 from orchestration.master.scenario import tick_count
 from orchestration.master.spans import (Context, last_tick, record, span as span_single, span_multirate, unpacked,
                                         with_status)
@@ -103,6 +106,8 @@ class _PyComponent(ComponentAdapter):
         return op
 
     def make_get(self, names: list[str], ext: np.ndarray, lo: int, hi: int) -> Callable[[float], None]:
+        if any(n not in self._out_pos for n in names):   # a recorded input or parameter (master/recorded.py)
+            return block_get(self.cs, self.u, self._in_pos, names, ext, lo)
         pos = np.array([self._out_pos[n] for n in names], dtype=np.intp)
         contiguous = bool(len(pos) and np.all(np.diff(pos) == 1))
         a, b = (int(pos[0]), int(pos[-1]) + 1) if contiguous else (0, 0)
@@ -170,12 +175,17 @@ class Execution:
         self.runner: cloop.CTicks | None = None
         self._helpers: list = []          # the helper processes of isolated components, once started
         self.group: isolated.Group | None = None   # their steps' group (master/isolated.py)
+        self.grouped: grouped.GroupedRun | None = None   # --isolate: the whole run in a helper (master/grouped.py)
+        self.loop_started: float | None = None    # perf_counter() when the ticks started
         self.loop_stats = LoopStats()     # the algebraic loops' solves (master/loopexec.py)
         self.retrier: Retrier | None = None   # step_retry: the rollbacks (master/retry.py)
         # (context, first, rest, recorders) once the ticks start: what an early end needs
         self._loop: tuple[Context, Operations, Operations, list] | None = None
 
     def run(self) -> RunEnd:
+        if grouped.wanted(self):        # --isolate: every FMU and this loop in one helper process
+            self.grouped = grouped.GroupedRun(self)
+            return self.grouped.execute()
         error: SimulationError | None = None
         terminated: ModelTerminated | None = None
         wall0 = _time.perf_counter()
@@ -192,7 +202,7 @@ class Execution:
             # The loop makes no reference cycles; the FMI calls make many short-lived lists, which
             # trigger collections that cost more than the blocks themselves on light models.
             gc.disable()
-            loop0 = _time.perf_counter()   # the profile's master share is the loop's, not the set-up's
+            loop0 = self.loop_started = _time.perf_counter()   # the profile's master share is the loop's
             # The non-finite check sums the outputs; huge finite values may overflow that sum
             # (the values are then checked one by one), which must not print numpy warnings.
             with np.errstate(over="ignore", invalid="ignore"):
@@ -240,8 +250,10 @@ class Execution:
 
     def _open(self) -> None:
         t0, stop = self.t0, self.t_stop
+        # --isolate with an observer that needs every FMU call in this process (the profiler):
+        # a helper process per component instead of one for the run (master/grouped.py)
         helpers = isolated.start_helpers(self.st.components, t0, stop, self._helpers,
-                                         isolated.run_deadline(self.observers))
+                                         isolated.run_deadline(self.observers), every=self.st.isolate == "group")
         for cs in self.st.components:
             if self.st.no_fmi and cs.itf.fmi_version == "python":   # FMUs too: a subsystem FMU's inner master
                 self.adapters.append(_PyComponent(cs, t0, stop))
@@ -274,14 +286,7 @@ class Execution:
         edge reads its initial value at tick 0), as the call paths built them."""
         first = self._build(True)
         rest = self._build(False) if self.layout.has_delayed else first
-        members: list[tuple[isolated.IsolatedComponent, int]] = []
-        for ci, setter, step in rest.b:
-            a = self.adapters[ci]
-            if isinstance(a, isolated.IsolatedComponent):   # its step fetches the next gets
-                a.prefetch(rest, ci)
-                members.append((a, self.st.components[ci].step_multiple))
-        # their steps are posted without waiting and waited for together (master/isolated.py)
-        self.group = isolated.link_group(members, self.t0, self.h)
+        self.group = isolated_links.link_operations(self, first, rest)   # master/isolated_links.py
         return first, rest
 
     def _instrumented(self, first: Operations, rest: Operations) -> tuple[Operations, Operations]:
@@ -305,6 +310,7 @@ class Execution:
                 ops.a.append((ci, kind, ad[ci].make_get(names, lay.ext, lo, hi)))
         ops.a = couplingrun.solve_loops(self, ops.a, first_tick)   # the algebraic loops' solve, if any
         ops.a += string_transfers(self.st.components, ad) + string_records(self.st, ad, self.string_log)
+        ops.a += lay.extras.operations(lay, ad, first_tick)   # recorded locals, inputs, parameters (none by default)
         for ci, names in self.st.phase_b:
             src, before = self.extrapolation.redirect(ci, names, lay.sources(ci, names, first_tick))
             setter = ad[ci].make_set(names, lay.ext, src) if names else None
@@ -404,9 +410,10 @@ class Execution:
     def deliver_pending(self) -> None:
         """Hand the rows the C loop recorded in the current chunk to the recorders (the time
         budget's watchdog calls it while the loop is stuck inside an FMU call)."""
-        if self.runner is not None:
+        if self.grouped is not None:
+            self.grouped.deliver()
+        elif self.runner is not None:
             self.runner.deliver()
-
 
     def _end_early(self, exc: ModelTerminated) -> None:
         """An FMU asked to end the simulation in phase B of tick k (the step from t to t + h):
@@ -419,6 +426,7 @@ class Execution:
             raise exc
         ctx, first, rest = loop[:3]
         recs = loop[3]
+        isolated_links.end_ahead(self.adapters)     # phase A of the last tick only
         k, comps, h = self.at[0], self.st.components, self.h
         if self.loop == "c":
             self.runner.finish(k, names.index(exc.component))
@@ -468,7 +476,7 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
             stop: float | None = None, profile: bool = False, *, ticks: int | None = None,
             timeout: float | None = None, observers: Sequence[Observer] = (),
             loader: FmuLoader | None = None, timeout_from: float | None = None,
-            log: str = logs.DEFAULT_LEVEL) -> RunResult:
+            log: str = logs.DEFAULT_LEVEL, formats: Sequence[str] = DEFAULT_FORMATS) -> RunResult:
     """Run the structure with a recorder and a Ctrl-C guard (and, as asked, a profiler, a progress
     bar, a time budget and more ``observers``); never raises for a simulation failure (see
     ``RunResult.ok``; Ctrl-C gives a RunInterrupted error, the budget a RunTimeout).
@@ -480,22 +488,25 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     ``timeout_from``: the ``time.monotonic()`` it counts from (default: the start of the run).
     ``log``: ``--log``, what the FMUs' log messages print on stderr and which categories they
     are given (``error``, ``warning``, ``info``, ``debug``; orchestration/fmi/logs.py).
+    ``formats``: the files written into ``out_dir`` (master/resultfiles.py: csv, npz, mat, h5).
     """
     logs.check_level(log)
+    formats = parse_formats(formats)
     t_stop, n_ticks = horizon(st, stop)
     n_ticks = n_ticks if ticks is None else int(ticks)
     if out_dir is None:
-        return _execute(st, None, progress, t_stop, n_ticks, profile, timeout, observers, loader, timeout_from, log)
+        return _execute(st, None, progress, t_stop, n_ticks, profile, timeout, observers, loader, timeout_from, log,
+                        formats)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with folder_lock(out_dir):   # one run per output folder at a time (re-entrant: run_structure holds it too)
         return _execute(st, out_dir, progress, t_stop, n_ticks, profile, timeout, observers, loader, timeout_from,
-                        log)
+                        log, formats)
 
 
 def _execute(st: SystemStructure, out_dir: Path | None, progress: bool | None, t_stop: float, n_ticks: int,
              profile: bool, timeout: float | None, observers: Sequence[Observer],
-             loader: FmuLoader | None, timeout_from: float | None, log: str) -> RunResult:
+             loader: FmuLoader | None, timeout_from: float | None, log: str, formats: Sequence[str]) -> RunResult:
     scen = st.scenario
     csv_path = None
     if out_dir is not None:
@@ -524,52 +535,20 @@ def _execute(st: SystemStructure, out_dir: Path | None, progress: bool | None, t
     finally:
         on_rescue(None)
     if end.error is None:
-        rec.complete()    # the rows become <stem>.csv only now: a file of that name is a whole run
+        rec.complete(keep="csv" in formats)   # the rows become <stem>.csv only now: a file of that name is a whole run
         record.note(csv=str(rec.csv_path or ""))
-    res = RunResult(columns=run.layout.columns, table=rec.table.copy(), units=run.layout.units,
+    res = RunResult(columns=run.layout.columns, table=rec.table.copy(), units={"time": "s", **run.layout.units},
                     ok=end.error is None, error=end.error, scenario=str(scen.source), csv_path=rec.csv_path,
                     wall_time=end.wall, steps=end.ticks, sim_time=end.ticks * scen.step,
                     profile=prof.profile if prof else None, setup_time=end.setup, structure=st,
                     terminated=end.terminated, strings=run.string_log, loop=run.loop, loop_note=run.loop_note,
                     loop_callbacks=run.loop_callbacks, log=run.log_summary, coupling=couplingrun.summary(run))
     if out_dir is not None:
-        npz_path = out_dir / f"{scen.source.stem}.npz"
-        if end.error is not None:
-            npz_path = partial_name(npz_path)
-        else:   # an earlier failed run's partial files of this scenario say nothing about this one
-            for stale in (partial_name(npz_path), partial_name(rec.final_csv)):
-                stale.unlink(missing_ok=True)
-        rec.write_npz(npz_path)
-        res.npz_path = npz_path
-        write_json(out_dir / "run.json", _run_info(res, st, t_stop))
+        res.files = ({"csv": rec.csv_path} if rec.csv_path is not None else {}) | write_end_files(
+            out_dir, scen.source.stem, formats, res.columns, res.units, res.table, end.error is None)
+        res.npz_path = res.files.get("npz")
+        write_json(out_dir / "run.json", run_info(res, st, t_stop))
     return res
-
-
-def _run_info(res: RunResult, st: SystemStructure, t_stop: float) -> dict:
-    """What run.json says about a run."""
-    scen, error = st.scenario, res.error
-    info: dict[str, Any] = {"scenario": str(scen.source), "mode": "no-fmi" if st.no_fmi else "fmu", "ok": res.ok,
-            "error": None if error is None else {"component": error.component, "time": error.time,
-                                                 "variable": error.variable, "message": error.message},
-            "start": scen.start, "stop": t_stop, "step": scen.step, "steps_done": res.steps,
-            "wall_time_s": res.wall_time, "setup_time_s": res.setup_time,
-            "real_time_factor": res.real_time_factor, "csv": res.csv_path.name, "npz": res.npz_path.name,
-            "algorithm": st.algorithm, "loop": res.loop, "loop_note": res.loop_note,
-            "loop_callbacks": res.loop_callbacks}
-    if res.strings:
-        info["strings"] = {name: [{"time": t, "value": text} for t, text in entries]
-                           for name, entries in res.strings.items()}
-    if res.terminated is not None:
-        t = res.terminated
-        info["terminated"] = {"component": t.component, "time": t.time, "message": t.message,
-                              "note": res.termination_note}
-    if res.profile:
-        info["profile_s_per_step"] = res.profile
-    if res.log is not None:
-        info["log"] = res.log
-    if res.coupling is not None:
-        info["coupling"] = res.coupling
-    return info
 
 
 def _stuck_interruption(signum: int, rec: Recorder) -> RunInterrupted:

@@ -67,6 +67,7 @@ class Helper:
         m = lay["max_items"]
         self.items = hdr[lay["items"] // 4: lay["items"] // 4 + m]
         self.status = hdr[lay["status"] // 4: lay["status"] // 4 + m]
+        self.split = hdr[lay["split"] // 4: lay["split"] // 4 + 1]
         self.t = np.frombuffer(mm, dtype=np.float64, count=2, offset=lay["t"])
         capacity = (size - HEADER - RECORDS) // 8
         self.data = np.frombuffer(mm, dtype=np.float64, count=capacity, offset=HEADER)
@@ -135,6 +136,15 @@ class Helper:
         n = self.n_items.item()
         t, dt = self.t.tolist()
         items, first, status, cur = self.addrs
+        split = self.split.item()
+        if split:    # a step run ahead: the items before it are answered first (_fmiiso.c, iso_get)
+            r = plan.run_items(items, split, first, status, cur, 0, t, dt)
+            recs = self._failed(plan, r, split, t, dt) if r is not None else []
+            self.iso.part(self.addr)
+            if recs:
+                return recs
+            r = plan.run_items(items, n, first, status, cur, split, t, dt)
+            return self._failed(plan, r, n, t, dt) if r is not None else []
         r = plan.run_items(items, n, first, status, cur, 0, t, dt)
         if r is None:
             return []
@@ -249,12 +259,32 @@ class Helper:
                 return fn(*args)
             f[name] = marked
 
+    def _next(self, seq: int) -> tuple:
+        """The next command the tick loop in C does not answer itself (_fmiiso.serve_ticks)."""
+        if not self.ops:
+            return self.iso.wait_command(self.addr, seq, self.parent, self.spin)
+        plan = self.plan if self.plan is not None else self._plan()
+        return self.iso.serve_ticks(self.addr, seq, self.parent, self.spin, plan, *self.addrs)
+
+    def _tick_failed(self, failure, stage: int) -> None:
+        """A queued call failed in the C tick loop: its records, then the answers it owes."""
+        n, split = self.n_items.item(), self.split.item()
+        t, dt = self.t.tolist()
+        self._failed(self.plan, failure, split if stage == 0 else n, t, dt)
+        if stage == 0:
+            self.iso.part(self.addr)
+        self.iso.done(self.addr)
+
     def serve(self) -> None:
         seq = 0
         while True:
-            cmd, seq = self.iso.wait_command(self.addr, seq, self.parent, self.spin)
+            got = self._next(seq)
+            cmd, seq = got[0], got[1]
             if cmd == -1:
                 return                       # the master is gone
+            if cmd == -2:
+                self._tick_failed(got[2], got[3])
+                continue
             if cmd == CMD_TICK:
                 self.run_items()
                 self.iso.done(self.addr)

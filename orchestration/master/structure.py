@@ -30,6 +30,7 @@ from orchestration.master.checks import (apply_block_declarations, block_paramet
                                          record_size_problems, stale_build_problem, state_problems,
                                          unused_input_problems, variable_step_problems)
 from orchestration.master.kinds import Algorithm, PlanOp, SourceKind, StepEntry
+from orchestration.master.portmap import port_hint, rename
 from orchestration.master.loops import LoopPlan, coupling_schedule
 from orchestration.master.ordering import feedthrough
 from orchestration.master.recorded import avail as _avail
@@ -44,7 +45,7 @@ from orchestration.master.values import loop_value as _loop_value
 from orchestration.master.values import model_exchange_strings as _model_exchange_strings
 from orchestration.master.values import not_exchanged as _not_exchanged
 from orchestration.master.values import parameter_value as _parameter_value
-from orchestration.master.values import type_name as _type_name
+from orchestration.master.values import show as _show, type_name as _type_name
 
 
 _INDEX = re.compile(r"\[[0-9]+\]$")
@@ -109,6 +110,7 @@ class SystemStructure:
     notes: list[str] = field(default_factory=list)     # what `check` reports without refusing
     strings: list[tuple[int, str]] = field(default_factory=list)   # String outputs recorded (in run.json)
     loops: LoopPlan | None = None                      # the algebraic loops solved (master/loops.py)
+    isolate: str = "none"    # "group" (--isolate): the whole run in one helper process (master/grouped.py)
 
     def index(self, name: str) -> int:
         return [c.name for c in self.components].index(name)
@@ -150,7 +152,8 @@ def load_interfaces(scen: Scenario, no_fmi: bool, problems: list[str], fmus_too:
             continue
         if not c.path.exists():   # a folder is read_fmu's to name
             hint = " (run `make fmus` to build the project's FMUs)" if c.registry_name else ""
-            problems.append(f"{where}: FMU file {c.path} does not exist{hint}")
+            problems.append(f"{where}: FMU file {c.fmu!r} not found; looked in: {c.looked}" if c.looked else
+                            f"{where}: FMU file {c.path} does not exist{hint}")
             continue
         try:
             itf = read_fmu(c.path)
@@ -206,7 +209,7 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     settings = _parameter_settings(scen, overrides or {}, problems)
     _resolve_structural(comps, settings, problems)
     _resolve_parameters(comps, settings, problems)
-    problems += block_parameter_problems(comps)
+    problems += block_parameter_problems(comps, scen.source.parent)
     apply_block_declarations(comps)
     driven, attempted, skipped = _resolve_connections(scen, comps, idx, problems)
     problems += unused_input_problems(comps, driven)
@@ -265,16 +268,17 @@ def _resolve_isolation(scen: Scenario, comps: list[CompStructure], no_fmi: bool,
         cs.isolation = "process"
 
 
-def isolate_all(st: SystemStructure) -> list[str]:
-    """Run every FMU of a checked structure in a helper process (``--isolate`` on a structure built
-    without it, a swap report's); the problems that refuse it, else []."""
+def isolate_all(st: SystemStructure, how: str = "group") -> list[str]:
+    """Isolate every FMU of a checked structure (``how``: "group", the whole run in one helper,
+    master/grouped.py; "each", a helper per FMU, master/isolated.py); the problems, else []."""
     from orchestration.fmi.channel import unavailable
 
     fmus = [cs for cs in st.components if not (st.no_fmi and cs.itf.fmi_version == "python")]
     why = unavailable() if fmus else None
     if why is not None:
         return [f"--isolate: {why}"]
-    for cs in fmus:
+    st.isolate = "group" if how == "group" and fmus else "none"
+    for cs in (fmus if how == "each" else []):
         cs.isolation = "process"
     return []
 
@@ -289,7 +293,7 @@ def _parameter_settings(scen: Scenario, overrides: dict[str, Any], problems: lis
             problems.append(f"--set {key}: expected 'component.parameter' with a component of this scenario "
                             f"({_avail(names)})")
             continue
-        settings[ref[0]][ref[1]] = value
+        settings[ref[0]][rename(ref[1], scen.components[ref[0]].map)] = value   # --set follows the port map
     return settings
 
 
@@ -474,9 +478,8 @@ def _connection_end(scen: Scenario, comps: list[CompStructure], idx: dict[str, i
         if bad_index:
             problems.append(f"{where}: {cname}.{bad_index}")
             return None
-        close = closest(vname, cs.itf.port_names("output") + cs.itf.port_names("input"))
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        problems.append(f"{where}: {cname} has no variable {vname!r}{hint}; its {want}s: {_avail(avail)}")
+        problems.append(f"{where}: {cname} has no variable {vname!r}{port_hint(cname, vname, cs.itf, want)}; "
+                        f"its {want}s: {_avail(avail)}")
         return None
     bad = [v for v in scal if v.causality != want]
     if bad:
@@ -592,11 +595,3 @@ def _keep_start_values(cs: CompStructure, missing: list[str], problems: list[str
         notes.append(f"{cs.name}: input{'s' if len(kept) > 1 else ''} of {fmu} not connected, "
                      f"{'they keep their' if len(kept) > 1 else 'it keeps its'} start value: {_avail(shown)}")
 
-
-def _show(value: Any) -> str:
-    """A start value as a scenario would write it."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return repr(value)
-    return f"{value:g}" if isinstance(value, float) else str(value)
