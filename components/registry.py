@@ -23,7 +23,8 @@ from pathlib import Path
 from typing import Any
 
 PACKAGES = ("components.generic", "components.auv", "components.helideck", "components.mpc", "components.control",
-            "components.vessels", "components.dp")
+            "components.vessels", "components.dp", "components.environment", "components.actuators",
+            "components.guidance", "components.sensors")
 ENTRY_POINT_GROUP = "marine_fmu.blocks"
 #: The module name a user block's file is loaded (and bundled in its FMU) as: ``userblock_<stem>``.
 USER_MODULE_PREFIX = "userblock_"
