@@ -71,6 +71,50 @@ def _otter_checks(res):
             ("heading overshoot [deg]", f"{over:.3f}", "<= 2", over <= 2.0)]
 
 
+# heading_autopilot.toml: a 30 deg course change of a Nomoto ship, rudder 2.3 deg/s and 35 deg, waves
+HA_SET, HA_RATE, HA_LIMIT = 30.0, 2.3, 35.0    # deg, deg/s, deg (as the scenario)
+HA_BANDS = ((300.0, 2.0), (400.0, 1.0))        # (from t [s], band [deg]): measured 1.50 and 0.77 deg
+HA_OVERSHOOT = 4.0                             # deg (measured 3.06)
+HA_RMS_RATE = 0.1                              # deg/s, rudder activity in waves after 300 s (measured 0.022)
+
+
+def heading_autopilot_checks(res):
+    """Heading settled in its bands, overshoot, rudder rate and angle within the steering machine's
+    limits at every step, and a quiet rudder in waves (the wave filter in the loop)."""
+    t, psi = res.time, np.degrees(res.signal("ship.psi"))
+    delta = np.degrees(res.signal("rudder.y"))
+    rate = np.abs(np.diff(delta)) / np.diff(t)
+    rows = []
+    for t0, band in HA_BANDS:
+        err = float(np.max(np.abs(psi[t >= t0] - HA_SET)))
+        rows.append((f"heading error to {HA_SET:g} deg from {t0:g} s [deg]", f"{err:.3f}", f"<= {band:g}", err <= band))
+    over = float(np.max(psi) - HA_SET)
+    rmax, dmax = float(np.max(rate)), float(np.max(np.abs(delta)))
+    rms = float(np.sqrt(np.mean(rate[t[1:] > HA_BANDS[0][0]] ** 2)))
+    return rows + [("heading overshoot [deg]", f"{over:.3f}", f"<= {HA_OVERSHOOT:g}", over <= HA_OVERSHOOT),
+                   ("largest rudder rate [deg/s]", f"{rmax:.6f}", f"<= {HA_RATE:g}", rmax <= HA_RATE * (1 + 1e-9)),
+                   ("largest rudder angle [deg]", f"{dmax:.3f}", f"<= {HA_LIMIT:g}", dmax <= HA_LIMIT * (1 + 1e-9)),
+                   (f"RMS rudder rate after {HA_BANDS[0][0]:g} s [deg/s]", f"{rms:.4f}", f"<= {HA_RMS_RATE:g}", rms <= HA_RMS_RATE)]
+
+
+def _heading_figure(res, ref, out):
+    plt = pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
+    axes[0].plot(res.time, np.degrees(res.signal("ship.psi")), lw=1.4, label="heading psi")
+    axes[0].plot(res.time, np.degrees(res.signal("compass.y")), lw=0.6, alpha=0.6, label="compass (with wave yaw)")
+    axes[0].axhline(HA_SET, color="0.5", ls=":", lw=1.0, label="set-point")
+    axes[0].set_ylabel("heading [deg]")
+    axes[1].plot(res.time, np.degrees(res.signal("pid.u")), lw=0.8, label="PID command")
+    axes[1].plot(res.time, np.degrees(res.signal("rudder.y")), lw=1.4, label="rudder (2.3 deg/s)")
+    axes[1].set_ylabel("rudder [deg]")
+    axes[1].set_xlabel("time [s]")
+    for a in axes:
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize=8)
+    fig.suptitle(CASES["heading_autopilot"].title, fontsize=9)
+    return save(fig, out / f"{Path(res.csv_path).stem}.png")
+
+
 def _states(res, n_prop):
     return np.hstack([res.signal("vessel.eta"), res.signal("vessel.nu"), res.signal("vessel.n")])
 
@@ -131,6 +175,8 @@ CASES: dict[str, Case] = {
                       REF / "pvs_supply_dp.csv", 6, _dp_checks, _supply_figure),
     "otter_heading": Case(SCEN / "otter_heading.toml", "Otter heading autopilot (PythonVehicleSimulator case 3)",
                           REF / "pvs_otter_heading.csv", 2, _otter_checks, _otter_figure),
+    "heading_autopilot": Case(SCEN / "heading_autopilot.toml", "Nomoto ship heading autopilot: PID, rate-limited rudder, waves",
+                              None, 0, heading_autopilot_checks, _heading_figure),
 }
 
 
