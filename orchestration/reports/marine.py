@@ -115,6 +115,67 @@ def _heading_figure(res, ref, out):
     return save(fig, out / f"{Path(res.csv_path).stem}.png")
 
 
+# dp_sea_state.toml: the supply vessel held at (5 m, 5 m, 20 deg) in H_s 2.5 m, wind 10 m/s, current 0.5 m/s
+DP_SET = (5.0, 5.0, 20.0)                      # m, m, deg (as the scenario)
+DP_SETTLED = 400.0                             # s: the footprint and the observer from here on
+DP_MAX_R, DP_RMS_R = 1.0, 0.3                  # m, radial deviation (measured 0.531 and 0.177 m)
+DP_PSI = 0.5                                   # deg (measured 0.073)
+DP_OBS_POS, DP_OBS_PSI = 0.3, 0.2              # m, deg: |eta_hat - eta| (measured 0.185 m, 0.044 deg)
+DP_F_MAX = (2.0e5,) * 4 + (798720.0,) * 2      # N, 3.2 N/rpm^2 x 250 rpm^2 and 31.2 x 160 rpm^2
+
+
+def dp_footprint(res):
+    """Max and RMS radial deviation from the set-point [m] and max heading error [deg] after DP_SETTLED."""
+    k = res.time >= DP_SETTLED
+    eta = res.signal("vessel.eta")[k]
+    r = np.hypot(eta[:, 0] - DP_SET[0], eta[:, 1] - DP_SET[1])
+    return float(r.max()), float(np.sqrt(np.mean(r ** 2))), float(np.max(np.abs(np.degrees(eta[:, 2]) - DP_SET[2])))
+
+
+def dp_sea_state_checks(res):
+    """The position footprint, the thrust within each thruster's limit at every second, the QP
+    always feasible, and the observer's low-frequency estimate on the true position."""
+    r_max, r_rms, dpsi = dp_footprint(res)
+    thrust = np.abs(res.signal("thrusters.thrust")) / np.array(DP_F_MAX)
+    k = res.time >= DP_SETTLED
+    err = np.abs(res.signal("obs.eta_hat")[k] - res.signal("vessel.eta")[k])
+    e_pos, e_psi = float(err[:, :2].max()), float(np.degrees(err[:, 2].max()))
+    feas = float(np.min(res.signal("alloc.feasible")))
+    return [(f"footprint after {DP_SETTLED:g} s: max radial deviation [m]", f"{r_max:.3f}", f"<= {DP_MAX_R:g}", r_max <= DP_MAX_R),
+            (f"footprint after {DP_SETTLED:g} s: RMS radial deviation [m]", f"{r_rms:.3f}", f"<= {DP_RMS_R:g}", r_rms <= DP_RMS_R),
+            (f"heading error to {DP_SET[2]:g} deg after {DP_SETTLED:g} s [deg]", f"{dpsi:.3f}", f"<= {DP_PSI:g}", dpsi <= DP_PSI),
+            ("largest thrust / its limit (any thruster)", f"{thrust.max():.3f}", "<= 1", thrust.max() <= 1.0),
+            ("allocation QP feasible (smallest flag)", f"{feas:g}", "= 1", feas == 1.0),
+            ("observer position error after settling [m]", f"{e_pos:.3f}", f"<= {DP_OBS_POS:g}", e_pos <= DP_OBS_POS),
+            ("observer heading error after settling [deg]", f"{e_psi:.3f}", f"<= {DP_OBS_PSI:g}", e_psi <= DP_OBS_PSI)]
+
+
+def _dp_sea_figure(res, ref, out):
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.8))
+    eta, est = res.signal("vessel.eta"), res.signal("obs.eta_hat")
+    k = res.time >= DP_SETTLED
+    ax = axes[0]
+    ax.plot(eta[k, 1] - DP_SET[1], eta[k, 0] - DP_SET[0], lw=0.8, label=f"vessel after {DP_SETTLED:g} s")
+    ax.plot(est[k, 1] - DP_SET[1], est[k, 0] - DP_SET[0], lw=0.6, alpha=0.7, label="observer estimate")
+    ax.set_xlabel("east deviation [m]")
+    ax.set_ylabel("north deviation [m]")
+    ax.set_title("position footprint")
+    ax.axis("equal")
+    ax.legend(fontsize=8)
+    ax = axes[1]
+    th = res.signal("thrusters.thrust") / np.array(DP_F_MAX)
+    for i in range(th.shape[1]):
+        ax.plot(res.time, th[:, i], lw=0.8, label=f"thruster {i + 1}")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("thrust / limit")
+    ax.legend(fontsize=7, ncol=2)
+    for a in axes:
+        a.grid(True, alpha=0.3)
+    fig.suptitle(CASES["dp_sea_state"].title, fontsize=9)
+    return save(fig, out / f"{Path(res.csv_path).stem}.png")
+
+
 def _states(res, n_prop):
     return np.hstack([res.signal("vessel.eta"), res.signal("vessel.nu"), res.signal("vessel.n")])
 
@@ -177,6 +238,8 @@ CASES: dict[str, Case] = {
                           REF / "pvs_otter_heading.csv", 2, _otter_checks, _otter_figure),
     "heading_autopilot": Case(SCEN / "heading_autopilot.toml", "Nomoto ship heading autopilot: PID, rate-limited rudder, waves",
                               None, 0, heading_autopilot_checks, _heading_figure),
+    "dp_sea_state": Case(SCEN / "dp_sea_state.toml", "Supply vessel DP in H_s 2.5 m, T_p 8 s, wind 10 m/s, current 0.5 m/s",
+                         None, 0, dp_sea_state_checks, _dp_sea_figure),
 }
 
 

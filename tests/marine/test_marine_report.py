@@ -13,11 +13,11 @@ def test_report_writes_tables_and_figures(tmp_path, capsys):
     assert marine.main(["--no-fmi", "--out", str(tmp_path)]) == 0
     for name in ("acceptance.csv", "reproduction.csv", "supply_dp.png", "otter_heading.png",
                  "supply_dp/supply_dp.csv", "otter_heading/otter_heading.csv",
-                 "heading_autopilot.png", "heading_autopilot/heading_autopilot.csv"):
+                 "heading_autopilot.png", "heading_autopilot/heading_autopilot.csv", "dp_sea_state.png"):
         assert (tmp_path / name).is_file(), name
     rows = list(csv.reader(open(tmp_path / "acceptance.csv")))
     assert rows[0] == ["case", "check", "measured", "threshold", "verdict"]
-    assert {r[0] for r in rows[1:]} == {"supply_dp", "otter_heading", "heading_autopilot"}
+    assert {r[0] for r in rows[1:]} == {"supply_dp", "otter_heading", "heading_autopilot", "dp_sea_state"}
     assert all(r[-1] == "pass" for r in rows[1:]), rows
     assert "Acceptance checks" in capsys.readouterr().out
 
