@@ -424,12 +424,7 @@ def _format_option(p: argparse.ArgumentParser, default: str) -> None:
                         "too): csv, npz, mat (MATLAB), h5 (HDF5, the hdf5 extra); docs/command-line.md#result-files")
 
 
-def make_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m orchestration",
-                                 description="Co-simulate marine control blocks (FMI 2.0/3.0) from scenario files.", epilog=EXIT_CODES_HELP)
-    ap.add_argument("--version", action="version", version=f"marine-fmu {__version__}")
-    sub = ap.add_subparsers(dest="command", metavar="COMMAND")
-
+def _add_run(sub) -> None:
     p = sub.add_parser("run", help="check, then run a scenario; write results (CSV, NPZ, run.json) and a plot",
                        epilog=EXIT_CODES_HELP)
     p.add_argument("scenario")
@@ -455,6 +450,35 @@ def make_parser() -> argparse.ArgumentParser:
     _log_option(p)
     _format_option(p, "csv,npz")
     p.set_defaults(func=cmd_run)
+
+
+def _add_sweep(sub) -> None:
+    p = sub.add_parser("sweep", help="run a parameter sweep / Monte Carlo of a scenario (serially or on Dask); resumes")
+    p.add_argument("sweep", help="a sweep file (scenarios/sweeps/*.toml)")
+    p.add_argument("--workers", type=int, help="local processes (default: one per core; 1 = serially, no Dask)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:port)")
+    p.add_argument("--out", help="output folder (default: results/sweeps/<sweep name>/ beside the sweep file; "
+                                 "for one inside the project, the project's)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace another sweep's results in the output folder (default: refused, exit 2)")
+    p.add_argument("--limit", type=int, help="run at most N of the pending runs (start again to continue)")
+    p.add_argument("--retry-failed", action="store_true", help="run again the runs recorded as failed")
+    p.add_argument("--no-plot", action="store_true", help="do not write the metric plots")
+    p.add_argument("--isolate", action="store_true",
+                   help="run each run in a helper process (every FMU, the tick loop): a crash fails that run only")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    _log_option(p)
+    _format_option(p, "npz")
+    p.set_defaults(func=cmd_sweep)
+
+
+def make_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m orchestration",
+                                 description="Co-simulate marine control blocks (FMI 2.0/3.0) from scenario files.", epilog=EXIT_CODES_HELP)
+    ap.add_argument("--version", action="version", version=f"marine-fmu {__version__}")
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND")
+
+    _add_run(sub)
 
     p = sub.add_parser("check", help="validate a scenario against the FMUs' model descriptions (nothing is run)")
     p.add_argument("scenario")
@@ -485,23 +509,7 @@ def make_parser() -> argparse.ArgumentParser:
                 "(OspSystemStructure.xml, the FMUs, their OSP model descriptions)",
                 "the folder to write into (created if missing)", cmd_export_osp)
 
-    p = sub.add_parser("sweep", help="run a parameter sweep / Monte Carlo of a scenario (serially or on Dask); resumes")
-    p.add_argument("sweep", help="a sweep file (scenarios/sweeps/*.toml)")
-    p.add_argument("--workers", type=int, help="local processes (default: one per core; 1 = serially, no Dask)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:port)")
-    p.add_argument("--out", help="output folder (default: results/sweeps/<sweep name>/ beside the sweep file; "
-                                 "for one inside the project, the project's)")
-    p.add_argument("--overwrite", action="store_true",
-                   help="replace another sweep's results in the output folder (default: refused, exit 2)")
-    p.add_argument("--limit", type=int, help="run at most N of the pending runs (start again to continue)")
-    p.add_argument("--retry-failed", action="store_true", help="run again the runs recorded as failed")
-    p.add_argument("--no-plot", action="store_true", help="do not write the metric plots")
-    p.add_argument("--isolate", action="store_true",
-                   help="run each run in a helper process (every FMU, the tick loop): a crash fails that run only")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    _log_option(p)
-    _format_option(p, "npz")
-    p.set_defaults(func=cmd_sweep)
+    _add_sweep(sub)
 
     p = sub.add_parser("build", help="build the project's FMUs into fmus/ (as `make fmus`), or user blocks: build FILE.py")
     p.add_argument("files", nargs="*", metavar="FILE.py", help="user block files (docs/user-blocks.md)")
