@@ -224,5 +224,5 @@ def test_a_bad_inlined_defaults_file_is_a_logged_failure_not_an_exception(tmp_pa
     (tmp_path / INLINE_DEFAULTS).write_text(json.dumps({"parameters": {"gain": 3.0}}))
     g = _Gain(instance_name="gain", resources=str(tmp_path))
     assert _errors(g) == ["marine_fmu_defaults.json: the inlined defaults cannot be applied: KeyError: "
-                          "\"no parameter 'gain'; available: k\""]
+                          "\"no parameter 'gain'; available: k, unit\""]
     assert g.do_step(0.0, 0.1) is False
