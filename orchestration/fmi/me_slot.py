@@ -31,6 +31,7 @@ from orchestration.errors import SimulationError
 from orchestration.fmi import typed
 from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.arrays import array_runs, batch_vrs
+from orchestration.fmi.me_group import ModelExchangeGroup
 from orchestration.fmi.model_exchange import ModelExchangeFmu, SolverSettings
 from orchestration.runstatus import status as run_status
 
@@ -101,6 +102,11 @@ class ModelExchangeSlot(ComponentAdapter):
         self._log_categories = log_categories
         self.me: ModelExchangeFmu | None = None
         self.fatal = False
+        # a model-exchange group this slot is a member of (fmi/me_group.py), and the inputs its
+        # right-hand side sets: after initialisation the slot's own set operations skip them
+        self.group: ModelExchangeGroup | None = None
+        self.group_index = -1
+        self.group_inputs: set[str] = set()
         self.fmi3, self.prefix = False, "fmi2"
 
     def open(self, unzipdir: str, t0: float, stop: float) -> None:
@@ -163,6 +169,24 @@ class ModelExchangeSlot(ComponentAdapter):
         self._check(t)
 
     def make_set(self, names: list[str], ext: np.ndarray, src: np.ndarray) -> Callable[[float], None]:
+        inner = [i for i, n in enumerate(names) if n in self.group_inputs]
+        if not inner:
+            return self._make_set(names, ext, src)
+        # the group's inputs: set in initialisation mode only, the group's solver sets them after
+        outer = [i for i in range(len(names)) if i not in inner]
+        src = np.asarray(src)
+        set_inner = self._make_set([names[i] for i in inner], ext, src[inner])
+        set_outer = self._make_set([names[i] for i in outer], ext, src[outer]) if outer else None
+        me = self.me
+
+        def op(t: float) -> None:
+            if not me.initialized:
+                set_inner(t)
+            if set_outer is not None:
+                set_outer(t)
+        return _called_back(op)
+
+    def _make_set(self, names: list[str], ext: np.ndarray, src: np.ndarray) -> Callable[[float], None]:
         if typed.groups(self.cs.itf, names) is not None:      # not all Float64: one call per type
             return self._typed_set(names, ext, src)
         vrs = batch_vrs(self.cs.itf, names)
@@ -227,6 +251,14 @@ class ModelExchangeSlot(ComponentAdapter):
 
     def make_step(self) -> Callable[[float, float], None]:
         me, memory = self.me, self._memory
+        group = self.group
+        if group is not None:
+            index = self.group_index
+
+            def group_op(t: float, dt: float) -> None:
+                memory.initial = False
+                group.request(index, t, dt)
+            return _called_back(group_op)
 
         def op(t: float, dt: float) -> None:
             memory.initial = False

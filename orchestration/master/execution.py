@@ -33,6 +33,7 @@ from orchestration.errors import EXIT_FAIL, ModelTerminated, RunInterrupted, Sim
 from orchestration.fmi import logs
 from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.instance import open_fmu
+from orchestration.fmi.me_group import attach_groups
 from orchestration.master import isolated
 from orchestration.files import folder_lock, partial_name
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
@@ -250,6 +251,7 @@ class Execution:
                 helpers[cs.name].open(t0, stop)
             else:
                 open_fmu(cs, self.loader, t0, stop, self.adapters, self.log_level)
+        attach_groups(self.st.me_groups, self.adapters, self.st.components)   # one CVode for each (fmi/me_group.py)
         initialise(self.st, self.layout, self.adapters, t0, self.loop_stats)
 
     def _close(self, failed: bool) -> None:

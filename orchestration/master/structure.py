@@ -33,8 +33,8 @@ from orchestration.master.kinds import Algorithm, PlanOp, SourceKind, StepEntry
 from orchestration.master.loops import LoopPlan, coupling_schedule
 from orchestration.master.ordering import feedthrough
 from orchestration.master.recorded import avail as _avail
-from orchestration.master.recorded import plot_problems as _plot_problems
-from orchestration.master.recorded import resolve_recorded as _resolve_recorded
+from orchestration.master.megroups import MEGroup, model_exchange_groups, set_order
+from orchestration.master.recorded import plot_problems as _plot_problems, resolve_recorded as _resolve_recorded
 from orchestration.master.scenario import SOLVER_KEYS, Component, Scenario, split_ref
 from orchestration.master.transforms import element_transform
 # the value rules (master/values.py), under the names this module has always used
@@ -107,6 +107,7 @@ class SystemStructure:
     notes: list[str] = field(default_factory=list)     # what `check` reports without refusing
     strings: list[tuple[int, str]] = field(default_factory=list)   # String outputs recorded (in run.json)
     loops: LoopPlan | None = None                      # the algebraic loops solved (master/loops.py)
+    me_groups: list[MEGroup] = field(default_factory=list)   # model exchange integrated together (megroups.py)
 
     def index(self, name: str) -> int:
         return [c.name for c in self.components].index(name)
@@ -224,8 +225,9 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     if plan is None:
         return None
     phase_a, phase_b, init_ops, loops = plan
-    return SystemStructure(scen, comps, recorded, phase_a, phase_b, scen.algorithm, no_fmi, init_ops, notes, strings,
-                           loops)
+    groups, group_notes = model_exchange_groups(comps, set_order(init_ops))
+    return SystemStructure(scen, comps, recorded, phase_a, phase_b, scen.algorithm, no_fmi, init_ops,
+                           notes + group_notes, strings, loops, groups)
 
 
 def _resolve_interfaces(scen: Scenario, comps: list[CompStructure]) -> None:
