@@ -4,6 +4,7 @@ OMSimulator's tests couple them, and its exact solution.
     mass1: m1 = 1 kg on a spring k1 = 10 N/m to the ground, x1(0) = 0.1 m, v1(0) = 0; input F
     mass2: m2 = 1 kg, x2(0) = v2(0) = 0, coupled to mass 1 by a spring k2 = 100 N/m and a damper
            d2 = 1 N s/m; inputs x1, v1, output F = k2 (x2 - x1) + d2 (v2 - v1) (the force on mass 1)
+    mass1 with ``wall=True``: a wall at x1 = -0.05 m, which reverses v1 times 0.8 (a state event)
 """
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import numpy as np
 from .cfmu import build_c_fmu
 
 M1, K1, M2, K2, D2, X1_0 = 1.0, 10.0, 1.0, 100.0, 1.0, 0.1
+WALL_X, WALL_E = -0.05, 0.8
 
 
 def _var(name: str, vr: int, causality: str, variability: str, real: str, initial: str = "") -> str:
@@ -23,11 +25,11 @@ def _var(name: str, vr: int, causality: str, variability: str, real: str, initia
             f'variability="{variability}"{init}><Real {real}/></ScalarVariable>\n')
 
 
-def _xml(mid: str, variables: str, structure: str) -> str:
+def _xml(mid: str, variables: str, structure: str, nz: int = 0) -> str:
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="{mid}" guid="{{{uuid.uuid4()}}}"
   description="one half of a dual mass oscillator" generationTool="marine-fmu tests: C, gcc"
-  variableNamingConvention="structured" numberOfEventIndicators="0">
+  variableNamingConvention="structured" numberOfEventIndicators="{nz}">
   <ModelExchange modelIdentifier="{mid}" canNotUseMemoryManagementFunctions="true" needsExecutionTool="false"/>
   <ModelVariables>
 {variables}  </ModelVariables>
@@ -37,7 +39,7 @@ def _xml(mid: str, variables: str, structure: str) -> str:
 """
 
 
-def build_mass1(out_dir: str | Path) -> Path:
+def build_mass1(out_dir: str | Path, wall: bool = False) -> Path:
     v = (_var("x1", 0, "output", "continuous", f'start="{X1_0}"', "exact")
          + _var("v1", 1, "output", "continuous", 'start="0"', "exact")
          + _var("der(x1)", 2, "local", "continuous", 'derivative="1"')
@@ -48,7 +50,9 @@ def build_mass1(out_dir: str | Path) -> Path:
     s = ("    <Outputs><Unknown index=\"1\" dependencies=\"\"/><Unknown index=\"2\" dependencies=\"\"/></Outputs>\n"
          "    <Derivatives><Unknown index=\"3\" dependencies=\"2\"/><Unknown index=\"4\" dependencies=\"1 5\"/></Derivatives>\n"
          "    <InitialUnknowns/>\n")
-    return build_c_fmu("dualmass", out_dir, "mass1", _xml("mass1", v, s), defines={"MASS1": "1"})
+    mid = "mass1wall" if wall else "mass1"
+    defines = {"MASS1": "1", "WALL": "1"} if wall else {"MASS1": "1"}
+    return build_c_fmu("dualmass", out_dir, mid, _xml(mid, v, s, 1 if wall else 0), defines=defines)
 
 
 def build_mass2(out_dir: str | Path) -> Path:
@@ -68,12 +72,38 @@ def build_mass2(out_dir: str | Path) -> Path:
     return build_c_fmu("dualmass", out_dir, "mass2", _xml("mass2", v, s), defines={"MASS2": "1"})
 
 
+A = np.array([[0, 1, 0, 0],
+              [-(K1 + K2) / M1, -D2 / M1, K2 / M1, D2 / M1],
+              [0, 0, 0, 1],
+              [K2 / M2, D2 / M2, -K2 / M2, -D2 / M2]])     # d/dt (x1, v1, x2, v2) = A (x1, v1, x2, v2)
+
+
 def exact_x1(t: float) -> float:
-    """x1(t) of the coupled linear system, by the matrix exponential (state x1, v1, x2, v2)."""
+    """x1(t) of the coupled linear system, by the matrix exponential."""
     from scipy.linalg import expm
 
-    a = np.array([[0, 1, 0, 0],
-                  [-(K1 + K2) / M1, -D2 / M1, K2 / M1, D2 / M1],
-                  [0, 0, 0, 1],
-                  [K2 / M2, D2 / M2, -K2 / M2, -D2 / M2]])
-    return float((expm(a * t) @ np.array([X1_0, 0.0, 0.0, 0.0]))[0])
+    return float((expm(A * t) @ np.array([X1_0, 0.0, 0.0, 0.0]))[0])
+
+
+def wall_x1(t_end: float) -> tuple[float, list[float]]:
+    """x1(t_end) and the times of the bounces on the wall, independently: each flight between two
+    bounces by the matrix exponential, each bounce located by Brent's method on x1 - WALL_X (to
+    1e-14 s) over a grid of 1 ms (the fastest mode's period is 0.44 s)."""
+    from scipy.linalg import expm
+    from scipy.optimize import brentq
+
+    y, t, bounces, dt = np.array([X1_0, 0.0, 0.0, 0.0]), 0.0, [], 1e-3
+    step = expm(A * dt)
+    while t < t_end - 1e-15:
+        h = min(dt, t_end - t)
+        y_next = step @ y if h == dt else expm(A * h) @ y
+        if y_next[0] < WALL_X <= y[0] + 1e-12 and y[0] > WALL_X:
+            y0 = y
+            tau = brentq(lambda s: (expm(A * s) @ y0)[0] - WALL_X, 0.0, h, xtol=1e-14)
+            y = expm(A * tau) @ y0
+            y[1] = -WALL_E * y[1]
+            t = t + tau
+            bounces.append(t)
+            continue
+        y, t = y_next, t + h
+    return float(y[0]), bounces

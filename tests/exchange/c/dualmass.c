@@ -8,6 +8,9 @@
  *          7 m2  8 k2  9 d2
  *
  * dx1 = v1, dv1 = (F - k1 x1) / m1;  F = k2 (x2 - x1) + d2 (v2 - v1);  dx2 = v2, dv2 = -F / m2.
+ *
+ * -DWALL (with MASS1) adds a wall at x1 = -0.05 m: one event indicator z = x1 + 0.05, and at a
+ * crossing with v1 < 0 the event iteration reinitialises v1 to -0.8 v1 (a bounce).
  */
 #include <stdlib.h>
 #include <string.h>
@@ -104,9 +107,19 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
     return fmi2Error;
 }
 fmi2Status fmi2EnterEventMode(fmi2Component c) { return fmi2OK; }
+#define WALL_X (-0.05)
+#define WALL_E 0.8
+
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *e)
 {
     memset(e, 0, sizeof(*e));
+#ifdef WALL
+    M *m = (M *)c;
+    if (m->v[0] - WALL_X <= 1e-9 && m->v[1] < 0) {
+        m->v[1] = -WALL_E * m->v[1];
+        e->valuesOfContinuousStatesChanged = fmi2True;
+    }
+#endif
     return fmi2OK;
 }
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { return fmi2OK; }
@@ -130,7 +143,13 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real d[], size_t nx)
     d[1] = ((M *)c)->v[3];
     return fmi2OK;
 }
-fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) { return fmi2OK; }
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz)
+{
+#ifdef WALL
+    z[0] = ((M *)c)->v[0] - WALL_X;
+#endif
+    return fmi2OK;
+}
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
 {
     x[0] = ((M *)c)->v[0];

@@ -1,0 +1,89 @@
+"""Model-exchange FMUs coupled without delay, integrated as one system by one CVode (issue 25).
+
+The dual mass oscillator of OMSimulator's tests, split into two C model-exchange FMUs
+(tests/exchange/dualmass_fmus.py: m1 = m2 = 1 kg, k1 = 10 N/m, k2 = 100 N/m, d2 = 1 N s/m,
+x1(0) = 0.1 m), against the matrix exponential of the linear system: x1(10 s) = -0.0469454.
+Integrated one by one (each FMU's CVode restarted at every changed input, the inputs held over the
+step) the master gave -0.0392 at h = 1e-3; as one system it is within 2e-6 at the default
+tolerance 1e-6, at h = 1e-3 and h = 1e-4 alike. A wall on mass 1 (a state event that
+reinitialises v1) is compared with an independent event-located matrix-exponential solution.
+"""
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+from orchestration import run_scenario
+from orchestration.master.api import check_scenario
+from tests.core.helpers import scenario, write
+
+from .dualmass_fmus import build_mass1, build_mass2, exact_x1, wall_x1
+
+pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc to build the C test FMUs")
+ME = {"interface": "model-exchange"}
+LINKS = [("mass1.x1", "mass2.x1"), ("mass1.v1", "mass2.v1"), ("mass2.F", "mass1.F")]
+
+
+def _scenario(tmp_path, h: float, stop: float = 10.0, wall: bool = False, links=LINKS, m1: dict | None = None,
+              **sim):
+    build_mass1(tmp_path, wall=wall)
+    build_mass2(tmp_path)
+    comps = {"mass1": {"fmu": "mass1wall.fmu" if wall else "mass1.fmu", **ME, **(m1 or {})},
+             "mass2": {"fmu": "mass2.fmu", **ME}}
+    return write(tmp_path, scenario(comps, links, stop=stop, step=h,
+                                    output={"variables": ["mass1.x1", "mass1.v1", "mass2.F"]}, **sim))
+
+
+def _x1_end(res) -> float:
+    assert res.ok, res.error
+    return float(res.table[-1, res.columns.index("mass1.x1")])
+
+
+def test_check_names_the_group_and_its_links(tmp_path):
+    st = check_scenario(_scenario(tmp_path, 1e-3))
+    assert [(g.members, len(g.links)) for g in st.me_groups] == [([0, 1], 3)]
+    # the schedule's order: mass2's feedthrough inputs before its output F is read into mass1
+    assert [lk[1] for lk in st.me_groups[0].links] == ["x1", "v1", "F"]
+    note = [n for n in st.notes if n.startswith("model-exchange group")]
+    assert note == ["model-exchange group mass1, mass2: integrated as one system by one CVode instance (their "
+                    "states together; inside: mass1.x1 -> mass2.x1, mass1.v1 -> mass2.v1, mass2.F -> mass1.F)"]
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_dual_mass_reaches_the_exact_value_at_h_1e_3(tmp_path, algorithm):
+    """Before: -0.0392 (an error of 7.8e-3); the group has no exchange delay in either algorithm."""
+    x1 = _x1_end(run_scenario(_scenario(tmp_path, 1e-3, algorithm=algorithm)))
+    assert abs(x1 - exact_x1(10.0)) < 1e-5
+
+
+@pytest.mark.slow
+def test_dual_mass_reaches_the_exact_value_at_h_1e_4(tmp_path):
+    """The issue's case: 100 000 communication steps (about 90 s on a shared machine)."""
+    x1 = _x1_end(run_scenario(_scenario(tmp_path, 1e-4)))
+    assert abs(x1 - exact_x1(10.0)) < 1e-4
+    assert abs(x1 - exact_x1(10.0)) < 1e-5          # measured 1.1e-6
+
+
+def test_a_state_event_in_the_group_bounces_where_the_exact_solution_does(tmp_path):
+    res = run_scenario(_scenario(tmp_path, 1e-3, wall=True))
+    x1_exact, bounces = wall_x1(10.0)
+    assert len(bounces) == 3
+    t, v1 = res.table[:, 0], res.table[:, res.columns.index("mass1.v1")]
+    # a bounce: v1 jumps from below -5 mm/s to above 0 within one output step (the natural turns
+    # near the wall, at 3.59 s and 9.08 s, pass through 0 at under 0.3 mm/s)
+    turned = [t[i] for i in range(1, len(v1)) if v1[i - 1] < -0.005 and v1[i] > 0]
+    # within 3 output steps: the second bounce comes in at 13 mm/s, where 1e-5 m of x1 (CVode's
+    # absolute tolerance is 1e-6 m) moves it by a millisecond (measured: 0.1, 2.4 and 0.2 ms)
+    assert turned == pytest.approx(bounces, abs=3e-3)
+    assert abs(_x1_end(res) - x1_exact) < 1e-4        # measured 3.8e-5
+
+
+def test_a_delayed_link_or_an_euler_member_is_exchanged_at_communication_points(tmp_path):
+    delayed = [LINKS[0], LINKS[1], ("mass2.F", "mass1.F", {"delay": 1, "initial": 0.0})]
+    st = check_scenario(_scenario(tmp_path, 1e-3, links=delayed))
+    assert [lk[1] for lk in st.me_groups[0].links] == ["x1", "v1"]      # the delayed edge is no link
+    st = check_scenario(_scenario(tmp_path, 1e-3, m1={"solver": "euler", "max_step": 1e-4}))
+    assert st.me_groups == []
+    assert ("model exchange: mass2.F -> mass1.F is exchanged at communication points, not integrated in one "
+            "system (its solver is euler)") in st.notes
