@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import ctypes
 import math
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
@@ -85,9 +85,9 @@ class ModelExchangeGroup:
         self.members: list[_Member] = []
         self.current: _Member | None = None
         self.time = math.nan
-        self._solver = None
+        self._solver: Any = None
         self._due: set[int] = set()
-        self._batches: list[tuple[int, Callable, list[int], Callable, list[int]]] = []
+        self._batches: list[tuple[int, Any, Callable, list[int], Callable, list[int]]] = []
         for i, s in enumerate(slots):
             s.group, s.group_index = self, i
             s.group_inputs = {name for d, name, _s, _o in links if d == i}
@@ -104,11 +104,11 @@ class ModelExchangeGroup:
             dme, sme = self.slots[d].me, self.slots[src].me
             dvr, svr = dme.variables[name].valueReference, sme.variables[out].valueReference
             last = self._batches[-1] if self._batches else None
-            if last is not None and last[0] == d and last[1].__self__ is sme.fmu:
-                last[2].append(svr)
-                last[4].append(dvr)
+            if last is not None and last[0] == d and last[1] is sme.fmu:
+                last[3].append(svr)
+                last[5].append(dvr)
             else:
-                self._batches.append((d, getattr(sme.fmu, f"get{sme._real}"), [svr],
+                self._batches.append((d, sme.fmu, getattr(sme.fmu, f"get{sme._real}"), [svr],
                                       getattr(dme.fmu, f"set{dme._real}"), [dvr]))
         first = self.slots[0].me
         self.time = first.time
@@ -124,7 +124,7 @@ class ModelExchangeGroup:
     # -- the solver's callbacks (ctypes pointers into CVode's vectors) ---------------------------
     def propagate(self) -> None:
         """Every link: the destination input takes its source output as it is now."""
-        for _d, get, svrs, put, dvrs in self._batches:
+        for _d, _fmu, get, svrs, put, dvrs in self._batches:
             put(dvrs, get(svrs))
 
     def _get_x(self, ptr, n: int) -> None:
@@ -266,7 +266,7 @@ class ModelExchangeGroup:
                                   f"t = {time:.6g} s", exc.variable) from None
         except SimulationError:
             raise
-        except Exception as exc:  # noqa: BLE001 - an FMI call of the member named by self.current
+        except Exception as exc:   # an FMI call of the member named by self.current (its _calls says which)
             m = self.current or self.members[0]
             with m.me._calls(f"cvode integration of the model-exchange group {self.names}", time):
                 raise exc from None
@@ -282,7 +282,7 @@ class ModelExchangeGroup:
                 m.fmu.enterEventMode()
                 m.me._event_iteration(time)
                 m.fmu.enterContinuousTimeMode()
-        for d, get, svrs, put, dvrs in self._batches:
+        for d, _fmu, get, svrs, put, dvrs in self._batches:
             dme = self.slots[d].me
             with dme._calls("setting the group's inputs after an event", time):
                 values = get(svrs)
@@ -295,11 +295,10 @@ def attach_groups(groups, adapters: list, components: list) -> list[ModelExchang
     (master/megroups.py's ``members`` and ``links``, by component index), attached to its slots
     before any of their operations is made. A member that is not a model-exchange slot (a block's
     Python class with --no-fmi) leaves its group unintegrated."""
-    from orchestration.fmi.me_slot import ModelExchangeSlot
-
     out = []
     for g in groups:
-        if not all(isinstance(adapters[c], ModelExchangeSlot) for c in g.members):
+        # a model-exchange slot (fmi/me_slot.py, which imports this module) has group_inputs
+        if not all(isinstance(getattr(adapters[c], "group_inputs", None), set) for c in g.members):
             continue
         pos = {c: i for i, c in enumerate(g.members)}
         out.append(ModelExchangeGroup([adapters[c] for c in g.members],

@@ -3,7 +3,8 @@ OMSimulator's tests couple them, and its exact solution.
 
     mass1: m1 = 1 kg on a spring k1 = 10 N/m to the ground, x1(0) = 0.1 m, v1(0) = 0; input F
     mass2: m2 = 1 kg, x2(0) = v2(0) = 0, coupled to mass 1 by a spring k2 = 100 N/m and a damper
-           d2 = 1 N s/m; inputs x1, v1, output F = k2 (x2 - x1) + d2 (v2 - v1) (the force on mass 1)
+           d2 = 1 N s/m; inputs x1, v1, output F = k2 (x2 - x1) + d2 (v2 - v1) (the force on mass 1);
+           input Fext, an external force on mass 2 (0 unless connected)
     mass1 with ``wall=True``: a wall at x1 = -0.05 m, which reverses v1 times 0.8 (a state event)
 """
 from __future__ import annotations
@@ -65,9 +66,10 @@ def build_mass2(out_dir: str | Path) -> Path:
          + _var("F", 6, "output", "continuous", "")
          + _var("m2", 7, "parameter", "fixed", f'start="{M2}"')
          + _var("k2", 8, "parameter", "fixed", f'start="{K2}"')
-         + _var("d2", 9, "parameter", "fixed", f'start="{D2}"'))
+         + _var("d2", 9, "parameter", "fixed", f'start="{D2}"')
+         + _var("Fext", 10, "input", "continuous", 'start="0"'))
     s = ("    <Outputs><Unknown index=\"7\" dependencies=\"1 2 5 6\"/></Outputs>\n"
-         "    <Derivatives><Unknown index=\"3\" dependencies=\"2\"/><Unknown index=\"4\" dependencies=\"1 2 5 6\"/></Derivatives>\n"
+         "    <Derivatives><Unknown index=\"3\" dependencies=\"2\"/><Unknown index=\"4\" dependencies=\"1 2 5 6 11\"/></Derivatives>\n"
          "    <InitialUnknowns><Unknown index=\"7\" dependencies=\"1 2 5 6\"/></InitialUnknowns>\n")
     return build_c_fmu("dualmass", out_dir, "mass2", _xml("mass2", v, s), defines={"MASS2": "1"})
 
@@ -78,11 +80,14 @@ A = np.array([[0, 1, 0, 0],
               [K2 / M2, D2 / M2, -K2 / M2, -D2 / M2]])     # d/dt (x1, v1, x2, v2) = A (x1, v1, x2, v2)
 
 
-def exact_x1(t: float) -> float:
-    """x1(t) of the coupled linear system, by the matrix exponential."""
+def exact_x1(t: float, f_ext: float = 0.0) -> float:
+    """x1(t) of the coupled linear system with a constant external force ``f_ext`` on mass 2, by
+    the matrix exponential of the system augmented with the force (d f_ext / dt = 0)."""
     from scipy.linalg import expm
 
-    return float((expm(A * t) @ np.array([X1_0, 0.0, 0.0, 0.0]))[0])
+    aug = np.zeros((5, 5))
+    aug[:4, :4], aug[3, 4] = A, 1.0 / M2
+    return float((expm(aug * t) @ np.array([X1_0, 0.0, 0.0, 0.0, f_ext]))[0])
 
 
 def wall_x1(t_end: float) -> tuple[float, list[float]]:

@@ -87,3 +87,26 @@ def test_a_delayed_link_or_an_euler_member_is_exchanged_at_communication_points(
     assert st.me_groups == []
     assert ("model exchange: mass2.F -> mass1.F is exchanged at communication points, not integrated in one "
             "system (its solver is euler)") in st.notes
+
+
+def test_a_co_simulation_source_outside_the_group_is_held_over_the_step(tmp_path):
+    """An external force on mass 2 from a co-simulation FMU (a constant, 0.5 N), exchanged at the
+    communication points; exact by the matrix exponential of the system with the force."""
+    build_mass1(tmp_path)
+    build_mass2(tmp_path)
+    data = scenario({"mass1": {"fmu": "mass1.fmu", **ME}, "mass2": {"fmu": "mass2.fmu", **ME},
+                     "force": {"fmu": "constant", "parameters": {"value": 0.5}}},
+                    LINKS + [("force.y", "mass2.Fext")], stop=10.0, step=1e-3, output={"variables": ["mass1.x1"]})
+    path = write(tmp_path, data)
+    st = check_scenario(path)
+    assert [g.members for g in st.me_groups] == [[0, 1]]          # the constant is no member
+    x1 = _x1_end(run_scenario(path))
+    assert abs(exact_x1(10.0, 0.5) - exact_x1(10.0)) > 1e-2          # the force matters
+    assert abs(x1 - exact_x1(10.0, 0.5)) < 1e-5
+
+
+def test_a_nan_derivative_in_the_group_names_its_member(tmp_path):
+    res = run_scenario(_scenario(tmp_path, 1e-3, stop=0.01, m1={"parameters": {"m1": 0.0}}))
+    assert not res.ok and res.error.component == "mass1"
+    assert res.error.message.startswith("the derivative der(v1) (of the state v1) is -inf (NaN/Inf) at t = 0 s, "
+                                        "where the CVode solver of the model-exchange group mass1, mass2")

@@ -5,9 +5,9 @@
  *
  *   MASS1: 0 x1, 1 v1 (states, outputs)  2 der(x1)  3 der(v1)  4 F (input)  5 m1  6 k1
  *   MASS2: 0 x2, 1 v2 (states, locals)   2 der(x2)  3 der(v2)  4 x1  5 v1 (inputs)  6 F (output)
- *          7 m2  8 k2  9 d2
+ *          7 m2  8 k2  9 d2  10 Fext (input: an external force on mass 2)
  *
- * dx1 = v1, dv1 = (F - k1 x1) / m1;  F = k2 (x2 - x1) + d2 (v2 - v1);  dx2 = v2, dv2 = -F / m2.
+ * dx1 = v1, dv1 = (F - k1 x1) / m1;  F = k2 (x2 - x1) + d2 (v2 - v1);  dx2 = v2, dv2 = (Fext - F) / m2.
  *
  * -DWALL (with MASS1) adds a wall at x1 = -0.05 m: one event indicator z = x1 + 0.05, and at a
  * crossing with v1 < 0 the event iteration reinitialises v1 to -0.8 v1 (a bounce).
@@ -17,7 +17,7 @@
 
 #include "fmi2Functions.h"
 
-#define NV 10
+#define NV 11
 
 typedef struct {
     double v[NV];
@@ -33,7 +33,7 @@ static void compute(M *m)
 #else
     v[6] = v[8] * (v[0] - v[4]) + v[9] * (v[1] - v[5]);
     v[2] = v[1];
-    v[3] = -v[6] / v[7];
+    v[3] = (v[10] - v[6]) / v[7];
 #endif
 }
 
