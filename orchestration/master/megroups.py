@@ -1,8 +1,8 @@
 """Which model-exchange components are integrated together as one system (issue 25).
 
 Model-exchange components joined by direct connections (an output of one, at the same tick, into
-an input of another: no ``delay``, no transform, no extrapolation, Float64 to Float64 scalars) form
-a *group*: one CVode instance integrates the states of all of them, concatenated, and its
+an input of another: no ``delay``, no transform, no extrapolation, a Float64 scalar into a
+continuous Float64 scalar; a discrete input changes at events only) form a *group*: one CVode instance integrates the states of all of them, concatenated, and its
 right-hand side sets each member's group inputs from the others' outputs at the solver's own time
 (orchestration/fmi/me_group.py). Integrated one by one instead, each member holds its inputs over
 the communication step and restarts its solver at every change: the coupling error of a
@@ -42,8 +42,11 @@ def _link_ok(comps: list, ci: int, name: str) -> tuple[int, str] | None:
     other = comps[src.comp]
     if src.comp == ci or other.interface != MODEL_EXCHANGE:
         return None
-    if not (_scalar_float(cs.itf.variables.get(name)) and _scalar_float(other.itf.variables.get(src.var))):
+    dst = cs.itf.variables.get(name)
+    if not (_scalar_float(dst) and _scalar_float(other.itf.variables.get(src.var))):
         return None
+    if dst.variability != "continuous":
+        return None     # a discrete input changes at events only: set at communication points, in event mode
     return src.comp, src.var
 
 

@@ -110,3 +110,25 @@ def test_a_nan_derivative_in_the_group_names_its_member(tmp_path):
     assert not res.ok and res.error.component == "mass1"
     assert res.error.message.startswith("the derivative der(v1) (of the state v1) is -inf (NaN/Inf) at t = 0 s, "
                                         "where the CVode solver of the model-exchange group mass1, mass2")
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+def test_a_group_without_states_passes_values_through(tmp_path, version):
+    """Two Reference FMU Feedthroughs as model exchange (no continuous states: CVode integrates
+    nothing), fed by a co-simulation constant: the continuous link is the group's, the discrete
+    one (a discrete input changes at events only) stays exchanged at communication points."""
+    from .test_model_exchange import REFMUS, model_exchange_only
+
+    model_exchange_only(REFMUS / version / "Feedthrough.fmu", tmp_path / "ft.fmu")
+    comps = {"src": {"fmu": "constant", "parameters": {"value": 0.75}},
+             "a": {"fmu": "ft.fmu", **ME, "inputs": {"Float64_discrete_input": 2.5}},
+             "b": {"fmu": "ft.fmu", **ME}}
+    links = [("src.y", "a.Float64_continuous_input"), ("a.Float64_continuous_output", "b.Float64_continuous_input"),
+             ("a.Float64_discrete_output", "b.Float64_discrete_input")]
+    path = write(tmp_path, scenario(comps, links, stop=0.1, step=0.01,
+                                    output={"variables": ["b.Float64_continuous_output", "b.Float64_discrete_output"]}))
+    st = check_scenario(path)
+    assert [(g.members, [lk[1] for lk in g.links]) for g in st.me_groups] == [([1, 2], ["Float64_continuous_input"])]
+    res = run_scenario(path)
+    assert res.ok, res.error
+    assert (res.table[:, 1] == 0.75).all() and (res.table[:, 2] == 2.5).all()
