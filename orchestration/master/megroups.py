@@ -3,7 +3,8 @@
 Model-exchange components joined by direct connections (an output of one, at the same tick, into
 an input of another: no ``delay``, no transform, no extrapolation, a Float64 scalar into a
 continuous Float64 scalar; a discrete input changes at events only) form a *group*: one CVode
-instance integrates the states of all of them, concatenated, and its right-hand side sets each member's group inputs from the others' outputs at the solver's own time
+instance integrates the states of all of them, concatenated, and its right-hand side sets each
+member's group inputs from the others' outputs at the solver's own time
 (orchestration/fmi/me_group.py). Integrated one by one instead, each member holds its inputs over
 the communication step and restarts its solver at every change: the coupling error of a
 zero-order hold, plus CVode's start-up error, 100 000 times at h = 1e-4.
