@@ -50,7 +50,8 @@ def build_mass1(out_dir: str | Path, wall: bool = False) -> Path:
          + _var("k1", 6, "parameter", "fixed", f'start="{K1}"'))
     s = ("    <Outputs><Unknown index=\"1\" dependencies=\"\"/><Unknown index=\"2\" dependencies=\"\"/></Outputs>\n"
          "    <Derivatives><Unknown index=\"3\" dependencies=\"2\"/><Unknown index=\"4\" dependencies=\"1 5\"/></Derivatives>\n"
-         "    <InitialUnknowns/>\n")
+         "    <InitialUnknowns><Unknown index=\"3\" dependencies=\"2\"/><Unknown index=\"4\" dependencies=\"1 5\"/>"
+         "</InitialUnknowns>\n")
     mid = "mass1wall" if wall else "mass1"
     defines = {"MASS1": "1", "WALL": "1"} if wall else {"MASS1": "1"}
     return build_c_fmu("dualmass", out_dir, mid, _xml(mid, v, s, 1 if wall else 0), defines=defines)
@@ -70,7 +71,8 @@ def build_mass2(out_dir: str | Path) -> Path:
          + _var("Fext", 10, "input", "continuous", 'start="0"'))
     s = ("    <Outputs><Unknown index=\"7\" dependencies=\"1 2 5 6\"/></Outputs>\n"
          "    <Derivatives><Unknown index=\"3\" dependencies=\"2\"/><Unknown index=\"4\" dependencies=\"1 2 5 6 11\"/></Derivatives>\n"
-         "    <InitialUnknowns><Unknown index=\"7\" dependencies=\"1 2 5 6\"/></InitialUnknowns>\n")
+         "    <InitialUnknowns><Unknown index=\"3\" dependencies=\"2\"/><Unknown index=\"4\" dependencies=\"1 2 5 6 11\"/>"
+         "<Unknown index=\"7\" dependencies=\"1 2 5 6\"/></InitialUnknowns>\n")
     return build_c_fmu("dualmass", out_dir, "mass2", _xml("mass2", v, s), defines={"MASS2": "1"})
 
 

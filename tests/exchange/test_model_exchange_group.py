@@ -41,7 +41,7 @@ def _x1_end(res) -> float:
 
 
 def test_check_names_the_group_and_its_links(tmp_path):
-    st = check_scenario(_scenario(tmp_path, 1e-3))
+    st = check_scenario(_scenario(tmp_path, 1e-3), strict=True)     # the test FMUs conform
     assert [(g.members, len(g.links)) for g in st.me_groups] == [([0, 1], 3)]
     # the schedule's order: mass2's feedthrough inputs before its output F is read into mass1
     assert [lk[1] for lk in st.me_groups[0].links] == ["x1", "v1", "F"]
