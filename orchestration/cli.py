@@ -7,9 +7,7 @@ user error: every problem is printed, with the names that were available.
 from __future__ import annotations
 
 import argparse
-import itertools
 import sys
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -17,83 +15,25 @@ from components import __version__
 from orchestration.errors import (EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, RunInterrupted, ScenarioError,
                                   UsageError, closest, counted)
 from orchestration import STARTED
-from orchestration.files import StdoutError, checked_stdout, say, silence_stdout, write_failure
+from orchestration.files import StdoutError, checked_stdout, say, silence_stdout, supervisor_lock, write_failure
 from orchestration.master.kinds import ALGORITHMS
 from orchestration.paths import FMU_DIR, PROJECT
 
 
 
-#: Brackets a --set value may nest (an FMI 3 array has a few dimensions; deeper would exhaust the recursion).
-MAX_SET_NESTING = 32
-
-
-def _parse_value(text: str) -> Any:
-    t = text.strip()
-    depth = max(itertools.accumulate({"[": 1, "]": -1}.get(ch, 0) for ch in t), default=0)
-    if depth > MAX_SET_NESTING:
-        raise UsageError(f"--set: brackets nested {depth} deep: expected at most {MAX_SET_NESTING}")
-    if t.lower() in ("true", "false"):
-        return t.lower() == "true"
-    if t.startswith("[") and t.endswith("]"):
-        return [_parse_value(x) for x in _list_items(t[1:-1]) if x.strip()]
-    try:
-        return int(t)
-    except ValueError:
-        pass
-    try:
-        return float(t)
-    except ValueError:
-        pass
-    if len(t) >= 2 and t[0] == t[-1] and t[0] in "\"'":
-        return t[1:-1]            # a String parameter's text
-    if t.isidentifier():
-        return t                  # an enumeration item by name (checked against the FMU's items)
-    raise UsageError(f"--set: expected a number, true/false, an enumeration item, a \"quoted text\" or [list], "
-                     f"got {text!r}")
-
-
-def _list_items(text: str) -> list[str]:
-    """The items of a list's inside, split at the commas outside nested brackets: "[1, 0], [0, 1]"
-    -> ["[1, 0]", " [0, 1]"] (an FMI 3 array of two dimensions: --set ss.A=[[1,0],[0,1]])."""
-    items, depth, cur = [], 0, ""
-    for ch in text:
-        depth += {"[": 1, "]": -1}.get(ch, 0)
-        if ch == "," and depth == 0:
-            items.append(cur)
-            cur = ""
-        else:
-            cur += ch
-    if depth != 0:
-        raise UsageError(f"--set: unbalanced brackets in [{text}]")
-    return items + [cur]
-
-
-def _parse_sets(items: list[str] | None) -> dict[str, Any]:
-    out = {}
-    for item in items or []:
-        if "=" not in item:
-            raise UsageError(f"--set: expected comp.param=value, got {item!r}")
-        k, v = item.split("=", 1)
-        out[k.strip()] = _parse_value(v)
-    return out
-
-
-def _parse_swaps(items: list[str] | None) -> dict[str, str]:
-    out = {}
-    for item in items or []:
-        if "=" not in item:
-            raise UsageError(f"--swap: expected COMP=PATH.fmu, got {item!r}")
-        k, v = item.split("=", 1)
-        out[k.strip()] = v.strip()
-    return out
+from orchestration.cli_args import MAX_SET_NESTING, _parse_maps, _parse_sets, _parse_swaps, _parse_value  # noqa: F401 - tests import them from here
 
 
 def _swap_first(args) -> tuple[int, Any]:
     """``--swap``: print the interface diff; (exit code, structure) - EXIT_USAGE when unsafe."""
     from orchestration.exchange.swap.report import swap_report
 
-    rep = swap_report(args.scenario, _parse_swaps(args.swap), no_fmi=args.no_fmi, overrides=_parse_sets(args.set),
-                      stop=args.stop, algorithm=args.algorithm, strict=args.strict)
+    if args.record:
+        raise UsageError("--record does not combine with --swap: list the variables in [output].variables")
+    swaps = _parse_swaps(args.swap)
+    rep = swap_report(args.scenario, swaps, no_fmi=args.no_fmi, overrides=_parse_sets(args.set),
+                      stop=args.stop, algorithm=args.algorithm, strict=args.strict,
+                      fmu_path=args.fmu_path or (), maps=_parse_maps(args.map, swaps))
     print(rep.format())
     if not rep.ok:
         n = len(rep.all_problems)
@@ -124,31 +64,54 @@ def cmd_check(args) -> int:
             return code
         _isolate_swapped(st, args)
     else:
+        _map_needs_swap(args)
         st = check_scenario(args.scenario, no_fmi=args.no_fmi, overrides=_parse_sets(args.set), stop=args.stop,
-                            algorithm=args.algorithm, strict=args.strict, isolate=args.isolate)
+                            algorithm=args.algorithm, strict=args.strict, isolate=args.isolate, record=args.record,
+                            fmu_path=args.fmu_path or (), need_stop=False)   # checking needs no stop time
     scen = st.scenario
     if args.stop is not None:   # checked as `run --stop` checks it, so check passes what run accepts
         problems = stop_problems(st, args.stop)
         if problems:
             raise ScenarioError(problems, args.scenario)
     _t_stop, n_steps = horizon(st, args.stop)
+    steps = f"{counted(n_steps, 'step')} of {scen.step:g} s" if scen.timed else f"no stop time, step {scen.step:g} s"
     print(f"{args.scenario}: OK ({counted(len(st.components), 'component')}, "
-          f"{counted(len(scen.connections), 'connection')}, {counted(n_steps, 'step')} of {scen.step:g} s, "
-          f"{st.algorithm})")
+          f"{counted(len(scen.connections), 'connection')}, {steps}, {st.algorithm})")
     order = []
     for ci, kind, _names in st.phase_a:
         nm = st.components[ci].name
         if kind == "get" and nm not in order:
             order.append(nm)
     print("  evaluation order: " + " -> ".join(order))
+    _print_found(st)
+    if scen.stop_note:
+        print(f"  note: {scen.stop_note} (`check` needs none; `run` does)")
     for note in st.notes:
         print(f"  note: {note}")
     return EXIT_OK
 
 
+def _print_found(st) -> None:
+    """``check``: where each FMU file named by a path was found on the search path."""
+    found = [(c.name, cs.fmu_path, c.found_in) for cs in st.components
+             for c in [st.scenario.components[cs.name]] if c.found_in and cs.fmu_path is not None]
+    if found and not st.no_fmi:
+        print("  FMUs:")
+        for name, path, where in found:
+            print(f"    {name}: {path} ({where})")
+
+
+def _map_needs_swap(args) -> None:
+    if getattr(args, "map", None):
+        raise UsageError(f"--map {args.map[0]}: expected a --swap COMP=PATH.fmu for the map to apply to "
+                         f"(a scenario's own component takes map = {{...}} in its [components.NAME] table)")
+
+
 def cmd_run(args) -> int:
     from orchestration.files import folder_lock
     from orchestration.master.api import check_scenario, output_dir_problems
+
+    from orchestration.master.owner import clear_other, owner_problem
 
     scen_path = Path(args.scenario)
     out = _run_out(args)
@@ -158,18 +121,29 @@ def cmd_run(args) -> int:
             return code
         _isolate_swapped(st, args)
     else:
+        _map_needs_swap(args)
         st = check_scenario(scen_path, no_fmi=args.no_fmi, overrides=_parse_sets(args.set), stop=args.stop,
-                            algorithm=args.algorithm, strict=args.strict, isolate=args.isolate)
-    problems = output_dir_problems(out, "--out")
+                            algorithm=args.algorithm, strict=args.strict, isolate=args.isolate, record=args.record,
+                            fmu_path=args.fmu_path or ())
+    problems = output_dir_problems(out, "--out" if args.out else "results folder")
     if problems:
         raise ScenarioError(problems, str(scen_path))
     with folder_lock(out):   # the run, its plot and profile: one command per output folder at a time
+        # Never silently over another scenario's results (same file name, another folder).
+        owned = owner_problem(out, st.scenario.source, "--out" if args.out else "results folder")
+        if owned and not args.overwrite:
+            raise ScenarioError([owned], str(scen_path))
+        if owned:
+            clear_other(out, st.scenario.source)
         return _run_checked(args, st, scen_path, out)
 
 
 def _run_out(args) -> Path:
-    """The folder ``run`` writes into."""
-    return Path(args.out) if args.out else PROJECT / "results" / Path(args.scenario).stem
+    """The folder ``run`` writes into: ``--out``, else results/<stem>/ beside the scenario (the
+    project's results/ for a scenario inside the project: master/owner.py)."""
+    from orchestration.master.owner import default_out
+
+    return Path(args.out) if args.out else default_out(args.scenario)
 
 
 def _run_checked(args, st, scen_path: Path, out: Path) -> int:
@@ -178,7 +152,8 @@ def _run_checked(args, st, scen_path: Path, out: Path) -> int:
 
     swaps = _parse_swaps(getattr(args, "swap", None))
     res = run_structure(st, stop=args.stop, out_dir=out, progress=None if not args.quiet else False,
-                        profile=args.profile, timeout=args.timeout, timeout_from=STARTED, log=args.log)
+                        profile=args.profile, timeout=args.timeout, timeout_from=STARTED, log=args.log,
+                        formats=args.formats)
     mode = "no-FMI" if args.no_fmi else "FMU"
     if res.profile:
         from orchestration.master.profiling import format_comparison, format_profile, write_profile
@@ -187,7 +162,7 @@ def _run_checked(args, st, scen_path: Path, out: Path) -> int:
             # per block, what the FMI boundary costs: FMU time minus no-FMI time.
             fmu = run_scenario(scen_path, no_fmi=False, stop=args.stop, out_dir=None, overrides=_parse_sets(args.set),
                                progress=False, profile=True, swaps=swaps, algorithm=args.algorithm, strict=args.strict,
-                               log=args.log)
+                               log=args.log, fmu_path=args.fmu_path or (), maps=_parse_maps(args.map, swaps))
             if not fmu.ok:
                 print(format_profile(res.profile, "no-FMI run, microseconds per base step"))
                 print(f"error: the FMU run for the comparison failed: {fmu.error}", file=sys.stderr)
@@ -200,30 +175,35 @@ def _run_checked(args, st, scen_path: Path, out: Path) -> int:
             print(f"  loop: {res.loop_text}")
             print(f"  profile: {write_profile(res.profile, out / 'profile.csv')}")
     plot = None
-    if not args.no_plot and res.table.shape[0] > 1:
+    # Named as the CSV beside it: a folder's scenario file (OspSystemStructure.xml, an .ssd)
+    png = out / f"{res.structure.scenario.source.stem}.png"
+    if not args.no_plot and res.table.shape[0] >= 1:   # a failed run's rows too, even its first one alone
         try:
             from orchestration.reports.plots import plot_result
             ports = res.structure.scenario.plot if scen_path.suffix == ".toml" else None
-            # Named as the CSV beside it: a folder's scenario file (OspSystemStructure.xml, an .ssd)
-            plot = plot_result(res, out / f"{res.structure.scenario.source.stem}.png", ports=ports)
+            plot = plot_result(res, png, ports=ports)
         except Exception as exc:  # noqa: BLE001 - a plot failure must not turn a good run into a failure
             print(f"warning: plot not written: {exc}", file=sys.stderr)
+    if plot is None:
+        png.unlink(missing_ok=True)   # an earlier run's plot must not stand beside this run's results
     print(f"{scen_path}: {'OK' if res.ok else 'FAILED'} ({mode}) simulated {res.sim_time:g} s in "
           f"{res.wall_time:.2f} s wall (real-time factor {res.real_time_factor:.0f}; "
           f"{res.setup_time:.2f} s of it loading and instantiating)")
-    print(f"  results: {res.csv_path}")
-    print(f"           {res.npz_path}")
+    for i, path in enumerate(res.files.values()):
+        print(f"  {'results:' if i == 0 else '':<8} {path}")
     if plot:
         print(f"  plot:    {plot}")
     if res.termination_note:
         print(f"note: {res.termination_note}")
     if not res.ok:
         print(f"error: {res.error}", file=sys.stderr)
+        first, *others = res.files.values()
         if len(res.time):
-            print(f"  results up to t = {res.time[-1]:g} s are on disk, in {res.csv_path} and {res.npz_path.name} "
-                  f"(named .partial: the run did not complete)", file=sys.stderr)
+            print(f"  results up to t = {res.time[-1]:g} s are on disk, in {first}"
+                  + "".join(f"{' and' if p == others[-1] else ','} {p.name}" for p in others)
+                  + " (named .partial: the run did not complete)", file=sys.stderr)
         else:
-            print(f"  it failed before the first result row (the header is in {res.csv_path})", file=sys.stderr)
+            print(f"  it failed before the first result row (the header is in {first})", file=sys.stderr)
         return res.error.exit_code if isinstance(res.error, RunInterrupted) else EXIT_FAIL
     return EXIT_OK
 
@@ -294,7 +274,7 @@ def cmd_list(args) -> int:
 
 def cmd_build(args) -> int:
     from orchestration.build import main as build_main
-    return build_main(["--force"] if args.force else [])
+    return build_main((["--force"] if args.force else []) + args.files)
 
 
 def cmd_export_ssp(args) -> int:
@@ -310,7 +290,7 @@ def cmd_export_ssp(args) -> int:
         raise UsageError(problems[0])
     try:
         main_export(args.scenario, args.out, swaps=_parse_swaps(args.swap), overrides=_parse_sets(args.set),
-                    stop=args.stop)
+                    stop=args.stop, version=args.ssp_version, inline_parameters=args.inline_parameters)
     except SspError as exc:
         raise UsageError(str(exc)) from None
     return EXIT_OK
@@ -394,9 +374,8 @@ def cmd_export_osp(args) -> int:
     return EXIT_OK
 
 
-def _add_export(sub, command: str, help: str, out_help: str, func) -> None:
-    """``export-ssp`` and ``export-osp``: one scenario written out in another format, the same
-    options for both (a parameter override, a replaced FMU, the stop time written)."""
+def _add_export(sub, command: str, help: str, out_help: str, func) -> argparse.ArgumentParser:
+    """``export-ssp``, ``export-osp``: a scenario in another format (options: --set, --swap, --stop); the parser."""
     p = sub.add_parser(command, help=help)
     p.add_argument("scenario")
     p.add_argument("out", help=out_help)
@@ -404,6 +383,16 @@ def _add_export(sub, command: str, help: str, out_help: str, func) -> None:
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu", help="replace a component's FMU in the export")
     p.add_argument("--stop", type=float, help="the stop time written (default: the scenario's) [s]")
     p.set_defaults(func=func)
+    return p
+
+
+def _add_map_and_path(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--map", action="append", metavar="[COMP:]OLD=NEW,...",
+                   help="the swapped FMU's names for the scenario's port and parameter names (repeatable; COMP: "
+                        "with several --swap)")
+    p.add_argument("--fmu-path", action="append", metavar="DIR",
+                   help="a folder to find FMUs named by a relative path in (repeatable; after the scenario's "
+                        "folder, before its fmu_path, $MARINE_FMU_PATH and the project's fmus/)")
 
 
 def _add_set(p: argparse.ArgumentParser) -> None:
@@ -411,40 +400,50 @@ def _add_set(p: argparse.ArgumentParser) -> None:
 
 
 def _loading_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--record", action="append", metavar="COMP.VAR", help="record this variable too (repeatable): an "
+                   "output, local, input, parameter or array element, besides [output].variables or every output")
     p.add_argument("--algorithm", choices=ALGORITHMS,
                    help="replace the scenario's algorithm (an OSP configuration runs as libcosim: jacobi)")
     p.add_argument("--strict", action="store_true",
                    help="refuse an FMU whose model description does not conform to the standard (default: a warning)")
     p.add_argument("--isolate", action="store_true",
-                   help="run every FMU in a helper process of its own (isolation = \"process\"): a crash or hang "
+                   help="run the whole run (every FMU, the tick loop) in one helper process: a crash or hang "
                         "there is a named error and the rows so far are kept")
 
 
 def _log_option(p: argparse.ArgumentParser) -> None:
     from orchestration.fmi.logs import DEFAULT_LEVEL, LEVELS
     p.add_argument("--log", choices=LEVELS, default=DEFAULT_LEVEL,
-                   help="the FMUs' log messages printed on stderr: error, warning and above (default), info "
-                        "(every status), debug (also every log category enabled); run.json keeps the counts "
-                        "and the last messages")
+                   help="the FMUs' log messages printed on stderr: error, warning and above (default), info (every "
+                        "status), debug (also every log category enabled); run.json keeps the counts and last messages")
+
+
+def _format_option(p: argparse.ArgumentParser, default: str) -> None:
+    p.add_argument("--format", dest="formats", default=default, metavar="csv,npz,mat,h5",
+                   help=f"the files the table is written as (default {default}; a sweep's runs are always npz "
+                        "too): csv, npz, mat (MATLAB), h5 (HDF5, the hdf5 extra); docs/command-line.md#result-files")
 
 
 def make_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m orchestration",
-                                 description="Co-simulate marine control blocks (FMI 2.0/3.0) from scenario files.",
-                                 epilog=EXIT_CODES_HELP)
+                                 description="Co-simulate marine control blocks (FMI 2.0/3.0) from scenario files.", epilog=EXIT_CODES_HELP)
     ap.add_argument("--version", action="version", version=f"marine-fmu {__version__}")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
 
     p = sub.add_parser("run", help="check, then run a scenario; write results (CSV, NPZ, run.json) and a plot",
                        epilog=EXIT_CODES_HELP)
     p.add_argument("scenario")
-    p.add_argument("--out", help="output folder (default results/<scenario name>/)")
+    p.add_argument("--out", help="output folder (default: results/<scenario name>/ beside the scenario; for one "
+                                 "inside the project, the project's results/<scenario name>/)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace another scenario's results in the output folder (default: refused, exit 2)")
     p.add_argument("--no-fmi", action="store_true", help="run the blocks' Python classes in-process, same loop")
     _add_set(p)
     p.add_argument("--stop", type=float, help="stop earlier than the scenario's stop time [s] (an OSP configuration's stop time)")
     _loading_options(p)
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu",
                    help="replace a component's FMU for this run (after the same diff as check --swap)")
+    _add_map_and_path(p)
     p.add_argument("--profile", action="store_true",
                    help="time doStep/get/set per component, print a table, write profile.csv; with --no-fmi, "
                         "run both ways and show the FMI boundary's cost per block (the difference)")
@@ -454,6 +453,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plot", action="store_true", help="do not write the overview plot")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _log_option(p)
+    _format_option(p, "csv,npz")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("check", help="validate a scenario against the FMUs' model descriptions (nothing is run)")
@@ -462,6 +462,7 @@ def make_parser() -> argparse.ArgumentParser:
     _add_set(p)
     p.add_argument("--swap", action="append", metavar="COMP=PATH.fmu",
                    help="diff a replacement FMU's interface against COMP's for this scenario (exit 2 if unsafe)")
+    _add_map_and_path(p)
     p.add_argument("--stop", type=float, help="check a run stopped earlier, as run --stop [s] (an OSP "
                                               "configuration's stop time)")
     _loading_options(p)
@@ -471,11 +472,14 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("fmu", help="path to a .fmu, or the name of a built block")
     p.set_defaults(func=cmd_info)
 
-    p = sub.add_parser("list", help="shipped scenarios and built FMUs")
-    p.set_defaults(func=cmd_list)
+    sub.add_parser("list", help="shipped scenarios and built FMUs").set_defaults(func=cmd_list)
 
-    _add_export(sub, "export-ssp", "write a scenario as an SSP 1.0 archive (SystemStructure.ssd + the FMUs)",
-                "the .ssp file to write", cmd_export_ssp)
+    _add_export(sub, "export-ssp", "write a scenario as an SSP archive (SystemStructure.ssd + the FMUs)",
+                "the .ssp file to write", cmd_export_ssp).add_argument(
+        "--ssp-version", choices=("1.0", "2.0"), default="1.0", help="the SSP version written (default 1.0)")
+    sub.choices["export-ssp"].add_argument(
+        "--inline-parameters", action="store_true",
+        help="FMU copies whose defaults are the scenario's values, for tools that ignore parameter bindings (FMPy)")
     _add_export_fmu(sub)
     _add_export(sub, "export-osp", "write a scenario as an Open Simulation Platform configuration "
                 "(OspSystemStructure.xml, the FMUs, their OSP model descriptions)",
@@ -485,17 +489,22 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("sweep", help="a sweep file (scenarios/sweeps/*.toml)")
     p.add_argument("--workers", type=int, help="local processes (default: one per core; 1 = serially, no Dask)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:port)")
-    p.add_argument("--out", help="output folder (default results/sweeps/<sweep name>/)")
+    p.add_argument("--out", help="output folder (default: results/sweeps/<sweep name>/ beside the sweep file; "
+                                 "for one inside the project, the project's)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace another sweep's results in the output folder (default: refused, exit 2)")
     p.add_argument("--limit", type=int, help="run at most N of the pending runs (start again to continue)")
     p.add_argument("--retry-failed", action="store_true", help="run again the runs recorded as failed")
     p.add_argument("--no-plot", action="store_true", help="do not write the metric plots")
     p.add_argument("--isolate", action="store_true",
-                   help="run every FMU of every run in a helper process of its own (isolation = \"process\")")
+                   help="run each run in a helper process (every FMU, the tick loop): a crash fails that run only")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _log_option(p)
+    _format_option(p, "npz")
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser("build", help="build the project's FMUs into fmus/ (as `make fmus`)")
+    p = sub.add_parser("build", help="build the project's FMUs into fmus/ (as `make fmus`), or user blocks: build FILE.py")
+    p.add_argument("files", nargs="*", metavar="FILE.py", help="user block files (docs/user-blocks.md)")
     p.add_argument("--force", action="store_true")
     p.set_defaults(func=cmd_build)
     return ap
@@ -519,44 +528,10 @@ def main(argv: list[str] | None = None, supervised: bool = False) -> int:
         from orchestration.supervise import supervise
         # The parent ends at once when the child has: it has nothing of its own to finalise, and
         # the interpreter's teardown of the modules it imported would add a quarter of a second.
-        with _supervisor_lock(_run_out(args)):
+        with supervisor_lock(_run_out(args)):
             code = supervise(lambda: _dispatch(args))
         exit_process(code, force=True)
     return _dispatch(args)
-
-
-@contextmanager
-def _supervisor_lock(out: Path):
-    """The output folder's lock, taken before the fork so that it is held for the whole run by
-    the supervisor (which writes rescued rows and run.json after a crash) and, through the
-    inherited descriptor, by the child (whose own ``folder_lock`` is then re-entrant); released
-    when the supervisor ends, whatever the child did. A folder that cannot be made or locked here
-    is left to the child, which reports why (a busy folder, an output path that is a file)."""
-    from orchestration.files import LOCK_NAME, folder_lock, reserve_standard_fds
-
-    reserve_standard_fds()   # the lock file must not take a closed stdout's fd 1
-    made = not out.exists()
-    if sys.stdout is None:   # the child refuses to run and says why: nothing to hold
-        yield
-        return
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        lock = folder_lock(out)
-        lock.__enter__()
-    except (OSError, UsageError):
-        yield
-        return
-    try:
-        yield
-    finally:
-        lock.__exit__(None, None, None)
-        if made:   # a run refused before it wrote anything leaves no folder behind (only the lock file)
-            try:
-                if [p.name for p in out.iterdir()] == [LOCK_NAME]:
-                    (out / LOCK_NAME).unlink()
-                    out.rmdir()
-            except OSError:
-                pass
 
 
 def _dispatch(args) -> int:

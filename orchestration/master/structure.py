@@ -26,10 +26,11 @@ from orchestration.fmi.describe import (CO_SIMULATION, MODEL_EXCHANGE, DescribeE
                                         read_fmu)
 from orchestration.fmi.arrays import index_problem, sized
 from orchestration.master import shapes
-from orchestration.master.checks import (block_parameter_problems, fixed_step_notes, interface_declarations,
+from orchestration.master.checks import (apply_block_declarations, block_parameter_problems, fixed_step_notes, interface_declarations,
                                          record_size_problems, stale_build_problem, state_problems,
-                                         variable_step_problems)
+                                         unused_input_problems, variable_step_problems)
 from orchestration.master.kinds import Algorithm, PlanOp, SourceKind, StepEntry
+from orchestration.master.portmap import port_hint, rename
 from orchestration.master.loops import LoopPlan, coupling_schedule
 from orchestration.master.ordering import feedthrough
 from orchestration.master.recorded import avail as _avail
@@ -44,7 +45,7 @@ from orchestration.master.values import loop_value as _loop_value
 from orchestration.master.values import model_exchange_strings as _model_exchange_strings
 from orchestration.master.values import not_exchanged as _not_exchanged
 from orchestration.master.values import parameter_value as _parameter_value
-from orchestration.master.values import type_name as _type_name
+from orchestration.master.values import show as _show, type_name as _type_name
 
 
 _INDEX = re.compile(r"\[[0-9]+\]$")
@@ -91,6 +92,8 @@ class CompStructure:
     interface: InterfaceKind = CO_SIMULATION                     # or MODEL_EXCHANGE
     solver: Any = None       # model exchange: orchestration.fmi.model_exchange.SolverSettings
     isolation: str = "none"  # "process": its FMU runs in a helper process (master/isolated.py)
+    optional_inputs: set[str] = field(default_factory=set)   # our blocks' inputs that may stay unconnected,
+    unused_inputs: set[str] = field(default_factory=set)     # and those their parameters leave out
 
 
 @dataclass
@@ -108,6 +111,7 @@ class SystemStructure:
     strings: list[tuple[int, str]] = field(default_factory=list)   # String outputs recorded (in run.json)
     loops: LoopPlan | None = None                      # the algebraic loops solved (master/loops.py)
     me_groups: list[MEGroup] = field(default_factory=list)   # model exchange integrated together (megroups.py)
+    isolate: str = "none"    # "group" (--isolate): the whole run in one helper process (master/grouped.py)
 
     def index(self, name: str) -> int:
         return [c.name for c in self.components].index(name)
@@ -149,7 +153,8 @@ def load_interfaces(scen: Scenario, no_fmi: bool, problems: list[str], fmus_too:
             continue
         if not c.path.exists():   # a folder is read_fmu's to name
             hint = " (run `make fmus` to build the project's FMUs)" if c.registry_name else ""
-            problems.append(f"{where}: FMU file {c.path} does not exist{hint}")
+            problems.append(f"{where}: FMU file {c.fmu!r} not found; looked in: {c.looked}" if c.looked else
+                            f"{where}: FMU file {c.path} does not exist{hint}")
             continue
         try:
             itf = read_fmu(c.path)
@@ -205,8 +210,10 @@ def resolve(scen: Scenario, itfs: dict[str, Interface], no_fmi: bool, problems: 
     settings = _parameter_settings(scen, overrides or {}, problems)
     _resolve_structural(comps, settings, problems)
     _resolve_parameters(comps, settings, problems)
-    problems += block_parameter_problems(comps)
+    problems += block_parameter_problems(comps, scen.source.parent)
+    apply_block_declarations(comps)
     driven, attempted, skipped = _resolve_connections(scen, comps, idx, problems)
+    problems += unused_input_problems(comps, driven)
     _resolve_fixed_inputs(scen, comps, driven, attempted, skipped, problems, notes)
     problems += state_problems(scen, comps)
     if scen.timed:   # else [simulation] has no usable stop or step (reported): nothing to count
@@ -263,16 +270,17 @@ def _resolve_isolation(scen: Scenario, comps: list[CompStructure], no_fmi: bool,
         cs.isolation = "process"
 
 
-def isolate_all(st: SystemStructure) -> list[str]:
-    """Run every FMU of a checked structure in a helper process (``--isolate`` on a structure built
-    without it, a swap report's); the problems that refuse it, else []."""
+def isolate_all(st: SystemStructure, how: str = "group") -> list[str]:
+    """Isolate every FMU of a checked structure (``how``: "group", the whole run in one helper,
+    master/grouped.py; "each", a helper per FMU, master/isolated.py); the problems, else []."""
     from orchestration.fmi.channel import unavailable
 
     fmus = [cs for cs in st.components if not (st.no_fmi and cs.itf.fmi_version == "python")]
     why = unavailable() if fmus else None
     if why is not None:
         return [f"--isolate: {why}"]
-    for cs in fmus:
+    st.isolate = "group" if how == "group" and fmus else "none"
+    for cs in (fmus if how == "each" else []):
         cs.isolation = "process"
     return []
 
@@ -287,7 +295,7 @@ def _parameter_settings(scen: Scenario, overrides: dict[str, Any], problems: lis
             problems.append(f"--set {key}: expected 'component.parameter' with a component of this scenario "
                             f"({_avail(names)})")
             continue
-        settings[ref[0]][ref[1]] = value
+        settings[ref[0]][rename(ref[1], scen.components[ref[0]].map)] = value   # --set follows the port map
     return settings
 
 
@@ -472,9 +480,8 @@ def _connection_end(scen: Scenario, comps: list[CompStructure], idx: dict[str, i
         if bad_index:
             problems.append(f"{where}: {cname}.{bad_index}")
             return None
-        close = closest(vname, cs.itf.port_names("output") + cs.itf.port_names("input"))
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        problems.append(f"{where}: {cname} has no variable {vname!r}{hint}; its {want}s: {_avail(avail)}")
+        problems.append(f"{where}: {cname} has no variable {vname!r}{port_hint(cname, vname, cs.itf, want)}; "
+                        f"its {want}s: {_avail(avail)}")
         return None
     bad = [v for v in scal if v.causality != want]
     if bad:
@@ -501,7 +508,7 @@ def _resolve_fixed_inputs(scen: Scenario, comps: list[CompStructure], driven: di
         unset = [v.name for v in cs.itf.of("input") if v.name not in cs.inputs and (ci, v.name) not in attempted
                  and v.name not in given and _INDEX.sub("", v.name) not in refused and v.name not in refused
                  and v.parent not in refused]
-        missing = [n for n in unset if (ci, n) not in skipped]
+        missing = [n for n in unset if (ci, n) not in skipped and n not in cs.optional_inputs | cs.unused_inputs]
         if cs.itf.arrays:
             missing = _hold_array_elements(cs, missing, problems)
         for src in sorted({skipped[(ci, n)] for n in unset if (ci, n) in skipped}):
@@ -590,11 +597,3 @@ def _keep_start_values(cs: CompStructure, missing: list[str], problems: list[str
         notes.append(f"{cs.name}: input{'s' if len(kept) > 1 else ''} of {fmu} not connected, "
                      f"{'they keep their' if len(kept) > 1 else 'it keeps its'} start value: {_avail(shown)}")
 
-
-def _show(value: Any) -> str:
-    """A start value as a scenario would write it."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return repr(value)
-    return f"{value:g}" if isinstance(value, float) else str(value)

@@ -41,8 +41,11 @@ def type_name(v: Variable) -> str:
 
 def connection_type_problem(src: Interface, sv: Variable, dst: Interface, dv: Variable) -> str | None:
     """Refuses a connection that would change values (narrowing, float -> integer, String ->
-    number) and one between types the execution does not move, naming both types."""
+    number) and one between types the execution does not move, naming both types. An integer
+    into an Enumeration is accepted: its values are checked against the items as the run goes."""
     why = widening_problem(sv.machine_type, src.items(sv), dv.machine_type, dst.items(dv))
+    if why and sv.machine_type in INT_RANGES and dv.machine_type == "Enumeration":
+        why = None     # an integer into an Enumeration: each value is checked against the items (master/items.py)
     if why:
         return f"type mismatch {sv.name} ({type_name(sv)}) -> {dv.name} ({type_name(dv)}): {why}"
     for v in (sv, dv):
@@ -71,3 +74,12 @@ def loop_value(itf: Interface, var: Variable, v: Any) -> tuple[Any, str | None]:
     if problem is None and var.machine_type in INT_RANGES and abs(x) > _EXACT:
         problem = f"{var.name} is {type_name(var)}, got {v!r}; expected a value within +-2^53 (exact in the master's value array)"
     return (float(x) if problem is None and var.machine_type in FLOATS else x), problem
+
+
+def show(value: Any) -> str:
+    """A start value as a scenario would write it."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return repr(value)
+    return f"{value:g}" if isinstance(value, float) else str(value)

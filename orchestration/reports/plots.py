@@ -8,6 +8,13 @@ from orchestration.files import replacing
 
 
 
+def plot_title(res) -> str:
+    """The run plot's title: the scenario's ``title`` (docs/scenario-format.md), else its file name."""
+    st = getattr(res, "structure", None)
+    title = st.scenario.title.strip() if st is not None else ""
+    return title or Path(res.scenario).name
+
+
 def plot_result(res, path: Path, max_panels: int = 12, ports: list[str] | None = None) -> Path:
     import matplotlib
     matplotlib.use("Agg")
@@ -33,7 +40,8 @@ def plot_result(res, path: Path, max_panels: int = 12, ports: list[str] | None =
         idx = groups[name]
         for j, i in enumerate(idx):
             label = res.columns[i].split(".", 1)[1] if len(idx) > 1 else None
-            ax.plot(t, res.table[:, i], lw=1.0, label=label)
+            # A run that failed after a row or two: points, which a line of one point would not show.
+            ax.plot(t, res.table[:, i], lw=1.0, label=label, marker="o" if len(t) < 3 else None)
         units = sorted({res.units.get(res.columns[i], "") for i in idx} - {""})
         unit = ", ".join(units)
         ax.set_ylabel(f"{name}" + (f" [{unit}]" if unit else ""), fontsize=8)
@@ -45,7 +53,7 @@ def plot_result(res, path: Path, max_panels: int = 12, ports: list[str] | None =
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     status = "OK" if res.ok else f"FAILED: {res.error}"
-    fig.suptitle(f"{Path(res.scenario).name} - {status}", fontsize=9)
+    fig.suptitle(f"{plot_title(res)} - {status}", fontsize=9)
     fig.tight_layout()
     try:
         with replacing(path) as tmp:   # the format from the suffix, which the temporary name keeps

@@ -8,6 +8,7 @@ message and does not stop the others; ``retry_failed`` runs them again.
 """
 from __future__ import annotations
 
+import json
 import os
 import signal
 import sys
@@ -15,13 +16,15 @@ import threading
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 from orchestration.errors import EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, EXIT_TERMINATED, UsageError, counted
 from orchestration.fmi.logs import check_level
-from orchestration.files import folder_lock
+from orchestration.files import folder_lock, write_text
 from orchestration.master.api import output_dir_problems
-from orchestration.paths import FMU_DIR, PROJECT
+from orchestration.master.owner import SWEEP_OWNER, clear_other, default_out, identity, owner_problem
+from orchestration.master.resultfiles import parse_formats
+from orchestration.paths import FMU_DIR
 from orchestration.sweep.dispatch import run_on_dask, run_request, run_serially
 from orchestration.sweep.load import load_sweep
 from orchestration.sweep.plots import plot_sweep
@@ -61,7 +64,8 @@ class SweepResult:
 def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | None = None,
               out_dir: str | Path | None = None, progress: bool | None = None, limit: int | None = None,
               retry_failed: bool = False, plots: bool = True, fmu_dir: Path = FMU_DIR,
-              sweep: Sweep | None = None, isolate: bool = False, log: str = "warning") -> SweepResult:
+              sweep: Sweep | None = None, isolate: bool = False, log: str = "warning",
+              formats: Sequence[str] | str = ("npz",), overwrite: bool = False) -> SweepResult:
     """Run (or resume) a sweep. Raises :class:`SweepError` for a bad sweep file before anything runs.
 
     Parameters
@@ -70,20 +74,31 @@ def run_sweep(path: str | Path, workers: int | None = None, scheduler: str | Non
     scheduler : address of an existing Dask scheduler (``tcp://host:port``); its workers run the sweep.
     limit : run at most this many of the pending runs (start again later to continue).
     retry_failed : run again the runs recorded as failed, crashed or timed out.
-    isolate : every FMU of every run in a helper process of its own (results are the same bit for
-        bit, so it is no part of a run's key).
+    isolate : every run in a helper process of its own, every FMU and the tick loop (``--isolate``;
+        results are the same bit for bit, so it is no part of a run's key).
     log : the FMUs' log messages each run prints on stderr (``--log``, see docs/master.md).
+    formats : each run's table is ``runs/<key>.npz`` and also, for each other format named
+        (``csv``, ``mat``, ``h5``; ``sweep --format``), ``runs/<key>.<format>``.
+    overwrite : replace another sweep's results in ``out_dir`` (else refused: master/owner.py).
     """
     sw = sweep if sweep is not None else load_sweep(path, fmu_dir)
     _check_usage(workers, scheduler, limit)
     check_level(log)
+    formats = parse_formats(formats)
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
-    out = Path(out_dir) if out_dir is not None else PROJECT / "results" / "sweeps" / sw.source.stem
+    out = Path(out_dir) if out_dir is not None else default_out(sw.source, "sweeps")
     problems = output_dir_problems(out, "--out") or _layout_problems(out)   # creates the folder; before any runner
     if problems:
         raise UsageError("; ".join(problems))
     with folder_lock(out):   # one sweep per results folder at a time: two would write one index
-        return _sweep_into(out, sw, scheduler, n_workers, progress, limit, retry_failed, plots, isolate, log)
+        owned = owner_problem(out, sw.source, sweep=True)
+        if owned and not overwrite:
+            raise UsageError(owned)
+        if owned:
+            clear_other(out, sw.source, sweep=True)
+        write_text(out / SWEEP_OWNER, json.dumps(identity(sw.source, "sweep"), indent=2) + "\n")
+        return _sweep_into(out, sw, scheduler, n_workers, progress, limit, retry_failed, plots, isolate, log,
+                           formats)
 
 
 def _layout_problems(out: Path) -> list[str]:
@@ -96,7 +111,7 @@ def _layout_problems(out: Path) -> list[str]:
 
 def _sweep_into(out: Path, sw: Sweep, scheduler: str | None, n_workers: int, progress: bool | None,
                 limit: int | None, retry_failed: bool, plots: bool, isolate: bool = False,
-                log: str = "warning") -> SweepResult:
+                log: str = "warning", formats: Sequence[str] = ("npz",)) -> SweepResult:
     t0 = _time.perf_counter()
 
     records, todo, skipped, reevaluated = _take_stock(out, sw, retry_failed)
@@ -104,7 +119,7 @@ def _sweep_into(out: Path, sw: Sweep, scheduler: str | None, n_workers: int, pro
         todo = todo[:limit]
     index_path = out / "index.csv"
     write_index(index_path, sw, records)
-    collector = _Collector(out, sw, records, index_path, n_workers)
+    collector = _Collector(out, sw, records, index_path, n_workers, formats)
     if progress is None:
         progress = sys.stderr.isatty()
     if progress and todo:
@@ -171,8 +186,10 @@ class _Collector:
     """Receives each finished run: stores it, updates ``records`` (in place), rewrites index.csv
     now and then and moves the progress bar."""
 
-    def __init__(self, out: Path, sw: Sweep, records: list[dict], index_path: Path, workers: int) -> None:
+    def __init__(self, out: Path, sw: Sweep, records: list[dict], index_path: Path, workers: int,
+                 formats: Sequence[str] = ("npz",)) -> None:
         self.out, self.sw, self.records, self.index_path = out, sw, records, index_path
+        self.formats = formats
         self.workers = workers     # the cluster's thread count once it has started
         self.executed: list[int] = []
         self.failed = sum(r["status"] not in ("ok", "pending") for r in records)
@@ -198,7 +215,7 @@ class _Collector:
 
     def on_result(self, rec: dict) -> None:
         run = self.sw.runs[rec["run"]]
-        rec = store_run(self.out, self.sw, run, rec)
+        rec = store_run(self.out, self.sw, run, rec, self.formats)
         self.records[run.index] = rec
         self.executed.append(run.index)
         if rec["status"] != "ok":
@@ -246,7 +263,8 @@ def cmd_sweep(args) -> int:
     try:
         res = run_sweep(sw.source, workers=args.workers, scheduler=args.scheduler, out_dir=args.out,
                         progress=False if args.quiet else None, limit=args.limit, retry_failed=args.retry_failed,
-                        plots=not args.no_plot, sweep=sw, isolate=getattr(args, "isolate", False), log=args.log)
+                        plots=not args.no_plot, sweep=sw, isolate=getattr(args, "isolate", False), log=args.log,
+                        formats=getattr(args, "formats", "npz"), overwrite=getattr(args, "overwrite", False))
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)

@@ -148,10 +148,14 @@ def test_duplicate_component_names_are_refused(tmp_path):
     assert "broken TOML" in problems(tmp_path, text)
 
 
-def test_path_outside_project_and_scenario_folder(tmp_path):
+def test_an_absolute_path_outside_the_project_is_taken_as_it_is(tmp_path):
+    """A team library's absolute path is the user's choice (issue 27): it is not refused for
+    being outside the project, only reported when there is no file there."""
     d = good()
     d["components"]["plant"]["fmu"] = "/etc/passwd.fmu"
-    assert "outside the project and the scenario's folder" in problems(tmp_path, d)
+    with pytest.raises(ScenarioError) as info:
+        check_scenario(write(tmp_path, d))
+    assert info.value.problems == ["[components.plant]: FMU file /etc/passwd.fmu does not exist"]
 
 
 def test_unknown_keys_and_parameters_with_suggestions(tmp_path):
@@ -190,7 +194,7 @@ def test_a_simulation_table_without_stop_or_step_still_checks_the_rest(tmp_path,
     assert re.search(r"\[simulation\]: missing '(stop|step)'", msg), msg
     assert "plant has no parameter 'TT' (did you mean 'T'?)" in msg
     assert "unknown component 'srcc' (did you mean 'src'?)" in msg
-    assert "[output].variables: plant has no output 'yy'; its outputs: y" in msg
+    assert "[output].variables: plant has no variable 'yy' (did you mean 'y'?); its outputs: y" in msg
 
 
 def test_algebraic_loop_is_named_and_a_delay_breaks_it(tmp_path):

@@ -181,8 +181,10 @@ def _member_problems(st: SystemStructure, cs: CompStructure) -> list[str]:
     need = st.scenario.state_needed(cs.name)
     if need:
         out.append(f"{where}: {need} asks for FMU state save/restore, which the container does not offer")
-    if cs.itf.arrays:
-        out.append(f"{where}: {Path(cs.itf.source).name} has FMI 3 arrays ({', '.join(cs.itf.arrays)}); the container "
+    # the arrays the container would exchange (a local one, sized to be recordable, is not)
+    arrays = [a for a, elems in cs.itf.arrays.items() if cs.itf.variables[elems[0]].causality != "local"]
+    if arrays:
+        out.append(f"{where}: {Path(cs.itf.source).name} has FMI 3 arrays ({', '.join(arrays)}); the container "
                    f"sets and gets one value per value reference, which an array's elements share")
     return out
 
@@ -382,8 +384,10 @@ def _outputs(sub: Subsystem, extra: list[str], problems: list[str]) -> None:
         for src in cs.inputs.values():
             if src.kind != "fixed" and st.components[src.comp].name in inside:
                 wanted.append((st.components[src.comp].name, src.var))
-    # The recorder reads from outside too: the [output] variables, or every output by default.
-    wanted += [(st.components[ci].name, var) for ci, var in st.recorded if st.components[ci].name in inside]
+    # The recorder reads from outside too: the [output] variables, or every output by default (a
+    # recorded local, input or parameter of a member is not exposed: it stays inside the new FMU).
+    wanted += [(st.components[ci].name, var) for ci, var in st.recorded if st.components[ci].name in inside
+               and st.components[ci].itf.variables[var].causality == "output"]
     for ref in extra:
         wanted += _ref_scalars(sub, ref, "output", "--output", problems)
     seen: set[str] = set()
