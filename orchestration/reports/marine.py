@@ -9,6 +9,9 @@ and writes into ``results/marine/`` (or ``--out``):
   its case 3): every recorded state (eta, nu, shaft speeds) within 1 % of its range of the
   simulator's trajectory (tests/marine/data, commit c717e073) at every second, and eta, nu at
   200 s within 1e-3, plus what the case is for (the DP set-point reached, the heading reached);
+  for ``heading_autopilot`` (Nomoto, PID, rate-limited rudder, waves) the settling bands, overshoot,
+  rudder rate and angle limits and rudder activity; for ``dp_sea_state`` (supply vessel, observer,
+  QP allocation, thrusters, wind, waves, current) the position footprint, thrust limits, observer;
 * ``reproduction.csv``: per signal, the largest error against the reference, the tolerance and
   the final error; also for the same case with the vessel's default RK4 (``integrator = "rk4"``),
   which shows what the simulator's forward-Euler step changes;
