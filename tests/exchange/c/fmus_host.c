@@ -21,7 +21,7 @@
 
 #include "fmi2Functions.h"
 
-#define MAX_FMUS 64
+#define MAX_FMUS 512
 #define MAX_VRS 256
 
 typedef struct {
@@ -144,7 +144,10 @@ int main(int argc, char **argv)
             together = 1;
         } else if (!strcmp(argv[a], "--keep-loaded")) {
             keep = 1;
-        } else if (n < MAX_FMUS) {
+        } else if (n >= MAX_FMUS) {
+            fprintf(stderr, "more than %d FMUs given: raise MAX_FMUS\n", MAX_FMUS);
+            return 2;
+        } else {
             Fmu *f = &fmus[n++];
             char *spec = argv[a], *c1 = strchr(spec, ':'), *c2 = c1 ? strchr(c1 + 1, ':') : NULL;
             char *c3 = c2 ? strchr(c2 + 1, ':') : NULL;
