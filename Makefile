@@ -37,7 +37,9 @@ $(STAMP): pyproject.toml setup.py orchestration/fmi/_fmicall.c orchestration/fmi
 	@test -x $(VPY) || $(PY) -m venv $(VENV)
 	@rm -f $(VENV)/.installed-*
 	$(VPY) -m pip install -q --upgrade pip
-	$(VPY) -m pip install -q $(if $(CONSTRAINTS),-c $(CONSTRAINTS),--upgrade --upgrade-strategy eager) \
+	# --no-compile: pip would byte-compile every module of every package (pandas alone has thousands),
+	# about 25 of the quick start's seconds; Python compiles the modules it imports when it imports them.
+	$(VPY) -m pip install -q --no-compile $(if $(CONSTRAINTS),-c $(CONSTRAINTS),--upgrade --upgrade-strategy eager) \
 	    -e '.[test,sweep,exchange,hdf5,pandas]'
 	@touch $(STAMP)
 
