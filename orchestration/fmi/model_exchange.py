@@ -143,6 +143,12 @@ class _Finite:
                    for z in (getattr(md, "eventIndicators", None) or [])]
         self.nx, self.nz = int(md.numberOfContinuousStates), int(md.numberOfEventIndicators)
 
+    def resize(self, nx: int, nz: int) -> None:
+        """Check ``nx`` derivatives and ``nz`` indicators: the counts the FMU gives once its
+        structural parameters are set, where the model description's are for their start values
+        (checking more read past the solver's buffer, and found NaN there now and then)."""
+        self.nx, self.nz = int(nx), int(nz)
+
     def derivatives(self, t: float, values) -> None:
         for i in range(self.nx):
             v = values[i]
@@ -413,6 +419,7 @@ class ModelExchangeFmu:
                 # The model description counts states and indicators at the structural
                 # parameters' start values; the FMU knows them for the values just set.
                 self.nx, self.nz = fmu.getNumberOfContinuousStates(), fmu.getNumberOfEventIndicators()
+                self._finite.resize(self.nx, self.nz)
         if start_values:
             self.set_values(start_values, start)
         with self._calls("initialisation", start):

@@ -303,6 +303,26 @@ def _fmpy_configured(fmu: Path, stop: float, h: float) -> np.ndarray:
     return np.array(rows)
 
 
+def test_the_nan_check_of_a_resized_model_checks_the_states_it_has(tmp_path, fixed_state_space):
+    """The model description counts 3 states (n at its start value); with n = 2 set in
+    configuration mode the NaN/Inf guard must check 2 derivatives, not read a third past the
+    solver's buffer (which held NaN now and then: a CI failure of the test below)."""
+    import fmpy
+
+    from orchestration.fmi.model_exchange import ModelExchangeFmu
+    from orchestration.fmi.archive import safe_extract
+
+    md = fmpy.read_model_description(str(fixed_state_space))
+    assert md.numberOfContinuousStates == 3
+    m = ModelExchangeFmu(md, str(safe_extract(fixed_state_space, tmp_path / "ss")), "ss")
+    try:
+        m.enter_initialization(0.0, STOP, structural=SIZES)
+        assert (m.nx, m._finite.nx) == (2, 2)
+        m._finite.derivatives(0.0, [0.0, 0.0, float("nan")])   # a third value is not a state: not checked
+    finally:
+        m.close()
+
+
 @pytest.mark.parametrize("interface", ["co-simulation", "model-exchange"])
 def test_structural_parameters_set_in_configuration_mode_size_the_arrays(tmp_path, fixed_state_space, interface):
     shutil.copy(fixed_state_space, tmp_path / "ss.fmu")
