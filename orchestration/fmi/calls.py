@@ -101,6 +101,13 @@ class PlanCall(NamedTuple):
     vtype: str = ""                 # the variables' machine type, for that message
 
 
+def remember(inst, last: list) -> None:
+    """Register a set's skip-unchanged cache with its instance (``FmuInstance.set_caches``)."""
+    caches = getattr(inst, "set_caches", None)
+    if caches is not None:
+        caches.append(last)
+
+
 def address(fn) -> int:
     """The address of a ctypes function."""
     return ctypes.cast(fn, ctypes.c_void_p).value
@@ -145,6 +152,7 @@ class CallPath:
         args = self.values_args(vrs, n, buf, 0)
         setf, log, call = self.set_fn, inst.log, self.set_call
         last: list[bytes | None] = [None]
+        remember(inst, last)
         take = ext.take   # the bound method: np.take's Python wrapper costs 1 us more per call
 
         def op(t: float) -> None:

@@ -53,6 +53,9 @@ class FmuInstance(ComponentAdapter):
         self.log_level = log_level
         self.log = logs.make_sink(cs.name, log_level)     # the instance's log messages, bounded
         self.calls: calls.CallPath | None = None
+        # The skip-unchanged caches of its input sets: forgotten when its state is set back
+        # (master/retry.py), which puts back the inputs it held then, not the last ones set.
+        self.set_caches: list[list] = []
 
     def open(self, unzipdir: str, t0: float, stop: float) -> None:
         self._open(unzipdir, t0, stop)

@@ -21,7 +21,7 @@ import numpy as np
 
 from orchestration.errors import SimulationError
 from orchestration.fmi.arrays import batch_vrs
-from orchestration.fmi.calls import GET, SET, PlanCall, address, handle
+from orchestration.fmi.calls import GET, SET, PlanCall, address, handle, remember
 
 if TYPE_CHECKING:
     from orchestration.fmi.describe import Variable
@@ -94,6 +94,7 @@ def make_set(inst, mtype: str, names: list[str], ext: np.ndarray, src: np.ndarra
     buf = np.zeros(n)
     args = _args(inst, vrs, n, values)
     last: list[bytes | None] = [None]
+    remember(inst, last)
     log, take = inst.log, ext.take
 
     def op(t: float) -> None:
@@ -189,6 +190,7 @@ def make_set_strings(inst, names: list[str]) -> Callable[[list[str], float], Non
     fn, n = inst._f[call], len(names)
     vrs = (ctypes.c_uint * n)(*[inst.vr[x] for x in names])
     last: list = [None]
+    remember(inst, last)
 
     def op(texts: list[str], t: float) -> None:
         if texts == last[0]:      # unchanged inputs need no call

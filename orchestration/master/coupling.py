@@ -10,6 +10,10 @@
     extrapolation       = 0                          Jacobi: the default order (0, 1, 2) of every
                                                      connection; ``extrapolation`` on a connection
                                                      overrides it
+    variable_step       = false                      an error-controlled communication step (master/varstep.py)
+    step_error          = "doubling" | "residual"    default: doubling where every component can roll back
+    step_tolerance      = 1e-4                       |e_i| <= tol * (1 + |y_i|) on every output, per step
+    max_step            = 10 * step                  the largest communication step (min_step: the smallest)
 
 Nothing here imports the rest of the master.
 """
@@ -20,10 +24,12 @@ from dataclasses import dataclass
 from typing import Any
 
 COUPLING_KEYS = ("algebraic_loops", "loop_method", "loop_tolerance", "loop_max_iterations", "loop_relaxation",
-                 "step_retry", "min_step", "extrapolation")
+                 "step_retry", "min_step", "extrapolation", "variable_step", "step_error", "step_tolerance",
+                 "max_step")
 LOOP_MODES = ("solve", "refuse")
 LOOP_METHODS = ("newton", "fixed_point")
 EXTRAPOLATION_ORDERS = (0, 1, 2)
+STEP_ERRORS = ("doubling", "residual")
 
 
 @dataclass
@@ -36,14 +42,20 @@ class Coupling:
     step_retry: bool = False
     min_step: float | None = None       # None: the base step / 1024
     extrapolation: int = 0
+    variable_step: bool = False
+    step_error: str | None = None       # None: doubling where every component can roll back, else residual
+    step_tolerance: float = 1e-4
+    max_step: float | None = None       # None: 10 * the base step
+    base_step: float = 0.0              # the scenario's step, as parsed with these settings
 
 
 def _number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(float(v))
 
 
-def parse_coupling(sim: dict, problems: list[str]) -> Coupling:
-    """The COUPLING_KEYS of a [simulation] table (unknown keys are the caller's to report)."""
+def parse_coupling(sim: dict, problems: list[str], step: float | None = None) -> Coupling:
+    """The COUPLING_KEYS of a [simulation] table (unknown keys are the caller's to report);
+    ``step``: the base step, when valid, that min_step and max_step are checked against."""
     out = Coupling()
     w = "[simulation]"
     for key, allowed in (("algebraic_loops", LOOP_MODES), ("loop_method", LOOP_METHODS)):
@@ -79,7 +91,48 @@ def parse_coupling(sim: dict, problems: list[str]) -> Coupling:
         else:
             problems.append(f"{w}.min_step: expected a step > 0 s, got {v!r}")
     out.extrapolation = extrapolation_order(sim, w, problems, 0)
+    _variable_step(sim, out, problems, step)
     return out
+
+
+def _variable_step(sim: dict, out: Coupling, problems: list[str], step: float | None) -> None:
+    """``variable_step`` and its settings (master/varstep.py); min_step is parsed already."""
+    w = "[simulation]"
+    v = sim.get("variable_step", False)
+    if isinstance(v, bool):
+        out.variable_step = v
+    else:
+        problems.append(f"{w}.variable_step: expected true or false, got {v!r}")
+    if "step_error" in sim:
+        if sim["step_error"] in STEP_ERRORS:
+            out.step_error = sim["step_error"]
+        else:
+            problems.append(f"{w}.step_error: expected one of {', '.join(map(repr, STEP_ERRORS))}, "
+                            f"got {sim['step_error']!r}")
+    v = sim.get("step_tolerance", out.step_tolerance)
+    if _number(v) and 0 < float(v) < 1:
+        out.step_tolerance = float(v)
+    else:
+        problems.append(f"{w}.step_tolerance: expected a number in (0, 1), got {v!r}")
+    if "max_step" in sim:
+        v = sim["max_step"]
+        if _number(v) and float(v) > 0:
+            out.max_step = float(v)
+        else:
+            problems.append(f"{w}.max_step: expected a step > 0 s, got {v!r}")
+    given = [k for k in ("step_error", "step_tolerance", "max_step") if k in sim]
+    if given and not out.variable_step:
+        problems.append(f"{w}.{given[0]}: applies to variable_step = true only (the step is fixed otherwise)")
+    if not (out.variable_step and _number(step) and float(step) > 0):
+        return
+    out.base_step = float(step)
+    lo, hi = out.min_step, out.max_step
+    if lo is not None and lo > step:
+        problems.append(f"{w}.min_step: expected at most the step ({step:g} s, the first communication step), "
+                        f"got {lo:g} s")
+    if hi is not None and hi < step:
+        problems.append(f"{w}.max_step: expected at least the step ({step:g} s, the first communication step), "
+                        f"got {hi:g} s")
 
 
 def extrapolation_order(table: dict, where: str, problems: list[str], default: int) -> int:

@@ -7,6 +7,7 @@ from typing import Any
 from orchestration.master.loopexec import solving
 from orchestration.master.loopjac import directional_jacobian
 from orchestration.master.retry import Retrier
+from orchestration.master.varstep import VariableStep
 
 
 def solve_loops(run: Any, ops_a: list, first_tick: bool) -> list:
@@ -23,11 +24,14 @@ def solve_loops(run: Any, ops_a: list, first_tick: bool) -> list:
 
 
 def start(run: Any) -> str | None:
-    """Make the run's retrier if ``step_retry`` asks; the reason the run takes the Python loop
-    (loops, retries, extrapolation), or None."""
+    """Make the run's retrier if ``step_retry`` asks, its step control if ``variable_step`` does;
+    the reason the run takes the Python loop (variable step, loops, retries, extrapolation), or None."""
     coupling = run.st.scenario.coupling
     if coupling.step_retry:
         run.retrier = Retrier(run.adapters, [c.name for c in run.st.components], coupling.min_step or run.h / 1024)
+    if coupling.variable_step:
+        run.varstep = VariableStep(run)
+        return "the communication step is error-controlled in Python (master/varstep.py)"
     if run.st.loops is not None:
         return "the algebraic loops are solved at every communication point in Python (master/loopexec.py)"
     if run.retrier is not None:
@@ -46,4 +50,6 @@ def summary(run: Any) -> dict | None:
         out["algebraic_loops"] = run.loop_stats.summary()
     if run.retrier is not None:
         out["step_retries"] = run.retrier.summary()
+    if getattr(run, "varstep", None) is not None:
+        out["variable_step"] = run.varstep.summary()
     return out or None

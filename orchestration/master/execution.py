@@ -45,6 +45,7 @@ from orchestration.master.layout import ValueLayout
 from orchestration.master import couplingrun
 from orchestration.master.loopexec import LoopStats
 from orchestration.master.retry import Retrier, span_retry
+from orchestration.master.varstep import VariableStep
 from orchestration.master.observers import (InterruptGuard, Observer, Operations, Progress, RunEnd, RunInfo,
                                             TimeBudget, overrides)
 from orchestration.master.profiling import Profiler
@@ -180,6 +181,7 @@ class Execution:
         self.loop_started: float | None = None    # perf_counter() when the ticks started
         self.loop_stats = LoopStats()     # the algebraic loops' solves (master/loopexec.py)
         self.retrier: Retrier | None = None   # step_retry: the rollbacks (master/retry.py)
+        self.varstep: VariableStep | None = None   # variable_step: the step control (master/varstep.py)
         # (context, first, rest, recorders) once the ticks start: what an early end needs
         self._loop: tuple[Context, Operations, Operations, list] | None = None
 
@@ -267,8 +269,9 @@ class Execution:
         initialise(self.st, self.layout, self.adapters, t0, self.loop_stats)
 
     def _close(self, failed: bool) -> None:
-        if self.retrier is not None:
-            self.retrier.release()
+        for r in (self.retrier, self.varstep):
+            if r is not None:
+                r.release()
         for a in self.adapters + [h for h in self._helpers if h not in self.adapters]:
             try:
                 a.close(failed)
@@ -371,6 +374,9 @@ class Execution:
             if self.retrier is not None:
                 spans = span_retry(self.retrier)
             first_ops, rest_ops = unpacked(first, comps, multirate), unpacked(rest, comps, multirate)
+            if self.varstep is not None:    # its own communication points, rows on the grid (master/varstep.py)
+                self._loop = None           # an FMU's terminate request ends such a run as a failure
+                return self.varstep.run(first_ops[0], *rest_ops, ctx, hooks)
 
             def span0(k, k_end, max_wall=math.inf):
                 return spans(k, k_end, *first_ops, ctx, _time.perf_counter() + max_wall)

@@ -88,6 +88,10 @@ def coupling_schedule(comps: list, deps, algorithm: Algorithm, settings: Couplin
     if settings.step_retry:
         from orchestration.master.retry import retry_problems
         problems += retry_problems(comps)
+    if settings.variable_step:
+        from orchestration.master.varstep import describe, varstep_problems
+        problems += varstep_problems(comps, settings, algorithm)
+        notes.append(describe(comps, settings))
     found = loop_sets(comps, deps)
     if found and algorithm == "jacobi" and not loop_sets(comps, _declared(comps, deps)):
         # Jacobi closes every loop one step late. A loop that only the assumed dependencies of an

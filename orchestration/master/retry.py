@@ -65,6 +65,8 @@ class _FmuState:
 
     def restore(self, t: float) -> None:
         self.inst.check(self.set(self.inst.c, self.state), self.calls[1], t)
+        for last in getattr(self.inst, "set_caches", ()):   # it holds its inputs of then: the next sets must be made
+            last[0] = None
 
     def release(self) -> None:
         if self.state.value and self.free is not None and not self.inst.fatal:

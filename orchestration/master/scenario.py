@@ -284,7 +284,7 @@ def _parse_simulation(sim: Any, problems: list[str]) -> _Simulation:
         if out.algorithm not in ALGORITHMS:
             problems.append(f"[simulation].algorithm: expected one of {ALGORITHMS}, got {out.algorithm!r}")
     out.needs_state = _flag(sim, "[simulation]", problems)
-    out.coupling = parse_coupling(sim, problems)
+    out.coupling = parse_coupling(sim, problems, out.step)
     return out
 
 
