@@ -217,7 +217,7 @@ class VariableStep:
     # ------------------------------------------------------------------ the run
     def run(self, pa0: list, pa: list, pb: list, ctx: Any, hooks: list) -> None:
         """Tick 0's phase A and row, the variable steps with their rows on the grid, the last row."""
-        t0, h, n, ext, rec, every, at = ctx.t0, ctx.h, ctx.n, ctx.ext, ctx.rec, ctx.every, ctx.at
+        t0, h, n, ext, rec, at = ctx.t0, ctx.h, ctx.n, ctx.ext, ctx.rec, ctx.at
         at[0] = 0
         for op in pa0:
             op(t0)
