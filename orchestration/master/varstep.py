@@ -11,8 +11,9 @@ master gets (``ext[:n_out]``), weighted like the loops' tolerance, ``tol * (1 + 
   / (tol (1 + |y2_i|)). err <= 1 keeps the two halves; else the states go back to T and H is
   retried smaller. A Discard is a rejection too (H halved), as with ``step_retry``.
 - ``step_error = "residual"`` (components that cannot roll back): each step is taken once; after
-  phase A at T + H, each output is compared with its linear extrapolation from the two previous
-  points, d_i = y_i(T + H) - P_i(T + H), and e_i = |d_i| H / (H + H_prev) (the curvature term of
+  phase A at T + H, each value an input held over the step (a connection's source; not the links
+  inside a model-exchange group, integrated together) is compared with its linear extrapolation
+  from the two previous points, d_i = y_i(T + H) - P_i(T + H), and e_i = |d_i| H / (H + H_prev) (the curvature term of
   the output over the step, what a held input misses). A step is never rejected: the estimate
   sets the next step only.
 
@@ -97,6 +98,15 @@ def describe(comps: list, settings: Coupling) -> str:
             f"step in [{lo:g}, {hi:g}] s, first {h:g} s; rows interpolated on the {h:g} s grid")
 
 
+def held(st: Any, layout: Any) -> np.ndarray:
+    """Positions in ext of the outputs that some input holds over a step: every connection's
+    source but those of a model-exchange group's links (integrated together, never held)."""
+    inside = {(ci, name) for g in st.me_groups for ci, name, _sc, _sv in g.links}
+    pos = {layout.pos[(s.comp, s.var)] for ci, cs in enumerate(st.components) for name, s in cs.inputs.items()
+           if s.kind == "output" and (ci, name) not in inside and (s.comp, s.var) in layout.pos}
+    return np.array(sorted(pos), dtype=np.intp)
+
+
 def continuous(st: Any) -> np.ndarray:
     """For each recorded column: interpolated (a continuous Real), else held."""
     out = []
@@ -119,6 +129,7 @@ class VariableStep:
         self.slots = ([_FmuState(a) if hasattr(a, "_f") else _BlockState(a) for a in run.adapters]
                       if self.mode == "doubling" else [])
         self.smooth = continuous(st)
+        self.held = held(st, run.layout)    # residual: the values compared
         self.steps: list[float] = []       # accepted steps
         self.rejected = 0
         self.rounds = 0                     # phase B rounds (doSteps of every component), trial ones too
@@ -201,9 +212,9 @@ class VariableStep:
         """One step (never rejected) and the next step from the outputs' extrapolation residual."""
         t_end = ctx.t0 + ctx.n * ctx.h if last else t + h
         if not self.hist:
-            self.hist.append((t, ctx.outs.copy()))
+            self.hist.append((t, ctx.ext[self.held]))
         self._advance(t, t_end, pa, pb, ctx)
-        y = ctx.outs.copy()
+        y = ctx.ext[self.held]
         h_next = h
         if len(self.hist) == 2:
             (ta, ya), (tb, yb) = self.hist

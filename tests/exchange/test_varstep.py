@@ -223,3 +223,16 @@ def test_check_says_the_step_control(tmp_path):
     assert ("variable communication step: error by step doubling (every component rolled back), a step rejected "
             "above the tolerance; tolerance 1e-05 per step, step in [4.88281e-05, 0.5] s, first 0.05 s; rows "
             "interpolated on the 0.05 s grid") in st.notes
+
+
+def test_a_model_exchange_group_takes_the_largest_step_and_refuses_doubling(tmp_path):
+    # its links are integrated together (one CVode), so no held value limits the step
+    from .dualmass_fmus import exact_x1
+    from .test_model_exchange_group import _scenario, _x1_end
+    res = run_scenario(_scenario(tmp_path, 1e-2, stop=2.0, variable_step=True))
+    vs = res.coupling["variable_step"]
+    assert vs["step_error"] == "residual" and vs["accepted"] <= 25       # 0.01 s at first, then up to 0.1 s
+    assert _x1_end(res) == pytest.approx(exact_x1(2.0), abs=1e-5)
+    with pytest.raises(ScenarioError, match=r"variable_step: mass1 is integrated by the master \(model exchange\), "
+                                            r"whose solver is not rolled back: use step_error = \"residual\""):
+        check_scenario(_scenario(tmp_path, 1e-2, stop=2.0, variable_step=True, step_error="doubling"))
