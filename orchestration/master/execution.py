@@ -376,7 +376,7 @@ class Execution:
             first_ops, rest_ops = unpacked(first, comps, multirate), unpacked(rest, comps, multirate)
             if self.varstep is not None:    # its own communication points, rows on the grid (master/varstep.py)
                 self._loop = None           # an FMU's terminate request ends such a run as a failure
-                return self.varstep.run(first_ops[0], *rest_ops, ctx, hooks)
+                return self.varstep.run(first_ops[0], *rest_ops, ctx, hooks, recs)
 
             def span0(k, k_end, max_wall=math.inf):
                 return spans(k, k_end, *first_ops, ctx, _time.perf_counter() + max_wall)

@@ -136,6 +136,7 @@ class VariableStep:
         self.unmet = 0                      # steps accepted at min_step above the tolerance
         self.discards = 0
         self.hist: list[tuple[float, np.ndarray]] = []   # residual: the last two points' outputs
+        self.recs: list = []                # the recording observers (the last row is each one's)
 
     # ------------------------------------------------------------------ one step and its estimate
     def _advance(self, t: float, t_next: float, pa: list, pb: list, ctx: Any) -> None:
@@ -226,7 +227,7 @@ class VariableStep:
         return [(t_end, ctx.ext[ctx.rec_pos].copy())], h_next
 
     # ------------------------------------------------------------------ the run
-    def run(self, pa0: list, pa: list, pb: list, ctx: Any, hooks: list) -> None:
+    def run(self, pa0: list, pa: list, pb: list, ctx: Any, hooks: list, recs: list) -> None:
         """Tick 0's phase A and row, the variable steps with their rows on the grid, the last row."""
         t0, h, n, ext, rec, at = ctx.t0, ctx.h, ctx.n, ctx.ext, ctx.rec, ctx.at
         at[0] = 0
@@ -239,6 +240,7 @@ class VariableStep:
         rec(0, t0, ext[ctx.rec_pos])
         t_stop, t, step, k = t0 + n * h, t0, h, 1
         before = (t0, ext[ctx.rec_pos].copy())
+        self.recs = recs
         take = self.doubling if self.mode == "doubling" else self.residual
         while k <= n:
             step = min(step, t_stop - t)
@@ -264,13 +266,17 @@ class VariableStep:
             tk = ctx.t0 + k * ctx.h
             if tk > tb:
                 break
-            if k % ctx.every == 0:
+            if k % ctx.every == 0 or k == ctx.n:
                 if tk >= tb:
                     row = rb
                 else:
                     w = (tk - ta) / (tb - ta)
                     row = np.where(self.smooth, ra + w * (rb - ra), ra)
-                ctx.rec(k, tk, row)
+                if k < ctx.n:
+                    ctx.rec(k, tk, row)
+                else:                     # the last row: every recording observer's, as the fixed loop's
+                    for o in self.recs:
+                        o.on_record(k, tk, row)
             k += 1
         return k
 

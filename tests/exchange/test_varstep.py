@@ -25,9 +25,9 @@ pytestmark = pytest.mark.fmu
 A, STOP, H = 2.0, 5.0, 0.05
 
 
-def _decay(**sim) -> dict:
+def _decay(output: dict | None = None, **sim) -> dict:
     return scenario({"x": {"fmu": "integrator", "parameters": {"x0": 1.0}}, "g": {"fmu": "gain", "parameters": {"k": -A}}},
-                    [("x.y", "g.u"), ("g.y", "x.u")], stop=STOP, step=H, **sim)
+                    [("x.y", "g.u"), ("g.y", "x.u")], stop=STOP, step=H, output=output, **sim)
 
 
 def _euler_error(n: int) -> float:
@@ -236,3 +236,10 @@ def test_a_model_exchange_group_takes_the_largest_step_and_refuses_doubling(tmp_
     with pytest.raises(ScenarioError, match=r"variable_step: mass1 is integrated by the master \(model exchange\), "
                                             r"whose solver is not rolled back: use step_error = \"residual\""):
         check_scenario(_scenario(tmp_path, 1e-2, stop=2.0, variable_step=True, step_error="doubling"))
+
+
+def test_an_output_interval_takes_every_nth_grid_row_and_the_last(tmp_path):
+    every = run_scenario(write(tmp_path, _decay(variable_step=True)), no_fmi=True)
+    third = run_scenario(write(tmp_path, _decay(variable_step=True, output={"interval": 3})), no_fmi=True)
+    keep = list(range(0, 100, 3)) + [100]
+    np.testing.assert_array_equal(third.table, every.table[keep])
