@@ -109,3 +109,26 @@ def test_a_blocks_state_is_rolled_back_with_its_clock_and_inputs(tmp_path):
     comp.u[:] = 5.0
     retrier.slots[0].restore(0.0)
     assert (comp.block.x, comp.t, float(comp.u[0])) == (0.0, 0.0, 1.0)
+
+
+def test_a_rolled_back_fmu_is_given_the_inputs_of_its_retried_steps(fmus_built, tmp_path):
+    # pre (our lag, T = 0.2) -> plant (the C lag, T = 0.5, K = 2): plant's input changes every step,
+    # so after a rollback the FMU holds the input of the previous tick, not the one last set
+    build_discard_lag(tmp_path)
+    d = scenario({"src": {"fmu": "step", "parameters": {"t_step": 0.0, "y0": 0.0, "y1": 1.0}},
+                  "pre": {"fmu": "lag", "parameters": {"T": 0.2}},
+                  "plant": {"fmu": "discard_lag.fmu",
+                            "parameters": {"T": 0.5, "K": 2.0, "h_max": 0.006, "t_lo": 0.3, "t_hi": 0.5}}},
+                 [("src.y", "pre.u"), ("pre.y", "plant.u")], stop=1.0, step=0.01, step_retry=True)
+    res = run_scenario(write(tmp_path, d))
+    assert res.ok, res.error
+    assert res.coupling["step_retries"]["count"] == 20
+    # plant, exactly: each (half) step from t with its input held at pre.y(t) = 1 - exp(-t / 0.2)
+    x, want = 0.0, [0.0]
+    for k in range(100):
+        t = k * 0.01
+        for t_s, dt in ([(t, 0.005), (t + 0.005, 0.005)] if 0.3 - 1e-9 <= t < 0.5 - 1e-9 else [(t, 0.01)]):
+            a = np.exp(-dt / 0.5)
+            x = x * a + 2.0 * (1 - np.exp(-t_s / 0.2)) * (1 - a)
+        want.append(x)
+    np.testing.assert_allclose(res.signal("plant.y"), want, rtol=0, atol=1e-12)
