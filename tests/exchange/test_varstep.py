@@ -243,3 +243,26 @@ def test_an_output_interval_takes_every_nth_grid_row_and_the_last(tmp_path):
     third = run_scenario(write(tmp_path, _decay(variable_step=True, output={"interval": 3})), no_fmi=True)
     keep = list(range(0, 100, 3)) + [100]
     np.testing.assert_array_equal(third.table, every.table[keep])
+
+
+def test_the_shipped_demo_beats_the_fixed_step_of_equal_accuracy(fmus_built):
+    from orchestration.paths import PROJECT
+    res = run_scenario(PROJECT / "scenarios" / "demo" / "variable_step.toml")
+    assert res.ok, res.error
+    w, z = 2.0, 0.3
+    wd = w * np.sqrt(1 - z * z)
+    t = res.time
+    exact = np.exp(-z * w * t) * (np.cos(wd * t) + z * w / wd * np.sin(wd * t))
+    err = float(np.max(np.abs(res.signal("pos.y") - exact)))
+    vs = res.coupling["variable_step"]
+    assert err < 7e-3 and vs["largest_step"] == pytest.approx(0.5)     # measured 6.3e-3, 559 steps
+    np.testing.assert_array_equal(t, np.arange(3001) * 0.01)
+
+    def euler(n: int) -> float:   # the fixed-step run: both integrators take explicit Euler steps
+        h, x, v, worst = 30.0 / n, 1.0, 0.0, 0.0
+        for k in range(1, n + 1):
+            x, v = x + h * v, v + h * (-w * w * x - 2 * z * w * v)
+            tk = k * h
+            worst = max(worst, abs(x - np.exp(-z * w * tk) * (np.cos(wd * tk) + z * w / wd * np.sin(wd * tk))))
+        return worst
+    assert euler(vs["step_rounds"] * 3) > err          # three times the doStep rounds still less accurate
