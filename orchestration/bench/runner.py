@@ -19,7 +19,7 @@ from orchestration.bench.core import CASES as CORE_CASES, Row
 def all_cases() -> dict[str, Callable[[int], Row]]:
     """Every case: `core` here, then the seed systems' tables (orchestration/bench/<seed>.py)."""
     cases: dict[str, Callable[[int], Row]] = dict(CORE_CASES)
-    for mod in ("native", "native_logs", "auv", "instructions", "helideck", "mpc", "sweep", "isolate"):
+    for mod in ("native", "native_logs", "auv", "instructions", "helideck", "mpc", "sweep", "isolate", "varstep"):
         try:
             m = importlib.import_module(f"orchestration.bench.{mod}")
         except ModuleNotFoundError:
