@@ -266,3 +266,11 @@ def test_the_shipped_demo_beats_the_fixed_step_of_equal_accuracy(fmus_built):
             worst = max(worst, abs(x - np.exp(-z * w * tk) * (np.cos(wd * tk) + z * w / wd * np.sin(wd * tk))))
         return worst
     assert euler(vs["step_rounds"] * 3) > err          # three times the doStep rounds still less accurate
+
+
+def test_isolate_runs_the_same_variable_steps_in_its_helper(fmus_built, tmp_path):
+    path = write(tmp_path, _decay(variable_step=True))
+    here, there = run_scenario(path), run_scenario(path, isolate=True)
+    assert there.ok, there.error
+    np.testing.assert_array_equal(there.table, here.table)
+    assert there.coupling["variable_step"] == here.coupling["variable_step"]
