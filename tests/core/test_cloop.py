@@ -57,6 +57,8 @@ def test_every_shipped_scenario_gives_the_same_table_in_c_and_in_python(fmus_bui
     for scen in scenarios:
         from orchestration import check_scenario
         st = check_scenario(scen)
+        if st.scenario.coupling.variable_step:   # its own communication points: the Python loop only (master/varstep.py)
+            continue
         stop = st.scenario.start + min(st.scenario.n_steps, 300) * st.scenario.step
         assert_same(*both(monkeypatch, scen, stop=stop))
 
