@@ -20,7 +20,7 @@ import numpy as np
 
 from orchestration.errors import SimulationError
 from orchestration.master import loopsolve
-from orchestration.master.loops import LoopPlan
+from orchestration.master.loops import LoopPlan, jacobian_suffix
 
 
 class LoopStats:
@@ -63,7 +63,7 @@ def solving(ops: list, plan: LoopPlan, span: tuple[int, int], ext: np.ndarray, t
     s = plan.settings
     pattern = plan.pattern
     if jacobian is not None:
-        stats.jacobian = "directional derivatives"
+        stats.jacobian = "directional derivatives" + jacobian_suffix(getattr(jacobian, "label", ""))
 
     def solve_op(t: float) -> None:
         run = inner if every is None or tick_of is None else [op for op, m in zip(inner, every) if tick_of(t) % m == 0]
@@ -73,6 +73,8 @@ def solving(ops: list, plan: LoopPlan, span: tuple[int, int], ext: np.ndarray, t
             for op in run:
                 op(t)
             return ext[pos] - x
+        if hasattr(jacobian, "t"):
+            jacobian.t = t          # the time a failing directional-derivative call reports
         sol = loopsolve.solve(residual, ext[pos].copy(), s.loop_method, s.loop_tolerance, s.loop_max_iterations,
                               s.loop_relaxation, jacobian=jacobian, pattern=pattern)
         stats.add(sol, s.loop_method)

@@ -23,9 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from orchestration.fmi.describe import CO_SIMULATION, MODEL_EXCHANGE
+from orchestration.fmi.describe import MODEL_EXCHANGE
 from orchestration.master.coupling import Coupling
 from orchestration.master.extrapolate import extrapolation_problems
+from orchestration.master.loopjac import directional_versions
 from orchestration.master.kinds import Algorithm, PlanOp, StepEntry
 from orchestration.master.ordering import _graph, loop_problems, loop_sets, schedule
 
@@ -49,7 +50,8 @@ class LoopPlan:
     span: tuple[int, int]                    # phase A operations [lo, hi) of one evaluation
     init_span: tuple[int, int]               # the same in the initialisation operations
     settings: Coupling
-    directional: bool = False                # every member gives directional derivatives (master/loopjac.py)
+    directional: str = ""                    # "FMI 2.0" / "FMI 3.0" / "FMI 2.0 and 3.0": every member gives
+                                             # directional derivatives (master/loopjac.py); "" otherwise
     lead: int = 0                            # the component whose step multiple the span's solve takes
 
     def describe(self, names: list[str]) -> list[str]:
@@ -63,7 +65,7 @@ class LoopPlan:
             if s.loop_method == "newton":
                 k = [self.tears.index(t) for t in lp.tears]
                 n_fd = len(_groups(self.pattern[np.ix_(k, k)]))
-                jac = ("from the FMUs' directional derivatives" if self.directional else
+                jac = (f"from the FMUs' directional derivatives{jacobian_suffix(self.directional)}" if self.directional else
                        f"by finite differences ({n_fd} evaluation{'s' if n_fd > 1 else ''} per iteration, "
                        f"sparsity from the model structure)")
                 how = (f"Newton, Jacobian {jac}; relaxed fixed-point iteration (w = {s.loop_relaxation:g}) "
@@ -74,6 +76,12 @@ class LoopPlan:
                        f"on tear variable{'s' if len(lp.tears) > 1 else ''} {tears} by {how}; tolerance "
                        f"{s.loop_tolerance:g}, at most {s.loop_max_iterations} iterations")
         return out
+
+
+def jacobian_suffix(versions: str) -> str:
+    """What ``check`` and run.json add to "directional derivatives": the FMI versions where 3.0 is
+    one of them (FMI 2.0 alone says nothing more, as before FMI 3.0 was taken)."""
+    return f" ({versions})" if "3.0" in versions else ""
 
 
 def _groups(pattern: np.ndarray) -> list[list[int]]:
@@ -140,8 +148,10 @@ def coupling_schedule(comps: list, deps, algorithm: Algorithm, settings: Couplin
     tears = [t for lp in loops for t in lp.tears]
     plan = LoopPlan(loops, tears, _pattern(comps, deps, tears), span, _span(init_ops, members, torn), settings,
                     lead=lead)
-    plan.directional = all(comps[c].itf.provides_directional_derivative and comps[c].itf.fmi_version == "2.0"
-                           and comps[c].interface == CO_SIMULATION for lp in loops for c in lp.components)
+    loop_names: dict[int, list[str]] = {}
+    for c, v in members:
+        loop_names.setdefault(c, []).append(v)
+    plan.directional = directional_versions(comps, set(loop_names), loop_names)
     notes += plan.describe([c.name for c in comps])
     return phase_a, phase_b, init_ops, plan
 

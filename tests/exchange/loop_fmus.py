@@ -1,10 +1,12 @@
 """Native FMUs of the coupling-solver tests (issue 25), compiled with gcc as ``cfmu.build_c_fmu`` does.
 
     fmu = build_cosfb(tmp_path)          # y = cos(u) + b t, direct feedthrough from u (c/cosfb.c)
+    fmu = build_cosfb3(tmp_path)         # the same as an FMI 3.0 FMU with fmi3GetDirectionalDerivative
     fmu = build_discard_lag(tmp_path)    # the C lag that Discards steps longer than h_max (c/discard_lag.c)
 """
 from __future__ import annotations
 
+import uuid
 from pathlib import Path
 
 from .cfmu import _md, build_c_fmu, lag_xml
@@ -28,6 +30,41 @@ def cosfb_xml(model_identifier: str = "cosfb", *, state: bool = True, directiona
 
 def build_cosfb(out_dir: str | Path, model_identifier: str = "cosfb", *, directional: bool = False) -> Path:
     return build_c_fmu("cosfb", out_dir, model_identifier, cosfb_xml(model_identifier, directional=directional))
+
+
+def cosfb3_xml(model_identifier: str = "cosfb3", *, directional: bool = True) -> str:
+    """The FMI 3.0 model description of c/cosfb.c built with the FMI 3.0 shell (c/fmi3_cs.h)."""
+    dd = ' providesDirectionalDerivatives="true"' if directional else ""
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="{model_identifier}" instantiationToken="{{{uuid.uuid4()}}}"
+  description="y = cos(u) + b t (native C, FMI 3.0, direct feedthrough)"
+  generationTool="marine-fmu tests: C stand-in compiled with gcc" variableNamingConvention="structured">
+  <CoSimulation modelIdentifier="{model_identifier}" canHandleVariableCommunicationStepSize="true"
+    canGetAndSetFMUState="true" canSerializeFMUState="false"{dd}/>
+  <UnitDefinitions><Unit name="1/s"><BaseUnit s="-1"/></Unit><Unit name="s"><BaseUnit s="1"/></Unit></UnitDefinitions>
+  <ModelVariables>
+    <Float64 name="b" valueReference="0" description="slope of the time term" causality="parameter" variability="fixed" start="0" unit="1/s"/>
+    <Float64 name="u" valueReference="1" description="input" causality="input" variability="continuous" start="0"/>
+    <Float64 name="y" valueReference="2" description="cos(u) + b t" causality="output" variability="continuous" initial="calculated"/>
+    <Float64 name="time" valueReference="3" causality="independent" variability="continuous" unit="s"/>
+  </ModelVariables>
+  <ModelStructure>
+    <Output valueReference="2" dependencies="1"/>
+    <InitialUnknown valueReference="2" dependencies="1"/>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def build_cosfb3(out_dir: str | Path, model_identifier: str = "cosfb3", *, directional: bool = True,
+                 derivative_scale: float | None = None) -> Path:
+    """c/cosfb.c as an FMI 3.0 co-simulation FMU; ``derivative_scale``: fmi3GetDirectionalDerivative
+    gives that multiple of dy/du = -sin(u) (a deliberately wrong derivative where it is not 1)."""
+    defines = {"FMI_SHELL": '"fmi3_cs.h"'}
+    if derivative_scale is not None:
+        defines["DERIVATIVE_SCALE"] = repr(float(derivative_scale))
+    return build_c_fmu("cosfb", out_dir, model_identifier, cosfb3_xml(model_identifier, directional=directional),
+                       fmi_version="3.0", defines=defines)
 
 
 def build_discard_lag(out_dir: str | Path, model_identifier: str = "discard_lag", *, state: bool = True) -> Path:
