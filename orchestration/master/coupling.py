@@ -5,6 +5,10 @@
     loop_tolerance      = 1e-10                      |r_i| <= tol * (1 + |x_i|) on every tear variable
     loop_max_iterations = 100                        per communication point
     loop_relaxation     = 1.0                        fixed point: x <- x + w (G(x) - x), 0 < w <= 1
+    loop_jacobian       = "reuse" | "every_iteration"
+                                                     default "reuse": Newton keeps its Jacobian across
+                                                     iterations and communication points while it
+                                                     converges fast (master/loopsolve.py)
     step_retry          = false                      a Discard-ed doStep is rolled back and retried
     min_step            = step / 1024                the smallest retried step
     extrapolation       = 0                          Jacobi: the default order (0, 1, 2) of every
@@ -20,9 +24,10 @@ from dataclasses import dataclass
 from typing import Any
 
 COUPLING_KEYS = ("algebraic_loops", "loop_method", "loop_tolerance", "loop_max_iterations", "loop_relaxation",
-                 "step_retry", "min_step", "extrapolation")
+                 "loop_jacobian", "step_retry", "min_step", "extrapolation")
 LOOP_MODES = ("solve", "refuse")
 LOOP_METHODS = ("newton", "fixed_point")
+LOOP_JACOBIANS = ("reuse", "every_iteration")
 EXTRAPOLATION_ORDERS = (0, 1, 2)
 
 
@@ -33,6 +38,7 @@ class Coupling:
     loop_tolerance: float = 1e-10
     loop_max_iterations: int = 100
     loop_relaxation: float = 1.0
+    loop_jacobian: str = "reuse"
     step_retry: bool = False
     min_step: float | None = None       # None: the base step / 1024
     extrapolation: int = 0
@@ -46,7 +52,8 @@ def parse_coupling(sim: dict, problems: list[str]) -> Coupling:
     """The COUPLING_KEYS of a [simulation] table (unknown keys are the caller's to report)."""
     out = Coupling()
     w = "[simulation]"
-    for key, allowed in (("algebraic_loops", LOOP_MODES), ("loop_method", LOOP_METHODS)):
+    for key, allowed in (("algebraic_loops", LOOP_MODES), ("loop_method", LOOP_METHODS),
+                         ("loop_jacobian", LOOP_JACOBIANS)):
         if key in sim:
             if sim[key] in allowed:
                 setattr(out, key, sim[key])

@@ -24,9 +24,13 @@ from orchestration.master.loops import LoopPlan, jacobian_suffix
 
 
 class LoopStats:
-    """Counts for run.json: solves, iterations (total and worst), evaluations, fixed-point fallbacks."""
+    """Counts for run.json: solves, iterations (total and worst), evaluations, Jacobians built,
+    fixed-point fallbacks; and the Jacobian Newton keeps from one solve to the next
+    (``loop_jacobian = "reuse"``), shared by the initialisation's and the steps' solves."""
 
     def __init__(self) -> None:
+        self.kept = loopsolve.KeptJacobian()
+        self.jacobians = 0
         self.solves = 0
         self.iterations = 0
         self.max_iterations = 0
@@ -40,12 +44,13 @@ class LoopStats:
         self.iterations += sol.iterations
         self.max_iterations = max(self.max_iterations, sol.iterations)
         self.evaluations += sol.evaluations
+        self.jacobians += sol.jacobians
         self.fallbacks += sol.method != method
         self.max_residual = max(self.max_residual, sol.error)
 
     def summary(self) -> dict:
         return {"solves": self.solves, "iterations": self.iterations, "max_iterations": self.max_iterations,
-                "evaluations": self.evaluations, "fixed_point_fallbacks": self.fallbacks,
+                "evaluations": self.evaluations, "jacobians": self.jacobians, "fixed_point_fallbacks": self.fallbacks,
                 "max_residual": self.max_residual, "jacobian": self.jacobian}
 
 
@@ -62,6 +67,7 @@ def solving(ops: list, plan: LoopPlan, span: tuple[int, int], ext: np.ndarray, t
     pos = np.array(tear_pos, dtype=np.intp)
     s = plan.settings
     pattern = plan.pattern
+    kept = stats.kept if s.loop_jacobian == "reuse" else None
     if jacobian is not None:
         stats.jacobian = "directional derivatives" + jacobian_suffix(getattr(jacobian, "label", ""))
 
@@ -76,7 +82,7 @@ def solving(ops: list, plan: LoopPlan, span: tuple[int, int], ext: np.ndarray, t
         if hasattr(jacobian, "t"):
             jacobian.t = t          # the time a failing directional-derivative call reports
         sol = loopsolve.solve(residual, ext[pos].copy(), s.loop_method, s.loop_tolerance, s.loop_max_iterations,
-                              s.loop_relaxation, jacobian=jacobian, pattern=pattern)
+                              s.loop_relaxation, jacobian=jacobian, pattern=pattern, kept=kept)
         stats.add(sol, s.loop_method)
         if not sol.converged:
             raise _failure(plan, names, sol, t)

@@ -66,9 +66,11 @@ class LoopPlan:
                 k = [self.tears.index(t) for t in lp.tears]
                 n_fd = len(_groups(self.pattern[np.ix_(k, k)]))
                 jac = (f"from the FMUs' directional derivatives{jacobian_suffix(self.directional)}" if self.directional else
-                       f"by finite differences ({n_fd} evaluation{'s' if n_fd > 1 else ''} per iteration, "
+                       f"by finite differences ({n_fd} evaluation{'s' if n_fd > 1 else ''} per Jacobian, "
                        f"sparsity from the model structure)")
-                how = (f"Newton, Jacobian {jac}; relaxed fixed-point iteration (w = {s.loop_relaxation:g}) "
+                when = ("kept across iterations and communication points while Newton converges fast"
+                        if s.loop_jacobian == "reuse" else "built at every iteration")
+                how = (f"Newton, Jacobian {jac}, {when}; relaxed fixed-point iteration (w = {s.loop_relaxation:g}) "
                        f"where Newton stalls")
             else:
                 how = f"fixed-point iteration, relaxation w = {s.loop_relaxation:g}"

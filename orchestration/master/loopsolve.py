@@ -12,6 +12,17 @@ Convergence: every component of the residual within ``tol`` scaled by the size o
 residual and halves it otherwise (a backtracking line search of at most ``MAX_HALVINGS``
 halvings); a step that cannot be reduced ends Newton, which the caller may follow with fixed-point
 iteration. Fixed point: ``x <- x + w r(x)`` (w the relaxation, 0 < w <= 1 damps).
+
+Jacobian reuse (a :class:`KeptJacobian`, ``loop_jacobian = "reuse"``): the Jacobian built at one
+iteration is kept for the next iterations and the next solves (the next communication points),
+a chord step x - J^-1 r(x) with it costing one evaluation (Shamanskii's method). It is kept while
+its steps converge fast enough: at the rate of the last step, the tolerance is reached within as
+many more steps as a new Jacobian costs evaluations (the finite differences' column groups; 1 for
+directional derivatives). A step slower than that is taken and the Jacobian rebuilt at the new
+point; a step that does not reduce the residual is not taken, and Newton goes on from the same
+point with a new Jacobian and the line search; a Newton that fails drops it. A linear loop then
+keeps its first Jacobian for the whole run: each point costs the evaluation of the guess and one
+step. Convergence is judged on the residual alone, as without reuse.
 """
 from __future__ import annotations
 
@@ -36,6 +47,7 @@ class Solution:
     iterations: int
     evaluations: int
     method: str            # "newton" or "fixed_point": the method that produced x
+    jacobians: int = 0     # Jacobians built (Newton)
 
     @property
     def error(self) -> float:
@@ -91,28 +103,67 @@ def fd_jacobian(residual: Residual, x: np.ndarray, r0: np.ndarray, pattern: np.n
     return jac, len(groups)
 
 
+class KeptJacobian:
+    """The Jacobian kept from one iteration and one solve to the next (``loop_jacobian = "reuse"``):
+    Newton then steps with it (a chord step, Shamanskii's method) while it converges fast enough,
+    and builds a new one where it does not. ``builds`` counts the Jacobians built."""
+
+    def __init__(self) -> None:
+        self.jac: np.ndarray | None = None
+        self.builds = 0
+
+
+def fast_enough(new: float, old: float, tol: float, steps: int) -> bool:
+    """Does a step that took the scaled residual from ``old`` to ``new`` converge fast enough to
+    keep its Jacobian: at that rate, is the tolerance within ``steps`` more steps? ``steps`` is
+    what a new Jacobian costs in evaluations (its finite differences; 1 for directional
+    derivatives): more steps with the kept one would cost more than a new one."""
+    if new <= tol:
+        return True
+    if not (new < old):
+        return False
+    return new <= old * (tol / new) ** (1.0 / steps)
+
+
 def newton(residual: Residual, x0: np.ndarray, tol: float, max_iter: int, jacobian: Jacobian | None = None,
-           pattern: np.ndarray | None = None) -> Solution:
-    """Newton's method with a backtracking line search on ``residual`` from ``x0``."""
+           pattern: np.ndarray | None = None, kept: KeptJacobian | None = None) -> Solution:
+    """Newton's method with a backtracking line search on ``residual`` from ``x0``; with
+    ``kept``, the Jacobian is reused across iterations and calls (:class:`KeptJacobian`)."""
     x = np.array(x0, dtype=float)
     r = residual(x)
-    evals = 1
+    evals, builds = 1, 0
     groups = column_groups(pattern) if pattern is not None else None
+    cost = 1 if jacobian is not None else len(groups) if groups is not None else len(x)
     norm = scaled_norm(r, x)
     for it in range(max_iter + 1):
         if norm <= tol:
-            return Solution(x, r, True, it, evals, "newton")
+            return Solution(x, r, True, it, evals, "newton", builds)
         if it == max_iter or not np.isfinite(norm):
             break
+        old = kept.jac if kept is not None and kept.jac is not None and kept.jac.shape == (len(r), len(x)) else None
+        if old is not None:
+            x_new = x + _step(old, r)
+            r_new = residual(x_new)
+            evals += 1
+            new = scaled_norm(r_new, x_new)
+            if new < norm:                      # progress: taken; a new Jacobian where it was slow
+                if not fast_enough(new, norm, tol, cost):
+                    kept.jac = None
+                x, r, norm = x_new, r_new, new
+                continue
+            kept.jac = None                     # no progress: back to x, with a new Jacobian
+            if jacobian is not None:            # the FMUs' derivatives are taken at their inputs
+                r = residual(x)
+                evals += 1
         if jacobian is not None:
             jac = jacobian(x, r)
         else:
             jac, n_ev = fd_jacobian(residual, x, r, pattern, groups)
             evals += n_ev
-        try:
-            dx = np.linalg.solve(jac, -r)
-        except np.linalg.LinAlgError:
-            dx = np.linalg.lstsq(jac, -r, rcond=None)[0]
+        builds += 1
+        if kept is not None:
+            kept.jac, kept.builds = jac, kept.builds + 1
+        dx = _step(jac, r)
         lam = 1.0
         for _ in range(MAX_HALVINGS + 1):
             x_new = x + lam * dx
@@ -123,9 +174,23 @@ def newton(residual: Residual, x0: np.ndarray, tol: float, max_iter: int, jacobi
                 break
             lam /= 2
         else:
-            return Solution(x, r, False, it + 1, evals, "newton")   # no step reduces the residual
+            if kept is not None:
+                kept.jac = None
+            return Solution(x, r, False, it + 1, evals, "newton", builds)   # no step reduces the residual
+        if kept is not None and not fast_enough(new, norm, tol, cost):
+            kept.jac = None                     # slow even with a new Jacobian: a new one next time
         x, r, norm = x_new, r_new, new
-    return Solution(x, r, False, max_iter, evals, "newton")
+    if kept is not None:
+        kept.jac = None
+    return Solution(x, r, False, max_iter, evals, "newton", builds)
+
+
+def _step(jac: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """The Newton step -J^-1 r (least squares where J is singular)."""
+    try:
+        return np.linalg.solve(jac, -r)
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(jac, -r, rcond=None)[0]
 
 
 def fixed_point(residual: Residual, x0: np.ndarray, tol: float, max_iter: int, relaxation: float = 1.0) -> Solution:
@@ -144,15 +209,17 @@ def fixed_point(residual: Residual, x0: np.ndarray, tol: float, max_iter: int, r
 
 
 def solve(residual: Residual, x0: np.ndarray, method: str, tol: float, max_iter: int, relaxation: float = 1.0,
-          jacobian: Jacobian | None = None, pattern: np.ndarray | None = None) -> Solution:
+          jacobian: Jacobian | None = None, pattern: np.ndarray | None = None,
+          kept: KeptJacobian | None = None) -> Solution:
     """``method`` "newton" (falling back to fixed point from Newton's last iterate when Newton
     stalls, within the same iteration budget) or "fixed_point"."""
     if method == "fixed_point":
         return fixed_point(residual, x0, tol, max_iter, relaxation)
-    sol = newton(residual, x0, tol, max_iter, jacobian, pattern)
+    sol = newton(residual, x0, tol, max_iter, jacobian, pattern, kept)
     if sol.converged or sol.iterations >= max_iter or not np.all(np.isfinite(sol.residual)):
         return sol
     fp = fixed_point(residual, sol.x, tol, max_iter - sol.iterations, relaxation)
     fp.evaluations += sol.evaluations
     fp.iterations += sol.iterations
+    fp.jacobians = sol.jacobians
     return fp

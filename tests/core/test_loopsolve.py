@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.optimize import brentq
 
 from orchestration.master import loopsolve
 from orchestration.master.loopsolve import column_groups, fd_jacobian, fixed_point, newton, solve
@@ -91,3 +92,79 @@ def test_a_nan_residual_stops_at_once():
     sol = solve(lambda x: np.full(1, np.nan), np.zeros(1), "fixed_point", 1e-10, 25)
     assert not sol.converged and sol.iterations == 0
     assert loopsolve.scaled_norm(np.array([np.nan]), np.zeros(1)) == math.inf
+
+
+# Jacobian reuse (loop_jacobian = "reuse"): a KeptJacobian carried from one solve to the next
+def _counting(r):
+    calls = []
+
+    def residual(x):
+        calls.append(1)
+        return r(x)
+    return residual, calls
+
+
+def test_a_linear_loop_keeps_its_first_jacobian_for_every_later_point():
+    m = np.array([[0.0, -4.0, 0.0], [0.5, 0.0, 0.0], [0.0, 0.0, 0.3]])     # G(x) = M x + c(t)
+    pattern = (m != 0) | np.eye(3, dtype=bool)
+    kept = loopsolve.KeptJacobian()
+    x = np.zeros(3)
+    for k in range(20):
+        c = np.array([1.0, 2.0, -1.0]) * (1.0 + 0.1 * k)
+        residual, calls = _counting(lambda x, c=c: m @ x + c - x)
+        sol = newton(residual, x, 1e-12, 20, pattern=pattern, kept=kept)
+        exact = np.linalg.solve(np.eye(3) - m, c)
+        assert sol.converged
+        np.testing.assert_allclose(sol.x, exact, rtol=0, atol=1e-11)
+        # finite differences are exact to ~1e-9 here, so two steps reach 1e-12: the first point
+        # evaluates the guess, builds the Jacobian (3 columns in 2 groups) and steps twice; the others
+        # only evaluate the guess and step twice with the Jacobian kept
+        assert (len(calls), sol.jacobians) == ((1 + 2 + 2, 1) if k == 0 else (1 + 2, 0))
+        x = sol.x
+    assert kept.builds == 1
+    every, calls = _counting(lambda x: m @ x + c - x)
+    assert newton(every, x + 1.0, 1e-12, 20, pattern=pattern).evaluations == 7   # without reuse: 1 + 2 x (2 + 1)
+
+
+def test_a_moving_nonlinear_root_is_followed_with_fewer_evaluations_and_the_same_answer():
+    b, h, tol = 0.5, 0.01, 1e-12
+    runs = {}
+    for reuse in (False, True):
+        kept = loopsolve.KeptJacobian() if reuse else None
+        x, evals, out = np.zeros(1), 0, []
+        for k in range(200):
+            sol = newton(lambda x, t=k * h: np.cos(x) + b * t - x, x, tol, 50, kept=kept)
+            assert sol.converged and sol.iterations <= 5
+            evals += sol.evaluations
+            x = sol.x
+            out.append(x[0])
+        runs[reuse] = evals, np.array(out)
+    exact = [brentq(lambda u, t=k * h: math.cos(u) + b * t - u, -2.0, 4.0, xtol=1e-15) for k in range(200)]
+    for evals, out in runs.values():
+        np.testing.assert_allclose(out, exact, rtol=0, atol=10 * tol)
+    assert runs[True][0] <= 0.85 * runs[False][0]        # measured: 4.0 against 5.0 per point
+
+
+def test_a_kept_jacobian_that_makes_no_progress_is_rebuilt_and_newton_still_converges():
+    kept = loopsolve.KeptJacobian()
+    kept.jac = np.array([[+0.5]])          # the wrong sign (dr/dx = -sin x - 1): its step goes uphill
+    residual, calls = _counting(lambda x: np.cos(x) - x)
+    sol = newton(residual, np.full(1, 0.7), 1e-14, 20, kept=kept)
+    assert sol.converged and sol.x[0] == pytest.approx(DOTTIE, abs=1e-13)
+    assert sol.jacobians >= 1 and kept.builds == sol.jacobians
+    assert kept.jac is not None and kept.jac[0, 0] < 0         # the one kept now is the right one's sign
+
+
+def test_a_failed_newton_drops_its_kept_jacobian():
+    kept = loopsolve.KeptJacobian()
+    sol = newton(lambda x: np.ones(1), np.zeros(1), 1e-10, 25, kept=kept)   # G(x) = x + 1: no root
+    assert not sol.converged and kept.jac is None
+
+
+def test_a_step_is_fast_enough_where_its_rate_reaches_the_tolerance_within_what_a_jacobian_costs():
+    fast_enough = loopsolve.fast_enough
+    assert fast_enough(1e-11, 1.0, 1e-10, 1)
+    assert fast_enough(1e-6, 1e-2, 1e-10, 1)          # rate 1e-4: 1e-10 in one more step
+    assert not fast_enough(1e-5, 1e-2, 1e-10, 1)      # rate 1e-3: two more steps, a Jacobian costs one
+    assert fast_enough(1e-5, 1e-2, 1e-10, 2)          # ... where it costs two
+    assert not fast_enough(2e-2, 1e-2, 1e-10, 5)      # no progress

@@ -54,7 +54,8 @@ def test_check_lists_each_loop_its_variables_and_its_method(tmp_path, capsys):
     out = capsys.readouterr().out
     assert ("algebraic loop through sum, gain (variables sum.u2, sum.y, gain.u, gain.y): solved at every "
             "communication point on tear variable sum.y by Newton, Jacobian by finite differences "
-            "(1 evaluation per iteration") in out
+            "(1 evaluation per Jacobian, sparsity from the model structure), kept across iterations and communication "
+            "points while Newton converges fast") in out
     assert main(["check", str(write(tmp_path, _sum_gain(loop_method="fixed_point", loop_relaxation=0.3))),
                  "--no-fmi"]) == 0
     assert "by fixed-point iteration, relaxation w = 0.3" in capsys.readouterr().out
