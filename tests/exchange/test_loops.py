@@ -198,3 +198,39 @@ def test_a_multirate_member_holds_its_outputs_between_its_steps(fmus_built, tmp_
     with pytest.raises(ScenarioError, match=r"include gain \(step_multiple = 2\) and sum \(step_multiple 3\), not a "
                                             r"multiple of it"):
         check_scenario(write(tmp_path, d))
+
+
+def _lag_loop(**sim) -> dict:
+    """lag (T = 0.5 s) of a unit step into the sum/gain-4 loop: gain.y = 0.8 (1 - exp(-t / 0.5))."""
+    return scenario({"src": {"fmu": "step", "parameters": {"t_step": 0.0, "y0": 0.0, "y1": 1.0}},
+                     "lag": {"fmu": "lag", "parameters": {"T": 0.5}},
+                     "sum": "sum", "gain": {"fmu": "gain", "parameters": {"k": 4.0}}},
+                    [("src.y", "lag.u"), ("lag.y", "sum.u1"), ("sum.y", "gain.u"), ("gain.y", "sum.u2")],
+                    stop=1.0, step=0.01, **sim)
+
+
+def test_a_linear_loop_keeps_one_jacobian_for_the_whole_run(fmus_built, tmp_path):
+    runs = {}
+    for how in ("reuse", "every_iteration"):
+        res = run_scenario(write(tmp_path, _lag_loop(loop_jacobian=how)))
+        assert res.ok, res.error
+        np.testing.assert_allclose(res.signal("gain.y"), 0.8 * (1 - np.exp(-res.time / 0.5)), rtol=0, atol=1e-9)
+        runs[how] = res
+    reuse, every = (runs[h].coupling["algebraic_loops"] for h in ("reuse", "every_iteration"))
+    assert reuse["solves"] == every["solves"] == 102
+    # measured: 1.99 evaluations a point (the guess, one step) against 2.96 (guess, difference, step)
+    assert (reuse["jacobians"], every["jacobians"]) == (1, every["iterations"])
+    assert reuse["evaluations"] <= 2 * reuse["solves"] < every["evaluations"]
+    tol = 1e-10 * (1 + np.abs(runs["every_iteration"].signal("sum.y")))
+    np.testing.assert_array_less(np.abs(runs["reuse"].signal("sum.y") - runs["every_iteration"].signal("sum.y")), tol)
+
+
+def test_check_says_how_the_jacobian_is_kept_and_refuses_an_unknown_choice(tmp_path, capsys):
+    assert main(["check", str(write(tmp_path, _sum_gain(loop_jacobian="every_iteration"))), "--no-fmi"]) == 0
+    assert "per Jacobian, sparsity from the model structure), built at every iteration;" in capsys.readouterr().out
+    path = write(tmp_path, _sum_gain(loop_jacobian="never"))
+    with pytest.raises(ScenarioError, match=r"\[simulation\]\.loop_jacobian: expected one of 'reuse', "
+                                            r"'every_iteration', got 'never'"):
+        check_scenario(path, no_fmi=True)
+    assert main(["check", str(path), "--no-fmi"]) == 2
+    assert "loop_jacobian: expected one of 'reuse', 'every_iteration', got 'never'" in capsys.readouterr().err
