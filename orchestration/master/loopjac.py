@@ -34,9 +34,9 @@ VERSIONS = ("2.0", "3.0")
 
 
 def directional_versions(comps: list, members: set[int], names: dict[int, list[str]] | None = None) -> str:
-    """"FMI 2.0", "FMI 3.0" or "FMI 2.0 and 3.0": the members' FMI versions where every one of
+    """The members' FMI versions ("FMI 2.0", "FMI 3.0" or "FMI 2.0 and 3.0") where every one of
     them gives directional derivatives (and the ``names`` of each, if given, are scalar Float64
-    variables), else ""."""
+    variables), else the empty string."""
     seen = set()
     for c in members:
         cs = comps[c]
@@ -59,7 +59,6 @@ class DirectionalJacobian:
         self.steps, self.tear_pos, self.size, self.adapters = steps, tear_pos, size, adapters
         self.label = label
         self.t = 0.0
-        self.calls = 0          # directional-derivative calls made (run.json)
 
     def __call__(self, x: np.ndarray, r: np.ndarray) -> np.ndarray:
         n = len(self.tear_pos)
@@ -84,7 +83,6 @@ class DirectionalJacobian:
         out = (ctypes.c_double * nu)()
         vk_values = [vr[k] for k, _ in known]
         seed = (ctypes.c_double * nk)(*[v for _, v in known])
-        self.calls += 1
         if getattr(a, "fmi3", False):
             vu3 = (ctypes.c_uint32 * nu)(*[vr[u] for u in unknowns])
             vk3 = (ctypes.c_uint32 * nk)(*vk_values)
