@@ -87,8 +87,8 @@ def jacobian_suffix(versions: str) -> str:
 
 
 def _groups(pattern: np.ndarray) -> list[list[int]]:
-    from orchestration.master.loopsolve import column_groups
-    return column_groups(pattern)
+    from orchestration.master.loopsolve import column_groups, residual_pattern
+    return column_groups(residual_pattern(pattern))
 
 
 def coupling_schedule(comps: list, deps, algorithm: Algorithm, settings: Coupling, problems: list[str], notes: list[str]

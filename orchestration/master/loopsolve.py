@@ -63,6 +63,13 @@ def scaled_norm(r: np.ndarray, x: np.ndarray) -> float:
     return float(np.max(v)) if np.all(np.isfinite(v)) else float("inf")
 
 
+def residual_pattern(pattern: np.ndarray) -> np.ndarray:
+    """The sparsity of dr/dx = dG/dx - I from that of dG/dx: the diagonal is always there (a
+    tear that reaches itself only through another tear has a zero dG_j/dx_j, not dr_j/dx_j)."""
+    pattern = np.asarray(pattern, dtype=bool)
+    return pattern | np.eye(*pattern.shape, dtype=bool)
+
+
 def column_groups(pattern: np.ndarray) -> list[list[int]]:
     """Columns of a boolean sparsity ``pattern`` (rows x columns) in groups whose nonzero rows
     do not overlap (greedy, in column order): one finite-difference evaluation per group."""
@@ -132,6 +139,8 @@ def newton(residual: Residual, x0: np.ndarray, tol: float, max_iter: int, jacobi
     x = np.array(x0, dtype=float)
     r = residual(x)
     evals, builds = 1, 0
+    if pattern is not None:
+        pattern = residual_pattern(pattern)
     groups = column_groups(pattern) if pattern is not None else None
     cost = 1 if jacobian is not None else len(groups) if groups is not None else len(x)
     norm = scaled_norm(r, x)

@@ -168,3 +168,12 @@ def test_a_step_is_fast_enough_where_its_rate_reaches_the_tolerance_within_what_
     assert not fast_enough(1e-5, 1e-2, 1e-10, 1)      # rate 1e-3: two more steps, a Jacobian costs one
     assert fast_enough(1e-5, 1e-2, 1e-10, 2)          # ... where it costs two
     assert not fast_enough(2e-2, 1e-2, 1e-10, 5)      # no progress
+
+
+def test_finite_differences_keep_the_residuals_diagonal_where_a_tear_reaches_itself_only_through_another():
+    # G0 depends on x1 only and G1 on x0 only (the sparsity of dG/dx has no diagonal), but
+    # dr/dx = dG/dx - I has: Newton on the linear loop converges in one step (two iterations)
+    r = lambda x: np.array([0.3 * x[1] + 1 - x[0], 0.5 * x[0] + 1 - x[1]])   # noqa: E731 - a one-line map
+    sol = newton(r, np.zeros(2), 1e-12, 100, pattern=np.array([[0, 1], [1, 0]], dtype=bool))
+    assert sol.converged and sol.iterations <= 2 and sol.method == "newton"
+    np.testing.assert_allclose(sol.x, np.linalg.solve([[1, -0.3], [-0.5, 1]], [1, 1]), rtol=0, atol=1e-12)
