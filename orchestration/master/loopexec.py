@@ -9,11 +9,17 @@ advances in time; the last evaluation is at the returned solution, so the inputs
 member hold the converged values when phase B sets the others and steps. The initial guess is
 the previous communication point's solution.
 
+Where Newton with the FMUs' directional derivatives fails, they are compared with finite
+differences at the last iterate (:func:`~orchestration.master.loopsolve.jacobian_mismatch`); if
+they disagree by more than ``MISMATCH``, that is said once on stderr and in run.json, and the
+solve is made again, and every later one, with finite differences.
+
 A loop that does not converge raises a :class:`~orchestration.errors.SimulationError` naming
 its variables, the largest residual and the time: the run stops there (exit 1, rows kept).
 """
 from __future__ import annotations
 
+import sys
 from typing import Callable
 
 import numpy as np
@@ -31,6 +37,7 @@ class LoopStats:
     def __init__(self) -> None:
         self.kept = loopsolve.KeptJacobian()
         self.jacobians = 0
+        self.distrusted = ""    # why the FMUs' directional derivatives are no longer used ("" while they are)
         self.solves = 0
         self.iterations = 0
         self.max_iterations = 0
@@ -51,7 +58,16 @@ class LoopStats:
     def summary(self) -> dict:
         return {"solves": self.solves, "iterations": self.iterations, "max_iterations": self.max_iterations,
                 "evaluations": self.evaluations, "jacobians": self.jacobians, "fixed_point_fallbacks": self.fallbacks,
-                "max_residual": self.max_residual, "jacobian": self.jacobian}
+                "max_residual": self.max_residual, "jacobian": self.distrusted or self.jacobian}
+
+    def distrust(self, loops: str, label: str, t: float, mismatch: float) -> None:
+        """The FMUs' directional derivatives disagree with finite differences: say so (stderr,
+        run.json) and take finite differences from here on."""
+        self.distrusted = (f"finite differences (the directional derivatives{label} disagreed with them by "
+                           f"{mismatch:.3g} at t = {t:.6g} s)")
+        print(f"note: {loops}: the FMUs' directional derivatives{label} disagree with finite differences at t = "
+              f"{t:.6g} s (largest difference {mismatch:.3g}, relative); its Jacobian is taken by finite "
+              f"differences from here on", file=sys.stderr)
 
 
 def solving(ops: list, plan: LoopPlan, span: tuple[int, int], ext: np.ndarray, tear_pos: list[int],
@@ -68,8 +84,9 @@ def solving(ops: list, plan: LoopPlan, span: tuple[int, int], ext: np.ndarray, t
     s = plan.settings
     pattern = plan.pattern
     kept = stats.kept if s.loop_jacobian == "reuse" else None
+    label = jacobian_suffix(getattr(jacobian, "label", ""))
     if jacobian is not None:
-        stats.jacobian = "directional derivatives" + jacobian_suffix(getattr(jacobian, "label", ""))
+        stats.jacobian = "directional derivatives" + label
 
     def solve_op(t: float) -> None:
         run = inner if every is None or tick_of is None else [op for op, m in zip(inner, every) if tick_of(t) % m == 0]
@@ -79,15 +96,31 @@ def solving(ops: list, plan: LoopPlan, span: tuple[int, int], ext: np.ndarray, t
             for op in run:
                 op(t)
             return ext[pos] - x
-        if hasattr(jacobian, "t"):
-            jacobian.t = t          # the time a failing directional-derivative call reports
-        sol = loopsolve.solve(residual, ext[pos].copy(), s.loop_method, s.loop_tolerance, s.loop_max_iterations,
-                              s.loop_relaxation, jacobian=jacobian, pattern=pattern, kept=kept)
+        jac = None if stats.distrusted else jacobian
+        if hasattr(jac, "t"):
+            jac.t = t               # the time a failing directional-derivative call reports
+        x0 = ext[pos].copy()
+        sol = loopsolve.solve(residual, x0, s.loop_method, s.loop_tolerance, s.loop_max_iterations,
+                              s.loop_relaxation, jacobian=jac, pattern=pattern, kept=kept)
+        if not sol.converged and jac is not None and s.loop_method == "newton":
+            # a wrong derivative in an FMU must not fail a loop that finite differences solve
+            mismatch, n_ev = loopsolve.jacobian_mismatch(residual, sol.x, jac, pattern)
+            if mismatch > loopsolve.MISMATCH:
+                stats.distrust(_loops_named(plan, names), label, t, mismatch)
+                spent = sol.evaluations + n_ev
+                sol = loopsolve.solve(residual, x0, s.loop_method, s.loop_tolerance, s.loop_max_iterations,
+                                      s.loop_relaxation, pattern=pattern, kept=kept)
+                sol.evaluations += spent
         stats.add(sol, s.loop_method)
         if not sol.converged:
             raise _failure(plan, names, sol, t)
     # the spans of the Python loop run an entry at the ticks of its component's step multiple
     return list(ops[:lo]) + [(plan.lead, "get", solve_op)] + list(ops[hi:])
+
+
+def _loops_named(plan: LoopPlan, names: list[str]) -> str:
+    """The loops as a message names them: algebraic loop through a, b (and "; ..." for each further one)."""
+    return "; ".join(f"algebraic loop through {', '.join(names[c] for c in lp.components)}" for lp in plan.loops)
 
 
 def _failure(plan: LoopPlan, names: list[str], sol: loopsolve.Solution, t: float) -> SimulationError:

@@ -18,8 +18,10 @@ It is used only where every loop member is an FMI 2.0 or 3.0 co-simulation FMU t
 is transformed; otherwise the solver takes finite differences
 (:func:`~orchestration.master.loopsolve.fd_jacobian`). Model-exchange members never get here:
 a loop through one is refused (:func:`~orchestration.master.loops.coupling_schedule`). Newton
-converges on the residual, not on the derivative: a wrong derivative slows it down (or makes it
-fall back to fixed-point iteration, or fail naming the loop), but cannot give a wrong answer.
+converges on the residual, not on the derivative: a wrong derivative slows it down but cannot
+give a wrong answer; where Newton fails with it, the derivatives are compared with finite
+differences and, if they disagree, finite differences take over for the rest of the run
+(:mod:`~orchestration.master.loopexec`, said on stderr and in run.json).
 """
 from __future__ import annotations
 

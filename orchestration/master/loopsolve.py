@@ -35,6 +35,7 @@ Residual = Callable[[np.ndarray], np.ndarray]
 Jacobian = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 MAX_HALVINGS = 10
+MISMATCH = 1e-2        # a given Jacobian further than this from finite differences is wrong (jacobian_mismatch)
 
 
 @dataclass
@@ -67,7 +68,7 @@ def residual_pattern(pattern: np.ndarray) -> np.ndarray:
     """The sparsity of dr/dx = dG/dx - I from that of dG/dx: the diagonal is always there (a
     tear that reaches itself only through another tear has a zero dG_j/dx_j, not dr_j/dx_j)."""
     pattern = np.asarray(pattern, dtype=bool)
-    return pattern | np.eye(*pattern.shape, dtype=bool)
+    return pattern | np.eye(pattern.shape[0], pattern.shape[1]).astype(bool)
 
 
 def column_groups(pattern: np.ndarray) -> list[list[int]]:
@@ -130,6 +131,17 @@ def fast_enough(new: float, old: float, tol: float, steps: int) -> bool:
     if not (new < old):
         return False
     return new <= old * (tol / new) ** (1.0 / steps)
+
+
+def jacobian_mismatch(residual: Residual, x: np.ndarray, jacobian: Jacobian, pattern: np.ndarray | None = None
+                      ) -> tuple[float, int]:
+    """How far ``jacobian`` is from forward differences at ``x``: the largest |J - J_fd| / (1 + |J_fd|)
+    (0 where they agree; differences are good to about 1e-7 of that scale), and the evaluations taken."""
+    r = residual(x)
+    jac = jacobian(x, r)          # where the callers' FMUs hold x
+    fd, n = fd_jacobian(residual, x, r, residual_pattern(pattern) if pattern is not None else None)
+    v = np.abs(jac - fd) / (1.0 + np.abs(fd))
+    return (float(np.max(v)) if np.all(np.isfinite(v)) else float("inf")), n + 1
 
 
 def newton(residual: Residual, x0: np.ndarray, tol: float, max_iter: int, jacobian: Jacobian | None = None,

@@ -177,3 +177,15 @@ def test_finite_differences_keep_the_residuals_diagonal_where_a_tear_reaches_its
     sol = newton(r, np.zeros(2), 1e-12, 100, pattern=np.array([[0, 1], [1, 0]], dtype=bool))
     assert sol.converged and sol.iterations <= 2 and sol.method == "newton"
     np.testing.assert_allclose(sol.x, np.linalg.solve([[1, -0.3], [-0.5, 1]], [1, 1]), rtol=0, atol=1e-12)
+
+
+def test_a_given_jacobian_is_compared_with_finite_differences():
+    r = lambda x: np.array([np.cos(x[0]) - x[0] + 0.1 * x[1], np.sin(x[1]) - x[1]])   # noqa: E731 - a one-line map
+    x = np.array([0.7, 0.3])
+
+    def exact(x, _r):
+        return np.array([[-math.sin(x[0]) - 1.0, 0.1], [0.0, math.cos(x[1]) - 1.0]])
+    good, n = loopsolve.jacobian_mismatch(r, x, exact)
+    assert good < 1e-6 and n == 1 + 2
+    bad, _ = loopsolve.jacobian_mismatch(r, x, lambda x, r0: -exact(x, r0))
+    assert bad > 1.0 > loopsolve.MISMATCH

@@ -6,11 +6,13 @@ u = cos(u) + b t; two of them, or one and its FMI 2.0 build, make u1 = cos(cos(u
 The oracle is scipy's brentq on the same equations; finite differences (the same FMU declaring no
 directional derivatives) must agree within loop_tolerance. A deliberately wrong derivative
 (``DERIVATIVE_SCALE``) slows Newton down but cannot change the answer: convergence is judged on
-the residual.
+the residual; one that makes Newton fail is compared with finite differences, which take over.
 """
 from __future__ import annotations
 
+import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -90,16 +92,22 @@ def test_a_wrong_directional_derivative_slows_newton_but_gives_the_right_answer(
     assert slow["iterations"] > 2 * fast["iterations"]
 
 
-def test_a_derivative_of_the_wrong_sign_fails_the_run_naming_the_loop_not_a_wrong_answer(tmp_path, capsys):
+def test_a_derivative_of_the_wrong_sign_is_found_out_and_finite_differences_take_over(tmp_path, capsys):
     # dy/du reported as +sin(u): the line search keeps only a quarter step, whose error factor
-    # (1 - 1.25 (1 + sin u) / (1 - sin u)) nears -1 as u grows; at t = 0.4 s 100 iterations are not
-    # enough for 1e-13. The rows up to there are right, the run stops with exit 1.
+    # (1 - 1.25 (1 + sin u) / (1 - sin u)) nears -1 as u grows; at t = 0.4 s Newton does not reach
+    # 1e-13 in 100 iterations. The failed solve compares the derivatives with finite differences,
+    # finds them wrong, says so and solves again by finite differences, from then on.
     build_cosfb3(tmp_path, derivative_scale=-1.0)
     out = tmp_path / "out"
-    assert main(["run", str(_self_loop(tmp_path)), "--out", str(out), "--no-plot", "-q"]) == 1
+    assert main(["run", str(_self_loop(tmp_path)), "--out", str(out), "--no-plot", "-q"]) == 0
     err = capsys.readouterr().err
-    assert "failed at t = 0.4 s: algebraic loop through c did not converge: residual" in err
-    assert "after 100 iterations (Newton; loop_tolerance = 1e-13, loop_max_iterations = 100)" in err
-    rows = np.loadtxt(out / "scen.csv.partial", delimiter=",", skiprows=1)
+    assert ("note: algebraic loop through c: the FMUs' directional derivatives (FMI 3.0) disagree with finite "
+            "differences at t = 0.4 s (largest difference") in err
+    assert "its Jacobian is taken by finite differences from here on" in err
+    info = json.loads((out / "run.json").read_text())
+    said = info["coupling"]["algebraic_loops"]["jacobian"]
+    assert re.fullmatch(r"finite differences \(the directional derivatives \(FMI 3\.0\) disagreed with them by "
+                        r"[0-9.]+ at t = 0\.4 s\)", said), said
+    rows = np.loadtxt(out / "scen.csv", delimiter=",", skiprows=1)
     exact = [_root(lambda u, t: math.cos(u) + 0.5 * t, t) for t in rows[:, 0]]
     np.testing.assert_allclose(rows[:, 1], exact, rtol=0, atol=10 * TOL)
