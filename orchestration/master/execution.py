@@ -312,13 +312,13 @@ class Execution:
                 ops.a.append((ci, kind, ad[ci].make_get(names, lay.ext, lo, hi)))
         ops.a = couplingrun.solve_loops(self, ops.a, first_tick)   # the algebraic loops' solve, if any
         ops.a += string_transfers(self.st.components, ad) + string_records(self.st, ad, self.string_log)
-        ops.a += lay.extras.operations(lay, ad, first_tick)   # recorded locals, inputs, parameters (none by default)
+        ops.a += self.extrapolation.operations(lay, first_tick)   # Jacobi's extrapolated inputs, before the row
+        ops.a += lay.extras.operations(lay, ad, first_tick, self.extrapolation.inputs)   # recorded locals, inputs, parameters (none by default)
         for ci, names in self.st.phase_b:
-            src, before = self.extrapolation.redirect(ci, names, lay.sources(ci, names, first_tick))
+            src = self.extrapolation.redirect(ci, names, lay.sources(ci, names, first_tick))
             setter = ad[ci].make_set(names, lay.ext, src) if names else None
             if setter is not None:
                 setter = lay.with_transforms(ci, names, first_tick, setter)
-                setter = before(setter) if before is not None else setter
             ops.b.append((ci, setter, ad[ci].make_step()))
         return ops
 

@@ -13,7 +13,9 @@ source's last p + 1 communication points, y_k, y_k-1, y_k-2:
 (the weights of the Adams-Bashforth formulas: an FMU that integrates its input then makes a
 coupling error falling as h^(p+1)). A co-simulation input is constant over a step, so the mean is
 the value that integrates like the polynomial. The first ticks use the order their history
-allows. The extrapolated values are kept in slots after the layout's own values.
+allows. The extrapolated values are kept in slots after the layout's own values,
+written at the end of phase A (before the row: a recorded input shows the value the FMU is set to
+for the step from t_k) and read by phase B's sets.
 
 ``check`` refuses extrapolation where it would be wrong or meaningless: in Gauss-Seidel (the
 inputs take the outputs of the same point), on a delayed, transformed or algebraic-loop
@@ -24,6 +26,8 @@ from __future__ import annotations
 from typing import Callable
 
 import numpy as np
+
+from orchestration.master.kinds import OpKind
 
 WEIGHTS = {0: (1.0,), 1: (1.5, -0.5), 2: (23 / 12, -16 / 12, 5 / 12)}
 
@@ -61,7 +65,7 @@ class Extrapolation:
         self.layout = layout
         self.inputs: dict[tuple[int, str], int] = {}     # (component, input) -> its slot
         self.order: dict[tuple[int, str], int] = {}
-        self._history: dict[tuple, tuple[np.ndarray, list[int]]] = {}
+        self._history: dict[int, tuple[np.ndarray, list[int]]] = {}   # component -> (y_k, y_k-1, y_k-2; ticks seen)
         items = [(ci, iname, s.extrapolation) for ci, cs in enumerate(st.components)
                  for iname, s in cs.inputs.items() if s.extrapolation and s.kind == "output"]
         if not items:
@@ -76,33 +80,42 @@ class Extrapolation:
     def active(self) -> bool:
         return bool(self.inputs)
 
-    def redirect(self, ci: int, names: list[str], src: np.ndarray
-                 ) -> tuple[np.ndarray, Callable[[Callable], Callable] | None]:
-        """The sources of a phase-B set with its extrapolated inputs read from their slots, and
-        the wrapper that writes those slots before the set (None when none is extrapolated)."""
-        mine = [(k, self.inputs[(ci, n)], self.order[(ci, n)]) for k, n in enumerate(names) if (ci, n) in self.inputs]
+    def redirect(self, ci: int, names: list[str], src: np.ndarray) -> np.ndarray:
+        """The sources of a phase-B set with its extrapolated inputs read from their slots."""
+        mine = [(k, self.inputs[(ci, n)]) for k, n in enumerate(names) if (ci, n) in self.inputs]
         if not mine:
-            return src, None
+            return src
         src = src.copy()
-        raw = np.array([src[k] for k, _slot, _o in mine], dtype=np.intp)
-        slots = np.array([slot for _k, slot, _o in mine], dtype=np.intp)
-        for k, slot, _o in mine:
+        for k, slot in mine:
             src[k] = slot
-        order = max(o for _k, _s, o in mine)
-        orders = np.array([o for _k, _s, o in mine])
-        # y_k, y_k-1, y_k-2 of each source, shared by the set of tick 0 and that of the later ticks
-        hist, seen = self._history.setdefault((ci, tuple(names)), (np.zeros((order + 1, len(mine))), [0]))
+        return src
+
+    def operations(self, layout, first_tick: bool) -> list[tuple[int, OpKind, Callable[[float], None]]]:
+        """Phase A's operations (after its gets, before the row) that write the slots of each
+        component's extrapolated inputs from the sources' values at t_k: the row of tick k then
+        shows, for a recorded input, the value its set of the step from t_k gives the FMU. The
+        history (y_k, y_k-1, y_k-2) is shared by the operations of tick 0 and of the later ticks."""
+        ops: list[tuple[int, OpKind, Callable[[float], None]]] = []
+        for ci in sorted({c for c, _n in self.inputs}):
+            mine = [(n, slot) for (c, n), slot in self.inputs.items() if c == ci]
+            raw = np.array([layout.raw_source(ci, n, first_tick) for n, _s in mine], dtype=np.intp)
+            slots = np.array([slot for _n, slot in mine], dtype=np.intp)
+            orders = np.array([self.order[(ci, n)] for n, _s in mine])
+            order = int(orders.max())
+            hist, seen = self._history.setdefault(ci, (np.zeros((order + 1, len(mine))), [0]))
+            ops.append((ci, "get", self._writer(raw, slots, orders, order, hist, seen)))
+        return ops
+
+    def _writer(self, raw: np.ndarray, slots: np.ndarray, orders: np.ndarray, order: int,
+                hist: np.ndarray, seen: list[int]) -> Callable[[float], None]:
         ext = self.layout.ext
 
-        def wrap(setter: Callable[[float], None]) -> Callable[[float], None]:
-            def op(t: float) -> None:
-                hist[1:] = hist[:-1].copy()
-                hist[0] = ext[raw]
-                n = seen[0] = seen[0] + 1
-                for p in range(order + 1):
-                    use = np.minimum(orders, n - 1) == p
-                    if use.any():
-                        ext[slots[use]] = sum(w * hist[j, use] for j, w in enumerate(WEIGHTS[p]))
-                setter(t)
-            return op
-        return src, wrap
+        def op(t: float) -> None:
+            hist[1:] = hist[:-1].copy()
+            hist[0] = ext[raw]
+            n = seen[0] = seen[0] + 1
+            for p in range(order + 1):
+                use = np.minimum(orders, n - 1) == p
+                if use.any():
+                    ext[slots[use]] = sum(w * hist[j, use] for j, w in enumerate(WEIGHTS[p]))
+        return op

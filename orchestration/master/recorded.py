@@ -139,7 +139,8 @@ class ExtraRecords:
 
     * a connected input: the value the master sets at that tick, copied (or transformed, as its
       connection transforms it) from the position its set reads; at the input's step multiple, so
-      a slow component's input shows the value it holds;
+      a slow component's input shows the value it holds; an extrapolated input (Jacobi) its
+      extrapolated value, the one its FMU is set to for the step from that tick;
     * every other variable (a local, a parameter, an unconnected input): got from the FMU (an FMI
       3 array whole, as every batch gets it).
 
@@ -170,22 +171,30 @@ class ExtraRecords:
                 k += 1
         self.size = k - base
 
-    def operations(self, layout, adapters, first_tick: bool) -> list[tuple[int, OpKind, Callable[[float], None]]]:
-        """Phase A's last operations: (component, "get", op) of each echo and each get."""
-        ops: list[tuple[int, OpKind, Callable[[float], None]]] = [(ci, "get", self._echo(layout, ci, var, slot, first_tick)) for ci, var, slot in self.echoes]
+    def operations(self, layout, adapters, first_tick: bool, extrapolated: dict | None = None
+                   ) -> list[tuple[int, OpKind, Callable[[float], None]]]:
+        """Phase A's last operations: (component, "get", op) of each echo and each get.
+        ``extrapolated``: (component, input) -> the slot of its extrapolated value (Jacobi's input
+        extrapolation, master/extrapolate.py, written before these): such an input echoes it."""
+        ext_slots = extrapolated or {}
+        ops: list[tuple[int, OpKind, Callable[[float], None]]] = [
+            (ci, "get", self._echo(layout, ci, var, slot, first_tick, ext_slots.get((ci, var))))
+            for ci, var, slot in self.echoes]
         ops += [(ci, "get", adapters[ci].make_get(names, layout.ext, lo, lo + len(names)))
                 for ci, names, lo in self.gets]
         return ops
 
     @staticmethod
-    def _echo(layout, ci: int, var: str, slot: int, first_tick: bool) -> Callable[[float], None]:
+    def _echo(layout, ci: int, var: str, slot: int, first_tick: bool, extrapolated: int | None = None
+              ) -> Callable[[float], None]:
         """The copy of what input ``var`` is set from into its recorded slot: the source read as
         the set reads it (a transformed connection transformed, a delayed edge's initial value at
         tick 0 as given), with the C loop's plan of the same calls. The plan of an input with a
         transformation has both calls, each without a source at the ticks it does not run (the C
         loop pairs tick 0's calls with the later ticks' one by one)."""
         ext = layout.ext
-        raw = np.array([layout.raw_source(ci, var, first_tick)], dtype=np.intp)
+        raw = np.array([layout.raw_source(ci, var, first_tick) if extrapolated is None else extrapolated],
+                       dtype=np.intp)
         dst = np.array([slot], dtype=np.intp)
         tr = layout.transform_of(ci, var, first_tick)
         call = f"the recorded value of input {layout.comps[ci].name}.{var}"

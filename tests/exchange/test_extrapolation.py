@@ -54,3 +54,20 @@ def test_extrapolation_without_jacobi_or_with_a_bad_order_is_refused(fmus_built,
         check_scenario(write(tmp_path, d))
     with pytest.raises(ScenarioError, match=r"connection #1 \(src\.y -> int\.u\)\.extrapolation: expected 0, 1 or 2"):
         check_scenario(write(tmp_path, _case(tmp_path, 0.01, conn={"extrapolation": 3})))
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_a_recorded_input_shows_the_extrapolated_value_the_fmu_steps_with(fmus_built, tmp_path, order):
+    # The integrator's step is exact for a held input, x_k+1 = x_k + h u_k: its own outputs tell
+    # the value it was set to for the step from t_k, an oracle independent of the master's echo.
+    h = 0.0125
+    d = _case(tmp_path, h, extrapolation=order)
+    d["output"] = {"variables": ["src.y", "int.u", "int.y"]}
+    res = run_scenario(write(tmp_path, d))
+    assert res.ok, res.error
+    u, x, y = res.signal("int.u"), res.signal("int.y"), res.signal("src.y")
+    np.testing.assert_allclose(u[:-1], np.diff(x) / h, rtol=0, atol=1e-12)
+    want = {1: 1.5 * y[1:] - 0.5 * y[:-1], 2: 23 / 12 * y[2:] - 16 / 12 * y[1:-1] + 5 / 12 * y[:-2]}[order]
+    np.testing.assert_allclose(u[order:], want, rtol=0, atol=1e-15)   # the last row too: the value for a step from it
+    assert u[0] == y[0]                                             # the first ticks use the order their history allows
+    assert not np.allclose(u, y, rtol=0, atol=1e-6)                 # not the source's value
