@@ -6,6 +6,8 @@ OMSimulator's tests couple them, and its exact solution.
            d2 = 1 N s/m; inputs x1, v1, output F = k2 (x2 - x1) + d2 (v2 - v1) (the force on mass 1);
            input Fext, an external force on mass 2 (0 unless connected)
     mass1 with ``wall=True``: a wall at x1 = -0.05 m, which reverses v1 times 0.8 (a state event)
+    mass2 with ``pulse=True``: a pulse train on mass 2 switched by time events, a force toggling
+           between 0 and ``amplitude`` at t_first + k period (parameters; 0.3037 s, 0.7071 s, 0.5 N)
 """
 from __future__ import annotations
 
@@ -18,6 +20,7 @@ from .cfmu import build_c_fmu
 
 M1, K1, M2, K2, D2, X1_0 = 1.0, 10.0, 1.0, 100.0, 1.0, 0.1
 WALL_X, WALL_E = -0.05, 0.8
+PULSE = (0.3037, 0.7071, 0.5)     # mass2 pulse=True: t_first, period, amplitude
 
 
 def _var(name: str, vr: int, causality: str, variability: str, real: str, initial: str = "") -> str:
@@ -57,7 +60,7 @@ def build_mass1(out_dir: str | Path, wall: bool = False) -> Path:
     return build_c_fmu("dualmass", out_dir, mid, _xml(mid, v, s, 1 if wall else 0), defines=defines)
 
 
-def build_mass2(out_dir: str | Path) -> Path:
+def build_mass2(out_dir: str | Path, pulse: bool = False) -> Path:
     v = (_var("x2", 0, "local", "continuous", 'start="0"', "exact")
          + _var("v2", 1, "local", "continuous", 'start="0"', "exact")
          + _var("der(x2)", 2, "local", "continuous", 'derivative="1"')
@@ -69,11 +72,18 @@ def build_mass2(out_dir: str | Path) -> Path:
          + _var("k2", 8, "parameter", "fixed", f'start="{K2}"')
          + _var("d2", 9, "parameter", "fixed", f'start="{D2}"')
          + _var("Fext", 10, "input", "continuous", 'start="0"'))
+    if pulse:
+        v += (_var("Fpulse", 11, "local", "discrete", "", "calculated")
+              + _var("t_first", 12, "parameter", "fixed", f'start="{PULSE[0]}"')
+              + _var("period", 13, "parameter", "fixed", f'start="{PULSE[1]}"')
+              + _var("amplitude", 14, "parameter", "fixed", f'start="{PULSE[2]}"'))
     s = ("    <Outputs><Unknown index=\"7\" dependencies=\"1 2 5 6\"/></Outputs>\n"
          "    <Derivatives><Unknown index=\"3\" dependencies=\"2\"/><Unknown index=\"4\" dependencies=\"1 2 5 6 11\"/></Derivatives>\n"
          "    <InitialUnknowns><Unknown index=\"3\" dependencies=\"2\"/><Unknown index=\"4\" dependencies=\"1 2 5 6 11\"/>"
          "<Unknown index=\"7\" dependencies=\"1 2 5 6\"/></InitialUnknowns>\n")
-    return build_c_fmu("dualmass", out_dir, "mass2", _xml("mass2", v, s), defines={"MASS2": "1"})
+    mid = "mass2pulse" if pulse else "mass2"
+    defines = {"MASS2": "1", "PULSE": "1"} if pulse else {"MASS2": "1"}
+    return build_c_fmu("dualmass", out_dir, mid, _xml(mid, v, s), defines=defines)
 
 
 A = np.array([[0, 1, 0, 0],
@@ -114,3 +124,21 @@ def wall_x1(t_end: float) -> tuple[float, list[float]]:
             continue
         y, t = y_next, t + h
     return float(y[0]), bounces
+
+
+def pulse_x1(t_end: float, t_first: float = PULSE[0], period: float = PULSE[1], amplitude: float = PULSE[2],
+             f_ext: float = 0.0) -> float:
+    """x1(t_end) with the pulse train on mass 2 (and a constant ``f_ext``), independently: the
+    matrix exponential of the system augmented with the force over each interval between two
+    switches."""
+    from scipy.linalg import expm
+
+    aug = np.zeros((5, 5))
+    aug[:4, :4], aug[3, 4] = A, 1.0 / M2
+    y, t, k = np.array([X1_0, 0.0, 0.0, 0.0]), 0.0, 0
+    while t < t_end:
+        t_next = min(t_end, t_first + k * period)
+        f = f_ext + (amplitude if k % 2 else 0.0)
+        y = (expm(aug * (t_next - t)) @ np.append(y, f))[:4]
+        t, k = t_next, k + 1
+    return float(y[0])

@@ -6,19 +6,22 @@ x1(0) = 0.1 m), against the matrix exponential of the linear system: x1(10 s) = 
 Integrated one by one (each FMU's CVode restarted at every changed input, the inputs held over the
 step) the master gave -0.0392 at h = 1e-3; as one system it is within 2e-6 at the default
 tolerance 1e-6, at h = 1e-3 and h = 1e-4 alike. A wall on mass 1 (a state event that
-reinitialises v1) is compared with an independent event-located matrix-exponential solution.
+reinitialises v1) is compared with an independent event-located matrix-exponential solution, a
+pulse train on mass 2 (time events, inside communication steps and on their points) with the
+matrix exponential over each interval between its switches.
 """
 from __future__ import annotations
 
 import shutil
 
+import numpy as np
 import pytest
 
 from orchestration import run_scenario
 from orchestration.master.api import check_scenario
 from tests.core.helpers import scenario, write
 
-from .dualmass_fmus import build_mass1, build_mass2, exact_x1, wall_x1
+from .dualmass_fmus import PULSE, build_mass1, build_mass2, exact_x1, pulse_x1, wall_x1
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc to build the C test FMUs")
 ME = {"interface": "model-exchange"}
@@ -132,3 +135,33 @@ def test_a_group_without_states_passes_values_through(tmp_path, version):
     res = run_scenario(path)
     assert res.ok, res.error
     assert (res.table[:, 1] == 0.75).all() and (res.table[:, 2] == 2.5).all()
+
+
+@pytest.mark.parametrize("h, pulse", [(1e-3, PULSE), (0.1, (0.5, 0.25, 0.5)), (0.1, (0.5, 0.25, 0.5, "jacobi"))],
+                         ids=["inside-steps", "on-and-between-points", "on-and-between-points-jacobi"])
+def test_time_events_in_the_group_switch_where_the_exact_solution_does(tmp_path, h, pulse):
+    """A member with time events (mass 2 with a pulse train: a force toggled at t_first + k
+    period, announced by each event iteration): the integration stops at each switch, inside a
+    communication step or on its point, and the group matches the matrix exponential over each
+    interval between two switches. At h = 1e-3 the switches (0.3037 s + k 0.7071 s) fall inside
+    steps; at h = 0.1 with 0.5 s + k 0.25 s they alternate between a point and a step's middle."""
+    t_first, period, amp = pulse[:3]
+    build_mass1(tmp_path)
+    build_mass2(tmp_path, pulse=True)
+    comps = {"mass1": {"fmu": "mass1.fmu", **ME},
+             "mass2": {"fmu": "mass2pulse.fmu", **ME,
+                       "parameters": {"t_first": t_first, "period": period, "amplitude": amp}}}
+    algorithm = pulse[3] if len(pulse) > 3 else "gauss-seidel"
+    path = write(tmp_path, scenario(comps, LINKS, stop=10.0, step=h, algorithm=algorithm,
+                                    output={"variables": ["mass1.x1", "mass2.Fpulse"]}))
+    assert [g.members for g in check_scenario(path).me_groups] == [[0, 1]]
+    res = run_scenario(path)
+    assert res.ok, res.error
+    t, x1, f = res.table[:, 0], res.signal("mass1.x1"), res.signal("mass2.Fpulse")
+    switches = np.floor((t - t_first) / period + 1e-9) + 1          # switches done by each row
+    np.testing.assert_array_equal(f, np.where(np.maximum(switches, 0) % 2 == 1, amp, 0.0))
+    assert abs(pulse_x1(10.0, t_first, period, amp) - exact_x1(10.0)) > 1e-2       # the pulses matter
+    # measured: 4.4e-6 (h = 1e-3) and 5.5e-6 (h = 0.1); each switch handled at the next
+    # communication point instead gives 3.6e-5 and 2.7e-3
+    for i in np.linspace(0, len(t) - 1, 11).astype(int)[1:]:
+        assert abs(x1[i] - pulse_x1(float(t[i]), t_first, period, amp)) < 2e-5, t[i]

@@ -11,17 +11,23 @@
  *
  * -DWALL (with MASS1) adds a wall at x1 = -0.05 m: one event indicator z = x1 + 0.05, and at a
  * crossing with v1 < 0 the event iteration reinitialises v1 to -0.8 v1 (a bounce).
+ *
+ * -DPULSE (with MASS2) adds a pulse train on mass 2, switched by TIME events: a discrete force
+ * 11 Fpulse (local) that toggles between 0 and 14 amplitude at t = 12 t_first + k 13 period
+ * (k = 0, 1, ...), the next one announced by every event iteration (nextEventTime);
+ * dv2 = (Fext + Fpulse - F) / m2.
  */
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi2Functions.h"
 
-#define NV 11
+#define NV 15
 
 typedef struct {
     double v[NV];
     double t;
+    int k;          /* PULSE: the switches done */
 } M;
 
 static void compute(M *m)
@@ -33,7 +39,7 @@ static void compute(M *m)
 #else
     v[6] = v[8] * (v[0] - v[4]) + v[9] * (v[1] - v[5]);
     v[2] = v[1];
-    v[3] = (v[10] - v[6]) / v[7];
+    v[3] = (v[10] + v[11] - v[6]) / v[7];
 #endif
 }
 
@@ -53,6 +59,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     m->v[0] = 0.1; m->v[5] = 1.0; m->v[6] = 10.0;
 #else
     m->v[7] = 1.0; m->v[8] = 100.0; m->v[9] = 1.0;
+    m->v[12] = 0.3037; m->v[13] = 0.7071; m->v[14] = 0.5;
 #endif
     return m;
 }
@@ -113,6 +120,19 @@ fmi2Status fmi2EnterEventMode(fmi2Component c) { return fmi2OK; }
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *e)
 {
     memset(e, 0, sizeof(*e));
+#ifdef PULSE
+    {
+        M *m = (M *)c;
+        double next = m->v[12] + m->k * m->v[13];
+        if (m->t >= next - 1e-12 * (1.0 + next)) {      /* the time event is due */
+            m->k++;
+            m->v[11] = (m->k % 2) ? m->v[14] : 0.0;
+            next = m->v[12] + m->k * m->v[13];
+        }
+        e->nextEventTimeDefined = fmi2True;
+        e->nextEventTime = next;
+    }
+#endif
 #ifdef WALL
     M *m = (M *)c;
     if (m->v[0] - WALL_X <= 1e-9 && m->v[1] < 0) {
