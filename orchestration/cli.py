@@ -45,7 +45,7 @@ def _swap_first(args) -> tuple[int, Any]:
 def _isolate_swapped(st, args) -> None:
     """``--isolate`` with ``--swap``: the swap report's structure, every FMU in a helper process."""
     if args.isolate:
-        from orchestration.master.structure import isolate_all
+        from orchestration.master.isolating import isolate_all
         problems = isolate_all(st)
         if problems:
             raise ScenarioError(problems, args.scenario)

@@ -16,7 +16,8 @@ from orchestration.master.scenario import Scenario, grid_problems, load_raw, tic
 from orchestration.files import folder_lock
 from orchestration.master.checks import output_dir_problems  # callers import the --out check from here too
 from orchestration.master.checks import run_output_problems
-from orchestration.master.structure import (SystemStructure, isolate_all, load_interfaces, resolve,
+from orchestration.master.isolating import isolate_all
+from orchestration.master.structure import (SystemStructure, load_interfaces, resolve,
                                             variable_step_problems)
 from orchestration.paths import FMU_DIR
 

@@ -34,7 +34,7 @@ from orchestration.fmi import logs
 from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.instance import open_fmu
 from orchestration.fmi.me_group import attach_groups
-from orchestration.master import grouped, isolated, isolated_links
+from orchestration.master import grouped, isolated, isolated_links, isolating
 from orchestration.files import folder_lock
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master import cloop
@@ -163,6 +163,7 @@ class Execution:
         self.log_summary: dict | None = None           # after run(): their counts and last messages
         self.t0, self.h = st.scenario.start, st.scenario.step
         self.observers = list(observers)
+        isolating.refuse(st, loader, grouped.needs_calls_here(self.observers))   # what cannot follow FMUs into helpers
         self.loader = loader if loader is not None else default_loader()
         self.layout = ValueLayout(st)
         self.extrapolation = Extrapolation(st, self.layout)   # Jacobi's extrapolated inputs (master/extrapolate.py)
@@ -494,6 +495,7 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     """
     logs.check_level(log)
     formats = parse_formats(formats)
+    isolating.refuse(st, loader, profile or grouped.needs_calls_here(observers))   # before any file is written
     t_stop, n_ticks = horizon(st, stop)
     n_ticks = n_ticks if ticks is None else int(ticks)
     if out_dir is None:

@@ -69,7 +69,12 @@ def wanted(run: Any) -> bool:
     that wraps or times the FMU calls (those need them in the master)."""
     if getattr(run.st, "isolate", "none") != "group":
         return False
-    return not any(overrides(o, "instrument") or overrides(o, "on_plan_times") for o in run.observers)
+    return not needs_calls_here(run.observers)
+
+
+def needs_calls_here(observers) -> bool:
+    """Whether an observer wraps or times every FMU call (the profiler): it needs them in the master."""
+    return any(overrides(o, "instrument") or overrides(o, "on_plan_times") for o in observers)
 
 
 def error_record(exc: BaseException | None) -> tuple | None:

@@ -244,7 +244,9 @@ class Helper:
         self.mm[HEADER - MARK: HEADER] = raw + b"\0" * (MARK - len(raw))
 
     def _watch_release(self) -> None:
-        """Terminate and FreeInstance mark themselves (an FMU that aborts there is named so)."""
+        """Terminate and FreeInstance mark themselves (an FMU that aborts there is named so).
+        The marked function keeps the ctypes function's ``restype`` and ``argtypes``: a
+        model-exchange component's table is FMPy's own, whose calls read them."""
         f = getattr(self.inst, "_f", None)
         prefix = getattr(self.inst, "prefix", None)
         if not isinstance(f, dict) or prefix is None:
@@ -257,6 +259,9 @@ class Helper:
             def marked(*args, fn=fn, name=name):
                 self._mark(name)
                 return fn(*args)
+            for attr in ("restype", "argtypes", "argnames"):
+                if hasattr(fn, attr):
+                    setattr(marked, attr, getattr(fn, attr))
             f[name] = marked
 
     def _next(self, seq: int) -> tuple:

@@ -270,21 +270,6 @@ def _resolve_isolation(scen: Scenario, comps: list[CompStructure], no_fmi: bool,
         cs.isolation = "process"
 
 
-def isolate_all(st: SystemStructure, how: str = "group") -> list[str]:
-    """Isolate every FMU of a checked structure (``how``: "group", the whole run in one helper,
-    master/grouped.py; "each", a helper per FMU, master/isolated.py); the problems, else []."""
-    from orchestration.fmi.channel import unavailable
-
-    fmus = [cs for cs in st.components if not (st.no_fmi and cs.itf.fmi_version == "python")]
-    why = unavailable() if fmus else None
-    if why is not None:
-        return [f"--isolate: {why}"]
-    st.isolate = "group" if how == "group" and fmus else "none"
-    for cs in (fmus if how == "each" else []):
-        cs.isolation = "process"
-    return []
-
-
 def _parameter_settings(scen: Scenario, overrides: dict[str, Any], problems: list[str]) -> dict[str, dict[str, Any]]:
     """Component -> parameter -> value: the file's parameters, then the ``--set`` overrides."""
     names = list(scen.components)
