@@ -34,7 +34,7 @@ from orchestration.fmi import logs
 from orchestration.fmi.adapter import ComponentAdapter
 from orchestration.fmi.instance import open_fmu
 from orchestration.fmi.me_group import attach_groups
-from orchestration.master import grouped, isolated, isolated_links
+from orchestration.master import grouped, isolated, isolated_links, isolating
 from orchestration.files import folder_lock
 from orchestration.fmi.loader import FmuLoader, default_loader, exit_main, exit_process, fmu_libraries_loaded
 from orchestration.master import cloop
@@ -164,6 +164,7 @@ class Execution:
         self.log_summary: dict | None = None           # after run(): their counts and last messages
         self.t0, self.h = st.scenario.start, st.scenario.step
         self.observers = list(observers)
+        isolating.refuse(st, loader, grouped.needs_calls_here(self.observers))   # what cannot follow FMUs into helpers
         self.loader = loader if loader is not None else default_loader()
         self.layout = ValueLayout(st)
         self.extrapolation = Extrapolation(st, self.layout)   # Jacobi's extrapolated inputs (master/extrapolate.py)
@@ -315,13 +316,13 @@ class Execution:
                 ops.a.append((ci, kind, ad[ci].make_get(names, lay.ext, lo, hi)))
         ops.a = couplingrun.solve_loops(self, ops.a, first_tick)   # the algebraic loops' solve, if any
         ops.a += string_transfers(self.st.components, ad) + string_records(self.st, ad, self.string_log)
-        ops.a += lay.extras.operations(lay, ad, first_tick)   # recorded locals, inputs, parameters (none by default)
+        ops.a += self.extrapolation.operations(lay, first_tick)   # Jacobi's extrapolated inputs, before the row
+        ops.a += lay.extras.operations(lay, ad, first_tick, self.extrapolation.inputs)   # recorded locals, inputs, parameters (none by default)
         for ci, names in self.st.phase_b:
-            src, before = self.extrapolation.redirect(ci, names, lay.sources(ci, names, first_tick))
+            src = self.extrapolation.redirect(ci, names, lay.sources(ci, names, first_tick))
             setter = ad[ci].make_set(names, lay.ext, src) if names else None
             if setter is not None:
                 setter = lay.with_transforms(ci, names, first_tick, setter)
-                setter = before(setter) if before is not None else setter
             ops.b.append((ci, setter, ad[ci].make_step()))
         return ops
 
@@ -500,6 +501,7 @@ def execute(st: SystemStructure, out_dir: Path | None = None, progress: bool | N
     """
     logs.check_level(log)
     formats = parse_formats(formats)
+    isolating.refuse(st, loader, profile or grouped.needs_calls_here(observers))   # before any file is written
     t_stop, n_ticks = horizon(st, stop)
     n_ticks = n_ticks if ticks is None else int(ticks)
     if out_dir is None:
