@@ -168,18 +168,36 @@ def split_get(inst, names: list[str], ext: np.ndarray, lo: int) -> Callable[[flo
     return op
 
 
+def _whole_arrays(itf, names: list[str]) -> tuple[list[str], list[int]]:
+    """(``names`` with each element of an FMI 3 array widened to the whole array, in its order;
+    where each of ``names`` is in that list). A get of one reference of an array gives all its
+    elements: the buffer must hold them."""
+    arrays = getattr(itf, "arrays", None) or {}
+    full: list[str] = []
+    for name in names:
+        v = itf.variables[name]
+        for m in (arrays[v.parent] if v.parent and v.parent in arrays else [name]):
+            if m not in full:
+                full.append(m)
+    pos = {m: i for i, m in enumerate(full)}
+    return full, [pos[name] for name in names]
+
+
 def make_get_strings(inst, names: list[str]) -> Callable[[float], list[str]]:
-    """A batched get of the String variables ``names`` (one ``GetString`` call): t -> their texts."""
+    """A batched get of the String variables ``names`` (one ``GetString`` call): t -> their texts.
+    An element of an FMI 3 String array is got with the whole array (one reference, all its
+    elements), as every get of an array is."""
     call = f"{inst.prefix}GetString"
-    fn, n = inst._f[call], len(names)
-    vrs = (ctypes.c_uint * n)(*[inst.vr[x] for x in names])
+    full, pick = _whole_arrays(inst.cs.itf, names) if inst.fmi3 else (names, list(range(len(names))))
+    fn, n = inst._f[call], len(full)
+    vrs = _vrs(inst, full) if inst.fmi3 else (ctypes.c_uint * n)(*[inst.vr[x] for x in full])
     values = (ctypes.c_char_p * n)()
     args = _args(inst, vrs, n, values)
 
     def op(t: float) -> list[str]:
         inst.check(fn(*args), call, t)
         # The FMU owns the buffers only until its next call: copy them now.
-        return [(v or b"").decode("utf-8", "replace") for v in values]
+        return [(values[i] or b"").decode("utf-8", "replace") for i in pick]
     return op
 
 

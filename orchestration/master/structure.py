@@ -33,9 +33,8 @@ from orchestration.master.kinds import Algorithm, PlanOp, SourceKind, StepEntry
 from orchestration.master.portmap import port_hint, rename
 from orchestration.master.loops import LoopPlan, coupling_schedule
 from orchestration.master.ordering import feedthrough
-from orchestration.master.recorded import avail as _avail
 from orchestration.master.megroups import MEGroup, model_exchange_groups, set_order
-from orchestration.master.recorded import plot_problems as _plot_problems, resolve_recorded as _resolve_recorded
+from orchestration.master.recorded import avail as _avail, plot_problems as _plot_problems, resolve_recorded as _resolve_recorded
 from orchestration.master.scenario import SOLVER_KEYS, Component, Scenario, split_ref
 from orchestration.master.transforms import element_transform
 # the value rules (master/values.py), under the names this module has always used
@@ -434,13 +433,15 @@ _UNREAD = object()
 
 def _string_link(conn, comps: list[CompStructure], si: int, sv: Variable, di: int, dv: Variable,
                  driven: dict[tuple[int, str], str]) -> str | None:
-    """A String output into a String input: moved once per tick, after phase A (execution.py);
-    no delay, no transformation, co-simulation only. Returns the problem, or None (registered)."""
+    """A String output into a String input (no array), moved once per tick after phase A (execution.py);
+    no delay, no transformation, co-simulation only. The problem, or None (registered)."""
     if conn.delay or conn.transform is not None:
         return f"a String connection takes no delay and no transformation ({dv.name} is String)"
     for c in (comps[si], comps[di]):
         if c.interface == MODEL_EXCHANGE:
             return _model_exchange_strings(c.name)
+    if dv.parent:   # set whole: the elements not connected have no start value known here
+        return f"{dv.parent} is an array of Strings, which this master does not set"
     key = (di, dv.name)
     if key in driven:
         return f"{comps[di].name}.{dv.name} is driven twice: by {driven[key]} and by {comps[si].name}.{sv.name}"

@@ -69,3 +69,70 @@ def test_a_string_connection_round_trips_through_ssp(tmp_path):
     ssp = export_ssp(p, tmp_path / "s.ssp")
     back = check_scenario(ssp)
     assert back.components[2].string_inputs == {"String_input": (1, "String_output")}
+
+
+# -- FMI 3 arrays of Strings -----------------------------------------------------------------------
+def _string_array_fmus(tmp_path: Path) -> None:
+    """``src.fmu``: a String array output S of 3 elements and a Float64 output; ``dst.fmu``: a
+    String array input T of 3 elements (neither is loaded: check and the unit test only)."""
+    from tests.exchange.test_check_refuses import fake_fmu
+
+    def xml(variables: str, outputs: str) -> str:
+        return ('<?xml version="1.0"?><fmiModelDescription fmiVersion="3.0" modelName="m" instantiationToken="{1}">'
+                '<CoSimulation modelIdentifier="m"/><ModelVariables>' + variables + '</ModelVariables><ModelStructure>'
+                + outputs + '</ModelStructure></fmiModelDescription>')
+    fake_fmu(tmp_path / "src.fmu", xml('<String name="S" valueReference="1" causality="output"><Dimension start="3"/>'
+                                       '</String><Float64 name="y" valueReference="3" causality="output"/>',
+                                       '<Output valueReference="1"/><Output valueReference="3"/>'),
+             libs=("binaries/x86_64-linux/m.so",))
+    fake_fmu(tmp_path / "dst.fmu", xml('<String name="T" valueReference="2" causality="input"><Dimension start="3"/>'
+                                       '</String>', ""), libs=("binaries/x86_64-linux/m.so",))
+
+
+def test_a_connection_into_an_array_of_strings_is_refused(tmp_path):
+    """The master sets no array of Strings (a fixed value neither): the FMU would read every
+    element of the array for each reference the set names, past the values it is given."""
+    from orchestration.errors import ScenarioError
+
+    _string_array_fmus(tmp_path)
+    p = write(tmp_path, scenario({"a": "src.fmu", "b": "dst.fmu"}, [("a.S", "b.T")], stop=1.0, step=0.5))
+    with pytest.raises(ScenarioError) as ei:
+        check_scenario(p)
+    assert "connection a.S -> b.T: T is an array of Strings, which this master does not set" in ei.value.problems
+
+
+def test_an_element_of_an_array_of_strings_is_got_with_the_whole_array(tmp_path):
+    """fmi3GetString of one reference of an array gives all its elements (FMI 3.0 2.2.6.2): a
+    recorded String array (or one element of it) is got by one reference per array into a buffer
+    of every element, as the numeric gets do. Named element by element, the FMU was asked for 3
+    references of 3 elements each into a buffer of 3 (here a conformant FMU refuses that; one
+    that does not check nValues writes past the buffer)."""
+    import ctypes
+    from types import SimpleNamespace
+
+    from orchestration.fmi.arrays import sized
+    from orchestration.fmi.describe import read_fmu
+    from orchestration.fmi.typed import make_get_strings
+
+    _string_array_fmus(tmp_path)
+    itf, bad = sized(read_fmu(tmp_path / "src.fmu"))
+    assert bad == [] and itf.arrays["S"] == ["S[1]", "S[2]", "S[3]"]
+    texts, calls = [b"one", b"two", b"three"], []
+
+    @ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t,
+                      ctypes.POINTER(ctypes.c_char_p), ctypes.c_size_t)
+    def get_string(_c, vrs, nvr, values, n_values):
+        calls.append(([vrs[i] for i in range(nvr)], n_values))
+        if any(vrs[i] != 1 for i in range(nvr)) or n_values != 3 * nvr:
+            return 3                                    # fmi3Error: nValues does not fit the arrays
+        for i in range(n_values):
+            values[i] = texts[i % 3]
+        return 0
+
+    def check(status, call, t):
+        assert status == 0, f"{call} returned {status}"
+    inst = SimpleNamespace(fmi3=True, prefix="fmi3", _f={"fmi3GetString": get_string}, c=1,
+                           cs=SimpleNamespace(itf=itf), vr={v.name: v.vr for v in itf.variables.values()}, check=check)
+    assert make_get_strings(inst, ["S[1]", "S[2]", "S[3]"])(0.0) == ["one", "two", "three"]
+    assert make_get_strings(inst, ["S[3]", "S[2]"])(0.0) == ["three", "two"]
+    assert calls == [([1], 3), ([1], 3)]
