@@ -284,11 +284,36 @@ def _float64(pc: PlanCall, a, what: str) -> None:
         raise ValueError(f"{pc.call}: expected a contiguous float64 {what}, got {a.dtype}")
 
 
+def _sizes(pc: PlanCall, pc0: PlanCall) -> None:
+    """Every array the plan reads or writes for ``pc`` holds its ``n`` values: the C executor
+    takes addresses only, and would read or write past a shorter one where the Python closure
+    fails (numpy's take into a buffer of another size raises)."""
+    n = pc.n
+    need: list[tuple[str, object, int]] = []
+    if pc.kind == SET:
+        need = [("positions", pc.src, n), ("tick-0 positions", pc0.src, n), ("buffer", pc.buf, n)]
+    elif pc.kind == GET:
+        need = [("buffer", pc.buf, n)] if pc.values is None else [("positions", pc.dst, n)]
+    elif pc.kind in (LINEAR, MAP, COPY, ITEMS):
+        width = n if pc.kind == COPY else 1
+        need = [("positions", pc.src, width), ("tick-0 positions", pc0.src, width)]
+        need += [("slots", pc.dst, width)] if pc.kind != ITEMS else []
+        need += [("factor and offset", pc.buf, 2)] if pc.kind == LINEAR else [("values", pc.buf, n)] if pc.kind != COPY else []
+        need += [("targets", pc.values, n)] if pc.kind == MAP else []
+    if pc.kind in (SET, GET):
+        need += [("values", pc.values, n)] if pc.values is not None else []
+        need += [("value references", pc.vrs, 1 if pc.abi == 3 and n else n)]
+    for what, a, want in need:
+        if a is not None and len(a) < want:     # None: checked by _encode where it is required
+            raise ValueError(f"{pc.call}: expected {want} {what} for its {n} values, got {len(a)}")
+
+
 def _encode(pc: PlanCall, pc0: PlanCall, m: int) -> tuple:
     """The first 16 items of one call as _fmiplan.Plan reads them (the 17th and 18th: its
     component, and whether it is part of the component's set operation)."""
     if not isinstance(pc.hold_gil, bool):
         raise TypeError(f"{pc.call}: PlanCall.hold_gil must say whether the call needs the GIL, got {pc.hold_gil!r}")
+    _sizes(pc, pc0)
     for a in (pc.src, pc0.src, pc.dst):
         if a is not None and (a.dtype != np.intp or not a.flags.c_contiguous):
             raise ValueError(f"{pc.call}: expected contiguous intp positions, got {a.dtype}")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -210,6 +211,39 @@ def test_a_plan_call_that_does_not_say_whether_it_needs_the_gil_is_refused():
     pc = PlanCall(STEP, 2, "Float64", 1, 1, call="fmi2DoStep")
     with pytest.raises(TypeError, match="hold_gil"):
         _encode(pc, pc, 1)
+
+
+@pytest.mark.parametrize("short", ["buffer", "positions", "value references", "typed values"])
+def test_a_plan_call_whose_arrays_are_shorter_than_its_values_is_refused(short):
+    """The C executor is given addresses only: a set of n values gathers n positions into a
+    buffer of n, from n value references. An array shorter than that would be read or written
+    past its end (the Python closure's take raises instead); it is refused when the plan is built."""
+    import ctypes
+
+    from orchestration.fmi.calls import GET, SET, PlanCall
+    from orchestration.master.cloop import _encode
+
+    inst = SimpleNamespace(log=SimpleNamespace(errors_address=1))
+    n = 3
+    src, buf, vrs = np.arange(n, dtype=np.intp), np.zeros(n), (ctypes.c_uint * n)()
+    if short == "positions":
+        src = src[:2]
+    elif short == "buffer":
+        buf = buf[:2]
+    elif short == "value references":
+        vrs = (ctypes.c_uint * 2)()
+    if short == "typed values":
+        pc = PlanCall(GET, 2, "Int32", 1, 1, vrs=vrs, n=n, dst=src, values=(ctypes.c_int32 * 2)(), hold_gil=False,
+                      inst=inst, call="fmi2GetInteger")
+    else:
+        pc = PlanCall(SET, 2, "Float64", 1, 1, vrs=vrs, n=n, src=src, buf=buf, hold_gil=False, inst=inst,
+                      call="fmi2SetReal")
+    what = {"typed values": "values"}.get(short, short)
+    with pytest.raises(ValueError, match=rf"^{pc.call}: expected 3 {what} for its 3 values, got 2$"):
+        _encode(pc, pc, 1)
+    whole = pc._replace(src=np.arange(n, dtype=np.intp), buf=np.zeros(n), vrs=(ctypes.c_uint * n)(),
+                        values=None if pc.kind == SET else (ctypes.c_int32 * n)())
+    assert len(_encode(whole, whole, 1)) == 16      # the same call with every array whole is taken
 
 
 @needs_c
