@@ -56,3 +56,37 @@ def write(tmp_path: Path, content: str | dict, name: str = "scen.toml") -> Path:
     p = tmp_path / name
     p.write_text(content if isinstance(content, str) else toml_text(content), encoding="utf-8")
     return p
+
+
+def budget_to_reach(scen: Path, stop: float, out: Path, floor: float) -> int:
+    """A ``--timeout`` [s] for ``python -m orchestration run scen`` that leaves the run room to
+    reach simulated time ``stop`` (where its FMU hangs) on this machine as loaded now: ``floor``,
+    or more where the same command stopped at ``stop`` takes longer than a third of it. A budget
+    counts from the command's start: on a loaded machine the interpreter's start, the imports and
+    the FMU's opening alone took longer than a fixed budget of 10 s, which then ran out before the
+    hang (t = 0.017 s instead of 0.5 s) and the test failed by chance."""
+    import math
+    import subprocess
+    import sys
+    import time
+
+    started = time.monotonic()
+    subprocess.run([sys.executable, "-m", "orchestration", "run", str(scen), "--stop", repr(stop), "--out", str(out),
+                    "--no-plot", "-q"], cwd=Path(__file__).resolve().parents[2], capture_output=True, check=True,
+                   timeout=600)
+    return max(int(floor), math.ceil(3 * (time.monotonic() - started)))
+
+
+def api_budget_to_reach(scen: Path, stop: float, floor: float, **run) -> int:
+    """The same for ``run_scenario(scen, timeout=...)`` (keywords ``run`` as the test's run takes
+    them): ``floor``, or three times the wall time of the run stopped at ``stop`` where longer (a
+    helper process's start and the FMUs' opening count as well)."""
+    import math
+    import time
+
+    from orchestration import run_scenario
+
+    started = time.monotonic()
+    res = run_scenario(scen, stop=stop, **run)
+    assert res.ok, res.error
+    return max(int(floor), math.ceil(3 * (time.monotonic() - started)))

@@ -21,7 +21,7 @@ import pytest
 from orchestration import check_scenario, run_scenario
 from orchestration.errors import EXIT_FAIL, EXIT_INTERRUPTED, RunInterrupted, RunTimeout
 from orchestration.master.recorder import FIRST_ROWS, Recorder, read_csv
-from tests.core.helpers import lag_step, write
+from tests.core.helpers import budget_to_reach, lag_step, write
 
 pytestmark = pytest.mark.fmu
 PROJECT = Path(__file__).resolve().parents[2]
@@ -141,7 +141,8 @@ def test_timeout_ends_a_run_stuck_inside_a_native_do_step(fmus_built, tmp_path):
     # It hangs in the doStep from t = 0.501 s (the first step starting at or after 0.5005 s), after
     # that tick's row is recorded.
     scen, out = write(tmp_path, lag_step(stop=10.0, step=0.001, fmu="lag_hang.fmu", t_hang=0.5005)), tmp_path / "out"
-    proc = _child(["run", str(scen), "--out", str(out), "--no-plot", "-q", "--timeout", "6"])
+    budget = budget_to_reach(scen, 0.5, tmp_path / "probe", 6)   # room to reach the hang on a loaded machine
+    proc = _child(["run", str(scen), "--out", str(out), "--no-plot", "-q", "--timeout", str(budget)])
     _stdout, err = proc.communicate(timeout=WAIT_S)
     assert proc.returncode == EXIT_FAIL, err
     assert "error: timed out at t = 0.501 s" in err and "plant in fmi2DoStep did not return" in err, err

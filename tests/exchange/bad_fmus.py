@@ -74,6 +74,7 @@ def build_bad_me(out_dir: str | Path, fault: str) -> Path:
 
 
 PY_HANG = '''
+import sys
 import time
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
@@ -90,6 +91,8 @@ class {name}(Fmi2Slave):
         self.register_variable(Real("t_hang", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed))
 
     def do_step(self, current_time, step_size):
+        if current_time >= self.t_hang:
+            print(f"py_hang: do_step hangs from t = {{current_time:g}}", file=sys.stderr, flush=True)   # a test waits for it
         while current_time >= self.t_hang:
             sum(range(1000))       # busy, in Python: a bug's endless loop
         self.y = self.u

@@ -16,7 +16,7 @@ from orchestration import toml_read
 from orchestration.errors import EXIT_FAIL
 from orchestration.master import cloop
 from orchestration.master.recorder import read_csv
-from tests.core.helpers import scenario, write
+from tests.core.helpers import budget_to_reach, scenario, write
 from tests.core.test_cloop import assert_same, both
 
 from .cfmu import build_hanging_lag, build_pctrl
@@ -83,8 +83,9 @@ def test_a_stuck_native_do_step_in_a_native_only_plan_is_ended_with_every_row(tm
     data = scenario({"plant": {"fmu": "lag_hang.fmu", "parameters": {"T": 0.5, "t_hang": 0.5005},
                                "inputs": {"u": 1.0}}}, stop=10.0, step=0.001, output={"interval": 1})
     scen, out = write(tmp_path, data), tmp_path / "out"
+    budget = budget_to_reach(scen, 0.5, tmp_path / "probe", 6)   # room to reach the hang on a loaded machine
     proc = subprocess.Popen([sys.executable, "-m", "orchestration", "run", str(scen), "--out", str(out), "--no-plot",
-                             "-q", "--timeout", "6"], cwd=PROJECT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             "-q", "--timeout", str(budget)], cwd=PROJECT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     _stdout, err = proc.communicate(timeout=WAIT_S)
     assert proc.returncode == EXIT_FAIL, err

@@ -33,7 +33,7 @@ from orchestration.errors import StuckCall
 from orchestration.fmi.channel import unavailable
 from orchestration.master.execution import Execution, horizon
 
-from tests.core.helpers import scenario, write
+from tests.core.helpers import api_budget_to_reach, scenario, write
 from tests.exchange.test_isolation import (AUV, C_DIR, CRASH_XML, DEMO, PROJECT, REFMUS, _crash_loop, _native_loop,
                                            assert_identical, wait_signal_handled)
 from tests.exchange.cfmu import build_c_fmu
@@ -163,10 +163,12 @@ def test_an_fmu_error_under_isolate_is_the_in_process_error(tmp_path, crash_fmu)
 
 
 def test_a_hang_under_isolate_ends_at_the_timeout_naming_the_call(tmp_path, crash_fmu):
-    res = run_scenario(_crash_loop(tmp_path, crash_fmu, 5, "none"), timeout=3.0, isolate=True)
+    path = _crash_loop(tmp_path, crash_fmu, 5, "none")
+    budget = api_budget_to_reach(path, 0.9, 3, isolate=True)   # room to reach the hang at t = 1 s when loaded
+    res = run_scenario(path, timeout=budget, isolate=True)
     assert isinstance(res.error, StuckCall)
     with pytest.raises(StuckCall, match=r"^bad failed at t = 1 s: fmi2DoStep had not returned when the wall-clock "
-                                        r"budget of 3 s ran out \(--timeout\); its helper process was killed$"):
+                                        rf"budget of {budget} s ran out \(--timeout\); its helper process was killed$"):
         raise res.error
     assert res.time[-1] == res.error.time == 1.0
 

@@ -14,6 +14,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -22,7 +23,7 @@ import pytest
 
 from orchestration.errors import EXIT_FAIL, EXIT_INTERRUPTED, EXIT_TERMINATED
 from orchestration.master.recorder import read_csv
-from tests.core.helpers import scenario, write
+from tests.core.helpers import budget_to_reach, scenario, write
 
 from .bad_fmus import build_bad_cs, build_python_hang
 
@@ -150,29 +151,66 @@ def test_timeout_ends_a_hung_do_step_within_a_second_naming_it_at_the_last_row(t
     """Before: ``--timeout 5`` ended after 7.7 s, named no component, and its time disagreed with
     the last row."""
     scen, out = _scenario(tmp_path, "hang_step", stop=10.0), tmp_path / "out"
+    budget = budget_to_reach(scen, 0.45, tmp_path / "probe", 6)   # counted from the command's start: room to load
     started = time.monotonic()
-    proc = _start(scen, out, "--timeout", "6")     # counted from the command's start: room to load
+    proc = _start(scen, out, "--timeout", str(budget))
     err = _end(proc)
     wall = time.monotonic() - started
     assert proc.returncode == EXIT_FAIL, err
-    assert re.search(r"error: timed out at t = 0\.5 s: the run exceeded its wall-clock budget of 6 s \(--timeout\); "
-                     r"plant in fmi2DoStep did not return", err), err
+    assert re.search(rf"error: timed out at t = 0\.5 s: the run exceeded its wall-clock budget of {budget} s "
+                     r"\(--timeout\); plant in fmi2DoStep did not return", err), err
     assert "results up to t = 0.5 s are on disk" in err
     assert _last_row(out / "hang_step.csv.partial") == 0.5          # the time of the message is the last row's
-    assert wall < 6.0 + 1.0, f"{wall:.2f} s for a 6 s budget"
+    assert wall < budget + 1.0, f"{wall:.2f} s for a {budget} s budget"
+
+
+def _stderr_lines(proc: subprocess.Popen) -> tuple[list[str], threading.Thread]:
+    """The child's stderr lines as they come (read by a thread, joined by the caller)."""
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
+    reader.start()
+    return lines, reader
+
+
+def _wait_for_line(lines: list[str], proc: subprocess.Popen, text: str) -> None:
+    """Until the child has written a line holding ``text`` (a hanging FMU says where it hangs)."""
+    t_end = time.monotonic() + WAIT_S
+    while not any(text in x for x in lines):
+        if proc.poll() is not None or time.monotonic() > t_end:
+            proc.kill()
+            pytest.fail(f"the child did not write {text!r}: {''.join(lines)}")
+        time.sleep(0.05)
+
+
+def _two_ctrl_c(proc: subprocess.Popen, lines: list[str], reader: threading.Thread) -> tuple[str, float]:
+    """Ctrl-C, then Ctrl-C again once the first was taken (a second signal sent before the
+    supervisor's handler ran merges with the first: on a loaded machine a fixed pause between the
+    two was not always enough); (stderr, seconds from the second to the end)."""
+    from .test_isolation import wait_signal_handled
+
+    proc.send_signal(signal.SIGINT)
+    wait_signal_handled(proc.pid, signal.SIGINT, WAIT_S)
+    time.sleep(0.5)
+    assert proc.poll() is None                               # the first one waits for a chunk boundary
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(timeout=WAIT_S)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        pytest.fail(f"the command did not end within {WAIT_S:g} s of the second Ctrl-C")
+    answered = time.monotonic() - sent
+    reader.join(WAIT_S)
+    return "".join(lines), answered
 
 
 def test_a_second_ctrl_c_ends_a_hung_native_do_step_keeping_its_rows(tmp_path):
     """Before: two Ctrl-C could not stop a native hang."""
     scen, out = _scenario(tmp_path, "hang_step", stop=10.0), tmp_path / "out"
     proc = _start(scen, out)
-    _wait_for_rows(out / "hang_step.csv.partial", proc, after=0.45)
-    time.sleep(0.5)
-    proc.send_signal(signal.SIGINT)
-    time.sleep(0.5)
-    assert proc.poll() is None                               # the first one waits for a chunk boundary
-    proc.send_signal(signal.SIGINT)
-    err = _end(proc)
+    lines, reader = _stderr_lines(proc)
+    _wait_for_line(lines, proc, "fmi2DoStep hangs from t = 0.5")
+    err, _answered = _two_ctrl_c(proc, lines, reader)
     assert proc.returncode == EXIT_INTERRUPTED, err
     assert ("error: interrupted by the user at t = 0.5 s (plant in fmi2DoStep did not return; the run was ended "
             "there)") in err, err
@@ -187,24 +225,23 @@ def test_a_python_fmu_whose_do_step_loops_for_ever_can_still_be_stopped(fmus_bui
                      "p": {"fmu": "py_hang.fmu", "parameters": {"t_hang": 0.5}}}, [("src.y", "p.u")],
                     stop=5.0, step=0.001, output={"interval": 1})
     scen, out = write(tmp_path, data, "py_hang.toml"), tmp_path / "out"
+    budget = budget_to_reach(scen, 0.45, tmp_path / "probe", 10) if how == "timeout" else 0
     started = time.monotonic()
-    proc = _start(scen, out, *(["--timeout", "10"] if how == "timeout" else []))
+    proc = _start(scen, out, *(["--timeout", str(budget)] if how == "timeout" else []))
     if how == "ctrl-c":
-        _wait_for_rows(out / "py_hang.csv.partial", proc, after=0.45)
-        time.sleep(0.5)
-        proc.send_signal(signal.SIGINT)
-        time.sleep(0.5)
-        proc.send_signal(signal.SIGINT)
-        sent = time.monotonic()
-    err = _end(proc)
+        lines, reader = _stderr_lines(proc)
+        _wait_for_line(lines, proc, "do_step hangs from t = 0.5")
+        err, answered = _two_ctrl_c(proc, lines, reader)
+    else:
+        err = _end(proc)
     if how == "ctrl-c":
         assert proc.returncode == EXIT_INTERRUPTED, err
         assert "error: interrupted by the user at t = 0.5 s (p in fmi2DoStep did not return" in err, err
-        assert time.monotonic() - sent < 5.0
+        assert answered < 5.0
     else:
         assert proc.returncode == EXIT_FAIL, err
         assert "error: timed out at t = 0.5 s" in err and "p in fmi2DoStep did not return" in err, err
-        assert time.monotonic() - started < 10.0 + 1.5   # the PythonFMU's interpreter competes for the GIL
+        assert time.monotonic() - started < budget + 1.5   # the PythonFMU's interpreter competes for the GIL
     assert _last_row(out / "py_hang.csv.partial") == 0.5
 
 

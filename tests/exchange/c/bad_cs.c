@@ -55,6 +55,8 @@ static void model_step(Model *m, double h) {
         exit(0);
 #endif
 #ifdef BAD_HANG_STEP
+        fprintf(stderr, "bad_cs: fmi2DoStep hangs from t = %g\n", m->time);   /* what a test waits for */
+        fflush(stderr);
         for (;;)
             nap(50000000);
 #endif
