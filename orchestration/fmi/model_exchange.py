@@ -48,6 +48,7 @@ from typing import Any, Callable, Iterator, Sequence
 import numpy as np
 
 from orchestration.errors import ModelTerminated, SimulationError
+from orchestration.fmi.me_finite import NonFinite, _Finite
 from orchestration.fmi.loader import load_library
 
 #: Solver names a scenario may give (``solver = ...`` of a component).
@@ -120,55 +121,6 @@ class _HeldInputs:
 
     def apply(self, time: float, continuous: bool = True, discrete: bool = True, after_event: bool = False) -> None:
         return None
-
-
-class NonFinite(SimulationError):
-    """A derivative or event indicator is NaN or Inf (``time``: where the solver evaluated it)."""
-
-
-class _Finite:
-    """The NaN/Inf check of a model's derivatives and event indicators, naming the variable: the
-    derivative and its state from the model description's ``<Derivatives>``; an event indicator by
-    its variable (FMI 3) or its number (FMI 2 gives them no names). Without it CVode reports a NaN
-    derivative as "mxstep steps taken" or an error-test failure, naming nothing."""
-
-    def __init__(self, md, name: str) -> None:
-        self.name = name
-        self.ders = []
-        for d in getattr(md, "derivatives", None) or []:
-            var = getattr(d, "variable", d)
-            state = getattr(var, "derivative", None)
-            self.ders.append((var.name, getattr(state, "name", None)))
-        self.zs = [getattr(getattr(z, "variable", z), "name", None)
-                   for z in (getattr(md, "eventIndicators", None) or [])]
-        self.nx, self.nz = int(md.numberOfContinuousStates), int(md.numberOfEventIndicators)
-
-    def resize(self, nx: int, nz: int) -> None:
-        """Check ``nx`` derivatives and ``nz`` indicators: the counts the FMU gives once its
-        structural parameters are set, where the model description's are for their start values
-        (checking more read past the solver's buffer, and found NaN there now and then)."""
-        self.nx, self.nz = int(nx), int(nz)
-
-    def derivatives(self, t: float, values) -> None:
-        for i in range(self.nx):
-            v = values[i]
-            if not math.isfinite(v):
-                dname, state = self.ders[i] if i < len(self.ders) else (None, None)
-                what = f"the derivative {dname}" + (f" (of the state {state})" if state else "") if dname \
-                    else f"the derivative of continuous state {i + 1} of {self.nx}"
-                raise NonFinite(self.name, float(t), f"{what} is {v} (NaN/Inf)", dname)
-
-    def indicators(self, t: float, values) -> None:
-        for i in range(self.nz):
-            v = values[i]
-            if not math.isfinite(v):
-                zname = self.zs[i] if i < len(self.zs) else None
-                what = f"the event indicator {zname}" if zname else f"event indicator {i + 1} of {self.nz}"
-                raise NonFinite(self.name, float(t), f"{what} is {v} (NaN/Inf)", zname)
-
-    def indicator_name(self, i: int) -> str:
-        z = self.zs[i] if i < len(self.zs) else None
-        return f"the event indicator {z}" if z else f"event indicator {i + 1} of {self.nz}"
 
 
 def _cvode_class():
@@ -419,7 +371,8 @@ class ModelExchangeFmu:
                 # The model description counts states and indicators at the structural
                 # parameters' start values; the FMU knows them for the values just set.
                 self.nx, self.nz = fmu.getNumberOfContinuousStates(), fmu.getNumberOfEventIndicators()
-                self._finite.resize(self.nx, self.nz)
+                self._finite.resize(self.nx, self.nz, {self.variables[k].valueReference: v for k, v in structural.items()
+                                                       if k in self.variables})
         if start_values:
             self.set_values(start_values, start)
         with self._calls("initialisation", start):

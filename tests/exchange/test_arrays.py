@@ -323,6 +323,45 @@ def test_the_nan_check_of_a_resized_model_checks_the_states_it_has(tmp_path, fix
         m.close()
 
 
+def test_a_nan_derivative_of_an_array_state_names_its_element_at_the_size_set(tmp_path, fixed_state_space):
+    """der(x) is one variable for every element of x: the second state is der(x)[2] (of x[2]) at
+    the size n = 2 set in configuration mode, not the second derivative variable of the model
+    description, and never a neighbour's name where the elements do not add up."""
+    from types import SimpleNamespace
+
+    import fmpy
+
+    from orchestration.fmi.archive import safe_extract
+    from orchestration.fmi.model_exchange import ModelExchangeFmu, NonFinite, _Finite
+
+    md = fmpy.read_model_description(str(fixed_state_space))
+    m = ModelExchangeFmu(md, str(safe_extract(fixed_state_space, tmp_path / "ss")), "ss")
+    try:
+        m.enter_initialization(0.0, STOP, structural=SIZES)
+        with pytest.raises(NonFinite, match=r": the derivative der\(x\)\[2\] \(of the state x\[2\]\) is nan"):
+            m._finite.derivatives(0.0, [0.0, float("nan")])
+    finally:
+        m.close()
+    # an array derivative der(x) of size n (start 3, then 2), then a scalar der(z)
+    dims = [SimpleNamespace(start=None, valueReference=7)]
+    fake = SimpleNamespace(
+        derivatives=[SimpleNamespace(variable=SimpleNamespace(name="der(x)", derivative=SimpleNamespace(name="x"),
+                                                              dimensions=dims)),
+                     SimpleNamespace(variable=SimpleNamespace(name="der(z)", derivative=SimpleNamespace(name="z"),
+                                                              dimensions=[]))],
+        eventIndicators=[], modelVariables=[SimpleNamespace(valueReference=7, start="3")],
+        numberOfContinuousStates=4, numberOfEventIndicators=0)
+    guard = _Finite(fake, "f")
+    with pytest.raises(NonFinite, match=r": the derivative der\(x\)\[2\] \(of the state x\[2\]\)"):
+        guard.derivatives(0.0, [0.0, float("nan"), 0.0, 0.0])     # before: "the derivative der(z) (of the state z)"
+    guard.resize(3, 0, {7: 2})
+    with pytest.raises(NonFinite, match=r": the derivative der\(z\) \(of the state z\)"):
+        guard.derivatives(0.0, [0.0, 0.0, float("inf")])
+    guard.resize(5, 0, {7: 2})              # counts that do not add up: named by number only
+    with pytest.raises(NonFinite, match=r": the derivative of continuous state 2 of 5 is nan"):
+        guard.derivatives(0.0, [0.0, float("nan"), 0.0, 0.0, 0.0])
+
+
 @pytest.mark.parametrize("interface", ["co-simulation", "model-exchange"])
 def test_structural_parameters_set_in_configuration_mode_size_the_arrays(tmp_path, fixed_state_space, interface):
     shutil.copy(fixed_state_space, tmp_path / "ss.fmu")
