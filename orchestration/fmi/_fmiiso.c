@@ -360,10 +360,17 @@ int iso_get(void *c, const unsigned int *vrs, size_t n, double *values)
             st->et = t;
             st->edt = dt;
             m->split = st->item;
+            Chan *ch = m->ch;
+            /* the helper writes part_seq only when it answers a split command: the word holds the
+             * number of the last such one (0 before any), not the previous command's. Set to the
+             * previous command's number now (nothing is posted and unanswered: the step posted
+             * before was settled above), the wait below waits for this command's answer, instead
+             * of returning at once after a command without a split (the first run-ahead tick
+             * after initialisation, which read its get's values before the helper wrote them) */
+            STORE(ch->part_seq, LOAD(ch->cmd_seq));
             int r = post(m, CMD_TICK);
             if (r)
                 return r;
-            Chan *ch = m->ch;
             uint32_t seq = ch->cmd_seq;
             r = wait_change(&ch->part_seq, seq - 1, &ch->master_sleeps, m->spin, 0.01, master_check, m);
             if (r) {

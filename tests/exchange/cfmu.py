@@ -213,6 +213,20 @@ def build_pctrl(out_dir: str | Path, model_identifier: str = "pctrl_c") -> Path:
     return build_c_fmu("pctrl", out_dir, model_identifier, pctrl_xml(model_identifier))
 
 
+def build_init_mark(out_dir: str | Path, model_identifier: str = "init_mark_c") -> Path:
+    """The C feedthrough ``init_mark.c`` as ``out_dir/<model_identifier>.fmu``: parameter mark;
+    input u; output y = u after initialisation mode, u + mark in it (1000 unless set)."""
+    return build_c_fmu("init_mark", out_dir, model_identifier, _md(
+        model_identifier, "y = u, u + mark in initialisation mode (native C stand-in)", "",
+        """
+    <ScalarVariable name="mark" valueReference="0" description="offset of y in initialisation mode" causality="parameter" variability="fixed"><Real start="1000"/></ScalarVariable>
+    <ScalarVariable name="u" valueReference="1" description="input signal" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="y" valueReference="2" description="u (+ mark in initialisation mode)" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>""",
+        """
+    <Outputs><Unknown index="3" dependencies="2"/></Outputs>
+    <InitialUnknowns><Unknown index="3"/></InitialUnknowns>""").replace("<UnitDefinitions></UnitDefinitions>\n  ", ""))
+
+
 #: The ``<LogCategories>`` of a chatty lag: the FMI standard's names, one a tool of its own adds
 #: (described as one for errors) and ``logAll``, which must never be enabled to narrow the logging.
 CHATTY_CATEGORIES = """

@@ -28,8 +28,8 @@ from orchestration.errors import ScenarioError, StuckCall
 from orchestration.fmi.channel import unavailable
 from orchestration.master.execution import Execution, horizon
 
-from tests.core.helpers import scenario, write
-from tests.exchange.cfmu import _md, build_c_fmu, build_lag, build_pctrl, build_saturation_1
+from tests.core.helpers import api_budget_to_reach, scenario, write
+from tests.exchange.cfmu import _md, build_c_fmu, build_init_mark, build_lag, build_pctrl, build_saturation_1
 
 pytestmark = [pytest.mark.fmu, pytest.mark.skipif(unavailable() is not None, reason=str(unavailable()))]
 PROJECT = Path(__file__).resolve().parents[2]
@@ -97,6 +97,22 @@ def test_the_native_loop_isolated_is_bit_identical_with_one_round_trip_per_tick_
     # one per tick, plus the get of initialisation mode and: the plant's of tick 0 (nothing stepped
     # before it), ctrl's and sat's of the last tick (nothing steps after it)
     assert trips == {"plant": n + 2, "ctrl": n + 2, "sat": n + 2}, trips
+
+
+@pytest.mark.parametrize("loop", ["c", "python"])
+def test_the_first_get_run_ahead_reads_the_helpers_values_of_tick_0(fmus_built, tmp_path, monkeypatch, loop):
+    """A feedthrough component's step runs in its get's exchange: the master waits for the
+    helper's answer to the get (part_seq), which the helper gives to such commands only. The
+    first one after initialisation (whose last command had no split) did not wait, and tick 0
+    kept the value got in initialisation mode: here u + 1000 instead of u."""
+    monkeypatch.setenv("MARINE_FMU_LOOP", loop)
+    build_init_mark(tmp_path)
+    path = write(tmp_path, scenario({"src": {"fmu": "step", "parameters": {"t_step": 0.25, "y0": 2.0, "y1": 3.0}},
+                                     "m": "init_mark_c.fmu"}, [("src.y", "m.u")], stop=0.5, step=0.125))
+    a = run_scenario(path)
+    b = run_scenario(path, isolate="each")
+    np.testing.assert_array_equal(a.signal("m.y"), [2.0, 2.0, 3.0, 3.0, 3.0])   # independent: y = u
+    assert_identical(a, b)
 
 
 def test_auv_case1_feedthrough_components_make_one_round_trip_per_tick(fmus_built):
@@ -191,15 +207,17 @@ def test_a_request_to_end_the_run_from_a_step_run_ahead_ends_it_as_in_process(tm
 
 
 def test_a_hang_in_the_helper_ends_at_the_timeout_naming_the_call(tmp_path, crash_fmu):
+    path = _crash_loop(tmp_path, crash_fmu, 5)
+    budget = api_budget_to_reach(path, 0.9, 3)     # room to reach the hang at t = 1 s on a loaded machine
     t0 = time.perf_counter()
-    res = run_scenario(_crash_loop(tmp_path, crash_fmu, 5), timeout=3.0)
+    res = run_scenario(path, timeout=budget)
     wall = time.perf_counter() - t0
     assert isinstance(res.error, StuckCall)
     with pytest.raises(StuckCall, match=r"^bad failed at t = 1 s: fmi2DoStep had not returned when the wall-clock "
-                                        r"budget of 3 s ran out \(--timeout\); its helper process was killed$"):
+                                        rf"budget of {budget} s ran out \(--timeout\); its helper process was killed$"):
         raise res.error
     assert res.time[-1] == res.error.time == 1.0
-    assert wall < 3.0 + 1.0 + res.setup_time, wall
+    assert wall < budget + 1.0 + res.setup_time, wall
 
 
 # ---- check and the command line ------------------------------------------------------------------
