@@ -24,7 +24,7 @@ from __future__ import annotations
 import ctypes
 import math
 import os
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
@@ -289,7 +289,7 @@ def _sizes(pc: PlanCall, pc0: PlanCall) -> None:
     takes addresses only, and would read or write past a shorter one where the Python closure
     fails (numpy's take into a buffer of another size raises)."""
     n = pc.n
-    need: list[tuple[str, object, int]] = []
+    need: list[tuple[str, Any, int]] = []
     if pc.kind == SET:
         need = [("positions", pc.src, n), ("tick-0 positions", pc0.src, n), ("buffer", pc.buf, n)]
     elif pc.kind == GET:
