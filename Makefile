@@ -45,7 +45,7 @@ $(STAMP): pyproject.toml setup.py orchestration/fmi/_fmicall.c orchestration/fmi
 
 venv: $(STAMP)
 
-fmus/.built: $(STAMP) $(COMPONENT_SOURCES) orchestration/build.py
+fmus/.built: $(STAMP) $(COMPONENT_SOURCES) orchestration/build.py orchestration/faces.py
 	$(VPY) -m orchestration.build
 	@touch fmus/.built
 

@@ -21,6 +21,31 @@ except metadata.PackageNotFoundError:   # not installed: an FMU's copy of this p
 
 _ROOT = Path(__file__).resolve().parent
 _HASHES: dict[Path, str] = {}
+#: Further ``components`` folders a data file may be found in: those of the FMUs of this package's
+#: own bundle that instantiated in this process (components.fmu.core registers them).
+_DATA_ROOTS: list[Path] = []
+
+
+def data_path(relative: str) -> Path:
+    """The data file ``relative`` (a path under ``components/``, e.g. ``"helideck/data/supply.mat"``).
+
+    In a checkout every data file is here. An FMU carries only the data files of its block
+    (``Block.DATA_FILES``), and a host runs one copy of this package for all our FMUs (the first
+    one loaded, PythonFMU defect B (docs/fmi-notes.md)): a file that copy lacks is taken from the
+    first FMU of the same build that has it. Returns the path in this package when no copy has it.
+    """
+    for root in (_ROOT, *_DATA_ROOTS):
+        path = root / relative
+        if path.exists():
+            return path
+    return _ROOT / relative
+
+
+def add_data_root(root: Path) -> None:
+    """Let :func:`data_path` look in ``root`` too (an FMU's ``resources/components`` of the same bundle)."""
+    root = Path(root).resolve()
+    if root != _ROOT and root not in _DATA_ROOTS:
+        _DATA_ROOTS.append(root)
 
 
 def source_hash(root: Path | None = None, fresh: bool = False) -> str:

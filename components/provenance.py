@@ -1,7 +1,7 @@
 """Which files of ``components/`` a block runs, and their hash (one per block, not one per package).
 
-An FMU bundles the whole package but runs only what its block's module imports, so that is what
-its build hash covers: the block's module, the FMU face module, everything either imports from
+An FMU bundles the whole package's code (and the data files its block declares) but runs only what
+its block's module imports, so that is what its build hash covers: the block's module, the FMU face module, everything either imports from
 ``components`` (transitively, ``import`` and ``from`` statements anywhere in a file, relative ones
 included), every package ``__init__.py`` on the way (Python runs them on import), and the data
 files of those packages (non-Python files outside their subpackages, e.g. ``helideck/data``).
@@ -14,7 +14,8 @@ import ast
 import os
 from pathlib import Path
 
-__all__ = ["block_files", "block_source_hash", "FMI2_FACE", "FMI3_FACE", "PACKAGE_ROOT"]
+__all__ = ["block_files", "block_source_hash", "bundle_hash", "loaded_bundle", "BUNDLE_STAMP", "FMI2_FACE",
+           "FMI3_FACE", "PACKAGE_ROOT"]
 
 PACKAGE = "components"
 FMI2_FACE = "components.fmu.face"
@@ -150,3 +151,35 @@ def user_block_hash(file: Path, face: str | None = FMI2_FACE, root: Path | None 
 
     digest = hashlib.sha256(file.read_bytes()).hexdigest()
     return hashlib.sha256((digest + files_digest(sorted(files), root)).encode()).hexdigest()[:16]
+
+
+#: The file in an FMU's ``resources/components`` that says which build its bundle comes from:
+#: ``{"bundle": bundle_hash, "fmu": block name}`` (written by orchestration.build, absent in a checkout).
+BUNDLE_STAMP = "_bundle.json"
+_LOADED: list[dict | None] = []
+
+
+def bundle_hash(root: Path) -> str:
+    """The version of a whole ``components`` tree (every file, code and data, caches and the stamp
+    excluded): FMUs with the same bundle hash were built from the same sources, so any one's copy of
+    the package runs every block of the others as it was built (PythonFMU defect B)."""
+    from components import files_digest
+
+    root = Path(root).resolve()
+    files = sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts
+                   and not p.name.endswith((".pyc", ".pyo")) and p != root / BUNDLE_STAMP)
+    return files_digest(files, root)
+
+
+def loaded_bundle() -> dict | None:
+    """The stamp of the ``components`` package this process runs (an FMU's copy, the first one a
+    host loaded), read once; None for a checkout or an installed package (no stamp)."""
+    if not _LOADED:
+        import json
+
+        try:
+            stamp = json.loads((_ROOT / BUNDLE_STAMP).read_text(encoding="utf-8"))
+            _LOADED.append(stamp if isinstance(stamp, dict) and isinstance(stamp.get("bundle"), str) else None)
+        except (OSError, ValueError):
+            _LOADED.append(None)
+    return _LOADED[0]

@@ -1,11 +1,15 @@
 """Build every registered block as an FMI 2.0 co-simulation FMU with PythonFMU (``make fmus``).
 
 For each block in :mod:`components.registry` this writes a three-line face module
-``mfmu_<name>.py`` (unique module name, PythonFMU defect B (docs/fmi-notes.md)) and packs it with a clean copy of the
-``components`` package into ``fmus/<name>.fmu``. The face carries the block's source hash (the
-files its module and the face import from ``components``, :mod:`components.provenance`); an FMU
-whose face already matches (same block, same hash) is not rebuilt, so after an edit to one
-block's code ``make fmus`` rebuilds the FMUs that run that code, and after no change nothing.
+``mfmu_<name>.py`` (unique module name, PythonFMU defect B (docs/fmi-notes.md)) and packs it with the
+code of the ``components`` package, the data files its block declares (``Block.DATA_FILES``) and the
+bundle stamp (``components/_bundle.json``) into ``fmus/<name>.fmu``. The face carries the block's
+source hash (the files its module and the face import from ``components``,
+:mod:`components.provenance`) and the bundle hash (the whole tree). An FMU whose face already
+matches is left alone; one whose block's code changed is rebuilt; one that runs the same block code
+but carries another build's copy is rebundled (its resources rewritten, model description and
+binaries kept). So after an edit every FMU carries the same bundle (a host loads the package once for
+all of them), and after no change nothing is written.
 Beside every FMU goes its ``<name>_OspModelDescription.xml`` (the Open Simulation Platform's
 typed variable groups of its vector ports: a wrench is a Force and a Torque).
 
@@ -25,7 +29,7 @@ from pathlib import Path
 from components.registry import UserBlockError
 from orchestration import fmubinary
 from orchestration.errors import EXIT_OK, EXIT_USAGE, UsageError, closest
-from orchestration.faces import FACE3_TEMPLATE, face_source, read_face
+from orchestration.faces import FACE3_TEMPLATE, face_bundle, face_source, read_face, write_bundle
 from orchestration.files import replacing
 from orchestration.paths import FMU_DIR, PROJECT
 
@@ -35,13 +39,14 @@ def _ignore(_dir, names):
     return [n for n in names if n == "__pycache__" or n.endswith((".pyc", ".pyo"))]
 
 
-def stage_components(build_dir: Path) -> Path:
-    """A clean copy of the components package (no caches) under ``build_dir/stage``."""
+def stage_components(build_dir: Path, source: Path | None = None) -> Path:
+    """A clean copy of the components package ``source`` (default: the checkout's; no caches) under
+    ``build_dir/stage``."""
     stage = build_dir / "stage"
     if stage.exists():
         shutil.rmtree(stage)
     stage.mkdir(parents=True)
-    shutil.copytree(PROJECT / "components", stage / "components", ignore=_ignore)
+    shutil.copytree(Path(source) if source else PROJECT / "components", stage / "components", ignore=_ignore)
     return stage
 
 
@@ -71,12 +76,42 @@ def _known(names: list[str], paths: dict[str, str]) -> None:
         raise UsageError(f"unknown block(s) {', '.join(unknown)}{hint}; available: {', '.join(sorted(paths))}")
 
 
+def data_files(path: str) -> tuple[str, ...]:
+    """The data files (Block.DATA_FILES) of the block ``"module:Class"``, which its FMU bundles."""
+    import importlib
+
+    module, cls = path.split(":")
+    return tuple(getattr(importlib.import_module(module), cls).DATA_FILES)
+
+
+def _plan(out_dir: Path, paths: dict[str, str], faces: dict[str, str], hashes: dict[str, str],
+          force: bool, lib) -> tuple[list[str], list[str]]:
+    """(to build, to rebundle): an FMU is rebuilt when its block's code changed (or its binary is not
+    ``lib``), and only rebundled (its resources rewritten) when it runs the same block code as now
+    but carries another build's copy of components: every FMU then carries the same bundle."""
+    full, rebundle = [], []
+    for name in sorted(paths):
+        fmu = out_dir / f"{name}.fmu"
+        built = None if force or not fmubinary.installed(fmu, lib) else _built_face(fmu, name)
+        if built == faces[name]:
+            continue
+        old = face_bundle(built) if built is not None else None
+        if old is not None and built == face_source(name, paths[name], hashes[name], old):
+            rebundle.append(name)
+        else:
+            full.append(name)
+    return full, rebundle
+
+
 def build(out_dir: Path | None = None, only: list[str] | None = None, force: bool = False,
-          quiet: bool = False) -> list[Path]:
-    """Build (or skip when up to date) the FMUs; returns the paths of the FMUs that were written."""
+          quiet: bool = False, source: Path | None = None) -> list[Path]:
+    """Build, rebundle or skip (when up to date) the FMUs; returns the paths of the FMUs written.
+
+    ``source`` is the components folder to bundle (default: the checkout's; the block classes, their
+    ports and data files, are always this process's)."""
     from pythonfmu.builder import FmuBuilder
 
-    from components.provenance import FMI2_FACE, block_source_hash
+    from components.provenance import FMI2_FACE, block_source_hash, bundle_hash
     from components.registry import shipped_paths
 
     out_dir = _out_folder(out_dir)
@@ -85,47 +120,61 @@ def build(out_dir: Path | None = None, only: list[str] | None = None, force: boo
     if only:
         _known(only, paths)
         paths = {n: paths[n] for n in only}
-    hashes = {n: block_source_hash(p.split(":")[0], FMI2_FACE, fresh=True) for n, p in paths.items()}
     # our export library in place of PythonFMU's binary (None: no compiler, PythonFMU's stays)
     lib = fmubinary.library_for_build(build_dir, quiet)
-    todo = {n: p for n, p in paths.items()
-            if force or _built_face(out_dir / f"{n}.fmu", n) != face_source(n, p, hashes[n])
-            or not fmubinary.installed(out_dir / f"{n}.fmu", lib)}
-    if not todo:
-        write_osp_model_descriptions(out_dir, paths)
-        if not quiet:
-            print(f"fmus: {len(paths)} FMUs up to date in {out_dir}")
-        return []
-    stage = stage_components(build_dir)
-    # The hashes of exactly what is bundled: a block whose code changed since the check above is
-    # rebuilt too, so that no FMU carries a hash of code it does not contain.
-    for n, p in paths.items():
-        staged = block_source_hash(p.split(":")[0], FMI2_FACE, stage / "components", fresh=True)
-        if staged != hashes[n]:
-            hashes[n], todo[n] = staged, p
-    faces = build_dir / "faces"
-    faces.mkdir(parents=True, exist_ok=True)
-    sys.path.insert(0, str(stage))
-    written = []
+    # The hashes of exactly what is bundled, read from the staged copy.
+    stage = stage_components(build_dir, source)
+    bundle = bundle_hash(stage / "components")
+    hashes = {n: block_source_hash(p.split(":")[0], FMI2_FACE, stage / "components", fresh=True)
+              for n, p in paths.items()}
+    faces = {n: face_source(n, p, hashes[n], bundle) for n, p in paths.items()}
+    full, rebundle = _plan(out_dir, paths, faces, hashes, force, lib)
+    written: list[Path] = []
     t0 = time.perf_counter()
+    if full:
+        written += _build_fmus(FmuBuilder, full, paths, faces, stage, out_dir, lib, bundle, quiet)
+    for name in rebundle:
+        fmu = out_dir / f"{name}.fmu"
+        with replacing(fmu) as tmp:
+            write_bundle(fmu, tmp, f"mfmu_{name}.py", faces[name], stage / "components", data_files(paths[name]),
+                         {"bundle": bundle, "fmu": name})
+        written.append(fmu)
+    write_osp_model_descriptions(out_dir, paths)
+    if not quiet:
+        if written:
+            print(f"fmus: built {len(full)} and rebundled {len(rebundle)} of {len(paths)} FMUs "
+                  f"(bundle {bundle}) in {time.perf_counter() - t0:.1f} s")
+        else:
+            print(f"fmus: {len(paths)} FMUs up to date in {out_dir} (bundle {bundle})")
+    return written
+
+
+def _build_fmus(builder, names: list[str], paths: dict[str, str], faces: dict[str, str], stage: Path,
+                out_dir: Path, lib, bundle: str, quiet: bool) -> list[Path]:
+    """Build the FMUs of ``names`` with PythonFMU, then give each its bundle (code, its data, the stamp)."""
+    face_dir = PROJECT / "build" / "faces"
+    face_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    sys.path.insert(0, str(stage))
     try:
-        for name, path in sorted(todo.items()):
-            face = faces / f"mfmu_{name}.py"
-            face.write_text(face_source(name, path, hashes[name]))
+        for name in names:
+            face = face_dir / f"mfmu_{name}.py"
+            face.write_text(faces[name])
             fmu = out_dir / f"{name}.fmu"
             with replacing(fmu) as tmp:   # a build stopped half-way (a full disk) leaves the old FMU or none
-                built = FmuBuilder.build_FMU(face, dest=tmp, project_files=[stage / "components"],
-                                             canGetAndSetFMUstate=True, needsExecutionTool=True)
+                built = Path(builder.build_FMU(face, dest=tmp, project_files=[stage / "components"],
+                                               canGetAndSetFMUstate=True, needsExecutionTool=True))
                 if lib is not None:
-                    fmubinary.install(Path(built), lib)
+                    fmubinary.install(built, lib)
+                packed = built.with_name(built.name + ".bundle")
+                write_bundle(built, packed, face.name, faces[name], stage / "components", data_files(paths[name]),
+                             {"bundle": bundle, "fmu": name})
+                os.replace(packed, built)
             written.append(fmu)
             if not quiet:
                 print(f"  built {Path(fmu).relative_to(PROJECT) if Path(fmu).is_relative_to(PROJECT) else fmu}")
     finally:
         sys.path.remove(str(stage))
-    write_osp_model_descriptions(out_dir, paths)
-    if not quiet:
-        print(f"fmus: built {len(written)} of {len(paths)} FMUs in {time.perf_counter() - t0:.1f} s")
     return written
 
 
@@ -157,19 +206,22 @@ def build_fmi3(names: list[str], out_dir: Path | None = None, quiet: bool = Fals
         from pythonfmu3.builder import FmuBuilder
     except ImportError:
         raise UsageError("--fmi3 needs pythonfmu3: pip install .[exchange]") from None
-    from components.provenance import FMI3_FACE, block_source_hash
+    import json
+    import tempfile
+
+    from components.provenance import BUNDLE_STAMP, FMI3_FACE, block_source_hash, bundle_hash
     from components.registry import shipped_paths
 
     out_dir = _out_folder(out_dir)
     paths = shipped_paths()
     _known(names, paths)
-    import tempfile
 
     lib = fmubinary.library_for_build(PROJECT / "build", quiet, version=3)
 
     # A private staging folder: several processes (pytest-xdist workers) may build at once.
     build_dir = Path(tempfile.mkdtemp(prefix="fmi3-", dir=PROJECT / "build" if (PROJECT / "build").is_dir() else None))
     stage = stage_components(build_dir)
+    bundle = bundle_hash(stage / "components")   # the whole package and its data, as make fmus's FMUs' stamp
     faces = build_dir / "faces"
     faces.mkdir(parents=True, exist_ok=True)
     written = []
@@ -179,7 +231,8 @@ def build_fmi3(names: list[str], out_dir: Path | None = None, quiet: bool = Fals
             module, cls = paths[name].split(":")
             face = faces / f"mfmu3_{name}.py"     # unique module name (PythonFMU defect B)
             src_hash = block_source_hash(module, FMI3_FACE, stage / "components", fresh=True)
-            face.write_text(FACE3_TEMPLATE.format(name=name, module=module, cls=cls, hash=src_hash))
+            face.write_text(FACE3_TEMPLATE.format(name=name, module=module, cls=cls, hash=src_hash, bundle=bundle))
+            (stage / "components" / BUNDLE_STAMP).write_text(json.dumps({"bundle": bundle, "fmu": f"{name}_fmi3"}))
             # pythonfmu3 names the file itself: built in a private folder beside, then renamed into place
             inner = Path(tempfile.mkdtemp(prefix=".fmi3-", dir=out_dir))
             try:

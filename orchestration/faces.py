@@ -18,6 +18,7 @@ import {module} as _maths
 class {name}(_face.BlockSlave):
     BLOCK = _maths.{cls}
     BUILD_HASH = "{hash}"
+    BUNDLE_HASH = "{bundle}"
 
 
 def _holds_module_globals():
@@ -34,12 +35,13 @@ import {module} as _maths
 class {name}_fmi3(_face3.BlockSlave3, Fmi3Slave):
     BLOCK = _maths.{cls}
     BUILD_HASH = "{hash}"
+    BUNDLE_HASH = "{bundle}"
 '''
 
 
-def face_source(name: str, path: str, source_hash: str) -> str:
+def face_source(name: str, path: str, source_hash: str, bundle: str = "") -> str:
     module, cls = path.split(":")
-    return FACE_TEMPLATE.format(name=name, module=module, cls=cls, hash=source_hash)
+    return FACE_TEMPLATE.format(name=name, module=module, cls=cls, hash=source_hash, bundle=bundle)
 
 
 # Reading a face module back from an archive: its file, and what its lines say
@@ -47,6 +49,7 @@ _FACE_FILE = re.compile(r"^resources/(mfmu3?)_([A-Za-z_][A-Za-z0-9_]*)\.py$")
 _FACE_LINES = {"face": re.compile(r"^import (components\.fmu\.face3?) as _face3?$", re.M),
                "block": re.compile(r"^import (components\.[\w.]+) as _maths$", re.M),
                "hash": re.compile(r'^    BUILD_HASH = "([0-9a-f]+)"$', re.M)}
+_BUNDLE_LINE = re.compile(r'^    BUNDLE_HASH = "([0-9a-f]*)"$', re.M)
 
 
 def read_face(fmu: Path) -> tuple[str, str, str] | None:
@@ -74,3 +77,43 @@ def built_face(fmu: Path) -> tuple[str, str, str] | None:
         return None
     face, block, build_hash = (m.group(1) for m in lines)
     return face, block, build_hash
+
+
+def face_bundle(text: str) -> str | None:
+    """The ``BUNDLE_HASH`` a face module's text records (None: a face written before bundles were stamped)."""
+    m = _BUNDLE_LINE.search(text)
+    return m.group(1) if m else None
+
+
+def _bundled(rel: str, data: tuple[str, ...]) -> bool:
+    """Is ``rel`` (a path under components/) part of an FMU whose block reads the data ``data``?
+    Code always is (every FMU carries the whole package's code: a host runs one copy for all)."""
+    if rel.endswith(".py") or rel == "py.typed":
+        return True
+    return any(rel == d or rel.startswith(d.rstrip("/") + "/") for d in data)
+
+
+def write_bundle(fmu: Path, dest: Path, face_file: str, face_text: str, stage: Path, data: tuple[str, ...],
+                 stamp: dict) -> None:
+    """Write ``dest``: the archive ``fmu`` with its face module (``resources/<face_file>``) and its
+    ``resources/components`` replaced by ``face_text`` and the package ``stage`` (a components
+    folder): its code, only the data files ``data`` names (Block.DATA_FILES) and the bundle stamp
+    ``stamp`` (components.provenance.BUNDLE_STAMP). Everything else (model description, binaries)
+    is kept; every member is compressed."""
+    import json
+
+    from components.provenance import BUNDLE_STAMP
+
+    stage = Path(stage)
+    face_member = f"resources/{face_file}"
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            if item.filename == face_member or item.filename.startswith("resources/components/"):
+                continue
+            zout.writestr(item, zin.read(item), compress_type=zipfile.ZIP_DEFLATED)   # its attributes kept
+        zout.writestr(face_member, face_text)
+        for path in sorted(p for p in stage.rglob("*") if p.is_file()):
+            rel = path.relative_to(stage).as_posix()
+            if "__pycache__" not in path.parts and rel != BUNDLE_STAMP and _bundled(rel, data):
+                zout.write(path, f"resources/components/{rel}")
+        zout.writestr(f"resources/components/{BUNDLE_STAMP}", json.dumps(stamp, sort_keys=True))

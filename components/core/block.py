@@ -234,6 +234,11 @@ class Block:
     #: Inputs a scenario may leave unconnected (held at their start value: a reset, a
     #: feed-forward); every other input of a block must be connected or set.
     OPTIONAL_INPUTS: ClassVar[tuple[str, ...]] = ()
+    #: The data files the block reads, as paths relative to ``components/`` (a folder stands for
+    #: every file in it, e.g. ``"helideck/data"`` with its licence), found at run time through
+    #: :func:`components.data_path`. ``make fmus`` bundles these and no other data files into the
+    #: block's FMU (tests/core/test_bundle.py checks that each block opens only the files it names).
+    DATA_FILES: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, params: Any = None, **overrides: Any) -> None:
         if params is None:

@@ -120,6 +120,7 @@ class Waves(Block):
     DESCRIPTION = ("Irregular waves (JONSWAP/PM, seeded): elevation, first-order motion through the MSS "
                    "supply-vessel RAOs, second-order mean drift [X, Y, N]")
     Params = WavesParams
+    DATA_FILES = ("helideck/data",)   # the MSS supply vessel's RAOs and drift (supply.mat), its licence
     INPUTS = (Port("psi", "input", "rad", "vessel heading (NED)", 0.0),)
     OUTPUTS = (
         Port("zeta", "output", "m", "wave elevation at the origin (+up)", 0.0, 1, ()),

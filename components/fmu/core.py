@@ -19,7 +19,8 @@ from typing import Any, Callable, ClassVar
 import numpy as np
 
 from components.core.block import Block, ParamValues
-from components.provenance import PACKAGE_ROOT, block_source_hash, user_block_hash
+import components
+from components.provenance import PACKAGE_ROOT, block_source_hash, loaded_bundle, user_block_hash
 
 
 _F64 = np.dtype(float)
@@ -43,6 +44,8 @@ class FaceCore:
 
     BLOCK: ClassVar[type[Block]]
     BUILD_HASH: ClassVar[str] = ""
+    #: The bundle hash of the whole ``components`` tree the FMU was built from (provenance.bundle_hash).
+    BUNDLE_HASH: ClassVar[str] = ""
     #: The face module whose files the build hash covers beside the block's (set by each face).
     FACE_MODULE: ClassVar[str] = ""
     _STATUS_ERROR: ClassVar[Any] = None
@@ -96,10 +99,16 @@ class FaceCore:
     def _check_build_hash(self) -> None:
         """PythonFMU defect B (docs/fmi-notes.md): refuse to run next to a different version of this block's code.
 
-        ``BUILD_HASH`` covers the files the block's module and the face import from ``components``
-        (:mod:`components.provenance`), so FMUs built at different times share a process as long
-        as the code each of them runs is the same.
+        In a host that runs an FMU's copy of ``components`` (the first of ours it loaded, which
+        carries a bundle stamp), the copy must come from the same build as this FMU (same
+        ``BUNDLE_HASH``); this FMU's own data files then serve every block (components.data_path).
+        In a process that runs a checkout, ``BUILD_HASH`` is compared instead: it covers the files
+        the block's module and the face import from ``components`` (:mod:`components.provenance`).
         """
+        stamp = loaded_bundle()
+        if stamp is not None and self.BUNDLE_HASH:
+            self._check_bundle(stamp)
+            return
         if not self.BUILD_HASH:
             return
         # the package this module was loaded from is the one the process runs (resolved once)
@@ -116,6 +125,20 @@ class FaceCore:
                 f"this process ({root}) has version {loaded} of them. FMUs built from different versions of "
                 f"a block's code cannot share one process (the bundled package is loaded once by name): "
                 f"rebuild them (make fmus) or run them in separate processes.")
+
+    def _check_bundle(self, stamp: dict) -> None:
+        """The loaded ``components`` copy (whose stamp is ``stamp``) is this FMU's build, or a failure naming both."""
+        if stamp["bundle"] == self.BUNDLE_HASH:
+            resources = getattr(self, "resources", None)
+            if resources:
+                components.add_data_root(Path(resources) / "components")
+            return
+        self._fail(
+            f"{type(self).__name__}: this FMU's copy of the components package is from build {self.BUNDLE_HASH}, "
+            f"but this process already runs the copy of FMU {stamp.get('fmu', '?')!r} (build {stamp['bundle']}, "
+            f"{PACKAGE_ROOT}). A host runs one copy of components for all our FMUs (the first one loaded), so "
+            f"FMUs from different builds cannot share a process: rebuild them all from one checkout (make fmus, "
+            f"which rebuilds every FMU whose bundle differs from the sources) or run them in separate processes.")
 
     # ---- failures (defect A): logged with status Error, never raised into the library ---------
     def _fail(self, message: str) -> None:

@@ -60,12 +60,12 @@ from pathlib import Path
 
 import numpy as np
 
+import components
 from components.core.block import Block, ParameterError, Port, check_count, param
 
 __all__ = ["ittc_spectrum", "spreading", "spreading_constant", "rao_option_b", "rao_mss", "mss_rao_path",
            "wave_components", "HelideckShipMotion", "HelideckTwoTone"]
 
-DATA = Path(__file__).resolve().parent / "data"
 MSS_FILE = "supply.mat"
 L_PP = 82.8      # m, length between perpendiculars (paper Table 2)
 BEAM = 19.2      # m, breadth (paper Table 2)
@@ -116,7 +116,8 @@ def rao_option_b(w, beta):
 
 
 def mss_rao_path() -> Path:
-    return DATA / MSS_FILE
+    """The MSS RAO file (the one of the FMU that carries it, in a host that runs several of ours)."""
+    return components.data_path(f"helideck/data/{MSS_FILE}")
 
 
 @lru_cache(maxsize=2)
@@ -227,6 +228,7 @@ class HelideckShipMotion(Block):
 
     DESCRIPTION = "MSS supply vessel heave/roll/pitch in an ITTC directional sea (RAOs) and tau_s = M_a q_s'' + D_a q_s'"
     Params = HelideckShipMotionParams
+    DATA_FILES = ("helideck/data",)   # supply.mat (rao_model 0 and 1) with its licence and source
     INPUTS = ()
     OUTPUTS = (
         Port("tau_s", "output", _FORCE, "ship-induced disturbance on the platform [heave force (N, +down), "

@@ -410,7 +410,7 @@ def _own_block(path: Path) -> tuple[str | None, str]:
     the current code; (None, why not) when it is a block's face from other code; (None, "") else."""
     from components.provenance import FMI2_FACE, block_source_hash
     from components.registry import block_paths
-    from orchestration.faces import face_source, read_face
+    from orchestration.faces import face_bundle, face_source, read_face
 
     found = read_face(path)
     if found is None or found[0] != "mfmu":
@@ -419,7 +419,8 @@ def _own_block(path: Path) -> tuple[str | None, str]:
     paths = block_paths()
     if name not in paths:
         return None, ""
-    if text != face_source(name, paths[name], block_source_hash(paths[name].split(":")[0], FMI2_FACE)):
+    code = block_source_hash(paths[name].split(":")[0], FMI2_FACE)
+    if text != face_source(name, paths[name], code, face_bundle(text) or ""):   # its block's code, any build
         return None, (f"its FMU is block {name!r} built from other code than this checkout's (another "
                       f"BUILD_HASH); export the SSP again after `make fmus`")
     return name, ""

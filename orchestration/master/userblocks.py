@@ -10,12 +10,13 @@ when it is read and, run with FMUs, builds them into the FMU folder first (:func
 """
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 from pathlib import Path
 
 from orchestration import fmubinary
-from orchestration.faces import face_source, read_face
+from orchestration.faces import face_source, read_face, write_bundle
 from orchestration.files import replacing
 from orchestration.paths import PROJECT
 
@@ -33,8 +34,8 @@ def build_user_fmu(file: str | Path, out_dir: Path, quiet: bool = True, force: b
     missing or out of date. Raises ``components.registry.UserBlockError`` for a file that is no block."""
     from pythonfmu.builder import FmuBuilder
 
-    from components.provenance import FMI2_FACE, user_block_hash
-    from components.registry import block_paths, load_user_block
+    from components.provenance import FMI2_FACE, bundle_hash, user_block_hash
+    from components.registry import block_class, block_paths, load_user_block
 
     name = load_user_block(file)
     module, _cls = block_paths()[name].split(":")
@@ -46,8 +47,9 @@ def build_user_fmu(file: str | Path, out_dir: Path, quiet: bool = True, force: b
     build_dir = Path(tempfile.mkdtemp(prefix="user-", dir=PROJECT / "build"))
     try:
         stage = _stage(build_dir, Path(file).resolve(), module)
+        bundle = bundle_hash(stage / "components")
         face_text = face_source(name, block_paths()[name], user_block_hash(stage / f"{module}.py", FMI2_FACE,
-                                                                            stage / "components"))
+                                                                            stage / "components"), bundle)
         found = read_face(fmu)
         if not force and found == ("mfmu", name, face_text) and fmubinary.installed(fmu, lib):
             return name, fmu
@@ -58,6 +60,11 @@ def build_user_fmu(file: str | Path, out_dir: Path, quiet: bool = True, force: b
                                          canGetAndSetFMUstate=True, needsExecutionTool=True)
             if lib is not None:
                 fmubinary.install(Path(built), lib)
+            # the same bundle as make fmus's FMUs of this checkout: code, the block's data, the stamp
+            packed = Path(built).with_name(Path(built).name + ".bundle")
+            write_bundle(Path(built), packed, face.name, face_text, stage / "components",
+                         tuple(getattr(block_class(name), "DATA_FILES", ())), {"bundle": bundle, "fmu": name})
+            os.replace(packed, built)
         if not quiet:
             print(f"  built {fmu} (user block {name!r} from {file})")
         return name, fmu

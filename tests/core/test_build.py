@@ -45,7 +45,7 @@ def test_a_face_module_written_from_either_template_is_read_back_by_built_face(t
 
     for member, text in (("resources/mfmu_lag.py", face_source("lag", "components.generic.linear:Lag", "0123abcd")),
                          ("resources/mfmu3_lag.py", FACE3_TEMPLATE.format(name="lag", module="components.generic.linear",
-                                                                          cls="Lag", hash="0123abcd"))):
+                                                                          cls="Lag", hash="0123abcd", bundle=""))):
         fmu = tmp_path / "x.fmu"
         with zipfile.ZipFile(fmu, "w") as z:
             z.writestr(member, text)
