@@ -175,7 +175,7 @@ class Otter(ThrusterVessel):
         k = np.where(n > 0.0, self.p.k_pos, self.p.k_neg)
         return k * n * np.abs(n)
 
-    def nu_dot(self, eta, nu, n, v_c, beta_c):
+    def nu_dot(self, eta, nu, n, v_c, beta_c, tau_ext=None):   # no external-load input (tau_ext empty)
         p, md = self.p, self.model
         u_c, v_cb = current_in_body(v_c, beta_c, eta[5])
         nu_r = nu - np.array([u_c, v_cb, 0.0, 0.0, 0.0, 0.0])

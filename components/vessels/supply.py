@@ -9,10 +9,12 @@ Low-speed (DP) model in surge, sway and yaw, nu3 = [u, v, r], with the current t
 relative velocity nu_r = nu - nu_c (the current's own acceleration is not modelled, as in the
 published model):
 
-    M nu3' + D (nu3 - nu_c3) = tau3,   M = m T^-1 M'' T^-1,   D = m sqrt(g/L) T^-1 D'' T^-1,
-    T^-1 = diag(1, 1, L),              tau3 = B (|n| n),   B = T_cfg diag(K)
+    M nu3' + D (nu3 - nu_c3) = tau3 + tau_ext,   M = m T^-1 M'' T^-1,   D = m sqrt(g/L) T^-1 D'' T^-1,
+    T^-1 = diag(1, 1, L),                        tau3 = B (|n| n),   B = T_cfg diag(K)
 
-with six fixed thrusters: two bow and two stern tunnel thrusters (sway force, yaw arms 30, 22,
+with ``tau_ext`` the environment's load (Fossen's tau = tau_thr + tau_env: wind, wave drift, any
+other external force) in body axes [X, Y, N], an input that is zero when not connected, and with
+six fixed thrusters: two bow and two stern tunnel thrusters (sway force, yaw arms 30, 22,
 -22, -30 m; K = 3.2 N/rpm^2, |n| <= 250 rpm: 200 kN each) and two main propellers (surge force,
 at y = +-8 m; K = 31.2 N/rpm^2, |n| <= 160 rpm: 799 kN each). Shaft speeds follow
 T_n n' = n_c - n (T_n = 1 s). Heave, roll and pitch stay at their initial values (0).
@@ -22,6 +24,7 @@ T_n n' = n_c - n (T_n = 1 s). Heave, roll and pitch stay at their initial values
 | n_c | in | 6 | rpm | commanded shaft speeds [bow 1, bow 2, stern 3, stern 4, main right 5, main left 6] |
 | V_c | in | 1 | m/s | current speed |
 | beta_c | in | 1 | rad | current direction (towards) |
+| tau_ext | in | 3 | N, N, N.m | external load [X, Y, N] in body axes, added to the thrust (optional, 0) |
 | eta | out | 6 | m, rad | NED pose [x, y, z, phi, theta, psi] (state only) |
 | nu | out | 6 | m/s, rad/s | body velocities [u, v, w, p, q, r] (state only) |
 | n | out | 6 | rpm | actual shaft speeds (state only) |
@@ -86,11 +89,14 @@ class SupplyVessel(ThrusterVessel):
     """Fossen, Sagatun and Sorensen (1996) supply vessel in DP, six thrusters (states ``eta``, ``nu``, ``n``)."""
 
     DESCRIPTION = ("Offshore supply vessel L = 76.2 m (Fossen, Sagatun, Sorensen 1996): 3-DOF DP model, "
-                   "2 bow + 2 stern tunnel thrusters, 2 main propellers, current")
+                   "2 bow + 2 stern tunnel thrusters, 2 main propellers, current, external load tau_ext")
     Params = SupplyVesselParams
     N_PROP = 6
     INPUTS = (Port("n_c", "input", "rpm", "commanded shaft speeds [bow tunnel 1, bow tunnel 2, stern tunnel 3, "
-                   "stern tunnel 4, right main 5, left main 6]", 0.0, 6),) + CURRENT_INPUTS
+                   "stern tunnel 4, right main 5, left main 6]", 0.0, 6),) + CURRENT_INPUTS + (
+        Port("tau_ext", "input", ("N", "N", "N.m"), "external load [X, Y, N] in body axes, added to the thrust "
+             "(wind, wave drift, a hawser; 0 when not connected)", 0.0, 3),)
+    OPTIONAL_INPUTS = ("tau_ext",)
     OUTPUTS = (
         Port("eta", "output", ETA_UNITS, ETA_DESC, 0.0, 6, ()),
         Port("nu", "output", NU_UNITS, NU_DESC, 0.0, 6, ()),
@@ -110,9 +116,11 @@ class SupplyVessel(ThrusterVessel):
         hi = np.array(self.p.n_max, dtype=float)
         return -hi, hi
 
-    def nu_dot(self, eta, nu, n, v_c, beta_c):
+    def nu_dot(self, eta, nu, n, v_c, beta_c, tau_ext=None):
         u_c, v_cb = current_in_body(v_c, beta_c, eta[5])
         nu3_r = np.array([nu[0] - u_c, nu[1] - v_cb, nu[5]])
         tau3 = self.B @ (np.abs(n) * n)
+        if tau_ext is not None and np.any(tau_ext):   # added only when there is one: zero keeps every bit
+            tau3 = tau3 + tau_ext
         a = self.M3inv @ (tau3 - self.D3 @ nu3_r)
         return np.array([a[0], a[1], 0.0, 0.0, 0.0, a[2]])

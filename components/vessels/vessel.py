@@ -74,7 +74,10 @@ class ThrusterVessel(Block):
     def limits(self) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - overridden
         raise NotImplementedError
 
-    def nu_dot(self, eta: np.ndarray, nu: np.ndarray, n: np.ndarray, v_c: float, beta_c: float) -> np.ndarray:
+    def nu_dot(self, eta: np.ndarray, nu: np.ndarray, n: np.ndarray, v_c: float, beta_c: float,
+               tau_ext: np.ndarray | None = None) -> np.ndarray:
+        """nu' for shaft speeds ``n`` (limited), the current, and ``tau_ext``: the inputs after the
+        current's, an external load for a vessel that has that input (empty otherwise)."""
         raise NotImplementedError  # pragma: no cover - overridden
 
     def outputs(self, t, u):
@@ -86,14 +89,15 @@ class ThrusterVessel(Block):
         eta, nu, n = x[0:6], x[6:12], x[12:12 + k]
         n_c, v_c, beta_c = u[0:k], u[k], u[k + 1]
         n_sat = np.clip(n, self._lo, self._hi)
-        return np.concatenate((j_eta(eta, nu), self.nu_dot(eta, nu, n_sat, v_c, beta_c), (n_c - n) / self.p.T_n))
+        return np.concatenate((j_eta(eta, nu), self.nu_dot(eta, nu, n_sat, v_c, beta_c, u[k + 2:]),
+                               (n_c - n) / self.p.T_n))
 
     def advance(self, t, dt, u):
         u = np.asarray(u, dtype=float)
         k = self.N_PROP
         if self.p.integrator == EULER:
             n_sat = np.clip(self.n, self._lo, self._hi)
-            nu = self.nu + dt * self.nu_dot(self.eta, self.nu, n_sat, u[k], u[k + 1])
+            nu = self.nu + dt * self.nu_dot(self.eta, self.nu, n_sat, u[k], u[k + 1], u[k + 2:])
             self.n = n_sat + dt * (u[0:k] - n_sat) / self.p.T_n
             self.eta = self.eta + dt * j_eta(self.eta, nu)
             self.nu = nu

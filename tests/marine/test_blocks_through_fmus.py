@@ -59,3 +59,24 @@ def test_every_new_block_runs_through_its_fmu_as_without_fmi(fmus_built, tmp_pat
     np.testing.assert_array_equal(a.table, b.table)
     assert np.any(a.signal("gnss.valid") == 0.0) and np.all(a.signal("alloc.feasible") == 1.0)
     assert a.signal("ref.eta_d[1]")[-1] > 1.0 and a.signal("wind.V_w").std() > 0.0
+
+
+def test_the_supply_vessel_takes_the_wind_load_through_tau_ext_in_its_fmu_as_without_fmi(fmus_built, tmp_path):
+    """supply_vessel's tau_ext (its external load) from wind.tau_wind; the FMU and its twin agree,
+    and the load makes the vessel drift where, without it (tau_ext unconnected), it stays put."""
+    comps = {"wind": {"fmu": "wind", "parameters": {"U10": 15.0, "beta_w": math.radians(30.0), "gust": False},
+                      "inputs": {"psi": 0.0, "nu": [0.0, 0.0, 0.0]}},
+             "ship": {"fmu": "supply_vessel", "inputs": {"n_c": [0.0] * 6, "V_c": 0.0, "beta_c": 0.0}},
+             "still": {"fmu": "supply_vessel", "inputs": {"n_c": [0.0] * 6, "V_c": 0.0, "beta_c": 0.0}}}
+    path = write(tmp_path, scenario(comps, [("wind.tau_wind", "ship.tau_ext")], stop=10.0, step=0.1,
+                                    output={"interval": 1}))
+    a = run_scenario(path, no_fmi=False, fmu_dir=fmus_built, out_dir=tmp_path / "fmu")
+    b = run_scenario(path, no_fmi=True, out_dir=tmp_path / "nofmi")
+    assert a.ok, a.error
+    assert b.ok, b.error
+    np.testing.assert_array_equal(a.table, b.table)
+    tau = a.signal("wind.tau_wind[1]")[0]
+    assert tau != 0.0
+    # from rest the wind's surge load accelerates the vessel: u grows, sign of the load
+    assert np.sign(a.signal("ship.nu[1]")[-1]) == np.sign(tau) and abs(a.signal("ship.nu[1]")[-1]) > 1e-4
+    assert np.all(a.signal("still.nu[1]") == 0.0) and np.all(a.signal("still.eta[1]") == 0.0)

@@ -197,7 +197,7 @@ def test_supply_vessel_forces_are_the_thrust_table():
 
 def test_supply_vessel_drifts_at_the_current_speed_with_the_thrusters_off():
     b = SupplyVessel(integrator="rk4")
-    y = _run(b, np.r_[np.zeros(6), 0.5, 0.35], 1.0, 3000)
+    y = _run(b, np.r_[np.zeros(6), 0.5, 0.35, 0, 0, 0], 1.0, 3000)
     # at rest relative to the water: the velocity over ground (NED) is the current's
     v_ned = rzyx(0.0, 0.0, y[5])[0:2, 0:2] @ y[6:8]
     assert np.allclose(v_ned, [0.5 * math.cos(0.35), 0.5 * math.sin(0.35)], atol=1e-6)
@@ -206,8 +206,51 @@ def test_supply_vessel_drifts_at_the_current_speed_with_the_thrusters_off():
 
 def test_supply_vessel_shaft_speeds_are_limited():
     b = SupplyVessel()
-    y = _run(b, np.r_[np.full(6, 1000.0), 0, 0], 0.1, 200)
+    y = _run(b, np.r_[np.full(6, 1000.0), 0, 0, 0, 0, 0], 0.1, 200)
     assert np.all(y[12:] <= np.array([250.0] * 4 + [160.0] * 2) + 1e-12)
+
+
+TAU_EXT = np.array([2.0e5, -1.0e5, 3.0e6])     # N, N, N.m: a steady external load (wind and drift size)
+
+
+def test_supply_vessel_external_load_gives_m_inverse_tau_in_the_first_euler_step():
+    b = SupplyVessel(integrator="euler")
+    h = 0.02
+    y = _run(b, np.r_[np.zeros(8), TAU_EXT], h, 1)
+    expected = h * np.linalg.solve(b.M3, TAU_EXT)       # at rest, thrusters off: nu' = M^-1 tau_ext
+    np.testing.assert_allclose(y[[6, 7, 11]], expected, rtol=1e-12, atol=0)
+    assert y[8] == y[9] == y[10] == 0.0 and np.all(y[12:] == 0.0)
+
+
+def test_supply_vessel_external_surge_force_gives_the_analytic_first_order_response():
+    """Surge is decoupled (M and D diagonal in u): u(t) = F/D11 (1 - exp(-D11 t / M11)) from rest."""
+    b = SupplyVessel(integrator="rk4")
+    f = 1.5e5
+    m11 = 6000.0e3 * 1.1274
+    d11 = 6000.0e3 * math.sqrt(9.81 / 76.2) * 0.0358
+    t = 60.0
+    y = _run(b, np.r_[np.zeros(8), f, 0.0, 0.0], 0.1, 600)
+    assert y[6] == pytest.approx(f / d11 * (1.0 - math.exp(-d11 * t / m11)), rel=1e-9)
+    assert y[7] == 0.0 and y[11] == 0.0
+
+
+def test_supply_vessel_under_a_steady_external_load_reaches_the_speed_where_damping_balances_it():
+    b = SupplyVessel(integrator="rk4")
+    y = _run(b, np.r_[np.zeros(8), TAU_EXT], 1.0, 3000)
+    # no Coriolis in the DP model and no current: nu3 -> D^-1 tau_ext in body axes, whatever the heading
+    np.testing.assert_allclose(y[[6, 7, 11]], np.linalg.solve(b.D3, TAU_EXT), rtol=1e-9)
+
+
+def test_supply_vessel_without_external_load_is_bit_identical_to_an_explicit_zero():
+    a, b = SupplyVessel(integrator="rk4"), SupplyVessel(integrator="rk4")
+    u = np.r_[100.0, -50.0, 30.0, 0.0, 120.0, -80.0, 0.5, 0.35]
+    for k in range(200):
+        a.advance(k * 0.1, 0.1, np.r_[u, 0.0, -0.0, 0.0])
+        b.advance(k * 0.1, 0.1, u)              # as before the input existed: no load term at all
+    assert a.outputs(20.0, u).tobytes() == b.outputs(20.0, u).tobytes()
+    assert SupplyVessel.OPTIONAL_INPUTS == ("tau_ext",)
+    port = next(p for p in SupplyVessel.INPUTS if p.name == "tau_ext")
+    assert port.size == 3 and port.units() == ("N", "N", "N.m") and port.starts() == (0.0, 0.0, 0.0)
 
 
 def test_supply_vessel_rejects_a_mass_matrix_that_is_not_positive_definite():
