@@ -153,7 +153,7 @@ def convention_problems(cls: Any) -> list[str]:
 
     import numpy as np
 
-    from components.core.block import Block, Port, param_specs
+    from components.core.block import Block, Port, name_clashes, param_specs
 
     out: list[str] = []
     for verb in ("reset", "outputs", "advance"):
@@ -175,6 +175,8 @@ def convention_problems(cls: Any) -> list[str]:
     except TypeError as exc:
         out.append(f"Params: {exc}")
         return out
+    if not out:
+        out.extend(f"{clash}: rename one of them" for clash in name_clashes(cls))
     ports = {p.name: p for p in (*cls.INPUTS, *cls.OUTPUTS)} if not out else {}
     for pname, port_names in getattr(cls, "UNIT_PARAMS", {}).items():
         if pname not in specs or specs[pname].kind != "string":

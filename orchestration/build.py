@@ -76,6 +76,22 @@ def _known(names: list[str], paths: dict[str, str]) -> None:
         raise UsageError(f"unknown block(s) {', '.join(unknown)}{hint}; available: {', '.join(sorted(paths))}")
 
 
+def _refuse_name_clashes(paths: dict[str, str]) -> None:
+    """A UsageError naming every block (of ``paths``) two of whose variables share a name, before
+    anything is built: its FMU's model description would declare that name twice."""
+    import importlib
+
+    from components.core.block import name_clashes
+
+    found = []
+    for name, path in sorted(paths.items()):
+        module, cls = path.split(":")
+        found += [f"{name} ({path}): {clash}" for clash in name_clashes(getattr(importlib.import_module(module), cls))]
+    if found:
+        raise UsageError(f"cannot build: an FMU variable name would be declared twice in {'; '.join(found)}; rename "
+                         f"the parameter or the port (a port's name is its FMU variables' name, x or x[1], x[2]...)")
+
+
 def data_files(path: str) -> tuple[str, ...]:
     """The data files (Block.DATA_FILES) of the block ``"module:Class"``, which its FMU bundles."""
     import importlib
@@ -120,6 +136,7 @@ def build(out_dir: Path | None = None, only: list[str] | None = None, force: boo
     if only:
         _known(only, paths)
         paths = {n: paths[n] for n in only}
+    _refuse_name_clashes(paths)
     # our export library in place of PythonFMU's binary (None: no compiler, PythonFMU's stays)
     lib = fmubinary.library_for_build(build_dir, quiet)
     # The hashes of exactly what is bundled, read from the staged copy.
@@ -215,6 +232,7 @@ def build_fmi3(names: list[str], out_dir: Path | None = None, quiet: bool = Fals
     out_dir = _out_folder(out_dir)
     paths = shipped_paths()
     _known(names, paths)
+    _refuse_name_clashes({n: paths[n] for n in names})
 
     lib = fmubinary.library_for_build(PROJECT / "build", quiet, version=3)
 

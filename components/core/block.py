@@ -35,7 +35,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 __all__ = ["Port", "param", "unit_param", "Block", "BlockError", "ParameterError", "param_specs", "ParamSpec",
-           "ParamValues"]
+           "ParamValues", "name_clashes"]
 
 CAUSALITIES = ("input", "output")
 
@@ -210,6 +210,19 @@ class ParamValues:
 @dataclass(frozen=True)
 class _NoParams:
     pass
+
+
+def name_clashes(cls: type[Block]) -> list[str]:
+    """Why the block class ``cls`` cannot be an FMU: each name that two of its variables share (a
+    parameter and a port, or two ports). Its FMU would declare two variables of that name (the model
+    description is invalid, and a host sets or reads whichever it finds first), and a scenario's
+    ``comp.name`` would mean one thing to the master and another to the no-FMI twin."""
+    owners: dict[str, list[str]] = {}
+    for port in (*cls.INPUTS, *cls.OUTPUTS):
+        owners.setdefault(port.name, []).append(f"{port.causality} port")
+    for spec in param_specs(cls.Params):
+        owners.setdefault(spec.name, []).append("parameter")
+    return [f"{name!r} names the {' and the '.join(what)}" for name, what in owners.items() if len(what) > 1]
 
 
 class Block:

@@ -142,3 +142,17 @@ def test_an_entry_point_may_not_take_a_shipped_name(tmp_path, monkeypatch):
     with pytest.raises(ValueError, match=r"block name 'lag' of the entry point myblocks\.filters:HeadingFilter "
                                          r"\(marine_fmu\.blocks\) is already the shipped block"):
         block_paths()
+
+
+def test_a_parameter_named_like_a_port_is_refused_by_the_build_command(tmp_path, capsys):
+    _tutorial(tmp_path)
+    f = tmp_path / "clashing_filter.py"
+    f.write_text((tmp_path / "heading_filter.py").read_text().replace(
+        'a: float = param(0.5, "1", "smoothing factor per step, 0 < a <= 1")',
+        'a: float = param(0.5, "1", "smoothing factor per step, 0 < a <= 1")\n'
+        '    y: float = param(0.0, "rad", "a parameter named like the output")'))
+    with pytest.raises(UserBlockError, match=r"'y' names the output port and the parameter: rename one of them"):
+        load_user_block(f)
+    assert build_main([str(f), "--out", str(tmp_path / "o"), "-q"]) == 2
+    assert "'y' names the output port and the parameter" in capsys.readouterr().err
+    assert not (tmp_path / "o" / "clashing_filter.fmu").exists()

@@ -3,9 +3,11 @@ from __future__ import annotations
 
 import fcntl
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import components.provenance as provenance
+from components.core.block import Block, Port, param
 from orchestration.build import build
 
 BLOCKS = ["lag", "saturation_1"]
@@ -108,3 +110,32 @@ def test_a_required_export_library_that_cannot_be_built_is_a_usage_error_before_
     assert main(["--out", str(tmp_path / "out"), "--only", "lag", "--force", "-q"]) == 2
     assert "error: MARINE_FMU_REQUIRE_C is set but the export library cannot be built" in capsys.readouterr().err
     assert not (tmp_path / "out" / "lag.fmu").exists()
+
+
+# a block whose parameter ``u`` has the name of its input port: its FMU would declare "u" twice
+@dataclass(frozen=True)
+class _ClashParams:
+    u: float = param(1.0, "1", "a parameter named like the input")
+
+
+class Clashing(Block):
+    DESCRIPTION = "a block whose parameter shares its input's name"
+    Params = _ClashParams
+    INPUTS = (Port("u", "input", "1", "input", 0.0),)
+    OUTPUTS = (Port("y", "output", "1", "output", 0.0, 1, ()),)
+
+
+def test_a_parameter_named_like_a_port_is_refused_before_anything_is_built(tmp_path, monkeypatch, capsys):
+    import components.registry as registry
+    from orchestration.build import main
+
+    real = registry.shipped_paths
+    monkeypatch.setattr(registry, "shipped_paths", lambda: {**real(), "clashing": f"{__name__}:Clashing"})
+    out = tmp_path / "out"
+    assert main(["--out", str(out), "--only", "lag", "clashing", "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "error: cannot build: an FMU variable name would be declared twice in clashing" in err
+    assert "'u' names the input port and the parameter; rename the parameter or the port" in err
+    assert not list(out.glob("*.fmu"))     # lag neither: the check comes before the build
+    assert main(["--fmi3", "clashing", "--out", str(out), "-q"]) == 2
+    assert "'u' names the input port and the parameter" in capsys.readouterr().err

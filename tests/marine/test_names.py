@@ -1,6 +1,6 @@
 """No registered block has a parameter named like one of its ports: the FMU would declare two
 variables of one name, and the no-FMI run reads a different one than the FMU run (found with
-``thruster_bank``'s ``alpha``, issue 26)."""
+``thruster_bank``'s ``alpha``, issue 26). The build refuses such a block too (tests/core/test_build.py)."""
 from __future__ import annotations
 
 from components.core.block import param_specs
