@@ -187,6 +187,10 @@ def _build_fmus(builder, names: list[str], paths: dict[str, str], faces: dict[st
                 write_bundle(built, packed, face.name, faces[name], stage / "components", data_files(paths[name]),
                              {"bundle": bundle, "fmu": name})
                 os.replace(packed, built)
+            # PythonFMU's builder imported the face to write the model description and left it in
+            # sys.modules: a run of this FMU later in this process would find that module (defect B),
+            # which holds the hashes of what was just bundled, perhaps another tree than the one loaded
+            sys.modules.pop(face.stem, None)
             written.append(fmu)
             if not quiet:
                 print(f"  built {Path(fmu).relative_to(PROJECT) if Path(fmu).is_relative_to(PROJECT) else fmu}")
@@ -263,6 +267,7 @@ def build_fmi3(names: list[str], out_dir: Path | None = None, quiet: bool = Fals
                     fmubinary.install(built, lib)   # our FMI 3.0 export library, before the rename
                 fmu = out_dir / built.name
                 os.replace(built, fmu)
+                sys.modules.pop(face.stem, None)   # imported by the builder (see _build_fmus)
             finally:
                 shutil.rmtree(inner, ignore_errors=True)
             written.append(fmu)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import sys
 import tempfile
 from pathlib import Path
 
@@ -65,6 +66,7 @@ def build_user_fmu(file: str | Path, out_dir: Path, quiet: bool = True, force: b
             write_bundle(Path(built), packed, face.name, face_text, stage / "components",
                          tuple(getattr(block_class(name), "DATA_FILES", ())), {"bundle": bundle, "fmu": name})
             os.replace(packed, built)
+        sys.modules.pop(face.stem, None)   # imported by PythonFMU's builder (orchestration/build.py's _build_fmus)
         if not quiet:
             print(f"  built {fmu} (user block {name!r} from {file})")
         return name, fmu
