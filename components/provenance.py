@@ -23,6 +23,9 @@ FMI3_FACE = "components.fmu.face3"
 _ROOT = Path(__file__).resolve().parent
 PACKAGE_ROOT = _ROOT          # the components package this process loaded
 _HASHES: dict[tuple, str] = {}
+#: The file in an FMU's ``resources/components`` that says which build its bundle comes from:
+#: ``{"bundle": bundle_hash, "fmu": block name}`` (written by orchestration.build, absent in a checkout).
+BUNDLE_STAMP = "_bundle.json"
 
 
 def _module_file(name: str, root: Path) -> Path | None:
@@ -83,7 +86,8 @@ def _data_files(package_dir: Path) -> list[Path]:
         # a subpackage counts only if it is imported; caches never
         dirs[:] = sorted(d for d in dirs
                          if d != "__pycache__" and not os.path.isfile(os.path.join(folder, d, "__init__.py")))
-        out.extend(Path(folder) / n for n in names if not n.endswith((".py", ".pyc", ".pyo")))
+        # the bundle stamp says which build a copy is from; it is not code the block runs
+        out.extend(Path(folder) / n for n in names if not n.endswith((".py", ".pyc", ".pyo")) and n != BUNDLE_STAMP)
     return out
 
 
@@ -153,9 +157,6 @@ def user_block_hash(file: Path, face: str | None = FMI2_FACE, root: Path | None 
     return hashlib.sha256((digest + files_digest(sorted(files), root)).encode()).hexdigest()[:16]
 
 
-#: The file in an FMU's ``resources/components`` that says which build its bundle comes from:
-#: ``{"bundle": bundle_hash, "fmu": block name}`` (written by orchestration.build, absent in a checkout).
-BUNDLE_STAMP = "_bundle.json"
 _LOADED: list[dict | None] = []
 
 

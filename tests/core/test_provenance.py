@@ -72,3 +72,18 @@ def test_the_hash_is_memoised_per_process_unless_fresh(pkg):
 def test_a_module_outside_the_package_is_refused():
     with pytest.raises(ValueError, match=r"expected a module of the components package under .*, got 'numpy'"):
         block_files("numpy")
+
+
+def test_the_bundle_stamp_is_not_part_of_a_blocks_hash(tmp_path):
+    """An FMU's copy carries components/_bundle.json (which build it is); the block hash covers
+    the code the block runs, so a stamped copy and the checkout give the same hash."""
+    import shutil
+
+    from components.provenance import BUNDLE_STAMP, FMI3_FACE, PACKAGE_ROOT, block_source_hash
+
+    copy = tmp_path / "components"
+    shutil.copytree(PACKAGE_ROOT, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    plain = block_source_hash("components.generic.saturation", FMI3_FACE, copy, fresh=True)
+    (copy / BUNDLE_STAMP).write_text('{"bundle": "0123", "fmu": "lag"}')
+    assert block_source_hash("components.generic.saturation", FMI3_FACE, copy, fresh=True) == plain
+    assert plain == block_source_hash("components.generic.saturation", FMI3_FACE, fresh=True)
