@@ -35,7 +35,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 __all__ = ["Port", "param", "unit_param", "Block", "BlockError", "ParameterError", "param_specs", "ParamSpec",
-           "ParamValues"]
+           "ParamValues", "name_clashes"]
 
 CAUSALITIES = ("input", "output")
 
@@ -212,6 +212,19 @@ class _NoParams:
     pass
 
 
+def name_clashes(cls: type[Block]) -> list[str]:
+    """Why the block class ``cls`` cannot be an FMU: each name that two of its variables share (a
+    parameter and a port, or two ports). Its FMU would declare two variables of that name (the model
+    description is invalid, and a host sets or reads whichever it finds first), and a scenario's
+    ``comp.name`` would mean one thing to the master and another to the no-FMI twin."""
+    owners: dict[str, list[str]] = {}
+    for port in (*cls.INPUTS, *cls.OUTPUTS):
+        owners.setdefault(port.name, []).append(f"{port.causality} port")
+    for spec in param_specs(cls.Params):
+        owners.setdefault(spec.name, []).append("parameter")
+    return [f"{name!r} names the {' and the '.join(what)}" for name, what in owners.items() if len(what) > 1]
+
+
 class Block:
     """Base class of every FMI-free block (see the module docstring for the contract).
 
@@ -234,6 +247,11 @@ class Block:
     #: Inputs a scenario may leave unconnected (held at their start value: a reset, a
     #: feed-forward); every other input of a block must be connected or set.
     OPTIONAL_INPUTS: ClassVar[tuple[str, ...]] = ()
+    #: The data files the block reads, as paths relative to ``components/`` (a folder stands for
+    #: every file in it, e.g. ``"helideck/data"`` with its licence), found at run time through
+    #: :func:`components.data_path`. ``make fmus`` bundles these and no other data files into the
+    #: block's FMU (tests/core/test_bundle.py checks that each block opens only the files it names).
+    DATA_FILES: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, params: Any = None, **overrides: Any) -> None:
         if params is None:
