@@ -157,6 +157,10 @@ def other_tools_note(st, inline: bool) -> list[str]:
     if multi:
         notes.append(f"Step multiples: kept only in a marine-fmu annotation; FMPy and libcosim step every FMU at the "
                      f"base step: {', '.join(multi)}.")
+    if st.scenario.coupling.variable_step:
+        notes.append("Variable step: the scenario's error-controlled communication step (variable_step) is this "
+                     "project's own and is not in the SSD; FMPy and libcosim step at the fixed base step. Compare "
+                     "them with this project's fixed step (variable_step = false).")
     if unsupported:
         notes.append(f"FMPy's fmpy.ssp runs FMI 1.0 and 2.0 co-simulation FMUs only, not {', '.join(unsupported)}.")
     notes.append("This project's master reads everything above back as written (run ARCHIVE.ssp).")

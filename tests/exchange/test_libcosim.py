@@ -79,7 +79,10 @@ def _jacobi(path: Path, step: float, stop: float):
     """Our run of the scenario file at ``path`` in Jacobi mode, every tick recorded."""
     problems: list[str] = []
     scen = load_raw(path, problems)
-    scen = dataclasses.replace(scen, algorithm="jacobi", step=step, stop=min(stop, scen.stop), output_interval=1)
+    # libcosim steps at the fixed base step: compare with ours (a variable step is not in the SSD)
+    coupling = dataclasses.replace(scen.coupling, variable_step=False)
+    scen = dataclasses.replace(scen, algorithm="jacobi", step=step, stop=min(stop, scen.stop), output_interval=1,
+                               coupling=coupling)
     return check_loaded(scen, problems, path)
 
 

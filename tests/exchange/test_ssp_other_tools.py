@@ -184,3 +184,15 @@ def test_inline_parameters_refuses_a_third_party_fmu_with_bound_values(fmus_buil
     assert "component plant: its FMU lag_c.fmu is not one of this project's blocks, so the defaults of T cannot be " \
            "rewritten" in err, err
     assert not (tmp_path / "c.ssp").exists()
+
+
+def test_the_note_of_a_variable_step_scenario_says_other_tools_step_at_the_fixed_step(fmus_built, tmp_path, capsys):
+    scen = Path(__file__).resolve().parents[2] / "scenarios" / "demo" / "variable_step.toml"
+    ssp = tmp_path / "variable_step.ssp"
+    assert main(["export-ssp", str(scen), str(ssp)]) == 0
+    for text in (capsys.readouterr().out, _note(ssp)):
+        assert "Variable step: the scenario's error-controlled communication step (variable_step)" in text
+        assert "FMPy and libcosim step at the fixed base step" in text
+    ssp_fixed = tmp_path / "lag_loop.ssp"
+    assert main(["export-ssp", str(DEMO), str(ssp_fixed)]) == 0
+    assert "Variable step" not in _note(ssp_fixed)
