@@ -59,6 +59,25 @@ def _number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(float(v))
 
 
+def _flag(sim: dict, key: str, out: Coupling, problems: list[str]) -> None:
+    """A true/false key of [simulation] (left at its default when absent)."""
+    v = sim.get(key, False)
+    if isinstance(v, bool):
+        setattr(out, key, v)
+    else:
+        problems.append(f"[simulation].{key}: expected true or false, got {v!r}")
+
+
+def _step(sim: dict, key: str, out: Coupling, problems: list[str]) -> None:
+    """A step length of [simulation] in s, > 0 (left at its default when absent)."""
+    if key in sim:
+        v = sim[key]
+        if _number(v) and float(v) > 0:
+            setattr(out, key, float(v))
+        else:
+            problems.append(f"[simulation].{key}: expected a step > 0 s, got {v!r}")
+
+
 def parse_coupling(sim: dict, problems: list[str], step: float | None = None) -> Coupling:
     """The COUPLING_KEYS of a [simulation] table (unknown keys are the caller's to report);
     ``step``: the base step, when valid, that min_step and max_step are checked against."""
@@ -86,17 +105,8 @@ def parse_coupling(sim: dict, problems: list[str], step: float | None = None) ->
         out.loop_relaxation = float(v)
     else:
         problems.append(f"{w}.loop_relaxation: expected a number in (0, 1], got {v!r}")
-    v = sim.get("step_retry", False)
-    if isinstance(v, bool):
-        out.step_retry = v
-    else:
-        problems.append(f"{w}.step_retry: expected true or false, got {v!r}")
-    if "min_step" in sim:
-        v = sim["min_step"]
-        if _number(v) and float(v) > 0:
-            out.min_step = float(v)
-        else:
-            problems.append(f"{w}.min_step: expected a step > 0 s, got {v!r}")
+    _flag(sim, "step_retry", out, problems)
+    _step(sim, "min_step", out, problems)
     out.extrapolation = extrapolation_order(sim, w, problems, 0)
     _variable_step(sim, out, problems, step)
     return out
@@ -105,11 +115,7 @@ def parse_coupling(sim: dict, problems: list[str], step: float | None = None) ->
 def _variable_step(sim: dict, out: Coupling, problems: list[str], step: float | None) -> None:
     """``variable_step`` and its settings (master/varstep.py); min_step is parsed already."""
     w = "[simulation]"
-    v = sim.get("variable_step", False)
-    if isinstance(v, bool):
-        out.variable_step = v
-    else:
-        problems.append(f"{w}.variable_step: expected true or false, got {v!r}")
+    _flag(sim, "variable_step", out, problems)
     if "step_error" in sim:
         if sim["step_error"] in STEP_ERRORS:
             out.step_error = sim["step_error"]
@@ -121,12 +127,7 @@ def _variable_step(sim: dict, out: Coupling, problems: list[str], step: float | 
         out.step_tolerance = float(v)
     else:
         problems.append(f"{w}.step_tolerance: expected a number in (0, 1), got {v!r}")
-    if "max_step" in sim:
-        v = sim["max_step"]
-        if _number(v) and float(v) > 0:
-            out.max_step = float(v)
-        else:
-            problems.append(f"{w}.max_step: expected a step > 0 s, got {v!r}")
+    _step(sim, "max_step", out, problems)
     given = [k for k in ("step_error", "step_tolerance", "max_step") if k in sim]
     if given and not out.variable_step:
         problems.append(f"{w}.{given[0]}: applies to variable_step = true only (the step is fixed otherwise)")

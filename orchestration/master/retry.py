@@ -95,6 +95,15 @@ class _BlockState:
         pass
 
 
+def release_states(slots: list) -> None:
+    """Free every saved state, whatever one of them raises (a release must not hide the run's own error)."""
+    for s in slots:
+        try:
+            s.release()
+        except Exception:  # noqa: BLE001 - releasing must not hide the run's own error
+            pass
+
+
 class Retrier:
     """Phase B with rollback and halving, for the Python loop's spans (``span_retry``)."""
 
@@ -136,11 +145,7 @@ class Retrier:
                   f"as two steps of {half:g} s{more}", file=sys.stderr)
 
     def release(self) -> None:
-        for s in self.slots:
-            try:
-                s.release()
-            except Exception:  # noqa: BLE001 - releasing must not hide the run's own error
-                pass
+        release_states(self.slots)
 
     def summary(self) -> dict:
         return {"count": len(self.retries), "retries": self.retries}

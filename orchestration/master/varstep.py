@@ -38,7 +38,7 @@ import numpy as np
 from orchestration.errors import SimulationError, StepDiscarded
 from orchestration.fmi.describe import MODEL_EXCHANGE
 from orchestration.master.coupling import Coupling
-from orchestration.master.retry import _BlockState, _FmuState
+from orchestration.master.retry import _BlockState, _FmuState, release_states
 
 GROW, SHRINK, SAFETY = 5.0, 0.2, 0.9
 MAX_STEP_FACTOR = 10          # the default max_step, in base steps
@@ -281,11 +281,7 @@ class VariableStep:
         return k
 
     def release(self) -> None:
-        for s in self.slots:
-            try:
-                s.release()
-            except Exception:  # noqa: BLE001 - releasing must not hide the run's own error
-                pass
+        release_states(self.slots)
 
     def summary(self) -> dict:
         s = np.array(self.steps) if self.steps else np.zeros(1)
