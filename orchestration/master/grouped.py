@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from orchestration.errors import ModelTerminated, RunInterrupted, RunTimeout, SimulationError, StuckCall
-from orchestration.master.isolated import describe_exit
+from orchestration.master.isolated import describe_exit, kill_helper
 from orchestration.master.observers import RunEnd, RunInfo, TimeBudget, overrides
 from orchestration.runstatus import MASTER, SIZE, RunStatus, status as run_status
 
@@ -279,15 +279,7 @@ class GroupedRun:
         return StuckCall(now.component, now.call, now.time, budget)
 
     def _kill(self) -> None:
-        if self.proc is not None and self.proc.poll() is None:
-            try:
-                self.proc.kill()
-            except OSError:
-                pass
-            try:
-                self.proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                pass
+        kill_helper(self.proc)
 
     # -- rows -------------------------------------------------------------------------------------
     def _consume(self) -> None:

@@ -38,6 +38,7 @@ with that error once every row is written (:attr:`IsolatedComponent.release_erro
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import math
 import mmap
@@ -109,6 +110,15 @@ _IsoOp._fields_ = [("m", ctypes.c_void_p), ("kind", ctypes.c_int32), ("slot", ct
                    ("status", ctypes.c_int32), ("item", ctypes.c_int32), ("n_pre", ctypes.c_int32),
                    ("pre", ctypes.POINTER(ctypes.POINTER(_IsoOp))), ("eager", ctypes.POINTER(_IsoOp)),
                    ("et", ctypes.c_double), ("edt", ctypes.c_double)]
+
+
+def kill_helper(proc: subprocess.Popen | None) -> None:
+    """Kill a helper process that still runs and reap it (at most 5 s); one already gone is left."""
+    if proc is not None and proc.poll() is None:
+        with contextlib.suppress(OSError):
+            proc.kill()
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            proc.wait(timeout=5)
 
 
 def describe_exit(code: int | None) -> str:
@@ -274,15 +284,7 @@ class IsolatedComponent:
             return self.proc.returncode
 
     def _kill(self) -> None:
-        if self.proc is not None and self.proc.poll() is None:
-            try:
-                self.proc.kill()
-            except OSError:
-                pass
-            try:
-                self.proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                pass
+        kill_helper(self.proc)
         self.master.failure = self.master.failure or ISO_DEAD
 
     def _rebuild(self, rec: tuple, t: float) -> SimulationError:
